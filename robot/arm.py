@@ -1,0 +1,414 @@
+"""The arm: a Pinocchio model of a URDF manipulator with a point-mass payload at a frame.
+
+The payload is a point mass ``m_p`` (kg) at the origin of the payload frame. It is never baked
+into the model: each call takes the payload as an argument, so one :class:`Arm` answers for any
+payload. The dynamics are linear in it (eqs 16-18 of the paper),
+
+    tau = kappa(q, v, a) + Phi(q, v, a) * m_p,
+
+where ``kappa`` is RNEA of the arm without payload and ``Phi`` is Pinocchio's joint torque
+regressor reduced with the unit point-mass inertia at the payload frame (:mod:`robot.regressor`).
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from . import _checks
+from .exceptions import (
+    DimensionError,
+    FrameNotFound,
+    ModelError,
+    RobotNotFound,
+    URDFNotFound,
+    URDFParseError,
+)
+from .regressor import point_mass_parameters, reduce_regressor
+
+_BUNDLED = "two_link_payload.urdf"
+
+
+def bundled_urdf_path() -> Path:
+    """Path of the paper's arm, ``urdf/two_link_payload.urdf`` (in the wheel: ``robot/urdf``)."""
+    here = Path(__file__).resolve().parent
+    for candidate in (here / "urdf" / _BUNDLED, here.parent / "urdf" / _BUNDLED):
+        if candidate.is_file():
+            return candidate
+    raise URDFNotFound(str(here / "urdf" / _BUNDLED))
+
+
+def _read_urdf(path: str | Path) -> str:
+    p = Path(path)
+    if not p.is_file():
+        raise URDFNotFound(str(path))
+    text = p.read_text(encoding="utf-8", errors="replace")
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise URDFParseError(str(path), f"not well-formed XML ({exc})") from exc
+    if root.tag != "robot":
+        raise URDFParseError(str(path), f"root element is <{root.tag}>, expected <robot>")
+    return text
+
+
+class Arm:
+    """A fixed-base manipulator with a payload frame, backed by Pinocchio.
+
+    Build one with :meth:`from_urdf`, :meth:`paper` or :meth:`from_example_robot_data`.
+    Configurations ``q`` (rad or m), velocities ``v`` (rad/s) and accelerations ``a``
+    (rad/s^2) have length :attr:`nv`; torques are in N m; the payload is a mass in kg.
+    Gravity is along -z of the world with magnitude :attr:`gravity` (m/s^2).
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        payload_frame: str = "payload",
+        *,
+        gravity: float = 9.81,
+        effort_limit: float | Sequence[float] | np.ndarray | None = None,
+        source: str = "",
+        urdf_xml: str | None = None,
+        package_dirs: Sequence[str] = (),
+    ) -> None:
+        if model.nq != model.nv:
+            odd = [
+                model.names[j]
+                for j in range(1, model.njoints)
+                if model.joints[j].nq != model.joints[j].nv
+            ]
+            raise ModelError(
+                f"only joints with nq == nv are supported (revolute, prismatic); "
+                f"{', '.join(odd)} of {source or model.name} are not (continuous or free-flyer?)"
+            )
+        g = float(gravity)
+        if not math.isfinite(g) or g < 0.0:
+            raise ModelError(f"gravity must be a finite magnitude >= 0 m/s^2, got {gravity!r}")
+        self._model = model.copy()
+        self._model.gravity = pin.Motion(np.array([0.0, 0.0, -g, 0.0, 0.0, 0.0]))
+        self._gravity = g
+        self._data = self._model.createData()
+        self._source = source or model.name
+        self.urdf_xml = urdf_xml
+        self.package_dirs = list(package_dirs)
+
+        frames = [f.name for f in self._model.frames]
+        if not self._model.existFrame(payload_frame):
+            raise FrameNotFound(payload_frame, frames)
+        self._frame_id = self._model.getFrameId(payload_frame)
+        frame = self._model.frames[self._frame_id]
+        self._joint_id = int(frame.parentJoint)
+        if self._joint_id == 0:
+            raise ModelError(
+                f"payload frame {payload_frame!r} is fixed to the world; "
+                "choose a frame on a moving link"
+            )
+        self._payload_frame = payload_frame
+        # point mass of 1 kg at the frame origin, in the parent joint's frame
+        self._payload_offset = frame.placement.translation.copy()
+        self._unit_params = point_mass_parameters(frame.placement.translation)
+        self._nominal_inertia = self._model.inertias[self._joint_id].copy()
+        # a second model whose payload-joint inertia carries the payload of the last call
+        self._pmodel = self._model.copy()
+        self._pdata = self._pmodel.createData()
+        self._pmass = 0.0
+
+        if effort_limit is None:
+            limit = np.array(self._model.effortLimit, dtype=float)
+        else:
+            limit = _checks.broadcast("effort_limit", effort_limit, self.nv)
+            if np.any(limit <= 0.0):
+                raise ModelError(f"effort_limit must be > 0 N m, got {limit.tolist()}")
+        self._effort_limit = limit
+
+    # ------------------------------------------------------------------ constructors
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | Path,
+        payload_frame: str = "payload",
+        gravity: float = 9.81,
+        effort_limit: float | Sequence[float] | np.ndarray | None = None,
+        *,
+        attach_to: str | None = None,
+        offset: Sequence[float] = (0.0, 0.0, 0.0),
+        package_dirs: Sequence[str] = (),
+    ) -> Arm:
+        """Load an arm from a URDF file.
+
+        Args:
+            path: the URDF file.
+            payload_frame: the frame whose origin carries the payload (any frame of the
+                model: a link, a fixed joint's child such as ``tool0``).
+            gravity: magnitude of gravity along -z of the world, m/s^2.
+            effort_limit: motor capacity per joint (N m or N), a scalar or one value per
+                joint; overrides the URDF's ``effort`` limits (needed when they are 0).
+            attach_to: if given, a new massless link named ``payload_frame`` is first
+                attached by a fixed joint to this link, at ``offset`` (m, in the link's
+                frame), with yourdfpy (:func:`robot.urdf_edit.attach_payload_link`).
+            package_dirs: where ``package://`` meshes are looked for (viewer only).
+        """
+        text = _read_urdf(path)
+        if attach_to is not None:
+            from .urdf_edit import attach_payload_link
+
+            text = attach_payload_link(path, attach_to, offset=offset, name=payload_frame)
+        try:
+            model = pin.buildModelFromXML(text)
+        except (RuntimeError, ValueError) as exc:
+            raise URDFParseError(str(path), str(exc).strip()) from exc
+        dirs = list(package_dirs) or [str(Path(path).resolve().parent)]
+        return cls(
+            model,
+            payload_frame,
+            gravity=gravity,
+            effort_limit=effort_limit,
+            source=str(path),
+            urdf_xml=text,
+            package_dirs=dirs,
+        )
+
+    @classmethod
+    def paper(cls, gravity: float = 0.0) -> Arm:
+        """The paper's 2-link arm (its Table; Lc = L/2), from the bundled URDF.
+
+        The paper's simulations have no gravity, hence the default ``gravity=0``.
+        """
+        return cls.from_urdf(bundled_urdf_path(), "payload", gravity=gravity)
+
+    @classmethod
+    def from_example_robot_data(
+        cls,
+        name: str,
+        payload_frame: str,
+        gravity: float = 9.81,
+        effort_limit: float | Sequence[float] | np.ndarray | None = None,
+        **kwargs: object,
+    ) -> Arm:
+        """An arm of example-robot-data by name (e.g. ``"ur5"`` with ``payload_frame="tool0"``).
+
+        The model is built with a fixed base from the robot's URDF; other keyword arguments go
+        to :meth:`from_urdf`.
+        """
+        from example_robot_data import robots_loader as rl
+
+        loader = rl.ROBOTS.get(name)
+        if loader is None:
+            raise RobotNotFound(name, sorted(rl.ROBOTS))
+        if not loader.urdf_filename:
+            raise ModelError(f"example-robot-data's {name!r} has no URDF (only SDF)")
+        rel = str(Path(loader.path) / loader.urdf_subpath / loader.urdf_filename)
+        model_path = loader.model_path or rl.getModelPath(rel)
+        urdf = Path(model_path) / rel
+        return cls.from_urdf(
+            urdf,
+            payload_frame,
+            gravity=gravity,
+            effort_limit=effort_limit,
+            package_dirs=[str(Path(model_path).parent.parent)],
+            **kwargs,  # type: ignore[arg-type]
+        )
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def model(self) -> pin.Model:
+        """The Pinocchio model without payload (a live object: copy it before changing it)."""
+        return self._model
+
+    @property
+    def name(self) -> str:
+        return self._model.name
+
+    @property
+    def source(self) -> str:
+        """Where the model came from (the URDF path)."""
+        return self._source
+
+    @property
+    def nv(self) -> int:
+        return int(self._model.nv)
+
+    @property
+    def nq(self) -> int:
+        return int(self._model.nq)
+
+    @property
+    def gravity(self) -> float:
+        """Magnitude of gravity along -z of the world, m/s^2."""
+        return self._gravity
+
+    @property
+    def joint_names(self) -> list[str]:
+        return [self._model.names[j] for j in range(1, self._model.njoints)]
+
+    @property
+    def frame_names(self) -> list[str]:
+        return [f.name for f in self._model.frames]
+
+    @property
+    def effort_limit(self) -> np.ndarray:
+        """Motor capacity U_i per joint, N m (N for prismatic joints); a copy."""
+        return self._effort_limit.copy()
+
+    @property
+    def payload_frame(self) -> str:
+        return self._payload_frame
+
+    @property
+    def payload_frame_id(self) -> int:
+        return self._frame_id
+
+    @property
+    def payload_joint_id(self) -> int:
+        """Index of the joint that carries the payload frame."""
+        return self._joint_id
+
+    def require_effort_limit(self) -> np.ndarray:
+        """The motor capacity, or :class:`ModelError` if a joint has none (limit <= 0)."""
+        bad = [n for n, u in zip(self.joint_names, self._effort_limit, strict=True) if u <= 0]
+        if bad:
+            raise ModelError(
+                f"no motor capacity for joint(s) {', '.join(bad)} "
+                f"(effort limit {self._effort_limit.tolist()} N m in {self._source}); "
+                "pass effort_limit=..."
+            )
+        return self.effort_limit
+
+    def with_effort_limit(self, effort_limit: float | Sequence[float] | np.ndarray) -> Arm:
+        """A copy of this arm with another motor capacity (N m)."""
+        return Arm(
+            self._model,
+            self._payload_frame,
+            gravity=self._gravity,
+            effort_limit=effort_limit,
+            source=self._source,
+            urdf_xml=self.urdf_xml,
+            package_dirs=self.package_dirs,
+        )
+
+    def __repr__(self) -> str:
+        return (
+            f"Arm({self.name!r}, nv={self.nv}, payload_frame={self._payload_frame!r}, "
+            f"gravity={self._gravity}, effort_limit={self._effort_limit.tolist()})"
+        )
+
+    # ------------------------------------------------------------------ checks
+    def check_q(self, q: object, name: str = "q") -> np.ndarray:
+        """``q`` as a float array of length nq, else :class:`DimensionError`."""
+        return _checks.vector(name, q, self.nq, f"nq of {self.name}: {', '.join(self.joint_names)}")
+
+    def check_v(self, v: object, name: str = "v") -> np.ndarray:
+        """``v`` as a float array of length nv, else :class:`DimensionError`."""
+        return _checks.vector(name, v, self.nv, f"nv of {self.name}: {', '.join(self.joint_names)}")
+
+    def _with_payload(self, payload: object) -> tuple[pin.Model, pin.Data]:
+        m = _checks.payload_mass(payload)
+        if m == 0.0:
+            return self._model, self._data
+        if m != self._pmass:
+            self._pmodel.inertias[self._joint_id] = self._loaded_inertia(m)
+            self._pmass = m
+        return self._pmodel, self._pdata
+
+    def _loaded_inertia(self, m: float) -> pin.Inertia:
+        point = pin.Inertia(m, self._payload_offset, np.zeros((3, 3)))
+        return self._nominal_inertia + point
+
+    def model_with_payload(self, payload: float) -> pin.Model:
+        """A new Pinocchio model with the payload mass (kg) added at the payload frame."""
+        m = _checks.payload_mass(payload)
+        model = self._model.copy()
+        model.inertias[self._joint_id] = self._loaded_inertia(m)
+        return model
+
+    # ------------------------------------------------------------------ dynamics
+    def mass_matrix(self, q: object, payload: float = 0.0) -> np.ndarray:
+        """Joint-space inertia matrix M(q) (eq 10), full and symmetric, kg m^2."""
+        q = self.check_q(q)
+        model, data = self._with_payload(payload)
+        upper = pin.crba(model, data, q)
+        return np.triu(upper) + np.triu(upper, 1).T
+
+    def coriolis(self, q: object, v: object, payload: float = 0.0) -> np.ndarray:
+        """Centrifugal and Coriolis torque vector C(q, v) (eq 11), N m."""
+        q, v = self.check_q(q), self.check_v(v)
+        model, data = self._with_payload(payload)
+        nle = pin.nonLinearEffects(model, data, q, v).copy()
+        return nle - pin.computeGeneralizedGravity(model, data, q)
+
+    def gravity_torque(self, q: object, payload: float = 0.0) -> np.ndarray:
+        """Gravity torque G(q) (eq 12), N m."""
+        q = self.check_q(q)
+        model, data = self._with_payload(payload)
+        return pin.computeGeneralizedGravity(model, data, q).copy()
+
+    def inverse_dynamics(self, q: object, v: object, a: object, payload: float = 0.0) -> np.ndarray:
+        """tau = M(q) a + C(q, v) + G(q) with the payload (eq 1), N m (RNEA)."""
+        q, v, a = self.check_q(q), self.check_v(v), self.check_v(a, "a")
+        model, data = self._with_payload(payload)
+        return pin.rnea(model, data, q, v, a).copy()
+
+    def forward_dynamics(
+        self, q: object, v: object, tau: object, payload: float = 0.0
+    ) -> np.ndarray:
+        """Joint accelerations a = M^-1 (tau - C - G) with the payload, rad/s^2 (ABA)."""
+        q, v, tau = self.check_q(q), self.check_v(v), self.check_v(tau, "tau")
+        model, data = self._with_payload(payload)
+        return pin.aba(model, data, q, v, tau).copy()
+
+    # ------------------------------------------------------------------ payload parametrisation
+    def payload_regressor(self, q: object, v: object, a: object) -> np.ndarray:
+        """Phi(q, v, a), shape (nv,): the torque per kg of payload (eqs 16-17), N m/kg.
+
+        Pinocchio's joint torque regressor reduced with the unit point mass at the payload
+        frame.
+        """
+        q, v, a = self.check_q(q), self.check_v(v), self.check_v(a, "a")
+        full = pin.computeJointTorqueRegressor(self._model, self._data, q, v, a)
+        return reduce_regressor(full, self.nv, self._joint_id, self._unit_params)
+
+    def nominal_torque(self, q: object, v: object, a: object) -> np.ndarray:
+        """kappa(q, v, a) = M0 a + C0 + G0 (eq 18): the torque without payload, N m."""
+        return self.inverse_dynamics(q, v, a, 0.0)
+
+    def gravity_regressor(self, q: object) -> np.ndarray:
+        """Phi_g(q) = Phi(q, 0, 0) (eq 32): gravity torque per kg of payload, N m/kg."""
+        z = np.zeros(self.nv)
+        return self.payload_regressor(q, z, z)
+
+    def nominal_gravity(self, q: object) -> np.ndarray:
+        """G0(q): the gravity torque without payload (eq 18), N m."""
+        return self.gravity_torque(q, 0.0)
+
+    # ------------------------------------------------------------------ kinematics
+    def payload_position(self, q: object) -> np.ndarray:
+        """Position of the payload frame's origin in the world frame, m."""
+        q = self.check_q(q)
+        pin.forwardKinematics(self._model, self._data, q)
+        return pin.updateFramePlacement(self._model, self._data, self._frame_id).translation.copy()
+
+    def payload_positions(self, qs: np.ndarray) -> np.ndarray:
+        """Payload frame positions (N, 3) in m for configurations ``qs`` of shape (N, nq)."""
+        qs = np.asarray(qs, dtype=float)
+        if qs.ndim != 2 or qs.shape[1] != self.nq:
+            raise DimensionError(f"qs must have shape (N, {self.nq}), got {qs.shape}")
+        out = np.empty((qs.shape[0], 3))
+        model, data, fid = self._model, self._data, self._frame_id
+        for k, q in enumerate(qs):
+            pin.forwardKinematics(model, data, q)
+            out[k] = pin.updateFramePlacement(model, data, fid).translation
+        return out
+
+    def payload_jacobian(self, q: object) -> np.ndarray:
+        """Jacobian (3, nv) of the payload position in the world frame, m/rad."""
+        q = self.check_q(q)
+        jac = pin.computeFrameJacobian(
+            self._model, self._data, q, self._frame_id, pin.LOCAL_WORLD_ALIGNED
+        )
+        return jac[:3].copy()

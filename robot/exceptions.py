@@ -1,0 +1,67 @@
+"""Exceptions of the :mod:`robot` package.
+
+Every error the package raises on bad input is a :class:`RobotError`, so that a caller (the CLI,
+a notebook) can catch one class. Each subclass keeps the bad value and, where there is one, the
+list of valid options.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+
+class RobotError(Exception):
+    """Base class of the errors raised by the :mod:`robot` package."""
+
+
+class URDFNotFound(RobotError):
+    """The URDF file does not exist."""
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+        super().__init__(f"URDF file not found: {path}")
+
+
+class URDFParseError(RobotError):
+    """The URDF file exists but cannot be parsed into a model."""
+
+    def __init__(self, path: str, problem: str) -> None:
+        self.path = path
+        self.problem = problem
+        super().__init__(f"cannot parse URDF {path}: {problem}")
+
+
+class RobotNotFound(RobotError):
+    """No robot of that name in example-robot-data."""
+
+    def __init__(self, name: str, available: Sequence[str]) -> None:
+        self.name = name
+        self.available = list(available)
+        super().__init__(
+            f"example-robot-data has no robot {name!r}; available: {', '.join(self.available)}"
+        )
+
+
+class FrameNotFound(RobotError):
+    """A frame or link named by the user is not in the model."""
+
+    def __init__(self, name: str, available: Sequence[str], kind: str = "frame") -> None:
+        self.name = name
+        self.available = list(available)
+        super().__init__(f"no {kind} {name!r} in the model; {kind}s: {', '.join(self.available)}")
+
+
+class DimensionError(RobotError, ValueError):
+    """An array has the wrong length or is not finite."""
+
+
+class InvalidPayload(RobotError, ValueError):
+    """A payload mass that is negative or not finite."""
+
+    def __init__(self, value: object) -> None:
+        self.value = value
+        super().__init__(f"payload must be a finite mass >= 0 kg, got {value!r}")
+
+
+class ModelError(RobotError, ValueError):
+    """The model cannot be used as asked (unsupported joints, missing motor capacity, ...)."""

@@ -1,0 +1,61 @@
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from robot import Arm
+
+RTOL = 1e-10
+"""Agreement required between Pinocchio and a closed form: relative, norm-wise."""
+
+
+def assert_rel(actual, expected, rtol=RTOL, scale=None):
+    """‖actual - expected‖ <= rtol (‖expected‖ or ``scale``), with the numbers in the message."""
+    actual, expected = np.asarray(actual, float), np.asarray(expected, float)
+    ref = np.linalg.norm(expected) if scale is None else scale
+    err = np.linalg.norm(actual - expected)
+    assert err <= rtol * max(ref, 1e-300), (
+        f"error {err:.3e} > {rtol:g} x {ref:.3e}\n{actual}\n{expected}"
+    )
+
+
+def one_link_urdf(tmp_path, length=0.5, mass=2.0, inertia=0.05, effort=10.0) -> Path:
+    """A single link about -y (q from the horizontal, positive up), payload at the tip."""
+    text = f"""<?xml version="1.0"?>
+<robot name="one_link">
+  <link name="base"/>
+  <joint name="j" type="revolute">
+    <parent link="base"/><child link="link"/>
+    <axis xyz="0 -1 0"/>
+    <limit lower="-10" upper="10" effort="{effort}" velocity="10"/>
+  </joint>
+  <link name="link">
+    <inertial><origin xyz="{length / 2} 0 0"/><mass value="{mass}"/>
+      <inertia ixx="0.001" ixy="0" ixz="0" iyy="{inertia}" iyz="0" izz="{inertia}"/></inertial>
+  </link>
+  <joint name="tip_joint" type="fixed"><parent link="link"/><child link="payload"/>
+    <origin xyz="{length} 0 0"/></joint>
+  <link name="payload"/>
+</robot>
+"""
+    path = tmp_path / "one_link.urdf"
+    path.write_text(text)
+    return path
+
+
+@pytest.fixture(scope="session")
+def paper_arm() -> Arm:
+    return Arm.paper()
+
+
+@pytest.fixture(scope="session")
+def paper_arm_gravity() -> Arm:
+    return Arm.paper(gravity=9.81)
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(20261212)

@@ -1,0 +1,109 @@
+"""The same API on other URDFs: example-robot-data arms, a one-joint arm, an attached payload."""
+
+import numpy as np
+import pytest
+from conftest import assert_rel, one_link_urdf
+
+from robot import Arm, bundled_urdf_path
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    return Arm.from_example_robot_data("ur5", payload_frame="tool0")
+
+
+@pytest.fixture(scope="module")
+def double_pendulum():
+    return Arm.from_example_robot_data("double_pendulum", "link2", effort_limit=[30.0, 12.0])
+
+
+def identity_holds(arm, rng, n=100):
+    for _ in range(n):
+        q = rng.uniform(-np.pi, np.pi, arm.nv)
+        v = rng.uniform(-3, 3, arm.nv)
+        a = rng.uniform(-10, 10, arm.nv)
+        mp = rng.uniform(0, 10)
+        tau = arm.inverse_dynamics(q, v, a, mp)
+        assert_rel(arm.nominal_torque(q, v, a) + mp * arm.payload_regressor(q, v, a), tau)
+        assert_rel(arm.forward_dynamics(q, v, tau, mp), a, rtol=1e-9)
+        z = np.zeros(arm.nv)
+        assert_rel(arm.gravity_regressor(q), arm.payload_regressor(q, z, z))
+        assert_rel(
+            arm.gravity_torque(q, mp),
+            arm.nominal_gravity(q) + mp * arm.gravity_regressor(q),
+            scale=np.linalg.norm(arm.gravity_torque(q, 0)) + 1.0,
+        )
+
+
+def test_ur5_tool0(ur5, rng):
+    assert ur5.nv == 6
+    np.testing.assert_array_equal(ur5.effort_limit, [150, 150, 150, 28, 28, 28])
+    identity_holds(ur5, rng)
+
+
+def test_ur5_gravity_regressor_is_weight_moment(ur5, rng):
+    """Φ_g(q) = -J_p(q)^T m g e_z per kg: the virtual work of the payload's weight."""
+    for _ in range(20):
+        q = rng.uniform(-np.pi, np.pi, 6)
+        expected = ur5.payload_jacobian(q).T @ np.array([0, 0, 9.81])
+        assert_rel(ur5.gravity_regressor(q), expected)
+
+
+def test_double_pendulum_with_effort_limit(double_pendulum, rng):
+    np.testing.assert_array_equal(double_pendulum.effort_limit, [30.0, 12.0])
+    identity_holds(double_pendulum, rng)
+
+
+def test_double_pendulum_urdf_limits_are_zero():
+    arm = Arm.from_example_robot_data("double_pendulum", "link2")
+    np.testing.assert_array_equal(arm.effort_limit, [0.0, 0.0])
+
+
+def test_one_joint_arm(tmp_path, rng):
+    """nv = 1: Pinocchio returns the regressor as (10,); the API is the same."""
+    length, mass, inertia, g = 0.5, 2.0, 0.05, 9.81
+    arm = Arm.from_urdf(one_link_urdf(tmp_path, length, mass, inertia), gravity=g)
+    assert arm.nv == 1
+    J = inertia + mass * (length / 2) ** 2
+    for _ in range(50):
+        q, v, a = rng.uniform(-3, 3, 1), rng.uniform(-3, 3, 1), rng.uniform(-10, 10, 1)
+        mp = rng.uniform(0, 5)
+        phi = arm.payload_regressor(q, v, a)
+        assert phi.shape == (1,)
+        expected_phi = length**2 * a + g * length * np.cos(q)
+        assert_rel(phi, expected_phi)
+        expected = (J + mp * length**2) * a + g * np.cos(q) * (mass * length / 2 + mp * length)
+        assert_rel(arm.inverse_dynamics(q, v, a, mp), expected)
+        assert_rel(arm.mass_matrix(q, mp), [[J + mp * length**2]])
+
+
+def test_attach_payload_link_matches_the_bundled_frame(tmp_path, rng):
+    """A payload link attached with yourdfpy at the tip equals the URDF's own payload frame."""
+    bundled = Arm.paper(gravity=9.81)
+    attached = Arm.from_urdf(
+        bundled_urdf_path(), "my_load", gravity=9.81, attach_to="link2", offset=(0.25, 0, 0)
+    )
+    assert "my_load" in attached.frame_names
+    for _ in range(20):
+        q, v, a = rng.uniform(-3, 3, 2), rng.uniform(-3, 3, 2), rng.uniform(-10, 10, 2)
+        assert_rel(attached.payload_regressor(q, v, a), bundled.payload_regressor(q, v, a))
+        assert_rel(attached.payload_position(q), bundled.payload_position(q))
+
+
+def test_attach_payload_link_writes_a_file(tmp_path):
+    from robot import attach_payload_link
+
+    out = tmp_path / "with_load.urdf"
+    attach_payload_link(bundled_urdf_path(), "link1", (0.1, 0, 0.05), name="mid", out_path=out)
+    arm = Arm.from_urdf(out, "mid")
+    np.testing.assert_allclose(arm.payload_position([0.0, 0.0]), [0.1, 0, 0.05], atol=1e-15)
+
+
+def test_payload_at_a_mid_link_frame(rng):
+    """Any existing frame can carry the payload: link1's origin is the joint-1 axis."""
+    arm = Arm.from_urdf(bundled_urdf_path(), "link2", gravity=9.81)
+    for _ in range(10):
+        q = rng.uniform(-3, 3, 2)
+        np.testing.assert_allclose(
+            arm.gravity_regressor(q), [9.81 * 0.4 * np.cos(q[0]), 0.0], atol=1e-12
+        )
