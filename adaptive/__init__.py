@@ -1,0 +1,35 @@
+"""PD control with adaptive desired gravity compensation and its closed-loop simulation."""
+
+from .exceptions import AdaptiveError, GainError, SimulationError
+from .laws import UPDATE_LAWS, AdaptivePD, BoundLaw, ControlLaw, PDGravity
+from .simulate import BLOWUP_BOUND, SimulationResult, simulate
+from .trajectory import (
+    QUINTIC_PEAK_ACCELERATION,
+    Quintic,
+    Reference,
+    SetPoint,
+    Trajectory,
+    as_reference,
+    quintic,
+)
+
+__all__ = [
+    "BLOWUP_BOUND",
+    "QUINTIC_PEAK_ACCELERATION",
+    "UPDATE_LAWS",
+    "AdaptiveError",
+    "AdaptivePD",
+    "BoundLaw",
+    "ControlLaw",
+    "GainError",
+    "PDGravity",
+    "Quintic",
+    "Reference",
+    "SetPoint",
+    "SimulationError",
+    "SimulationResult",
+    "Trajectory",
+    "as_reference",
+    "quintic",
+    "simulate",
+]

@@ -1,0 +1,290 @@
+"""ODE integrators for the closed loop: adaptive Dormand-Prince 5(4) and fixed-step RK4.
+
+Both return the state on a uniform output grid ``t_k = k dt``. Dormand-Prince takes steps of
+its own size under error control (the torque clipping makes the right-hand side only
+piecewise smooth, and the controller shrinks the step where it kinks) and fills the grid
+with its 4th-order dense output. RK4 takes ``substeps`` equal steps per output interval and
+serves as the fine reference.
+
+The integrators stop early, with a reason, when ``check`` rejects a state.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+Rhs = Callable[[float, np.ndarray], np.ndarray]
+Check = Callable[[float, np.ndarray], str | None]
+Switch = Callable[[float, np.ndarray], np.ndarray]
+
+
+# Dormand & Prince (1980), the 5th-order solution is propagated (FSAL).
+_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
+_A = [
+    np.array([]),
+    np.array([1 / 5]),
+    np.array([3 / 40, 9 / 40]),
+    np.array([44 / 45, -56 / 15, 32 / 9]),
+    np.array([19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729]),
+    np.array([9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]),
+]
+_B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
+# b - b_hat (error estimate), 7 stages with the FSAL stage last
+_E = np.array([71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])
+# dense output (Shampine 1986): y(t + σh) = y + h K^T P [σ, σ², σ³, σ⁴]
+_P = np.array(
+    [
+        [1.0, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432],
+        [0.0, 0.0, 0.0, 0.0],
+        [0.0, 131558114200 / 32700410799, -68118460800 / 10900136933, 87487479700 / 32700410799],
+        [0.0, -1754552775 / 470086768, 14199869525 / 1410260304, -10690763975 / 1880347072],
+        [0.0, 127303824393 / 49829197408, -318862633887 / 49829197408, 701980252875 / 199316789632],
+        [0.0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844],
+        [0.0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423],
+    ]
+)
+_POW = np.arange(1.0, 5.0)
+
+
+@dataclass(frozen=True)
+class Integration:
+    """What an integrator returns: the state on the output grid and how it went."""
+
+    t: np.ndarray
+    x: np.ndarray
+    status: str  # "completed", "diverged" or "step_underflow"
+    message: str
+    nfev: int
+    nsteps: int
+    nrejected: int
+
+
+def _grid(t_end: float, dt: float) -> np.ndarray:
+    n = round(t_end / dt)
+    return np.arange(n + 1) * dt
+
+
+@dataclass(frozen=True)
+class LinearSwitch:
+    """A switching function affine in the state, g(x) = d + G x (torque demand vs capacity).
+
+    On a Dormand-Prince step the dense output is a quartic in σ, so each component of g is a
+    quartic too and its root is found on the polynomial, without evaluating the law again.
+    """
+
+    d: np.ndarray
+    G: np.ndarray
+
+    def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
+        return self.d + np.dot(self.G, x)
+
+
+def _poly_root(c0: float, c1: float, c2: float, c3: float, c4: float) -> float:
+    """Root in [0, 1] of c0 + c1 s + ... + c4 s^4, where the value changes sign on [0, 1].
+
+    Safeguarded Newton with bisection, in Python floats.
+    """
+    a, b = 0.0, 1.0
+    fa = c0
+    s = 0.5
+    fb = c0 + c1 + c2 + c3 + c4
+    if fb != fa:
+        s = min(max(fa / (fa - fb), 0.0), 1.0)
+    for _ in range(60):
+        f = c0 + s * (c1 + s * (c2 + s * (c3 + s * c4)))
+        if f == 0.0:
+            return s
+        if (f > 0.0) == (fa > 0.0):
+            a, fa = s, f
+        else:
+            b = s
+        df = c1 + s * (2.0 * c2 + s * (3.0 * c3 + s * 4.0 * c4))
+        nxt = s - f / df if df != 0.0 else 0.5 * (a + b)
+        if not a < nxt < b:
+            nxt = 0.5 * (a + b)
+        if abs(nxt - s) < 1e-14 or b - a < 1e-14:
+            return b
+        s = nxt
+    return b
+
+
+def _first_root(
+    switch: Switch,
+    t: float,
+    h: float,
+    x: np.ndarray,
+    k: np.ndarray,
+    g0: np.ndarray,
+    g1: np.ndarray,
+) -> float:
+    """Earliest time in (t, t + h] where a component of g changes sign, on the dense output."""
+    crossing = np.flatnonzero((g0 > 0) != (g1 > 0))
+    if isinstance(switch, LinearSwitch):
+        coef = (switch.G[crossing] @ (h * k.T)) @ _P  # (m, 4): σ .. σ^4
+        best = min(
+            _poly_root(float(g0[i]), *map(float, row))
+            for i, row in zip(crossing, coef, strict=True)
+        )
+        return t + best * h
+    best = 1.0
+    for i in crossing:
+        # regula falsi (Illinois) on the dense output
+        a, fa, b, fb = 0.0, float(g0[i]), 1.0, float(g1[i])
+        side = 0
+        for _ in range(60):
+            c = (a * fb - b * fa) / (fb - fa) if fb != fa else 0.5 * (a + b)
+            xc = x + h * ((_P @ (c**_POW)) @ k)
+            fc = float(switch(t + c * h, xc)[i])
+            if (fc > 0) == (fb > 0):
+                b, fb = c, fc
+                if side == -1:
+                    fa *= 0.5
+                side = -1
+            else:
+                a, fa = c, fc
+                if side == 1:
+                    fb *= 0.5
+                side = 1
+            if b - a < 1e-12 or fc == 0.0:
+                break
+        best = min(best, b)
+    return t + best * h
+
+
+def dopri5(
+    f: Rhs,
+    x0: np.ndarray,
+    t_end: float,
+    dt: float,
+    *,
+    rtol: float = 1e-8,
+    atol: float = 1e-9,
+    max_step: float = 0.02,
+    check: Check | None = None,
+    switch: Switch | None = None,
+) -> Integration:
+    """Integrate x' = f(t, x) from 0 to t_end; the state at t = 0, dt, 2 dt, ...
+
+    Error control on the max norm of ``err / (atol + rtol |x_new|)`` (a state that stays
+    constant, such as an inert θ̂, does not change the steps).
+    ``switch``: a function g(t, x) (or a :class:`LinearSwitch`) whose components change sign
+    where f is not smooth (the torque demand crossing the motor capacity). A step across
+    such a point is cut to end on it, so that no step straddles a kink; the next step starts
+    on the other side.
+    """
+    grid = _grid(t_end, dt)
+    n_out = grid.shape[0]
+    x = np.array(x0, dtype=float)
+    dim = x.shape[0]
+    out = np.empty((n_out, dim))
+    out[0] = x
+    k_out = 1
+    t = 0.0
+    t_final = float(grid[-1])
+    k = np.empty((7, dim))
+    k[0] = f(t, x)
+    nfev = 1
+    h = min(max_step, dt, t_final)
+    nsteps = nrej = 0
+    status, message = "completed", ""
+    A1, A2, A3, A4, A5 = _A[1][0], _A[2], _A[3], _A[4], _A[5]
+    B, E, P = _B, _E, _P
+    dot = np.dot
+    g = switch
+    g_now = g(t, x) if g is not None else None
+    mode = (g_now > 0).tobytes() if g_now is not None else b""
+    h_resume = 0.0
+    while t < t_final and k_out < n_out:
+        h = min(h, t_final - t)
+        k[1] = f(t + 0.2 * h, x + (h * A1) * k[0])
+        k[2] = f(t + 0.3 * h, x + h * dot(A2, k[:2]))
+        k[3] = f(t + 0.8 * h, x + h * dot(A3, k[:3]))
+        k[4] = f(t + (8.0 / 9.0) * h, x + h * dot(A4, k[:4]))
+        k[5] = f(t + h, x + h * dot(A5, k[:5]))
+        x_new = x + h * dot(B, k[:6])
+        k[6] = f(t + h, x_new)
+        nfev += 6
+        err = float(np.abs((h * dot(E, k)) / (atol + rtol * np.abs(x_new))).max())
+        if not err <= 1.0:  # also catches NaN
+            nrej += 1
+            factor = 0.2 if not math.isfinite(err) else max(0.2, 0.9 * err**-0.2)
+            h *= factor
+            if h < 1e-12 * max(1.0, t):
+                status, message = "step_underflow", f"step size underflow at t = {t:.6g} s"
+                break
+            continue
+        if g is not None:
+            g_new = g(t + h, x_new)
+            mode_new = (g_new > 0).tobytes()
+            if mode_new != mode:
+                t_root = _first_root(g, t, h, x, k, g_now, g_new)
+                if 1e-9 < t_root - t < h * (1.0 - 1e-6):
+                    # cut the step at the switching point and take it again
+                    h_resume = max(h_resume, h)
+                    h = t_root - t
+                    continue
+            g_now, mode = g_new, mode_new
+        t_new = t + h
+        j = k_out
+        while j < n_out and grid[j] <= t_new + 1e-12:
+            j += 1
+        if j > k_out:
+            sigma = (grid[k_out:j] - t) / h
+            powers = sigma[None, :] ** _POW[:, None]
+            out[k_out:j] = x + h * ((P @ powers).T @ k)
+            k_out = j
+        t, x = t_new, x_new
+        k[0] = k[6]
+        nsteps += 1
+        if check is not None:
+            reason = check(t, x)
+            if reason:
+                status, message = "diverged", reason
+                break
+        factor = 10.0 if err == 0.0 else min(10.0, 0.9 * err**-0.2)
+        h = min(max_step, max(h * factor, h_resume))
+        h_resume = 0.0
+    return Integration(grid[:k_out], out[:k_out], status, message, nfev, nsteps, nrej)
+
+
+def rk4(
+    f: Rhs,
+    x0: np.ndarray,
+    t_end: float,
+    dt: float,
+    *,
+    substeps: int = 1,
+    check: Check | None = None,
+) -> Integration:
+    """Classical RK4 with ``substeps`` equal steps per output interval ``dt``."""
+    grid = _grid(t_end, dt)
+    x = np.array(x0, dtype=float)
+    out = np.empty((grid.shape[0], x.shape[0]))
+    out[0] = x
+    h = dt / substeps
+    status, message = "completed", ""
+    k_out = 1
+    for k_out in range(1, grid.shape[0]):
+        t0 = grid[k_out - 1]
+        for s in range(substeps):
+            t = t0 + s * h
+            k1 = f(t, x)
+            k2 = f(t + 0.5 * h, x + 0.5 * h * k1)
+            k3 = f(t + 0.5 * h, x + 0.5 * h * k2)
+            k4 = f(t + h, x + h * k3)
+            x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        out[k_out] = x
+        if check is not None:
+            reason = check(grid[k_out], x)
+            if reason:
+                status, message = "diverged", reason
+                break
+    else:
+        k_out = grid.shape[0] - 1
+    n = k_out + 1
+    steps = (n - 1) * substeps
+    return Integration(grid[:n], out[:n], status, message, 4 * steps, steps, 0)

@@ -1,0 +1,232 @@
+"""Closed-loop simulation of an arm under a control law, with torque saturation.
+
+The plant is the arm with the *true* payload (the correction to eq (41) of the paper: only the
+controller sees θ̂). The state is (q, q̇, z) with z the controller's state (θ̂ for
+:class:`~adaptive.laws.AdaptivePD`). The applied torque is the demand clipped to the motor
+capacity ``arm.effort_limit`` when ``saturate``.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from robot import Arm
+from robot._checks import payload_mass
+
+from .exceptions import SimulationError
+from .integrators import Integration, LinearSwitch, Switch, dopri5, rk4
+from .laws import BoundLaw, ControlLaw
+from .trajectory import Reference, as_reference
+
+METHODS = ("dopri5", "rk4")
+DEFAULT_RTOL = 1e-6
+DEFAULT_ATOL = 1e-7
+BLOWUP_BOUND = 1e3
+"""|q| (rad) or |q̇| (rad/s) beyond which a run is stopped as diverged."""
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """A closed-loop run sampled every ``dt`` s.
+
+    Arrays: ``t`` (N,) s; ``q`` (N, nv) rad; ``v`` (N, nv) rad/s; ``tau`` (N, nv) the applied
+    (saturated) torque, N m; ``tau_demand`` (N, nv) the controller's torque before clipping;
+    ``theta_hat`` (N,) the controller's payload estimate, kg.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    tau: np.ndarray
+    tau_demand: np.ndarray
+    theta_hat: np.ndarray
+    payload: float
+    saturate: bool
+    status: str
+    message: str
+    nfev: int
+    nsteps: int
+    wall_time: float
+    arm: Arm = field(repr=False, compare=False)
+    reference: Reference = field(repr=False, compare=False)
+
+    @property
+    def completed(self) -> bool:
+        """True when the run reached its duration (not stopped for divergence)."""
+        return self.status == "completed"
+
+    @property
+    def saturated(self) -> bool:
+        """True if the demand exceeded the motor capacity at some sample."""
+        return self.saturation_time is not None
+
+    @functools.cached_property
+    def saturation_mask(self) -> np.ndarray:
+        """(N, nv) booleans: where |τ_demand| exceeds the capacity."""
+        limit = self.arm.effort_limit
+        if not np.all(limit > 0):
+            return np.zeros_like(self.tau_demand, dtype=bool)
+        return np.abs(self.tau_demand) > limit
+
+    @property
+    def saturation_time(self) -> float | None:
+        """First sample time (s) at which a torque saturated, or None."""
+        rows = np.flatnonzero(self.saturation_mask.any(axis=1))
+        return float(self.t[rows[0]]) if rows.size else None
+
+    @property
+    def saturated_joints(self) -> list[str]:
+        names = self.arm.joint_names
+        return [names[i] for i in np.flatnonzero(self.saturation_mask.any(axis=0))]
+
+    @functools.cached_property
+    def payload_position(self) -> np.ndarray:
+        """(N, 3) payload frame position in the world, m."""
+        return self.arm.payload_positions(self.q)
+
+    @property
+    def position_error(self) -> np.ndarray:
+        """(N,) joint-space error ‖q_d(t) - q(t)‖, rad."""
+        qd = self.reference.sample(self.t)[0]
+        return np.linalg.norm(qd - self.q, axis=1)
+
+
+def _make_check(n: int, bound: float):
+    n2 = 2 * n
+    bound2 = bound * bound
+    dot = np.dot
+
+    def check(t: float, x: np.ndarray) -> str | None:
+        if dot(x, x) <= bound2:  # all |x_i| <= bound; False for NaN
+            return None
+        worst = float(np.abs(x).max())
+        if worst < np.inf and float(np.abs(x[:n2]).max()) <= bound:
+            return None
+        if not np.all(np.isfinite(x)):
+            return f"state is not finite at t = {t:.4g} s"
+        worst = float(np.abs(x[:n2]).max())
+        return f"state left the sane bound |q|, |v| <= {bound:g} at t = {t:.4g} s ({worst:.3g})"
+
+    return check
+
+
+def _make_switch(bound: BoundLaw, nv: int, limit: np.ndarray) -> Switch:
+    """g(t, x) = (U - τ_d, τ_d + U): positive inside the capacity, changing sign at a kink."""
+    linear = bound.linear_demand(nv)
+    if linear is not None:
+        c, K = linear
+        return LinearSwitch(np.concatenate((limit - c, c + limit)), np.vstack((-K, K)))
+    one = bound.demand(nv)
+    concat = np.concatenate
+
+    def g(t: float, x: np.ndarray) -> np.ndarray:
+        u = one(t, x)
+        return concat((limit - u, u + limit))
+
+    return g
+
+
+def simulate(
+    arm: Arm,
+    controller: ControlLaw,
+    q0: object,
+    qd: object,
+    duration: float,
+    payload: float = 0.0,
+    dt: float = 1e-3,
+    saturate: bool = True,
+    v0: object = None,
+    *,
+    method: str = "dopri5",
+    rtol: float = DEFAULT_RTOL,
+    atol: float = DEFAULT_ATOL,
+    substeps: int = 1,
+    max_step: float = 0.02,
+) -> SimulationResult:
+    """Simulate the closed loop from rest (or ``v0``) at ``q0`` for ``duration`` s.
+
+    Args:
+        arm: the plant and the model the controller uses.
+        controller: a :class:`~adaptive.laws.ControlLaw` (e.g. AdaptivePD, PDGravity).
+        q0: initial position, rad.
+        qd: desired motion: a constant position (rad), a :class:`~adaptive.trajectory.Reference`
+            (e.g. :func:`~adaptive.trajectory.quintic`), three callables (q_d, q̇_d, q̈_d)
+            of t, or a tuple of arrays ``(t, q[, v[, a]])``.
+        duration: simulated time, s.
+        payload: the true payload mass, kg (the plant's; the controller does not see it).
+        dt: output sampling period, s.
+        saturate: clip the torque to ``arm.effort_limit``.
+        v0: initial velocity, rad/s (default zero).
+        method: ``"dopri5"`` (adaptive, default) or ``"rk4"`` (``substeps`` steps per dt).
+        rtol, atol: tolerances of ``"dopri5"``.
+        max_step: largest step of ``"dopri5"``, s.
+
+    A state that stops being finite or exceeds :data:`BLOWUP_BOUND` ends the run early; the
+    result then has ``status == "diverged"`` and a ``message`` saying why and when.
+    """
+    start = time.perf_counter()
+    q0a = arm.check_q(q0, "q0")
+    v0a = np.zeros(arm.nv) if v0 is None else arm.check_v(v0, "v0")
+    m = payload_mass(payload)
+    if not (math.isfinite(duration) and duration > 0):
+        raise SimulationError(f"duration must be > 0 s, got {duration!r}")
+    if not (math.isfinite(dt) and 0 < dt <= duration):
+        raise SimulationError(f"dt must be in (0, duration = {duration}] s, got {dt!r}")
+    if method not in METHODS:
+        raise SimulationError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    if not isinstance(controller, ControlLaw):
+        raise SimulationError(f"controller must be a ControlLaw, got {type(controller).__name__}")
+    limit = arm.require_effort_limit() if saturate else np.full(arm.nv, np.inf)
+    reference = as_reference(qd, arm.nv)
+    bound = controller.bind(arm, reference)
+    plant = arm.model_with_payload(m)
+    rhs = bound.closed_loop(plant, plant.createData(), limit if saturate else None)
+    x0 = np.concatenate((q0a, v0a, bound.z0))
+    check = _make_check(arm.nv, BLOWUP_BOUND)
+    if method == "dopri5":
+        run: Integration = dopri5(
+            rhs,
+            x0,
+            duration,
+            dt,
+            rtol=rtol,
+            atol=atol,
+            max_step=max_step,
+            check=check,
+            switch=_make_switch(bound, arm.nv, limit) if saturate else None,
+        )
+    else:
+        run = rk4(rhs, x0, duration, dt, substeps=substeps, check=check)
+    x = run.x
+    finite = np.all(np.isfinite(x), axis=1)
+    if not finite.all():
+        keep = int(np.argmin(finite))
+        x, t = x[:keep], run.t[:keep]
+    else:
+        t = run.t
+    n = arm.nv
+    q, v, z = x[:, :n], x[:, n : 2 * n], x[:, 2 * n :]
+    demand = bound.torque_batch(t, q, v, z)
+    tau = np.clip(demand, -limit, limit) if saturate else demand.copy()
+    return SimulationResult(
+        t=t,
+        q=q,
+        v=v,
+        tau=tau,
+        tau_demand=demand,
+        theta_hat=bound.estimate(z),
+        payload=m,
+        saturate=saturate,
+        status=run.status,
+        message=run.message,
+        nfev=run.nfev,
+        nsteps=run.nsteps,
+        wall_time=time.perf_counter() - start,
+        arm=arm,
+        reference=reference,
+    )

@@ -1,0 +1,115 @@
+"""Benchmark: one 1.5 s closed-loop simulation of the paper's arm, against a peer.
+
+Prints the median wall time over repeats, the cost per output step and per right-hand-side
+evaluation, the accuracy against a fine reference (RK4 at dt/10), the same for fixed-step RK4
+at dt, and, when ``roboticstoolbox-python`` is installed (``pip install .[bench]``), the same
+saturated PD loop through its ``fdyn`` (DH model of the same arm with ``payload()``,
+scipy RK45 at its default and at tight tolerances), with ratios measured in this one run.
+
+    python benchmarks/simulate.py [--repeats 21]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+
+from adaptive import AdaptivePD, simulate
+from robot import Arm
+
+Q0 = np.array([0.2674, 1.4328])
+QF = Q0 + np.array([np.pi / 2, 0.0])
+KP, KV, U = np.array([250.0, 90.0]), np.array([80.0, 16.0]), np.array([25.0, 9.0])
+PAYLOAD, DURATION, DT = 3.0, 1.5, 1e-3
+
+
+def median_time(fn, repeats: int) -> float:
+    fn()  # warm up
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def peer(repeats: int, reference: np.ndarray):
+    try:
+        import roboticstoolbox as rtb
+    except ImportError:
+        return None
+    L1, L2, m1, m2, I1, I2 = 0.4, 0.25, 29.58, 15.0, 0.416739, 0.205625
+    links = [
+        rtb.RevoluteDH(
+            a=L1, m=m1, r=[-L1 / 2, 0, 0], I=np.diag([1e-3, I1, I1]), Jm=0, B=0, Tc=[0, 0]
+        ),
+        rtb.RevoluteDH(
+            a=L2, m=m2, r=[-L2 / 2, 0, 0], I=np.diag([1e-3, I2, I2]), Jm=0, B=0, Tc=[0, 0]
+        ),
+    ]
+    rob = rtb.DHRobot(links, gravity=[0, 0, 0])
+    rob.payload(PAYLOAD, [0, 0, 0])
+
+    def torque(r, t, q, qd):
+        return np.clip(KP * (QF - q) - KV * qd, -U, U)
+
+    rows = []
+    for label, args in [("default (rtol 1e-3)", {}), ("rtol 1e-8", {"rtol": 1e-8, "atol": 1e-10})]:
+        out = {}
+
+        def run(args=args, out=out):
+            out["tg"] = rob.fdyn(DURATION, Q0, torque, solver_args=args, dt=DT)
+
+        t = median_time(run, max(3, repeats // 3))
+        q = out["tg"].q
+        err = float(np.abs(q - reference[: q.shape[0]]).max())
+        rows.append((f"peer rtb fdyn, {label}", t, err))
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=21)
+    args = parser.parse_args()
+
+    arm = Arm.paper()
+    law = AdaptivePD(KP, KV, gamma=1.0, eps0=1.0)
+    fine = simulate(arm, law, Q0, QF, DURATION, PAYLOAD, method="rk4", substeps=10)
+    out = {}
+
+    def ours():
+        out["r"] = simulate(arm, law, Q0, QF, DURATION, PAYLOAD, dt=DT)
+
+    def ours_rk4():
+        out["k"] = simulate(arm, law, Q0, QF, DURATION, PAYLOAD, dt=DT, method="rk4")
+
+    t_ours = median_time(ours, args.repeats)
+    t_rk4 = median_time(ours_rk4, max(3, args.repeats // 3))
+    r, k = out["r"], out["k"]
+    steps = r.t.shape[0] - 1
+    rows = [
+        ("ours, dopri5 (default)", t_ours, float(np.abs(r.q - fine.q).max())),
+        ("ours, rk4 at dt", t_rk4, float(np.abs(k.q - fine.q).max())),
+    ]
+    peer_rows = peer(args.repeats, fine.q)
+    print(f"paper's arm, {DURATION} s, payload {PAYLOAD} kg, dt {DT} s, saturated PD (g = 0)")
+    print(f"repeats: {args.repeats} (median)")
+    print(f"{'run':34s} {'time [ms]':>10s} {'max |q err| [rad]':>18s} {'ratio':>8s}")
+    for name, t, err in rows + (peer_rows or []):
+        print(f"{name:34s} {t * 1e3:10.2f} {err:18.2e} {t / t_ours:8.2f}")
+    print(
+        f"ours: {r.nsteps} integrator steps, {r.nfev} evaluations, "
+        f"{t_ours / steps * 1e6:.2f} us per output step, "
+        f"{t_ours / r.nfev * 1e6:.2f} us per evaluation"
+    )
+    if peer_rows is None:
+        print("peer: roboticstoolbox-python is not installed (pip install .[bench])")
+    else:
+        print(f"speed-up over the peer at its default: {peer_rows[0][1] / t_ours:.2f}x")
+
+
+if __name__ == "__main__":
+    main()

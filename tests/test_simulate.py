@@ -1,0 +1,203 @@
+"""The closed loop: PD with adaptive desired gravity compensation, simulated with saturation."""
+
+import numpy as np
+import paper_model as pm
+import pytest
+from conftest import one_link_urdf
+from scipy.integrate import solve_ivp
+
+from adaptive import (
+    AdaptivePD,
+    GainError,
+    PDGravity,
+    SimulationError,
+    Trajectory,
+    quintic,
+    simulate,
+)
+from robot import Arm, DimensionError
+
+Q0 = np.array([0.2674, 1.4328])  # payload at 0.5 m, 45 deg (quadrant I)
+QF = Q0 + np.array([np.pi / 2, 0.0])  # 135 deg (quadrant II)
+KP, KV = [250.0, 90.0], [80.0, 16.0]
+
+
+@pytest.fixture(scope="module")
+def strong_arm():
+    """The paper's arm with gravity and motors strong enough to hold it."""
+    return Arm.paper(gravity=9.81).with_effort_limit([400.0, 100.0])
+
+
+def test_g0_adaptation_is_inert(paper_arm):
+    """With g = 0, Φ_g ≡ 0: θ̂ stays at θ0 and the run is PDGravity's (the paper's case)."""
+    adaptive = AdaptivePD(KP, KV, gamma=50.0, eps0=2.0, theta0=1.5)
+    r_a = simulate(paper_arm, adaptive, Q0, QF, 1.5, payload=4.0)
+    r_p = simulate(paper_arm, PDGravity(KP, KV, payload_guess=1.5), Q0, QF, 1.5, payload=4.0)
+    np.testing.assert_array_equal(r_a.theta_hat, 1.5)
+    np.testing.assert_array_equal(r_a.q, r_p.q)
+    np.testing.assert_array_equal(r_a.tau, r_p.tau)
+    assert r_a.saturated  # the paper's motors saturate on this move
+
+
+@pytest.mark.parametrize("payload", [0.5, 2.0, 6.0])
+def test_estimate_converges_with_gravity(strong_arm, payload):
+    """‖q̃‖ → 0 and θ̂ → m_p within 1 % by t = 4 s (γ = 20, ε0 = 2, from θ0 = 0)."""
+    law = AdaptivePD(KP, KV, gamma=20.0, eps0=2.0)
+    assert np.linalg.norm(strong_arm.gravity_regressor(QF)) > 1.0  # Φ_g(q_d) != 0
+    r = simulate(strong_arm, law, Q0, QF, 6.0, payload=payload)
+    late = r.t >= 4.0
+    assert np.all(np.abs(r.theta_hat[late] - payload) <= 0.01 * payload)
+    assert r.position_error[-1] < 1e-3
+    # and the error actually shrinks
+    assert r.position_error[-1] < 0.1 * r.position_error[r.t.searchsorted(2.0)]
+
+
+def test_update_sign_is_pinned(strong_arm):
+    """The paper's printed eq (35) (``- q̃̇``) diverges where eq (40) converges."""
+    good = AdaptivePD(KP, KV, gamma=20.0, eps0=2.0, update="eq40")
+    bad = AdaptivePD(KP, KV, gamma=20.0, eps0=2.0, update="eq35")
+    r_good = simulate(strong_arm, good, Q0, QF, 6.0, payload=2.0)
+    r_bad = simulate(strong_arm, bad, Q0, QF, 6.0, payload=2.0)
+    assert abs(r_good.theta_hat[-1] - 2.0) < 0.02
+    assert abs(r_bad.theta_hat[-1] - 2.0) > 100 * abs(r_good.theta_hat[-1] - 2.0)
+    assert r_bad.position_error[-1] > 1.0 > 1000 * r_good.position_error[-1]
+
+
+def closed_form_loop(kp, kv, gamma, eps0, qd, mp, g, limit):
+    """The closed loop from the paper's eqs (7)-(12), (17), (18), (34), (40), independently."""
+    kp, kv = np.asarray(kp), np.asarray(kv)
+    z = np.zeros(2)
+    phig = pm.payload_regressor(qd, z, z, g)
+    g0 = pm.nominal(qd, z, z, g)
+
+    def f(t, x):
+        q, v, th = x[:2], x[2:4], x[4]
+        e = qd - q
+        tau = np.clip(kp * e - kv * v + phig * th + g0, -limit, limit)
+        acc = np.linalg.solve(
+            pm.mass_matrix(q, mp), tau - pm.coriolis(q, v, mp) - pm.gravity(q, mp, g)
+        )
+        rate = gamma * phig @ (eps0 * e / (1 + np.linalg.norm(e)) - v)
+        return np.concatenate((v, acc, [rate]))
+
+    return f
+
+
+@pytest.mark.parametrize("g, limit", [(0.0, pm.U), (9.81, np.array([400.0, 100.0]))])
+def test_against_closed_form_solve_ivp(g, limit):
+    arm = Arm.paper(gravity=g).with_effort_limit(limit)
+    law = AdaptivePD(KP, KV, gamma=20.0, eps0=2.0, theta0=0.5)
+    r = simulate(arm, law, Q0, QF, 2.0, payload=3.0)
+    f = closed_form_loop(KP, KV, 20.0, 2.0, QF, 3.0, g, limit)
+    ref = solve_ivp(
+        f, (0, 2.0), np.r_[Q0, 0, 0, 0.5], method="DOP853", t_eval=r.t, rtol=1e-12, atol=1e-12
+    )
+    assert np.abs(r.q - ref.y[:2].T).max() < 1e-5
+    assert np.abs(r.theta_hat - ref.y[4]).max() < 1e-5
+
+
+def test_accuracy_against_ten_times_finer(paper_arm):
+    """Default settings against RK4 at dt/10 and against tolerances 10x tighter: 1e-6 rad."""
+    law = AdaptivePD(KP, KV, gamma=1.0, eps0=1.0)
+    r = simulate(paper_arm, law, Q0, QF, 1.5, payload=3.0)
+    fine_rk4 = simulate(paper_arm, law, Q0, QF, 1.5, payload=3.0, method="rk4", substeps=10)
+    fine_tol = simulate(paper_arm, law, Q0, QF, 1.5, payload=3.0, rtol=1e-7, atol=1e-8)
+    assert np.abs(r.q - fine_rk4.q).max() < 1e-6
+    assert np.abs(r.q - fine_tol.q).max() < 1e-6
+    assert np.abs(r.v - fine_rk4.v).max() < 1e-5
+
+
+def test_saturation(paper_arm):
+    law = PDGravity(KP, KV)
+    r = simulate(paper_arm, law, Q0, QF, 1.5, payload=2.0)
+    assert np.all(np.abs(r.tau) <= pm.U + 1e-12)
+    assert np.any(np.abs(r.tau_demand[:, 0]) > pm.U[0])  # a 90 deg step demands > 25 N m
+    assert r.saturated and r.saturation_time == 0.0
+    assert "joint1" in r.saturated_joints
+    # without saturation the applied torque is the demand
+    r_free = simulate(paper_arm, law, Q0, QF, 1.5, payload=2.0, saturate=False)
+    np.testing.assert_array_equal(r_free.tau, r_free.tau_demand)
+    assert np.abs(r_free.tau[:, 0]).max() > 100
+
+
+def test_small_step_does_not_saturate(paper_arm):
+    r = simulate(paper_arm, PDGravity(KP, KV), Q0, Q0 + 0.01, 1.0)
+    assert not r.saturated and r.saturation_time is None
+
+
+def test_single_link_settles(tmp_path):
+    arm = Arm.from_urdf(one_link_urdf(tmp_path, effort=10.0), gravity=0.0)
+    law = AdaptivePD(kp=40.0, kv=8.0, gamma=1.0, eps0=1.0)
+    r = simulate(arm, law, [0.0], [1.0], 3.0, payload=1.0)
+    assert r.q.shape == (3001, 1)
+    assert abs(r.q[-1, 0] - 1.0) < 1e-4 and abs(r.v[-1, 0]) < 1e-3
+    assert r.completed
+
+
+def test_trajectory_reference(strong_arm):
+    """A constant q_d given as a trajectory takes the generic path and agrees with the set point."""
+    law = AdaptivePD(KP, KV, gamma=20.0, eps0=2.0)
+    r_set = simulate(strong_arm, law, Q0, QF, 1.0, payload=2.0)
+    zero = np.zeros(2)
+    constant = Trajectory(lambda t: QF, lambda t: zero, lambda t: zero, 2)
+    r_traj = simulate(strong_arm, law, Q0, constant, 1.0, payload=2.0)
+    assert np.abs(r_set.q - r_traj.q).max() < 1e-9
+    # a quintic is tracked, and the estimate still converges
+    path = quintic(Q0, QF, 1.5)
+    r = simulate(strong_arm, law, Q0, path, 4.0, payload=2.0)
+    assert r.position_error.max() < 0.2
+    assert abs(r.theta_hat[-1] - 2.0) < 0.05
+    r_arr = simulate(strong_arm, law, Q0, (r.t, path.sample(r.t)[0]), 4.0, payload=2.0)
+    assert np.abs(r_arr.q - r.q).max() < 1e-3
+
+
+def test_divergence_stops_with_a_reason(strong_arm):
+    law = AdaptivePD(KP, KV, gamma=2000.0, eps0=2.0, update="eq35")
+    r = simulate(strong_arm, law, Q0, QF, 10.0, payload=2.0)
+    assert r.status == "diverged"
+    assert "bound" in r.message or "finite" in r.message
+    assert np.all(np.isfinite(r.q)) and r.t[-1] < 10.0
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        (dict(kp=[1.0, -1.0], kv=1.0, gamma=1.0, eps0=1.0), "kp"),
+        (dict(kp=1.0, kv=0.0, gamma=1.0, eps0=1.0), "kv"),
+        (dict(kp=1.0, kv=1.0, gamma=-2.0, eps0=1.0), "gamma"),
+        (dict(kp=1.0, kv=1.0, gamma=1.0, eps0=0.0), "eps0"),
+        (dict(kp=[[1.0, 2.0], [2.0, 1.0]], kv=1.0, gamma=1.0, eps0=1.0), "kp"),
+        (dict(kp=1.0, kv=1.0, gamma=1.0, eps0=1.0, update="eq41"), "update"),
+    ],
+)
+def test_bad_gains(kwargs, name):
+    with pytest.raises(GainError, match=f"gain {name} "):
+        AdaptivePD(**kwargs)
+
+
+def test_gain_size_checked_on_bind(paper_arm):
+    with pytest.raises(GainError, match="kp must have 2 diagonal entries"):
+        simulate(paper_arm, PDGravity([1.0, 2.0, 3.0], 1.0), Q0, QF, 0.1)
+
+
+def test_bad_simulation_input(paper_arm):
+    law = PDGravity(KP, KV)
+    with pytest.raises(DimensionError, match="q0 has shape \\(3,\\)"):
+        simulate(paper_arm, law, [0, 0, 0], QF, 1.0)
+    with pytest.raises(DimensionError, match="qd"):
+        simulate(paper_arm, law, Q0, [1.0], 1.0)
+    with pytest.raises(SimulationError, match="duration"):
+        simulate(paper_arm, law, Q0, QF, -1.0)
+    with pytest.raises(SimulationError, match="method"):
+        simulate(paper_arm, law, Q0, QF, 1.0, method="euler")
+
+
+def test_saturation_needs_motor_capacity():
+    from robot import ModelError
+
+    arm = Arm.from_example_robot_data("double_pendulum", "link2")
+    with pytest.raises(ModelError, match="effort_limit"):
+        simulate(arm, PDGravity(10.0, 1.0), [0, 0], [0.1, 0.1], 0.5)
+    # without saturation the capacity is not needed
+    r = simulate(arm, PDGravity(10.0, 1.0), [0, 0], [0.1, 0.1], 0.5, saturate=False)
+    assert r.completed
