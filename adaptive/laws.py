@@ -15,7 +15,7 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
-from robot import Arm
+from robot import Arm, MotorLimits
 
 from .exceptions import GainError
 from .trajectory import Reference
@@ -108,28 +108,52 @@ class BoundLaw(ABC):
         return None
 
     def closed_loop(
-        self, model: pin.Model, data: pin.Data, limit: np.ndarray | None
+        self, model: pin.Model, data: pin.Data, motor: MotorLimits | None
     ) -> Callable[[float, np.ndarray], np.ndarray]:
         """The closed-loop right-hand side x' = f(t, x), x = (q, q̇, z), on the plant ``model``.
 
-        ``limit`` (N m) clips the demand, or None for no saturation. Laws override this with
-        a faster fused form where they can; this generic form calls :meth:`evaluate`.
+        ``motor`` clips the demand to the motor capacity, or None for no saturation. Laws
+        override this with a faster fused form where they can; this generic form calls
+        :meth:`evaluate`.
         """
         n = model.nv
         n2 = 2 * n
         aba, concat, evaluate = pin.aba, np.concatenate, self.evaluate
-        lo = None if limit is None else -limit
-        lo_max, hi_min = np.maximum, np.minimum
+        clip = _clipper(motor)
 
         def rhs(t: float, x: np.ndarray) -> np.ndarray:
             q = x[:n]
             v = x[n:n2]
             u, zdot = evaluate(t, q, v, x[n2:])
-            if lo is not None:
-                u = hi_min(lo_max(u, lo), limit)
-            return concat((v, aba(model, data, q, v, u), zdot))
+            return concat((v, aba(model, data, q, v, clip(u, v)), zdot))
 
         return rhs
+
+
+def _no_clip(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    return u
+
+
+def _clipper(motor: MotorLimits | None) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """clip(u, v): the demand u clipped to the motor's bounds at velocity v."""
+    if motor is None:
+        return _no_clip
+    lo_max, hi_min = np.maximum, np.minimum
+    stall, slope = motor.stall, motor.slope
+    if motor.is_constant:
+        lo = -stall
+
+        def clip_constant(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+            return hi_min(lo_max(u, lo), stall)
+
+        return clip_constant
+    neg = -stall
+
+    def clip_speed(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        shift = slope * v
+        return hi_min(lo_max(u, neg - shift), stall - shift)
+
+    return clip_speed
 
 
 class ControlLaw(ABC):
@@ -275,22 +299,18 @@ class _BoundPD(BoundLaw):
             return None
         return self._c, np.hstack((-self.kp, -self.kv))
 
-    def closed_loop(self, model, data, limit):  # type: ignore[override]
+    def closed_loop(self, model, data, motor):  # type: ignore[override]
         if not self.grav.constant:
-            return super().closed_loop(model, data, limit)
+            return super().closed_loop(model, data, motor)
         n = model.nv
         c, K = self._c, np.hstack((-self.kp, -self.kv))
         aba, concat, dot = pin.aba, np.concatenate, np.dot
-        lo = None if limit is None else -limit
-        lo_max, hi_min = np.maximum, np.minimum
+        clip = _clipper(motor)
 
         def rhs(t: float, x: np.ndarray) -> np.ndarray:
             q = x[:n]
             v = x[n:]
-            u = c + dot(K, x)
-            if lo is not None:
-                u = hi_min(lo_max(u, lo), limit)
-            return concat((v, aba(model, data, q, v, u)))
+            return concat((v, aba(model, data, q, v, clip(c + dot(K, x), v))))
 
         return rhs
 
@@ -349,9 +369,9 @@ class _BoundAdaptive(BoundLaw):
     def linear_demand(self, nv):  # type: ignore[override]
         return self._linear() if self.grav.constant else None
 
-    def closed_loop(self, model, data, limit):  # type: ignore[override]
+    def closed_loop(self, model, data, motor):  # type: ignore[override]
         if not self.grav.constant:
-            return super().closed_loop(model, data, limit)
+            return super().closed_loop(model, data, motor)
         # rate of θ̂ from W x = (-Φ_g·q, Φ_g·q̇); everything else is precomputed.
         n = model.nv
         n2 = 2 * n
@@ -362,17 +382,19 @@ class _BoundAdaptive(BoundLaw):
         c, qd, pqd = self._c, self._qd, self._phig_qd
         ge, gs = self.gamma * self.eps0, self.gamma * self.sign
         aba, concat, sqrt, dot = pin.aba, np.concatenate, math.sqrt, np.dot
-        lo = None if limit is None else -limit
-        lo_max, hi_min = np.maximum, np.minimum
         zero = np.zeros(1)
         inert = self._inert
+        constant = motor is not None and motor.is_constant
+        clip = _clipper(motor)
+        lo_max, hi_min = np.maximum, np.minimum
+        lo, hi = (-motor.stall, motor.stall) if constant else (None, None)
 
         def rhs(t: float, x: np.ndarray) -> np.ndarray:
             q = x[:n]
             v = x[n:n2]
             u = c + dot(K, x)
-            if lo is not None:
-                u = hi_min(lo_max(u, lo), limit)
+            # the constant bound inlined: this is the search's innermost line
+            u = hi_min(lo_max(u, lo), hi) if constant else clip(u, v)
             acc = aba(model, data, q, v, u)
             if inert:
                 return concat((v, acc, zero))

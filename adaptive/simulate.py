@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from robot import Arm
+from robot import Arm, MotorLimits
 from robot._checks import payload_mass
 
 from .exceptions import SimulationError
@@ -54,6 +54,7 @@ class SimulationResult:
     wall_time: float
     arm: Arm = field(repr=False, compare=False)
     reference: Reference = field(repr=False, compare=False)
+    motor: MotorLimits | None = field(default=None, repr=False, compare=False)
 
     @property
     def completed(self) -> bool:
@@ -67,11 +68,17 @@ class SimulationResult:
 
     @functools.cached_property
     def saturation_mask(self) -> np.ndarray:
-        """(N, nv) booleans: where |τ_demand| exceeds the capacity."""
-        limit = self.arm.effort_limit
-        if not np.all(limit > 0):
+        """(N, nv) booleans: where τ_demand is outside the motor capacity."""
+        if self.motor is None:
             return np.zeros_like(self.tau_demand, dtype=bool)
-        return np.abs(self.tau_demand) > limit
+        return self.motor.usage(self.tau_demand, self.v) > 1.0
+
+    @property
+    def torque_usage(self) -> np.ndarray:
+        """(N, nv) applied torque over the capacity at that speed: <= 1 within the bounds."""
+        if self.motor is None:
+            raise SimulationError("no motor capacity known for this run")
+        return self.motor.usage(self.tau, self.v)
 
     @property
     def saturation_time(self) -> float | None:
@@ -96,6 +103,12 @@ class SimulationResult:
         return np.linalg.norm(qd - self.q, axis=1)
 
 
+def _optional_motor(arm: Arm) -> MotorLimits | None:
+    """The arm's motor capacity if it has one (to report usage of an unsaturated run)."""
+    limit = arm.effort_limit
+    return MotorLimits.constant(limit) if np.all(limit > 0) else None
+
+
 def _make_check(n: int, bound: float):
     n2 = 2 * n
     bound2 = bound * bound
@@ -115,18 +128,26 @@ def _make_check(n: int, bound: float):
     return check
 
 
-def _make_switch(bound: BoundLaw, nv: int, limit: np.ndarray) -> Switch:
-    """g(t, x) = (U - τ_d, τ_d + U): positive inside the capacity, changing sign at a kink."""
+def _make_switch(bound: BoundLaw, nv: int, motor: MotorLimits) -> Switch:
+    """g = (upper - τ_d, τ_d - lower): positive inside the capacity, changing sign at a kink.
+
+    upper, lower = ±K1 - K2 q̇ are affine in the state, so g is too when the demand is.
+    """
     linear = bound.linear_demand(nv)
     if linear is not None:
         c, K = linear
-        return LinearSwitch(np.concatenate((limit - c, c + limit)), np.vstack((-K, K)))
+        S = np.zeros_like(K)
+        S[:, nv : 2 * nv] = np.diag(motor.slope)
+        d = np.concatenate((motor.stall - c, c + motor.stall))
+        return LinearSwitch(d, np.vstack((-K - S, K + S)))
     one = bound.demand(nv)
     concat = np.concatenate
+    bounds = motor.bounds
 
     def g(t: float, x: np.ndarray) -> np.ndarray:
         u = one(t, x)
-        return concat((limit - u, u + limit))
+        lo, hi = bounds(x[nv : 2 * nv])
+        return concat((hi - u, u - lo))
 
     return g
 
@@ -142,6 +163,7 @@ def simulate(
     saturate: bool = True,
     v0: object = None,
     *,
+    motor: MotorLimits | None = None,
     method: str = "dopri5",
     rtol: float = DEFAULT_RTOL,
     atol: float = DEFAULT_ATOL,
@@ -160,8 +182,10 @@ def simulate(
         duration: simulated time, s.
         payload: the true payload mass, kg (the plant's; the controller does not see it).
         dt: output sampling period, s.
-        saturate: clip the torque to ``arm.effort_limit``.
+        saturate: clip the torque to the motor capacity.
         v0: initial velocity, rad/s (default zero).
+        motor: the motor capacity (:class:`~robot.motors.MotorLimits`, e.g. Korayem's
+            speed-torque line); default the constant ``arm.effort_limit``.
         method: ``"dopri5"`` (adaptive, default) or ``"rk4"`` (``substeps`` steps per dt).
         rtol, atol: tolerances of ``"dopri5"``.
         max_step: largest step of ``"dopri5"``, s.
@@ -181,11 +205,14 @@ def simulate(
         raise SimulationError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     if not isinstance(controller, ControlLaw):
         raise SimulationError(f"controller must be a ControlLaw, got {type(controller).__name__}")
-    limit = arm.require_effort_limit() if saturate else np.full(arm.nv, np.inf)
+    if motor is None:
+        motor = arm.motor_limits() if saturate else _optional_motor(arm)
+    elif motor.nv != arm.nv:
+        raise SimulationError(f"motor limits for {motor.nv} joints, the arm has {arm.nv}")
     reference = as_reference(qd, arm.nv)
     bound = controller.bind(arm, reference)
     plant = arm.model_with_payload(m)
-    rhs = bound.closed_loop(plant, plant.createData(), limit if saturate else None)
+    rhs = bound.closed_loop(plant, plant.createData(), motor if saturate else None)
     x0 = np.concatenate((q0a, v0a, bound.z0))
     check = _make_check(arm.nv, BLOWUP_BOUND)
     if method == "dopri5":
@@ -198,7 +225,7 @@ def simulate(
             atol=atol,
             max_step=max_step,
             check=check,
-            switch=_make_switch(bound, arm.nv, limit) if saturate else None,
+            switch=_make_switch(bound, arm.nv, motor) if saturate else None,
         )
     else:
         run = rk4(rhs, x0, duration, dt, substeps=substeps, check=check)
@@ -212,7 +239,7 @@ def simulate(
     n = arm.nv
     q, v, z = x[:, :n], x[:, n : 2 * n], x[:, 2 * n :]
     demand = bound.torque_batch(t, q, v, z)
-    tau = np.clip(demand, -limit, limit) if saturate else demand.copy()
+    tau = motor.clip(demand, v) if saturate else demand.copy()
     return SimulationResult(
         t=t,
         q=q,
@@ -229,4 +256,5 @@ def simulate(
         wall_time=time.perf_counter() - start,
         arm=arm,
         reference=reference,
+        motor=motor,
     )

@@ -16,6 +16,7 @@ from .exceptions import (
     URDFNotFound,
     URDFParseError,
 )
+from .motors import MotorLimits
 from .urdf_edit import attach_payload_link
 
 __all__ = [
@@ -24,6 +25,7 @@ __all__ = [
     "FrameNotFound",
     "InvalidPayload",
     "ModelError",
+    "MotorLimits",
     "RobotError",
     "RobotNotFound",
     "URDFNotFound",

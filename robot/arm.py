@@ -29,6 +29,7 @@ from .exceptions import (
     URDFNotFound,
     URDFParseError,
 )
+from .motors import MotorLimits
 from .regressor import point_mass_parameters, reduce_regressor
 
 _BUNDLED = "two_link_payload.urdf"
@@ -279,6 +280,10 @@ class Arm:
                 "pass effort_limit=..."
             )
         return self.effort_limit
+
+    def motor_limits(self) -> MotorLimits:
+        """The constant motor capacity |τ_i| <= U_i as :class:`~robot.motors.MotorLimits`."""
+        return MotorLimits.constant(self.require_effort_limit())
 
     def with_effort_limit(self, effort_limit: float | Sequence[float] | np.ndarray) -> Arm:
         """A copy of this arm with another motor capacity (N m)."""

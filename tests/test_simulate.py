@@ -201,3 +201,28 @@ def test_saturation_needs_motor_capacity():
     # without saturation the capacity is not needed
     r = simulate(arm, PDGravity(10.0, 1.0), [0, 0], [0.1, 0.1], 0.5, saturate=False)
     assert r.completed
+
+
+def test_speed_torque_motor_against_solve_ivp():
+    """Korayem's motor line τ in [-K1 - K2 q̇, K1 - K2 q̇], against an independent integration."""
+    from robot import MotorLimits
+
+    k1, k2 = np.array([25.0, 9.0]), np.array([4.0, 1.5])
+    arm = Arm.paper()
+    law = PDGravity(KP, KV)
+    r = simulate(arm, law, Q0, QF, 1.5, payload=2.0, motor=MotorLimits.speed_torque(k1, k2))
+    kp, kv = np.asarray(KP), np.asarray(KV)
+
+    def f(t, x):
+        q, v = x[:2], x[2:]
+        tau = np.clip(kp * (QF - q) - kv * v, -k1 - k2 * v, k1 - k2 * v)
+        acc = np.linalg.solve(pm.mass_matrix(q, 2.0), tau - pm.coriolis(q, v, 2.0))
+        return np.concatenate((v, acc))
+
+    ref = solve_ivp(
+        f, (0, 1.5), np.r_[Q0, 0, 0], method="DOP853", t_eval=r.t, rtol=1e-12, atol=1e-12
+    )
+    assert np.abs(r.q - ref.y[:2].T).max() < 1e-5
+    assert r.torque_usage.max() <= 1 + 1e-9
+    lo, hi = r.motor.bounds(r.v)
+    assert np.all(r.tau >= lo - 1e-9) and np.all(r.tau <= hi + 1e-9)

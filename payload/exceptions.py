@@ -1,0 +1,34 @@
+"""Exceptions of the :mod:`payload` package (all are :class:`robot.RobotError` too)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from robot.exceptions import RobotError
+
+
+class PayloadError(RobotError):
+    """Base class of the errors raised by the :mod:`payload` package."""
+
+
+class TaskError(PayloadError, ValueError):
+    """A task that is not well formed (lengths, durations, tolerances)."""
+
+
+class InfeasibleAtZero(PayloadError):
+    """The task cannot be done even without payload: there is no capacity to find."""
+
+    def __init__(self, message: str, verdict: object = None) -> None:
+        self.verdict = verdict
+        super().__init__(message)
+
+
+class ScenarioNotFound(PayloadError):
+    def __init__(self, name: str, available: Sequence[str]) -> None:
+        self.name = name
+        self.available = list(available)
+        super().__init__(f"no scenario {name!r}; scenarios: {', '.join(self.available)}")
+
+
+class SearchError(PayloadError, ValueError):
+    """Bad search settings (method, bracket, resolution)."""

@@ -1,0 +1,84 @@
+"""Is a payload feasible on a task under a controller? The verdict and its margin."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from adaptive import ControlLaw, SimulationResult, simulate
+from robot import Arm, MotorLimits
+
+from .task import Task
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The verdict on one payload.
+
+    ``margin`` is the largest distance (m) of the payload frame from qf's position over
+    [T, T + hold]; feasible needs margin <= tolerance. Without saturation ``torque_ratio``
+    is the worst |τ_i| / U_i over the run (usage of the speed-torque bound in general), and
+    feasible needs it <= 1 too.
+    """
+
+    payload: float
+    feasible: bool
+    margin: float
+    torque_ratio: float | None
+    reason: str
+    simulation: SimulationResult = field(repr=False, compare=False)
+
+    def to_dict(self) -> dict:
+        return {
+            "payload": self.payload,
+            "feasible": self.feasible,
+            "margin": self.margin,
+            "torque_ratio": self.torque_ratio,
+            "reason": self.reason,
+        }
+
+
+def feasibility(
+    arm: Arm,
+    controller: ControlLaw,
+    task: Task,
+    payload: float,
+    saturate: bool = True,
+    *,
+    motor: MotorLimits | None = None,
+    **simulate_options: object,
+) -> Verdict:
+    """Simulate the task with ``payload`` (kg) and judge it (see :class:`Verdict`)."""
+    task.check(arm)
+    motor = motor if motor is not None else arm.motor_limits()
+    run = simulate(
+        arm,
+        controller,
+        task.q0,
+        task.qf,
+        task.horizon,
+        payload=payload,
+        saturate=saturate,
+        motor=motor,
+        **simulate_options,  # type: ignore[arg-type]
+    )
+    target = arm.payload_position(task.qf)
+    window = run.t >= task.duration - 1e-12
+    ratio = None if saturate else float(np.max(motor.usage(run.tau, run.v)))
+    if not run.completed or not window.any():
+        return Verdict(float(payload), False, float("inf"), ratio, run.message or run.status, run)
+    positions = arm.payload_positions(run.q[window])
+    margin = float(np.max(np.linalg.norm(positions - target, axis=1)))
+    reasons = []
+    if margin > task.tolerance:
+        reasons.append(
+            f"payload frame {margin * 1e3:.2f} mm from the goal after T "
+            f"(tolerance {task.tolerance * 1e3:g} mm)"
+        )
+    if ratio is not None and ratio > 1.0:
+        reasons.append(f"torque exceeds the motor capacity ({ratio:.3f} x)")
+    feasible = not reasons
+    return Verdict(
+        float(payload), feasible, margin, ratio, "; ".join(reasons) if reasons else "ok", run
+    )

@@ -1,0 +1,101 @@
+"""The bundled scenarios (the paper's Figs. 4-7) and their loader.
+
+The data and the reasons for each choice are in ``payload/scenarios.toml``.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from adaptive import AdaptivePD
+from robot import Arm
+
+from .exceptions import PayloadError, ScenarioNotFound
+from .task import Task
+
+DEFAULT_SCENARIO = "fig5"
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """A named task with its arm settings, gains and the paper's number."""
+
+    name: str
+    title: str
+    q0: np.ndarray
+    qf: np.ndarray
+    duration: float
+    gravity: float
+    kp: np.ndarray
+    kv: np.ndarray
+    gamma: float
+    eps0: float
+    tolerance: float
+    hold: float
+    upper: float
+    resolution: float
+    paper_capacity: float | None
+    paper_optimal: float | None
+    note: str
+
+    def arm(self) -> Arm:
+        """The paper's arm with this scenario's gravity."""
+        return Arm.paper(gravity=self.gravity)
+
+    def controller(self) -> AdaptivePD:
+        return AdaptivePD(self.kp, self.kv, self.gamma, self.eps0)
+
+    def task(self) -> Task:
+        return Task(self.q0, self.qf, self.duration, self.tolerance, self.hold)
+
+
+def _source() -> str:
+    return resources.files("payload").joinpath("scenarios.toml").read_text(encoding="utf-8")
+
+
+def load_scenarios(path: str | Path | None = None) -> dict[str, Scenario]:
+    """All scenarios of ``path`` (default: the bundled ``scenarios.toml``), by name."""
+    text = Path(path).read_text(encoding="utf-8") if path else _source()
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise PayloadError(f"cannot parse scenarios {path or 'scenarios.toml'}: {exc}") from exc
+    defaults = data.get("defaults", {})
+    out = {}
+    for name, entry in data.get("scenario", {}).items():
+        d = {**defaults, **entry}
+        try:
+            out[name] = Scenario(
+                name=name,
+                title=d.get("title", name),
+                q0=np.asarray(d["q0"], dtype=float),
+                qf=np.asarray(d["qf"], dtype=float),
+                duration=float(d["duration"]),
+                gravity=float(d.get("gravity", 0.0)),
+                kp=np.asarray(d["kp"], dtype=float),
+                kv=np.asarray(d["kv"], dtype=float),
+                gamma=float(d["gamma"]),
+                eps0=float(d["eps0"]),
+                tolerance=float(d.get("tolerance", 0.005)),
+                hold=float(d.get("hold", 0.3)),
+                upper=float(d.get("upper", 20.0)),
+                resolution=float(d.get("resolution", 0.01)),
+                paper_capacity=d.get("paper_capacity"),
+                paper_optimal=d.get("paper_optimal"),
+                note=d.get("note", ""),
+            )
+        except KeyError as exc:
+            raise PayloadError(f"scenario {name!r} lacks {exc.args[0]!r}") from exc
+    return out
+
+
+def get_scenario(name: str) -> Scenario:
+    scenarios = load_scenarios()
+    if name not in scenarios:
+        raise ScenarioNotFound(name, sorted(scenarios))
+    return scenarios[name]

@@ -1,0 +1,148 @@
+"""The exact capacity along a given trajectory: τ = κ + Φ m_p is affine in the payload.
+
+For a fixed motion (q, q̇, q̈)(t) every sample and joint bounds m_p to an interval,
+``lower_i(q̇) <= κ_i + Φ_i m_p <= upper_i(q̇)``, and the capacity is the top of the
+intersection of those intervals: closed form, no simulation, no search.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from robot import Arm, MotorLimits
+
+from .exceptions import InfeasibleAtZero, TaskError
+from .task import Task
+
+
+@dataclass(frozen=True, eq=False)
+class TrajectoryCapacity:
+    """The payload interval [lower, capacity] (kg) that a trajectory allows.
+
+    ``binding_time`` (s) and ``binding_joint`` are where the upper end is set; ``lower`` is
+    the smallest feasible payload (0 unless the motion needs a payload to be feasible).
+    Arrays over the samples: ``t``, ``kappa`` (N, nv), ``phi`` (N, nv) and the torque at the
+    capacity ``tau`` (N, nv).
+    """
+
+    capacity: float
+    lower: float
+    binding_time: float
+    binding_joint: str
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    kappa: np.ndarray
+    phi: np.ndarray
+
+    @property
+    def tau(self) -> np.ndarray:
+        return self.kappa + self.phi * self.capacity
+
+    def to_dict(self) -> dict:
+        return {
+            "capacity": self.capacity,
+            "lower": self.lower,
+            "binding_time": self.binding_time,
+            "binding_joint": self.binding_joint,
+        }
+
+
+def _bounds(kappa, phi, lo, hi):
+    """Per sample and joint, the payload interval [m_lo, m_hi] allowed by one constraint."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = (lo - kappa) / phi
+        b = (hi - kappa) / phi
+    m_hi = np.where(phi > 0, b, np.where(phi < 0, a, np.inf))
+    m_lo = np.where(phi > 0, a, np.where(phi < 0, b, -np.inf))
+    # Φ = 0: the constraint holds for every m_p, or for none
+    none = (phi == 0) & ((kappa < lo) | (kappa > hi))
+    m_hi = np.where(none, -np.inf, m_hi)
+    m_lo = np.where(none, np.inf, m_lo)
+    return m_lo, m_hi
+
+
+def trajectory_capacity(
+    arm: Arm,
+    t: np.ndarray,
+    q: np.ndarray,
+    v: np.ndarray,
+    a: np.ndarray,
+    motor: MotorLimits | None = None,
+) -> TrajectoryCapacity:
+    """The capacity (kg) along the sampled trajectory ``t`` (N,), ``q``, ``v``, ``a`` (N, nv).
+
+    Exact at the samples. Raises :class:`InfeasibleAtZero` when no payload >= 0 is feasible.
+    """
+    motor = motor if motor is not None else arm.motor_limits()
+    t = np.asarray(t, dtype=float)
+    q, v, a = (np.asarray(x, dtype=float).reshape(t.shape[0], arm.nv) for x in (q, v, a))
+    kappa = np.array([arm.nominal_torque(*s) for s in zip(q, v, a, strict=True)])
+    phi = np.array([arm.payload_regressor(*s) for s in zip(q, v, a, strict=True)])
+    lo, hi = motor.bounds(v)
+    m_lo, m_hi = _bounds(kappa, phi, lo, hi)
+    k, i = np.unravel_index(np.argmin(m_hi), m_hi.shape)
+    capacity, lower = float(m_hi[k, i]), max(0.0, float(m_lo.max()))
+    if capacity < lower:
+        worst = np.unravel_index(np.argmax(motor.usage(kappa, v)), kappa.shape)
+        raise InfeasibleAtZero(
+            "the trajectory is infeasible for any payload >= 0: "
+            f"joint {arm.joint_names[worst[1]]} at t = {t[worst[0]]:.3f} s needs "
+            f"{kappa[worst]:.3f} N m without payload (capacity {motor.describe()})"
+        )
+    return TrajectoryCapacity(capacity, lower, float(t[k]), arm.joint_names[i], t, q, v, kappa, phi)
+
+
+def quintic_capacity(
+    arm: Arm,
+    task: Task,
+    dt: float = 1e-3,
+    motor: MotorLimits | None = None,
+    refine: bool = True,
+) -> TrajectoryCapacity:
+    """The capacity along the task's quintic rest-to-rest path from q0 to qf in T.
+
+    Sampled every ``dt`` s; with ``refine`` the binding instants are then located in
+    continuous time (bounded scalar minimisation around the few tightest samples), so the
+    result is exact to about 1e-9 relative, not only at the samples.
+    """
+    task.check(arm)
+    if not (0 < dt <= task.duration):
+        raise TaskError(f"dt must be in (0, {task.duration}] s, got {dt!r}")
+    motor = motor if motor is not None else arm.motor_limits()
+    path = task.quintic()
+    n = max(2, round(task.duration / dt) + 1)
+    t = np.linspace(0.0, task.duration, n)
+    q, v, a = path.sample(t)
+    result = trajectory_capacity(arm, t, q, v, a, motor)
+    if not refine:
+        return result
+
+    def m_hi_at(s: float, joint: int) -> float:
+        qs, vs, as_ = (x[0] for x in path.sample(np.array([s])))
+        kap = arm.nominal_torque(qs, vs, as_)
+        ph = arm.payload_regressor(qs, vs, as_)
+        lo, hi = motor.bounds(vs)
+        return float(_bounds(kap, ph, lo, hi)[1][joint])
+
+    lo, hi = motor.bounds(v)
+    m_hi = _bounds(result.kappa, result.phi, lo, hi)[1]
+    best, best_t, best_j = result.capacity, result.binding_time, result.binding_joint
+    step = t[1] - t[0]
+    for j in range(arm.nv):
+        col = m_hi[:, j]
+        # local minima of the joint's bound, the tightest few
+        interior = np.flatnonzero((col[1:-1] <= col[:-2]) & (col[1:-1] <= col[2:])) + 1
+        for k in interior[np.argsort(col[interior])][:4]:
+            opt = minimize_scalar(
+                lambda s, j=j: m_hi_at(s, j),
+                bounds=(max(0.0, t[k] - step), min(task.duration, t[k] + step)),
+                method="bounded",
+                options={"xatol": 1e-12},
+            )
+            if opt.fun < best:
+                best, best_t, best_j = float(opt.fun), float(opt.x), arm.joint_names[j]
+    return TrajectoryCapacity(best, result.lower, best_t, best_j, t, q, v, result.kappa, result.phi)

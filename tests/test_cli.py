@@ -1,0 +1,156 @@
+"""The ``max-payload`` command: its table, its JSON, its files and its bad-input exits."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from payload.cli import main
+
+
+def run(*args):
+    """The CLI as a user runs it: a separate process (python -m payload)."""
+    return subprocess.run(
+        [sys.executable, "-m", "payload", *args], capture_output=True, text=True, timeout=600
+    )
+
+
+def test_default_is_fig5_with_the_paper_number():
+    p = run()
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.splitlines()
+    assert lines[0].startswith("Fig. 5: quadrant I to II in 1.2 s")
+    assert lines[1].split() == [
+        "scenario",
+        "method",
+        "capacity",
+        "[kg]",
+        "paper",
+        "[kg]",
+        "simulations",
+        "time",
+        "[s]",
+    ]
+    row = lines[2].split()
+    assert row[0] == "fig5" and row[1] == "bisection"
+    capacity, paper = float(row[2]), float(row[3])
+    assert paper == 5.5 and 0 < capacity < 60
+    assert p.stderr == ""  # no progress bar when stderr is not a terminal
+
+
+def test_json_keys(capsys):
+    assert main(["--json", "--resolution", "0.1"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert {
+        "scenario",
+        "title",
+        "paper_capacity",
+        "arm",
+        "controller",
+        "task",
+        "result",
+        "saturate",
+    } <= set(data)
+    res = data["result"]
+    for key in (
+        "max_payload",
+        "bracket",
+        "evaluations",
+        "method",
+        "stop_reason",
+        "n_simulations",
+        "wall_time",
+        "monotonic",
+        "at_least",
+    ):
+        assert key in res
+    assert res["n_simulations"] == len(res["evaluations"])
+    assert data["arm"]["effort_limit"] == [25.0, 9.0] and data["arm"]["gravity"] == 0.0
+
+
+def test_trajectory_method(capsys):
+    assert main(["--method", "trajectory", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["result"]["trajectory"]["binding_joint"] == "joint1"
+    assert data["result"]["n_simulations"] == 0
+
+
+def test_sweep_agrees_with_bisection(capsys):
+    assert main(["--json", "--resolution", "0.5"]) == 0
+    bis = json.loads(capsys.readouterr().out)["result"]["max_payload"]
+    assert main(["--json", "--resolution", "0.5", "--method", "sweep"]) == 0
+    sweep = json.loads(capsys.readouterr().out)["result"]["max_payload"]
+    assert abs(bis - sweep) <= 0.5
+
+
+def test_all_table():
+    p = run("--all")
+    assert p.returncode == 0, p.stderr
+    rows = {line.split()[0]: line.split() for line in p.stdout.splitlines()[2:-1]}
+    assert set(rows) == {"fig4", "fig5", "fig6", "fig7"}
+    assert rows["fig7"][1] == "infeasible"
+    assert rows["fig5"][3] == "5.5" and rows["fig6"][3] == "5.0"
+    assert float(rows["fig5"][1]) <= float(rows["fig5"][2])  # closed loop <= trajectory here
+
+
+def test_out_writes_files(tmp_path, capsys):
+    out = tmp_path / "res"
+    assert main(["--out", str(out), "--resolution", "0.5"]) == 0
+    data = json.loads((out / "result.json").read_text())
+    assert data["scenario"] == "fig5"
+    png = (out / "capacity.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no temporary left
+
+
+def test_other_robot(capsys):
+    args = [
+        "--robot",
+        "double_pendulum",
+        "--payload-frame",
+        "link2",
+        "--effort-limit",
+        "30,12",
+        "--q0",
+        "0,0",
+        "--qf",
+        "0.3,0.2",
+        "--duration",
+        "1.5",
+        "--gravity",
+        "0",
+        "--resolution",
+        "0.5",
+        "--json",
+    ]
+    assert main(args) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["arm"]["effort_limit"] == [30.0, 12.0]
+    assert data["result"]["max_payload"] > 0
+
+
+@pytest.mark.parametrize(
+    "args, message, code",
+    [
+        (["--scenario", "fig9"], "no scenario 'fig9'; scenarios: fig4, fig5, fig6, fig7", 2),
+        (["--duration", "abc"], "argument --duration: expected a number, got 'abc'", 2),
+        (["--q0", "1,x"], "argument --q0: expected comma-separated numbers, got '1,x'", 2),
+        (["--q0", "1,2,3"], "--q0 has 3 values, two_link_payload has 2 joints", 2),
+        (
+            ["--urdf", "/nope/arm.urdf", "--q0", "0", "--qf", "1", "--duration", "1"],
+            "URDF file not found: /nope/arm.urdf",
+            2,
+        ),
+        (["--payload-frame", "tool9"], "no frame 'tool9' in the model; frames: universe", 2),
+        (["--scenario", "fig7"], "infeasible even without payload", 3),
+        (["--method", "golden"], "argument --method: invalid choice: 'golden'", 2),
+        (["--kp", "-5", "--resolution", "1"], "gain kp must be > 0", 2),
+        (["--duration", "-1"], "duration must be > 0", 2),
+    ],
+)
+def test_bad_input_one_line_no_traceback(args, message, code):
+    p = run(*args)
+    assert p.returncode == code
+    assert message in p.stderr
+    assert "Traceback" not in p.stderr and len(p.stderr.strip().splitlines()) == 1
