@@ -8,6 +8,7 @@ from .exceptions import (
     TaskError,
 )
 from .feasibility import Verdict, feasibility
+from .optimal import OptimalCapacity, optimal_capacity
 from .scenarios import Scenario, get_scenario, load_scenarios
 from .search import Evaluation, SearchResult, max_payload, search
 from .task import Task
@@ -16,6 +17,7 @@ from .trajectory_capacity import TrajectoryCapacity, quintic_capacity, trajector
 __all__ = [
     "Evaluation",
     "InfeasibleAtZero",
+    "OptimalCapacity",
     "PayloadError",
     "Scenario",
     "ScenarioNotFound",
@@ -29,6 +31,7 @@ __all__ = [
     "get_scenario",
     "load_scenarios",
     "max_payload",
+    "optimal_capacity",
     "quintic_capacity",
     "search",
     "trajectory_capacity",

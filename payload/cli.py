@@ -18,13 +18,14 @@ from adaptive import AdaptivePD
 from robot import Arm, MotorLimits, RobotError
 
 from .exceptions import InfeasibleAtZero, PayloadError
-from .report import plot_run, save_figure, save_json, to_json
+from .optimal import OptimalCapacity, optimal_capacity
+from .report import plot_motion, plot_run, save_figure, save_json, to_json
 from .scenarios import DEFAULT_SCENARIO, Scenario, get_scenario, load_scenarios
 from .search import max_payload
 from .task import Task
-from .trajectory_capacity import quintic_capacity
+from .trajectory_capacity import TrajectoryCapacity, quintic_capacity
 
-METHODS = ("bisection", "sweep", "trajectory")
+METHODS = ("bisection", "sweep", "trajectory", "optimal")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -184,6 +185,17 @@ def _run(setup: dict, method: str, progress: bool) -> dict:
             "trajectory": tc.to_dict(),
             "_": tc,
         }
+    if method == "optimal":
+        oc = optimal_capacity(arm, task, motor=motor, upper=max(setup["upper"], 1e3))
+        return {
+            "method": method,
+            "max_payload": oc.capacity,
+            "at_least": False,
+            "n_simulations": 1,
+            "wall_time": oc.wall_time,
+            "optimal": oc.to_dict(),
+            "_": oc,
+        }
     res = max_payload(
         arm,
         setup["controller"],
@@ -234,17 +246,19 @@ def _fmt_capacity(row: dict) -> str:
     return f"{prefix}{row['max_payload']:.2f}"
 
 
-def _write_out(out_dir: Path, data: dict, row: dict, title: str) -> list[Path]:
+def _write_out(out_dir: Path, data: dict, row: dict, setup: dict, title: str) -> list[Path]:
+    """result.json and a figure of the motion at the capacity, written atomically."""
     written = [save_json(data, out_dir / "result.json")]
-    result = row.get("_")
+    result, arm = row.get("_"), setup["arm"]
+    label = f"{title}: capacity {row['max_payload']:.2f} kg ({row['method']})"
     verdict = getattr(result, "capacity_verdict", None)
+    fig = None
     if verdict is not None:
-        run = verdict.simulation
-        fig = plot_run(
-            run,
-            f"{title}: capacity {row['max_payload']:.2f} kg",
-            task_duration=data["task"]["duration"],
-        )
+        fig = plot_run(verdict.simulation, label, task_duration=data["task"]["duration"])
+    elif isinstance(result, OptimalCapacity | TrajectoryCapacity):
+        bounds = setup["motor"].bounds(result.v)
+        fig = plot_motion(result.t, result.q, result.v, result.tau, arm.joint_names, bounds, label)
+    if fig is not None:
         written.append(save_figure(fig, out_dir / "capacity.png"))
     return written
 
@@ -295,8 +309,7 @@ def _main_one(args: argparse.Namespace) -> int:
         **_describe(setup),
         "result": _clean(row),
     }
-    if args.out:
-        _write_out(args.out, data, row, data["title"])
+    written = _write_out(args.out, data, row, setup, data["title"]) if args.out else []
     if args.json:
         print(to_json(data))
         return 0
@@ -309,11 +322,8 @@ def _main_one(args: argparse.Namespace) -> int:
     note = getattr(result, "non_monotonic_note", "")
     if note:
         print(f"note: {note}")
-    if args.out:
-        print(
-            f"wrote {args.out}/result.json"
-            + (" and capacity.png" if getattr(result, "capacity_verdict", None) is not None else "")
-        )
+    if written:
+        print("wrote " + ", ".join(str(p) for p in written))
     return 0
 
 
@@ -345,7 +355,7 @@ def _main_all(args: argparse.Namespace) -> int:
             "paper_optimal": scenario.paper_optimal,
             **_describe(setup),
         }
-        for method in ("bisection", "trajectory"):
+        for method in ("bisection", "trajectory", "optimal"):
             try:
                 entry[method] = _clean(_run(setup, method, False))
             except InfeasibleAtZero as exc:
@@ -358,17 +368,23 @@ def _main_all(args: argparse.Namespace) -> int:
         print(to_json(data))
         return 0
     print(
-        "the paper's arm; closed loop = PD with adaptive desired gravity compensation "
-        "(bisection); trajectory = exact capacity along the quintic rest-to-rest path"
+        "capacities [kg] on the paper's arm. closed loop: PD with adaptive desired gravity "
+        "compensation, bisection; trajectory: exact, along the quintic rest-to-rest path; "
+        "optimal: any torque history within the motor capacity"
     )
-    print(f"{'scenario':9s} {'closed loop':>12s} {'trajectory':>11s} {'paper':>7s}  path")
+    print(
+        f"{'scenario':9s} {'closed loop':>12s} {'trajectory':>11s} {'optimal':>9s} "
+        f"{'paper':>7s} {'paper opt.':>11s}  path"
+    )
     for e in rows:
         paper = "-" if e["paper_capacity"] is None else f"{e['paper_capacity']:.1f}"
+        popt = "-" if e["paper_optimal"] is None else f"{e['paper_optimal']:.1f}"
         print(
             f"{e['scenario']:9s} {_fmt_capacity(e['bisection']):>12s} "
-            f"{_fmt_capacity(e['trajectory']):>11s} {paper:>7s}  {e['title']}"
+            f"{_fmt_capacity(e['trajectory']):>11s} {_fmt_capacity(e['optimal']):>9s} "
+            f"{paper:>7s} {popt:>11s}  {e['title']}"
         )
-    print("capacities in kg; 'infeasible' = not feasible even without payload")
+    print("'infeasible': not feasible even without payload")
     return 0
 
 

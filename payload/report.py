@@ -53,6 +53,34 @@ def plot_run(run: SimulationResult, title: str = "", task_duration: float | None
     return fig
 
 
+def plot_motion(
+    t: np.ndarray,
+    q: np.ndarray,
+    v: np.ndarray,
+    tau: np.ndarray,
+    joint_names: list[str],
+    bounds: tuple[np.ndarray, np.ndarray] | None = None,
+    title: str = "",
+):
+    """A 3-panel figure (q, q̇, τ against t) of a planned motion (optimal or quintic)."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(3, 1, figsize=(7.5, 7.0), sharex=True, constrained_layout=True)
+    for i, name in enumerate(joint_names):
+        axes[0].plot(t, q[:, i], label=name)
+        axes[1].plot(t, v[:, i], label=name)
+        line = axes[2].plot(t, tau[:, i], label=name)[0]
+        if bounds is not None:
+            for b in bounds:
+                axes[2].plot(t, b[:, i], ":", color=line.get_color(), lw=0.8)
+    for ax, label in zip(axes, ["q [rad]", "q̇ [rad/s]", "τ [N m]"], strict=True):
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best", fontsize=8)
+    axes[2].set_xlabel("t [s]")
+    fig.suptitle(title)
+    return fig
+
+
 def save_figure(fig, path: str | Path, dpi: int = 110) -> Path:
     """Save a matplotlib figure atomically (PNG by the suffix) and close it."""
     buf = io.BytesIO()

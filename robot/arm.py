@@ -367,6 +367,17 @@ class Arm:
         model, data = self._with_payload(payload)
         return pin.aba(model, data, q, v, tau).copy()
 
+    def inverse_dynamics_derivatives(
+        self, q: object, v: object, a: object, payload: float = 0.0
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(∂τ/∂q, ∂τ/∂v, ∂τ/∂a = M) of RNEA with the payload, Pinocchio's analytical
+        derivatives (``computeRNEADerivatives``); each (nv, nv)."""
+        q, v, a = self.check_q(q), self.check_v(v), self.check_v(a, "a")
+        model, data = self._with_payload(payload)
+        dq, dv, M = pin.computeRNEADerivatives(model, data, q, v, a)
+        M = np.triu(M) + np.triu(M, 1).T
+        return dq.copy(), dv.copy(), M
+
     # ------------------------------------------------------------------ payload parametrisation
     def payload_regressor(self, q: object, v: object, a: object) -> np.ndarray:
         """Phi(q, v, a), shape (nv,): the torque per kg of payload (eqs 16-17), N m/kg.

@@ -76,6 +76,14 @@ def test_trajectory_method(capsys):
     assert data["result"]["n_simulations"] == 0
 
 
+def test_optimal_method_and_out(tmp_path, capsys):
+    assert main(["--method", "optimal", "--json", "--out", str(tmp_path)]) == 0
+    data = json.loads(capsys.readouterr().out)
+    opt = data["result"]["optimal"]
+    assert opt["success"] and opt["max_violation"] <= 1e-6 and opt["residual"] < 0.005
+    assert (tmp_path / "capacity.png").stat().st_size > 10_000
+
+
 def test_sweep_agrees_with_bisection(capsys):
     assert main(["--json", "--resolution", "0.5"]) == 0
     bis = json.loads(capsys.readouterr().out)["result"]["max_payload"]
@@ -89,9 +97,21 @@ def test_all_table():
     assert p.returncode == 0, p.stderr
     rows = {line.split()[0]: line.split() for line in p.stdout.splitlines()[2:-1]}
     assert set(rows) == {"fig4", "fig5", "fig6", "fig7"}
-    assert rows["fig7"][1] == "infeasible"
-    assert rows["fig5"][3] == "5.5" and rows["fig6"][3] == "5.0"
-    assert float(rows["fig5"][1]) <= float(rows["fig5"][2])  # closed loop <= trajectory here
+    assert p.stdout.splitlines()[1].split()[:7] == [
+        "scenario",
+        "closed",
+        "loop",
+        "trajectory",
+        "optimal",
+        "paper",
+        "paper",
+    ]
+    assert rows["fig7"][1:3] == ["infeasible", "infeasible"]
+    assert float(rows["fig7"][3]) > 0  # but some torque history can do it
+    assert rows["fig5"][4] == "5.5" and rows["fig6"][4] == "5.0"
+    assert rows["fig4"][4:6] == ["5.4", "5.9"]
+    closed, quintic, optimal = (float(x) for x in rows["fig5"][1:4])
+    assert closed <= quintic <= optimal
 
 
 def test_out_writes_files(tmp_path, capsys):

@@ -1,0 +1,337 @@
+"""The optimal-control capacity: the largest payload any torque history within the motor
+capacity can move from rest at q0 to rest at qf in T (the bound the paper compares with,
+Korayem et al.: 5.9 kg against the adaptive 5.4 kg).
+
+Direct collocation. q(t) is a clamped quadratic B-spline on ``knots`` uniform intervals with
+its first two and last two control points fixed at q0 and qf: q(0) = q0, q(T) = qf and
+q̇(0) = q̇(T) = 0 are built in, and q̈ is piecewise constant, so a bang-bang acceleration
+with switches at knots is represented exactly. At collocation points (each interval's two
+ends, from inside, and its middle) τ = κ(q, q̇, q̈) + Φ(q, q̇, q̈) m_p must lie within the
+motor bounds. The nonlinear program max m_p is solved by SLSQP with exact gradients from
+Pinocchio's analytical RNEA derivatives.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from scipy.interpolate import BSpline
+from scipy.optimize import minimize
+
+from adaptive import ControlLaw, Reference, SimulationResult, simulate
+from adaptive.laws import BoundLaw
+from robot import Arm, MotorLimits
+
+from .exceptions import PayloadError, SearchError
+from .task import Task
+
+DEFAULT_KNOTS = 20
+_DEGREE = 2
+_REFINEMENTS = 4
+_VIOLATION_TOL = 1e-7
+"""N m: the largest excess of |τ| over the bound on the output grid before refining."""
+
+
+class _Spline:
+    """The clamped quadratic B-spline basis on [0, T] and the map from free variables to q."""
+
+    def __init__(self, task: Task, knots: int) -> None:
+        if not (isinstance(knots, int) and knots >= 3):
+            raise SearchError(f"knots must be a whole number >= 3, got {knots!r}")
+        self.T = task.duration
+        self.knots = knots
+        k = _DEGREE
+        inner = np.linspace(0.0, self.T, knots + 1)
+        self.t_knots = np.concatenate(([0.0] * k, inner, [self.T] * k))
+        self.n_basis = knots + k
+        self.basis = BSpline(self.t_knots, np.eye(self.n_basis), k, extrapolate=False)
+        self.d1 = self.basis.derivative(1)
+        self.d2 = self.basis.derivative(2)
+        self.q0, self.qf = task.q0, task.qf
+        self.nv = task.q0.shape[0]
+        self.n_free = self.n_basis - 4  # P0 = P1 = q0, P_{n-2} = P_{n-1} = qf
+
+    def matrices(self, t: np.ndarray):
+        """Basis values and derivatives at t, each (len(t), n_basis)."""
+        t = np.clip(np.asarray(t, dtype=float), 0.0, self.T)
+        B = [np.nan_to_num(f(t)) for f in (self.basis, self.d1, self.d2)]
+        return B
+
+    def control_points(self, free: np.ndarray) -> np.ndarray:
+        """(n_basis, nv) control points from the free ones (n_free * nv,)."""
+        P = np.empty((self.n_basis, self.nv))
+        P[:2] = self.q0
+        P[-2:] = self.qf
+        P[2:-2] = free.reshape(self.n_free, self.nv)
+        return P
+
+    def fit(self, reference: Reference) -> np.ndarray:
+        """Free control points that best fit a reference motion (least squares on q)."""
+        t = np.linspace(0.0, self.T, 8 * self.knots + 1)
+        B0 = self.matrices(t)[0]
+        q = reference.sample(t)[0]
+        rhs = (
+            q
+            - B0[:, :2].sum(axis=1, keepdims=True) * self.q0
+            - B0[:, -2:].sum(axis=1, keepdims=True) * self.qf
+        )
+        free, *_ = np.linalg.lstsq(B0[:, 2:-2], rhs, rcond=None)
+        return free.reshape(-1)
+
+    def collocation_times(self) -> np.ndarray:
+        h = self.T / self.knots
+        eps = 1e-9 * h
+        starts = np.arange(self.knots) * h
+        return np.sort(np.concatenate((starts + eps, starts + 0.5 * h, starts + h - eps)))
+
+
+@dataclass(frozen=True, eq=False)
+class OptimalCapacity:
+    """The optimal-control capacity (kg) and the motion behind it.
+
+    Arrays on a uniform grid: ``t`` (s), ``q`` (rad), ``v`` (rad/s), ``a`` (rad/s²) and the
+    torque ``tau`` (N m) at the capacity. ``max_violation`` is the worst excess of |τ| over the
+    bound on that grid (N m, 0 if none); ``check`` is the open-loop simulation of ``tau``
+    with the capacity payload and ``residual`` its payload-frame distance from the goal at T (m).
+    """
+
+    capacity: float
+    status: str
+    success: bool
+    iterations: int
+    max_violation: float
+    wall_time: float
+    knots: int
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    tau: np.ndarray
+    residual: float | None = None
+    check: SimulationResult | None = field(default=None, repr=False)
+
+    def to_dict(self) -> dict:
+        return {
+            "capacity": self.capacity,
+            "status": self.status,
+            "success": self.success,
+            "iterations": self.iterations,
+            "max_violation": self.max_violation,
+            "wall_time": self.wall_time,
+            "knots": self.knots,
+            "residual": self.residual,
+        }
+
+
+class _Problem:
+    """Objective, constraints and their exact Jacobians for SLSQP."""
+
+    def __init__(self, arm: Arm, spline: _Spline, motor: MotorLimits, times: np.ndarray) -> None:
+        self.arm, self.spline, self.motor = arm, spline, motor
+        self.tc = times
+        self.B0, self.B1, self.B2 = spline.matrices(self.tc)
+        self.n = arm.nv
+        self.scale = motor.stall  # constraints in units of the stall torque
+
+    def unpack(self, x: np.ndarray):
+        P = self.spline.control_points(x[:-1])
+        return P, x[-1]
+
+    def motion(self, x: np.ndarray):
+        P, m = self.unpack(x)
+        return self.B0 @ P, self.B1 @ P, self.B2 @ P, m
+
+    def constraints(self, x: np.ndarray) -> np.ndarray:
+        q, v, a, m = self.motion(x)
+        m = max(m, 0.0)
+        tau = np.array([self.arm.inverse_dynamics(*s, m) for s in zip(q, v, a, strict=True)])
+        lo, hi = self.motor.bounds(v)
+        return np.concatenate(((hi - tau) / self.scale, (tau - lo) / self.scale), axis=None)
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        q, v, a, m = self.motion(x)
+        m = max(m, 0.0)
+        n, nk = self.n, q.shape[0]
+        nf = self.spline.n_free
+        # dτ_k/dP_j = dτ/dq B0[k, j] + dτ/dv B1[k, j] + dτ/da B2[k, j], free j only
+        J = np.zeros((nk, n, nf * n + 1))
+        for k in range(nk):
+            dq, dv, M = self.arm.inverse_dynamics_derivatives(q[k], v[k], a[k], m)
+            for jj, j in enumerate(range(2, 2 + nf)):
+                J[k, :, jj * n : (jj + 1) * n] = (
+                    dq * self.B0[k, j] + dv * self.B1[k, j] + M * self.B2[k, j]
+                )
+            J[k, :, -1] = self.arm.payload_regressor(q[k], v[k], a[k])
+        # the bounds move with v for speed-torque motors: d(hi)/dx = -K2 dv/dx
+        dv_dx = np.zeros((nk, n, nf * n + 1))
+        for jj, j in enumerate(range(2, 2 + nf)):
+            for i in range(n):
+                dv_dx[:, i, jj * n + i] = self.B1[:, j]
+        dbound = -self.motor.slope[None, :, None] * dv_dx
+        scale = self.scale[None, :, None]
+        upper = (dbound - J) / scale
+        lower = (J - dbound) / scale
+        return np.concatenate((upper.reshape(nk * n, -1), lower.reshape(nk * n, -1)))
+
+
+class _OpenLoop(ControlLaw):
+    """A torque history τ(t) applied open loop (to check an optimal motion by simulation)."""
+
+    def __init__(self, torque: Callable[[np.ndarray], np.ndarray]) -> None:
+        self.torque = torque
+
+    def bind(self, arm: Arm, reference: Reference) -> BoundLaw:
+        return _BoundOpenLoop(self.torque)
+
+
+class _BoundOpenLoop(BoundLaw):
+    def __init__(self, torque: Callable[[np.ndarray], np.ndarray]) -> None:
+        self._at = torque
+        self.z0 = np.zeros(0)
+        self._empty = np.zeros(0)
+
+    def evaluate(self, t, q, v, z):  # type: ignore[override]
+        return self._at(np.array([t]))[0], self._empty
+
+    def torque_batch(self, t, q, v, z):  # type: ignore[override]
+        return self._at(t)
+
+    def estimate(self, z):  # type: ignore[override]
+        return np.full(z.shape[0], np.nan)
+
+
+def optimal_capacity(
+    arm: Arm,
+    task: Task,
+    knots: int = DEFAULT_KNOTS,
+    *,
+    motor: MotorLimits | None = None,
+    upper: float = 1e3,
+    dt: float = 1e-3,
+    max_iterations: int = 500,
+    tol: float = 1e-9,
+    check: bool = True,
+) -> OptimalCapacity:
+    """Maximise m_p over motions from (q0, 0) to (qf, 0) in T with τ within the bounds.
+
+    Args:
+        knots: uniform intervals of the quadratic B-spline (default 20); the capacity
+            approaches the continuous optimum from below as they grow.
+        motor: the motor capacity (default the arm's constant effort limits), e.g.
+            ``MotorLimits.speed_torque(K1, K2)`` for Korayem's motors.
+        upper: bound on m_p in the program, kg.
+        dt: grid of the returned motion and of the violation check, s.
+        check: simulate the optimal torques open loop and report the residual at T.
+    """
+    task.check(arm)
+    motor = motor if motor is not None else arm.motor_limits()
+    start = time.perf_counter()
+    spline = _Spline(task, knots)
+    times = spline.collocation_times()
+    x = np.concatenate((spline.fit(task.quintic()), [0.0]))
+    n_x = x.shape[0]
+    bounds = [(None, None)] * (n_x - 1) + [(0.0, upper)]
+    grid = np.linspace(0.0, task.duration, round(task.duration / dt) + 1)
+    iterations = 0
+    for _ in range(_REFINEMENTS + 1):
+        problem = _Problem(arm, spline, motor, times)
+        res = minimize(
+            lambda x: -x[-1],
+            x,
+            jac=lambda x: np.concatenate((np.zeros(n_x - 1), [-1.0])),
+            method="SLSQP",
+            bounds=bounds,
+            constraints=[{"type": "ineq", "fun": problem.constraints, "jac": problem.jacobian}],
+            options={"maxiter": max_iterations, "ftol": tol},
+        )
+        x, iterations = res.x, iterations + int(res.nit)
+        if not np.all(np.isfinite(x)):
+            raise PayloadError(f"the optimal-control program failed: {res.message}")
+        motion = _evaluate(arm, spline, motor, x, grid)
+        excess = motion[-1]
+        # between collocation points the bound can be exceeded a little: add the worst
+        # instants as collocation points and solve again from here
+        if excess.max() <= _VIOLATION_TOL:
+            break
+        order = np.argsort(excess)[-4 * spline.knots :]
+        times = np.unique(np.concatenate((times, grid[order[excess[order] > 0]])))
+    q, v, a, tau, m, excess = motion
+    result = OptimalCapacity(
+        capacity=m,
+        status=str(res.message),
+        success=bool(res.success),
+        iterations=iterations,
+        max_violation=float(max(0.0, excess.max())),
+        wall_time=0.0,
+        knots=knots,
+        t=grid,
+        q=q,
+        v=v,
+        a=a,
+        tau=tau,
+    )
+    residual, run = None, None
+    if check:
+        run, residual = check_open_loop(arm, task, result, motor, x=x, spline=spline)
+    return replace(result, wall_time=time.perf_counter() - start, residual=residual, check=run)
+
+
+def _evaluate(arm: Arm, spline: _Spline, motor: MotorLimits, x: np.ndarray, t: np.ndarray):
+    """q, v, a, τ and the excess of τ over the bounds (N m, per sample) of the motion x."""
+    P, m = spline.control_points(x[:-1]), float(max(x[-1], 0.0))
+    B0, B1, B2 = spline.matrices(t)
+    q, v, a = B0 @ P, B1 @ P, B2 @ P
+    tau = np.array([arm.inverse_dynamics(*s, m) for s in zip(q, v, a, strict=True)])
+    lo, hi = motor.bounds(v)
+    excess = np.maximum(tau - hi, lo - tau).max(axis=1)
+    return q, v, a, tau, m, excess
+
+
+def check_open_loop(
+    arm: Arm,
+    task: Task,
+    result: OptimalCapacity,
+    motor: MotorLimits | None = None,
+    *,
+    x: np.ndarray | None = None,
+    spline: _Spline | None = None,
+) -> tuple[SimulationResult, float]:
+    """Apply the optimal torques open loop with the capacity payload; the payload frame's
+    distance from qf's position at T (m).
+
+    With the spline (``x``, ``spline``) the torque is the exact inverse dynamics of the
+    planned motion at every instant; otherwise it is interpolated from ``result.tau``.
+    """
+    m = result.capacity
+    if x is not None and spline is not None:
+        P = spline.control_points(x[:-1])
+
+        def torque(t: np.ndarray) -> np.ndarray:
+            B0, B1, B2 = spline.matrices(t)
+            rows = zip(B0 @ P, B1 @ P, B2 @ P, strict=True)
+            return np.array([arm.inverse_dynamics(q, v, a, m) for q, v, a in rows])
+
+    else:
+
+        def torque(t: np.ndarray) -> np.ndarray:
+            return np.stack([np.interp(t, result.t, c) for c in result.tau.T], axis=-1)
+
+    run = simulate(
+        arm,
+        _OpenLoop(torque),
+        task.q0,
+        task.qf,
+        task.duration,
+        payload=m,
+        dt=float(result.t[1] - result.t[0]),
+        motor=motor,
+        saturate=False,
+        rtol=1e-10,
+        atol=1e-11,
+    )
+    goal = arm.payload_position(task.qf)
+    residual = float(np.linalg.norm(arm.payload_position(run.q[-1]) - goal))
+    return run, residual

@@ -1,0 +1,132 @@
+"""The optimal-control capacity: bang-bang closed form, bounds, gradients, the scenarios."""
+
+import numpy as np
+import pytest
+from conftest import one_link_urdf
+
+from payload import Task, get_scenario, load_scenarios, max_payload, quintic_capacity
+from payload.exceptions import InfeasibleAtZero
+from payload.optimal import DEFAULT_KNOTS, _Problem, _Spline, optimal_capacity
+from robot import Arm, MotorLimits
+
+BOUND_TOL = 1e-6  # N m
+
+
+@pytest.mark.parametrize("dtheta, T", [(1.0, 1.0), (0.6, 0.8)])
+def test_single_link_bang_bang(tmp_path, dtheta, T):
+    """m* = (U T² / (4 Δθ) - J_link) / ℓ²: approached from below, within 1 % at 20 knots."""
+    length, mass, inertia, U = 0.5, 2.0, 0.05, 10.0
+    arm = Arm.from_urdf(one_link_urdf(tmp_path, length, mass, inertia, effort=U), gravity=0.0)
+    J = inertia + mass * (length / 2) ** 2
+    exact = (U * T**2 / (4 * dtheta) - J) / length**2
+    task = Task([0.0], [dtheta], T)
+    assert DEFAULT_KNOTS == 20
+    res = optimal_capacity(arm, task)
+    assert res.success
+    assert exact * 0.99 <= res.capacity <= exact * (1 + 1e-7)
+    assert res.max_violation <= BOUND_TOL
+    # bang-bang: the torque rides +U, then -U
+    assert np.abs(res.tau).min() > 0.99 * U
+    # coarser knots give less (the optimum is approached from below)
+    coarse = optimal_capacity(arm, task, knots=5, check=False)
+    assert coarse.capacity <= res.capacity + 1e-9
+    # and the optimum beats the quintic's exact capacity by the ratio of peak accelerations
+    quintic = quintic_capacity(arm, task).capacity
+    assert res.capacity > quintic
+
+
+SCENARIOS = sorted(load_scenarios())
+
+
+@pytest.fixture(scope="module")
+def optimal_results():
+    return {
+        name: optimal_capacity(get_scenario(name).arm(), get_scenario(name).task())
+        for name in SCENARIOS
+    }
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_optimal_bounds_the_other_capacities(name, optimal_results):
+    """optimal >= quintic trajectory capacity and >= closed-loop capacity.
+
+    The closed loop only has to come within the tolerance (5 mm) of the goal, where the
+    optimal motion must stop exactly on it; on these tasks the optimum is far above, so the
+    comparison holds without a tolerance allowance.
+    """
+    sc = get_scenario(name)
+    arm, task = sc.arm(), sc.task()
+    opt = optimal_results[name]
+    assert opt.success, opt.status
+    assert opt.max_violation <= BOUND_TOL
+    lo, hi = MotorLimits.constant(arm.effort_limit).bounds(opt.v)
+    assert np.all(opt.tau <= hi + BOUND_TOL) and np.all(opt.tau >= lo - BOUND_TOL)
+    assert opt.residual is not None and opt.residual < task.tolerance
+    try:
+        assert opt.capacity >= quintic_capacity(arm, task).capacity
+    except InfeasibleAtZero:
+        pass
+    try:
+        closed = max_payload(arm, sc.controller(), task, upper=sc.upper, resolution=0.05)
+    except InfeasibleAtZero:
+        return
+    assert opt.capacity >= closed.max_payload
+
+
+def test_boundary_conditions_built_in(optimal_results):
+    opt = optimal_results["fig5"]
+    sc = get_scenario("fig5")
+    np.testing.assert_allclose(opt.q[0], sc.q0, atol=1e-12)
+    np.testing.assert_allclose(opt.q[-1], sc.qf, atol=1e-12)
+    np.testing.assert_allclose(opt.v[[0, -1]], 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("slope", [0.0, 2.5])
+def test_gradients_against_finite_differences(paper_arm_gravity, rng, slope):
+    arm = paper_arm_gravity.with_effort_limit([200.0, 60.0])
+    task = Task([0.3, 1.2], [1.1, 0.8], 1.0)
+    spline = _Spline(task, 8)
+    motor = MotorLimits.speed_torque(arm.effort_limit, slope)
+    problem = _Problem(arm, spline, motor, spline.collocation_times())
+    for _ in range(3):
+        x = np.concatenate(
+            (
+                spline.fit(task.quintic()) + rng.normal(0, 0.2, spline.n_free * 2),
+                [rng.uniform(0.5, 5.0)],
+            )
+        )
+        J = problem.jacobian(x)
+        eps = 1e-6
+        fd = np.empty_like(J)
+        for j in range(x.shape[0]):
+            dx = np.zeros_like(x)
+            dx[j] = eps
+            fd[:, j] = (problem.constraints(x + dx) - problem.constraints(x - dx)) / (2 * eps)
+        assert np.abs(J - fd).max() <= 1e-6 * max(1.0, np.abs(fd).max())
+
+
+def test_speed_torque_optimal(paper_arm):
+    sc = get_scenario("fig5")
+    motor = MotorLimits.speed_torque([25.0, 9.0], [3.0, 1.0])
+    res = optimal_capacity(paper_arm, sc.task(), motor=motor)
+    lo, hi = motor.bounds(res.v)
+    assert np.all(res.tau <= hi + BOUND_TOL) and np.all(res.tau >= lo - BOUND_TOL)
+    assert res.residual < sc.tolerance
+
+
+def test_result_fields(optimal_results):
+    opt = optimal_results["fig5"]
+    d = opt.to_dict()
+    assert {
+        "capacity",
+        "status",
+        "success",
+        "iterations",
+        "max_violation",
+        "wall_time",
+        "knots",
+        "residual",
+    } <= set(d)
+    assert opt.t.shape[0] == opt.q.shape[0] == opt.tau.shape[0]
+    assert opt.check is not None and opt.check.completed
