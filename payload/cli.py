@@ -16,6 +16,7 @@ import numpy as np
 
 from adaptive import AdaptivePD
 from robot import Arm, MotorLimits, RobotError
+from robot.viewer import ViewerUnavailable
 
 from .exceptions import InfeasibleAtZero, PayloadError
 from .optimal import OptimalCapacity, optimal_capacity
@@ -260,7 +261,28 @@ def _write_out(out_dir: Path, data: dict, row: dict, setup: dict, title: str) ->
         fig = plot_motion(result.t, result.q, result.v, result.tau, arm.joint_names, bounds, label)
     if fig is not None:
         written.append(save_figure(fig, out_dir / "capacity.png"))
+    motion = _motion(result)
+    if motion is not None:
+        try:
+            from robot.viewer import record_html
+
+            rec = record_html(
+                arm, motion[0], motion[1], out_dir / "motion.html", payload=row["max_payload"]
+            )
+            written.append(rec.path)
+        except ViewerUnavailable as exc:
+            print(f"max-payload: no motion.html: {exc}", file=sys.stderr)
     return written
+
+
+def _motion(result: object) -> tuple[np.ndarray, np.ndarray] | None:
+    """(t, q) of the motion at the capacity, if the result has one."""
+    verdict = getattr(result, "capacity_verdict", None)
+    if verdict is not None:
+        return verdict.simulation.t, verdict.simulation.q
+    if isinstance(result, OptimalCapacity | TrajectoryCapacity):
+        return result.t, result.q
+    return None
 
 
 def _clean(row: dict) -> dict:

@@ -19,6 +19,16 @@ from .exceptions import (
 from .motors import MotorLimits
 from .urdf_edit import attach_payload_link
 
+
+def __getattr__(name: str):
+    # the recorder needs the optional meshcat: import it only when asked for
+    if name in ("record_html", "record_simulation", "Recording", "ViewerUnavailable"):
+        from . import viewer
+
+        return getattr(viewer, name)
+    raise AttributeError(f"module 'robot' has no attribute {name!r}")
+
+
 __all__ = [
     "Arm",
     "DimensionError",
@@ -26,12 +36,16 @@ __all__ = [
     "InvalidPayload",
     "ModelError",
     "MotorLimits",
+    "Recording",
     "RobotError",
     "RobotNotFound",
     "URDFNotFound",
     "URDFParseError",
+    "ViewerUnavailable",
     "attach_payload_link",
     "bundled_urdf_path",
+    "record_html",
+    "record_simulation",
     "write_bytes_atomic",
     "write_text_atomic",
 ]

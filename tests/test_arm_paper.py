@@ -1,11 +1,11 @@
 """The bundled arm against the paper's closed-form dynamics, eqs (7)-(18)."""
 
 import numpy as np
-import paper_model as pm
 import pytest
 from conftest import assert_rel
 
 from robot import Arm
+from robot import paper_model as pm
 
 N_STATES = 200
 PAYLOADS = [0.0, 0.7, 5.5, 20.0]

@@ -1,7 +1,6 @@
 """The closed loop: PD with adaptive desired gravity compensation, simulated with saturation."""
 
 import numpy as np
-import paper_model as pm
 import pytest
 from conftest import one_link_urdf
 from scipy.integrate import solve_ivp
@@ -16,6 +15,7 @@ from adaptive import (
     simulate,
 )
 from robot import Arm, DimensionError
+from robot import paper_model as pm
 
 Q0 = np.array([0.2674, 1.4328])  # payload at 0.5 m, 45 deg (quadrant I)
 QF = Q0 + np.array([np.pi / 2, 0.0])  # 135 deg (quadrant II)

@@ -1,6 +1,8 @@
-"""The paper's closed-form dynamics of the pay-loaded 2-link arm, eqs (7)-(18), for tests.
+"""The paper's closed-form dynamics of the pay-loaded 2-link arm, eqs (7)-(18).
 
-Written from the paper's equations alone (no Pinocchio), with Lc = L/2 as the bundled URDF.
+Written from the paper's equations alone (no Pinocchio), with Lc = L/2 as in the bundled
+URDF: the reference that :class:`robot.Arm` is checked against (tests, notebook 1). Inputs
+are q (rad), q̇ (rad/s), q̈ (rad/s²), the payload mp (kg) and gravity g (m/s²).
 """
 
 from __future__ import annotations

@@ -1,0 +1,185 @@
+"""Record a motion as one self-contained meshcat HTML file, without a display or a browser.
+
+Needs the ``view`` extra (``pip install "payload-capacity[view]"``, i.e. meshcat). The recorder
+starts its own meshcat server on 127.0.0.1, sends the scene and the animation, asks the server
+for the static HTML (which embeds everything: open it in any browser, offline) and stops the
+server again. It never waits for a browser.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from ._io import write_text_atomic
+from .arm import Arm
+from .exceptions import DimensionError, RobotError
+
+STEEL_DENSITY = 7850.0
+"""kg/m^3: the payload is drawn as a steel sphere of its mass."""
+
+
+class ViewerUnavailable(RobotError):
+    """meshcat is not installed."""
+
+
+def _meshcat():
+    try:
+        import meshcat
+        import meshcat.animation
+        import meshcat.geometry
+    except ImportError as exc:
+        raise ViewerUnavailable(
+            "recording needs meshcat: pip install 'payload-capacity[view]' (or pip install meshcat)"
+        ) from exc
+    return meshcat
+
+
+def payload_radius(mass: float) -> float:
+    """Radius (m) of a steel sphere of ``mass`` kg, at least 1 cm so that it shows."""
+    return max(0.01, (3.0 * max(mass, 0.0) / (4.0 * math.pi * STEEL_DENSITY)) ** (1.0 / 3.0))
+
+
+@dataclass(frozen=True)
+class Recording:
+    """What :func:`record_html` wrote: the file, its frames, and the server it stopped."""
+
+    path: Path
+    frames: int
+    fps: float
+    server_pid: int
+    size: int
+
+
+def _visual_model(arm: Arm) -> pin.GeometryModel:
+    if arm.urdf_xml is None:
+        raise RobotError("this arm was not built from a URDF: no visual geometry to record")
+    try:
+        return pin.buildGeomFromUrdfString(
+            arm.model, arm.urdf_xml, pin.GeometryType.VISUAL, package_dirs=arm.package_dirs
+        )
+    except (RuntimeError, ValueError) as exc:
+        raise RobotError(f"cannot load the visual geometry of {arm.source}: {exc}") from exc
+
+
+def _frames(t: np.ndarray, fps: float) -> np.ndarray:
+    """Indices of the samples shown at ``fps`` frames per second of simulated time."""
+    if t.shape[0] == 1:
+        return np.zeros(1, dtype=int)
+    times = np.arange(t[0], t[-1] + 0.5 / fps, 1.0 / fps)
+    return np.unique(np.clip(np.searchsorted(t, times), 0, t.shape[0] - 1))
+
+
+def record_html(
+    arm: Arm,
+    t: Sequence[float] | np.ndarray,
+    q: np.ndarray,
+    path: str | Path,
+    payload: float | None = None,
+    *,
+    fps: float = 30.0,
+    path_color: int = 0xE8590C,
+    camera: Sequence[float] | None = None,
+    repetitions: int = 1,
+) -> Recording:
+    """Write the animation of a motion ``q`` (N, nq) at times ``t`` (N,) s to ``path`` (HTML).
+
+    The arm is drawn from its URDF visual geometry, the payload (if ``payload`` kg is given)
+    as a steel sphere of that mass at the payload frame, and the payload frame's path as a
+    line. ``camera`` is the camera position in the world (m); by default it looks at the x-z
+    plane from -y. The file is written atomically.
+    """
+    meshcat = _meshcat()
+    from meshcat import animation, geometry
+    from pinocchio.visualize import MeshcatVisualizer
+
+    t = np.asarray(t, dtype=float).reshape(-1)
+    q = np.asarray(q, dtype=float)
+    if q.ndim != 2 or q.shape != (t.shape[0], arm.nq):
+        raise DimensionError(
+            f"q must have shape ({t.shape[0]}, {arm.nq}) to match t, got {q.shape}"
+        )
+    if not (math.isfinite(fps) and fps > 0):
+        raise RobotError(f"fps must be > 0, got {fps!r}")
+    visual = _visual_model(arm)
+    positions = arm.payload_positions(q)
+    frames = _frames(t, fps)
+
+    with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL
+        vis = meshcat.Visualizer()
+    server = vis.window.server_proc
+    try:
+        viz = MeshcatVisualizer(arm.model, visual.copy(), visual)
+        viz.initViewer(viewer=vis)
+        viz.loadViewerModel(rootNodeName=arm.name)
+        vis["/Background"].set_property("top_color", [0.97, 0.97, 0.97])
+        vis["/Background"].set_property("bottom_color", [0.85, 0.87, 0.9])
+        vis["/Grid"].set_property("visible", False)
+        if positions.shape[0] > 1:
+            vis["payload_path"].set_object(
+                geometry.Line(
+                    geometry.PointsGeometry(positions.T.astype(np.float32)),
+                    geometry.LineBasicMaterial(color=path_color, linewidth=2),
+                )
+            )
+        if payload is not None:
+            vis["payload_mass"].set_object(
+                geometry.Sphere(payload_radius(payload)),
+                geometry.MeshLambertMaterial(color=0xF08C00, opacity=0.9),
+            )
+        cam = np.asarray(camera if camera is not None else _default_camera(positions), float)
+        # meshcat's camera is y-up: world (x, y, z) is (x, z, -y) in its frame
+        vis["/Cameras/default/rotated/<object>"].set_property(
+            "position", [float(cam[0]), float(cam[2]), float(-cam[1])]
+        )
+        anim = animation.Animation(default_framerate=fps)
+        viewer = viz.viewer
+        for k, i in enumerate(frames):
+            with anim.at_frame(vis, k) as frame:
+                viz.viewer = frame
+                viz.display(q[i])
+                if payload is not None:
+                    pose = np.eye(4)
+                    pose[:3, 3] = positions[i]
+                    frame["payload_mass"].set_transform(pose)
+        viz.viewer = viewer
+        # a first static pose, for viewers that do not play the animation
+        viz.display(q[frames[0]])
+        vis.set_animation(anim, play=True, repetitions=repetitions)
+        html = vis.static_html()
+    finally:
+        server.terminate()
+        try:
+            server.wait(timeout=10)
+        except Exception:  # pragma: no cover - a server that ignores SIGTERM
+            server.kill()
+            server.wait(timeout=10)
+    out = write_text_atomic(path, html)
+    return Recording(out, len(frames), fps, server.pid, len(html))
+
+
+def _default_camera(positions: np.ndarray) -> np.ndarray:
+    """Look at the motion from -y, a little from above (the x-z plane of a planar arm)."""
+    span = float(np.ptp(positions, axis=0).max()) if positions.shape[0] > 1 else 0.5
+    reach = max(1.2, 3.0 * span)
+    centre = 0.5 * positions.mean(axis=0)  # between the base and the payload
+    return np.array([centre[0], centre[1] - reach, centre[2] + 0.15 * reach])
+
+
+def record_simulation(result: object, path: str | Path, **options: object) -> Recording:
+    """:func:`record_html` of a :class:`adaptive.SimulationResult` with its payload."""
+    return record_html(
+        result.arm,  # type: ignore[attr-defined]
+        result.t,  # type: ignore[attr-defined]
+        result.q,  # type: ignore[attr-defined]
+        path,
+        payload=result.payload,  # type: ignore[attr-defined]
+        **options,  # type: ignore[arg-type]
+    )

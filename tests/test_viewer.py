@@ -1,0 +1,139 @@
+"""The meshcat recorder: one self-contained HTML with the animation, no display, no browser;
+and a headless-browser check that the arm is drawn where it has moved."""
+
+import base64
+import os
+import re
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from adaptive import simulate
+from payload import get_scenario
+from robot import Arm
+from robot.viewer import ViewerUnavailable, payload_radius, record_html, record_simulation
+
+CHROMIUM = shutil.which("chromium")
+
+
+@pytest.fixture(scope="module")
+def run():
+    sc = get_scenario("fig5")
+    return simulate(sc.arm(), sc.controller(), sc.q0, sc.qf, 1.5, payload=5.0)
+
+
+def commands(html):
+    """The meshcat commands embedded in a static HTML (base64 msgpack)."""
+    import umsgpack
+
+    blobs = re.findall(r'fetch\("data:application/octet-binary;base64,([^"]+)"\)', html)
+    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
+
+
+def test_record_writes_the_animation(run, tmp_path):
+    rec = record_simulation(run, tmp_path / "motion.html", fps=20)
+    html = rec.path.read_text()
+    assert rec.size == len(html) and html.lstrip().startswith("<!DOCTYPE html>")
+    cmds = commands(html)
+    anim = [c for c in cmds if c["type"] == "set_animation"]
+    assert len(anim) == 1
+    tracks = {a["path"]: a for a in anim[0]["animations"]}
+    # 1.5 s at 20 frames per second: 31 frames, one keyframe each on every moving body
+    assert rec.frames == 31
+    payload_track = tracks["/meshcat/payload_mass"]["clip"]["tracks"]
+    position = next(tr for tr in payload_track if tr["name"] == ".position")
+    assert len(position["keys"]) == 31
+    np.testing.assert_allclose(position["keys"][-1]["value"], run.payload_position[-1], atol=1e-9)
+    objects = {c["path"] for c in cmds if c["type"] == "set_object"}
+    assert "/meshcat/payload_path" in objects and "/meshcat/payload_mass" in objects
+    assert any(p.startswith("/meshcat/two_link_payload/") for p in objects)
+    # the payload sphere is sized by its mass (steel)
+    sphere = next(
+        c for c in cmds if c["type"] == "set_object" and c["path"].endswith("payload_mass")
+    )
+    radius = sphere["object"]["geometries"][0]["radius"]
+    assert radius == pytest.approx(payload_radius(5.0)) == pytest.approx(0.0537, abs=1e-3)
+
+
+def test_server_is_gone_afterwards(run, tmp_path):
+    rec = record_html(run.arm, run.t[::100], run.q[::100], tmp_path / "m.html")
+    with pytest.raises(ProcessLookupError):
+        os.kill(rec.server_pid, 0)
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # atomic write
+
+
+def test_other_arm_with_meshes(tmp_path):
+    ur5 = Arm.from_example_robot_data("ur5", "tool0")
+    q = np.linspace(np.zeros(6), [0.5, -1.0, 1.0, 0, 0.3, 0], 5)
+    rec = record_html(ur5, np.linspace(0, 1, 5), q, tmp_path / "ur5.html", payload=2.0)
+    objects = [c for c in commands(rec.path.read_text()) if c["type"] == "set_object"]
+    assert sum("ur5" in c["path"] for c in objects) >= 6  # a mesh per link
+
+
+def test_bad_input(run, tmp_path):
+    from robot import DimensionError
+
+    with pytest.raises(DimensionError, match="must have shape"):
+        record_html(run.arm, run.t, run.q[:10], tmp_path / "x.html")
+
+
+def test_without_meshcat_names_the_extra(run, tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "meshcat", None)
+    with pytest.raises(ViewerUnavailable, match=r"\[view\]"):
+        record_html(run.arm, run.t, run.q, tmp_path / "x.html")
+
+
+def screenshot(html_path, png_path):
+    subprocess.run(
+        [
+            CHROMIUM,
+            "--headless=new",
+            "--no-sandbox",
+            "--use-angle=swiftshader",
+            "--enable-unsafe-swiftshader",
+            "--virtual-time-budget=3000",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            f"--user-data-dir={png_path.parent / 'profile'}",
+            "--window-size=640,480",
+            f"--screenshot={png_path}",
+            html_path.as_uri(),
+        ],
+        capture_output=True,
+        timeout=120,
+        check=True,
+    )
+    import matplotlib.image
+
+    return matplotlib.image.imread(png_path)[..., :3]
+
+
+@pytest.mark.browser
+@pytest.mark.skipif(
+    CHROMIUM is None and not os.environ.get("REQUIRE_BROWSER"),
+    reason="Debian's chromium is not installed (.ci/run installs it and sets REQUIRE_BROWSER)",
+)
+def test_browser_draws_the_arm_where_it_moved(run, tmp_path):
+    """Two frames of the motion rendered headless: the arm is drawn, and it has moved."""
+    camera = (0.0, -1.5, 0.2)
+    images = []
+    for k in (0, len(run.t) - 1):
+        path = tmp_path / f"frame{k}.html"
+        record_html(
+            run.arm, run.t[k : k + 1], run.q[k : k + 1], path, payload=run.payload, camera=camera
+        )
+        images.append(screenshot(path, tmp_path / f"frame{k}.png"))
+    for img in images:
+        background = np.median(img.reshape(-1, 3), axis=0)
+        drawn = np.abs(img - background).max(axis=2) > 0.1
+        assert drawn.sum() > 2000, f"only {drawn.sum()} pixels differ from the background"
+        # the links are blue (0.15, 0.35, 0.75) in the URDF
+        blue = (img[..., 2] > 0.5) & (img[..., 0] < 0.4)
+        assert blue.sum() > 500
+    moved = np.abs(images[0] - images[1]).max(axis=2) > 0.1
+    assert moved.sum() > 1000, "the two frames look the same: the arm did not move"
