@@ -1,0 +1,77 @@
+"""Regenerate the README's figures: ``python docs/make_figures.py``.
+
+- ``docs/fig5_capacity.png``: q, q̇, τ and θ̂ at the closed-loop capacity of Fig. 5's path.
+- ``docs/capacities.png``: closed-loop, quintic-trajectory and optimal capacities of every
+  scenario beside the paper's numbers.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from payload import (
+    InfeasibleAtZero,
+    load_scenarios,
+    max_payload,
+    optimal_capacity,
+    quintic_capacity,
+)
+from payload.report import _pyplot, plot_run, save_figure
+
+HERE = Path(__file__).parent
+
+
+def main() -> None:
+    scenarios = load_scenarios()
+    sc = scenarios["fig5"]
+    res = max_payload(sc.arm(), sc.controller(), sc.task(), upper=sc.upper, resolution=0.01)
+    fig = plot_run(
+        res.capacity_verdict.simulation,
+        f"{sc.title}: closed-loop capacity {res.max_payload:.2f} kg (paper: {sc.paper_capacity})",
+        task_duration=sc.duration,
+    )
+    print(save_figure(fig, HERE / "fig5_capacity.png"))
+
+    names = sorted(scenarios)
+    rows = []
+    for name in names:
+        s = scenarios[name]
+        arm, task = s.arm(), s.task()
+        try:
+            closed = max_payload(arm, s.controller(), task, upper=s.upper).max_payload
+        except InfeasibleAtZero:
+            closed = 0.0
+        try:
+            quintic = quintic_capacity(arm, task).capacity
+        except InfeasibleAtZero:
+            quintic = 0.0
+        rows.append((closed, quintic, optimal_capacity(arm, task).capacity, s.paper_capacity))
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.5, 3.8), constrained_layout=True)
+    x = np.arange(len(names))
+    labels = ["closed loop (adaptive PD)", "quintic trajectory", "optimal control", "paper"]
+    for k, label in enumerate(labels):
+        values = [r[k] for r in rows]
+        bars = ax.bar(x + (k - 1.5) * 0.2, values, 0.2, label=label)
+        for b, val in zip(bars, values, strict=True):
+            if val == 0:
+                ax.text(
+                    b.get_x() + b.get_width() / 2,
+                    0.6,
+                    "infeasible",
+                    rotation=90,
+                    ha="center",
+                    va="bottom",
+                    fontsize=7,
+                )
+    ax.set_xticks(x, [scenarios[n].title.split(":")[0] for n in names])
+    ax.set(ylabel="maximum payload [kg]", yscale="log", ylim=(0.5, 400))
+    ax.legend(fontsize=8, ncols=2)
+    ax.grid(axis="y", alpha=0.3)
+    print(save_figure(fig, HERE / "capacities.png"))
+
+
+if __name__ == "__main__":
+    main()
