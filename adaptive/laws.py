@@ -23,9 +23,12 @@ from .trajectory import Reference
 UPDATE_LAWS = ("eq40", "eq35")
 
 
-def _gain_matrix(name: str, value: object, n: int | None = None) -> np.ndarray | float:
-    """A gain as given (kept until bound), checked for positivity where it can be already."""
-    arr = np.asarray(value, dtype=float)
+def _gain_matrix(name: str, value: object) -> np.ndarray:
+    """A gain as given (sized when bound), checked for positivity already."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise GainError(name, value, "must be numbers") from exc
     if not np.all(np.isfinite(arr)):
         raise GainError(name, value, "must be finite")
     if arr.ndim == 0:
@@ -56,6 +59,16 @@ def _sized(name: str, gain: np.ndarray, n: int) -> np.ndarray:
     if gain.shape != (n, n):
         raise GainError(name, gain.tolist(), f"must be {n} x {n}")
     return gain
+
+
+def _finite(name: str, value: object) -> float:
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise GainError(name, value, "must be a finite number") from exc
+    if not math.isfinite(x):
+        raise GainError(name, value, "must be a finite number")
+    return x
 
 
 def _positive_scalar(name: str, value: object) -> float:
@@ -211,10 +224,7 @@ class PDGravity(ControlLaw):
     def __init__(self, kp: object, kv: object, payload_guess: float = 0.0) -> None:
         self.kp = _gain_matrix("kp", kp)
         self.kv = _gain_matrix("kv", kv)
-        guess = float(payload_guess)
-        if not math.isfinite(guess):
-            raise GainError("payload_guess", payload_guess, "must be finite")
-        self.payload_guess = guess
+        self.payload_guess = _finite("payload_guess", payload_guess)
 
     def __repr__(self) -> str:
         return (
@@ -253,10 +263,7 @@ class AdaptivePD(ControlLaw):
         self.kv = _gain_matrix("kv", kv)
         self.gamma = _positive_scalar("gamma", gamma)
         self.eps0 = _positive_scalar("eps0", eps0)
-        theta = float(theta0)
-        if not math.isfinite(theta):
-            raise GainError("theta0", theta0, "must be finite")
-        self.theta0 = theta
+        self.theta0 = _finite("theta0", theta0)
         if update not in UPDATE_LAWS:
             raise GainError("update", update, f"must be one of {', '.join(UPDATE_LAWS)}")
         self.update = update

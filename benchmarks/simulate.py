@@ -110,6 +110,27 @@ def main() -> None:
     else:
         print(f"speed-up over the peer at its default: {peer_rows[0][1] / t_ours:.2f}x")
 
+    # the evidence behind the default tolerances: accuracy against time, several payloads
+    print()
+    print("dopri5 tolerance sweep (atol = rtol / 10), worst over payloads 0, 3, 8 kg and the")
+    print("Fig. 5, 6, 7 turns of joint 1; reference RK4 at dt/10")
+    print(f"{'rtol':>8s} {'time [ms]':>10s} {'max |q err| [rad]':>18s}")
+    cases = [
+        (Q0 + np.array([d, 0.0]), m) for d in (np.pi / 2, -np.pi / 2, np.pi) for m in (0, 3, 8)
+    ]
+    refs = [simulate(arm, law, Q0, qf, DURATION, m, method="rk4", substeps=10).q for qf, m in cases]
+    for rtol in (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9):
+        worst, times = 0.0, []
+        for (qf, m), ref in zip(cases, refs, strict=True):
+            res = {}
+
+            def one(qf=qf, m=m, res=res, rtol=rtol):
+                res["r"] = simulate(arm, law, Q0, qf, DURATION, m, rtol=rtol, atol=rtol / 10)
+
+            times.append(median_time(one, 3))
+            worst = max(worst, float(np.abs(res["r"].q - ref).max()))
+        print(f"{rtol:8.0e} {statistics.median(times) * 1e3:10.2f} {worst:18.2e}")
+
 
 if __name__ == "__main__":
     main()

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 
 from adaptive import ControlLaw
 from robot import Arm, MotorLimits
@@ -39,12 +39,7 @@ class Evaluation:
     torque_ratio: float | None = None
 
     def to_dict(self) -> dict:
-        return {
-            "payload": self.payload,
-            "feasible": self.feasible,
-            "margin": self.margin,
-            "torque_ratio": self.torque_ratio,
-        }
+        return asdict(self)
 
 
 @dataclass(frozen=True)
