@@ -50,7 +50,7 @@ _P = np.array(
 _POW = np.arange(1.0, 5.0)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Integration:
     """What an integrator returns: the state on the output grid and how it went."""
 
@@ -68,7 +68,7 @@ def _grid(t_end: float, dt: float) -> np.ndarray:
     return np.arange(n + 1) * dt
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class LinearSwitch:
     """A switching function affine in the state, g(x) = d + G x (torque demand vs capacity).
 

@@ -30,7 +30,7 @@ BLOWUP_BOUND = 1e3
 """|q| (rad) or |q̇| (rad/s) beyond which a run is stopped as diverged."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SimulationResult:
     """A closed-loop run sampled every ``dt`` s.
 

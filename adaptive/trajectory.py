@@ -38,7 +38,7 @@ class Reference:
         return tuple(np.array([r[i] for r in rows]).reshape(len(rows), self.nv) for i in range(3))  # type: ignore[return-value]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SetPoint(Reference):
     """A constant desired position q_d (rad): position control, as in the paper."""
 
@@ -59,7 +59,7 @@ class SetPoint(Reference):
         return q, np.zeros_like(q), np.zeros_like(q)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Quintic(Reference):
     """Rest-to-rest quintic from q0 to qf in ``duration`` s, then at rest at qf.
 
@@ -98,7 +98,7 @@ def quintic(q0: object, qf: object, duration: float) -> Quintic:
     return Quintic(q0a, qfa, float(duration))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Trajectory(Reference):
     """A desired trajectory from callables of t, or sampled arrays (linear interpolation)."""
 
@@ -157,10 +157,10 @@ def as_reference(qd: object, nv: int) -> Reference:
         if len(qd) != 3:
             raise SimulationError("a callable reference needs three callables (q_d, v_d, a_d)")
         ref = Trajectory(qd[0], qd[1], qd[2], nv)
-    elif isinstance(qd, tuple):
-        ref = Trajectory.from_arrays(*qd)
+    elif isinstance(qd, tuple) and 2 <= len(qd) <= 4 and all(np.ndim(x) >= 1 for x in qd):
+        ref = Trajectory.from_arrays(*qd)  # (t, q[, v[, a]]) samples
     else:
-        return SetPoint(vector("qd", qd, nv))
+        return SetPoint(vector("qd", qd, nv))  # a tuple of numbers is a set point too
     if ref.nv != nv:
         raise SimulationError(f"reference has {ref.nv} joints, the arm has {nv}")
     return ref

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -97,8 +98,24 @@ def _default(obj):
     raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
+def _finite(obj: object) -> object:
+    """Strict JSON has no NaN or Infinity: they become null."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _finite(obj.tolist())
+    if isinstance(obj, np.generic):
+        return _finite(obj.item())
+    return obj
+
+
 def to_json(data: object) -> str:
-    return json.dumps(data, indent=2, default=_default, allow_nan=True)
+    """Strict JSON (non-finite numbers as null) of results made of dicts, lists and arrays."""
+    return json.dumps(_finite(data), indent=2, default=_default, allow_nan=False)
 
 
 def save_json(data: object, path: str | Path) -> Path:

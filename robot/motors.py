@@ -16,7 +16,7 @@ from ._checks import broadcast
 from .exceptions import ModelError
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class MotorLimits:
     """τ_i ∈ [-stall_i - slope_i q̇_i, stall_i - slope_i q̇_i] (N m; slope in N m s/rad)."""
 

@@ -174,3 +174,10 @@ def test_bad_input_one_line_no_traceback(args, message, code):
     assert p.returncode == code
     assert message in p.stderr
     assert "Traceback" not in p.stderr and len(p.stderr.strip().splitlines()) == 1
+
+
+def test_json_is_strict():
+    from payload.report import to_json
+
+    text = to_json({"margin": float("inf"), "x": [float("nan"), 1.0]})
+    assert json.loads(text) == {"margin": None, "x": [None, 1.0]}

@@ -226,3 +226,11 @@ def test_speed_torque_motor_against_solve_ivp():
     assert r.torque_usage.max() <= 1 + 1e-9
     lo, hi = r.motor.bounds(r.v)
     assert np.all(r.tau >= lo - 1e-9) and np.all(r.tau <= hi + 1e-9)
+
+
+def test_tuple_of_numbers_is_a_set_point(paper_arm):
+    """qd=(1.0, 0.5) is a position, not a trajectory of samples."""
+    law = PDGravity(KP, KV)
+    r_tuple = simulate(paper_arm, law, Q0, tuple(QF), 0.5)
+    r_array = simulate(paper_arm, law, Q0, QF, 0.5)
+    np.testing.assert_array_equal(r_tuple.q, r_array.q)
