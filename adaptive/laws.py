@@ -72,11 +72,8 @@ def _finite(name: str, value: object) -> float:
 
 
 def _positive_scalar(name: str, value: object) -> float:
-    try:
-        x = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError) as exc:
-        raise GainError(name, value, "must be a positive number") from exc
-    if not math.isfinite(x) or x <= 0:
+    x = _finite(name, value)
+    if x <= 0:
         raise GainError(name, value, "must be a positive number")
     return x
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from adaptive import AdaptivePD
-from robot import Arm, MotorLimits, RobotError
+from robot import Arm, MotorLimits, RobotError, bundled_urdf_path
 from robot.viewer import ViewerUnavailable
 
 from .exceptions import InfeasibleAtZero, PayloadError
@@ -105,31 +105,34 @@ def _broadcast(name: str, values: list[float] | None, n: int) -> list[float] | N
     return values
 
 
+def _pick(value: object, base: Scenario | None, attr: str, default: object) -> object:
+    """The option if given, else the scenario's value, else the default for other arms."""
+    if value is not None:
+        return value
+    return getattr(base, attr) if base is not None else default
+
+
 def _setup(args: argparse.Namespace, scenario: Scenario | None) -> dict:
     """Arm, controller, task and search settings from a scenario and the options."""
     custom = args.urdf is not None or args.robot is not None
     base = None if custom else scenario
-    gravity = args.gravity if args.gravity is not None else (base.gravity if base else 9.81)
+    gravity = _pick(args.gravity, base, "gravity", 9.81)
     frame = args.payload_frame or "payload"
     if args.urdf is not None:
         arm = Arm.from_urdf(args.urdf, frame, gravity=gravity)
     elif args.robot is not None:
         arm = Arm.from_example_robot_data(args.robot, frame, gravity=gravity)
     else:
-        arm = (
-            Arm.from_urdf(base.arm().source, frame, gravity=gravity)
-            if args.payload_frame
-            else (Arm.paper(gravity=gravity))
-        )
+        arm = Arm.from_urdf(bundled_urdf_path(), frame, gravity=gravity)
     n = arm.nv
     effort = _broadcast("effort-limit", args.effort_limit, n)
     if effort is not None:
         arm = arm.with_effort_limit(effort)
     slope = _broadcast("motor-slope", args.motor_slope, n)
     motor = MotorLimits.speed_torque(arm.require_effort_limit(), slope or 0.0)
-    q0 = args.q0 if args.q0 is not None else (base.q0 if base else None)
-    qf = args.qf if args.qf is not None else (base.qf if base else None)
-    duration = args.duration if args.duration is not None else (base.duration if base else None)
+    q0 = _pick(args.q0, base, "q0", None)
+    qf = _pick(args.qf, base, "qf", None)
+    duration = _pick(args.duration, base, "duration", None)
     if q0 is None or qf is None or duration is None:
         raise PayloadError("--q0, --qf and --duration are needed with --urdf or --robot")
     for name, value in (("q0", q0), ("qf", qf)):
@@ -142,32 +145,27 @@ def _setup(args: argparse.Namespace, scenario: Scenario | None) -> dict:
         q0,
         qf,
         duration,
-        args.tolerance if args.tolerance is not None else (base.tolerance if base else 0.005),
-        args.hold if args.hold is not None else (base.hold if base else 0.3),
+        _pick(args.tolerance, base, "tolerance", 0.005),
+        _pick(args.hold, base, "hold", 0.3),
     )
-    kp = _broadcast("kp", args.kp, n)
-    if kp is None:
-        kp = base.kp if base else motor.stall / 0.05  # full capacity at 0.05 rad of error
-    kp = np.asarray(kp, dtype=float)
-    kv = _broadcast("kv", args.kv, n)
+    # other arms: full motor capacity at 0.05 rad of error, and critical damping at the
+    # goal's inertia with a 5 kg payload (the rule of the bundled scenarios)
+    kp = np.asarray(
+        _pick(_broadcast("kp", args.kp, n), base, "kp", motor.stall / 0.05), dtype=float
+    )
+    kv = _pick(_broadcast("kv", args.kv, n), base, "kv", None)
     if kv is None:
-        # critical damping at the goal's inertia with a 5 kg payload (the scenarios' rule)
-        kv = base.kv if base else 2.0 * np.sqrt(kp * np.diag(arm.mass_matrix(task.qf, 5.0)))
+        kv = 2.0 * np.sqrt(kp * np.diag(arm.mass_matrix(task.qf, 5.0)))
     law = AdaptivePD(
-        kp,
-        kv,
-        args.gamma if args.gamma is not None else (base.gamma if base else 20.0),
-        args.eps0 if args.eps0 is not None else (base.eps0 if base else 2.0),
+        kp, kv, _pick(args.gamma, base, "gamma", 20.0), _pick(args.eps0, base, "eps0", 2.0)
     )
     return {
         "arm": arm,
         "controller": law,
         "task": task,
         "motor": motor,
-        "upper": args.upper if args.upper is not None else (base.upper if base else 20.0),
-        "resolution": args.resolution
-        if args.resolution is not None
-        else (base.resolution if base else 0.01),
+        "upper": _pick(args.upper, base, "upper", 20.0),
+        "resolution": _pick(args.resolution, base, "resolution", 0.01),
         "saturate": not args.no_saturation,
     }
 
@@ -225,12 +223,8 @@ def _describe(setup: dict) -> dict:
             "motor": setup["motor"].describe(),
         },
         "controller": {
-            "kp": np.diag(np.atleast_2d(law.kp)).tolist()
-            if law.kp.ndim == 2
-            else np.broadcast_to(law.kp, (arm.nv,)).tolist(),
-            "kv": np.diag(np.atleast_2d(law.kv)).tolist()
-            if law.kv.ndim == 2
-            else np.broadcast_to(law.kv, (arm.nv,)).tolist(),
+            "kp": law.kp.tolist(),  # as given: a scalar, the diagonal or the matrix
+            "kv": law.kv.tolist(),
             "gamma": law.gamma,
             "eps0": law.eps0,
             "update": law.update,

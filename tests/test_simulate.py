@@ -234,3 +234,14 @@ def test_tuple_of_numbers_is_a_set_point(paper_arm):
     r_tuple = simulate(paper_arm, law, Q0, tuple(QF), 0.5)
     r_array = simulate(paper_arm, law, Q0, QF, 0.5)
     np.testing.assert_array_equal(r_tuple.q, r_array.q)
+
+
+def test_saturated_trajectory_tracking_against_fine_reference(paper_arm):
+    """A quintic reference that saturates the paper's motors: the demand is no longer affine
+    in the state, the kinks are located on the dense output by regula falsi."""
+    law = PDGravity(KP, KV)
+    path = quintic(Q0, QF, 0.8)
+    r = simulate(paper_arm, law, Q0, path, 1.2, payload=4.0)
+    assert r.saturated
+    fine = simulate(paper_arm, law, Q0, path, 1.2, payload=4.0, method="rk4", substeps=10)
+    assert np.abs(r.q - fine.q).max() < 1e-6
