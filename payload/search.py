@@ -150,20 +150,19 @@ def search(
         else (Progress(total, f"max payload ({method})") if progress else None)
     )
 
-    def judge(m: float) -> Verdict:
+    def judge(m: float, verifying: bool = False) -> Verdict:
         verdict = oracle(m)
         evaluations.append(
             Evaluation(float(m), verdict.feasible, verdict.margin, verdict.torque_ratio)
         )
-        if verdict.feasible and (best[0] is None or m >= best[0].payload):
+        # the verdict at the answer (kept for its simulation); verifications never are it
+        if verdict.feasible and not verifying and (best[0] is None or m >= best[0].payload):
             best[0] = verdict
         if bar is not None:
             bar.update(f"m = {m:.4g} kg {'feasible' if verdict.feasible else 'infeasible'}")
         return verdict
 
     def done(lo: float, hi: float, reason: str, at_least: bool = False) -> SearchResult:
-        if bar is not None and not isinstance(progress, Progress):
-            bar.close()
         return SearchResult(
             max_payload=lo,
             bracket=(lo, hi),
@@ -197,7 +196,7 @@ def search(
                 else:
                     hi = mid
             for k in range(1, verify + 1):
-                judge(lo * k / (verify + 1))
+                judge(lo * k / (verify + 1), verifying=True)
             return done(lo, hi, f"bracket narrower than the resolution {resolution:g} kg")
         # Korayem's sweep
         n_steps = math.floor(upper / resolution + 1e-9)
@@ -206,12 +205,12 @@ def search(
             m = round(k * resolution, 12)
             if not judge(m).feasible:
                 for j in range(1, verify + 1):
-                    judge(m + (upper - m) * j / (verify + 1))
+                    judge(m + (upper - m) * j / (verify + 1), verifying=True)
                 return done(last, m, f"first infeasible payload at step {k}")
             last = m
-        if last < upper and judge(upper).feasible:
-            last = upper
-        return done(last, upper, f"feasible up to the upper bound {upper:g} kg", True)
+        if last < upper and not judge(upper).feasible:  # upper is not a whole number of steps
+            return done(last, upper, "first infeasible payload at the upper bound")
+        return done(upper, upper, f"feasible up to the upper bound {upper:g} kg", True)
     finally:
         if bar is not None and not isinstance(progress, Progress):
             bar.close()

@@ -248,3 +248,19 @@ def test_feasibility_margin_grows_with_payload(paper_arm):
     margins = [feasibility(paper_arm, sc.controller(), sc.task(), m).margin for m in (0, 10, 20)]
     assert margins[0] < margins[1] < margins[2]
     assert margins[0] < sc.tolerance < margins[2]
+
+
+def test_capacity_verdict_is_at_the_answer():
+    """Verification runs never replace the verdict kept for the answer's simulation."""
+    oracle = _fake(lambda m: m <= 1.5 or 2.5 <= m <= 4.0)
+    sweep = search(oracle, upper=10.0, resolution=0.1, method="sweep")
+    assert sweep.capacity_verdict.payload == sweep.max_payload
+    bis = search(oracle, upper=7.0, resolution=0.1)
+    assert bis.capacity_verdict.payload == bis.max_payload
+
+
+def test_sweep_upper_not_a_whole_number_of_steps():
+    res = search(_fake(lambda m: m <= 1.0), upper=1.05, resolution=0.1, method="sweep")
+    assert res.max_payload == pytest.approx(1.0) and not res.at_least
+    res = search(_fake(lambda m: True), upper=1.05, resolution=0.1, method="sweep")
+    assert res.max_payload == 1.05 and res.at_least
