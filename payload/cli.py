@@ -295,7 +295,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _main_all(args)
         return _main_one(args)
     except InfeasibleAtZero as exc:
-        print(f"max-payload: infeasible: {exc}", file=sys.stderr)
+        hint = (
+            "lower the gains (--kp --kv)"
+            if "torque demand" in str(exc)
+            else "try a longer --duration, other gains (--kp --kv --gamma --eps0) "
+            "or a larger --tolerance"
+        )
+        print(f"max-payload: infeasible: {exc}; {hint}", file=sys.stderr)
         return 3
     except (RobotError, OSError) as exc:
         print(f"max-payload: error: {exc}", file=sys.stderr)

@@ -65,7 +65,8 @@ def feasibility(
     )
     target = arm.payload_position(task.qf)
     window = run.t >= task.duration - 1e-12
-    ratio = None if saturate else float(np.max(motor.usage(run.tau, run.v)))
+    usage = None if saturate else motor.usage(run.tau, run.v)
+    ratio = None if usage is None else float(np.max(usage))
     if not run.completed or not window.any():
         return Verdict(float(payload), False, float("inf"), ratio, run.message or run.status, run)
     positions = arm.payload_positions(run.q[window])
@@ -77,7 +78,11 @@ def feasibility(
             f"(tolerance {task.tolerance * 1e3:g} mm)"
         )
     if ratio is not None and ratio > 1.0:
-        reasons.append(f"torque exceeds the motor capacity ({ratio:.3f} x)")
+        k, i = np.unravel_index(np.argmax(usage), usage.shape)
+        reasons.append(
+            f"torque demand {ratio:.3f} x the motor capacity "
+            f"({arm.joint_names[i]} at t = {run.t[k]:.3f} s)"
+        )
     feasible = not reasons
     return Verdict(
         float(payload), feasible, margin, ratio, "; ".join(reasons) if reasons else "ok", run

@@ -140,7 +140,8 @@ def test_no_saturation_capacity_respects_the_torque_bound(tmp_path):
     assert at.feasible and at.torque_ratio <= 1.0
     assert np.all(np.abs(at.simulation.tau) <= U)
     above = feasibility(arm, law, task, res.bracket[1], saturate=False)
-    assert not above.feasible and above.torque_ratio > 1.0 and "torque" in above.reason
+    assert not above.feasible and above.torque_ratio > 1.0
+    assert "torque demand" in above.reason and "j at t =" in above.reason
     assert np.any(np.abs(above.simulation.tau) > U)
     # the saturated loop is not failed by a torque peak: it carries at least as much
     sat = max_payload(arm, law, task, upper=10.0, resolution=0.01)
