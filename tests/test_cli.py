@@ -181,3 +181,39 @@ def test_json_is_strict():
 
     text = to_json({"margin": float("inf"), "x": [float("nan"), 1.0]})
     assert json.loads(text) == {"margin": None, "x": [None, 1.0]}
+
+
+def test_progress_bar_only_on_a_terminal():
+    """With stderr on a terminal the search shows its progress there; not with --json."""
+    import os
+    import pty
+
+    def stderr_on_tty(*args):
+        master, slave = pty.openpty()
+        try:
+            p = subprocess.run(
+                [sys.executable, "-m", "payload", *args],
+                stdout=subprocess.PIPE,
+                stderr=slave,
+                timeout=600,
+                text=True,
+            )
+            os.close(slave)
+            chunks = []
+            while True:
+                try:
+                    data = os.read(master, 65536)
+                except OSError:
+                    break
+                if not data:
+                    break
+                chunks.append(data)
+        finally:
+            os.close(master)
+        return p, b"".join(chunks).decode(errors="replace")
+
+    p, err = stderr_on_tty("--resolution", "1")
+    assert p.returncode == 0 and "max payload (bisection) [" in err and "feasible" in err
+    p, err = stderr_on_tty("--resolution", "1", "--json")
+    assert p.returncode == 0 and "max payload (bisection)" not in err
+    assert json.loads(p.stdout)["result"]["max_payload"] > 0
