@@ -192,7 +192,7 @@ class _Gravity:
         if self.constant:
             return self.qd, np.zeros_like(self.qd), self.phig, self.g0
         qd, vd, _ = self.reference.at(t)
-        return qd, vd, self.arm.gravity_regressor(qd), self.arm.nominal_gravity(qd)
+        return (qd, vd, *self.arm.gravity_terms(qd))
 
     def batch(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         if self.constant:
@@ -205,8 +205,9 @@ class _Gravity:
                 np.broadcast_to(self.g0, shape),
             )
         qd, vd, _ = self.reference.sample(t)
-        phig = np.array([self.arm.gravity_regressor(x) for x in qd])
-        g0 = np.array([self.arm.nominal_gravity(x) for x in qd])
+        terms = [self.arm.gravity_terms(x) for x in qd]
+        phig = np.array([p for p, _ in terms]).reshape(qd.shape)
+        g0 = np.array([g for _, g in terms]).reshape(qd.shape)
         return qd, vd, phig, g0
 
 

@@ -85,8 +85,13 @@ class Quintic(Reference):
         return self.q0[None, :] + d * s, d * ds, d * dds
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        q, v, a = self.sample(np.array([t]))
-        return q[0], v[0], a[0]
+        T = self.duration
+        tau = min(max(t / T, 0.0), 1.0)
+        s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+        ds = 30.0 * tau**2 * (1.0 - tau) ** 2 / T
+        dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / T**2
+        d = self.qf - self.q0
+        return self.q0 + s * d, ds * d, dds * d
 
 
 def quintic(q0: object, qf: object, duration: float) -> Quintic:

@@ -119,6 +119,10 @@ class Arm:
         self._pmodel = self._model.copy()
         self._pdata = self._pmodel.createData()
         self._pmass = 0.0
+        self._zero_v = np.zeros(self._model.nv)
+        self._params = np.concatenate(
+            [self._model.inertias[j].toDynamicParameters() for j in range(1, self._model.njoints)]
+        )
 
         if effort_limit is None:
             limit = np.array(self._model.effortLimit, dtype=float)
@@ -401,6 +405,19 @@ class Arm:
     def nominal_gravity(self, q: object) -> np.ndarray:
         """G0(q): the gravity torque without payload (eq 18), N m."""
         return self.gravity_torque(q, 0.0)
+
+    def gravity_terms(self, q: object) -> tuple[np.ndarray, np.ndarray]:
+        """(Φ_g(q), G0(q)) from one regressor evaluation: G(q, m_p) = G0 + Φ_g m_p (eq 32).
+
+        The regressor Y(q, 0, 0) gives both: Φ_g from the payload's unit parameters, G0 from
+        the arm's own parameters (RNEA is Y π). Used where q_d moves with time.
+        """
+        q = self.check_q(q)
+        z = self._zero_v
+        y = np.asarray(pin.computeJointTorqueRegressor(self._model, self._data, q, z, z)).reshape(
+            self.nv, -1
+        )
+        return reduce_regressor(y, self.nv, self._joint_id, self._unit_params), y @ self._params
 
     # ------------------------------------------------------------------ kinematics
     def payload_position(self, q: object) -> np.ndarray:

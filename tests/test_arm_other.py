@@ -107,3 +107,13 @@ def test_payload_at_a_mid_link_frame(rng):
         np.testing.assert_allclose(
             arm.gravity_regressor(q), [9.81 * 0.4 * np.cos(q[0]), 0.0], atol=1e-12
         )
+
+
+def test_gravity_terms_in_one_call(ur5, rng):
+    """(Φ_g, G0) from one regressor evaluation equal the separate calls, and G0 + Φ_g m = G."""
+    for _ in range(20):
+        q = rng.uniform(-np.pi, np.pi, 6)
+        phig, g0 = ur5.gravity_terms(q)
+        assert_rel(phig, ur5.gravity_regressor(q))
+        assert_rel(g0, ur5.nominal_gravity(q))
+        assert_rel(g0 + 2.5 * phig, ur5.gravity_torque(q, 2.5))

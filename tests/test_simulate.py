@@ -245,3 +245,12 @@ def test_saturated_trajectory_tracking_against_fine_reference(paper_arm):
     assert r.saturated
     fine = simulate(paper_arm, law, Q0, path, 1.2, payload=4.0, method="rk4", substeps=10)
     assert np.abs(r.q - fine.q).max() < 1e-6
+
+
+def test_quintic_at_equals_sample():
+    path = quintic(Q0, QF, 1.3)
+    t = np.linspace(-0.1, 1.5, 33)
+    q, v, a = path.sample(t)
+    for k, tk in enumerate(t):
+        for got, want in zip(path.at(float(tk)), (q[k], v[k], a[k]), strict=True):
+            np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-13)
