@@ -182,10 +182,8 @@ class _Gravity:
         self.reference = reference
         self.constant = reference.constant
         if self.constant:
-            qd = reference.at(0.0)[0]
-            self.qd = qd
-            self.phig = arm.gravity_regressor(qd)
-            self.g0 = arm.nominal_gravity(qd)
+            self.qd = reference.at(0.0)[0]
+            self.phig, self.g0 = arm.gravity_terms(self.qd)
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(q_d, q̇_d, Φ_g(q_d), G0(q_d)) at t."""
@@ -286,12 +284,11 @@ class _BoundPD(BoundLaw):
         self.z0 = np.zeros(0)
         self._empty = np.zeros(0)
         if self.grav.constant:
-            # τ = c - Kp q - Kv v with c = Kp q_d + Φ_g θ_guess + G0
+            # τ = c + K x with c = Kp q_d + Φ_g θ_guess + G0, K = [-Kp, -Kv], x = (q, q̇)
             self._c = self.kp @ self.grav.qd + self.grav.phig * self.guess + self.grav.g0
+            self._K = np.hstack((-self.kp, -self.kv))
 
     def evaluate(self, t, q, v, z):  # type: ignore[override]
-        if self.grav.constant:
-            return self._c - self.kp @ q - self.kv @ v, self._empty
         qd, vd, phig, g0 = self.grav.at(t)
         return self.kp @ (qd - q) + self.kv @ (vd - v) + phig * self.guess + g0, self._empty
 
@@ -300,15 +297,13 @@ class _BoundPD(BoundLaw):
         return (qd - q) @ self.kp.T + (vd - v) @ self.kv.T + phig * self.guess + g0
 
     def linear_demand(self, nv):  # type: ignore[override]
-        if not self.grav.constant:
-            return None
-        return self._c, np.hstack((-self.kp, -self.kv))
+        return (self._c, self._K) if self.grav.constant else None
 
     def closed_loop(self, model, data, motor):  # type: ignore[override]
         if not self.grav.constant:
             return super().closed_loop(model, data, motor)
         n = model.nv
-        c, K = self._c, np.hstack((-self.kp, -self.kv))
+        c, K = self._c, self._K
         aba, concat, dot = pin.aba, np.concatenate, np.dot
         clip = _clipper(motor)
 
@@ -335,26 +330,16 @@ class _BoundAdaptive(BoundLaw):
         self.grav = _Gravity(arm, reference)
         self.z0 = np.array([law.theta0])
         if self.grav.constant:
+            # τ = c + K x with K = [-Kp, -Kv, Φ_g] and x = (q, q̇, θ̂)
             g = self.grav
             self._c = self.kp @ g.qd + g.g0
+            self._K = np.hstack((-self.kp, -self.kv, g.phig[:, None]))
             self._phig = g.phig
             self._qd = g.qd
             self._phig_qd = float(g.phig @ g.qd)
             self._inert = not np.any(g.phig)
 
     def evaluate(self, t, q, v, z):  # type: ignore[override]
-        if self.grav.constant:
-            th = z[0]
-            tau = self._c - self.kp @ q - self.kv @ v + self._phig * th
-            if self._inert:
-                return tau, np.zeros(1)
-            e = self._qd - q
-            nrm = math.sqrt(e @ e)
-            pv = self._phig @ v
-            rate = self.gamma * (
-                self.eps0 * (self._phig_qd - self._phig @ q) / (1.0 + nrm) - self.sign * pv
-            )
-            return tau, np.array([rate])
         qd, vd, phig, g0 = self.grav.at(t)
         e = qd - q
         de = vd - v
@@ -367,12 +352,8 @@ class _BoundAdaptive(BoundLaw):
         qd, vd, phig, g0 = self.grav.batch(t)
         return (qd - q) @ self.kp.T + (vd - v) @ self.kv.T + phig * z[:, :1] + g0
 
-    def _linear(self) -> tuple[np.ndarray, np.ndarray]:
-        """For a constant q_d: τ = c + K x with K = [-Kp, -Kv, Φ_g] and x = (q, q̇, θ̂)."""
-        return self._c, np.hstack((-self.kp, -self.kv, self._phig[:, None]))
-
     def linear_demand(self, nv):  # type: ignore[override]
-        return self._linear() if self.grav.constant else None
+        return (self._c, self._K) if self.grav.constant else None
 
     def closed_loop(self, model, data, motor):  # type: ignore[override]
         if not self.grav.constant:
@@ -380,7 +361,7 @@ class _BoundAdaptive(BoundLaw):
         # rate of θ̂ from W x = (-Φ_g·q, Φ_g·q̇); everything else is precomputed.
         n = model.nv
         n2 = 2 * n
-        _, K = self._linear()
+        K = self._K
         W = np.zeros((2, n2 + 1))
         W[0, :n] = -self._phig
         W[1, n:n2] = self._phig
@@ -389,18 +370,12 @@ class _BoundAdaptive(BoundLaw):
         aba, concat, sqrt, dot = pin.aba, np.concatenate, math.sqrt, np.dot
         zero = np.zeros(1)
         inert = self._inert
-        constant = motor is not None and motor.is_constant
         clip = _clipper(motor)
-        lo_max, hi_min = np.maximum, np.minimum
-        lo, hi = (-motor.stall, motor.stall) if constant else (None, None)
 
         def rhs(t: float, x: np.ndarray) -> np.ndarray:
             q = x[:n]
             v = x[n:n2]
-            u = c + dot(K, x)
-            # the constant bound inlined: this is the search's innermost line
-            u = hi_min(lo_max(u, lo), hi) if constant else clip(u, v)
-            acc = aba(model, data, q, v, u)
+            acc = aba(model, data, q, v, clip(c + dot(K, x), v))
             if inert:
                 return concat((v, acc, zero))
             e = qd - q
