@@ -60,6 +60,11 @@ class _Spline:
         B = [np.nan_to_num(f(t)) for f in (self.basis, self.d1, self.d2)]
         return B
 
+    def motion(self, P: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q, q̇, q̈ at times t of the spline with control points P."""
+        B0, B1, B2 = self.matrices(t)
+        return B0 @ P, B1 @ P, B2 @ P
+
     def control_points(self, free: np.ndarray) -> np.ndarray:
         """(n_basis, nv) control points from the free ones (n_free * nv,)."""
         P = np.empty((self.n_basis, self.nv))
@@ -147,7 +152,7 @@ class _Problem:
     def constraints(self, x: np.ndarray) -> np.ndarray:
         q, v, a, m = self.motion(x)
         m = max(m, 0.0)
-        tau = np.array([self.arm.inverse_dynamics(*s, m) for s in zip(q, v, a, strict=True)])
+        tau = _torques(self.arm, q, v, a, m)
         lo, hi = self.motor.bounds(v)
         return np.concatenate(((hi - tau) / self.scale, (tau - lo) / self.scale), axis=None)
 
@@ -279,12 +284,16 @@ def optimal_capacity(
     return replace(result, wall_time=time.perf_counter() - start, residual=residual, check=run)
 
 
+def _torques(arm: Arm, q: np.ndarray, v: np.ndarray, a: np.ndarray, m: float) -> np.ndarray:
+    """RNEA with payload m (kg) at each sample of (q, q̇, q̈), (N, nv) N m."""
+    return np.array([arm.inverse_dynamics(*s, m) for s in zip(q, v, a, strict=True)])
+
+
 def _evaluate(arm: Arm, spline: _Spline, motor: MotorLimits, x: np.ndarray, t: np.ndarray):
     """q, v, a, τ and the excess of τ over the bounds (N m, per sample) of the motion x."""
     P, m = spline.control_points(x[:-1]), float(max(x[-1], 0.0))
-    B0, B1, B2 = spline.matrices(t)
-    q, v, a = B0 @ P, B1 @ P, B2 @ P
-    tau = np.array([arm.inverse_dynamics(*s, m) for s in zip(q, v, a, strict=True)])
+    q, v, a = spline.motion(P, t)
+    tau = _torques(arm, q, v, a, m)
     lo, hi = motor.bounds(v)
     excess = np.maximum(tau - hi, lo - tau).max(axis=1)
     return q, v, a, tau, m, excess
@@ -310,9 +319,7 @@ def check_open_loop(
         P = spline.control_points(x[:-1])
 
         def torque(t: np.ndarray) -> np.ndarray:
-            B0, B1, B2 = spline.matrices(t)
-            rows = zip(B0 @ P, B1 @ P, B2 @ P, strict=True)
-            return np.array([arm.inverse_dynamics(q, v, a, m) for q, v, a in rows])
+            return _torques(arm, *spline.motion(P, t), m)
 
     else:
 
