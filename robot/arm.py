@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -31,8 +31,13 @@ from .exceptions import (
 )
 from .motors import MotorLimits
 from .regressor import point_mass_parameters, reduce_regressor
+from .validate import check_model, check_urdf
 
 _BUNDLED = "two_link_payload.urdf"
+MAX_GRAVITY = 1e3
+"""m/s^2: the largest gravity magnitude accepted (about 100 g)."""
+MAX_EFFORT = 1e6
+"""N m (N): the largest motor capacity accepted."""
 
 
 def bundled_urdf_path() -> Path:
@@ -58,6 +63,31 @@ def _read_urdf(path: str | Path) -> str:
     return text
 
 
+def _reduced(model: pin.Model, lock: Mapping[str, float], source: str) -> pin.Model:
+    """Pinocchio's reduced model with the joints of ``lock`` held at their values."""
+    names = [model.names[j] for j in range(1, model.njoints)]
+    q_ref = pin.neutral(model)
+    ids = []
+    for name, value in lock.items():
+        if name not in names:
+            raise FrameNotFound(name, names, kind="joint")
+        j = model.getJointId(name)
+        joint = model.joints[j]
+        try:
+            x = float(value)
+        except (TypeError, ValueError):
+            raise ModelError(f"lock value of {name!r} must be a number, got {value!r}") from None
+        lo, hi = model.lowerPositionLimit[joint.idx_q], model.upperPositionLimit[joint.idx_q]
+        if joint.nq != 1 or not math.isfinite(x) or not lo <= x <= hi:
+            raise ModelError(
+                f"cannot lock joint {name!r} of {source} at {value!r}: the value must be within "
+                f"its limits [{lo:g}, {hi:g}]"
+            )
+        q_ref[joint.idx_q] = x
+        ids.append(j)
+    return pin.buildReducedModel(model, sorted(ids), q_ref)
+
+
 class Arm:
     """A fixed-base manipulator with a payload frame, backed by Pinocchio.
 
@@ -78,6 +108,12 @@ class Arm:
         urdf_xml: str | None = None,
         package_dirs: Sequence[str] = (),
     ) -> None:
+        if not isinstance(model, pin.Model):
+            raise ModelError(f"model must be a pinocchio.Model, got {type(model).__name__}")
+        if not isinstance(payload_frame, str) or not payload_frame:
+            raise ModelError(
+                f"payload_frame must be the name of a frame of the model, got {payload_frame!r}"
+            )
         if model.nq != model.nv:
             odd = [
                 model.names[j]
@@ -88,9 +124,15 @@ class Arm:
                 f"only joints with nq == nv are supported (revolute, prismatic); "
                 f"{', '.join(odd)} of {source or model.name} are not (continuous or free-flyer?)"
             )
-        g = float(gravity)
-        if not math.isfinite(g) or g < 0.0:
-            raise ModelError(f"gravity must be a finite magnitude >= 0 m/s^2, got {gravity!r}")
+        try:
+            g = float(gravity)
+        except (TypeError, ValueError):
+            raise ModelError(f"gravity must be a magnitude in m/s^2, got {gravity!r}") from None
+        if not math.isfinite(g) or g < 0.0 or g > MAX_GRAVITY:
+            raise ModelError(
+                f"gravity must be a magnitude in [0, {MAX_GRAVITY:g}] m/s^2, got {gravity!r}"
+            )
+        check_model(model, source or model.name)
         self._model = model.copy()
         self._model.gravity = pin.Motion(np.array([0.0, 0.0, -g, 0.0, 0.0, 0.0]))
         self._gravity = g
@@ -128,8 +170,10 @@ class Arm:
             limit = np.array(self._model.effortLimit, dtype=float)
         else:
             limit = _checks.broadcast("effort_limit", effort_limit, self.nv)
-            if np.any(limit <= 0.0):
-                raise ModelError(f"effort_limit must be > 0 N m, got {limit.tolist()}")
+            if np.any(limit <= 0.0) or np.any(limit > MAX_EFFORT):
+                raise ModelError(
+                    f"effort_limit must be in (0, {MAX_EFFORT:g}] N m, got {limit.tolist()}"
+                )
         self._effort_limit = limit
 
     # ------------------------------------------------------------------ constructors
@@ -144,6 +188,7 @@ class Arm:
         attach_to: str | None = None,
         offset: Sequence[float] = (0.0, 0.0, 0.0),
         package_dirs: Sequence[str] = (),
+        lock: Mapping[str, float] | None = None,
     ) -> Arm:
         """Load an arm from a URDF file.
 
@@ -158,8 +203,19 @@ class Arm:
                 attached by a fixed joint to this link, at ``offset`` (m, in the link's
                 frame), with yourdfpy (:func:`robot.urdf_edit.attach_payload_link`).
             package_dirs: where ``package://`` meshes are looked for (viewer only).
+            lock: joints held fixed at the given positions (rad or m), e.g. a gripper's
+                fingers: ``{"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}``; the
+                arm is Pinocchio's reduced model without them.
         """
+        if not isinstance(payload_frame, str) or not payload_frame:
+            raise ModelError(
+                f"payload_frame must be the name of a frame (e.g. 'tool0'), got {payload_frame!r}"
+            )
+        if not isinstance(path, str | Path):
+            raise URDFNotFound(repr(path))
+        locked = dict(lock or {})
         text = _read_urdf(path)
+        check_urdf(text, str(path), locked=set(locked))
         if attach_to is not None:
             from .urdf_edit import attach_payload_link
 
@@ -168,6 +224,10 @@ class Arm:
             model = pin.buildModelFromXML(text)
         except (RuntimeError, ValueError) as exc:
             raise URDFParseError(str(path), str(exc).strip()) from exc
+        if locked:
+            model = _reduced(model, locked, str(path))
+        if isinstance(package_dirs, str) or not all(isinstance(d, str) for d in package_dirs):
+            raise ModelError(f"package_dirs must be a list of folders, got {package_dirs!r}")
         dirs = list(package_dirs) or [str(Path(path).resolve().parent)]
         return cls(
             model,

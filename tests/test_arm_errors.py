@@ -95,7 +95,7 @@ def test_bad_payload(paper_arm, bad):
 
 
 def test_bad_effort_limit(tmp_path):
-    with pytest.raises(ModelError, match="effort_limit must be > 0"):
+    with pytest.raises(ModelError, match=r"effort_limit must be in \(0, 1e\+06\] N m"):
         Arm.from_urdf(one_link_urdf(tmp_path), effort_limit=-3)
     with pytest.raises(DimensionError, match="effort_limit"):
         Arm.paper().with_effort_limit([1, 2, 3])
