@@ -56,7 +56,7 @@ class Integration:
 
     t: np.ndarray
     x: np.ndarray
-    status: str  # "completed", "diverged" or "step_underflow"
+    status: str  # "completed", "diverged", "step_underflow" or "out_of_budget"
     message: str
     nfev: int
     nsteps: int
@@ -166,6 +166,7 @@ def dopri5(
     max_step: float = 0.02,
     check: Check | None = None,
     switch: Switch | None = None,
+    max_steps: int = 1_000_000,
 ) -> Integration:
     """Integrate x' = f(t, x) from 0 to t_end; the state at t = 0, dt, 2 dt, ...
 
@@ -175,6 +176,8 @@ def dopri5(
     where f is not smooth (the torque demand crossing the motor capacity). A step across
     such a point is cut to end on it, so that no step straddles a kink; the next step starts
     on the other side.
+    ``max_steps``: the budget of steps (accepted, rejected and cut); a run that exhausts it
+    stops with status ``"out_of_budget"``.
     """
     grid = _grid(t_end, dt)
     n_out = grid.shape[0]
@@ -198,7 +201,13 @@ def dopri5(
     g_now = g(t, x) if g is not None else None
     mode = (g_now > 0).tobytes() if g_now is not None else b""
     h_resume = 0.0
+    attempts = 0
     while t < t_final and k_out < n_out:
+        attempts += 1
+        if attempts > max_steps:
+            status = "out_of_budget"
+            message = f"the step budget ({max_steps} steps) ran out at t = {t:.6g} s"
+            break
         h = min(h, t_final - t)
         k[1] = f(t + 0.2 * h, x + (h * A1) * k[0])
         k[2] = f(t + 0.3 * h, x + h * dot(A2, k[:2]))
@@ -260,7 +269,10 @@ def rk4(
     substeps: int = 1,
     check: Check | None = None,
 ) -> Integration:
-    """Classical RK4 with ``substeps`` equal steps per output interval ``dt``."""
+    """Classical RK4 with ``substeps`` equal steps per output interval ``dt``.
+
+    Its cost is known in advance (``4 substeps t_end / dt`` evaluations): the caller bounds it.
+    """
     grid = _grid(t_end, dt)
     x = np.array(x0, dtype=float)
     out = np.empty((grid.shape[0], x.shape[0]))

@@ -21,16 +21,25 @@ from .exceptions import GainError
 from .trajectory import Reference
 
 UPDATE_LAWS = ("eq40", "eq35")
+GAIN_LIMITS = {"kp": 1e6, "kv": 1e5, "gamma": 1e6, "eps0": 1e3}
+"""The largest gains accepted: Kp N m/rad, Kv N m s/rad, Γ kg²/(N m s), ε0 1/s.
+
+Beyond them the closed loop is so stiff that no explicit integrator finishes in reasonable
+time (and no real drive has such gains)."""
 
 
 def _gain_matrix(name: str, value: object) -> np.ndarray:
     """A gain as given (sized when bound), checked for positivity already."""
+    if isinstance(value, str | bytes) or value is None:
+        raise GainError(name, value, "must be numbers")
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
         raise GainError(name, value, "must be numbers") from exc
     if not np.all(np.isfinite(arr)):
         raise GainError(name, value, "must be finite")
+    if np.abs(arr).max(initial=0.0) > GAIN_LIMITS[name]:
+        raise GainError(name, value, f"must be at most {GAIN_LIMITS[name]:g}")
     if arr.ndim == 0:
         if arr <= 0:
             raise GainError(name, value, "must be > 0")
@@ -62,6 +71,8 @@ def _sized(name: str, gain: np.ndarray, n: int) -> np.ndarray:
 
 
 def _finite(name: str, value: object) -> float:
+    if isinstance(value, str | bytes | bool):
+        raise GainError(name, value, "must be a finite number")
     try:
         x = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError) as exc:
@@ -75,6 +86,8 @@ def _positive_scalar(name: str, value: object) -> float:
     x = _finite(name, value)
     if x <= 0:
         raise GainError(name, value, "must be a positive number")
+    if x > GAIN_LIMITS[name]:
+        raise GainError(name, value, f"must be at most {GAIN_LIMITS[name]:g}")
     return x
 
 
@@ -158,12 +171,19 @@ def _clipper(motor: MotorLimits | None) -> Callable[[np.ndarray, np.ndarray], np
 
         return clip_constant
     neg = -stall
+    if motor.drive == "line":
 
-    def clip_speed(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        shift = slope * v
-        return hi_min(lo_max(u, neg - shift), stall - shift)
+        def clip_line(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+            shift = slope * v
+            return hi_min(lo_max(u, neg - shift), stall - shift)
 
-    return clip_speed
+        return clip_line
+
+    def clip_current_limited(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        lo = neg - slope * hi_min(v, 0.0)
+        return hi_min(lo_max(u, lo), stall - slope * lo_max(v, 0.0))
+
+    return clip_current_limited
 
 
 class ControlLaw(ABC):
@@ -244,6 +264,13 @@ class AdaptivePD(ControlLaw):
 
     Units: Kp N m/rad, Kv N m s/rad, Γ kg²/(N m s) (θ̂ in kg), ε0 1/s, θ0 kg.
     With g = 0, Φ_g ≡ 0: the update is zero and the law is plain PD (the paper's simulations).
+
+    ``bounds = (lower, upper)`` (kg) adds the standard parameter projection: the update is
+    set to zero when θ̂ is at a bound and the update points outwards, so θ̂ stays in
+    [lower, upper] (to the integrator's accuracy). The projection only removes the part of
+    the update that points out of a convex set holding the true payload, so the Lyapunov
+    argument of eq (40) keeps its sign (Ioannou & Sun, Robust Adaptive Control, 4.4).
+    ``bounds=None`` (the default) is the paper's unprojected law.
     """
 
     def __init__(
@@ -254,6 +281,7 @@ class AdaptivePD(ControlLaw):
         eps0: float,
         theta0: float = 0.0,
         update: str = "eq40",
+        bounds: tuple[float, float] | None = None,
     ) -> None:
         self.kp = _gain_matrix("kp", kp)
         self.kv = _gain_matrix("kv", kv)
@@ -263,11 +291,23 @@ class AdaptivePD(ControlLaw):
         if update not in UPDATE_LAWS:
             raise GainError("update", update, f"must be one of {', '.join(UPDATE_LAWS)}")
         self.update = update
+        if bounds is not None:
+            try:
+                lower, upper = (_finite("bounds", b) for b in bounds)
+            except (TypeError, ValueError):
+                raise GainError("bounds", bounds, "must be (lower, upper) in kg") from None
+            if not lower < upper:
+                raise GainError("bounds", bounds, "must have lower < upper")
+            if not lower <= self.theta0 <= upper:
+                raise GainError("theta0", theta0, f"must lie within bounds {(lower, upper)}")
+            bounds = (lower, upper)
+        self.bounds = bounds
 
     def __repr__(self) -> str:
         return (
             f"AdaptivePD(kp={self.kp.tolist()}, kv={self.kv.tolist()}, gamma={self.gamma}, "
-            f"eps0={self.eps0}, theta0={self.theta0}, update={self.update!r})"
+            f"eps0={self.eps0}, theta0={self.theta0}, update={self.update!r}, "
+            f"bounds={self.bounds})"
         )
 
     def bind(self, arm: Arm, reference: Reference) -> BoundLaw:
@@ -327,6 +367,7 @@ class _BoundAdaptive(BoundLaw):
         self.eps0 = law.eps0
         # eq40: + q̃̇ ; eq35 (the paper's printed sign): - q̃̇
         self.sign = 1.0 if law.update == "eq40" else -1.0
+        self.lower, self.upper = law.bounds if law.bounds is not None else (-math.inf, math.inf)
         self.grav = _Gravity(arm, reference)
         self.z0 = np.array([law.theta0])
         if self.grav.constant:
@@ -346,7 +387,13 @@ class _BoundAdaptive(BoundLaw):
         tau = self.kp @ e + self.kv @ de + phig * z[0] + g0
         nrm = math.sqrt(e @ e)
         rate = self.gamma * float(phig @ (self.eps0 * e / (1.0 + nrm) + self.sign * de))
-        return tau, np.array([rate])
+        return tau, np.array([self._project(float(z[0]), rate)])
+
+    def _project(self, theta: float, rate: float) -> float:
+        """The projection: no update out of [lower, upper] once θ̂ is on a bound."""
+        if (rate > 0.0 and theta >= self.upper) or (rate < 0.0 and theta <= self.lower):
+            return 0.0
+        return rate
 
     def torque_batch(self, t, q, v, z):  # type: ignore[override]
         qd, vd, phig, g0 = self.grav.batch(t)
@@ -371,6 +418,7 @@ class _BoundAdaptive(BoundLaw):
         zero = np.zeros(1)
         inert = self._inert
         clip = _clipper(motor)
+        lower, upper = self.lower, self.upper
 
         def rhs(t: float, x: np.ndarray) -> np.ndarray:
             q = x[:n]
@@ -381,6 +429,9 @@ class _BoundAdaptive(BoundLaw):
             e = qd - q
             r0, r1 = dot(W, x).tolist()
             rate = ge * (pqd + r0) / (1.0 + sqrt(dot(e, e))) - gs * r1
+            theta = x[n2]
+            if (rate > 0.0 and theta >= upper) or (rate < 0.0 and theta <= lower):
+                rate = 0.0
             return concat((v, acc, (rate,)))
 
         return rhs

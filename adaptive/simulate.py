@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from robot import Arm, MotorLimits
-from robot._checks import payload_mass
+from robot._checks import number, payload_mass, whole
 
 from .exceptions import SimulationError
 from .integrators import Integration, LinearSwitch, Switch, dopri5, rk4
@@ -28,6 +28,12 @@ DEFAULT_RTOL = 1e-6
 DEFAULT_ATOL = 1e-7
 BLOWUP_BOUND = 1e3
 """|q| (rad) or |q̇| (rad/s) beyond which a run is stopped as diverged."""
+MAX_SAMPLES = 1_000_000
+"""The most output samples (duration / dt + 1) one run may ask for."""
+DEFAULT_MAX_STEPS = 200_000
+"""Default step budget of ``"dopri5"``: a run that needs more stops as ``"out_of_budget"``."""
+MAX_RK4_STEPS = 2_000_000
+"""The most RK4 steps (duration / dt x substeps) one run may ask for."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -129,25 +135,40 @@ def _make_check(n: int, bound: float):
 
 
 def _make_switch(bound: BoundLaw, nv: int, motor: MotorLimits) -> Switch:
-    """g = (upper - τ_d, τ_d - lower): positive inside the capacity, changing sign at a kink.
+    """Functions g of the state whose sign changes where the clipped torque has a kink.
 
-    upper, lower = ±K1 - K2 q̇ are affine in the state, so g is too when the demand is.
+    Korayem's line (and constant motors): g = (upper - τ_d, τ_d - lower), upper and lower =
+    ±K1 - K2 q̇. The current-limited drive's bounds are min/max of two lines each,
+    upper = min(K1, K1 - K2 q̇), lower = max(-K1, -K1 - K2 q̇): g has both lines of each
+    bound and q̇_i itself (where the active line changes). Every piece is affine in the
+    state, so g is too when the demand is (a :class:`LinearSwitch`).
     """
     linear = bound.linear_demand(nv)
+    limited = motor.drive == "current_limited" and not motor.is_constant
     if linear is not None:
         c, K = linear
         S = np.zeros_like(K)
         S[:, nv : 2 * nv] = np.diag(motor.slope)
         d = np.concatenate((motor.stall - c, c + motor.stall))
-        return LinearSwitch(d, np.vstack((-K - S, K + S)))
+        G = np.vstack((-K - S, K + S))
+        if limited:
+            moving = np.flatnonzero(motor.slope > 0)
+            V = np.zeros((moving.shape[0], K.shape[1]))
+            V[np.arange(moving.shape[0]), nv + moving] = 1.0
+            d = np.concatenate((d, motor.stall - c, c + motor.stall, np.zeros(moving.shape[0])))
+            G = np.vstack((G, -K, K, V))
+        return LinearSwitch(d, G)
     one = bound.demand(nv)
     concat = np.concatenate
-    bounds = motor.bounds
+    stall, slope = motor.stall, motor.slope
 
     def g(t: float, x: np.ndarray) -> np.ndarray:
         u = one(t, x)
-        lo, hi = bounds(x[nv : 2 * nv])
-        return concat((hi - u, u - lo))
+        v = x[nv : 2 * nv]
+        line = slope * v
+        if not limited:
+            return concat((stall - line - u, u + stall + line))
+        return concat((stall - line - u, u + stall + line, stall - u, u + stall, v))
 
     return g
 
@@ -169,6 +190,7 @@ def simulate(
     atol: float = DEFAULT_ATOL,
     substeps: int = 1,
     max_step: float = 0.02,
+    max_steps: int = DEFAULT_MAX_STEPS,
 ) -> SimulationResult:
     """Simulate the closed loop from rest (or ``v0``) at ``q0`` for ``duration`` s.
 
@@ -187,26 +209,47 @@ def simulate(
         motor: the motor capacity (:class:`~robot.motors.MotorLimits`, e.g. Korayem's
             speed-torque line); default the constant ``arm.effort_limit``.
         method: ``"dopri5"`` (adaptive, default) or ``"rk4"`` (``substeps`` steps per dt).
-        rtol, atol: tolerances of ``"dopri5"``.
+        rtol, atol: tolerances of ``"dopri5"``, in (0, 0.1] and (0, 1].
+        substeps: RK4 steps per output interval (``"rk4"``).
         max_step: largest step of ``"dopri5"``, s.
+        max_steps: step budget of ``"dopri5"`` (accepted, rejected and cut steps).
 
     A state that stops being finite or exceeds :data:`BLOWUP_BOUND` ends the run early; the
-    result then has ``status == "diverged"`` and a ``message`` saying why and when.
+    result then has ``status == "diverged"`` and a ``message`` saying why and when. A run
+    that exhausts ``max_steps`` ends with ``status == "out_of_budget"``. At most
+    :data:`MAX_SAMPLES` output samples are made: a longer ``duration / dt`` is refused.
     """
     start = time.perf_counter()
+    if not isinstance(arm, Arm):
+        raise SimulationError(f"arm must be a robot.Arm, got {type(arm).__name__}")
+    if not isinstance(controller, ControlLaw):
+        raise SimulationError(f"controller must be a ControlLaw, got {type(controller).__name__}")
     q0a = arm.check_q(q0, "q0")
     v0a = np.zeros(arm.nv) if v0 is None else arm.check_v(v0, "v0")
     m = payload_mass(payload)
-    if not (math.isfinite(duration) and duration > 0):
-        raise SimulationError(f"duration must be > 0 s, got {duration!r}")
-    if not (math.isfinite(dt) and 0 < dt <= duration):
-        raise SimulationError(f"dt must be in (0, duration = {duration}] s, got {dt!r}")
+    duration = number("duration", duration, 0.0, math.inf, SimulationError, "s", low_open=True)
+    dt = number("dt", dt, 0.0, duration, SimulationError, "s (duration)", low_open=True)
+    if duration / dt > MAX_SAMPLES:
+        raise SimulationError(
+            f"duration / dt = {duration / dt:.3g} samples exceeds the limit of {MAX_SAMPLES}; "
+            "use a larger dt or a shorter duration"
+        )
     if method not in METHODS:
         raise SimulationError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
-    if not isinstance(controller, ControlLaw):
-        raise SimulationError(f"controller must be a ControlLaw, got {type(controller).__name__}")
+    rtol = number("rtol", rtol, 0.0, 0.1, SimulationError, low_open=True)
+    atol = number("atol", atol, 0.0, 1.0, SimulationError, low_open=True)
+    max_step = number("max_step", max_step, 0.0, math.inf, SimulationError, "s", low_open=True)
+    max_steps = whole("max_steps", max_steps, 1, 100 * DEFAULT_MAX_STEPS, SimulationError)
+    substeps = whole("substeps", substeps, 1, MAX_RK4_STEPS, SimulationError)
+    if method == "rk4" and round(duration / dt) * substeps > MAX_RK4_STEPS:
+        raise SimulationError(
+            f"rk4 with {substeps} substeps per dt would take "
+            f"{round(duration / dt) * substeps} steps, more than {MAX_RK4_STEPS}"
+        )
     if motor is None:
         motor = arm.motor_limits() if saturate else _optional_motor(arm)
+    elif not isinstance(motor, MotorLimits):
+        raise SimulationError(f"motor must be a robot.MotorLimits, got {type(motor).__name__}")
     elif motor.nv != arm.nv:
         raise SimulationError(f"motor limits for {motor.nv} joints, the arm has {arm.nv}")
     reference = as_reference(qd, arm.nv)
@@ -226,6 +269,7 @@ def simulate(
             max_step=max_step,
             check=check,
             switch=_make_switch(bound, arm.nv, motor) if saturate else None,
+            max_steps=max_steps,
         )
     else:
         run = rk4(rhs, x0, duration, dt, substeps=substeps, check=check)

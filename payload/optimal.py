@@ -175,10 +175,10 @@ class _Problem:
         for jj, j in enumerate(range(2, 2 + nf)):
             for i in range(n):
                 dv_dx[:, i, jj * n + i] = self.B1[:, j]
-        dbound = -self.motor.slope[None, :, None] * dv_dx
+        dlo, dhi = self.motor.bound_slopes(v)
         scale = self.scale[None, :, None]
-        upper = (dbound - J) / scale
-        lower = (J - dbound) / scale
+        upper = (dhi[:, :, None] * dv_dx - J) / scale
+        lower = (J - dlo[:, :, None] * dv_dx) / scale
         return np.concatenate((upper.reshape(nk * n, -1), lower.reshape(nk * n, -1)))
 
 

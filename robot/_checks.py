@@ -1,4 +1,4 @@
-"""Input checks shared by the packages: arrays of a given length, finite scalars."""
+"""Input checks shared by the packages: arrays of a given length, numbers in a range."""
 
 from __future__ import annotations
 
@@ -47,3 +47,39 @@ def payload_mass(value: object) -> float:
     if not math.isfinite(m) or m < 0.0:
         raise InvalidPayload(value)
     return m
+
+
+def number(
+    name: str,
+    value: object,
+    low: float,
+    high: float,
+    error: type[Exception],
+    unit: str = "",
+    *,
+    low_open: bool = False,
+) -> float:
+    """A finite float in [low, high] (or (low, high] with ``low_open``), else ``error``.
+
+    The message names the value and the valid range, with the unit.
+    """
+    left = "(" if low_open else "["
+    where = f"{left}{low:g}, {high:g}]{' ' + unit if unit else ''}"
+    if isinstance(value, bool):
+        raise error(f"{name} must be a number in {where}, got {value!r}")
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise error(f"{name} must be a number in {where}, got {value!r}") from None
+    if not (math.isfinite(x) and (low < x if low_open else low <= x) and x <= high):
+        raise error(f"{name} must be in {where}, got {value!r}")
+    return x
+
+
+def whole(name: str, value: object, low: int, high: int, error: type[Exception]) -> int:
+    """A whole number (int, not bool) in [low, high], else ``error``."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise error(f"{name} must be a whole number in [{low}, {high}], got {value!r}")
+    if not low <= int(value) <= high:
+        raise error(f"{name} must be in [{low}, {high}], got {value!r}")
+    return int(value)

@@ -1,9 +1,19 @@
-"""Motor capacity: constant torque bounds, or Korayem's speed-torque line.
+"""Motor capacity: constant torque bounds, or a DC motor's speed-torque line.
 
-A DC motor's torque is bounded by a line in speed: τ_i ∈ [-K1_i - K2_i q̇_i, K1_i - K2_i q̇_i]
-(K1 the stall torque in N m, K2 in N m s/rad; K2 = 0 is the constant bound |τ_i| <= U_i).
-The bounds are affine in q̇, which keeps the saturated closed loop piecewise smooth with
-kinks the simulator can locate.
+A DC motor's torque falls with its speed along a line, K1 - K2 q̇ (K1 the stall torque in
+N m, K2 in N m s/rad; K2 = 0 is the constant bound |τ_i| <= U_i). Two drives are offered:
+
+- ``"current_limited"`` (the default): τ_i ∈ [-K1_i - K2_i min(q̇_i, 0), K1_i - K2_i max(q̇_i, 0)].
+  The line bounds the motoring torque; braking never exceeds the stall torque, because a
+  real drive limits its current (the torque) in either direction. The torque never exceeds
+  K1 in magnitude, so a speed-torque motor never carries more than a constant one of the
+  same stall torque.
+- ``"line"`` (Korayem et al.): τ_i ∈ [-K1_i - K2_i q̇_i, K1_i - K2_i q̇_i]. The same line in
+  braking goes past the stall torque (up to K1 + K2 |q̇|), which lets a fast motion brake
+  harder than the motor can hold: it raises the capacity. Kept to compare with the paper.
+
+The bounds are piecewise affine in q̇, which keeps the saturated closed loop piecewise
+smooth with kinks the simulator can locate.
 """
 
 from __future__ import annotations
@@ -12,34 +22,66 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._checks import broadcast
+from ._checks import broadcast, vector
 from .exceptions import ModelError
+
+DRIVES = ("current_limited", "line")
+MAX_STALL = 1e6
+"""N m (N): the largest stall torque accepted."""
+MAX_SLOPE = 1e4
+"""N m s/rad: the largest speed-torque slope accepted."""
 
 
 @dataclass(frozen=True, eq=False)
 class MotorLimits:
-    """τ_i ∈ [-stall_i - slope_i q̇_i, stall_i - slope_i q̇_i] (N m; slope in N m s/rad)."""
+    """Torque bounds from the stall torque K1 (N m) and the slope K2 (N m s/rad).
+
+    ``drive`` is ``"current_limited"`` (|τ| <= K1 always) or ``"line"`` (Korayem's); see the
+    module's docstring. With K2 = 0 both are the constant bound |τ_i| <= K1_i.
+    """
 
     stall: np.ndarray
     slope: np.ndarray
+    drive: str = "current_limited"
 
     @classmethod
     def constant(cls, limit: object, nv: int | None = None) -> MotorLimits:
         """|τ_i| <= limit_i (N m)."""
-        arr = np.asarray(limit, dtype=float)
+        if isinstance(limit, str | bytes) or limit is None:
+            raise ModelError(f"effort_limit must be numbers (N m), got {limit!r}")
+        try:
+            arr = np.asarray(limit, dtype=float)
+        except (TypeError, ValueError):
+            raise ModelError(f"effort_limit must be numbers (N m), got {limit!r}") from None
         n = int(np.size(arr)) if nv is None else nv
         return cls.speed_torque(broadcast("effort_limit", arr, n), 0.0)
 
     @classmethod
-    def speed_torque(cls, stall: object, slope: object) -> MotorLimits:
-        """Korayem's motor line τ <= K1 - K2 q̇ (and τ >= -K1 - K2 q̇)."""
-        k1 = np.atleast_1d(np.asarray(stall, dtype=float))
+    def speed_torque(
+        cls, stall: object, slope: object, drive: str = "current_limited"
+    ) -> MotorLimits:
+        """A DC motor's line τ <= K1 - K2 q̇ with the given ``drive`` (see the module)."""
+        if drive not in DRIVES:
+            raise ModelError(f"drive must be one of {', '.join(DRIVES)}, got {drive!r}")
+        if isinstance(stall, str | bytes) or stall is None:
+            raise ModelError(f"stall torque K1 must be numbers (N m), got {stall!r}")
+        try:
+            k1 = np.atleast_1d(np.asarray(stall, dtype=float))
+        except (TypeError, ValueError):
+            raise ModelError(f"stall torque K1 must be numbers (N m), got {stall!r}") from None
+        k1 = vector("stall torque K1", k1, k1.shape[0]) if k1.ndim == 1 else k1
+        if k1.ndim != 1 or np.any(k1 <= 0) or np.any(k1 > MAX_STALL):
+            raise ModelError(
+                f"stall torque K1 must be in (0, {MAX_STALL:g}] N m, got {k1.tolist()}"
+            )
+        if isinstance(slope, str | bytes) or slope is None:
+            raise ModelError(f"speed-torque slope K2 must be numbers, got {slope!r}")
         k2 = broadcast("slope", slope, k1.shape[0])
-        if not np.all(np.isfinite(k1)) or np.any(k1 <= 0):
-            raise ModelError(f"stall torque K1 must be > 0 N m, got {k1.tolist()}")
-        if np.any(k2 < 0):
-            raise ModelError(f"speed-torque slope K2 must be >= 0 N m s/rad, got {k2.tolist()}")
-        return cls(k1, k2)
+        if np.any(k2 < 0) or np.any(k2 > MAX_SLOPE):
+            raise ModelError(
+                f"speed-torque slope K2 must be in [0, {MAX_SLOPE:g}] N m s/rad, got {k2.tolist()}"
+            )
+        return cls(k1, k2, drive)
 
     @property
     def nv(self) -> int:
@@ -51,8 +93,22 @@ class MotorLimits:
 
     def bounds(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) torque bounds at joint velocity ``v`` (any leading shape), N m."""
-        shift = self.slope * np.asarray(v, dtype=float)
-        return -self.stall - shift, self.stall - shift
+        v = np.asarray(v, dtype=float)
+        if self.drive == "line":
+            shift = self.slope * v
+            return -self.stall - shift, self.stall - shift
+        return (
+            -self.stall - self.slope * np.minimum(v, 0.0),
+            self.stall - self.slope * np.maximum(v, 0.0),
+        )
+
+    def bound_slopes(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(d lower / d q̇, d upper / d q̇) at ``v`` (N m s/rad), elementwise."""
+        v = np.asarray(v, dtype=float)
+        k2 = np.broadcast_to(self.slope, v.shape)
+        if self.drive == "line":
+            return -k2, -k2
+        return np.where(v < 0, -k2, 0.0), np.where(v > 0, -k2, 0.0)
 
     def clip(self, tau: np.ndarray, v: np.ndarray) -> np.ndarray:
         lo, hi = self.bounds(v)
@@ -74,7 +130,13 @@ class MotorLimits:
     def describe(self) -> str:
         if self.is_constant:
             return f"|tau| <= {np.round(self.stall, 6).tolist()} N m"
+        form = (
+            "tau in [-K1 - K2 v, K1 - K2 v]"
+            if self.drive == "line"
+            else "|tau| <= K1, tau <= K1 - K2 v for v > 0, tau >= -K1 - K2 v for v < 0"
+        )
         return (
-            f"tau in [-K1 - K2 v, K1 - K2 v], K1 = {np.round(self.stall, 6).tolist()} N m, "
+            f"{form} ({self.drive.replace('_', '-')} drive), "
+            f"K1 = {np.round(self.stall, 6).tolist()} N m, "
             f"K2 = {np.round(self.slope, 6).tolist()} N m s/rad"
         )

@@ -203,19 +203,26 @@ def test_saturation_needs_motor_capacity():
     assert r.completed
 
 
-def test_speed_torque_motor_against_solve_ivp():
-    """Korayem's motor line τ in [-K1 - K2 q̇, K1 - K2 q̇], against an independent integration."""
+@pytest.mark.parametrize("drive", ["line", "current_limited"])
+def test_speed_torque_motor_against_solve_ivp(drive):
+    """Korayem's motor line τ in [-K1 - K2 q̇, K1 - K2 q̇], and the current-limited drive
+    (the same line, never beyond K1), against an independent integration."""
     from robot import MotorLimits
 
     k1, k2 = np.array([25.0, 9.0]), np.array([4.0, 1.5])
     arm = Arm.paper()
     law = PDGravity(KP, KV)
-    r = simulate(arm, law, Q0, QF, 1.5, payload=2.0, motor=MotorLimits.speed_torque(k1, k2))
+    motor = MotorLimits.speed_torque(k1, k2, drive=drive)
+    r = simulate(arm, law, Q0, QF, 1.5, payload=2.0, motor=motor)
     kp, kv = np.asarray(KP), np.asarray(KV)
 
     def f(t, x):
         q, v = x[:2], x[2:]
-        tau = np.clip(kp * (QF - q) - kv * v, -k1 - k2 * v, k1 - k2 * v)
+        if drive == "line":
+            lo, hi = -k1 - k2 * v, k1 - k2 * v
+        else:
+            lo, hi = -k1 - k2 * np.minimum(v, 0.0), k1 - k2 * np.maximum(v, 0.0)
+        tau = np.clip(kp * (QF - q) - kv * v, lo, hi)
         acc = np.linalg.solve(pm.mass_matrix(q, 2.0), tau - pm.coriolis(q, v, 2.0))
         return np.concatenate((v, acc))
 
