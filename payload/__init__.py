@@ -11,6 +11,7 @@ from .feasibility import Verdict, feasibility
 from .optimal import OptimalCapacity, optimal_capacity
 from .scenarios import Scenario, get_scenario, load_scenarios
 from .search import Evaluation, SearchResult, max_payload, search
+from .status import Status
 from .task import Task
 from .trajectory_capacity import TrajectoryCapacity, quintic_capacity, trajectory_capacity
 
@@ -23,6 +24,7 @@ __all__ = [
     "ScenarioNotFound",
     "SearchError",
     "SearchResult",
+    "Status",
     "Task",
     "TaskError",
     "TrajectoryCapacity",

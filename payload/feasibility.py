@@ -29,6 +29,12 @@ class Verdict:
     reason: str
     simulation: SimulationResult = field(repr=False, compare=False)
 
+    @property
+    def conclusive(self) -> bool:
+        """False when the simulation could not say (out of its step budget, or the
+        integrator failed): the verdict "infeasible" is then no verdict at all."""
+        return self.simulation is None or self.simulation.status in ("completed", "diverged")
+
     def to_dict(self) -> dict:
         return {
             "payload": self.payload,
@@ -36,6 +42,7 @@ class Verdict:
             "margin": self.margin,
             "torque_ratio": self.torque_ratio,
             "reason": self.reason,
+            "conclusive": self.conclusive,
         }
 
 
@@ -50,7 +57,7 @@ def feasibility(
     **simulate_options: object,
 ) -> Verdict:
     """Simulate the task with ``payload`` (kg) and judge it (see :class:`Verdict`)."""
-    task.check(arm)
+    Task.require(task).check(arm)
     motor = motor if motor is not None else arm.motor_limits()
     run = simulate(
         arm,

@@ -2,9 +2,11 @@
 
 The maximum payload of a task is the largest m_p in [0, upper] for which the task is
 feasible (see :mod:`payload.feasibility`), to a stated resolution. The bracket is checked
-first: infeasible at m_p = 0 is an error; feasible at ``upper`` is reported as "at least
-upper". Feasibility need not be monotonic in m_p; the result says when the verdicts seen are
-not.
+first: infeasible at m_p = 0 is an error; feasible at ``upper`` grows the bracket (bisection:
+``upper`` doubles up to ``max_upper``), and feasible at the last bound is reported as "at
+least" that bound (:attr:`Status.AT_LEAST`). A simulation that runs out of its step budget
+ends the search without an answer (:attr:`Status.OUT_OF_BUDGET`). Feasibility need not be
+monotonic in m_p; the result says when the verdicts seen are not.
 """
 
 from __future__ import annotations
@@ -16,15 +18,21 @@ from dataclasses import asdict, dataclass, field
 
 from adaptive import ControlLaw
 from robot import Arm, MotorLimits
+from robot._checks import number, whole
 
 from ._progress import Progress
 from .exceptions import InfeasibleAtZero, SearchError
 from .feasibility import Verdict, feasibility
+from .status import Status
 from .task import Task
 
 METHODS = ("bisection", "sweep")
-MAX_EVALUATIONS = 100_000
-"""Hard cap on the number of simulations of one search."""
+MAX_EVALUATIONS = 10_000
+"""Hard cap on the number of simulations of one search (a sweep's upper / resolution)."""
+MAX_UPPER = 1000.0
+"""kg: the default cap to which bisection grows its upper bound (``max_upper``)."""
+MAX_PAYLOAD = 1e5
+"""kg: the largest ``upper`` or ``max_upper`` accepted."""
 
 Oracle = Callable[[float], Verdict]
 
@@ -47,7 +55,10 @@ class SearchResult:
     """The maximum payload of a task, kg, and how it was found.
 
     ``bracket = (lo, hi)``: lo feasible (the reported capacity), hi infeasible (or ``upper``
-    when even that was feasible, ``at_least`` then True).
+    when even that was feasible, ``at_least`` then True). ``status`` says what the number
+    is (:class:`~payload.status.Status`): ``FOUND``; ``AT_LEAST`` (feasible at the last upper
+    bound); ``OUT_OF_BUDGET`` or ``NOT_CONVERGED`` when a simulation could not decide, and
+    then :attr:`capacity` is None (``max_payload`` is the largest payload seen feasible).
     """
 
     max_payload: float
@@ -61,6 +72,12 @@ class SearchResult:
     upper: float
     at_least: bool
     capacity_verdict: Verdict | None = field(default=None, repr=False, compare=False)
+    status: Status = Status.FOUND
+
+    @property
+    def capacity(self) -> float | None:
+        """The capacity in kg (a lower bound when ``AT_LEAST``), or None without an answer."""
+        return self.max_payload if self.status.is_answer else None
 
     @property
     def monotonic(self) -> bool:
@@ -81,6 +98,11 @@ class SearchResult:
         )
 
     def summary(self) -> str:
+        if not self.status.is_answer:
+            return (
+                f"max payload: {self.status.label} ({self.method}, {self.n_simulations} "
+                f"simulations, {self.wall_time:.2f} s; {self.stop_reason})"
+            )
         sign = ">= " if self.at_least else ""
         return (
             f"max payload {sign}{self.max_payload:.4g} kg ({self.method}, "
@@ -89,6 +111,8 @@ class SearchResult:
 
     def to_dict(self) -> dict:
         return {
+            "status": self.status.value,
+            "capacity": self.capacity,
             "max_payload": self.max_payload,
             "at_least": self.at_least,
             "bracket": list(self.bracket),
@@ -104,17 +128,28 @@ class SearchResult:
         }
 
 
-def _check_settings(upper: float, resolution: float, method: str) -> None:
+def _check_settings(
+    upper: object, resolution: object, method: str, max_upper: object
+) -> tuple[float, float, float]:
     if method not in METHODS:
         raise SearchError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
-    if not (math.isfinite(upper) and upper > 0):
-        raise SearchError(f"upper must be a payload > 0 kg, got {upper!r}")
-    if not (math.isfinite(resolution) and 0 < resolution <= upper):
-        raise SearchError(f"resolution must be in (0, upper = {upper:g}] kg, got {resolution!r}")
-    if upper / resolution > MAX_EVALUATIONS:
+    up = number("upper", upper, 0.0, MAX_PAYLOAD, SearchError, "kg", low_open=True)
+    res = number("resolution", resolution, 0.0, up, SearchError, "kg (upper)", low_open=True)
+    cap = number("max_upper", max(up, MAX_UPPER) if max_upper is None else max_upper,
+                 up, MAX_PAYLOAD, SearchError, "kg")  # fmt: skip
+    if method == "sweep" and up / res > MAX_EVALUATIONS:
         raise SearchError(
-            f"upper / resolution = {upper / resolution:.3g} exceeds {MAX_EVALUATIONS} steps"
+            f"upper / resolution = {up / res:.3g} sweep steps exceeds {MAX_EVALUATIONS}; "
+            "use a coarser resolution or bisection"
         )
+    return up, res, cap
+
+
+class _Undecided(Exception):
+    """A verdict that is no verdict (a simulation out of budget): the search stops."""
+
+    def __init__(self, verdict: Verdict) -> None:
+        self.verdict = verdict
 
 
 def search(
@@ -124,22 +159,28 @@ def search(
     method: str = "bisection",
     progress: bool | Progress = False,
     verify: int = 3,
+    *,
+    max_upper: float | None = None,
 ) -> SearchResult:
     """The largest feasible payload for any ``oracle(m) -> Verdict`` (kg).
 
-    ``"bisection"`` halves [feasible, infeasible] until it is narrower than ``resolution``;
-    ``"sweep"`` is Korayem et al.'s algorithm: m += resolution from 0 until infeasible.
+    ``"bisection"`` first doubles ``upper`` while the task is feasible there, up to
+    ``max_upper`` (default the larger of ``upper`` and :data:`MAX_UPPER`; pass
+    ``max_upper=upper`` for a fixed bracket), then halves [feasible, infeasible] until it is
+    narrower than ``resolution``; ``"sweep"`` is Korayem et al.'s algorithm: m += resolution
+    from 0 until infeasible, up to ``upper``.
     Then ``verify`` more payloads are tried on the side the method did not explore (evenly
     below the bisection's answer; evenly between the sweep's stop and ``upper``), so that a
     feasibility that is not monotonic in the payload is seen and reported
     (:attr:`SearchResult.monotonic`); they do not change the answer.
+    A verdict that is not conclusive (:attr:`Verdict.conclusive`) ends the search with
+    status ``OUT_OF_BUDGET`` (or ``NOT_CONVERGED``) and no capacity.
     """
-    _check_settings(upper, resolution, method)
+    upper, resolution, max_upper = _check_settings(upper, resolution, method, max_upper)
     start = time.perf_counter()
     evaluations: list[Evaluation] = []
     best: list[Verdict | None] = [None]
-    if not (isinstance(verify, int) and verify >= 0):
-        raise SearchError(f"verify must be a whole number >= 0, got {verify!r}")
+    verify = whole("verify", verify, 0, 100, SearchError)
     if method == "bisection":
         total = 2 + math.ceil(math.log2(upper / resolution)) + verify
     else:
@@ -155,6 +196,8 @@ def search(
         evaluations.append(
             Evaluation(float(m), verdict.feasible, verdict.margin, verdict.torque_ratio)
         )
+        if not verdict.conclusive:
+            raise _Undecided(verdict)
         # the verdict at the answer (kept for its simulation); verifications never are it
         if verdict.feasible and not verifying and (best[0] is None or m >= best[0].payload):
             best[0] = verdict
@@ -162,7 +205,11 @@ def search(
             bar.update(f"m = {m:.4g} kg {'feasible' if verdict.feasible else 'infeasible'}")
         return verdict
 
-    def done(lo: float, hi: float, reason: str, at_least: bool = False) -> SearchResult:
+    bound = [upper]
+
+    def done(
+        lo: float, hi: float, reason: str, at_least: bool = False, status: Status = Status.FOUND
+    ) -> SearchResult:
         return SearchResult(
             max_payload=lo,
             bracket=(lo, hi),
@@ -172,48 +219,74 @@ def search(
             n_simulations=len(evaluations),
             wall_time=time.perf_counter() - start,
             resolution=resolution,
-            upper=upper,
+            upper=bound[0],
             at_least=at_least,
             capacity_verdict=best[0],
+            status=Status.AT_LEAST if at_least else status,
         )
 
     try:
-        zero = judge(0.0)
-        if not zero.feasible:
-            raise InfeasibleAtZero(
-                f"the task is infeasible even without payload: {zero.reason}", zero
-            )
-        if method == "bisection":
-            if judge(upper).feasible:
-                return done(upper, upper, f"feasible at the upper bound {upper:g} kg", True)
-            lo, hi = 0.0, upper
-            for _ in range(MAX_EVALUATIONS):
-                if hi - lo <= resolution:
-                    break
-                mid = 0.5 * (lo + hi)
-                if judge(mid).feasible:
-                    lo = mid
-                else:
-                    hi = mid
-            for k in range(1, verify + 1):
-                judge(lo * k / (verify + 1), verifying=True)
-            return done(lo, hi, f"bracket narrower than the resolution {resolution:g} kg")
-        # Korayem's sweep
-        n_steps = math.floor(upper / resolution + 1e-9)
-        last = 0.0
-        for k in range(1, n_steps + 1):
-            m = round(k * resolution, 12)
-            if not judge(m).feasible:
-                for j in range(1, verify + 1):
-                    judge(m + (upper - m) * j / (verify + 1), verifying=True)
-                return done(last, m, f"first infeasible payload at step {k}")
-            last = m
-        if last < upper and not judge(upper).feasible:  # upper is not a whole number of steps
-            return done(last, upper, "first infeasible payload at the upper bound")
-        return done(upper, upper, f"feasible up to the upper bound {upper:g} kg", True)
+        return _run(judge, done, method, upper, resolution, max_upper, verify, bound)
+    except _Undecided as stop:
+        verdict = stop.verdict
+        status = (
+            Status.OUT_OF_BUDGET
+            if verdict.simulation.status == "out_of_budget"
+            else Status.NOT_CONVERGED
+        )
+        seen = [e.payload for e in evaluations if e.feasible]
+        lo = max(seen) if seen else 0.0
+        return done(
+            lo,
+            verdict.payload,
+            f"no verdict at {verdict.payload:g} kg: {verdict.reason}",
+            status=status,
+        )
     finally:
         if bar is not None and not isinstance(progress, Progress):
             bar.close()
+
+
+def _run(judge, done, method, upper, resolution, max_upper, verify, bound) -> SearchResult:
+    """The search proper; ``judge(m)`` records each verdict, ``done`` builds the result."""
+    zero = judge(0.0)
+    if not zero.feasible:
+        raise InfeasibleAtZero(f"the task is infeasible even without payload: {zero.reason}", zero)
+    if method == "sweep":
+        return _sweep(judge, done, upper, resolution, verify)
+    lo, hi = 0.0, upper
+    while judge(hi).feasible:  # grow the bracket: double the upper bound up to max_upper
+        if hi >= max_upper:
+            return done(hi, hi, f"feasible at the largest upper bound {hi:g} kg (max_upper)", True)
+        lo, hi = hi, min(2.0 * hi, max_upper)
+        bound[0] = hi
+    for _ in range(MAX_EVALUATIONS):
+        if hi - lo <= resolution:
+            break
+        mid = 0.5 * (lo + hi)
+        if judge(mid).feasible:
+            lo = mid
+        else:
+            hi = mid
+    for k in range(1, verify + 1):
+        judge(lo * k / (verify + 1), verifying=True)
+    return done(lo, hi, f"bracket narrower than the resolution {resolution:g} kg")
+
+
+def _sweep(judge, done, upper, resolution, verify) -> SearchResult:
+    """Korayem et al.'s sweep: m += resolution from 0 until infeasible, up to ``upper``."""
+    n_steps = math.floor(upper / resolution + 1e-9)
+    last = 0.0
+    for k in range(1, n_steps + 1):
+        m = round(k * resolution, 12)
+        if not judge(m).feasible:
+            for j in range(1, verify + 1):
+                judge(m + (upper - m) * j / (verify + 1), verifying=True)
+            return done(last, m, f"first infeasible payload at step {k}")
+        last = m
+    if last < upper and not judge(upper).feasible:  # upper is not a whole number of steps
+        return done(last, upper, "first infeasible payload at the upper bound")
+    return done(upper, upper, f"feasible up to the upper bound {upper:g} kg", True)
 
 
 def max_payload(
@@ -228,12 +301,15 @@ def max_payload(
     *,
     motor: MotorLimits | None = None,
     verify: int = 3,
+    max_upper: float | None = None,
     **simulate_options: object,
 ) -> SearchResult:
     """The maximum payload (kg) of ``task`` for ``arm`` under ``controller``.
 
     Args:
-        upper: the largest payload considered, kg.
+        upper: the first upper bound of the bracket, kg; bisection doubles it while the
+            task is feasible there, up to ``max_upper`` (default the larger of ``upper`` and
+            :data:`MAX_UPPER`); the sweep stops at ``upper``.
         resolution: the width of the final bracket (bisection) or the step (sweep), kg.
         method: ``"bisection"`` or ``"sweep"`` (Korayem et al.'s incremental algorithm).
         saturate: clip torques at the motor capacity (the default); without, a payload is
@@ -244,12 +320,22 @@ def max_payload(
         verify: payloads tried after the search to see whether feasibility is monotonic
             (see :func:`search`).
     """
-    task.check(arm)
+    Task.require(task).check(arm)
+    if not isinstance(controller, ControlLaw):
+        raise SearchError(f"controller must be a ControlLaw, got {type(controller).__name__}")
     motor = motor if motor is not None else arm.motor_limits()
+    if not isinstance(motor, MotorLimits) or motor.nv != arm.nv:
+        raise SearchError(f"motor must be a robot.MotorLimits for {arm.nv} joints, got {motor!r}")
 
     def oracle(m: float) -> Verdict:
         return feasibility(arm, controller, task, m, saturate, motor=motor, **simulate_options)
 
     return search(
-        oracle, upper=upper, resolution=resolution, method=method, progress=progress, verify=verify
+        oracle,
+        upper=upper,
+        resolution=resolution,
+        method=method,
+        progress=progress,
+        verify=verify,
+        max_upper=max_upper,
     )

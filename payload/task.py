@@ -2,26 +2,43 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from adaptive.trajectory import Quintic
 from robot import Arm
-from robot._checks import vector
+from robot._checks import number, vector
 
 from .exceptions import TaskError
 
+MAX_JOINT_VALUE = 100.0
+"""rad (m for prismatic joints): the largest |q0|, |qf| accepted (about 16 turns)."""
+DURATION_RANGE = (1e-3, 100.0)
+"""s: the motion times accepted."""
+MAX_HOLD = 100.0
+"""s: the longest hold window accepted."""
+MAX_TOLERANCE = 1.0
+"""m: the largest goal tolerance accepted."""
 
-def _positive(name: str, value: float, allow_zero: bool = False) -> float:
+
+def _joints(name: str, value: object, size: int | None = None) -> np.ndarray:
+    if isinstance(value, str | bytes) or value is None:
+        raise TaskError(f"{name} must be joint positions (rad or m), got {value!r}")
     try:
-        x = float(value)
-    except (TypeError, ValueError) as exc:
-        raise TaskError(f"{name} must be a number, got {value!r}") from exc
-    if not math.isfinite(x) or x < 0 or (x == 0 and not allow_zero):
-        raise TaskError(f"{name} must be {'>= 0' if allow_zero else '> 0'}, got {value!r}")
-    return x
+        n = int(np.size(value)) if size is None else size
+    except Exception:  # anything that is not array-like
+        raise TaskError(f"{name} must be joint positions (rad or m), got {value!r}") from None
+    arr = vector(name, value, n)
+    if arr.size == 0:
+        raise TaskError(f"{name} must have at least one joint position")
+    big = np.flatnonzero(np.abs(arr) > MAX_JOINT_VALUE)
+    if big.size:
+        raise TaskError(
+            f"{name}[{big[0]}] = {arr[big[0]]:g} is beyond the largest joint value accepted, "
+            f"|q| <= {MAX_JOINT_VALUE:g} rad (or m)"
+        )
+    return arr
 
 
 @dataclass(frozen=True, eq=False)
@@ -30,6 +47,9 @@ class Task:
 
     Feasible when the payload frame is within ``tolerance`` (m) of qf's position over the
     whole window [duration, duration + hold] (s).
+
+    Bounds, checked on construction: |q| <= :data:`MAX_JOINT_VALUE`, ``duration`` in
+    :data:`DURATION_RANGE`, ``hold`` <= :data:`MAX_HOLD`, ``tolerance`` <= :data:`MAX_TOLERANCE`.
     """
 
     q0: np.ndarray
@@ -46,13 +66,18 @@ class Task:
         tolerance: float = 0.005,
         hold: float = 0.3,
     ) -> None:
-        q0a = vector("q0", q0, int(np.size(q0)))
-        qfa = vector("qf", qf, q0a.shape[0])
+        q0a = _joints("q0", q0)
+        qfa = _joints("qf", qf, q0a.shape[0])
+        lo, hi = DURATION_RANGE
         object.__setattr__(self, "q0", q0a)
         object.__setattr__(self, "qf", qfa)
-        object.__setattr__(self, "duration", _positive("duration", duration))
-        object.__setattr__(self, "tolerance", _positive("tolerance", tolerance))
-        object.__setattr__(self, "hold", _positive("hold", hold, allow_zero=True))
+        object.__setattr__(self, "duration", number("duration", duration, lo, hi, TaskError, "s"))
+        object.__setattr__(
+            self,
+            "tolerance",
+            number("tolerance", tolerance, 0.0, MAX_TOLERANCE, TaskError, "m", low_open=True),
+        )
+        object.__setattr__(self, "hold", number("hold", hold, 0.0, MAX_HOLD, TaskError, "s"))
 
     @property
     def horizon(self) -> float:
@@ -61,6 +86,8 @@ class Task:
 
     def check(self, arm: Arm) -> Task:
         """Raise :class:`TaskError` unless q0 and qf fit the arm."""
+        if not isinstance(arm, Arm):
+            raise TaskError(f"arm must be a robot.Arm, got {type(arm).__name__}")
         if self.q0.shape[0] != arm.nv:
             raise TaskError(
                 f"task has {self.q0.shape[0]} joint positions, {arm.name} has {arm.nv} "
@@ -71,6 +98,13 @@ class Task:
     def quintic(self) -> Quintic:
         """The quintic rest-to-rest path from q0 to qf in ``duration``."""
         return Quintic(self.q0, self.qf, self.duration)
+
+    @staticmethod
+    def require(task: object) -> Task:
+        """``task`` if it is a :class:`Task`, else :class:`TaskError`."""
+        if not isinstance(task, Task):
+            raise TaskError(f"task must be a payload.Task, got {type(task).__name__}")
+        return task
 
     def to_dict(self) -> dict:
         return {

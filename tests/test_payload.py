@@ -10,6 +10,7 @@ from adaptive import QUINTIC_PEAK_ACCELERATION, AdaptivePD, PDGravity
 from payload import (
     InfeasibleAtZero,
     SearchError,
+    Status,
     Task,
     TaskError,
     Verdict,
@@ -157,13 +158,27 @@ def test_infeasible_at_zero_is_an_error(paper_arm):
 
 def test_feasible_at_upper_is_at_least(paper_arm):
     sc = get_scenario("fig6")
-    res = max_payload(paper_arm, sc.controller(), sc.task(), upper=5.0)
+    res = max_payload(paper_arm, sc.controller(), sc.task(), upper=5.0, max_upper=5.0)
     assert res.at_least and res.max_payload == 5.0 and res.n_simulations == 2
+    assert res.status == Status.AT_LEAST and res.capacity == 5.0
+    assert res.summary().startswith("max payload >= 5 kg")
     assert "upper bound" in res.stop_reason
     sweep = max_payload(
         paper_arm, sc.controller(), sc.task(), upper=1.0, resolution=0.25, method="sweep"
     )
     assert sweep.at_least and sweep.max_payload == 1.0
+
+
+def test_the_bracket_grows_to_the_same_answer(paper_arm):
+    """From upper = 5 kg the bracket doubles (5, 10, 20, 40) and bisection ends where a
+    search from upper = 60 kg does, to the resolution."""
+    sc = get_scenario("fig6")
+    grown = max_payload(paper_arm, sc.controller(), sc.task(), upper=5.0)
+    wide = max_payload(paper_arm, sc.controller(), sc.task(), upper=60.0, max_upper=60.0)
+    assert grown.status == Status.FOUND and not grown.at_least and grown.upper == 40.0
+    assert abs(grown.capacity - wide.capacity) <= 0.01
+    capped = max_payload(paper_arm, sc.controller(), sc.task(), upper=5.0, max_upper=30.0)
+    assert capped.status == Status.AT_LEAST and capped.capacity == 30.0
 
 
 def _fake(feasible_set):
@@ -192,9 +207,15 @@ def test_non_monotonic_is_reported():
     assert mono.monotonic and abs(mono.max_payload - 3.3) <= 0.01
 
 
-def test_bisection_has_an_iteration_cap():
-    with pytest.raises(SearchError, match="exceeds"):
+def test_searches_are_bounded():
+    with pytest.raises(SearchError, match="sweep steps exceeds 10000"):
+        search(_fake(lambda m: True), upper=1e3, resolution=1e-3, method="sweep")
+    with pytest.raises(SearchError, match=r"upper must be in \(0, 100000\] kg, got 1e\+09"):
         search(_fake(lambda m: True), upper=1e9, resolution=1e-6)
+    # bisection: a few doublings and log2(upper / resolution) halvings, never more
+    res = search(_fake(lambda m: m <= 123.456), upper=1.0, resolution=1e-6, verify=0)
+    assert res.status == Status.FOUND and abs(res.capacity - 123.456) <= 1e-6
+    assert res.n_simulations <= 2 + 8 + math.ceil(math.log2(256 / 1e-6))
 
 
 @pytest.mark.parametrize(
