@@ -210,7 +210,7 @@ def test_non_monotonic_is_reported():
 def test_searches_are_bounded():
     with pytest.raises(SearchError, match="sweep steps exceeds 10000"):
         search(_fake(lambda m: True), upper=1e3, resolution=1e-3, method="sweep")
-    with pytest.raises(SearchError, match=r"upper must be in \(0, 100000\] kg, got 1e\+09"):
+    with pytest.raises(SearchError, match=r"upper must be in \(0, 100000\] kg, got 1000000000.0"):
         search(_fake(lambda m: True), upper=1e9, resolution=1e-6)
     # bisection: a few doublings and log2(upper / resolution) halvings, never more
     res = search(_fake(lambda m: m <= 123.456), upper=1.0, resolution=1e-6, verify=0)
