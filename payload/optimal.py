@@ -9,10 +9,17 @@ with switches at knots is represented exactly. At collocation points (each inter
 ends, from inside, and its middle) τ = κ(q, q̇, q̈) + Φ(q, q̇, q̈) m_p must lie within the
 motor bounds. The nonlinear program max m_p is solved by SLSQP with exact gradients from
 Pinocchio's analytical RNEA derivatives.
+
+The answer counts (status ``FOUND``) only when all three hold: SLSQP reports convergence,
+the torque stays within the bounds on the whole output grid to :data:`VIOLATION_TOL`, and
+the open-loop simulation of the optimal torques with that payload ends within the task's
+tolerance of the goal. Otherwise the status is ``NOT_CONVERGED``, the reasons say which
+failed, and ``capacity`` is None (the program's last payload stays in ``payload``).
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -24,15 +31,23 @@ from scipy.optimize import minimize
 from adaptive import ControlLaw, Reference, SimulationResult, simulate
 from adaptive.laws import BoundLaw
 from robot import Arm, MotorLimits
+from robot._checks import number, whole
 
-from .exceptions import PayloadError, SearchError
+from .exceptions import SearchError
+from .search import MAX_PAYLOAD
+from .status import Status
 from .task import Task
 
 DEFAULT_KNOTS = 20
+MAX_KNOTS = 400
+MAX_GRID = 200_000
+"""The most samples of the output grid (duration / dt + 1)."""
 _DEGREE = 2
 _REFINEMENTS = 4
-_VIOLATION_TOL = 1e-7
+_REFINE_TOL = 1e-7
 """N m: the largest excess of |τ| over the bound on the output grid before refining."""
+VIOLATION_TOL = 1e-6
+"""N m: the largest excess of |τ| over the motor bound on the output grid of an answer."""
 
 
 class _Spline:
@@ -97,14 +112,20 @@ class _Spline:
 class OptimalCapacity:
     """The optimal-control capacity (kg) and the motion behind it.
 
+    ``capacity`` is the answer in kg, or None when ``status`` is not an answer (then
+    ``reasons`` says what failed); ``payload`` is the program's last payload either way.
+    ``message`` is SLSQP's, ``success`` its flag.
     Arrays on a uniform grid: ``t`` (s), ``q`` (rad), ``v`` (rad/s), ``a`` (rad/s²) and the
-    torque ``tau`` (N m) at the capacity. ``max_violation`` is the worst excess of |τ| over the
+    torque ``tau`` (N m) at ``payload``. ``max_violation`` is the worst excess of |τ| over the
     bound on that grid (N m, 0 if none); ``check`` is the open-loop simulation of ``tau``
-    with the capacity payload and ``residual`` its payload-frame distance from the goal at T (m).
+    with that payload and ``residual`` its payload-frame distance from the goal at T (m).
     """
 
-    capacity: float
-    status: str
+    capacity: float | None
+    status: Status
+    payload: float
+    message: str
+    reasons: tuple[str, ...]
     success: bool
     iterations: int
     max_violation: float
@@ -121,7 +142,10 @@ class OptimalCapacity:
     def to_dict(self) -> dict:
         return {
             "capacity": self.capacity,
-            "status": self.status,
+            "status": self.status.value,
+            "payload": self.payload,
+            "message": self.message,
+            "reasons": list(self.reasons),
             "success": self.success,
             "iterations": self.iterations,
             "max_violation": self.max_violation,
@@ -227,49 +251,80 @@ def optimal_capacity(
             approaches the continuous optimum from below as they grow.
         motor: the motor capacity (default the arm's constant effort limits), e.g.
             ``MotorLimits.speed_torque(K1, K2)`` for Korayem's motors.
-        upper: bound on m_p in the program, kg.
-        dt: grid of the returned motion and of the violation check, s.
-        check: simulate the optimal torques open loop and report the residual at T.
+        upper: bound on m_p in the program, kg; an answer at it is ``AT_LEAST``.
+        dt: grid of the returned motion and of the violation check, s (at least
+            ``10 knots`` samples are taken).
+        max_iterations, tol: SLSQP's iteration limit and tolerance.
+        check: simulate the optimal torques open loop and require the payload frame within
+            the task's tolerance of the goal at T; without it an answer is ``UNVERIFIED``.
     """
-    task.check(arm)
-    motor = motor if motor is not None else arm.motor_limits()
+    Task.require(task).check(arm)
+    if motor is None:
+        motor = arm.motor_limits()
+    elif not isinstance(motor, MotorLimits) or motor.nv != arm.nv:
+        raise SearchError(f"motor must be a robot.MotorLimits for {arm.nv} joints, got {motor!r}")
+    knots = whole("knots", knots, 3, MAX_KNOTS, SearchError)
+    upper = number("upper", upper, 0.0, MAX_PAYLOAD, SearchError, "kg", low_open=True)
+    dt = number("dt", dt, 0.0, task.duration, SearchError, "s (duration)", low_open=True)
+    max_iterations = whole("max_iterations", max_iterations, 1, 100_000, SearchError)
+    tol = number("tol", tol, 0.0, 1.0, SearchError, low_open=True)
+    n_grid = max(round(task.duration / dt), 10 * knots) + 1
+    if n_grid > MAX_GRID:
+        raise SearchError(f"duration / dt gives {n_grid} samples, more than {MAX_GRID}")
     start = time.perf_counter()
     spline = _Spline(task, knots)
     times = spline.collocation_times()
     x = np.concatenate((spline.fit(task.quintic()), [0.0]))
     n_x = x.shape[0]
     bounds = [(None, None)] * (n_x - 1) + [(0.0, upper)]
-    grid = np.linspace(0.0, task.duration, round(task.duration / dt) + 1)
+    grid = np.linspace(0.0, task.duration, n_grid)
     iterations = 0
+    reasons: list[str] = []
+    motion = _evaluate(arm, spline, motor, x, grid)
     for _ in range(_REFINEMENTS + 1):
         problem = _Problem(arm, spline, motor, times)
-        res = minimize(
-            lambda x: -x[-1],
-            x,
-            jac=lambda x: np.concatenate((np.zeros(n_x - 1), [-1.0])),
-            method="SLSQP",
-            bounds=bounds,
-            constraints=[{"type": "ineq", "fun": problem.constraints, "jac": problem.jacobian}],
-            options={"maxiter": max_iterations, "ftol": tol},
-        )
-        x, iterations = res.x, iterations + int(res.nit)
-        if not np.all(np.isfinite(x)):
-            raise PayloadError(f"the optimal-control program failed: {res.message}")
+        with np.errstate(all="ignore"):
+            res = minimize(
+                lambda x: -x[-1],
+                x,
+                jac=lambda x: np.concatenate((np.zeros(n_x - 1), [-1.0])),
+                method="SLSQP",
+                bounds=bounds,
+                constraints=[{"type": "ineq", "fun": problem.constraints, "jac": problem.jacobian}],
+                options={"maxiter": max_iterations, "ftol": tol},
+            )
+        iterations += int(res.nit)
+        if not np.all(np.isfinite(res.x)):
+            reasons.append(f"SLSQP returned non-finite values ({res.message})")
+            break
+        x = res.x
         motion = _evaluate(arm, spline, motor, x, grid)
         excess = motion[-1]
         # between collocation points the bound can be exceeded a little: add the worst
         # instants as collocation points and solve again from here
-        if excess.max() <= _VIOLATION_TOL:
+        if excess.max() <= _REFINE_TOL:
             break
         order = np.argsort(excess)[-4 * spline.knots :]
         times = np.unique(np.concatenate((times, grid[order[excess[order] > 0]])))
     q, v, a, tau, m, excess = motion
+    violation = float(max(0.0, excess.max())) if np.all(np.isfinite(excess)) else math.inf
+    if not res.success:
+        reasons.append(f"SLSQP did not converge: {res.message}")
+    if violation > VIOLATION_TOL:
+        k = int(np.nanargmax(excess)) if np.isfinite(violation) else 0
+        reasons.append(
+            f"the torque exceeds the motor bound by {violation:.3g} N m "
+            f"(tolerance {VIOLATION_TOL:g}) at t = {grid[k]:.3f} s"
+        )
     result = OptimalCapacity(
-        capacity=m,
-        status=str(res.message),
+        capacity=None,
+        status=Status.NOT_CONVERGED,
+        payload=m,
+        message=str(res.message),
+        reasons=(),
         success=bool(res.success),
         iterations=iterations,
-        max_violation=float(max(0.0, excess.max())),
+        max_violation=violation,
         wall_time=0.0,
         knots=knots,
         t=grid,
@@ -279,9 +334,32 @@ def optimal_capacity(
         tau=tau,
     )
     residual, run = None, None
-    if check:
+    if check and not reasons:
         run, residual = check_open_loop(arm, task, result, motor, x=x, spline=spline)
-    return replace(result, wall_time=time.perf_counter() - start, residual=residual, check=run)
+        if not run.completed:
+            reasons.append(f"the open-loop check did not complete: {run.message}")
+        elif not residual <= task.tolerance:
+            reasons.append(
+                f"the open-loop check ends {residual * 1e3:.3g} mm from the goal "
+                f"(tolerance {task.tolerance * 1e3:g} mm)"
+            )
+    if reasons:
+        status, capacity = Status.NOT_CONVERGED, None
+    elif not check:
+        status, capacity = Status.UNVERIFIED, m
+    elif m >= upper * (1.0 - 1e-9):
+        status, capacity = Status.AT_LEAST, m
+    else:
+        status, capacity = Status.FOUND, m
+    return replace(
+        result,
+        capacity=capacity,
+        status=status,
+        reasons=tuple(reasons),
+        wall_time=time.perf_counter() - start,
+        residual=residual,
+        check=run,
+    )
 
 
 def _torques(arm: Arm, q: np.ndarray, v: np.ndarray, a: np.ndarray, m: float) -> np.ndarray:
@@ -314,7 +392,7 @@ def check_open_loop(
     With the spline (``x``, ``spline``) the torque is the exact inverse dynamics of the
     planned motion at every instant; otherwise it is interpolated from ``result.tau``.
     """
-    m = result.capacity
+    m = result.payload
     if x is not None and spline is not None:
         P = spline.control_points(x[:-1])
 

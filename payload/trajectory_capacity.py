@@ -12,9 +12,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from adaptive.simulate import MAX_SAMPLES
 from robot import Arm, MotorLimits
+from robot._checks import number
 
 from .exceptions import InfeasibleAtZero, TaskError
+from .status import Status
 from .task import Task
 
 
@@ -25,7 +28,8 @@ class TrajectoryCapacity:
     ``binding_time`` (s) and ``binding_joint`` are where the upper end is set; ``lower`` is
     the smallest feasible payload (0 unless the motion needs a payload to be feasible).
     Arrays over the samples: ``t``, ``kappa`` (N, nv), ``phi`` (N, nv) and the torque at the
-    capacity ``tau`` (N, nv).
+    capacity ``tau`` (N, nv). ``status`` is ``FOUND``, or ``UNBOUNDED`` when no payload
+    loads the motors along the motion (capacity ``inf``).
     """
 
     capacity: float
@@ -39,11 +43,18 @@ class TrajectoryCapacity:
     phi: np.ndarray
 
     @property
+    def status(self) -> Status:
+        return Status.FOUND if np.isfinite(self.capacity) else Status.UNBOUNDED
+
+    @property
     def tau(self) -> np.ndarray:
-        return self.kappa + self.phi * self.capacity
+        """The torque (N, nv) at the capacity (at ``lower`` when unbounded), N m."""
+        m = self.capacity if np.isfinite(self.capacity) else self.lower
+        return self.kappa + self.phi * m
 
     def to_dict(self) -> dict:
         return {
+            "status": self.status.value,
             "capacity": self.capacity,
             "lower": self.lower,
             "binding_time": self.binding_time,
@@ -77,9 +88,20 @@ def trajectory_capacity(
 
     Exact at the samples. Raises :class:`InfeasibleAtZero` when no payload >= 0 is feasible.
     """
-    motor = motor if motor is not None else arm.motor_limits()
-    t = np.asarray(t, dtype=float)
-    q, v, a = (np.asarray(x, dtype=float).reshape(t.shape[0], arm.nv) for x in (q, v, a))
+    if not isinstance(arm, Arm):
+        raise TaskError(f"arm must be a robot.Arm, got {type(arm).__name__}")
+    motor = _motor(arm, motor)
+    try:
+        t = np.asarray(t, dtype=float)
+        q, v, a = (np.asarray(x, dtype=float).reshape(t.shape[0], arm.nv) for x in (q, v, a))
+    except (TypeError, ValueError, IndexError):
+        raise TaskError(
+            f"the trajectory needs times t (N,) and q, v, a of shape (N, {arm.nv})"
+        ) from None
+    if t.ndim != 1 or not 1 <= t.shape[0] <= MAX_SAMPLES:
+        raise TaskError(f"t must hold 1 to {MAX_SAMPLES} sample times, got shape {t.shape}")
+    if not all(np.all(np.isfinite(x)) for x in (t, q, v, a)):
+        raise TaskError("the trajectory's samples must be finite")
     kappa = np.array([arm.nominal_torque(*s) for s in zip(q, v, a, strict=True)])
     phi = np.array([arm.payload_regressor(*s) for s in zip(q, v, a, strict=True)])
     lo, hi = motor.bounds(v)
@@ -96,9 +118,19 @@ def trajectory_capacity(
     return TrajectoryCapacity(capacity, lower, float(t[k]), arm.joint_names[i], t, q, v, kappa, phi)
 
 
+def _motor(arm: Arm, motor: MotorLimits | None) -> MotorLimits:
+    """The motor capacity to use: the arm's by default; checked against the arm."""
+    if motor is None:
+        return arm.motor_limits()
+    if not isinstance(motor, MotorLimits) or motor.nv != arm.nv:
+        raise TaskError(f"motor must be a robot.MotorLimits for {arm.nv} joints, got {motor!r}")
+    return motor
+
+
 def quintic_capacity(
     arm: Arm,
     task: Task,
+    *,
     dt: float = 1e-3,
     motor: MotorLimits | None = None,
     refine: bool = True,
@@ -109,16 +141,17 @@ def quintic_capacity(
     continuous time (bounded scalar minimisation around the few tightest samples), so the
     result is exact to about 1e-9 relative, not only at the samples.
     """
-    task.check(arm)
-    if not (0 < dt <= task.duration):
-        raise TaskError(f"dt must be in (0, {task.duration}] s, got {dt!r}")
-    motor = motor if motor is not None else arm.motor_limits()
+    Task.require(task).check(arm)
+    dt = number("dt", dt, 0.0, task.duration, TaskError, "s (duration)", low_open=True)
+    if task.duration / dt > MAX_SAMPLES:
+        raise TaskError(f"duration / dt exceeds {MAX_SAMPLES} samples; use a larger dt")
+    motor = _motor(arm, motor)
     path = task.quintic()
     n = max(2, round(task.duration / dt) + 1)
     t = np.linspace(0.0, task.duration, n)
     q, v, a = path.sample(t)
     result = trajectory_capacity(arm, t, q, v, a, motor)
-    if not refine:
+    if not refine or not np.isfinite(result.capacity):
         return result
 
     def m_hi_at(s: float, joint: int) -> float:
