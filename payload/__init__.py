@@ -1,40 +1,48 @@
-"""The maximum payload of a point-to-point task: closed loop, trajectory and optimal capacity."""
+"""The maximum payload of a point-to-point task: closed loop, trajectory and optimal capacity.
 
-from .exceptions import (
-    InfeasibleAtZero,
-    PayloadError,
-    ScenarioNotFound,
-    SearchError,
-    TaskError,
-)
-from .feasibility import Verdict, feasibility
-from .optimal import OptimalCapacity, optimal_capacity
-from .scenarios import Scenario, get_scenario, load_scenarios
-from .search import Evaluation, SearchResult, max_payload, search
-from .status import Status
-from .task import Task
-from .trajectory_capacity import TrajectoryCapacity, quintic_capacity, trajectory_capacity
+The names below are imported on first use (PEP 562), so that ``max-payload`` starts, and can
+be interrupted, before Pinocchio is loaded.
+"""
 
-__all__ = [
-    "Evaluation",
-    "InfeasibleAtZero",
-    "OptimalCapacity",
-    "PayloadError",
-    "Scenario",
-    "ScenarioNotFound",
-    "SearchError",
-    "SearchResult",
-    "Status",
-    "Task",
-    "TaskError",
-    "TrajectoryCapacity",
-    "Verdict",
-    "feasibility",
-    "get_scenario",
-    "load_scenarios",
-    "max_payload",
-    "optimal_capacity",
-    "quintic_capacity",
-    "search",
-    "trajectory_capacity",
-]
+from __future__ import annotations
+
+import importlib
+
+_WHERE = {
+    "Evaluation": "search",
+    "InfeasibleAtZero": "exceptions",
+    "OptimalCapacity": "optimal",
+    "PayloadError": "exceptions",
+    "Scenario": "scenarios",
+    "ScenarioNotFound": "exceptions",
+    "SearchError": "exceptions",
+    "SearchResult": "search",
+    "Status": "status",
+    "Task": "task",
+    "TaskError": "exceptions",
+    "TrajectoryCapacity": "trajectory_capacity",
+    "Verdict": "feasibility",
+    "feasibility": "feasibility",
+    "get_scenario": "scenarios",
+    "load_scenarios": "scenarios",
+    "max_payload": "search",
+    "optimal_capacity": "optimal",
+    "quintic_capacity": "trajectory_capacity",
+    "search": "search",
+    "trajectory_capacity": "trajectory_capacity",
+}
+
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name: str) -> object:
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module 'payload' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

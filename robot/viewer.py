@@ -1,16 +1,23 @@
 """Record a motion as one self-contained meshcat HTML file, without a display or a browser.
 
-Needs the ``view`` extra (``pip install "payload-capacity[view]"``, i.e. meshcat). The recorder
-starts its own meshcat server on 127.0.0.1, sends the scene and the animation, asks the server
-for the static HTML (which embeds everything: open it in any browser, offline) and stops the
-server again. It never waits for a browser.
+Needs the ``view`` extra (``pip install "payload-capacity[view]"``, i.e. meshcat). The
+recorder starts no server and opens no port: meshcat's visualizer sends its commands to an
+in-process scene recorder that keeps the scene tree as meshcat's server does, and writes the
+same static HTML (meshcat's viewer script and the scene, all embedded: open it in any browser,
+offline). Nothing is left running, whatever interrupts it. It never waits for a browser.
+
+Meshes named by ``package://PKG/PATH`` are looked for as ``DIR/PKG/PATH`` in the arm's
+package directories; a path that leaves ``DIR/PKG`` (``package://x/../../etc/passwd``) is
+refused, and a missing mesh is reported before anything is computed
+(:func:`check_recordable`).
 """
 
 from __future__ import annotations
 
-import contextlib
-import io
+import base64
 import math
+import os
+import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -49,18 +56,151 @@ def payload_radius(mass: float) -> float:
 
 @dataclass(frozen=True)
 class Recording:
-    """What :func:`record_html` wrote: the file, its frames, and the server it stopped."""
+    """What :func:`record_html` wrote: the file, its frames and its size (bytes)."""
 
     path: Path
     frames: int
     fps: float
-    server_pid: int
     size: int
 
 
-def _visual_model(arm: Arm) -> pin.GeometryModel:
+class _SceneRecorder:
+    """Stands in for meshcat's viewer window: keeps the scene tree in this process, as
+    meshcat's server does, and makes the static HTML from it. No server, no socket."""
+
+    def __init__(self) -> None:
+        from meshcat.servers.tree import SceneTree
+
+        self.tree = SceneTree()
+        self.web_url = ""
+
+    def send(self, command: object) -> None:
+        import umsgpack
+        from meshcat.servers.tree import SceneTree, find_node
+
+        data = command.lower()  # type: ignore[attr-defined]
+        kind = data["type"]
+        path = [p for p in data["path"].split("/") if p]
+        blob = umsgpack.packb(data)
+        if kind == "set_transform":
+            find_node(self.tree, path).transform = blob
+        elif kind == "set_object":
+            find_node(self.tree, path).object = blob
+            find_node(self.tree, path).properties = []
+        elif kind == "set_property":
+            find_node(self.tree, path).properties.append(blob)
+        elif kind == "set_animation":
+            find_node(self.tree, path).animation = blob
+        elif kind == "delete":
+            if path:
+                parent = find_node(self.tree, path[:-1])
+                if path[-1] in parent:
+                    del parent[path[-1]]
+            else:
+                self.tree = SceneTree()
+
+    def get_scene(self) -> str:
+        """The static HTML of the scene (meshcat's own format)."""
+        from meshcat.servers.tree import walk
+
+        blobs = []
+        for node in walk(self.tree):
+            if node.object is not None:
+                blobs.append(node.object)
+            blobs.extend(node.properties)
+            if node.transform is not None:
+                blobs.append(node.transform)
+            if node.animation is not None:
+                blobs.append(node.animation)
+        commands = "".join(_FETCH.format(base64.b64encode(b).decode("ascii")) for b in blobs)
+        return _HTML.format(viewer=_viewer_script(), commands=commands)
+
+
+_FETCH = """
+fetch("data:application/octet-binary;base64,{}")
+    .then(res => res.arrayBuffer())
+    .then(buffer => viewer.handle_command_bytearray(new Uint8Array(buffer)));
+"""
+_HTML = """<!DOCTYPE html>
+<html>
+  <head> <meta charset=utf-8> <title>MeshCat</title> </head>
+  <body>
+    <div id="meshcat-pane"></div>
+    <script>
+{viewer}
+    </script>
+    <script>
+      var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+{commands}
+    </script>
+    <style>
+      body {{margin: 0; }}
+      #meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
+    </style>
+    <script id="embedded-json"></script>
+  </body>
+</html>
+"""
+
+
+def _viewer_script() -> str:
+    import meshcat
+
+    path = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
+    return path.read_text(encoding="utf-8")
+
+
+def _mesh_files(arm: Arm) -> list[str]:
+    root = ET.fromstring(arm.urdf_xml or "<robot/>")
+    return [
+        m.get("filename", "")
+        for link in root.findall("link")
+        for visual in link.findall("visual")
+        for m in visual.iter("mesh")
+    ]
+
+
+def resolve_mesh(uri: str, package_dirs: Sequence[str], base: str | Path | None = None) -> Path:
+    """The file of a mesh URI: ``package://PKG/PATH`` as ``DIR/PKG/PATH`` for the first
+    package directory that has it, never outside ``DIR/PKG``; ``file://`` and plain paths as
+    given (relative to ``base``). Raises :class:`RobotError` naming the URI."""
+    if uri.startswith("package://"):
+        rest = uri[len("package://") :]
+        package, _, relative = rest.partition("/")
+        if not package or not relative:
+            raise RobotError(f"mesh {uri!r} is not of the form package://PKG/PATH")
+        for folder in package_dirs:
+            root = Path(os.path.realpath(Path(folder) / package))
+            candidate = Path(os.path.realpath(root / relative))
+            if candidate != root and root not in candidate.parents:
+                raise RobotError(f"mesh {uri!r} points outside its package directory {root}")
+            if candidate.is_file():
+                return candidate
+        raise RobotError(
+            f"mesh {uri!r} not found in the package directories {list(package_dirs)}; "
+            "give the folder that holds the package (--package-dir / package_dirs=)"
+        )
+    path = Path(uri[len("file://") :] if uri.startswith("file://") else uri)
+    if not path.is_absolute() and base is not None:
+        path = Path(base) / path
+    if not path.is_file():
+        raise RobotError(f"mesh {uri!r} not found ({path})")
+    return path
+
+
+def check_recordable(arm: Arm) -> None:
+    """Raise :class:`RobotError` (or :class:`ViewerUnavailable`) unless :func:`record_html`
+    can draw this arm: meshcat is installed, every mesh is found within its package."""
+    _meshcat()
     if arm.urdf_xml is None:
         raise RobotError("this arm was not built from a URDF: no visual geometry to record")
+    base = Path(arm.source).parent if arm.source else None
+    for uri in _mesh_files(arm):
+        resolve_mesh(uri, arm.package_dirs, base)
+
+
+def _visual_model(arm: Arm) -> pin.GeometryModel:
+    check_recordable(arm)
     try:
         return pin.buildGeomFromUrdfString(
             arm.model, arm.urdf_xml, pin.GeometryType.VISUAL, package_dirs=arm.package_dirs
@@ -112,57 +252,47 @@ def record_html(
     positions = arm.payload_positions(q)
     frames = _frames(t, fps)
 
-    with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL
-        vis = meshcat.Visualizer()
-    server = vis.window.server_proc
-    try:
-        viz = MeshcatVisualizer(arm.model, visual.copy(), visual)
-        viz.initViewer(viewer=vis)
-        viz.loadViewerModel(rootNodeName=arm.name)
-        vis["/Background"].set_property("top_color", [0.97, 0.97, 0.97])
-        vis["/Background"].set_property("bottom_color", [0.85, 0.87, 0.9])
-        vis["/Grid"].set_property("visible", False)
-        if positions.shape[0] > 1:
-            vis["payload_path"].set_object(
-                geometry.Line(
-                    geometry.PointsGeometry(positions.T.astype(np.float32)),
-                    geometry.LineBasicMaterial(color=path_color, linewidth=2),
-                )
+    vis = meshcat.Visualizer(window=_SceneRecorder())
+    viz = MeshcatVisualizer(arm.model, visual.copy(), visual)
+    viz.initViewer(viewer=vis)
+    viz.loadViewerModel(rootNodeName=arm.name)
+    vis["/Background"].set_property("top_color", [0.97, 0.97, 0.97])
+    vis["/Background"].set_property("bottom_color", [0.85, 0.87, 0.9])
+    vis["/Grid"].set_property("visible", False)
+    if positions.shape[0] > 1:
+        vis["payload_path"].set_object(
+            geometry.Line(
+                geometry.PointsGeometry(positions.T.astype(np.float32)),
+                geometry.LineBasicMaterial(color=path_color, linewidth=2),
             )
-        if payload is not None:
-            vis["payload_mass"].set_object(
-                geometry.Sphere(payload_radius(payload)),
-                geometry.MeshLambertMaterial(color=0xF08C00, opacity=0.9),
-            )
-        cam = np.asarray(camera if camera is not None else _default_camera(positions), float)
-        # meshcat's camera is y-up: world (x, y, z) is (x, z, -y) in its frame
-        vis["/Cameras/default/rotated/<object>"].set_property(
-            "position", [float(cam[0]), float(cam[2]), float(-cam[1])]
         )
-        anim = animation.Animation(default_framerate=fps)
-        viewer = viz.viewer
-        for k, i in enumerate(frames):
-            with anim.at_frame(vis, k) as frame:
-                viz.viewer = frame
-                viz.display(q[i])
-                if payload is not None:
-                    pose = np.eye(4)
-                    pose[:3, 3] = positions[i]
-                    frame["payload_mass"].set_transform(pose)
-        viz.viewer = viewer
-        # a first static pose, for viewers that do not play the animation
-        viz.display(q[frames[0]])
-        vis.set_animation(anim, play=True, repetitions=repetitions)
-        html = vis.static_html()
-    finally:
-        server.terminate()
-        try:
-            server.wait(timeout=10)
-        except Exception:  # pragma: no cover - a server that ignores SIGTERM
-            server.kill()
-            server.wait(timeout=10)
+    if payload is not None:
+        vis["payload_mass"].set_object(
+            geometry.Sphere(payload_radius(payload)),
+            geometry.MeshLambertMaterial(color=0xF08C00, opacity=0.9),
+        )
+    cam = np.asarray(camera if camera is not None else _default_camera(positions), float)
+    # meshcat's camera is y-up: world (x, y, z) is (x, z, -y) in its frame
+    vis["/Cameras/default/rotated/<object>"].set_property(
+        "position", [float(cam[0]), float(cam[2]), float(-cam[1])]
+    )
+    anim = animation.Animation(default_framerate=fps)
+    viewer = viz.viewer
+    for k, i in enumerate(frames):
+        with anim.at_frame(vis, k) as frame:
+            viz.viewer = frame
+            viz.display(q[i])
+            if payload is not None:
+                pose = np.eye(4)
+                pose[:3, 3] = positions[i]
+                frame["payload_mass"].set_transform(pose)
+    viz.viewer = viewer
+    # a first static pose, for viewers that do not play the animation
+    viz.display(q[frames[0]])
+    vis.set_animation(anim, play=True, repetitions=repetitions)
+    html = vis.static_html()
     out = write_text_atomic(path, html)
-    return Recording(out, len(frames), fps, server.pid, len(html))
+    return Recording(out, len(frames), fps, len(html))
 
 
 def _default_camera(positions: np.ndarray) -> np.ndarray:

@@ -58,11 +58,39 @@ def test_record_writes_the_animation(run, tmp_path):
     assert radius == pytest.approx(payload_radius(5.0)) == pytest.approx(0.0537, abs=1e-3)
 
 
-def test_server_is_gone_afterwards(run, tmp_path):
+def test_no_server_no_port(run, tmp_path, monkeypatch):
+    """The recorder starts no process and binds no socket: nothing to leave running."""
+    import socket
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the recorder must not start a process or open a port")
+
+    monkeypatch.setattr(subprocess, "Popen", refuse)
+    monkeypatch.setattr(socket.socket, "bind", refuse)
     rec = record_html(run.arm, run.t[::100], run.q[::100], tmp_path / "m.html")
-    with pytest.raises(ProcessLookupError):
-        os.kill(rec.server_pid, 0)
+    assert rec.size > 100_000  # the viewer script is embedded
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # atomic write
+
+
+def test_package_paths_stay_in_their_package(tmp_path):
+    """package://x/../../etc/passwd is refused; a missing mesh is named before any work."""
+    from robot import RobotError
+    from robot.viewer import check_recordable, resolve_mesh
+
+    pkg = tmp_path / "pkgs" / "arm_description" / "meshes"
+    pkg.mkdir(parents=True)
+    (pkg / "link.stl").write_text("solid x\nendsolid x\n")
+    dirs = [str(tmp_path / "pkgs")]
+    assert resolve_mesh("package://arm_description/meshes/link.stl", dirs) == pkg / "link.stl"
+    with pytest.raises(RobotError, match="points outside its package directory"):
+        resolve_mesh("package://arm_description/../../../../etc/passwd", dirs)
+    with pytest.raises(RobotError, match="not found in the package directories"):
+        resolve_mesh("package://arm_description/meshes/gone.stl", dirs)
+    ur5 = Arm.from_example_robot_data("ur5", "tool0")
+    check_recordable(ur5)  # its meshes are found
+    broken = Arm.from_urdf(ur5.source, "tool0", package_dirs=[str(tmp_path)])
+    with pytest.raises(RobotError, match="package://example-robot-data/robots/ur_description"):
+        check_recordable(broken)
 
 
 def test_other_arm_with_meshes(tmp_path):

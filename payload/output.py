@@ -1,0 +1,135 @@
+"""A set of result files that readers only ever see whole.
+
+:class:`ResultSet` writes every file of a set into a fresh sibling directory of the target
+and then puts it in place in one step: an atomic exchange of the two directories
+(``renameat2(RENAME_EXCHANGE)`` on Linux) when the target exists, a plain rename when it does
+not. A reader sees the old set or the new one, never a mix; two runs into the same target
+each leave a whole set (the last one to finish wins); an interrupted run leaves the old set
+untouched and removes its own partial directory.
+
+A target that holds files the toolkit did not write is never replaced: the check runs
+before any computation (:meth:`ResultSet.check`).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import errno
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+from .exceptions import PayloadError
+
+MARKER = ".max-payload-results"
+"""A file in every result set: the target may be replaced only if it has one (or is empty)."""
+
+_RENAME_EXCHANGE = 2
+_AT_FDCWD = -100
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two directories atomically (Linux renameat2); False where it is not available."""
+    name = ctypes.util.find_library("c")
+    if name is None:
+        return False
+    try:
+        libc = ctypes.CDLL(name, use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    renameat2.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p]
+    renameat2.restype = ctypes.c_int
+    if renameat2(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.EINVAL, errno.ENOSYS, errno.EOPNOTSUPP):  # this file system cannot
+        return False
+    raise OSError(err, os.strerror(err), str(b))
+
+
+class ResultSet:
+    """``with ResultSet(target) as out: out.path / "result.json" ...``; in place on exit.
+
+    Files are written into ``out.path`` (a fresh directory beside ``target``); on a clean
+    exit the set replaces ``target`` in one step; on an exception (an interrupt included)
+    the partial directory is removed and ``target`` is left as it was.
+    """
+
+    def __init__(self, target: str | Path) -> None:
+        self.target = Path(target)
+        self.path: Path | None = None
+
+    def check(self) -> None:
+        """Raise :class:`PayloadError` unless the target can take a result set."""
+        t = self.target
+        if t.exists() and not t.is_dir():
+            raise PayloadError(f"--out {t} exists and is not a directory")
+        if t.is_dir():
+            entries = [p.name for p in t.iterdir()]
+            if entries and MARKER not in entries:
+                shown = ", ".join(sorted(entries)[:5]) + (", ..." if len(entries) > 5 else "")
+                raise PayloadError(
+                    f"--out {t} holds files max-payload did not write ({shown}); "
+                    "give a new or empty directory"
+                )
+        parent = t.resolve().parent
+        if not parent.is_dir():
+            try:
+                parent.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise PayloadError(f"cannot create the folder of --out {t}: {exc}") from exc
+        if not os.access(parent, os.W_OK):
+            raise PayloadError(f"cannot write beside --out {t}: {parent} is not writable")
+
+    def __enter__(self) -> ResultSet:
+        self.check()
+        parent = self.target.resolve().parent
+        self.path = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.new-", dir=parent))
+        os.chmod(self.path, 0o777 & ~_umask())
+        (self.path / MARKER).write_text("written by max-payload; replaced whole by the next run\n")
+        return self
+
+    def __exit__(self, kind, value, traceback) -> None:
+        assert self.path is not None
+        if kind is not None:
+            shutil.rmtree(self.path, ignore_errors=True)
+            return
+        self.commit()
+
+    def commit(self) -> None:
+        """Put the new set in place of the target in one step; remove the old set."""
+        new, target = self.path, self.target
+        assert new is not None
+        try:
+            for _ in range(5):  # another run may put its set in place between two steps
+                if target.is_dir():
+                    if _exchange(new, target):
+                        shutil.rmtree(new, ignore_errors=True)  # now holds the old set
+                        return
+                    # no atomic exchange on this file system: move the old set aside first
+                    old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=new.parent))
+                    try:
+                        os.rename(target, old / "set")
+                    except FileNotFoundError:
+                        pass
+                    finally:
+                        shutil.rmtree(old, ignore_errors=True)
+                try:
+                    os.rename(new, target)
+                    return
+                except OSError as exc:
+                    if exc.errno not in (errno.EEXIST, errno.ENOTEMPTY):
+                        raise
+            raise PayloadError(f"could not put the results in place at {target}")
+        except BaseException:
+            shutil.rmtree(new, ignore_errors=True)
+            raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
