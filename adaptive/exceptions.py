@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from robot.exceptions import RobotError
 
 
@@ -15,7 +17,8 @@ class GainError(AdaptiveError, ValueError):
     def __init__(self, name: str, value: object, why: str) -> None:
         self.name = name
         self.value = value
-        super().__init__(f"gain {name} {why}; got {value!r}")
+        shown = value.tolist() if isinstance(value, np.ndarray) else value
+        super().__init__(f"gain {name} {why}; got {shown!r}")
 
 
 class SimulationError(AdaptiveError, ValueError):

@@ -9,27 +9,27 @@ from __future__ import annotations
 import importlib
 
 _WHERE = {
-    "Evaluation": "search",
+    "Evaluation": "closed_loop",
     "InfeasibleAtZero": "exceptions",
     "OptimalCapacity": "optimal",
     "PayloadError": "exceptions",
     "Scenario": "scenarios",
     "ScenarioNotFound": "exceptions",
     "SearchError": "exceptions",
-    "SearchResult": "search",
+    "SearchResult": "closed_loop",
     "Status": "status",
     "Task": "task",
     "TaskError": "exceptions",
-    "TrajectoryCapacity": "trajectory_capacity",
-    "Verdict": "feasibility",
-    "feasibility": "feasibility",
+    "TrajectoryCapacity": "trajectory",
+    "Verdict": "verdict",
+    "feasibility": "verdict",
     "get_scenario": "scenarios",
     "load_scenarios": "scenarios",
-    "max_payload": "search",
+    "max_payload": "closed_loop",
     "optimal_capacity": "optimal",
-    "quintic_capacity": "trajectory_capacity",
-    "search": "search",
-    "trajectory_capacity": "trajectory_capacity",
+    "quintic_capacity": "trajectory",
+    "search": "closed_loop",
+    "trajectory_capacity": "trajectory",
 }
 
 __all__ = sorted(_WHERE)

@@ -1,15 +1,22 @@
 """``max-payload``: the maximum payload of a point-to-point task (also ``python -m payload``).
 
 Without arguments: the paper's arm on the Fig. 5 scenario, a short table with the paper's
-number beside ours. See ``max-payload --help``.
+number beside ours. See ``max-payload --help``; the options and their parsing are in
+:mod:`payload.cli_args`. Every run prints an answer or says why there is none: a table row
+(``>= 60.00`` at the search's bound, ``not converged``, ``out of budget``, ``infeasible``),
+with ``--json`` exactly one JSON object with a ``status``, and exits with the code of its
+status (:data:`payload.cli_args.EXIT_CODES`).
 """
 
 from __future__ import annotations
 
 import argparse
-import math
+import json
+import re
 import sys
+import warnings
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -18,81 +25,68 @@ from adaptive import AdaptivePD
 from robot import Arm, MotorLimits, RobotError, bundled_urdf_path
 from robot.viewer import ViewerUnavailable
 
+from .cli_args import DRIVES, build_parser, join_negative_values, value_options
+from .closed_loop import MAX_UPPER, max_payload
 from .exceptions import InfeasibleAtZero, PayloadError
 from .optimal import OptimalCapacity, optimal_capacity
-from .report import plot_motion, plot_run, save_figure, save_json, to_json
+from .output import ResultSet
 from .scenarios import DEFAULT_SCENARIO, Scenario, get_scenario, load_scenarios
-from .search import max_payload
+from .status import Status
 from .task import Task
-from .trajectory_capacity import TrajectoryCapacity, quintic_capacity
+from .trajectory import TrajectoryCapacity, quintic_capacity
 
-METHODS = ("bisection", "sweep", "trajectory", "optimal")
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse that reports a bad argument in one line (no usage block) and exits 2."""
-
-    def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def _floats(text: str) -> list[float]:
-    try:
-        values = [float(x) for x in text.split(",") if x.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected comma-separated numbers, got {text!r}"
-        ) from None
-    if not values or not all(math.isfinite(x) for x in values):
-        raise argparse.ArgumentTypeError(f"expected finite numbers, got {text!r}")
-    return values
+EXIT_BAD_INPUT = 2
+_EXIT = {
+    Status.FOUND: 0,
+    Status.AT_LEAST: 0,
+    Status.UNBOUNDED: 0,
+    Status.UNVERIFIED: 0,
+    Status.INFEASIBLE_AT_ZERO: 3,
+    Status.NOT_CONVERGED: 4,
+    Status.OUT_OF_BUDGET: 5,
+}
 
 
-def _number(text: str) -> float:
-    try:
-        x = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(x):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
-    return x
+@dataclass
+class _Outcome:
+    """One method's answer as the CLI shows it."""
 
+    method: str
+    status: Status
+    capacity: float | None
+    n_simulations: int
+    wall_time: float | None
+    reason: str
+    details: dict
+    result: object = field(default=None, repr=False)
 
-def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(
-        prog="max-payload",
-        description="Maximum payload (dynamic load-carrying capacity) of a point-to-point task "
-        "under PD control with adaptive desired gravity compensation.",
-    )
-    which = p.add_mutually_exclusive_group()
-    which.add_argument("--scenario", help=f"a bundled scenario (default {DEFAULT_SCENARIO})")
-    which.add_argument("--all", action="store_true", help="every bundled scenario, one table")
-    p.add_argument("--list", action="store_true", help="list the scenarios and exit")
-    p.add_argument("--method", choices=METHODS, default="bisection")
-    src = p.add_mutually_exclusive_group()
-    src.add_argument("--urdf", type=Path, help="a URDF file (instead of the paper's arm)")
-    src.add_argument("--robot", help="an example-robot-data robot, e.g. ur5")
-    p.add_argument("--payload-frame", help="frame carrying the payload (default 'payload')")
-    p.add_argument("--q0", type=_floats, help="start, comma-separated rad")
-    p.add_argument("--qf", type=_floats, help="goal, comma-separated rad")
-    p.add_argument("--duration", type=_number, help="T [s]")
-    p.add_argument("--gravity", type=_number, help="m/s^2 along -z (paper: 0)")
-    p.add_argument("--effort-limit", type=_floats, help="motor capacity per joint [N m]")
-    p.add_argument(
-        "--motor-slope", type=_floats, help="speed-torque slope K2 [N m s/rad]: tau <= U - K2 v"
-    )
-    p.add_argument("--kp", type=_floats, help="position gains [N m/rad]")
-    p.add_argument("--kv", type=_floats, help="velocity gains [N m s/rad]")
-    p.add_argument("--gamma", type=_number, help="adaptation gain")
-    p.add_argument("--eps0", type=_number, help="epsilon_0 of the update law")
-    p.add_argument("--tolerance", type=_number, help="goal tolerance [m] (default 0.005)")
-    p.add_argument("--hold", type=_number, help="hold window after T [s] (default 0.3)")
-    p.add_argument("--resolution", type=_number, help="search resolution [kg] (default 0.01)")
-    p.add_argument("--upper", type=_number, help="largest payload tried [kg]")
-    p.add_argument("--no-saturation", action="store_true", help="Korayem's form: |tau| <= U")
-    p.add_argument("--json", action="store_true", help="machine-readable result on stdout")
-    p.add_argument("--out", type=Path, help="write result.json and figures into DIR")
-    return p
+    def cell(self) -> str:
+        if self.status == Status.INFEASIBLE_AT_ZERO:
+            return "infeasible"
+        if self.status == Status.UNBOUNDED:
+            return "unbounded"
+        if self.capacity is None:
+            return self.status.label
+        prefix = ">= " if self.status == Status.AT_LEAST else ""
+        return f"{prefix}{self.capacity:.2f}"
+
+    def title(self) -> str:
+        if self.capacity is None or self.status == Status.UNBOUNDED:
+            return self.cell()
+        sign = ">= " if self.status == Status.AT_LEAST else ""
+        return f"capacity {sign}{self.capacity:.2f} kg"
+
+    def to_dict(self) -> dict:
+        return {
+            "method": self.method,
+            "status": self.status.value,
+            "capacity": self.capacity,
+            "at_least": self.status == Status.AT_LEAST,
+            "n_simulations": self.n_simulations,
+            "wall_time": self.wall_time,
+            "reason": self.reason,
+            **self.details,
+        }
 
 
 def _broadcast(name: str, values: list[float] | None, n: int) -> list[float] | None:
@@ -118,18 +112,21 @@ def _setup(args: argparse.Namespace, scenario: Scenario | None) -> dict:
     base = None if custom else scenario
     gravity = _pick(args.gravity, base, "gravity", 9.81)
     frame = args.payload_frame or "payload"
+    options = {"lock": args.lock, "package_dirs": args.package_dir or ()}
     if args.urdf is not None:
-        arm = Arm.from_urdf(args.urdf, frame, gravity=gravity)
+        arm = Arm.from_urdf(args.urdf, frame, gravity=gravity, **options)
     elif args.robot is not None:
-        arm = Arm.from_example_robot_data(args.robot, frame, gravity=gravity)
+        arm = Arm.from_example_robot_data(args.robot, frame, gravity=gravity, **options)
     else:
-        arm = Arm.from_urdf(bundled_urdf_path(), frame, gravity=gravity)
+        arm = Arm.from_urdf(bundled_urdf_path(), frame, gravity=gravity, **options)
     n = arm.nv
     effort = _broadcast("effort-limit", args.effort_limit, n)
     if effort is not None:
         arm = arm.with_effort_limit(effort)
     slope = _broadcast("motor-slope", args.motor_slope, n)
-    motor = MotorLimits.speed_torque(arm.require_effort_limit(), slope or 0.0)
+    motor = MotorLimits.speed_torque(
+        arm.require_effort_limit(), slope or 0.0, drive=DRIVES[args.motor_drive]
+    )
     q0 = _pick(args.q0, base, "q0", None)
     qf = _pick(args.qf, base, "qf", None)
     duration = _pick(args.duration, base, "duration", None)
@@ -156,59 +153,68 @@ def _setup(args: argparse.Namespace, scenario: Scenario | None) -> dict:
     kv = _pick(_broadcast("kv", args.kv, n), base, "kv", None)
     if kv is None:
         kv = 2.0 * np.sqrt(kp * np.diag(arm.mass_matrix(task.qf, 5.0)))
+    upper = _pick(args.upper, base, "upper", 20.0)
+    max_upper = args.max_upper if args.max_upper is not None else max(upper, MAX_UPPER)
     law = AdaptivePD(
-        kp, kv, _pick(args.gamma, base, "gamma", 20.0), _pick(args.eps0, base, "eps0", 2.0)
+        kp,
+        kv,
+        _pick(args.gamma, base, "gamma", 20.0),
+        _pick(args.eps0, base, "eps0", 2.0),
+        bounds=None if args.no_projection else (0.0, max_upper),
     )
     return {
         "arm": arm,
         "controller": law,
         "task": task,
         "motor": motor,
-        "upper": _pick(args.upper, base, "upper", 20.0),
+        "upper": upper,
+        "max_upper": max_upper,
         "resolution": _pick(args.resolution, base, "resolution", 0.01),
         "saturate": not args.no_saturation,
     }
 
 
-def _run(setup: dict, method: str, progress: bool) -> dict:
-    """One capacity computation; a dict of results (the heavy objects under '_')."""
+def _run(setup: dict, method: str, progress: bool) -> _Outcome:
+    """One capacity computation as an :class:`_Outcome` (infeasible at zero included)."""
     arm, task, motor = setup["arm"], setup["task"], setup["motor"]
-    if method == "trajectory":
-        tc = quintic_capacity(arm, task, motor=motor)
-        return {
-            "method": method,
-            "max_payload": tc.capacity,
-            "at_least": False,
-            "n_simulations": 0,
-            "wall_time": None,
-            "trajectory": tc.to_dict(),
-            "_": tc,
-        }
-    if method == "optimal":
-        oc = optimal_capacity(arm, task, motor=motor, upper=max(setup["upper"], 1e3))
-        return {
-            "method": method,
-            "max_payload": oc.capacity,
-            "at_least": False,
-            "n_simulations": 1,
-            "wall_time": oc.wall_time,
-            "optimal": oc.to_dict(),
-            "_": oc,
-        }
-    res = max_payload(
-        arm,
-        setup["controller"],
-        task,
-        upper=setup["upper"],
-        resolution=setup["resolution"],
-        method=method,
-        saturate=setup["saturate"],
-        progress=progress,
-        motor=motor,
+    try:
+        if method == "trajectory":
+            tc = quintic_capacity(arm, task, motor=motor)
+            capacity = tc.capacity if tc.status == Status.FOUND else None
+            return _Outcome(
+                method, tc.status, capacity, 0, None, "", {"trajectory": tc.to_dict()}, tc
+            )
+        if method == "optimal":
+            oc = optimal_capacity(arm, task, motor=motor, upper=max(setup["max_upper"], 1e3))
+            return _Outcome(
+                method,
+                oc.status,
+                oc.capacity,
+                1,
+                oc.wall_time,
+                "; ".join(oc.reasons),
+                {"optimal": oc.to_dict()},
+                oc,
+            )
+        res = max_payload(
+            arm,
+            setup["controller"],
+            task,
+            upper=setup["upper"],
+            resolution=setup["resolution"],
+            method=method,
+            saturate=setup["saturate"],
+            progress=progress,
+            motor=motor,
+            max_upper=setup["max_upper"],
+        )
+    except InfeasibleAtZero as exc:
+        return _Outcome(method, Status.INFEASIBLE_AT_ZERO, None, 0, None, str(exc), {})
+    reason = "" if res.status.is_answer else res.stop_reason
+    details = {k: v for k, v in res.to_dict().items() if k not in ("status", "capacity")}
+    return _Outcome(
+        method, res.status, res.capacity, res.n_simulations, res.wall_time, reason, details, res
     )
-    out = res.to_dict()
-    out["_"] = res
-    return out
 
 
 def _describe(setup: dict) -> dict:
@@ -228,94 +234,152 @@ def _describe(setup: dict) -> dict:
             "gamma": law.gamma,
             "eps0": law.eps0,
             "update": law.update,
+            "estimate_bounds": law.bounds,
         },
         "task": setup["task"].to_dict(),
         "saturate": setup["saturate"],
     }
 
 
-def _fmt_capacity(row: dict) -> str:
-    if row.get("infeasible"):
-        return "infeasible"
-    prefix = ">= " if row.get("at_least") else ""
-    return f"{prefix}{row['max_payload']:.2f}"
-
-
-def _write_out(out_dir: Path, data: dict, row: dict, setup: dict, title: str) -> list[Path]:
-    """result.json and a figure of the motion at the capacity, written atomically."""
-    written = [save_json(data, out_dir / "result.json")]
-    result, arm = row.get("_"), setup["arm"]
-    label = f"{title}: capacity {row['max_payload']:.2f} kg ({row['method']})"
-    verdict = getattr(result, "capacity_verdict", None)
-    fig = None
-    if verdict is not None:
-        fig = plot_run(verdict.simulation, label, task_duration=data["task"]["duration"])
-    elif isinstance(result, OptimalCapacity | TrajectoryCapacity):
-        bounds = setup["motor"].bounds(result.v)
-        fig = plot_motion(result.t, result.q, result.v, result.tau, arm.joint_names, bounds, label)
-    if fig is not None:
-        written.append(save_figure(fig, out_dir / "capacity.png"))
-    motion = _motion(result)
-    if motion is not None:
-        try:
-            from robot.viewer import record_html
-
-            rec = record_html(
-                arm, motion[0], motion[1], out_dir / "motion.html", payload=row["max_payload"]
-            )
-            written.append(rec.path)
-        except ViewerUnavailable as exc:
-            print(f"max-payload: no motion.html: {exc}", file=sys.stderr)
-    return written
-
-
-def _motion(result: object) -> tuple[np.ndarray, np.ndarray] | None:
-    """(t, q) of the motion at the capacity, if the result has one."""
+def _motion(result: object) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """(t, q, payload) of the motion behind a result, if it has one."""
     verdict = getattr(result, "capacity_verdict", None)
     if verdict is not None:
-        return verdict.simulation.t, verdict.simulation.q
-    if isinstance(result, OptimalCapacity | TrajectoryCapacity):
-        return result.t, result.q
+        return verdict.simulation.t, verdict.simulation.q, verdict.payload
+    if isinstance(result, OptimalCapacity):
+        return result.t, result.q, result.payload
+    if isinstance(result, TrajectoryCapacity) and np.isfinite(result.capacity):
+        return result.t, result.q, result.capacity
     return None
 
 
-def _clean(row: dict) -> dict:
-    return {k: v for k, v in row.items() if k != "_"}
+def _prepare_out(args: argparse.Namespace, setup: dict) -> ResultSet | None:
+    """Everything --out needs, checked before any computation."""
+    if args.out is None:
+        return None
+    out = ResultSet(args.out)
+    out.check()
+    try:
+        from robot.viewer import check_recordable
+
+        check_recordable(setup["arm"])
+        setup["recordable"] = True
+    except ViewerUnavailable as exc:
+        print(f"max-payload: note: no motion.html: {exc}", file=sys.stderr)
+        setup["recordable"] = False
+    import matplotlib
+
+    matplotlib.use("Agg")  # a command, not a notebook: no display
+    return out
+
+
+def _write_out(out: ResultSet, data: dict, outcome: _Outcome, setup: dict, title: str) -> Path:
+    """result.json, a figure of the motion behind the answer and motion.html, as one set."""
+    from .report import plot_motion, plot_run, save_figure, save_json
+
+    arm, result = setup["arm"], outcome.result
+    with out:
+        folder = out.path
+        assert folder is not None
+        save_json(data, folder / "result.json")
+        label = f"{title}: {outcome.title()} ({outcome.method})"
+        verdict = getattr(result, "capacity_verdict", None)
+        fig = None
+        if verdict is not None:
+            fig = plot_run(verdict.simulation, label, task_duration=data["task"]["duration"])
+        elif _motion(result) is not None:
+            bounds = setup["motor"].bounds(result.v)  # type: ignore[attr-defined]
+            fig = plot_motion(
+                result.t,  # type: ignore[attr-defined]
+                result.q,  # type: ignore[attr-defined]
+                result.v,  # type: ignore[attr-defined]
+                result.tau,  # type: ignore[attr-defined]
+                arm.joint_names,
+                bounds,
+                label,
+            )
+        if fig is not None:
+            save_figure(fig, folder / "capacity.png")
+        motion = _motion(result)
+        if motion is not None and setup.get("recordable"):
+            from robot.viewer import record_html
+
+            record_html(arm, motion[0], motion[1], folder / "motion.html", payload=motion[2])
+    return out.target
+
+
+_API_WORDS = [
+    (re.compile(r"pass effort_limit=\.\.\."), "give --effort-limit"),
+    (re.compile(r"\(--package-dir / package_dirs=\)"), "(--package-dir)"),
+    (re.compile(r"lock=\{([^}]*)\}"), None),
+]
+
+
+def _cli_words(message: str) -> str:
+    """Hints in the API's words (``effort_limit=``, ``lock={...}``) in the CLI's."""
+    for pattern, words in _API_WORDS:
+        if words is not None:
+            message = pattern.sub(words, message)
+            continue
+        message = pattern.sub(
+            lambda m: (
+                "--lock "
+                + ",".join(
+                    f"{k.strip().strip(chr(39))}={v.strip()}"
+                    for k, _, v in (p.partition(":") for p in m.group(1).split(","))
+                )
+            ),
+            message,
+        )
+    return message.replace("\n", " ")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """The command; returns its exit code (see ``max-payload --help``)."""
     parser = build_parser()
-    args = parser.parse_args(argv)
-    try:
-        if args.list:
-            for name, sc in sorted(load_scenarios().items()):
-                print(f"{name:6s} {sc.title}")
-            return 0
-        if args.all:
-            return _main_all(args)
-        return _main_one(args)
-    except InfeasibleAtZero as exc:
-        hint = (
-            "lower the gains (--kp --kv)"
-            if "torque demand" in str(exc)
-            else "try a longer --duration, other gains (--kp --kv --gamma --eps0) "
-            "or a larger --tolerance"
-        )
-        print(f"max-payload: infeasible: {exc}; {hint}", file=sys.stderr)
-        return 3
-    except (RobotError, OSError) as exc:
-        print(f"max-payload: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("max-payload: interrupted", file=sys.stderr)
-        return 130
+    raw = list(sys.argv[1:] if argv is None else argv)
+    parser.wants_json = "--json" in raw  # type: ignore[attr-defined]
+    args = parser.parse_args(join_negative_values(raw, value_options(parser)))
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        # inputs are checked up front and results carry their status: numerical warnings
+        # from inside a failing method would only repeat that, in a traceback's words
+        warnings.simplefilter("ignore", RuntimeWarning)
+        try:
+            if args.list:
+                for name, sc in sorted(load_scenarios().items()):
+                    print(f"{name:6s} {sc.title}")
+                return 0
+            if args.all:
+                return _main_all(args)
+            return _main_one(args)
+        except (RobotError, OSError) as exc:
+            message = _cli_words(str(exc))
+            print(f"max-payload: error: {message}", file=sys.stderr)
+            if args.json:
+                print(json.dumps({"status": "error", "error": message}))
+            return EXIT_BAD_INPUT
 
 
 def _progress_wanted(args: argparse.Namespace) -> bool:
     return not args.json and sys.stderr.isatty()
 
 
+def _hint(outcome: _Outcome) -> str:
+    if outcome.status == Status.INFEASIBLE_AT_ZERO:
+        if "torque demand" in outcome.reason:
+            return "; lower the gains (--kp --kv)"
+        return (
+            "; try a longer --duration, other gains (--kp --kv --gamma --eps0) "
+            "or a larger --tolerance"
+        )
+    if outcome.status == Status.OUT_OF_BUDGET:
+        return "; lower the gains (--kp --kv --gamma) or --motor-slope"
+    return ""
+
+
 def _main_one(args: argparse.Namespace) -> int:
+    from .report import to_json
+
     custom = args.urdf is not None or args.robot is not None
     scenario = None
     if not custom:
@@ -323,50 +387,57 @@ def _main_one(args: argparse.Namespace) -> int:
     elif args.scenario:
         raise PayloadError("--scenario is for the paper's arm; give --q0/--qf/--duration instead")
     setup = _setup(args, scenario)
-    row = _run(setup, args.method, _progress_wanted(args))
+    out = _prepare_out(args, setup)
+    outcome = _run(setup, args.method, _progress_wanted(args))
     data = {
+        "status": outcome.status.value,
         "scenario": scenario.name if scenario else None,
         "title": scenario.title if scenario else f"{setup['arm'].name} task",
         "paper_capacity": scenario.paper_capacity if scenario else None,
         **_describe(setup),
-        "result": _clean(row),
+        "result": outcome.to_dict(),
     }
-    written = _write_out(args.out, data, row, setup, data["title"]) if args.out else []
+    written = _write_out(out, data, outcome, setup, data["title"]) if out else None
+    if not outcome.status.is_answer:
+        word = "infeasible" if outcome.status == Status.INFEASIBLE_AT_ZERO else outcome.cell()
+        print(f"max-payload: {word}: {outcome.reason}{_hint(outcome)}", file=sys.stderr)
     if args.json:
         print(to_json(data))
-        return 0
+        return _EXIT[outcome.status]
     print(
         f"{data['title']} ({setup['arm'].name}, g = {setup['arm'].gravity:g} m/s^2, "
         f"{setup['motor'].describe()})"
     )
-    _print_table([{"name": data["scenario"] or "-", **row, "paper": data["paper_capacity"]}])
-    result = row.get("_")
-    note = getattr(result, "non_monotonic_note", "")
+    _print_table([(data["scenario"] or "-", outcome, data["paper_capacity"])])
+    note = getattr(outcome.result, "non_monotonic_note", "")
     if note:
         print(f"note: {note}")
-    if written:
-        print("wrote " + ", ".join(str(p) for p in written))
-    return 0
+    if written is not None:
+        print(f"wrote {written}")
+    return _EXIT[outcome.status]
 
 
-def _print_table(rows: list[dict]) -> None:
-    header = (
+def _print_table(rows: list[tuple[str, _Outcome, float | None]]) -> None:
+    print(
         f"{'scenario':9s} {'method':10s} {'capacity [kg]':>14s} {'paper [kg]':>11s} "
         f"{'simulations':>11s} {'time [s]':>9s}"
     )
-    print(header)
-    for r in rows:
-        paper = "-" if r.get("paper") is None else f"{r['paper']:.1f}"
-        wall = "-" if r.get("wall_time") is None else f"{r['wall_time']:.2f}"
+    for name, o, paper in rows:
+        paper_text = "-" if paper is None else f"{paper:.1f}"
+        wall = "-" if o.wall_time is None else f"{o.wall_time:.2f}"
         print(
-            f"{r['name']:9s} {r['method']:10s} {_fmt_capacity(r):>14s} {paper:>11s} "
-            f"{r.get('n_simulations', 0):>11d} {wall:>9s}"
+            f"{name:9s} {o.method:10s} {o.cell():>14s} {paper_text:>11s} "
+            f"{o.n_simulations:>11d} {wall:>9s}"
         )
 
 
 def _main_all(args: argparse.Namespace) -> int:
+    from .report import save_json, to_json
+
     if args.urdf is not None or args.robot is not None:
         raise PayloadError("--all runs the bundled scenarios of the paper's arm")
+    if args.out is not None:
+        ResultSet(args.out).check()
     rows = []
     for name, scenario in sorted(load_scenarios().items()):
         setup = _setup(args, scenario)
@@ -378,14 +449,17 @@ def _main_all(args: argparse.Namespace) -> int:
             **_describe(setup),
         }
         for method in ("bisection", "trajectory", "optimal"):
-            try:
-                entry[method] = _clean(_run(setup, method, False))
-            except InfeasibleAtZero as exc:
-                entry[method] = {"method": method, "infeasible": True, "reason": str(exc)}
+            entry[method] = _run(setup, method, False)
         rows.append(entry)
-    data = {"scenarios": rows}
+    data = {
+        "status": "found",
+        "scenarios": [
+            {k: (v.to_dict() if isinstance(v, _Outcome) else v) for k, v in e.items()} for e in rows
+        ],
+    }
     if args.out:
-        save_json(data, args.out / "all.json")
+        with ResultSet(args.out) as out:
+            save_json(data, out.path / "all.json")  # type: ignore[operator]
     if args.json:
         print(to_json(data))
         return 0
@@ -402,11 +476,14 @@ def _main_all(args: argparse.Namespace) -> int:
         paper = "-" if e["paper_capacity"] is None else f"{e['paper_capacity']:.1f}"
         popt = "-" if e["paper_optimal"] is None else f"{e['paper_optimal']:.1f}"
         print(
-            f"{e['scenario']:9s} {_fmt_capacity(e['bisection']):>12s} "
-            f"{_fmt_capacity(e['trajectory']):>11s} {_fmt_capacity(e['optimal']):>9s} "
+            f"{e['scenario']:9s} {e['bisection'].cell():>12s} "
+            f"{e['trajectory'].cell():>11s} {e['optimal'].cell():>9s} "
             f"{paper:>7s} {popt:>11s}  {e['title']}"
         )
-    print("'infeasible': not feasible even without payload")
+    print(
+        "'infeasible': not feasible even without payload; '>= x': feasible at the search's "
+        "bound; 'not converged', 'out of budget': no answer"
+    )
     return 0
 
 

@@ -33,8 +33,8 @@ from adaptive.laws import BoundLaw
 from robot import Arm, MotorLimits
 from robot._checks import number, whole
 
+from .closed_loop import MAX_PAYLOAD
 from .exceptions import SearchError
-from .search import MAX_PAYLOAD
 from .status import Status
 from .task import Task
 

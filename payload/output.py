@@ -23,7 +23,7 @@ from pathlib import Path
 
 from .exceptions import PayloadError
 
-MARKER = ".max-payload-results"
+MARKER = "max-payload.set"
 """A file in every result set: the target may be replaced only if it has one (or is empty)."""
 
 _RENAME_EXCHANGE = 2

@@ -14,9 +14,8 @@ from robot import write_bytes_atomic, write_text_atomic
 
 
 def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
+    """pyplot, with whatever backend the session has: a notebook keeps its inline figures
+    (the ``max-payload`` command selects Agg itself, before any figure)."""
     import matplotlib.pyplot as plt
 
     return plt

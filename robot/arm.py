@@ -271,12 +271,13 @@ class Arm:
         rel = str(Path(loader.path) / loader.urdf_subpath / loader.urdf_filename)
         model_path = loader.model_path or rl.getModelPath(rel)
         urdf = Path(model_path) / rel
+        dirs = list(kwargs.pop("package_dirs", None) or ())  # type: ignore[call-overload]
         return cls.from_urdf(
             urdf,
             payload_frame,
             gravity=gravity,
             effort_limit=effort_limit,
-            package_dirs=[str(Path(model_path).parent.parent)],
+            package_dirs=dirs or [str(Path(model_path).parent.parent)],
             **kwargs,  # type: ignore[arg-type]
         )
 

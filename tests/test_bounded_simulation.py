@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from adaptive import AdaptivePD, GainError, PDGravity, SimulationError, simulate
-from payload import Task, max_payload, quintic_capacity
+from payload import Task, quintic_capacity
 from robot import Arm, ModelError, MotorLimits
 
 Q0, QF = [0.54245, 1.88862], [1.327848, 1.88862]
@@ -105,28 +105,26 @@ def test_projection_keeps_the_estimate_in_its_bounds():
 
 
 def test_current_limited_drive_never_beats_the_stall_torque(paper_arm):
-    """The same motor line: Korayem's braking beyond the stall torque raises the capacity
-    above the constant motor's; the current-limited drive never does."""
-    from payload import get_scenario
+    """Nested torque bounds give nested capacities where the method is exact or optimal:
+    current-limited (inside the constant K1) <= constant, and <= Korayem's line (which
+    brakes beyond K1). The closed loop is not ordered so: a saturated PD loop is not
+    optimal, and a weaker motor can settle it better (reported in the README, not asserted).
+    """
+    from payload import get_scenario, optimal_capacity
 
-    sc = get_scenario("fig5")
-    task, law = sc.task(), sc.controller()
-    const = max_payload(paper_arm, law, task, upper=60, resolution=0.05)
-    limited = max_payload(
-        paper_arm, law, task, upper=60, resolution=0.05,
-        motor=MotorLimits.speed_torque([25.0, 9.0], [3.0, 1.0]),
-    )  # fmt: skip
-    line = max_payload(
-        paper_arm, law, task, upper=60, resolution=0.05,
-        motor=MotorLimits.speed_torque([25.0, 9.0], [3.0, 1.0], drive="line"),
-    )  # fmt: skip
-    assert limited.capacity <= const.capacity + 0.05
-    assert line.capacity > const.capacity + 1.0
-    # along a fixed trajectory the current-limited bound is inside the constant one
-    motor = MotorLimits.speed_torque([25.0, 9.0], [3.0, 1.0])
-    assert quintic_capacity(paper_arm, task, motor=motor).capacity <= (
-        quintic_capacity(paper_arm, task).capacity
-    )
+    task = get_scenario("fig5").task()
+    limited = MotorLimits.speed_torque([25.0, 9.0], [3.0, 1.0])
+    line = MotorLimits.speed_torque([25.0, 9.0], [3.0, 1.0], drive="line")
+    traj = {
+        name: quintic_capacity(paper_arm, task, motor=motor).capacity
+        for name, motor in (("const", None), ("limited", limited), ("line", line))
+    }
+    assert traj["limited"] <= traj["const"] and traj["limited"] <= traj["line"]
+    opt = {
+        name: optimal_capacity(paper_arm, task, motor=motor).capacity
+        for name, motor in (("const", None), ("limited", limited), ("line", line))
+    }
+    assert opt["limited"] <= opt["const"] + 1e-6 and opt["limited"] <= opt["line"] + 1e-6
 
 
 def test_bounds_of_the_current_limited_drive():

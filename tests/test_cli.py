@@ -166,7 +166,7 @@ def test_other_robot(capsys):
         (["--scenario", "fig7"], "infeasible even without payload", 3),
         (["--method", "golden"], "argument --method: invalid choice: 'golden'", 2),
         (["--kp", "-5", "--resolution", "1"], "gain kp must be > 0", 2),
-        (["--duration", "-1"], "duration must be > 0", 2),
+        (["--duration", "-1"], "duration must be in [0.001, 100] s, got -1.0", 2),
     ],
 )
 def test_bad_input_one_line_no_traceback(args, message, code):
@@ -217,3 +217,18 @@ def test_progress_bar_only_on_a_terminal():
     p, err = stderr_on_tty("--resolution", "1", "--json")
     assert p.returncode == 0 and "max payload (bisection)" not in err
     assert json.loads(p.stdout)["result"]["max_payload"] > 0
+
+
+def test_package_names_are_the_promised_objects():
+    """Every name of payload.__all__ is importable and none is a submodule by mistake."""
+    import importlib
+    import types
+
+    import payload
+
+    for name in payload.__all__:
+        obj = getattr(payload, name)
+        assert not isinstance(obj, types.ModuleType), name
+    importlib.import_module("payload.closed_loop")  # importing a submodule changes nothing
+    assert callable(payload.search) and callable(payload.feasibility)
+    assert callable(payload.trajectory_capacity)

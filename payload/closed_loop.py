@@ -1,7 +1,7 @@
 """The maximum payload: bisection over the closed loop, or Korayem's incremental sweep.
 
 The maximum payload of a task is the largest m_p in [0, upper] for which the task is
-feasible (see :mod:`payload.feasibility`), to a stated resolution. The bracket is checked
+feasible (see :mod:`payload.verdict`), to a stated resolution. The bracket is checked
 first: infeasible at m_p = 0 is an error; feasible at ``upper`` grows the bracket (bisection:
 ``upper`` doubles up to ``max_upper``), and feasible at the last bound is reported as "at
 least" that bound (:attr:`Status.AT_LEAST`). A simulation that runs out of its step budget
@@ -22,9 +22,9 @@ from robot._checks import number, whole
 
 from ._progress import Progress
 from .exceptions import InfeasibleAtZero, SearchError
-from .feasibility import Verdict, feasibility
 from .status import Status
 from .task import Task
+from .verdict import Verdict, feasibility
 
 METHODS = ("bisection", "sweep")
 MAX_EVALUATIONS = 10_000

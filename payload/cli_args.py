@@ -1,0 +1,221 @@
+"""The ``max-payload`` command line: its options, their help, and values as people type them.
+
+Vectors are comma-separated (``--q0 -1.57,0``; a value that starts with a minus sign is taken
+as the option's value, not as an option), or one value for every joint where that makes
+sense (``--kp 500``). An empty item (``0.5,,1.9``) or an empty name is an error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+from collections.abc import Sequence
+from pathlib import Path
+
+METHODS = {
+    "bisection": "the adaptive PD closed loop, bisection over simulations (the paper's)",
+    "sweep": "the closed loop, Korayem et al.'s sweep m += resolution until infeasible",
+    "trajectory": "exact capacity along the quintic rest-to-rest path (no simulation)",
+    "optimal": "largest payload any torque history within the motors can move (SLSQP)",
+}
+DRIVES = {"current-limited": "current_limited", "line": "line"}
+
+EXIT_CODES = {
+    0: "an answer: found, at least the search's bound, or unbounded",
+    2: "bad input (an option, a file, a model)",
+    3: "infeasible even without payload",
+    4: "not converged: the method failed, there is no answer",
+    5: "out of budget: a simulation ran out of its step budget, there is no answer",
+    130: "interrupted (Ctrl-C)",
+}
+
+_NUMBER_START = re.compile(r"^-(\d|\.\d|inf|nan)", re.IGNORECASE)
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse that reports a bad argument in one line (no usage block) and exits 2."""
+
+    wants_json = False
+    """Set when ``--json`` was asked for: a bad argument still gives one JSON object."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        if self.wants_json:
+            import json
+            import sys
+
+            print(json.dumps({"status": "error", "error": message}))
+            sys.stdout.flush()
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def floats(text: str) -> list[float]:
+    """Comma-separated finite numbers; no empty item."""
+    items = [x.strip() for x in text.split(",")]
+    if any(not x for x in items):
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated numbers, got {text!r} (an empty value)"
+        )
+    try:
+        values = [float(x) for x in items]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated numbers, got {text!r}"
+        ) from None
+    if not all(math.isfinite(x) for x in values):
+        raise argparse.ArgumentTypeError(f"expected finite numbers, got {text!r}")
+    return values
+
+
+def number(text: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(x):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return x
+
+
+def name(text: str) -> str:
+    if not text.strip():
+        raise argparse.ArgumentTypeError("expected a name, got an empty string")
+    return text
+
+
+def locks(text: str) -> dict[str, float]:
+    """``NAME=VALUE,NAME=VALUE``: joints held fixed (rad or m)."""
+    out: dict[str, float] = {}
+    for item in text.split(","):
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise argparse.ArgumentTypeError(f"expected NAME=VALUE,..., got {text!r}")
+        out[key.strip()] = number(value.strip())
+    return out
+
+
+def version() -> str:
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as dist_version
+
+    try:
+        return dist_version("payload-capacity")
+    except PackageNotFoundError:  # run from a source tree without installing
+        return "unknown (not installed)"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    epilog = (
+        "methods: "
+        + "; ".join(f"{k}: {v}" for k, v in METHODS.items())
+        + ". exit codes: "
+        + "; ".join(f"{k} {v}" for k, v in EXIT_CODES.items())
+        + "."
+    )
+    p = Parser(
+        prog="max-payload",
+        description="Maximum payload (dynamic load-carrying capacity) of a point-to-point "
+        "task under PD control with adaptive desired gravity compensation. Without "
+        "options: the paper's arm on Fig. 5's scenario. Vectors are comma-separated, or "
+        "one value for every joint.",
+        epilog=epilog,
+    )
+    p.add_argument("--version", action="version", version=f"%(prog)s {version()}")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument(
+        "--scenario", type=name, help="a bundled scenario of the paper's arm (default fig5)"
+    )
+    which.add_argument("--all", action="store_true", help="every bundled scenario, one table")
+    p.add_argument("--list", action="store_true", help="list the scenarios and exit")
+    p.add_argument("--method", choices=list(METHODS), default="bisection", help="default bisection")
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--urdf", type=Path, help="a URDF file (instead of the paper's arm)")
+    src.add_argument("--robot", type=name, help="an example-robot-data robot, e.g. ur5")
+    p.add_argument(
+        "--payload-frame", type=name, help="frame carrying the payload (default 'payload')"
+    )
+    p.add_argument(
+        "--package-dir",
+        action="append",
+        type=name,
+        help="folder holding the packages of package:// meshes (repeatable; default the "
+        "URDF's folder, or example-robot-data's)",
+    )
+    p.add_argument(
+        "--lock", type=locks, help="joints held fixed, NAME=VALUE,... (rad or m), e.g. fingers"
+    )
+    p.add_argument("--q0", type=floats, help="start, rad (one value per joint)")
+    p.add_argument("--qf", type=floats, help="goal, rad (one value per joint)")
+    p.add_argument("--duration", type=number, help="motion time T, s (in [0.001, 100])")
+    p.add_argument("--gravity", type=number, help="m/s^2 along -z (paper's arm: 0, else 9.81)")
+    p.add_argument(
+        "--effort-limit", type=floats, help="motor capacity K1, N m (default the URDF's)"
+    )
+    p.add_argument(
+        "--motor-slope",
+        type=floats,
+        help="speed-torque slope K2, N m s/rad: |tau| <= K1 - K2 |v| when driving (default 0)",
+    )
+    p.add_argument(
+        "--motor-drive",
+        choices=list(DRIVES),
+        default="current-limited",
+        help="with --motor-slope: current-limited (never beyond K1, the default) or line "
+        "(Korayem's tau in [-K1 - K2 v, K1 - K2 v], braking beyond K1)",
+    )
+    p.add_argument("--kp", type=floats, help="position gains, N m/rad (default U / 0.05 rad)")
+    p.add_argument("--kv", type=floats, help="velocity gains, N m s/rad (default critical damping)")
+    p.add_argument("--gamma", type=number, help="adaptation gain (default 20)")
+    p.add_argument("--eps0", type=number, help="epsilon_0 of the update law (default 2)")
+    p.add_argument(
+        "--no-projection",
+        action="store_true",
+        help="the paper's unprojected update law (default: the estimate is projected onto "
+        "[0, --max-upper] kg)",
+    )
+    p.add_argument("--tolerance", type=number, help="goal tolerance, m (default 0.005)")
+    p.add_argument("--hold", type=number, help="hold window after T, s (default 0.3)")
+    p.add_argument("--resolution", type=number, help="search resolution, kg (default 0.01)")
+    p.add_argument("--upper", type=number, help="first upper bound of the search, kg (default 20)")
+    p.add_argument(
+        "--max-upper",
+        type=number,
+        help="bisection doubles --upper up to this, kg; at it the answer is 'at least' "
+        "(default 1000)",
+    )
+    p.add_argument(
+        "--no-saturation", action="store_true", help="Korayem's form: feasible only if |tau| <= U"
+    )
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout, with a 'status'")
+    p.add_argument(
+        "--out",
+        type=Path,
+        help="write result.json, capacity.png and motion.html into DIR, as one set",
+    )
+    return p
+
+
+def value_options(parser: argparse.ArgumentParser) -> set[str]:
+    """The option strings that take a value."""
+    return {
+        s
+        for action in parser._actions  # argparse has no public list of its options
+        if action.nargs is None and action.option_strings and action.const is None
+        for s in action.option_strings
+    }
+
+
+def join_negative_values(argv: Sequence[str], options: set[str]) -> list[str]:
+    """``--q0 -1.57,0`` -> ``--q0=-1.57,0``: argparse would read '-1.57,0' as an option."""
+    out: list[str] = []
+    args = list(argv)
+    k = 0
+    while k < len(args):
+        token = args[k]
+        if token in options and k + 1 < len(args) and _NUMBER_START.match(args[k + 1]):
+            out.append(f"{token}={args[k + 1]}")
+            k += 2
+            continue
+        out.append(token)
+        k += 1
+    return out
