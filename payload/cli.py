@@ -339,7 +339,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     raw = list(sys.argv[1:] if argv is None else argv)
     parser.wants_json = "--json" in raw  # type: ignore[attr-defined]
-    args = parser.parse_args(join_negative_values(raw, value_options(parser)))
+    try:
+        args = parser.parse_args(join_negative_values(raw, value_options(parser)))
+    except SystemExit as stop:  # a bad option (one line printed), --help or --version
+        return stop.code if isinstance(stop.code, int) else EXIT_BAD_INPUT
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         # inputs are checked up front and results carry their status: numerical warnings
         # from inside a failing method would only repeat that, in a traceback's words

@@ -33,6 +33,8 @@ MAX_UPPER = 1000.0
 """kg: the default cap to which bisection grows its upper bound (``max_upper``)."""
 MAX_PAYLOAD = 1e5
 """kg: the largest ``upper`` or ``max_upper`` accepted."""
+MIN_RESOLUTION = 1e-6
+"""kg: the finest resolution accepted."""
 
 Oracle = Callable[[float], Verdict]
 
@@ -134,7 +136,7 @@ def _check_settings(
     if method not in METHODS:
         raise SearchError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     up = number("upper", upper, 0.0, MAX_PAYLOAD, SearchError, "kg", low_open=True)
-    res = number("resolution", resolution, 0.0, up, SearchError, "kg (upper)", low_open=True)
+    res = number("resolution", resolution, MIN_RESOLUTION, up, SearchError, "kg (upper)")
     cap = number("max_upper", max(up, MAX_UPPER) if max_upper is None else max_upper,
                  up, MAX_PAYLOAD, SearchError, "kg")  # fmt: skip
     if method == "sweep" and up / res > MAX_EVALUATIONS:

@@ -1,0 +1,286 @@
+"""Every number the command prints is an answer or plainly marked; every run is bounded;
+interrupts and concurrent runs leave whole output sets; bad input is one line."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+from payload.cli import main
+from payload.output import MARKER, ResultSet
+from robot import bundled_urdf_path
+
+TRACE = "Traceback"
+
+
+def run(*args, timeout=120):
+    return subprocess.run(
+        [sys.executable, "-m", "payload", *args], capture_output=True, text=True, timeout=timeout
+    )
+
+
+def one_line(text):
+    return len(text.strip().splitlines()) == 1
+
+
+# ------------------------------------------------------------------ answers that are not answers
+def test_optimal_that_failed_is_not_converged(capsys):
+    """The paper's motors cannot hold the arm against gravity: SLSQP fails, 72 N m over."""
+    assert main(["--gravity", "9.81", "--method", "optimal"]) == 4
+    out, err = capsys.readouterr()
+    row = out.splitlines()[2].split()
+    assert row[:4] == ["fig5", "optimal", "not", "converged"]
+    assert one_line(err) and err.startswith("max-payload: not converged: SLSQP did not converge")
+    assert "exceeds the motor bound by 72 N m" in err
+    assert main(["--gravity", "9.81", "--method", "optimal", "--json"]) == 4
+    data = json.loads(capsys.readouterr().out)
+    assert data["status"] == "not_converged" and data["result"]["capacity"] is None
+    reasons = data["result"]["optimal"]["reasons"]
+    assert any("SLSQP did not converge" in r for r in reasons)
+    assert data["result"]["optimal"]["max_violation"] == pytest.approx(72.0, abs=1.0)
+
+
+def test_at_the_bound_is_at_least_everywhere(capsys, tmp_path):
+    args = ["--upper", "5", "--max-upper", "5", "--resolution", "1"]
+    assert main(args) == 0
+    assert capsys.readouterr().out.splitlines()[2].split()[2:4] == [">=", "5.00"]
+    assert main([*args, "--json", "--out", str(tmp_path / "o")]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["status"] == "at_least" and data["result"]["at_least"] is True
+    assert data["result"]["capacity"] == 5.0
+    saved = json.loads((tmp_path / "o" / "result.json").read_text())
+    assert saved["status"] == "at_least"
+
+
+def test_figure_titles_say_at_least():
+    from payload.cli import _Outcome
+    from payload.status import Status
+
+    o = _Outcome("bisection", Status.AT_LEAST, 5.0, 2, 0.1, "", {})
+    assert o.title() == "capacity >= 5.00 kg" and o.cell() == ">= 5.00"
+    o = _Outcome("optimal", Status.NOT_CONVERGED, None, 1, 0.1, "why", {})
+    assert o.title() == "not converged" and o.cell() == "not converged"
+
+
+def test_absurd_joint_values_are_refused_without_warnings():
+    p = run("--method", "trajectory", "--qf", "1e300,1")
+    assert p.returncode == 2 and one_line(p.stderr)
+    assert "qf[0] = 1e+300 is beyond the largest joint value accepted" in p.stderr
+    assert "Warning" not in p.stderr and p.stdout == ""
+
+
+def test_json_always_one_object_with_a_status(capsys):
+    assert main(["--scenario", "fig7", "--json"]) == 3
+    data = json.loads(capsys.readouterr().out)
+    assert data["status"] == "infeasible_at_zero" and data["result"]["capacity"] is None
+    assert "infeasible even without payload" in data["result"]["reason"]
+    assert main(["--kp", "-5", "--json"]) == 2
+    data = json.loads(capsys.readouterr().out)
+    assert data["status"] == "error" and "gain kp must be > 0" in data["error"]
+    p = run("--duration", "abc", "--json")
+    assert p.returncode == 2 and json.loads(p.stdout)["status"] == "error"
+
+
+# ------------------------------------------------------------------ bounded work
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--duration", "1e9"], "duration must be in [0.001, 100] s"),
+        (["--hold", "1e9"], "hold must be in [0, 100] s"),
+        (["--method", "trajectory", "--duration", "1e5"], "duration must be in [0.001, 100] s"),
+        (["--kp", "1e12"], "gain kp must be at most 1e+06"),
+        (["--kv", "1e9"], "gain kv must be at most 100000"),
+        (["--motor-slope", "1e7"], "speed-torque slope K2 must be in [0, 10000] N m s/rad"),
+        (["--method", "optimal", "--duration", "1e-6"], "duration must be in [0.001, 100] s"),
+        (["--resolution", "1e-300"], "resolution must be in [1e-06, 60] kg"),
+        (["--upper", "1e300"], "upper must be in (0, 100000] kg"),
+        (["--gravity", "-1"], "gravity must be a magnitude in [0, 1000] m/s^2"),
+    ],
+)
+def test_runaway_inputs_are_refused_up_front(capsys, args, message):
+    start = time.perf_counter()
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert message in err and one_line(err)
+    assert time.perf_counter() - start < 5.0
+
+
+@pytest.mark.parametrize("delay", [0.05, 0.4, 1.5])
+def test_ctrl_c_at_any_moment_is_one_line_and_130(delay):
+    """SIGINT while the interpreter loads Pinocchio, and during the search."""
+    p = subprocess.Popen(
+        [sys.executable, "-m", "payload", "--method", "sweep"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(delay)
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    assert err == "max-payload: interrupted\n"
+
+
+# ------------------------------------------------------------------ invalid physics, named
+def test_invalid_urdf_through_the_cli(tmp_path):
+    bad = tmp_path / "arm.urdf"
+    bad.write_text(bundled_urdf_path().read_text().replace('iyy="0.416739"', 'iyy="-0.2"', 1))
+    p = run("--urdf", str(bad), "--q0", "0,0", "--qf", "1,1", "--duration", "1")
+    assert p.returncode == 2 and one_line(p.stderr) and TRACE not in p.stderr
+    assert "link 'link1'" in p.stderr and "not positive semi-definite" in p.stderr
+
+
+def test_hints_use_the_cli_names(capsys):
+    base = ["--q0", "0,0", "--qf", "0.3,0.2", "--duration", "1.5", "--gravity", "0"]
+    assert main(["--robot", "double_pendulum", "--payload-frame", "link2", *base]) == 2
+    err = capsys.readouterr().err
+    assert "give --effort-limit" in err and "effort_limit=" not in err
+    panda = ["--robot", "panda", "--payload-frame", "panda_hand", "--q0", "0", "--qf", "0"]
+    assert main([*panda, "--duration", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "--lock panda_finger_joint1=0.0,panda_finger_joint2=0.0" in err and "lock={" not in err
+
+
+# ------------------------------------------------------------------ output as a whole set
+def test_interrupted_set_leaves_the_old_one(tmp_path):
+    target = tmp_path / "out"
+    with ResultSet(target) as out:
+        (out.path / "result.json").write_text("old")
+    with pytest.raises(KeyboardInterrupt), ResultSet(target) as out:
+        (out.path / "result.json").write_text("new")
+        raise KeyboardInterrupt
+    assert (target / "result.json").read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # no partial set left
+
+
+def test_a_reader_never_sees_a_mixed_set(tmp_path):
+    """Writers replace a two-file set 200 times while a reader opens the folder and reads
+    both files through it: the two always come from the same set (a folder opened just
+    before its set was replaced may lose its files, never mix them), and the target is
+    never missing."""
+    target = tmp_path / "out"
+    with ResultSet(target) as out:
+        for name in ("a", "b"):
+            (out.path / name).write_text("0")
+    stop = threading.Event()
+    mixed = []
+
+    def reader():
+        while not stop.is_set():
+            try:
+                fd = os.open(target, os.O_RDONLY | os.O_DIRECTORY)
+            except FileNotFoundError:
+                mixed.append("missing")
+                continue
+            try:
+                texts = []
+                for name in ("a", "b"):
+                    with open(os.open(name, os.O_RDONLY, dir_fd=fd)) as fh:
+                        texts.append(fh.read())
+                if texts[0] != texts[1]:
+                    mixed.append(texts)
+            except FileNotFoundError:
+                pass  # the folder it opened was an old set, removed since: read again
+            finally:
+                os.close(fd)
+
+    thread = threading.Thread(target=reader)
+    thread.start()
+    try:
+        for k in range(1, 201):
+            with ResultSet(target) as out:
+                for name in ("a", "b"):
+                    (out.path / name).write_text(str(k))
+    finally:
+        stop.set()
+        thread.join()
+    assert mixed == []
+    assert (target / "a").read_text() == "200"
+
+
+def test_concurrent_runs_each_leave_a_whole_set(tmp_path):
+    target = tmp_path / "same"
+    procs = [
+        subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "payload",
+                "--scenario",
+                name,
+                "--resolution",
+                "1",
+                "--out",
+                str(target),
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )  # fmt: skip
+        for name in ("fig5", "fig6")
+    ]
+    for p in procs:
+        _, err = p.communicate(timeout=300)
+        assert p.returncode == 0, err
+    names = sorted(p.name for p in target.iterdir())
+    assert names == sorted(["capacity.png", "motion.html", "result.json", MARKER])
+    scenario = json.loads((target / "result.json").read_text())["scenario"]
+    html = (target / "motion.html").read_text()
+    assert scenario in ("fig5", "fig6") and len(html) > 100_000
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["same"]
+
+
+def test_out_refuses_a_folder_of_other_files(tmp_path, capsys):
+    (tmp_path / "notes.txt").write_text("mine")
+    assert main(["--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "holds files max-payload did not write (notes.txt)" in err
+    assert (tmp_path / "notes.txt").read_text() == "mine"
+
+
+def test_missing_mesh_fails_before_computing(tmp_path, capsys):
+    import example_robot_data  # noqa: F401 - the UR5's URDF
+
+    from robot import Arm
+
+    ur5 = Arm.from_example_robot_data("ur5", "tool0")
+    urdf = tmp_path / "ur5.urdf"
+    urdf.write_text(ur5.urdf_xml)
+    args = ["--urdf", str(urdf), "--payload-frame", "tool0", "--q0", "0,-1,1,0,0,0"]
+    args += ["--qf", "0.5,-1,1,0,0,0", "--duration", "3", "--out", str(tmp_path / "o")]
+    start = time.perf_counter()
+    assert main(args) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and "mesh 'package://example-robot-data/robots/ur_description" in err
+    assert "--package-dir" in err and time.perf_counter() - start < 10
+    assert not (tmp_path / "o").exists()
+
+
+# ------------------------------------------------------------------ the CLI as people type it
+def test_negative_vectors_and_empty_items(capsys):
+    assert main(["--q0", "-1.57,0", "--qf", "-1.2,0.3", "--resolution", "1", "--json"]) in (0, 3)
+    data = json.loads(capsys.readouterr().out)
+    assert data["task"]["q0"] == [-1.57, 0.0] and data["task"]["qf"] == [-1.2, 0.3]
+    assert main(["--q0", "0.5,,1.9"]) == 2
+    assert "(an empty value)" in capsys.readouterr().err
+    assert main(["--payload-frame", ""]) == 2
+    assert "expected a name, got an empty string" in capsys.readouterr().err
+
+
+def test_help_and_version():
+    p = run("--help")
+    assert p.returncode == 0
+    text = " ".join(p.stdout.split())
+    assert "comma-separated, or one value for every joint" in text
+    for method in ("bisection", "sweep", "trajectory", "optimal"):
+        assert f"{method}:" in text
+    for code in ("0 an answer", "2 bad input", "3 infeasible", "4 not converged", "130"):
+        assert code in text
+    assert "(default 0.005)" in text and "(default 1000)" in text
+    p = run("--version")
+    assert p.returncode == 0 and p.stdout.startswith("max-payload 0.")
