@@ -121,7 +121,7 @@ def test_ctrl_c_at_any_moment_is_one_line_and_130(delay):
     )
     time.sleep(delay)
     p.send_signal(signal.SIGINT)
-    out, err = p.communicate(timeout=60)
+    _out, err = p.communicate(timeout=60)
     assert p.returncode == 130, err
     assert err == "max-payload: interrupted\n"
 
@@ -221,7 +221,7 @@ def test_concurrent_runs_each_leave_a_whole_set(tmp_path):
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
-        )  # fmt: skip
+        )
         for name in ("fig5", "fig6")
     ]
     for p in procs:
