@@ -6,12 +6,13 @@ read it; a constant reference lets them precompute everything that depends on q_
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from robot._checks import vector
+from robot._checks import number, vector
 
 from .exceptions import SimulationError
 
@@ -96,11 +97,10 @@ class Quintic(Reference):
 
 def quintic(q0: object, qf: object, duration: float) -> Quintic:
     """A quintic rest-to-rest :class:`Quintic` from ``q0`` to ``qf`` (rad) in ``duration`` s."""
-    q0a = vector("q0", q0, np.size(q0))
+    q0a = vector("q0", q0, int(np.size(q0)))
     qfa = vector("qf", qf, q0a.shape[0])
-    if not np.isfinite(duration) or duration <= 0:
-        raise SimulationError(f"duration must be > 0 s, got {duration!r}")
-    return Quintic(q0a, qfa, float(duration))
+    T = number("duration", duration, 0.0, math.inf, SimulationError, "s", low_open=True)
+    return Quintic(q0a, qfa, T)
 
 
 @dataclass(frozen=True, eq=False)

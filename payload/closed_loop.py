@@ -178,6 +178,8 @@ def search(
     A verdict that is not conclusive (:attr:`Verdict.conclusive`) ends the search with
     status ``OUT_OF_BUDGET`` (or ``NOT_CONVERGED``) and no capacity.
     """
+    if not callable(oracle):
+        raise SearchError(f"oracle must be a function m -> Verdict, got {type(oracle).__name__}")
     upper, resolution, max_upper = _check_settings(upper, resolution, method, max_upper)
     start = time.perf_counter()
     evaluations: list[Evaluation] = []

@@ -14,6 +14,8 @@ def vector(name: str, value: object, size: int, what: str = "") -> np.ndarray:
 
     A scalar is not broadcast: a state of the wrong length is a mistake worth reporting.
     """
+    if isinstance(value, str | bytes) or value is None:
+        raise DimensionError(f"{name} must be an array of {size} numbers, got {value!r}")
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -32,7 +34,12 @@ def vector(name: str, value: object, size: int, what: str = "") -> np.ndarray:
 
 def broadcast(name: str, value: object, size: int) -> np.ndarray:
     """A scalar broadcast to ``size`` entries, or an array of exactly that length."""
-    arr = np.asarray(value, dtype=float)
+    if isinstance(value, str | bytes) or value is None:
+        raise DimensionError(f"{name} must be a number or {size} numbers, got {value!r}")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise DimensionError(f"{name} must be a number or {size} numbers, got {value!r}") from exc
     if arr.ndim == 0:
         arr = np.full(size, float(arr))
     return vector(name, arr, size)
@@ -40,6 +47,8 @@ def broadcast(name: str, value: object, size: int) -> np.ndarray:
 
 def payload_mass(value: object) -> float:
     """A payload mass in kg: finite and >= 0, else :class:`InvalidPayload`."""
+    if isinstance(value, str | bytes | bool) or value is None:
+        raise InvalidPayload(value)
     try:
         m = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError) as exc:

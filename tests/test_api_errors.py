@@ -1,0 +1,74 @@
+"""Every bad input to the public API raises the package's own exception (a RobotError),
+with the bad value in its message: never a TypeError, a numpy error or a Boost error."""
+
+import numpy as np
+import pytest
+
+from adaptive import AdaptivePD, PDGravity, quintic, simulate
+from payload import (
+    Task,
+    feasibility,
+    get_scenario,
+    max_payload,
+    optimal_capacity,
+    quintic_capacity,
+    search,
+    trajectory_capacity,
+)
+from robot import Arm, MotorLimits, RobotError, bundled_urdf_path
+
+ARM = Arm.paper()
+LAW = PDGravity([500.0, 180.0], [100.0, 23.0])
+TASK = get_scenario("fig5").task()
+Q = [0.3, 0.7]
+
+CASES = {
+    "mass_matrix(None)": lambda: ARM.mass_matrix(None),
+    "mass_matrix('ab')": lambda: ARM.mass_matrix("ab"),
+    "inverse_dynamics payload '3'": lambda: ARM.inverse_dynamics(Q, Q, Q, payload="3"),
+    "inverse_dynamics payload -1": lambda: ARM.inverse_dynamics(Q, Q, Q, payload=-1.0),
+    "with_effort_limit('x')": lambda: ARM.with_effort_limit("x"),
+    "with_effort_limit 3 values": lambda: ARM.with_effort_limit([1, 2, 3]),
+    "from_urdf(P, None)": lambda: Arm.from_urdf(bundled_urdf_path(), None),
+    "from_urdf(None)": lambda: Arm.from_urdf(None),
+    "from_urdf gravity 'x'": lambda: Arm.from_urdf(bundled_urdf_path(), gravity="x"),
+    "Arm(None)": lambda: Arm(None),
+    "robot None": lambda: Arm.from_example_robot_data(None, "tool0"),
+    "MotorLimits.constant('25')": lambda: MotorLimits.constant("25"),
+    "MotorLimits slope wrong length": lambda: MotorLimits.speed_torque([25, 9], [1, 2, 3]),
+    "AdaptivePD kp None": lambda: AdaptivePD(None, 1.0, 1.0, 1.0),
+    "PDGravity kv 'a'": lambda: PDGravity(1.0, "a"),
+    "simulate q0 None": lambda: simulate(ARM, LAW, None, Q, 1.0),
+    "simulate rk4 substeps 0": lambda: simulate(ARM, LAW, Q, Q, 1.0, method="rk4", substeps=0),
+    "simulate max_step 0": lambda: simulate(ARM, LAW, Q, Q, 1.0, max_step=0),
+    "simulate wrong motor": lambda: simulate(ARM, LAW, Q, Q, 1.0, motor=MotorLimits.constant(5.0)),
+    "quintic duration 'x'": lambda: quintic(Q, Q, "x"),
+    "Task(None, ...)": lambda: Task(None, Q, 1.0),
+    "Task duration None": lambda: Task(Q, Q, None),
+    "Task tolerance 0": lambda: Task(Q, Q, 1.0, tolerance=0.0),
+    "max_payload(task=None)": lambda: max_payload(ARM, LAW, None),
+    "max_payload(controller='pd')": lambda: max_payload(ARM, "pd", TASK),
+    "max_payload wrong motor": lambda: max_payload(ARM, LAW, TASK, motor=MotorLimits.constant(5.0)),
+    "max_payload upper 'x'": lambda: max_payload(ARM, LAW, TASK, upper="x"),
+    "max_payload verify -1": lambda: max_payload(ARM, LAW, TASK, verify=-1),
+    "feasibility(task=None)": lambda: feasibility(ARM, LAW, None, 1.0),
+    "search(oracle=None)": lambda: search(None),
+    "quintic_capacity(arm, None)": lambda: quintic_capacity(ARM, None),
+    "quintic_capacity dt 0": lambda: quintic_capacity(ARM, TASK, dt=0),
+    "quintic_capacity wrong motor": lambda: quintic_capacity(ARM, TASK, motor="25"),
+    "trajectory_capacity shapes": lambda: trajectory_capacity(ARM, [0, 1], [1], [1], [1]),
+    "trajectory_capacity nan": lambda: trajectory_capacity(
+        ARM, [0, 1], np.full((2, 2), np.nan), np.zeros((2, 2)), np.zeros((2, 2))
+    ),
+    "optimal_capacity(dt=0)": lambda: optimal_capacity(ARM, TASK, dt=0),
+    "optimal_capacity knots 2": lambda: optimal_capacity(ARM, TASK, knots=2),
+    "optimal_capacity task None": lambda: optimal_capacity(ARM, None),
+    "optimal_capacity upper -1": lambda: optimal_capacity(ARM, TASK, upper=-1),
+}
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_bad_input_raises_the_packages_error(name):
+    with pytest.raises(RobotError) as info:
+        CASES[name]()
+    assert str(info.value) and "\n" not in str(info.value)
