@@ -12,6 +12,11 @@ import time
 from payload import get_scenario, load_scenarios, optimal_capacity
 
 
+def _cell(res) -> str:
+    """The capacity, or the status when there is none (a failed solve is no number)."""
+    return f"{res.capacity:.3f}" if res.capacity is not None else res.status.label
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--knots", type=int, default=20)
@@ -34,7 +39,7 @@ def main() -> None:
             res = optimal_capacity(arm, task, knots=args.knots)
             total.append(time.perf_counter() - t0)
         print(
-            f"{name:9s} {res.capacity:14.3f} {res.iterations:11d} {res.max_violation:16.1e} "
+            f"{name:9s} {_cell(res):>14s} {res.iterations:11d} {res.max_violation:16.1e} "
             f"{res.residual:13.1e} {statistics.median(solve):10.2f} "
             f"{statistics.median(total):15.2f}"
         )
