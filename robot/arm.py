@@ -29,13 +29,14 @@ from .exceptions import (
     URDFNotFound,
     URDFParseError,
 )
+from .frames import tip_frame
 from .motors import MotorLimits
+from .mounting import gravity_in_base
 from .regressor import point_mass_parameters, reduce_regressor
+from .urdf_edit import continuous_as_revolute, gripper_joints
 from .validate import check_model, check_urdf
 
 _BUNDLED = "two_link_payload.urdf"
-MAX_GRAVITY = 1e3
-"""m/s^2: the largest gravity magnitude accepted (about 100 g)."""
 MAX_EFFORT = 1e6
 """N m (N): the largest motor capacity accepted."""
 
@@ -88,29 +89,52 @@ def _reduced(model: pin.Model, lock: Mapping[str, float], source: str) -> pin.Mo
     return pin.buildReducedModel(model, sorted(ids), q_ref)
 
 
+def _unit(joint: pin.JointModel) -> str:
+    return "m" if "Prismatic" in joint.shortname() else "rad"
+
+
+def _limits(model: pin.Model, unbounded: frozenset[str]):
+    """Position limits (±inf where none) and velocity limits (inf where none) per joint."""
+    lower = np.array(model.lowerPositionLimit, dtype=float)
+    upper = np.array(model.upperPositionLimit, dtype=float)
+    vmax = np.array(model.velocityLimit, dtype=float)
+    for j in range(1, model.njoints):
+        i = model.joints[j].idx_v
+        none = model.names[j] in unbounded or (lower[i] == 0.0 and upper[i] == 0.0)
+        if none or not (np.isfinite(lower[i]) and np.isfinite(upper[i])):
+            lower[i], upper[i] = -np.inf, np.inf
+    vmax[~(vmax > 0) | ~np.isfinite(vmax)] = np.inf
+    return lower, upper, vmax
+
+
 class Arm:
     """A fixed-base manipulator with a payload frame, backed by Pinocchio.
 
     Build one with :meth:`from_urdf`, :meth:`paper` or :meth:`from_example_robot_data`.
     Configurations ``q`` (rad or m), velocities ``v`` (rad/s) and accelerations ``a``
     (rad/s^2) have length :attr:`nv`; torques are in N m; the payload is a mass in kg.
-    Gravity is along -z of the world with magnitude :attr:`gravity` (m/s^2).
+    Gravity is along -z of the world with magnitude :attr:`gravity` (m/s^2), rotated into
+    the base frame by its ``mount`` (:attr:`gravity_vector`).
     """
 
     def __init__(
         self,
         model: pin.Model,
-        payload_frame: str = "payload",
+        payload_frame: str | None = "payload",
         *,
-        gravity: float = 9.81,
+        gravity: float | Sequence[float] | np.ndarray = 9.81,
         effort_limit: float | Sequence[float] | np.ndarray | None = None,
         source: str = "",
         urdf_xml: str | None = None,
         package_dirs: Sequence[str] = (),
+        mount: object = None,
+        label: str = "",
+        locked: Mapping[str, float] | None = None,
+        unbounded: Sequence[str] = (),
     ) -> None:
         if not isinstance(model, pin.Model):
             raise ModelError(f"model must be a pinocchio.Model, got {type(model).__name__}")
-        if not isinstance(payload_frame, str) or not payload_frame:
+        if payload_frame is not None and (not isinstance(payload_frame, str) or not payload_frame):
             raise ModelError(
                 f"payload_frame must be the name of a frame of the model, got {payload_frame!r}"
             )
@@ -124,24 +148,24 @@ class Arm:
                 f"only joints with nq == nv are supported (revolute, prismatic); "
                 f"{', '.join(odd)} of {source or model.name} are not (continuous or free-flyer?)"
             )
-        try:
-            g = float(gravity)
-        except (TypeError, ValueError):
-            raise ModelError(f"gravity must be a magnitude in m/s^2, got {gravity!r}") from None
-        if not math.isfinite(g) or g < 0.0 or g > MAX_GRAVITY:
-            raise ModelError(
-                f"gravity must be a magnitude in [0, {MAX_GRAVITY:g}] m/s^2, got {gravity!r}"
-            )
+        g_base = gravity_in_base(gravity, mount)
         check_model(model, source or model.name)
         self._model = model.copy()
-        self._model.gravity = pin.Motion(np.array([0.0, 0.0, -g, 0.0, 0.0, 0.0]))
-        self._gravity = g
+        self._model.gravity = pin.Motion(np.concatenate((g_base, np.zeros(3))))
+        self._gravity_vector = g_base
+        self._gravity = float(np.linalg.norm(g_base))
+        self._mount = mount
+        self._label = label or model.name
+        self._locked = dict(locked or {})
+        self._unbounded = frozenset(unbounded)
         self._data = self._model.createData()
         self._source = source or model.name
         self.urdf_xml = urdf_xml
         self.package_dirs = list(package_dirs)
 
         frames = [f.name for f in self._model.frames]
+        if payload_frame is None:
+            payload_frame = tip_frame(self._model)
         if not self._model.existFrame(payload_frame):
             raise FrameNotFound(payload_frame, frames)
         self._frame_id = self._model.getFrameId(payload_frame)
@@ -175,28 +199,33 @@ class Arm:
                     f"effort_limit must be in (0, {MAX_EFFORT:g}] N m, got {limit.tolist()}"
                 )
         self._effort_limit = limit
+        self._lower, self._upper, self._vmax = _limits(self._model, self._unbounded)
 
     # ------------------------------------------------------------------ constructors
     @classmethod
     def from_urdf(
         cls,
         path: str | Path,
-        payload_frame: str = "payload",
-        gravity: float = 9.81,
+        payload_frame: str | None = None,
+        gravity: float | Sequence[float] | np.ndarray = 9.81,
         effort_limit: float | Sequence[float] | np.ndarray | None = None,
         *,
         attach_to: str | None = None,
         offset: Sequence[float] = (0.0, 0.0, 0.0),
         package_dirs: Sequence[str] = (),
         lock: Mapping[str, float] | None = None,
+        mount: object = None,
+        label: str = "",
     ) -> Arm:
         """Load an arm from a URDF file.
 
         Args:
             path: the URDF file.
             payload_frame: the frame whose origin carries the payload (any frame of the
-                model: a link, a fixed joint's child such as ``tool0``).
-            gravity: magnitude of gravity along -z of the world, m/s^2.
+                model: a link, a fixed joint's child such as ``tool0``); default the tip of
+                the chain (:func:`robot.frames.tip_frame`).
+            gravity: magnitude of gravity along -z of the world, m/s^2; or a gravity vector
+                in the base frame (3 numbers, m/s^2).
             effort_limit: motor capacity per joint (N m or N), a scalar or one value per
                 joint; overrides the URDF's ``effort`` limits (needed when they are 0).
             attach_to: if given, a new massless link named ``payload_frame`` is first
@@ -206,13 +235,23 @@ class Arm:
             lock: joints held fixed at the given positions (rad or m), e.g. a gripper's
                 fingers: ``{"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}``; the
                 arm is Pinocchio's reduced model without them.
+            mount: the base's orientation in the world: ``"floor"`` (default), ``"wall"``
+                (the base's z along the world's +x), ``"ceiling"``, (roll, pitch, yaw) in
+                rad, or a rotation matrix; gravity is rotated into the base frame.
+            label: the name to show for the arm (default the URDF's robot name).
+
+        Continuous joints become revolute joints without position limits (one angle each).
         """
-        if not isinstance(payload_frame, str) or not payload_frame:
+        if payload_frame is not None and (not isinstance(payload_frame, str) or not payload_frame):
             raise ModelError(
                 f"payload_frame must be the name of a frame (e.g. 'tool0'), got {payload_frame!r}"
             )
+        if attach_to is not None and payload_frame is None:
+            payload_frame = "payload"
         if not isinstance(path, str | Path):
             raise URDFNotFound(repr(path))
+        if lock is not None and not isinstance(lock, Mapping):
+            raise ModelError(f"lock must map joint names to positions, got {lock!r}")
         locked = dict(lock or {})
         text = _read_urdf(path)
         check_urdf(text, str(path), locked=set(locked))
@@ -220,6 +259,7 @@ class Arm:
             from .urdf_edit import attach_payload_link
 
             text = attach_payload_link(path, attach_to, offset=offset, name=payload_frame)
+        text, continuous = continuous_as_revolute(text)
         try:
             model = pin.buildModelFromXML(text)
         except (RuntimeError, ValueError) as exc:
@@ -237,6 +277,10 @@ class Arm:
             source=str(path),
             urdf_xml=text,
             package_dirs=dirs,
+            mount=mount,
+            label=label,
+            locked=locked,
+            unbounded=[n for n in continuous if n not in locked],
         )
 
     @classmethod
@@ -251,18 +295,22 @@ class Arm:
     def from_example_robot_data(
         cls,
         name: str,
-        payload_frame: str,
-        gravity: float = 9.81,
+        payload_frame: str | None = None,
+        gravity: float | Sequence[float] | np.ndarray = 9.81,
         effort_limit: float | Sequence[float] | np.ndarray | None = None,
         **kwargs: object,
     ) -> Arm:
-        """An arm of example-robot-data by name (e.g. ``"ur5"`` with ``payload_frame="tool0"``).
+        """An arm of example-robot-data by name (e.g. ``"ur5"``; payload at ``tool0``).
 
-        The model is built with a fixed base from the robot's URDF; other keyword arguments go
-        to :meth:`from_urdf`.
+        The model is built with a fixed base from the robot's URDF. Unless ``lock`` is given,
+        a gripper's joints (named ``finger``, ``gripper`` or ``jaw``, and mimic joints) are
+        locked (:func:`robot.urdf_edit.gripper_joints`; the arm's :attr:`locked` says which).
+        Other keyword arguments go to :meth:`from_urdf`.
         """
         from example_robot_data import robots_loader as rl
 
+        if not isinstance(name, str):
+            raise RobotNotFound(repr(name), sorted(rl.ROBOTS))
         loader = rl.ROBOTS.get(name)
         if loader is None:
             raise RobotNotFound(name, sorted(rl.ROBOTS))
@@ -272,6 +320,9 @@ class Arm:
         model_path = loader.model_path or rl.getModelPath(rel)
         urdf = Path(model_path) / rel
         dirs = list(kwargs.pop("package_dirs", None) or ())  # type: ignore[call-overload]
+        if kwargs.get("lock") is None:
+            kwargs["lock"] = gripper_joints(_read_urdf(urdf))
+        kwargs.setdefault("label", name)
         return cls.from_urdf(
             urdf,
             payload_frame,
@@ -289,7 +340,8 @@ class Arm:
 
     @property
     def name(self) -> str:
-        return self._model.name
+        """The arm's name as the user gave it (``label``), else the URDF's robot name."""
+        return self._label
 
     @property
     def source(self) -> str:
@@ -306,12 +358,42 @@ class Arm:
 
     @property
     def gravity(self) -> float:
-        """Magnitude of gravity along -z of the world, m/s^2."""
+        """Magnitude of gravity, m/s^2."""
         return self._gravity
+
+    @property
+    def gravity_vector(self) -> np.ndarray:
+        """Gravity in the base frame, m/s^2 (``(0, 0, -g)`` for a floor-mounted arm); a copy."""
+        return self._gravity_vector.copy()
+
+    @property
+    def mount(self) -> object:
+        """The mounting as given (None: floor)."""
+        return self._mount
+
+    @property
+    def locked(self) -> dict[str, float]:
+        """Joints held fixed, with their positions (rad or m)."""
+        return dict(self._locked)
+
+    @property
+    def unbounded_joints(self) -> list[str]:
+        """Joints without position limits (the URDF's continuous joints)."""
+        return [n for n in self.joint_names if n in self._unbounded]
 
     @property
     def joint_names(self) -> list[str]:
         return [self._model.names[j] for j in range(1, self._model.njoints)]
+
+    @property
+    def joint_units(self) -> list[str]:
+        """The unit of each joint's position: 'rad' (revolute) or 'm' (prismatic)."""
+        return [_unit(self._model.joints[j]) for j in range(1, self._model.njoints)]
+
+    @property
+    def effort_units(self) -> list[str]:
+        """The unit of each joint's effort: 'N m' (revolute) or 'N' (prismatic)."""
+        return ["N" if u == "m" else "N m" for u in self.joint_units]
 
     @property
     def frame_names(self) -> list[str]:
@@ -321,6 +403,28 @@ class Arm:
     def effort_limit(self) -> np.ndarray:
         """Motor capacity U_i per joint, N m (N for prismatic joints); a copy."""
         return self._effort_limit.copy()
+
+    @property
+    def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) joint positions, rad or m; ±inf where a joint has none (a continuous
+        joint, or a URDF limit of lower = upper = 0, i.e. none given)."""
+        return self._lower.copy(), self._upper.copy()
+
+    @property
+    def velocity_limits(self) -> np.ndarray:
+        """Largest |q̇_i|, rad/s or m/s; inf where the URDF gives none (or 0)."""
+        return self._vmax.copy()
+
+    def describe_limits(self) -> str:
+        """The joint limits in one line, saying which joints have none."""
+        free_q = [n for n, lo in zip(self.joint_names, self._lower, strict=True) if lo == -np.inf]
+        free_v = [n for n, v in zip(self.joint_names, self._vmax, strict=True) if v == np.inf]
+        parts = []
+        if free_q:
+            parts.append(f"no position limit: {', '.join(free_q)}")
+        if free_v:
+            parts.append(f"no velocity limit: {', '.join(free_v)}")
+        return "joint limits from the URDF" + (f" ({'; '.join(parts)})" if parts else "")
 
     @property
     def payload_frame(self) -> str:
@@ -355,17 +459,21 @@ class Arm:
         return Arm(
             self._model,
             self._payload_frame,
-            gravity=self._gravity,
+            gravity=self._gravity_vector,
             effort_limit=effort_limit,
             source=self._source,
             urdf_xml=self.urdf_xml,
             package_dirs=self.package_dirs,
+            label=self._label,
+            locked=self._locked,
+            unbounded=sorted(self._unbounded),
         )
 
     def __repr__(self) -> str:
         return (
             f"Arm({self.name!r}, nv={self.nv}, payload_frame={self._payload_frame!r}, "
-            f"gravity={self._gravity}, effort_limit={self._effort_limit.tolist()})"
+            f"gravity={np.round(self._gravity_vector, 6).tolist()}, "
+            f"effort_limit={self._effort_limit.tolist()})"
         )
 
     # ------------------------------------------------------------------ checks

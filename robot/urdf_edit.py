@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -58,3 +59,61 @@ def attach_payload_link(
 
         write_text_atomic(out_path, text)
     return text
+
+
+def continuous_as_revolute(text: str) -> tuple[str, list[str]]:
+    """URDF text with every ``continuous`` joint rewritten as ``revolute``; their names.
+
+    Pinocchio models a continuous joint with two coordinates (cos, sin); as a revolute joint
+    it has one angle, so a configuration stays a plain vector of angles. The rewritten joint
+    gets position limits of ±1e6 rad, which the toolkit never enforces: the arm records the
+    joint as unbounded (:attr:`robot.Arm.position_limits` is infinite there).
+    """
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(text)
+    names = []
+    for joint in root.findall("joint"):
+        if joint.get("type") != "continuous":
+            continue
+        names.append(joint.get("name", "?"))
+        joint.set("type", "revolute")
+        limit = joint.find("limit")
+        if limit is None:
+            limit = ET.SubElement(joint, "limit", {"effort": "0", "velocity": "0"})
+        limit.set("lower", "-1e6")
+        limit.set("upper", "1e6")
+    if not names:
+        return text, []
+    return ET.tostring(root, encoding="unicode"), names
+
+
+GRIPPER_JOINT = re.compile(r"finger|gripper|jaw", re.IGNORECASE)
+"""Joint names taken for a gripper's: locked by default on example-robot-data's arms."""
+
+
+def gripper_joints(text: str) -> dict[str, float]:
+    """The moving joints of a URDF that belong to a gripper (by name, or mimic joints and
+    the joints they follow), each with the position it is locked at: 0 clipped into its
+    limits."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(text)
+    moving = {j.get("name"): j for j in root.findall("joint") if j.get("type") in _MOVING}
+    chosen = set()
+    for name, joint in moving.items():
+        mimic = joint.find("mimic")
+        if GRIPPER_JOINT.search(name or ""):
+            chosen.add(name)
+        if mimic is not None:
+            chosen.update({name, mimic.get("joint")})
+    out = {}
+    for name in sorted(n for n in chosen if n in moving):
+        limit = moving[name].find("limit")
+        lower = float(limit.get("lower", "0")) if limit is not None else 0.0
+        upper = float(limit.get("upper", "0")) if limit is not None else 0.0
+        out[name] = min(max(0.0, lower), upper) if lower <= upper else 0.0
+    return out
+
+
+_MOVING = ("revolute", "continuous", "prismatic")

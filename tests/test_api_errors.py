@@ -29,7 +29,7 @@ CASES = {
     "inverse_dynamics payload -1": lambda: ARM.inverse_dynamics(Q, Q, Q, payload=-1.0),
     "with_effort_limit('x')": lambda: ARM.with_effort_limit("x"),
     "with_effort_limit 3 values": lambda: ARM.with_effort_limit([1, 2, 3]),
-    "from_urdf(P, None)": lambda: Arm.from_urdf(bundled_urdf_path(), None),
+    "from_urdf(P, 3)": lambda: Arm.from_urdf(bundled_urdf_path(), 3),
     "from_urdf(None)": lambda: Arm.from_urdf(None),
     "from_urdf gravity 'x'": lambda: Arm.from_urdf(bundled_urdf_path(), gravity="x"),
     "Arm(None)": lambda: Arm(None),

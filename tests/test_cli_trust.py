@@ -140,7 +140,10 @@ def test_hints_use_the_cli_names(capsys):
     assert main(["--robot", "double_pendulum", "--payload-frame", "link2", *base]) == 2
     err = capsys.readouterr().err
     assert "give --effort-limit" in err and "effort_limit=" not in err
-    panda = ["--robot", "panda", "--payload-frame", "panda_hand", "--q0", "0", "--qf", "0"]
+    from robot import Arm
+
+    urdf = Arm.from_example_robot_data("panda").source  # --urdf: no default lock of fingers
+    panda = ["--urdf", urdf, "--payload-frame", "panda_hand", "--q0", "0", "--qf", "0"]
     assert main([*panda, "--duration", "1"]) == 2
     err = capsys.readouterr().err
     assert "--lock panda_finger_joint1=0.0,panda_finger_joint2=0.0" in err and "lock={" not in err

@@ -61,7 +61,7 @@ def test_the_paper_arm_passes():
     assert arm.nv == 2
 
 
-@pytest.mark.parametrize("frame", [None, "", 3])
+@pytest.mark.parametrize("frame", ["", 3])
 def test_payload_frame_must_be_a_name(frame):
     with pytest.raises(ModelError, match="payload_frame must be the name of a frame"):
         Arm.from_urdf(bundled_urdf_path(), frame)
@@ -69,7 +69,7 @@ def test_payload_frame_must_be_a_name(frame):
 
 def test_mimic_joints_accepted_when_locked():
     with pytest.raises(ModelError, match=r"panda_finger_joint2.* mimics 'panda_finger_joint1'"):
-        Arm.from_example_robot_data("panda", "panda_hand")
+        Arm.from_example_robot_data("panda", "panda_hand", lock={})
     fingers = {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}
     arm = Arm.from_example_robot_data("panda", "panda_hand", lock=fingers)
     assert arm.nv == 7 and "panda_finger_joint1" not in arm.joint_names

@@ -1,0 +1,33 @@
+"""The default payload frame: the tip of the kinematic chain."""
+
+from __future__ import annotations
+
+import re
+
+import pinocchio as pin
+
+TIP_NAMES = [
+    re.compile(p, re.IGNORECASE)
+    for p in (r"^payload$", r"tool0", r"tcp", r"(^|_)ee($|_)|end_?effector|eef", r"flange")
+]
+"""Names preferred for the tip, in order: a frame named like a tool frame wins."""
+
+
+def tip_frame(model: pin.Model) -> str:
+    """The payload frame when none is named: among the frames fixed to the last moving joint
+    (the deepest of a serial chain), the first whose name matches :data:`TIP_NAMES`, else the
+    last one in the URDF's order (the deepest link)."""
+    last = model.njoints - 1
+    frames = [
+        f.name
+        for f in model.frames
+        if f.parentJoint == last and f.type in (pin.FrameType.BODY, pin.FrameType.FIXED_JOINT)
+    ]
+    bodies = [
+        f.name for f in model.frames if f.parentJoint == last and f.type == pin.FrameType.BODY
+    ]
+    for pattern in TIP_NAMES:
+        for name in bodies:
+            if pattern.search(name):
+                return name
+    return bodies[-1] if bodies else frames[-1]
