@@ -7,11 +7,13 @@ its first two and last two control points fixed at q0 and qf: q(0) = q0, q(T) = 
 q̇(0) = q̇(T) = 0 are built in, and q̈ is piecewise constant, so a bang-bang acceleration
 with switches at knots is represented exactly. At collocation points (each interval's two
 ends, from inside, and its middle) τ = κ(q, q̇, q̈) + Φ(q, q̇, q̈) m_p must lie within the
-motor bounds. The nonlinear program max m_p is solved by SLSQP with exact gradients from
-Pinocchio's analytical RNEA derivatives.
+motor bounds, and (with the task's ``limits``) q and q̇ within the joint limits. The
+nonlinear program max m_p is solved by SLSQP with exact gradients from Pinocchio's
+analytical RNEA derivatives.
 
-The answer counts (status ``FOUND``) only when all three hold: SLSQP reports convergence,
-the torque stays within the bounds on the whole output grid to :data:`VIOLATION_TOL`, and
+The answer counts (status ``FOUND``) only when all of these hold: SLSQP reports convergence,
+the torque stays within the bounds on the whole output grid to :data:`VIOLATION_TOL` (and the
+motion within the joint limits), and
 the open-loop simulation of the optimal torques with that payload ends within the task's
 tolerance of the goal. Otherwise the status is ``NOT_CONVERGED``, the reasons say which
 failed, and ``capacity`` is None (the program's last payload stays in ``payload``).
@@ -35,6 +37,8 @@ from robot._checks import number, whole
 
 from .closed_loop import MAX_PAYLOAD
 from .exceptions import SearchError
+from .limits import excess as limit_excess
+from .limits import first_violation
 from .status import Status
 from .task import Task
 
@@ -206,6 +210,48 @@ class _Problem:
         return np.concatenate((upper.reshape(nk * n, -1), lower.reshape(nk * n, -1)))
 
 
+class _Limits:
+    """The joint limits at the collocation points: linear in the free control points.
+
+    q(t_k) = B0[k] P and q̇(t_k) = B1[k] P, so lower <= q <= upper and |q̇| <= q̇_max are
+    rows of a constant matrix over x (the payload's column is zero). Only finite limits
+    give rows.
+    """
+
+    def __init__(self, arm: Arm, spline: _Spline, times: np.ndarray) -> None:
+        B0, B1, _ = spline.matrices(times)
+        lower, upper = arm.position_limits
+        vmax = arm.velocity_limits
+        n, nf = arm.nv, spline.n_free
+        rows, offsets = [], []
+        for B, values, sign in (
+            (B0, upper, 1.0),
+            (B0, lower, -1.0),
+            (B1, vmax, 1.0),
+            (B1, -vmax, -1.0),
+        ):
+            # the part of q (or q̇) set by the fixed control points q0, q0, ..., qf, qf
+            ends = B[:, :2].sum(axis=1)[:, None], B[:, -2:].sum(axis=1)[:, None]
+            fixed = ends[0] * spline.q0 + ends[1] * spline.qf
+            for i in np.flatnonzero(np.isfinite(values)):
+                row = np.zeros((B.shape[0], nf * n + 1))
+                row[:, i : nf * n : n] = -sign * B[:, 2 : 2 + nf]
+                rows.append(row)
+                offsets.append(sign * (values[i] - fixed[:, i]))
+        # constraint: offset + row @ x >= 0, i.e. sign (limit - q) >= 0
+        self.G = np.vstack(rows) if rows else np.zeros((0, nf * n + 1))
+        self.d = np.concatenate(offsets) if offsets else np.zeros(0)
+
+    def __bool__(self) -> bool:
+        return self.G.shape[0] > 0
+
+    def fun(self, x: np.ndarray) -> np.ndarray:
+        return self.d + self.G @ x
+
+    def jac(self, x: np.ndarray) -> np.ndarray:
+        return self.G
+
+
 class _OpenLoop(ControlLaw):
     """A torque history τ(t) applied open loop (to check an optimal motion by simulation)."""
 
@@ -283,6 +329,7 @@ def optimal_capacity(
     motion = _evaluate(arm, spline, motor, x, grid)
     for _ in range(_REFINEMENTS + 1):
         problem = _Problem(arm, spline, motor, times)
+        limits = _Limits(arm, spline, times) if task.limits else None
         with np.errstate(all="ignore"):
             res = minimize(
                 lambda x: -x[-1],
@@ -290,7 +337,10 @@ def optimal_capacity(
                 jac=lambda x: np.concatenate((np.zeros(n_x - 1), [-1.0])),
                 method="SLSQP",
                 bounds=bounds,
-                constraints=[{"type": "ineq", "fun": problem.constraints, "jac": problem.jacobian}],
+                constraints=[
+                    {"type": "ineq", "fun": problem.constraints, "jac": problem.jacobian},
+                    *([{"type": "ineq", "fun": limits.fun, "jac": limits.jac}] if limits else []),
+                ],
                 options={"maxiter": max_iterations, "ftol": tol},
             )
         iterations += int(res.nit)
@@ -300,6 +350,8 @@ def optimal_capacity(
         x = res.x
         motion = _evaluate(arm, spline, motor, x, grid)
         excess = motion[-1]
+        if task.limits:  # a joint limit, in rad or rad/s, refines the same way
+            excess = np.maximum(excess, limit_excess(arm, motion[0], motion[1]))
         # between collocation points the bound can be exceeded a little: add the worst
         # instants as collocation points and solve again from here
         if excess.max() <= _REFINE_TOL:
@@ -316,6 +368,9 @@ def optimal_capacity(
             f"the torque exceeds the motor bound by {violation:.3g} N m "
             f"(tolerance {VIOLATION_TOL:g}) at t = {grid[k]:.3f} s"
         )
+    broken = first_violation(arm, grid, q, v) if task.limits else None
+    if broken:
+        reasons.append(f"the motion breaks a joint limit: {broken}")
     result = OptimalCapacity(
         capacity=None,
         status=Status.NOT_CONVERGED,

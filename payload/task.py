@@ -48,6 +48,10 @@ class Task:
     Feasible when the payload frame is within ``tolerance`` (m) of qf's position over the
     whole window [duration, duration + hold] (s).
 
+    With ``limits`` (the default) the arm's joint limits are part of the task
+    (:mod:`payload.limits`): q0 and qf within the position ranges, and every motion within
+    the ranges and the velocity limits.
+
     Bounds, checked on construction: |q| <= :data:`MAX_JOINT_VALUE`, ``duration`` in
     :data:`DURATION_RANGE`, ``hold`` <= :data:`MAX_HOLD`, ``tolerance`` <= :data:`MAX_TOLERANCE`.
     """
@@ -57,6 +61,7 @@ class Task:
     duration: float
     tolerance: float = 0.005
     hold: float = 0.3
+    limits: bool = True
 
     def __init__(
         self,
@@ -65,6 +70,7 @@ class Task:
         duration: float,
         tolerance: float = 0.005,
         hold: float = 0.3,
+        limits: bool = True,
     ) -> None:
         q0a = _joints("q0", q0)
         qfa = _joints("qf", qf, q0a.shape[0])
@@ -78,6 +84,9 @@ class Task:
             number("tolerance", tolerance, 0.0, MAX_TOLERANCE, TaskError, "m", low_open=True),
         )
         object.__setattr__(self, "hold", number("hold", hold, 0.0, MAX_HOLD, TaskError, "s"))
+        if not isinstance(limits, bool):
+            raise TaskError(f"limits must be True or False, got {limits!r}")
+        object.__setattr__(self, "limits", limits)
 
     @property
     def horizon(self) -> float:
@@ -93,6 +102,11 @@ class Task:
                 f"task has {self.q0.shape[0]} joint positions, {arm.name} has {arm.nv} "
                 f"({', '.join(arm.joint_names)})"
             )
+        if self.limits:
+            from .limits import check_within
+
+            check_within(arm, self.q0, "q0")
+            check_within(arm, self.qf, "qf")
         return self
 
     def quintic(self) -> Quintic:
@@ -113,4 +127,5 @@ class Task:
             "duration": self.duration,
             "tolerance": self.tolerance,
             "hold": self.hold,
+            "limits": self.limits,
         }

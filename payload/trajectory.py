@@ -17,6 +17,7 @@ from robot import Arm, MotorLimits
 from robot._checks import number
 
 from .exceptions import InfeasibleAtZero, TaskError
+from .limits import first_violation
 from .status import Status
 from .task import Task
 
@@ -83,10 +84,13 @@ def trajectory_capacity(
     v: np.ndarray,
     a: np.ndarray,
     motor: MotorLimits | None = None,
+    *,
+    limits: bool = True,
 ) -> TrajectoryCapacity:
     """The capacity (kg) along the sampled trajectory ``t`` (N,), ``q``, ``v``, ``a`` (N, nv).
 
-    Exact at the samples. Raises :class:`InfeasibleAtZero` when no payload >= 0 is feasible.
+    Exact at the samples. Raises :class:`InfeasibleAtZero` when no payload >= 0 is feasible,
+    or (with ``limits``) when the motion leaves a joint's range or exceeds its velocity limit.
     """
     if not isinstance(arm, Arm):
         raise TaskError(f"arm must be a robot.Arm, got {type(arm).__name__}")
@@ -102,6 +106,9 @@ def trajectory_capacity(
         raise TaskError(f"t must hold 1 to {MAX_SAMPLES} sample times, got shape {t.shape}")
     if not all(np.all(np.isfinite(x)) for x in (t, q, v, a)):
         raise TaskError("the trajectory's samples must be finite")
+    broken = first_violation(arm, t, q, v) if limits else None
+    if broken:
+        raise InfeasibleAtZero(f"the trajectory breaks a joint limit, for every payload: {broken}")
     kappa = np.array([arm.nominal_torque(*s) for s in zip(q, v, a, strict=True)])
     phi = np.array([arm.payload_regressor(*s) for s in zip(q, v, a, strict=True)])
     lo, hi = motor.bounds(v)
@@ -150,7 +157,7 @@ def quintic_capacity(
     n = max(2, round(task.duration / dt) + 1)
     t = np.linspace(0.0, task.duration, n)
     q, v, a = path.sample(t)
-    result = trajectory_capacity(arm, t, q, v, a, motor)
+    result = trajectory_capacity(arm, t, q, v, a, motor, limits=task.limits)
     if not refine or not np.isfinite(result.capacity):
         return result
 

@@ -9,6 +9,7 @@ import numpy as np
 from adaptive import ControlLaw, SimulationResult, simulate
 from robot import Arm, MotorLimits
 
+from .limits import first_violation
 from .task import Task
 
 
@@ -79,6 +80,10 @@ def feasibility(
     positions = arm.payload_positions(run.q[window])
     margin = float(np.max(np.linalg.norm(positions - target, axis=1)))
     reasons = []
+    if task.limits:
+        broken = first_violation(arm, run.t, run.q, run.v)
+        if broken:
+            reasons.append(broken)
     if margin > task.tolerance:
         reasons.append(
             f"payload frame {margin * 1e3:.2f} mm from the goal after T "

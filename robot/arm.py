@@ -86,7 +86,20 @@ def _reduced(model: pin.Model, lock: Mapping[str, float], source: str) -> pin.Mo
             )
         q_ref[joint.idx_q] = x
         ids.append(j)
-    return pin.buildReducedModel(model, sorted(ids), q_ref)
+    try:
+        return pin.buildReducedModel(model, sorted(ids), q_ref)
+    except (RuntimeError, ValueError) as exc:
+        raise ModelError(
+            f"cannot lock {', '.join(lock)} of {source}: Pinocchio says {str(exc).strip()} "
+            "(pass lock={} to keep every joint)"
+        ) from exc
+
+
+def _frame_id(model: pin.Model, name: str) -> int:
+    """The frame of that name; a link's (BODY) frame where a joint has the same name."""
+    ids = [i for i, f in enumerate(model.frames) if f.name == name]
+    bodies = [i for i in ids if model.frames[i].type == pin.FrameType.BODY]
+    return (bodies or ids)[0]
 
 
 def _unit(joint: pin.JointModel) -> str:
@@ -168,7 +181,7 @@ class Arm:
             payload_frame = tip_frame(self._model)
         if not self._model.existFrame(payload_frame):
             raise FrameNotFound(payload_frame, frames)
-        self._frame_id = self._model.getFrameId(payload_frame)
+        self._frame_id = _frame_id(self._model, payload_frame)
         frame = self._model.frames[self._frame_id]
         self._joint_id = int(frame.parentJoint)
         if self._joint_id == 0:

@@ -119,6 +119,8 @@ def check_urdf(text: str, source: str = "the URDF", locked: Collection[str] = ()
             )
     for joint in root.findall("joint"):
         name, kind = joint.get("name", "?"), joint.get("type", "?")
+        if kind not in _MOVING:
+            continue  # a fixed joint that mimics another does not move either
         mimic = joint.find("mimic")
         if mimic is not None:
             leader = mimic.get("joint", "?")
@@ -128,8 +130,6 @@ def check_urdf(text: str, source: str = "the URDF", locked: Collection[str] = ()
                     f"supported; lock both (lock={{{leader!r}: 0.0, {name!r}: 0.0}}) "
                     "or remove the <mimic> element"
                 )
-        if kind not in _MOVING:
-            continue
         axis = joint.find("axis")
         xyz = (axis.get("xyz") if axis is not None else None) or "1 0 0"
         try:

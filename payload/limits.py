@@ -1,0 +1,66 @@
+"""The arm's joint limits as part of a task: positions within range, speeds within limit.
+
+The URDF's position and velocity limits (:attr:`robot.Arm.position_limits`,
+:attr:`robot.Arm.velocity_limits`; none means unlimited) bind every capacity method unless
+the task says ``limits=False``: a start or goal outside its range is refused; a motion that
+leaves a range or exceeds a speed is infeasible, and the verdict names the joint, the time and
+the excess.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from robot import Arm
+
+from .exceptions import TaskError
+
+LIMIT_TOL = 1e-9
+"""rad (m), rad/s (m/s): the slack on a limit (a goal exactly on its bound is within)."""
+
+
+def check_within(arm: Arm, q: np.ndarray, name: str) -> None:
+    """Raise :class:`TaskError` if a joint of ``q`` is outside its position range."""
+    lower, upper = arm.position_limits
+    bad = np.flatnonzero((q < lower - LIMIT_TOL) | (q > upper + LIMIT_TOL))
+    if bad.size:
+        i = int(bad[0])
+        unit = arm.joint_units[i]
+        raise TaskError(
+            f"{name}[{i}] = {q[i]:g} {unit} is outside the range of joint "
+            f"{arm.joint_names[i]!r}, [{lower[i]:g}, {upper[i]:g}] {unit} (ignore the "
+            "limits with limits=False)"
+        )
+
+
+def excess(arm: Arm, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Per sample (N,), the worst excess over a position or velocity limit (<= 0 within)."""
+    lower, upper = arm.position_limits
+    vmax = arm.velocity_limits
+    with np.errstate(invalid="ignore"):
+        over = np.maximum.reduce([q - upper, lower - q, np.abs(v) - vmax])
+    return np.nan_to_num(over, nan=0.0, neginf=-np.inf).max(axis=1)
+
+
+def first_violation(arm: Arm, t: np.ndarray, q: np.ndarray, v: np.ndarray) -> str | None:
+    """The first limit a sampled motion breaks, in words (joint, time, excess), or None."""
+    lower, upper = arm.position_limits
+    vmax = arm.velocity_limits
+    out_q = (q < lower - LIMIT_TOL) | (q > upper + LIMIT_TOL)
+    out_v = np.abs(v) > vmax + LIMIT_TOL
+    rows = np.flatnonzero(out_q.any(axis=1) | out_v.any(axis=1))
+    if not rows.size:
+        return None
+    k = int(rows[0])
+    units = arm.joint_units
+    if out_q[k].any():
+        i = int(np.flatnonzero(out_q[k])[0])
+        return (
+            f"joint {arm.joint_names[i]} leaves its range [{lower[i]:g}, {upper[i]:g}] "
+            f"{units[i]} at t = {t[k]:.3f} s (q = {q[k, i]:.4g} {units[i]})"
+        )
+    i = int(np.flatnonzero(out_v[k])[0])
+    return (
+        f"joint {arm.joint_names[i]} exceeds its velocity limit {vmax[i]:g} {units[i]}/s at "
+        f"t = {t[k]:.3f} s (|v| = {abs(v[k, i]):.4g} {units[i]}/s)"
+    )
