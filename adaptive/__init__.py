@@ -1,6 +1,7 @@
 """PD control with adaptive desired gravity compensation and its closed-loop simulation."""
 
 from .exceptions import AdaptiveError, GainError, SimulationError
+from .gains import GAIN_RULES, Gains, default_gains
 from .laws import UPDATE_LAWS, AdaptivePD, BoundLaw, ControlLaw, PDGravity
 from .simulate import BLOWUP_BOUND, SimulationResult, simulate
 from .trajectory import (
@@ -15,6 +16,7 @@ from .trajectory import (
 
 __all__ = [
     "BLOWUP_BOUND",
+    "GAIN_RULES",
     "QUINTIC_PEAK_ACCELERATION",
     "UPDATE_LAWS",
     "AdaptiveError",
@@ -22,6 +24,7 @@ __all__ = [
     "BoundLaw",
     "ControlLaw",
     "GainError",
+    "Gains",
     "PDGravity",
     "Quintic",
     "Reference",
@@ -30,6 +33,7 @@ __all__ = [
     "SimulationResult",
     "Trajectory",
     "as_reference",
+    "default_gains",
     "quintic",
     "simulate",
 ]

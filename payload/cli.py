@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from adaptive import AdaptivePD
+from adaptive import AdaptivePD, default_gains
 from robot import Arm, MotorLimits, RobotError, bundled_urdf_path
 from robot.viewer import ViewerUnavailable
 
@@ -111,8 +111,12 @@ def _setup(args: argparse.Namespace, scenario: Scenario | None) -> dict:
     custom = args.urdf is not None or args.robot is not None
     base = None if custom else scenario
     gravity = _pick(args.gravity, base, "gravity", 9.81)
-    frame = args.payload_frame or "payload"
-    options = {"lock": args.lock, "package_dirs": args.package_dir or ()}
+    if args.gravity_vector is not None:
+        if args.gravity is not None or args.mount is not None:
+            raise PayloadError("give --gravity-vector, or --gravity with --mount, not both")
+        gravity = args.gravity_vector
+    frame = args.payload_frame or ("payload" if not custom else None)
+    options = {"lock": args.lock, "package_dirs": args.package_dir or (), "mount": args.mount}
     if args.urdf is not None:
         arm = Arm.from_urdf(args.urdf, frame, gravity=gravity, **options)
     elif args.robot is not None:
@@ -144,22 +148,20 @@ def _setup(args: argparse.Namespace, scenario: Scenario | None) -> dict:
         duration,
         _pick(args.tolerance, base, "tolerance", 0.005),
         _pick(args.hold, base, "hold", 0.3),
+        limits=not args.ignore_limits,
     )
-    # other arms: full motor capacity at 0.05 rad of error, and critical damping at the
-    # goal's inertia with a 5 kg payload (the rule of the bundled scenarios)
-    kp = np.asarray(
-        _pick(_broadcast("kp", args.kp, n), base, "kp", motor.stall / 0.05), dtype=float
-    )
-    kv = _pick(_broadcast("kv", args.kv, n), base, "kv", None)
-    if kv is None:
-        kv = 2.0 * np.sqrt(kp * np.diag(arm.mass_matrix(task.qf, 5.0)))
+    task.check(arm)
+    # the scenarios' gains, else the rule's (adaptive.gains) for what is not given
+    rule = default_gains(arm, task.q0, task.qf, args.gains.replace("-", "_"))
+    kp = _pick(_broadcast("kp", args.kp, n), base, "kp", rule.kp)
+    kv = _pick(_broadcast("kv", args.kv, n), base, "kv", rule.kv)
     upper = _pick(args.upper, base, "upper", 20.0)
     max_upper = args.max_upper if args.max_upper is not None else max(upper, MAX_UPPER)
     law = AdaptivePD(
         kp,
         kv,
-        _pick(args.gamma, base, "gamma", 20.0),
-        _pick(args.eps0, base, "eps0", 2.0),
+        _pick(args.gamma, base, "gamma", rule.gamma),
+        _pick(args.eps0, base, "eps0", rule.eps0),
         bounds=None if args.no_projection else (0.0, max_upper),
     )
     return {
@@ -225,8 +227,17 @@ def _describe(setup: dict) -> dict:
             "source": arm.source,
             "payload_frame": arm.payload_frame,
             "gravity": arm.gravity,
+            "gravity_vector": arm.gravity_vector.tolist(),
             "effort_limit": arm.effort_limit.tolist(),
+            "effort_units": arm.effort_units,
             "motor": setup["motor"].describe(),
+            "locked": arm.locked,
+            "limits": {
+                "enforced": setup["task"].limits,
+                "position": [list(b) for b in zip(*arm.position_limits, strict=True)],
+                "velocity": arm.velocity_limits.tolist(),
+                "description": arm.describe_limits(),
+            },
         },
         "controller": {
             "kp": law.kp.tolist(),  # as given: a scalar, the diagonal or the matrix
@@ -311,6 +322,7 @@ def _write_out(out: ResultSet, data: dict, outcome: _Outcome, setup: dict, title
 _API_WORDS = [
     (re.compile(r"pass effort_limit=\.\.\."), "give --effort-limit"),
     (re.compile(r"\(--package-dir / package_dirs=\)"), "(--package-dir)"),
+    (re.compile(r"\(ignore the limits with limits=False\)"), "(or give --ignore-limits)"),
     (re.compile(r"lock=\{([^}]*)\}"), None),
 ]
 
@@ -395,7 +407,7 @@ def _main_one(args: argparse.Namespace) -> int:
     data = {
         "status": outcome.status.value,
         "scenario": scenario.name if scenario else None,
-        "title": scenario.title if scenario else f"{setup['arm'].name} task",
+        "title": scenario.title if scenario else _task_title(setup),
         "paper_capacity": scenario.paper_capacity if scenario else None,
         **_describe(setup),
         "result": outcome.to_dict(),
@@ -407,10 +419,7 @@ def _main_one(args: argparse.Namespace) -> int:
     if args.json:
         print(to_json(data))
         return _EXIT[outcome.status]
-    print(
-        f"{data['title']} ({setup['arm'].name}, g = {setup['arm'].gravity:g} m/s^2, "
-        f"{setup['motor'].describe()})"
-    )
+    print(_header(data["title"], setup))
     _print_table([(data["scenario"] or "-", outcome, data["paper_capacity"])])
     note = getattr(outcome.result, "non_monotonic_note", "")
     if note:
@@ -418,6 +427,27 @@ def _main_one(args: argparse.Namespace) -> int:
     if written is not None:
         print(f"wrote {written}")
     return _EXIT[outcome.status]
+
+
+def _task_title(setup: dict) -> str:
+    task = setup["task"]
+    q0, qf = (",".join(f"{x:g}" for x in q) for q in (task.q0, task.qf))
+    return f"{setup['arm'].name}: {q0} to {qf} in {task.duration:g} s"
+
+
+def _header(title: str, setup: dict) -> str:
+    """The task's line above a table: arm, payload frame, gravity, motors, what is locked,
+    and the limits (or that they are ignored)."""
+    arm = setup["arm"]
+    parts = [f"{arm.name}, payload at {arm.payload_frame}", f"g = {arm.gravity:g} m/s^2"]
+    if arm.mount is not None:
+        parts.append(f"mounted {arm.mount}")
+    parts.append(setup["motor"].describe())
+    if arm.locked:
+        parts.append("locked " + ", ".join(f"{k} = {v:g}" for k, v in arm.locked.items()))
+    if arm.nv > 2 or not setup["task"].limits:
+        parts.append(arm.describe_limits() if setup["task"].limits else "joint limits ignored")
+    return f"{title} ({'; '.join(parts)})"
 
 
 def _print_table(rows: list[tuple[str, _Outcome, float | None]]) -> None:

@@ -94,6 +94,18 @@ def locks(text: str) -> dict[str, float]:
     return out
 
 
+def mount(text: str) -> str | list[float]:
+    """floor, wall, ceiling, or roll,pitch,yaw (rad)."""
+    if text in ("floor", "wall", "ceiling"):
+        return text
+    values = floats(text)
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(
+            f"expected floor, wall, ceiling or roll,pitch,yaw in rad, got {text!r}"
+        )
+    return values
+
+
 def version() -> str:
     from importlib.metadata import PackageNotFoundError
     from importlib.metadata import version as dist_version
@@ -132,7 +144,9 @@ def build_parser() -> argparse.ArgumentParser:
     src.add_argument("--urdf", type=Path, help="a URDF file (instead of the paper's arm)")
     src.add_argument("--robot", type=name, help="an example-robot-data robot, e.g. ur5")
     p.add_argument(
-        "--payload-frame", type=name, help="frame carrying the payload (default 'payload')"
+        "--payload-frame",
+        type=name,
+        help="frame carrying the payload (default: the tip of the chain, e.g. tool0)",
     )
     p.add_argument(
         "--package-dir",
@@ -143,6 +157,21 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--lock", type=locks, help="joints held fixed, NAME=VALUE,... (rad or m), e.g. fingers"
+    )
+    p.add_argument(
+        "--mount",
+        type=mount,
+        help="the base's mounting: floor (default), wall, ceiling, or roll,pitch,yaw in rad",
+    )
+    p.add_argument(
+        "--gravity-vector",
+        type=floats,
+        help="gravity in the base frame, gx,gy,gz m/s^2 (instead of --gravity and --mount)",
+    )
+    p.add_argument(
+        "--ignore-limits",
+        action="store_true",
+        help="do not enforce the URDF's position and velocity limits (for study)",
     )
     p.add_argument("--q0", type=floats, help="start, rad (one value per joint)")
     p.add_argument("--qf", type=floats, help="goal, rad (one value per joint)")
@@ -163,10 +192,18 @@ def build_parser() -> argparse.ArgumentParser:
         help="with --motor-slope: current-limited (never beyond K1, the default) or line "
         "(Korayem's tau in [-K1 - K2 v, K1 - K2 v], braking beyond K1)",
     )
-    p.add_argument("--kp", type=floats, help="position gains, N m/rad (default U / 0.05 rad)")
-    p.add_argument("--kv", type=floats, help="velocity gains, N m s/rad (default critical damping)")
-    p.add_argument("--gamma", type=number, help="adaptation gain (default 20)")
-    p.add_argument("--eps0", type=number, help="epsilon_0 of the update law (default 2)")
+    p.add_argument(
+        "--gains",
+        choices=["velocity-limited", "stiff"],
+        default="velocity-limited",
+        help="the rule for gains not given, on arms other than the paper's (default "
+        "velocity-limited: the stiffest critically damped PD within the velocity limits; "
+        "stiff: Kp = U / 0.05 rad, critical damping with 5 kg)",
+    )
+    p.add_argument("--kp", type=floats, help="position gains, N m/rad (default: --gains)")
+    p.add_argument("--kv", type=floats, help="velocity gains, N m s/rad (default: --gains)")
+    p.add_argument("--gamma", type=number, help="adaptation gain (default: --gains)")
+    p.add_argument("--eps0", type=number, help="epsilon_0 of the update law (default: --gains)")
     p.add_argument(
         "--no-projection",
         action="store_true",

@@ -1,0 +1,95 @@
+"""Gains for any arm and move: the rules behind the defaults of the CLI and the notebooks.
+
+Two rules, by name (:data:`GAIN_RULES`):
+
+``"velocity_limited"`` (the default). Each joint i gets the stiffest critically damped PD
+whose step response respects the joint's limits:
+
+- ω_i = min(√(U_i / (0.05 M_ii)), 0.8 e v_max,i / |Δ_i|)  (rad/s),
+  the first term full motor torque at 0.05 rad of error, the second a peak speed of
+  ω Δ / e (a critically damped step from rest) at 80 % of the velocity limit;
+- Kp_i = M_ii ω_i², Kv_i = 2 M_ii ω_i, with M_ii the mass matrix at the goal (no payload);
+- ε0 = ω_min / 2: over a critically damped step ∫ q̃ dt = 2Δ/ω, so the update's ε0 ∫ q̃
+  balances its ∫ q̃̇ = -Δ and the estimate does not drift during the move;
+- Γ = 0.005 ω_min Kp_min / (ε0 ‖Φ_g(q_f)‖²): the estimate's integral action
+  (Γ ε0 ‖Φ_g‖² N m/(rad s)) 200 times slower than the PD, so that the transient of a
+  large move does not push the estimate away from the payload.
+
+With it a 1 rad move of each of the three proximal joints in 2 s from mid-range is feasible
+at zero payload on example-robot-data's ur5, ur10, panda and xarm7 with their velocity
+limits (tested). The price of the velocity limit is a soft loop: such moves carry little
+payload under this controller.
+
+``"stiff"`` (the bundled scenarios' rule): Kp = U / 0.05 rad and Kv for critical damping at
+the goal with a 5 kg payload, Γ = 20, ε0 = 2. It ignores velocity limits: on the paper's arm
+(no limits that bind) it is the better loop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from robot import Arm
+
+from .exceptions import GainError
+from .laws import GAIN_LIMITS
+
+GAIN_RULES = ("velocity_limited", "stiff")
+SATURATION_ERROR = 0.05
+"""rad: the error at which a stiffest joint's demand reaches its motor capacity."""
+SPEED_MARGIN = 0.8
+"""The fraction of a velocity limit that a step response may reach."""
+ADAPTATION_RATIO = 0.005
+"""The estimate's integral action as a fraction of the PD's bandwidth."""
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Kp (N m/rad), Kv (N m s/rad) as diagonals, Γ, ε0, and the rule that gave them."""
+
+    kp: np.ndarray
+    kv: np.ndarray
+    gamma: float
+    eps0: float
+    rule: str
+
+    def to_dict(self) -> dict:
+        return {
+            "kp": self.kp.tolist(),
+            "kv": self.kv.tolist(),
+            "gamma": self.gamma,
+            "eps0": self.eps0,
+            "rule": self.rule,
+        }
+
+
+def default_gains(arm: Arm, q0: object, qf: object, rule: str = "velocity_limited") -> Gains:
+    """The gains of ``rule`` (see the module) for the move from ``q0`` to ``qf`` (rad)."""
+    if rule not in GAIN_RULES:
+        raise GainError("rule", rule, f"must be one of {', '.join(GAIN_RULES)}")
+    start, goal = arm.check_q(q0, "q0"), arm.check_q(qf, "qf")
+    motor = arm.require_effort_limit()
+    if rule == "stiff":
+        kp = motor / SATURATION_ERROR
+        kv = 2.0 * np.sqrt(kp * np.diag(arm.mass_matrix(goal, 5.0)))
+        return Gains(_capped("kp", kp), _capped("kv", kv), 20.0, 2.0, rule)
+    inertia = np.diag(arm.mass_matrix(goal, 0.0))
+    step = np.abs(goal - start)
+    vmax = arm.velocity_limits
+    stiff = np.sqrt(motor / (SATURATION_ERROR * inertia))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        speed = np.where(step > 0, SPEED_MARGIN * np.e * vmax / step, np.inf)
+    omega = np.minimum(stiff, speed)
+    kp = _capped("kp", inertia * omega**2)
+    kv = _capped("kv", 2.0 * inertia * omega)
+    eps0 = float(min(0.5 * omega.min(), GAIN_LIMITS["eps0"]))
+    phig = arm.gravity_regressor(goal)
+    norm2 = float(phig @ phig)
+    gamma = ADAPTATION_RATIO * omega.min() * kp.min() / (eps0 * norm2) if norm2 > 0 else 20.0
+    return Gains(kp, kv, float(min(gamma, GAIN_LIMITS["gamma"])), eps0, rule)
+
+
+def _capped(name: str, gain: np.ndarray) -> np.ndarray:
+    return np.minimum(gain, GAIN_LIMITS[name])
