@@ -230,7 +230,7 @@ def _describe(setup: dict) -> dict:
             "gravity_vector": arm.gravity_vector.tolist(),
             "effort_limit": arm.effort_limit.tolist(),
             "effort_units": arm.effort_units,
-            "motor": setup["motor"].describe(),
+            "motor": setup["motor"].describe(arm.effort_units),
             "locked": arm.locked,
             "limits": {
                 "enforced": setup["task"].limits,
@@ -442,7 +442,7 @@ def _header(title: str, setup: dict) -> str:
     parts = [f"{arm.name}, payload at {arm.payload_frame}", f"g = {arm.gravity:g} m/s^2"]
     if arm.mount is not None:
         parts.append(f"mounted {arm.mount}")
-    parts.append(setup["motor"].describe())
+    parts.append(setup["motor"].describe(arm.effort_units))
     if arm.locked:
         parts.append("locked " + ", ".join(f"{k} = {v:g}" for k, v in arm.locked.items()))
     if arm.nv > 2 or not setup["task"].limits:

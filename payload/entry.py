@@ -6,6 +6,7 @@ caught here as well as one during the computation.
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 from collections.abc import Sequence
@@ -14,7 +15,7 @@ EXIT_INTERRUPTED = 130
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run :func:`payload.cli.main`; an interrupt prints one line and returns 130."""
+    """Run :func:`payload.cli.main`; an interrupt prints one line and exits with 130."""
     try:
         from .cli import main as run
 
@@ -22,5 +23,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut this short
         sys.stderr.write("max-payload: interrupted\n")
-        sys.stderr.flush()
-        return EXIT_INTERRUPTED
+        for stream in (sys.stdout, sys.stderr):
+            stream.flush()
+        # Exit now, with our code: an interrupt that landed while an extension ran Python
+        # code (Boost.Python's exec, while Pinocchio loads) leaves CPython's "unhandled
+        # KeyboardInterrupt" flag set, and a normal exit would then kill the process with
+        # SIGINT (exit -2) although the interrupt was handled. Everything that needs
+        # cleaning (partial output sets) was cleaned while the exception propagated.
+        os._exit(EXIT_INTERRUPTED)

@@ -219,7 +219,14 @@ class _Limits:
     """
 
     def __init__(self, arm: Arm, spline: _Spline, times: np.ndarray) -> None:
-        B0, B1, _ = spline.matrices(times)
+        # q̇ is piecewise linear and continuous: its extremes are at the knots, which bound
+        # it exactly (points just inside an interval's ends would repeat the same rows and
+        # leave SLSQP with a degenerate linearisation). q is piecewise quadratic: the knots,
+        # the midpoints and the refinement's times.
+        h = spline.T / spline.knots
+        knots = np.arange(spline.knots + 1) * h
+        B0 = spline.matrices(np.unique(np.concatenate((knots, knots[:-1] + 0.5 * h, times))))[0]
+        B1 = spline.matrices(knots)[1]
         lower, upper = arm.position_limits
         vmax = arm.velocity_limits
         n, nf = arm.nv, spline.n_free
@@ -238,9 +245,12 @@ class _Limits:
                 row[:, i : nf * n : n] = -sign * B[:, 2 : 2 + nf]
                 rows.append(row)
                 offsets.append(sign * (values[i] - fixed[:, i]))
-        # constraint: offset + row @ x >= 0, i.e. sign (limit - q) >= 0
-        self.G = np.vstack(rows) if rows else np.zeros((0, nf * n + 1))
-        self.d = np.concatenate(offsets) if offsets else np.zeros(0)
+        # constraint: offset + row @ x >= 0, i.e. sign (limit - q) >= 0; rows that no
+        # control point moves (q0 and qf themselves, at rest) are checked up front
+        G = np.vstack(rows) if rows else np.zeros((0, nf * n + 1))
+        d = np.concatenate(offsets) if offsets else np.zeros(0)
+        moving = np.abs(G).max(axis=1, initial=0.0) > 0
+        self.G, self.d = G[moving], d[moving]
 
     def __bool__(self) -> bool:
         return self.G.shape[0] > 0
@@ -319,7 +329,7 @@ def optimal_capacity(
         raise SearchError(f"duration / dt gives {n_grid} samples, more than {MAX_GRID}")
     start = time.perf_counter()
     spline = _Spline(task, knots)
-    times = spline.collocation_times()
+    times = base_times = spline.collocation_times()
     x = np.concatenate((spline.fit(task.quintic()), [0.0]))
     n_x = x.shape[0]
     bounds = [(None, None)] * (n_x - 1) + [(0.0, upper)]
@@ -329,7 +339,7 @@ def optimal_capacity(
     motion = _evaluate(arm, spline, motor, x, grid)
     for _ in range(_REFINEMENTS + 1):
         problem = _Problem(arm, spline, motor, times)
-        limits = _Limits(arm, spline, times) if task.limits else None
+        limits = _Limits(arm, spline, times[~np.isin(times, base_times)]) if task.limits else None
         with np.errstate(all="ignore"):
             res = minimize(
                 lambda x: -x[-1],

@@ -18,6 +18,7 @@ smooth with kinks the simulator can locate.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -127,7 +128,18 @@ class MotorLimits:
             u = np.where(tau * bound > 0, tau / bound, np.where(tau == 0, 0.0, np.inf))
         return u
 
-    def describe(self) -> str:
+    def describe(self, units: Sequence[str] | None = None) -> str:
+        """The bounds in words; ``units`` per joint (``arm.effort_units``: 'N m' or 'N')."""
+        if units is not None and any(u != "N m" for u in units):
+            values = ", ".join(
+                f"{x:g} {u}" for x, u in zip(np.round(self.stall, 6), units, strict=True)
+            )
+            if self.is_constant:
+                return f"|tau| <= [{values}]"
+            return (
+                f"stall K1 = [{values}], slope K2 = {np.round(self.slope, 6).tolist()} per "
+                f"rad/s or m/s ({self.drive.replace('_', '-')} drive)"
+            )
         if self.is_constant:
             return f"|tau| <= {np.round(self.stall, 6).tolist()} N m"
         form = (

@@ -110,7 +110,7 @@ def test_runaway_inputs_are_refused_up_front(capsys, args, message):
     assert time.perf_counter() - start < 5.0
 
 
-@pytest.mark.parametrize("delay", [0.05, 0.4, 1.5])
+@pytest.mark.parametrize("delay", [0.05, 0.2, 0.4, 0.8, 1.5])
 def test_ctrl_c_at_any_moment_is_one_line_and_130(delay):
     """SIGINT while the interpreter loads Pinocchio, and during the search."""
     p = subprocess.Popen(

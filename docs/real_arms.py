@@ -1,0 +1,92 @@
+"""The README's table of example-robot-data arms: one named task each, three capacities.
+
+For each arm the task starts at the middle of every joint's range (0 where a joint has no
+limit) and moves the three proximal joints by +0.5 rad each (-0.5 where +0.5 leaves the
+range) in 3 s, with gravity, the URDF's motor capacity and its joint limits, the gripper
+locked and the payload at the tip. The closed loop uses the default gain rule
+(``adaptive.default_gains``, velocity-limited) with the estimate projected onto [0, 1000] kg.
+
+    python docs/real_arms.py [ARM ...]      # prints a Markdown table
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+from adaptive import AdaptivePD, default_gains
+from payload import (
+    InfeasibleAtZero,
+    Task,
+    feasibility,
+    max_payload,
+    optimal_capacity,
+    quintic_capacity,
+)
+from robot import Arm
+
+ARMS = ("ur5", "ur10", "panda", "xarm7", "kinova", "z1")
+DURATION = 3.0
+STEP = 0.5
+
+
+def task_for(arm: Arm) -> Task:
+    lower, upper = arm.position_limits
+    mid = np.where(np.isfinite(lower), 0.5 * (lower + upper), 0.0)
+    goal = mid.copy()
+    for j in range(3):
+        goal[j] += STEP if mid[j] + STEP <= upper[j] else -STEP
+    return Task(mid, goal, DURATION)
+
+
+def row(name: str) -> str:
+    arm = Arm.from_example_robot_data(name)
+    task = task_for(arm)
+    gains = default_gains(arm, task.q0, task.qf)
+    law = AdaptivePD(gains.kp, gains.kv, gains.gamma, gains.eps0, bounds=(0.0, 1000.0))
+    start = time.perf_counter()
+    try:
+        closed = max_payload(arm, law, task, upper=5.0, resolution=0.01)
+        above = feasibility(arm, law, task, closed.bracket[1])
+        closed_text = f"{closed.capacity:.2f}" + (" (>=)" if closed.at_least else "")
+        closed_why = above.reason.split(";")[0]
+    except InfeasibleAtZero as exc:
+        closed_text, closed_why = "infeasible", str(exc).split(": ", 1)[-1][:60]
+    try:
+        traj = quintic_capacity(arm, task)
+        traj_text, traj_why = (
+            f"{traj.capacity:.2f}",
+            f"{traj.binding_joint} at {traj.binding_time:.2f} s",
+        )
+    except InfeasibleAtZero as exc:
+        traj_text, traj_why = "infeasible", str(exc)[:60]
+    opt = optimal_capacity(arm, task)
+    if opt.capacity is not None:
+        usage = np.abs(opt.tau) / arm.effort_limit
+        k, i = np.unravel_index(np.argmax(usage), usage.shape)
+        opt_text, opt_why = f"{opt.capacity:.2f}", f"{arm.joint_names[i]} at {opt.t[k]:.2f} s"
+    else:
+        opt_text, opt_why = opt.status.label, opt.reasons[0][:70]
+    q0 = ", ".join(f"{x:.2f}" for x in task.q0)
+    qf = ", ".join(f"{x:.2f}" for x in task.qf)
+    wall = time.perf_counter() - start
+    return (
+        f"| {name} ({arm.nv}, {arm.payload_frame}) | ({q0}) → ({qf}) | {closed_text} | "
+        f"{closed_why} | {traj_text} | {traj_why} | {opt_text} | {opt_why} | {wall:.0f} s |"
+    )
+
+
+def main(names: list[str]) -> None:
+    print(
+        "| arm (joints, payload frame) | q0 → qf [rad], 3 s | closed loop [kg] | what stops it "
+        "| trajectory [kg] | binding | optimal [kg] | binding | time |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
+    for name in names or ARMS:
+        print(row(name), flush=True)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
