@@ -9,6 +9,9 @@ whose step response respects the joint's limits:
   the first term full motor torque at 0.05 rad of error, the second a peak speed of
   ω Δ / e (a critically damped step from rest) at 80 % of the velocity limit;
 - Kp_i = M_ii ω_i², Kv_i = 2 M_ii ω_i, with M_ii the mass matrix at the goal (no payload);
+- then the step is simulated (PD with gravity compensation, zero payload): the joints are
+  coupled and gravity changes along the move, so where a joint still runs faster than 90 %
+  of its limit every moving joint's ω is lowered by the same factor (at most three times);
 - ε0 = ω_min / 2: over a critically damped step ∫ q̃ dt = 2Δ/ω, so the update's ε0 ∫ q̃
   balances its ∫ q̃̇ = -Δ and the estimate does not drift during the move;
 - Γ = 0.005 ω_min Kp_min / (ε0 ‖Φ_g(q_f)‖²): the estimate's integral action
@@ -41,6 +44,10 @@ SATURATION_ERROR = 0.05
 """rad: the error at which a stiffest joint's demand reaches its motor capacity."""
 SPEED_MARGIN = 0.8
 """The fraction of a velocity limit that a step response may reach."""
+CALIBRATIONS = 3
+"""How many times the bandwidths are lowered after simulating the zero-payload step."""
+CALIBRATION_MARGIN = 0.9
+"""The fraction of a velocity limit the simulated step may reach after calibration."""
 ADAPTATION_RATIO = 0.005
 """The estimate's integral action as a fraction of the PD's bandwidth."""
 
@@ -82,6 +89,17 @@ def default_gains(arm: Arm, q0: object, qf: object, rule: str = "velocity_limite
     with np.errstate(divide="ignore", invalid="ignore"):
         speed = np.where(step > 0, SPEED_MARGIN * np.e * vmax / step, np.inf)
     omega = np.minimum(stiff, speed)
+    moving = step > 0
+    for _ in range(CALIBRATIONS):
+        # the joints are coupled and gravity changes along the move: where the PD's own
+        # zero-payload step runs faster than the margin, slow the whole move (every moving
+        # joint's bandwidth by the same factor: a softer joint alone would only be swung
+        # further by the others)
+        peak = _peak_speed(arm, start, goal, inertia, omega)
+        ratio = float(np.min(CALIBRATION_MARGIN * vmax / np.maximum(peak, 1e-12)))
+        if ratio >= 1.0 or not moving.any():
+            break
+        omega = np.where(moving, omega * ratio, omega)
     kp = _capped("kp", inertia * omega**2)
     kv = _capped("kv", 2.0 * inertia * omega)
     eps0 = float(min(0.5 * omega.min(), GAIN_LIMITS["eps0"]))
@@ -89,6 +107,20 @@ def default_gains(arm: Arm, q0: object, qf: object, rule: str = "velocity_limite
     norm2 = float(phig @ phig)
     gamma = ADAPTATION_RATIO * omega.min() * kp.min() / (eps0 * norm2) if norm2 > 0 else 20.0
     return Gains(kp, kv, float(min(gamma, GAIN_LIMITS["gamma"])), eps0, rule)
+
+
+def _peak_speed(
+    arm: Arm, start: np.ndarray, goal: np.ndarray, inertia: np.ndarray, omega: np.ndarray
+) -> np.ndarray:
+    """Per joint, the largest |q̇| of the PD's move at zero payload (rad/s), simulated over
+    the first 4 / ω_min s (the peak of a critically damped step is at 1 / ω)."""
+    from .laws import PDGravity
+    from .simulate import simulate
+
+    law = PDGravity(_capped("kp", inertia * omega**2), _capped("kv", 2.0 * inertia * omega))
+    horizon = float(min(5.0, 4.0 / omega.min()))
+    run = simulate(arm, law, start, goal, horizon, dt=min(1e-3, horizon / 10))
+    return np.abs(run.v).max(axis=0)
 
 
 def _capped(name: str, gain: np.ndarray) -> np.ndarray:

@@ -7,16 +7,20 @@ its first two and last two control points fixed at q0 and qf: q(0) = q0, q(T) = 
 q̇(0) = q̇(T) = 0 are built in, and q̈ is piecewise constant, so a bang-bang acceleration
 with switches at knots is represented exactly. At collocation points (each interval's two
 ends, from inside, and its middle) τ = κ(q, q̇, q̈) + Φ(q, q̇, q̈) m_p must lie within the
-motor bounds, and (with the task's ``limits``) q and q̇ within the joint limits. The
+motor bounds, and (with the task's ``limits``) q and q̇ within the joint limits; the
+motors must also hold the payload at rest at q0 and at qf (the task starts and ends at
+rest), which bounds m_p in closed form: a task whose ends cannot be held even without
+payload raises :class:`~payload.exceptions.InfeasibleAtZero`. The
 nonlinear program max m_p is solved by SLSQP with exact gradients from Pinocchio's
 analytical RNEA derivatives.
 
 The answer counts (status ``FOUND``) only when all of these hold: SLSQP reports convergence,
 the torque stays within the bounds on the whole output grid to :data:`VIOLATION_TOL` (and the
-motion within the joint limits), and
-the open-loop simulation of the optimal torques with that payload ends within the task's
-tolerance of the goal. Otherwise the status is ``NOT_CONVERGED``, the reasons say which
-failed, and ``capacity`` is None (the program's last payload stays in ``payload``).
+motion within the joint limits), and the open-loop simulation of the optimal torques with that
+payload, shot interval by interval from the planned states (:func:`check_open_loop`), stays
+within the task's tolerance of the planned motion (which ends at the goal). Otherwise the
+status is ``NOT_CONVERGED``, the reasons say which failed, and ``capacity`` is None (the
+program's last payload stays in ``payload``).
 """
 
 from __future__ import annotations
@@ -36,11 +40,12 @@ from robot import Arm, MotorLimits
 from robot._checks import number, whole
 
 from .closed_loop import MAX_PAYLOAD
-from .exceptions import SearchError
+from .exceptions import InfeasibleAtZero, SearchError
 from .limits import excess as limit_excess
 from .limits import first_violation
 from .status import Status
 from .task import Task
+from .trajectory import trajectory_capacity
 
 DEFAULT_KNOTS = 20
 MAX_KNOTS = 400
@@ -332,7 +337,21 @@ def optimal_capacity(
     times = base_times = spline.collocation_times()
     x = np.concatenate((spline.fit(task.quintic()), [0.0]))
     n_x = x.shape[0]
-    bounds = [(None, None)] * (n_x - 1) + [(0.0, upper)]
+    T = task.duration
+    # at rest at q0 before the motion and at qf after it: the motors must hold the payload
+    # there (v = a = 0), which bounds m directly (raises InfeasibleAtZero if they cannot)
+    rest = np.zeros((2, arm.nv))
+    try:
+        holding = trajectory_capacity(
+            arm, [0.0, T], np.stack((task.q0, task.qf)), rest, rest, motor, limits=False
+        ).capacity
+    except InfeasibleAtZero as exc:
+        detail = str(exc).split(": ", 1)[-1]
+        raise InfeasibleAtZero(
+            f"the motors cannot hold the arm at rest at q0 (t = 0) or qf (t = {T:g} s) even "
+            f"without payload: {detail}"
+        ) from exc
+    bounds = [(None, None)] * (n_x - 1) + [(0.0, min(upper, holding))]
     grid = np.linspace(0.0, task.duration, n_grid)
     iterations = 0
     reasons: list[str] = []
@@ -405,7 +424,7 @@ def optimal_capacity(
             reasons.append(f"the open-loop check did not complete: {run.message}")
         elif not residual <= task.tolerance:
             reasons.append(
-                f"the open-loop check ends {residual * 1e3:.3g} mm from the goal "
+                f"the open-loop check strays {residual * 1e3:.3g} mm from the planned motion "
                 f"(tolerance {task.tolerance * 1e3:g} mm)"
             )
     if reasons:
@@ -451,37 +470,92 @@ def check_open_loop(
     x: np.ndarray | None = None,
     spline: _Spline | None = None,
 ) -> tuple[SimulationResult, float]:
-    """Apply the optimal torques open loop with the capacity payload; the payload frame's
-    distance from qf's position at T (m).
+    """Apply the optimal torques open loop with the capacity payload; the residual (m).
 
     With the spline (``x``, ``spline``) the torque is the exact inverse dynamics of the
-    planned motion at every instant; otherwise it is interpolated from ``result.tau``.
+    planned motion at every instant, and the check is a multiple shooting: each knot
+    interval is simulated from the planned state at its start, and the residual is the
+    largest distance of the payload frame from its planned position at an interval's end
+    (at T: from the goal). A single simulation over the whole motion is no check for an arm
+    whose open loop is unstable (a light wrist against gravity grows a rounding error by
+    e^(λ T), λ of tens per second): the shots keep each error local, and within an interval
+    q̈ is smooth (τ jumps at the knots). Otherwise the torque is interpolated from
+    ``result.tau`` and the residual is the distance from the goal at T of one simulation.
     """
     m = result.payload
-    if x is not None and spline is not None:
-        P = spline.control_points(x[:-1])
-
-        def torque(t: np.ndarray) -> np.ndarray:
-            return _torques(arm, *spline.motion(P, t), m)
-
-    else:
+    dt = float(result.t[1] - result.t[0])
+    if x is None or spline is None:
 
         def torque(t: np.ndarray) -> np.ndarray:
             return np.stack([np.interp(t, result.t, c) for c in result.tau.T], axis=-1)
 
-    run = simulate(
+        run = _open_loop(arm, torque, task.q0, None, task.duration, dt, m, motor)
+    else:
+        P = spline.control_points(x[:-1])
+        h = task.duration / spline.knots
+        runs: list[SimulationResult] = []
+        planned_q, planned_v, _ = spline.motion(P, np.arange(spline.knots + 1) * h)
+        residual = 0.0
+        for k in range(spline.knots):
+            start, end = k * h, (k + 1) * h
+
+            def torque(t: np.ndarray, start: float = start, end: float = end) -> np.ndarray:
+                # inside interval k only: its end belongs to the next interval's polynomial
+                s = np.minimum(start + np.asarray(t, dtype=float), end - 1e-12 * h)
+                return _torques(arm, *spline.motion(P, s), m)
+
+            step = h / max(1, round(h / dt))
+            piece = _open_loop(arm, torque, planned_q[k], planned_v[k], h, step, m, motor)
+            runs.append(piece)
+            if not piece.completed:
+                residual = math.inf
+                break
+            target = arm.payload_position(planned_q[k + 1])
+            gap = float(np.linalg.norm(arm.payload_position(piece.q[-1]) - target))
+            residual = max(residual, gap)
+        return _joined(runs, h), residual
+    goal = arm.payload_position(task.qf)
+    residual = float(np.linalg.norm(arm.payload_position(run.q[-1]) - goal))
+    return run, residual
+
+
+def _open_loop(arm, torque, q0, v0, duration, dt, m, motor) -> SimulationResult:
+    return simulate(
         arm,
         _OpenLoop(torque),
-        task.q0,
-        task.qf,
-        task.duration,
+        q0,
+        q0,
+        duration,
         payload=m,
-        dt=float(result.t[1] - result.t[0]),
+        dt=dt,
+        v0=v0,
         motor=motor,
         saturate=False,
         rtol=1e-10,
         atol=1e-11,
     )
-    goal = arm.payload_position(task.qf)
-    residual = float(np.linalg.norm(arm.payload_position(run.q[-1]) - goal))
-    return run, residual
+
+
+def _joined(runs: list[SimulationResult], h: float) -> SimulationResult:
+    """One run from consecutive pieces of length h (each piece's first sample dropped)."""
+    first, last = runs[0], runs[-1]
+    parts = [(k * h + r.t, r) for k, r in enumerate(runs)]
+    keep = [slice(0, None)] + [slice(1, None)] * (len(runs) - 1)
+
+    def cat(name: str) -> np.ndarray:
+        return np.concatenate([getattr(r, name)[s] for (_, r), s in zip(parts, keep, strict=True)])
+
+    return replace(
+        first,
+        t=np.concatenate([t[s] for (t, _), s in zip(parts, keep, strict=True)]),
+        q=cat("q"),
+        v=cat("v"),
+        tau=cat("tau"),
+        tau_demand=cat("tau_demand"),
+        theta_hat=cat("theta_hat"),
+        status=last.status,
+        message=last.message,
+        nfev=sum(r.nfev for r in runs),
+        nsteps=sum(r.nsteps for r in runs),
+        wall_time=sum(r.wall_time for r in runs),
+    )

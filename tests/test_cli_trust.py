@@ -29,20 +29,32 @@ def one_line(text):
 
 
 # ------------------------------------------------------------------ answers that are not answers
-def test_optimal_that_failed_is_not_converged(capsys):
-    """The paper's motors cannot hold the arm against gravity: SLSQP fails, 72 N m over."""
-    assert main(["--gravity", "9.81", "--method", "optimal"]) == 4
+def test_optimal_that_cannot_hold_is_infeasible(capsys):
+    """The paper's motors cannot hold the arm against gravity (86 N m needed at the start,
+    25 N m available): the optimal program says so before solving."""
+    assert main(["--gravity", "9.81", "--method", "optimal"]) == 3
     out, err = capsys.readouterr()
-    row = out.splitlines()[2].split()
-    assert row[:4] == ["fig5", "optimal", "not", "converged"]
+    assert out.splitlines()[2].split()[:3] == ["fig5", "optimal", "infeasible"]
+    assert one_line(err) and "cannot hold the arm at rest at q0 (t = 0)" in err
+    assert "joint joint1 at t = 0.000 s needs 86.172 N m without payload" in err
+
+
+def test_optimal_that_failed_is_not_converged(capsys, tmp_path):
+    """Velocity limits of 1 rad/s on the paper's arm, 20 knots: SLSQP's line search fails
+    after a refinement, with the bound 1e-4 N m over: no answer, exit 4."""
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(bundled_urdf_path().read_text().replace('velocity="10"', 'velocity="1.0"'))
+    args = ["--urdf", str(urdf), "--payload-frame", "payload", "--gravity", "0"]
+    args += ["--q0", "0.54245,1.88862", "--qf", "1.327848,1.88862", "--duration", "1.2"]
+    assert main([*args, "--method", "optimal"]) == 4
+    out, err = capsys.readouterr()
+    assert out.splitlines()[2].split()[1:4] == ["optimal", "not", "converged"]
     assert one_line(err) and err.startswith("max-payload: not converged: SLSQP did not converge")
-    assert "exceeds the motor bound by 72 N m" in err
-    assert main(["--gravity", "9.81", "--method", "optimal", "--json"]) == 4
+    assert main([*args, "--method", "optimal", "--json"]) == 4
     data = json.loads(capsys.readouterr().out)
     assert data["status"] == "not_converged" and data["result"]["capacity"] is None
     reasons = data["result"]["optimal"]["reasons"]
-    assert any("SLSQP did not converge" in r for r in reasons)
-    assert data["result"]["optimal"]["max_violation"] == pytest.approx(72.0, abs=1.0)
+    assert any("exceeds the motor bound by" in r for r in reasons)
 
 
 def test_at_the_bound_is_at_least_everywhere(capsys, tmp_path):
