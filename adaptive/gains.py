@@ -11,7 +11,8 @@ whose step response respects the joint's limits:
 - Kp_i = M_ii ω_i², Kv_i = 2 M_ii ω_i, with M_ii the mass matrix at the goal (no payload);
 - then the step is simulated (PD with gravity compensation, zero payload): the joints are
   coupled and gravity changes along the move, so where a joint still runs faster than 90 %
-  of its limit every moving joint's ω is lowered by the same factor (at most three times);
+  of its limit every moving joint's ω is lowered by the same factor (at most three times, by
+  at most half each time, and only while that lowers the peak);
 - ε0 = ω_min / 2: over a critically damped step ∫ q̃ dt = 2Δ/ω, so the update's ε0 ∫ q̃
   balances its ∫ q̃̇ = -Δ and the estimate does not drift during the move;
 - Γ = 0.005 ω_min Kp_min / (ε0 ‖Φ_g(q_f)‖²): the estimate's integral action
@@ -44,7 +45,7 @@ SATURATION_ERROR = 0.05
 """rad: the error at which a stiffest joint's demand reaches its motor capacity."""
 SPEED_MARGIN = 0.8
 """The fraction of a velocity limit that a step response may reach."""
-CALIBRATIONS = 3
+CALIBRATIONS = 4
 """How many times the bandwidths are lowered after simulating the zero-payload step."""
 CALIBRATION_MARGIN = 0.9
 """The fraction of a velocity limit the simulated step may reach after calibration."""
@@ -90,16 +91,20 @@ def default_gains(arm: Arm, q0: object, qf: object, rule: str = "velocity_limite
         speed = np.where(step > 0, SPEED_MARGIN * np.e * vmax / step, np.inf)
     omega = np.minimum(stiff, speed)
     moving = step > 0
+    worst = _overspeed(arm, start, goal, inertia, omega, vmax)
     for _ in range(CALIBRATIONS):
         # the joints are coupled and gravity changes along the move: where the PD's own
         # zero-payload step runs faster than the margin, slow the whole move (every moving
         # joint's bandwidth by the same factor: a softer joint alone would only be swung
-        # further by the others)
-        peak = _peak_speed(arm, start, goal, inertia, omega)
-        ratio = float(np.min(CALIBRATION_MARGIN * vmax / np.maximum(peak, 1e-12)))
-        if ratio >= 1.0 or not moving.any():
+        # further by the others), by at most half at a time, and only while it helps (a
+        # loop too soft to hold against gravity runs faster, not slower)
+        if worst <= 1.0 or not moving.any():
             break
-        omega = np.where(moving, omega * ratio, omega)
+        trial = np.where(moving, omega * max(0.5, 1.0 / worst), omega)
+        again = _overspeed(arm, start, goal, inertia, trial, vmax)
+        if again >= worst:
+            break
+        omega, worst = trial, again
     kp = _capped("kp", inertia * omega**2)
     kv = _capped("kv", 2.0 * inertia * omega)
     eps0 = float(min(0.5 * omega.min(), GAIN_LIMITS["eps0"]))
@@ -107,6 +112,12 @@ def default_gains(arm: Arm, q0: object, qf: object, rule: str = "velocity_limite
     norm2 = float(phig @ phig)
     gamma = ADAPTATION_RATIO * omega.min() * kp.min() / (eps0 * norm2) if norm2 > 0 else 20.0
     return Gains(kp, kv, float(min(gamma, GAIN_LIMITS["gamma"])), eps0, rule)
+
+
+def _overspeed(arm, start, goal, inertia, omega, vmax) -> float:
+    """The simulated step's worst peak speed over CALIBRATION_MARGIN times its limit."""
+    peak = _peak_speed(arm, start, goal, inertia, omega)
+    return float(np.max(peak / (CALIBRATION_MARGIN * vmax)))
 
 
 def _peak_speed(

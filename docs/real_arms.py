@@ -34,7 +34,7 @@ STEP = 0.5
 
 def task_for(arm: Arm) -> Task:
     lower, upper = arm.position_limits
-    mid = np.where(np.isfinite(lower), 0.5 * (lower + upper), 0.0)
+    mid = np.where(np.isfinite(lower), 0.5 * (np.nan_to_num(lower) + np.nan_to_num(upper)), 0.0)
     goal = mid.copy()
     for j in range(3):
         goal[j] += STEP if mid[j] + STEP <= upper[j] else -STEP
