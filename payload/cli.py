@@ -445,8 +445,7 @@ def _header(title: str, setup: dict) -> str:
     parts.append(setup["motor"].describe(arm.effort_units))
     if arm.locked:
         parts.append("locked " + ", ".join(f"{k} = {v:g}" for k, v in arm.locked.items()))
-    if arm.nv > 2 or not setup["task"].limits:
-        parts.append(arm.describe_limits() if setup["task"].limits else "joint limits ignored")
+    parts.append(arm.describe_limits() if setup["task"].limits else "joint limits ignored")
     return f"{title} ({'; '.join(parts)})"
 
 
