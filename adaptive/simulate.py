@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from robot import Arm, MotorLimits
-from robot._checks import number, payload_mass, whole
+from robot.checks import number, payload_mass, whole
 
 from .exceptions import SimulationError
 from .integrators import Integration, LinearSwitch, Switch, dopri5, rk4

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robot._checks import number, vector
+from robot.checks import number, vector
 
 from .exceptions import SimulationError
 

@@ -16,27 +16,23 @@ import re
 import sys
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
-from adaptive import AdaptivePD, default_gains
-from robot import Arm, MotorLimits, RobotError, bundled_urdf_path
-from robot.viewer import ViewerUnavailable
+from robot import RobotError
 
+from .capacity import Capacity
 from .cli_args import DRIVES, build_parser, join_negative_values, value_options
-from .closed_loop import MAX_UPPER, max_payload
-from .exceptions import InfeasibleAtZero, PayloadError
-from .optimal import OptimalCapacity, optimal_capacity
+from .exceptions import PayloadError
 from .output import ResultSet
+from .registry import run
+from .report import prepare_set, save_json, to_json, write_set
 from .scenarios import DEFAULT_SCENARIO, Scenario, get_scenario, load_scenarios
+from .setup import Setup, build
 from .status import Status
-from .task import Task
-from .trajectory import TrajectoryCapacity, quintic_capacity
 
 EXIT_BAD_INPUT = 2
-_EXIT = {
+EXIT_CODES = {
     Status.FOUND: 0,
     Status.AT_LEAST: 0,
     Status.UNBOUNDED: 0,
@@ -45,278 +41,43 @@ _EXIT = {
     Status.NOT_CONVERGED: 4,
     Status.OUT_OF_BUDGET: 5,
 }
+ALL_METHODS = ("bisection", "trajectory", "optimal")
+"""The columns of ``--all``."""
 
 
-@dataclass
-class _Outcome:
-    """One method's answer as the CLI shows it."""
-
-    method: str
-    status: Status
-    capacity: float | None
-    n_simulations: int
-    wall_time: float | None
-    reason: str
-    details: dict
-    result: object = field(default=None, repr=False)
-
-    def cell(self) -> str:
-        if self.status == Status.INFEASIBLE_AT_ZERO:
-            return "infeasible"
-        if self.status == Status.UNBOUNDED:
-            return "unbounded"
-        if self.capacity is None:
-            return self.status.label
-        prefix = ">= " if self.status == Status.AT_LEAST else ""
-        return f"{prefix}{self.capacity:.2f}"
-
-    def title(self) -> str:
-        if self.capacity is None or self.status == Status.UNBOUNDED:
-            return self.cell()
-        sign = ">= " if self.status == Status.AT_LEAST else ""
-        return f"capacity {sign}{self.capacity:.2f} kg"
-
-    def to_dict(self) -> dict:
-        return {
-            "method": self.method,
-            "status": self.status.value,
-            "capacity": self.capacity,
-            "at_least": self.status == Status.AT_LEAST,
-            "n_simulations": self.n_simulations,
-            "wall_time": self.wall_time,
-            "reason": self.reason,
-            **self.details,
-        }
-
-
-def _broadcast(name: str, values: list[float] | None, n: int) -> list[float] | None:
-    if values is None:
-        return None
-    if len(values) == 1:
-        return values * n
-    if len(values) != n:
-        raise PayloadError(f"--{name} has {len(values)} values, the arm has {n} joints")
-    return values
-
-
-def _pick(value: object, base: Scenario | None, attr: str, default: object) -> object:
-    """The option if given, else the scenario's value, else the default for other arms."""
-    if value is not None:
-        return value
-    return getattr(base, attr) if base is not None else default
-
-
-def _setup(args: argparse.Namespace, scenario: Scenario | None) -> dict:
-    """Arm, controller, task and search settings from a scenario and the options."""
-    custom = args.urdf is not None or args.robot is not None
-    base = None if custom else scenario
-    gravity = _pick(args.gravity, base, "gravity", 9.81)
-    if args.gravity_vector is not None:
-        if args.gravity is not None or args.mount is not None:
-            raise PayloadError("give --gravity-vector, or --gravity with --mount, not both")
-        gravity = args.gravity_vector
-    frame = args.payload_frame or ("payload" if not custom else None)
-    options = {"lock": args.lock, "package_dirs": args.package_dir or (), "mount": args.mount}
-    if args.urdf is not None:
-        arm = Arm.from_urdf(args.urdf, frame, gravity=gravity, **options)
-    elif args.robot is not None:
-        arm = Arm.from_example_robot_data(args.robot, frame, gravity=gravity, **options)
-    else:
-        arm = Arm.from_urdf(bundled_urdf_path(), frame, gravity=gravity, **options)
-    n = arm.nv
-    effort = _broadcast("effort-limit", args.effort_limit, n)
-    if effort is not None:
-        arm = arm.with_effort_limit(effort)
-    slope = _broadcast("motor-slope", args.motor_slope, n)
-    motor = MotorLimits.speed_torque(
-        arm.require_effort_limit(), slope or 0.0, drive=DRIVES[args.motor_drive]
-    )
-    q0 = _pick(args.q0, base, "q0", None)
-    qf = _pick(args.qf, base, "qf", None)
-    duration = _pick(args.duration, base, "duration", None)
-    if q0 is None or qf is None or duration is None:
-        raise PayloadError("--q0, --qf and --duration are needed with --urdf or --robot")
-    for name, value in (("q0", q0), ("qf", qf)):
-        if len(value) != n:
-            raise PayloadError(
-                f"--{name} has {len(value)} values, {arm.name} has {n} joints "
-                f"({', '.join(arm.joint_names)})"
-            )
-    task = Task(
-        q0,
-        qf,
-        duration,
-        _pick(args.tolerance, base, "tolerance", 0.005),
-        _pick(args.hold, base, "hold", 0.3),
+def _setup(args: argparse.Namespace, scenario: Scenario | None) -> Setup:
+    """The options as :func:`payload.setup.build` takes them."""
+    return build(
+        scenario,
+        urdf=args.urdf,
+        robot=args.robot,
+        payload_frame=args.payload_frame,
+        package_dirs=args.package_dir or (),
+        lock=args.lock,
+        mount=args.mount,
+        gravity=args.gravity,
+        gravity_vector=args.gravity_vector,
+        effort_limit=args.effort_limit,
+        motor_slope=args.motor_slope,
+        motor_drive=DRIVES[args.motor_drive],
+        q0=args.q0,
+        qf=args.qf,
+        duration=args.duration,
+        tolerance=args.tolerance,
+        hold=args.hold,
         limits=not args.ignore_limits,
+        gains=args.gains.replace("-", "_"),
+        kp=args.kp,
+        kv=args.kv,
+        gamma=args.gamma,
+        eps0=args.eps0,
+        projection=not args.no_projection,
+        upper=args.upper,
+        max_upper=args.max_upper,
+        resolution=args.resolution,
+        saturate=not args.no_saturation,
+        progress=not args.json and sys.stderr.isatty(),
     )
-    task.check(arm)
-    # the scenarios' gains, else the rule's (adaptive.gains) for what is not given
-    rule = default_gains(arm, task.q0, task.qf, args.gains.replace("-", "_"))
-    kp = _pick(_broadcast("kp", args.kp, n), base, "kp", rule.kp)
-    kv = _pick(_broadcast("kv", args.kv, n), base, "kv", rule.kv)
-    upper = _pick(args.upper, base, "upper", 20.0)
-    max_upper = args.max_upper if args.max_upper is not None else max(upper, MAX_UPPER)
-    law = AdaptivePD(
-        kp,
-        kv,
-        _pick(args.gamma, base, "gamma", rule.gamma),
-        _pick(args.eps0, base, "eps0", rule.eps0),
-        bounds=None if args.no_projection else (0.0, max_upper),
-    )
-    return {
-        "arm": arm,
-        "controller": law,
-        "task": task,
-        "motor": motor,
-        "upper": upper,
-        "max_upper": max_upper,
-        "resolution": _pick(args.resolution, base, "resolution", 0.01),
-        "saturate": not args.no_saturation,
-    }
-
-
-def _run(setup: dict, method: str, progress: bool) -> _Outcome:
-    """One capacity computation as an :class:`_Outcome` (infeasible at zero included)."""
-    arm, task, motor = setup["arm"], setup["task"], setup["motor"]
-    try:
-        if method == "trajectory":
-            tc = quintic_capacity(arm, task, motor=motor)
-            capacity = tc.capacity if tc.status == Status.FOUND else None
-            return _Outcome(
-                method, tc.status, capacity, 0, None, "", {"trajectory": tc.to_dict()}, tc
-            )
-        if method == "optimal":
-            oc = optimal_capacity(arm, task, motor=motor, upper=max(setup["max_upper"], 1e3))
-            return _Outcome(
-                method,
-                oc.status,
-                oc.capacity,
-                1,
-                oc.wall_time,
-                "; ".join(oc.reasons),
-                {"optimal": oc.to_dict()},
-                oc,
-            )
-        res = max_payload(
-            arm,
-            setup["controller"],
-            task,
-            upper=setup["upper"],
-            resolution=setup["resolution"],
-            method=method,
-            saturate=setup["saturate"],
-            progress=progress,
-            motor=motor,
-            max_upper=setup["max_upper"],
-        )
-    except InfeasibleAtZero as exc:
-        return _Outcome(method, Status.INFEASIBLE_AT_ZERO, None, 0, None, str(exc), {})
-    reason = "" if res.status.is_answer else res.stop_reason
-    details = {k: v for k, v in res.to_dict().items() if k not in ("status", "capacity")}
-    return _Outcome(
-        method, res.status, res.capacity, res.n_simulations, res.wall_time, reason, details, res
-    )
-
-
-def _describe(setup: dict) -> dict:
-    arm, law = setup["arm"], setup["controller"]
-    return {
-        "arm": {
-            "name": arm.name,
-            "source": arm.source,
-            "payload_frame": arm.payload_frame,
-            "gravity": arm.gravity,
-            "gravity_vector": arm.gravity_vector.tolist(),
-            "effort_limit": arm.effort_limit.tolist(),
-            "effort_units": arm.effort_units,
-            "motor": setup["motor"].describe(arm.effort_units),
-            "locked": arm.locked,
-            "limits": {
-                "enforced": setup["task"].limits,
-                "position": [list(b) for b in zip(*arm.position_limits, strict=True)],
-                "velocity": arm.velocity_limits.tolist(),
-                "description": arm.describe_limits(),
-            },
-        },
-        "controller": {
-            "kp": law.kp.tolist(),  # as given: a scalar, the diagonal or the matrix
-            "kv": law.kv.tolist(),
-            "gamma": law.gamma,
-            "eps0": law.eps0,
-            "update": law.update,
-            "estimate_bounds": law.bounds,
-        },
-        "task": setup["task"].to_dict(),
-        "saturate": setup["saturate"],
-    }
-
-
-def _motion(result: object) -> tuple[np.ndarray, np.ndarray, float] | None:
-    """(t, q, payload) of the motion behind a result, if it has one."""
-    verdict = getattr(result, "capacity_verdict", None)
-    if verdict is not None:
-        return verdict.simulation.t, verdict.simulation.q, verdict.payload
-    if isinstance(result, OptimalCapacity):
-        return result.t, result.q, result.payload
-    if isinstance(result, TrajectoryCapacity) and np.isfinite(result.capacity):
-        return result.t, result.q, result.capacity
-    return None
-
-
-def _prepare_out(args: argparse.Namespace, setup: dict) -> ResultSet | None:
-    """Everything --out needs, checked before any computation."""
-    if args.out is None:
-        return None
-    out = ResultSet(args.out)
-    out.check()
-    try:
-        from robot.viewer import check_recordable
-
-        check_recordable(setup["arm"])
-        setup["recordable"] = True
-    except ViewerUnavailable as exc:
-        print(f"max-payload: note: no motion.html: {exc}", file=sys.stderr)
-        setup["recordable"] = False
-    import matplotlib
-
-    matplotlib.use("Agg")  # a command, not a notebook: no display
-    return out
-
-
-def _write_out(out: ResultSet, data: dict, outcome: _Outcome, setup: dict, title: str) -> Path:
-    """result.json, a figure of the motion behind the answer and motion.html, as one set."""
-    from .report import plot_motion, plot_run, save_figure, save_json
-
-    arm, result = setup["arm"], outcome.result
-    with out:
-        folder = out.path
-        assert folder is not None
-        save_json(data, folder / "result.json")
-        label = f"{title}: {outcome.title()} ({outcome.method})"
-        verdict = getattr(result, "capacity_verdict", None)
-        fig = None
-        if verdict is not None:
-            fig = plot_run(verdict.simulation, label, task_duration=data["task"]["duration"])
-        elif _motion(result) is not None:
-            bounds = setup["motor"].bounds(result.v)  # type: ignore[attr-defined]
-            fig = plot_motion(
-                result.t,  # type: ignore[attr-defined]
-                result.q,  # type: ignore[attr-defined]
-                result.v,  # type: ignore[attr-defined]
-                result.tau,  # type: ignore[attr-defined]
-                arm.joint_names,
-                bounds,
-                label,
-            )
-        if fig is not None:
-            save_figure(fig, folder / "capacity.png")
-        motion = _motion(result)
-        if motion is not None and setup.get("recordable"):
-            from robot.viewer import record_html
-
-            record_html(arm, motion[0], motion[1], folder / "motion.html", payload=motion[2])
-    return out.target
 
 
 _API_WORDS = [
@@ -375,118 +136,83 @@ def main(argv: Sequence[str] | None = None) -> int:
             return EXIT_BAD_INPUT
 
 
-def _progress_wanted(args: argparse.Namespace) -> bool:
-    return not args.json and sys.stderr.isatty()
-
-
-def _hint(outcome: _Outcome) -> str:
-    if outcome.status == Status.INFEASIBLE_AT_ZERO:
-        if "torque demand" in outcome.reason:
+def _hint(result: Capacity) -> str:
+    if result.status == Status.INFEASIBLE_AT_ZERO:
+        if "torque demand" in result.binding.reason:
             return "; lower the gains (--kp --kv)"
         return (
             "; try a longer --duration, other gains (--kp --kv --gamma --eps0) "
             "or a larger --tolerance"
         )
-    if outcome.status == Status.OUT_OF_BUDGET:
+    if result.status == Status.OUT_OF_BUDGET:
         return "; lower the gains (--kp --kv --gamma) or --motor-slope"
     return ""
 
 
 def _main_one(args: argparse.Namespace) -> int:
-    from .report import to_json
-
     custom = args.urdf is not None or args.robot is not None
-    scenario = None
-    if not custom:
-        scenario = get_scenario(args.scenario or DEFAULT_SCENARIO)
-    elif args.scenario:
+    scenario = None if custom else get_scenario(args.scenario or DEFAULT_SCENARIO)
+    if custom and args.scenario:
         raise PayloadError("--scenario is for the paper's arm; give --q0/--qf/--duration instead")
     setup = _setup(args, scenario)
-    out = _prepare_out(args, setup)
-    outcome = _run(setup, args.method, _progress_wanted(args))
-    data = {
-        "status": outcome.status.value,
-        "scenario": scenario.name if scenario else None,
-        "title": scenario.title if scenario else _task_title(setup),
-        "paper_capacity": scenario.paper_capacity if scenario else None,
-        **_describe(setup),
-        "result": outcome.to_dict(),
-    }
-    written = _write_out(out, data, outcome, setup, data["title"]) if out else None
-    if not outcome.status.is_answer:
-        word = "infeasible" if outcome.status == Status.INFEASIBLE_AT_ZERO else outcome.cell()
-        print(f"max-payload: {word}: {outcome.reason}{_hint(outcome)}", file=sys.stderr)
+    out, no_motion = prepare_set(args.out, setup.arm) if args.out else (None, None)
+    if no_motion:
+        print(f"max-payload: note: no motion.html: {no_motion}", file=sys.stderr)
+    result = run(setup, args.method)
+    data = {"status": result.status.value, **setup.to_dict(), "result": result.to_dict()}
+    if out is not None:
+        import matplotlib
+
+        matplotlib.use("Agg")  # a command, not a notebook: no display
+        written = write_set(out, data, result, setup.arm, setup.motor, record=not no_motion)
+    if not result.status.is_answer:
+        word = "infeasible" if result.status == Status.INFEASIBLE_AT_ZERO else result.cell()
+        print(f"max-payload: {word}: {result.binding.reason}{_hint(result)}", file=sys.stderr)
     if args.json:
         print(to_json(data))
-        return _EXIT[outcome.status]
-    print(_header(data["title"], setup))
-    _print_table([(data["scenario"] or "-", outcome, data["paper_capacity"])])
-    note = getattr(outcome.result, "non_monotonic_note", "")
+        return EXIT_CODES[result.status]
+    print(setup.header())
+    _print_table([(data["scenario"] or "-", result, data["paper_capacity"])])
+    note = getattr(result.result, "non_monotonic_note", "")
     if note:
         print(f"note: {note}")
-    if written is not None:
+    if out is not None:
         print(f"wrote {written}")
-    return _EXIT[outcome.status]
+    return EXIT_CODES[result.status]
 
 
-def _task_title(setup: dict) -> str:
-    task = setup["task"]
-    q0, qf = (",".join(f"{x:g}" for x in q) for q in (task.q0, task.qf))
-    return f"{setup['arm'].name}: {q0} to {qf} in {task.duration:g} s"
-
-
-def _header(title: str, setup: dict) -> str:
-    """The task's line above a table: arm, payload frame, gravity, motors, what is locked,
-    and the limits (or that they are ignored)."""
-    arm = setup["arm"]
-    parts = [f"{arm.name}, payload at {arm.payload_frame}", f"g = {arm.gravity:g} m/s^2"]
-    if arm.mount is not None:
-        parts.append(f"mounted {arm.mount}")
-    parts.append(setup["motor"].describe(arm.effort_units))
-    if arm.locked:
-        parts.append("locked " + ", ".join(f"{k} = {v:g}" for k, v in arm.locked.items()))
-    parts.append(arm.describe_limits() if setup["task"].limits else "joint limits ignored")
-    return f"{title} ({'; '.join(parts)})"
-
-
-def _print_table(rows: list[tuple[str, _Outcome, float | None]]) -> None:
+def _print_table(rows: list[tuple[str, Capacity, float | None]]) -> None:
     print(
         f"{'scenario':9s} {'method':10s} {'capacity [kg]':>14s} {'paper [kg]':>11s} "
         f"{'simulations':>11s} {'time [s]':>9s}"
     )
-    for name, o, paper in rows:
+    for name, result, paper in rows:
         paper_text = "-" if paper is None else f"{paper:.1f}"
-        wall = "-" if o.wall_time is None else f"{o.wall_time:.2f}"
+        simulations = result.evaluations if result.method in ("bisection", "sweep") else 0
         print(
-            f"{name:9s} {o.method:10s} {o.cell():>14s} {paper_text:>11s} "
-            f"{o.n_simulations:>11d} {wall:>9s}"
+            f"{name:9s} {result.method:10s} {result.cell():>14s} {paper_text:>11s} "
+            f"{simulations:>11d} {result.wall_time:>9.2f}"
         )
 
 
 def _main_all(args: argparse.Namespace) -> int:
-    from .report import save_json, to_json
-
     if args.urdf is not None or args.robot is not None:
         raise PayloadError("--all runs the bundled scenarios of the paper's arm")
     if args.out is not None:
         ResultSet(args.out).check()
     rows = []
-    for name, scenario in sorted(load_scenarios().items()):
+    for _, scenario in sorted(load_scenarios().items()):
         setup = _setup(args, scenario)
-        entry = {
-            "scenario": name,
-            "title": scenario.title,
-            "paper_capacity": scenario.paper_capacity,
-            "paper_optimal": scenario.paper_optimal,
-            **_describe(setup),
-        }
-        for method in ("bisection", "trajectory", "optimal"):
-            entry[method] = _run(setup, method, False)
-        rows.append(entry)
+        rows.append((scenario, setup, {m: run(setup, m) for m in ALL_METHODS}))
     data = {
         "status": "found",
         "scenarios": [
-            {k: (v.to_dict() if isinstance(v, _Outcome) else v) for k, v in e.items()} for e in rows
+            {
+                **setup.to_dict(),
+                "paper_optimal": scenario.paper_optimal,
+                **{m: r.to_dict() for m, r in results.items()},
+            }
+            for scenario, setup, results in rows
         ],
     }
     if args.out:
@@ -504,13 +230,13 @@ def _main_all(args: argparse.Namespace) -> int:
         f"{'scenario':9s} {'closed loop':>12s} {'trajectory':>11s} {'optimal':>9s} "
         f"{'paper':>7s} {'paper opt.':>11s}  path"
     )
-    for e in rows:
-        paper = "-" if e["paper_capacity"] is None else f"{e['paper_capacity']:.1f}"
-        popt = "-" if e["paper_optimal"] is None else f"{e['paper_optimal']:.1f}"
+    for scenario, _, results in rows:
+        paper = "-" if scenario.paper_capacity is None else f"{scenario.paper_capacity:.1f}"
+        popt = "-" if scenario.paper_optimal is None else f"{scenario.paper_optimal:.1f}"
+        cells = [results[m].cell() for m in ALL_METHODS]
         print(
-            f"{e['scenario']:9s} {e['bisection'].cell():>12s} "
-            f"{e['trajectory'].cell():>11s} {e['optimal'].cell():>9s} "
-            f"{paper:>7s} {popt:>11s}  {e['title']}"
+            f"{scenario.name:9s} {cells[0]:>12s} {cells[1]:>11s} {cells[2]:>9s} "
+            f"{paper:>7s} {popt:>11s}  {scenario.title}"
         )
     print(
         "'infeasible': not feasible even without payload; '>= x': feasible at the search's "

@@ -16,12 +16,14 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 
-from adaptive import ControlLaw
+from adaptive import AdaptivePD, ControlLaw, default_gains
 from robot import Arm, MotorLimits
-from robot._checks import number, whole
+from robot.checks import number, whole
 
 from ._progress import Progress
+from .capacity import Binding, Capacity, Motion, Options
 from .exceptions import InfeasibleAtZero, SearchError
+from .settings import MAX_PAYLOAD, MAX_UPPER, MIN_RESOLUTION, RESOLUTION, UPPER
 from .status import Status
 from .task import Task
 from .verdict import Verdict, feasibility
@@ -29,12 +31,7 @@ from .verdict import Verdict, feasibility
 METHODS = ("bisection", "sweep")
 MAX_EVALUATIONS = 10_000
 """Hard cap on the number of simulations of one search (a sweep's upper / resolution)."""
-MAX_UPPER = 1000.0
-"""kg: the default cap to which bisection grows its upper bound (``max_upper``)."""
-MAX_PAYLOAD = 1e5
-"""kg: the largest ``upper`` or ``max_upper`` accepted."""
-MIN_RESOLUTION = 1e-6
-"""kg: the finest resolution accepted."""
+
 
 Oracle = Callable[[float], Verdict]
 
@@ -47,6 +44,7 @@ class Evaluation:
     feasible: bool
     margin: float
     torque_ratio: float | None = None
+    reason: str = ""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -156,8 +154,8 @@ class _Undecided(Exception):
 
 def search(
     oracle: Oracle,
-    upper: float = 20.0,
-    resolution: float = 0.01,
+    upper: float = UPPER,
+    resolution: float = RESOLUTION,
     method: str = "bisection",
     progress: bool | Progress = False,
     verify: int = 3,
@@ -198,7 +196,9 @@ def search(
     def judge(m: float, verifying: bool = False) -> Verdict:
         verdict = oracle(m)
         evaluations.append(
-            Evaluation(float(m), verdict.feasible, verdict.margin, verdict.torque_ratio)
+            Evaluation(
+                float(m), verdict.feasible, verdict.margin, verdict.torque_ratio, verdict.reason
+            )
         )
         if not verdict.conclusive:
             raise _Undecided(verdict)
@@ -297,8 +297,8 @@ def max_payload(
     arm: Arm,
     controller: ControlLaw,
     task: Task,
-    upper: float = 20.0,
-    resolution: float = 0.01,
+    upper: float = UPPER,
+    resolution: float = RESOLUTION,
     method: str = "bisection",
     saturate: bool = True,
     progress: bool = False,
@@ -343,3 +343,43 @@ def max_payload(
         verify=verify,
         max_upper=max_upper,
     )
+
+
+def closed_loop_method(
+    arm: Arm, task: Task, options: Options, *, search_method: str = "bisection"
+) -> Capacity:
+    """The registry's closed-loop method (``search_method``: bisection or sweep): the
+    maximum payload of the adaptive PD loop, as a :class:`~payload.capacity.Capacity`."""
+    name = search_method
+    controller = options.controller
+    if controller is None:
+        gains = default_gains(arm, task.q0, task.qf)
+        bounds = (0.0, options.search_cap)
+        controller = AdaptivePD(gains.kp, gains.kv, gains.gamma, gains.eps0, bounds=bounds)
+    start = time.perf_counter()
+    try:
+        res = max_payload(
+            arm,
+            controller,
+            task,
+            upper=options.upper,
+            resolution=options.resolution,
+            method=search_method,
+            saturate=options.saturate,
+            progress=options.progress,
+            motor=options.motor,
+            max_upper=options.max_upper,
+        )
+    except InfeasibleAtZero as exc:
+        return Capacity.infeasible(name, str(exc), time.perf_counter() - start)
+    above = [e for e in res.evaluations if not e.feasible and e.payload == res.bracket[1]]
+    why = above[0].reason if above and res.status == Status.FOUND else res.stop_reason
+    verdict = res.capacity_verdict
+    motion = None
+    if verdict is not None:
+        run = verdict.simulation
+        motion = Motion(run.t, run.q, run.v, run.tau, verdict.payload, run)
+    return Capacity(
+        name, res.status, res.capacity, Binding(None, None, why), motion,
+        res.wall_time, res.n_simulations, res,
+    )  # fmt: skip

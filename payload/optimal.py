@@ -37,12 +37,13 @@ from scipy.optimize import minimize
 from adaptive import ControlLaw, Reference, SimulationResult, simulate
 from adaptive.laws import BoundLaw
 from robot import Arm, MotorLimits
-from robot._checks import number, whole
+from robot.checks import number, whole
 
-from .closed_loop import MAX_PAYLOAD
+from .capacity import Binding, Capacity, Motion, Options
 from .exceptions import InfeasibleAtZero, SearchError
 from .limits import excess as limit_excess
 from .limits import first_violation
+from .settings import MAX_PAYLOAD, OPTIMAL_UPPER
 from .status import Status
 from .task import Task
 from .trajectory import trajectory_capacity
@@ -299,7 +300,7 @@ def optimal_capacity(
     knots: int = DEFAULT_KNOTS,
     *,
     motor: MotorLimits | None = None,
-    upper: float = 1e3,
+    upper: float = OPTIMAL_UPPER,
     dt: float = 1e-3,
     max_iterations: int = 500,
     tol: float = 1e-9,
@@ -559,3 +560,25 @@ def _joined(runs: list[SimulationResult], h: float) -> SimulationResult:
         nsteps=sum(r.nsteps for r in runs),
         wall_time=sum(r.wall_time for r in runs),
     )
+
+
+def optimal_method(arm: Arm, task: Task, options: Options) -> Capacity:
+    """The registry's optimal method: the largest payload any admissible torque history
+    moves from rest to rest in T."""
+    start = time.perf_counter()
+    try:
+        oc = optimal_capacity(
+            arm, task, options.knots, motor=options.motor,
+            upper=max(options.search_cap, OPTIMAL_UPPER),
+        )  # fmt: skip
+    except InfeasibleAtZero as exc:
+        return Capacity.infeasible("optimal", str(exc), time.perf_counter() - start)
+    if oc.capacity is not None:
+        motor = options.motor if options.motor is not None else arm.motor_limits()
+        usage = motor.usage(oc.tau, oc.v)
+        k, i = np.unravel_index(np.argmax(usage), usage.shape)
+        binding = Binding(arm.joint_names[i], float(oc.t[k]), "the motor bound")
+    else:
+        binding = Binding(None, None, "; ".join(oc.reasons))
+    motion = Motion(oc.t, oc.q, oc.v, oc.tau, oc.payload)
+    return Capacity("optimal", oc.status, oc.capacity, binding, motion, oc.wall_time, 1, oc)

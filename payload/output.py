@@ -21,7 +21,11 @@ import shutil
 import tempfile
 from pathlib import Path
 
+from robot.files import write_bytes_atomic, write_text_atomic
+
 from .exceptions import PayloadError
+
+__all__ = ["MARKER", "ResultSet", "write_bytes_atomic", "write_text_atomic"]
 
 MARKER = "max-payload.set"
 """A file in every result set: the target may be replaced only if it has one (or is empty)."""

@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 
 from adaptive import SimulationResult
-from robot import write_bytes_atomic, write_text_atomic
+
+from .output import ResultSet, write_bytes_atomic, write_text_atomic
 
 
 def _pyplot():
@@ -119,3 +120,45 @@ def to_json(data: object) -> str:
 
 def save_json(data: object, path: str | Path) -> Path:
     return write_text_atomic(path, to_json(data) + "\n")
+
+
+def prepare_set(target: str | Path, arm) -> tuple[ResultSet, str | None]:
+    """A :class:`~payload.output.ResultSet` for ``target``, checked before any computation,
+    and why there will be no motion.html (meshcat missing), or None. A mesh that cannot be
+    found raises :class:`robot.RobotError` here, not after the computation."""
+    from robot.viewer import ViewerUnavailable, check_recordable
+
+    out = ResultSet(target)
+    out.check()
+    try:
+        check_recordable(arm)
+    except ViewerUnavailable as exc:
+        return out, str(exc)
+    return out, None
+
+
+def write_set(out: ResultSet, data: dict, capacity, arm, motor, record: bool = True) -> Path:
+    """result.json, a figure of the motion behind the answer (capacity.png) and, with
+    ``record``, the motion as motion.html: one set, in place in one step."""
+    with out:
+        folder = out.path
+        assert folder is not None
+        save_json(data, folder / "result.json")
+        label = f"{data['title']}: {capacity.title()} ({capacity.method})"
+        motion = capacity.motion
+        if motion is not None and motion.simulation is not None:
+            fig = plot_run(motion.simulation, label, task_duration=data["task"]["duration"])
+        elif motion is not None:
+            bounds = motor.bounds(motion.v)
+            fig = plot_motion(
+                motion.t, motion.q, motion.v, motion.tau, arm.joint_names, bounds, label
+            )
+        else:
+            fig = None
+        if fig is not None:
+            save_figure(fig, folder / "capacity.png")
+        if motion is not None and record:
+            from robot.viewer import record_html
+
+            record_html(arm, motion.t, motion.q, folder / "motion.html", payload=motion.payload)
+    return out.target

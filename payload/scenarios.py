@@ -13,8 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from adaptive import AdaptivePD
-from robot import Arm
+from robot import Arm, bundled_urdf_path
 
+from . import settings
 from .exceptions import PayloadError, ScenarioNotFound
 from .task import Task
 
@@ -43,15 +44,18 @@ class Scenario:
     paper_optimal: float | None
     note: str
 
-    def arm(self) -> Arm:
-        """The paper's arm with this scenario's gravity."""
-        return Arm.paper(gravity=self.gravity)
+    def arm(self, payload_frame: str | None = None, gravity: object = None, **options) -> Arm:
+        """The paper's arm with this scenario's gravity (or ``gravity``); other options go
+        to :meth:`robot.Arm.from_urdf` (``mount``, ``lock``, ...)."""
+        g = self.gravity if gravity is None else gravity
+        return Arm.from_urdf(bundled_urdf_path(), payload_frame or "payload", gravity=g, **options)
 
-    def controller(self) -> AdaptivePD:
-        return AdaptivePD(self.kp, self.kv, self.gamma, self.eps0)
+    def controller(self, bounds: tuple[float, float] | None = None) -> AdaptivePD:
+        """The scenario's adaptive PD (``bounds``: the estimate's projection, kg)."""
+        return AdaptivePD(self.kp, self.kv, self.gamma, self.eps0, bounds=bounds)
 
-    def task(self) -> Task:
-        return Task(self.q0, self.qf, self.duration, self.tolerance, self.hold)
+    def task(self, limits: bool = True) -> Task:
+        return Task(self.q0, self.qf, self.duration, self.tolerance, self.hold, limits)
 
 
 def _source() -> str:
@@ -81,10 +85,10 @@ def load_scenarios(path: str | Path | None = None) -> dict[str, Scenario]:
                 kv=np.asarray(d["kv"], dtype=float),
                 gamma=float(d["gamma"]),
                 eps0=float(d["eps0"]),
-                tolerance=float(d.get("tolerance", 0.005)),
-                hold=float(d.get("hold", 0.3)),
-                upper=float(d.get("upper", 20.0)),
-                resolution=float(d.get("resolution", 0.01)),
+                tolerance=float(d.get("tolerance", settings.TOLERANCE)),
+                hold=float(d.get("hold", settings.HOLD)),
+                upper=float(d.get("upper", settings.UPPER)),
+                resolution=float(d.get("resolution", settings.RESOLUTION)),
                 paper_capacity=d.get("paper_capacity"),
                 paper_optimal=d.get("paper_optimal"),
                 note=d.get("note", ""),

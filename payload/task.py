@@ -8,9 +8,10 @@ import numpy as np
 
 from adaptive.trajectory import Quintic
 from robot import Arm
-from robot._checks import number, vector
+from robot.checks import number, vector
 
 from .exceptions import TaskError
+from .settings import HOLD, TOLERANCE
 
 MAX_JOINT_VALUE = 100.0
 """rad (m for prismatic joints): the largest |q0|, |qf| accepted (about 16 turns)."""
@@ -59,8 +60,8 @@ class Task:
     q0: np.ndarray
     qf: np.ndarray
     duration: float
-    tolerance: float = 0.005
-    hold: float = 0.3
+    tolerance: float = TOLERANCE
+    hold: float = HOLD
     limits: bool = True
 
     def __init__(
@@ -68,8 +69,8 @@ class Task:
         q0: object,
         qf: object,
         duration: float,
-        tolerance: float = 0.005,
-        hold: float = 0.3,
+        tolerance: float = TOLERANCE,
+        hold: float = HOLD,
         limits: bool = True,
     ) -> None:
         q0a = _joints("q0", q0)

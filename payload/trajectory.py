@@ -7,6 +7,7 @@ intersection of those intervals: closed form, no simulation, no search.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,8 +15,9 @@ from scipy.optimize import minimize_scalar
 
 from adaptive.simulate import MAX_SAMPLES
 from robot import Arm, MotorLimits
-from robot._checks import number
+from robot.checks import number
 
+from .capacity import Binding, Capacity, Motion, Options
 from .exceptions import InfeasibleAtZero, TaskError
 from .limits import first_violation
 from .status import Status
@@ -186,3 +188,24 @@ def quintic_capacity(
             if opt.fun < best:
                 best, best_t, best_j = float(opt.fun), float(opt.x), arm.joint_names[j]
     return TrajectoryCapacity(best, result.lower, best_t, best_j, t, q, v, result.kappa, result.phi)
+
+
+def trajectory_method(arm: Arm, task: Task, options: Options) -> Capacity:
+    """The registry's trajectory method: the exact capacity along the task's quintic."""
+    start = time.perf_counter()
+    try:
+        tc = quintic_capacity(arm, task, motor=options.motor)
+    except InfeasibleAtZero as exc:
+        return Capacity.infeasible("trajectory", str(exc), time.perf_counter() - start)
+    found = tc.status == Status.FOUND
+    carried = tc.capacity if found else tc.lower
+    binding = Binding(
+        tc.binding_joint if found else None,
+        tc.binding_time if found else None,
+        "the motor bound along the quintic path" if found else "no payload loads the motors",
+    )
+    motion = Motion(tc.t, tc.q, tc.v, tc.tau, carried)
+    return Capacity(
+        "trajectory", tc.status, tc.capacity if found else None, binding, motion,
+        time.perf_counter() - start, 0, tc,
+    )  # fmt: skip

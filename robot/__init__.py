@@ -4,7 +4,6 @@ Note: ``robot`` is also the import name of Robot Framework; do not install both 
 environment.
 """
 
-from ._io import write_bytes_atomic, write_text_atomic
 from .arm import Arm, bundled_urdf_path
 from .exceptions import (
     DimensionError,
@@ -46,6 +45,4 @@ __all__ = [
     "bundled_urdf_path",
     "record_html",
     "record_simulation",
-    "write_bytes_atomic",
-    "write_text_atomic",
 ]

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from . import _checks
+from . import checks as _checks
 from .exceptions import (
     DimensionError,
     FrameNotFound,

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._checks import broadcast, vector
+from .checks import broadcast, vector
 from .exceptions import ModelError
 
 DRIVES = ("current_limited", "line")

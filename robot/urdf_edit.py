@@ -55,7 +55,7 @@ def attach_payload_link(
     if isinstance(text, bytes):
         text = text.decode()
     if out_path is not None:
-        from ._io import write_text_atomic
+        from .files import write_text_atomic
 
         write_text_atomic(out_path, text)
     return text

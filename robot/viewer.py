@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ._io import write_text_atomic
+from .files import write_text_atomic
 from .arm import Arm
 from .exceptions import DimensionError, RobotError
 

@@ -53,42 +53,44 @@ def test_json_keys(capsys):
         "saturate",
     } <= set(data)
     res = data["result"]
+    for key in ("method", "status", "capacity", "at_least", "binding", "evaluations", "wall_time"):
+        assert key in res
+    search = res["details"]
     for key in (
         "max_payload",
         "bracket",
         "evaluations",
-        "method",
         "stop_reason",
         "n_simulations",
-        "wall_time",
         "monotonic",
-        "at_least",
     ):
-        assert key in res
-    assert res["n_simulations"] == len(res["evaluations"])
+        assert key in search
+    assert res["capacity"] == search["max_payload"] and res["status"] == "found"
+    assert res["evaluations"] == search["n_simulations"] == len(search["evaluations"])
     assert data["arm"]["effort_limit"] == [25.0, 9.0] and data["arm"]["gravity"] == 0.0
 
 
 def test_trajectory_method(capsys):
     assert main(["--method", "trajectory", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert data["result"]["trajectory"]["binding_joint"] == "joint1"
-    assert data["result"]["n_simulations"] == 0
+    assert data["result"]["binding"]["joint"] == "joint1"
+    assert data["result"]["details"]["binding_joint"] == "joint1"
+    assert data["result"]["evaluations"] == 0
 
 
 def test_optimal_method_and_out(tmp_path, capsys):
     assert main(["--method", "optimal", "--json", "--out", str(tmp_path)]) == 0
     data = json.loads(capsys.readouterr().out)
-    opt = data["result"]["optimal"]
+    opt = data["result"]["details"]
     assert opt["success"] and opt["max_violation"] <= 1e-6 and opt["residual"] < 0.005
     assert (tmp_path / "capacity.png").stat().st_size > 10_000
 
 
 def test_sweep_agrees_with_bisection(capsys):
     assert main(["--json", "--resolution", "0.5"]) == 0
-    bis = json.loads(capsys.readouterr().out)["result"]["max_payload"]
+    bis = json.loads(capsys.readouterr().out)["result"]["capacity"]
     assert main(["--json", "--resolution", "0.5", "--method", "sweep"]) == 0
-    sweep = json.loads(capsys.readouterr().out)["result"]["max_payload"]
+    sweep = json.loads(capsys.readouterr().out)["result"]["capacity"]
     assert abs(bis - sweep) <= 0.5
 
 
@@ -147,7 +149,7 @@ def test_other_robot(capsys):
     assert main(args) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["arm"]["effort_limit"] == [30.0, 12.0]
-    assert data["result"]["max_payload"] > 0
+    assert data["result"]["capacity"] > 0
 
 
 @pytest.mark.parametrize(
@@ -156,7 +158,7 @@ def test_other_robot(capsys):
         (["--scenario", "fig9"], "no scenario 'fig9'; scenarios: fig4, fig5, fig6, fig7", 2),
         (["--duration", "abc"], "argument --duration: expected a number, got 'abc'", 2),
         (["--q0", "1,x"], "argument --q0: expected comma-separated numbers, got '1,x'", 2),
-        (["--q0", "1,2,3"], "--q0 has 3 values, two_link_payload has 2 joints", 2),
+        (["--q0", "1,2,3"], "q0 has 3 values, two_link_payload has 2 joints (joint1, joint2)", 2),
         (
             ["--urdf", "/nope/arm.urdf", "--q0", "0", "--qf", "1", "--duration", "1"],
             "URDF file not found: /nope/arm.urdf",
@@ -216,7 +218,7 @@ def test_progress_bar_only_on_a_terminal():
     assert p.returncode == 0 and "max payload (bisection) [" in err and "feasible" in err
     p, err = stderr_on_tty("--resolution", "1", "--json")
     assert p.returncode == 0 and "max payload (bisection)" not in err
-    assert json.loads(p.stdout)["result"]["max_payload"] > 0
+    assert json.loads(p.stdout)["result"]["capacity"] > 0
 
 
 def test_package_names_are_the_promised_objects():

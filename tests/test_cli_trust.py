@@ -53,7 +53,7 @@ def test_optimal_that_failed_is_not_converged(capsys, tmp_path):
     assert main([*args, "--method", "optimal", "--json"]) == 4
     data = json.loads(capsys.readouterr().out)
     assert data["status"] == "not_converged" and data["result"]["capacity"] is None
-    reasons = data["result"]["optimal"]["reasons"]
+    reasons = data["result"]["details"]["reasons"]
     assert any("exceeds the motor bound by" in r for r in reasons)
 
 
@@ -70,13 +70,14 @@ def test_at_the_bound_is_at_least_everywhere(capsys, tmp_path):
 
 
 def test_figure_titles_say_at_least():
-    from payload.cli import _Outcome
+    from payload.capacity import Binding, Capacity
     from payload.status import Status
 
-    o = _Outcome("bisection", Status.AT_LEAST, 5.0, 2, 0.1, "", {})
-    assert o.title() == "capacity >= 5.00 kg" and o.cell() == ">= 5.00"
-    o = _Outcome("optimal", Status.NOT_CONVERGED, None, 1, 0.1, "why", {})
-    assert o.title() == "not converged" and o.cell() == "not converged"
+    why = Binding(None, None, "")
+    c = Capacity("bisection", Status.AT_LEAST, 5.0, why, None, 0.1, 2)
+    assert c.title() == "capacity >= 5.00 kg" and c.cell() == ">= 5.00"
+    c = Capacity("optimal", Status.NOT_CONVERGED, None, why, None, 0.1, 1)
+    assert c.title() == "not converged" and c.cell() == "not converged"
 
 
 def test_absurd_joint_values_are_refused_without_warnings():
@@ -90,7 +91,7 @@ def test_json_always_one_object_with_a_status(capsys):
     assert main(["--scenario", "fig7", "--json"]) == 3
     data = json.loads(capsys.readouterr().out)
     assert data["status"] == "infeasible_at_zero" and data["result"]["capacity"] is None
-    assert "infeasible even without payload" in data["result"]["reason"]
+    assert "infeasible even without payload" in data["result"]["binding"]["reason"]
     assert main(["--kp", "-5", "--json"]) == 2
     data = json.loads(capsys.readouterr().out)
     assert data["status"] == "error" and "gain kp must be > 0" in data["error"]

@@ -1,4 +1,7 @@
-"""Atomic file writes: a file is either the old one or the whole new one, never half."""
+"""Atomic file writes: a file is either the old one or the whole new one, never half.
+
+Used by the recorder and by :mod:`payload.output` (result sets); not part of :mod:`robot`'s
+top-level API."""
 
 from __future__ import annotations
 

@@ -1,4 +1,6 @@
-"""Input checks shared by the packages: arrays of a given length, numbers in a range."""
+"""Input checks shared by the three packages (public: adaptive and payload use them too):
+arrays of a given length, numbers in a range, payload masses. Each raises the caller's own
+exception class where it takes one."""
 
 from __future__ import annotations
 
@@ -24,8 +26,9 @@ def vector(name: str, value: object, size: int, what: str = "") -> np.ndarray:
         arr = arr.reshape(1)
     if arr.shape != (size,):
         extra = f" ({what})" if what else ""
+        shown = value.tolist() if isinstance(value, np.ndarray) else value
         raise DimensionError(
-            f"{name} has shape {arr.shape}, expected ({size},){extra}; got {value!r}"
+            f"{name} has shape {arr.shape}, expected ({size},){extra}; got {shown!r}"
         )
     if not np.all(np.isfinite(arr)):
         raise DimensionError(f"{name} must be finite, got {arr.tolist()}")

@@ -1,0 +1,213 @@
+"""A runnable setup: the arm, the task, the controller and the methods' options, from a
+bundled scenario with fields overridden, or from any URDF arm.
+
+This is where the rules live that turn what a user gives into a task to run: a scenario's
+values unless overridden, a value per joint or one for every joint, the motor from the
+effort limits and a speed-torque slope, the gain rule (:func:`adaptive.default_gains`) for
+gains not given, the estimate projected onto [0, max_upper] unless asked otherwise. The CLI
+(and a notebook) call :func:`build` and run the result with :func:`payload.registry.run`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from adaptive import AdaptivePD, default_gains
+from robot import Arm, MotorLimits
+
+from .capacity import Options
+from .exceptions import PayloadError
+from .scenarios import Scenario
+from .task import Task
+
+DEFAULT_GRAVITY = 9.81
+"""m/s^2 for arms other than the paper's (whose scenarios say 0, as its simulations)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Setup:
+    """Everything one capacity computation needs, and how to describe it."""
+
+    arm: Arm
+    task: Task
+    controller: AdaptivePD
+    options: Options
+    scenario: Scenario | None = None
+
+    @property
+    def motor(self) -> MotorLimits:
+        assert self.options.motor is not None
+        return self.options.motor
+
+    @property
+    def title(self) -> str:
+        if self.scenario is not None:
+            return self.scenario.title
+        q0, qf = (",".join(f"{x:g}" for x in q) for q in (self.task.q0, self.task.qf))
+        return f"{self.arm.name}: {q0} to {qf} in {self.task.duration:g} s"
+
+    def header(self) -> str:
+        """The task's line above a table: arm, payload frame, gravity, motors, what is
+        locked, and the limits (or that they are ignored)."""
+        arm = self.arm
+        parts = [f"{arm.name}, payload at {arm.payload_frame}", f"g = {arm.gravity:g} m/s^2"]
+        if arm.mount is not None:
+            parts.append(f"mounted {arm.mount}")
+        parts.append(self.motor.describe(arm.effort_units))
+        if arm.locked:
+            parts.append("locked " + ", ".join(f"{k} = {v:g}" for k, v in arm.locked.items()))
+        parts.append(arm.describe_limits() if self.task.limits else "joint limits ignored")
+        return f"{self.title} ({'; '.join(parts)})"
+
+    def to_dict(self) -> dict:
+        arm, law = self.arm, self.controller
+        return {
+            "scenario": self.scenario.name if self.scenario else None,
+            "title": self.title,
+            "paper_capacity": self.scenario.paper_capacity if self.scenario else None,
+            "arm": {
+                "name": arm.name,
+                "source": arm.source,
+                "payload_frame": arm.payload_frame,
+                "gravity": arm.gravity,
+                "gravity_vector": arm.gravity_vector.tolist(),
+                "effort_limit": arm.effort_limit.tolist(),
+                "effort_units": arm.effort_units,
+                "motor": self.motor.describe(arm.effort_units),
+                "locked": arm.locked,
+                "limits": {
+                    "enforced": self.task.limits,
+                    "position": [list(b) for b in zip(*arm.position_limits, strict=True)],
+                    "velocity": arm.velocity_limits.tolist(),
+                    "description": arm.describe_limits(),
+                },
+            },
+            "controller": {
+                "kp": law.kp.tolist(),  # as given: a scalar, the diagonal or the matrix
+                "kv": law.kv.tolist(),
+                "gamma": law.gamma,
+                "eps0": law.eps0,
+                "update": law.update,
+                "estimate_bounds": law.bounds,
+            },
+            "task": self.task.to_dict(),
+            "saturate": self.options.saturate,
+        }
+
+
+def per_joint(name: str, values: Sequence[float] | None, n: int) -> list[float] | None:
+    """One value for every joint, or exactly one per joint (``name`` for the message)."""
+    if values is None:
+        return None
+    values = list(values)
+    if len(values) == 1:
+        return values * n
+    if len(values) != n:
+        raise PayloadError(f"{name} has {len(values)} values, the arm has {n} joints")
+    return values
+
+
+def build(
+    scenario: Scenario | None = None,
+    *,
+    urdf: str | Path | None = None,
+    robot: str | None = None,
+    payload_frame: str | None = None,
+    package_dirs: Sequence[str] = (),
+    lock: Mapping[str, float] | None = None,
+    mount: object = None,
+    gravity: float | None = None,
+    gravity_vector: Sequence[float] | None = None,
+    effort_limit: Sequence[float] | None = None,
+    motor_slope: Sequence[float] | None = None,
+    motor_drive: str = "current_limited",
+    q0: Sequence[float] | None = None,
+    qf: Sequence[float] | None = None,
+    duration: float | None = None,
+    tolerance: float | None = None,
+    hold: float | None = None,
+    limits: bool = True,
+    gains: str = "velocity_limited",
+    kp: Sequence[float] | None = None,
+    kv: Sequence[float] | None = None,
+    gamma: float | None = None,
+    eps0: float | None = None,
+    projection: bool = True,
+    upper: float | None = None,
+    max_upper: float | None = None,
+    resolution: float | None = None,
+    saturate: bool = True,
+    progress: bool = False,
+) -> Setup:
+    """A :class:`Setup` from a scenario whose fields the arguments override, or (with
+    ``urdf`` or ``robot``) from an arm and a task given in full. Vectors take one value per
+    joint or one for every joint; ``None`` keeps the scenario's value or the default."""
+    custom = urdf is not None or robot is not None
+    if custom and scenario is not None:
+        raise PayloadError("a scenario is for the paper's arm; give q0, qf and duration instead")
+    if gravity_vector is not None and (gravity is not None or mount is not None):
+        raise PayloadError("give a gravity vector, or a gravity magnitude with a mount, not both")
+    if scenario is not None:
+        given = {"q0": q0, "qf": qf, "duration": duration, "gravity": gravity}
+        given |= {"tolerance": tolerance, "hold": hold, "upper": upper, "resolution": resolution}
+        scenario = dataclasses.replace(
+            scenario, **{k: v for k, v in given.items() if v is not None}
+        )
+    options = {"lock": lock, "package_dirs": package_dirs, "mount": mount}
+    g = gravity_vector if gravity_vector is not None else gravity
+    if scenario is not None:
+        arm = scenario.arm(
+            payload_frame=payload_frame, **options, **({"gravity": g} if g is not None else {})
+        )
+    elif urdf is not None:
+        arm = Arm.from_urdf(urdf, payload_frame, gravity=_or(g, DEFAULT_GRAVITY), **options)
+    elif robot is not None:
+        arm = Arm.from_example_robot_data(
+            robot, payload_frame, gravity=_or(g, DEFAULT_GRAVITY), **options
+        )
+    else:
+        raise PayloadError("give a scenario, a URDF or an example-robot-data robot")
+    n = arm.nv
+    for name, value in (("q0", q0), ("qf", qf)):
+        if value is not None and len(value) != n:
+            raise PayloadError(
+                f"{name} has {len(value)} values, {arm.name} has {n} joints "
+                f"({', '.join(arm.joint_names)})"
+            )
+    effort = per_joint("the effort limit", effort_limit, n)
+    if effort is not None:
+        arm = arm.with_effort_limit(effort)
+    slope = per_joint("the motor slope", motor_slope, n)
+    motor = MotorLimits.speed_torque(arm.require_effort_limit(), slope or 0.0, drive=motor_drive)
+    if scenario is not None:
+        task = scenario.task(limits=limits)
+    else:
+        if q0 is None or qf is None or duration is None:
+            raise PayloadError("q0, qf and duration are needed for an arm from a URDF")
+        task = Task(q0, qf, duration, _or(tolerance, Task.tolerance), _or(hold, Task.hold), limits)
+    task.check(arm)
+    search = Options(
+        motor=motor,
+        upper=_or(upper, scenario.upper if scenario else Options.upper),
+        max_upper=max_upper,
+        resolution=_or(resolution, scenario.resolution if scenario else Options.resolution),
+        saturate=saturate,
+        progress=progress,
+    )
+    rule = default_gains(arm, task.q0, task.qf, gains)
+    base = scenario if scenario is not None else rule
+    law = AdaptivePD(
+        _or(per_joint("kp", kp, n), base.kp),
+        _or(per_joint("kv", kv, n), base.kv),
+        _or(gamma, base.gamma),
+        _or(eps0, base.eps0),
+        bounds=(0.0, search.search_cap) if projection else None,
+    )
+    return Setup(arm, task, law, dataclasses.replace(search, controller=law), scenario)
+
+
+def _or(value: object, default: object) -> object:
+    return default if value is None else value
