@@ -2,7 +2,8 @@
 
 from .exceptions import AdaptiveError, GainError, SimulationError
 from .gains import GAIN_RULES, Gains, default_gains
-from .laws import UPDATE_LAWS, AdaptivePD, BoundLaw, ControlLaw, PDGravity
+from .laws import UPDATE_LAWS, AdaptivePD, BoundLaw, ControlLaw, Estimating, PDGravity
+from .plant import Plant
 from .simulate import BLOWUP_BOUND, SimulationResult, simulate
 from .trajectory import (
     QUINTIC_PEAK_ACCELERATION,
@@ -23,9 +24,11 @@ __all__ = [
     "AdaptivePD",
     "BoundLaw",
     "ControlLaw",
+    "Estimating",
     "GainError",
     "Gains",
     "PDGravity",
+    "Plant",
     "Quintic",
     "Reference",
     "SetPoint",

@@ -10,12 +10,11 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Sequence
 
 import numpy as np
-import pinocchio as pin
 
-from robot import Arm, MotorLimits
+from robot import Arm
 
 from .exceptions import GainError
 from .trajectory import Reference
@@ -92,98 +91,51 @@ def _positive_scalar(name: str, value: object) -> float:
 
 
 class BoundLaw(ABC):
-    """A control law bound to an arm and a reference: what the simulator evaluates."""
+    """A control law bound to an arm and a reference: what the plant evaluates.
+
+    A law states only its torque demand (:meth:`torque`), the rate of its state
+    (:meth:`rate`, empty for a law without state) and, where it has one, its affine form
+    τ = c + K x over the state x = (q, q̇, z) (:meth:`affine`). The plant
+    (:mod:`adaptive.plant`) owns the saturation and the forward dynamics, and builds the
+    fast closed loop from the affine form. A law that estimates the payload also has
+    ``estimate`` (see :class:`Estimating`).
+    """
 
     z0: np.ndarray
     """Initial controller state (the payload estimate θ̂(0) in kg; empty if none)."""
 
     @abstractmethod
-    def evaluate(
-        self, t: float, q: np.ndarray, v: np.ndarray, z: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """(τ demanded in N m, ż) at time t (s), position q, velocity v, controller state z."""
+    def torque(self, t: float, q: np.ndarray, v: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """τ demanded (N m) at time t (s), position q, velocity v, controller state z."""
 
-    @abstractmethod
-    def torque_batch(
-        self, t: np.ndarray, q: np.ndarray, v: np.ndarray, z: np.ndarray
-    ) -> np.ndarray:
-        """τ demanded (N, nv) at N samples (t (N,), q and v (N, nv), z (N, nz))."""
+    def rate(self, t: float, x: np.ndarray) -> Sequence[float]:
+        """ż, the rate of the controller state, at time t (s) and state x = (q, q̇, z)
+        (empty for a law without state)."""
+        return _EMPTY
 
-    @abstractmethod
-    def estimate(self, z: np.ndarray) -> np.ndarray:
-        """The payload estimate θ̂ (kg) at each sample of the controller state z (N, nz)."""
-
-    def demand(self, nv: int) -> Callable[[float, np.ndarray], np.ndarray]:
-        """The torque demand τ(t, x) (N m) as a function of the full state x = (q, q̇, z).
-
-        The simulator uses it to find the instants where the demand crosses the motor
-        capacity (where the closed loop is not smooth).
-        """
-        n2 = 2 * nv
-
-        def one(t: float, x: np.ndarray) -> np.ndarray:
-            return self.evaluate(t, x[:nv], x[nv:n2], x[n2:])[0]
-
-        return one
-
-    def linear_demand(self, nv: int) -> tuple[np.ndarray, np.ndarray] | None:
+    def affine(self) -> tuple[np.ndarray, np.ndarray] | None:
         """``(c, K)`` if the demand is affine in the state, τ = c + K x; else None."""
         return None
 
-    def closed_loop(
-        self, model: pin.Model, data: pin.Data, motor: MotorLimits | None
-    ) -> Callable[[float, np.ndarray], np.ndarray]:
-        """The closed-loop right-hand side x' = f(t, x), x = (q, q̇, z), on the plant ``model``.
-
-        ``motor`` clips the demand to the motor capacity, or None for no saturation. Laws
-        override this with a faster fused form where they can; this generic form calls
-        :meth:`evaluate`.
-        """
-        n = model.nv
-        n2 = 2 * n
-        aba, concat, evaluate = pin.aba, np.concatenate, self.evaluate
-        clip = _clipper(motor)
-
-        def rhs(t: float, x: np.ndarray) -> np.ndarray:
-            q = x[:n]
-            v = x[n:n2]
-            u, zdot = evaluate(t, q, v, x[n2:])
-            return concat((v, aba(model, data, q, v, clip(u, v)), zdot))
-
-        return rhs
+    def torque_batch(
+        self, t: np.ndarray, q: np.ndarray, v: np.ndarray, z: np.ndarray
+    ) -> np.ndarray:
+        """τ demanded (N, nv) at N samples; laws may give a vectorised form of
+        :meth:`torque` (a test checks that they agree)."""
+        return np.array(
+            [self.torque(float(tk), qk, vk, zk) for tk, qk, vk, zk in zip(t, q, v, z, strict=True)]
+        ).reshape(q.shape)
 
 
-def _no_clip(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    return u
+class Estimating:
+    """A law that estimates the payload: its estimate θ̂ (kg) from its state."""
+
+    def estimate(self, z: np.ndarray) -> np.ndarray:
+        """θ̂ (kg) at each sample of the controller state z (N, nz)."""
+        return z[:, 0].copy()
 
 
-def _clipper(motor: MotorLimits | None) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
-    """clip(u, v): the demand u clipped to the motor's bounds at velocity v."""
-    if motor is None:
-        return _no_clip
-    lo_max, hi_min = np.maximum, np.minimum
-    stall, slope = motor.stall, motor.slope
-    if motor.is_constant:
-        lo = -stall
-
-        def clip_constant(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-            return hi_min(lo_max(u, lo), stall)
-
-        return clip_constant
-    neg = -stall
-    if motor.drive == "line":
-
-        def clip_line(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-            shift = slope * v
-            return hi_min(lo_max(u, neg - shift), stall - shift)
-
-        return clip_line
-
-    def clip_current_limited(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        lo = neg - slope * hi_min(v, 0.0)
-        return hi_min(lo_max(u, lo), stall - slope * lo_max(v, 0.0))
-
-    return clip_current_limited
+_EMPTY = np.zeros(0)
 
 
 class ControlLaw(ABC):
@@ -321,120 +273,92 @@ class _BoundPD(BoundLaw):
         self.kv = _sized("kv", law.kv, n)
         self.guess = law.payload_guess
         self.grav = _Gravity(arm, reference)
-        self.z0 = np.zeros(0)
-        self._empty = np.zeros(0)
+        self.z0 = _EMPTY
         if self.grav.constant:
             # τ = c + K x with c = Kp q_d + Φ_g θ_guess + G0, K = [-Kp, -Kv], x = (q, q̇)
             self._c = self.kp @ self.grav.qd + self.grav.phig * self.guess + self.grav.g0
             self._K = np.hstack((-self.kp, -self.kv))
 
-    def evaluate(self, t, q, v, z):  # type: ignore[override]
+    def torque(self, t, q, v, z):  # type: ignore[override]
         qd, vd, phig, g0 = self.grav.at(t)
-        return self.kp @ (qd - q) + self.kv @ (vd - v) + phig * self.guess + g0, self._empty
+        return self.kp @ (qd - q) + self.kv @ (vd - v) + phig * self.guess + g0
 
     def torque_batch(self, t, q, v, z):  # type: ignore[override]
         qd, vd, phig, g0 = self.grav.batch(t)
         return (qd - q) @ self.kp.T + (vd - v) @ self.kv.T + phig * self.guess + g0
 
-    def linear_demand(self, nv):  # type: ignore[override]
+    def affine(self):  # type: ignore[override]
         return (self._c, self._K) if self.grav.constant else None
 
-    def closed_loop(self, model, data, motor):  # type: ignore[override]
-        if not self.grav.constant:
-            return super().closed_loop(model, data, motor)
-        n = model.nv
-        c, K = self._c, self._K
-        aba, concat, dot = pin.aba, np.concatenate, np.dot
-        clip = _clipper(motor)
 
-        def rhs(t: float, x: np.ndarray) -> np.ndarray:
-            q = x[:n]
-            v = x[n:]
-            return concat((v, aba(model, data, q, v, clip(c + dot(K, x), v))))
-
-        return rhs
-
-    def estimate(self, z):  # type: ignore[override]
-        return np.full(z.shape[0], self.guess)
-
-
-class _BoundAdaptive(BoundLaw):
+class _BoundAdaptive(Estimating, BoundLaw):
     def __init__(self, law: AdaptivePD, arm: Arm, reference: Reference) -> None:
         n = arm.nv
         self.kp = _sized("kp", law.kp, n)
         self.kv = _sized("kv", law.kv, n)
-        self.gamma = law.gamma
-        self.eps0 = law.eps0
         # eq40: + q̃̇ ; eq35 (the paper's printed sign): - q̃̇
         self.sign = 1.0 if law.update == "eq40" else -1.0
         self.lower, self.upper = law.bounds if law.bounds is not None else (-math.inf, math.inf)
         self.grav = _Gravity(arm, reference)
         self.z0 = np.array([law.theta0])
+        self._ge, self._gs = law.gamma * law.eps0, law.gamma * self.sign
         if self.grav.constant:
-            # τ = c + K x with K = [-Kp, -Kv, Φ_g] and x = (q, q̇, θ̂)
             g = self.grav
+            # τ = c + K x with K = [-Kp, -Kv, Φ_g] and x = (q, q̇, θ̂)
             self._c = self.kp @ g.qd + g.g0
             self._K = np.hstack((-self.kp, -self.kv, g.phig[:, None]))
-            self._phig = g.phig
-            self._qd = g.qd
+            self._phig, self._qd = g.phig, g.qd
             self._phig_qd = float(g.phig @ g.qd)
             self._inert = not np.any(g.phig)
+        self.rate = self._make_rate(n)  # type: ignore[method-assign]
 
-    def evaluate(self, t, q, v, z):  # type: ignore[override]
+    def torque(self, t, q, v, z):  # type: ignore[override]
         qd, vd, phig, g0 = self.grav.at(t)
-        e = qd - q
-        de = vd - v
-        tau = self.kp @ e + self.kv @ de + phig * z[0] + g0
-        nrm = math.sqrt(e @ e)
-        rate = self.gamma * float(phig @ (self.eps0 * e / (1.0 + nrm) + self.sign * de))
-        return tau, np.array([self._project(float(z[0]), rate)])
-
-    def _project(self, theta: float, rate: float) -> float:
-        """The projection: no update out of [lower, upper] once θ̂ is on a bound."""
-        if (rate > 0.0 and theta >= self.upper) or (rate < 0.0 and theta <= self.lower):
-            return 0.0
-        return rate
+        return self.kp @ (qd - q) + self.kv @ (vd - v) + phig * z[0] + g0
 
     def torque_batch(self, t, q, v, z):  # type: ignore[override]
         qd, vd, phig, g0 = self.grav.batch(t)
         return (qd - q) @ self.kp.T + (vd - v) @ self.kv.T + phig * z[:, :1] + g0
 
-    def linear_demand(self, nv):  # type: ignore[override]
+    def affine(self):  # type: ignore[override]
         return (self._c, self._K) if self.grav.constant else None
 
-    def closed_loop(self, model, data, motor):  # type: ignore[override]
-        if not self.grav.constant:
-            return super().closed_loop(model, data, motor)
-        # rate of θ̂ from W x = (-Φ_g·q, Φ_g·q̇); everything else is precomputed.
-        n = model.nv
+    def _make_rate(self, n: int):
+        """θ̂̇ = Γ Φ_g^T [ε0 q̃ / (1 + ‖q̃‖) ± q̃̇] (eq 40), projected onto [lower, upper]:
+        the one statement of the update law, as a function of (t, x)."""
+        ge, gs, lower, upper = self._ge, self._gs, self.lower, self.upper
+        sqrt, dot = math.sqrt, np.dot
         n2 = 2 * n
-        K = self._K
-        W = np.zeros((2, n2 + 1))
-        W[0, :n] = -self._phig
-        W[1, n:n2] = self._phig
-        c, qd, pqd = self._c, self._qd, self._phig_qd
-        ge, gs = self.gamma * self.eps0, self.gamma * self.sign
-        aba, concat, sqrt, dot = pin.aba, np.concatenate, math.sqrt, np.dot
-        zero = np.zeros(1)
-        inert = self._inert
-        clip = _clipper(motor)
-        lower, upper = self.lower, self.upper
+        if self.grav.constant:
+            if self._inert:
+                return lambda t, x: _ZERO
+            # Φ_g·q̃ = Φ_g·q_d - Φ_g·q and Φ_g·q̃̇ = -Φ_g·q̇, both from one product W x
+            W = np.zeros((2, n2 + 1))
+            W[0, :n], W[1, n:n2] = -self._phig, -self._phig
+            qd, pqd = self._qd, self._phig_qd
 
-        def rhs(t: float, x: np.ndarray) -> np.ndarray:
-            q = x[:n]
-            v = x[n:n2]
-            acc = aba(model, data, q, v, clip(c + dot(K, x), v))
-            if inert:
-                return concat((v, acc, zero))
-            e = qd - q
-            r0, r1 = dot(W, x).tolist()
-            rate = ge * (pqd + r0) / (1.0 + sqrt(dot(e, e))) - gs * r1
+            def rate_constant(t: float, x: np.ndarray) -> tuple[float]:
+                pq, pv = dot(W, x).tolist()
+                e = qd - x[:n]
+                r = ge * (pqd + pq) / (1.0 + sqrt(dot(e, e))) + gs * pv
+                theta = x[n2]
+                if (r > 0.0 and theta >= upper) or (r < 0.0 and theta <= lower):
+                    r = 0.0
+                return (r,)
+
+            return rate_constant
+        at = self.grav.at
+
+        def rate_moving(t: float, x: np.ndarray) -> tuple[float]:
+            qd, vd, phig, _ = at(t)
+            e = qd - x[:n]
+            r = ge * float(phig @ e) / (1.0 + sqrt(dot(e, e))) + gs * float(phig @ (vd - x[n:n2]))
             theta = x[n2]
-            if (rate > 0.0 and theta >= upper) or (rate < 0.0 and theta <= lower):
-                rate = 0.0
-            return concat((v, acc, (rate,)))
+            if (r > 0.0 and theta >= upper) or (r < 0.0 and theta <= lower):
+                r = 0.0
+            return (r,)
 
-        return rhs
+        return rate_moving
 
-    def estimate(self, z):  # type: ignore[override]
-        return z[:, 0].copy()
+
+_ZERO = np.zeros(1)

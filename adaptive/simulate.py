@@ -19,8 +19,9 @@ from robot import Arm, MotorLimits
 from robot.checks import number, payload_mass, whole
 
 from .exceptions import SimulationError
-from .integrators import Integration, LinearSwitch, Switch, dopri5, rk4
-from .laws import BoundLaw, ControlLaw
+from .integrators import Integration, dopri5, rk4
+from .laws import ControlLaw, Estimating
+from .plant import Plant
 from .trajectory import Reference, as_reference
 
 METHODS = ("dopri5", "rk4")
@@ -42,7 +43,8 @@ class SimulationResult:
 
     Arrays: ``t`` (N,) s; ``q`` (N, nv) rad; ``v`` (N, nv) rad/s; ``tau`` (N, nv) the applied
     (saturated) torque, N m; ``tau_demand`` (N, nv) the controller's torque before clipping;
-    ``theta_hat`` (N,) the controller's payload estimate, kg.
+    ``theta_hat`` (N,) the controller's payload estimate, kg (None for a law that does not
+    estimate the payload).
     """
 
     t: np.ndarray
@@ -50,7 +52,7 @@ class SimulationResult:
     v: np.ndarray
     tau: np.ndarray
     tau_demand: np.ndarray
-    theta_hat: np.ndarray
+    theta_hat: np.ndarray | None
     payload: float
     saturate: bool
     status: str
@@ -134,45 +136,6 @@ def _make_check(n: int, bound: float):
     return check
 
 
-def _make_switch(bound: BoundLaw, nv: int, motor: MotorLimits) -> Switch:
-    """Functions g of the state whose sign changes where the clipped torque has a kink.
-
-    Korayem's line (and constant motors): g = (upper - τ_d, τ_d - lower), upper and lower =
-    ±K1 - K2 q̇. The current-limited drive's bounds are min/max of two lines each,
-    upper = min(K1, K1 - K2 q̇), lower = max(-K1, -K1 - K2 q̇): g has both lines of each
-    bound and q̇_i itself (where the active line changes). Every piece is affine in the
-    state, so g is too when the demand is (a :class:`LinearSwitch`).
-    """
-    linear = bound.linear_demand(nv)
-    limited = motor.drive == "current_limited" and not motor.is_constant
-    if linear is not None:
-        c, K = linear
-        S = np.zeros_like(K)
-        S[:, nv : 2 * nv] = np.diag(motor.slope)
-        d = np.concatenate((motor.stall - c, c + motor.stall))
-        G = np.vstack((-K - S, K + S))
-        if limited:
-            moving = np.flatnonzero(motor.slope > 0)
-            V = np.zeros((moving.shape[0], K.shape[1]))
-            V[np.arange(moving.shape[0]), nv + moving] = 1.0
-            d = np.concatenate((d, motor.stall - c, c + motor.stall, np.zeros(moving.shape[0])))
-            G = np.vstack((G, -K, K, V))
-        return LinearSwitch(d, G)
-    one = bound.demand(nv)
-    concat = np.concatenate
-    stall, slope = motor.stall, motor.slope
-
-    def g(t: float, x: np.ndarray) -> np.ndarray:
-        u = one(t, x)
-        v = x[nv : 2 * nv]
-        line = slope * v
-        if not limited:
-            return concat((stall - line - u, u + stall + line))
-        return concat((stall - line - u, u + stall + line, stall - u, u + stall, v))
-
-    return g
-
-
 def simulate(
     arm: Arm,
     controller: ControlLaw,
@@ -254,8 +217,8 @@ def simulate(
         raise SimulationError(f"motor limits for {motor.nv} joints, the arm has {arm.nv}")
     reference = as_reference(qd, arm.nv)
     bound = controller.bind(arm, reference)
-    plant = arm.model_with_payload(m)
-    rhs = bound.closed_loop(plant, plant.createData(), motor if saturate else None)
+    plant = Plant(arm, m, motor if saturate else None)
+    rhs = plant.closed_loop(bound)
     x0 = np.concatenate((q0a, v0a, bound.z0))
     check = _make_check(arm.nv, BLOWUP_BOUND)
     if method == "dopri5":
@@ -268,7 +231,7 @@ def simulate(
             atol=atol,
             max_step=max_step,
             check=check,
-            switch=_make_switch(bound, arm.nv, motor) if saturate else None,
+            switch=plant.switch(bound) if saturate else None,
             max_steps=max_steps,
         )
     else:
@@ -282,15 +245,15 @@ def simulate(
         t = run.t
     n = arm.nv
     q, v, z = x[:, :n], x[:, n : 2 * n], x[:, 2 * n :]
-    demand = bound.torque_batch(t, q, v, z)
-    tau = motor.clip(demand, v) if saturate else demand.copy()
+    demand = plant.demand(bound, t, x)
+    tau = plant.clip(demand, v) if saturate else demand.copy()
     return SimulationResult(
         t=t,
         q=q,
         v=v,
         tau=tau,
         tau_demand=demand,
-        theta_hat=bound.estimate(z),
+        theta_hat=bound.estimate(z) if isinstance(bound, Estimating) else None,
         payload=m,
         saturate=saturate,
         status=run.status,

@@ -282,16 +282,12 @@ class _BoundOpenLoop(BoundLaw):
     def __init__(self, torque: Callable[[np.ndarray], np.ndarray]) -> None:
         self._at = torque
         self.z0 = np.zeros(0)
-        self._empty = np.zeros(0)
 
-    def evaluate(self, t, q, v, z):  # type: ignore[override]
-        return self._at(np.array([t]))[0], self._empty
+    def torque(self, t, q, v, z):  # type: ignore[override]
+        return self._at(np.array([t]))[0]
 
     def torque_batch(self, t, q, v, z):  # type: ignore[override]
         return self._at(t)
-
-    def estimate(self, z):  # type: ignore[override]
-        return np.full(z.shape[0], np.nan)
 
 
 def optimal_capacity(
@@ -553,7 +549,7 @@ def _joined(runs: list[SimulationResult], h: float) -> SimulationResult:
         v=cat("v"),
         tau=cat("tau"),
         tau_demand=cat("tau_demand"),
-        theta_hat=cat("theta_hat"),
+        theta_hat=None,  # an open loop estimates nothing
         status=last.status,
         message=last.message,
         nfev=sum(r.nfev for r in runs),

@@ -38,7 +38,8 @@ def plot_run(run: SimulationResult, title: str = "", task_duration: float | None
     qd = run.reference.sample(run.t)[0]
     for i in range(len(names)):
         axes[0].plot(run.t, qd[:, i], "--", color="0.5", lw=0.8)
-    axes[3].plot(run.t, run.theta_hat, label="estimate θ̂")
+    if run.theta_hat is not None:
+        axes[3].plot(run.t, run.theta_hat, label="estimate θ̂")
     axes[3].axhline(run.payload, color="0.3", ls="--", lw=0.8, label=f"true {run.payload:.3g} kg")
     labels = ["q [rad]", "q̇ [rad/s]", "τ [N m]", "θ̂ [kg]"]
     for ax, label in zip(axes, labels, strict=True):

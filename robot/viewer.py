@@ -25,9 +25,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .files import write_text_atomic
 from .arm import Arm
 from .exceptions import DimensionError, RobotError
+from .files import write_text_atomic
 
 STEEL_DENSITY = 7850.0
 """kg/m^3: the payload is drawn as a steel sphere of its mass."""
