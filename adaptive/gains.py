@@ -31,7 +31,7 @@ the goal with a 5 kg payload, Γ = 20, ε0 = 2. It ignores velocity limits: on t
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -64,13 +64,7 @@ class Gains:
     rule: str
 
     def to_dict(self) -> dict:
-        return {
-            "kp": self.kp.tolist(),
-            "kv": self.kv.tolist(),
-            "gamma": self.gamma,
-            "eps0": self.eps0,
-            "rule": self.rule,
-        }
+        return {**asdict(self), "kp": self.kp.tolist(), "kv": self.kv.tolist()}
 
 
 def default_gains(arm: Arm, q0: object, qf: object, rule: str = "velocity_limited") -> Gains:

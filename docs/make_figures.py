@@ -9,6 +9,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import matplotlib
+
+matplotlib.use("Agg")  # a script writing files
+
+import matplotlib.pyplot as plt
 import numpy as np
 
 from payload import (
@@ -18,7 +23,7 @@ from payload import (
     optimal_capacity,
     quintic_capacity,
 )
-from payload.report import _pyplot, plot_run, save_figure
+from payload.report import plot_run, save_figure
 
 HERE = Path(__file__).parent
 
@@ -48,7 +53,6 @@ def main() -> None:
         except InfeasibleAtZero:
             quintic = 0.0
         rows.append((closed, quintic, optimal_capacity(arm, task).capacity, s.paper_capacity))
-    plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 3.8), constrained_layout=True)
     x = np.arange(len(names))
     labels = ["closed loop (adaptive PD)", "quintic trajectory", "optimal control", "paper"]

@@ -143,93 +143,33 @@ def build_parser() -> argparse.ArgumentParser:
     src = p.add_mutually_exclusive_group()
     src.add_argument("--urdf", type=Path, help="a URDF file (instead of the paper's arm)")
     src.add_argument("--robot", type=name, help="an example-robot-data robot, e.g. ur5")
-    p.add_argument(
-        "--payload-frame",
-        type=name,
-        help="frame carrying the payload (default: the tip of the chain, e.g. tool0)",
-    )
-    p.add_argument(
-        "--package-dir",
-        action="append",
-        type=name,
-        help="folder holding the packages of package:// meshes (repeatable; default the "
-        "URDF's folder, or example-robot-data's)",
-    )
-    p.add_argument(
-        "--lock", type=locks, help="joints held fixed, NAME=VALUE,... (rad or m), e.g. fingers"
-    )
-    p.add_argument(
-        "--mount",
-        type=mount,
-        help="the base's mounting: floor (default), wall, ceiling, or roll,pitch,yaw in rad",
-    )
-    p.add_argument(
-        "--gravity-vector",
-        type=floats,
-        help="gravity in the base frame, gx,gy,gz m/s^2 (instead of --gravity and --mount)",
-    )
-    p.add_argument(
-        "--ignore-limits",
-        action="store_true",
-        help="do not enforce the URDF's position and velocity limits (for study)",
-    )
-    p.add_argument("--q0", type=floats, help="start, rad (one value per joint)")
-    p.add_argument("--qf", type=floats, help="goal, rad (one value per joint)")
-    p.add_argument("--duration", type=number, help="motion time T, s (in [0.001, 100])")
-    p.add_argument("--gravity", type=number, help="m/s^2 along -z (paper's arm: 0, else 9.81)")
-    p.add_argument(
-        "--effort-limit", type=floats, help="motor capacity K1, N m (default the URDF's)"
-    )
-    p.add_argument(
-        "--motor-slope",
-        type=floats,
-        help="speed-torque slope K2, N m s/rad: |tau| <= K1 - K2 |v| when driving (default 0)",
-    )
-    p.add_argument(
-        "--motor-drive",
-        choices=list(DRIVES),
-        default="current-limited",
-        help="with --motor-slope: current-limited (never beyond K1, the default) or line "
-        "(Korayem's tau in [-K1 - K2 v, K1 - K2 v], braking beyond K1)",
-    )
-    p.add_argument(
-        "--gains",
-        choices=["velocity-limited", "stiff"],
-        default="velocity-limited",
-        help="the rule for gains not given, on arms other than the paper's (default "
-        "velocity-limited: the stiffest critically damped PD within the velocity limits; "
-        "stiff: Kp = U / 0.05 rad, critical damping with 5 kg)",
-    )
-    p.add_argument("--kp", type=floats, help="position gains, N m/rad (default: --gains)")
-    p.add_argument("--kv", type=floats, help="velocity gains, N m s/rad (default: --gains)")
-    p.add_argument("--gamma", type=number, help="adaptation gain (default: --gains)")
-    p.add_argument("--eps0", type=number, help="epsilon_0 of the update law (default: --gains)")
-    p.add_argument(
-        "--no-projection",
-        action="store_true",
-        help="the paper's unprojected update law (default: the estimate is projected onto "
-        "[0, --max-upper] kg)",
-    )
-    p.add_argument("--tolerance", type=number, help="goal tolerance, m (default 0.005)")
-    p.add_argument("--hold", type=number, help="hold window after T, s (default 0.3)")
-    p.add_argument("--resolution", type=number, help="search resolution, kg (default 0.01)")
-    p.add_argument("--upper", type=number, help="first upper bound of the search, kg (default 20)")
-    p.add_argument(
-        "--max-upper",
-        type=number,
-        help="bisection doubles --upper up to this, kg; at it the answer is 'at least' "
-        "(default 1000)",
-    )
-    p.add_argument(
-        "--no-saturation", action="store_true", help="Korayem's form: feasible only if |tau| <= U"
-    )
-    p.add_argument("--json", action="store_true", help="one JSON object on stdout, with a 'status'")
-    p.add_argument(
-        "--out",
-        type=Path,
-        help="write result.json, capacity.png and motion.html into DIR, as one set",
-    )
+    for flag, options in _options():
+        p.add_argument(flag, **options)
     return p
+
+
+_TYPES = {"floats": floats, "number": number, "name": name, "locks": locks, "mount": mount}
+_TYPES["path"] = Path
+
+
+def _options() -> list[tuple[str, dict]]:
+    """The arm, task, motor, gain, search and output options (``cli_options.toml``), with
+    the defaults of :mod:`payload.settings` in their help."""
+    import tomllib
+    from importlib import resources
+
+    from . import settings
+
+    text = resources.files("payload").joinpath("cli_options.toml").read_text(encoding="utf-8")
+    defaults = {k: f"{v:g}" for k, v in vars(settings).items() if isinstance(v, float)}
+    out = []
+    for entry in tomllib.loads(text)["option"]:
+        options = {k: v for k, v in entry.items() if k != "flag"}
+        if "type" in options:
+            options["type"] = _TYPES[options["type"]]
+        options["help"] = options["help"].format(**defaults)
+        out.append((entry["flag"], options))
+    return out
 
 
 def value_options(parser: argparse.ArgumentParser) -> set[str]:

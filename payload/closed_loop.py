@@ -334,15 +334,7 @@ def max_payload(
     def oracle(m: float) -> Verdict:
         return feasibility(arm, controller, task, m, saturate, motor=motor, **simulate_options)
 
-    return search(
-        oracle,
-        upper=upper,
-        resolution=resolution,
-        method=method,
-        progress=progress,
-        verify=verify,
-        max_upper=max_upper,
-    )
+    return search(oracle, upper, resolution, method, progress, verify, max_upper=max_upper)
 
 
 def closed_loop_method(
@@ -362,11 +354,11 @@ def closed_loop_method(
             arm,
             controller,
             task,
-            upper=options.upper,
-            resolution=options.resolution,
-            method=search_method,
-            saturate=options.saturate,
-            progress=options.progress,
+            options.upper,
+            options.resolution,
+            search_method,
+            options.saturate,
+            options.progress,
             motor=options.motor,
             max_upper=options.max_upper,
         )

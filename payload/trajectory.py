@@ -57,9 +57,9 @@ class TrajectoryCapacity:
 
     def to_dict(self) -> dict:
         return {
-            "status": self.status.value,
             "capacity": self.capacity,
             "lower": self.lower,
+            "status": self.status.value,
             "binding_time": self.binding_time,
             "binding_joint": self.binding_joint,
         }

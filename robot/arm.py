@@ -12,6 +12,7 @@ regressor reduced with the unit point-mass inertia at the payload frame (:mod:`r
 
 from __future__ import annotations
 
+import functools
 import math
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
@@ -30,6 +31,7 @@ from .exceptions import (
     URDFParseError,
 )
 from .frames import tip_frame
+from .loaded import LoadedModel
 from .motors import MotorLimits
 from .mounting import gravity_in_base
 from .regressor import point_mass_parameters, reduce_regressor
@@ -93,6 +95,39 @@ def _reduced(model: pin.Model, lock: Mapping[str, float], source: str) -> pin.Mo
             f"cannot lock {', '.join(lock)} of {source}: Pinocchio says {str(exc).strip()} "
             "(pass lock={} to keep every joint)"
         ) from exc
+
+
+@functools.lru_cache(maxsize=64)
+def _example_robot_data_paths(name: str) -> tuple[Path, Path]:
+    """The URDF and the model folder that example-robot-data's loader reports for ``name``
+    (the loader builds the robot once; cached per name)."""
+    from example_robot_data import robots_loader as rl
+
+    if name not in rl.ROBOTS:
+        raise RobotNotFound(name, sorted(rl.ROBOTS))
+    try:
+        loaded = rl.ROBOTS[name]()
+    except Exception as exc:  # the loader's own failures (missing files, SDF-only robots)
+        raise ModelError(f"example-robot-data cannot load {name!r}: {exc}") from exc
+    if not getattr(loaded, "df_path", None) or not str(loaded.df_path).endswith(".urdf"):
+        raise ModelError(f"example-robot-data's {name!r} has no URDF (only SDF)")
+    return Path(loaded.df_path), Path(loaded.model_path)
+
+
+def _add_payload_frame(model: pin.Model, name: str, link: str, offset: Sequence[float]) -> None:
+    """Add frame ``name`` fixed to ``link`` at ``offset`` (m, in the link's frame)."""
+    links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
+    if link not in links:
+        raise FrameNotFound(link, links, kind="link")
+    if model.existFrame(name):
+        raise ModelError(f"the model already has a frame named {name!r}; choose another name")
+    xyz = np.asarray(offset, dtype=float)
+    if xyz.shape != (3,) or not np.all(np.isfinite(xyz)):
+        raise ModelError(f"offset must be 3 finite numbers (m), got {offset!r}")
+    parent = _frame_id(model, link)
+    body = model.frames[parent]
+    placement = body.placement * pin.SE3(np.eye(3), xyz)
+    model.addFrame(pin.Frame(name, body.parentJoint, parent, placement, pin.FrameType.OP_FRAME))
 
 
 def _frame_id(model: pin.Model, name: str) -> int:
@@ -191,13 +226,10 @@ class Arm:
             )
         self._payload_frame = payload_frame
         # point mass of 1 kg at the frame origin, in the parent joint's frame
-        self._payload_offset = frame.placement.translation.copy()
         self._unit_params = point_mass_parameters(frame.placement.translation)
-        self._nominal_inertia = self._model.inertias[self._joint_id].copy()
-        # a second model whose payload-joint inertia carries the payload of the last call
-        self._pmodel = self._model.copy()
-        self._pdata = self._pmodel.createData()
-        self._pmass = 0.0
+        self._loaded = LoadedModel(
+            self._model, self._data, self._joint_id, frame.placement.translation
+        )
         self._zero_v = np.zeros(self._model.nv)
         self._params = np.concatenate(
             [self._model.inertias[j].toDynamicParameters() for j in range(1, self._model.njoints)]
@@ -241,9 +273,10 @@ class Arm:
                 in the base frame (3 numbers, m/s^2).
             effort_limit: motor capacity per joint (N m or N), a scalar or one value per
                 joint; overrides the URDF's ``effort`` limits (needed when they are 0).
-            attach_to: if given, a new massless link named ``payload_frame`` is first
-                attached by a fixed joint to this link, at ``offset`` (m, in the link's
-                frame), with yourdfpy (:func:`robot.urdf_edit.attach_payload_link`).
+            attach_to: if given, a frame named ``payload_frame`` is added to the model
+                (``pinocchio.Model.addFrame``), fixed to this link at ``offset`` (m, in the
+                link's frame): a massless payload point needs no URDF edit
+                (:func:`robot.urdf_edit.attach_payload_link` writes one, with yourdfpy).
             package_dirs: where ``package://`` meshes are looked for (viewer only).
             lock: joints held fixed at the given positions (rad or m), e.g. a gripper's
                 fingers: ``{"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}``; the
@@ -268,10 +301,6 @@ class Arm:
         locked = dict(lock or {})
         text = _read_urdf(path)
         check_urdf(text, str(path), locked=set(locked))
-        if attach_to is not None:
-            from .urdf_edit import attach_payload_link
-
-            text = attach_payload_link(path, attach_to, offset=offset, name=payload_frame)
         text, continuous = continuous_as_revolute(text)
         try:
             model = pin.buildModelFromXML(text)
@@ -279,6 +308,8 @@ class Arm:
             raise URDFParseError(str(path), str(exc).strip()) from exc
         if locked:
             model = _reduced(model, locked, str(path))
+        if attach_to is not None:
+            _add_payload_frame(model, payload_frame, attach_to, offset)
         if isinstance(package_dirs, str) or not all(isinstance(d, str) for d in package_dirs):
             raise ModelError(f"package_dirs must be a list of folders, got {package_dirs!r}")
         dirs = list(package_dirs) or [str(Path(path).resolve().parent)]
@@ -320,18 +351,9 @@ class Arm:
         locked (:func:`robot.urdf_edit.gripper_joints`; the arm's :attr:`locked` says which).
         Other keyword arguments go to :meth:`from_urdf`.
         """
-        from example_robot_data import robots_loader as rl
-
         if not isinstance(name, str):
-            raise RobotNotFound(repr(name), sorted(rl.ROBOTS))
-        loader = rl.ROBOTS.get(name)
-        if loader is None:
-            raise RobotNotFound(name, sorted(rl.ROBOTS))
-        if not loader.urdf_filename:
-            raise ModelError(f"example-robot-data's {name!r} has no URDF (only SDF)")
-        rel = str(Path(loader.path) / loader.urdf_subpath / loader.urdf_filename)
-        model_path = loader.model_path or rl.getModelPath(rel)
-        urdf = Path(model_path) / rel
+            raise RobotNotFound(repr(name), [])
+        urdf, model_path = _example_robot_data_paths(name)
         dirs = list(kwargs.pop("package_dirs", None) or ())  # type: ignore[call-overload]
         if kwargs.get("lock") is None:
             kwargs["lock"] = gripper_joints(_read_urdf(urdf))
@@ -341,7 +363,7 @@ class Arm:
             payload_frame,
             gravity=gravity,
             effort_limit=effort_limit,
-            package_dirs=dirs or [str(Path(model_path).parent.parent)],
+            package_dirs=dirs or [str(model_path.parent.parent)],
             **kwargs,  # type: ignore[arg-type]
         )
 
@@ -357,16 +379,18 @@ class Arm:
         return self._label
 
     @property
+    def nv(self) -> int:
+        """Number of joint velocities (= joints: every joint has one coordinate)."""
+        return int(self._model.nv)
+
+    @property
     def source(self) -> str:
         """Where the model came from (the URDF path)."""
         return self._source
 
     @property
-    def nv(self) -> int:
-        return int(self._model.nv)
-
-    @property
     def nq(self) -> int:
+        """Number of joint coordinates (= :attr:`nv`)."""
         return int(self._model.nq)
 
     @property
@@ -441,11 +465,13 @@ class Arm:
 
     @property
     def payload_frame(self) -> str:
+        """The frame whose origin carries the payload."""
         return self._payload_frame
 
     @property
     def payload_frame_id(self) -> int:
-        return self._frame_id
+        """Index of the payload frame in :attr:`model`'s frames."""
+        return int(self._frame_id)
 
     @property
     def payload_joint_id(self) -> int:
@@ -499,24 +525,12 @@ class Arm:
         return _checks.vector(name, v, self.nv, f"nv of {self.name}: {', '.join(self.joint_names)}")
 
     def _with_payload(self, payload: object) -> tuple[pin.Model, pin.Data]:
-        m = _checks.payload_mass(payload)
-        if m == 0.0:
-            return self._model, self._data
-        if m != self._pmass:
-            self._pmodel.inertias[self._joint_id] = self._loaded_inertia(m)
-            self._pmass = m
-        return self._pmodel, self._pdata
-
-    def _loaded_inertia(self, m: float) -> pin.Inertia:
-        point = pin.Inertia(m, self._payload_offset, np.zeros((3, 3)))
-        return self._nominal_inertia + point
+        """(model, data) carrying this call's payload (:class:`robot.loaded.LoadedModel`)."""
+        return self._loaded.at(_checks.payload_mass(payload))
 
     def model_with_payload(self, payload: float) -> pin.Model:
         """A new Pinocchio model with the payload mass (kg) added at the payload frame."""
-        m = _checks.payload_mass(payload)
-        model = self._model.copy()
-        model.inertias[self._joint_id] = self._loaded_inertia(m)
-        return model
+        return self._loaded.copy_with(_checks.payload_mass(payload))
 
     # ------------------------------------------------------------------ dynamics
     def mass_matrix(self, q: object, payload: float = 0.0) -> np.ndarray:

@@ -11,17 +11,22 @@ import numpy as np
 from .exceptions import DimensionError, InvalidPayload
 
 
+def _floats(name: str, value: object, what: str) -> np.ndarray:
+    """``value`` as a float array, else :class:`DimensionError` saying it must be ``what``."""
+    if isinstance(value, str | bytes) or value is None:
+        raise DimensionError(f"{name} must be {what}, got {value!r}")
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise DimensionError(f"{name} must be {what}, got {value!r}") from exc
+
+
 def vector(name: str, value: object, size: int, what: str = "") -> np.ndarray:
     """Return ``value`` as a float array of length ``size`` or raise :class:`DimensionError`.
 
     A scalar is not broadcast: a state of the wrong length is a mistake worth reporting.
     """
-    if isinstance(value, str | bytes) or value is None:
-        raise DimensionError(f"{name} must be an array of {size} numbers, got {value!r}")
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise DimensionError(f"{name} must be an array of {size} numbers, got {value!r}") from exc
+    arr = _floats(name, value, f"an array of {size} numbers")
     if arr.ndim == 0 and size == 1:
         arr = arr.reshape(1)
     if arr.shape != (size,):
@@ -37,12 +42,7 @@ def vector(name: str, value: object, size: int, what: str = "") -> np.ndarray:
 
 def broadcast(name: str, value: object, size: int) -> np.ndarray:
     """A scalar broadcast to ``size`` entries, or an array of exactly that length."""
-    if isinstance(value, str | bytes) or value is None:
-        raise DimensionError(f"{name} must be a number or {size} numbers, got {value!r}")
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise DimensionError(f"{name} must be a number or {size} numbers, got {value!r}") from exc
+    arr = _floats(name, value, f"a number or {size} numbers")
     if arr.ndim == 0:
         arr = np.full(size, float(arr))
     return vector(name, arr, size)

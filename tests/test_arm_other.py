@@ -117,3 +117,15 @@ def test_gravity_terms_in_one_call(ur5, rng):
         assert_rel(phig, ur5.gravity_regressor(q))
         assert_rel(g0, ur5.nominal_gravity(q))
         assert_rel(g0 + 2.5 * phig, ur5.gravity_torque(q, 2.5))
+
+
+def test_a_call_never_depends_on_the_previous_calls_payload(paper_arm, rng):
+    """Calls with alternating payloads give, to the bit, what a fresh arm gives for each."""
+    states = [rng.uniform(-2, 2, (3, 2)) for _ in range(6)]
+    payloads = [3.0, 0.0, 7.5, 3.0, 0.0, 7.5]
+    for (q, v, a), m in zip(states, payloads, strict=True):
+        fresh = Arm.paper()
+        np.testing.assert_array_equal(
+            paper_arm.inverse_dynamics(q, v, a, m), fresh.inverse_dynamics(q, v, a, m)
+        )
+        np.testing.assert_array_equal(paper_arm.mass_matrix(q, m), fresh.mass_matrix(q, m))
