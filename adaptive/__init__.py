@@ -2,6 +2,7 @@
 
 from .exceptions import AdaptiveError, GainError, SimulationError
 from .gains import GAIN_RULES, Gains, default_gains
+from .integrators import RunStatus
 from .laws import UPDATE_LAWS, AdaptivePD, BoundLaw, ControlLaw, Estimating, PDGravity
 from .plant import Plant
 from .simulate import BLOWUP_BOUND, SimulationResult, simulate
@@ -31,6 +32,7 @@ __all__ = [
     "Plant",
     "Quintic",
     "Reference",
+    "RunStatus",
     "SetPoint",
     "SimulationError",
     "SimulationResult",

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 
@@ -50,13 +51,27 @@ _P = np.array(
 _POW = np.arange(1.0, 5.0)
 
 
+class RunStatus(StrEnum):
+    """How a simulation ended: it reached its duration, or stopped early and why."""
+
+    COMPLETED = "completed"
+    DIVERGED = "diverged"  # the state left the sane bound or stopped being finite
+    STEP_UNDERFLOW = "step_underflow"  # the adaptive step became too small
+    OUT_OF_BUDGET = "out_of_budget"  # the step budget ran out
+
+    @property
+    def conclusive(self) -> bool:
+        """True when the run says something about the closed loop (completed or diverged)."""
+        return self in (RunStatus.COMPLETED, RunStatus.DIVERGED)
+
+
 @dataclass(frozen=True, eq=False)
 class Integration:
     """What an integrator returns: the state on the output grid and how it went."""
 
     t: np.ndarray
     x: np.ndarray
-    status: str  # "completed", "diverged", "step_underflow" or "out_of_budget"
+    status: RunStatus
     message: str
     nfev: int
     nsteps: int
@@ -193,7 +208,7 @@ def dopri5(
     nfev = 1
     h = min(max_step, dt, t_final)
     nsteps = nrej = 0
-    status, message = "completed", ""
+    status, message = RunStatus.COMPLETED, ""
     A1, A2, A3, A4, A5 = _A[1][0], _A[2], _A[3], _A[4], _A[5]
     B, E, P = _B, _E, _P
     dot = np.dot
@@ -205,7 +220,7 @@ def dopri5(
     while t < t_final and k_out < n_out:
         attempts += 1
         if attempts > max_steps:
-            status = "out_of_budget"
+            status = RunStatus.OUT_OF_BUDGET
             message = f"the step budget ({max_steps} steps) ran out at t = {t:.6g} s"
             break
         h = min(h, t_final - t)
@@ -223,7 +238,8 @@ def dopri5(
             factor = 0.2 if not math.isfinite(err) else max(0.2, 0.9 * err**-0.2)
             h *= factor
             if h < 1e-12 * max(1.0, t):
-                status, message = "step_underflow", f"step size underflow at t = {t:.6g} s"
+                status = RunStatus.STEP_UNDERFLOW
+                message = f"step size underflow at t = {t:.6g} s"
                 break
             continue
         if g is not None:
@@ -252,7 +268,7 @@ def dopri5(
         if check is not None:
             reason = check(t, x)
             if reason:
-                status, message = "diverged", reason
+                status, message = RunStatus.DIVERGED, reason
                 break
         factor = 10.0 if err == 0.0 else min(10.0, 0.9 * err**-0.2)
         h = min(max_step, max(h * factor, h_resume))
@@ -278,7 +294,7 @@ def rk4(
     out = np.empty((grid.shape[0], x.shape[0]))
     out[0] = x
     h = dt / substeps
-    status, message = "completed", ""
+    status, message = RunStatus.COMPLETED, ""
     k_out = 1
     for k_out in range(1, grid.shape[0]):
         t0 = grid[k_out - 1]
@@ -293,7 +309,7 @@ def rk4(
         if check is not None:
             reason = check(grid[k_out], x)
             if reason:
-                status, message = "diverged", reason
+                status, message = RunStatus.DIVERGED, reason
                 break
     else:
         k_out = grid.shape[0] - 1

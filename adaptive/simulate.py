@@ -19,7 +19,7 @@ from robot import Arm, MotorLimits
 from robot.checks import number, payload_mass, whole
 
 from .exceptions import SimulationError
-from .integrators import Integration, dopri5, rk4
+from .integrators import Integration, RunStatus, dopri5, rk4
 from .laws import ControlLaw, Estimating
 from .plant import Plant
 from .trajectory import Reference, as_reference
@@ -55,7 +55,7 @@ class SimulationResult:
     theta_hat: np.ndarray | None
     payload: float
     saturate: bool
-    status: str
+    status: RunStatus
     message: str
     nfev: int
     nsteps: int
@@ -67,7 +67,7 @@ class SimulationResult:
     @property
     def completed(self) -> bool:
         """True when the run reached its duration (not stopped for divergence)."""
-        return self.status == "completed"
+        return self.status == RunStatus.COMPLETED
 
     @property
     def saturated(self) -> bool:

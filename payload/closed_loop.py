@@ -16,7 +16,7 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 
-from adaptive import AdaptivePD, ControlLaw, default_gains
+from adaptive import AdaptivePD, ControlLaw, RunStatus, default_gains
 from robot import Arm, MotorLimits
 from robot.checks import number, whole
 
@@ -235,7 +235,7 @@ def search(
         verdict = stop.verdict
         status = (
             Status.OUT_OF_BUDGET
-            if verdict.simulation.status == "out_of_budget"
+            if verdict.simulation.status == RunStatus.OUT_OF_BUDGET
             else Status.NOT_CONVERGED
         )
         seen = [e.payload for e in evaluations if e.feasible]

@@ -197,15 +197,17 @@ def build(
         saturate=saturate,
         progress=progress,
     )
-    rule = default_gains(arm, task.q0, task.qf, gains)
-    base = scenario if scenario is not None else rule
-    law = AdaptivePD(
-        _or(per_joint("kp", kp, n), base.kp),
-        _or(per_joint("kv", kv, n), base.kv),
-        _or(gamma, base.gamma),
-        _or(eps0, base.eps0),
-        bounds=(0.0, search.search_cap) if projection else None,
-    )
+    gains_given = {"kp": per_joint("kp", kp, n), "kv": per_joint("kv", kv, n)}
+    gains_given |= {"gamma": gamma, "eps0": eps0}
+    gains_given = {k: v for k, v in gains_given.items() if v is not None}
+    bounds = (0.0, search.search_cap) if projection else None
+    if scenario is not None:  # the scenario's own law, with the gains given
+        scenario = dataclasses.replace(scenario, **gains_given)
+        law = scenario.controller(bounds)
+    else:  # the gain rule for what is not given
+        rule = default_gains(arm, task.q0, task.qf, gains).to_dict()
+        values = {k: rule[k] for k in ("kp", "kv", "gamma", "eps0")} | gains_given
+        law = AdaptivePD(**values, bounds=bounds)
     return Setup(arm, task, law, dataclasses.replace(search, controller=law), scenario)
 
 

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from adaptive import ControlLaw, SimulationResult, simulate
+from adaptive import ControlLaw, RunStatus, SimulationResult, simulate
 from robot import Arm, MotorLimits
 
 from .limits import first_violation
@@ -34,7 +34,7 @@ class Verdict:
     def conclusive(self) -> bool:
         """False when the simulation could not say (out of its step budget, or the
         integrator failed): the verdict "infeasible" is then no verdict at all."""
-        return self.simulation is None or self.simulation.status in ("completed", "diverged")
+        return self.simulation is None or RunStatus(self.simulation.status).conclusive
 
     def to_dict(self) -> dict:
         return {
