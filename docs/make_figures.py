@@ -16,13 +16,8 @@ matplotlib.use("Agg")  # a script writing files
 import matplotlib.pyplot as plt
 import numpy as np
 
-from payload import (
-    InfeasibleAtZero,
-    load_scenarios,
-    max_payload,
-    optimal_capacity,
-    quintic_capacity,
-)
+from payload import load_scenarios
+from payload.registry import capacity
 from payload.report import plot_run, save_figure
 
 HERE = Path(__file__).parent
@@ -31,10 +26,10 @@ HERE = Path(__file__).parent
 def main() -> None:
     scenarios = load_scenarios()
     sc = scenarios["fig5"]
-    res = max_payload(sc.arm(), sc.controller(), sc.task(), upper=sc.upper, resolution=0.01)
+    res = capacity(sc.arm(), sc.task(), "bisection", controller=sc.controller(), upper=sc.upper)
     fig = plot_run(
-        res.capacity_verdict.simulation,
-        f"{sc.title}: closed-loop capacity {res.max_payload:.2f} kg (paper: {sc.paper_capacity})",
+        res.motion.simulation,
+        f"{sc.title}: closed-loop {res.title()} (paper: {sc.paper_capacity})",
         task_duration=sc.duration,
     )
     print(save_figure(fig, HERE / "fig5_capacity.png"))
@@ -43,16 +38,12 @@ def main() -> None:
     rows = []
     for name in names:
         s = scenarios[name]
-        arm, task = s.arm(), s.task()
-        try:
-            closed = max_payload(arm, s.controller(), task, upper=s.upper).max_payload
-        except InfeasibleAtZero:
-            closed = 0.0
-        try:
-            quintic = quintic_capacity(arm, task).capacity
-        except InfeasibleAtZero:
-            quintic = 0.0
-        rows.append((closed, quintic, optimal_capacity(arm, task).capacity, s.paper_capacity))
+        answers = [
+            capacity(s.arm(), s.task(), method, controller=s.controller(), upper=s.upper)
+            for method in ("bisection", "trajectory", "optimal")
+        ]
+        values = [a.capacity if a.status != "infeasible_at_zero" else 0.0 for a in answers]
+        rows.append((*values, s.paper_capacity))
     fig, ax = plt.subplots(figsize=(7.5, 3.8), constrained_layout=True)
     x = np.arange(len(names))
     labels = ["closed loop (adaptive PD)", "quintic trajectory", "optimal control", "paper"]
