@@ -1,7 +1,7 @@
 """Regenerate the README's figures: ``python docs/make_figures.py``.
 
 - ``docs/fig5_capacity.png``: q, q̇, τ and θ̂ at the closed-loop capacity of Fig. 5's path.
-- ``docs/capacities.png``: closed-loop, quintic-trajectory and optimal capacities of every
+- ``docs/capacities.png``: closed-loop, quintic-trajectory, path and optimal capacities of every
   scenario beside the paper's numbers.
 """
 
@@ -40,16 +40,22 @@ def main() -> None:
         s = scenarios[name]
         answers = [
             capacity(s.arm(), s.task(), method, controller=s.controller(), upper=s.upper)
-            for method in ("bisection", "trajectory", "optimal")
+            for method in ("bisection", "trajectory", "path", "optimal")
         ]
         values = [a.capacity if a.status != "infeasible_at_zero" else 0.0 for a in answers]
         rows.append((*values, s.paper_capacity))
     fig, ax = plt.subplots(figsize=(7.5, 3.8), constrained_layout=True)
     x = np.arange(len(names))
-    labels = ["closed loop (adaptive PD)", "quintic trajectory", "optimal control", "paper"]
+    labels = [
+        "closed loop (adaptive PD)",
+        "quintic trajectory",
+        "time-optimal path (toppra)",
+        "optimal control",
+        "paper",
+    ]
     for k, label in enumerate(labels):
         values = [r[k] for r in rows]
-        bars = ax.bar(x + (k - 1.5) * 0.2, values, 0.2, label=label)
+        bars = ax.bar(x + (k - 2) * 0.16, values, 0.16, label=label)
         for b, val in zip(bars, values, strict=True):
             if val == 0:
                 ax.text(

@@ -41,7 +41,7 @@ EXIT_CODES = {
     Status.NOT_CONVERGED: 4,
     Status.OUT_OF_BUDGET: 5,
 }
-ALL_METHODS = ("bisection", "trajectory", "optimal")
+ALL_METHODS = ("bisection", "trajectory", "path", "optimal")
 """The columns of ``--all``."""
 
 
@@ -224,18 +224,19 @@ def _main_all(args: argparse.Namespace) -> int:
     print(
         "capacities [kg] on the paper's arm. closed loop: PD with adaptive desired gravity "
         "compensation, bisection; trajectory: exact, along the quintic rest-to-rest path; "
-        "optimal: any torque history within the motor capacity"
+        "path: the straight joint-space path, time-optimal (toppra); optimal: any torque "
+        "history within the motor capacity"
     )
     print(
-        f"{'scenario':9s} {'closed loop':>12s} {'trajectory':>11s} {'optimal':>9s} "
-        f"{'paper':>7s} {'paper opt.':>11s}  path"
+        f"{'scenario':9s} {'closed loop':>12s} {'trajectory':>11s} {'path':>9s} {'optimal':>9s} "
+        f"{'paper':>7s} {'paper opt.':>11s}  task"
     )
     for scenario, _, results in rows:
         paper = "-" if scenario.paper_capacity is None else f"{scenario.paper_capacity:.1f}"
         popt = "-" if scenario.paper_optimal is None else f"{scenario.paper_optimal:.1f}"
         cells = [results[m].cell() for m in ALL_METHODS]
         print(
-            f"{scenario.name:9s} {cells[0]:>12s} {cells[1]:>11s} {cells[2]:>9s} "
+            f"{scenario.name:9s} {cells[0]:>12s} {cells[1]:>11s} {cells[2]:>9s} {cells[3]:>9s} "
             f"{paper:>7s} {popt:>11s}  {scenario.title}"
         )
     print(

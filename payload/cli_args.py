@@ -17,6 +17,7 @@ METHODS = {
     "bisection": "the adaptive PD closed loop, bisection over simulations (the paper's)",
     "sweep": "the closed loop, Korayem et al.'s sweep m += resolution until infeasible",
     "trajectory": "exact capacity along the quintic rest-to-rest path (no simulation)",
+    "path": "the straight joint-space path with its time-optimal timing (toppra)",
     "optimal": "largest payload any torque history within the motors can move (SLSQP)",
 }
 DRIVES = {"current-limited": "current_limited", "line": "line"}

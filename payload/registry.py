@@ -16,6 +16,7 @@ from .capacity import Capacity, Options
 from .closed_loop import closed_loop_method
 from .exceptions import PayloadError
 from .optimal import optimal_method
+from .path import path_method
 from .task import Task
 from .trajectory import trajectory_method
 
@@ -25,6 +26,7 @@ METHODS: dict[str, MethodFunction] = {
     "bisection": partial(closed_loop_method, search_method="bisection"),
     "sweep": partial(closed_loop_method, search_method="sweep"),
     "trajectory": trajectory_method,
+    "path": path_method,
     "optimal": optimal_method,
 }
 

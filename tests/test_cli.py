@@ -99,21 +99,23 @@ def test_all_table():
     assert p.returncode == 0, p.stderr
     rows = {line.split()[0]: line.split() for line in p.stdout.splitlines()[2:-1]}
     assert set(rows) == {"fig4", "fig5", "fig6", "fig7"}
-    assert p.stdout.splitlines()[1].split()[:7] == [
+    assert p.stdout.splitlines()[1].split()[:8] == [
         "scenario",
         "closed",
         "loop",
         "trajectory",
+        "path",
         "optimal",
         "paper",
         "paper",
     ]
-    assert rows["fig7"][1:3] == ["infeasible", "infeasible"]
-    assert float(rows["fig7"][3]) > 0  # but some torque history can do it
-    assert rows["fig5"][4] == "5.5" and rows["fig6"][4] == "5.0"
-    assert rows["fig4"][4:6] == ["5.4", "5.9"]
-    closed, quintic, optimal = (float(x) for x in rows["fig5"][1:4])
-    assert closed <= quintic <= optimal
+    # Fig. 7: neither the loop, the quintic nor the straight path can, another path can
+    assert rows["fig7"][1:4] == ["infeasible", "infeasible", "infeasible"]
+    assert float(rows["fig7"][4]) > 0
+    assert rows["fig5"][5] == "5.5" and rows["fig6"][5] == "5.0"
+    assert rows["fig4"][5:7] == ["5.4", "5.9"]
+    closed, quintic, path, optimal = (float(x) for x in rows["fig5"][1:5])
+    assert closed <= quintic <= path <= optimal
 
 
 def test_out_writes_files(tmp_path, capsys):

@@ -1,0 +1,245 @@
+"""The path capacity: a given geometric path with its time-optimal timing (toppra).
+
+Between the quintic (one fixed timing) and the optimal-control bound (any path, any timing)
+stands what planners use: the path is given, its timing is free. toppra (TOPP-RA,
+Pham & Pham 2018) gives the fastest timing of a path under joint torque and velocity
+constraints; the path capacity is the largest payload m for which that minimal time is at
+most T, found by bisection on m (each step one toppra solve, the torque constraint from the
+arm's inverse dynamics with payload m).
+
+The path is the straight line in joint space from q0 to qf by default, or a natural cubic
+spline through given waypoints (q0 first, qf last). toppra enforces the constraints at its
+grid points (``gridpoints`` uniform in the path parameter s ∈ [0, 1]); between them the
+torque can exceed the bound by the grid error, which shrinks with the grid (on the paper's
+Fig. 5 path: 46.179, 46.204 and 46.210 kg at 100, 400 and 1000 points).
+
+Speed-torque motors are refused: toppra's torque constraint is constant per joint, and the
+bound K1 - K2 q̇ with q̇ = p'(s) ṡ is linear in ṡ, which is not of TOPP-RA's form (linear in
+s̈ and ṡ²).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from robot import Arm, MotorLimits
+from robot.checks import whole
+
+from . import settings
+from .capacity import Binding, Capacity, Motion, Options
+from .closed_loop import SearchResult, search
+from .exceptions import InfeasibleAtZero, SearchError, TaskError
+from .limits import first_violation
+from .status import Status
+from .task import Task
+from .verdict import Verdict
+
+DEFAULT_GRIDPOINTS = 400
+_UNLIMITED_SPEED = 1e6
+"""rad/s: the velocity bound toppra is given for a joint without a velocity limit."""
+
+
+@dataclass(frozen=True, eq=False)
+class PathCapacity:
+    """The path capacity (kg) and the time-optimal motion at it.
+
+    ``min_time`` (s) is the fastest the path can be run with the capacity payload (at most
+    T); ``binding_joint`` and ``binding_s`` (path parameter, 0 to 1) are where the torque
+    bound is tightest along it, at ``binding_time`` (s). Arrays on a 1 ms grid over
+    [0, min_time]: ``t``, ``q``, ``v``, ``a`` and the torque ``tau`` (N m, exact inverse
+    dynamics). ``search`` is the bisection behind it.
+    """
+
+    capacity: float | None
+    status: Status
+    min_time: float | None
+    binding_joint: str | None
+    binding_s: float | None
+    binding_time: float | None
+    gridpoints: int
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    tau: np.ndarray
+    search: SearchResult = field(repr=False)
+
+    def to_dict(self) -> dict:
+        return {
+            "capacity": self.capacity,
+            "status": self.status.value,
+            "min_time": self.min_time,
+            "binding_joint": self.binding_joint,
+            "binding_s": self.binding_s,
+            "binding_time": self.binding_time,
+            "gridpoints": self.gridpoints,
+            "search": self.search.to_dict(),
+        }
+
+
+class _Path:
+    """The geometric path, its toppra constraints, and the minimal time for a payload."""
+
+    def __init__(
+        self,
+        arm: Arm,
+        task: Task,
+        waypoints: np.ndarray | None,
+        motor: MotorLimits,
+        gridpoints: int,
+    ) -> None:
+        import toppra as ta
+        import toppra.algorithm as algorithm
+        import toppra.constraint as constraint
+
+        ta.setup_logging("WARNING")
+        self._ta, self._algorithm, self._constraint = ta, algorithm, constraint
+        points = np.stack((task.q0, task.qf)) if waypoints is None else waypoints
+        s = np.linspace(0.0, 1.0, points.shape[0])
+        self.geometry = ta.SplineInterpolator(s, points, bc_type="natural")
+        self.arm, self.motor, self.task = arm, motor, task
+        self.grid = np.linspace(0.0, 1.0, gridpoints + 1)
+        self.velocity = None
+        if task.limits:
+            vmax = np.where(np.isfinite(arm.velocity_limits), arm.velocity_limits, _UNLIMITED_SPEED)
+            self.velocity = constraint.JointVelocityConstraint(np.stack((-vmax, vmax), axis=1))
+
+    def timed(self, m: float):
+        """toppra's time-optimal trajectory with payload m (kg), or None if none exists."""
+
+        def inverse_dynamics(q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+            return self.arm.inverse_dynamics(q, v, a, m)
+
+        stall = self.motor.stall
+        torque = self._constraint.JointTorqueConstraint(
+            inverse_dynamics, np.stack((-stall, stall), axis=1), np.zeros(self.arm.nv)
+        )
+        constraints = [torque] if self.velocity is None else [torque, self.velocity]
+        solver = self._algorithm.TOPPRA(
+            constraints, self.geometry, gridpoints=self.grid, parametrizer="ParametrizeConstAccel"
+        )
+        return solver.compute_trajectory(0.0, 0.0)
+
+    def verdict(self, m: float) -> Verdict:
+        trajectory = self.timed(m)
+        if trajectory is None:
+            return Verdict(m, False, np.inf, None, "no timing of the path within the motors", None)
+        duration = float(trajectory.duration)
+        feasible = duration <= self.task.duration
+        reason = "ok" if feasible else (
+            f"the fastest timing of the path takes {duration:.4g} s "
+            f"(more than T = {self.task.duration:g} s)"
+        )  # fmt: skip
+        return Verdict(m, feasible, duration - self.task.duration, None, reason, None)
+
+
+def path_capacity(
+    arm: Arm,
+    task: Task,
+    *,
+    waypoints: object = None,
+    motor: MotorLimits | None = None,
+    gridpoints: int = DEFAULT_GRIDPOINTS,
+    upper: float = settings.UPPER,
+    resolution: float = settings.RESOLUTION,
+    max_upper: float | None = None,
+    progress: bool = False,
+    dt: float = 1e-3,
+) -> PathCapacity:
+    """The largest payload (kg) for which the path's time-optimal timing takes at most T.
+
+    Args:
+        waypoints: (K, nv) positions the path passes through, q0 first and qf last
+            (rad); default the straight line in joint space from q0 to qf.
+        motor: constant torque bounds (default the arm's effort limits); a speed-torque
+            motor is refused (see the module).
+        gridpoints: toppra's grid along the path (100 to 10,000).
+        upper, resolution, max_upper: the bisection's (see :func:`payload.search`).
+        dt: the timed trajectory's sampling, s.
+
+    Raises :class:`InfeasibleAtZero` when even without payload the path cannot be run in T
+    (or it breaks a joint's position range).
+    """
+    Task.require(task).check(arm)
+    if motor is None:
+        motor = arm.motor_limits()
+    elif not isinstance(motor, MotorLimits) or motor.nv != arm.nv:
+        raise SearchError(f"motor must be a robot.MotorLimits for {arm.nv} joints, got {motor!r}")
+    if not motor.is_constant:
+        raise SearchError(
+            "the path method takes constant torque bounds only: toppra's torque constraint "
+            "is constant per joint, and K1 - K2 q̇ is linear in the path speed ṡ, not in ṡ²; "
+            "use the trajectory, optimal or closed-loop method for speed-torque motors"
+        )
+    gridpoints = whole("gridpoints", gridpoints, 100, 10_000, SearchError)
+    points = _waypoints(arm, task, waypoints)
+    path = _Path(arm, task, points, motor, gridpoints)
+    if task.limits:
+        s = np.linspace(0.0, 1.0, 10 * gridpoints + 1)
+        broken = first_violation(arm, s, path.geometry(s), np.zeros((s.size, arm.nv)))
+        if broken:
+            raise InfeasibleAtZero(f"the path breaks a joint limit, for every payload: {broken}")
+    try:
+        found = search(
+            path.verdict, upper, resolution, "bisection", progress, verify=0, max_upper=max_upper
+        )
+    except InfeasibleAtZero as exc:
+        raise InfeasibleAtZero(
+            f"the path cannot be run in T = {task.duration:g} s even without payload: "
+            f"{exc.verdict.reason if exc.verdict is not None else exc}",
+            exc.verdict,
+        ) from exc
+    m = found.max_payload
+    trajectory = path.timed(m)
+    duration = float(trajectory.duration)
+    t = np.linspace(0.0, duration, max(2, round(duration / dt) + 1))
+    q, v, a = (np.asarray(trajectory(t, order)).reshape(t.size, arm.nv) for order in (0, 1, 2))
+    tau = np.array([arm.inverse_dynamics(*x, m) for x in zip(q, v, a, strict=True)])
+    usage = np.abs(tau) / motor.stall
+    k, i = np.unravel_index(np.argmax(usage), usage.shape)
+    # the path parameter at that instant, from toppra's time at each grid point
+    s_of_t = float(np.interp(t[k], trajectory._ts, trajectory._ss))
+    return PathCapacity(
+        found.capacity, found.status, duration, arm.joint_names[i], float(s_of_t),
+        float(t[k]), gridpoints, t, q, v, a, tau, found,
+    )  # fmt: skip
+
+
+def _waypoints(arm: Arm, task: Task, waypoints: object) -> np.ndarray | None:
+    if waypoints is None:
+        return None
+    try:
+        points = np.asarray(waypoints, dtype=float)
+    except (TypeError, ValueError):
+        raise TaskError(f"waypoints must be (K, {arm.nv}) joint positions") from None
+    if points.ndim != 2 or points.shape[1] != arm.nv or points.shape[0] < 2:
+        raise TaskError(f"waypoints must be (K >= 2, {arm.nv}) positions, got {points.shape}")
+    if not np.all(np.isfinite(points)):
+        raise TaskError("waypoints must be finite")
+    if not (np.allclose(points[0], task.q0) and np.allclose(points[-1], task.qf)):
+        raise TaskError("the waypoints must start at the task's q0 and end at its qf")
+    return points
+
+
+def path_method(arm: Arm, task: Task, options: Options) -> Capacity:
+    """The registry's path method: the straight line's time-optimal capacity (toppra)."""
+    start = time.perf_counter()
+    try:
+        pc = path_capacity(
+            arm, task, motor=options.motor, upper=options.upper,
+            resolution=options.resolution, max_upper=options.max_upper,
+            progress=options.progress,
+        )  # fmt: skip
+    except InfeasibleAtZero as exc:
+        return Capacity.infeasible("path", str(exc), time.perf_counter() - start)
+    binding = Binding(
+        pc.binding_joint, pc.binding_time, f"the motor bound at s = {pc.binding_s:.3f} of the path"
+    )
+    motion = Motion(pc.t, pc.q, pc.v, pc.tau, pc.search.max_payload)
+    wall = time.perf_counter() - start
+    return Capacity(
+        "path", pc.status, pc.capacity, binding, motion, wall, pc.search.n_simulations, pc
+    )
