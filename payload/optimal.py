@@ -63,7 +63,7 @@ VIOLATION_TOL = 1e-6
 class _Spline:
     """The clamped quadratic B-spline basis on [0, T] and the map from free variables to q."""
 
-    def __init__(self, task: Task, knots: int) -> None:
+    def __init__(self, task: Task, knots: int, straight: bool = False) -> None:
         if not (isinstance(knots, int) and knots >= 3):
             raise SearchError(f"knots must be a whole number >= 3, got {knots!r}")
         self.T = task.duration
@@ -78,6 +78,25 @@ class _Spline:
         self.q0, self.qf = task.q0, task.qf
         self.nv = task.q0.shape[0]
         self.n_free = self.n_basis - 4  # P0 = P1 = q0, P_{n-2} = P_{n-1} = qf
+        # the program's variables y give the free control points as offset + D y: all of
+        # them (any path), or one σ_j per control point on the straight line from q0 to qf,
+        # P_j = q0 + σ_j (qf - q0) (a B-spline's control points on a line keep it there)
+        if straight:
+            self.offset = np.tile(self.q0, self.n_free)
+            self.D = np.kron(np.eye(self.n_free), (self.qf - self.q0)[:, None])
+        else:
+            self.offset, self.D = None, None
+        self.n_vars = self.n_free if straight else self.n_free * self.nv
+
+    def free_points(self, y: np.ndarray) -> np.ndarray:
+        """The free control points (n_free * nv,) from the program's variables y."""
+        return y if self.D is None else self.offset + self.D @ y
+
+    def chain(self, jacobian: np.ndarray) -> np.ndarray:
+        """A Jacobian over (free control points, m) as one over (y, m)."""
+        if self.D is None:
+            return jacobian
+        return np.concatenate((jacobian[:, :-1] @ self.D, jacobian[:, -1:]), axis=1)
 
     def matrices(self, t: np.ndarray):
         """Basis values and derivatives at t, each (len(t), n_basis)."""
@@ -95,7 +114,7 @@ class _Spline:
         P = np.empty((self.n_basis, self.nv))
         P[:2] = self.q0
         P[-2:] = self.qf
-        P[2:-2] = free.reshape(self.n_free, self.nv)
+        P[2:-2] = self.free_points(free).reshape(self.n_free, self.nv)
         return P
 
     def fit(self, reference: Reference) -> np.ndarray:
@@ -109,7 +128,10 @@ class _Spline:
             - B0[:, -2:].sum(axis=1, keepdims=True) * self.qf
         )
         free, *_ = np.linalg.lstsq(B0[:, 2:-2], rhs, rcond=None)
-        return free.reshape(-1)
+        if self.D is None:
+            return free.reshape(-1)
+        y, *_ = np.linalg.lstsq(self.D, free.reshape(-1) - self.offset, rcond=None)
+        return y
 
     def collocation_times(self) -> np.ndarray:
         h = self.T / self.knots
@@ -213,7 +235,8 @@ class _Problem:
         scale = self.scale[None, :, None]
         upper = (dhi[:, :, None] * dv_dx - J) / scale
         lower = (J - dlo[:, :, None] * dv_dx) / scale
-        return np.concatenate((upper.reshape(nk * n, -1), lower.reshape(nk * n, -1)))
+        full = np.concatenate((upper.reshape(nk * n, -1), lower.reshape(nk * n, -1)))
+        return self.spline.chain(full)
 
 
 class _Limits:
@@ -255,6 +278,9 @@ class _Limits:
         # control point moves (q0 and qf themselves, at rest) are checked up front
         G = np.vstack(rows) if rows else np.zeros((0, nf * n + 1))
         d = np.concatenate(offsets) if offsets else np.zeros(0)
+        if spline.D is not None:  # over the program's variables
+            d = d + G[:, :-1] @ spline.offset
+            G = spline.chain(G)
         moving = np.abs(G).max(axis=1, initial=0.0) > 0
         self.G, self.d = G[moving], d[moving]
 
@@ -301,6 +327,7 @@ def optimal_capacity(
     max_iterations: int = 500,
     tol: float = 1e-9,
     check: bool = True,
+    straight: bool = False,
 ) -> OptimalCapacity:
     """Maximise m_p over motions from (q0, 0) to (qf, 0) in T with τ within the bounds.
 
@@ -315,6 +342,9 @@ def optimal_capacity(
         max_iterations, tol: SLSQP's iteration limit and tolerance.
         check: simulate the optimal torques open loop and require the payload frame within
             the task's tolerance of the goal at T; without it an answer is ``UNVERIFIED``.
+        straight: restrict the motion to the straight joint-space path from q0 to qf (only
+            its timing is free): the optimal program's answer to the path capacity's
+            question (:mod:`payload.path`).
     """
     Task.require(task).check(arm)
     if motor is None:
@@ -330,7 +360,7 @@ def optimal_capacity(
     if n_grid > MAX_GRID:
         raise SearchError(f"duration / dt gives {n_grid} samples, more than {MAX_GRID}")
     start = time.perf_counter()
-    spline = _Spline(task, knots)
+    spline = _Spline(task, knots, straight=bool(straight))
     times = base_times = spline.collocation_times()
     x = np.concatenate((spline.fit(task.quintic()), [0.0]))
     n_x = x.shape[0]

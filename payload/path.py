@@ -20,6 +20,7 @@ s̈ and ṡ²).
 
 from __future__ import annotations
 
+import logging
 import time
 from dataclasses import dataclass, field
 
@@ -95,7 +96,9 @@ class _Path:
         import toppra.algorithm as algorithm
         import toppra.constraint as constraint
 
-        ta.setup_logging("WARNING")
+        # toppra logs a warning for every payload it cannot time (too heavy to hold): that
+        # is the search's business, reported in its result, not the user's screen
+        logging.getLogger("toppra").setLevel(logging.ERROR)
         self._ta, self._algorithm, self._constraint = ta, algorithm, constraint
         points = np.stack((task.q0, task.qf)) if waypoints is None else waypoints
         s = np.linspace(0.0, 1.0, points.shape[0])

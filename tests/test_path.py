@@ -60,6 +60,24 @@ def test_quintic_below_path_below_optimal_on_a_ur5():
     path = path_capacity(ur5, task).capacity
     optimal = optimal_capacity(ur5, task).capacity
     assert quintic <= path * (1 + GRID_TOL) and path <= optimal * (1 + GRID_TOL)
+    # the optimal program restricted to the same straight path: the same question
+    same = optimal_capacity(ur5, task, straight=True)
+    assert same.status == "found" and abs(same.capacity - path) <= 0.01 * path
+
+
+@pytest.mark.parametrize("name", ["fig5", "fig6"])
+def test_optimal_on_the_straight_path_equals_the_path_capacity(name):
+    """The optimal program restricted to the straight path answers the path capacity's
+    question from below (its spline), toppra from above (its grid): they meet within 1.5 %
+    at 20 knots (fig5: 45.79 and 46.21 kg)."""
+    sc = get_scenario(name)
+    path = path_capacity(sc.arm(), sc.task(), gridpoints=1000).capacity
+    same = optimal_capacity(sc.arm(), sc.task(), straight=True)
+    assert same.status == "found"
+    assert same.capacity <= path * (1 + GRID_TOL)
+    assert same.capacity >= path * (1 - 0.015)
+    assert np.abs(same.q - sc.q0 - np.outer((same.q - sc.q0)[:, 0] / (sc.qf - sc.q0)[0],
+                  sc.qf - sc.q0)).max() < 1e-12  # fmt: skip
 
 
 def test_the_timed_trajectory_replays_within_the_motors():
