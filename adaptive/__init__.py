@@ -11,9 +11,11 @@ from .trajectory import (
     Quintic,
     Reference,
     SetPoint,
+    SetPoints,
     Trajectory,
     as_reference,
     quintic,
+    set_points,
 )
 
 __all__ = [
@@ -34,11 +36,13 @@ __all__ = [
     "Reference",
     "RunStatus",
     "SetPoint",
+    "SetPoints",
     "SimulationError",
     "SimulationResult",
     "Trajectory",
     "as_reference",
     "default_gains",
     "quintic",
+    "set_points",
     "simulate",
 ]

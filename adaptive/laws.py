@@ -20,6 +20,9 @@ from .exceptions import GainError
 from .trajectory import Reference
 
 UPDATE_LAWS = ("eq40", "eq35")
+ESTIMATES = ("mass", "moments")
+"""What :class:`AdaptivePD` estimates: the mass of a payload of known shape, or the four
+parameters gravity sees of a rigid payload, θ = (m, m c_x, m c_y, m c_z)."""
 GAIN_LIMITS = {"kp": 1e6, "kv": 1e5, "gamma": 1e6, "eps0": 1e3}
 """The largest gains accepted: Kp N m/rad, Kv N m s/rad, Γ kg²/(N m s), ε0 1/s.
 
@@ -149,20 +152,21 @@ class ControlLaw(ABC):
 class _Gravity:
     """Φ_g(q_d) and G0(q_d) of the arm, precomputed for a constant reference."""
 
-    def __init__(self, arm: Arm, reference: Reference) -> None:
+    def __init__(self, arm: Arm, reference: Reference, moments: bool = False) -> None:
         self.arm = arm
         self.reference = reference
         self.constant = reference.constant
+        self.moments = moments  # Φ_g per (m, m c) (nv, 4), else per kg of the shape (nv,)
         if self.constant:
             self.qd = reference.at(0.0)[0]
-            self.phig, self.g0 = arm.gravity_terms(self.qd)
+            self.phig, self.g0 = arm.gravity_terms(self.qd, moments=moments)
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(q_d, q̇_d, Φ_g(q_d), G0(q_d)) at t."""
         if self.constant:
             return self.qd, np.zeros_like(self.qd), self.phig, self.g0
         qd, vd, _ = self.reference.at(t)
-        return (qd, vd, *self.arm.gravity_terms(qd))
+        return (qd, vd, *self.arm.gravity_terms(qd, moments=self.moments))
 
     def batch(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         if self.constant:
@@ -171,12 +175,12 @@ class _Gravity:
             return (
                 np.broadcast_to(self.qd, shape),
                 np.zeros(shape),
-                np.broadcast_to(self.phig, shape),
+                np.broadcast_to(self.phig, (n, *self.phig.shape)),
                 np.broadcast_to(self.g0, shape),
             )
         qd, vd, _ = self.reference.sample(t)
-        terms = [self.arm.gravity_terms(x) for x in qd]
-        phig = np.array([p for p, _ in terms]).reshape(qd.shape)
+        terms = [self.arm.gravity_terms(x, moments=self.moments) for x in qd]
+        phig = np.array([p for p, _ in terms])
         g0 = np.array([g for _, g in terms]).reshape(qd.shape)
         return qd, vd, phig, g0
 
@@ -231,15 +235,27 @@ class AdaptivePD(ControlLaw):
         kv: object,
         gamma: object,
         eps0: float,
-        theta0: float = 0.0,
+        theta0: float | Sequence[float] = 0.0,
         update: str = "eq40",
         bounds: tuple[float, float] | None = None,
+        estimate: str = "mass",
     ) -> None:
         self.kp = _gain_matrix("kp", kp)
         self.kv = _gain_matrix("kv", kv)
         self.gamma = _positive_scalar("gamma", gamma)
         self.eps0 = _positive_scalar("eps0", eps0)
-        self.theta0 = _finite("theta0", theta0)
+        if estimate not in ESTIMATES:
+            raise GainError("estimate", estimate, f"must be one of {', '.join(ESTIMATES)}")
+        self.estimate = estimate
+        if estimate == "moments":
+            start = np.zeros(4) if np.ndim(theta0) == 0 else np.asarray(theta0, dtype=float)
+            if np.ndim(theta0) == 0:
+                start[0] = _finite("theta0", theta0)
+            if start.shape != (4,) or not np.all(np.isfinite(start)):
+                raise GainError("theta0", theta0, "must be (m, m c_x, m c_y, m c_z) in kg, kg m")
+            self.theta0 = start
+        else:
+            self.theta0 = _finite("theta0", theta0)
         if update not in UPDATE_LAWS:
             raise GainError("update", update, f"must be one of {', '.join(UPDATE_LAWS)}")
         self.update = update
@@ -250,7 +266,7 @@ class AdaptivePD(ControlLaw):
                 raise GainError("bounds", bounds, "must be (lower, upper) in kg") from None
             if not lower < upper:
                 raise GainError("bounds", bounds, "must have lower < upper")
-            if not lower <= self.theta0 <= upper:
+            if not lower <= np.ravel(self.theta0)[0] <= upper:
                 raise GainError("theta0", theta0, f"must lie within bounds {(lower, upper)}")
             bounds = (lower, upper)
         self.bounds = bounds
@@ -258,11 +274,13 @@ class AdaptivePD(ControlLaw):
     def __repr__(self) -> str:
         return (
             f"AdaptivePD(kp={self.kp.tolist()}, kv={self.kv.tolist()}, gamma={self.gamma}, "
-            f"eps0={self.eps0}, theta0={self.theta0}, update={self.update!r}, "
-            f"bounds={self.bounds})"
+            f"eps0={self.eps0}, theta0={np.round(self.theta0, 6).tolist()}, "
+            f"update={self.update!r}, bounds={self.bounds}, estimate={self.estimate!r})"
         )
 
     def bind(self, arm: Arm, reference: Reference) -> BoundLaw:
+        if self.estimate == "moments":
+            return _BoundMoments(self, arm, reference)
         return _BoundAdaptive(self, arm, reference)
 
 
@@ -300,7 +318,7 @@ class _BoundAdaptive(Estimating, BoundLaw):
         self.sign = 1.0 if law.update == "eq40" else -1.0
         self.lower, self.upper = law.bounds if law.bounds is not None else (-math.inf, math.inf)
         self.grav = _Gravity(arm, reference)
-        self.z0 = np.array([law.theta0])
+        self.z0 = np.array([law.theta0], dtype=float)
         self._ge, self._gs = law.gamma * law.eps0, law.gamma * self.sign
         if self.grav.constant:
             g = self.grav
@@ -362,3 +380,51 @@ class _BoundAdaptive(Estimating, BoundLaw):
 
 
 _ZERO = np.zeros(1)
+
+
+class _BoundMoments(Estimating, BoundLaw):
+    """eqs (34) and (40) with θ = (m, m c_x, m c_y, m c_z) of a rigid payload in its frame:
+    τ = Kp q̃ + Kv q̃̇ + Φ_g4(q_d) θ̂ + G0(q_d), θ̂̇ = Γ Φ_g4^T [ε0 q̃/(1+‖q̃‖) ± q̃̇], the mass
+    projected onto [lower, upper]."""
+
+    def __init__(self, law: AdaptivePD, arm: Arm, reference: Reference) -> None:
+        n = arm.nv
+        self.kp = _sized("kp", law.kp, n)
+        self.kv = _sized("kv", law.kv, n)
+        sign = 1.0 if law.update == "eq40" else -1.0
+        lower, upper = law.bounds if law.bounds is not None else (-math.inf, math.inf)
+        self.grav = _Gravity(arm, reference, moments=True)
+        self.z0 = np.array(law.theta0, dtype=float)
+        ge, gs = law.gamma * law.eps0, law.gamma * sign
+        sqrt, at, n2 = math.sqrt, self.grav.at, 2 * n
+        if self.grav.constant:
+            g = self.grav
+            self._c = self.kp @ g.qd + g.g0
+            self._K = np.hstack((-self.kp, -self.kv, g.phig))
+
+        def rate(t: float, x: np.ndarray) -> np.ndarray:
+            qd, vd, phig, _ = at(t)
+            e = qd - x[:n]
+            r = ge * (phig.T @ e) / (1.0 + sqrt(e @ e)) + gs * (phig.T @ (vd - x[n:n2]))
+            mass = x[n2]
+            if (r[0] > 0.0 and mass >= upper) or (r[0] < 0.0 and mass <= lower):
+                r[0] = 0.0
+            return r
+
+        self.rate = rate  # type: ignore[method-assign]
+
+    def torque(self, t, q, v, z):  # type: ignore[override]
+        qd, vd, phig, g0 = self.grav.at(t)
+        return self.kp @ (qd - q) + self.kv @ (vd - v) + phig @ z + g0
+
+    def torque_batch(self, t, q, v, z):  # type: ignore[override]
+        qd, vd, phig, g0 = self.grav.batch(t)
+        gravity = np.einsum("nik,nk->ni", phig, z)
+        return (qd - q) @ self.kp.T + (vd - v) @ self.kv.T + gravity + g0
+
+    def affine(self):  # type: ignore[override]
+        return (self._c, self._K) if self.grav.constant else None
+
+    def estimate(self, z):  # type: ignore[override]
+        """θ̂ = (m, m c_x, m c_y, m c_z) at each sample, (N, 4)."""
+        return z.copy()

@@ -150,6 +150,46 @@ class Trajectory(Reference):
         return cls(interp(q), interp(v), interp(a), q.shape[1])
 
 
+@dataclass(frozen=True, eq=False)
+class SetPoints(Reference):
+    """A sequence of set points (rad): each held for ``dwell`` s, reached from the one
+    before by a quintic rest-to-rest move of ``move`` s (an excitation sequence: a rigid
+    payload's centre of mass is seen by gravity only from several orientations)."""
+
+    points: np.ndarray
+    dwell: float
+    move: float
+
+    @property
+    def nv(self) -> int:  # type: ignore[override]
+        return self.points.shape[1]
+
+    @property
+    def duration(self) -> float:
+        """s: the whole sequence, the first point held, then move and hold for each next."""
+        return self.dwell + (self.points.shape[0] - 1) * (self.move + self.dwell)
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        period = self.move + self.dwell
+        k = int(max(0.0, t - self.dwell) // period) if t > self.dwell else -1
+        if k < 0 or k >= self.points.shape[0] - 1:
+            last = self.points[0] if k < 0 else self.points[-1]
+            z = np.zeros_like(last)
+            return last, z, z
+        local = t - self.dwell - k * period
+        return Quintic(self.points[k], self.points[k + 1], self.move).at(local)
+
+
+def set_points(points: object, dwell: float, move: float) -> SetPoints:
+    """A :class:`SetPoints` reference through ``points`` (K, nv) rad."""
+    arr = np.atleast_2d(np.asarray(points, dtype=float))
+    if arr.ndim != 2 or arr.shape[0] < 1 or not np.all(np.isfinite(arr)):
+        raise SimulationError(f"set points must be (K, nv) finite positions, got {arr.shape}")
+    d = number("dwell", dwell, 0.0, 1e3, SimulationError, "s", low_open=True)
+    m = number("move", move, 0.0, 1e3, SimulationError, "s", low_open=True)
+    return SetPoints(arr, d, m)
+
+
 def as_reference(qd: object, nv: int) -> Reference:
     """Turn what a user passes as ``qd`` into a :class:`Reference` of size ``nv``.
 

@@ -34,7 +34,8 @@ from .frames import tip_frame
 from .loaded import LoadedModel
 from .motors import MotorLimits
 from .mounting import gravity_in_base
-from .regressor import point_mass_parameters, reduce_regressor
+from .payloads import Payload
+from .regressor import reduce_regressor
 from .urdf_edit import continuous_as_revolute, gripper_joints
 from .validate import check_model, check_urdf
 
@@ -179,6 +180,7 @@ class Arm:
         label: str = "",
         locked: Mapping[str, float] | None = None,
         unbounded: Sequence[str] = (),
+        payload: Payload | None = None,
     ) -> None:
         if not isinstance(model, pin.Model):
             raise ModelError(f"model must be a pinocchio.Model, got {type(model).__name__}")
@@ -226,10 +228,17 @@ class Arm:
             )
         self._payload_frame = payload_frame
         # point mass of 1 kg at the frame origin, in the parent joint's frame
-        self._unit_params = point_mass_parameters(frame.placement.translation)
+        self._payload = payload if payload is not None else Payload.point()
+        if not isinstance(self._payload, Payload):
+            raise ModelError(f"payload must be a robot.Payload, got {type(payload).__name__}")
         self._loaded = LoadedModel(
-            self._model, self._data, self._joint_id, frame.placement.translation
+            self._model, self._data, self._joint_id, frame.placement, self._payload
         )
+        self._unit_params = np.asarray(self._loaded.unit().toDynamicParameters(), float).copy()
+        # (m, m c) of the payload in its joint's frame from (m, m c) in the payload frame
+        self._moments = np.eye(4)
+        self._moments[1:, 0] = frame.placement.translation
+        self._moments[1:, 1:] = frame.placement.rotation
         self._zero_v = np.zeros(self._model.nv)
         self._params = np.concatenate(
             [self._model.inertias[j].toDynamicParameters() for j in range(1, self._model.njoints)]
@@ -261,6 +270,7 @@ class Arm:
         lock: Mapping[str, float] | None = None,
         mount: object = None,
         label: str = "",
+        payload: Payload | None = None,
     ) -> Arm:
         """Load an arm from a URDF file.
 
@@ -285,6 +295,9 @@ class Arm:
                 (the base's z along the world's +x), ``"ceiling"``, (roll, pitch, yaw) in
                 rad, or a rotation matrix; gravity is rotated into the base frame.
             label: the name to show for the arm (default the URDF's robot name).
+            payload: the payload's shape (:class:`robot.payloads.Payload`; default a point
+                mass at the payload frame's origin); every payload argument of the dynamics
+                is then the mass of that shape, kg.
 
         Continuous joints become revolute joints without position limits (one angle each).
         """
@@ -325,6 +338,7 @@ class Arm:
             label=label,
             locked=locked,
             unbounded=[n for n in continuous if n not in locked],
+            payload=payload,
         )
 
     @classmethod
@@ -506,6 +520,7 @@ class Arm:
             label=self._label,
             locked=self._locked,
             unbounded=sorted(self._unbounded),
+            payload=self._payload,
         )
 
     def __repr__(self) -> str:
@@ -602,17 +617,27 @@ class Arm:
         """G0(q): the gravity torque without payload (eq 18), N m."""
         return self.gravity_torque(q, 0.0)
 
-    def gravity_terms(self, q: object) -> tuple[np.ndarray, np.ndarray]:
+    def gravity_moment_regressor(self, q: object) -> np.ndarray:
+        """Φ_g4(q), shape (nv, 4): the gravity torque per (m, m c_x, m c_y, m c_z) of the
+        payload (kg, kg m; c its centre of mass in the payload frame), N m per unit. Gravity
+        sees only these four of a rigid payload's ten parameters."""
+        return self.gravity_terms(self.check_q(q), moments=True)[0]
+
+    def gravity_terms(self, q: object, moments: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """(Φ_g(q), G0(q)) from one regressor evaluation: G(q, m_p) = G0 + Φ_g m_p (eq 32).
 
         The regressor Y(q, 0, 0) gives both: Φ_g from the payload's unit parameters, G0 from
-        the arm's own parameters (RNEA is Y π). Used where q_d moves with time.
+        the arm's own parameters (RNEA is Y π). Used where q_d moves with time. With
+        ``moments``, Φ_g is Φ_g4 (nv, 4), per (m, m c) of the payload in its frame.
         """
         q = self.check_q(q)
         z = self._zero_v
         y = np.asarray(pin.computeJointTorqueRegressor(self._model, self._data, q, z, z)).reshape(
             self.nv, -1
         )
+        if moments:
+            start = 10 * (self._joint_id - 1)
+            return y[:, start : start + 4] @ self._moments, y @ self._params
         return reduce_regressor(y, self.nv, self._joint_id, self._unit_params), y @ self._params
 
     # ------------------------------------------------------------------ kinematics

@@ -65,3 +65,7 @@ class InvalidPayload(RobotError, ValueError):
 
 class ModelError(RobotError, ValueError):
     """The model cannot be used as asked (unsupported joints, missing motor capacity, ...)."""
+
+
+class InvalidShape(RobotError, ValueError):
+    """A payload shape that is not a physical body (its dimensions, centre or inertia)."""

@@ -9,26 +9,39 @@ never sees another call's payload; nothing else of the copy ever changes.
 
 from __future__ import annotations
 
-import numpy as np
 import pinocchio as pin
+
+from .payloads import Payload
 
 
 class LoadedModel:
-    """``at(m)``: (model, data) with a point mass of m kg at ``offset`` (m, in the frame of
-    joint ``joint_id``); m = 0 is the arm's own model."""
+    """``at(m)``: (model, data) with the payload ``shape`` of m kg at ``placement`` (the
+    payload frame in the frame of joint ``joint_id``); m = 0 is the arm's own model."""
 
-    def __init__(self, model: pin.Model, data: pin.Data, joint_id: int, offset: np.ndarray):
+    def __init__(
+        self,
+        model: pin.Model,
+        data: pin.Data,
+        joint_id: int,
+        placement: pin.SE3,
+        shape: Payload,
+    ) -> None:
         self._model, self._data = model, data
         self._joint_id = joint_id
-        self._offset = np.array(offset, dtype=float)
+        self._placement = placement.copy()
+        self._shape = shape
         self._nominal = model.inertias[joint_id].copy()
         self._work = model.copy()
         self._work_data = self._work.createData()
         self._mass = 0.0  # the payload the working copy holds now
 
+    def unit(self) -> pin.Inertia:
+        """The 1 kg payload in the frame of its joint."""
+        return self._placement.act(self._shape.inertia(1.0))
+
     def inertia(self, m: float) -> pin.Inertia:
-        """The payload body's inertia with m kg at the payload frame."""
-        return self._nominal + pin.Inertia(m, self._offset, np.zeros((3, 3)))
+        """The payload body's inertia with the payload of m kg, in its joint's frame."""
+        return self._nominal + self._placement.act(self._shape.inertia(m))
 
     def at(self, m: float) -> tuple[pin.Model, pin.Data]:
         if m == 0.0:
