@@ -150,6 +150,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 _TYPES = {"floats": floats, "number": number, "name": name, "locks": locks, "mount": mount}
+_TYPES["shape"] = str  # parsed with the centre of mass by payload.setup
 _TYPES["path"] = Path
 
 

@@ -50,9 +50,11 @@ class Scenario:
         g = self.gravity if gravity is None else gravity
         return Arm.from_urdf(bundled_urdf_path(), payload_frame or "payload", gravity=g, **options)
 
-    def controller(self, bounds: tuple[float, float] | None = None) -> AdaptivePD:
+    def controller(
+        self, bounds: tuple[float, float] | None = None, estimate: str = "mass"
+    ) -> AdaptivePD:
         """The scenario's adaptive PD (``bounds``: the estimate's projection, kg)."""
-        return AdaptivePD(self.kp, self.kv, self.gamma, self.eps0, bounds=bounds)
+        return AdaptivePD(self.kp, self.kv, self.gamma, self.eps0, bounds=bounds, estimate=estimate)
 
     def task(self, limits: bool = True) -> Task:
         return Task(self.q0, self.qf, self.duration, self.tolerance, self.hold, limits)

@@ -15,8 +15,11 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from adaptive import AdaptivePD, default_gains
 from robot import Arm, MotorLimits
+from robot.payloads import Payload, parse_shape
 
 from .capacity import Options
 from .exceptions import PayloadError
@@ -54,6 +57,8 @@ class Setup:
         locked, and the limits (or that they are ignored)."""
         arm = self.arm
         parts = [f"{arm.name}, payload at {arm.payload_frame}", f"g = {arm.gravity:g} m/s^2"]
+        if not (arm.payload.is_point and not np.any(arm.payload.com)):
+            parts.append(f"payload {arm.payload.describe()}")
         if arm.mount is not None:
             parts.append(f"mounted {arm.mount}")
         parts.append(self.motor.describe(arm.effort_units))
@@ -77,6 +82,7 @@ class Setup:
                 "effort_limit": arm.effort_limit.tolist(),
                 "effort_units": arm.effort_units,
                 "motor": self.motor.describe(arm.effort_units),
+                "payload": arm.payload.describe(),
                 "locked": arm.locked,
                 "limits": {
                     "enforced": self.task.limits,
@@ -119,6 +125,9 @@ def build(
     package_dirs: Sequence[str] = (),
     lock: Mapping[str, float] | None = None,
     mount: object = None,
+    payload_shape: str | Payload | None = None,
+    payload_com: Sequence[float] | None = None,
+    estimate: str = "mass",
     gravity: float | None = None,
     gravity_vector: Sequence[float] | None = None,
     effort_limit: Sequence[float] | None = None,
@@ -157,6 +166,7 @@ def build(
             scenario, **{k: v for k, v in given.items() if v is not None}
         )
     options = {"lock": lock, "package_dirs": package_dirs, "mount": mount}
+    options["payload"] = payload_description(payload_shape, payload_com)
     g = gravity_vector if gravity_vector is not None else gravity
     if scenario is not None:
         arm = scenario.arm(
@@ -203,12 +213,23 @@ def build(
     bounds = (0.0, search.search_cap) if projection else None
     if scenario is not None:  # the scenario's own law, with the gains given
         scenario = dataclasses.replace(scenario, **gains_given)
-        law = scenario.controller(bounds)
+        law = scenario.controller(bounds, estimate=estimate)
     else:  # the gain rule for what is not given
         rule = default_gains(arm, task.q0, task.qf, gains).to_dict()
         values = {k: rule[k] for k in ("kp", "kv", "gamma", "eps0")} | gains_given
-        law = AdaptivePD(**values, bounds=bounds)
+        law = AdaptivePD(**values, bounds=bounds, estimate=estimate)
     return Setup(arm, task, law, dataclasses.replace(search, controller=law), scenario)
+
+
+def payload_description(shape: str | Payload | None, com: Sequence[float] | None) -> Payload | None:
+    """The payload from ``box:AxBxC``-like text (or a :class:`~robot.payloads.Payload`) and
+    a centre of mass (m, payload frame) that replaces the shape's own."""
+    if shape is None and com is None:
+        return None
+    described = shape if isinstance(shape, Payload) else parse_shape(shape or "point")
+    if com is None:
+        return described
+    return Payload(np.asarray(com, dtype=float), described.gyration, described.kind, described.size)
 
 
 def _or(value: object, default: object) -> object:

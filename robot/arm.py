@@ -478,6 +478,11 @@ class Arm:
         return "joint limits from the URDF" + (f" ({'; '.join(parts)})" if parts else "")
 
     @property
+    def payload(self) -> Payload:
+        """The payload's shape (:class:`robot.payloads.Payload`); masses are of this shape."""
+        return self._payload
+
+    @property
     def payload_frame(self) -> str:
         """The frame whose origin carries the payload."""
         return self._payload_frame

@@ -15,7 +15,7 @@ NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
 FIGURES = {
     "01_dynamics.ipynb": 2,
     "02_adaptive_control.ipynb": 2,
-    "03_maximum_payload.ipynb": 6,  # three runs at the capacity, margin, capacities, optimal
+    "03_maximum_payload.ipynb": 7,  # three runs at capacity, margin, capacities, optimal, boxes
     "04_another_arm_ur5.ipynb": 1,
 }
 
