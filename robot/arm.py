@@ -138,6 +138,21 @@ def _frame_id(model: pin.Model, name: str) -> int:
     return (bodies or ids)[0]
 
 
+def _parameter_map(placement: pin.SE3) -> np.ndarray:
+    """T (10 x 10): a body's dynamic parameters in the joint's frame from those in the frame
+    at ``placement``. The map is linear; it is taken from ten independent bodies."""
+    rng = np.random.default_rng(0)  # fixed bodies: the same map, to the bit, every time
+    bodies = [pin.Inertia(*_random_body(rng)) for _ in range(10)]
+    here = np.array([b.toDynamicParameters() for b in bodies]).T
+    there = np.array([placement.act(b).toDynamicParameters() for b in bodies]).T
+    return there @ np.linalg.inv(here)
+
+
+def _random_body(rng: np.random.Generator) -> tuple[float, np.ndarray, np.ndarray]:
+    a = rng.normal(size=(3, 3))
+    return float(rng.uniform(0.5, 2.0)), rng.normal(size=3), a @ a.T + np.eye(3)
+
+
 def _unit(joint: pin.JointModel) -> str:
     return "m" if "Prismatic" in joint.shortname() else "rad"
 
@@ -235,6 +250,7 @@ class Arm:
             self._model, self._data, self._joint_id, frame.placement, self._payload
         )
         self._unit_params = np.asarray(self._loaded.unit().toDynamicParameters(), float).copy()
+        self._to_joint = _parameter_map(frame.placement)
         # (m, m c) of the payload in its joint's frame from (m, m c) in the payload frame
         self._moments = np.eye(4)
         self._moments[1:, 0] = frame.placement.translation
@@ -608,6 +624,17 @@ class Arm:
         q, v, a = self.check_q(q), self.check_v(v), self.check_v(a, "a")
         full = pin.computeJointTorqueRegressor(self._model, self._data, q, v, a)
         return reduce_regressor(full, self.nv, self._joint_id, self._unit_params)
+
+    def payload_parameter_regressor(self, q: object, v: object, a: object) -> np.ndarray:
+        """Y_P(q, v, a), shape (nv, 10): the torque per inertial parameter of the payload,
+        π = (m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz) in the payload frame
+        (about its origin), so τ = κ + Y_P π for any rigid payload. Pinocchio's joint torque
+        regressor for the payload's joint, moved from the joint's frame to the payload's."""
+        q, v, a = self.check_q(q), self.check_v(v), self.check_v(a, "a")
+        full = pin.computeJointTorqueRegressor(self._model, self._data, q, v, a)
+        y = np.asarray(full).reshape(self.nv, -1)
+        start = 10 * (self._joint_id - 1)
+        return y[:, start : start + 10] @ self._to_joint
 
     def nominal_torque(self, q: object, v: object, a: object) -> np.ndarray:
         """kappa(q, v, a) = M0 a + C0 + G0 (eq 18): the torque without payload, N m."""

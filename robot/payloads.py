@@ -54,6 +54,27 @@ class Payload:
     def is_point(self) -> bool:
         return not np.any(self.gyration)
 
+    @property
+    def volume(self) -> float | None:
+        """m³ of a primitive (None for a point or a given body)."""
+        if self.kind == "box":
+            return float(np.prod(self.size))
+        if self.kind == "cylinder":
+            r, h = self.size
+            return math.pi * r * r * h
+        if self.kind == "sphere":
+            return 4.0 / 3.0 * math.pi * self.size[0] ** 3
+        return None
+
+    def mass_of(self, density: float) -> float:
+        """The mass (kg) of the primitive made of a material of ``density`` kg/m³."""
+        if self.volume is None:
+            raise InvalidShape(f"a {self.kind} has no volume: give its mass, not a density")
+        rho = float(density)
+        if not (math.isfinite(rho) and rho > 0):
+            raise InvalidShape(f"density must be > 0 kg/m^3, got {density!r}")
+        return rho * self.volume
+
     # ------------------------------------------------------------------ constructors
     @classmethod
     def point(cls, com: Sequence[float] = (0.0, 0.0, 0.0)) -> Payload:

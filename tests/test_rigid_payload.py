@@ -161,6 +161,26 @@ def test_unphysical_payloads_are_named(make, message):
         make()
 
 
+@pytest.mark.parametrize("name", sorted(SHAPES))
+def test_the_ten_parameter_regressor_in_the_payload_frame(name, rng):
+    """τ = κ + Y_P π for the payload's ten parameters π in its own frame."""
+    shape = SHAPES[name]
+    ur5 = Arm.from_example_robot_data("ur5", payload=shape)
+    pi = shape.inertia(2.5).toDynamicParameters()
+    for _ in range(5):
+        q, v, a = rng.uniform(-2, 2, (3, 6))
+        got = ur5.nominal_torque(q, v, a) + ur5.payload_parameter_regressor(q, v, a) @ pi
+        want = ur5.inverse_dynamics(q, v, a, 2.5)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-10 * max(1, np.abs(want).max()))
+
+
+def test_a_primitive_from_its_density():
+    assert Payload.box(0.1, 0.2, 0.3).mass_of(1000.0) == pytest.approx(6.0)
+    assert Payload.sphere(0.1).mass_of(7850.0) == pytest.approx(7850 * 4 / 3 * np.pi * 1e-3)
+    with pytest.raises(InvalidShape, match="has no volume"):
+        Payload.point().mass_of(1000.0)
+
+
 def test_from_a_urdf_link():
     shape = Payload.from_urdf_link(bundled_urdf_path(), "link2")
     np.testing.assert_allclose(shape.com, [0.125, 0.0, 0.0])
