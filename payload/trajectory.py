@@ -122,7 +122,8 @@ def trajectory_capacity(
         raise InfeasibleAtZero(
             "the trajectory is infeasible for any payload >= 0: "
             f"joint {arm.joint_names[worst[1]]} at t = {t[worst[0]]:.3f} s needs "
-            f"{kappa[worst]:.3f} N m without payload (capacity {motor.describe()})"
+            f"{kappa[worst]:.3f} {arm.effort_units[worst[1]]} without payload "
+            f"(capacity {motor.describe(arm.effort_units)})"
         )
     return TrajectoryCapacity(capacity, lower, float(t[k]), arm.joint_names[i], t, q, v, kappa, phi)
 

@@ -519,7 +519,8 @@ class Arm:
         if bad:
             raise ModelError(
                 f"no motor capacity for joint(s) {', '.join(bad)} "
-                f"(effort limit {self._effort_limit.tolist()} N m in {self._source}); "
+                f"(effort limit {self._effort_limit.tolist()} "
+                f"{'/'.join(sorted(set(self.effort_units)))} in {self._source}); "
                 "pass effort_limit=..."
             )
         return self.effort_limit

@@ -265,3 +265,31 @@ def test_default_gains_move_each_proximal_joint(name):
         law = AdaptivePD(gains.kp, gains.kv, gains.gamma, gains.eps0, bounds=(0.0, 1000.0))
         verdict = feasibility(arm, law, Task(q0, qf, 2.0), 0.0)
         assert verdict.feasible, (name, j, verdict.reason)
+
+
+def test_the_scenarios_gains_are_the_stiff_rule():
+    """The bundled scenarios' gains are adaptive.default_gains(rule='stiff') at Fig. 5's goal
+    (Kp exactly, Kv rounded to a whole number)."""
+    from payload import get_scenario
+
+    sc = get_scenario("fig5")
+    rule = default_gains(sc.arm(), sc.q0, sc.qf, rule="stiff")
+    np.testing.assert_array_equal(sc.kp, rule.kp)
+    assert np.abs(sc.kv - rule.kv).max() <= 2.5
+    assert (sc.gamma, sc.eps0) == (rule.gamma, rule.eps0)
+
+
+def test_optimal_program_obeys_a_ur5_velocity_limit():
+    """2 rad of the shoulder in 1 s: the quintic needs 3.75 rad/s (limit 3.15), the trajectory
+    method says so; the optimal program finds a motion within 3.15 rad/s."""
+    ur5 = Arm.from_example_robot_data("ur5")
+    q0 = mid_range(ur5) + np.array([-1.0, -0.5, 0.5, 0, 0, 0])
+    qf = q0 + np.array([2.0, 0, 0, 0, 0, 0])
+    task = Task(q0, qf, 1.0)
+    with pytest.raises(InfeasibleAtZero, match=r"exceeds its velocity limit 3\.15 rad/s"):
+        quintic_capacity(ur5, task)
+    best = optimal_capacity(ur5, task)
+    assert best.status == "found"
+    assert np.abs(best.v[:, 0]).max() <= 3.15 + 1e-9
+    free = optimal_capacity(ur5, Task(q0, qf, 1.0, limits=False))
+    assert np.abs(free.v[:, 0]).max() > 3.15
