@@ -531,7 +531,7 @@ class Arm:
 
     def with_effort_limit(self, effort_limit: float | Sequence[float] | np.ndarray) -> Arm:
         """A copy of this arm with another motor capacity (N m)."""
-        return Arm(
+        copy = Arm(
             self._model,
             self._payload_frame,
             gravity=self._gravity_vector,
@@ -544,6 +544,8 @@ class Arm:
             unbounded=sorted(self._unbounded),
             payload=self._payload,
         )
+        copy._mount = self._mount  # the gravity vector carries it; kept to describe the arm
+        return copy
 
     def __repr__(self) -> str:
         return (
