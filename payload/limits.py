@@ -15,8 +15,9 @@ from robot import Arm
 
 from .exceptions import TaskError
 
-LIMIT_TOL = 1e-9
-"""rad (m), rad/s (m/s): the slack on a limit (a goal exactly on its bound is within)."""
+LIMIT_TOL = 1e-6
+"""rad (m), rad/s (m/s): the slack on a limit (a goal on its bound, and the integrator's
+rounding around it, are within)."""
 
 
 def check_within(arm: Arm, q: np.ndarray, name: str) -> None:

@@ -196,7 +196,10 @@ def build(
         task = scenario.task(limits=limits)
     else:
         if q0 is None or qf is None or duration is None:
-            raise PayloadError("q0, qf and duration are needed for an arm from a URDF")
+            raise PayloadError(
+                "give the task: q0, qf and duration (--q0, --qf, --duration) are needed for "
+                "an arm other than the paper's scenarios"
+            )
         task = Task(q0, qf, duration, _or(tolerance, Task.tolerance), _or(hold, Task.hold), limits)
     task.check(arm)
     search = Options(

@@ -36,7 +36,7 @@ from .motors import MotorLimits
 from .mounting import gravity_in_base
 from .payloads import Payload
 from .regressor import reduce_regressor
-from .urdf_edit import continuous_as_revolute, gripper_joints
+from .urdf_edit import continuous_as_revolute, distinct_link_names, gripper_joints
 from .validate import check_model, check_urdf
 
 _BUNDLED = "two_link_payload.urdf"
@@ -315,7 +315,9 @@ class Arm:
                 mass at the payload frame's origin); every payload argument of the dynamics
                 is then the mass of that shape, kg.
 
-        Continuous joints become revolute joints without position limits (one angle each).
+        Continuous joints become revolute joints without position limits (one angle each);
+        a link that has a joint's name is renamed ``<name>_link``
+        (:func:`robot.urdf_edit.distinct_link_names`).
         """
         if payload_frame is not None and (not isinstance(payload_frame, str) or not payload_frame):
             raise ModelError(
@@ -330,7 +332,7 @@ class Arm:
         locked = dict(lock or {})
         text = _read_urdf(path)
         check_urdf(text, str(path), locked=set(locked))
-        text, continuous = continuous_as_revolute(text)
+        text, continuous = continuous_as_revolute(distinct_link_names(text))
         try:
             model = pin.buildModelFromXML(text)
         except (RuntimeError, ValueError) as exc:

@@ -117,3 +117,32 @@ def gripper_joints(text: str) -> dict[str, float]:
 
 
 _MOVING = ("revolute", "continuous", "prismatic")
+
+
+def distinct_link_names(text: str) -> str:
+    """URDF text in which no link has the name of a joint: such a link becomes
+    ``<name>_link`` (Pinocchio gives links and joints frames in one namespace, and cannot
+    lock a joint whose name a link shares). Joints keep their names."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(text)
+    joints = {j.get("name") for j in root.findall("joint")}
+    links = {link.get("name") for link in root.findall("link")}
+    clash = {name for name in links & joints}
+    if not clash:
+        return text
+    renamed = {}
+    for name in clash:
+        new = f"{name}_link"
+        while new in links or new in joints:
+            new += "_"
+        renamed[name] = new
+    for link in root.findall("link"):
+        if link.get("name") in renamed:
+            link.set("name", renamed[link.get("name")])
+    for joint in root.findall("joint"):
+        for tag in ("parent", "child"):
+            el = joint.find(tag)
+            if el is not None and el.get("link") in renamed:
+                el.set("link", renamed[el.get("link")])
+    return ET.tostring(root, encoding="unicode")

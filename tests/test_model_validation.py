@@ -89,3 +89,10 @@ def test_locking_a_joint_gives_the_one_joint_dynamics():
     assert arm.nv == 1
     m_full = full.mass_matrix([0.3, 0.0], payload=2.0)
     assert abs(arm.mass_matrix([0.3], payload=2.0)[0, 0] - m_full[0, 0]) < 1e-12
+
+
+def test_a_link_named_like_a_joint_is_renamed_so_the_joint_can_be_locked():
+    """so100's link and joint 'gripper' share a name; Pinocchio cannot lock the joint then."""
+    arm = Arm.from_example_robot_data("so100")
+    assert arm.locked == {"gripper": 0.0} and arm.nv == 5
+    assert "gripper_link" in arm.frame_names
