@@ -141,6 +141,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _hint(result: Capacity) -> str:
     if result.status == Status.INFEASIBLE_AT_ZERO:
+        if result.method not in ("bisection", "sweep"):  # no controller in these methods
+            return "; try a longer --duration or stronger motors (--effort-limit)"
         if "torque demand" in result.binding.reason:
             return "; lower the gains (--kp --kv)"
         return (
