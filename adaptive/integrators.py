@@ -121,8 +121,10 @@ def _poly_root(c0: float, c1: float, c2: float, c3: float, c4: float) -> float:
         nxt = s - f / df if df != 0.0 else 0.5 * (a + b)
         if not a < nxt < b:
             nxt = 0.5 * (a + b)
-        if abs(nxt - s) < 1e-14 or b - a < 1e-14:
-            return b
+        if abs(nxt - s) < 1e-14:
+            return nxt  # Newton has converged on the root
+        if b - a < 1e-14:
+            return b  # the bracket has closed on it
         s = nxt
     return b
 
@@ -136,16 +138,22 @@ def _first_root(
     g0: np.ndarray,
     g1: np.ndarray,
 ) -> float:
-    """Earliest time in (t, t + h] where a component of g changes sign, on the dense output."""
+    """Earliest time in (t, t + h] where a component of g changes sign, on the dense output.
+
+    A component that sits on its kink at t (the step before was cut there, and rounding left
+    it a hair short of the other side) crosses at σ ≈ 0: that crossing has happened, and it
+    must not mask a later one in the same step (two kinks a few ms apart, one joint entering
+    saturation as another leaves it). Such roots, within ``_AT_START`` of t, are passed over.
+    """
     crossing = np.flatnonzero((g0 > 0) != (g1 > 0))
     if isinstance(switch, LinearSwitch):
         coef = (switch.G[crossing] @ (h * k.T)) @ _P  # (m, 4): σ .. σ^4
-        best = min(
+        roots = [
             _poly_root(float(g0[i]), *map(float, row))
             for i, row in zip(crossing, coef, strict=True)
-        )
-        return t + best * h
-    best = 1.0
+        ]
+        return t + _earliest(roots, h) * h
+    roots = []
     for i in crossing:
         # regula falsi (Illinois) on the dense output
         a, fa, b, fb = 0.0, float(g0[i]), 1.0, float(g1[i])
@@ -166,8 +174,18 @@ def _first_root(
                 side = 1
             if b - a < 1e-12 or fc == 0.0:
                 break
-        best = min(best, b)
-    return t + best * h
+        roots.append(b)
+    return t + _earliest(roots, h) * h
+
+
+_AT_START = 1e-9
+"""s: a root closer than this to a step's start is a crossing already made."""
+
+
+def _earliest(roots: list[float], h: float) -> float:
+    """The earliest root σ (in [0, 1] of a step of h s) that is not at the step's start."""
+    later = [r for r in roots if r * h > _AT_START]
+    return min(later) if later else min(roots)
 
 
 def dopri5(
@@ -247,7 +265,7 @@ def dopri5(
             mode_new = (g_new > 0).tobytes()
             if mode_new != mode:
                 t_root = _first_root(g, t, h, x, k, g_now, g_new)
-                if 1e-9 < t_root - t < h * (1.0 - 1e-6):
+                if _AT_START < t_root - t < h * (1.0 - 1e-6):
                     # cut the step at the switching point and take it again
                     h_resume = max(h_resume, h)
                     h = t_root - t

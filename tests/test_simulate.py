@@ -261,3 +261,25 @@ def test_quintic_at_equals_sample():
     for k, tk in enumerate(t):
         for got, want in zip(path.at(float(tk)), (q[k], v[k], a[k]), strict=True):
             np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-13)
+
+
+def test_default_accuracy_holds_across_payloads(paper_arm):
+    """The benchmark's case (a 90° turn in 1.5 s, saturated) at 129 payloads from 0 to 20 kg:
+    the default tolerances stay within the stated 1e-6 rad of a tight run everywhere. Before
+    the root finder returned a step's end for a root near its start, and a kink at a step's
+    start hid a second one a few ms later: 3.3e-6 rad at 5.08 kg, 7.6e-7 at 9.52 kg."""
+    q0 = np.array([0.2674, 1.4328])
+    qf = q0 + np.array([np.pi / 2, 0.0])
+    law = AdaptivePD([250.0, 90.0], [80.0, 16.0], 20.0, 2.0)
+    worst = 0.0
+    regressions = [5.079365079365079, 9.523809523809524]  # where the two bugs showed
+    for m in np.concatenate((np.linspace(0.0, 20.0, 129), regressions)):
+        default = simulate(paper_arm, law, q0, qf, 1.5, payload=m)
+        tight = simulate(paper_arm, law, q0, qf, 1.5, payload=m, rtol=1e-10, atol=1e-11)
+        worst = max(worst, float(np.abs(default.q - tight.q).max()))
+    assert worst <= 1e-6
+    # the tight run itself against fixed-step RK4 at dt/10 (another integrator)
+    for m in regressions:
+        tight = simulate(paper_arm, law, q0, qf, 1.5, payload=m, rtol=1e-10, atol=1e-11)
+        fine = simulate(paper_arm, law, q0, qf, 1.5, payload=m, method="rk4", substeps=10)
+        assert np.abs(tight.q - fine.q).max() <= 1e-7
