@@ -475,7 +475,7 @@ def optimal_capacity(
 
 def _torques(arm: Arm, q: np.ndarray, v: np.ndarray, a: np.ndarray, m: float) -> np.ndarray:
     """RNEA with payload m (kg) at each sample of (q, q̇, q̈), (N, nv) N m."""
-    return np.array([arm.inverse_dynamics(*s, m) for s in zip(q, v, a, strict=True)])
+    return arm.torques(q, v, a, m)
 
 
 def _evaluate(arm: Arm, spline: _Spline, motor: MotorLimits, x: np.ndarray, t: np.ndarray):

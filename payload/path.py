@@ -200,7 +200,7 @@ def path_capacity(
     duration = float(trajectory.duration)
     t = np.linspace(0.0, duration, max(2, round(duration / dt) + 1))
     q, v, a = (np.asarray(trajectory(t, order)).reshape(t.size, arm.nv) for order in (0, 1, 2))
-    tau = np.array([arm.inverse_dynamics(*x, m) for x in zip(q, v, a, strict=True)])
+    tau = arm.torques(q, v, a, m)
     usage = np.abs(tau) / motor.stall
     k, i = np.unravel_index(np.argmax(usage), usage.shape)
     # the path parameter at that instant, from toppra's time at each grid point

@@ -111,8 +111,8 @@ def trajectory_capacity(
     broken = first_violation(arm, t, q, v) if limits else None
     if broken:
         raise InfeasibleAtZero(f"the trajectory breaks a joint limit, for every payload: {broken}")
-    kappa = np.array([arm.nominal_torque(*s) for s in zip(q, v, a, strict=True)])
-    phi = np.array([arm.payload_regressor(*s) for s in zip(q, v, a, strict=True)])
+    kappa = arm.torques(q, v, a)
+    phi = arm.payload_regressors(q, v, a)
     lo, hi = motor.bounds(v)
     m_lo, m_hi = _bounds(kappa, phi, lo, hi)
     k, i = np.unravel_index(np.argmin(m_hi), m_hi.shape)

@@ -641,6 +641,42 @@ class Arm:
         start = 10 * (self._joint_id - 1)
         return y[:, start : start + 10] @ self._to_joint
 
+    def _samples(self, q: object, v: object, a: object) -> tuple[np.ndarray, ...]:
+        """(N, nv) arrays of positions, velocities and accelerations, checked once."""
+        arrays = []
+        for name, x in (("q", q), ("v", v), ("a", a)):
+            arr = np.asarray(x, dtype=float)
+            if arr.ndim != 2 or arr.shape[1] != self.nv or not np.all(np.isfinite(arr)):
+                raise DimensionError(f"{name} must be finite samples of shape (N, {self.nv})")
+            arrays.append(arr)
+        if not arrays[0].shape == arrays[1].shape == arrays[2].shape:
+            raise DimensionError("q, v and a must have the same number of samples")
+        return tuple(arrays)
+
+    def torques(self, q: object, v: object, a: object, payload: float = 0.0) -> np.ndarray:
+        """RNEA at N samples (q, v, a of shape (N, nv)) with the payload: (N, nv) N m. The
+        samples are checked once, not at every one (the form for long trajectories)."""
+        qs, vs, accs = self._samples(q, v, a)
+        model, data = self._with_payload(payload)
+        rnea = pin.rnea
+        return np.array([rnea(model, data, *x) for x in zip(qs, vs, accs, strict=True)]).reshape(
+            qs.shape
+        )
+
+    def payload_regressors(self, q: object, v: object, a: object) -> np.ndarray:
+        """Φ at N samples, (N, nv) N m/kg (see :meth:`payload_regressor`), checked once."""
+        qs, vs, accs = self._samples(q, v, a)
+        model, data, nv, joint, unit = (
+            self._model, self._data, self.nv, self._joint_id, self._unit_params
+        )  # fmt: skip
+        regressor = pin.computeJointTorqueRegressor
+        return np.array(
+            [
+                reduce_regressor(regressor(model, data, *x), nv, joint, unit)
+                for x in zip(qs, vs, accs, strict=True)
+            ]
+        ).reshape(qs.shape)
+
     def nominal_torque(self, q: object, v: object, a: object) -> np.ndarray:
         """kappa(q, v, a) = M0 a + C0 + G0 (eq 18): the torque without payload, N m."""
         return self.inverse_dynamics(q, v, a, 0.0)

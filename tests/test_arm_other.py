@@ -129,3 +129,21 @@ def test_a_call_never_depends_on_the_previous_calls_payload(paper_arm, rng):
             paper_arm.inverse_dynamics(q, v, a, m), fresh.inverse_dynamics(q, v, a, m)
         )
         np.testing.assert_array_equal(paper_arm.mass_matrix(q, m), fresh.mass_matrix(q, m))
+
+
+def test_sample_forms_equal_the_one_sample_calls(rng):
+    """Arm.torques and Arm.payload_regressors (checked once) equal the checked calls."""
+    ur5 = Arm.from_example_robot_data("ur5")
+    q, v, a = rng.uniform(-2, 2, (3, 7, 6))
+    np.testing.assert_array_equal(
+        ur5.torques(q, v, a, 1.5),
+        np.array([ur5.inverse_dynamics(*s, 1.5) for s in zip(q, v, a, strict=True)]),
+    )
+    np.testing.assert_array_equal(
+        ur5.payload_regressors(q, v, a),
+        np.array([ur5.payload_regressor(*s) for s in zip(q, v, a, strict=True)]),
+    )
+    from robot import DimensionError
+
+    with pytest.raises(DimensionError, match=r"shape \(N, 6\)"):
+        ur5.torques(q[:, :5], v, a)
