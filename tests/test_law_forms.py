@@ -19,6 +19,9 @@ def laws():
         "adaptive": AdaptivePD(kp, kv, 20.0, 2.0, theta0=0.5),
         "adaptive eq35": AdaptivePD(kp, kv, 20.0, 2.0, update="eq35"),
         "adaptive projected": AdaptivePD(kp, kv, 20.0, 2.0, theta0=1.0, bounds=(1.0, 3.0)),
+        "adaptive moments": AdaptivePD(
+            kp, kv, 20.0, 2.0, theta0=[0.5, 0.01, 0.0, 0.02], estimate="moments"
+        ),
     }
 
 
