@@ -218,14 +218,11 @@ class _Problem:
         n, nk = self.n, q.shape[0]
         nf = self.spline.n_free
         # dτ_k/dP_j = dτ/dq B0[k, j] + dτ/dv B1[k, j] + dτ/da B2[k, j], free j only
-        J = np.zeros((nk, n, nf * n + 1))
-        for k in range(nk):
-            dq, dv, M = self.arm.inverse_dynamics_derivatives(q[k], v[k], a[k], m)
-            for jj, j in enumerate(range(2, 2 + nf)):
-                J[k, :, jj * n : (jj + 1) * n] = (
-                    dq * self.B0[k, j] + dv * self.B1[k, j] + M * self.B2[k, j]
-                )
-            J[k, :, -1] = self.arm.payload_regressor(q[k], v[k], a[k])
+        derivatives = np.stack(self.arm.torque_derivatives(q, v, a, m))  # (3, nk, n, n)
+        basis = np.stack((self.B0, self.B1, self.B2))[:, :, 2 : 2 + nf]  # (3, nk, nf)
+        J = np.empty((nk, n, nf * n + 1))
+        J[:, :, :-1] = np.einsum("skic,skj->kijc", derivatives, basis).reshape(nk, n, nf * n)
+        J[:, :, -1] = self.arm.payload_regressors(q, v, a)
         # the bounds move with v for speed-torque motors: d(hi)/dx = -K2 dv/dx
         dv_dx = np.zeros((nk, n, nf * n + 1))
         for jj, j in enumerate(range(2, 2 + nf)):

@@ -663,6 +663,21 @@ class Arm:
             qs.shape
         )
 
+    def torque_derivatives(
+        self, q: object, v: object, a: object, payload: float = 0.0
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(∂τ/∂q, ∂τ/∂v, M) at N samples, each (N, nv, nv) (see
+        :meth:`inverse_dynamics_derivatives`), the samples checked once."""
+        qs, vs, accs = self._samples(q, v, a)
+        model, data = self._with_payload(payload)
+        n = self.nv
+        out = np.empty((3, qs.shape[0], n, n))
+        for k, x in enumerate(zip(qs, vs, accs, strict=True)):
+            dq, dv, M = pin.computeRNEADerivatives(model, data, *x)
+            out[0, k], out[1, k] = dq, dv
+            out[2, k] = np.triu(M) + np.triu(M, 1).T
+        return out[0], out[1], out[2]
+
     def payload_regressors(self, q: object, v: object, a: object) -> np.ndarray:
         """Φ at N samples, (N, nv) N m/kg (see :meth:`payload_regressor`), checked once."""
         qs, vs, accs = self._samples(q, v, a)

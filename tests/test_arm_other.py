@@ -143,6 +143,12 @@ def test_sample_forms_equal_the_one_sample_calls(rng):
         ur5.payload_regressors(q, v, a),
         np.array([ur5.payload_regressor(*s) for s in zip(q, v, a, strict=True)]),
     )
+    derivatives = ur5.torque_derivatives(q, v, a, 1.5)
+    for k, sample in enumerate(zip(q, v, a, strict=True)):
+        for got, want in zip(
+            derivatives, ur5.inverse_dynamics_derivatives(*sample, 1.5), strict=True
+        ):
+            np.testing.assert_array_equal(got[k], want)
     from robot import DimensionError
 
     with pytest.raises(DimensionError, match=r"shape \(N, 6\)"):
