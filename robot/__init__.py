@@ -9,6 +9,7 @@ from .exceptions import (
     DimensionError,
     FrameNotFound,
     InvalidPayload,
+    InvalidShape,
     ModelError,
     RobotError,
     RobotNotFound,
@@ -16,6 +17,7 @@ from .exceptions import (
     URDFParseError,
 )
 from .motors import MotorLimits
+from .payloads import Payload
 from .urdf_edit import attach_payload_link
 
 
@@ -33,8 +35,10 @@ __all__ = [
     "DimensionError",
     "FrameNotFound",
     "InvalidPayload",
+    "InvalidShape",
     "ModelError",
     "MotorLimits",
+    "Payload",
     "Recording",
     "RobotError",
     "RobotNotFound",
