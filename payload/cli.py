@@ -25,7 +25,7 @@ from .capacity import Capacity
 from .cli_args import DRIVES, build_parser, join_negative_values, value_options
 from .exceptions import PayloadError
 from .output import ResultSet
-from .registry import run
+from .registry import METHODS, run
 from .report import prepare_set, save_json, to_json, write_set
 from .scenarios import DEFAULT_SCENARIO, Scenario, get_scenario, load_scenarios
 from .setup import Setup, build
@@ -41,8 +41,8 @@ EXIT_CODES = {
     Status.NOT_CONVERGED: 4,
     Status.OUT_OF_BUDGET: 5,
 }
-ALL_METHODS = ("bisection", "trajectory", "path", "optimal")
-"""The columns of ``--all``."""
+ALL_METHODS = {name: entry.column for name, entry in METHODS.items() if entry.column}
+"""The columns of ``--all``: the registered methods that have one."""
 
 
 def _setup(args: argparse.Namespace, scenario: Scenario | None) -> Setup:
@@ -227,22 +227,23 @@ def _main_all(args: argparse.Namespace) -> int:
         print(to_json(data))
         return 0
     print(
-        "capacities [kg] on the paper's arm. closed loop: PD with adaptive desired gravity "
-        "compensation, bisection; trajectory: exact, along the quintic rest-to-rest path; "
-        "path: the straight joint-space path, time-optimal (toppra); optimal: any torque "
-        "history within the motor capacity"
+        "capacities [kg] on the paper's arm, by method: "
+        + "; ".join(f"{column}: {METHODS[m].description}" for m, column in ALL_METHODS.items())
     )
+    widths = [max(9, len(column)) for column in ALL_METHODS.values()]
     print(
-        f"{'scenario':9s} {'closed loop':>12s} {'trajectory':>11s} {'path':>9s} {'optimal':>9s} "
-        f"{'paper':>7s} {'paper opt.':>11s}  task"
+        f"{'scenario':9s} "
+        + " ".join(f"{c:>{w}s}" for c, w in zip(ALL_METHODS.values(), widths, strict=True))
+        + f" {'paper':>7s} {'paper opt.':>11s}  task"
     )
     for scenario, _, results in rows:
         paper = "-" if scenario.paper_capacity is None else f"{scenario.paper_capacity:.1f}"
         popt = "-" if scenario.paper_optimal is None else f"{scenario.paper_optimal:.1f}"
         cells = [results[m].cell() for m in ALL_METHODS]
         print(
-            f"{scenario.name:9s} {cells[0]:>12s} {cells[1]:>11s} {cells[2]:>9s} {cells[3]:>9s} "
-            f"{paper:>7s} {popt:>11s}  {scenario.title}"
+            f"{scenario.name:9s} "
+            + " ".join(f"{c:>{w}s}" for c, w in zip(cells, widths, strict=True))
+            + f" {paper:>7s} {popt:>11s}  {scenario.title}"
         )
     print(
         "'infeasible': not feasible even without payload; '>= x': feasible at the search's "

@@ -13,13 +13,6 @@ import re
 from collections.abc import Sequence
 from pathlib import Path
 
-METHODS = {
-    "bisection": "the adaptive PD closed loop, bisection over simulations (the paper's)",
-    "sweep": "the closed loop, Korayem et al.'s sweep m += resolution until infeasible",
-    "trajectory": "exact capacity along the quintic rest-to-rest path (no simulation)",
-    "path": "the straight joint-space path with its time-optimal timing (toppra)",
-    "optimal": "largest payload any torque history within the motors can move (SLSQP)",
-}
 DRIVES = {"current-limited": "current_limited", "line": "line"}
 
 EXIT_CODES = {
@@ -118,9 +111,11 @@ def version() -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .registry import METHODS
+
     epilog = (
         "methods: "
-        + "; ".join(f"{k}: {v}" for k, v in METHODS.items())
+        + "; ".join(f"{k}: {v.description}" for k, v in METHODS.items())
         + ". exit codes: "
         + "; ".join(f"{k} {v}" for k, v in EXIT_CODES.items())
         + "."

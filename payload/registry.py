@@ -1,12 +1,15 @@
 """The capacity methods by name: the CLI, the maps and the notebooks look them up here.
 
-Each entry is a function ``(arm, task, options) -> Capacity`` (:mod:`payload.capacity`).
-Adding a method is a module with such a function and one line below.
+Each entry is a function ``(arm, task, options) -> Capacity`` (:mod:`payload.capacity`) with
+its description and its column in ``max-payload --all``. Adding a method is a module with such
+a function and one entry below: the CLI (``--method``, ``--help``, ``--all``), notebook 3 and
+``docs/make_figures.py`` read them from here.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from enum import StrEnum
 from functools import partial
 
@@ -22,12 +25,41 @@ from .trajectory import trajectory_method
 
 MethodFunction = Callable[[Arm, Task, Options], Capacity]
 
-METHODS: dict[str, MethodFunction] = {
-    "bisection": partial(closed_loop_method, search_method="bisection"),
-    "sweep": partial(closed_loop_method, search_method="sweep"),
-    "trajectory": trajectory_method,
-    "path": path_method,
-    "optimal": optimal_method,
+
+@dataclass(frozen=True)
+class Entry:
+    """A registered method: its function, a line for ``--help``, its column in ``--all``
+    (None: not a column; the sweep takes a thousand simulations)."""
+
+    function: MethodFunction
+    description: str
+    column: str | None
+
+
+METHODS: dict[str, Entry] = {
+    "bisection": Entry(
+        partial(closed_loop_method, search_method="bisection"),
+        "the adaptive PD closed loop, bisection over simulations (the paper's)",
+        "closed loop",
+    ),
+    "sweep": Entry(
+        partial(closed_loop_method, search_method="sweep"),
+        "the closed loop, Korayem et al.'s sweep m += resolution until infeasible",
+        None,
+    ),
+    "trajectory": Entry(
+        trajectory_method,
+        "exact capacity along the quintic rest-to-rest path (no simulation)",
+        "trajectory",
+    ),
+    "path": Entry(
+        path_method, "the straight joint-space path with its time-optimal timing (toppra)", "path"
+    ),
+    "optimal": Entry(
+        optimal_method,
+        "largest payload any torque history within the motors can move (SLSQP)",
+        "optimal",
+    ),
 }
 
 Method = StrEnum("Method", {name.upper(): name for name in METHODS})
@@ -37,7 +69,7 @@ Method = StrEnum("Method", {name.upper(): name for name in METHODS})
 def get_method(name: str) -> MethodFunction:
     """The method registered as ``name``, else :class:`PayloadError` listing them."""
     try:
-        return METHODS[str(name)]
+        return METHODS[str(name)].function
     except KeyError:
         raise PayloadError(f"no capacity method {name!r}; methods: {', '.join(METHODS)}") from None
 
