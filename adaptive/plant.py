@@ -28,31 +28,8 @@ Clip = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 def clipper(motor: MotorLimits | None) -> Clip:
     """clip(u, v): the demand u clipped to the motor's bounds at velocity v (identity
-    without a motor)."""
-    if motor is None:
-        return _no_clip
-    lo_max, hi_min = np.maximum, np.minimum
-    stall, slope = motor.stall, motor.slope
-    neg = -stall
-    if motor.is_constant:
-
-        def clip_constant(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-            return hi_min(lo_max(u, neg), stall)
-
-        return clip_constant
-    if motor.drive == "line":
-
-        def clip_line(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-            shift = slope * v
-            return hi_min(lo_max(u, neg - shift), stall - shift)
-
-        return clip_line
-
-    def clip_current_limited(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        lo = neg - slope * hi_min(v, 0.0)
-        return hi_min(lo_max(u, lo), stall - slope * lo_max(v, 0.0))
-
-    return clip_current_limited
+    without a motor): :meth:`robot.MotorLimits.clipper`."""
+    return _no_clip if motor is None else motor.clipper()
 
 
 def _no_clip(u: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -18,7 +18,7 @@ smooth with kinks the simulator can locate.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -112,8 +112,34 @@ class MotorLimits:
         return np.where(v < 0, -k2, 0.0), np.where(v > 0, -k2, 0.0)
 
     def clip(self, tau: np.ndarray, v: np.ndarray) -> np.ndarray:
-        lo, hi = self.bounds(v)
-        return np.minimum(np.maximum(tau, lo), hi)
+        """τ clipped to the bounds at velocity ``v`` (N m; any leading shape)."""
+        return self.clipper()(np.asarray(tau, dtype=float), np.asarray(v, dtype=float))
+
+    def clipper(self) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+        """clip(u, v) as a function with its constants bound: the form of :meth:`clip`
+        that the closed loop calls at every evaluation (:mod:`adaptive.plant`)."""
+        lo_max, hi_min = np.maximum, np.minimum
+        stall, slope = self.stall, self.slope
+        neg = -stall
+        if self.is_constant:
+
+            def clip_constant(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+                return hi_min(lo_max(u, neg), stall)
+
+            return clip_constant
+        if self.drive == "line":
+
+            def clip_line(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+                shift = slope * v
+                return hi_min(lo_max(u, neg - shift), stall - shift)
+
+            return clip_line
+
+        def clip_current_limited(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+            lo = neg - slope * hi_min(v, 0.0)
+            return hi_min(lo_max(u, lo), stall - slope * lo_max(v, 0.0))
+
+        return clip_current_limited
 
     def usage(self, tau: np.ndarray, v: np.ndarray) -> np.ndarray:
         """How much of the capacity a torque uses: <= 1 inside the bounds (per entry).
