@@ -279,8 +279,6 @@ class AdaptivePD(ControlLaw):
         )
 
     def bind(self, arm: Arm, reference: Reference) -> BoundLaw:
-        if self.estimate == "moments":
-            return _BoundMoments(self, arm, reference)
         return _BoundAdaptive(self, arm, reference)
 
 
@@ -310,6 +308,10 @@ class _BoundPD(BoundLaw):
 
 
 class _BoundAdaptive(Estimating, BoundLaw):
+    """eqs (34) and (40): τ = Kp q̃ + Kv q̃̇ + Φ_g(q_d) θ̂ + G0(q_d). θ̂ is the mass of the
+    payload's shape (one parameter; Φ_g (nv,)) or, with ``estimate="moments"``,
+    θ = (m, m c_x, m c_y, m c_z) (Φ_g4 (nv, 4)); the projection acts on the mass."""
+
     def __init__(self, law: AdaptivePD, arm: Arm, reference: Reference) -> None:
         n = arm.nv
         self.kp = _sized("kp", law.kp, n)
@@ -317,29 +319,34 @@ class _BoundAdaptive(Estimating, BoundLaw):
         # eq40: + q̃̇ ; eq35 (the paper's printed sign): - q̃̇
         self.sign = 1.0 if law.update == "eq40" else -1.0
         self.lower, self.upper = law.bounds if law.bounds is not None else (-math.inf, math.inf)
-        self.grav = _Gravity(arm, reference)
-        self.z0 = np.array([law.theta0], dtype=float)
+        self.moments = law.estimate == "moments"
+        self.grav = _Gravity(arm, reference, moments=self.moments)
+        self.z0 = np.array(law.theta0, dtype=float).reshape(-1)
         self._ge, self._gs = law.gamma * law.eps0, law.gamma * self.sign
         if self.grav.constant:
             g = self.grav
             # τ = c + K x with K = [-Kp, -Kv, Φ_g] and x = (q, q̇, θ̂)
             self._c = self.kp @ g.qd + g.g0
-            self._K = np.hstack((-self.kp, -self.kv, g.phig[:, None]))
+            self._K = np.hstack((-self.kp, -self.kv, g.phig.reshape(n, -1)))
             self._phig, self._qd = g.phig, g.qd
-            self._phig_qd = float(g.phig @ g.qd)
             self._inert = not np.any(g.phig)
         self.rate = self._make_rate(n)  # type: ignore[method-assign]
 
     def torque(self, t, q, v, z):  # type: ignore[override]
         qd, vd, phig, g0 = self.grav.at(t)
-        return self.kp @ (qd - q) + self.kv @ (vd - v) + phig * z[0] + g0
+        return self.kp @ (qd - q) + self.kv @ (vd - v) + phig.reshape(g0.shape[0], -1) @ z + g0
 
     def torque_batch(self, t, q, v, z):  # type: ignore[override]
         qd, vd, phig, g0 = self.grav.batch(t)
-        return (qd - q) @ self.kp.T + (vd - v) @ self.kv.T + phig * z[:, :1] + g0
+        gravity = np.einsum("nik,nk->ni", phig.reshape(*g0.shape, -1), z)
+        return (qd - q) @ self.kp.T + (vd - v) @ self.kv.T + gravity + g0
 
     def affine(self):  # type: ignore[override]
         return (self._c, self._K) if self.grav.constant else None
+
+    def estimate(self, z):  # type: ignore[override]
+        """θ̂ at each sample: the mass (N,), or (m, m c) (N, 4)."""
+        return z.copy() if self.moments else z[:, 0].copy()
 
     def _make_rate(self, n: int):
         """θ̂̇ = Γ Φ_g^T [ε0 q̃ / (1 + ‖q̃‖) ± q̃̇] (eq 40), projected onto [lower, upper]:
@@ -347,13 +354,26 @@ class _BoundAdaptive(Estimating, BoundLaw):
         ge, gs, lower, upper = self._ge, self._gs, self.lower, self.upper
         sqrt, dot = math.sqrt, np.dot
         n2 = 2 * n
+        at = self.grav.at
+        if self.moments:  # θ ∈ R^4: Φ_g4^T [...], the mass projected
+
+            def rate_moments(t: float, x: np.ndarray) -> np.ndarray:
+                qd, vd, phig, _ = at(t)
+                e = qd - x[:n]
+                r = ge * (phig.T @ e) / (1.0 + sqrt(e @ e)) + gs * (phig.T @ (vd - x[n:n2]))
+                mass = x[n2]
+                if (r[0] > 0.0 and mass >= upper) or (r[0] < 0.0 and mass <= lower):
+                    r[0] = 0.0
+                return r
+
+            return rate_moments
         if self.grav.constant:
             if self._inert:
                 return lambda t, x: _ZERO
             # Φ_g·q̃ = Φ_g·q_d - Φ_g·q and Φ_g·q̃̇ = -Φ_g·q̇, both from one product W x
             W = np.zeros((2, n2 + 1))
             W[0, :n], W[1, n:n2] = -self._phig, -self._phig
-            qd, pqd = self._qd, self._phig_qd
+            qd, pqd = self._qd, float(self._phig @ self._qd)
 
             def rate_constant(t: float, x: np.ndarray) -> tuple[float]:
                 pq, pv = dot(W, x).tolist()
@@ -365,7 +385,6 @@ class _BoundAdaptive(Estimating, BoundLaw):
                 return (r,)
 
             return rate_constant
-        at = self.grav.at
 
         def rate_moving(t: float, x: np.ndarray) -> tuple[float]:
             qd, vd, phig, _ = at(t)
@@ -380,51 +399,3 @@ class _BoundAdaptive(Estimating, BoundLaw):
 
 
 _ZERO = np.zeros(1)
-
-
-class _BoundMoments(Estimating, BoundLaw):
-    """eqs (34) and (40) with θ = (m, m c_x, m c_y, m c_z) of a rigid payload in its frame:
-    τ = Kp q̃ + Kv q̃̇ + Φ_g4(q_d) θ̂ + G0(q_d), θ̂̇ = Γ Φ_g4^T [ε0 q̃/(1+‖q̃‖) ± q̃̇], the mass
-    projected onto [lower, upper]."""
-
-    def __init__(self, law: AdaptivePD, arm: Arm, reference: Reference) -> None:
-        n = arm.nv
-        self.kp = _sized("kp", law.kp, n)
-        self.kv = _sized("kv", law.kv, n)
-        sign = 1.0 if law.update == "eq40" else -1.0
-        lower, upper = law.bounds if law.bounds is not None else (-math.inf, math.inf)
-        self.grav = _Gravity(arm, reference, moments=True)
-        self.z0 = np.array(law.theta0, dtype=float)
-        ge, gs = law.gamma * law.eps0, law.gamma * sign
-        sqrt, at, n2 = math.sqrt, self.grav.at, 2 * n
-        if self.grav.constant:
-            g = self.grav
-            self._c = self.kp @ g.qd + g.g0
-            self._K = np.hstack((-self.kp, -self.kv, g.phig))
-
-        def rate(t: float, x: np.ndarray) -> np.ndarray:
-            qd, vd, phig, _ = at(t)
-            e = qd - x[:n]
-            r = ge * (phig.T @ e) / (1.0 + sqrt(e @ e)) + gs * (phig.T @ (vd - x[n:n2]))
-            mass = x[n2]
-            if (r[0] > 0.0 and mass >= upper) or (r[0] < 0.0 and mass <= lower):
-                r[0] = 0.0
-            return r
-
-        self.rate = rate  # type: ignore[method-assign]
-
-    def torque(self, t, q, v, z):  # type: ignore[override]
-        qd, vd, phig, g0 = self.grav.at(t)
-        return self.kp @ (qd - q) + self.kv @ (vd - v) + phig @ z + g0
-
-    def torque_batch(self, t, q, v, z):  # type: ignore[override]
-        qd, vd, phig, g0 = self.grav.batch(t)
-        gravity = np.einsum("nik,nk->ni", phig, z)
-        return (qd - q) @ self.kp.T + (vd - v) @ self.kv.T + gravity + g0
-
-    def affine(self):  # type: ignore[override]
-        return (self._c, self._K) if self.grav.constant else None
-
-    def estimate(self, z):  # type: ignore[override]
-        """θ̂ = (m, m c_x, m c_y, m c_z) at each sample, (N, 4)."""
-        return z.copy()
