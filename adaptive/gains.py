@@ -38,7 +38,7 @@ import numpy as np
 from robot import Arm
 
 from .exceptions import GainError
-from .laws import GAIN_LIMITS
+from .laws import GAIN_LIMITS, AdaptivePD
 
 GAIN_RULES = ("velocity_limited", "stiff")
 SATURATION_ERROR = 0.05
@@ -65,6 +65,12 @@ class Gains:
 
     def to_dict(self) -> dict:
         return {**asdict(self), "kp": self.kp.tolist(), "kv": self.kv.tolist()}
+
+    def controller(
+        self, bounds: tuple[float, float] | None = None, estimate: str = "mass"
+    ) -> AdaptivePD:
+        """The adaptive PD with these gains (``bounds``: the estimate's projection, kg)."""
+        return AdaptivePD(self.kp, self.kv, self.gamma, self.eps0, bounds=bounds, estimate=estimate)
 
 
 def default_gains(arm: Arm, q0: object, qf: object, rule: str = "velocity_limited") -> Gains:

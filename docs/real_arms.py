@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from adaptive import AdaptivePD, default_gains
+from adaptive import default_gains
 from payload import (
     InfeasibleAtZero,
     Task,
@@ -44,8 +44,7 @@ def task_for(arm: Arm) -> Task:
 def row(name: str) -> str:
     arm = Arm.from_example_robot_data(name)
     task = task_for(arm)
-    gains = default_gains(arm, task.q0, task.qf)
-    law = AdaptivePD(gains.kp, gains.kv, gains.gamma, gains.eps0, bounds=(0.0, 1000.0))
+    law = default_gains(arm, task.q0, task.qf).controller(bounds=(0.0, 1000.0))
     start = time.perf_counter()
     try:
         closed = max_payload(arm, law, task, upper=5.0, resolution=0.01)

@@ -16,7 +16,7 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 
-from adaptive import AdaptivePD, ControlLaw, RunStatus, default_gains
+from adaptive import ControlLaw, RunStatus, default_gains
 from robot import Arm, MotorLimits
 from robot.checks import number, whole
 
@@ -345,9 +345,7 @@ def closed_loop_method(
     name = search_method
     controller = options.controller
     if controller is None:
-        gains = default_gains(arm, task.q0, task.qf)
-        bounds = (0.0, options.search_cap)
-        controller = AdaptivePD(gains.kp, gains.kv, gains.gamma, gains.eps0, bounds=bounds)
+        controller = default_gains(arm, task.q0, task.qf).controller((0.0, options.search_cap))
     start = time.perf_counter()
     try:
         res = max_payload(

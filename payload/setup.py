@@ -218,9 +218,8 @@ def build(
         scenario = dataclasses.replace(scenario, **gains_given)
         law = scenario.controller(bounds, estimate=estimate)
     else:  # the gain rule for what is not given
-        rule = default_gains(arm, task.q0, task.qf, gains).to_dict()
-        values = {k: rule[k] for k in ("kp", "kv", "gamma", "eps0")} | gains_given
-        law = AdaptivePD(**values, bounds=bounds, estimate=estimate)
+        rule = dataclasses.replace(default_gains(arm, task.q0, task.qf, gains), **gains_given)
+        law = rule.controller(bounds, estimate=estimate)
     return Setup(arm, task, law, dataclasses.replace(search, controller=law), scenario)
 
 

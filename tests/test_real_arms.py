@@ -6,7 +6,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from adaptive import AdaptivePD, default_gains
+from adaptive import default_gains
 from payload import (
     InfeasibleAtZero,
     Task,
@@ -46,7 +46,7 @@ def test_closed_loop_breaks_a_velocity_limit(ur5):
     q0 = mid_range(ur5)
     qf = q0 + np.array([1.0, 0, 0, 0, 0, 0])
     gains = default_gains(ur5, q0, qf, rule="stiff")
-    law = AdaptivePD(gains.kp, gains.kv, gains.gamma, gains.eps0)
+    law = gains.controller()
     verdict = feasibility(ur5, law, Task(q0, qf, 2.0), 0.0)
     assert not verdict.feasible
     assert (
@@ -262,7 +262,7 @@ def test_default_gains_move_each_proximal_joint(name):
         qf = q0.copy()
         qf[j] += 1.0 if q0[j] + 1.0 <= upper[j] else -1.0
         gains = default_gains(arm, q0, qf)
-        law = AdaptivePD(gains.kp, gains.kv, gains.gamma, gains.eps0, bounds=(0.0, 1000.0))
+        law = gains.controller(bounds=(0.0, 1000.0))
         verdict = feasibility(arm, law, Task(q0, qf, 2.0), 0.0)
         assert verdict.feasible, (name, j, verdict.reason)
 
