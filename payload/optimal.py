@@ -150,7 +150,8 @@ class OptimalCapacity:
     Arrays on a uniform grid: ``t`` (s), ``q`` (rad), ``v`` (rad/s), ``a`` (rad/s²) and the
     torque ``tau`` (N m) at ``payload``. ``max_violation`` is the worst excess of |τ| over the
     bound on that grid (N m, 0 if none); ``check`` is the open-loop simulation of ``tau``
-    with that payload and ``residual`` its payload-frame distance from the goal at T (m).
+    with that payload and ``residual`` the largest distance (m) of the payload frame from
+    its planned position at the end of a knot interval (:func:`check_open_loop`).
     """
 
     capacity: float | None
@@ -208,7 +209,7 @@ class _Problem:
     def constraints(self, x: np.ndarray) -> np.ndarray:
         q, v, a, m = self.motion(x)
         m = max(m, 0.0)
-        tau = _torques(self.arm, q, v, a, m)
+        tau = self.arm.torques(q, v, a, m)
         lo, hi = self.motor.bounds(v)
         return np.concatenate(((hi - tau) / self.scale, (tau - lo) / self.scale), axis=None)
 
@@ -337,8 +338,9 @@ def optimal_capacity(
         dt: grid of the returned motion and of the violation check, s (at least
             ``10 knots`` samples are taken).
         max_iterations, tol: SLSQP's iteration limit and tolerance.
-        check: simulate the optimal torques open loop and require the payload frame within
-            the task's tolerance of the goal at T; without it an answer is ``UNVERIFIED``.
+        check: simulate the optimal torques open loop, interval by interval, and require
+            the payload frame within the task's tolerance of the planned motion (which ends
+            at the goal); without it an answer is ``UNVERIFIED``.
         straight: restrict the motion to the straight joint-space path from q0 to qf (only
             its timing is free): the optimal program's answer to the path capacity's
             question (:mod:`payload.path`).
@@ -470,16 +472,11 @@ def optimal_capacity(
     )
 
 
-def _torques(arm: Arm, q: np.ndarray, v: np.ndarray, a: np.ndarray, m: float) -> np.ndarray:
-    """RNEA with payload m (kg) at each sample of (q, q̇, q̈), (N, nv) N m."""
-    return arm.torques(q, v, a, m)
-
-
 def _evaluate(arm: Arm, spline: _Spline, motor: MotorLimits, x: np.ndarray, t: np.ndarray):
     """q, v, a, τ and the excess of τ over the bounds (N m, per sample) of the motion x."""
     P, m = spline.control_points(x[:-1]), float(max(x[-1], 0.0))
     q, v, a = spline.motion(P, t)
-    tau = _torques(arm, q, v, a, m)
+    tau = arm.torques(q, v, a, m)
     lo, hi = motor.bounds(v)
     excess = np.maximum(tau - hi, lo - tau).max(axis=1)
     return q, v, a, tau, m, excess
@@ -526,7 +523,7 @@ def check_open_loop(
             def torque(t: np.ndarray, start: float = start, end: float = end) -> np.ndarray:
                 # inside interval k only: its end belongs to the next interval's polynomial
                 s = np.minimum(start + np.asarray(t, dtype=float), end - 1e-12 * h)
-                return _torques(arm, *spline.motion(P, s), m)
+                return arm.torques(*spline.motion(P, s), m)
 
             step = h / max(1, round(h / dt))
             piece = _open_loop(arm, torque, planned_q[k], planned_v[k], h, step, m, motor)
