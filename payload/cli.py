@@ -45,42 +45,47 @@ ALL_METHODS = {name: entry.column for name, entry in METHODS.items() if entry.co
 """The columns of ``--all``: the registered methods that have one."""
 
 
+def setup_arguments(args: argparse.Namespace) -> dict:
+    """The arm, task, gain and search options as :func:`payload.setup.build` takes them
+    (``max-payload`` and ``max-payload map`` share them)."""
+    return {
+        "urdf": args.urdf,
+        "robot": args.robot,
+        "payload_frame": args.payload_frame,
+        "package_dirs": args.package_dir or (),
+        "lock": args.lock,
+        "mount": args.mount,
+        "payload_shape": args.payload_shape,
+        "payload_com": args.payload_com,
+        "estimate": args.estimate,
+        "gravity": args.gravity,
+        "gravity_vector": args.gravity_vector,
+        "effort_limit": args.effort_limit,
+        "motor_slope": args.motor_slope,
+        "motor_drive": DRIVES[args.motor_drive],
+        "q0": args.q0,
+        "qf": args.qf,
+        "duration": args.duration,
+        "tolerance": args.tolerance,
+        "hold": args.hold,
+        "limits": not args.ignore_limits,
+        "gains": args.gains.replace("-", "_"),
+        "kp": args.kp,
+        "kv": args.kv,
+        "gamma": args.gamma,
+        "eps0": args.eps0,
+        "projection": not args.no_projection,
+        "upper": args.upper,
+        "max_upper": args.max_upper,
+        "resolution": args.resolution,
+        "saturate": not args.no_saturation,
+    }
+
+
 def _setup(args: argparse.Namespace, scenario: Scenario | None) -> Setup:
     """The options as :func:`payload.setup.build` takes them."""
-    return build(
-        scenario,
-        urdf=args.urdf,
-        robot=args.robot,
-        payload_frame=args.payload_frame,
-        package_dirs=args.package_dir or (),
-        lock=args.lock,
-        mount=args.mount,
-        payload_shape=args.payload_shape,
-        payload_com=args.payload_com,
-        estimate=args.estimate,
-        gravity=args.gravity,
-        gravity_vector=args.gravity_vector,
-        effort_limit=args.effort_limit,
-        motor_slope=args.motor_slope,
-        motor_drive=DRIVES[args.motor_drive],
-        q0=args.q0,
-        qf=args.qf,
-        duration=args.duration,
-        tolerance=args.tolerance,
-        hold=args.hold,
-        limits=not args.ignore_limits,
-        gains=args.gains.replace("-", "_"),
-        kp=args.kp,
-        kv=args.kv,
-        gamma=args.gamma,
-        eps0=args.eps0,
-        projection=not args.no_projection,
-        upper=args.upper,
-        max_upper=args.max_upper,
-        resolution=args.resolution,
-        saturate=not args.no_saturation,
-        progress=not args.json and sys.stderr.isatty(),
-    )
+    progress = not args.json and sys.stderr.isatty()
+    return build(scenario, **setup_arguments(args), progress=progress)
 
 
 _API_WORDS = [
@@ -114,6 +119,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """The command; returns its exit code (see ``max-payload --help``)."""
     parser = build_parser()
     raw = list(sys.argv[1:] if argv is None else argv)
+    if raw[:1] == ["map"]:
+        from .map_cli import main as map_main
+
+        return map_main(raw[1:])
     parser.wants_json = "--json" in raw  # type: ignore[attr-defined]
     try:
         args = parser.parse_args(join_negative_values(raw, value_options(parser)))

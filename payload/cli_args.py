@@ -125,7 +125,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Maximum payload (dynamic load-carrying capacity) of a point-to-point "
         "task under PD control with adaptive desired gravity compensation. Without "
         "options: the paper's arm on Fig. 5's scenario. Vectors are comma-separated, or "
-        "one value for every joint.",
+        "one value for every joint. Maps over the workspace, the motion time and the motors, on "
+        "Dask: max-payload map workspace|pairs|duration|motors (see max-payload map --help).",
         epilog=epilog,
     )
     p.add_argument("--version", action="version", version=f"%(prog)s {version()}")
@@ -149,15 +150,26 @@ _TYPES["shape"] = str  # parsed with the centre of mass by payload.setup
 _TYPES["path"] = Path
 
 
-def _options() -> list[tuple[str, dict]]:
-    """The arm, task, motor, gain, search and output options (``cli_options.toml``), with
-    the defaults of :mod:`payload.settings` in their help."""
+def count(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+
+
+_TYPES["count"] = count
+
+
+def _options(table: str = "cli_options.toml") -> list[tuple[str, dict]]:
+    """The arm, task, motor, gain, search and output options (``cli_options.toml``; the
+    maps' own in ``map_options.toml``), with the defaults of :mod:`payload.settings` in
+    their help."""
     import tomllib
     from importlib import resources
 
     from . import settings
 
-    text = resources.files("payload").joinpath("cli_options.toml").read_text(encoding="utf-8")
+    text = resources.files("payload").joinpath(table).read_text(encoding="utf-8")
     defaults = {k: f"{v:g}" for k, v in vars(settings).items() if isinstance(v, float)}
     out = []
     for entry in tomllib.loads(text)["option"]:

@@ -104,6 +104,39 @@ class Setup:
         }
 
 
+def make_arm(
+    scenario: Scenario | None = None,
+    *,
+    urdf: str | Path | None = None,
+    robot: str | None = None,
+    payload_frame: str | None = None,
+    package_dirs: Sequence[str] = (),
+    lock: Mapping[str, float] | None = None,
+    mount: object = None,
+    payload_shape: str | Payload | None = None,
+    payload_com: Sequence[float] | None = None,
+    gravity: float | None = None,
+    gravity_vector: Sequence[float] | None = None,
+) -> Arm:
+    """The arm of :func:`build` from its arm arguments (the same names and meanings): the
+    scenario's paper arm, a URDF's or an example-robot-data robot's. The maps call it once
+    per worker and pass the arm to :func:`build` for each cell."""
+    options = {"lock": lock, "package_dirs": package_dirs, "mount": mount}
+    options["payload"] = payload_description(payload_shape, payload_com)
+    g = gravity_vector if gravity_vector is not None else gravity
+    if scenario is not None:
+        return scenario.arm(
+            payload_frame=payload_frame, **options, **({"gravity": g} if g is not None else {})
+        )
+    if urdf is not None:
+        return Arm.from_urdf(urdf, payload_frame, gravity=_or(g, DEFAULT_GRAVITY), **options)
+    if robot is not None:
+        return Arm.from_example_robot_data(
+            robot, payload_frame, gravity=_or(g, DEFAULT_GRAVITY), **options
+        )
+    raise PayloadError("give a scenario, a URDF or an example-robot-data robot")
+
+
 def per_joint(name: str, values: Sequence[float] | None, n: int) -> list[float] | None:
     """One value for every joint, or exactly one per joint (``name`` for the message)."""
     if values is None:
@@ -150,10 +183,14 @@ def build(
     resolution: float | None = None,
     saturate: bool = True,
     progress: bool = False,
+    arm: Arm | None = None,
 ) -> Setup:
     """A :class:`Setup` from a scenario whose fields the arguments override, or (with
     ``urdf`` or ``robot``) from an arm and a task given in full. Vectors take one value per
-    joint or one for every joint; ``None`` keeps the scenario's value or the default."""
+    joint or one for every joint; ``None`` keeps the scenario's value or the default.
+
+    ``arm``: the arm :func:`make_arm` built from the same arm arguments (the maps build it
+    once per worker); by default it is built here."""
     custom = urdf is not None or robot is not None
     if custom and scenario is not None:
         raise PayloadError("a scenario is for the paper's arm; give q0, qf and duration instead")
@@ -165,21 +202,22 @@ def build(
         scenario = dataclasses.replace(
             scenario, **{k: v for k, v in given.items() if v is not None}
         )
-    options = {"lock": lock, "package_dirs": package_dirs, "mount": mount}
-    options["payload"] = payload_description(payload_shape, payload_com)
-    g = gravity_vector if gravity_vector is not None else gravity
-    if scenario is not None:
-        arm = scenario.arm(
-            payload_frame=payload_frame, **options, **({"gravity": g} if g is not None else {})
+    if arm is None:
+        arm = make_arm(
+            scenario,
+            urdf=urdf,
+            robot=robot,
+            payload_frame=payload_frame,
+            package_dirs=package_dirs,
+            lock=lock,
+            mount=mount,
+            payload_shape=payload_shape,
+            payload_com=payload_com,
+            gravity=gravity,
+            gravity_vector=gravity_vector,
         )
-    elif urdf is not None:
-        arm = Arm.from_urdf(urdf, payload_frame, gravity=_or(g, DEFAULT_GRAVITY), **options)
-    elif robot is not None:
-        arm = Arm.from_example_robot_data(
-            robot, payload_frame, gravity=_or(g, DEFAULT_GRAVITY), **options
-        )
-    else:
-        raise PayloadError("give a scenario, a URDF or an example-robot-data robot")
+    elif not isinstance(arm, Arm):
+        raise PayloadError(f"arm must be a robot.Arm, got {type(arm).__name__}")
     n = arm.nv
     for name, value in (("q0", q0), ("qf", qf)):
         if value is not None and len(value) != n:

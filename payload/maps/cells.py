@@ -1,0 +1,179 @@
+"""One map cell, computed: the task it stands for, through the same code as a single call.
+
+A cell's setup is :func:`payload.setup.build` of the map's arguments with the cell's change
+(its goal, its pair, its T) and the arm built once per process (:func:`arm_for`); it is run
+by :func:`payload.registry.run`, exactly as ``max-payload`` runs one task. A cell that
+raises records the error and does not stop the others.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import socket
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from robot import Arm
+from robot.ik import inverse_kinematics
+
+from ..exceptions import TaskError
+from ..limits import check_within
+from ..registry import run
+from ..scenarios import get_scenario
+from ..setup import Setup, build, make_arm
+from .definition import MapDefinition
+from .motors import required_motors
+
+ARM_ARGUMENTS = (
+    "urdf", "robot", "payload_frame", "package_dirs", "lock", "mount", "payload_shape",
+    "payload_com", "gravity", "gravity_vector",
+)  # fmt: skip
+"""The arguments of :func:`payload.setup.build` that make the arm (:func:`make_arm`)."""
+
+_ARMS: dict[tuple[int, str], Arm] = {}
+_LOCK = threading.Lock()
+
+
+def arm_for(definition: MapDefinition, urdf_text: str | None = None) -> Arm:
+    """The map's arm, built once per process and thread (a Pinocchio ``Data`` is not shared
+    between threads). A URDF missing on this machine (a remote worker), or changed since
+    the map was defined, is written from ``urdf_text`` into a temporary folder first."""
+    args = {k: definition.arguments.get(k) for k in ARM_ARGUMENTS if k in definition.arguments}
+    scenario = definition.arguments.get("scenario")
+    described = json.dumps([scenario, args, definition.source_sha256], sort_keys=True)
+    key = (threading.get_ident(), described)
+    with _LOCK:
+        arm = _ARMS.get(key)
+    if arm is not None:
+        return arm
+    urdf = args.get("urdf")
+    if urdf is not None and urdf_text is not None:
+        path = Path(urdf)
+        same = path.is_file() and _sha256(path.read_bytes()) == _sha256(urdf_text.encode())
+        if not same:
+            folder = Path(tempfile.gettempdir()) / f"payload-map-{os.getuid()}"
+            folder.mkdir(exist_ok=True)
+            copy = folder / f"{_sha256(urdf_text.encode())[:16]}-{path.name}"
+            copy.write_text(urdf_text, encoding="utf-8")
+            args["urdf"] = str(copy)
+    arm = make_arm(get_scenario(scenario) if scenario else None, **args)
+    with _LOCK:
+        _ARMS[key] = arm
+    return arm
+
+
+def setup_for(definition: MapDefinition, arm: Arm, **change: object) -> Setup:
+    """The setup of the map's base task with ``change`` (q0, qf, duration)."""
+    args = dict(definition.arguments)
+    scenario = args.pop("scenario", None)
+    args.update(change)
+    return build(get_scenario(scenario) if scenario else None, **args, arm=arm)
+
+
+def goal_configuration(
+    definition: MapDefinition, arm: Arm, target: list[float]
+) -> tuple[np.ndarray | None, str, str]:
+    """The goal configuration of a workspace cell by inverse kinematics: (q, status, why);
+    status ``ok``, ``unreachable`` or ``outside_limits``."""
+    grid = definition.grid
+    q0 = np.asarray(definition.start[0], dtype=float)
+    seed = q0.copy()
+    elbow = grid.get("elbow")
+    if elbow is not None:  # the 2-joint arm's branch: the sign of its second joint
+        seed[1] = abs(seed[1]) if elbow == "up" else -abs(seed[1])
+        if seed[1] == 0.0:
+            seed[1] = 0.5 if elbow == "up" else -0.5
+    orientation = None
+    if grid.get("orientation") == "kept":
+        model = arm.model
+        data = model.createData()
+        pin.forwardKinematics(model, data, q0)
+        orientation = pin.updateFramePlacement(model, data, arm.payload_frame_id).rotation
+    ik = inverse_kinematics(arm, target, seed, orientation)
+    if not ik.success:
+        what = "position and orientation" if orientation is not None else "position"
+        why = f"no configuration reaches this {what} (IK error {ik.error:.2e})"
+        return None, "unreachable", why
+    if elbow is not None and (np.sin(ik.q[1]) > 0) != (elbow == "up"):
+        other = "down" if elbow == "up" else "up"
+        return None, "unreachable", f"reachable only with the elbow {other}"
+    if definition.arguments.get("limits", True):
+        try:
+            check_within(arm, ik.q, "qf")
+        except TaskError as exc:
+            return ik.q, "outside_limits", str(exc)
+    return ik.q, "ok", ""
+
+
+def compute_cell(definition: MapDefinition, cell: dict, arm: Arm) -> dict:
+    """One cell's record (see :mod:`payload.maps.store` for the columns)."""
+    start = time.perf_counter()
+    record = {k: v for k, v in cell.items() if k != "target"}
+    if "target" in cell:
+        record["x"], record["y"], record["z"] = cell["target"]
+        record["q0"], record["duration"] = list(definition.start[0]), definition.start[2]
+    try:
+        change: dict = {}
+        if definition.kind == "workspace":
+            q, status, why = goal_configuration(definition, arm, cell["target"])
+            if q is not None:
+                record["qf"] = q.tolist()
+            if status != "ok":
+                record.update(status=status, binding_reason=why)
+                return _finish(record, start)
+            change["qf"] = q.tolist()
+        elif definition.kind == "pairs":
+            change = {"q0": cell["q0"], "qf": cell["qf"]}
+        elif definition.kind == "duration":
+            change["duration"] = cell["duration"]
+        setup = setup_for(definition, arm, **change)
+        record["q0"], record["qf"] = setup.task.q0.tolist(), setup.task.qf.tolist()
+        record["duration"] = setup.task.duration
+        if definition.kind == "motors":
+            need = required_motors(
+                setup, cell["method"], cell["payload"], **definition.grid.get("search", {})
+            )
+            record.update(need.to_record())
+        else:
+            result = run(setup, cell["method"])
+            binding = result.binding
+            record.update(
+                status=result.status.value,
+                capacity=result.capacity,
+                at_least=result.at_least,
+                binding_joint=binding.joint,
+                binding_time=binding.time,
+                binding_reason=binding.reason,
+                evaluations=result.evaluations,
+            )
+    except Exception as exc:  # one cell's failure is that cell's record, not the map's end
+        record.update(status="error", error=f"{type(exc).__name__}: {exc}")
+    return _finish(record, start)
+
+
+def _finish(record: dict, start: float) -> dict:
+    record["wall_time"] = time.perf_counter() - start
+    record["worker"] = f"{socket.gethostname()}:{os.getpid()}"
+    return record
+
+
+def compute_batch(definition_json: str, cells: list[dict], urdf_text: str | None) -> list[dict]:
+    """The records of a batch of cells (what a Dask task runs)."""
+    import warnings
+
+    definition = MapDefinition.from_dict(json.loads(definition_json))
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        arm = arm_for(definition, urdf_text)
+        return [compute_cell(definition, cell, arm) for cell in cells]
+
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()

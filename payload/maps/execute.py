@@ -1,0 +1,170 @@
+"""Running a map: its cells in batches, on Dask (an embedded local cluster by default, or an
+existing scheduler), or in this process; each finished batch goes to the store at once.
+
+- ``workers=0``: a plain loop in this process (no Dask);
+- ``scheduler=None`` (the default): a local cluster of ``workers`` processes (default one
+  per core, one thread each) started and stopped by the call;
+- ``scheduler="tcp://host:8786"``: the cluster behind that scheduler (``dask scheduler``
+  and ``dask worker`` on any machines that have the toolkit installed).
+
+Each worker builds the arm once (from the map's definition; a URDF it does not have is sent
+as text). A batch that raises records its cells as ``error``; one whose worker dies twice
+records them as ``lost``; the other batches go on.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import signal
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+from ..exceptions import PayloadError
+from .cells import compute_batch
+from .definition import MapDefinition
+from .progress import MapProgress
+from .result import MapResult
+from .store import MapStore
+
+MAX_BATCH = 32
+"""The most cells in one task."""
+BATCHES_PER_WORKER = 16
+"""About this many tasks per worker: small enough to balance and to report progress, large
+enough that Dask's overhead per task (about a millisecond) does not count."""
+CONNECT_TIMEOUT = 10.0
+"""s: how long to wait for a scheduler given by address."""
+
+
+def batch_size(cells: int, workers: int) -> int:
+    """The default cells per task for ``cells`` cells on ``workers`` workers."""
+    return max(1, min(MAX_BATCH, math.ceil(cells / (BATCHES_PER_WORKER * max(1, workers)))))
+
+
+def _batches(cells: list[dict], size: int) -> Iterator[list[dict]]:
+    for k in range(0, len(cells), size):
+        yield cells[k : k + size]
+
+
+def run_map(
+    definition: MapDefinition,
+    *,
+    store: str | Path | None = None,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    batch: int | None = None,
+    progress: bool | None = None,
+    urdf_text: str | None = None,
+) -> MapResult:
+    """Compute the cells of ``definition`` not yet in ``store`` (all of them without a
+    store) and return every cell's record (see the module for the options)."""
+    if workers is not None and (not isinstance(workers, int) or not 0 <= workers <= 1024):
+        raise PayloadError(
+            f"workers must be a count from 0 (this process) to 1024, got {workers!r}"
+        )
+    if workers == 0 and scheduler is not None:
+        raise PayloadError("workers=0 runs in this process; give no scheduler with it")
+    if batch is not None and (not isinstance(batch, int) or not 1 <= batch <= 10_000):
+        raise PayloadError(f"batch must be a number of cells from 1 to 10000, got {batch!r}")
+    if progress is None:
+        progress = sys.stderr.isatty()
+    start = time.perf_counter()
+    opened = MapStore(store, definition) if store is not None else None
+    try:
+        done = opened.done() if opened is not None else set()
+        todo = [c for c in definition.cells() if c["cell"] not in done]
+        records: list[dict] = []
+        bar = MapProgress(definition.size, len(done), definition.kind) if progress else None
+
+        def finished(batch_records: list[dict]) -> None:
+            if opened is not None:
+                opened.write(batch_records)
+            else:
+                records.extend(batch_records)
+            if bar is not None:
+                bar.update(len(batch_records))
+
+        if todo:
+            text = definition.to_json()
+            if workers == 0:
+                for cells in _batches(todo, batch or batch_size(len(todo), 1)):
+                    finished(compute_batch(text, cells, urdf_text))
+            else:
+                _on_dask(text, todo, finished, scheduler, workers, batch, urdf_text)
+        if bar is not None:
+            bar.close()
+        table = opened.table() if opened is not None else None
+    finally:
+        if opened is not None:
+            opened.close()
+    return MapResult.of(definition, records, table, time.perf_counter() - start, len(done))
+
+
+def _on_dask(text, todo, finished, scheduler, workers, batch, urdf_text) -> None:
+    from distributed import Client, KilledWorker, LocalCluster, as_completed
+
+    cluster = None
+    try:
+        if scheduler is None:
+            # the workers ignore Ctrl-C (a terminal sends it to every process of the group):
+            # this process stops them, after the store has every finished batch
+            handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
+            try:
+                cluster = LocalCluster(
+                    n_workers=workers or os.cpu_count() or 1,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=None,
+                    silence_logs=logging.ERROR,
+                )
+            finally:
+                signal.signal(signal.SIGINT, handler)
+            client = Client(cluster)
+        else:
+            try:
+                client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise PayloadError(
+                    f"cannot reach the Dask scheduler at {scheduler!r}: {exc}"
+                ) from None
+    except BaseException:
+        if cluster is not None:
+            cluster.close()
+        raise
+    futures = []
+    try:
+        n = len(client.scheduler_info().get("workers", {})) or 1
+        size = batch or batch_size(len(todo), n)
+        shipped = client.scatter(urdf_text, broadcast=True) if urdf_text is not None else None
+        cells_of = {}
+        for cells in _batches(todo, size):
+            future = client.submit(compute_batch, text, cells, shipped, retries=1, pure=False)
+            cells_of[future.key] = cells
+            futures.append(future)
+        for future in as_completed(futures):
+            cells = cells_of[future.key]
+            try:
+                records = future.result()
+            except KilledWorker as exc:
+                records = [_failed(c, "lost", f"the worker died running it: {exc}") for c in cells]
+            except Exception as exc:  # the batch's own code raised outside a cell
+                records = [_failed(c, "error", f"{type(exc).__name__}: {exc}") for c in cells]
+            finished(records)
+            future.release()
+    finally:
+        for future in futures:
+            future.cancel()
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _failed(cell: dict, status: str, why: str) -> dict:
+    record = {k: v for k, v in cell.items() if k != "target"}
+    if "target" in cell:
+        record["x"], record["y"], record["z"] = cell["target"]
+    record.update(status=status, error=why, wall_time=0.0)
+    return record

@@ -1,0 +1,170 @@
+"""Figures of maps: the workspace heat map, the capacity against T, the motors needed.
+
+Each returns a matplotlib Figure made with pyplot under the session's own backend (a
+notebook keeps its inline figures; ``max-payload map`` selects Agg itself).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .result import MapResult
+
+NO_ANSWER = {"infeasible_at_zero": 0.0}
+"""Cells drawn as 0 kg on a heat map: the task cannot be done even without payload."""
+
+
+def _pyplot():
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_workspace(
+    result: MapResult,
+    methods: Sequence[str] | None = None,
+    contours: Sequence[float] = (),
+    vmax: float | None = None,
+):
+    """The capacity (kg) over the plane of a workspace map, one panel per method.
+
+    Cells the arm cannot reach (or only outside its joint limits) are white, cells infeasible
+    even without payload dark grey, cells without an answer (not converged, out of budget,
+    failed) hatched; the reach boundary is the black line around the reachable cells, the
+    start is the white star; ``contours`` (kg) are drawn as labelled lines.
+    """
+    plt = _pyplot()
+    definition = result.definition
+    methods = list(methods or definition.methods)
+    grid = definition.grid
+    fig, axes = plt.subplots(
+        1, len(methods), figsize=(4.6 * len(methods) + 0.8, 4.4), squeeze=False,
+        constrained_layout=True,
+    )  # fmt: skip
+    planes = [result.plane(m) for m in methods]
+    top = vmax or max([np.nanmax(c) if np.isfinite(c).any() else 1.0 for _, _, c, _ in planes])
+    axis_names = grid["axes"]
+    start = grid["start_position"]
+    index = {"x": 0, "y": 1, "z": 2}
+    image = None
+    for ax, method, (u, v, capacity, status) in zip(axes[0], methods, planes, strict=True):
+        reachable = ~np.isin(status, ["unreachable", "outside_limits", "missing"])
+        shown = np.where(status == "infeasible_at_zero", np.nan, capacity)
+        image = ax.pcolormesh(u, v, shown, shading="nearest", cmap="viridis", vmin=0, vmax=top)
+        grey = np.where(status == "infeasible_at_zero", 1.0, np.nan)
+        ax.pcolormesh(u, v, grey, shading="nearest", cmap="Greys", vmin=0, vmax=1.6)
+        failed = reachable & np.isnan(capacity) & (status != "infeasible_at_zero")
+        if failed.any():
+            ax.contourf(
+                u, v, failed.astype(float), levels=[0.5, 1.5], colors="none", hatches=["xx"]
+            )
+        if reachable.any() and not reachable.all():
+            ax.contour(u, v, reachable.astype(float), levels=[0.5], colors="k", linewidths=1.2)
+        finite = np.where(np.isfinite(shown), shown, 0.0)
+        if contours and np.isfinite(shown).any():
+            lines = ax.contour(u, v, finite, levels=sorted(contours), colors="w", linewidths=1.0)
+            ax.clabel(lines, fmt="%g kg", fontsize=8)
+        ax.plot(
+            start[index[axis_names[0]]],
+            start[index[axis_names[1]]],
+            "*",
+            ms=14,
+            mfc="w",
+            mec="k",
+            label="start",
+        )
+        ax.set_aspect("equal")
+        ax.set_xlabel(f"{axis_names[0]} [m]")
+        ax.set_ylabel(f"{axis_names[1]} [m]")
+        ax.set_title(f"{method}")
+    fig.colorbar(image, ax=list(axes[0]), label="capacity [kg]", shrink=0.9)
+    fig.suptitle(
+        f"{definition.arm}: capacity from the start (star) to each goal in "
+        f"{definition.start[2]:g} s"
+    )
+    return fig
+
+
+def plot_duration(result: MapResult, methods: Sequence[str] | None = None):
+    """The capacity (kg) against the motion time T (s), every method on one plot; filled
+    markers are answers, an open marker at the bottom a T infeasible even without payload,
+    a cross a T without an answer (not converged, out of budget, failed)."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.0, 4.2), constrained_layout=True)
+    frame = result.frame
+    for method in methods or result.definition.methods:
+        rows = frame[frame["method"] == method].sort_values("duration")
+        answered = rows[rows["capacity"].notna()]
+        (line,) = ax.plot(answered["duration"], answered["capacity"], "o-", ms=4, label=method)
+        infeasible = rows[rows["status"] == "infeasible_at_zero"]
+        ax.plot(
+            infeasible["duration"],
+            np.zeros(len(infeasible)),
+            "o",
+            mfc="none",
+            color=line.get_color(),
+        )
+        none = rows[rows["capacity"].isna() & (rows["status"] != "infeasible_at_zero")]
+        ax.plot(none["duration"], np.zeros(len(none)), "x", color=line.get_color())
+    ax.set_xlabel("motion time T [s]")
+    ax.set_ylabel("capacity [kg]")
+    ax.set_ylim(
+        bottom=-0.02 * max(1.0, float(np.nanmax(frame["capacity"].to_numpy(float), initial=1.0)))
+    )
+    ax.grid(alpha=0.3)
+    ax.legend()
+    q0, qf = result.definition.start[:2]
+    ax.set_title(f"{result.definition.arm}: capacity against T, {_vector(q0)} to {_vector(qf)} rad")
+    return fig
+
+
+def plot_motors(result: MapResult, payload: float | None = None):
+    """The peak torque per joint the payload needs, by method, beside the motor capacity."""
+    plt = _pyplot()
+    frame = result.frame
+    payloads = sorted(frame["payload"].unique())
+    m = payloads[0] if payload is None else payload
+    rows = frame[frame["payload"] == m]
+    capacity = result_capacity(result)
+    names = result_joint_names(result, len(capacity))
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.3 * len(names) + 3), 4.2), constrained_layout=True)
+    methods = list(result.definition.methods)
+    width = 0.8 / (len(methods) + 1)
+    x = np.arange(len(names))
+    ax.bar(x, capacity, width, color="0.75", label="motor capacity")
+    for k, method in enumerate(methods, start=1):
+        row = rows[rows["method"] == method]
+        if row.empty or row.iloc[0]["torque"] is None:
+            continue
+        r = row.iloc[0]
+        ax.bar(
+            x + k * width,
+            np.asarray(r["torque"], float),
+            width,
+            label=f"{method} (scale {r['scale']:.3g})",
+        )
+    ax.set_xticks(x + 0.4 - width / 2, names, rotation=20)
+    ax.set_ylabel("peak torque [N m]")
+    ax.legend(fontsize=8)
+    ax.set_title(f"{result.definition.arm}: the torque {m:g} kg needs")
+    return fig
+
+
+def result_capacity(result: MapResult) -> np.ndarray:
+    """The motor capacity (N m) of the map's base setup (its effort limits)."""
+    from .cells import arm_for, setup_for
+
+    setup = setup_for(result.definition, arm_for(result.definition))
+    return setup.motor.stall
+
+
+def result_joint_names(result: MapResult, n: int) -> list[str]:
+    from .cells import arm_for
+
+    return arm_for(result.definition).joint_names[:n]
+
+
+def _vector(q: Sequence[float]) -> str:
+    return "(" + ", ".join(f"{x:.3g}" for x in q) + ")"

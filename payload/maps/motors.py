@@ -1,0 +1,169 @@
+"""The motors a payload needs: the torque per joint, and the smallest uniform scale s of the
+motor capacity (stall torque and speed-torque slope both times s) that carries it.
+
+- ``trajectory``: exact along the quintic path at its 1 ms samples: τ(t) with the payload is
+  known, so s = max over t and joints of |τ| / bound(q̇) (the usage of the motors).
+- the closed loop (``bisection``, ``sweep``): the same controller, the motors scaled; s by
+  bisection on the verdict of one simulation with the payload (the loop's feasibility in s
+  is not guaranteed monotonic: the s found is where the bisection's bracket closed).
+- any other method (``optimal``, ``path``): s by bisection on "the method's capacity with the
+  scaled motors is at least the payload"; the torque is the peak of its motion there.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from robot import MotorLimits
+
+from ..exceptions import InfeasibleAtZero, PayloadError
+from ..limits import first_violation
+from ..registry import get_method
+from ..setup import Setup
+from ..status import Status
+from ..verdict import feasibility
+
+SCALE_TOLERANCE = 1e-3
+"""The relative width of the final bracket on the scale."""
+MAX_SCALE = 64.0
+"""The largest scale tried; beyond it the answer is 'at least'."""
+
+
+@dataclass(frozen=True)
+class MotorNeed:
+    """The motors ``payload`` (kg) needs by ``method``: ``scale`` (None: not found), its
+    status (``found``, ``at_least`` = beyond ``max_scale``, ``not_converged``), the peak
+    torque per joint there (N m), and how many evaluations it took."""
+
+    method: str
+    payload: float
+    status: Status
+    scale: float | None
+    torque: list[float] | None
+    binding_joint: str | None
+    reason: str
+    evaluations: int
+    wall_time: float
+
+    def to_record(self) -> dict:
+        return {
+            "status": self.status.value,
+            "scale": self.scale,
+            "torque": self.torque,
+            "binding_joint": self.binding_joint,
+            "binding_reason": self.reason,
+            "evaluations": self.evaluations,
+        }
+
+
+def scaled(motor: MotorLimits, s: float) -> MotorLimits:
+    """The motor with stall torque and slope times ``s``."""
+    return MotorLimits(motor.stall * s, motor.slope * s, motor.drive)
+
+
+def required_motors(
+    setup: Setup,
+    method: str,
+    payload: float,
+    *,
+    tolerance: float = SCALE_TOLERANCE,
+    max_scale: float = MAX_SCALE,
+) -> MotorNeed:
+    """What ``payload`` needs on ``setup``'s task by ``method`` (see the module)."""
+    if not (math.isfinite(payload) and payload >= 0):
+        raise PayloadError(f"payload must be a mass >= 0 kg, got {payload!r}")
+    start = time.perf_counter()
+    arm, task, motor = setup.arm, setup.task, setup.motor
+    names = arm.joint_names
+    if method == "trajectory":
+        path = task.quintic()
+        t = np.linspace(0.0, task.duration, max(2, round(task.duration / 1e-3) + 1))
+        q, v, a = path.sample(t)
+        broken = first_violation(arm, t, q, v) if task.limits else None
+        if broken:
+            return MotorNeed(
+                method,
+                payload,
+                Status.INFEASIBLE_AT_ZERO,
+                None,
+                None,
+                None,
+                f"the quintic path breaks a joint limit: {broken}",
+                0,
+                time.perf_counter() - start,
+            )
+        tau = arm.torques(q, v, a, payload)
+        usage = motor.usage(tau, v)
+        k, j = np.unravel_index(np.argmax(usage), usage.shape)
+        if not np.isfinite(usage[k, j]):
+            return MotorNeed(
+                method, payload, Status.INFEASIBLE_AT_ZERO, None, None, names[j],
+                f"beyond the motor's no-load speed at t = {t[k]:.3f} s: no scale carries it",
+                0, time.perf_counter() - start,
+            )  # fmt: skip
+        return MotorNeed(
+            method, payload, Status.FOUND, float(usage[k, j]), np.abs(tau).max(axis=0).tolist(),
+            names[j], f"the quintic path's peak usage, at t = {t[k]:.3f} s", 0,
+            time.perf_counter() - start,
+        )  # fmt: skip
+    get_method(method)  # a clear error for an unknown name
+    evaluations = 0
+    peaks: dict[float, np.ndarray] = {}
+
+    if method in ("bisection", "sweep"):
+        controller = setup.controller
+
+        def carries(s: float) -> bool:
+            verdict = feasibility(
+                arm, controller, task, payload, setup.options.saturate, motor=scaled(motor, s)
+            )
+            if verdict.feasible:
+                peaks[s] = np.abs(verdict.simulation.tau).max(axis=0)
+            return verdict.feasible
+    else:
+        function = get_method(method)
+
+        def carries(s: float) -> bool:
+            options = dataclasses.replace(setup.options, motor=scaled(motor, s))
+            try:
+                result = function(arm, task, options)
+            except InfeasibleAtZero:
+                return False
+            ok = result.status.is_answer and (result.capacity is None or result.capacity >= payload)
+            if ok and result.status != Status.UNBOUNDED and result.motion is not None:
+                peaks[s] = np.abs(result.motion.tau).max(axis=0)
+            return ok
+
+    lo, hi = 0.0, 1.0
+    while True:
+        evaluations += 1
+        if carries(hi):
+            break
+        lo, hi = hi, hi * 2
+        if hi > max_scale:
+            return MotorNeed(
+                method, payload, Status.AT_LEAST, max_scale, None, None,
+                f"not carried with the motors scaled by {max_scale:g}", evaluations,
+                time.perf_counter() - start,
+            )  # fmt: skip
+    while hi - lo > tolerance * hi:
+        mid = 0.5 * (lo + hi)
+        evaluations += 1
+        if carries(mid):
+            hi = mid
+        else:
+            lo = mid
+    peak = peaks.get(hi)
+    joint = None
+    if peak is not None:
+        joint = names[int(np.argmax(peak / scaled(motor, hi).stall))]
+    return MotorNeed(
+        method, payload, Status.FOUND, hi, None if peak is None else peak.tolist(), joint,
+        f"carried with the motors scaled by {hi:.4g}, not by {lo:.4g}", evaluations,
+        time.perf_counter() - start,
+    )  # fmt: skip
