@@ -404,7 +404,48 @@ def test_a_failing_cell_is_recorded_and_the_others_are_answers(monkeypatch):
     assert result.status == "complete_with_failures" and result.failed == 1
 
 
+@pytest.mark.slow
+def test_a_batch_that_kills_its_worker_is_lost_and_the_others_are_answers():
+    """A real worker process dies (os._exit) running one batch, on each worker that tries
+    it: that batch's cells are recorded as lost, the rest are computed."""
+    from payload.maps.execute import _on_dask
+
+    definition = define_duration("trajectory", durations="1,1.5,2,2.5")
+
+    def killer(text, cells, urdf_text):
+        import os
+
+        from payload.maps.cells import compute_batch
+
+        if cells[0]["cell"] == 1:
+            os._exit(1)
+        return compute_batch(text, cells, urdf_text)
+
+    records = []
+    _on_dask(definition.to_json(), definition.cells(), records.extend, None, 2, 1, None, killer)
+    by_cell = {r["cell"]: r for r in records}
+    assert sorted(by_cell) == [0, 1, 2, 3]
+    assert by_cell[1]["status"] == "lost" and "worker died" in by_cell[1]["error"]
+    assert [by_cell[k]["status"] for k in (0, 2, 3)] == ["found"] * 3
+
+
 def test_read_a_store(tmp_path):
     duration_map("trajectory", durations="1,2", store=tmp_path / "s", workers=0)
     read = MapResult.read(str(tmp_path / "s"))
     assert read.complete and read.definition.kind == "duration"
+
+
+def test_the_progress_line_says_done_total_rate_and_time_left():
+    import io
+
+    from payload.maps.progress import MapProgress
+
+    stream = io.StringIO()
+    bar = MapProgress(100, 20, "workspace", stream=stream)
+    time.sleep(0.05)
+    bar.update(30)
+    line = stream.getvalue().split("\r")[-1]
+    assert "50/100 cells" in line and "cells/s" in line and "left" in line
+    rate = float(line.split("cells, ")[1].split(" cells/s")[0])
+    assert 0 < rate < 30 / 0.05 + 1  # 30 new cells in at least 0.05 s
+    bar.close()

@@ -35,6 +35,17 @@ MAX_BATCH = 32
 BATCHES_PER_WORKER = 16
 """About this many tasks per worker: small enough to balance and to report progress, large
 enough that Dask's overhead per task (about a millisecond) does not count."""
+ALLOWED_FAILURES = 1
+"""The embedded cluster gives a task whose worker died one more worker, then records its
+cells as ``lost`` (Dask's default, 3, would restart workers four times for a cell that
+kills them: a crash, or the memory limit of Dask's nanny, a share of this machine's)."""
+EMBEDDED_CONFIG = {
+    "distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
+    # Dask's statistical profiler samples every worker's stack each 10 ms: 10 % of a
+    # capacity cell's time on this machine (benchmarks/maps.py); a map has no use for it
+    "distributed.worker.profile.enabled": False,
+}
+"""The embedded cluster's Dask settings (a cluster of your own: its workers' settings)."""
 CONNECT_TIMEOUT = 10.0
 """s: how long to wait for a scheduler given by address."""
 
@@ -93,7 +104,7 @@ def run_map(
                 for cells in _batches(todo, batch or batch_size(len(todo), 1)):
                     finished(compute_batch(text, cells, urdf_text))
             else:
-                _on_dask(text, todo, finished, scheduler, workers, batch, urdf_text)
+                _on_dask(text, todo, finished, scheduler, workers, batch, urdf_text, compute_batch)
         if bar is not None:
             bar.close()
         table = opened.table() if opened is not None else None
@@ -103,7 +114,10 @@ def run_map(
     return MapResult.of(definition, records, table, time.perf_counter() - start, len(done))
 
 
-def _on_dask(text, todo, finished, scheduler, workers, batch, urdf_text) -> None:
+def _on_dask(text, todo, finished, scheduler, workers, batch, urdf_text, function) -> None:
+    """Run ``function(text, cells, urdf_text)`` on batches of ``todo`` on Dask; hand each
+    batch's records to ``finished`` as it ends."""
+    import dask
     from distributed import Client, KilledWorker, LocalCluster, as_completed
 
     cluster = None
@@ -113,13 +127,14 @@ def _on_dask(text, todo, finished, scheduler, workers, batch, urdf_text) -> None
             # this process stops them, after the store has every finished batch
             handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
             try:
-                cluster = LocalCluster(
-                    n_workers=workers or os.cpu_count() or 1,
-                    threads_per_worker=1,
-                    processes=True,
-                    dashboard_address=None,
-                    silence_logs=logging.ERROR,
-                )
+                with dask.config.set(EMBEDDED_CONFIG):
+                    cluster = LocalCluster(
+                        n_workers=workers or os.cpu_count() or 1,
+                        threads_per_worker=1,
+                        processes=True,
+                        dashboard_address=None,
+                        silence_logs=logging.ERROR,
+                    )
             finally:
                 signal.signal(signal.SIGINT, handler)
             client = Client(cluster)
@@ -141,7 +156,7 @@ def _on_dask(text, todo, finished, scheduler, workers, batch, urdf_text) -> None
         shipped = client.scatter(urdf_text, broadcast=True) if urdf_text is not None else None
         cells_of = {}
         for cells in _batches(todo, size):
-            future = client.submit(compute_batch, text, cells, shipped, retries=1, pure=False)
+            future = client.submit(function, text, cells, shipped, retries=1, pure=False)
             cells_of[future.key] = cells
             futures.append(future)
         for future in as_completed(futures):

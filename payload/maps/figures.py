@@ -28,7 +28,9 @@ def plot_workspace(
     contours: Sequence[float] = (),
     vmax: float | None = None,
 ):
-    """The capacity (kg) over the plane of a workspace map, one panel per method.
+    """The capacity (kg) over the plane of a workspace map, one panel per method (colours up
+    to ``vmax``, default the 95th percentile of the cells: the cells next to the start carry
+    far more than the rest).
 
     Cells the arm cannot reach (or only outside its joint limits) are white, cells infeasible
     even without payload dark grey, cells without an answer (not converged, out of budget,
@@ -44,7 +46,8 @@ def plot_workspace(
         constrained_layout=True,
     )  # fmt: skip
     planes = [result.plane(m) for m in methods]
-    top = vmax or max([np.nanmax(c) if np.isfinite(c).any() else 1.0 for _, _, c, _ in planes])
+    values = np.concatenate([c[np.isfinite(c)] for _, _, c, _ in planes] + [np.zeros(1)])
+    top = vmax or max(1.0, float(np.percentile(values, 95)))  # a few huge cells near the start
     axis_names = grid["axes"]
     start = grid["start_position"]
     index = {"x": 0, "y": 1, "z": 2}
@@ -79,7 +82,7 @@ def plot_workspace(
         ax.set_xlabel(f"{axis_names[0]} [m]")
         ax.set_ylabel(f"{axis_names[1]} [m]")
         ax.set_title(f"{method}")
-    fig.colorbar(image, ax=list(axes[0]), label="capacity [kg]", shrink=0.9)
+    fig.colorbar(image, ax=list(axes[0]), label="capacity [kg]", shrink=0.9, extend="max")
     fig.suptitle(
         f"{definition.arm}: capacity from the start (star) to each goal in "
         f"{definition.start[2]:g} s"

@@ -1,0 +1,34 @@
+"""The README's map figures: the paper's arm over its workspace for Fig. 5's duration (three
+methods, the paper's capacities as contours) and its capacity against T (all methods).
+
+    python docs/make_maps.py        # writes docs/map_workspace.png and docs/map_duration.png
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+from payload.maps import duration_map, workspace_map
+from payload.maps.figures import plot_duration, plot_workspace
+from payload.report import save_figure
+
+HERE = Path(__file__).resolve().parent
+
+
+def main() -> None:
+    matplotlib.use("Agg")
+    ws = workspace_map(("bisection", "trajectory", "optimal"), grid="31x31")
+    print("workspace:", ws.status, ws.counts, f"{ws.wall_time:.1f} s")
+    save_figure(plot_workspace(ws, contours=(2.5, 5.0, 5.5, 5.9), vmax=60),
+                HERE / "map_workspace.png", dpi=90)  # fmt: skip
+    du = duration_map(durations="0.6:3:0.1")
+    print("duration:", du.status, du.counts, f"{du.wall_time:.1f} s")
+    for method in du.definition.methods:
+        print(f"  {method}: falls at {du.decreases(method) or 'nowhere'}")
+    save_figure(plot_duration(du), HERE / "map_duration.png", dpi=90)
+
+
+if __name__ == "__main__":
+    main()
