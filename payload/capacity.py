@@ -28,7 +28,8 @@ class Options:
     estimate projected onto [0, max_upper]); ``motor`` (default the arm's constant effort
     limits); ``upper``, ``max_upper``, ``resolution`` (kg, the searches); ``saturate``
     (False: Korayem's |τ| <= U throughout); ``progress`` (a progress line on stderr);
-    ``knots`` (the optimal program's spline).
+    ``knots`` and ``solver`` (the optimal program's spline and NLP solver: ``slsqp`` or
+    ``ipopt``).
     """
 
     controller: ControlLaw | None = None
@@ -39,6 +40,7 @@ class Options:
     saturate: bool = True
     progress: bool = False
     knots: int = 20
+    solver: str = "ipopt"
 
     @property
     def search_cap(self) -> float:

@@ -79,6 +79,7 @@ def setup_arguments(args: argparse.Namespace) -> dict:
         "max_upper": args.max_upper,
         "resolution": args.resolution,
         "saturate": not args.no_saturation,
+        "solver": args.solver,
     }
 
 

@@ -48,6 +48,7 @@ from .status import Status
 from .task import Task
 from .trajectory import trajectory_capacity
 
+SOLVERS = ("ipopt", "slsqp")
 DEFAULT_KNOTS = 20
 MAX_KNOTS = 400
 MAX_GRID = 200_000
@@ -147,6 +148,7 @@ class OptimalCapacity:
     ``capacity`` is the answer in kg, or None when ``status`` is not an answer (then
     ``reasons`` says what failed); ``payload`` is the program's last payload either way.
     ``message`` is SLSQP's, ``success`` its flag.
+    ``message`` is the solver's (SLSQP's or IPOPT's return status).
     Arrays on a uniform grid: ``t`` (s), ``q`` (rad), ``v`` (rad/s), ``a`` (rad/s²) and the
     torque ``tau`` (N m) at ``payload``. ``max_violation`` is the worst excess of |τ| over the
     bound on that grid (N m, 0 if none); ``check`` is the open-loop simulation of ``tau``
@@ -292,6 +294,18 @@ class _Limits:
         return self.G
 
 
+class _Resampled:
+    """A previous solution's motion as a reference to fit (warm start with more knots)."""
+
+    def __init__(self, result: OptimalCapacity) -> None:
+        self.result = result
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, ...]:
+        r = self.result
+        q = np.stack([np.interp(t, r.t, column) for column in r.q.T], axis=-1)
+        return q, None, None
+
+
 class _OpenLoop(ControlLaw):
     """A torque history τ(t) applied open loop (to check an optimal motion by simulation)."""
 
@@ -326,6 +340,10 @@ def optimal_capacity(
     tol: float = 1e-9,
     check: bool = True,
     straight: bool = False,
+    solver: str = "ipopt",
+    progress: bool | None = None,
+    more_knots: int = 2,
+    _start: OptimalCapacity | None = None,
 ) -> OptimalCapacity:
     """Maximise m_p over motions from (q0, 0) to (qf, 0) in T with τ within the bounds.
 
@@ -344,6 +362,14 @@ def optimal_capacity(
         straight: restrict the motion to the straight joint-space path from q0 to qf (only
             its timing is free): the optimal program's answer to the path capacity's
             question (:mod:`payload.path`).
+        solver: ``"ipopt"`` (the default: IPOPT through CasADi with the sparse constraint
+            Jacobian and a limited-memory Hessian, :mod:`payload.optimal_ipopt`) or
+            ``"slsqp"`` (scipy's dense SQP: a little faster on easy tasks, but its cost grows
+            as the cube of the knots; see the README for the measurements).
+        progress: with IPOPT, a progress line on stderr (default: when it is a terminal).
+        more_knots: with IPOPT, when the program fails at ``knots`` (found infeasible, or
+            not converged) it is solved again with twice the knots, warm-started from the
+            last motion, up to this many times (the result's ``knots`` says where it ended).
     """
     Task.require(task).check(arm)
     if motor is None:
@@ -351,17 +377,21 @@ def optimal_capacity(
     elif not isinstance(motor, MotorLimits) or motor.nv != arm.nv:
         raise SearchError(f"motor must be a robot.MotorLimits for {arm.nv} joints, got {motor!r}")
     knots = whole("knots", knots, 3, MAX_KNOTS, SearchError)
+    more_knots = whole("more_knots", more_knots, 0, 8, SearchError)
     upper = number("upper", upper, 0.0, MAX_PAYLOAD, SearchError, "kg", low_open=True)
     dt = number("dt", dt, 0.0, task.duration, SearchError, "s (duration)", low_open=True)
     max_iterations = whole("max_iterations", max_iterations, 1, 100_000, SearchError)
     tol = number("tol", tol, 0.0, 1.0, SearchError, low_open=True)
+    if solver not in SOLVERS:
+        raise SearchError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
     n_grid = max(round(task.duration / dt), 10 * knots) + 1
     if n_grid > MAX_GRID:
         raise SearchError(f"duration / dt gives {n_grid} samples, more than {MAX_GRID}")
     start = time.perf_counter()
     spline = _Spline(task, knots, straight=bool(straight))
     times = base_times = spline.collocation_times()
-    x = np.concatenate((spline.fit(task.quintic()), [0.0]))
+    first = task.quintic() if _start is None else _Resampled(_start)
+    x = np.concatenate((spline.fit(first), [0.0 if _start is None else _start.payload]))
     n_x = x.shape[0]
     T = task.duration
     # at rest at q0 before the motion and at qf after it: the motors must hold the payload
@@ -385,25 +415,34 @@ def optimal_capacity(
     for _ in range(_REFINEMENTS + 1):
         problem = _Problem(arm, spline, motor, times)
         limits = _Limits(arm, spline, times[~np.isin(times, base_times)]) if task.limits else None
-        with np.errstate(all="ignore"):
-            res = minimize(
-                lambda x: -x[-1],
-                x,
-                jac=lambda x: np.concatenate((np.zeros(n_x - 1), [-1.0])),
-                method="SLSQP",
-                bounds=bounds,
-                constraints=[
-                    {"type": "ineq", "fun": problem.constraints, "jac": problem.jacobian},
-                    *([{"type": "ineq", "fun": limits.fun, "jac": limits.jac}] if limits else []),
-                ],
-                options={"maxiter": max_iterations, "ftol": tol},
-            )
+        if solver == "slsqp":
+            with np.errstate(all="ignore"):
+                res = minimize(
+                    lambda x: -x[-1],
+                    x,
+                    jac=lambda x: np.concatenate((np.zeros(n_x - 1), [-1.0])),
+                    method="SLSQP",
+                    bounds=bounds,
+                    constraints=[
+                        {"type": "ineq", "fun": problem.constraints, "jac": problem.jacobian},
+                        *(
+                            [{"type": "ineq", "fun": limits.fun, "jac": limits.jac}]
+                            if limits
+                            else []
+                        ),
+                    ],
+                    options={"maxiter": max_iterations, "ftol": tol},
+                )
+        else:
+            res = _ipopt(problem, limits, x, bounds, max_iterations, tol, progress)
         iterations += int(res.nit)
         if not np.all(np.isfinite(res.x)):
-            reasons.append(f"SLSQP returned non-finite values ({res.message})")
+            reasons.append(f"{solver.upper()} returned non-finite values ({res.message})")
             break
         x = res.x
         motion = _evaluate(arm, spline, motor, x, grid)
+        if solver == "ipopt" and not res.success:
+            break  # refining a failed solve does not mend it: more knots will be tried
         excess = motion[-1]
         if task.limits:  # a joint limit, in rad or rad/s, refines the same way
             excess = np.maximum(excess, limit_excess(arm, motion[0], motion[1]))
@@ -415,8 +454,13 @@ def optimal_capacity(
         times = np.unique(np.concatenate((times, grid[order[excess[order] > 0]])))
     q, v, a, tau, m, excess = motion
     violation = float(max(0.0, excess.max())) if np.all(np.isfinite(excess)) else math.inf
-    if not res.success:
-        reasons.append(f"SLSQP did not converge: {res.message}")
+    if not res.success and res.message == "Infeasible_Problem_Detected":
+        reasons.append(
+            f"IPOPT found no motion within the bounds even without payload at {knots} knots "
+            "(a local certificate: more knots may find one)"
+        )
+    elif not res.success:
+        reasons.append(f"{solver.upper()} did not converge: {res.message}")
     if violation > VIOLATION_TOL:
         k = int(np.nanargmax(excess)) if np.isfinite(violation) else 0
         reasons.append(
@@ -453,6 +497,15 @@ def optimal_capacity(
                 f"the open-loop check strays {residual * 1e3:.3g} mm from the planned motion "
                 f"(tolerance {task.tolerance * 1e3:g} mm)"
             )
+    if reasons and solver == "ipopt" and more_knots > 0 and 2 * knots <= MAX_KNOTS:
+        tried = replace(result, reasons=tuple(reasons))
+        again = optimal_capacity(
+            arm, task, 2 * knots, motor=motor, upper=upper, dt=dt,
+            max_iterations=max_iterations, tol=tol, check=check, straight=straight,
+            solver=solver, progress=progress, more_knots=more_knots - 1, _start=tried,
+        )  # fmt: skip
+        return replace(again, wall_time=time.perf_counter() - start, iterations=iterations
+                       + again.iterations)  # fmt: skip
     if reasons:
         status, capacity = Status.NOT_CONVERGED, None
     elif not check:
@@ -470,6 +523,35 @@ def optimal_capacity(
         residual=residual,
         check=run,
     )
+
+
+def _ipopt(problem, limits, x, bounds, max_iterations, tol, progress):
+    """One solve of the program by IPOPT, with the Jacobian's structural nonzeros: a torque
+    row at a collocation time touches the control points whose basis is nonzero there (each
+    for all joints, or its σ on a straight path) and the payload."""
+    from .optimal_ipopt import solve, terminal_progress
+
+    spline = problem.spline
+    nf, n = spline.n_free, problem.n
+    basis = (np.abs(problem.B0) + np.abs(problem.B1) + np.abs(problem.B2))[:, 2 : 2 + nf] > 0
+    per_point = 1 if spline.D is not None else n
+    rows = np.repeat(np.kron(basis, np.ones((1, per_point), dtype=bool)), n, axis=0)
+    torque = np.concatenate((rows, np.ones((rows.shape[0], 1), dtype=bool)), axis=1)
+    pattern = np.vstack([torque, torque] + ([limits.G != 0] if limits else []))
+    if limits:
+
+        def g(x: np.ndarray) -> np.ndarray:
+            return np.concatenate((problem.constraints(x), limits.fun(x)))
+
+        def jac(x: np.ndarray) -> np.ndarray:
+            return np.vstack((problem.jacobian(x), limits.G))
+    else:
+        g, jac = problem.constraints, problem.jacobian
+    lower = np.array([-np.inf if lo is None else lo for lo, _ in bounds])
+    upper = np.array([np.inf if hi is None else hi for _, hi in bounds])
+    report = terminal_progress("optimal") if progress is not False else None
+    return solve(g, jac, pattern, np.clip(x, lower, upper), lower, upper,
+                 max_iterations=max_iterations, tol=tol, progress=report)  # fmt: skip
 
 
 def _evaluate(arm: Arm, spline: _Spline, motor: MotorLimits, x: np.ndarray, t: np.ndarray):
@@ -589,7 +671,8 @@ def optimal_method(arm: Arm, task: Task, options: Options) -> Capacity:
     try:
         oc = optimal_capacity(
             arm, task, options.knots, motor=options.motor,
-            upper=max(options.search_cap, OPTIMAL_UPPER),
+            upper=max(options.search_cap, OPTIMAL_UPPER), solver=options.solver,
+            progress=options.progress,
         )  # fmt: skip
     except InfeasibleAtZero as exc:
         return Capacity.infeasible("optimal", str(exc), time.perf_counter() - start)

@@ -183,6 +183,7 @@ def build(
     resolution: float | None = None,
     saturate: bool = True,
     progress: bool = False,
+    solver: str = "ipopt",
     arm: Arm | None = None,
 ) -> Setup:
     """A :class:`Setup` from a scenario whose fields the arguments override, or (with
@@ -247,6 +248,7 @@ def build(
         resolution=_or(resolution, scenario.resolution if scenario else Options.resolution),
         saturate=saturate,
         progress=progress,
+        solver=solver,
     )
     gains_given = {"kp": per_joint("kp", kp, n), "kv": per_joint("kv", kv, n)}
     gains_given |= {"gamma": gamma, "eps0": eps0}

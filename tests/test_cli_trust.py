@@ -41,11 +41,19 @@ def test_optimal_that_cannot_hold_is_infeasible(capsys):
 
 def test_optimal_that_failed_is_not_converged(capsys, tmp_path):
     """Velocity limits of 1 rad/s on the paper's arm, 20 knots: SLSQP's line search fails
-    after a refinement, with the bound 1e-4 N m over: no answer, exit 4."""
+    after a refinement, with the bound 1e-4 N m over: no answer, exit 4. IPOPT (the
+    default) solves the same program: an answer within the bound, checked open loop."""
     urdf = tmp_path / "arm.urdf"
     urdf.write_text(bundled_urdf_path().read_text().replace('velocity="10"', 'velocity="1.0"'))
     args = ["--urdf", str(urdf), "--payload-frame", "payload", "--gravity", "0"]
     args += ["--q0", "0.54245,1.88862", "--qf", "1.327848,1.88862", "--duration", "1.2"]
+    assert main([*args, "--method", "optimal", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    details = data["result"]["details"]
+    assert data["status"] == "found" and details["knots"] == 20
+    assert details["max_violation"] <= 1e-6 and details["residual"] <= 5e-3
+    assert data["result"]["capacity"] < 55.166  # below the capacity without the limits
+    args += ["--solver", "slsqp"]
     assert main([*args, "--method", "optimal"]) == 4
     out, err = capsys.readouterr()
     assert out.splitlines()[2].split()[1:4] == ["optimal", "not", "converged"]

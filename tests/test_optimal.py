@@ -12,8 +12,9 @@ from robot import Arm, MotorLimits
 BOUND_TOL = 1e-6  # N m
 
 
+@pytest.mark.parametrize("solver", ["slsqp", "ipopt"])
 @pytest.mark.parametrize("dtheta, T", [(1.0, 1.0), (0.6, 0.8)])
-def test_single_link_bang_bang(tmp_path, dtheta, T):
+def test_single_link_bang_bang(tmp_path, dtheta, T, solver):
     """m* = (U T² / (4 Δθ) - J_link) / ℓ²: approached from below, within 1 % at 20 knots."""
     length, mass, inertia, U = 0.5, 2.0, 0.05, 10.0
     arm = Arm.from_urdf(one_link_urdf(tmp_path, length, mass, inertia, effort=U), gravity=0.0)
@@ -21,7 +22,7 @@ def test_single_link_bang_bang(tmp_path, dtheta, T):
     exact = (U * T**2 / (4 * dtheta) - J) / length**2
     task = Task([0.0], [dtheta], T)
     assert DEFAULT_KNOTS == 20
-    res = optimal_capacity(arm, task)
+    res = optimal_capacity(arm, task, solver=solver, progress=False)
     assert res.success
     assert exact * 0.99 <= res.capacity <= exact * (1 + 1e-7)
     assert res.max_violation <= BOUND_TOL
@@ -130,3 +131,40 @@ def test_result_fields(optimal_results):
     } <= set(d)
     assert opt.t.shape[0] == opt.q.shape[0] == opt.tau.shape[0]
     assert opt.check is not None and opt.check.completed
+
+
+# ---------------------------------------------------------------------- the two solvers
+UR5_TASK = ([0.0, -1.2, 1.5, -1.9, -1.57, 0.0], [2.0, -0.6, 0.6, -1.2, -0.8, 1.0], 1.5)
+PANDA_TASK = ([0, -0.5, 0, -2.0, 0, 1.6, 0.8], [1.5, 0.5, 0.8, -1.0, 1.0, 2.5, -0.5], 1.5)
+
+
+@pytest.mark.parametrize("solver", ["slsqp", "ipopt"])
+def test_both_solvers_keep_the_paper_arms_number(solver):
+    sc = get_scenario("fig5")
+    res = optimal_capacity(sc.arm(), sc.task(), solver=solver, progress=False)
+    assert res.status.value == "found"
+    assert abs(res.capacity - 55.166439) < 1e-5
+    assert res.max_violation <= 1e-6 and res.residual <= sc.tolerance
+
+
+@pytest.mark.parametrize(("name", "task"), [("ur5", UR5_TASK), ("panda", PANDA_TASK)])
+@pytest.mark.parametrize("solver", ["slsqp", "ipopt"])
+def test_real_arms_converge_within_the_bound(name, task, solver):
+    """Gravity on: the bound holds on the 1 ms grid and the interval shots of the optimal
+    torques end within the task's tolerance; both solvers give the same capacity."""
+    arm = Arm.from_example_robot_data(name)
+    t = Task(*task)
+    res = optimal_capacity(arm, t, solver=solver, progress=False)
+    assert res.status.value == "found", res.reasons
+    assert res.max_violation <= 1e-6 and res.residual <= t.tolerance
+    other = optimal_capacity(arm, t, solver="slsqp" if solver == "ipopt" else "ipopt",
+                             progress=False)  # fmt: skip
+    assert abs(res.capacity - other.capacity) <= 1e-6 * other.capacity
+
+
+def test_an_unknown_solver_is_named():
+    from payload.exceptions import SearchError
+
+    sc = get_scenario("fig5")
+    with pytest.raises(SearchError, match="solver must be one of ipopt, slsqp, got 'newton'"):
+        optimal_capacity(sc.arm(), sc.task(), solver="newton")

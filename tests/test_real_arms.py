@@ -101,12 +101,13 @@ def test_optimal_program_obeys_the_velocity_limit(tmp_path):
     assert free.status == "found" and np.abs(free.v).max() > 1.3
     # 20 knots: SLSQP's line search fails after a refinement (reported, not an answer);
     # the velocity limit is a linear constraint at the knots and holds all the same
-    coarse = optimal_capacity(arm, task)
+    coarse = optimal_capacity(arm, task, solver="slsqp")
     assert np.abs(coarse.v).max() <= 1.0 + 1e-9
     assert coarse.status == "not_converged" and coarse.capacity is None
-    limited = optimal_capacity(arm, task, knots=30)
-    assert limited.status == "found" and np.abs(limited.v).max() <= 1.0 + 1e-9
-    assert limited.capacity < free.capacity
+    for solver, knots in (("slsqp", 30), ("ipopt", 20), ("ipopt", 30)):
+        limited = optimal_capacity(arm, task, knots=knots, solver=solver)
+        assert limited.status == "found" and np.abs(limited.v).max() <= 1.0 + 1e-9
+        assert limited.capacity < free.capacity
 
 
 def test_a_urdf_without_limits_is_unlimited_and_says_so():
@@ -291,5 +292,7 @@ def test_optimal_program_obeys_a_ur5_velocity_limit():
     best = optimal_capacity(ur5, task)
     assert best.status == "found"
     assert np.abs(best.v[:, 0]).max() <= 3.15 + 1e-9
-    free = optimal_capacity(ur5, Task(q0, qf, 1.0, limits=False))
+    # without the limit SLSQP's optimum goes beyond it (the capacity is the holding bound at
+    # the ends: many motions reach it, and IPOPT's happens to stay within 3.15 rad/s)
+    free = optimal_capacity(ur5, Task(q0, qf, 1.0, limits=False), solver="slsqp")
     assert np.abs(free.v[:, 0]).max() > 3.15

@@ -44,6 +44,9 @@ EMBEDDED_CONFIG = {
     # Dask's statistical profiler samples every worker's stack each 10 ms: 10 % of a
     # capacity cell's time on this machine (benchmarks/maps.py); a map has no use for it
     "distributed.worker.profile.enabled": False,
+    # one task per worker thread at a time, none queued on a worker: a worker that dies
+    # takes only the batch it was running with it
+    "distributed.scheduler.worker-saturation": 1.0,
 }
 """The embedded cluster's Dask settings (a cluster of your own: its workers' settings)."""
 CONNECT_TIMEOUT = 10.0

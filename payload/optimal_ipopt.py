@@ -1,0 +1,210 @@
+"""IPOPT (through CasADi) for the optimal-control program: the constraint Jacobian passed as
+the sparse matrix it is.
+
+A torque constraint at a collocation time depends on the three B-spline control points
+whose basis functions are nonzero there (times the joints) and on the payload: a band of
+3 nv + 1 columns in n_free nv + 1. The constraints and their Jacobian come from Pinocchio
+(:mod:`payload.optimal`'s ``_Problem``) through ``casadi.Callback``; IPOPT's Hessian of the
+Lagrangian is its limited-memory quasi-Newton approximation (no second derivatives needed).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+INFINITY = 1e20
+"""IPOPT's infinity (no bound)."""
+
+
+@dataclass(frozen=True)
+class Solved:
+    """What the solver returns, in scipy.optimize's words."""
+
+    x: np.ndarray
+    success: bool
+    message: str
+    nit: int
+
+
+def _casadi():
+    try:
+        import casadi
+    except ImportError as exc:  # pragma: no cover - casadi is a dependency
+        from .exceptions import SearchError
+
+        raise SearchError(
+            "the ipopt solver needs CasADi (a dependency: pip install casadi); "
+            "or use solver='slsqp'"
+        ) from exc
+    return casadi
+
+
+def solve(
+    g: Callable[[np.ndarray], np.ndarray],
+    jac: Callable[[np.ndarray], np.ndarray],
+    pattern: np.ndarray,
+    x0: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    *,
+    max_iterations: int,
+    tol: float,
+    progress: Callable[[int, float, float], None] | None = None,
+) -> Solved:
+    """max x[-1] subject to g(x) >= 0 and lower <= x <= upper, from x0.
+
+    ``jac(x)`` is the dense Jacobian of g (ng, nx); only the entries where ``pattern`` (a
+    boolean (ng, nx) array, the structural nonzeros) is True are passed on.
+    """
+    ca = _casadi()
+    nx = x0.shape[0]
+    rows, cols = np.nonzero(pattern)
+    ng = pattern.shape[0]
+    sparsity = ca.Sparsity.triplet(ng, nx, rows.tolist(), cols.tolist())
+    nz_rows, nz_cols = (np.asarray(v) for v in sparsity.get_triplet())
+
+    class Jacobian(ca.Callback):
+        def __init__(self, name: str, opts: dict) -> None:
+            ca.Callback.__init__(self)
+            self.construct(name, opts)
+
+        def get_n_in(self) -> int:
+            return 2
+
+        def get_n_out(self) -> int:
+            return 1
+
+        def get_sparsity_in(self, i: int):
+            return ca.Sparsity.dense(nx, 1) if i == 0 else ca.Sparsity(ng, 1)
+
+        def get_sparsity_out(self, i: int):
+            return sparsity
+
+        def eval(self, arg):
+            dense = jac(np.asarray(arg[0], dtype=float).ravel())
+            return [ca.DM(sparsity, dense[nz_rows, nz_cols])]
+
+    class Constraints(ca.Callback):
+        def __init__(self) -> None:
+            ca.Callback.__init__(self)
+            self.construct("constraints", {"enable_fd": False})
+
+        def get_n_in(self) -> int:
+            return 1
+
+        def get_n_out(self) -> int:
+            return 1
+
+        def get_sparsity_in(self, i: int):
+            return ca.Sparsity.dense(nx, 1)
+
+        def get_sparsity_out(self, i: int):
+            return ca.Sparsity.dense(ng, 1)
+
+        def eval(self, arg):
+            return [ca.DM(g(np.asarray(arg[0], dtype=float).ravel()))]
+
+        def has_jac_sparsity(self, oind: int, iind: int) -> bool:
+            return True
+
+        def get_jac_sparsity(self, oind: int, iind: int, symmetric: bool):
+            return sparsity  # without it CasADi takes the Jacobian to be dense
+
+        def has_jacobian(self) -> bool:
+            return True
+
+        def get_jacobian(self, name, inames, onames, opts):
+            self._jacobian = Jacobian(name, opts)  # CasADi keeps no reference of its own
+            return self._jacobian
+
+    constraints = Constraints()
+    x = ca.MX.sym("x", nx)
+    options = {
+        "ipopt.hessian_approximation": "limited-memory",
+        "ipopt.max_iter": int(max_iterations),
+        "ipopt.tol": float(tol),
+        "ipopt.constr_viol_tol": 1e-9,
+        "ipopt.print_level": 0,
+        "ipopt.sb": "yes",
+        "print_time": False,
+    }
+    watcher = None
+    if progress is not None:
+        watcher = _Watcher(ca, nx, ng, progress)
+        options["iteration_callback"] = watcher
+    solver = ca.nlpsol("optimal", "ipopt", {"x": x, "f": -x[nx - 1], "g": constraints(x)}, options)
+    with np.errstate(all="ignore"):
+        out = solver(
+            x0=x0, lbx=np.where(np.isfinite(lower), lower, -INFINITY),
+            ubx=np.where(np.isfinite(upper), upper, INFINITY), lbg=0.0, ubg=INFINITY,
+        )  # fmt: skip
+    stats = solver.stats()
+    return Solved(
+        np.asarray(out["x"], dtype=float).ravel(),
+        bool(stats["success"]),
+        str(stats["return_status"]),
+        int(stats["iter_count"]),
+    )
+
+
+class _Watcher:
+    """IPOPT's iteration callback: calls ``report(iteration, payload, violation)``."""
+
+    def __new__(cls, ca, nx: int, ng: int, report):
+        class Watch(ca.Callback):
+            def __init__(self) -> None:
+                ca.Callback.__init__(self)
+                self.count = 0
+                self.construct("watch", {})
+
+            def get_n_in(self) -> int:
+                return ca.nlpsol_n_out()
+
+            def get_n_out(self) -> int:
+                return 1
+
+            def get_name_in(self, i: int) -> str:
+                return ca.nlpsol_out(i)
+
+            def get_name_out(self, i: int) -> str:
+                return "ret"
+
+            def get_sparsity_in(self, i: int):
+                name = ca.nlpsol_out(i)
+                if name == "f":
+                    return ca.Sparsity.scalar()
+                if name in ("x", "lam_x"):
+                    return ca.Sparsity.dense(nx, 1)
+                if name in ("g", "lam_g"):
+                    return ca.Sparsity.dense(ng, 1)
+                return ca.Sparsity(0, 0)
+
+            def eval(self, arg):
+                self.count += 1
+                x = np.asarray(arg[0], dtype=float).ravel()
+                gv = np.asarray(arg[3], dtype=float).ravel() if ng else np.zeros(1)
+                report(self.count, float(x[-1]), float(max(0.0, -gv.min(initial=0.0))))
+                return [0]
+
+        return Watch()
+
+
+def terminal_progress(label: str) -> Callable[[int, float, float], None] | None:
+    """A progress line on stderr when it is a terminal, else None."""
+    if not sys.stderr.isatty():
+        return None
+    start = time.perf_counter()
+
+    def report(iteration: int, payload: float, violation: float) -> None:
+        sys.stderr.write(
+            f"\r{label}: iteration {iteration}, payload {payload:.4g} kg, constraint violation "
+            f"{violation:.1e}, {time.perf_counter() - start:.1f} s".ljust(100)
+        )
+        sys.stderr.flush()
+
+    return report
