@@ -5,6 +5,9 @@ evaluation, the accuracy against a fine reference (RK4 at dt/10), the same for f
 at dt, and, when ``roboticstoolbox-python`` is installed (``pip install .[bench]``), the same
 saturated PD loop through its ``fdyn`` (DH model of the same arm with ``payload()``,
 scipy RK45 at its default and at tight tolerances), with ratios measured in this one run.
+``fdyn`` interpolates its steps linearly onto the output grid: its error is given on that
+grid and, fairly, at its own steps (against a reference at dt/100 interpolated by cubic
+Hermite, ours likewise).
 
     python benchmarks/simulate.py [--repeats 21]
 """
@@ -36,7 +39,14 @@ def median_time(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
-def peer(repeats: int, reference: np.ndarray):
+def hermite(t: np.ndarray, run) -> np.ndarray:
+    """q of a run at times t by cubic Hermite interpolation of its samples (q, q̇)."""
+    from scipy.interpolate import CubicHermiteSpline
+
+    return CubicHermiteSpline(run.t, run.q, run.v, axis=0)(t)
+
+
+def peer(repeats: int, reference: np.ndarray, dense):
     try:
         import roboticstoolbox as rtb
     except ImportError:
@@ -67,6 +77,11 @@ def peer(repeats: int, reference: np.ndarray):
         q = out["tg"].q
         err = float(np.abs(q - reference[: q.shape[0]]).max())
         rows.append((f"peer rtb fdyn, {label}", t, err))
+        # fdyn interpolates its steps linearly onto the dt grid: the error above includes
+        # that interpolation; at its own steps (dt=None) the integration alone is measured
+        own = rob.fdyn(DURATION, Q0, torque, solver_args=args)
+        err_own = float(np.abs(own.q - hermite(own.t, dense)).max())
+        rows.append((f"  same, at its own {own.t.shape[0] - 1} steps", t, err_own))
     return rows
 
 
@@ -94,7 +109,11 @@ def main() -> None:
         ("ours, dopri5 (default)", t_ours, float(np.abs(r.q - fine.q).max())),
         ("ours, rk4 at dt", t_rk4, float(np.abs(k.q - fine.q).max())),
     ]
-    peer_rows = peer(args.repeats, fine.q)
+    dense = simulate(arm, law, Q0, QF, DURATION, PAYLOAD, dt=DT / 10, method="rk4", substeps=10)
+    peer_rows = peer(args.repeats, fine.q, dense)
+    own = simulate(arm, law, Q0, QF, DURATION, PAYLOAD, dt=DT)
+    rows.append(("  ours against the same reference", t_ours,
+                 float(np.abs(own.q - hermite(own.t, dense)).max())))  # fmt: skip
     print(f"paper's arm, {DURATION} s, payload {PAYLOAD} kg, dt {DT} s, saturated PD (g = 0)")
     print(f"repeats: {args.repeats} (median)")
     print(f"{'run':34s} {'time [ms]':>10s} {'max |q err| [rad]':>18s} {'ratio':>8s}")

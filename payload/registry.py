@@ -57,7 +57,7 @@ METHODS: dict[str, Entry] = {
     ),
     "optimal": Entry(
         optimal_method,
-        "largest payload any torque history within the motors can move (SLSQP)",
+        "largest payload any torque history within the motors can move (IPOPT, or SLSQP)",
         "optimal",
     ),
 }
