@@ -11,10 +11,11 @@ motor bounds, and (with the task's ``limits``) q and q̇ within the joint limits
 motors must also hold the payload at rest at q0 and at qf (the task starts and ends at
 rest), which bounds m_p in closed form: a task whose ends cannot be held even without
 payload raises :class:`~payload.exceptions.InfeasibleAtZero`. The
-nonlinear program max m_p is solved by SLSQP with exact gradients from Pinocchio's
+nonlinear program max m_p is solved by IPOPT (through CasADi, with the sparse constraint
+Jacobian: :mod:`payload.optimal_ipopt`) or by SLSQP, with exact gradients from Pinocchio's
 analytical RNEA derivatives.
 
-The answer counts (status ``FOUND``) only when all of these hold: SLSQP reports convergence,
+The answer counts (status ``FOUND``) only when all of these hold: the solver reports convergence,
 the torque stays within the bounds on the whole output grid to :data:`VIOLATION_TOL` (and the
 motion within the joint limits), and the open-loop simulation of the optimal torques with that
 payload, shot interval by interval from the planned states (:func:`check_open_loop`), stays
@@ -147,8 +148,8 @@ class OptimalCapacity:
 
     ``capacity`` is the answer in kg, or None when ``status`` is not an answer (then
     ``reasons`` says what failed); ``payload`` is the program's last payload either way.
-    ``message`` is SLSQP's, ``success`` its flag.
-    ``message`` is the solver's (SLSQP's or IPOPT's return status).
+    ``message`` is the solver's (IPOPT's return status or SLSQP's message), ``success`` its
+    flag; ``knots`` the spline's intervals where it ended (IPOPT doubles them on failure).
     Arrays on a uniform grid: ``t`` (s), ``q`` (rad), ``v`` (rad/s), ``a`` (rad/s²) and the
     torque ``tau`` (N m) at ``payload``. ``max_violation`` is the worst excess of |τ| over the
     bound on that grid (N m, 0 if none); ``check`` is the open-loop simulation of ``tau``
