@@ -449,3 +449,24 @@ def test_the_progress_line_says_done_total_rate_and_time_left():
     rate = float(line.split("cells, ")[1].split(" cells/s")[0])
     assert 0 < rate < 30 / 0.05 + 1  # 30 new cells in at least 0.05 s
     bar.close()
+
+
+def test_a_worker_without_the_urdf_file_builds_the_arm_from_its_text(tmp_path):
+    """A remote worker has no copy of the user's URDF: the batch carries its text."""
+    from conftest import one_link_urdf
+
+    from payload.maps.cells import compute_batch
+
+    urdf = one_link_urdf(tmp_path)
+    definition = define_duration(
+        "trajectory", urdf=str(urdf), q0=[0.0], qf=[1.0], duration=1.0, durations="1,2"
+    )
+    text = urdf.read_text()
+    here = compute_batch(definition.to_json(), definition.cells(), text)
+    urdf.unlink()  # as on a machine that never had it
+    from payload.maps import cells
+
+    cells._ARMS.clear()
+    there = compute_batch(definition.to_json(), definition.cells(), text)
+    assert [r["status"] for r in there] == ["found", "found"]
+    assert [r["capacity"] for r in there] == [r["capacity"] for r in here]
