@@ -101,6 +101,7 @@ class Setup:
             },
             "task": self.task.to_dict(),
             "saturate": self.options.saturate,
+            "optimal_solver": self.options.solver,
         }
 
 
@@ -241,6 +242,8 @@ def build(
             )
         task = Task(q0, qf, duration, _or(tolerance, Task.tolerance), _or(hold, Task.hold), limits)
     task.check(arm)
+    if solver not in ("ipopt", "slsqp"):
+        raise PayloadError(f"solver must be ipopt or slsqp, got {solver!r}")
     search = Options(
         motor=motor,
         upper=_or(upper, scenario.upper if scenario else Options.upper),
