@@ -131,6 +131,12 @@ def test_runaway_inputs_are_refused_up_front(capsys, args, message):
     assert time.perf_counter() - start < 5.0
 
 
+def interruptible() -> None:
+    """In the child before exec: SIGINT delivered, even when this test runs in a background
+    job (whose shell ignores SIGINT, and a Python started so keeps ignoring it)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.parametrize("delay", [0.05, 0.2, 0.4, 0.8, 1.5])
 def test_ctrl_c_at_any_moment_is_one_line_and_130(delay):
     """SIGINT while the interpreter loads Pinocchio, and during the search."""
@@ -139,6 +145,7 @@ def test_ctrl_c_at_any_moment_is_one_line_and_130(delay):
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=interruptible,
     )
     time.sleep(delay)
     p.send_signal(signal.SIGINT)

@@ -159,11 +159,16 @@ def test_one_store_one_writer(tmp_path):
             MapStore(tmp_path / "s", definition)
 
 
+def _interruptible() -> None:
+    """SIGINT delivered in the child even when the tests run in a background job."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _cli(*args: str, **kwargs) -> subprocess.Popen:
     return subprocess.Popen(
         [sys.executable, "-m", "payload", "map", *args],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
-        **kwargs,
+        preexec_fn=_interruptible, **kwargs,
     )  # fmt: skip
 
 

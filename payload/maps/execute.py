@@ -19,6 +19,7 @@ import math
 import os
 import signal
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -128,7 +129,8 @@ def _on_dask(text, todo, finished, scheduler, workers, batch, urdf_text, functio
         if scheduler is None:
             # the workers ignore Ctrl-C (a terminal sends it to every process of the group):
             # this process stops them, after the store has every finished batch
-            handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
+            main = threading.current_thread() is threading.main_thread()
+            handler = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
             try:
                 with dask.config.set(EMBEDDED_CONFIG):
                     cluster = LocalCluster(
@@ -139,7 +141,8 @@ def _on_dask(text, todo, finished, scheduler, workers, batch, urdf_text, functio
                         silence_logs=logging.ERROR,
                     )
             finally:
-                signal.signal(signal.SIGINT, handler)
+                if main:
+                    signal.signal(signal.SIGINT, handler)
             client = Client(cluster)
         else:
             try:
