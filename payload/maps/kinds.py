@@ -257,7 +257,7 @@ def define_motors(
 
 
 # ---------------------------------------------------------------------- define and run
-def _run(definition: MapDefinition, options: dict, arguments: dict) -> MapResult:
+def _run(definition: MapDefinition, options: dict) -> MapResult:
     text = None
     if definition.arguments.get("urdf"):
         text = Path(definition.arguments["urdf"]).read_text(encoding="utf-8")
@@ -273,7 +273,7 @@ def workspace_map(methods: str | Sequence[str] = WORKSPACE_METHODS, **kwargs: ob
     """Define (:func:`define_workspace`) and run a workspace map; ``store``, ``scheduler``,
     ``workers``, ``batch``, ``progress`` go to :func:`~payload.maps.execute.run_map`."""
     options, rest = _split(kwargs)
-    return _run(define_workspace(methods, **rest), options, rest)
+    return _run(define_workspace(methods, **rest), options)
 
 
 def pairs_map(
@@ -281,16 +281,16 @@ def pairs_map(
 ) -> MapResult:
     """Define (:func:`define_pairs`) and run a map over start/goal pairs."""
     options, rest = _split(kwargs)
-    return _run(define_pairs(pairs, methods, **rest), options, rest)
+    return _run(define_pairs(pairs, methods, **rest), options)
 
 
 def duration_map(methods: str | Sequence[str] = DURATION_METHODS, **kwargs: object) -> MapResult:
     """Define (:func:`define_duration`) and run the capacity against T."""
     options, rest = _split(kwargs)
-    return _run(define_duration(methods, **rest), options, rest)
+    return _run(define_duration(methods, **rest), options)
 
 
 def motors_map(methods: str | Sequence[str] = MOTOR_METHODS, **kwargs: object) -> MapResult:
     """Define (:func:`define_motors`) and run the motors needed for given payloads."""
     options, rest = _split(kwargs)
-    return _run(define_motors(methods, **rest), options, rest)
+    return _run(define_motors(methods, **rest), options)
