@@ -136,6 +136,8 @@ def _definition(args: argparse.Namespace):
             raise PayloadError("a pairs map needs --pairs FILE: a JSON list [[q0, qf], ...]")
         try:
             pairs = json.loads(args.pairs.read_text(encoding="utf-8"))
+        except OSError as exc:
+            raise PayloadError(f"cannot read --pairs {args.pairs}: {exc.strerror}") from None
         except ValueError as exc:
             raise PayloadError(f"--pairs {args.pairs} is not JSON: {exc}") from None
         return maps.define_pairs(pairs, **methods, **arguments)

@@ -475,3 +475,20 @@ def test_a_worker_without_the_urdf_file_builds_the_arm_from_its_text(tmp_path):
     there = compute_batch(definition.to_json(), definition.cells(), text)
     assert [r["status"] for r in there] == ["found", "found"]
     assert [r["capacity"] for r in there] == [r["capacity"] for r in here]
+
+
+def test_cli_pairs_from_a_file_and_its_errors(tmp_path, capsys):
+    from payload.cli import main
+
+    pairs = tmp_path / "pairs.json"
+    pairs.write_text(json.dumps([[list(FIG5.q0), list(FIG5.qf)]]))
+    assert main(["map", "pairs", "--pairs", str(pairs), "--method", "trajectory",
+                 "--workers", "0", "--json"]) == 0  # fmt: skip
+    data = json.loads(capsys.readouterr().out)
+    assert data["records"][0]["capacity"] == run(build(FIG5), "trajectory").capacity
+    assert main(["map", "pairs", "--pairs", str(tmp_path / "missing.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "cannot read --pairs" in err
+    pairs.write_text("[[1, 2]]")
+    assert main(["map", "pairs", "--pairs", str(pairs)]) == 2
+    assert "pairs must be" in capsys.readouterr().err
