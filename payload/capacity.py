@@ -19,6 +19,9 @@ from robot import MotorLimits
 from . import settings
 from .status import Status
 
+SOLVERS = ("ipopt", "slsqp")
+"""The optimal program's NLP solvers (:mod:`payload.optimal`)."""
+
 
 @dataclass(frozen=True)
 class Options:

@@ -40,7 +40,7 @@ from adaptive.laws import BoundLaw
 from robot import Arm, MotorLimits
 from robot.checks import number, whole
 
-from .capacity import Binding, Capacity, Motion, Options
+from .capacity import SOLVERS, Binding, Capacity, Motion, Options
 from .exceptions import InfeasibleAtZero, SearchError
 from .limits import excess as limit_excess
 from .limits import first_violation
@@ -49,7 +49,6 @@ from .status import Status
 from .task import Task
 from .trajectory import trajectory_capacity
 
-SOLVERS = ("ipopt", "slsqp")
 DEFAULT_KNOTS = 20
 MAX_KNOTS = 400
 MAX_GRID = 200_000

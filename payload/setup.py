@@ -11,6 +11,7 @@ gains not given, the estimate projected onto [0, max_upper] unless asked otherwi
 from __future__ import annotations
 
 import dataclasses
+import inspect
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,7 +22,7 @@ from adaptive import AdaptivePD, default_gains
 from robot import Arm, MotorLimits
 from robot.payloads import Payload, parse_shape
 
-from .capacity import Options
+from .capacity import SOLVERS, Options
 from .exceptions import PayloadError
 from .scenarios import Scenario
 from .task import Task
@@ -138,6 +139,10 @@ def make_arm(
     raise PayloadError("give a scenario, a URDF or an example-robot-data robot")
 
 
+ARM_ARGUMENTS = tuple(inspect.signature(make_arm).parameters)[1:]
+"""The arguments of :func:`build` that make the arm (:func:`make_arm`'s, the scenario aside)."""
+
+
 def per_joint(name: str, values: Sequence[float] | None, n: int) -> list[float] | None:
     """One value for every joint, or exactly one per joint (``name`` for the message)."""
     if values is None:
@@ -242,8 +247,8 @@ def build(
             )
         task = Task(q0, qf, duration, _or(tolerance, Task.tolerance), _or(hold, Task.hold), limits)
     task.check(arm)
-    if solver not in ("ipopt", "slsqp"):
-        raise PayloadError(f"solver must be ipopt or slsqp, got {solver!r}")
+    if solver not in SOLVERS:
+        raise PayloadError(f"solver must be {' or '.join(SOLVERS)}, got {solver!r}")
     search = Options(
         motor=motor,
         upper=_or(upper, scenario.upper if scenario else Options.upper),

@@ -27,15 +27,9 @@ from ..exceptions import TaskError
 from ..limits import check_within
 from ..registry import run
 from ..scenarios import get_scenario
-from ..setup import Setup, build, make_arm
+from ..setup import ARM_ARGUMENTS, Setup, build, make_arm
 from .definition import MapDefinition
 from .motors import required_motors
-
-ARM_ARGUMENTS = (
-    "urdf", "robot", "payload_frame", "package_dirs", "lock", "mount", "payload_shape",
-    "payload_com", "gravity", "gravity_vector",
-)  # fmt: skip
-"""The arguments of :func:`payload.setup.build` that make the arm (:func:`make_arm`)."""
 
 _ARMS: dict[tuple[int, str], Arm] = {}
 _LOCK = threading.Lock()
