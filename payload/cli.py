@@ -15,7 +15,7 @@ import json
 import re
 import sys
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -118,15 +118,26 @@ def _cli_words(message: str) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """The command; returns its exit code (see ``max-payload --help``)."""
-    parser = build_parser()
     raw = list(sys.argv[1:] if argv is None else argv)
     if raw[:1] == ["map"]:
         from .map_cli import main as map_main
 
         return map_main(raw[1:])
-    parser.wants_json = "--json" in raw  # type: ignore[attr-defined]
+    return run_command(build_parser(), raw, _main, "max-payload")
+
+
+def run_command(
+    parser: argparse.ArgumentParser,
+    argv: list[str],
+    body: Callable[[argparse.Namespace], int],
+    prog: str,
+) -> int:
+    """Parse ``argv`` and run ``body(args)``: a bad option, a bad input (``RobotError``) or
+    a file that cannot be read is one line on stderr (and one JSON object with ``--json``)
+    and exit 2. ``max-payload`` and ``max-payload map`` both run through here."""
+    parser.wants_json = "--json" in argv  # type: ignore[attr-defined]
     try:
-        args = parser.parse_args(join_negative_values(raw, value_options(parser)))
+        args = parser.parse_args(join_negative_values(argv, value_options(parser)))
     except SystemExit as stop:  # a bad option (one line printed), --help or --version
         return stop.code if isinstance(stop.code, int) else EXIT_BAD_INPUT
     with warnings.catch_warnings(), np.errstate(all="ignore"):
@@ -134,19 +145,32 @@ def main(argv: Sequence[str] | None = None) -> int:
         # from inside a failing method would only repeat that, in a traceback's words
         warnings.simplefilter("ignore", RuntimeWarning)
         try:
-            if args.list:
-                for name, sc in sorted(load_scenarios().items()):
-                    print(f"{name:6s} {sc.title}")
-                return 0
-            if args.all:
-                return _main_all(args)
-            return _main_one(args)
+            return body(args)
         except (RobotError, OSError) as exc:
             message = _cli_words(str(exc))
-            print(f"max-payload: error: {message}", file=sys.stderr)
+            print(f"{prog}: error: {message}", file=sys.stderr)
             if args.json:
                 print(json.dumps({"status": "error", "error": message}))
             return EXIT_BAD_INPUT
+
+
+def _main(args: argparse.Namespace) -> int:
+    if args.list:
+        for name, sc in sorted(load_scenarios().items()):
+            print(f"{name:6s} {sc.title}")
+        return 0
+    if args.all:
+        return _main_all(args)
+    return _main_one(args)
+
+
+def scenario_name(args: argparse.Namespace) -> str | None:
+    """The scenario the options ask for (``--scenario``, else the default) for the paper's
+    arm; None for ``--urdf`` or ``--robot``, which a scenario cannot go with."""
+    custom = args.urdf is not None or args.robot is not None
+    if custom and args.scenario:
+        raise PayloadError("--scenario is for the paper's arm; give --q0/--qf/--duration instead")
+    return None if custom else (args.scenario or DEFAULT_SCENARIO)
 
 
 def _hint(result: Capacity) -> str:
@@ -165,11 +189,8 @@ def _hint(result: Capacity) -> str:
 
 
 def _main_one(args: argparse.Namespace) -> int:
-    custom = args.urdf is not None or args.robot is not None
-    scenario = None if custom else get_scenario(args.scenario or DEFAULT_SCENARIO)
-    if custom and args.scenario:
-        raise PayloadError("--scenario is for the paper's arm; give --q0/--qf/--duration instead")
-    setup = _setup(args, scenario)
+    name = scenario_name(args)
+    setup = _setup(args, None if name is None else get_scenario(name))
     out, no_motion = prepare_set(args.out, setup.arm) if args.out else (None, None)
     if no_motion:
         print(f"max-payload: note: no motion.html: {no_motion}", file=sys.stderr)

@@ -12,13 +12,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from .cli_args import Parser, _options, join_negative_values, name, value_options
+from .cli import run_command, scenario_name, setup_arguments
+from .cli_args import Parser, _options, name
 from .exceptions import PayloadError
 
 EXIT_FAILED_CELLS = 4
@@ -75,38 +75,15 @@ def _methods(text: str) -> list[str]:
 
 
 def main(argv: Sequence[str]) -> int:
-    from robot import RobotError
-
-    parser = build_map_parser()
-    raw = list(argv)
-    parser.wants_json = "--json" in raw  # type: ignore[attr-defined]
-    try:
-        args = parser.parse_args(join_negative_values(raw, value_options(parser)))
-    except SystemExit as stop:
-        return stop.code if isinstance(stop.code, int) else 2
-    with warnings.catch_warnings(), np.errstate(all="ignore"):
-        warnings.simplefilter("ignore", RuntimeWarning)
-        try:
-            return _run(args)
-        except (RobotError, OSError) as exc:
-            from .cli import _cli_words
-
-            message = _cli_words(str(exc))
-            print(f"max-payload map: error: {message}", file=sys.stderr)
-            if args.json:
-                print(json.dumps({"status": "error", "error": message}))
-            return 2
+    """``max-payload map ...``; returns its exit code (see ``max-payload map --help``)."""
+    return run_command(build_map_parser(), list(argv), _run, "max-payload map")
 
 
 def _definition(args: argparse.Namespace):
     from . import maps
-    from .cli import setup_arguments
 
     arguments = setup_arguments(args)
-    custom = args.urdf is not None or args.robot is not None
-    if custom and args.scenario:
-        raise PayloadError("--scenario is for the paper's arm; give --q0/--qf/--duration instead")
-    arguments["scenario"] = None if custom else (args.scenario or "fig5")
+    arguments["scenario"] = scenario_name(args)
     methods = {} if args.method is None else {"methods": args.method}
     if args.kind != "workspace":
         given = [
