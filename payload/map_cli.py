@@ -130,12 +130,9 @@ def _run(args: argparse.Namespace) -> int:
     definition = _definition(args)
     if args.out is not None:
         ResultSet(args.out).check()
-    text = None
-    if definition.arguments.get("urdf"):
-        text = Path(definition.arguments["urdf"]).read_text(encoding="utf-8")
     result = run_map(
         definition, store=args.store, scheduler=args.scheduler, workers=args.workers,
-        batch=args.batch, progress=not args.json and sys.stderr.isatty(), urdf_text=text,
+        batch=args.batch, progress=not args.json and sys.stderr.isatty(),
     )  # fmt: skip
     data = {**result.to_dict(), "store": str(args.store) if args.store else None}
     if args.out is not None:

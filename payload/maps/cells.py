@@ -106,12 +106,20 @@ def goal_configuration(
     return ik.q, "ok", ""
 
 
-def compute_cell(definition: MapDefinition, cell: dict, arm: Arm) -> dict:
-    """One cell's record (see :mod:`payload.maps.store` for the columns)."""
-    start = time.perf_counter()
+def base_record(cell: dict) -> dict:
+    """A cell's record as it starts: its number, method and point (a workspace target as
+    its x, y, z columns)."""
     record = {k: v for k, v in cell.items() if k != "target"}
     if "target" in cell:
         record["x"], record["y"], record["z"] = cell["target"]
+    return record
+
+
+def compute_cell(definition: MapDefinition, cell: dict, arm: Arm) -> dict:
+    """One cell's record (see :mod:`payload.maps.store` for the columns)."""
+    start = time.perf_counter()
+    record = base_record(cell)
+    if "target" in cell:
         record["q0"], record["duration"] = list(definition.start[0]), definition.start[2]
     try:
         change: dict = {}

@@ -25,7 +25,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from ..exceptions import PayloadError
-from .cells import compute_batch
+from .cells import base_record, compute_batch
 from .definition import MapDefinition
 from .progress import MapProgress
 from .result import MapResult
@@ -72,7 +72,6 @@ def run_map(
     workers: int | None = None,
     batch: int | None = None,
     progress: bool | None = None,
-    urdf_text: str | None = None,
 ) -> MapResult:
     """Compute the cells of ``definition`` not yet in ``store`` (all of them without a
     store) and return every cell's record (see the module for the options)."""
@@ -86,6 +85,8 @@ def run_map(
         raise PayloadError(f"batch must be a number of cells from 1 to 10000, got {batch!r}")
     if progress is None:
         progress = sys.stderr.isatty()
+    urdf = definition.arguments.get("urdf")  # sent as text: a worker may not have the file
+    urdf_text = None if urdf is None else Path(urdf).read_text(encoding="utf-8")
     start = time.perf_counter()
     opened = MapStore(store, definition) if store is not None else None
     try:
@@ -184,8 +185,6 @@ def _on_dask(text, todo, finished, scheduler, workers, batch, urdf_text, functio
 
 
 def _failed(cell: dict, status: str, why: str) -> dict:
-    record = {k: v for k, v in cell.items() if k != "target"}
-    if "target" in cell:
-        record["x"], record["y"], record["z"] = cell["target"]
+    record = base_record(cell)
     record.update(status=status, error=why, wall_time=0.0)
     return record

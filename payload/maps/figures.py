@@ -12,9 +12,6 @@ import numpy as np
 
 from .result import MapResult
 
-NO_ANSWER = {"infeasible_at_zero": 0.0}
-"""Cells drawn as 0 kg on a heat map: the task cannot be done even without payload."""
-
 
 def _pyplot():
     import matplotlib.pyplot as plt

@@ -38,9 +38,8 @@ def base(arguments: dict) -> tuple[dict, Setup, str | None]:
         scenario = scenario.name
     if scenario is None and "urdf" not in args and "robot" not in args:
         scenario = DEFAULT_SCENARIO
-    for name in ("payload_shape",):
-        if name in args and not isinstance(args[name], str):
-            raise PayloadError(f"{name} must be given as text for a map (e.g. 'box:0.1x0.1x0.1')")
+    if "payload_shape" in args and not isinstance(args["payload_shape"], str):
+        raise PayloadError("payload_shape must be given as text for a map (e.g. 'box:0.1x0.1x0.1')")
     if "progress" in args:
         raise PayloadError("progress is an option of the map's run, not of its cells")
     setup = build(get_scenario(scenario) if scenario else None, **args)
@@ -258,10 +257,7 @@ def define_motors(
 
 # ---------------------------------------------------------------------- define and run
 def _run(definition: MapDefinition, options: dict) -> MapResult:
-    text = None
-    if definition.arguments.get("urdf"):
-        text = Path(definition.arguments["urdf"]).read_text(encoding="utf-8")
-    return run_map(definition, urdf_text=text, **options)
+    return run_map(definition, **options)
 
 
 def _split(kwargs: dict) -> tuple[dict, dict]:
