@@ -27,6 +27,7 @@ program's last payload stays in ``payload``).
 from __future__ import annotations
 
 import math
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -529,7 +530,8 @@ def _ipopt(problem, limits, x, bounds, max_iterations, tol, progress):
     """One solve of the program by IPOPT, with the Jacobian's structural nonzeros: a torque
     row at a collocation time touches the control points whose basis is nonzero there (each
     for all joints, or its σ on a straight path) and the payload."""
-    from .optimal_ipopt import solve, terminal_progress
+    from ._progress import Progress
+    from .optimal_ipopt import solve
 
     spline = problem.spline
     nf, n = spline.n_free, problem.n
@@ -549,9 +551,21 @@ def _ipopt(problem, limits, x, bounds, max_iterations, tol, progress):
         g, jac = problem.constraints, problem.jacobian
     lower = np.array([-np.inf if lo is None else lo for lo, _ in bounds])
     upper = np.array([np.inf if hi is None else hi for _, hi in bounds])
-    report = terminal_progress("optimal") if progress is not False else None
-    return solve(g, jac, pattern, np.clip(x, lower, upper), lower, upper,
-                 max_iterations=max_iterations, tol=tol, progress=report)  # fmt: skip
+    bar = None
+    if progress is not False and sys.stderr.isatty():
+        bar = Progress(max_iterations, "optimal")
+    report = None
+    if bar is not None:
+
+        def report(payload: float, violation: float) -> None:
+            bar.update(f"payload {payload:.4g} kg, violation {violation:.1e}")
+
+    try:
+        return solve(g, jac, pattern, np.clip(x, lower, upper), lower, upper,
+                     max_iterations=max_iterations, tol=tol, progress=report)  # fmt: skip
+    finally:
+        if bar is not None:
+            bar.close()
 
 
 def _evaluate(arm: Arm, spline: _Spline, motor: MotorLimits, x: np.ndarray, t: np.ndarray):

@@ -10,8 +10,6 @@ Lagrangian is its limited-memory quasi-Newton approximation (no second derivativ
 
 from __future__ import annotations
 
-import sys
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -54,12 +52,13 @@ def solve(
     *,
     max_iterations: int,
     tol: float,
-    progress: Callable[[int, float, float], None] | None = None,
+    progress: Callable[[float, float], None] | None = None,
 ) -> Solved:
     """max x[-1] subject to g(x) >= 0 and lower <= x <= upper, from x0.
 
     ``jac(x)`` is the dense Jacobian of g (ng, nx); only the entries where ``pattern`` (a
-    boolean (ng, nx) array, the structural nonzeros) is True are passed on.
+    boolean (ng, nx) array, the structural nonzeros) is True are passed on. ``progress``
+    is called with the payload and the constraint violation at each iteration.
     """
     ca = _casadi()
     nx = x0.shape[0]
@@ -133,10 +132,8 @@ def solve(
         "ipopt.sb": "yes",
         "print_time": False,
     }
-    watcher = None
-    if progress is not None:
-        watcher = _Watcher(ca, nx, ng, progress)
-        options["iteration_callback"] = watcher
+    if progress is not None:  # the options hold the only reference CasADi needs kept
+        options["iteration_callback"] = _iteration_callback(ca, nx, ng, progress)
     solver = ca.nlpsol("optimal", "ipopt", {"x": x, "f": -x[nx - 1], "g": constraints(x)}, options)
     with np.errstate(all="ignore"):
         out = solver(
@@ -152,59 +149,40 @@ def solve(
     )
 
 
-class _Watcher:
-    """IPOPT's iteration callback: calls ``report(iteration, payload, violation)``."""
+def _iteration_callback(ca, nx: int, ng: int, report: Callable[[float, float], None]):
+    """IPOPT's iteration callback: ``report(payload, constraint violation)`` each iteration."""
 
-    def __new__(cls, ca, nx: int, ng: int, report):
-        class Watch(ca.Callback):
-            def __init__(self) -> None:
-                ca.Callback.__init__(self)
-                self.count = 0
-                self.construct("watch", {})
+    class Watch(ca.Callback):
+        def __init__(self) -> None:
+            ca.Callback.__init__(self)
+            self.construct("watch", {})
 
-            def get_n_in(self) -> int:
-                return ca.nlpsol_n_out()
+        def get_n_in(self) -> int:
+            return ca.nlpsol_n_out()
 
-            def get_n_out(self) -> int:
-                return 1
+        def get_n_out(self) -> int:
+            return 1
 
-            def get_name_in(self, i: int) -> str:
-                return ca.nlpsol_out(i)
+        def get_name_in(self, i: int) -> str:
+            return ca.nlpsol_out(i)
 
-            def get_name_out(self, i: int) -> str:
-                return "ret"
+        def get_name_out(self, i: int) -> str:
+            return "ret"
 
-            def get_sparsity_in(self, i: int):
-                name = ca.nlpsol_out(i)
-                if name == "f":
-                    return ca.Sparsity.scalar()
-                if name in ("x", "lam_x"):
-                    return ca.Sparsity.dense(nx, 1)
-                if name in ("g", "lam_g"):
-                    return ca.Sparsity.dense(ng, 1)
-                return ca.Sparsity(0, 0)
+        def get_sparsity_in(self, i: int):
+            name = ca.nlpsol_out(i)
+            if name == "f":
+                return ca.Sparsity.scalar()
+            if name in ("x", "lam_x"):
+                return ca.Sparsity.dense(nx, 1)
+            if name in ("g", "lam_g"):
+                return ca.Sparsity.dense(ng, 1)
+            return ca.Sparsity(0, 0)
 
-            def eval(self, arg):
-                self.count += 1
-                x = np.asarray(arg[0], dtype=float).ravel()
-                gv = np.asarray(arg[3], dtype=float).ravel() if ng else np.zeros(1)
-                report(self.count, float(x[-1]), float(max(0.0, -gv.min(initial=0.0))))
-                return [0]
+        def eval(self, arg):
+            x = np.asarray(arg[0], dtype=float).ravel()
+            gv = np.asarray(arg[3], dtype=float).ravel() if ng else np.zeros(1)
+            report(float(x[-1]), float(max(0.0, -gv.min(initial=0.0))))
+            return [0]
 
-        return Watch()
-
-
-def terminal_progress(label: str) -> Callable[[int, float, float], None] | None:
-    """A progress line on stderr when it is a terminal, else None."""
-    if not sys.stderr.isatty():
-        return None
-    start = time.perf_counter()
-
-    def report(iteration: int, payload: float, violation: float) -> None:
-        sys.stderr.write(
-            f"\r{label}: iteration {iteration}, payload {payload:.4g} kg, constraint violation "
-            f"{violation:.1e}, {time.perf_counter() - start:.1f} s".ljust(100)
-        )
-        sys.stderr.flush()
-
-    return report
+    return Watch()
