@@ -16,21 +16,12 @@ from __future__ import annotations
 import argparse
 import logging
 import os
-import statistics
-import time
+
+from timing import timed
 
 from payload.maps import define_workspace, run_map
 
 UR5_START = [0.0, -1.2, 1.5, -1.9, -1.57, 0.0]
-
-
-def timed(fn, repeats: int) -> tuple[float, object]:
-    times, result = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        result = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), result
 
 
 def cluster(workers: int):

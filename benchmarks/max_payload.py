@@ -7,19 +7,10 @@ bisection against Korayem's incremental sweep, medians over repeats in one run.
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
+
+from timing import timed
 
 from payload import get_scenario, max_payload
-
-
-def timed(fn, repeats: int):
-    times, result = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        result = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), result
 
 
 def main() -> None:

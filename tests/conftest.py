@@ -1,3 +1,4 @@
+import signal
 import sys
 from pathlib import Path
 
@@ -7,6 +8,13 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 
 from robot import Arm
+
+
+def interruptible() -> None:
+    """``preexec_fn`` of a child the test sends SIGINT: restore SIGINT's default before exec,
+    since a suite run in a background job inherits it ignored (and Python keeps it so)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
 
 RTOL = 1e-10
 """Agreement required between Pinocchio and a closed form: relative, norm-wise."""

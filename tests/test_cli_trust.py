@@ -10,6 +10,7 @@ import threading
 import time
 
 import pytest
+from conftest import interruptible
 
 from payload.cli import main
 from payload.output import MARKER, ResultSet
@@ -129,12 +130,6 @@ def test_runaway_inputs_are_refused_up_front(capsys, args, message):
     err = capsys.readouterr().err
     assert message in err and one_line(err)
     assert time.perf_counter() - start < 5.0
-
-
-def interruptible() -> None:
-    """In the child before exec: SIGINT delivered, even when this test runs in a background
-    job (whose shell ignores SIGINT, and a Python started so keeps ignoring it)."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 @pytest.mark.parametrize("delay", [0.05, 0.2, 0.4, 0.8, 1.5])

@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 import pinocchio as pin
 import pytest
+from conftest import interruptible
 
 from payload import PayloadError, get_scenario
 from payload.maps import (
@@ -159,16 +160,11 @@ def test_one_store_one_writer(tmp_path):
             MapStore(tmp_path / "s", definition)
 
 
-def _interruptible() -> None:
-    """SIGINT delivered in the child even when the tests run in a background job."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
 def _cli(*args: str, **kwargs) -> subprocess.Popen:
     return subprocess.Popen(
         [sys.executable, "-m", "payload", "map", *args],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
-        preexec_fn=_interruptible, **kwargs,
+        preexec_fn=interruptible, **kwargs,
     )  # fmt: skip
 
 
