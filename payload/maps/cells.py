@@ -50,11 +50,11 @@ def arm_for(definition: MapDefinition, urdf_text: str | None = None) -> Arm:
     urdf = args.get("urdf")
     if urdf is not None and urdf_text is not None:
         path = Path(urdf)
-        same = path.is_file() and _sha256(path.read_bytes()) == _sha256(urdf_text.encode())
-        if not same:
+        digest = _sha256(urdf_text.encode())
+        if not (path.is_file() and _sha256(path.read_bytes()) == digest):
             folder = Path(tempfile.gettempdir()) / f"payload-map-{os.getuid()}"
             folder.mkdir(exist_ok=True)
-            copy = folder / f"{_sha256(urdf_text.encode())[:16]}-{path.name}"
+            copy = folder / f"{digest[:16]}-{path.name}"
             copy.write_text(urdf_text, encoding="utf-8")
             args["urdf"] = str(copy)
     arm = make_arm(get_scenario(scenario) if scenario else None, **args)

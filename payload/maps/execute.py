@@ -89,6 +89,7 @@ def run_map(
     urdf_text = None if urdf is None else Path(urdf).read_text(encoding="utf-8")
     start = time.perf_counter()
     opened = MapStore(store, definition) if store is not None else None
+    bar = None
     try:
         done = opened.done() if opened is not None else set()
         todo = [c for c in definition.cells() if c["cell"] not in done]
@@ -110,10 +111,10 @@ def run_map(
                     finished(compute_batch(text, cells, urdf_text))
             else:
                 _on_dask(text, todo, finished, scheduler, workers, batch, urdf_text, compute_batch)
-        if bar is not None:
-            bar.close()
         table = opened.table() if opened is not None else None
     finally:
+        if bar is not None:
+            bar.close()  # also on Ctrl-C: the terminal's line is left clean
         if opened is not None:
             opened.close()
     return MapResult.of(definition, records, table, time.perf_counter() - start, len(done))

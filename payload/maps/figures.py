@@ -124,11 +124,10 @@ def plot_motors(result: MapResult, payload: float | None = None):
     """The peak torque per joint the payload needs, by method, beside the motor capacity."""
     plt = _pyplot()
     frame = result.frame
-    payloads = sorted(frame["payload"].unique())
-    m = payloads[0] if payload is None else payload
+    m = frame["payload"].min() if payload is None else payload
     rows = frame[frame["payload"] == m]
-    capacity = result_capacity(result)
-    names = result_joint_names(result, len(capacity))
+    base = _base_setup(result)
+    capacity, names = base.motor.stall, base.arm.joint_names
     fig, ax = plt.subplots(figsize=(max(6.0, 1.3 * len(names) + 3), 4.2), constrained_layout=True)
     methods = list(result.definition.methods)
     width = 0.8 / (len(methods) + 1)
@@ -152,18 +151,11 @@ def plot_motors(result: MapResult, payload: float | None = None):
     return fig
 
 
-def result_capacity(result: MapResult) -> np.ndarray:
-    """The motor capacity (N m) of the map's base setup (its effort limits)."""
+def _base_setup(result: MapResult):
+    """The map's base setup: its arm and its motors."""
     from .cells import arm_for, setup_for
 
-    setup = setup_for(result.definition, arm_for(result.definition))
-    return setup.motor.stall
-
-
-def result_joint_names(result: MapResult, n: int) -> list[str]:
-    from .cells import arm_for
-
-    return arm_for(result.definition).joint_names[:n]
+    return setup_for(result.definition, arm_for(result.definition))
 
 
 def _vector(q: Sequence[float]) -> str:

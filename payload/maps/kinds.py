@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import PayloadError
-from ..registry import METHODS
+from ..registry import METHODS, get_method
 from ..scenarios import DEFAULT_SCENARIO, Scenario, get_scenario
 from ..setup import Setup, build
 from .definition import AXES, MapDefinition, parse_range, parse_shape
@@ -65,10 +65,10 @@ def _plain(value: object) -> object:
 
 def _methods(methods: str | Sequence[str]) -> tuple[str, ...]:
     names = (methods,) if isinstance(methods, str) else tuple(methods)
-    bad = [m for m in names if m not in METHODS]
-    if bad or not names:
-        which = bad[0] if bad else "(none given)"
-        raise PayloadError(f"no capacity method {which!r}; methods: {', '.join(METHODS)}")
+    if not names:
+        raise PayloadError(f"no capacity method '(none given)'; methods: {', '.join(METHODS)}")
+    for name in names:
+        get_method(name)  # an unknown name is refused there, the methods listed
     if len(set(names)) != len(names):
         raise PayloadError(f"a method is given twice: {', '.join(names)}")
     return names
