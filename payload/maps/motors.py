@@ -111,7 +111,7 @@ def required_motors(
             names[j], f"the quintic path's peak usage, at t = {t[k]:.3f} s", 0,
             time.perf_counter() - start,
         )  # fmt: skip
-    get_method(method)  # a clear error for an unknown name
+    function = get_method(method)  # a clear error for an unknown name
     evaluations = 0
     peaks: dict[float, np.ndarray] = {}
 
@@ -126,7 +126,6 @@ def required_motors(
                 peaks[s] = np.abs(verdict.simulation.tau).max(axis=0)
             return verdict.feasible
     else:
-        function = get_method(method)
 
         def carries(s: float) -> bool:
             options = dataclasses.replace(setup.options, motor=scaled(motor, s))
