@@ -80,8 +80,9 @@ def plot_workspace(
         ax.set_ylabel(f"{axis_names[1]} [m]")
         ax.set_title(f"{method}")
     fig.colorbar(image, ax=list(axes[0]), label="capacity [kg]", shrink=0.9, extend="max")
+    gap = "\n" if len(methods) == 1 else " "  # one panel is too narrow for one line
     fig.suptitle(
-        f"{definition.arm}: capacity from the start (star) to each goal in "
+        f"{definition.arm}: capacity from the start (star){gap}to each goal in "
         f"{definition.start[2]:g} s"
     )
     return fig
