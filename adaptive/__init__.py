@@ -1,9 +1,11 @@
 """PD control with adaptive desired gravity compensation and its closed-loop simulation."""
 
+from . import native
 from .exceptions import AdaptiveError, GainError, SimulationError
 from .gains import GAIN_RULES, Gains, default_gains
 from .integrators import RunStatus
 from .laws import UPDATE_LAWS, AdaptivePD, BoundLaw, ControlLaw, Estimating, PDGravity
+from .native import ENGINES
 from .plant import Plant
 from .simulate import BLOWUP_BOUND, SimulationResult, simulate
 from .trajectory import (
@@ -20,6 +22,7 @@ from .trajectory import (
 
 __all__ = [
     "BLOWUP_BOUND",
+    "ENGINES",
     "GAIN_RULES",
     "QUINTIC_PEAK_ACCELERATION",
     "UPDATE_LAWS",
@@ -42,6 +45,7 @@ __all__ = [
     "Trajectory",
     "as_reference",
     "default_gains",
+    "native",
     "quintic",
     "set_points",
     "simulate",

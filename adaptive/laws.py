@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -120,6 +121,10 @@ class BoundLaw(ABC):
         """``(c, K)`` if the demand is affine in the state, τ = c + K x; else None."""
         return None
 
+    def form(self) -> LawForm | None:
+        """The law as the compiled loop states it (None: only the Python loop runs it)."""
+        return None
+
     def torque_batch(
         self, t: np.ndarray, q: np.ndarray, v: np.ndarray, z: np.ndarray
     ) -> np.ndarray:
@@ -139,6 +144,27 @@ class Estimating:
 
 
 _EMPTY = np.zeros(0)
+
+
+@dataclass(frozen=True, eq=False)
+class LawForm:
+    """What the compiled closed loop (:mod:`adaptive.native`) needs of a bound law of the
+    family τ = Kp (q_d - q) + Kv (q̇_d - q̇) + Φ_g(q_d) θ + G0(q_d): the gains, θ (the
+    estimate's update, or the fixed guess) and the gravity terms at a constant q_d."""
+
+    adaptive: bool
+    kp: np.ndarray
+    kv: np.ndarray
+    reference: Reference
+    guess: float = 0.0
+    gamma_eps0: float = 0.0
+    gamma_sign: float = 0.0
+    lower: float = -math.inf
+    upper: float = math.inf
+    moments: bool = False
+    phig: np.ndarray | None = None
+    """Φ_g(q_d) (nv, k) at a constant q_d (None for a moving one)."""
+    g0: np.ndarray | None = None
 
 
 class ControlLaw(ABC):
@@ -306,6 +332,18 @@ class _BoundPD(BoundLaw):
     def affine(self):  # type: ignore[override]
         return (self._c, self._K) if self.grav.constant else None
 
+    def form(self) -> LawForm:
+        g = self.grav
+        return LawForm(
+            adaptive=False,
+            kp=self.kp,
+            kv=self.kv,
+            reference=g.reference,
+            guess=self.guess,
+            phig=g.phig.reshape(-1, 1) if g.constant else None,
+            g0=g.g0 if g.constant else None,
+        )
+
 
 class _BoundAdaptive(Estimating, BoundLaw):
     """eqs (34) and (40): τ = Kp q̃ + Kv q̃̇ + Φ_g(q_d) θ̂ + G0(q_d). θ̂ is the mass of the
@@ -343,6 +381,22 @@ class _BoundAdaptive(Estimating, BoundLaw):
 
     def affine(self):  # type: ignore[override]
         return (self._c, self._K) if self.grav.constant else None
+
+    def form(self) -> LawForm:
+        g = self.grav
+        return LawForm(
+            adaptive=True,
+            kp=self.kp,
+            kv=self.kv,
+            reference=g.reference,
+            gamma_eps0=self._ge,
+            gamma_sign=self._gs,
+            lower=self.lower,
+            upper=self.upper,
+            moments=self.moments,
+            phig=g.phig.reshape(g.g0.shape[0], -1) if g.constant else None,
+            g0=g.g0 if g.constant else None,
+        )
 
     def estimate(self, z):  # type: ignore[override]
         """θ̂ at each sample: the mass (N,), or (m, m c) (N, 4)."""

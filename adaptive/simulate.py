@@ -18,10 +18,11 @@ import numpy as np
 from robot import Arm, MotorLimits
 from robot.checks import number, payload_mass, whole
 
+from . import native
 from .exceptions import SimulationError
 from .integrators import Integration, RunStatus, dopri5, rk4
 from .laws import ControlLaw, Estimating
-from .plant import Plant
+from .plant import Plant, clipper
 from .trajectory import Reference, as_reference
 
 METHODS = ("dopri5", "rk4")
@@ -154,6 +155,7 @@ def simulate(
     substeps: int = 1,
     max_step: float = 0.02,
     max_steps: int = DEFAULT_MAX_STEPS,
+    engine: str = "auto",
 ) -> SimulationResult:
     """Simulate the closed loop from rest (or ``v0``) at ``q0`` for ``duration`` s.
 
@@ -176,6 +178,10 @@ def simulate(
         substeps: RK4 steps per output interval (``"rk4"``).
         max_step: largest step of ``"dopri5"``, s.
         max_steps: step budget of ``"dopri5"`` (accepted, rejected and cut steps).
+        engine: ``"auto"`` (default: the compiled loop, :mod:`adaptive.native`, where it is
+            built and can run the case; else the Python loop), ``"compiled"`` (raise if it
+            cannot) or ``"python"`` (the reference implementation). Both give the same
+            motion (to 1e-10 rad in the tests).
 
     A state that stops being finite or exceeds :data:`BLOWUP_BOUND` ends the run early; the
     result then has ``status == "diverged"`` and a ``message`` saying why and when. A run
@@ -197,6 +203,8 @@ def simulate(
             f"duration / dt = {duration / dt:.3g} samples exceeds the limit of {MAX_SAMPLES}; "
             "use a larger dt or a shorter duration"
         )
+    if engine not in native.ENGINES:
+        raise SimulationError(f"engine must be one of {', '.join(native.ENGINES)}, got {engine!r}")
     if method not in METHODS:
         raise SimulationError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     rtol = number("rtol", rtol, 0.0, 0.1, SimulationError, low_open=True)
@@ -217,36 +225,43 @@ def simulate(
         raise SimulationError(f"motor limits for {motor.nv} joints, the arm has {arm.nv}")
     reference = as_reference(qd, arm.nv)
     bound = controller.bind(arm, reference)
-    plant = Plant(arm, m, motor if saturate else None)
-    rhs = plant.closed_loop(bound)
     x0 = np.concatenate((q0a, v0a, bound.z0))
-    check = _make_check(arm.nv, BLOWUP_BOUND)
-    if method == "dopri5":
-        run: Integration = dopri5(
-            rhs,
-            x0,
-            duration,
-            dt,
-            rtol=rtol,
-            atol=atol,
-            max_step=max_step,
-            check=check,
-            switch=plant.switch(bound) if saturate else None,
-            max_steps=max_steps,
-        )
-    else:
-        run = rk4(rhs, x0, duration, dt, substeps=substeps, check=check)
+    run = None
+    if engine != "python":
+        try:
+            run = native.run(
+                arm,
+                bound,
+                m,
+                motor if saturate else None,
+                x0,
+                duration,
+                dt,
+                method=method,
+                rtol=rtol,
+                atol=atol,
+                max_step=max_step,
+                max_steps=max_steps,
+                substeps=substeps,
+                bound=BLOWUP_BOUND,
+            )
+        except native.Unsupported:
+            if engine == "compiled":
+                raise
+    if run is None:
+        plant = Plant(arm, m, motor if saturate else None)
+        run = _python_loop(
+            plant, bound, x0, duration, dt, method, saturate,
+            rtol=rtol, atol=atol, max_step=max_step, max_steps=max_steps, substeps=substeps,
+        )  # fmt: skip
     x = run.x
     finite = np.all(np.isfinite(x), axis=1)
-    if not finite.all():
-        keep = int(np.argmin(finite))
-        x, t = x[:keep], run.t[:keep]
-    else:
-        t = run.t
+    keep = int(np.argmin(finite)) if not finite.all() else x.shape[0]
+    x, t = x[:keep], run.t[:keep]
     n = arm.nv
     q, v, z = x[:, :n], x[:, n : 2 * n], x[:, 2 * n :]
-    demand = plant.demand(bound, t, x)
-    tau = plant.clip(demand, v) if saturate else demand.copy()
+    demand = run.demand[:keep] if isinstance(run, native.NativeRun) else plant.demand(bound, t, x)
+    tau = clipper(motor)(demand, v) if saturate else demand.copy()
     return SimulationResult(
         t=t,
         q=q,
@@ -265,3 +280,32 @@ def simulate(
         reference=reference,
         motor=motor,
     )
+
+
+def _python_loop(
+    plant: Plant,
+    bound: object,
+    x0: np.ndarray,
+    duration: float,
+    dt: float,
+    method: str,
+    saturate: bool,
+    **options: float,
+) -> Integration:
+    """The reference implementation: the closed loop integrated in Python."""
+    rhs = plant.closed_loop(bound)  # type: ignore[arg-type]
+    check = _make_check(plant.nv, BLOWUP_BOUND)
+    if method == "dopri5":
+        return dopri5(
+            rhs,
+            x0,
+            duration,
+            dt,
+            rtol=options["rtol"],
+            atol=options["atol"],
+            max_step=options["max_step"],
+            check=check,
+            switch=plant.switch(bound) if saturate else None,  # type: ignore[arg-type]
+            max_steps=int(options["max_steps"]),
+        )
+    return rk4(rhs, x0, duration, dt, substeps=int(options["substeps"]), check=check)

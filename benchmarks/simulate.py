@@ -1,5 +1,9 @@
-"""Benchmark: one 1.5 s closed-loop simulation of the paper's arm, against a peer.
+"""Benchmark: one 1.5 s closed-loop simulation of the paper's arm, against peers.
 
+The compiled loop (the default) against the Python loop (``engine="python"``), in one run, on
+the paper's arm and on a UR5; MuJoCo's ``rollout`` of the arm's MJCF twin
+(``benchmarks/mujoco_twin.py``; its accelerations checked against ``pin.aba`` first) at the
+largest RK4 timestep that is as accurate as ours.
 Prints the median wall time over repeats, the cost per output step and per right-hand-side
 evaluation, the accuracy against a fine reference (RK4 at dt/10), the same for fixed-step RK4
 at dt, and, when ``roboticstoolbox-python`` is installed (``pip install .[bench]``), the same
@@ -20,13 +24,15 @@ import time
 
 import numpy as np
 
-from adaptive import AdaptivePD, simulate
+from adaptive import AdaptivePD, native, simulate
+from payload import setup
 from robot import Arm
 
 Q0 = np.array([0.2674, 1.4328])
 QF = Q0 + np.array([np.pi / 2, 0.0])
 KP, KV, U = np.array([250.0, 90.0]), np.array([80.0, 16.0]), np.array([25.0, 9.0])
 PAYLOAD, DURATION, DT = 3.0, 1.5, 1e-3
+UR5 = ([0.0, -1.2, 1.5, -1.9, -1.57, 0.0], [2.0, -0.6, 0.6, -1.2, -0.8, 1.0], 1.5)
 
 
 def median_time(fn, repeats: int) -> float:
@@ -85,49 +91,149 @@ def peer(repeats: int, reference: np.ndarray, dense):
     return rows
 
 
+def mujoco_rows(arm, law, q0, qf, payload, duration, reference, target, repeats):
+    """MuJoCo's rollout of the arm's MJCF twin (RK4), the largest timestep of 1, 1/2, 1/4 ...
+    ms whose error against ``reference`` (on the 1 ms grid) is at most ``target``; None if
+    mujoco is not installed."""
+    try:
+        from mujoco_twin import Twin
+    except ImportError:
+        return None
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        return None
+    rows, check = [], None
+    for k in range(7):
+        h = DT / 2**k
+        twin = Twin(arm, law, qf, payload, h)
+        if check is None:
+            check = twin.acceleration_error()
+        _, q = twin.rollout(q0, duration)
+        err = float(np.abs(q[2**k - 1 :: 2**k] - reference[1:]).max())
+        t = median_time(lambda twin=twin: twin.rollout(q0, duration), repeats)
+        rows.append((h, t, err))
+        if err <= target:
+            break
+    return check, rows
+
+
+def engines(arm, law, q0, qf, payload, duration, repeats):
+    """(compiled time, Python time, their largest difference in q) of one run."""
+    out = {}
+
+    def compiled():
+        out["c"] = simulate(arm, law, q0, qf, duration, payload, dt=DT, engine="compiled")
+
+    def python():
+        out["p"] = simulate(arm, law, q0, qf, duration, payload, dt=DT, engine="python")
+
+    t_c = median_time(compiled, repeats)
+    t_p = median_time(python, max(3, repeats // 3))
+    return t_c, t_p, float(np.abs(out["c"].q - out["p"].q).max()), out["c"]
+
+
+def floor(arm, nfev: int, took: float) -> str:
+    """The compiled floor of a run: its evaluations times one ABA call in C++."""
+    twin = native.native_arm(arm)
+    q, v, tau = np.random.default_rng(0).normal(size=(3, arm.nv))
+    aba = statistics.median(twin.aba_seconds(q, v, tau, 20000) for _ in range(5))
+    return (
+        f"compiled floor: {nfev} evaluations x {aba * 1e6:.2f} us (ABA in C++) = "
+        f"{nfev * aba * 1e3:.2f} ms; the run takes {took / (nfev * aba):.2f}x that"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=21)
     args = parser.parse_args()
+    if not native.available():
+        raise SystemExit(f"the compiled loop is not built: {native.BUILD_ERROR}")
 
     arm = Arm.paper()
     law = AdaptivePD(KP, KV, gamma=1.0, eps0=1.0)
     fine = simulate(arm, law, Q0, QF, DURATION, PAYLOAD, method="rk4", substeps=10)
+    exact = simulate(arm, law, Q0, QF, DURATION, PAYLOAD, rtol=1e-12, atol=1e-13)
     out = {}
-
-    def ours():
-        out["r"] = simulate(arm, law, Q0, QF, DURATION, PAYLOAD, dt=DT)
 
     def ours_rk4():
         out["k"] = simulate(arm, law, Q0, QF, DURATION, PAYLOAD, dt=DT, method="rk4")
 
-    t_ours = median_time(ours, args.repeats)
+    t_ours, t_python, gap, r = engines(arm, law, Q0, QF, PAYLOAD, DURATION, args.repeats)
     t_rk4 = median_time(ours_rk4, max(3, args.repeats // 3))
-    r, k = out["r"], out["k"]
+    k = out["k"]
     steps = r.t.shape[0] - 1
+    err_ours = float(np.abs(r.q - fine.q).max())
     rows = [
-        ("ours, dopri5 (default)", t_ours, float(np.abs(r.q - fine.q).max())),
-        ("ours, rk4 at dt", t_rk4, float(np.abs(k.q - fine.q).max())),
+        ("ours, compiled dopri5 (default)", t_ours, err_ours),
+        ("ours, Python loop (engine=python)", t_python, err_ours),
+        ("ours, compiled rk4 at dt", t_rk4, float(np.abs(k.q - fine.q).max())),
     ]
     dense = simulate(arm, law, Q0, QF, DURATION, PAYLOAD, dt=DT / 10, method="rk4", substeps=10)
     peer_rows = peer(args.repeats, fine.q, dense)
-    own = simulate(arm, law, Q0, QF, DURATION, PAYLOAD, dt=DT)
-    rows.append(("  ours against the same reference", t_ours,
-                 float(np.abs(own.q - hermite(own.t, dense)).max())))  # fmt: skip
+    rows.append(
+        (
+            "  ours against the same reference",
+            t_ours,
+            float(np.abs(r.q - hermite(r.t, dense)).max()),
+        )
+    )
     print(f"paper's arm, {DURATION} s, payload {PAYLOAD} kg, dt {DT} s, saturated PD (g = 0)")
-    print(f"repeats: {args.repeats} (median)")
+    print(f"repeats: {args.repeats} (median); reference RK4 at dt/10")
     print(f"{'run':34s} {'time [ms]':>10s} {'max |q err| [rad]':>18s} {'ratio':>8s}")
     for name, t, err in rows + (peer_rows or []):
         print(f"{name:34s} {t * 1e3:10.2f} {err:18.2e} {t / t_ours:8.2f}")
     print(
         f"ours: {r.nsteps} integrator steps, {r.nfev} evaluations, "
         f"{t_ours / steps * 1e6:.2f} us per output step, "
-        f"{t_ours / r.nfev * 1e6:.2f} us per evaluation"
+        f"{t_ours / r.nfev * 1e6:.2f} us per evaluation; compiled and Python loops differ by "
+        f"{gap:.1e} rad"
     )
+    print(f"speed-up of the compiled loop over the Python loop: {t_python / t_ours:.1f}x")
+    print(floor(arm, r.nfev, t_ours))
     if peer_rows is None:
         print("peer: roboticstoolbox-python is not installed (pip install .[bench])")
     else:
-        print(f"speed-up over the peer at its default: {peer_rows[0][1] / t_ours:.2f}x")
+        print(f"speed-up over Robotics Toolbox at its default: {peer_rows[0][1] / t_ours:.2f}x")
+
+    # MuJoCo at equal accuracy: errors against the dopri5 run at rtol 1e-12 (cut at the kinks)
+    target = float(np.abs(r.q - exact.q).max())
+    found = mujoco_rows(arm, law, Q0, QF, PAYLOAD, DURATION, exact.q, target, args.repeats)
+    print()
+    if found is None:
+        print("MuJoCo: not installed (pip install .[bench])")
+    else:
+        check, mrows = found
+        print(f"MuJoCo rollout of the MJCF twin (RK4), |qdd - pin.aba| <= {check:.1e} rad/s^2;")
+        print(f"errors against dopri5 at rtol 1e-12; ours (compiled, default) {target:.2e} rad")
+        print(f"{'timestep [ms]':>14s} {'time [ms]':>10s} {'max |q err| [rad]':>18s} {'ratio':>8s}")
+        for h, t, err in mrows:
+            print(f"{h * 1e3:14.4g} {t * 1e3:10.2f} {err:18.2e} {t / t_ours:8.2f}")
+        h, t, err = mrows[-1]
+        verdict = "equal accuracy" if err <= target else "still less accurate than ours"
+        print(f"at {h * 1e3:g} ms ({verdict}) MuJoCo takes {t / t_ours:.1f}x our compiled time")
+
+    # a UR5 (gravity, adaptive law, the default gains), compiled against the Python loop
+    ur5 = setup.build(robot="ur5", q0=UR5[0], qf=UR5[1], duration=UR5[2])
+    t_c, t_p, gap, run = engines(
+        ur5.arm,
+        ur5.controller,
+        ur5.task.q0,
+        ur5.task.qf,
+        ur5.task.horizon,
+        2.0,
+        max(5, args.repeats // 2),
+    )
+    print()
+    print(floor(ur5.arm, run.nfev, t_c))
+    print(
+        f"UR5, {ur5.task.horizon:g} s with gravity, 2 kg, adaptive PD: "
+        f"compiled {t_c * 1e3:.2f} ms, "
+        f"Python loop {t_p * 1e3:.2f} ms: {t_p / t_c:.1f}x ({run.nfev} evaluations, "
+        f"{t_c / run.nfev * 1e6:.2f} us each; the loops differ by {gap:.1e} rad)"
+    )
+    print()
 
     # the evidence behind the default tolerances: accuracy against time, several payloads
     print()

@@ -32,7 +32,8 @@ class Options:
     limits); ``upper``, ``max_upper``, ``resolution`` (kg, the searches); ``saturate``
     (False: Korayem's |τ| <= U throughout); ``progress`` (a progress line on stderr);
     ``knots`` and ``solver`` (the optimal program's spline and NLP solver: ``slsqp`` or
-    ``ipopt``).
+    ``ipopt``); ``engine`` (the closed loop's simulator: ``auto``, ``compiled`` or ``python``,
+    :func:`adaptive.simulate`).
     """
 
     controller: ControlLaw | None = None
@@ -44,6 +45,7 @@ class Options:
     progress: bool = False
     knots: int = 20
     solver: str = "ipopt"
+    engine: str = "auto"
 
     @property
     def search_cap(self) -> float:

@@ -80,6 +80,7 @@ def setup_arguments(args: argparse.Namespace) -> dict:
         "resolution": args.resolution,
         "saturate": not args.no_saturation,
         "solver": args.solver,
+        "engine": args.engine,
     }
 
 

@@ -359,6 +359,7 @@ def closed_loop_method(
             options.progress,
             motor=options.motor,
             max_upper=options.max_upper,
+            engine=options.engine,
         )
     except InfeasibleAtZero as exc:
         return Capacity.infeasible(name, str(exc), time.perf_counter() - start)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from adaptive import AdaptivePD, default_gains
+from adaptive import ENGINES, AdaptivePD, default_gains
 from robot import Arm, MotorLimits
 from robot.payloads import Payload, parse_shape
 
@@ -103,6 +103,7 @@ class Setup:
             "task": self.task.to_dict(),
             "saturate": self.options.saturate,
             "optimal_solver": self.options.solver,
+            "engine": self.options.engine,
         }
 
 
@@ -190,6 +191,7 @@ def build(
     saturate: bool = True,
     progress: bool = False,
     solver: str = "ipopt",
+    engine: str = "auto",
     arm: Arm | None = None,
 ) -> Setup:
     """A :class:`Setup` from a scenario whose fields the arguments override, or (with
@@ -249,6 +251,8 @@ def build(
     task.check(arm)
     if solver not in SOLVERS:
         raise PayloadError(f"solver must be {' or '.join(SOLVERS)}, got {solver!r}")
+    if engine not in ENGINES:
+        raise PayloadError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
     search = Options(
         motor=motor,
         upper=_or(upper, scenario.upper if scenario else Options.upper),
@@ -257,6 +261,7 @@ def build(
         saturate=saturate,
         progress=progress,
         solver=solver,
+        engine=engine,
     )
     gains_given = {"kp": per_joint("kp", kp, n), "kv": per_joint("kv", kv, n)}
     gains_given |= {"gamma": gamma, "eps0": eps0}

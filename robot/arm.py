@@ -269,6 +269,7 @@ class Arm:
                     f"effort_limit must be in (0, {MAX_EFFORT:g}] N m, got {limit.tolist()}"
                 )
         self._effort_limit = limit
+        self._motor: MotorLimits | None = None
         self._lower, self._upper, self._vmax = _limits(self._model, self._unbounded)
 
     # ------------------------------------------------------------------ constructors
@@ -528,8 +529,14 @@ class Arm:
         return self.effort_limit
 
     def motor_limits(self) -> MotorLimits:
-        """The constant motor capacity |τ_i| <= U_i as :class:`~robot.motors.MotorLimits`."""
-        return MotorLimits.constant(self.require_effort_limit())
+        """The constant motor capacity |τ_i| <= U_i as :class:`~robot.motors.MotorLimits`
+        (made once per arm, its arrays read-only: every simulation asks for it)."""
+        if self._motor is None:
+            motor = MotorLimits.constant(self.require_effort_limit())
+            motor.stall.setflags(write=False)
+            motor.slope.setflags(write=False)
+            self._motor = motor
+        return self._motor
 
     def with_effort_limit(self, effort_limit: float | Sequence[float] | np.ndarray) -> Arm:
         """A copy of this arm with another motor capacity (N m)."""
@@ -727,6 +734,23 @@ class Arm:
             start = 10 * (self._joint_id - 1)
             return y[:, start : start + 4] @ self._moments, y @ self._params
         return reduce_regressor(y, self.nv, self._joint_id, self._unit_params), y @ self._params
+
+    def gravity_maps(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(P, P4, π): with Y the joint torque regressor at (q, 0, 0), Φ_g = Y P (per kg of
+        the payload's shape, P (10 (njoints - 1), 1)), Φ_g4 = Y P4 (per (m, m c) in the
+        payload frame) and G0 = Y π (the arm's own parameters): :meth:`gravity_terms` as
+        matrices (the compiled closed loop evaluates them)."""
+        rows = self._params.shape[0]
+        start = 10 * (self._joint_id - 1)
+        mass = np.zeros((rows, 1))
+        mass[start : start + 10, 0] = self._unit_params
+        moments = np.zeros((rows, 4))
+        moments[start : start + 4] = self._moments
+        return mass, moments, self._params.copy()
+
+    def payload_body_inertia(self, payload: float) -> pin.Inertia:
+        """The payload joint's body with m kg of payload, in that joint's frame."""
+        return self._loaded.inertia(_checks.payload_mass(payload))
 
     # ------------------------------------------------------------------ kinematics
     def payload_position(self, q: object) -> np.ndarray:

@@ -120,8 +120,9 @@ def required_motors(
 
         def carries(s: float) -> bool:
             verdict = feasibility(
-                arm, controller, task, payload, setup.options.saturate, motor=scaled(motor, s)
-            )
+                arm, controller, task, payload, setup.options.saturate, motor=scaled(motor, s),
+                engine=setup.options.engine,
+            )  # fmt: skip
             if verdict.feasible:
                 peaks[s] = np.abs(verdict.simulation.tau).max(axis=0)
             return verdict.feasible

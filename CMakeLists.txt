@@ -1,0 +1,63 @@
+# The compiled closed loop (adaptive._native): Pinocchio's algorithms from the headers of the
+# `pin` wheel (its cmeel prefix), Eigen from `cmeel-eigen`, bound with nanobind. Built by
+# scikit-build-core at install; needs a C++17 compiler (g++ or clang++). Nothing is linked
+# against Pinocchio's shared libraries: the algorithms used are header-only.
+cmake_minimum_required(VERSION 3.18...3.31)
+project(payload_capacity_native LANGUAGES NONE)
+
+# The paper's arm ships inside the `robot` package.
+install(DIRECTORY urdf/ DESTINATION robot/urdf)
+
+# The compiled loop is optional: without a C++ compiler (or with -DPAYLOAD_NATIVE=OFF) the
+# package installs without it and the Python loop runs (adaptive.native.available() is False).
+option(PAYLOAD_NATIVE "Build the compiled closed loop (adaptive._native)" ON)
+include(CheckLanguage)
+check_language(CXX)
+if(NOT PAYLOAD_NATIVE OR NOT CMAKE_CXX_COMPILER)
+  message(WARNING "payload-capacity: the compiled closed loop is not built (no C++ compiler, "
+                  "or PAYLOAD_NATIVE=OFF); the Python loop will run")
+  return()
+endif()
+enable_language(CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+find_package(Python 3.11 REQUIRED COMPONENTS Interpreter Development.Module)
+execute_process(
+  COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
+  OUTPUT_STRIP_TRAILING_WHITESPACE OUTPUT_VARIABLE nanobind_ROOT)
+find_package(nanobind CONFIG REQUIRED)
+
+# The cmeel prefix of the build environment: pinocchio, boost and eigen3 headers.
+execute_process(
+  COMMAND "${Python_EXECUTABLE}" -c
+          "import cmeel, pathlib; print(pathlib.Path(cmeel.__file__).parents[1] / 'cmeel.prefix')"
+  OUTPUT_STRIP_TRAILING_WHITESPACE OUTPUT_VARIABLE CMEEL_PREFIX
+  RESULT_VARIABLE cmeel_found)
+if(NOT cmeel_found EQUAL 0 OR NOT EXISTS "${CMEEL_PREFIX}/include/pinocchio/algorithm/aba.hpp")
+  message(FATAL_ERROR "Pinocchio's headers were not found under the cmeel prefix "
+                      "'${CMEEL_PREFIX}': the build needs the `pin` wheel (>= 4.1)")
+endif()
+if(NOT EXISTS "${CMEEL_PREFIX}/include/eigen3/Eigen/Core")
+  message(FATAL_ERROR "Eigen's headers were not found under '${CMEEL_PREFIX}/include/eigen3': "
+                      "the build needs the `cmeel-eigen` wheel")
+endif()
+
+# Pinocchio's algorithms in a library of their own (the long compile), the loop beside it.
+add_library(payload_dynamics STATIC cpp/dynamics.cpp)
+set_target_properties(payload_dynamics PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_include_directories(payload_dynamics SYSTEM PUBLIC
+  "${CMEEL_PREFIX}/include" "${CMEEL_PREFIX}/include/eigen3")
+target_compile_definitions(payload_dynamics PRIVATE
+  BOOST_MPL_LIMIT_LIST_SIZE=30 BOOST_MPL_LIMIT_VECTOR_SIZE=30
+  BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS BOOST_FUSION_INVOKE_MAX_ARITY=12)
+target_compile_options(payload_dynamics PRIVATE -O3)
+
+nanobind_add_module(_native NB_STATIC cpp/loop.cpp)
+target_link_libraries(_native PRIVATE payload_dynamics)
+target_compile_options(_native PRIVATE -O3)
+install(TARGETS _native LIBRARY DESTINATION adaptive)

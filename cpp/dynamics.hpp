@@ -1,0 +1,55 @@
+// The arm's dynamics for the compiled closed loop: a Pinocchio model built from the Python
+// Arm's joints, placements and inertias, behind an interface that does not include
+// Pinocchio (so that the loop and its bindings compile in seconds, the algorithms once).
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace payload_native {
+
+using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// One joint of the kinematic tree, as Pinocchio's Python model states it.
+struct JointSpec {
+  int parent;              // index of the parent joint (0: the universe)
+  std::string type;        // Pinocchio's short name, e.g. "JointModelRZ"
+  Eigen::Vector3d axis;    // for the unaligned joints
+  Eigen::Matrix3d rotation;     // placement in the parent joint's frame
+  Eigen::Vector3d translation;
+  double mass;             // the body's inertia in the joint's frame
+  Eigen::Vector3d lever;
+  Eigen::Matrix3d inertia;  // about the centre of mass
+};
+
+class Dynamics {
+ public:
+  // Throws std::invalid_argument naming a joint type it cannot build.
+  Dynamics(const std::vector<JointSpec>& joints, const Eigen::VectorXd& armature,
+           const Eigen::Vector3d& gravity, int payload_joint);
+  ~Dynamics();
+  Dynamics(const Dynamics& other);
+  Dynamics& operator=(const Dynamics&) = delete;
+
+  int nv() const;
+  int njoints() const;
+  // Set the payload joint's inertia (the arm's own body plus the payload).
+  void set_payload_inertia(double mass, const Eigen::Vector3d& lever,
+                           const Eigen::Matrix3d& inertia);
+  // Forward dynamics (ABA): the accelerations into `a`.
+  void aba(const Eigen::Ref<const Eigen::VectorXd>& q,
+           const Eigen::Ref<const Eigen::VectorXd>& v,
+           const Eigen::Ref<const Eigen::VectorXd>& tau, Eigen::Ref<Eigen::VectorXd> a);
+  // The joint torque regressor Y(q, 0, 0), nv x 10 (njoints - 1), of the model as built
+  // (the arm's own, without the payload).
+  const RowMatrix& gravity_regressor(const Eigen::Ref<const Eigen::VectorXd>& q);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace payload_native

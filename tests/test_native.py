@@ -1,0 +1,267 @@
+"""The compiled closed loop (adaptive.native) against the Python loop, the reference.
+
+Fixed-step RK4 takes the same steps in both, so there the two must agree to rounding (1e-10
+rad) in every case, saturated or not: the plant, the laws, the motors and the references are
+the same. Dormand-Prince chooses its steps, and a saturated run's step sequence can change
+with the last bit of the state (a step accepted or cut one way or the other): the Python loop
+itself then moves by up to ~1e-6 rad (its tolerance) when q0 moves by 1e-15 rad. The two
+loops are held to 1e-10 rad wherever the Python loop is that well conditioned, and elsewhere
+to within a few times its own spread under such perturbations.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+
+import numpy as np
+import pytest
+
+from adaptive import (
+    AdaptivePD,
+    ControlLaw,
+    PDGravity,
+    RunStatus,
+    SimulationError,
+    native,
+    quintic,
+    set_points,
+    simulate,
+)
+from adaptive.laws import BoundLaw
+from payload import setup
+from payload.scenarios import get_scenario
+from robot import Arm, MotorLimits
+
+if os.environ.get("REQUIRE_NATIVE") != "1":
+    pytestmark = pytest.mark.skipif(
+        not native.available(), reason=f"the compiled loop is not built: {native.BUILD_ERROR}"
+    )
+
+UR5 = ([0.0, -1.2, 1.5, -1.9, -1.57, 0.0], [2.0, -0.6, 0.6, -1.2, -0.8, 1.0], 1.5)
+PANDA = ([0, -0.5, 0, -2.0, 0, 1.6, 0.8], [1.5, 0.5, 0.8, -1.0, 1.0, 2.5, -0.5], 1.5)
+
+
+def test_the_compiled_loop_is_built():
+    assert native.available(), native.BUILD_ERROR
+
+
+def _setups():
+    return {
+        "fig5": setup.build(get_scenario("fig5")),
+        "fig5_gravity": setup.build(get_scenario("fig5"), gravity=9.81),
+        "ur5": setup.build(robot="ur5", q0=UR5[0], qf=UR5[1], duration=UR5[2]),
+        "panda": setup.build(robot="panda", q0=PANDA[0], qf=PANDA[1], duration=PANDA[2]),
+    }
+
+
+SETUPS = _setups()
+
+
+def _laws(law: AdaptivePD) -> dict[str, ControlLaw]:
+    return {
+        "adaptive": law,
+        "unprojected": AdaptivePD(law.kp, law.kv, law.gamma, law.eps0, theta0=0.5),
+        "moments": AdaptivePD(law.kp, law.kv, law.gamma, law.eps0, estimate="moments"),
+        "pd": PDGravity(law.kp, law.kv, payload_guess=1.0),
+    }
+
+
+def _references(task) -> dict[str, object]:
+    T = task.duration
+    t = np.linspace(0.0, T, 40)
+    q = task.q0 + (task.qf - task.q0) * (t / T)[:, None] ** 2
+    return {
+        "set_point": task.qf,
+        "quintic": quintic(task.q0, task.qf, T),
+        "set_points": set_points([task.q0, task.qf, task.q0], 0.1, T / 2),
+        "samples": (t, q),
+    }
+
+
+def _motors(arm: Arm) -> dict[str, MotorLimits]:
+    U = arm.effort_limit
+    return {
+        "constant": MotorLimits.constant(U),
+        "line": MotorLimits.speed_torque(U, U / 4, drive="line"),
+        "current_limited": MotorLimits.speed_torque(U, U / 4),
+    }
+
+
+def _cases(arms, laws, references, motors, payloads):
+    # on each arm, law i with reference i, motor i and payload i (i = 0, 1, 2)
+    for arm_name in arms:
+        for row in zip(laws, references, motors, payloads, strict=False):
+            yield (arm_name, *row)
+    # every law x reference x motor once on the paper's arm with gravity
+    for law_name in laws:
+        for ref_name in references:
+            for motor_name in motors:
+                yield "fig5_gravity", law_name, ref_name, motor_name, 7.3
+
+
+def _run(arm_name, law_name, ref_name, motor_name, m, engine, *, dq=0.0, **options):
+    s = SETUPS[arm_name]
+    law = _laws(s.controller)[law_name]
+    ref = _references(s.task)[ref_name]
+    motor = _motors(s.arm)[motor_name]
+    return simulate(
+        s.arm,
+        law,
+        s.task.q0 + dq,
+        ref,
+        s.task.horizon,
+        payload=m,
+        motor=motor,
+        engine=engine,
+        **options,
+    )
+
+
+ALL = list(
+    _cases(
+        ["fig5", "ur5", "panda"],
+        ["adaptive", "unprojected", "moments", "pd"],
+        ["set_point", "quintic", "set_points", "samples"],
+        ["constant", "line", "current_limited"],
+        [2.0, 7.3, 15.0],
+    )
+)
+
+
+@pytest.mark.parametrize("saturate", [True, False])
+@pytest.mark.parametrize("case", ALL, ids=["-".join(map(str, c)) for c in ALL])
+def test_rk4_agrees_with_the_python_loop_to_rounding(case, saturate):
+    a = _run(*case, "python", method="rk4", dt=2e-3, saturate=saturate)
+    b = _run(*case, "compiled", method="rk4", dt=2e-3, saturate=saturate)
+    assert a.status == b.status and a.t.shape == b.t.shape
+    assert (a.nfev, a.nsteps) == (b.nfev, b.nsteps)
+    assert np.abs(a.q - b.q).max() <= 1e-10
+    assert np.abs(a.v - b.v).max() <= 1e-8
+    assert np.abs(a.tau - b.tau).max() <= 1e-7
+    if a.theta_hat is not None:
+        assert np.abs(a.theta_hat - b.theta_hat).max() <= 1e-10
+
+
+@pytest.mark.parametrize("saturate", [True, False])
+@pytest.mark.parametrize("case", ALL, ids=["-".join(map(str, c)) for c in ALL])
+def test_dopri5_agrees_with_the_python_loop(case, saturate):
+    a = _run(*case, "python", saturate=saturate)
+    b = _run(*case, "compiled", saturate=saturate)
+    assert a.status == b.status == RunStatus.COMPLETED and a.t.shape == b.t.shape
+    gap = float(np.abs(a.q - b.q).max())
+    if gap <= 1e-10:
+        return
+    # the Python loop's own spread when q0 moves by 1e-15 rad
+    spread = max(
+        float(np.abs(a.q - _run(*case, "python", dq=dq, saturate=saturate).q).max())
+        for dq in (1e-15, -1e-15)
+    )
+    assert spread > 1e-11, f"well conditioned (spread {spread:.1e}) yet {gap:.1e} apart"
+    assert gap <= 5.0 * spread, f"{gap:.1e} apart, the Python loop's own spread {spread:.1e}"
+
+
+def test_most_dopri5_cases_agree_to_1e_10():
+    """The paper's scenarios (g = 0) and the unsaturated runs: within 1e-10 rad."""
+    for law_name in ("adaptive", "pd"):
+        for ref_name in ("set_point", "quintic"):
+            for m in (0.0, 3.0, 12.0):
+                a = _run("fig5", law_name, ref_name, "constant", m, "python")
+                b = _run("fig5", law_name, ref_name, "constant", m, "compiled")
+                assert np.abs(a.q - b.q).max() <= 1e-10
+                assert a.nfev == b.nfev
+    for arm_name in ("ur5", "panda"):
+        a = _run(arm_name, "adaptive", "set_point", "constant", 2.0, "python", saturate=False)
+        b = _run(arm_name, "adaptive", "set_point", "constant", 2.0, "compiled", saturate=False)
+        assert np.abs(a.q - b.q).max() <= 1e-10
+
+
+def test_the_stops_are_the_same():
+    s = SETUPS["fig5_gravity"]
+    law = s.controller
+    # the step budget
+    runs = [
+        simulate(s.arm, law, s.task.q0, s.task.qf, 1.0, payload=2.0, max_steps=40, engine=e)
+        for e in ("python", "compiled")
+    ]
+    assert [r.status for r in runs] == [RunStatus.OUT_OF_BUDGET] * 2
+    assert runs[0].message == runs[1].message and runs[0].t.shape == runs[1].t.shape
+    # divergence: the paper's printed update law (eq 35)
+    eq35 = AdaptivePD(law.kp, law.kv, law.gamma * 50, law.eps0, update="eq35")
+    runs = [
+        simulate(s.arm, eq35, s.task.q0, s.task.qf, 5.0, payload=2.0, saturate=False, engine=e)
+        for e in ("python", "compiled")
+    ]
+    assert runs[0].status == runs[1].status == RunStatus.DIVERGED
+    assert runs[0].message.split(" at t")[0] == runs[1].message.split(" at t")[0]
+    assert abs(runs[0].t[-1] - runs[1].t[-1]) <= 0.01
+
+
+def test_the_engine_option():
+    s = SETUPS["fig5"]
+    args = (s.arm, s.controller, s.task.q0, s.task.qf, 0.5)
+    with pytest.raises(SimulationError, match="engine must be one of auto, compiled, python"):
+        simulate(*args, engine="fast")
+    # a reference given as callables runs in the Python loop; "compiled" says why it cannot
+    qf = s.task.qf
+    callables = (lambda t: qf, lambda t: 0 * qf, lambda t: 0 * qf)
+    with pytest.raises(SimulationError, match="Python callables runs in the Python loop"):
+        simulate(*args[:3], callables, 0.5, engine="compiled")
+    auto = simulate(*args[:3], callables, 0.5)
+    python = simulate(*args[:3], callables, 0.5, engine="python")
+    np.testing.assert_array_equal(auto.q, python.q)
+
+
+class _Mine(ControlLaw):
+    """A law of one's own: the Python loop runs it."""
+
+    def bind(self, arm, reference):
+        class Bound(BoundLaw):
+            z0 = np.zeros(0)
+
+            def torque(self, t, q, v, z):
+                return -10.0 * q - v
+
+        return Bound()
+
+
+def test_a_law_of_ones_own_runs_in_the_python_loop():
+    s = SETUPS["fig5"]
+    args = (s.arm, _Mine(), s.task.q0, s.task.qf, 0.3)
+    np.testing.assert_array_equal(simulate(*args).q, simulate(*args, engine="python").q)
+    with pytest.raises(SimulationError, match="runs in the Python loop"):
+        simulate(*args, engine="compiled")
+
+
+def test_threads_share_an_arm_safely():
+    s = SETUPS["ur5"]
+    ref = quintic(s.task.q0, s.task.qf, s.task.duration)
+    want = simulate(s.arm, s.controller, s.task.q0, ref, 1.0, payload=2.0).q
+    got: list[np.ndarray] = []
+
+    def one():
+        got.append(simulate(s.arm, s.controller, s.task.q0, ref, 1.0, payload=2.0).q)
+
+    threads = [threading.Thread(target=one) for _ in range(4)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert len(got) == 4
+    for q in got:
+        np.testing.assert_array_equal(q, want)
+
+
+def test_the_twin_model_is_the_arm():
+    """The compiled model's accelerations are Pinocchio's (UR5, the paper's arm, Panda)."""
+    import pinocchio as pin
+
+    rng = np.random.default_rng(1)
+    for name in ("fig5", "ur5", "panda"):
+        arm = SETUPS[name].arm
+        twin = native.native_arm(arm)
+        data = arm.model.createData()
+        for _ in range(20):
+            q, v, tau = rng.normal(size=(3, arm.nv))
+            want = pin.aba(arm.model, data, q, v, tau)
+            np.testing.assert_allclose(twin.aba(q, v, tau), want, rtol=1e-12, atol=1e-9)
