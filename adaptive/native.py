@@ -14,8 +14,12 @@ for ``engine="compiled"`` then raises, saying why).
 
 from __future__ import annotations
 
+import importlib.machinery
+import importlib.util
+import pkgutil
 import weakref
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -26,13 +30,45 @@ from .integrators import RunStatus
 from .laws import BoundLaw, LawForm
 from .trajectory import Quintic, Reference, SetPoint, SetPoints, Trajectory
 
-try:
-    from . import _native
-except ImportError as exc:  # not built (no compiler at install): the Python loop runs
-    _native = None
-    BUILD_ERROR = str(exc)
-else:
-    BUILD_ERROR = ""
+INTERFACE = 1
+"""The version of the compiled module's interface this file calls (``_native.INTERFACE``)."""
+
+
+def _load() -> tuple[object | None, str]:
+    """The compiled module, or None and why not.
+
+    It sits beside this file when installed. A source checkout ahead of the installed
+    package on ``sys.path`` (``python -m pytest`` in the checkout) has no compiled module:
+    the installed package's is used then, if its interface is this file's.
+    """
+    try:
+        from . import _native as module
+    except ImportError as exc:
+        why = f"{exc} (not built: no C++ compiler at install?)"
+        module = None
+        here = Path(__file__).resolve().parent
+        for folder in pkgutil.extend_path([], __package__):
+            if Path(folder).resolve() == here:
+                continue
+            for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+                candidate = Path(folder) / f"_native{suffix}"
+                if candidate.is_file():
+                    spec = importlib.util.spec_from_file_location(f"{__package__}._native",
+                                                                  candidate)  # fmt: skip
+                    module = importlib.util.module_from_spec(spec)
+                    spec.loader.exec_module(module)
+                    break
+            if module is not None:
+                break
+        if module is None:
+            return None, why
+    found = getattr(module, "INTERFACE", None)
+    if found != INTERFACE:
+        return None, f"the compiled module {module.__file__} has interface {found}, not {INTERFACE}"
+    return module, ""
+
+
+_native, BUILD_ERROR = _load()
 
 ENGINES = ("auto", "compiled", "python")
 """``simulate(engine=...)``: the compiled loop where it can run (default), or either one."""

@@ -32,7 +32,9 @@ def cases():
         sc = get_scenario(name)
         yield name, sc.arm(), sc.task()
     for name, q0, qf, duration in (UR5, PANDA):
-        yield f"{name} {duration:g} s", Arm.from_example_robot_data(name), Task(q0, qf, duration)
+        arm = Arm.from_example_robot_data(name)
+        for T in (duration, 3.5):  # the Speed issue's 3-4 s tasks too
+            yield f"{name} {T:g} s", arm, Task(q0, qf, T)
     fig5 = get_scenario("fig5")
     for k, qf in enumerate(HARD):
         yield f"fig5 hard {k}", fig5.arm(), Task(fig5.q0, qf, fig5.duration)

@@ -684,6 +684,7 @@ nb::tuple simulate(NativeArm& arm, const VectorXd& payload_inertia, bool adaptiv
 
 NB_MODULE(_native, m) {
   m.doc() = "The saturated closed loop, compiled (adaptive.native is its Python side).";
+  m.attr("INTERFACE") = 1;  // adaptive.native.INTERFACE: raise both when the interface changes
   nb::class_<NativeArm>(m, "NativeArm")
       .def_prop_ro("nv", [](const NativeArm& a) { return a.dynamics.nv(); })
       .def(

@@ -16,6 +16,8 @@ import threading
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from adaptive import (
     AdaptivePD,
@@ -159,6 +161,27 @@ def test_dopri5_agrees_with_the_python_loop(case, saturate):
     )
     assert spread > 1e-11, f"well conditioned (spread {spread:.1e}) yet {gap:.1e} apart"
     assert gap <= 5.0 * spread, f"{gap:.1e} apart, the Python loop's own spread {spread:.1e}"
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    arm_name=st.sampled_from(["fig5_gravity", "ur5"]),
+    law_name=st.sampled_from(["adaptive", "unprojected", "moments", "pd"]),
+    ref_name=st.sampled_from(["set_point", "quintic", "set_points"]),
+    motor_name=st.sampled_from(["constant", "line", "current_limited"]),
+    payload=st.floats(0.0, 30.0),
+    offset=st.floats(-1.0, 1.0),
+    saturate=st.booleans(),
+)
+def test_rk4_agrees_anywhere(arm_name, law_name, ref_name, motor_name, payload, offset, saturate):
+    """Any payload, start and law: fixed steps, so the two loops agree to rounding."""
+    case = (arm_name, law_name, ref_name, motor_name, payload)
+    options = dict(method="rk4", dt=5e-3, saturate=saturate, dq=offset)
+    a = _run(*case, "python", **options)
+    b = _run(*case, "compiled", **options)
+    assert a.status == b.status and a.t.shape == b.t.shape
+    if a.status == RunStatus.COMPLETED:
+        assert np.abs(a.q - b.q).max() <= 1e-10 * max(1.0, np.abs(a.q).max())
 
 
 def test_most_dopri5_cases_agree_to_1e_10():

@@ -162,6 +162,18 @@ def test_real_arms_converge_within_the_bound(name, task, solver):
     assert abs(res.capacity - other.capacity) <= 1e-6 * other.capacity
 
 
+@pytest.mark.parametrize(("name", "task"), [("ur5", UR5_TASK), ("panda", PANDA_TASK)])
+def test_real_arms_converge_on_longer_motions(name, task):
+    """The same moves in 3.5 s (gravity on): converged, the bound and the shots hold."""
+    arm = Arm.from_example_robot_data(name)
+    t = Task(task[0], task[1], 3.5)
+    res = optimal_capacity(arm, t, progress=False)
+    assert res.status.value == "found", res.reasons
+    assert res.max_violation <= 1e-6 and res.residual <= t.tolerance
+    # no faster than holding still at the worse end: the static capacity bounds it
+    assert res.capacity <= optimal_capacity(arm, Task(task[1], task[1], 3.5)).capacity + 1e-6
+
+
 def test_an_unknown_solver_is_named():
     from payload.exceptions import SearchError
 
