@@ -64,6 +64,8 @@ class SimulationResult:
     arm: Arm = field(repr=False, compare=False)
     reference: Reference = field(repr=False, compare=False)
     motor: MotorLimits | None = field(default=None, repr=False, compare=False)
+    engine: str = "python"
+    """Which loop ran: ``"compiled"`` or ``"python"``."""
 
     @property
     def completed(self) -> bool:
@@ -180,8 +182,10 @@ def simulate(
         max_steps: step budget of ``"dopri5"`` (accepted, rejected and cut steps).
         engine: ``"auto"`` (default: the compiled loop, :mod:`adaptive.native`, where it is
             built and can run the case; else the Python loop), ``"compiled"`` (raise if it
-            cannot) or ``"python"`` (the reference implementation). Both give the same
-            motion (to 1e-10 rad in the tests).
+            cannot) or ``"python"`` (the reference implementation). The two are one
+            algorithm, step for step (RK4 agrees to rounding; Dormand-Prince to 1e-10 rad
+            where the run is that well conditioned: README, "The compiled closed loop").
+            The result's ``engine`` says which one ran.
 
     A state that stops being finite or exceeds :data:`BLOWUP_BOUND` ends the run early; the
     result then has ``status == "diverged"`` and a ``message`` saying why and when. A run
@@ -279,6 +283,7 @@ def simulate(
         arm=arm,
         reference=reference,
         motor=motor,
+        engine="compiled" if isinstance(run, native.NativeRun) else "python",
     )
 
 

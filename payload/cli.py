@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import sys
 import warnings
@@ -32,6 +33,8 @@ from .setup import Setup, build
 from .status import Status
 
 EXIT_BAD_INPUT = 2
+EXIT_BROKEN_PIPE = 141
+"""128 + SIGPIPE: the reader of the output went away (as a shell reports it)."""
 EXIT_CODES = {
     Status.FOUND: 0,
     Status.AT_LEAST: 0,
@@ -147,6 +150,10 @@ def run_command(
         warnings.simplefilter("ignore", RuntimeWarning)
         try:
             return body(args)
+        except BrokenPipeError:  # the reader left (`max-payload ... | head`): stop quietly
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())  # nothing more to flush at exit
+            return EXIT_BROKEN_PIPE
         except (RobotError, OSError) as exc:
             message = _cli_words(str(exc))
             print(f"{prog}: error: {message}", file=sys.stderr)

@@ -310,3 +310,17 @@ def test_help_and_version():
     assert "(default 0.005)" in text and "(default 1000)" in text
     p = run("--version")
     assert p.returncode == 0 and p.stdout.startswith("max-payload 0.")
+
+
+def test_a_reader_that_leaves_ends_the_command_quietly():
+    """``max-payload --list | head -0``: no "Broken pipe" line, no traceback, exit 141."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "payload", "--list"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    proc.stdout.close()  # before the command has written anything
+    err = proc.stderr.read().decode()
+    proc.stderr.close()
+    assert proc.wait(timeout=120) == 141
+    assert err == ""

@@ -233,6 +233,8 @@ def test_the_engine_option():
     auto = simulate(*args[:3], callables, 0.5)
     python = simulate(*args[:3], callables, 0.5, engine="python")
     np.testing.assert_array_equal(auto.q, python.q)
+    assert (auto.engine, python.engine) == ("python", "python")
+    assert simulate(*args).engine == simulate(*args, engine="compiled").engine == "compiled"
 
 
 class _Mine(ControlLaw):
