@@ -30,7 +30,7 @@ from .integrators import RunStatus
 from .laws import BoundLaw, LawForm
 from .trajectory import Quintic, Reference, SetPoint, SetPoints, Trajectory
 
-INTERFACE = 1
+INTERFACE = 2
 """The version of the compiled module's interface this file calls (``_native.INTERFACE``)."""
 
 
@@ -141,6 +141,7 @@ def _build(arm: Arm) -> object:
             np.asarray(model.armature, dtype=float),
             np.asarray(model.gravity.linear, dtype=float),
             arm.payload_joint_id,
+            _inertia_row(arm.payload_unit_inertia()),
             mass_map,
             moments_map,
             params,

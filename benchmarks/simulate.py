@@ -24,7 +24,7 @@ import time
 
 import numpy as np
 
-from adaptive import AdaptivePD, native, simulate
+from adaptive import AdaptivePD, native, quintic, simulate
 from payload import setup
 from robot import Arm
 
@@ -214,25 +214,20 @@ def main() -> None:
         verdict = "equal accuracy" if err <= target else "still less accurate than ours"
         print(f"at {h * 1e3:g} ms ({verdict}) MuJoCo takes {t / t_ours:.1f}x our compiled time")
 
-    # a UR5 (gravity, adaptive law, the default gains), compiled against the Python loop
+    # a UR5 (gravity, adaptive law, the default gains), compiled against the Python loop,
+    # at a set point and along a quintic (the gravity terms at q_d(t) at every evaluation)
     ur5 = setup.build(robot="ur5", q0=UR5[0], qf=UR5[1], duration=UR5[2])
-    t_c, t_p, gap, run = engines(
-        ur5.arm,
-        ur5.controller,
-        ur5.task.q0,
-        ur5.task.qf,
-        ur5.task.horizon,
-        2.0,
-        max(5, args.repeats // 2),
-    )
+    task = ur5.task
     print()
-    print(floor(ur5.arm, run.nfev, t_c))
-    print(
-        f"UR5, {ur5.task.horizon:g} s with gravity, 2 kg, adaptive PD: "
-        f"compiled {t_c * 1e3:.2f} ms, "
-        f"Python loop {t_p * 1e3:.2f} ms: {t_p / t_c:.1f}x ({run.nfev} evaluations, "
-        f"{t_c / run.nfev * 1e6:.2f} us each; the loops differ by {gap:.1e} rad)"
-    )
+    for label, target in (("set point", task.qf),
+                          ("quintic", quintic(task.q0, task.qf, task.duration))):  # fmt: skip
+        t_c, t_p, gap, run = engines(ur5.arm, ur5.controller, task.q0, target, task.horizon,
+                                     2.0, max(5, args.repeats // 2))  # fmt: skip
+        print(floor(ur5.arm, run.nfev, t_c))
+        print(f"UR5, {task.horizon:g} s with gravity, 2 kg, adaptive PD, {label}: "
+              f"compiled {t_c * 1e3:.2f} ms, Python loop {t_p * 1e3:.2f} ms: {t_p / t_c:.1f}x "
+              f"({run.nfev} evaluations, {t_c / run.nfev * 1e6:.2f} us each; the loops differ "
+              f"by {gap:.1e} rad)")  # fmt: skip
     print()
 
     # the evidence behind the default tolerances: accuracy against time, several payloads

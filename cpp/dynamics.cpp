@@ -5,6 +5,7 @@
 
 #include "pinocchio/algorithm/aba.hpp"
 #include "pinocchio/algorithm/regressor.hpp"
+#include "pinocchio/algorithm/rnea.hpp"
 #include "pinocchio/multibody.hpp"
 
 namespace payload_native {
@@ -12,12 +13,16 @@ namespace payload_native {
 namespace pin = pinocchio;
 
 struct Dynamics::Impl {
-  pin::Model model;
+  pin::Model model;  // the plant: the arm with the payload of the run
   pin::Data data;
   int payload_joint = 0;
   pin::Inertia nominal;
   Eigen::VectorXd zero;
   RowMatrix regressor;
+  // the arm's own model and the payload alone, shared by the copies (read only); their
+  // Data made by a copy when it first needs them
+  std::shared_ptr<const pin::Model> bare, unit;
+  std::unique_ptr<pin::Data> bare_data, unit_data;
 };
 
 static pin::JointModel joint_model(const JointSpec& spec) {
@@ -36,7 +41,7 @@ static pin::JointModel joint_model(const JointSpec& spec) {
 }
 
 Dynamics::Dynamics(const std::vector<JointSpec>& joints, const Eigen::VectorXd& armature,
-                   const Eigen::Vector3d& gravity, int payload_joint)
+                   const Eigen::Vector3d& gravity, int payload_joint, const JointSpec& unit)
     : impl_(new Impl) {
   pin::Model& model = impl_->model;
   for (std::size_t i = 0; i < joints.size(); ++i) {
@@ -62,6 +67,11 @@ Dynamics::Dynamics(const std::vector<JointSpec>& joints, const Eigen::VectorXd& 
   impl_->nominal = model.inertias[payload_joint];
   impl_->data = pin::Data(model);
   impl_->zero = Eigen::VectorXd::Zero(model.nv);
+  impl_->bare = std::make_shared<const pin::Model>(model);
+  auto alone = std::make_shared<pin::Model>(model);
+  for (auto& inertia : alone->inertias) inertia = pin::Inertia::Zero();
+  alone->inertias[payload_joint] = pin::Inertia(unit.mass, unit.lever, pin::Symmetric3(unit.inertia));
+  impl_->unit = alone;
 }
 
 Dynamics::~Dynamics() = default;
@@ -72,6 +82,8 @@ Dynamics::Dynamics(const Dynamics& other) : impl_(new Impl) {
   impl_->payload_joint = other.impl_->payload_joint;
   impl_->nominal = other.impl_->nominal;
   impl_->zero = other.impl_->zero;
+  impl_->bare = other.impl_->bare;
+  impl_->unit = other.impl_->unit;
 }
 
 int Dynamics::nv() const { return impl_->model.nv; }
@@ -93,6 +105,16 @@ const RowMatrix& Dynamics::gravity_regressor(const Eigen::Ref<const Eigen::Vecto
   impl_->regressor =
       pin::computeJointTorqueRegressor(impl_->model, impl_->data, q, impl_->zero, impl_->zero);
   return impl_->regressor;
+}
+
+void Dynamics::gravity_terms(const Eigen::Ref<const Eigen::VectorXd>& q,
+                             Eigen::Ref<Eigen::VectorXd> g0, Eigen::Ref<Eigen::VectorXd> phi) {
+  if (!impl_->bare_data) {
+    impl_->bare_data = std::make_unique<pin::Data>(*impl_->bare);
+    impl_->unit_data = std::make_unique<pin::Data>(*impl_->unit);
+  }
+  g0 = pin::computeGeneralizedGravity(*impl_->bare, *impl_->bare_data, q);
+  phi = pin::computeGeneralizedGravity(*impl_->unit, *impl_->unit_data, q);
 }
 
 }  // namespace payload_native

@@ -28,8 +28,10 @@ struct JointSpec {
 class Dynamics {
  public:
   // Throws std::invalid_argument naming a joint type it cannot build.
+  // `unit`: the payload of 1 kg in its joint's frame (its mass, lever and inertia in the
+  // JointSpec's fields; the rest of it unused).
   Dynamics(const std::vector<JointSpec>& joints, const Eigen::VectorXd& armature,
-           const Eigen::Vector3d& gravity, int payload_joint);
+           const Eigen::Vector3d& gravity, int payload_joint, const JointSpec& unit);
   ~Dynamics();
   Dynamics(const Dynamics& other);
   Dynamics& operator=(const Dynamics&) = delete;
@@ -46,6 +48,10 @@ class Dynamics {
   // The joint torque regressor Y(q, 0, 0), nv x 10 (njoints - 1), of the model as built
   // (the arm's own, without the payload).
   const RowMatrix& gravity_regressor(const Eigen::Ref<const Eigen::VectorXd>& q);
+  // Gravity torques at q of the arm's own model (G0) and of the 1 kg payload alone (Phi_g),
+  // by RNEA: cheaper than the regressor where only those two are needed.
+  void gravity_terms(const Eigen::Ref<const Eigen::VectorXd>& q, Eigen::Ref<Eigen::VectorXd> g0,
+                     Eigen::Ref<Eigen::VectorXd> phi);
 
  private:
   struct Impl;

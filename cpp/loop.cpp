@@ -210,9 +210,15 @@ struct Loop {
   void terms(double t) {
     if (constant || t == terms_t) return;
     ref.at(t, qd, vd);
-    const RowMatrix& Y = plant.gravity_regressor(qd);  // the run's own copy: thread-safe
-    phi = Y * (moments ? arm.moments_map : arm.mass_map);
-    g0 = Y * arm.params;
+    if (moments) {  // four columns: from the regressor (the run's own copy: thread-safe)
+      const RowMatrix& Y = plant.gravity_regressor(qd);
+      phi = Y * arm.moments_map;
+      g0 = Y * arm.params;
+    } else {  // G0 and Phi_g by two gravity passes (as Y pi and Y P, at a fraction of the cost)
+      g0.resize(n);
+      phi.resize(n, 1);
+      plant.gravity_terms(qd, g0, phi.col(0));
+    }
     terms_t = t;
   }
 
@@ -574,8 +580,9 @@ Run rk4(Loop& loop, const VectorXd& x0, double t_end, double dt, long substeps, 
 NativeArm* make_arm(const std::vector<int>& parents, const std::vector<std::string>& types,
                     const RowMatrix& axes, const RowMatrix& placements,
                     const RowMatrix& inertias, const VectorXd& armature,
-                    const Eigen::Vector3d& gravity, int payload_joint, const MatrixXd& mass_map,
-                    const MatrixXd& moments_map, const VectorXd& params) {
+                    const Eigen::Vector3d& gravity, int payload_joint, const VectorXd& unit,
+                    const MatrixXd& mass_map, const MatrixXd& moments_map,
+                    const VectorXd& params) {
   const std::size_t nj = parents.size();
   if (types.size() != nj || static_cast<std::size_t>(axes.rows()) != nj ||
       static_cast<std::size_t>(placements.rows()) != nj ||
@@ -584,6 +591,12 @@ NativeArm* make_arm(const std::vector<int>& parents, const std::vector<std::stri
     throw std::invalid_argument(
         "one row per joint: axes (3), placements (rotation 9, translation 3), inertias "
         "(mass, lever 3, inertia 9)");
+  if (unit.size() != 13) throw std::invalid_argument("unit payload: mass, lever 3, inertia 9");
+  JointSpec one;
+  one.mass = unit[0];
+  one.lever = unit.segment(1, 3);
+  for (int r = 0; r < 3; ++r)
+    for (int col = 0; col < 3; ++col) one.inertia(r, col) = unit[4 + 3 * r + col];
   std::vector<JointSpec> joints(nj);
   for (std::size_t i = 0; i < nj; ++i) {
     JointSpec& j = joints[i];
@@ -603,7 +616,7 @@ NativeArm* make_arm(const std::vector<int>& parents, const std::vector<std::stri
   if (mass_map.rows() != np || mass_map.cols() != 1 || moments_map.rows() != np ||
       moments_map.cols() != 4 || params.size() != np)
     throw std::invalid_argument("the gravity maps must have 10 rows per joint");
-  return new NativeArm{Dynamics(joints, armature, gravity, payload_joint), mass_map,
+  return new NativeArm{Dynamics(joints, armature, gravity, payload_joint, one), mass_map,
                        moments_map, params};
 }
 
@@ -684,7 +697,7 @@ nb::tuple simulate(NativeArm& arm, const VectorXd& payload_inertia, bool adaptiv
 
 NB_MODULE(_native, m) {
   m.doc() = "The saturated closed loop, compiled (adaptive.native is its Python side).";
-  m.attr("INTERFACE") = 1;  // adaptive.native.INTERFACE: raise both when the interface changes
+  m.attr("INTERFACE") = 2;  // adaptive.native.INTERFACE: raise both when the interface changes
   nb::class_<NativeArm>(m, "NativeArm")
       .def_prop_ro("nv", [](const NativeArm& a) { return a.dynamics.nv(); })
       .def(

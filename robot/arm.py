@@ -748,6 +748,10 @@ class Arm:
         moments[start : start + 4] = self._moments
         return mass, moments, self._params.copy()
 
+    def payload_unit_inertia(self) -> pin.Inertia:
+        """The payload's shape at 1 kg, in the frame of the joint that carries it."""
+        return self._loaded.unit()
+
     def payload_body_inertia(self, payload: float) -> pin.Inertia:
         """The payload joint's body with m kg of payload, in that joint's frame."""
         return self._loaded.inertia(_checks.payload_mass(payload))
