@@ -41,12 +41,19 @@ def _load() -> tuple[object | None, str]:
     package on ``sys.path`` (``python -m pytest`` in the checkout) has no compiled module:
     the installed package's is used then, if its interface is this file's.
     """
+    here = Path(__file__).resolve().parent
     try:
         from . import _native as module
     except ImportError as exc:
-        why = f"{exc} (not built: no C++ compiler at install?)"
+        suffixes = importlib.machinery.EXTENSION_SUFFIXES
+        built = any((here / f"_native{suffix}").is_file() for suffix in suffixes)
+        why = (
+            f"adaptive._native does not load: {exc}"
+            if built
+            else "adaptive._native is not installed (the package was built without a C++ "
+            "compiler, or with -Ccmake.define.PAYLOAD_NATIVE=OFF)"
+        )
         module = None
-        here = Path(__file__).resolve().parent
         for folder in pkgutil.extend_path([], __package__):
             if Path(folder).resolve() == here:
                 continue

@@ -290,3 +290,15 @@ def test_the_twin_model_is_the_arm():
             q, v, tau = rng.normal(size=(3, arm.nv))
             want = pin.aba(arm.model, data, q, v, tau)
             np.testing.assert_allclose(twin.aba(q, v, tau), want, rtol=1e-12, atol=1e-9)
+
+
+def test_without_the_compiled_loop_the_python_loop_runs(monkeypatch):
+    """A package built without a compiler: auto runs the Python loop, compiled says why."""
+    monkeypatch.setattr(native, "_native", None)
+    monkeypatch.setattr(native, "BUILD_ERROR", "adaptive._native is not installed (test)")
+    assert not native.available()
+    s = SETUPS["fig5"]
+    args = (s.arm, s.controller, s.task.q0, s.task.qf, 0.3)
+    assert simulate(*args).engine == "python"
+    with pytest.raises(SimulationError, match=r"not built \(adaptive._native is not installed"):
+        simulate(*args, engine="compiled")
