@@ -473,6 +473,20 @@ def test_a_worker_without_the_urdf_file_builds_the_arm_from_its_text(tmp_path):
     assert [r["capacity"] for r in there] == [r["capacity"] for r in here]
 
 
+def test_a_urdf_edited_after_the_definition_is_refused(tmp_path):
+    """The definition holds the URDF's hash: a file changed since is not mapped silently."""
+    from conftest import one_link_urdf
+
+    urdf = one_link_urdf(tmp_path)
+    definition = define_duration(
+        "trajectory", urdf=str(urdf), q0=[0.0], qf=[1.0], duration=1.0, durations="1,2"
+    )
+    assert run_map(definition, workers=0, progress=False).complete
+    urdf.write_text(urdf.read_text().replace("<robot", "<!-- edited -->\n<robot", 1))
+    with pytest.raises(PayloadError, match="changed since the map was defined"):
+        run_map(definition, workers=0, progress=False)
+
+
 def test_cli_pairs_from_a_file_and_its_errors(tmp_path, capsys):
     from payload.cli import main
 

@@ -14,6 +14,7 @@ records them as ``lost``; the other batches go on.
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import math
 import os
@@ -87,6 +88,13 @@ def run_map(
         progress = sys.stderr.isatty()
     urdf = definition.arguments.get("urdf")  # sent as text: a worker may not have the file
     urdf_text = None if urdf is None else Path(urdf).read_text(encoding="utf-8")
+    if urdf_text is not None:
+        now = hashlib.sha256(urdf_text.encode()).hexdigest()
+        if now != definition.source_sha256:
+            raise PayloadError(
+                f"the URDF {urdf} changed since the map was defined (sha256 "
+                f"{definition.source_sha256[:12]} then, {now[:12]} now): define the map again"
+            )
     start = time.perf_counter()
     opened = MapStore(store, definition) if store is not None else None
     bar = None
