@@ -200,6 +200,7 @@ def dopri5(
     check: Check | None = None,
     switch: Switch | None = None,
     max_steps: int = 1_000_000,
+    stops: np.ndarray | None = None,
 ) -> Integration:
     """Integrate x' = f(t, x) from 0 to t_end; the state at t = 0, dt, 2 dt, ...
 
@@ -211,6 +212,8 @@ def dopri5(
     on the other side.
     ``max_steps``: the budget of steps (accepted, rejected and cut); a run that exhausts it
     stops with status ``"out_of_budget"``.
+    ``stops``: increasing times where f is not smooth in t (a sampled reference's samples): a
+    step that would straddle one ends on it instead.
     """
     grid = _grid(t_end, dt)
     n_out = grid.shape[0]
@@ -235,6 +238,8 @@ def dopri5(
     mode = (g_now > 0).tobytes() if g_now is not None else b""
     h_resume = 0.0
     attempts = 0
+    stop_at = [] if stops is None else [float(s) for s in stops if 0.0 < s < t_final]
+    k_stop = 0
     while t < t_final and k_out < n_out:
         attempts += 1
         if attempts > max_steps:
@@ -242,6 +247,12 @@ def dopri5(
             message = f"the step budget ({max_steps} steps) ran out at t = {t:.6g} s"
             break
         h = min(h, t_final - t)
+        if stop_at:
+            while k_stop < len(stop_at) and stop_at[k_stop] <= t + _AT_START:
+                k_stop += 1
+            if k_stop < len(stop_at) and t + h > stop_at[k_stop]:
+                h_resume = max(h_resume, h)
+                h = stop_at[k_stop] - t
         k[1] = f(t + 0.2 * h, x + (h * A1) * k[0])
         k[2] = f(t + 0.3 * h, x + h * dot(A2, k[:2]))
         k[3] = f(t + 0.8 * h, x + h * dot(A3, k[:3]))

@@ -255,7 +255,7 @@ def simulate(
     if run is None:
         plant = Plant(arm, m, motor if saturate else None)
         run = _python_loop(
-            plant, bound, x0, duration, dt, method, saturate,
+            plant, bound, reference, x0, duration, dt, method, saturate,
             rtol=rtol, atol=atol, max_step=max_step, max_steps=max_steps, substeps=substeps,
         )  # fmt: skip
     x = run.x
@@ -290,6 +290,7 @@ def simulate(
 def _python_loop(
     plant: Plant,
     bound: object,
+    reference: Reference,
     x0: np.ndarray,
     duration: float,
     dt: float,
@@ -312,5 +313,6 @@ def _python_loop(
             check=check,
             switch=plant.switch(bound) if saturate else None,  # type: ignore[arg-type]
             max_steps=int(options["max_steps"]),
+            stops=reference.kinks(),
         )
     return rk4(rhs, x0, duration, dt, substeps=int(options["substeps"]), check=check)

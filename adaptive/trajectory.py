@@ -17,6 +17,7 @@ from robot.checks import number, vector
 from .exceptions import SimulationError
 
 _SQRT3 = np.sqrt(3.0)
+_NO_KINKS = np.zeros(0)
 QUINTIC_PEAK_ACCELERATION = 10.0 / _SQRT3
 """Peak of |s''(τ)| of the quintic s(τ) = 10τ³ - 15τ⁴ + 6τ⁵ on [0, 1]: 10/√3 ≈ 5.7735.
 
@@ -32,6 +33,10 @@ class Reference:
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q_d, q̇_d, q̈_d) at time t (s)."""
         raise NotImplementedError
+
+    def kinks(self) -> np.ndarray:
+        """Times (s) where q_d or q̇_d is not smooth (the integrator ends its steps there)."""
+        return _NO_KINKS
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q_d, q̇_d, q̈_d) at the times ``t`` (N,), each of shape (N, nv)."""
@@ -117,6 +122,10 @@ class Trajectory(Reference):
     @property
     def nv(self) -> int:  # type: ignore[override]
         return self.size
+
+    def kinks(self) -> np.ndarray:
+        """The inner sample times of a sampled trajectory (linear between them)."""
+        return _NO_KINKS if self.samples is None else self.samples[0][1:-1]
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return (

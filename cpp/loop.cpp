@@ -438,7 +438,8 @@ struct Run {
 };
 
 Run dopri5(Loop& loop, const VectorXd& x0, double t_end, double dt, double rtol, double atol,
-           double max_step, bool use_switch, long max_steps, double bound) {
+           double max_step, bool use_switch, long max_steps, double bound,
+           const std::vector<double>& stops) {
   const long n_out = static_cast<long>(std::nearbyint(t_end / dt)) + 1;
   const long dim = x0.size();
   Run run;
@@ -459,6 +460,7 @@ Run dopri5(Loop& loop, const VectorXd& x0, double t_end, double dt, double rtol,
   }
   double h_resume = 0.0;
   long attempts = 0;
+  std::size_t k_stop = 0;  // the next time where f is not smooth in t (a sample of q_d)
   auto kk = [&](int s) { return k.row(s).transpose(); };
   while (t < t_final && k_out < n_out) {
     if (++attempts > max_steps) {
@@ -468,6 +470,13 @@ Run dopri5(Loop& loop, const VectorXd& x0, double t_end, double dt, double rtol,
       break;
     }
     h = std::min(h, t_final - t);
+    if (!stops.empty()) {
+      while (k_stop < stops.size() && stops[k_stop] <= t + AT_START) ++k_stop;
+      if (k_stop < stops.size() && t + h > stops[k_stop]) {
+        h_resume = std::max(h_resume, h);
+        h = stops[k_stop] - t;
+      }
+    }
     stage = x + (h * A21) * kk(0);
     loop.rhs(t + 0.2 * h, stage, k.row(1).transpose());
     stage = x + h * (A31 * kk(0) + A32 * kk(1));
@@ -677,8 +686,13 @@ nb::tuple simulate(NativeArm& arm, const VectorXd& payload_inertia, bool adaptiv
   Run run;
   {
     nb::gil_scoped_release release;
+    std::vector<double> stops;  // a sampled reference's inner samples, within the run
+    const double t_last = std::nearbyint(t_end / dt) * dt;
+    if (ref_kind == 3)
+      for (long i = 1; i + 1 < ts.size(); ++i)
+        if (ts[i] > 0.0 && ts[i] < t_last) stops.push_back(ts[i]);
     run = method == 0 ? dopri5(loop, x0, t_end, dt, rtol, atol, max_step, motor_kind != 0,
-                               max_steps, bound)
+                               max_steps, bound, stops)
                       : rk4(loop, x0, t_end, dt, substeps, bound);
   }
   // the demand on the output grid, from the form that was integrated
@@ -697,7 +711,7 @@ nb::tuple simulate(NativeArm& arm, const VectorXd& payload_inertia, bool adaptiv
 
 NB_MODULE(_native, m) {
   m.doc() = "The saturated closed loop, compiled (adaptive.native is its Python side).";
-  m.attr("INTERFACE") = 2;  // adaptive.native.INTERFACE: raise both when the interface changes
+  m.attr("INTERFACE") = 3;  // adaptive.native.INTERFACE: raise both when the interface changes
   nb::class_<NativeArm>(m, "NativeArm")
       .def_prop_ro("nv", [](const NativeArm& a) { return a.dynamics.nv(); })
       .def(

@@ -5,8 +5,9 @@ rad) in every case, saturated or not: the plant, the laws, the motors and the re
 the same. Dormand-Prince chooses its steps, and a saturated run's step sequence can change
 with the last bit of the state (a step accepted or cut one way or the other): the Python loop
 itself then moves by up to ~1e-6 rad (its tolerance) when q0 moves by 1e-15 rad. The two
-loops are held to 1e-10 rad wherever the Python loop is that well conditioned, and elsewhere
-to within a few times its own spread under such perturbations.
+loops are held to 1e-10 rad on every unsaturated run and wherever a saturated one is that
+well conditioned, and elsewhere to within a few times the Python loop's own spread under
+such perturbations.
 """
 
 from __future__ import annotations
@@ -152,6 +153,9 @@ def test_dopri5_agrees_with_the_python_loop(case, saturate):
     b = _run(*case, "compiled", saturate=saturate)
     assert a.status == b.status == RunStatus.COMPLETED and a.t.shape == b.t.shape
     gap = float(np.abs(a.q - b.q).max())
+    if not saturate:  # smooth but for a sampled reference's samples, where steps end
+        assert gap <= 1e-10
+        return
     if gap <= 1e-10:
         return
     # the Python loop's own spread when q0 moves by 1e-15 rad

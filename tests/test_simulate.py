@@ -283,3 +283,24 @@ def test_default_accuracy_holds_across_payloads(paper_arm):
         tight = simulate(paper_arm, law, q0, qf, 1.5, payload=m, rtol=1e-10, atol=1e-11)
         fine = simulate(paper_arm, law, q0, qf, 1.5, payload=m, method="rk4", substeps=10)
         assert np.abs(tight.q - fine.q).max() <= 1e-7
+
+
+def test_steps_end_on_the_stops_where_the_rhs_kinks():
+    """x' = |t - 0.3|: exact x(1) = (0.3² + 0.7²) / 2. Ending a step on the kink makes it
+    exact to rounding; straddling it costs accuracy (dopri5 at rtol 1e-6)."""
+    from adaptive.integrators import dopri5
+
+    def f(t, x):
+        return np.array([abs(t - 0.3)])
+
+    exact = (0.3**2 + 0.7**2) / 2
+    kw = dict(rtol=1e-6, atol=1e-9, max_step=0.5)
+    on = dopri5(f, np.zeros(1), 1.0, 1.0, stops=np.array([0.3]), **kw)
+    across = dopri5(f, np.zeros(1), 1.0, 1.0, **kw)
+    assert abs(on.x[-1, 0] - exact) <= 1e-14
+    assert abs(across.x[-1, 0] - exact) > 1e-12
+    # a sampled trajectory's inner samples are its kinks
+    from adaptive import Trajectory
+
+    ref = Trajectory.from_arrays(np.array([0.0, 0.5, 1.0, 2.0]), np.zeros((4, 2)))
+    np.testing.assert_array_equal(ref.kinks(), [0.5, 1.0])
