@@ -167,7 +167,7 @@ def test_dopri5_agrees_with_the_python_loop(case, saturate):
     assert gap <= 5.0 * spread, f"{gap:.1e} apart, the Python loop's own spread {spread:.1e}"
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60, deadline=None, derandomize=True)
 @given(
     arm_name=st.sampled_from(["fig5_gravity", "ur5"]),
     law_name=st.sampled_from(["adaptive", "unprojected", "moments", "pd"]),
