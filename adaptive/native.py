@@ -30,7 +30,7 @@ from .integrators import RunStatus
 from .laws import BoundLaw, LawForm
 from .trajectory import Quintic, Reference, SetPoint, SetPoints, Trajectory
 
-INTERFACE = 3
+INTERFACE = 4
 """The version of the compiled module's interface this file calls (``_native.INTERFACE``)."""
 
 

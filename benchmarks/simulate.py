@@ -133,14 +133,26 @@ def engines(arm, law, q0, qf, payload, duration, repeats):
     return t_c, t_p, float(np.abs(out["c"].q - out["p"].q).max()), out["c"]
 
 
-def floor(arm, nfev: int, took: float) -> str:
-    """The compiled floor of a run: its evaluations times one ABA call in C++."""
+def floor(arm, nfev: int, took: float, grid: int = 0) -> str:
+    """The compiled floor of a run: its evaluations times one ABA call in C++; along a moving
+    reference (``grid``: the output samples where it moves) also the gravity terms the law
+    needs at each evaluation and at each of those samples."""
     twin = native.native_arm(arm)
     q, v, tau = np.random.default_rng(0).normal(size=(3, arm.nv))
     aba = statistics.median(twin.aba_seconds(q, v, tau, 20000) for _ in range(5))
-    return (
+    line = (
         f"compiled floor: {nfev} evaluations x {aba * 1e6:.2f} us (ABA in C++) = "
         f"{nfev * aba * 1e3:.2f} ms; the run takes {took / (nfev * aba):.2f}x that"
+    )
+    if not grid:
+        return line
+    terms = statistics.median(twin.gravity_seconds(q, 20000, True) for _ in range(5))
+    one = statistics.median(twin.gravity_seconds(q, 20000, False) for _ in range(5))
+    calls = nfev * (aba + terms) + grid * one
+    return (
+        f"{line}\n  with the gravity terms at q_d(t): {nfev} x ({aba * 1e6:.2f} + "
+        f"{terms * 1e6:.2f}) us + {grid} output samples x {one * 1e6:.2f} us = "
+        f"{calls * 1e3:.2f} ms; the run takes {took / calls:.2f}x that"
     )
 
 
@@ -223,7 +235,8 @@ def main() -> None:
                           ("quintic", quintic(task.q0, task.qf, task.duration))):  # fmt: skip
         t_c, t_p, gap, run = engines(ur5.arm, ur5.controller, task.q0, target, task.horizon,
                                      2.0, max(5, args.repeats // 2))  # fmt: skip
-        print(floor(ur5.arm, run.nfev, t_c))
+        moving = 0 if label == "set point" else int(((run.t > 0) & (run.t < task.duration)).sum())
+        print(floor(ur5.arm, run.nfev, t_c, moving))
         print(f"UR5, {task.horizon:g} s with gravity, 2 kg, adaptive PD, {label}: "
               f"compiled {t_c * 1e3:.2f} ms, Python loop {t_p * 1e3:.2f} ms: {t_p / t_c:.1f}x "
               f"({run.nfev} evaluations, {t_c / run.nfev * 1e6:.2f} us each; the loops differ "

@@ -1,6 +1,7 @@
 // Pinocchio's algorithms (header-only) for the compiled closed loop.
 #include "dynamics.hpp"
 
+#include <cmath>
 #include <stdexcept>
 
 #include "pinocchio/algorithm/aba.hpp"
@@ -19,10 +20,15 @@ struct Dynamics::Impl {
   pin::Inertia nominal;
   Eigen::VectorXd zero;
   RowMatrix regressor;
-  // the arm's own model and the payload alone, shared by the copies (read only); their
-  // Data made by a copy when it first needs them
-  std::shared_ptr<const pin::Model> bare, unit;
-  std::unique_ptr<pin::Data> bare_data, unit_data;
+  // the arm's own model, shared by the copies (read only); its Data made by a copy when it
+  // first needs it
+  std::shared_ptr<const pin::Model> bare;
+  std::unique_ptr<pin::Data> bare_data;
+  pin::Inertia unit;  // the 1 kg payload in the payload joint's frame
+  Eigen::VectorXd phi;
+  // the arm's own model with some mass of the payload (gravity_with), made when first needed
+  std::unique_ptr<pin::Model> with;
+  std::unique_ptr<pin::Data> with_data;
 };
 
 static pin::JointModel joint_model(const JointSpec& spec) {
@@ -68,10 +74,7 @@ Dynamics::Dynamics(const std::vector<JointSpec>& joints, const Eigen::VectorXd& 
   impl_->data = pin::Data(model);
   impl_->zero = Eigen::VectorXd::Zero(model.nv);
   impl_->bare = std::make_shared<const pin::Model>(model);
-  auto alone = std::make_shared<pin::Model>(model);
-  for (auto& inertia : alone->inertias) inertia = pin::Inertia::Zero();
-  alone->inertias[payload_joint] = pin::Inertia(unit.mass, unit.lever, pin::Symmetric3(unit.inertia));
-  impl_->unit = alone;
+  impl_->unit = pin::Inertia(unit.mass, unit.lever, pin::Symmetric3(unit.inertia));
 }
 
 Dynamics::~Dynamics() = default;
@@ -107,14 +110,62 @@ const RowMatrix& Dynamics::gravity_regressor(const Eigen::Ref<const Eigen::Vecto
   return impl_->regressor;
 }
 
+// RNEA's backward step for one force: the joint's share S^T f of it.
+struct ForceStep : pin::fusion::JointUnaryVisitorBase<ForceStep> {
+  typedef boost::fusion::vector<const pin::Force&, Eigen::VectorXd&> ArgsType;
+
+  template <typename JointModel>
+  static void algo(const pin::JointModelBase<JointModel>& jmodel,
+                   pin::JointDataBase<typename JointModel::JointDataDerived>& jdata,
+                   const pin::Force& f, Eigen::VectorXd& out) {
+    jmodel.jointVelocitySelector(out) = jdata.S().transpose() * f;
+  }
+};
+
 void Dynamics::gravity_terms(const Eigen::Ref<const Eigen::VectorXd>& q,
                              Eigen::Ref<Eigen::VectorXd> g0, Eigen::Ref<Eigen::VectorXd> phi) {
-  if (!impl_->bare_data) {
-    impl_->bare_data = std::make_unique<pin::Data>(*impl_->bare);
-    impl_->unit_data = std::make_unique<pin::Data>(*impl_->unit);
+  Impl& d = *impl_;
+  if (!d.bare_data) {
+    d.bare_data = std::make_unique<pin::Data>(*d.bare);
+    d.phi = Eigen::VectorXd::Zero(d.bare->nv);
   }
-  g0 = pin::computeGeneralizedGravity(*impl_->bare, *impl_->bare_data, q);
-  phi = pin::computeGeneralizedGravity(*impl_->unit, *impl_->unit_data, q);
+  const pin::Model& model = *d.bare;
+  pin::Data& data = *d.bare_data;
+  g0 = pin::computeGeneralizedGravity(model, data, q);
+  // Phi_g, the gravity torques of the 1 kg payload alone: RNEA's backward pass of its weight
+  // alone, from the payload joint to the root, on the joint placements and the gravity
+  // acceleration that pass has just computed (what a pass over the arm with only the
+  // payload's inertia computes, without its forward pass)
+  d.phi.setZero();
+  pin::Force f = d.unit * data.a_gf[d.payload_joint];
+  for (pin::JointIndex i = d.payload_joint; i > 0; i = model.parents[i]) {
+    ForceStep::run(model.joints[i], data.joints[i], ForceStep::ArgsType(f, d.phi));
+    if (model.parents[i] > 0) f = data.liMi[i].act(f);
+  }
+  phi = d.phi;
+}
+
+void Dynamics::gravity_with(const Eigen::Ref<const Eigen::VectorXd>& q, double mass,
+                            Eigen::Ref<Eigen::VectorXd> out) {
+  Impl& d = *impl_;
+  if (!d.with) {
+    d.with = std::make_unique<pin::Model>(*d.bare);
+    d.with_data = std::make_unique<pin::Data>(*d.with);
+  }
+  // Gravity sees a body's mass and first moment only (the accelerations are linear): the
+  // body of the joint is the mass M = m0 + m of both at their common centre of mass. Where M
+  // all but vanishes (an estimate of minus the link's own mass) it has none: two passes.
+  const pin::Inertia& unit = d.unit;
+  const double m0 = d.nominal.mass(), m = mass * unit.mass(), total = m0 + m;
+  if (!(std::abs(total) > 1e-6 * (std::abs(m0) + std::abs(m)))) {
+    Eigen::VectorXd phi(q.size());
+    gravity_terms(q, out, phi);
+    out += mass * phi;
+    return;
+  }
+  const Eigen::Vector3d lever = (m0 * d.nominal.lever() + m * unit.lever()) / total;
+  d.with->inertias[d.payload_joint] = pin::Inertia(total, lever, pin::Symmetric3::Zero());
+  out = pin::computeGeneralizedGravity(*d.with, *d.with_data, q);
 }
 
 }  // namespace payload_native

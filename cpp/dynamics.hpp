@@ -52,6 +52,9 @@ class Dynamics {
   // by RNEA: cheaper than the regressor where only those two are needed.
   void gravity_terms(const Eigen::Ref<const Eigen::VectorXd>& q, Eigen::Ref<Eigen::VectorXd> g0,
                      Eigen::Ref<Eigen::VectorXd> phi);
+  // G0 + Phi_g m at q in one gravity pass (the arm's own model with m kg of the payload).
+  void gravity_with(const Eigen::Ref<const Eigen::VectorXd>& q, double mass,
+                    Eigen::Ref<Eigen::VectorXd> out);
 
  private:
   struct Impl;

@@ -96,6 +96,29 @@ struct Reference {
     vd = ds * (b - a);
   }
 
+  // Which stretch of rest t falls in (the same q_d and v_d, to the bit, for every t in it),
+  // or -1 while the reference moves: the gravity terms there are computed once.
+  long held(double t) const {
+    switch (kind) {
+      case 0:
+        return 0;
+      case 1:
+        return t <= 0.0 ? 0 : (t >= duration ? 1 : -1);
+      case 2: {
+        const double period = move + dwell;
+        const long last = static_cast<long>(points.rows()) - 1;
+        long k = -1;
+        if (t > dwell) k = static_cast<long>(std::floor(std::max(0.0, t - dwell) / period));
+        if (k < 0) return 0;
+        if (k >= last) return 1;
+        const double local = t - dwell - static_cast<double>(k) * period;
+        return local >= move ? 2 + k : -1;
+      }
+      default:
+        return t <= ts[0] ? 0 : (t >= ts[ts.size() - 1] ? 1 : -1);
+    }
+  }
+
   void at(double t, VectorXd& qd, VectorXd& vd) const {
     switch (kind) {
       case 0:
@@ -185,6 +208,7 @@ struct Loop {
   VectorXd qd, vd, g0;
   MatrixXd phi;  // n x k
   double terms_t = std::nan("");
+  long terms_held = -1;  // the stretch of rest the terms were computed in (-1: none)
   // affine form (constant reference): u = c + K x
   VectorXd c;
   MatrixXd K;
@@ -209,6 +233,11 @@ struct Loop {
 
   void terms(double t) {
     if (constant || t == terms_t) return;
+    const long held = ref.held(t);
+    if (held >= 0 && held == terms_held) {
+      terms_t = t;
+      return;
+    }
     ref.at(t, qd, vd);
     if (moments) {  // four columns: from the regressor (the run's own copy: thread-safe)
       const RowMatrix& Y = plant.gravity_regressor(qd);
@@ -220,6 +249,7 @@ struct Loop {
       plant.gravity_terms(qd, g0, phi.col(0));
     }
     terms_t = t;
+    terms_held = held;
   }
 
   void build_affine() {
@@ -278,6 +308,21 @@ struct Loop {
     else
       out += phi.col(0) * guess;
     out += g0;
+  }
+
+  // The demand on the output grid: as demand(), but along a moving reference the gravity
+  // compensation G0 + Phi_g m (m the estimate or the guess) comes from one gravity pass of
+  // the arm with that payload, not two (the grid is denser than the evaluations).
+  void grid_demand(double t, const VectorXd& x, VectorXd& out) {
+    if (constant || moments || ref.held(t) >= 0) {
+      demand(t, x, out);
+      return;
+    }
+    ref.at(t, qd, vd);
+    terms_t = std::nan("");  // qd, vd now belong to t; G0, Phi_g do not
+    plant.gravity_with(qd, adaptive ? x[2 * n] : guess, out);
+    out.noalias() += Kp * (qd - x.head(n));
+    out.noalias() += Kv * (vd - x.segment(n, n));
   }
 
   // the estimate's rate (eq 40, projected on the mass)
@@ -684,6 +729,7 @@ nb::tuple simulate(NativeArm& arm, const VectorXd& payload_inertia, bool adaptiv
   }
   if (motor_kind != 0) loop.build_switch();
   Run run;
+  RowMatrix x, demand;
   {
     nb::gil_scoped_release release;
     std::vector<double> stops;  // a sampled reference's inner samples, within the run
@@ -694,15 +740,15 @@ nb::tuple simulate(NativeArm& arm, const VectorXd& payload_inertia, bool adaptiv
     run = method == 0 ? dopri5(loop, x0, t_end, dt, rtol, atol, max_step, motor_kind != 0,
                                max_steps, bound, stops)
                       : rk4(loop, x0, t_end, dt, substeps, bound);
-  }
-  // the demand on the output grid, from the form that was integrated
-  RowMatrix x = run.x.topRows(run.rows);
-  RowMatrix demand(run.rows, n);
-  VectorXd xi(x.cols()), ui(n);
-  for (long i = 0; i < run.rows; ++i) {
-    xi = x.row(i).transpose();
-    loop.demand(static_cast<double>(i) * dt, xi, ui);
-    demand.row(i) = ui.transpose();
+    // the demand on the output grid, from the form that was integrated
+    x = run.x.topRows(run.rows);
+    demand.resize(run.rows, n);
+    VectorXd xi(x.cols()), ui(n);
+    for (long i = 0; i < run.rows; ++i) {
+      xi = x.row(i).transpose();
+      loop.grid_demand(static_cast<double>(i) * dt, xi, ui);
+      demand.row(i) = ui.transpose();
+    }
   }
   return nb::make_tuple(x, demand, run.status, run.message, loop.nfev, run.nsteps, run.nrej);
 }
@@ -711,7 +757,7 @@ nb::tuple simulate(NativeArm& arm, const VectorXd& payload_inertia, bool adaptiv
 
 NB_MODULE(_native, m) {
   m.doc() = "The saturated closed loop, compiled (adaptive.native is its Python side).";
-  m.attr("INTERFACE") = 3;  // adaptive.native.INTERFACE: raise both when the interface changes
+  m.attr("INTERFACE") = 4;  // adaptive.native.INTERFACE: raise both when the interface changes
   nb::class_<NativeArm>(m, "NativeArm")
       .def_prop_ro("nv", [](const NativeArm& a) { return a.dynamics.nv(); })
       .def(
@@ -739,7 +785,46 @@ NB_MODULE(_native, m) {
             if (sink == 12345.6789) std::printf(" ");  // keep the loop
             return took.count() / static_cast<double>(std::max(repeats, 1L));
           },
-          "Seconds per ABA call in compiled code (the floor of one evaluation; benchmarks).");
+          "Seconds per ABA call in compiled code (the floor of one evaluation; benchmarks).")
+      .def(
+          "gravity_terms",
+          [](NativeArm& a, const VectorXd& q) {
+            VectorXd g0(a.dynamics.nv()), phi(a.dynamics.nv());
+            a.dynamics.gravity_terms(q, g0, phi);
+            return nb::make_tuple(phi, g0);
+          },
+          "(Phi_g(q), G0(q)) as the loop computes them along a moving reference (one gravity "
+          "pass and the payload's backward pass); not thread-safe.")
+      .def(
+          "gravity",
+          [](NativeArm& a, const VectorXd& q, double mass) {
+            VectorXd out(a.dynamics.nv());
+            a.dynamics.gravity_with(q, mass, out);
+            return out;
+          },
+          "G0(q) + Phi_g(q) m in one gravity pass, as the loop computes the demand on its "
+          "output grid; not thread-safe.")
+      .def(
+          "gravity_seconds",
+          [](NativeArm& a, const VectorXd& q, long repeats, bool terms) {
+            Dynamics d(a.dynamics);
+            VectorXd g0(d.nv()), phi(d.nv());
+            double sink = 0.0;
+            const auto start = std::chrono::steady_clock::now();
+            for (long i = 0; i < repeats; ++i) {
+              if (terms)
+                d.gravity_terms(q, g0, phi);
+              else
+                d.gravity_with(q, 1.5, g0);
+              sink += g0[0];
+            }
+            const std::chrono::duration<double> took = std::chrono::steady_clock::now() - start;
+            if (sink == 12345.6789) std::printf(" ");  // keep the loop
+            return took.count() / static_cast<double>(std::max(repeats, 1L));
+          },
+          "Seconds per evaluation of the gravity terms (terms=True: G0 and Phi_g, as at each "
+          "evaluation along a moving reference; False: G0 + Phi_g m, as at each output "
+          "sample) in compiled code (benchmarks).");
   m.def("make_arm", &make_arm, nb::rv_policy::take_ownership);
   m.def("simulate", &simulate);
 }

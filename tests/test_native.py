@@ -296,6 +296,30 @@ def test_the_twin_model_is_the_arm():
             np.testing.assert_allclose(twin.aba(q, v, tau), want, rtol=1e-12, atol=1e-9)
 
 
+def test_the_twin_gravity_terms_are_the_arms():
+    """G0 and Phi_g along a moving reference (one gravity pass, the payload's backward pass)
+    and G0 + Phi_g m on the output grid (one pass) are the regressor's, for any mass of the
+    estimate: also minus the payload link's own (no body left at the joint: two passes)."""
+    rng = np.random.default_rng(2)
+    for name in ("fig5", "ur5", "panda"):
+        arm = SETUPS[name].arm
+        twin = native.native_arm(arm)
+        own = arm.payload_body_inertia(0.0).mass / arm.payload_unit_inertia().mass
+        for _ in range(10):
+            q = rng.uniform(-np.pi, np.pi, arm.nv)
+            phi, g0 = arm.gravity_terms(q)
+            got_phi, got_g0 = twin.gravity_terms(q)
+            scale = np.abs(g0).max() + np.abs(phi).max()
+            np.testing.assert_allclose(got_phi, phi, rtol=0, atol=1e-13 * scale)
+            np.testing.assert_allclose(got_g0, g0, rtol=0, atol=1e-13 * scale)
+            for m in (0.0, 2.5, 40.0, -1.0, -own, -own * (1 + 1e-9)):
+                got = twin.gravity(q, m)
+                assert np.isfinite(got).all()
+                np.testing.assert_allclose(
+                    got, g0 + m * phi, rtol=0, atol=1e-12 * (1 + abs(m)) * scale
+                )
+
+
 def test_without_the_compiled_loop_the_python_loop_runs(monkeypatch):
     """A package built without a compiler: auto runs the Python loop, compiled says why."""
     monkeypatch.setattr(native, "_native", None)
