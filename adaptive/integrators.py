@@ -98,6 +98,69 @@ class LinearSwitch:
         return self.d + np.dot(self.G, x)
 
 
+@dataclass(frozen=True)
+class Bounds:
+    """A component of the state that the law keeps in [lower, upper] by projection (the
+    estimate θ̂): its rate jumps to zero where it reaches a bound.
+
+    Dormand-Prince ends a step where x_i reaches a bound (:meth:`switch`, affine in x) and
+    then puts x_i on the bound exactly (:meth:`snap`), so that the rate there is the
+    projected one and the next steps do not straddle the jump (without this the error
+    control shrinks the step across it towards zero). RK4 clips x_i to the bounds after each
+    step. One of the bounds may be infinite.
+    """
+
+    index: int
+    lower: float
+    upper: float
+
+    def rows(self, dim: int) -> tuple[np.ndarray, np.ndarray]:
+        """(d, G) of g = d + G x: x_i - lower and upper - x_i, the finite ones."""
+        d, G = [], []
+        for bound, sign in ((self.lower, 1.0), (self.upper, -1.0)):
+            if math.isfinite(bound):
+                row = np.zeros(dim)
+                row[self.index] = sign
+                d.append(-sign * bound)
+                G.append(row)
+        return np.array(d), np.array(G).reshape(len(G), dim)
+
+    def snap(self, x: np.ndarray, rate: np.ndarray) -> bool:
+        """Put x_i on a bound that it has crossed, or would reach within ``_AT_START`` s at
+        its rate, while it moves towards it (in place); True if x changed."""
+        i = self.index
+        m, r = float(x[i]), float(rate[i])
+        if r <= 0.0 and m != self.lower and (m < self.lower or m - self.lower <= -r * _AT_START):
+            x[i] = self.lower
+            return True
+        if r >= 0.0 and m != self.upper and (m > self.upper or self.upper - m <= r * _AT_START):
+            x[i] = self.upper
+            return True
+        return False
+
+    def clip(self, x: np.ndarray) -> None:
+        """x_i into [lower, upper] (in place)."""
+        i = self.index
+        x[i] = min(max(x[i], self.lower), self.upper)
+
+
+def _with_bounds(switch: Switch | None, bounds: Bounds | None, dim: int) -> Switch | None:
+    """The switching functions with the bounds' rows appended."""
+    if bounds is None:
+        return switch
+    d, G = bounds.rows(dim)
+    if switch is None:
+        return LinearSwitch(d, G)
+    if isinstance(switch, LinearSwitch):
+        return LinearSwitch(np.concatenate((switch.d, d)), np.vstack((switch.G, G)))
+    concat, dot = np.concatenate, np.dot
+
+    def g(t: float, x: np.ndarray) -> np.ndarray:
+        return concat((switch(t, x), d + dot(G, x)))
+
+    return g
+
+
 def _poly_root(c0: float, c1: float, c2: float, c3: float, c4: float) -> float:
     """Root in [0, 1] of c0 + c1 s + ... + c4 s^4, where the value changes sign on [0, 1].
 
@@ -201,6 +264,7 @@ def dopri5(
     switch: Switch | None = None,
     max_steps: int = 1_000_000,
     stops: np.ndarray | None = None,
+    bounds: Bounds | None = None,
 ) -> Integration:
     """Integrate x' = f(t, x) from 0 to t_end; the state at t = 0, dt, 2 dt, ...
 
@@ -214,6 +278,8 @@ def dopri5(
     stops with status ``"out_of_budget"``.
     ``stops``: increasing times where f is not smooth in t (a sampled reference's samples): a
     step that would straddle one ends on it instead.
+    ``bounds``: a component the law projects onto an interval (:class:`Bounds`): a step ends
+    where it reaches a bound, and it is put on the bound.
     """
     grid = _grid(t_end, dt)
     n_out = grid.shape[0]
@@ -233,7 +299,7 @@ def dopri5(
     A1, A2, A3, A4, A5 = _A[1][0], _A[2], _A[3], _A[4], _A[5]
     B, E, P = _B, _E, _P
     dot = np.dot
-    g = switch
+    g = _with_bounds(switch, bounds, dim)
     g_now = g(t, x) if g is not None else None
     mode = (g_now > 0).tobytes() if g_now is not None else b""
     h_resume = 0.0
@@ -294,6 +360,12 @@ def dopri5(
         t, x = t_new, x_new
         k[0] = k[6]
         nsteps += 1
+        if bounds is not None and bounds.snap(x, k[0]):
+            k[0] = f(t, x)
+            nfev += 1
+            if g is not None:
+                g_now = g(t, x)
+                mode = (g_now > 0).tobytes()
         if check is not None:
             reason = check(t, x)
             if reason:
@@ -313,10 +385,12 @@ def rk4(
     *,
     substeps: int = 1,
     check: Check | None = None,
+    bounds: Bounds | None = None,
 ) -> Integration:
     """Classical RK4 with ``substeps`` equal steps per output interval ``dt``.
 
     Its cost is known in advance (``4 substeps t_end / dt`` evaluations): the caller bounds it.
+    ``bounds``: a component the law projects onto an interval, clipped to it after each step.
     """
     grid = _grid(t_end, dt)
     x = np.array(x0, dtype=float)
@@ -334,6 +408,8 @@ def rk4(
             k3 = f(t + 0.5 * h, x + 0.5 * h * k2)
             k4 = f(t + h, x + h * k3)
             x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            if bounds is not None:
+                bounds.clip(x)
         out[k_out] = x
         if check is not None:
             reason = check(grid[k_out], x)

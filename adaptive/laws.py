@@ -125,6 +125,12 @@ class BoundLaw(ABC):
         """The law as the compiled loop states it (None: only the Python loop runs it)."""
         return None
 
+    def projection(self) -> tuple[int, float, float] | None:
+        """``(j, lower, upper)`` when :meth:`rate` holds z_j in [lower, upper] by projection
+        (its rate set to zero at a bound where it points outwards); else None. The
+        integrators end their steps where z_j reaches a bound: the rate jumps there."""
+        return None
+
     def torque_batch(
         self, t: np.ndarray, q: np.ndarray, v: np.ndarray, z: np.ndarray
     ) -> np.ndarray:
@@ -397,6 +403,11 @@ class _BoundAdaptive(Estimating, BoundLaw):
             phig=g.phig.reshape(g.g0.shape[0], -1) if g.constant else None,
             g0=g.g0 if g.constant else None,
         )
+
+    def projection(self):  # type: ignore[override]
+        if math.isinf(self.lower) and math.isinf(self.upper):
+            return None
+        return 0, self.lower, self.upper
 
     def estimate(self, z):  # type: ignore[override]
         """θ̂ at each sample: the mass (N,), or (m, m c) (N, 4)."""

@@ -20,7 +20,7 @@ from robot.checks import number, payload_mass, whole
 
 from . import native
 from .exceptions import SimulationError
-from .integrators import Integration, RunStatus, dopri5, rk4
+from .integrators import Bounds, Integration, RunStatus, dopri5, rk4
 from .laws import ControlLaw, Estimating
 from .plant import Plant, clipper
 from .trajectory import Reference, as_reference
@@ -301,6 +301,8 @@ def _python_loop(
     """The reference implementation: the closed loop integrated in Python."""
     rhs = plant.closed_loop(bound)  # type: ignore[arg-type]
     check = _make_check(plant.nv, BLOWUP_BOUND)
+    projection = bound.projection()  # type: ignore[attr-defined]
+    bounds = None if projection is None else Bounds(2 * plant.nv + projection[0], *projection[1:])
     if method == "dopri5":
         return dopri5(
             rhs,
@@ -314,5 +316,6 @@ def _python_loop(
             switch=plant.switch(bound) if saturate else None,  # type: ignore[arg-type]
             max_steps=int(options["max_steps"]),
             stops=reference.kinks(),
+            bounds=bounds,
         )
-    return rk4(rhs, x0, duration, dt, substeps=int(options["substeps"]), check=check)
+    return rk4(rhs, x0, duration, dt, substeps=int(options["substeps"]), check=check, bounds=bounds)

@@ -213,7 +213,7 @@ struct Loop {
   VectorXd c;
   MatrixXd K;
   // switching functions: affine d + G x (constant reference) or the generic form
-  bool limited;
+  bool limited = false;
   VectorXd d;
   MatrixXd G;
   std::vector<int> moving;
@@ -263,20 +263,64 @@ struct Loop {
     if (adaptive) K.rightCols(nz) = phi;
   }
 
+  // The projected estimate's bounds (adaptive/integrators.py: Bounds): the finite ones,
+  // with the sign of their switching function x_m - lower, upper - x_m.
+  std::vector<std::pair<double, double>> bound_rows;  // (bound, sign)
+
+  void build_projection() {
+    bound_rows.clear();
+    if (!adaptive) return;
+    if (std::isfinite(lower)) bound_rows.emplace_back(lower, 1.0);
+    if (std::isfinite(upper)) bound_rows.emplace_back(upper, -1.0);
+  }
+
+  bool projecting() const { return !bound_rows.empty(); }
+
+  // Put the estimate on a bound it has crossed, or would reach within AT_START at its rate,
+  // while it moves towards it (Bounds.snap); true if x changed.
+  bool snap(VectorXd& x, double rate) const {
+    double& m = x[2 * n];
+    if (rate <= 0.0 && m != lower && (m < lower || m - lower <= -rate * AT_START)) {
+      m = lower;
+      return true;
+    }
+    if (rate >= 0.0 && m != upper && (m > upper || upper - m <= rate * AT_START)) {
+      m = upper;
+      return true;
+    }
+    return false;
+  }
+
+  void clip_estimate(VectorXd& x) const {
+    if (projecting()) x[2 * n] = std::min(std::max(x[2 * n], lower), upper);
+  }
+
+  long motor_rows() const {
+    if (motor.kind == 0) return 0;
+    return limited ? (constant ? 4 * n + static_cast<long>(moving.size()) : 5 * n) : 2 * n;
+  }
+
   void build_switch() {
     // g = (upper - u, u - lower) with the bounds +-K1 - K2 v; the current-limited drive has
-    // both lines of each bound and v_i itself (adaptive/plant.py: Plant.switch)
+    // both lines of each bound and v_i itself (adaptive/plant.py: Plant.switch); then the
+    // projected estimate's bounds (adaptive/integrators.py: _with_bounds)
     limited = motor.kind == 3;
     moving.clear();
     if (limited)
       for (int i = 0; i < n; ++i)
         if (motor.slope[i] > 0) moving.push_back(i);
     if (!constant) return;
+    const long m = motor_rows();
+    const long rows = m + static_cast<long>(bound_rows.size());
+    d.resize(rows);
+    G = MatrixXd::Zero(rows, dim);
+    for (std::size_t j = 0; j < bound_rows.size(); ++j) {
+      d[m + static_cast<long>(j)] = -bound_rows[j].second * bound_rows[j].first;
+      G(m + static_cast<long>(j), 2 * n) = bound_rows[j].second;
+    }
+    if (motor.kind == 0) return;
     MatrixXd S = MatrixXd::Zero(n, dim);
     for (int i = 0; i < n; ++i) S(i, n + i) = motor.slope[i];
-    const long m = limited ? 4 * n + static_cast<long>(moving.size()) : 2 * n;
-    d.resize(m);
-    G = MatrixXd::Zero(m, dim);
     d.head(n) = motor.stall - c;
     d.segment(n, n) = c + motor.stall;
     G.topRows(n) = -K - S;
@@ -353,9 +397,12 @@ struct Loop {
       out += d;
       return;
     }
+    const long m = motor_rows();
+    out.resize(m + static_cast<long>(bound_rows.size()));
+    for (std::size_t j = 0; j < bound_rows.size(); ++j)
+      out[m + static_cast<long>(j)] = bound_rows[j].second * (x[2 * n] - bound_rows[j].first);
+    if (motor.kind == 0) return;
     demand(t, x, u);
-    const long m = limited ? 5 * n : 2 * n;
-    out.resize(m);
     for (int i = 0; i < n; ++i) {
       const double v = x[n + i], line = motor.slope[i] * v;
       out[i] = motor.stall[i] - line - u[i];
@@ -581,6 +628,13 @@ Run dopri5(Loop& loop, const VectorXd& x0, double t_end, double dt, double rtol,
     x = x_new;
     k.row(0) = k.row(6);
     ++run.nsteps;
+    if (loop.projecting() && loop.snap(x, k(0, 2 * loop.n))) {
+      loop.rhs(t, x, k.row(0).transpose());
+      if (use_switch) {
+        loop.g(t, x, g_now);
+        mode = signs(g_now);
+      }
+    }
     const std::string reason = loop.check(t, x, bound);
     if (!reason.empty()) {
       run.status = DIVERGED;
@@ -616,6 +670,7 @@ Run rk4(Loop& loop, const VectorXd& x0, double t_end, double dt, long substeps, 
       s = x + h * k3;
       loop.rhs(t + h, s, k4);
       x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+      loop.clip_estimate(x);
     }
     run.x.row(k_out) = x.transpose();
     const std::string reason = loop.check(static_cast<double>(k_out) * dt, x, bound);
@@ -727,7 +782,9 @@ nb::tuple simulate(NativeArm& arm, const VectorXd& payload_inertia, bool adaptiv
     loop.g0 = g0_c;
     loop.build_affine();
   }
-  if (motor_kind != 0) loop.build_switch();
+  loop.build_projection();
+  const bool use_switch = motor_kind != 0 || loop.projecting();
+  if (use_switch) loop.build_switch();
   Run run;
   RowMatrix x, demand;
   {
@@ -737,7 +794,7 @@ nb::tuple simulate(NativeArm& arm, const VectorXd& payload_inertia, bool adaptiv
     if (ref_kind == 3)
       for (long i = 1; i + 1 < ts.size(); ++i)
         if (ts[i] > 0.0 && ts[i] < t_last) stops.push_back(ts[i]);
-    run = method == 0 ? dopri5(loop, x0, t_end, dt, rtol, atol, max_step, motor_kind != 0,
+    run = method == 0 ? dopri5(loop, x0, t_end, dt, rtol, atol, max_step, use_switch,
                                max_steps, bound, stops)
                       : rk4(loop, x0, t_end, dt, substeps, bound);
     // the demand on the output grid, from the form that was integrated

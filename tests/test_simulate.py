@@ -304,3 +304,54 @@ def test_steps_end_on_the_stops_where_the_rhs_kinks():
 
     ref = Trajectory.from_arrays(np.array([0.0, 0.5, 1.0, 2.0]), np.zeros((4, 2)))
     np.testing.assert_array_equal(ref.kinks(), [0.5, 1.0])
+
+
+def test_a_projected_component_reaching_its_bound():
+    """z' = -1 projected onto z >= 0 (its rate zero at the bound), y' = z, from (0.5, 0):
+    z(1) = 0 and y(1) = 1/8 exactly. Dormand-Prince ends its step where z reaches 0 and puts
+    z on it: exact to rounding, z never below 0. Without the bound the step straddles the
+    jump of the rate: z ends below 0 and y is off by the tolerance. RK4 clips z."""
+    from adaptive.integrators import Bounds, dopri5, rk4
+
+    def f(t, x):
+        return np.array([0.0 if x[0] <= 0.0 else -1.0, x[0]])
+
+    x0, bounds = np.array([0.5, 0.0]), Bounds(0, 0.0, np.inf)
+    for rtol in (1e-6, 1e-12):
+        kw = dict(rtol=rtol, atol=rtol / 10, max_step=0.5)
+        on = dopri5(f, x0, 1.0, 0.25, bounds=bounds, **kw)
+        assert on.x[-1, 0] == 0.0 and on.x[:, 0].min() == 0.0
+        assert abs(on.x[-1, 1] - 0.125) <= 1e-15
+        across = dopri5(f, x0, 1.0, 0.25, **kw)
+        assert across.x[:, 0].min() < 0.0 and abs(across.x[-1, 1] - 0.125) > 1e-13
+    assert rk4(f, x0, 1.0, 0.25, substeps=3, bounds=bounds).x[:, 0].min() == 0.0
+
+
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+def test_a_projected_estimate_at_its_bound_keeps_tight_tolerances(engine):
+    """The paper's arm with gravity, saturated, 7.3 kg: the projected θ̂ falls to its lower
+    bound 0 at 0.61 s with a rate of about -1400 kg/s. Before the steps ended there the
+    error control shrank the step across that jump until it underflowed (rtol 1e-10 and
+    tighter) and rtol 1e-8 was off by 6.6e-6 rad; now θ̂ stays on the bound, every tolerance
+    completes and the runs converge as the tolerance tightens."""
+    from adaptive import native
+    from payload import setup
+    from payload.scenarios import get_scenario
+    from robot import MotorLimits
+
+    if engine == "compiled" and not native.available():
+        pytest.skip(native.BUILD_ERROR)
+    s = setup.build(get_scenario("fig5"), gravity=9.81)
+    motor = MotorLimits.constant(s.arm.effort_limit)
+    for reference in (s.task.qf, quintic(s.task.q0, s.task.qf, s.task.duration)):
+
+        def run(rtol, ref=reference):
+            r = simulate(s.arm, s.controller, s.task.q0, ref, s.task.horizon, payload=7.3,
+                         motor=motor, rtol=rtol, atol=rtol / 10, engine=engine)  # fmt: skip
+            assert r.status == "completed", r.message
+            assert r.theta_hat.min() == s.controller.bounds[0]
+            return r
+
+        tight = run(1e-12)
+        assert np.abs(run(1e-9).q - tight.q).max() <= 5e-8
+        assert np.abs(run(1e-10).q - tight.q).max() <= 5e-9
