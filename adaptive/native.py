@@ -125,6 +125,24 @@ def native_arm(arm: Arm) -> object:
     return twin
 
 
+def payload_positions(arm: Arm, qs: np.ndarray) -> np.ndarray:
+    """:meth:`robot.Arm.payload_positions` in compiled code: the payload frame's positions
+    (N, 3) in m at the configurations ``qs`` (N, nq); falls back to the arm's own where the
+    compiled loop cannot build the arm."""
+    qs = np.asarray(qs, dtype=float)
+    if qs.ndim != 2 or qs.shape[1] != arm.nq:
+        return arm.payload_positions(qs)  # its error names the shape
+    try:
+        twin = native_arm(arm)
+    except Unsupported:
+        return arm.payload_positions(qs)
+    frame = arm.model.frames[arm.payload_frame_id]
+    placement = frame.placement
+    return twin.frame_positions(
+        qs, int(frame.parentJoint), placement.rotation, placement.translation
+    )
+
+
 def _build(arm: Arm) -> object:
     model = arm.model
     parents, types, axes, placements, inertias = [], [], [], [], []

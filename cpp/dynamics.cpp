@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "pinocchio/algorithm/aba.hpp"
+#include "pinocchio/algorithm/kinematics.hpp"
 #include "pinocchio/algorithm/regressor.hpp"
 #include "pinocchio/algorithm/rnea.hpp"
 #include "pinocchio/multibody.hpp"
@@ -166,6 +167,24 @@ void Dynamics::gravity_with(const Eigen::Ref<const Eigen::VectorXd>& q, double m
   const Eigen::Vector3d lever = (m0 * d.nominal.lever() + m * unit.lever()) / total;
   d.with->inertias[d.payload_joint] = pin::Inertia(total, lever, pin::Symmetric3::Zero());
   out = pin::computeGeneralizedGravity(*d.with, *d.with_data, q);
+}
+
+RowMatrix Dynamics::frame_positions(const Eigen::Ref<const RowMatrix>& qs, int joint,
+                                   const Eigen::Matrix3d& R, const Eigen::Vector3d& p) const {
+  const pin::Model& model = *impl_->bare;
+  if (qs.cols() != model.nq)
+    throw std::invalid_argument("configurations must have " + std::to_string(model.nq) +
+                                " columns, not " + std::to_string(qs.cols()));
+  if (joint < 0 || joint >= model.njoints)
+    throw std::invalid_argument("joint " + std::to_string(joint) + " is not a joint of the model");
+  pin::Data data(model);
+  const pin::SE3 placement(R, p);
+  RowMatrix out(qs.rows(), 3);
+  for (Eigen::Index k = 0; k < qs.rows(); ++k) {
+    pin::forwardKinematics(model, data, qs.row(k).transpose());
+    out.row(k) = data.oMi[joint].act(placement).translation().transpose();
+  }
+  return out;
 }
 
 }  // namespace payload_native

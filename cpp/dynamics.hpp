@@ -52,6 +52,10 @@ class Dynamics {
   // by RNEA: cheaper than the regressor where only those two are needed.
   void gravity_terms(const Eigen::Ref<const Eigen::VectorXd>& q, Eigen::Ref<Eigen::VectorXd> g0,
                      Eigen::Ref<Eigen::VectorXd> phi);
+  // Positions (N x 3) in the world frame of a frame on `joint` at (R, p) in that joint's
+  // frame, at the configurations qs (N x nq); its own Data (thread-safe).
+  RowMatrix frame_positions(const Eigen::Ref<const RowMatrix>& qs, int joint,
+                            const Eigen::Matrix3d& R, const Eigen::Vector3d& p) const;
   // G0 + Phi_g m at q in one gravity pass (the arm's own model with m kg of the payload).
   void gravity_with(const Eigen::Ref<const Eigen::VectorXd>& q, double mass,
                     Eigen::Ref<Eigen::VectorXd> out);

@@ -862,6 +862,19 @@ NB_MODULE(_native, m) {
           "G0(q) + Phi_g(q) m in one gravity pass, as the loop computes the demand on its "
           "output grid; not thread-safe.")
       .def(
+          "frame_positions",
+          [](const NativeArm& a, const RowMatrix& qs, int joint, const Eigen::Matrix3d& R,
+             const Eigen::Vector3d& p) {
+            RowMatrix out;
+            {
+              nb::gil_scoped_release release;
+              out = a.dynamics.frame_positions(qs, joint, R, p);
+            }
+            return out;
+          },
+          "Positions (N, 3) in the world frame of the frame on `joint` at (R, p), at the "
+          "configurations qs (N, nq): forward kinematics in compiled code; thread-safe.")
+      .def(
           "gravity_seconds",
           [](NativeArm& a, const VectorXd& q, long repeats, bool terms) {
             Dynamics d(a.dynamics);

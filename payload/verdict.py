@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from adaptive import ControlLaw, RunStatus, SimulationResult, simulate
+from adaptive import ControlLaw, RunStatus, SimulationResult, native, simulate
 from robot import Arm, MotorLimits
 
 from .limits import first_violation
@@ -77,7 +77,10 @@ def feasibility(
     ratio = None if usage is None else float(np.max(usage))
     if not run.completed or not window.any():
         return Verdict(float(payload), False, float("inf"), ratio, run.message or run.status, run)
-    positions = arm.payload_positions(run.q[window])
+    if run.engine == "compiled":  # the same forward kinematics, without a Python loop
+        positions = native.payload_positions(arm, run.q[window])
+    else:
+        positions = arm.payload_positions(run.q[window])
     margin = float(np.max(np.linalg.norm(positions - target, axis=1)))
     reasons = []
     if task.limits:

@@ -320,6 +320,28 @@ def test_the_twin_gravity_terms_are_the_arms():
                 )
 
 
+def test_the_twin_payload_positions_are_the_arms():
+    """The payload frame's positions by the compiled forward kinematics are Pinocchio's, on
+    the tip of each arm and on a frame attached with an offset, on a wall-mounted arm too;
+    a wrong shape is the arm's own error."""
+    from robot import DimensionError
+
+    rng = np.random.default_rng(3)
+    arms = [SETUPS[name].arm for name in ("fig5", "ur5", "panda")]
+    arms.append(Arm.from_example_robot_data("ur5", mount="wall"))
+    arms.append(
+        Arm.from_example_robot_data(
+            "panda", payload_frame="held", attach_to="panda_link5", offset=(0.05, -0.02, 0.1)
+        )
+    )
+    for arm in arms:
+        qs = rng.uniform(-np.pi, np.pi, (50, arm.nq))
+        want = arm.payload_positions(qs)
+        np.testing.assert_allclose(native.payload_positions(arm, qs), want, rtol=0, atol=1e-13)
+    with pytest.raises(DimensionError, match="shape"):
+        native.payload_positions(arms[1], np.zeros((3, 2)))
+
+
 def test_without_the_compiled_loop_the_python_loop_runs(monkeypatch):
     """A package built without a compiler: auto runs the Python loop, compiled says why."""
     monkeypatch.setattr(native, "_native", None)
