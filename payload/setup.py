@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from adaptive import ENGINES, AdaptivePD, default_gains
+from adaptive import ENGINES, AdaptivePD, default_gains, native
 from robot import Arm, MotorLimits
 from robot.payloads import Payload, parse_shape
 
@@ -47,6 +47,14 @@ class Setup:
         return self.options.motor
 
     @property
+    def engine(self) -> str:
+        """The closed loop's simulator that runs: ``"compiled"`` or ``"python"`` (``auto``
+        is the compiled loop where it is built)."""
+        if self.options.engine == "auto":
+            return "compiled" if native.available() else "python"
+        return self.options.engine
+
+    @property
     def title(self) -> str:
         if self.scenario is not None:
             return self.scenario.title
@@ -66,6 +74,9 @@ class Setup:
         if arm.locked:
             parts.append("locked " + ", ".join(f"{k} = {v:g}" for k, v in arm.locked.items()))
         parts.append(arm.describe_limits() if self.task.limits else "joint limits ignored")
+        if self.engine == "python":  # said only when it is not the compiled loop
+            asked = self.options.engine == "python"
+            parts.append("Python loop" + ("" if asked else " (the compiled loop is not built)"))
         return f"{self.title} ({'; '.join(parts)})"
 
     def to_dict(self) -> dict:
@@ -103,7 +114,8 @@ class Setup:
             "task": self.task.to_dict(),
             "saturate": self.options.saturate,
             "optimal_solver": self.options.solver,
-            "engine": self.options.engine,
+            "engine": self.engine,
+            "engine_option": self.options.engine,
         }
 
 
@@ -253,6 +265,10 @@ def build(
         raise PayloadError(f"solver must be {' or '.join(SOLVERS)}, got {solver!r}")
     if engine not in ENGINES:
         raise PayloadError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
+    if engine == "compiled" and not native.available():
+        raise PayloadError(
+            f"engine 'compiled': {native.BUILD_ERROR}; use 'auto' or 'python' (the Python loop)"
+        )
     search = Options(
         motor=motor,
         upper=_or(upper, scenario.upper if scenario else Options.upper),

@@ -154,6 +154,41 @@ def test_other_robot(capsys):
     assert data["result"]["capacity"] > 0
 
 
+def test_the_engine_option(capsys, monkeypatch):
+    """--engine says which loop runs: the header names the Python loop when it runs (asked
+    for, or because the compiled loop is not built), the JSON the loop that ran; both loops
+    give the same capacity; compiled where it is not built is one clear error."""
+    from adaptive import native
+    from payload.exceptions import PayloadError
+
+    answers = {}
+    for engine in ("auto", "compiled", "python"):
+        assert main(["--json", "--resolution", "0.1", "--engine", engine]) == 0
+        data = json.loads(capsys.readouterr().out)
+        assert data["engine_option"] == engine
+        assert data["engine"] == ("python" if engine == "python" else "compiled")
+        answers[engine] = data["result"]["capacity"]
+    assert answers["auto"] == answers["compiled"] == answers["python"]
+    assert main(["--resolution", "0.1", "--engine", "python"]) == 0
+    assert "; Python loop)" in capsys.readouterr().out.splitlines()[0]
+    assert main(["--resolution", "0.1"]) == 0
+    assert "Python loop" not in capsys.readouterr().out
+    # a package built without a compiler
+    monkeypatch.setattr(native, "_native", None)
+    monkeypatch.setattr(native, "BUILD_ERROR", "no compiled module (test)")
+    assert main(["--resolution", "0.1"]) == 0
+    assert "Python loop (the compiled loop is not built)" in capsys.readouterr().out
+    assert main(["--engine", "compiled"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "engine 'compiled': no compiled module (test); use 'auto' or 'python'" in err
+    assert len(err.splitlines()) == 1
+    from payload import setup
+    from payload.scenarios import get_scenario
+
+    with pytest.raises(PayloadError, match="engine 'compiled'"):
+        setup.build(get_scenario("fig5"), engine="compiled")
+
+
 @pytest.mark.parametrize(
     "args, message, code",
     [
