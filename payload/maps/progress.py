@@ -2,26 +2,24 @@
 
 from __future__ import annotations
 
-import sys
 import time
 from typing import TextIO
 
-WIDTH = 100
+from .._progress import Progress
 
 
-class MapProgress:
+class MapProgress(Progress):
     """``MapProgress(total, already, label)``; :meth:`update` with the cells just done."""
 
+    width = 100
+
     def __init__(self, total: int, already: int, label: str, stream: TextIO | None = None) -> None:
-        self.total = max(1, total)
+        super().__init__(total, label, stream)
         self.done = already
         self.already = already
-        self.label = label
-        self.stream = stream or sys.stderr
-        self.start = time.perf_counter()
         self._draw()
 
-    def update(self, cells: int) -> None:
+    def update(self, cells: int) -> None:  # type: ignore[override]
         self.done += cells
         self._draw()
 
@@ -30,19 +28,11 @@ class MapProgress:
         new = self.done - self.already
         rate = new / elapsed if elapsed > 0 and new else 0.0
         left = (self.total - self.done) / rate if rate else float("nan")
-        frac = min(1.0, self.done / self.total)
-        bar = "#" * int(frac * 24) + "-" * (24 - int(frac * 24))
         eta = "--" if left != left else _clock(left)
-        line = (
-            f"\rmap {self.label} [{bar}] {self.done}/{self.total} cells, "
+        self.draw(
+            f"map {self.label} [{self.bar(self.done)}] {self.done}/{self.total} cells, "
             f"{rate:.2f} cells/s, {_clock(elapsed)} elapsed, {eta} left"
         )
-        self.stream.write(line[:WIDTH].ljust(WIDTH))
-        self.stream.flush()
-
-    def close(self) -> None:
-        self.stream.write("\r" + " " * WIDTH + "\r")
-        self.stream.flush()
 
 
 def _clock(seconds: float) -> str:
