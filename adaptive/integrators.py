@@ -103,7 +103,7 @@ class Bounds:
     """A component of the state that the law keeps in [lower, upper] by projection (the
     estimate θ̂): its rate jumps to zero where it reaches a bound.
 
-    Dormand-Prince ends a step where x_i reaches a bound (:meth:`switch`, affine in x) and
+    Dormand-Prince ends a step where x_i reaches a bound (:meth:`rows`, affine in x) and
     then puts x_i on the bound exactly (:meth:`snap`), so that the rate there is the
     projected one and the next steps do not straddle the jump (without this the error
     control shrinks the step across it towards zero). RK4 clips x_i to the bounds after each

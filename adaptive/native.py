@@ -125,6 +125,20 @@ def native_arm(arm: Arm) -> object:
     return twin
 
 
+def resolve(arm: Arm, engine: str = "auto") -> tuple[str, str]:
+    """(the loop that ``engine`` runs on ``arm``: ``"compiled"`` or ``"python"``, and why it
+    is the Python loop when ``auto`` chose it, else ``""``)."""
+    if engine != "auto":
+        return engine, ""
+    if _native is None:
+        return "python", "the compiled loop is not built"
+    try:
+        native_arm(arm)
+    except Unsupported as exc:
+        return "python", f"the compiled loop cannot build this arm: {exc}"
+    return "compiled", ""
+
+
 def payload_positions(arm: Arm, qs: np.ndarray) -> np.ndarray:
     """:meth:`robot.Arm.payload_positions` in compiled code: the payload frame's positions
     (N, 3) in m at the configurations ``qs`` (N, nq); falls back to the arm's own where the

@@ -49,10 +49,8 @@ class Setup:
     @property
     def engine(self) -> str:
         """The closed loop's simulator that runs: ``"compiled"`` or ``"python"`` (``auto``
-        is the compiled loop where it is built)."""
-        if self.options.engine == "auto":
-            return "compiled" if native.available() else "python"
-        return self.options.engine
+        is the compiled loop where it is built and can build the arm)."""
+        return native.resolve(self.arm, self.options.engine)[0]
 
     @property
     def title(self) -> str:
@@ -74,9 +72,9 @@ class Setup:
         if arm.locked:
             parts.append("locked " + ", ".join(f"{k} = {v:g}" for k, v in arm.locked.items()))
         parts.append(arm.describe_limits() if self.task.limits else "joint limits ignored")
-        if self.engine == "python":  # said only when it is not the compiled loop
-            asked = self.options.engine == "python"
-            parts.append("Python loop" + ("" if asked else " (the compiled loop is not built)"))
+        engine, why = native.resolve(arm, self.options.engine)
+        if engine == "python":  # said only when it is not the compiled loop
+            parts.append(f"Python loop ({why})" if why else "Python loop")
         return f"{self.title} ({'; '.join(parts)})"
 
     def to_dict(self) -> dict:

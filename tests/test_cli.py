@@ -178,6 +178,21 @@ def test_the_engine_option(capsys, monkeypatch):
     monkeypatch.setattr(native, "BUILD_ERROR", "no compiled module (test)")
     assert main(["--resolution", "0.1"]) == 0
     assert "Python loop (the compiled loop is not built)" in capsys.readouterr().out
+    monkeypatch.undo()
+    # an arm the compiled loop cannot build runs in the Python loop, and the header says why
+
+    def refuse(arm):
+        raise native.Unsupported("joint type JointModelPlanar (test)")
+
+    monkeypatch.setattr(native, "native_arm", refuse)
+    assert main(["--json", "--resolution", "0.1"]) == 0
+    assert json.loads(capsys.readouterr().out)["engine"] == "python"
+    assert main(["--resolution", "0.1"]) == 0
+    header = capsys.readouterr().out.splitlines()[0]
+    assert "Python loop (the compiled loop cannot build this arm: joint type" in header
+    monkeypatch.undo()
+    monkeypatch.setattr(native, "_native", None)
+    monkeypatch.setattr(native, "BUILD_ERROR", "no compiled module (test)")
     assert main(["--engine", "compiled"]) == 2
     err = capsys.readouterr().err.strip()
     assert "engine 'compiled': no compiled module (test); use 'auto' or 'python'" in err
