@@ -139,6 +139,22 @@ def resolve(arm: Arm, engine: str = "auto") -> tuple[str, str]:
     return "compiled", ""
 
 
+def first_limit_violation(
+    q: np.ndarray,
+    v: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    vmax: np.ndarray,
+    tol: float,
+) -> tuple[int, int, bool]:
+    """(sample, joint, is_speed) of the first sample (N, n) with a joint out of [lower - tol,
+    upper + tol] or with |v| over vmax + tol (the position first), sample -1 if none; in
+    compiled code (:func:`payload.limits.first_out` says it in words and in numpy)."""
+    if _native is None:
+        raise Unsupported(f"the compiled loop is not built ({BUILD_ERROR})")
+    return _native.first_limit_violation(q, v, lower, upper, vmax, tol)
+
+
 def payload_positions(arm: Arm, qs: np.ndarray) -> np.ndarray:
     """:meth:`robot.Arm.payload_positions` in compiled code: the payload frame's positions
     (N, 3) in m at the configurations ``qs`` (N, nq); falls back to the arm's own where the

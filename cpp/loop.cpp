@@ -895,6 +895,28 @@ NB_MODULE(_native, m) {
           "Seconds per evaluation of the gravity terms (terms=True: G0 and Phi_g, as at each "
           "evaluation along a moving reference; False: G0 + Phi_g m, as at each output "
           "sample) in compiled code (benchmarks).");
+  m.def(
+      "first_limit_violation",
+      [](const RowMatrix& q, const RowMatrix& v, const VectorXd& lower, const VectorXd& upper,
+         const VectorXd& vmax, double tol) {
+        // payload/limits.py: the first sample with a joint out of its range or over its speed
+        // (a position before a speed in that sample, the first joint of each), or row -1
+        const long n = q.cols();
+        if (v.rows() != q.rows() || v.cols() != n || lower.size() != n || upper.size() != n ||
+            vmax.size() != n)
+          throw std::invalid_argument("q, v (N x n) and the limits (n) do not fit");
+        for (long k = 0; k < q.rows(); ++k) {
+          long speed = -1;
+          for (long i = 0; i < n; ++i) {
+            const double x = q(k, i);
+            if (x < lower[i] - tol || x > upper[i] + tol) return nb::make_tuple(k, i, false);
+            if (speed < 0 && std::abs(v(k, i)) > vmax[i] + tol) speed = i;
+          }
+          if (speed >= 0) return nb::make_tuple(k, speed, true);
+        }
+        return nb::make_tuple(-1L, -1L, false);
+      },
+      "(row, joint, is_speed) of the first sample out of the limits, row -1 if none.");
   m.def("make_arm", &make_arm, nb::rv_policy::take_ownership);
   m.def("simulate", &simulate);
 }

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from adaptive import native
 from robot import Arm
 
 from .exceptions import TaskError
@@ -43,24 +44,47 @@ def excess(arm: Arm, q: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.nan_to_num(over, nan=0.0, neginf=-np.inf).max(axis=1)
 
 
-def first_violation(arm: Arm, t: np.ndarray, q: np.ndarray, v: np.ndarray) -> str | None:
-    """The first limit a sampled motion breaks, in words (joint, time, excess), or None."""
-    lower, upper = arm.position_limits
-    vmax = arm.velocity_limits
+def first_out(
+    q: np.ndarray, v: np.ndarray, lower: np.ndarray, upper: np.ndarray, vmax: np.ndarray
+) -> tuple[int, int, bool] | None:
+    """(sample, joint, is_speed) of the first sample with a joint out of its range or over
+    its speed (a position before a speed in that sample, the first joint of each), or None.
+    In compiled code where it is built (the same rule; a test holds the two together)."""
+    if native.available():
+        k, i, speed = native.first_limit_violation(q, v, lower, upper, vmax, LIMIT_TOL)
+        return None if k < 0 else (k, i, speed)
+    return first_out_numpy(q, v, lower, upper, vmax)
+
+
+def first_out_numpy(
+    q: np.ndarray, v: np.ndarray, lower: np.ndarray, upper: np.ndarray, vmax: np.ndarray
+) -> tuple[int, int, bool] | None:
+    """:func:`first_out` in numpy."""
     out_q = (q < lower - LIMIT_TOL) | (q > upper + LIMIT_TOL)
     out_v = np.abs(v) > vmax + LIMIT_TOL
     rows = np.flatnonzero(out_q.any(axis=1) | out_v.any(axis=1))
     if not rows.size:
         return None
     k = int(rows[0])
-    units = arm.joint_units
     if out_q[k].any():
-        i = int(np.flatnonzero(out_q[k])[0])
+        return k, int(np.flatnonzero(out_q[k])[0]), False
+    return k, int(np.flatnonzero(out_v[k])[0]), True
+
+
+def first_violation(arm: Arm, t: np.ndarray, q: np.ndarray, v: np.ndarray) -> str | None:
+    """The first limit a sampled motion breaks, in words (joint, time, excess), or None."""
+    lower, upper = arm.position_limits
+    vmax = arm.velocity_limits
+    found = first_out(q, v, lower, upper, vmax)
+    if found is None:
+        return None
+    k, i, speed = found
+    units = arm.joint_units
+    if not speed:
         return (
             f"joint {arm.joint_names[i]} leaves its range [{lower[i]:g}, {upper[i]:g}] "
             f"{units[i]} at t = {t[k]:.3f} s (q = {q[k, i]:.4g} {units[i]})"
         )
-    i = int(np.flatnonzero(out_v[k])[0])
     return (
         f"joint {arm.joint_names[i]} exceeds its velocity limit {vmax[i]:g} {units[i]}/s at "
         f"t = {t[k]:.3f} s (|v| = {abs(v[k, i]):.4g} {units[i]}/s)"

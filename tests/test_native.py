@@ -342,6 +342,37 @@ def test_the_twin_payload_positions_are_the_arms():
         native.payload_positions(arms[1], np.zeros((3, 2)))
 
 
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    rows=st.integers(0, 30),
+    joints=st.integers(1, 7),
+    spread=st.sampled_from([0.5, 1.0, 3.0]),
+)
+def test_the_compiled_limit_check_is_the_numpy_one(seed, rows, joints, spread):
+    """payload.limits.first_out in compiled code and in numpy: the same sample, joint and
+    kind on random motions, with unlimited joints (inf), values on a bound +- the slack,
+    and NaN."""
+    from payload.limits import LIMIT_TOL, first_out_numpy
+
+    rng = np.random.default_rng(seed)
+    lower = rng.uniform(-2.0, 0.0, joints)
+    upper = rng.uniform(0.0, 2.0, joints)
+    vmax = rng.uniform(0.5, 2.0, joints)
+    free = rng.random(joints) < 0.2
+    lower[free], upper[free] = -np.inf, np.inf
+    vmax[rng.random(joints) < 0.2] = np.inf
+    q = rng.normal(0.0, spread, (rows, joints))
+    v = rng.normal(0.0, spread, (rows, joints))
+    if rows:
+        edge = rng.random((rows, joints)) < 0.1
+        q[edge] = np.broadcast_to(upper + LIMIT_TOL * rng.choice([-0.5, 2.0]), q.shape)[edge]
+        q[rng.random((rows, joints)) < 0.03] = np.nan
+    got = native.first_limit_violation(q, v, lower, upper, vmax, LIMIT_TOL)
+    want = first_out_numpy(q, v, lower, upper, vmax)
+    assert (None if got[0] < 0 else tuple(got)) == want
+
+
 def test_without_the_compiled_loop_the_python_loop_runs(monkeypatch):
     """A package built without a compiler: auto runs the Python loop, compiled says why."""
     monkeypatch.setattr(native, "_native", None)
