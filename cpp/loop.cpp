@@ -59,7 +59,14 @@ constexpr double P[7][4] = {
 };
 constexpr double AT_START = 1e-9;  // s: a root this close to a step's start is already made
 
-enum Status { COMPLETED = 0, DIVERGED = 1, STEP_UNDERFLOW = 2, OUT_OF_BUDGET = 3 };
+enum Status { COMPLETED = 0, DIVERGED = 1, STEP_UNDERFLOW = 2, OUT_OF_BUDGET = 3, INTERRUPTED = 4 };
+
+// Ctrl-C during a run: Python's signal handler only sets a flag while the loop runs without
+// the GIL; the loop looks every few thousand steps (in the main thread: elsewhere it is 0).
+bool interrupted() {
+  nb::gil_scoped_acquire acquire;
+  return PyErr_CheckSignals() != 0;
+}
 
 std::string format(const char* fmt, double a) {
   char buf[64];
@@ -555,6 +562,10 @@ Run dopri5(Loop& loop, const VectorXd& x0, double t_end, double dt, double rtol,
   std::size_t k_stop = 0;  // the next time where f is not smooth in t (a sample of q_d)
   auto kk = [&](int s) { return k.row(s).transpose(); };
   while (t < t_final && k_out < n_out) {
+    if ((attempts & 2047) == 2047 && interrupted()) {
+      run.status = INTERRUPTED;
+      break;
+    }
     if (++attempts > max_steps) {
       run.status = OUT_OF_BUDGET;
       run.message = "the step budget (" + std::to_string(max_steps) +
@@ -659,6 +670,10 @@ Run rk4(Loop& loop, const VectorXd& x0, double t_end, double dt, long substeps, 
   const double h = dt / static_cast<double>(substeps);
   long k_out = 1;
   for (k_out = 1; k_out < n_out; ++k_out) {
+    if ((k_out & 255) == 0 && interrupted()) {
+      run.status = INTERRUPTED;
+      break;
+    }
     const double t0 = static_cast<double>(k_out - 1) * dt;
     for (long i = 0; i < substeps; ++i) {
       const double t = t0 + static_cast<double>(i) * h;
@@ -798,6 +813,7 @@ nb::tuple simulate(NativeArm& arm, const VectorXd& payload_inertia, bool adaptiv
                                max_steps, bound, stops)
                       : rk4(loop, x0, t_end, dt, substeps, bound);
     // the demand on the output grid, from the form that was integrated
+    if (run.status == INTERRUPTED) run.rows = 0;
     x = run.x.topRows(run.rows);
     demand.resize(run.rows, n);
     VectorXd xi(x.cols()), ui(n);
@@ -807,6 +823,7 @@ nb::tuple simulate(NativeArm& arm, const VectorXd& payload_inertia, bool adaptiv
       demand.row(i) = ui.transpose();
     }
   }
+  if (run.status == INTERRUPTED) throw nb::python_error();  // the KeyboardInterrupt
   return nb::make_tuple(x, demand, run.status, run.message, loop.nfev, run.nsteps, run.nrej);
 }
 

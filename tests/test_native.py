@@ -373,6 +373,64 @@ def test_the_compiled_limit_check_is_the_numpy_one(seed, rows, joints, spread):
     assert (None if got[0] < 0 else tuple(got)) == want
 
 
+_LONG_RUNS = {
+    # 2e7 Dormand-Prince steps of at most 1 us on the paper's arm: about 2 minutes
+    "dopri5": """
+import numpy as np
+from adaptive import AdaptivePD, simulate
+from robot import Arm
+law = AdaptivePD([250.0, 90.0], [80.0, 16.0], 20.0, 2.0)
+q0 = np.array([0.2674, 1.4328])
+print("started", flush=True)
+simulate(Arm.paper(), law, q0, q0 + [1.5, 0.0], 100.0, payload=3.0, dt=0.01, max_step=1e-6,
+         max_steps=20_000_000, engine="compiled")
+print("finished", flush=True)
+""",
+    # RK4 at its limit of 2e6 steps on a Panda: about 15 s
+    "rk4": """
+import numpy as np
+from adaptive import AdaptivePD, simulate
+from robot import Arm
+arm = Arm.from_example_robot_data("panda")
+q0 = np.array([0, -0.5, 0, -2.0, 0, 1.6, 0.8])
+print("started", flush=True)
+simulate(arm, AdaptivePD(200.0, 20.0, 1.0, 1.0), q0, q0 + 0.3, 100.0, payload=1.0, dt=0.01,
+         substeps=200, method="rk4", engine="compiled")
+print("finished", flush=True)
+""",
+}
+
+
+@pytest.mark.parametrize("method", ["dopri5", "rk4"])
+def test_ctrl_c_stops_a_long_compiled_run(method):
+    """The compiled loop runs without the GIL; it looks for Ctrl-C every few thousand steps,
+    so a run of seconds to minutes ends at once with KeyboardInterrupt (before, Python saw
+    the signal only when the run returned)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from conftest import interruptible
+
+    p = subprocess.Popen(
+        [sys.executable, "-c", _LONG_RUNS[method]],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=interruptible,
+    )
+    assert p.stdout.readline().strip() == "started"
+    time.sleep(1.0)  # inside the compiled run by now
+    p.send_signal(signal.SIGINT)
+    try:
+        out, err = p.communicate(timeout=10)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        pytest.fail("the compiled run did not stop on SIGINT within 10 s")
+    assert p.returncode != 0 and "KeyboardInterrupt" in err and "finished" not in out
+
+
 def test_without_the_compiled_loop_the_python_loop_runs(monkeypatch):
     """A package built without a compiler: auto runs the Python loop, compiled says why."""
     monkeypatch.setattr(native, "_native", None)
