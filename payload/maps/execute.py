@@ -148,12 +148,15 @@ def _on_dask(text, todo, finished, scheduler, workers, batch, urdf_text, functio
                         threads_per_worker=1,
                         processes=True,
                         dashboard_address=None,
-                        silence_logs=logging.ERROR,
+                        silence_logs=logging.CRITICAL,
                     )
             finally:
                 if main:
                     signal.signal(signal.SIGINT, handler)
             client = Client(cluster)
+            from .quiet import QuietLogs
+
+            client.register_plugin(QuietLogs())
         else:
             try:
                 client = Client(scheduler, timeout=CONNECT_TIMEOUT)
