@@ -829,6 +829,18 @@ nb::tuple simulate(NativeArm& arm, const VectorXd& payload_inertia, bool adaptiv
 
 }  // namespace
 
+// Seconds per call of `call` (which returns a number, so that the loop is kept), over
+// `repeats` calls in a tight loop (the benchmarks' floors).
+template <typename F>
+double seconds_per_call(long repeats, F&& call) {
+  double sink = 0.0;
+  const auto start = std::chrono::steady_clock::now();
+  for (long i = 0; i < repeats; ++i) sink += call();
+  const std::chrono::duration<double> took = std::chrono::steady_clock::now() - start;
+  if (sink == 12345.6789) std::printf(" ");  // keep the loop
+  return took.count() / static_cast<double>(std::max(repeats, 1L));
+}
+
 NB_MODULE(_native, m) {
   m.doc() = "The saturated closed loop, compiled (adaptive.native is its Python side).";
   m.attr("INTERFACE") = 4;  // adaptive.native.INTERFACE: raise both when the interface changes
@@ -849,15 +861,10 @@ NB_MODULE(_native, m) {
              long repeats) {
             Dynamics d(a.dynamics);
             VectorXd out(d.nv());
-            double sink = 0.0;
-            const auto start = std::chrono::steady_clock::now();
-            for (long i = 0; i < repeats; ++i) {
+            return seconds_per_call(repeats, [&] {
               d.aba(q, v, tau, out);
-              sink += out[0];
-            }
-            const std::chrono::duration<double> took = std::chrono::steady_clock::now() - start;
-            if (sink == 12345.6789) std::printf(" ");  // keep the loop
-            return took.count() / static_cast<double>(std::max(repeats, 1L));
+              return out[0];
+            });
           },
           "Seconds per ABA call in compiled code (the floor of one evaluation; benchmarks).")
       .def(
@@ -896,18 +903,13 @@ NB_MODULE(_native, m) {
           [](NativeArm& a, const VectorXd& q, long repeats, bool terms) {
             Dynamics d(a.dynamics);
             VectorXd g0(d.nv()), phi(d.nv());
-            double sink = 0.0;
-            const auto start = std::chrono::steady_clock::now();
-            for (long i = 0; i < repeats; ++i) {
+            return seconds_per_call(repeats, [&] {
               if (terms)
                 d.gravity_terms(q, g0, phi);
               else
                 d.gravity_with(q, 1.5, g0);
-              sink += g0[0];
-            }
-            const std::chrono::duration<double> took = std::chrono::steady_clock::now() - start;
-            if (sink == 12345.6789) std::printf(" ");  // keep the loop
-            return took.count() / static_cast<double>(std::max(repeats, 1L));
+              return g0[0];
+            });
           },
           "Seconds per evaluation of the gravity terms (terms=True: G0 and Phi_g, as at each "
           "evaluation along a moving reference; False: G0 + Phi_g m, as at each output "
