@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import functools
 import math
+import warnings as _warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -26,6 +27,7 @@ from .exceptions import (
     DimensionError,
     FrameNotFound,
     ModelError,
+    ModelWarning,
     RobotNotFound,
     URDFNotFound,
     URDFParseError,
@@ -37,6 +39,8 @@ from .mounting import gravity_in_base
 from .payloads import Payload
 from .regressor import reduce_regressor
 from .urdf_edit import continuous_as_revolute, distinct_link_names, gripper_joints
+from .consistency import compare_model
+from .parser_output import build_model_from_xml
 from .validate import check_model, check_urdf
 
 _BUNDLED = "two_link_payload.urdf"
@@ -57,7 +61,7 @@ def _read_urdf(path: str | Path) -> str:
     p = Path(path)
     if not p.is_file():
         raise URDFNotFound(str(path))
-    text = p.read_text(encoding="utf-8", errors="replace")
+    text = p.read_text(encoding="utf-8", errors="replace").lstrip("\ufeff \t\r\n")
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
@@ -196,6 +200,7 @@ class Arm:
         locked: Mapping[str, float] | None = None,
         unbounded: Sequence[str] = (),
         payload: Payload | None = None,
+        warnings: Sequence[str] = (),
     ) -> None:
         if not isinstance(model, pin.Model):
             raise ModelError(f"model must be a pinocchio.Model, got {type(model).__name__}")
@@ -227,6 +232,7 @@ class Arm:
         self._source = source or model.name
         self.urdf_xml = urdf_xml
         self.package_dirs = list(package_dirs)
+        self._warnings = tuple(warnings)
 
         frames = [f.name for f in self._model.frames]
         if payload_frame is None:
@@ -288,6 +294,8 @@ class Arm:
         mount: object = None,
         label: str = "",
         payload: Payload | None = None,
+        strict: bool = False,
+        repair_inertia: bool = False,
     ) -> Arm:
         """Load an arm from a URDF file.
 
@@ -315,8 +323,14 @@ class Arm:
             payload: the payload's shape (:class:`robot.payloads.Payload`; default a point
                 mass at the payload frame's origin); every payload argument of the dynamics
                 is then the mass of that shape, kg.
+            strict: refuse what is otherwise loaded with a warning (:mod:`robot.validate`):
+                a massless moving link with an inertia tensor, an inertia tensor that breaks
+                the triangle inequality by CAD rounding, ``lower > upper``; every link checked.
+            repair_inertia: balance inertia tensors that break the triangle inequalities
+                (MuJoCo's ``balanceinertia``: the principal moments set to their mean).
 
-        Continuous joints become revolute joints without position limits (one angle each);
+        What was repaired or let through is said once as a :class:`robot.ModelWarning`
+        each and kept in :attr:`warnings`. Continuous joints become revolute joints without position limits (one angle each);
         a link that has a joint's name is renamed ``<name>_link``
         (:func:`robot.urdf_edit.distinct_link_names`).
         """
@@ -332,12 +346,14 @@ class Arm:
             raise ModelError(f"lock must map joint names to positions, got {lock!r}")
         locked = dict(lock or {})
         text = _read_urdf(path)
-        check_urdf(text, str(path), locked=set(locked))
-        text, continuous = continuous_as_revolute(distinct_link_names(text))
-        try:
-            model = pin.buildModelFromXML(text)
-        except (RuntimeError, ValueError) as exc:
-            raise URDFParseError(str(path), str(exc).strip()) from exc
+        inspection = check_urdf(
+            text, str(path), locked=set(locked), strict=strict, repair_inertia=repair_inertia
+        )
+        text, continuous = continuous_as_revolute(distinct_link_names(inspection.text))
+        model = build_model_from_xml(text, str(path))
+        compare_model(model, inspection.tree, str(path))
+        for note in inspection.warnings:
+            _warnings.warn(note, ModelWarning, stacklevel=2)
         if locked:
             model = _reduced(model, locked, str(path))
         if attach_to is not None:
@@ -356,8 +372,9 @@ class Arm:
             mount=mount,
             label=label,
             locked=locked,
-            unbounded=[n for n in continuous if n not in locked],
+            unbounded=[n for n in (*continuous, *inspection.unbounded) if n not in locked],
             payload=payload,
+            warnings=inspection.warnings,
         )
 
     @classmethod
@@ -401,6 +418,12 @@ class Arm:
         )
 
     # ------------------------------------------------------------------ properties
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """What loading repaired or let through in the URDF, one line each (empty if nothing):
+        a massless link's inertia dropped, an inertia tensor balanced or within the slack."""
+        return self._warnings
+
     @property
     def model(self) -> pin.Model:
         """The Pinocchio model without payload (a live object: copy it before changing it)."""
@@ -552,6 +575,7 @@ class Arm:
             locked=self._locked,
             unbounded=sorted(self._unbounded),
             payload=self._payload,
+            warnings=self._warnings,
         )
         copy._mount = self._mount  # the gravity vector carries it; kept to describe the arm
         return copy

@@ -22,8 +22,13 @@ class URDFNotFound(RobotError):
         super().__init__(f"URDF file not found: {path}")
 
 
-class URDFParseError(RobotError):
-    """The URDF file exists but cannot be parsed into a model."""
+class ModelError(RobotError, ValueError):
+    """The model cannot be used as asked (unsupported joints, missing motor capacity, ...)."""
+
+
+class URDFParseError(ModelError):
+    """The URDF file exists but cannot be parsed into a model (as Pinocchio's parser reads
+    it: :mod:`robot.urdf_tree`)."""
 
     def __init__(self, path: str, problem: str) -> None:
         self.path = path
@@ -63,9 +68,11 @@ class InvalidPayload(RobotError, ValueError):
         super().__init__(f"payload must be a finite mass >= 0 kg, got {value!r}")
 
 
-class ModelError(RobotError, ValueError):
-    """The model cannot be used as asked (unsupported joints, missing motor capacity, ...)."""
-
 
 class InvalidShape(RobotError, ValueError):
     """A payload shape that is not a physical body (its dimensions, centre or inertia)."""
+
+
+class ModelWarning(UserWarning):
+    """What loading a URDF repaired or let through (:attr:`robot.Arm.warnings`): the model
+    loads, and the warning says what was done."""

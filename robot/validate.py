@@ -2,18 +2,32 @@
 
 A URDF with a negative inertia, a zero mass on a moving link or a zero joint axis loads into
 Pinocchio without complaint and gives numbers that look like answers. These checks refuse such
-a model on load and name the link or joint and what is wrong with it:
+a model on load and name the link or joint and what is wrong with it, and let through, with a
+one-line warning, what CAD exports and other simulators' files carry that is harmless:
 
-- every ``<inertial>`` has a finite mass >= 0 and an inertia tensor about its centre of mass
-  that is positive semi-definite and satisfies the triangle inequalities
-  (I_xx + I_yy >= I_zz and its permutations), all entries finite; a zero mass carries no
-  inertia, and the radius of gyration sqrt(I/m) is at most :data:`MAX_GYRATION_RADIUS`;
-- every moving joint has a non-zero axis and, when limited, ``lower <= upper`` and finite,
-  non-negative effort and velocity limits;
-- ``<mimic>`` joints are refused by name (the toolkit has no coupled joints);
+- the links that cannot move (the root, and the links fixed to it by fixed or locked joints)
+  never enter the dynamics: their inertia is not checked (a negative or non-finite mass still
+  is refused anywhere);
+- a moving link of zero mass with an inertia tensor: the tensor is dropped (it carries no
+  mass), with a warning;
+- an inertia tensor about the centre of mass that is not positive semi-definite or breaks the
+  triangle inequalities (I1 + I2 >= I3 of the principal moments) by at most
+  :data:`INERTIA_SLACK` of its largest principal moment (CAD rounding) loads as it is, with a
+  warning; beyond it, the refusal names ``repair_inertia=True`` (``--repair-inertia``), which
+  balances the principal moments as MuJoCo's ``balanceinertia`` does (all three set to their
+  mean) and says by how much each changed;
+- a joint with ``lower > upper`` (Bullet's way of saying "no limit") is read as having no
+  position limit, with a warning;
+- the radius of gyration sqrt(I/m) of a moving link is at most :data:`MAX_GYRATION_RADIUS`;
+- every moving joint has a non-zero axis and finite, non-negative effort and velocity limits;
+- ``<mimic>`` joints are refused by name unless they and their leader are locked;
 - once the model is built, every joint moves some inertia: the diagonal of the mass matrix
   at the neutral configuration is at least :data:`MIN_JOINT_INERTIA` (a moving link of 1e-9 kg,
   or a chain of massless links, would make the dynamics singular).
+
+``strict=True`` keeps the refusals of the first three (every link checked, no repair).
+The URDF is read as Pinocchio's parser reads it (:mod:`robot.urdf_tree`), and the model built
+from it is compared with what was validated (:mod:`robot.consistency`).
 """
 
 from __future__ import annotations
@@ -21,11 +35,13 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 from collections.abc import Collection
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
 from .exceptions import ModelError
+from .urdf_tree import Link, Tree, read_tree
 
 MIN_JOINT_INERTIA = 1e-8
 """kg m^2 (kg for prismatic joints): the least inertia a joint must move, M_ii at neutral."""
@@ -33,134 +49,202 @@ MIN_JOINT_INERTIA = 1e-8
 MAX_GYRATION_RADIUS = 100.0
 """m: the largest radius of gyration sqrt(I/m) of a link accepted (catches a wrong mass)."""
 
+INERTIA_SLACK = 0.02
+"""How far (a fraction of the largest principal moment) an inertia tensor may break positive
+semi-definiteness or the triangle inequalities and still load as it is, with a warning."""
+
 _TRIANGLE_SLACK = 1e-9
-"""Relative slack on the triangle inequalities (URDFs round their inertias)."""
+"""Relative slack on the triangle inequalities below which nothing is said (rounding)."""
 
 _INERTIA_FLOOR = 1e-7
 """kg m^2: absolute slack on those checks (URDFs round tiny inertias to a few digits)."""
 
 _MOVING = ("revolute", "continuous", "prismatic")
+UNLIMITED = 1e6
+"""rad or m: the position limits written for a joint read as having none."""
 
 
-def _float(text: str | None, what: str) -> float:
-    try:
-        return float(text)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ModelError(f"{what} is not a number: {text!r}") from None
+@dataclass(frozen=True)
+class Inspection:
+    """What :func:`check_urdf` found: the URDF text to build (repairs applied), its links and
+    joints as validated, the warnings (one line each) and the joints read as unlimited."""
+
+    text: str
+    tree: Tree
+    warnings: tuple[str, ...]
+    unbounded: tuple[str, ...]
 
 
-def _inertia_problem(ixx, ixy, ixz, iyy, iyz, izz) -> str | None:
-    """What is unphysical about an inertia tensor about the centre of mass, or None."""
-    values = (ixx, ixy, ixz, iyy, iyz, izz)
-    if not all(math.isfinite(x) for x in values):
-        return "has a non-finite entry"
-    tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+def _inertia_violation(tensor: np.ndarray) -> tuple[str | None, float]:
+    """What is unphysical about an inertia tensor about the centre of mass (or None), and by
+    how much: the shortfall as a fraction of the largest principal moment."""
+    if not np.all(np.isfinite(tensor)):
+        return "has a non-finite entry", math.inf
     slack = max(_TRIANGLE_SLACK * float(np.abs(tensor).max()), _INERTIA_FLOOR)
     eig = np.linalg.eigvalsh(tensor)
+    scale = max(float(np.abs(eig).max()), _INERTIA_FLOOR)
+    shown = np.round(eig, 9).tolist()
     if eig.min() < -slack:
-        return f"is not positive semi-definite (eigenvalues {np.round(eig, 9).tolist()} kg m^2)"
+        return f"is not positive semi-definite (eigenvalues {shown} kg m^2)", -eig.min() / scale
     for a, b, c, names in (
         (eig[0], eig[1], eig[2], "I1 + I2 >= I3"),
         (eig[1], eig[2], eig[0], "I2 + I3 >= I1"),
         (eig[0], eig[2], eig[1], "I1 + I3 >= I2"),
     ):
         if a + b < c - slack:
-            return (
-                f"breaks the triangle inequality {names} of its principal moments "
-                f"{np.round(eig, 9).tolist()} kg m^2"
-            )
-    return None
+            problem = f"breaks the triangle inequality {names} of its principal moments {shown} kg m^2"
+            return problem, (c - a - b) / scale
+    return None, 0.0
 
 
-def check_urdf(text: str, source: str = "the URDF", locked: Collection[str] = ()) -> None:
-    """Raise :class:`~robot.exceptions.ModelError` if the URDF text is not a physical arm.
+def _inertia_problem(ixx, ixy, ixz, iyy, iyz, izz) -> str | None:
+    """What is unphysical about an inertia tensor about the centre of mass, or None."""
+    tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]], dtype=float)
+    return _inertia_violation(tensor)[0]
+
+
+def check_urdf(
+    text: str,
+    source: str = "the URDF",
+    locked: Collection[str] = (),
+    *,
+    strict: bool = False,
+    repair_inertia: bool = False,
+) -> Inspection:
+    """Validate the URDF text; raise :class:`~robot.exceptions.ModelError` if it is not a
+    physical arm, else return what to build (:class:`Inspection`).
 
     ``locked``: joints that will be locked (a mimic joint is accepted when it and the joint it
-    follows are both locked: neither then moves).
+    follows are both locked: neither then moves; the links they fix to the root are static).
+    ``strict``: every link's inertia checked, nothing repaired (the refusals of old).
+    ``repair_inertia``: balance inertia tensors that break the triangle inequalities.
     """
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as exc:  # the caller has parsed it already; be safe
-        raise ModelError(f"{source} is not well-formed XML ({exc})") from exc
-    for link in root.findall("link"):
-        name = link.get("name", "?")
-        inertial = link.find("inertial")
-        if inertial is None:
-            continue
-        mass_el = inertial.find("mass")
-        if mass_el is None or mass_el.get("value") is None:
-            raise ModelError(f"link {name!r} of {source}: <inertial> has no <mass value=...>")
-        mass = _float(mass_el.get("value"), f"link {name!r} of {source}: mass")
-        if not math.isfinite(mass) or mass < 0:
+    tree = read_tree(text, source)
+    locked = set(locked)
+    static = set() if strict else tree.static_links(locked)
+    notes: list[str] = []
+    changed = False
+    for link in tree.links.values():
+        changed |= _check_link(link, source, link.name in static, strict, repair_inertia, notes)
+    unbounded = []
+    for joint in tree.joints.values():
+        if _check_joint(joint, source, locked, strict, notes):
+            unbounded.append(joint.name)
+            changed = True
+    out = ET.tostring(tree.root_element, encoding="unicode") if changed else text
+    return Inspection(out, tree, tuple(notes), tuple(unbounded))
+
+
+def _check_link(
+    link: Link, source: str, static: bool, strict: bool, repair: bool, notes: list[str]
+) -> bool:
+    """Check one link's inertial (appending warnings); True if its element was changed."""
+    if link.mass is None:
+        return False
+    where = f"link {link.name!r} of {source}"
+    mass = link.mass
+    if mass < 0:
+        raise ModelError(f"{where} has mass {mass!r} kg; a mass must be finite and >= 0")
+    if static:
+        return False
+    tensor = link.tensor
+    largest = float(np.abs(tensor).max())
+    if mass == 0 and largest > 0:
+        if strict:
             raise ModelError(
-                f"link {name!r} of {source} has mass {mass!r} kg; a mass must be finite and >= 0"
+                f"{where} has an inertia tensor but zero mass; give it its mass, or remove both"
             )
-        inertia = inertial.find("inertia")
-        if inertia is None:
-            raise ModelError(f"link {name!r} of {source}: <inertial> has no <inertia>")
-        entries = [
-            _float(inertia.get(k, "0"), f"link {name!r} of {source}: inertia {k}")
-            for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-        ]
-        problem = _inertia_problem(*entries)
-        if problem:
-            raise ModelError(f"link {name!r} of {source}: the inertia tensor {problem}")
-        largest = max(abs(x) for x in entries)
-        if mass == 0 and largest > 0:
+        notes.append(f"{where} has zero mass and an inertia tensor: the tensor is dropped")
+        _write_inertia(link, np.zeros((3, 3)))
+        return True
+    problem, shortfall = _inertia_violation(tensor)
+    changed = False
+    if problem and repair:
+        _balance(link, tensor, where, problem, notes)
+        changed = True
+    elif problem and (strict or shortfall > INERTIA_SLACK):
+        raise ModelError(
+            f"{where}: the inertia tensor {problem}, {100 * shortfall:.3g} % short of its largest "
+            f"moment{'' if strict else f' (more than the {100 * INERTIA_SLACK:g} % loaded as it is)'}"
+            "; repair_inertia=True (--repair-inertia) balances its principal moments"
+        )
+    elif problem:
+        notes.append(
+            f"{where}: the inertia tensor {problem}, {100 * shortfall:.2g} % short (within "
+            f"{100 * INERTIA_SLACK:g} %): loaded as it is"
+        )
+    if mass > 0 and math.sqrt(largest / mass) > MAX_GYRATION_RADIUS:
+        raise ModelError(
+            f"{where}: mass {mass:g} kg with inertia up to {largest:g} "
+            f"kg m^2 means a radius of gyration of {math.sqrt(largest / mass):.3g} m "
+            f"(more than {MAX_GYRATION_RADIUS:g} m): the mass or the inertia is wrong"
+        )
+    return changed
+
+
+def _balance(link: Link, tensor: np.ndarray, where: str, problem: str, notes: list[str]) -> None:
+    """MuJoCo's ``balanceinertia``: the principal moments all set to their mean."""
+    eig = np.linalg.eigvalsh(tensor)
+    mean = float(eig.mean())
+    if not mean > 0:
+        raise ModelError(
+            f"{where}: the inertia tensor {problem}; its principal moments sum to {3 * mean:g} "
+            "kg m^2, so balancing cannot repair it: give the link a real inertia"
+        )
+    _write_inertia(link, mean * np.eye(3))
+    change = ", ".join(f"{e:.6g} -> {mean:.6g} ({100 * (mean - e) / mean:+.3g} %)" for e in eig)
+    notes.append(f"{where}: the inertia tensor {problem}; balanced: {change} kg m^2")
+
+
+def _write_inertia(link: Link, tensor: np.ndarray) -> None:
+    element = link.element.find("inertial/inertia")
+    assert element is not None  # a link with a mass has one (urdf_tree)
+    values = (tensor[0, 0], tensor[0, 1], tensor[0, 2], tensor[1, 1], tensor[1, 2], tensor[2, 2])
+    for key, value in zip(("ixx", "ixy", "ixz", "iyy", "iyz", "izz"), values, strict=True):
+        element.set(key, repr(float(value)))
+    link.inertia = np.array(values, dtype=float)
+
+
+def _check_joint(joint, source: str, locked: set[str], strict: bool, notes: list[str]) -> bool:
+    """Check one joint (appending warnings); True if it is read as unlimited (rewritten)."""
+    name, kind = joint.name, joint.kind
+    if kind not in _MOVING:
+        return False  # a fixed joint that mimics another does not move either
+    where = f"joint {name!r} of {source}"
+    mimic = joint.element.find("mimic")
+    if mimic is not None:
+        leader = mimic.get("joint", "?")
+        if not (name in locked and leader in locked):
             raise ModelError(
-                f"link {name!r} of {source} has an inertia tensor but zero mass; "
-                "give it its mass, or remove both"
+                f"{where} mimics {leader!r}: mimic joints are not "
+                f"supported; lock both (lock={{{leader!r}: 0.0, {name!r}: 0.0}}) "
+                "or remove the <mimic> element"
             )
-        if mass > 0 and math.sqrt(largest / mass) > MAX_GYRATION_RADIUS:
-            raise ModelError(
-                f"link {name!r} of {source}: mass {mass:g} kg with inertia up to {largest:g} "
-                f"kg m^2 means a radius of gyration of {math.sqrt(largest / mass):.3g} m "
-                f"(more than {MAX_GYRATION_RADIUS:g} m): the mass or the inertia is wrong"
-            )
-    for joint in root.findall("joint"):
-        name, kind = joint.get("name", "?"), joint.get("type", "?")
-        if kind not in _MOVING:
-            continue  # a fixed joint that mimics another does not move either
-        mimic = joint.find("mimic")
-        if mimic is not None:
-            leader = mimic.get("joint", "?")
-            if not (name in locked and leader in locked):
-                raise ModelError(
-                    f"joint {name!r} of {source} mimics {leader!r}: mimic joints are not "
-                    f"supported; lock both (lock={{{leader!r}: 0.0, {name!r}: 0.0}}) "
-                    "or remove the <mimic> element"
-                )
-        axis = joint.find("axis")
-        xyz = (axis.get("xyz") if axis is not None else None) or "1 0 0"
-        try:
-            vec = np.array([float(x) for x in xyz.split()])
-        except ValueError:
-            raise ModelError(f"joint {name!r} of {source}: axis {xyz!r} is not 3 numbers") from None
-        if vec.shape != (3,) or not np.all(np.isfinite(vec)) or np.linalg.norm(vec) < 1e-12:
-            raise ModelError(
-                f"joint {name!r} of {source} has axis {xyz!r}; a joint axis must be a non-zero "
-                "vector of 3 finite numbers"
-            )
-        limit = joint.find("limit")
-        if limit is None:
-            continue
-        for key in ("effort", "velocity"):
-            if limit.get(key) is not None:
-                value = _float(limit.get(key), f"joint {name!r} of {source}: {key} limit")
-                if not math.isfinite(value) or value < 0:
-                    raise ModelError(
-                        f"joint {name!r} of {source} has {key} limit {value!r}; "
-                        "it must be finite and >= 0"
-                    )
-        if kind == "continuous":
-            continue
-        lower = _float(limit.get("lower", "0"), f"joint {name!r} of {source}: lower limit")
-        upper = _float(limit.get("upper", "0"), f"joint {name!r} of {source}: upper limit")
-        if math.isnan(lower) or math.isnan(upper) or lower > upper:
-            raise ModelError(
-                f"joint {name!r} of {source} has limits lower = {lower!r} > upper = {upper!r}; "
-                "lower must be <= upper"
-            )
+    if np.linalg.norm(joint.axis) < 1e-12:
+        xyz = " ".join(f"{x:g}" for x in joint.axis)
+        raise ModelError(
+            f"{where} has axis {xyz!r}; a joint axis must be a non-zero vector of 3 finite numbers"
+        )
+    for key in ("effort", "velocity"):
+        value = getattr(joint, key)
+        if value < 0:
+            raise ModelError(f"{where} has {key} limit {value!r}; it must be finite and >= 0")
+    if kind == "continuous" or joint.lower <= joint.upper:
+        return False
+    if strict or name in locked:
+        raise ModelError(
+            f"{where} has limits lower = {joint.lower!r} > upper = {joint.upper!r}; "
+            "lower must be <= upper"
+        )
+    notes.append(
+        f"{where} has lower = {joint.lower:g} > upper = {joint.upper:g}: read as no position "
+        "limit (Bullet's convention)"
+    )
+    limit = joint.element.find("limit")
+    limit.set("lower", repr(-UNLIMITED))
+    limit.set("upper", repr(UNLIMITED))
+    joint.lower, joint.upper = -UNLIMITED, UNLIMITED
+    return True
 
 
 def check_model(model: pin.Model, source: str = "the model") -> None:

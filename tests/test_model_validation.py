@@ -13,11 +13,11 @@ LINK2_BODY = (
 LIMITS1 = 'lower="-6.283185307179586" upper="6.283185307179586" effort="25"'
 
 
-def load(tmp_path, old, new):
+def load(tmp_path, old, new, **options):
     assert old in BASE
     path = tmp_path / "arm.urdf"
     path.write_text(BASE.replace(old, new, 1))
-    return Arm.from_urdf(path, "payload")
+    return Arm.from_urdf(path, "payload", **options)
 
 
 @pytest.mark.parametrize(
@@ -30,10 +30,9 @@ def load(tmp_path, old, new):
             'ixx="0.001" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.416739"',
             "link 'link1' .* triangle inequality",
         ),
-        ('<mass value="29.58"/>', '<mass value="0"/>', "link 'link1' .* zero mass"),
-        ('<mass value="29.58"/>', '<mass value="nan"/>', "link 'link1' .* has mass nan kg"),
+        ('<mass value="29.58"/>', '<mass value="nan"/>', "link 'link1': mass is 'nan'; it must"),
         ('<mass value="29.58"/>', '<mass value="-3"/>', "link 'link1' .* has mass -3.0 kg"),
-        ('<mass value="29.58"/>', "", "link 'link1' .* no <mass"),
+        ('<mass value="29.58"/>', "", "link 'link1'.* no <mass"),
         ('<mass value="15"/>', '<mass value="1e-9"/>', "link 'link2' .* radius of gyration"),
         (
             LINK2_BODY,
@@ -42,7 +41,6 @@ def load(tmp_path, old, new):
             "joint 'joint2' .* moves almost no inertia",
         ),
         ('<axis xyz="0 -1 0"/>', '<axis xyz="0 0 0"/>', "joint 'joint1' .* has axis '0 0 0'"),
-        (LIMITS1, 'lower="1" upper="-1" effort="25"', "joint 'joint1' .* has limits lower = 1.0 >"),
         (LIMITS1, LIMITS1.replace('effort="25"', 'effort="-25"'), "joint 'joint1' .* has effort"),
         (
             '<axis xyz="0 -1 0"/>',
@@ -54,6 +52,21 @@ def load(tmp_path, old, new):
 def test_unphysical_urdf_is_refused(tmp_path, old, new, message):
     with pytest.raises(ModelError, match=message):
         load(tmp_path, old, new)
+    with pytest.raises(ModelError, match=message):
+        load(tmp_path, old, new, strict=True)
+
+
+@pytest.mark.parametrize(
+    "old, new, message",
+    [
+        ('<mass value="29.58"/>', '<mass value="0"/>', "link 'link1' .* zero mass"),
+        (LIMITS1, 'lower="1" upper="-1" effort="25"', "joint 'joint1' .* has limits lower = 1.0 >"),
+    ],
+)
+def test_what_strict_refuses(tmp_path, old, new, message):
+    """Refused with strict=True, loaded with a warning by default (test_urdf_in_the_wild)."""
+    with pytest.raises(ModelError, match=message):
+        load(tmp_path, old, new, strict=True)
 
 
 def test_the_paper_arm_passes():
