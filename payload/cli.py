@@ -20,7 +20,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from robot import RobotError
+from robot import ModelWarning, RobotError
 
 from .capacity import Capacity
 from .cli_args import DRIVES, build_parser, join_negative_values, value_options
@@ -58,6 +58,8 @@ def setup_arguments(args: argparse.Namespace) -> dict:
         "package_dirs": args.package_dir or (),
         "lock": args.lock,
         "mount": args.mount,
+        "strict": args.strict,
+        "repair_inertia": args.repair_inertia,
         "payload_shape": args.payload_shape,
         "payload_com": args.payload_com,
         "estimate": args.estimate,
@@ -90,7 +92,16 @@ def setup_arguments(args: argparse.Namespace) -> dict:
 def _setup(args: argparse.Namespace, scenario: Scenario | None) -> Setup:
     """The options as :func:`payload.setup.build` takes them."""
     progress = not args.json and sys.stderr.isatty()
-    return build(scenario, **setup_arguments(args), progress=progress)
+    setup = build(scenario, **setup_arguments(args), progress=progress)
+    say_warnings(setup.arm.warnings, "max-payload")
+    return setup
+
+
+def say_warnings(notes: Sequence[str], prog: str) -> None:
+    """What loading the URDF repaired or let through: one line each on stderr (the exit code
+    does not change; ``--json`` has them under ``warnings``)."""
+    for note in notes:
+        print(f"{prog}: warning: {note}", file=sys.stderr)
 
 
 _API_WORDS = [
@@ -148,6 +159,7 @@ def run_command(
         # inputs are checked up front and results carry their status: numerical warnings
         # from inside a failing method would only repeat that, in a traceback's words
         warnings.simplefilter("ignore", RuntimeWarning)
+        warnings.simplefilter("ignore", ModelWarning)  # said once by say_warnings
         try:
             return body(args)
         except BrokenPipeError:  # the reader left (`max-payload ... | head`): stop quietly

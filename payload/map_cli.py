@@ -12,12 +12,15 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from .cli import run_command, scenario_name, setup_arguments
+from robot import ModelWarning
+
+from .cli import run_command, say_warnings, scenario_name, setup_arguments
 from .cli_args import Parser, _options, name
 from .exceptions import PayloadError
 
@@ -127,7 +130,11 @@ def _run(args: argparse.Namespace) -> int:
     from .maps import run_map
     from .output import ResultSet
 
-    definition = _definition(args)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ModelWarning)
+        definition = _definition(args)
+    said = dict.fromkeys(str(w.message) for w in caught if issubclass(w.category, ModelWarning))
+    say_warnings(list(said), "max-payload map")
     if args.out is not None:
         ResultSet(args.out).check()
     result = run_map(

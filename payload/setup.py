@@ -81,6 +81,7 @@ class Setup:
         arm, law = self.arm, self.controller
         return {
             "scenario": self.scenario.name if self.scenario else None,
+            "warnings": list(self.arm.warnings),
             "title": self.title,
             "paper_capacity": self.scenario.paper_capacity if self.scenario else None,
             "arm": {
@@ -94,6 +95,7 @@ class Setup:
                 "motor": self.motor.describe(arm.effort_units),
                 "payload": arm.payload.describe(),
                 "locked": arm.locked,
+                "model_warnings": list(arm.warnings),
                 "limits": {
                     "enforced": self.task.limits,
                     "position": [list(b) for b in zip(*arm.position_limits, strict=True)],
@@ -126,6 +128,8 @@ def make_arm(
     package_dirs: Sequence[str] = (),
     lock: Mapping[str, float] | None = None,
     mount: object = None,
+    strict: bool = False,
+    repair_inertia: bool = False,
     payload_shape: str | Payload | None = None,
     payload_com: Sequence[float] | None = None,
     gravity: float | None = None,
@@ -135,6 +139,7 @@ def make_arm(
     scenario's paper arm, a URDF's or an example-robot-data robot's. The maps call it once
     per worker and pass the arm to :func:`build` for each cell."""
     options = {"lock": lock, "package_dirs": package_dirs, "mount": mount}
+    options |= {"strict": strict, "repair_inertia": repair_inertia}
     options["payload"] = payload_description(payload_shape, payload_com)
     g = gravity_vector if gravity_vector is not None else gravity
     if scenario is not None:
@@ -175,6 +180,8 @@ def build(
     package_dirs: Sequence[str] = (),
     lock: Mapping[str, float] | None = None,
     mount: object = None,
+    strict: bool = False,
+    repair_inertia: bool = False,
     payload_shape: str | Payload | None = None,
     payload_com: Sequence[float] | None = None,
     estimate: str = "mass",
@@ -230,6 +237,8 @@ def build(
             package_dirs=package_dirs,
             lock=lock,
             mount=mount,
+            strict=strict,
+            repair_inertia=repair_inertia,
             payload_shape=payload_shape,
             payload_com=payload_com,
             gravity=gravity,

@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from . import checks as _checks
+from .consistency import compare_model
 from .exceptions import (
     DimensionError,
     FrameNotFound,
@@ -36,11 +37,10 @@ from .frames import tip_frame
 from .loaded import LoadedModel
 from .motors import MotorLimits
 from .mounting import gravity_in_base
+from .parser_output import build_model_from_xml
 from .payloads import Payload
 from .regressor import reduce_regressor
 from .urdf_edit import continuous_as_revolute, distinct_link_names, gripper_joints
-from .consistency import compare_model
-from .parser_output import build_model_from_xml
 from .validate import check_model, check_urdf
 
 _BUNDLED = "two_link_payload.urdf"
@@ -330,8 +330,8 @@ class Arm:
                 (MuJoCo's ``balanceinertia``: the principal moments set to their mean).
 
         What was repaired or let through is said once as a :class:`robot.ModelWarning`
-        each and kept in :attr:`warnings`. Continuous joints become revolute joints without position limits (one angle each);
-        a link that has a joint's name is renamed ``<name>_link``
+        each and kept in :attr:`warnings`. Continuous joints become revolute joints without
+        position limits (one angle each); a link that has a joint's name is renamed ``<name>_link``
         (:func:`robot.urdf_edit.distinct_link_names`).
         """
         if payload_frame is not None and (not isinstance(payload_frame, str) or not payload_frame):

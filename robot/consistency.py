@@ -81,10 +81,10 @@ def compare_model(model: pin.Model, tree: Tree, source: str) -> None:
             _close(model.jointPlacements[j].homogeneous, expected.homogeneous)
             and model.names[model.parents[j]] == (bodies.owner[joint.parent] or "universe")
         ):
+            built = np.round(model.jointPlacements[j].translation, 9)
             raise ModelError(
-                f"{where}: Pinocchio placed it at {np.round(model.jointPlacements[j].translation, 9)}"
-                f" m, the URDF at {np.round(expected.translation, 9)} m: its parser read the URDF "
-                "differently"
+                f"{where}: Pinocchio placed it at {built} m, the URDF at "
+                f"{np.round(expected.translation, 9)} m: its parser read the URDF differently"
             )
         if joint.kind in ("revolute", "prismatic", "continuous"):
             _compare_axis_and_limits(model, data, j, joint, where)

@@ -68,7 +68,6 @@ class InvalidPayload(RobotError, ValueError):
         super().__init__(f"payload must be a finite mass >= 0 kg, got {value!r}")
 
 
-
 class InvalidShape(RobotError, ValueError):
     """A payload shape that is not a physical body (its dimensions, centre or inertia)."""
 

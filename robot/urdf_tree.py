@@ -55,7 +55,7 @@ def number(text: str | None, what: str, source: str) -> float:
     raise URDFParseError(
         source,
         f"{what} is {text!r}, not a number as URDF parsers read it (ASCII digits, '.', an "
-        "exponent; no spaces after it, no '_'): Pinocchio's parser would drop it"
+        "exponent; no spaces after it, no '_'): Pinocchio's parser would drop it",
     )
 
 
@@ -64,7 +64,9 @@ def vector(text: str | None, what: str, source: str, default: str = "0 0 0") -> 
     text = default if text is None else text
     pieces = [p for p in text.split(" ") if p != ""]
     if len(pieces) != 3:
-        raise URDFParseError(source, f"{what} is {text!r}; it must be 3 numbers separated by spaces")
+        raise URDFParseError(
+            source, f"{what} is {text!r}; it must be 3 numbers separated by spaces"
+        )
     return np.array([number(p, what, source) for p in pieces])
 
 
@@ -174,9 +176,11 @@ def read_tree(text: str, source: str) -> Tree:
         )
     roots = [name for name in links if name not in parent_of]
     if len(roots) != 1:
-        what = "no root link (every link has a parent: a cycle)" if not roots else (
-            f"{len(roots)} root links ({', '.join(roots[:5])}{', ...' if len(roots) > 5 else ''}"
-            "): every link but one must be the child of a joint"
+        shown = ", ".join(roots[:5]) + (", ..." if len(roots) > 5 else "")
+        what = (
+            "no root link (every link has a parent: a cycle)"
+            if not roots
+            else f"{len(roots)} root links ({shown}): every link but one must be a joint's child"
         )
         raise URDFParseError(source, f"it has {what}")
     tree = Tree(root, links, joints, roots[0])

@@ -92,7 +92,9 @@ def _inertia_violation(tensor: np.ndarray) -> tuple[str | None, float]:
         (eig[0], eig[2], eig[1], "I1 + I3 >= I2"),
     ):
         if a + b < c - slack:
-            problem = f"breaks the triangle inequality {names} of its principal moments {shown} kg m^2"
+            problem = (
+                f"breaks the triangle inequality {names} of its principal moments {shown} kg m^2"
+            )
             return problem, (c - a - b) / scale
     return None, 0.0
 
@@ -128,7 +130,7 @@ def check_urdf(
         changed |= _check_link(link, source, link.name in static, strict, repair_inertia, notes)
     unbounded = []
     for joint in tree.joints.values():
-        if _check_joint(joint, source, locked, strict, notes):
+        if _check_joint(joint, tree.joints, source, locked, strict, notes):
             unbounded.append(joint.name)
             changed = True
     out = ET.tostring(tree.root_element, encoding="unicode") if changed else text
@@ -159,14 +161,14 @@ def _check_link(
         return True
     problem, shortfall = _inertia_violation(tensor)
     changed = False
+    beyond = "" if strict else f" (more than the {100 * INERTIA_SLACK:g} % loaded as it is)"
     if problem and repair:
         _balance(link, tensor, where, problem, notes)
         changed = True
     elif problem and (strict or shortfall > INERTIA_SLACK):
         raise ModelError(
             f"{where}: the inertia tensor {problem}, {100 * shortfall:.3g} % short of its largest "
-            f"moment{'' if strict else f' (more than the {100 * INERTIA_SLACK:g} % loaded as it is)'}"
-            "; repair_inertia=True (--repair-inertia) balances its principal moments"
+            f"moment{beyond}; repair_inertia=True (--repair-inertia) balances its principal moments"
         )
     elif problem:
         notes.append(
@@ -205,14 +207,21 @@ def _write_inertia(link: Link, tensor: np.ndarray) -> None:
     link.inertia = np.array(values, dtype=float)
 
 
-def _check_joint(joint, source: str, locked: set[str], strict: bool, notes: list[str]) -> bool:
+def _check_joint(
+    joint, joints: Collection[str], source: str, locked: set[str], strict: bool, notes: list[str]
+) -> bool:
     """Check one joint (appending warnings); True if it is read as unlimited (rewritten)."""
     name, kind = joint.name, joint.kind
     if kind not in _MOVING:
         return False  # a fixed joint that mimics another does not move either
     where = f"joint {name!r} of {source}"
     mimic = joint.element.find("mimic")
-    if mimic is not None:
+    if mimic is not None and mimic.get("joint") not in joints and not strict:
+        notes.append(
+            f"{where} mimics {mimic.get('joint')!r}, which is not a joint of the URDF: the "
+            "<mimic> is ignored (the joint moves on its own, as in Pinocchio's model)"
+        )
+    elif mimic is not None:
         leader = mimic.get("joint", "?")
         if not (name in locked and leader in locked):
             raise ModelError(
@@ -265,7 +274,7 @@ def check_model(model: pin.Model, source: str = "the model") -> None:
             raise ModelError(
                 f"joint {joint!r} of {source} moves almost no inertia (M[{i}, {i}] = {value:.3g} "
                 f"at the neutral configuration, below {MIN_JOINT_INERTIA:g}): the links it "
-                "carries need a real mass and inertia"
+                f"carries need a real mass and inertia, or lock it (lock={{{joint!r}: 0.0}})"
             )
 
 

@@ -8,9 +8,11 @@ raises records the error and does not stop the others.
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import json
 import os
+import shutil
 import socket
 import tempfile
 import threading
@@ -20,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from robot import Arm
+from robot import Arm, ModelWarning
 from robot.ik import inverse_kinematics
 
 from ..exceptions import TaskError
@@ -35,10 +37,11 @@ _ARMS: dict[tuple[int, str], Arm] = {}
 _LOCK = threading.Lock()
 
 
-def arm_for(definition: MapDefinition, urdf_text: str | None = None) -> Arm:
+def arm_for(definition: MapDefinition, urdf_text: bytes | None = None) -> Arm:
     """The map's arm, built once per process and thread (a Pinocchio ``Data`` is not shared
     between threads). A URDF missing on this machine (a remote worker), or changed since
-    the map was defined, is written from ``urdf_text`` into a temporary folder first."""
+    the map was defined, is written from ``urdf_text`` (its bytes) into this process's own
+    temporary folder first (:func:`_private_copy`)."""
     args = {k: definition.arguments.get(k) for k in ARM_ARGUMENTS if k in definition.arguments}
     scenario = definition.arguments.get("scenario")
     described = json.dumps([scenario, args, definition.source_sha256], sort_keys=True)
@@ -50,13 +53,9 @@ def arm_for(definition: MapDefinition, urdf_text: str | None = None) -> Arm:
     urdf = args.get("urdf")
     if urdf is not None and urdf_text is not None:
         path = Path(urdf)
-        digest = _sha256(urdf_text.encode())
+        digest = _sha256(urdf_text)
         if not (path.is_file() and _sha256(path.read_bytes()) == digest):
-            folder = Path(tempfile.gettempdir()) / f"payload-map-{os.getuid()}"
-            folder.mkdir(exist_ok=True)
-            copy = folder / f"{digest[:16]}-{path.name}"
-            copy.write_text(urdf_text, encoding="utf-8")
-            args["urdf"] = str(copy)
+            args["urdf"] = str(_private_copy(urdf_text, digest, path.name))
     arm = make_arm(get_scenario(scenario) if scenario else None, **args)
     with _LOCK:
         _ARMS[key] = arm
@@ -166,15 +165,37 @@ def _finish(record: dict, start: float) -> dict:
     return record
 
 
-def compute_batch(definition_json: str, cells: list[dict], urdf_text: str | None) -> list[dict]:
+def compute_batch(definition_json: str, cells: list[dict], urdf_text: bytes | None) -> list[dict]:
     """The records of a batch of cells (what a Dask task runs)."""
     import warnings
 
     definition = MapDefinition.from_dict(json.loads(definition_json))
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore", RuntimeWarning)
+        warnings.simplefilter("ignore", ModelWarning)  # the map's command says them once
         arm = arm_for(definition, urdf_text)
         return [compute_cell(definition, cell, arm) for cell in cells]
+
+
+_PRIVATE: list[Path] = []
+
+
+def _private_copy(data: bytes, digest: str, name: str) -> Path:
+    """``data`` as a file in a folder of this process's own (``mkdtemp``: mode 0700, a name
+    no one can predict, removed at exit), created exclusively and without following a
+    symlink; the copy of an earlier batch is used again if its bytes are the same."""
+    with _LOCK:
+        if not _PRIVATE:
+            _PRIVATE.append(Path(tempfile.mkdtemp(prefix="payload-map-")))
+            atexit.register(shutil.rmtree, _PRIVATE[0], ignore_errors=True)
+        path = _PRIVATE[0] / f"{digest[:16]}-{Path(name).name}"
+        if path.is_file() and not path.is_symlink() and _sha256(path.read_bytes()) == digest:
+            return path
+        flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0)
+        fd = os.open(path, flags, 0o600)
+        with os.fdopen(fd, "wb") as file:
+            file.write(data)
+        return path
 
 
 def _sha256(data: bytes) -> str:

@@ -86,10 +86,10 @@ def run_map(
         raise PayloadError(f"batch must be a number of cells from 1 to 10000, got {batch!r}")
     if progress is None:
         progress = sys.stderr.isatty()
-    urdf = definition.arguments.get("urdf")  # sent as text: a worker may not have the file
-    urdf_text = None if urdf is None else Path(urdf).read_text(encoding="utf-8")
+    urdf = definition.arguments.get("urdf")  # sent as bytes: a worker may not have the file
+    urdf_text = None if urdf is None else Path(urdf).read_bytes()
     if urdf_text is not None:
-        now = hashlib.sha256(urdf_text.encode()).hexdigest()
+        now = hashlib.sha256(urdf_text).hexdigest()
         if now != definition.source_sha256:
             raise PayloadError(
                 f"the URDF {urdf} changed since the map was defined (sha256 "

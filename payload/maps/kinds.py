@@ -46,7 +46,7 @@ def base(arguments: dict) -> tuple[dict, Setup, str | None]:
     text = None
     if "urdf" in args:
         args["urdf"] = str(Path(args["urdf"]).resolve())
-        text = Path(args["urdf"]).read_text(encoding="utf-8")
+        text = Path(args["urdf"]).read_bytes()  # its bytes: hashed and sent as they are
     json_args = {"scenario": scenario, **{k: _plain(v) for k, v in args.items()}}
     return json_args, setup, text
 
@@ -78,7 +78,7 @@ def _definition(kind, arguments, methods, grid, setup, urdf_text) -> MapDefiniti
     from ..cli_args import version
 
     arm = setup.arm
-    source = urdf_text if urdf_text is not None else (arm.urdf_xml or "")
+    source = urdf_text if urdf_text is not None else (arm.urdf_xml or "").encode()
     task = setup.task
     return MapDefinition(
         kind=kind,
@@ -86,7 +86,7 @@ def _definition(kind, arguments, methods, grid, setup, urdf_text) -> MapDefiniti
         methods=_methods(methods),
         grid=grid,
         arm=arm.name,
-        source_sha256=hashlib.sha256(source.encode()).hexdigest(),
+        source_sha256=hashlib.sha256(source).hexdigest(),
         version=version(),
         start=[task.q0.tolist(), task.qf.tolist(), task.duration],
     )
