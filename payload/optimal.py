@@ -43,12 +43,12 @@ from robot.checks import number, whole
 
 from .capacity import SOLVERS, Binding, Capacity, Motion, Options
 from .exceptions import InfeasibleAtZero, SearchError
+from .holding import holding_capacity
 from .limits import excess as limit_excess
 from .limits import first_violation
 from .settings import MAX_PAYLOAD, OPTIMAL_UPPER
 from .status import Status
 from .task import Task
-from .trajectory import trajectory_capacity
 
 DEFAULT_KNOTS = 20
 MAX_KNOTS = 400
@@ -57,6 +57,8 @@ MAX_GRID = 200_000
 _DEGREE = 2
 _REFINEMENTS = 4
 _REFINE_TOL = 1e-7
+_HOLDING_TIE = 1e-6
+"""Relative: an optimal capacity this close to the holding capacity is bound by holding."""
 """N m: the largest excess of |τ| over the bound on the output grid before refining."""
 VIOLATION_TOL = 1e-6
 """N m: the largest excess of |τ| over the motor bound on the output grid of an answer."""
@@ -394,20 +396,9 @@ def optimal_capacity(
     first = task.quintic() if _start is None else _Resampled(_start)
     x = np.concatenate((spline.fit(first), [0.0 if _start is None else _start.payload]))
     n_x = x.shape[0]
-    T = task.duration
     # at rest at q0 before the motion and at qf after it: the motors must hold the payload
     # there (v = a = 0), which bounds m directly (raises InfeasibleAtZero if they cannot)
-    rest = np.zeros((2, arm.nv))
-    try:
-        holding = trajectory_capacity(
-            arm, [0.0, T], np.stack((task.q0, task.qf)), rest, rest, motor, limits=False
-        ).capacity
-    except InfeasibleAtZero as exc:
-        detail = str(exc).split(": ", 1)[-1]
-        raise InfeasibleAtZero(
-            f"the motors cannot hold the arm at rest at q0 (t = 0) or qf (t = {T:g} s) even "
-            f"without payload: {detail}"
-        ) from exc
+    holding = holding_capacity(arm, task, motor).capacity
     bounds = [(None, None)] * (n_x - 1) + [(0.0, min(upper, holding))]
     grid = np.linspace(0.0, task.duration, n_grid)
     iterations = 0
@@ -690,8 +681,11 @@ def optimal_method(arm: Arm, task: Task, options: Options) -> Capacity:
         )  # fmt: skip
     except InfeasibleAtZero as exc:
         return Capacity.infeasible("optimal", str(exc), time.perf_counter() - start)
-    if oc.capacity is not None:
-        motor = options.motor if options.motor is not None else arm.motor_limits()
+    motor = options.motor if options.motor is not None else arm.motor_limits()
+    holding = holding_capacity(arm, task, motor)
+    if oc.capacity is not None and oc.capacity >= holding.capacity * (1.0 - _HOLDING_TIE):
+        binding = Binding(holding.joint, holding.time, holding.reason)
+    elif oc.capacity is not None:
         usage = motor.usage(oc.tau, oc.v)
         k, i = np.unravel_index(np.argmax(usage), usage.shape)
         binding = Binding(arm.joint_names[i], float(oc.t[k]), "the motor bound")

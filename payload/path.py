@@ -33,6 +33,7 @@ from . import settings
 from .capacity import Binding, Capacity, Motion, Options
 from .closed_loop import SearchResult, search
 from .exceptions import InfeasibleAtZero, SearchError, TaskError
+from .holding import Holding, holding_capacity
 from .limits import first_violation
 from .status import Status
 from .task import Task
@@ -49,7 +50,9 @@ class PathCapacity:
 
     ``min_time`` (s) is the fastest the path can be run with the capacity payload (at most
     T); ``binding_joint`` and ``binding_s`` (path parameter, 0 to 1) are where the torque
-    bound is tightest along it, at ``binding_time`` (s). Arrays on a 1 ms grid over
+    bound is tightest along it, at ``binding_time`` (s), or, when the motors' holding of the
+    payload at rest at q0 or qf is what binds (``holding``, :mod:`payload.holding`), that
+    joint at t = 0 or T; ``binding_reason`` says which. Arrays on a 1 ms grid over
     [0, min_time]: ``t``, ``q``, ``v``, ``a`` and the torque ``tau`` (N m, exact inverse
     dynamics). ``search`` is the bisection behind it.
     """
@@ -61,6 +64,8 @@ class PathCapacity:
     binding_s: float | None
     binding_time: float | None
     gridpoints: int
+    binding_reason: str
+    holding: Holding
     t: np.ndarray
     q: np.ndarray
     v: np.ndarray
@@ -77,6 +82,8 @@ class PathCapacity:
             "binding_s": self.binding_s,
             "binding_time": self.binding_time,
             "gridpoints": self.gridpoints,
+            "binding_reason": self.binding_reason,
+            "holding_capacity": self.holding.capacity,
             "search": self.search.to_dict(),
         }
 
@@ -163,8 +170,13 @@ def path_capacity(
         upper, resolution, max_upper: the bisection's (see :func:`payload.search`).
         dt: the timed trajectory's sampling, s.
 
+    The task starts and ends at rest, so the capacity is at most the holding capacity at q0
+    and qf (:func:`payload.holding.holding_capacity`): toppra leaves the path acceleration
+    free at the ends, and a timing that starts by accelerating against gravity does not
+    have to hold the payload still.
+
     Raises :class:`InfeasibleAtZero` when even without payload the path cannot be run in T
-    (or it breaks a joint's position range).
+    (or it breaks a joint's position range, or the motors cannot hold the arm at q0 or qf).
     """
     Task.require(task).check(arm)
     if motor is None:
@@ -185,9 +197,20 @@ def path_capacity(
         broken = first_violation(arm, s, path.geometry(s), np.zeros((s.size, arm.nv)))
         if broken:
             raise InfeasibleAtZero(f"the path breaks a joint limit, for every payload: {broken}")
+    holding = holding_capacity(arm, task, motor)
+
+    def verdict(m: float) -> Verdict:
+        if m > holding.capacity:
+            reason = (
+                f"the motors cannot hold {m:.4g} kg at rest at {holding.end}: the holding "
+                f"capacity there is {holding.capacity:.4g} kg (joint {holding.joint})"
+            )
+            return Verdict(m, False, m - holding.capacity, None, reason, None)
+        return path.verdict(m)
+
     try:
         found = search(
-            path.verdict, upper, resolution, "bisection", progress, verify=0, max_upper=max_upper
+            verdict, upper, resolution, "bisection", progress, verify=0, max_upper=max_upper
         )
     except InfeasibleAtZero as exc:
         raise InfeasibleAtZero(
@@ -196,6 +219,12 @@ def path_capacity(
             exc.verdict,
         ) from exc
     m = found.max_payload
+    holds = bool(
+        found.capacity is not None
+        and np.isfinite(holding.capacity)
+        and m >= holding.capacity - resolution
+        and path.verdict(holding.capacity).feasible
+    )  # the path could carry more in T: holding still at an end is what binds
     trajectory = path.timed(m)
     duration = float(trajectory.duration)
     t = np.linspace(0.0, duration, max(2, round(duration / dt) + 1))
@@ -205,9 +234,16 @@ def path_capacity(
     k, i = np.unravel_index(np.argmax(usage), usage.shape)
     # the path parameter at that instant, from toppra's time at each grid point
     s_of_t = float(np.interp(t[k], trajectory._ts, trajectory._ss))
+    if holds:
+        joint, s_at, when, reason = holding.joint, float(holding.end == "qf"), holding.time, (
+            holding.reason
+        )
+    else:
+        joint, s_at, when = arm.joint_names[i], s_of_t, float(t[k])
+        reason = f"the motor bound at s = {s_of_t:.3f} of the path"
     return PathCapacity(
-        found.capacity, found.status, duration, arm.joint_names[i], float(s_of_t),
-        float(t[k]), gridpoints, t, q, v, a, tau, found,
+        found.capacity, found.status, duration, joint, s_at, when, gridpoints, reason, holding,
+        t, q, v, a, tau, found,
     )  # fmt: skip
 
 
@@ -238,9 +274,7 @@ def path_method(arm: Arm, task: Task, options: Options) -> Capacity:
         )  # fmt: skip
     except InfeasibleAtZero as exc:
         return Capacity.infeasible("path", str(exc), time.perf_counter() - start)
-    binding = Binding(
-        pc.binding_joint, pc.binding_time, f"the motor bound at s = {pc.binding_s:.3f} of the path"
-    )
+    binding = Binding(pc.binding_joint, pc.binding_time, pc.binding_reason)
     motion = Motion(pc.t, pc.q, pc.v, pc.tau, pc.search.max_payload)
     wall = time.perf_counter() - start
     return Capacity(
