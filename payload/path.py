@@ -235,8 +235,11 @@ def path_capacity(
     # the path parameter at that instant, from toppra's time at each grid point
     s_of_t = float(np.interp(t[k], trajectory._ts, trajectory._ss))
     if holds:
-        joint, s_at, when, reason = holding.joint, float(holding.end == "qf"), holding.time, (
-            holding.reason
+        joint, s_at, when, reason = (
+            holding.joint,
+            float(holding.end == "qf"),
+            holding.time,
+            (holding.reason),
         )
     else:
         joint, s_at, when = arm.joint_names[i], s_of_t, float(t[k])
