@@ -31,6 +31,14 @@ Beyond them the closed loop is so stiff that no explicit integrator finishes in 
 time (and no real drive has such gains)."""
 
 
+def _same_size(kp: np.ndarray, kv: np.ndarray) -> None:
+    """kp and kv for the same number of joints (a scalar serves every joint)."""
+    if kp.ndim and kv.ndim and kp.shape[0] != kv.shape[0]:
+        raise GainError(
+            "kv", kv.tolist(), f"must be for as many joints as kp ({kp.shape[0]}), or a scalar"
+        )
+
+
 def _gain_matrix(name: str, value: object) -> np.ndarray:
     """A gain as given (sized when bound), checked for positivity already."""
     if isinstance(value, str | bytes) or value is None:
@@ -274,6 +282,7 @@ class AdaptivePD(ControlLaw):
     ) -> None:
         self.kp = _gain_matrix("kp", kp)
         self.kv = _gain_matrix("kv", kv)
+        _same_size(self.kp, self.kv)
         self.gamma = _positive_scalar("gamma", gamma)
         self.eps0 = _positive_scalar("eps0", eps0)
         if estimate not in ESTIMATES:

@@ -9,12 +9,13 @@ reason), the motion behind it, the wall time, and the method's own detailed resu
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from adaptive import ControlLaw, SimulationResult
 from robot import MotorLimits
+from robot.checks import number, whole
 
 from . import settings
 from .status import Status
@@ -46,6 +47,31 @@ class Options:
     knots: int = 20
     solver: str = "ipopt"
     engine: str = "auto"
+
+    def __post_init__(self) -> None:
+        from .exceptions import PayloadError
+
+        for name in ("upper", "resolution") + (("max_upper",) if self.max_upper else ()):
+            value = getattr(self, name)
+            number(name, value, 0.0, settings.MAX_PAYLOAD, PayloadError, "kg", low_open=True)
+        whole("knots", self.knots, 3, 400, PayloadError)
+        if self.solver not in SOLVERS:
+            raise PayloadError(f"solver must be one of {', '.join(SOLVERS)}, got {self.solver!r}")
+        for name in ("saturate", "progress"):
+            if not isinstance(getattr(self, name), bool):
+                raise PayloadError(f"{name} must be True or False, got {getattr(self, name)!r}")
+
+    @classmethod
+    def of(cls, **options: object) -> Options:
+        """Options from keywords; an unknown one is a :class:`PayloadError` naming the
+        fields."""
+        from .exceptions import PayloadError
+
+        known = [f.name for f in fields(cls)]
+        unknown = [k for k in options if k not in known]
+        if unknown:
+            raise PayloadError(f"no option {unknown[0]!r}; options: {', '.join(known)}")
+        return cls(**options)  # type: ignore[arg-type]
 
     @property
     def search_cap(self) -> float:

@@ -176,7 +176,12 @@ def run_command(
 
 def _main(args: argparse.Namespace) -> int:
     if args.list:
-        for name, sc in sorted(load_scenarios().items()):
+        scenarios = sorted(load_scenarios().items())
+        if args.json:
+            listed = [{"name": name, "title": sc.title} for name, sc in scenarios]
+            print(to_json({"status": "found", "scenarios": listed}))
+            return 0
+        for name, sc in scenarios:
             print(f"{name:6s} {sc.title}")
         return 0
     if args.all:

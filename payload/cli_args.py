@@ -43,15 +43,26 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
+_DECIMAL = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+"""A number as people type it: ASCII digits, a point, an exponent (Python's ``float`` also
+takes ``1_2`` as 12 and fullwidth or other Unicode digits; those are refused)."""
+
+
+def _float(text: str) -> float:
+    if not _DECIMAL.fullmatch(text.strip()):
+        raise ValueError(text)
+    return float(text)
+
+
 def floats(text: str) -> list[float]:
-    """Comma-separated finite numbers; no empty item."""
+    """Comma-separated finite numbers (ASCII decimals); no empty item."""
     items = [x.strip() for x in text.split(",")]
     if any(not x for x in items):
         raise argparse.ArgumentTypeError(
             f"expected comma-separated numbers, got {text!r} (an empty value)"
         )
     try:
-        values = [float(x) for x in items]
+        values = [_float(x) for x in items]
     except ValueError:
         raise argparse.ArgumentTypeError(
             f"expected comma-separated numbers, got {text!r}"
@@ -62,10 +73,13 @@ def floats(text: str) -> list[float]:
 
 
 def number(text: str) -> float:
+    """A finite number, ASCII decimals (``12``, ``-0.5``, ``1e-3``)."""
     try:
-        x = float(text)
+        x = _float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        raise argparse.ArgumentTypeError(
+            f"expected a number, got {text!r} (ASCII digits, e.g. 12 or 1.5e-3)"
+        ) from None
     if not math.isfinite(x):
         raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
     return x
@@ -146,7 +160,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 _TYPES = {"floats": floats, "number": number, "name": name, "locks": locks, "mount": mount}
-_TYPES["shape"] = str  # parsed with the centre of mass by payload.setup
+_TYPES["shape"] = name  # parsed with the centre of mass by payload.setup
 _TYPES["path"] = Path
 
 

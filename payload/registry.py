@@ -79,7 +79,7 @@ def capacity(arm: Arm, task: Task, method: str = "bisection", **options: object)
     are :class:`~payload.capacity.Options`' fields."""
     function = get_method(method)
     Task.require(task).check(arm)
-    return function(arm, task, Options(**options))  # type: ignore[arg-type]
+    return function(arm, task, Options.of(**options))
 
 
 def run(setup: object, method: str) -> Capacity:

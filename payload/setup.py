@@ -20,6 +20,7 @@ import numpy as np
 
 from adaptive import ENGINES, AdaptivePD, default_gains, native
 from robot import Arm, MotorLimits
+from robot.checks import keywords
 from robot.payloads import Payload, parse_shape
 
 from .capacity import SOLVERS, Options
@@ -119,6 +120,7 @@ class Setup:
         }
 
 
+@keywords(PayloadError)
 def make_arm(
     scenario: Scenario | None = None,
     *,
@@ -171,6 +173,7 @@ def per_joint(name: str, values: Sequence[float] | None, n: int) -> list[float] 
     return values
 
 
+@keywords(PayloadError)
 def build(
     scenario: Scenario | None = None,
     *,

@@ -4,7 +4,11 @@ exception class where it takes one."""
 
 from __future__ import annotations
 
+import functools
+import inspect
 import math
+from collections.abc import Callable
+from typing import TypeVar
 
 import numpy as np
 
@@ -95,3 +99,27 @@ def whole(name: str, value: object, low: int, high: int, error: type[Exception])
     if not low <= int(value) <= high:
         raise error(f"{name} must be in [{low}, {high}], got {value!r}")
     return int(value)
+
+
+F = TypeVar("F", bound=Callable)
+
+
+def keywords(error: type[Exception]) -> Callable[[F], F]:
+    """Decorate a public function so that an unknown or missing argument raises ``error``
+    naming it and the arguments there are (instead of Python's ``TypeError``)."""
+
+    def decorate(function: F) -> F:
+        signature = inspect.signature(function)
+
+        @functools.wraps(function)
+        def checked(*args, **kwargs):
+            try:
+                signature.bind(*args, **kwargs)
+            except TypeError as exc:
+                names = ", ".join(signature.parameters)
+                raise error(f"{function.__name__}(): {exc}; its arguments: {names}") from None
+            return function(*args, **kwargs)
+
+        return checked  # type: ignore[return-value]
+
+    return decorate

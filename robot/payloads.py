@@ -115,6 +115,17 @@ class Payload:
     @classmethod
     def from_urdf_link(cls, path: str | Path, link: str) -> Payload:
         """The shape of a URDF link's ``<inertial>`` (its origin's rotation applied)."""
+        try:
+            return cls._from_urdf_link(path, link)
+        except (OSError, ET.ParseError, ValueError, TypeError, AttributeError) as exc:
+            if isinstance(exc, ModelError):
+                raise
+            raise ModelError(
+                f"cannot read the <inertial> of link {link!r} of {path}: {exc}"
+            ) from None
+
+    @classmethod
+    def _from_urdf_link(cls, path: str | Path, link: str) -> Payload:
         root = ET.parse(path).getroot()
         for el in root.findall("link"):
             if el.get("name") != link:

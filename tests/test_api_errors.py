@@ -15,7 +15,9 @@ from payload import (
     search,
     trajectory_capacity,
 )
-from robot import Arm, MotorLimits, RobotError, bundled_urdf_path
+from payload.registry import capacity
+from payload.setup import build
+from robot import Arm, MotorLimits, Payload, RobotError, bundled_urdf_path
 
 ARM = Arm.paper()
 LAW = PDGravity([500.0, 180.0], [100.0, 23.0])
@@ -64,6 +66,14 @@ CASES = {
     "optimal_capacity knots 2": lambda: optimal_capacity(ARM, TASK, knots=2),
     "optimal_capacity task None": lambda: optimal_capacity(ARM, None),
     "optimal_capacity upper -1": lambda: optimal_capacity(ARM, TASK, upper=-1),
+    "AdaptivePD kp, kv lengths": lambda: AdaptivePD([1.0, 2.0], [1.0, 2.0, 3.0], 1.0, 1.0),
+    "capacity upper 'x'": lambda: capacity(ARM, TASK, "bisection", upper="x"),
+    "capacity unknown option": lambda: capacity(ARM, TASK, "bisection", uper=3.0),
+    "capacity knots 1.5": lambda: capacity(ARM, TASK, "optimal", knots=1.5),
+    "build unknown keyword": lambda: build(get_scenario("fig5"), bogus=1),
+    "build upper 'x'": lambda: build(get_scenario("fig5"), upper="x"),
+    "Payload.from_urdf_link missing file": lambda: Payload.from_urdf_link("/nonexistent.urdf", "a"),
+    "Payload.from_urdf_link bad XML": lambda: Payload.from_urdf_link(__file__, "a"),
 }
 
 

@@ -324,3 +324,23 @@ def test_a_reader_that_leaves_ends_the_command_quietly():
     proc.stderr.close()
     assert proc.wait(timeout=120) == 141
     assert err == ""
+
+
+# ---------------------------------------------------------------- issue 20: numbers, --list
+@pytest.mark.parametrize("value", ["1_2", "１２", "1.2 .5", "0x10"])
+def test_numbers_are_ascii_decimals(value):
+    p = run("--duration", value)
+    assert p.returncode == 2 and p.stdout == ""
+    assert len(p.stderr.strip().splitlines()) == 1 and repr(value) in p.stderr
+
+
+def test_list_json_is_one_object():
+    p = run("--list", "--json")
+    assert p.returncode == 0
+    data = json.loads(p.stdout)
+    assert data["status"] == "found" and "fig5" in [s["name"] for s in data["scenarios"]]
+
+
+def test_an_empty_payload_shape_is_an_error():
+    p = run("--payload-shape", "")
+    assert p.returncode == 2 and "empty" in p.stderr and len(p.stderr.strip().splitlines()) == 1
