@@ -35,7 +35,7 @@ MAX_LINKS = 1024
 MAX_MOVING_JOINTS = 256
 """The most moving joints a URDF may have (the payload regressor is nv x 10 nv)."""
 
-_DECIMAL = re.compile(r"\s*[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+_DECIMAL = re.compile(r"\s*[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
 """A number as C++'s ``istream >> double`` reads it whole (leading blanks only; ASCII)."""
 
 
