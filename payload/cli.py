@@ -216,7 +216,8 @@ def _hint(result: Capacity) -> str:
 def _main_one(args: argparse.Namespace) -> int:
     name = scenario_name(args)
     setup = _setup(args, None if name is None else get_scenario(name))
-    out, no_motion = prepare_set(args.out, setup.arm) if args.out else (None, None)
+    anywhere = args.meshes_anywhere
+    out, no_motion = prepare_set(args.out, setup.arm, anywhere) if args.out else (None, None)
     if no_motion:
         print(f"max-payload: note: no motion.html: {no_motion}", file=sys.stderr)
     result = run(setup, args.method)
@@ -225,7 +226,8 @@ def _main_one(args: argparse.Namespace) -> int:
         import matplotlib
 
         matplotlib.use("Agg")  # a command, not a notebook: no display
-        written = write_set(out, data, result, setup.arm, setup.motor, record=not no_motion)
+        record = not no_motion
+        written = write_set(out, data, result, setup.arm, setup.motor, record, anywhere)
     if not result.status.is_answer:
         word = "infeasible" if result.status == Status.INFEASIBLE_AT_ZERO else result.cell()
         print(f"max-payload: {word}: {result.binding.reason}{_hint(result)}", file=sys.stderr)

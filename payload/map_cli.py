@@ -60,6 +60,8 @@ def build_map_parser() -> argparse.ArgumentParser:
     for flag, options in _options("map_options.toml"):
         p.add_argument(flag, **options)
     for flag, options in _options():
+        if flag == "--meshes-anywhere":  # a map records no motion
+            continue
         if flag == "--out":
             text = "write the figure (map.png), map.json and cells.csv into DIR, as one set"
             options = {**options, "help": text}

@@ -123,7 +123,9 @@ def save_json(data: object, path: str | Path) -> Path:
     return write_text_atomic(path, to_json(data) + "\n")
 
 
-def prepare_set(target: str | Path, arm) -> tuple[ResultSet, str | None]:
+def prepare_set(
+    target: str | Path, arm, meshes_anywhere: bool = False
+) -> tuple[ResultSet, str | None]:
     """A :class:`~payload.output.ResultSet` for ``target``, checked before any computation,
     and why there will be no motion.html (meshcat missing), or None. A mesh that cannot be
     found raises :class:`robot.RobotError` here, not after the computation."""
@@ -132,13 +134,21 @@ def prepare_set(target: str | Path, arm) -> tuple[ResultSet, str | None]:
     out = ResultSet(target)
     out.check()
     try:
-        check_recordable(arm)
+        check_recordable(arm, meshes_anywhere=meshes_anywhere)
     except ViewerUnavailable as exc:
         return out, str(exc)
     return out, None
 
 
-def write_set(out: ResultSet, data: dict, capacity, arm, motor, record: bool = True) -> Path:
+def write_set(
+    out: ResultSet,
+    data: dict,
+    capacity,
+    arm,
+    motor,
+    record: bool = True,
+    meshes_anywhere: bool = False,
+) -> Path:
     """result.json, a figure of the motion behind the answer (capacity.png) and, with
     ``record``, the motion as motion.html: one set, in place in one step."""
     with out:
@@ -161,5 +171,8 @@ def write_set(out: ResultSet, data: dict, capacity, arm, motor, record: bool = T
         if motion is not None and record:
             from robot.viewer import record_html
 
-            record_html(arm, motion.t, motion.q, folder / "motion.html", payload=motion.payload)
+            record_html(
+                arm, motion.t, motion.q, folder / "motion.html", payload=motion.payload,
+                meshes_anywhere=meshes_anywhere,
+            )  # fmt: skip
     return out.target

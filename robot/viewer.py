@@ -160,19 +160,43 @@ def _mesh_files(arm: Arm) -> list[str]:
     ]
 
 
-def resolve_mesh(uri: str, package_dirs: Sequence[str], base: str | Path | None = None) -> Path:
+_ANYWHERE = "meshes_anywhere=True (--meshes-anywhere)"
+
+
+def _inside(path: Path, folder: Path) -> bool:
+    return path == folder or folder in path.parents
+
+
+def resolve_mesh(
+    uri: str,
+    package_dirs: Sequence[str],
+    base: str | Path | None = None,
+    *,
+    anywhere: bool = False,
+) -> Path:
     """The file of a mesh URI: ``package://PKG/PATH`` as ``DIR/PKG/PATH`` for the first
-    package directory that has it, never outside ``DIR/PKG``; ``file://`` and plain paths as
-    given (relative to ``base``). Raises :class:`RobotError` naming the URI."""
+    package directory that has it, never outside ``DIR/PKG`` (``PKG`` a plain name, ``DIR/PKG``
+    not a symlink out of ``DIR``); ``file://`` and plain paths relative to ``base`` (the
+    URDF's folder), never out of it. An absolute path, a relative one that climbs out of
+    ``base`` and a package directory that links out of ``DIR`` are refused unless
+    ``anywhere``. Raises :class:`RobotError` naming the URI."""
     if uri.startswith("package://"):
         rest = uri[len("package://") :]
         package, _, relative = rest.partition("/")
         if not package or not relative:
             raise RobotError(f"mesh {uri!r} is not of the form package://PKG/PATH")
+        if package in (".", "..") or "\\" in package:
+            raise RobotError(f"mesh {uri!r}: {package!r} is not a package name")
         for folder in package_dirs:
+            top = Path(os.path.realpath(folder))
             root = Path(os.path.realpath(Path(folder) / package))
+            if not anywhere and root.exists() and not _inside(root, top):
+                raise RobotError(
+                    f"mesh {uri!r}: the package directory {Path(folder) / package} links out of "
+                    f"{folder} (to {root}); allowed with {_ANYWHERE}"
+                )
             candidate = Path(os.path.realpath(root / relative))
-            if candidate != root and root not in candidate.parents:
+            if not _inside(candidate, root) or candidate == root:
                 raise RobotError(f"mesh {uri!r} points outside its package directory {root}")
             if candidate.is_file():
                 return candidate
@@ -181,26 +205,36 @@ def resolve_mesh(uri: str, package_dirs: Sequence[str], base: str | Path | None 
             "give the folder that holds the package (--package-dir / package_dirs=)"
         )
     path = Path(uri[len("file://") :] if uri.startswith("file://") else uri)
+    if path.is_absolute() and not anywhere:
+        raise RobotError(
+            f"mesh {uri!r} is an absolute path, outside the URDF's folder; allowed with {_ANYWHERE}"
+        )
     if not path.is_absolute() and base is not None:
         path = Path(base) / path
+        inside = _inside(Path(os.path.realpath(path)), Path(os.path.realpath(base)))
+        if not (inside or anywhere):
+            raise RobotError(
+                f"mesh {uri!r} leaves the URDF's folder {base}; allowed with {_ANYWHERE}"
+            )
     if not path.is_file():
         raise RobotError(f"mesh {uri!r} not found ({path})")
     return path
 
 
-def check_recordable(arm: Arm) -> None:
+def check_recordable(arm: Arm, *, meshes_anywhere: bool = False) -> None:
     """Raise :class:`RobotError` (or :class:`ViewerUnavailable`) unless :func:`record_html`
-    can draw this arm: meshcat is installed, every mesh is found within its package."""
+    can draw this arm: meshcat is installed, every mesh is found within its package (or the
+    URDF's folder; anywhere with ``meshes_anywhere``, :func:`resolve_mesh`)."""
     _meshcat()
     if arm.urdf_xml is None:
         raise RobotError("this arm was not built from a URDF: no visual geometry to record")
     base = Path(arm.source).parent if arm.source else None
     for uri in _mesh_files(arm):
-        resolve_mesh(uri, arm.package_dirs, base)
+        resolve_mesh(uri, arm.package_dirs, base, anywhere=meshes_anywhere)
 
 
-def _visual_model(arm: Arm) -> pin.GeometryModel:
-    check_recordable(arm)
+def _visual_model(arm: Arm, meshes_anywhere: bool = False) -> pin.GeometryModel:
+    check_recordable(arm, meshes_anywhere=meshes_anywhere)
     try:
         return pin.buildGeomFromUrdfString(
             arm.model, arm.urdf_xml, pin.GeometryType.VISUAL, package_dirs=arm.package_dirs
@@ -228,13 +262,15 @@ def record_html(
     path_color: int = 0xE8590C,
     camera: Sequence[float] | None = None,
     repetitions: int = 1,
+    meshes_anywhere: bool = False,
 ) -> Recording:
     """Write the animation of a motion ``q`` (N, nq) at times ``t`` (N,) s to ``path`` (HTML).
 
     The arm is drawn from its URDF visual geometry, the payload (if ``payload`` kg is given)
     as a steel sphere of that mass at the payload frame, and the payload frame's path as a
     line. ``camera`` is the camera position in the world (m); by default it looks at the x-z
-    plane from -y. The file is written atomically.
+    plane from -y. The file is written atomically. Meshes are read only from their package
+    or the URDF's folder unless ``meshes_anywhere`` (:func:`resolve_mesh`).
     """
     meshcat = _meshcat()
     from meshcat import animation, geometry
@@ -248,7 +284,7 @@ def record_html(
         )
     if not (math.isfinite(fps) and fps > 0):
         raise RobotError(f"fps must be > 0, got {fps!r}")
-    visual = _visual_model(arm)
+    visual = _visual_model(arm, meshes_anywhere)
     positions = arm.payload_positions(q)
     frames = _frames(t, fps)
 

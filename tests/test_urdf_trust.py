@@ -125,7 +125,9 @@ def test_the_built_model_is_compared_with_the_validated_urdf():
         compare_model(moved, tree, "paper")
     limited = model.copy()
     limited.effortLimit[0] = 24.0
-    with pytest.raises(ModelError, match=r"joint 'joint1' of paper: its effort limit .* 24, the URDF's 25"):
+    with pytest.raises(
+        ModelError, match=r"joint 'joint1' of paper: its effort limit .* 24, the URDF's 25"
+    ):
         compare_model(limited, tree, "paper")
 
 

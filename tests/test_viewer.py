@@ -13,7 +13,7 @@ import pytest
 
 from adaptive import simulate
 from payload import get_scenario
-from robot import Arm
+from robot import Arm, RobotError
 from robot.viewer import ViewerUnavailable, payload_radius, record_html, record_simulation
 
 CHROMIUM = shutil.which("chromium")
@@ -165,3 +165,69 @@ def test_browser_draws_the_arm_where_it_moved(run, tmp_path):
         assert blue.sum() > 500
     moved = np.abs(images[0] - images[1]).max(axis=2) > 0.1
     assert moved.sum() > 1000, "the two frames look the same: the arm did not move"
+
+
+# ---------------------------------------------------------------- issue 20: meshes stay home
+def _mesh_arm(tmp_path, filename):
+    """The one-link arm with a visual mesh ``filename``; a secret beside the URDF's folder."""
+    from conftest import one_link_urdf
+
+    folder = tmp_path / "robot"
+    folder.mkdir()
+    (tmp_path / "secret.stl").write_text("solid secret\nendsolid\n")
+    path = one_link_urdf(folder)
+    text = path.read_text().replace(
+        '<link name="payload"/>',
+        f'<link name="payload"><visual><geometry><mesh filename="{filename}"/></geometry>'
+        "</visual></link>",
+    )
+    path.write_text(text)
+    return Arm.from_urdf(path, "payload")
+
+
+@pytest.mark.parametrize(
+    "uri, message",
+    [
+        ("package://../secret.stl", "'..' is not a package name"),
+        ("SECRET", "is an absolute path"),
+        ("../secret.stl", "leaves the URDF's folder"),
+        ("file://../secret.stl", "leaves the URDF's folder"),
+    ],
+)
+def test_meshes_outside_the_package_or_folder_are_refused(tmp_path, uri, message):
+    from robot.viewer import check_recordable
+
+    uri = uri.replace("SECRET", str(tmp_path / "secret.stl"))
+    arm = _mesh_arm(tmp_path, uri)
+    with pytest.raises(RobotError, match=message):
+        check_recordable(arm)
+    if "package name" not in message:  # the option the README names lets them through
+        check_recordable(arm, meshes_anywhere=True)
+
+
+def test_a_package_directory_linking_out_is_refused(tmp_path):
+    from robot.viewer import resolve_mesh
+
+    packages = tmp_path / "packages"
+    packages.mkdir()
+    outside = tmp_path / "elsewhere"
+    outside.mkdir()
+    (outside / "m.stl").write_text("solid m\nendsolid\n")
+    (packages / "pkg").symlink_to(outside)
+    with pytest.raises(RobotError, match="links out of"):
+        resolve_mesh("package://pkg/m.stl", [str(packages)])
+    assert resolve_mesh("package://pkg/m.stl", [str(packages)], anywhere=True).is_file()
+
+
+def test_the_cli_refuses_before_computing(tmp_path):
+    import subprocess
+    import sys
+
+    arm = _mesh_arm(tmp_path, "../secret.stl")
+    run = subprocess.run(
+        [sys.executable, "-m", "payload", "--urdf", arm.source, "--q0", "0", "--qf", "0.3",
+         "--duration", "1", "--method", "trajectory", "--out", str(tmp_path / "out")],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert run.returncode == 2 and "leaves the URDF's folder" in run.stderr
+    assert "--meshes-anywhere" in run.stderr and not (tmp_path / "out").exists()
