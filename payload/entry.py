@@ -20,9 +20,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         from .cli import main as run
 
         return run(argv)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as stop:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut this short
-        sys.stderr.write("max-payload: interrupted\n")
+        said = f": {stop}" if str(stop) else ""  # a map says what its store kept
+        sys.stderr.write(f"max-payload: interrupted{said}\n")
         for stream in (sys.stdout, sys.stderr):
             stream.flush()
         # Exit now, with our code: an interrupt that landed while an extension ran Python

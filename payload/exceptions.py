@@ -32,3 +32,12 @@ class ScenarioNotFound(PayloadError):
 
 class SearchError(PayloadError, ValueError):
     """Bad search settings (method, bracket, resolution)."""
+
+
+class StoreWarning(UserWarning):
+    """A map store's part was set aside on resume (damaged, or a duplicate); its cells are
+    computed again (:class:`payload.maps.store.MapStore`)."""
+
+
+class MapInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a map: what the store kept, and how to go on (the message)."""

@@ -22,7 +22,7 @@ from robot import ModelWarning
 
 from .cli import run_command, say_warnings, scenario_name, setup_arguments
 from .cli_args import Parser, _options, name
-from .exceptions import PayloadError
+from .exceptions import PayloadError, StoreWarning
 
 EXIT_FAILED_CELLS = 4
 KINDS = {
@@ -129,7 +129,6 @@ def _definition(args: argparse.Namespace):
 
 
 def _run(args: argparse.Namespace) -> int:
-    from .maps import run_map
     from .output import ResultSet
 
     with warnings.catch_warnings(record=True) as caught:
@@ -139,10 +138,23 @@ def _run(args: argparse.Namespace) -> int:
     say_warnings(list(said), "max-payload map")
     if args.out is not None:
         ResultSet(args.out).check()
-    result = run_map(
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", StoreWarning)
+        result = _run_map(args, definition)
+    say_warnings([str(w.message) for w in caught if w.category is StoreWarning], "max-payload map")
+    return _report(args, definition, result)
+
+
+def _run_map(args, definition):
+    from .maps import run_map
+
+    return run_map(
         definition, store=args.store, scheduler=args.scheduler, workers=args.workers,
         batch=args.batch, progress=not args.json and sys.stderr.isatty(),
     )  # fmt: skip
+
+
+def _report(args, definition, result) -> int:
     data = {**result.to_dict(), "store": str(args.store) if args.store else None}
     if args.out is not None:
         _write(args.out, result, data)

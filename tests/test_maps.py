@@ -193,10 +193,14 @@ def test_a_stopped_map_resumes_to_the_uninterrupted_values(tmp_path, how):
     else:
         os.killpg(p.pid, signal.SIGINT)
     _, err = p.communicate(timeout=60)
-    if how == "ctrl-c":
-        assert p.returncode == 130 and err == "max-payload: interrupted\n"
     done = len(pd.read_parquet(store))
     assert 0 < done < 81
+    if how == "ctrl-c":  # one line: what the store kept, and that the same command resumes
+        assert p.returncode == 130, err
+        assert err == (
+            f"max-payload: interrupted: the store {store} keeps the {done} finished cells of "
+            "81; the same command resumes the map\n"
+        )
     p = _cli(*args, "--json")
     out, err = p.communicate(timeout=300)
     assert p.returncode == 0, err
@@ -462,7 +466,7 @@ def test_a_worker_without_the_urdf_file_builds_the_arm_from_its_text(tmp_path):
     definition = define_duration(
         "trajectory", urdf=str(urdf), q0=[0.0], qf=[1.0], duration=1.0, durations="1,2"
     )
-    text = urdf.read_text()
+    text = urdf.read_bytes()
     here = compute_batch(definition.to_json(), definition.cells(), text)
     urdf.unlink()  # as on a machine that never had it
     from payload.maps import cells

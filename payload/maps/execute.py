@@ -22,10 +22,11 @@ import signal
 import sys
 import threading
 import time
+import warnings
 from collections.abc import Iterator
 from pathlib import Path
 
-from ..exceptions import PayloadError
+from ..exceptions import MapInterrupted, PayloadError, StoreWarning
 from .cells import base_record, compute_batch
 from .definition import MapDefinition
 from .progress import MapProgress
@@ -97,6 +98,8 @@ def run_map(
             )
     start = time.perf_counter()
     opened = MapStore(store, definition) if store is not None else None
+    for note in opened.notes if opened is not None else ():
+        warnings.warn(note, StoreWarning, stacklevel=2)
     bar = None
     try:
         done = opened.done() if opened is not None else set()
@@ -120,6 +123,14 @@ def run_map(
             else:
                 _on_dask(text, todo, finished, scheduler, workers, batch, urdf_text, compute_batch)
         table = opened.table() if opened is not None else None
+    except KeyboardInterrupt:
+        if opened is None:
+            raise
+        kept = len(opened.done())
+        raise MapInterrupted(
+            f"the store {opened.path} keeps the {kept} finished cells of {definition.size}; "
+            "the same command resumes the map"
+        ) from None
     finally:
         if bar is not None:
             bar.close()  # also on Ctrl-C: the terminal's line is left clean

@@ -3,6 +3,7 @@
 ::
 
     STORE/_definition.json     the map's definition (payload.maps.definition)
+    STORE/_manifest.json       each part's cells and sha256, rewritten atomically per batch
     STORE/part-000000-....parquet   the records of one finished batch, one per file
 
 ``pandas.read_parquet(STORE)`` (or ``pyarrow.dataset``) reads every record; files whose name
@@ -11,11 +12,19 @@ file and renamed into place, so a reader never sees half a batch, and a run stop
 moment (Ctrl-C, a kill) leaves a valid store: the next run with the same definition computes
 only the cells not in it. A store made for another definition is refused, naming what
 differs; two runs cannot write one store at once (a lock file).
+
+Resuming trusts only what was written whole: a part whose bytes differ from its manifest
+entry, or that does not read as a table of :data:`SCHEMA`'s columns (truncated, empty,
+garbage, a column missing) is moved aside as ``.damaged-NAME`` and its cells computed again,
+with one line in :attr:`MapStore.notes`; a part not in the manifest (a run killed between
+the part's rename and the manifest's) is taken in if it reads whole. A cell recorded twice
+(a part copied) is read once: the first part's record.
 """
 
 from __future__ import annotations
 
 import fcntl
+import hashlib
 import io
 import json
 import uuid
@@ -30,6 +39,7 @@ from ..exceptions import PayloadError
 from .definition import MapDefinition
 
 DEFINITION = "_definition.json"
+MANIFEST = "_manifest.json"
 LOCK = ".lock"
 
 _LIST = pa.list_(pa.float64())
@@ -92,6 +102,8 @@ class MapStore:
             raise
 
     def _check_or_create(self) -> None:
+        self.notes: list[str] = []
+        self._manifest: dict[str, dict] = {}
         file = self.path / DEFINITION
         if not file.is_file():
             others = [p.name for p in self.path.iterdir() if p.name != LOCK]
@@ -101,38 +113,94 @@ class MapStore:
                     "give an empty or new folder"
                 )
             write_text_atomic(file, self.definition.to_json())
+            self._save_manifest()
             return
         try:
             stored = MapDefinition.from_dict(json.loads(file.read_text(encoding="utf-8")))
-        except (ValueError, TypeError, KeyError) as exc:
-            raise PayloadError(f"{file} is not a map definition ({exc})") from exc
+        except (ValueError, TypeError, KeyError, UnicodeDecodeError) as exc:
+            raise PayloadError(f"{file} is not a map definition ({exc})") from None
         differ = self.definition.differences(stored)
         if differ:
             raise PayloadError(
                 f"store {self.path} holds another map (its {', '.join(differ)} differ); "
                 "give a new --store folder, or the same map to resume it"
             )
+        self._manifest = self._read_manifest()
+        self._check_parts()
+
+    def _read_manifest(self) -> dict[str, dict]:
+        file = self.path / MANIFEST
+        if not file.is_file():
+            return {}  # a store of an earlier version: its parts are checked as they read
+        try:
+            parts = json.loads(file.read_text(encoding="utf-8"))["parts"]
+            return {str(k): {"cells": list(v["cells"]), "sha256": str(v["sha256"])}
+                    for k, v in parts.items()}  # fmt: skip
+        except (ValueError, TypeError, KeyError, AttributeError, UnicodeDecodeError):
+            self.notes.append(f"{file} is damaged: every part is checked again")
+            return {}
+
+    def _check_parts(self) -> None:
+        """Keep the parts written whole; move the others aside (see the module)."""
+        kept: dict[str, dict] = {}
+        for part in sorted(self.path.glob("part-*.parquet")):
+            data = part.read_bytes()
+            digest = hashlib.sha256(data).hexdigest()
+            entry = self._manifest.get(part.name)
+            if entry is not None and entry["sha256"] == digest:
+                kept[part.name] = entry
+                continue
+            cells = None if entry is not None else _cells_of(data, self.definition.size)
+            if cells is None:
+                aside = part.with_name(f".damaged-{part.name}")
+                part.replace(aside)
+                why = "its bytes changed since it was written" if entry else "it is not whole"
+                self.notes.append(
+                    f"part {part.name} of {self.path} was dropped ({why}; kept as {aside.name}): "
+                    "its cells are computed again"
+                )
+                continue
+            covered = {c for e in kept.values() for c in e["cells"]}
+            if entry is None and set(cells) <= covered:
+                aside = part.with_name(f".duplicate-{part.name}")
+                part.replace(aside)
+                self.notes.append(
+                    f"part {part.name} of {self.path} repeats cells already stored: set aside "
+                    f"as {aside.name}"
+                )
+                continue
+            kept[part.name] = {"cells": cells, "sha256": digest}
+        if kept != self._manifest:
+            self._manifest = kept
+            self._save_manifest()
+
+    def _save_manifest(self) -> None:
+        text = json.dumps({"parts": self._manifest}, sort_keys=True)
+        write_text_atomic(self.path / MANIFEST, text)
 
     def parts(self) -> list[Path]:
-        return sorted(self.path.glob("part-*.parquet"))
+        """The parts written whole (in the manifest), in order."""
+        return [self.path / name for name in sorted(self._manifest)]
 
     def done(self) -> set[int]:
         """The cells recorded already."""
-        out: set[int] = set()
-        for part in self.parts():
-            out.update(pq.read_table(part, columns=["cell"]).column("cell").to_pylist())
-        return out
+        return {cell for entry in self._manifest.values() for cell in entry["cells"]}
 
     def write(self, records: list[dict]) -> Path:
-        """One batch's records as a new part, put in place atomically."""
+        """One batch's records as a new part, put in place atomically, then the manifest."""
         buffer = io.BytesIO()
         pq.write_table(to_table(records), buffer)
+        data = buffer.getvalue()
         first = min(r["cell"] for r in records)
         name = f"part-{first:07d}-{uuid.uuid4().hex[:8]}.parquet"
-        return write_bytes_atomic(self.path / name, buffer.getvalue())
+        written = write_bytes_atomic(self.path / name, data)
+        cells = sorted({int(r["cell"]) for r in records})
+        self._manifest[name] = {"cells": cells, "sha256": hashlib.sha256(data).hexdigest()}
+        self._save_manifest()
+        return written
 
     def table(self) -> pa.Table:
-        return read_table(self.path)
+        return _read_parts(self.parts())
 
     def close(self) -> None:
         if not self._lock.closed:
@@ -147,12 +215,46 @@ class MapStore:
 
 
 def read_table(path: str | Path) -> pa.Table:
-    """Every record of the store at ``path``, sorted by cell."""
-    parts = sorted(Path(path).glob("part-*.parquet"))
+    """Every record of the store at ``path``, sorted by cell: the parts of its manifest
+    (every part, for a store without one), a cell recorded twice read once."""
+    file = Path(path) / MANIFEST
+    try:
+        names = sorted(json.loads(file.read_text(encoding="utf-8"))["parts"])
+        parts = [Path(path) / name for name in names]
+    except (OSError, ValueError, TypeError, KeyError):
+        parts = sorted(Path(path).glob("part-*.parquet"))
+    return _read_parts(parts)
+
+
+def _read_parts(parts: list[Path]) -> pa.Table:
     if not parts:
         return to_table([])
     table = pa.concat_tables([pq.read_table(p, schema=SCHEMA) for p in parts])
+    seen: set[tuple[int, str]] = set()
+    keep = []
+    for cell, method in zip(table.column("cell").to_pylist(), table.column("method").to_pylist(),
+                            strict=True):  # fmt: skip
+        keep.append((cell, method) not in seen)
+        seen.add((cell, method))
+    if not all(keep):
+        table = table.filter(pa.array(keep))
     return table.sort_by("cell")
+
+
+def _cells_of(data: bytes, size: int) -> list[int] | None:
+    """The cells of a part's bytes if they read whole as a table of :data:`SCHEMA`'s columns
+    with cells of the map, else None."""
+    try:
+        table = pq.read_table(pa.BufferReader(data))
+        if not set(SCHEMA.names) <= set(table.column_names) or table.num_rows == 0:
+            return None
+        table = table.select(SCHEMA.names).cast(SCHEMA)
+        cells = table.column("cell").to_pylist()
+    except (pa.ArrowException, OSError, ValueError, TypeError):
+        return None
+    if any(c is None or not 0 <= c < size for c in cells):
+        return None
+    return sorted(set(cells))
 
 
 def read_definition(path: str | Path) -> MapDefinition:

@@ -1,0 +1,170 @@
+"""A map's store trusts only what it wrote whole (issue 20): duplicated, truncated, empty,
+garbage parts and parts with a column missing are set aside with one line each and their
+cells computed again; a URDF is carried as its bytes, copied only into a private folder."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import warnings
+
+import pandas as pd
+import pytest
+
+from payload.exceptions import PayloadError, StoreWarning
+from payload.maps import define_duration, duration_map, run_map
+from payload.maps.store import MANIFEST, MapStore
+
+DURATIONS = "1:2.5:0.5"  # four cells
+
+
+def _fresh(tmp_path):
+    store = tmp_path / "map"
+    first = duration_map("trajectory", durations=DURATIONS, store=store, workers=0, batch=1)
+    assert first.complete and len(list(store.glob("part-*.parquet"))) == 4
+    return store, first
+
+
+def _resume(store):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", StoreWarning)
+        again = duration_map("trajectory", durations=DURATIONS, store=store, workers=0)
+    return again, [str(w.message) for w in caught if w.category is StoreWarning]
+
+
+def _values(result):
+    return result.frame.sort_values("cell")[["cell", "capacity"]].reset_index(drop=True)
+
+
+def test_a_duplicated_part_is_read_once(tmp_path):
+    store, first = _fresh(tmp_path)
+    part = sorted(store.glob("part-*.parquet"))[0]
+    shutil.copy(part, store / part.name.replace("part-", "part-9"))
+    again, said = _resume(store)
+    assert again.resumed == 4 and len(again.frame) == 4
+    assert len(said) == 1 and "repeats cells already stored" in said[0]
+    pd.testing.assert_frame_equal(_values(again), _values(first))
+    assert len(pd.read_parquet(store)) == 4  # pandas too: the copy was set aside
+
+
+@pytest.mark.parametrize(
+    "damage",
+    ["truncated", "empty", "garbage", "column missing", "bytes changed"],
+)
+def test_a_damaged_part_is_computed_again(tmp_path, damage):
+    import pyarrow.parquet as pq
+
+    store, first = _fresh(tmp_path)
+    part = sorted(store.glob("part-*.parquet"))[1]
+    data = part.read_bytes()
+    if damage == "truncated":
+        part.write_bytes(data[: len(data) // 2])
+    elif damage == "empty":
+        part.write_bytes(b"")
+    elif damage == "garbage":
+        part.write_bytes(os.urandom(len(data)))
+    elif damage == "column missing":
+        pq.write_table(pq.read_table(part).drop_columns(["capacity"]), part)
+    else:  # a part whose bytes differ from the manifest's checksum, even if it still reads
+        table = pq.read_table(part)
+        pq.write_table(table, part, compression="gzip")
+    again, said = _resume(store)
+    assert len(said) == 1 and part.name in said[0] and "computed again" in said[0]
+    assert again.resumed == 3 and again.complete
+    pd.testing.assert_frame_equal(_values(again), _values(first))
+    assert (store / f".damaged-{part.name}").exists()
+    manifest = json.loads((store / MANIFEST).read_text())
+    assert sorted(c for e in manifest["parts"].values() for c in e["cells"]) == [0, 1, 2, 3]
+
+
+def test_a_part_not_in_the_manifest_is_taken_in_when_whole(tmp_path):
+    """Killed between the part's rename and the manifest's: the part is whole, and kept."""
+    store, _ = _fresh(tmp_path)
+    manifest = json.loads((store / MANIFEST).read_text())
+    name = sorted(manifest["parts"])[-1]
+    del manifest["parts"][name]
+    (store / MANIFEST).write_text(json.dumps(manifest))
+    again, said = _resume(store)
+    assert said == [] and again.resumed == 4
+
+
+def test_a_folder_that_is_not_a_store_is_refused_in_one_line(tmp_path):
+    definition = define_duration("trajectory", durations=DURATIONS)
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "_definition.json").write_bytes(b"\xff\xfe not json")
+    with pytest.raises(PayloadError, match="is not a map definition") as info:
+        MapStore(bad, definition)
+    assert "\n" not in str(info.value)
+
+
+def test_cli_says_what_was_set_aside(tmp_path):
+    store = tmp_path / "map"
+    args = [
+        sys.executable,
+        "-m",
+        "payload",
+        "map",
+        "duration",
+        "--method",
+        "trajectory",
+        "--durations",
+        DURATIONS,
+        "--store",
+        str(store),
+        "--workers",
+        "0",
+        "--batch",
+        "1",
+    ]
+
+    def run():
+        return subprocess.run(args, capture_output=True, text=True, timeout=300)
+
+    assert run().returncode == 0
+    sorted(store.glob("part-*.parquet"))[0].write_bytes(b"garbage")
+    again = run()
+    assert again.returncode == 0, again.stderr
+    lines = again.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("max-payload map: warning: part ")
+
+
+@pytest.mark.parametrize("variant", ["crlf", "latin-1"])
+def test_a_urdf_whose_text_differs_from_its_bytes_maps(tmp_path, variant):
+    from conftest import one_link_urdf
+
+    urdf = one_link_urdf(tmp_path)
+    text = urdf.read_text()
+    if variant == "crlf":
+        urdf.write_bytes(text.replace("\n", "\r\n").encode())
+    else:
+        urdf.write_bytes(text.replace("<robot", "<!-- caf\xe9 -->\n<robot", 1).encode("latin-1"))
+    definition = define_duration(
+        "trajectory", urdf=str(urdf), q0=[0.0], qf=[1.0], duration=1.0, durations="1,2"
+    )
+    result = run_map(definition, workers=0, progress=False)
+    assert result.complete and list(result.frame["status"]) == ["found", "found"]
+
+
+def test_a_worker_copies_the_urdf_into_a_private_folder(tmp_path):
+    from conftest import one_link_urdf
+
+    from payload.maps import cells
+
+    urdf = one_link_urdf(tmp_path)
+    data = urdf.read_bytes()
+    definition = define_duration(
+        "trajectory", urdf=str(urdf), q0=[0.0], qf=[1.0], duration=1.0, durations="1,2"
+    )
+    urdf.unlink()
+    cells._ARMS.clear()
+    arm = cells.arm_for(definition, data)
+    folder = os.path.dirname(arm.source)
+    assert folder != os.path.dirname(str(urdf)) and os.path.basename(folder).startswith(
+        "payload-map-"
+    )
+    assert (os.stat(folder).st_mode & 0o777) == 0o700
+    assert not os.path.islink(arm.source) and open(arm.source, "rb").read() == data
