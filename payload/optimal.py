@@ -39,7 +39,7 @@ from scipy.optimize import minimize
 from adaptive import ControlLaw, Reference, SimulationResult, simulate
 from adaptive.laws import BoundLaw
 from robot import Arm, MotorLimits
-from robot.checks import number, whole
+from robot.checks import keywords, number, whole
 
 from .capacity import SOLVERS, Binding, Capacity, Motion, Options
 from .exceptions import InfeasibleAtZero, SearchError
@@ -54,12 +54,22 @@ DEFAULT_KNOTS = 20
 MAX_KNOTS = 400
 MAX_GRID = 200_000
 """The most samples of the output grid (duration / dt + 1)."""
-_DEGREE = 2
+_DEGREE = 3
+"""The B-spline's degree: piecewise-linear accelerations, so the torque can follow its bound
+within an interval (the capacity converges as the square of the interval; degree 2 gave
+piecewise-constant ones and a first-order gap: 55.17, 56.12, 56.59 kg on Fig. 5 at 20, 40,
+80 knots against the optimum's 57.05)."""
+CONVERGE = 1e-3
+"""The estimated relative gap to the optimum below which the refinement stops."""
+_RICHARDSON = 3.0
+"""2^2 - 1: a second-order method's gap after a doubling, in units of the doubling's change."""
+REFINE_KNOTS = 320
+"""The finest mesh the refinement solves (intervals)."""
 _REFINEMENTS = 4
 _REFINE_TOL = 1e-7
+"""N m: the largest excess of |τ| over the bound on the output grid before refining."""
 _HOLDING_TIE = 1e-6
 """Relative: an optimal capacity this close to the holding capacity is bound by holding."""
-"""N m: the largest excess of |τ| over the bound on the output grid before refining."""
 VIOLATION_TOL = 1e-6
 """N m: the largest excess of |τ| over the motor bound on the output grid of an answer."""
 
@@ -67,13 +77,17 @@ VIOLATION_TOL = 1e-6
 class _Spline:
     """The clamped quadratic B-spline basis on [0, T] and the map from free variables to q."""
 
-    def __init__(self, task: Task, knots: int, straight: bool = False) -> None:
+    def __init__(
+        self, task: Task, knots: int, straight: bool = False, breaks: np.ndarray | None = None
+    ) -> None:
         if not (isinstance(knots, int) and knots >= 3):
             raise SearchError(f"knots must be a whole number >= 3, got {knots!r}")
         self.T = task.duration
-        self.knots = knots
+        # the intervals' ends: uniform, or given (the refinement splits some intervals)
+        inner = np.linspace(0.0, self.T, knots + 1) if breaks is None else np.asarray(breaks)
+        self.breaks = inner
+        self.knots = knots = inner.shape[0] - 1
         k = _DEGREE
-        inner = np.linspace(0.0, self.T, knots + 1)
         self.t_knots = np.concatenate(([0.0] * k, inner, [self.T] * k))
         self.n_basis = knots + k
         self.basis = BSpline(self.t_knots, np.eye(self.n_basis), k, extrapolate=False)
@@ -138,9 +152,8 @@ class _Spline:
         return y
 
     def collocation_times(self) -> np.ndarray:
-        h = self.T / self.knots
+        starts, h = self.breaks[:-1], np.diff(self.breaks)
         eps = 1e-9 * h
-        starts = np.arange(self.knots) * h
         return np.sort(np.concatenate((starts + eps, starts + 0.5 * h, starts + h - eps)))
 
 
@@ -176,6 +189,14 @@ class OptimalCapacity:
     tau: np.ndarray
     residual: float | None = None
     check: SimulationResult | None = field(default=None, repr=False)
+    breaks: np.ndarray | None = field(default=None, repr=False)
+    refinement: tuple[tuple[int, float | None], ...] = ()
+    last_change: float | None = None
+
+    @property
+    def estimated_gap(self) -> float | None:
+        """The relative gap to the optimum, estimated from the last refinement (or None)."""
+        return None if self.last_change is None else abs(self.last_change) / _RICHARDSON
 
     def to_dict(self) -> dict:
         return {
@@ -190,11 +211,19 @@ class OptimalCapacity:
             "wall_time": self.wall_time,
             "knots": self.knots,
             "residual": self.residual,
+            "refinement": [list(r) for r in self.refinement],
+            "last_change": self.last_change,
+            "estimated_gap": self.estimated_gap,
         }
 
 
 class _Problem:
-    """Objective, constraints and their exact Jacobians for SLSQP."""
+    """Objective, constraints and their exact Jacobian, sparse (IPOPT) or dense (SLSQP).
+
+    A torque constraint at collocation time k depends on the control points whose basis is
+    nonzero at k (degree + 1 of them) and on the payload: the Jacobian's structure
+    (:attr:`rows`, :attr:`cols`) is fixed by the mesh, its values (:meth:`jacobian_values`)
+    are computed for those entries only."""
 
     def __init__(self, arm: Arm, spline: _Spline, motor: MotorLimits, times: np.ndarray) -> None:
         self.arm, self.spline, self.motor = arm, spline, motor
@@ -202,6 +231,28 @@ class _Problem:
         self.B0, self.B1, self.B2 = spline.matrices(self.tc)
         self.n = arm.nv
         self.scale = motor.stall  # constraints in units of the stall torque
+        self._structure()
+
+    def _structure(self) -> None:
+        n, nk, nf = self.n, self.tc.shape[0], self.spline.n_free
+        free = np.stack((self.B0, self.B1, self.B2))[:, :, 2 : 2 + nf]  # (3, nk, nf)
+        self._k, self._j = np.nonzero(np.any(free != 0, axis=0))  # (sample, free point) pairs
+        self._basis = free[:, self._k, self._j]  # (3, P)
+        i = np.arange(n)
+        row = self._k[:, None] * n + i[None, :]  # (P, n): the torque rows of each pair
+        if self.spline.D is None:  # a block per pair: joint i's torque, point j's joint c
+            rows = np.broadcast_to(row[:, :, None], (row.shape[0], n, n))
+            cols = self._j[:, None, None] * n + i[None, None, :]
+            cols = np.broadcast_to(cols, rows.shape)
+        else:  # a column per pair: σ_j
+            rows, cols = row, np.broadcast_to(self._j[:, None], row.shape)
+        payload_rows = np.arange(nk * n)
+        n_vars = self.spline.n_vars
+        one = np.concatenate((rows.ravel(), payload_rows))
+        one_cols = np.concatenate((cols.ravel(), np.full(nk * n, n_vars)))
+        self.rows = np.concatenate((one, one + nk * n))  # upper bounds, then lower bounds
+        self.cols = np.concatenate((one_cols, one_cols))
+        self.shape = (2 * nk * n, n_vars + 1)
 
     def unpack(self, x: np.ndarray):
         P = self.spline.control_points(x[:-1])
@@ -218,28 +269,36 @@ class _Problem:
         lo, hi = self.motor.bounds(v)
         return np.concatenate(((hi - tau) / self.scale, (tau - lo) / self.scale), axis=None)
 
-    def jacobian(self, x: np.ndarray) -> np.ndarray:
+    def jacobian_values(self, x: np.ndarray) -> np.ndarray:
+        """The Jacobian's values at (:attr:`rows`, :attr:`cols`)."""
         q, v, a, m = self.motion(x)
         m = max(m, 0.0)
-        n, nk = self.n, q.shape[0]
-        nf = self.spline.n_free
+        n = self.n
         # dτ_k/dP_j = dτ/dq B0[k, j] + dτ/dv B1[k, j] + dτ/da B2[k, j], free j only
         derivatives = np.stack(self.arm.torque_derivatives(q, v, a, m))  # (3, nk, n, n)
-        basis = np.stack((self.B0, self.B1, self.B2))[:, :, 2 : 2 + nf]  # (3, nk, nf)
-        J = np.empty((nk, n, nf * n + 1))
-        J[:, :, :-1] = np.einsum("skic,skj->kijc", derivatives, basis).reshape(nk, n, nf * n)
-        J[:, :, -1] = self.arm.payload_regressors(q, v, a)
-        # the bounds move with v for speed-torque motors: d(hi)/dx = -K2 dv/dx
-        dv_dx = np.zeros((nk, n, nf * n + 1))
-        for jj, j in enumerate(range(2, 2 + nf)):
-            for i in range(n):
-                dv_dx[:, i, jj * n + i] = self.B1[:, j]
+        block = np.einsum("spic,sp->pic", derivatives[:, self._k], self._basis)  # (P, n, n)
+        # the bounds move with v for speed-torque motors: d(hi)/dx = -K2 dv/dx, and v_i
+        # depends on point j's joint i through B1[k, j]
         dlo, dhi = self.motor.bound_slopes(v)
-        scale = self.scale[None, :, None]
-        upper = (dhi[:, :, None] * dv_dx - J) / scale
-        lower = (J - dlo[:, :, None] * dv_dx) / scale
-        full = np.concatenate((upper.reshape(nk * n, -1), lower.reshape(nk * n, -1)))
-        return self.spline.chain(full)
+        b1 = self._basis[1][:, None]  # (P, 1)
+        scale = self.scale[None, :]
+        payload = self.arm.payload_regressors(q, v, a).reshape(-1)  # (nk n,)
+        eye = np.eye(n)
+        if self.spline.D is None:
+            upper = (dhi[self._k][:, :, None] * b1[:, :, None] * eye - block) / scale[:, :, None]
+            lower = (block - dlo[self._k][:, :, None] * b1[:, :, None] * eye) / scale[:, :, None]
+        else:
+            dq = self.spline.qf - self.spline.q0
+            upper = (dhi[self._k] * b1 * dq - block @ dq) / scale
+            lower = (block @ dq - dlo[self._k] * b1 * dq) / scale
+        s = np.tile(self.scale, q.shape[0])
+        return np.concatenate((upper.ravel(), -payload / s, lower.ravel(), payload / s))
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        """The dense Jacobian (for SLSQP)."""
+        J = np.zeros(self.shape)
+        np.add.at(J, (self.rows, self.cols), self.jacobian_values(x))
+        return J
 
 
 class _Limits:
@@ -251,14 +310,13 @@ class _Limits:
     """
 
     def __init__(self, arm: Arm, spline: _Spline, times: np.ndarray) -> None:
-        # q̇ is piecewise linear and continuous: its extremes are at the knots, which bound
-        # it exactly (points just inside an interval's ends would repeat the same rows and
-        # leave SLSQP with a degenerate linearisation). q is piecewise quadratic: the knots,
-        # the midpoints and the refinement's times.
-        h = spline.T / spline.knots
-        knots = np.arange(spline.knots + 1) * h
-        B0 = spline.matrices(np.unique(np.concatenate((knots, knots[:-1] + 0.5 * h, times))))[0]
-        B1 = spline.matrices(knots)[1]
+        # q and q̇ are piecewise cubic and quadratic: bounded at the knots, the midpoints
+        # and the refinement's times (where the motion was seen to exceed a limit); points
+        # just inside an interval's ends would repeat the knots' rows and leave SLSQP with a
+        # degenerate linearisation.
+        knots = spline.breaks
+        middles = 0.5 * (knots[:-1] + knots[1:])
+        B0, B1, _ = spline.matrices(np.unique(np.concatenate((knots, middles, times))))
         lower, upper = arm.position_limits
         vmax = arm.velocity_limits
         n, nf = arm.nv, spline.n_free
@@ -331,7 +389,83 @@ class _BoundOpenLoop(BoundLaw):
         return self._at(t)
 
 
+@keywords(SearchError)
 def optimal_capacity(
+    arm: Arm,
+    task: Task,
+    knots: int = DEFAULT_KNOTS,
+    *,
+    converge: float = CONVERGE,
+    max_knots: int = REFINE_KNOTS,
+    **options: object,
+) -> OptimalCapacity:
+    """Maximise m_p over motions from (q0, 0) to (qf, 0) in T with τ within the bounds,
+    refining the mesh until the answer stops changing.
+
+    The program (:func:`solve_mesh`, whose keyword arguments ``options`` are) is solved on
+    ``knots`` uniform intervals, then again on twice as many, warm-started from the last
+    motion, until the estimated gap to the optimum is below ``converge`` (relative; default
+    0.1 %) or the next mesh would have more than ``max_knots`` intervals. Each mesh's answer
+    is a payload the motors do carry (its motion checked open loop); it rises towards the
+    continuous optimum as the mesh refines, as the square of the interval (measured: Fig. 5
+    56.591, 56.936, 57.024, 57.046 kg at 20, 40, 80, 160 knots; the changes fall by 4 each
+    time), so the gap left after a doubling is about a third of its change, the estimate
+    used. ``refinement`` lists (knots, capacity) of every mesh, ``last_change`` the last
+    relative change and ``estimated_gap`` a third of it. Refinement that stops at
+    ``max_knots`` (or whose finer mesh fails) before converging answers ``AT_LEAST`` the last
+    capacity, saying so; ``converge=0`` solves one mesh. An answer at the holding capacity
+    (:mod:`payload.holding`), which bounds every motion, is the optimum: not refined.
+    """
+    converge = number("converge", converge, 0.0, 1.0, SearchError)
+    max_knots = whole("max_knots", max_knots, 3, MAX_KNOTS, SearchError)
+    start = time.perf_counter()
+    result = solve_mesh(arm, task, knots, **options)  # type: ignore[arg-type]
+    history = [(result.knots, result.capacity)]
+    change, iterations = None, result.iterations
+    refinable = (Status.FOUND, Status.UNVERIFIED)
+    motor = options.get("motor") or arm.motor_limits()
+    holding = holding_capacity(arm, Task.require(task), motor).capacity  # type: ignore[arg-type]
+    if result.capacity is not None and result.capacity >= holding * (1.0 - _HOLDING_TIE):
+        converge = 0.0  # at the holding capacity, the bound of every motion: the optimum
+    while converge > 0 and result.status in refinable and 2 * result.knots <= max_knots:
+        finer = solve_mesh(
+            arm, task, 2 * result.knots, **{**options, "more_knots": 0}, _start=result
+        )  # type: ignore[arg-type]
+        iterations += finer.iterations
+        if finer.status not in refinable:
+            break  # a finer mesh that fails does not undo the coarser answer
+        history.append((finer.knots, finer.capacity))
+        change = (finer.capacity - result.capacity) / max(result.capacity, 1e-12)
+        result = finer
+        if abs(change) / _RICHARDSON < converge:
+            break
+    unsettled = (
+        converge > 0
+        and result.status == Status.FOUND
+        and (change is None or abs(change) / _RICHARDSON >= converge)
+    )
+    reasons = result.reasons
+    status = result.status
+    if unsettled:
+        last = "no finer mesh solved" if change is None else f"last change {100 * change:.3g} %"
+        reasons = (
+            *reasons,
+            f"the mesh refinement stopped at {result.knots} knots before the capacity settled "
+            f"to {100 * converge:g} % ({last}): the optimum is at least this",
+        )
+        status = Status.AT_LEAST
+    return replace(
+        result,
+        status=status,
+        reasons=reasons,
+        refinement=tuple(history),
+        last_change=change,
+        iterations=iterations,
+        wall_time=time.perf_counter() - start,
+    )
+
+
+def solve_mesh(
     arm: Arm,
     task: Task,
     knots: int = DEFAULT_KNOTS,
@@ -348,10 +482,11 @@ def optimal_capacity(
     more_knots: int = 2,
     _start: OptimalCapacity | None = None,
 ) -> OptimalCapacity:
-    """Maximise m_p over motions from (q0, 0) to (qf, 0) in T with τ within the bounds.
+    """Maximise m_p over motions from (q0, 0) to (qf, 0) in T with τ within the bounds, on
+    one mesh (:func:`optimal_capacity` refines it).
 
     Args:
-        knots: uniform intervals of the quadratic B-spline (default 20); the capacity
+        knots: uniform intervals of the cubic B-spline (default 20); the capacity
             approaches the continuous optimum from below as they grow.
         motor: the motor capacity (default the arm's constant effort limits), e.g.
             ``MotorLimits.speed_torque(K1, K2)`` for Korayem's motors.
@@ -473,6 +608,7 @@ def optimal_capacity(
         max_violation=violation,
         wall_time=0.0,
         knots=knots,
+        breaks=spline.breaks,
         t=grid,
         q=q,
         v=v,
@@ -491,7 +627,7 @@ def optimal_capacity(
             )
     if reasons and solver == "ipopt" and more_knots > 0 and 2 * knots <= MAX_KNOTS:
         tried = replace(result, reasons=tuple(reasons))
-        again = optimal_capacity(
+        again = solve_mesh(
             arm, task, 2 * knots, motor=motor, upper=upper, dt=dt,
             max_iterations=max_iterations, tol=tol, check=check, straight=straight,
             solver=solver, progress=progress, more_knots=more_knots - 1, _start=tried,
@@ -524,22 +660,21 @@ def _ipopt(problem, limits, x, bounds, max_iterations, tol, progress):
     from ._progress import Progress
     from .optimal_ipopt import solve
 
-    spline = problem.spline
-    nf, n = spline.n_free, problem.n
-    basis = (np.abs(problem.B0) + np.abs(problem.B1) + np.abs(problem.B2))[:, 2 : 2 + nf] > 0
-    per_point = 1 if spline.D is not None else n
-    rows = np.repeat(np.kron(basis, np.ones((1, per_point), dtype=bool)), n, axis=0)
-    torque = np.concatenate((rows, np.ones((rows.shape[0], 1), dtype=bool)), axis=1)
-    pattern = np.vstack([torque, torque] + ([limits.G != 0] if limits else []))
+    rows, cols = problem.rows, problem.cols
+    ng = problem.shape[0]
     if limits:
+        lr, lc = np.nonzero(limits.G)
+        fixed = limits.G[lr, lc]
+        rows, cols = np.concatenate((rows, lr + ng)), np.concatenate((cols, lc))
+        ng += limits.G.shape[0]
 
         def g(x: np.ndarray) -> np.ndarray:
             return np.concatenate((problem.constraints(x), limits.fun(x)))
 
         def jac(x: np.ndarray) -> np.ndarray:
-            return np.vstack((problem.jacobian(x), limits.G))
+            return np.concatenate((problem.jacobian_values(x), fixed))
     else:
-        g, jac = problem.constraints, problem.jacobian
+        g, jac = problem.constraints, problem.jacobian_values
     lower = np.array([-np.inf if lo is None else lo for lo, _ in bounds])
     upper = np.array([np.inf if hi is None else hi for _, hi in bounds])
     bar = None
@@ -552,7 +687,7 @@ def _ipopt(problem, limits, x, bounds, max_iterations, tol, progress):
             bar.update(f"payload {payload:.4g} kg, violation {violation:.1e}")
 
     try:
-        return solve(g, jac, pattern, np.clip(x, lower, upper), lower, upper,
+        return solve(g, jac, (ng, rows, cols), np.clip(x, lower, upper), lower, upper,
                      max_iterations=max_iterations, tol=tol, progress=report)  # fmt: skip
     finally:
         if bar is not None:
@@ -600,16 +735,16 @@ def check_open_loop(
         run = _open_loop(arm, torque, task.q0, None, task.duration, dt, m, motor)
     else:
         P = spline.control_points(x[:-1])
-        h = task.duration / spline.knots
         runs: list[SimulationResult] = []
-        planned_q, planned_v, _ = spline.motion(P, np.arange(spline.knots + 1) * h)
+        planned_q, planned_v, _ = spline.motion(P, spline.breaks)
         residual = 0.0
         for k in range(spline.knots):
-            start, end = k * h, (k + 1) * h
+            start, end = spline.breaks[k], spline.breaks[k + 1]
+            h = end - start
 
             def torque(t: np.ndarray, start: float = start, end: float = end) -> np.ndarray:
                 # inside interval k only: its end belongs to the next interval's polynomial
-                s = np.minimum(start + np.asarray(t, dtype=float), end - 1e-12 * h)
+                s = np.minimum(start + np.asarray(t, dtype=float), end - 1e-12 * (end - start))
                 return arm.torques(*spline.motion(P, s), m)
 
             step = h / max(1, round(h / dt))
@@ -621,7 +756,7 @@ def check_open_loop(
             target = arm.payload_position(planned_q[k + 1])
             gap = float(np.linalg.norm(arm.payload_position(piece.q[-1]) - target))
             residual = max(residual, gap)
-        return _joined(runs, h), residual
+        return _joined(runs, spline.breaks), residual
     goal = arm.payload_position(task.qf)
     residual = float(np.linalg.norm(arm.payload_position(run.q[-1]) - goal))
     return run, residual
@@ -644,10 +779,11 @@ def _open_loop(arm, torque, q0, v0, duration, dt, m, motor) -> SimulationResult:
     )
 
 
-def _joined(runs: list[SimulationResult], h: float) -> SimulationResult:
-    """One run from consecutive pieces of length h (each piece's first sample dropped)."""
+def _joined(runs: list[SimulationResult], breaks: np.ndarray) -> SimulationResult:
+    """One run from consecutive pieces starting at ``breaks`` (each piece's first sample
+    dropped but the first's)."""
     first, last = runs[0], runs[-1]
-    parts = [(k * h + r.t, r) for k, r in enumerate(runs)]
+    parts = [(breaks[k] + r.t, r) for k, r in enumerate(runs)]
     keep = [slice(0, None)] + [slice(1, None)] * (len(runs) - 1)
 
     def cat(name: str) -> np.ndarray:

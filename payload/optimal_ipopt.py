@@ -45,7 +45,7 @@ def _casadi():
 def solve(
     g: Callable[[np.ndarray], np.ndarray],
     jac: Callable[[np.ndarray], np.ndarray],
-    pattern: np.ndarray,
+    structure: tuple[int, np.ndarray, np.ndarray],
     x0: np.ndarray,
     lower: np.ndarray,
     upper: np.ndarray,
@@ -56,16 +56,19 @@ def solve(
 ) -> Solved:
     """max x[-1] subject to g(x) >= 0 and lower <= x <= upper, from x0.
 
-    ``jac(x)`` is the dense Jacobian of g (ng, nx); only the entries where ``pattern`` (a
-    boolean (ng, nx) array, the structural nonzeros) is True are passed on. ``progress``
+    ``structure = (ng, rows, cols)``: the number of constraints and the structural nonzeros
+    of their Jacobian (distinct entries); ``jac(x)`` gives its values there, in that order,
+    handed to CasADi in its own (column-major) order without a dense matrix. ``progress``
     is called with the payload and the constraint violation at each iteration.
     """
     ca = _casadi()
     nx = x0.shape[0]
-    rows, cols = np.nonzero(pattern)
-    ng = pattern.shape[0]
-    sparsity = ca.Sparsity.triplet(ng, nx, rows.tolist(), cols.tolist())
+    ng, rows, cols = structure
+    order = np.lexsort((rows, cols))  # column-major, rows ascending: CasADi's order
+    sparsity = ca.Sparsity.triplet(ng, nx, rows[order].tolist(), cols[order].tolist())
     nz_rows, nz_cols = (np.asarray(v) for v in sparsity.get_triplet())
+    if not (np.array_equal(nz_rows, rows[order]) and np.array_equal(nz_cols, cols[order])):
+        raise AssertionError("the Jacobian's structure has repeated entries")  # a bug here
 
     class Jacobian(ca.Callback):
         def __init__(self, name: str, opts: dict) -> None:
@@ -85,8 +88,8 @@ def solve(
             return sparsity
 
         def eval(self, arg):
-            dense = jac(np.asarray(arg[0], dtype=float).ravel())
-            return [ca.DM(sparsity, dense[nz_rows, nz_cols])]
+            values = jac(np.asarray(arg[0], dtype=float).ravel())
+            return [ca.DM(sparsity, values[order])]
 
     class Constraints(ca.Callback):
         def __init__(self) -> None:

@@ -704,9 +704,9 @@ class Arm:
         n = self.nv
         out = np.empty((3, qs.shape[0], n, n))
         for k, x in enumerate(zip(qs, vs, accs, strict=True)):
-            dq, dv, M = pin.computeRNEADerivatives(model, data, *x)
-            out[0, k], out[1, k] = dq, dv
-            out[2, k] = np.triu(M) + np.triu(M, 1).T
+            out[0, k], out[1, k], out[2, k] = pin.computeRNEADerivatives(model, data, *x)
+        upper = np.triu(out[2])  # Pinocchio fills M's upper triangle: mirror it, all at once
+        out[2] = upper + np.swapaxes(np.triu(out[2], 1), 1, 2)
         return out[0], out[1], out[2]
 
     def payload_regressors(self, q: object, v: object, a: object) -> np.ndarray:

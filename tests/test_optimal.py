@@ -15,7 +15,8 @@ BOUND_TOL = 1e-6  # N m
 @pytest.mark.parametrize("solver", ["slsqp", "ipopt"])
 @pytest.mark.parametrize("dtheta, T", [(1.0, 1.0), (0.6, 0.8)])
 def test_single_link_bang_bang(tmp_path, dtheta, T, solver):
-    """m* = (U T² / (4 Δθ) - J_link) / ℓ²: approached from below, within 1 % at 20 knots."""
+    """m* = (U T² / (4 Δθ) - J_link) / ℓ²: approached from below; the refined answer within
+    0.2 % (the refinement's 0.1 % estimated gap; the issue's bound is 0.5 %)."""
     length, mass, inertia, U = 0.5, 2.0, 0.05, 10.0
     arm = Arm.from_urdf(one_link_urdf(tmp_path, length, mass, inertia, effort=U), gravity=0.0)
     J = inertia + mass * (length / 2) ** 2
@@ -23,14 +24,18 @@ def test_single_link_bang_bang(tmp_path, dtheta, T, solver):
     task = Task([0.0], [dtheta], T)
     assert DEFAULT_KNOTS == 20
     res = optimal_capacity(arm, task, solver=solver, progress=False)
-    assert res.success
-    assert exact * 0.99 <= res.capacity <= exact * (1 + 1e-7)
+    assert res.success and res.status.value == "found"
+    assert exact * (1 - 2e-3) <= res.capacity <= exact * (1 + 1e-7)
+    assert res.estimated_gap < 1e-3 and res.refinement[0][0] == DEFAULT_KNOTS
     assert res.max_violation <= BOUND_TOL
-    # bang-bang: the torque rides +U, then -U
-    assert np.abs(res.tau).min() > 0.99 * U
-    # coarser knots give less (the optimum is approached from below)
-    coarse = optimal_capacity(arm, task, knots=5, check=False)
-    assert coarse.capacity <= res.capacity + 1e-9
+    # bang-bang: the torque rides +U, then -U, but for the interval where the cubic switches
+    h = T / res.knots
+    away = np.abs(res.t - T / 2) > h
+    assert np.abs(res.tau[away]).min() > 0.99 * U
+    # coarser meshes give less (the optimum is approached from below), each doubling more
+    meshes = [optimal_capacity(arm, task, knots=k, check=False, converge=0) for k in (5, 10, 20)]
+    values = [m.capacity for m in meshes] + [res.capacity]
+    assert all(a <= b * (1 + 1e-8) for a, b in zip(values, values[1:], strict=False)), values
     # and the optimum beats the quintic's exact capacity by the ratio of peak accelerations
     quintic = quintic_capacity(arm, task).capacity
     assert res.capacity > quintic
@@ -138,13 +143,40 @@ UR5_TASK = ([0.0, -1.2, 1.5, -1.9, -1.57, 0.0], [2.0, -0.6, 0.6, -1.2, -0.8, 1.0
 PANDA_TASK = ([0, -0.5, 0, -2.0, 0, 1.6, 0.8], [1.5, 0.5, 0.8, -1.0, 1.0, 2.5, -0.5], 1.5)
 
 
-@pytest.mark.parametrize("solver", ["slsqp", "ipopt"])
-def test_both_solvers_keep_the_paper_arms_number(solver):
+@pytest.fixture(scope="module")
+def fig5_converged():
+    """Fig. 5's optimum: the mesh refined to 320 knots (an independent multiple-shooting
+    transcription gave 57.05 kg, issue 20)."""
     sc = get_scenario("fig5")
-    res = optimal_capacity(sc.arm(), sc.task(), solver=solver, progress=False)
-    assert res.status.value == "found"
-    assert abs(res.capacity - 55.166439) < 1e-5
+    return optimal_capacity(sc.arm(), sc.task(), converge=1e-6, max_knots=320, progress=False)
+
+
+@pytest.mark.slow
+def test_fig5_optimal_is_within_half_a_percent_of_its_converged_value(fig5_converged):
+    sc = get_scenario("fig5")
+    res = optimal_capacity(sc.arm(), sc.task(), progress=False)
+    assert res.status.value == "found" and res.estimated_gap < 1e-3
+    converged = fig5_converged.capacity
+    assert [k for k, _ in fig5_converged.refinement] == [20, 40, 80, 160, 320]
+    assert abs(converged - 57.05) <= 0.01  # the independent transcription's number
+    assert converged * (1 - 5e-3) <= res.capacity <= converged * (1 + 1e-9)
     assert res.max_violation <= 1e-6 and res.residual <= sc.tolerance
+    # the changes fall by about 4 per doubling (second order): the gap estimate is honest
+    values = [c for _, c in fig5_converged.refinement]
+    changes = np.diff(values)
+    assert np.all(changes > 0) and np.all(3.0 <= changes[:-1] / changes[1:])
+    assert converged - res.capacity <= 2 * res.estimated_gap * res.capacity
+
+
+def test_slsqp_says_when_it_cannot_refine():
+    """SLSQP fails on the 40-knot mesh of Fig. 5: its 20-knot answer is 'at least'."""
+    sc = get_scenario("fig5")
+    res = optimal_capacity(sc.arm(), sc.task(), solver="slsqp", progress=False)
+    if res.status.value == "at_least":
+        assert "the mesh refinement stopped at" in res.reasons[-1]
+        assert res.capacity < 57.05
+    else:
+        assert res.status.value == "found" and res.estimated_gap < 1e-3
 
 
 @pytest.mark.parametrize(("name", "task"), [("ur5", UR5_TASK), ("panda", PANDA_TASK)])
