@@ -35,7 +35,7 @@ def test_single_link_bang_bang(tmp_path, dtheta, T, solver):
     # coarser meshes give less (the optimum is approached from below), each doubling more
     meshes = [optimal_capacity(arm, task, knots=k, check=False, converge=0) for k in (5, 10, 20)]
     values = [m.capacity for m in meshes] + [res.capacity]
-    assert all(a <= b * (1 + 1e-8) for a, b in zip(values, values[1:], strict=False)), values
+    assert np.all(np.diff(values) >= -1e-8 * np.array(values[1:])), values
     # and the optimum beats the quintic's exact capacity by the ratio of peak accelerations
     quintic = quintic_capacity(arm, task).capacity
     assert res.capacity > quintic
