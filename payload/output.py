@@ -7,8 +7,11 @@ not. A reader sees the old set or the new one, never a mix; two runs into the sa
 each leave a whole set (the last one to finish wins); an interrupted run leaves the old set
 untouched and removes its own partial directory.
 
-A target that holds files the toolkit did not write is never replaced: the check runs
-before any computation (:meth:`ResultSet.check`).
+A target that holds files the toolkit did not write is never replaced (a set lists its
+files in its marker, so a set with a file of the user's added is refused too); a target that
+is a symbolic link, a mount point or the current folder is refused: the check runs before
+any computation (:meth:`ResultSet.check`). A set that cannot be written whole (a full disk)
+leaves nothing behind.
 """
 
 from __future__ import annotations
@@ -28,7 +31,13 @@ from .exceptions import PayloadError
 __all__ = ["MARKER", "ResultSet", "write_bytes_atomic", "write_text_atomic"]
 
 MARKER = "max-payload.set"
-"""A file in every result set: the target may be replaced only if it has one (or is empty)."""
+"""A file in every result set: the target may be replaced only if it has one (or is empty),
+and holds nothing but the files it lists."""
+_WRITTEN = frozenset(
+    {"result.json", "capacity.png", "motion.html", "all.json", "map.json", "map.png",
+     "cells.csv", MARKER}
+)  # fmt: skip
+"""What the toolkit writes into a set: the files of a set whose marker lists none (older)."""
 
 _RENAME_EXCHANGE = 2
 _AT_FDCWD = -100
@@ -69,12 +78,22 @@ class ResultSet:
     def check(self) -> None:
         """Raise :class:`PayloadError` unless the target can take a result set."""
         t = self.target
+        if t.name in ("", ".", "..") or Path(os.path.abspath(t)) == Path.cwd():
+            raise PayloadError(
+                f"--out {t} names the current folder or its parent; give a new folder for the set"
+            )
+        if t.is_symlink():
+            raise PayloadError(f"--out {t} is a symbolic link; give the folder itself")
+        if t.is_dir() and os.path.ismount(t):
+            raise PayloadError(f"--out {t} is a mount point; give a folder inside it")
         if t.exists() and not t.is_dir():
             raise PayloadError(f"--out {t} exists and is not a directory")
         if t.is_dir():
             entries = [p.name for p in t.iterdir()]
-            if entries and MARKER not in entries:
-                shown = ", ".join(sorted(entries)[:5]) + (", ..." if len(entries) > 5 else "")
+            listed = _listed(t / MARKER) if MARKER in entries else set()
+            others = sorted(set(entries) - listed) if MARKER in entries else sorted(entries)
+            if others:
+                shown = ", ".join(others[:5]) + (", ..." if len(others) > 5 else "")
                 raise PayloadError(
                     f"--out {t} holds files max-payload did not write ({shown}); "
                     "give a new or empty directory"
@@ -92,8 +111,12 @@ class ResultSet:
         self.check()
         parent = self.target.resolve().parent
         self.path = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.new-", dir=parent))
-        os.chmod(self.path, 0o777 & ~_umask())
-        (self.path / MARKER).write_text("written by max-payload; replaced whole by the next run\n")
+        try:
+            os.chmod(self.path, 0o777 & ~_umask())
+            (self.path / MARKER).write_text(_NOTE)
+        except BaseException:  # a full disk, an interrupt: nothing left behind
+            shutil.rmtree(self.path, ignore_errors=True)
+            raise
         return self
 
     def __exit__(self, kind, value, traceback) -> None:
@@ -108,6 +131,8 @@ class ResultSet:
         new, target = self.path, self.target
         assert new is not None
         try:
+            names = sorted(p.name for p in new.iterdir())
+            (new / MARKER).write_text(_NOTE + "".join(f"{name}\n" for name in names))
             for _ in range(5):  # another run may put its set in place between two steps
                 if target.is_dir():
                     if _exchange(new, target):
@@ -131,6 +156,19 @@ class ResultSet:
         except BaseException:
             shutil.rmtree(new, ignore_errors=True)
             raise
+
+
+_NOTE = "written by max-payload; replaced whole by the next run. Its files:\n"
+
+
+def _listed(marker: Path) -> set[str]:
+    """The files a set's marker lists (an older marker lists none: what sets hold)."""
+    try:
+        lines = marker.read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError):
+        return {MARKER}
+    names = {line.strip() for line in lines[1:] if line.strip()}
+    return (names | {MARKER}) if names else set(_WRITTEN)
 
 
 def _umask() -> int:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 import warnings as _warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
@@ -183,6 +184,10 @@ class Arm:
     (rad/s^2) have length :attr:`nv`; torques are in N m; the payload is a mass in kg.
     Gravity is along -z of the world with magnitude :attr:`gravity` (m/s^2), rotated into
     the base frame by its ``mount`` (:attr:`gravity_vector`).
+
+    An arm can be shared by threads: each thread's calls work in its own Pinocchio ``Data``
+    and its own model with the payload, so concurrent calls (every capacity method on one
+    arm from several threads) give the sequential answers.
     """
 
     def __init__(
@@ -228,7 +233,7 @@ class Arm:
         self._label = label or model.name
         self._locked = dict(locked or {})
         self._unbounded = frozenset(unbounded)
-        self._data = self._model.createData()
+        self._local = threading.local()  # Pinocchio's Data and the loaded model, per thread
         self._source = source or model.name
         self.urdf_xml = urdf_xml
         self.package_dirs = list(package_dirs)
@@ -252,9 +257,7 @@ class Arm:
         self._payload = payload if payload is not None else Payload.point()
         if not isinstance(self._payload, Payload):
             raise ModelError(f"payload must be a robot.Payload, got {type(payload).__name__}")
-        self._loaded = LoadedModel(
-            self._model, self._data, self._joint_id, frame.placement, self._payload
-        )
+        self._placement = frame.placement.copy()
         self._unit_params = np.asarray(self._loaded.unit().toDynamicParameters(), float).copy()
         self._to_joint = _parameter_map(frame.placement)
         # (m, m c) of the payload in its joint's frame from (m, m c) in the payload frame
@@ -418,6 +421,25 @@ class Arm:
         )
 
     # ------------------------------------------------------------------ properties
+    @property
+    def _data(self) -> pin.Data:
+        """This thread's Pinocchio ``Data`` (one per thread: an arm can be shared by threads,
+        each call working in its own)."""
+        data = getattr(self._local, "data", None)
+        if data is None:
+            data = self._local.data = self._model.createData()
+        return data
+
+    @property
+    def _loaded(self) -> LoadedModel:
+        """This thread's model with a payload (:class:`robot.loaded.LoadedModel`)."""
+        loaded = getattr(self._local, "loaded", None)
+        if loaded is None:
+            loaded = self._local.loaded = LoadedModel(
+                self._model, self._data, self._joint_id, self._placement, self._payload
+            )
+        return loaded
+
     @property
     def warnings(self) -> tuple[str, ...]:
         """What loading repaired or let through in the URDF, one line each (empty if nothing):

@@ -269,6 +269,55 @@ def test_out_refuses_a_folder_of_other_files(tmp_path, capsys):
     assert (tmp_path / "notes.txt").read_text() == "mine"
 
 
+@pytest.mark.parametrize("kind", ["symlink", "dot", "mount"])
+def test_out_refuses_links_the_current_folder_and_mount_points(tmp_path, capsys, kind, monkeypatch):
+    if kind == "symlink":
+        real = tmp_path / "real"
+        real.mkdir()
+        target = tmp_path / "link"
+        target.symlink_to(real)
+        said = "is a symbolic link"
+    elif kind == "dot":
+        monkeypatch.chdir(tmp_path)
+        target = "."
+        said = "names the current folder"
+    else:
+        target = "/dev/shm" if os.path.ismount("/dev/shm") else "/proc"
+        said = "is a mount point"
+    assert main(["--out", str(target)]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and said in err and len(err.strip().splitlines()) == 1
+
+
+def test_out_refuses_a_set_with_a_file_of_the_users(tmp_path, capsys):
+    target = tmp_path / "out"
+    with ResultSet(target) as out:
+        (out.path / "result.json").write_text("{}")
+    assert (target / MARKER).read_text().splitlines()[1:] == [MARKER, "result.json"]
+    ResultSet(target).check()  # the set alone can be replaced
+    (target / "my_notes.txt").write_text("mine")
+    assert main(["--out", str(target)]) == 2
+    assert "holds files max-payload did not write (my_notes.txt)" in capsys.readouterr().err
+    assert (target / "my_notes.txt").read_text() == "mine"
+
+
+def test_a_full_disk_leaves_no_partial_set(tmp_path, monkeypatch):
+    import errno
+    from pathlib import Path
+
+    real = Path.write_text
+
+    def full(self, *args, **kwargs):
+        if self.name == MARKER:
+            raise OSError(errno.ENOSPC, "No space left on device", str(self))
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(Path, "write_text", full)
+    with pytest.raises(OSError, match="No space"), ResultSet(tmp_path / "out"):
+        pass
+    assert list(tmp_path.iterdir()) == []  # no .out.new-* folder
+
+
 def test_missing_mesh_fails_before_computing(tmp_path, capsys):
     import example_robot_data  # noqa: F401 - the UR5's URDF
 
