@@ -32,9 +32,10 @@ class Options:
     estimate projected onto [0, max_upper]); ``motor`` (default the arm's constant effort
     limits); ``upper``, ``max_upper``, ``resolution`` (kg, the searches); ``saturate``
     (False: Korayem's |τ| <= U throughout); ``progress`` (a progress line on stderr);
-    ``knots`` and ``solver`` (the optimal program's spline and NLP solver: ``slsqp`` or
-    ``ipopt``); ``engine`` (the closed loop's simulator: ``auto``, ``compiled`` or ``python``,
-    :func:`adaptive.simulate`).
+    ``knots``, ``optimal_gap`` and ``solver`` (the optimal program's first mesh, the
+    estimated gap to the optimum at which its refinement stops, and its NLP solver:
+    ``slsqp`` or ``ipopt``); ``engine`` (the closed loop's simulator: ``auto``,
+    ``compiled`` or ``python``, :func:`adaptive.simulate`).
     """
 
     controller: ControlLaw | None = None
@@ -45,6 +46,7 @@ class Options:
     saturate: bool = True
     progress: bool = False
     knots: int = 20
+    optimal_gap: float = settings.OPTIMAL_GAP
     solver: str = "ipopt"
     engine: str = "auto"
 
@@ -55,6 +57,7 @@ class Options:
             value = getattr(self, name)
             number(name, value, 0.0, settings.MAX_PAYLOAD, PayloadError, "kg", low_open=True)
         whole("knots", self.knots, 3, 400, PayloadError)
+        number("optimal_gap", self.optimal_gap, 0.0, 0.5, PayloadError)
         if self.solver not in SOLVERS:
             raise PayloadError(f"solver must be one of {', '.join(SOLVERS)}, got {self.solver!r}")
         for name in ("saturate", "progress"):

@@ -85,6 +85,7 @@ def setup_arguments(args: argparse.Namespace) -> dict:
         "resolution": args.resolution,
         "saturate": not args.no_saturation,
         "solver": args.solver,
+        "optimal_gap": args.optimal_gap,
         "engine": args.engine,
     }
 
@@ -231,6 +232,9 @@ def _main_one(args: argparse.Namespace) -> int:
     if not result.status.is_answer:
         word = "infeasible" if result.status == Status.INFEASIBLE_AT_ZERO else result.cell()
         print(f"max-payload: {word}: {result.binding.reason}{_hint(result)}", file=sys.stderr)
+    elif result.status == Status.AT_LEAST:  # an answer, but not the maximum: say why
+        print(f"max-payload: at least {result.capacity:.2f} kg: {result.binding.reason}",
+              file=sys.stderr)  # fmt: skip
     if args.json:
         print(to_json(data))
         return EXIT_CODES[result.status]

@@ -46,7 +46,7 @@ from .exceptions import InfeasibleAtZero, SearchError
 from .holding import holding_capacity
 from .limits import excess as limit_excess
 from .limits import first_violation
-from .settings import MAX_PAYLOAD, OPTIMAL_UPPER
+from .settings import MAX_PAYLOAD, OPTIMAL_GAP, OPTIMAL_UPPER
 from .status import Status
 from .task import Task
 
@@ -59,7 +59,7 @@ _DEGREE = 3
 within an interval (the capacity converges as the square of the interval; degree 2 gave
 piecewise-constant ones and a first-order gap: 55.17, 56.12, 56.59 kg on Fig. 5 at 20, 40,
 80 knots against the optimum's 57.05)."""
-CONVERGE = 1e-3
+CONVERGE = OPTIMAL_GAP
 """The estimated relative gap to the optimum below which the refinement stops."""
 _RICHARDSON = 3.0
 """2^2 - 1: a second-order method's gap after a doubling, in units of the doubling's change."""
@@ -405,7 +405,8 @@ def optimal_capacity(
     The program (:func:`solve_mesh`, whose keyword arguments ``options`` are) is solved on
     ``knots`` uniform intervals, then again on twice as many, warm-started from the last
     motion, until the estimated gap to the optimum is below ``converge`` (relative; default
-    0.1 %) or the next mesh would have more than ``max_knots`` intervals. Each mesh's answer
+    0.25 %, :data:`payload.settings.OPTIMAL_GAP`) or the next mesh would have more than
+    ``max_knots`` intervals. Each mesh's answer
     is a payload the motors do carry (its motion checked open loop); it rises towards the
     continuous optimum as the mesh refines, as the square of the interval (measured: Fig. 5
     56.591, 56.936, 57.024, 57.046 kg at 20, 40, 80, 160 knots; the changes fall by 4 each
@@ -811,7 +812,7 @@ def optimal_method(arm: Arm, task: Task, options: Options) -> Capacity:
     start = time.perf_counter()
     try:
         oc = optimal_capacity(
-            arm, task, options.knots, motor=options.motor,
+            arm, task, options.knots, converge=options.optimal_gap, motor=options.motor,
             upper=max(options.search_cap, OPTIMAL_UPPER), solver=options.solver,
             progress=options.progress,
         )  # fmt: skip
@@ -824,7 +825,8 @@ def optimal_method(arm: Arm, task: Task, options: Options) -> Capacity:
     elif oc.capacity is not None:
         usage = motor.usage(oc.tau, oc.v)
         k, i = np.unravel_index(np.argmax(usage), usage.shape)
-        binding = Binding(arm.joint_names[i], float(oc.t[k]), "the motor bound")
+        why = "; ".join(("the motor bound", *oc.reasons))  # an 'at least' says why
+        binding = Binding(arm.joint_names[i], float(oc.t[k]), why)
     else:
         binding = Binding(None, None, "; ".join(oc.reasons))
     motion = Motion(oc.t, oc.q, oc.v, oc.tau, oc.payload)

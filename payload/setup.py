@@ -211,6 +211,7 @@ def build(
     saturate: bool = True,
     progress: bool = False,
     solver: str = "ipopt",
+    optimal_gap: float | None = None,
     engine: str = "auto",
     arm: Arm | None = None,
 ) -> Setup:
@@ -287,6 +288,7 @@ def build(
         saturate=saturate,
         progress=progress,
         solver=solver,
+        optimal_gap=_or(optimal_gap, Options.optimal_gap),
         engine=engine,
     )
     gains_given = {"kp": per_joint("kp", kp, n), "kv": per_joint("kv", kv, n)}

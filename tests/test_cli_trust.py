@@ -41,9 +41,9 @@ def test_optimal_that_cannot_hold_is_infeasible(capsys):
 
 
 def test_optimal_that_failed_is_not_converged(capsys, tmp_path):
-    """Velocity limits of 1 rad/s on the paper's arm, 20 knots: SLSQP's line search fails
-    after a refinement, with the bound 1e-4 N m over: no answer, exit 4. IPOPT (the
-    default) solves the same program: an answer within the bound, checked open loop."""
+    """Velocity limits of 1 rad/s on the paper's arm: IPOPT (the default) solves the program
+    on 20, 40 and 80 knots, an answer within the bound, checked open loop; SLSQP solves 20
+    knots and fails on 40: 'at least' its 20-knot answer, exit 0, the reason said."""
     urdf = tmp_path / "arm.urdf"
     urdf.write_text(bundled_urdf_path().read_text().replace('velocity="10"', 'velocity="1.0"'))
     args = ["--urdf", str(urdf), "--payload-frame", "payload", "--gravity", "0"]
@@ -51,19 +51,18 @@ def test_optimal_that_failed_is_not_converged(capsys, tmp_path):
     assert main([*args, "--method", "optimal", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     details = data["result"]["details"]
-    assert data["status"] == "found" and details["knots"] == 20
+    assert data["status"] == "found" and details["refinement"][0][0] == 20
+    assert details["estimated_gap"] < 2.5e-3 and details["knots"] == details["refinement"][-1][0]
     assert details["max_violation"] <= 1e-6 and details["residual"] <= 5e-3
-    assert data["result"]["capacity"] < 55.166  # below the capacity without the limits
+    assert data["result"]["capacity"] < 57.0  # below the capacity without the limits
     args += ["--solver", "slsqp"]
-    assert main([*args, "--method", "optimal"]) == 4
+    assert main([*args, "--method", "optimal"]) == 0
     out, err = capsys.readouterr()
-    assert out.splitlines()[2].split()[1:4] == ["optimal", "not", "converged"]
-    assert one_line(err) and err.startswith("max-payload: not converged: SLSQP did not converge")
-    assert main([*args, "--method", "optimal", "--json"]) == 4
+    assert out.splitlines()[2].split()[1:3] == ["optimal", ">="]
+    assert one_line(err) and "the mesh refinement stopped at 20 knots" in err
+    assert main([*args, "--method", "optimal", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert data["status"] == "not_converged" and data["result"]["capacity"] is None
-    reasons = data["result"]["details"]["reasons"]
-    assert any("exceeds the motor bound by" in r for r in reasons)
+    assert data["status"] == "at_least" and data["result"]["capacity"] < 47.5
 
 
 def test_at_the_bound_is_at_least_everywhere(capsys, tmp_path):

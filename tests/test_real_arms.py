@@ -99,12 +99,16 @@ def test_optimal_program_obeys_the_velocity_limit(tmp_path):
     task = get_scenario("fig5").task()  # 0.785 rad in 1.2 s needs about 1 rad/s at least
     free = optimal_capacity(arm, Task(task.q0, task.qf, task.duration, limits=False))
     assert free.status == "found" and np.abs(free.v).max() > 1.3
-    # 20 knots: SLSQP's line search fails after a refinement (reported, not an answer);
-    # the velocity limit is a linear constraint at the knots and holds all the same
+    # SLSQP solves 20 knots, and its line search fails on 40: 'at least' the 20-knot answer,
+    # saying why; at 30 knots it fails outright (reported, not an answer). The velocity
+    # limit is a linear constraint and holds all the same
     coarse = optimal_capacity(arm, task, solver="slsqp")
     assert np.abs(coarse.v).max() <= 1.0 + 1e-9
-    assert coarse.status == "not_converged" and coarse.capacity is None
-    for solver, knots in (("slsqp", 30), ("ipopt", 20), ("ipopt", 30)):
+    assert coarse.status == "at_least" and "refinement stopped at 20 knots" in coarse.reasons[-1]
+    failed = optimal_capacity(arm, task, knots=30, solver="slsqp")
+    assert failed.status == "not_converged" and failed.capacity is None
+    assert "SLSQP did not converge" in failed.reasons[0]
+    for solver, knots in (("ipopt", 20), ("ipopt", 30)):
         limited = optimal_capacity(arm, task, knots=knots, solver=solver)
         assert limited.status == "found" and np.abs(limited.v).max() <= 1.0 + 1e-9
         assert limited.capacity < free.capacity

@@ -9,6 +9,10 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 
+from payload import Task
+from payload.registry import capacity
+from robot import Arm
+
 
 @pytest.fixture(autouse=True)
 def switch_often():
@@ -17,11 +21,6 @@ def switch_often():
     sys.setswitchinterval(1e-6)
     yield
     sys.setswitchinterval(before)
-
-
-from payload import Task
-from payload.registry import capacity
-from robot import Arm
 
 
 @pytest.mark.parametrize("method", ["trajectory", "path", "optimal", "bisection"])
