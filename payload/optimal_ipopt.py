@@ -131,13 +131,7 @@ def solve(
         "ipopt.max_iter": int(max_iterations),
         "ipopt.tol": float(tol),
         "ipopt.constr_viol_tol": 1e-9,
-        "ipopt.print_level": int(__import__("os").environ.get("PAYLOAD_IPOPT_PRINT", "0")),
-        **(
-            {"ipopt.print_timing_statistics": "yes"}
-            if __import__("os").environ.get("PAYLOAD_IPOPT_PRINT")
-            else {}
-        ),
-        **__import__("json").loads(__import__("os").environ.get("PAYLOAD_IPOPT_EXTRA", "{}")),
+        "ipopt.print_level": 0,
         "ipopt.sb": "yes",
         "print_time": False,
     }
