@@ -1,11 +1,14 @@
-"""The optimal-control capacity: the largest payload any torque history within the motor
-capacity can move from rest at q0 to rest at qf in T (the bound the paper compares with,
-Korayem et al.: 5.9 kg against the adaptive 5.4 kg).
+"""The optimal-control capacity: the largest payload a torque history within the motor
+capacity moves from rest at q0 to rest at qf in T, computed over spline motions to within an
+estimated gap of the optimum over all motions (the bound the paper compares with, Korayem et
+al.: 5.9 kg against the adaptive 5.4 kg).
 
-Direct collocation. q(t) is a clamped quadratic B-spline on ``knots`` uniform intervals with
+Direct collocation. q(t) is a clamped cubic B-spline on ``knots`` uniform intervals with
 its first two and last two control points fixed at q0 and qf: q(0) = q0, q(T) = qf and
-q̇(0) = q̇(T) = 0 are built in, and q̈ is piecewise constant, so a bang-bang acceleration
-with switches at knots is represented exactly. At collocation points (each interval's two
+q̇(0) = q̇(T) = 0 are built in, and q̈ is piecewise linear and continuous. Each mesh's answer
+is a payload the motors do carry; it rises to the optimum as the square of the interval, and
+:func:`optimal_capacity` doubles the mesh until the estimated gap is below a tolerance
+(:data:`payload.settings.OPTIMAL_GAP`). At collocation points (each interval's two
 ends, from inside, and its middle) τ = κ(q, q̇, q̈) + Φ(q, q̇, q̈) m_p must lie within the
 motor bounds, and (with the task's ``limits``) q and q̇ within the joint limits; the
 motors must also hold the payload at rest at q0 and at qf (the task starts and ends at

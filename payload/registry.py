@@ -57,7 +57,8 @@ METHODS: dict[str, Entry] = {
     ),
     "optimal": Entry(
         optimal_method,
-        "largest payload any torque history within the motors can move (IPOPT, or SLSQP)",
+        "largest payload a torque history within the motors moves rest to rest in T, over "
+        "spline motions refined to an estimated 0.25 % of the optimum (IPOPT, or SLSQP)",
         "optimal",
     ),
 }
