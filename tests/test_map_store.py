@@ -168,3 +168,58 @@ def test_a_worker_copies_the_urdf_into_a_private_folder(tmp_path):
     )
     assert (os.stat(folder).st_mode & 0o777) == 0o700
     assert not os.path.islink(arm.source) and open(arm.source, "rb").read() == data
+
+
+def _descendants(pid: int) -> list[int]:
+    out, todo = [], [pid]
+    while todo:
+        parent = todo.pop()
+        for entry in os.listdir("/proc"):
+            if not entry.isdigit():
+                continue
+            try:
+                with open(f"/proc/{entry}/stat") as stat:
+                    ppid = int(stat.read().rsplit(")", 1)[1].split()[1])
+            except (OSError, ValueError, IndexError):
+                continue
+            if ppid == parent:
+                out.append(int(entry))
+                todo.append(int(entry))
+    return out
+
+
+@pytest.mark.slow
+def test_killing_workers_repeatedly_keeps_every_cell(tmp_path):
+    """kill -9 of the embedded cluster's worker processes, five times: the map ends with
+    every cell recorded (an answer, or 'lost' with exit 4), no traceback, no resource
+    tracker's complaint."""
+    import time
+
+    store = tmp_path / "map"
+    args = [sys.executable, "-m", "payload", "map", "workspace", "--grid", "21x21",
+            "--store", str(store), "--workers", "2", "--batch", "2"]  # fmt: skip
+    p = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)  # fmt: skip
+    deadline = time.monotonic() + 120
+    while not list(store.glob("part-*.parquet")) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    killed = 0
+    for _ in range(5):
+        for pid in _descendants(p.pid):
+            try:
+                with open(f"/proc/{pid}/cmdline", "rb") as cmdline:
+                    if b"multiprocessing.spawn" not in cmdline.read():
+                        continue
+                os.kill(pid, 9)
+                killed += 1
+            except OSError:
+                pass
+        time.sleep(0.5)
+    _, err = p.communicate(timeout=300)
+    assert killed > 0
+    assert p.returncode in (0, 4), err
+    assert "Traceback" not in err and "resource_tracker" not in err, err
+    frame = pd.read_parquet(store)
+    assert sorted(frame["cell"]) == list(range(441))
+    lost = frame[frame["status"] == "lost"]
+    assert (p.returncode == 4) == (len(lost) > 0)
