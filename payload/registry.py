@@ -8,6 +8,7 @@ a function and one entry below: the CLI (``--method``, ``--help``, ``--all``), n
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
@@ -16,47 +17,57 @@ from functools import partial
 from robot import Arm
 
 from .capacity import Capacity, Options
-from .closed_loop import closed_loop_method
 from .exceptions import PayloadError
-from .optimal import optimal_method
-from .path import path_method
 from .task import Task
-from .trajectory import trajectory_method
 
 MethodFunction = Callable[[Arm, Task, Options], Capacity]
 
 
 @dataclass(frozen=True)
 class Entry:
-    """A registered method: its function, a line for ``--help``, its column in ``--all``
-    (None: not a column; the sweep takes a thousand simulations)."""
+    """A registered method: where its function is (``module:name`` in :mod:`payload`, with
+    keyword arguments bound), a line for ``--help``, its column in ``--all`` (None: not a
+    column; the sweep takes a thousand simulations). The module is imported when the
+    function is asked for, so that listing the methods (``--help``, ``--list``) and running
+    one load only what it needs (scipy's optimizers and toppra are not small)."""
 
-    function: MethodFunction
+    target: str
     description: str
     column: str | None
+    keywords: tuple[tuple[str, object], ...] = ()
+
+    @property
+    def function(self) -> MethodFunction:
+        module, name = self.target.split(":")
+        found = getattr(importlib.import_module(f".{module}", __package__), name)
+        return partial(found, **dict(self.keywords)) if self.keywords else found
 
 
 METHODS: dict[str, Entry] = {
     "bisection": Entry(
-        partial(closed_loop_method, search_method="bisection"),
+        "closed_loop:closed_loop_method",
         "the adaptive PD closed loop, bisection over simulations (the paper's)",
         "closed loop",
+        (("search_method", "bisection"),),
     ),
     "sweep": Entry(
-        partial(closed_loop_method, search_method="sweep"),
+        "closed_loop:closed_loop_method",
         "the closed loop, Korayem et al.'s sweep m += resolution until infeasible",
         None,
+        (("search_method", "sweep"),),
     ),
     "trajectory": Entry(
-        trajectory_method,
+        "trajectory:trajectory_method",
         "exact capacity along the quintic rest-to-rest path (no simulation)",
         "trajectory",
     ),
     "path": Entry(
-        path_method, "the straight joint-space path with its time-optimal timing (toppra)", "path"
+        "path:path_method",
+        "the straight joint-space path with its time-optimal timing (toppra)",
+        "path",
     ),
     "optimal": Entry(
-        optimal_method,
+        "optimal:optimal_method",
         "largest payload a torque history within the motors moves rest to rest in T, over "
         "spline motions refined to an estimated 0.25 % of the optimum (IPOPT, or SLSQP)",
         "optimal",
