@@ -252,11 +252,15 @@ def build(
         raise PayloadError(f"arm must be a robot.Arm, got {type(arm).__name__}")
     n = arm.nv
     for name, value in (("q0", q0), ("qf", qf)):
-        if value is not None and len(value) != n:
+        if value is not None and len(value) not in (1, n):
             raise PayloadError(
                 f"{name} has {len(value)} values, {arm.name} has {n} joints "
-                f"({', '.join(arm.joint_names)})"
+                f"({', '.join(arm.joint_names)}); give one per joint, or one for every joint"
             )
+    q0, qf = per_joint("q0", q0, n), per_joint("qf", qf, n)  # one value serves every joint
+    if scenario is not None:
+        given = {"q0": q0, "qf": qf}
+        scenario = dataclasses.replace(scenario, **{k: v for k, v in given.items() if v})
     effort = per_joint("the effort limit", effort_limit, n)
     if effort is not None:
         arm = arm.with_effort_limit(effort)

@@ -392,3 +392,16 @@ def test_list_json_is_one_object():
 def test_an_empty_payload_shape_is_an_error():
     p = run("--payload-shape", "")
     assert p.returncode == 2 and "empty" in p.stderr and len(p.stderr.strip().splitlines()) == 1
+
+
+def test_one_value_serves_every_joint_for_q0_and_qf():
+    """As the README says of vectors: --q0 0.5 is 0.5 for every joint (issue 25)."""
+    one = run("--robot", "ur5", "--q0", "0.3", "--qf", "0.5", "--duration", "3",
+              "--method", "trajectory", "--json")  # fmt: skip
+    every = run("--robot", "ur5", "--q0", ",".join(["0.3"] * 6), "--qf", ",".join(["0.5"] * 6),
+                "--duration", "3", "--method", "trajectory", "--json")  # fmt: skip
+    assert one.returncode == every.returncode == 0, one.stderr
+    a, b = json.loads(one.stdout), json.loads(every.stdout)
+    assert a["task"] == b["task"] and a["result"]["capacity"] == b["result"]["capacity"]
+    paper = run("--q0", "0.5", "--method", "trajectory", "--json")
+    assert json.loads(paper.stdout)["task"]["q0"] == [0.5, 0.5]
