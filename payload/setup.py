@@ -20,6 +20,7 @@ import numpy as np
 
 from adaptive import ENGINES, AdaptivePD, default_gains, native
 from robot import Arm, MotorLimits
+from robot.arm import loads_another_model
 from robot.checks import keywords
 from robot.payloads import Payload, parse_shape
 
@@ -65,6 +66,8 @@ class Setup:
         locked, and the limits (or that they are ignored)."""
         arm = self.arm
         parts = [f"{arm.name}, payload at {arm.payload_frame}", f"g = {arm.gravity:g} m/s^2"]
+        if arm.source and loads_another_model(arm.name, arm.source):
+            parts.insert(1, f"model {Path(arm.source).name}")
         if not (arm.payload.is_point and not np.any(arm.payload.com)):
             parts.append(f"payload {arm.payload.describe()}")
         if arm.mount is not None:

@@ -120,6 +120,13 @@ def _example_robot_data_paths(name: str) -> tuple[Path, Path]:
     return Path(loaded.df_path), Path(loaded.model_path)
 
 
+def loads_another_model(name: str, urdf: str | Path) -> bool:
+    """True when example-robot-data's robot ``name`` loads a URDF named for another robot
+    (its ``ur3`` loads ``ur5_robot.urdf``, upstream's choice): the family and size in the
+    name's first word are not in the file's name."""
+    return name.split("_")[0].lower() not in Path(urdf).name.lower()
+
+
 def _add_payload_frame(model: pin.Model, name: str, link: str, offset: Sequence[float]) -> None:
     """Add frame ``name`` fixed to ``link`` at ``offset`` (m, in the link's frame)."""
     links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
@@ -411,7 +418,7 @@ class Arm:
         if kwargs.get("lock") is None:
             kwargs["lock"] = gripper_joints(_read_urdf(urdf))
         kwargs.setdefault("label", name)
-        return cls.from_urdf(
+        arm = cls.from_urdf(
             urdf,
             payload_frame,
             gravity=gravity,
@@ -419,6 +426,14 @@ class Arm:
             package_dirs=dirs or [str(model_path.parent.parent)],
             **kwargs,  # type: ignore[arg-type]
         )
+        if loads_another_model(name, urdf):
+            note = (
+                f"example-robot-data's {name!r} loads {Path(urdf).name}, a model named for "
+                "another robot (upstream's choice): the numbers are that model's"
+            )
+            _warnings.warn(note, ModelWarning, stacklevel=2)
+            arm._warnings = (*arm._warnings, note)
+        return arm
 
     # ------------------------------------------------------------------ properties
     @property

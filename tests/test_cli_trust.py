@@ -405,3 +405,18 @@ def test_one_value_serves_every_joint_for_q0_and_qf():
     assert a["task"] == b["task"] and a["result"]["capacity"] == b["result"]["capacity"]
     paper = run("--q0", "0.5", "--method", "trajectory", "--json")
     assert json.loads(paper.stdout)["task"]["q0"] == [0.5, 0.5]
+
+
+def test_a_robot_name_that_loads_another_model_says_so():
+    """example-robot-data's ur3 loads ur5_robot.urdf (issue 25): the header names the file,
+    one warning line says so; ur5 itself says nothing."""
+    args = ["--q0", "0", "--qf", "0.3", "--duration", "3", "--method", "trajectory"]
+    ur3 = run("--robot", "ur3", *args)
+    assert ur3.returncode == 0
+    assert "(ur3, payload at tool0; model ur5_robot.urdf;" in ur3.stdout.splitlines()[0]
+    assert ur3.stderr.strip().splitlines() == [
+        "max-payload: warning: example-robot-data's 'ur3' loads ur5_robot.urdf, a model named "
+        "for another robot (upstream's choice): the numbers are that model's"
+    ]
+    ur5 = run("--robot", "ur5", *args)
+    assert ur5.stderr == "" and "model " not in ur5.stdout.splitlines()[0]
