@@ -57,6 +57,7 @@ def setup_arguments(args: argparse.Namespace) -> dict:
         "payload_frame": args.payload_frame,
         "package_dirs": args.package_dir or (),
         "lock": args.lock,
+        "unlock": args.unlock or (),
         "mount": args.mount,
         "strict": args.strict,
         "repair_inertia": args.repair_inertia,

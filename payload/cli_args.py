@@ -91,6 +91,14 @@ def name(text: str) -> str:
     return text
 
 
+def names(text: str) -> list[str]:
+    """``NAME,NAME``: joint names, none empty."""
+    items = [x.strip() for x in text.split(",")]
+    if not all(items):
+        raise argparse.ArgumentTypeError(f"expected NAME,NAME,..., got {text!r} (an empty name)")
+    return items
+
+
 def locks(text: str) -> dict[str, float]:
     """``NAME=VALUE,NAME=VALUE``: joints held fixed (rad or m)."""
     out: dict[str, float] = {}
@@ -160,6 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 _TYPES = {"floats": floats, "number": number, "name": name, "locks": locks, "mount": mount}
+_TYPES["names"] = names
 _TYPES["shape"] = name  # parsed with the centre of mass by payload.setup
 _TYPES["path"] = Path
 

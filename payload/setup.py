@@ -132,6 +132,7 @@ def make_arm(
     payload_frame: str | None = None,
     package_dirs: Sequence[str] = (),
     lock: Mapping[str, float] | None = None,
+    unlock: Sequence[str] = (),
     mount: object = None,
     strict: bool = False,
     repair_inertia: bool = False,
@@ -143,6 +144,11 @@ def make_arm(
     """The arm of :func:`build` from its arm arguments (the same names and meanings): the
     scenario's paper arm, a URDF's or an example-robot-data robot's. The maps call it once
     per worker and pass the arm to :func:`build` for each cell."""
+    if unlock and robot is None:
+        raise PayloadError(
+            "unlock frees the automatic locks of an example-robot-data robot (--robot); "
+            "a URDF's joints are locked only by lock"
+        )
     options = {"lock": lock, "package_dirs": package_dirs, "mount": mount}
     options |= {"strict": strict, "repair_inertia": repair_inertia}
     options["payload"] = payload_description(payload_shape, payload_com)
@@ -155,7 +161,7 @@ def make_arm(
         return Arm.from_urdf(urdf, payload_frame, gravity=_or(g, DEFAULT_GRAVITY), **options)
     if robot is not None:
         return Arm.from_example_robot_data(
-            robot, payload_frame, gravity=_or(g, DEFAULT_GRAVITY), **options
+            robot, payload_frame, gravity=_or(g, DEFAULT_GRAVITY), unlock=unlock, **options
         )
     raise PayloadError("give a scenario, a URDF or an example-robot-data robot")
 
@@ -185,6 +191,7 @@ def build(
     payload_frame: str | None = None,
     package_dirs: Sequence[str] = (),
     lock: Mapping[str, float] | None = None,
+    unlock: Sequence[str] = (),
     mount: object = None,
     strict: bool = False,
     repair_inertia: bool = False,
@@ -243,6 +250,7 @@ def build(
             payload_frame=payload_frame,
             package_dirs=package_dirs,
             lock=lock,
+            unlock=unlock,
             mount=mount,
             strict=strict,
             repair_inertia=repair_inertia,

@@ -402,21 +402,36 @@ class Arm:
         payload_frame: str | None = None,
         gravity: float | Sequence[float] | np.ndarray = 9.81,
         effort_limit: float | Sequence[float] | np.ndarray | None = None,
+        *,
+        unlock: Sequence[str] = (),
         **kwargs: object,
     ) -> Arm:
         """An arm of example-robot-data by name (e.g. ``"ur5"``; payload at ``tool0``).
 
-        The model is built with a fixed base from the robot's URDF. Unless ``lock`` is given,
-        a gripper's joints (named ``finger``, ``gripper`` or ``jaw``, and mimic joints) are
-        locked (:func:`robot.urdf_edit.gripper_joints`; the arm's :attr:`locked` says which).
-        Other keyword arguments go to :meth:`from_urdf`.
+        The model is built with a fixed base from the robot's URDF. A gripper's joints (named
+        ``finger``, ``gripper`` or ``jaw``, and mimic joints) are locked
+        (:func:`robot.urdf_edit.gripper_joints`; the arm's :attr:`locked` says which);
+        ``lock`` adds joints to those (or holds them at other values) and ``unlock`` names
+        automatic ones to leave free. Other keyword arguments go to :meth:`from_urdf`.
         """
         if not isinstance(name, str):
             raise RobotNotFound(repr(name), [])
         urdf, model_path = _example_robot_data_paths(name)
         dirs = list(kwargs.pop("package_dirs", None) or ())  # type: ignore[call-overload]
-        if kwargs.get("lock") is None:
-            kwargs["lock"] = gripper_joints(_read_urdf(urdf))
+        automatic = gripper_joints(_read_urdf(urdf))
+        if isinstance(unlock, str) or not all(isinstance(u, str) for u in unlock):
+            raise ModelError(f"unlock must be a list of joint names, got {unlock!r}")
+        for joint in unlock:
+            if joint not in automatic:
+                raise ModelError(
+                    f"cannot unlock {joint!r}: {name}'s automatic locks are "
+                    f"{', '.join(automatic) or 'none'}"
+                )
+        given = kwargs.get("lock")
+        if given is not None and not isinstance(given, Mapping):
+            raise ModelError(f"lock must map joint names to positions, got {given!r}")
+        kept = {k: v for k, v in automatic.items() if k not in set(unlock)}
+        kwargs["lock"] = {**kept, **dict(given or {})}
         kwargs.setdefault("label", name)
         arm = cls.from_urdf(
             urdf,

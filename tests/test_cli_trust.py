@@ -420,3 +420,22 @@ def test_a_robot_name_that_loads_another_model_says_so():
     ]
     ur5 = run("--robot", "ur5", *args)
     assert ur5.stderr == "" and "model " not in ur5.stdout.splitlines()[0]
+
+
+def test_lock_adds_to_the_gripper_locks_and_unlock_frees_them():
+    """--lock holds more joints besides the automatic gripper locks; --unlock frees those
+    (issue 25: on Baxter all four fingers had to be listed by hand)."""
+    args = ["--robot", "panda", "--duration", "3", "--json"]
+    task = ["--q0", "0,-0.5,0,-2,0,1.6", "--qf", "0.2,-0.3,0,-1.8,0,1.6", "--method", "trajectory"]
+    more = run(*args, *task, "--lock", "panda_joint7=0.5")
+    assert more.returncode == 0, more.stderr
+    locked = json.loads(more.stdout)["arm"]["locked"]
+    assert locked == {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0, "panda_joint7": 0.5}
+    args += ["--q0", "0", "--qf", "0.2"]
+    freed = run(*args, "--unlock", "panda_finger_joint1,panda_finger_joint2")
+    assert freed.returncode == 2 and "mimics 'panda_finger_joint1'" in freed.stderr
+    wrong = run(*args, "--unlock", "panda_joint1")
+    assert wrong.returncode == 2
+    assert "automatic locks are panda_finger_joint1, panda_finger_joint2" in wrong.stderr
+    paper = run("--unlock", "joint1")
+    assert paper.returncode == 2 and "only by lock" in paper.stderr

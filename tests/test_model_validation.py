@@ -82,7 +82,9 @@ def test_payload_frame_must_be_a_name(frame):
 
 def test_mimic_joints_accepted_when_locked():
     with pytest.raises(ModelError, match=r"panda_finger_joint2.* mimics 'panda_finger_joint1'"):
-        Arm.from_example_robot_data("panda", "panda_hand", lock={})
+        Arm.from_example_robot_data(
+            "panda", "panda_hand", unlock=["panda_finger_joint1", "panda_finger_joint2"]
+        )
     fingers = {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}
     arm = Arm.from_example_robot_data("panda", "panda_hand", lock=fingers)
     assert arm.nv == 7 and "panda_finger_joint1" not in arm.joint_names
