@@ -133,17 +133,23 @@ def test_runaway_inputs_are_refused_up_front(capsys, args, message):
 
 @pytest.mark.parametrize("delay", [0.05, 0.2, 0.4, 0.8, 1.5])
 def test_ctrl_c_at_any_moment_is_one_line_and_130(delay):
-    """SIGINT while the interpreter loads Pinocchio, and during the search."""
-    p = subprocess.Popen(
-        [sys.executable, "-m", "payload", "--method", "sweep"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        preexec_fn=interruptible,
-    )
-    time.sleep(delay)
-    p.send_signal(signal.SIGINT)
-    _out, err = p.communicate(timeout=60)
+    """SIGINT while the interpreter loads Pinocchio, and during the search. Under load an
+    early one can land in Python's own start-up (runpy, before the toolkit's first line):
+    that is not the toolkit's to catch, and the try is repeated, up to five times."""
+    for _ in range(5):
+        p = subprocess.Popen(
+            [sys.executable, "-m", "payload", "--method", "sweep"],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            preexec_fn=interruptible,
+        )
+        time.sleep(delay)
+        p.send_signal(signal.SIGINT)
+        _out, err = p.communicate(timeout=60)
+        if "<frozen runpy>" in err and "payload" not in err.replace("-m payload", ""):
+            continue  # interrupted before Python ran any of the toolkit
+        break
     assert p.returncode == 130, err
     assert err == "max-payload: interrupted\n"
 
