@@ -469,6 +469,7 @@ def optimal_capacity(
     )
 
 
+@keywords(SearchError)
 def solve_mesh(
     arm: Arm,
     task: Task,

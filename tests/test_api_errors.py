@@ -70,6 +70,8 @@ CASES = {
     "capacity upper 'x'": lambda: capacity(ARM, TASK, "bisection", upper="x"),
     "capacity unknown option": lambda: capacity(ARM, TASK, "bisection", uper=3.0),
     "capacity knots 1.5": lambda: capacity(ARM, TASK, "optimal", knots=1.5),
+    "optimal_capacity unknown option": lambda: optimal_capacity(ARM, TASK, knot=20),
+    "optimal_capacity converge 2": lambda: optimal_capacity(ARM, TASK, converge=2.0),
     "build unknown keyword": lambda: build(get_scenario("fig5"), bogus=1),
     "build upper 'x'": lambda: build(get_scenario("fig5"), upper="x"),
     "Payload.from_urdf_link missing file": lambda: Payload.from_urdf_link("/nonexistent.urdf", "a"),
