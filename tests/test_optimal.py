@@ -7,6 +7,7 @@ from conftest import one_link_urdf
 from payload import Task, get_scenario, load_scenarios, max_payload, quintic_capacity
 from payload.exceptions import InfeasibleAtZero
 from payload.optimal import DEFAULT_KNOTS, _Problem, _Spline, optimal_capacity
+from payload.settings import OPTIMAL_GAP
 from robot import Arm, MotorLimits
 
 BOUND_TOL = 1e-6  # N m
@@ -16,7 +17,7 @@ BOUND_TOL = 1e-6  # N m
 @pytest.mark.parametrize("dtheta, T", [(1.0, 1.0), (0.6, 0.8)])
 def test_single_link_bang_bang(tmp_path, dtheta, T, solver):
     """m* = (U T² / (4 Δθ) - J_link) / ℓ²: approached from below; the refined answer within
-    0.2 % (the refinement's 0.1 % estimated gap; the issue's bound is 0.5 %)."""
+    0.2 % (the refinement stops at an estimated 0.25 % gap; the issue's bound is 0.5 %)."""
     length, mass, inertia, U = 0.5, 2.0, 0.05, 10.0
     arm = Arm.from_urdf(one_link_urdf(tmp_path, length, mass, inertia, effort=U), gravity=0.0)
     J = inertia + mass * (length / 2) ** 2
@@ -26,7 +27,7 @@ def test_single_link_bang_bang(tmp_path, dtheta, T, solver):
     res = optimal_capacity(arm, task, solver=solver, progress=False)
     assert res.success and res.status.value == "found"
     assert exact * (1 - 2e-3) <= res.capacity <= exact * (1 + 1e-7)
-    assert res.estimated_gap < 1e-3 and res.refinement[0][0] == DEFAULT_KNOTS
+    assert res.estimated_gap < OPTIMAL_GAP and res.refinement[0][0] == DEFAULT_KNOTS
     assert res.max_violation <= BOUND_TOL
     # bang-bang: the torque rides +U, then -U, but for the interval where the cubic switches
     h = T / res.knots
@@ -155,7 +156,7 @@ def fig5_converged():
 def test_fig5_optimal_is_within_half_a_percent_of_its_converged_value(fig5_converged):
     sc = get_scenario("fig5")
     res = optimal_capacity(sc.arm(), sc.task(), progress=False)
-    assert res.status.value == "found" and res.estimated_gap < 1e-3
+    assert res.status.value == "found" and res.estimated_gap < OPTIMAL_GAP
     converged = fig5_converged.capacity
     assert [k for k, _ in fig5_converged.refinement] == [20, 40, 80, 160, 320]
     assert abs(converged - 57.05) <= 0.01  # the independent transcription's number
@@ -176,7 +177,7 @@ def test_slsqp_says_when_it_cannot_refine():
         assert "the mesh refinement stopped at" in res.reasons[-1]
         assert res.capacity < 57.05
     else:
-        assert res.status.value == "found" and res.estimated_gap < 1e-3
+        assert res.status.value == "found" and res.estimated_gap < OPTIMAL_GAP
 
 
 @pytest.mark.parametrize(("name", "task"), [("ur5", UR5_TASK), ("panda", PANDA_TASK)])
