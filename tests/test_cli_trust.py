@@ -134,11 +134,13 @@ def test_runaway_inputs_are_refused_up_front(capsys, args, message):
 @pytest.mark.parametrize("delay", [0.05, 0.2, 0.4, 0.8, 1.5])
 def test_ctrl_c_at_any_moment_is_one_line_and_130(delay):
     """SIGINT while the interpreter loads Pinocchio, and during the search. Under load an
-    early one can land in Python's own start-up (runpy, before the toolkit's first line):
-    that is not the toolkit's to catch, and the try is repeated, up to five times."""
+    early one can land in Python's own start-up (runpy, before the entry point's handler
+    runs): that is not the toolkit's to catch, and the try is repeated, up to five times."""
     for _ in range(5):
         p = subprocess.Popen(
-            [sys.executable, "-m", "payload", "--method", "sweep"],
+            # the sweep in the Python loop: about 10 s, so that every delay lands before it
+            # ends (compiled, it ends in about 1.5 s now that the command starts in 0.4 s)
+            [sys.executable, "-m", "payload", "--method", "sweep", "--engine", "python"],
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
@@ -147,8 +149,8 @@ def test_ctrl_c_at_any_moment_is_one_line_and_130(delay):
         time.sleep(delay)
         p.send_signal(signal.SIGINT)
         _out, err = p.communicate(timeout=60)
-        if "<frozen runpy>" in err and "payload" not in err.replace("-m payload", ""):
-            continue  # interrupted before Python ran any of the toolkit
+        if "Traceback" in err and "entry.py" not in err:
+            continue  # interrupted before the entry point's handler was reached
         break
     assert p.returncode == 130, err
     assert err == "max-payload: interrupted\n"
