@@ -46,7 +46,7 @@ from robot.checks import keywords, number, whole
 
 from .capacity import SOLVERS, Binding, Capacity, Motion, Options
 from .exceptions import InfeasibleAtZero, SearchError
-from .holding import holding_capacity
+from .holding import Holding, holding_capacity
 from .limits import excess as limit_excess
 from .limits import first_violation
 from .settings import MAX_PAYLOAD, OPTIMAL_GAP, OPTIMAL_UPPER
@@ -78,18 +78,15 @@ VIOLATION_TOL = 1e-6
 
 
 class _Spline:
-    """The clamped quadratic B-spline basis on [0, T] and the map from free variables to q."""
+    """The clamped cubic B-spline basis on [0, T] and the map from free variables to q."""
 
-    def __init__(
-        self, task: Task, knots: int, straight: bool = False, breaks: np.ndarray | None = None
-    ) -> None:
+    def __init__(self, task: Task, knots: int, straight: bool = False) -> None:
         if not (isinstance(knots, int) and knots >= 3):
             raise SearchError(f"knots must be a whole number >= 3, got {knots!r}")
         self.T = task.duration
-        # the intervals' ends: uniform, or given (the refinement splits some intervals)
-        inner = np.linspace(0.0, self.T, knots + 1) if breaks is None else np.asarray(breaks)
-        self.breaks = inner
-        self.knots = knots = inner.shape[0] - 1
+        self.knots = knots
+        inner = np.linspace(0.0, self.T, knots + 1)
+        self.breaks = inner  # the intervals' ends
         k = _DEGREE
         self.t_knots = np.concatenate(([0.0] * k, inner, [self.T] * k))
         self.n_basis = knots + k
@@ -173,6 +170,8 @@ class OptimalCapacity:
     bound on that grid (N m, 0 if none); ``check`` is the open-loop simulation of ``tau``
     with that payload and ``residual`` the largest distance (m) of the payload frame from
     its planned position at the end of a knot interval (:func:`check_open_loop`).
+    ``holding`` is the holding capacity at q0 and qf (:mod:`payload.holding`) that bounds
+    the program's payload.
     """
 
     capacity: float | None
@@ -192,7 +191,7 @@ class OptimalCapacity:
     tau: np.ndarray
     residual: float | None = None
     check: SimulationResult | None = field(default=None, repr=False)
-    breaks: np.ndarray | None = field(default=None, repr=False)
+    holding: Holding | None = field(default=None, repr=False)
     refinement: tuple[tuple[int, float | None], ...] = ()
     last_change: float | None = None
 
@@ -427,8 +426,7 @@ def optimal_capacity(
     history = [(result.knots, result.capacity)]
     change, iterations = None, result.iterations
     refinable = (Status.FOUND, Status.UNVERIFIED)
-    motor = options.get("motor") or arm.motor_limits()
-    holding = holding_capacity(arm, Task.require(task), motor).capacity  # type: ignore[arg-type]
+    holding = result.holding.capacity if result.holding is not None else math.inf
     if result.capacity is not None and result.capacity >= holding * (1.0 - _HOLDING_TIE):
         converge = 0.0  # at the holding capacity, the bound of every motion: the optimum
     while converge > 0 and result.status in refinable and 2 * result.knots <= max_knots:
@@ -538,8 +536,8 @@ def solve_mesh(
     n_x = x.shape[0]
     # at rest at q0 before the motion and at qf after it: the motors must hold the payload
     # there (v = a = 0), which bounds m directly (raises InfeasibleAtZero if they cannot)
-    holding = holding_capacity(arm, task, motor).capacity
-    bounds = [(None, None)] * (n_x - 1) + [(0.0, min(upper, holding))]
+    holding = holding_capacity(arm, task, motor)
+    bounds = [(None, None)] * (n_x - 1) + [(0.0, min(upper, holding.capacity))]
     grid = np.linspace(0.0, task.duration, n_grid)
     iterations = 0
     reasons: list[str] = []
@@ -613,7 +611,7 @@ def solve_mesh(
         max_violation=violation,
         wall_time=0.0,
         knots=knots,
-        breaks=spline.breaks,
+        holding=holding,
         t=grid,
         q=q,
         v=v,
@@ -823,8 +821,9 @@ def optimal_method(arm: Arm, task: Task, options: Options) -> Capacity:
     except InfeasibleAtZero as exc:
         return Capacity.infeasible("optimal", str(exc), time.perf_counter() - start)
     motor = options.motor if options.motor is not None else arm.motor_limits()
-    holding = holding_capacity(arm, task, motor)
-    if oc.capacity is not None and oc.capacity >= holding.capacity * (1.0 - _HOLDING_TIE):
+    holding = oc.holding
+    at_holding = holding is not None and oc.capacity is not None
+    if at_holding and oc.capacity >= holding.capacity * (1.0 - _HOLDING_TIE):
         binding = Binding(holding.joint, holding.time, holding.reason)
     elif oc.capacity is not None:
         usage = motor.usage(oc.tau, oc.v)
