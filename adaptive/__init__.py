@@ -1,11 +1,11 @@
 """PD control with adaptive desired gravity compensation and its closed-loop simulation."""
 
 from . import native
+from .engines import ENGINES, CompiledEngine, Engine, EngineChoice, PythonEngine, resolve
 from .exceptions import AdaptiveError, GainError, SimulationError
 from .gains import GAIN_RULES, Gains, default_gains
-from .integrators import RunStatus
+from .integrators import IntegratorSettings, RunStatus
 from .laws import UPDATE_LAWS, AdaptivePD, BoundLaw, ControlLaw, Estimating, PDGravity
-from .native import ENGINES
 from .plant import Plant
 from .simulate import BLOWUP_BOUND, SimulationResult, simulate
 from .trajectory import (
@@ -29,12 +29,17 @@ __all__ = [
     "AdaptiveError",
     "AdaptivePD",
     "BoundLaw",
+    "CompiledEngine",
     "ControlLaw",
+    "Engine",
+    "EngineChoice",
     "Estimating",
     "GainError",
     "Gains",
+    "IntegratorSettings",
     "PDGravity",
     "Plant",
+    "PythonEngine",
     "Quintic",
     "Reference",
     "RunStatus",
@@ -47,6 +52,7 @@ __all__ = [
     "default_gains",
     "native",
     "quintic",
+    "resolve",
     "set_points",
     "simulate",
 ]

@@ -18,6 +18,10 @@ from enum import StrEnum
 
 import numpy as np
 
+from robot.checks import number, whole
+
+from .exceptions import SimulationError
+
 Rhs = Callable[[float, np.ndarray], np.ndarray]
 Check = Callable[[float, np.ndarray], str | None]
 Switch = Callable[[float, np.ndarray], np.ndarray]
@@ -76,6 +80,88 @@ class Integration:
     nfev: int
     nsteps: int
     nrejected: int
+
+
+BLOWUP_BOUND = 1e3
+"""rad, rad/s: a run whose |q| or |v| exceeds this has diverged."""
+DEFAULT_RTOL = 1e-6
+DEFAULT_ATOL = 1e-7
+DEFAULT_MAX_STEPS = 200_000
+"""Dormand-Prince's step budget per run (accepted, rejected and cut steps)."""
+MAX_RK4_STEPS = 2_000_000
+
+
+class Method(StrEnum):
+    """The integrators: adaptive Dormand-Prince 5(4), or RK4 with fixed substeps."""
+
+    DOPRI5 = "dopri5"
+    RK4 = "rk4"
+
+
+@dataclass(frozen=True)
+class IntegratorSettings:
+    """How a run is integrated: ``method`` (``dopri5`` adaptive, default, or ``rk4`` with
+    ``substeps`` steps per output interval), Dormand-Prince's ``rtol`` in (0, 0.1], ``atol``
+    in (0, 1], largest step ``max_step`` (s) and step budget ``max_steps``. Checked when made;
+    a bad value is a :class:`SimulationError` naming it."""
+
+    method: Method = Method.DOPRI5
+    rtol: float = DEFAULT_RTOL
+    atol: float = DEFAULT_ATOL
+    substeps: int = 1
+    max_step: float = 0.02
+    max_steps: int = DEFAULT_MAX_STEPS
+
+    def __post_init__(self) -> None:
+        try:
+            method = Method(self.method)
+        except ValueError:
+            names = ", ".join(m.value for m in Method)
+            raise SimulationError(f"method must be one of {names}, got {self.method!r}") from None
+        object.__setattr__(self, "method", method)
+        checked = {
+            "rtol": number("rtol", self.rtol, 0.0, 0.1, SimulationError, low_open=True),
+            "atol": number("atol", self.atol, 0.0, 1.0, SimulationError, low_open=True),
+            "max_step": number(
+                "max_step", self.max_step, 0.0, math.inf, SimulationError, "s", low_open=True
+            ),
+            "max_steps": whole(
+                "max_steps", self.max_steps, 1, 100 * DEFAULT_MAX_STEPS, SimulationError
+            ),
+            "substeps": whole("substeps", self.substeps, 1, MAX_RK4_STEPS, SimulationError),
+        }
+        for name, value in checked.items():
+            object.__setattr__(self, name, value)
+
+    def check_grid(self, duration: float, dt: float) -> None:
+        """RK4's whole number of steps within :data:`MAX_RK4_STEPS`."""
+        steps = round(duration / dt) * self.substeps
+        if self.method == Method.RK4 and steps > MAX_RK4_STEPS:
+            raise SimulationError(
+                f"rk4 with {self.substeps} substeps per dt would take {steps} steps, "
+                f"more than {MAX_RK4_STEPS}"
+            )
+
+
+def blowup_check(n: int, bound: float = BLOWUP_BOUND) -> Check:
+    """A ``check`` that stops a run whose state is not finite or whose |q|, |v| (the first
+    ``2 n`` entries) exceed ``bound``."""
+    n2 = 2 * n
+    bound2 = bound * bound
+    dot = np.dot
+
+    def check(t: float, x: np.ndarray) -> str | None:
+        if dot(x, x) <= bound2:  # all |x_i| <= bound; False for NaN
+            return None
+        worst = float(np.abs(x).max())
+        if worst < np.inf and float(np.abs(x[:n2]).max()) <= bound:
+            return None
+        if not np.all(np.isfinite(x)):
+            return f"state is not finite at t = {t:.4g} s"
+        worst = float(np.abs(x[:n2]).max())
+        return f"state left the sane bound |q|, |v| <= {bound:g} at t = {t:.4g} s ({worst:.3g})"
+
+    return check
 
 
 def _grid(t_end: float, dt: float) -> np.ndarray:

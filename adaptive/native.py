@@ -20,15 +20,19 @@ import pkgutil
 import weakref
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from robot import Arm, MotorLimits
 
 from .exceptions import SimulationError
-from .integrators import RunStatus
-from .laws import BoundLaw, LawForm
+from .integrators import BLOWUP_BOUND, RunStatus
+from .laws import LawForm
 from .trajectory import Quintic, Reference, SetPoint, SetPoints, Trajectory
+
+if TYPE_CHECKING:
+    from .engines import Loop
 
 INTERFACE = 4
 """The version of the compiled module's interface this file calls (``_native.INTERFACE``)."""
@@ -77,9 +81,6 @@ def _load() -> tuple[object | None, str]:
 
 _native, BUILD_ERROR = _load()
 
-ENGINES = ("auto", "compiled", "python")
-"""``simulate(engine=...)``: the compiled loop where it can run (default), or either one."""
-
 _STATUS = (
     RunStatus.COMPLETED,
     RunStatus.DIVERGED,
@@ -123,20 +124,6 @@ def native_arm(arm: Arm) -> object:
         twin = _build(arm)
         _arms[arm] = twin
     return twin
-
-
-def resolve(arm: Arm, engine: str = "auto") -> tuple[str, str]:
-    """(the loop that ``engine`` runs on ``arm``: ``"compiled"`` or ``"python"``, and why it
-    is the Python loop when ``auto`` chose it, else ``""``)."""
-    if engine != "auto":
-        return engine, ""
-    if _native is None:
-        return "python", "the compiled loop is not built"
-    try:
-        native_arm(arm)
-    except Unsupported as exc:
-        return "python", f"the compiled loop cannot build this arm: {exc}"
-    return "compiled", ""
 
 
 def first_limit_violation(
@@ -255,27 +242,11 @@ def _motor(motor: MotorLimits | None) -> tuple[int, np.ndarray, np.ndarray]:
     return (2 if motor.drive == "line" else 3), motor.stall, motor.slope
 
 
-def run(
-    arm: Arm,
-    law: BoundLaw,
-    payload: float,
-    motor: MotorLimits | None,
-    x0: np.ndarray,
-    duration: float,
-    dt: float,
-    *,
-    method: str,
-    rtol: float,
-    atol: float,
-    max_step: float,
-    max_steps: int,
-    substeps: int,
-    bound: float,
-) -> NativeRun:
-    """One closed-loop run in compiled code (arguments as checked by ``simulate``).
-
-    ``motor`` None: no saturation. Raises :class:`Unsupported` for a case it cannot run.
-    """
+def run(loop: Loop) -> NativeRun:
+    """One closed-loop run in compiled code (a :class:`~adaptive.engines.Loop` as
+    ``simulate`` checked it; its ``motor`` None: no saturation). Raises :class:`Unsupported`
+    for a case it cannot run."""
+    law, arm, settings = loop.law, loop.arm, loop.integrator
     form = law.form()
     if not isinstance(form, LawForm):
         raise Unsupported(f"the law {type(law).__name__} runs in the Python loop")
@@ -284,10 +255,10 @@ def run(
     constant = form.phig is not None
     phig = form.phig if constant else _EMPTY_ROWS
     g0 = form.g0 if constant else _EMPTY
-    kind, stall, slope = _motor(motor)
+    kind, stall, slope = _motor(loop.motor)
     x, demand, status, message, nfev, nsteps, nrej = _native.simulate(
         twin,
-        _inertia_row(arm.payload_body_inertia(payload)),
+        _inertia_row(arm.payload_body_inertia(loop.payload)),
         form.adaptive,
         form.kp,
         form.kv,
@@ -303,16 +274,16 @@ def run(
         kind,
         stall,
         slope,
-        x0,
-        duration,
-        dt,
-        0 if method == "dopri5" else 1,
-        rtol,
-        atol,
-        max_step,
-        max_steps,
-        substeps,
-        bound,
+        loop.x0,
+        loop.duration,
+        loop.dt,
+        0 if settings.method == "dopri5" else 1,
+        settings.rtol,
+        settings.atol,
+        settings.max_step,
+        settings.max_steps,
+        settings.substeps,
+        BLOWUP_BOUND,
     )
-    t = np.arange(x.shape[0]) * dt
+    t = np.arange(x.shape[0]) * loop.dt
     return NativeRun(t, x, demand, _STATUS[status], message, nfev, nsteps, nrej)

@@ -11,31 +11,37 @@ from __future__ import annotations
 import functools
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from robot import Arm, MotorLimits
-from robot.checks import number, payload_mass, whole
+from robot.checks import number, payload_mass
 
 from . import native
+from .engines import PYTHON, EngineChoice, Loop, resolve
 from .exceptions import SimulationError
-from .integrators import Bounds, Integration, RunStatus, dopri5, rk4
+from .integrators import (
+    BLOWUP_BOUND,
+    DEFAULT_ATOL,
+    DEFAULT_MAX_STEPS,
+    DEFAULT_RTOL,
+    MAX_RK4_STEPS,
+    IntegratorSettings,
+    Method,
+    RunStatus,
+)
 from .laws import ControlLaw, Estimating
-from .plant import Plant, clipper
+from .plant import clipper
 from .trajectory import Reference, as_reference
 
-METHODS = ("dopri5", "rk4")
-DEFAULT_RTOL = 1e-6
-DEFAULT_ATOL = 1e-7
-BLOWUP_BOUND = 1e3
-"""|q| (rad) or |q̇| (rad/s) beyond which a run is stopped as diverged."""
+METHODS = tuple(m.value for m in Method)
 MAX_SAMPLES = 1_000_000
 """The most output samples (duration / dt + 1) one run may ask for."""
-DEFAULT_MAX_STEPS = 200_000
-"""Default step budget of ``"dopri5"``: a run that needs more stops as ``"out_of_budget"``."""
-MAX_RK4_STEPS = 2_000_000
-"""The most RK4 steps (duration / dt x substeps) one run may ask for."""
+__all__ = [
+    "BLOWUP_BOUND", "DEFAULT_ATOL", "DEFAULT_MAX_STEPS", "DEFAULT_RTOL", "MAX_RK4_STEPS",
+    "MAX_SAMPLES", "METHODS", "SimulationResult", "simulate",
+]  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,25 +126,6 @@ def _optional_motor(arm: Arm) -> MotorLimits | None:
     return MotorLimits.constant(limit) if np.all(limit > 0) else None
 
 
-def _make_check(n: int, bound: float):
-    n2 = 2 * n
-    bound2 = bound * bound
-    dot = np.dot
-
-    def check(t: float, x: np.ndarray) -> str | None:
-        if dot(x, x) <= bound2:  # all |x_i| <= bound; False for NaN
-            return None
-        worst = float(np.abs(x).max())
-        if worst < np.inf and float(np.abs(x[:n2]).max()) <= bound:
-            return None
-        if not np.all(np.isfinite(x)):
-            return f"state is not finite at t = {t:.4g} s"
-        worst = float(np.abs(x[:n2]).max())
-        return f"state left the sane bound |q|, |v| <= {bound:g} at t = {t:.4g} s ({worst:.3g})"
-
-    return check
-
-
 def simulate(
     arm: Arm,
     controller: ControlLaw,
@@ -151,13 +138,8 @@ def simulate(
     v0: object = None,
     *,
     motor: MotorLimits | None = None,
-    method: str = "dopri5",
-    rtol: float = DEFAULT_RTOL,
-    atol: float = DEFAULT_ATOL,
-    substeps: int = 1,
-    max_step: float = 0.02,
-    max_steps: int = DEFAULT_MAX_STEPS,
     engine: str = "auto",
+    **integrator: object,
 ) -> SimulationResult:
     """Simulate the closed loop from rest (or ``v0``) at ``q0`` for ``duration`` s.
 
@@ -175,17 +157,16 @@ def simulate(
         v0: initial velocity, rad/s (default zero).
         motor: the motor capacity (:class:`~robot.motors.MotorLimits`, e.g. Korayem's
             speed-torque line); default the constant ``arm.effort_limit``.
-        method: ``"dopri5"`` (adaptive, default) or ``"rk4"`` (``substeps`` steps per dt).
-        rtol, atol: tolerances of ``"dopri5"``, in (0, 0.1] and (0, 1].
-        substeps: RK4 steps per output interval (``"rk4"``).
-        max_step: largest step of ``"dopri5"``, s.
-        max_steps: step budget of ``"dopri5"`` (accepted, rejected and cut steps).
         engine: ``"auto"`` (default: the compiled loop, :mod:`adaptive.native`, where it is
             built and can run the case; else the Python loop), ``"compiled"`` (raise if it
-            cannot) or ``"python"`` (the reference implementation). The two are one
-            algorithm, step for step (RK4 agrees to rounding; Dormand-Prince to 1e-10 rad
-            where the run is that well conditioned: README, "The compiled closed loop").
-            The result's ``engine`` says which one ran.
+            cannot) or ``"python"`` (the reference implementation), :class:`EngineChoice`.
+            The two are one algorithm, step for step (RK4 agrees to rounding; Dormand-Prince
+            to 1e-10 rad where the run is that well conditioned: docs/compiled-loop.md). The
+            result's ``engine`` says which one ran.
+        integrator: :class:`~adaptive.integrators.IntegratorSettings`' fields: ``method``
+            (``"dopri5"``, adaptive, default, or ``"rk4"`` with ``substeps`` steps per dt),
+            ``rtol``, ``atol``, ``max_step`` (s) and ``max_steps`` (the step budget) of
+            Dormand-Prince.
 
     A state that stops being finite or exceeds :data:`BLOWUP_BOUND` ends the run early; the
     result then has ``status == "diverged"`` and a ``message`` saying why and when. A run
@@ -193,6 +174,27 @@ def simulate(
     :data:`MAX_SAMPLES` output samples are made: a longer ``duration / dt`` is refused.
     """
     start = time.perf_counter()
+    loop, choice = _loop(arm, controller, q0, qd, duration, payload, dt, saturate, v0, motor,
+                         engine, integrator)  # fmt: skip
+    chosen, _ = resolve(arm, choice)
+    try:
+        run = chosen.run(loop)
+    except native.Unsupported:
+        if choice == EngineChoice.COMPILED:
+            raise
+        chosen, run = PYTHON, PYTHON.run(loop)
+    return _result(loop, run, chosen.name, saturate, motor_of(loop, arm, saturate, motor), start)
+
+
+def motor_of(loop: Loop, arm: Arm, saturate: bool, motor: MotorLimits | None) -> MotorLimits | None:
+    """The motor a result reports: the loop's, or (unsaturated) the arm's own if it has one."""
+    if loop.motor is not None:
+        return loop.motor
+    return motor if motor is not None else _optional_motor(arm)
+
+
+def _loop(arm, controller, q0, qd, duration, payload, dt, saturate, v0, motor, engine, integrator):
+    """The checked :class:`Loop` of :func:`simulate`'s arguments, and the engine asked for."""
     if not isinstance(arm, Arm):
         raise SimulationError(f"arm must be a robot.Arm, got {type(arm).__name__}")
     if not isinstance(controller, ControlLaw):
@@ -207,22 +209,11 @@ def simulate(
             f"duration / dt = {duration / dt:.3g} samples exceeds the limit of {MAX_SAMPLES}; "
             "use a larger dt or a shorter duration"
         )
-    if engine not in native.ENGINES:
-        raise SimulationError(f"engine must be one of {', '.join(native.ENGINES)}, got {engine!r}")
-    if method not in METHODS:
-        raise SimulationError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
-    rtol = number("rtol", rtol, 0.0, 0.1, SimulationError, low_open=True)
-    atol = number("atol", atol, 0.0, 1.0, SimulationError, low_open=True)
-    max_step = number("max_step", max_step, 0.0, math.inf, SimulationError, "s", low_open=True)
-    max_steps = whole("max_steps", max_steps, 1, 100 * DEFAULT_MAX_STEPS, SimulationError)
-    substeps = whole("substeps", substeps, 1, MAX_RK4_STEPS, SimulationError)
-    if method == "rk4" and round(duration / dt) * substeps > MAX_RK4_STEPS:
-        raise SimulationError(
-            f"rk4 with {substeps} substeps per dt would take "
-            f"{round(duration / dt) * substeps} steps, more than {MAX_RK4_STEPS}"
-        )
+    choice = EngineChoice.of(engine)
+    settings = _settings(integrator)
+    settings.check_grid(duration, dt)
     if motor is None:
-        motor = arm.motor_limits() if saturate else _optional_motor(arm)
+        motor = arm.motor_limits() if saturate else None
     elif not isinstance(motor, MotorLimits):
         raise SimulationError(f"motor must be a robot.MotorLimits, got {type(motor).__name__}")
     elif motor.nv != arm.nv:
@@ -230,42 +221,32 @@ def simulate(
     reference = as_reference(qd, arm.nv)
     bound = controller.bind(arm, reference)
     x0 = np.concatenate((q0a, v0a, bound.z0))
-    run = None
-    if engine != "python":
-        try:
-            run = native.run(
-                arm,
-                bound,
-                m,
-                motor if saturate else None,
-                x0,
-                duration,
-                dt,
-                method=method,
-                rtol=rtol,
-                atol=atol,
-                max_step=max_step,
-                max_steps=max_steps,
-                substeps=substeps,
-                bound=BLOWUP_BOUND,
-            )
-        except native.Unsupported:
-            if engine == "compiled":
-                raise
-    if run is None:
-        plant = Plant(arm, m, motor if saturate else None)
-        run = _python_loop(
-            plant, bound, reference, x0, duration, dt, method, saturate,
-            rtol=rtol, atol=atol, max_step=max_step, max_steps=max_steps, substeps=substeps,
-        )  # fmt: skip
-    x = run.x
-    finite = np.all(np.isfinite(x), axis=1)
-    keep = int(np.argmin(finite)) if not finite.all() else x.shape[0]
-    x, t = x[:keep], run.t[:keep]
-    n = arm.nv
+    loop = Loop(arm, bound, reference, m, motor if saturate else None, x0, duration, dt, settings)
+    return loop, choice
+
+
+def _settings(integrator: dict) -> IntegratorSettings:
+    """The integrator's settings from :func:`simulate`'s keywords; an unknown one is a
+    :class:`SimulationError` naming the known."""
+    known = [f.name for f in fields(IntegratorSettings)]
+    unknown = [k for k in integrator if k not in known]
+    if unknown:
+        raise SimulationError(
+            f"simulate() got an unexpected keyword argument {unknown[0]!r}; the integrator's "
+            f"are {', '.join(known)}"
+        )
+    return IntegratorSettings(**integrator)  # type: ignore[arg-type]
+
+
+def _result(loop: Loop, run, engine: str, saturate: bool, motor, start: float) -> SimulationResult:
+    finite = np.all(np.isfinite(run.x), axis=1)
+    keep = int(np.argmin(finite)) if not finite.all() else run.x.shape[0]
+    x, t = run.x[:keep], run.t[:keep]
+    n = loop.arm.nv
     q, v, z = x[:, :n], x[:, n : 2 * n], x[:, 2 * n :]
-    demand = run.demand[:keep] if isinstance(run, native.NativeRun) else plant.demand(bound, t, x)
+    demand = run.demand[:keep]
     tau = clipper(motor)(demand, v) if saturate else demand.copy()
+    bound = loop.law
     return SimulationResult(
         t=t,
         q=q,
@@ -273,49 +254,15 @@ def simulate(
         tau=tau,
         tau_demand=demand,
         theta_hat=bound.estimate(z) if isinstance(bound, Estimating) else None,
-        payload=m,
+        payload=loop.payload,
         saturate=saturate,
         status=run.status,
         message=run.message,
         nfev=run.nfev,
         nsteps=run.nsteps,
         wall_time=time.perf_counter() - start,
-        arm=arm,
-        reference=reference,
+        arm=loop.arm,
+        reference=loop.reference,
         motor=motor,
-        engine="compiled" if isinstance(run, native.NativeRun) else "python",
+        engine=engine,
     )
-
-
-def _python_loop(
-    plant: Plant,
-    bound: object,
-    reference: Reference,
-    x0: np.ndarray,
-    duration: float,
-    dt: float,
-    method: str,
-    saturate: bool,
-    **options: float,
-) -> Integration:
-    """The reference implementation: the closed loop integrated in Python."""
-    rhs = plant.closed_loop(bound)  # type: ignore[arg-type]
-    check = _make_check(plant.nv, BLOWUP_BOUND)
-    projection = bound.projection()  # type: ignore[attr-defined]
-    bounds = None if projection is None else Bounds(2 * plant.nv + projection[0], *projection[1:])
-    if method == "dopri5":
-        return dopri5(
-            rhs,
-            x0,
-            duration,
-            dt,
-            rtol=options["rtol"],
-            atol=options["atol"],
-            max_step=options["max_step"],
-            check=check,
-            switch=plant.switch(bound) if saturate else None,  # type: ignore[arg-type]
-            max_steps=int(options["max_steps"]),
-            stops=reference.kinks(),
-            bounds=bounds,
-        )
-    return rk4(rhs, x0, duration, dt, substeps=int(options["substeps"]), check=check, bounds=bounds)

@@ -17,8 +17,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from payload import load_scenarios
-from payload.registry import capacity
-from payload.report import plot_run, save_figure
+from payload.methods.registry import capacity
+from payload.plots import plot_run, save_figure
 
 HERE = Path(__file__).parent
 

@@ -12,7 +12,7 @@ import matplotlib
 
 from payload.maps import duration_map, workspace_map
 from payload.maps.figures import plot_duration, plot_workspace
-from payload.report import save_figure
+from payload.plots import save_figure
 
 HERE = Path(__file__).resolve().parent
 

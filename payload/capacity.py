@@ -1,7 +1,7 @@
 """One shape for every capacity method: what it is called with, and what it answers.
 
 A method is a function ``method(arm, task, options) -> Capacity``, registered by name in
-:mod:`payload.registry`. Its answer, :class:`Capacity`, is the same for all: the capacity in
+:mod:`payload.methods.registry`. Its answer, :class:`Capacity`, is the same for all: the capacity in
 kg (None when there is none), its :class:`~payload.status.Status`, what binds (joint, time,
 reason), the motion behind it, the wall time, and the method's own detailed result.
 """
@@ -21,7 +21,7 @@ from . import settings
 from .status import Status
 
 SOLVERS = ("ipopt", "slsqp")
-"""The optimal program's NLP solvers (:mod:`payload.optimal`)."""
+"""The optimal program's NLP solvers (:mod:`payload.methods.optimal`)."""
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from adaptive import native
+from adaptive.kernels import first_limit_violation
 from robot import Arm
 
 from .exceptions import TaskError
@@ -48,27 +48,9 @@ def first_out(
     q: np.ndarray, v: np.ndarray, lower: np.ndarray, upper: np.ndarray, vmax: np.ndarray
 ) -> tuple[int, int, bool] | None:
     """(sample, joint, is_speed) of the first sample with a joint out of its range or over
-    its speed (a position before a speed in that sample, the first joint of each), or None.
-    In compiled code where it is built (the same rule; a test holds the two together)."""
-    if native.available():
-        k, i, speed = native.first_limit_violation(q, v, lower, upper, vmax, LIMIT_TOL)
-        return None if k < 0 else (k, i, speed)
-    return first_out_numpy(q, v, lower, upper, vmax)
-
-
-def first_out_numpy(
-    q: np.ndarray, v: np.ndarray, lower: np.ndarray, upper: np.ndarray, vmax: np.ndarray
-) -> tuple[int, int, bool] | None:
-    """:func:`first_out` in numpy."""
-    out_q = (q < lower - LIMIT_TOL) | (q > upper + LIMIT_TOL)
-    out_v = np.abs(v) > vmax + LIMIT_TOL
-    rows = np.flatnonzero(out_q.any(axis=1) | out_v.any(axis=1))
-    if not rows.size:
-        return None
-    k = int(rows[0])
-    if out_q[k].any():
-        return k, int(np.flatnonzero(out_q[k])[0]), False
-    return k, int(np.flatnonzero(out_v[k])[0]), True
+    its speed (a position before a speed in that sample, the first joint of each), or None
+    (:func:`adaptive.kernels.first_limit_violation`, compiled where it is built)."""
+    return first_limit_violation(q, v, lower, upper, vmax, LIMIT_TOL)
 
 
 def first_violation(arm: Arm, t: np.ndarray, q: np.ndarray, v: np.ndarray) -> str | None:

@@ -24,4 +24,4 @@ OPTIMAL_UPPER = 1000.0
 """kg: the optimal program's default bound on the payload."""
 OPTIMAL_GAP = 2.5e-3
 """The optimal program refines its mesh until the estimated gap to the optimum (relative)
-is below this (:func:`payload.optimal.optimal_capacity`); 0 solves one mesh."""
+is below this (:func:`payload.methods.optimal.optimal_capacity`); 0 solves one mesh."""

@@ -5,7 +5,7 @@ This is where the rules live that turn what a user gives into a task to run: a s
 values unless overridden, a value per joint or one for every joint, the motor from the
 effort limits and a speed-torque slope, the gain rule (:func:`adaptive.default_gains`) for
 gains not given, the estimate projected onto [0, max_upper] unless asked otherwise. The CLI
-(and a notebook) call :func:`build` and run the result with :func:`payload.registry.run`.
+(and a notebook) call :func:`build` and run the result with :func:`payload.methods.registry.run`.
 """
 
 from __future__ import annotations

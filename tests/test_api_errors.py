@@ -15,7 +15,7 @@ from payload import (
     search,
     trajectory_capacity,
 )
-from payload.registry import capacity
+from payload.methods.registry import capacity
 from payload.setup import build
 from robot import Arm, MotorLimits, Payload, RobotError, bundled_urdf_path
 

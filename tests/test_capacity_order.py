@@ -10,8 +10,8 @@ from hypothesis import strategies as st
 
 from payload import Status
 from payload.exceptions import InfeasibleAtZero
-from payload.holding import holding_capacity
-from payload.registry import run
+from payload.methods.holding import holding_capacity
+from payload.methods.registry import run
 from payload.setup import build
 
 RESOLUTION = 0.01  # kg: the path's bisection; the optimal program has no bracket

@@ -231,7 +231,7 @@ def test_bad_input_one_line_no_traceback(args, message, code):
 
 
 def test_json_is_strict():
-    from payload.report import to_json
+    from payload.cli.report import to_json
 
     text = to_json({"margin": float("inf"), "x": [float("nan"), 1.0]})
     assert json.loads(text) == {"margin": None, "x": [None, 1.0]}
@@ -283,6 +283,6 @@ def test_package_names_are_the_promised_objects():
     for name in payload.__all__:
         obj = getattr(payload, name)
         assert not isinstance(obj, types.ModuleType), name
-    importlib.import_module("payload.closed_loop")  # importing a submodule changes nothing
+    importlib.import_module("payload.methods.closed_loop")  # importing a submodule changes nothing
     assert callable(payload.search) and callable(payload.feasibility)
     assert callable(payload.trajectory_capacity)

@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from payload.cli import main
-from payload.cli_args import EXIT_CODES
+from payload.cli.args import EXIT_MEANINGS
 
 NUMERIC = [
     "--duration", "--gravity", "--effort-limit", "--motor-slope", "--kp", "--kv", "--gamma",
@@ -76,8 +76,11 @@ def test_numeric_options_never_crash(case):
         signal.signal(signal.SIGALRM, previous)
     elapsed = time.perf_counter() - start
     text = err.getvalue()
-    assert code in EXIT_CODES, (args, code, text)
+    assert code in EXIT_MEANINGS, (args, code, text)
     assert "Traceback" not in text and "Warning" not in text, (args, text)
     assert len(text.strip().splitlines()) <= 1, (args, text)
-    assert (code == 0) == (text == ""), (args, code, text)
+    # an answer is silent on stderr, except the line that says it is only a lower bound
+    # (status at_least: the search's bound, exit 0); every other exit says why in one line
+    quiet = text == "" or text.startswith("max-payload: at least ")
+    assert (code == 0) == quiet, (args, code, text)
     assert elapsed < TIME_LIMIT

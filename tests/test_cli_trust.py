@@ -13,7 +13,7 @@ import pytest
 from conftest import interruptible
 
 from payload.cli import main
-from payload.output import MARKER, ResultSet
+from payload.cli.output import MARKER, ResultSet
 from robot import bundled_urdf_path
 
 TRACE = "Traceback"

@@ -33,9 +33,9 @@ from payload.maps import (
 from payload.maps.definition import parse_range, parse_shape
 from payload.maps.motors import scaled
 from payload.maps.store import MapStore
-from payload.registry import run
+from payload.methods.registry import run
+from payload.methods.verdict import feasibility
 from payload.setup import build
-from payload.verdict import feasibility
 from robot import Arm
 from robot.ik import inverse_kinematics
 

@@ -353,7 +353,8 @@ def test_the_compiled_limit_check_is_the_numpy_one(seed, rows, joints, spread):
     """payload.limits.first_out in compiled code and in numpy: the same sample, joint and
     kind on random motions, with unlimited joints (inf), values on a bound +- the slack,
     and NaN."""
-    from payload.limits import LIMIT_TOL, first_out_numpy
+    from adaptive.kernels import first_limit_violation_numpy
+    from payload.limits import LIMIT_TOL
 
     rng = np.random.default_rng(seed)
     lower = rng.uniform(-2.0, 0.0, joints)
@@ -369,7 +370,7 @@ def test_the_compiled_limit_check_is_the_numpy_one(seed, rows, joints, spread):
         q[edge] = np.broadcast_to(upper + LIMIT_TOL * rng.choice([-0.5, 2.0]), q.shape)[edge]
         q[rng.random((rows, joints)) < 0.03] = np.nan
     got = native.first_limit_violation(q, v, lower, upper, vmax, LIMIT_TOL)
-    want = first_out_numpy(q, v, lower, upper, vmax)
+    want = first_limit_violation_numpy(q, v, lower, upper, vmax, LIMIT_TOL)
     assert (None if got[0] < 0 else tuple(got)) == want
 
 

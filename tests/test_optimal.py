@@ -6,7 +6,7 @@ from conftest import one_link_urdf
 
 from payload import Task, get_scenario, load_scenarios, max_payload, quintic_capacity
 from payload.exceptions import InfeasibleAtZero
-from payload.optimal import DEFAULT_KNOTS, _Problem, _Spline, optimal_capacity
+from payload.methods.optimal import DEFAULT_KNOTS, _Problem, _Spline, optimal_capacity
 from payload.settings import OPTIMAL_GAP
 from robot import Arm, MotorLimits
 

@@ -16,8 +16,8 @@ from payload import (
     quintic_capacity,
     trajectory_capacity,
 )
-from payload.path import path_capacity
-from payload.registry import capacity
+from payload.methods.path import path_capacity
+from payload.methods.registry import capacity
 from robot import Arm, MotorLimits
 
 GRID_TOL = 2e-3

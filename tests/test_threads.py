@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from payload import Task
-from payload.registry import capacity
+from payload.methods.registry import capacity
 from robot import Arm
 
 

@@ -2,7 +2,7 @@
 
 A cell's setup is :func:`payload.setup.build` of the map's arguments with the cell's change
 (its goal, its pair, its T) and the arm built once per process (:func:`arm_for`); it is run
-by :func:`payload.registry.run`, exactly as ``max-payload`` runs one task. A cell that
+by :func:`payload.methods.registry.run`, exactly as ``max-payload`` runs one task. A cell that
 raises records the error and does not stop the others.
 """
 
@@ -27,7 +27,7 @@ from robot.ik import inverse_kinematics
 
 from ..exceptions import TaskError
 from ..limits import check_within
-from ..registry import run
+from ..methods.registry import run
 from ..scenarios import get_scenario
 from ..setup import ARM_ARGUMENTS, Setup, build, make_arm
 from .definition import MapDefinition

@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import PayloadError
-from ..registry import METHODS, get_method
+from ..methods.registry import METHODS, get_method
 from ..scenarios import DEFAULT_SCENARIO, Scenario, get_scenario
 from ..setup import Setup, build
 from .definition import AXES, MapDefinition, parse_range, parse_shape
@@ -75,7 +75,7 @@ def _methods(methods: str | Sequence[str]) -> tuple[str, ...]:
 
 
 def _definition(kind, arguments, methods, grid, setup, urdf_text) -> MapDefinition:
-    from ..cli_args import version
+    from ..version import version
 
     arm = setup.arm
     source = urdf_text if urdf_text is not None else (arm.urdf_xml or "").encode()

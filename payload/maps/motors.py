@@ -23,10 +23,10 @@ from robot import MotorLimits
 
 from ..exceptions import InfeasibleAtZero, PayloadError
 from ..limits import first_violation
-from ..registry import get_method
+from ..methods.registry import get_method
+from ..methods.verdict import feasibility
 from ..setup import Setup
 from ..status import Status
-from ..verdict import feasibility
 
 SCALE_TOLERANCE = 1e-3
 """The relative width of the final bracket on the scale."""

@@ -17,11 +17,11 @@ from adaptive.simulate import MAX_SAMPLES
 from robot import Arm, MotorLimits
 from robot.checks import number
 
-from .capacity import Binding, Capacity, Motion, Options
-from .exceptions import InfeasibleAtZero, TaskError
-from .limits import first_violation
-from .status import Status
-from .task import Task
+from ..capacity import Binding, Capacity, Motion, Options
+from ..exceptions import InfeasibleAtZero, TaskError
+from ..limits import first_violation
+from ..status import Status
+from ..task import Task
 
 
 @dataclass(frozen=True, eq=False)

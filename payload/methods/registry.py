@@ -16,9 +16,9 @@ from functools import partial
 
 from robot import Arm
 
-from .capacity import Capacity, Options
-from .exceptions import PayloadError
-from .task import Task
+from ..capacity import Capacity, Options
+from ..exceptions import PayloadError
+from ..task import Task
 
 MethodFunction = Callable[[Arm, Task, Options], Capacity]
 

@@ -1,12 +1,12 @@
-"""The maximum payload: bisection over the closed loop, or Korayem's incremental sweep.
+"""The generic payload search: the largest m for which ``oracle(m)`` is feasible.
 
-The maximum payload of a task is the largest m_p in [0, upper] for which the task is
-feasible (see :mod:`payload.verdict`), to a stated resolution. The bracket is checked
-first: infeasible at m_p = 0 is an error; feasible at ``upper`` grows the bracket (bisection:
-``upper`` doubles up to ``max_upper``), and feasible at the last bound is reported as "at
-least" that bound (:attr:`Status.AT_LEAST`). A simulation that runs out of its step budget
-ends the search without an answer (:attr:`Status.OUT_OF_BUDGET`). Feasibility need not be
-monotonic in m_p; the result says when the verdicts seen are not.
+Bisection (the bracket grown while feasible at its top, then halved) or Korayem et al.'s
+incremental sweep, over any oracle ``m -> Verdict``: the closed loop's simulations
+(:mod:`payload.methods.closed_loop`) and the path's timing (:mod:`payload.methods.path`) use it.
+The bracket is checked first: infeasible at m = 0 is :class:`InfeasibleAtZero`; feasible at the
+largest bound is reported as "at least" that bound (:attr:`Status.AT_LEAST`). A verdict that is
+not conclusive ends the search without an answer (:attr:`Status.OUT_OF_BUDGET`). Feasibility
+need not be monotonic in m; the result says when the verdicts seen are not.
 """
 
 from __future__ import annotations
@@ -16,17 +16,14 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 
-from adaptive import ControlLaw, RunStatus, default_gains
-from robot import Arm, MotorLimits
+from adaptive import RunStatus
 from robot.checks import number, whole
 
-from ._progress import Progress
-from .capacity import Binding, Capacity, Motion, Options
-from .exceptions import InfeasibleAtZero, SearchError
-from .settings import MAX_PAYLOAD, MAX_UPPER, MIN_RESOLUTION, RESOLUTION, UPPER
-from .status import Status
-from .task import Task
-from .verdict import Verdict, feasibility
+from .._progress import Progress
+from ..exceptions import InfeasibleAtZero, SearchError
+from ..settings import MAX_PAYLOAD, MAX_UPPER, MIN_RESOLUTION, RESOLUTION, UPPER
+from ..status import Status
+from .verdict import Verdict
 
 METHODS = ("bisection", "sweep")
 MAX_EVALUATIONS = 10_000
@@ -291,86 +288,3 @@ def _sweep(judge, done, upper, resolution, verify) -> SearchResult:
     if last < upper and not judge(upper).feasible:  # upper is not a whole number of steps
         return done(last, upper, "first infeasible payload at the upper bound")
     return done(upper, upper, f"feasible up to the upper bound {upper:g} kg", True)
-
-
-def max_payload(
-    arm: Arm,
-    controller: ControlLaw,
-    task: Task,
-    upper: float = UPPER,
-    resolution: float = RESOLUTION,
-    method: str = "bisection",
-    saturate: bool = True,
-    progress: bool = False,
-    *,
-    motor: MotorLimits | None = None,
-    verify: int = 3,
-    max_upper: float | None = None,
-    **simulate_options: object,
-) -> SearchResult:
-    """The maximum payload (kg) of ``task`` for ``arm`` under ``controller``.
-
-    Args:
-        upper: the first upper bound of the bracket, kg; bisection doubles it while the
-            task is feasible there, up to ``max_upper`` (default the larger of ``upper`` and
-            :data:`MAX_UPPER`); the sweep stops at ``upper``.
-        resolution: the width of the final bracket (bisection) or the step (sweep), kg.
-        method: ``"bisection"`` or ``"sweep"`` (Korayem et al.'s incremental algorithm).
-        saturate: clip torques at the motor capacity (the default); without, a payload is
-            feasible only if |τ_i(t)| <= U_i throughout as well (Korayem's form).
-        progress: print a progress line on stderr.
-        motor: the motor capacity; default the arm's constant effort limits. Pass
-            ``MotorLimits.speed_torque(K1, K2)`` for Korayem's speed-torque motors.
-        verify: payloads tried after the search to see whether feasibility is monotonic
-            (see :func:`search`).
-    """
-    Task.require(task).check(arm)
-    if not isinstance(controller, ControlLaw):
-        raise SearchError(f"controller must be a ControlLaw, got {type(controller).__name__}")
-    motor = motor if motor is not None else arm.motor_limits()
-    if not isinstance(motor, MotorLimits) or motor.nv != arm.nv:
-        raise SearchError(f"motor must be a robot.MotorLimits for {arm.nv} joints, got {motor!r}")
-
-    def oracle(m: float) -> Verdict:
-        return feasibility(arm, controller, task, m, saturate, motor=motor, **simulate_options)
-
-    return search(oracle, upper, resolution, method, progress, verify, max_upper=max_upper)
-
-
-def closed_loop_method(
-    arm: Arm, task: Task, options: Options, *, search_method: str = "bisection"
-) -> Capacity:
-    """The registry's closed-loop method (``search_method``: bisection or sweep): the
-    maximum payload of the adaptive PD loop, as a :class:`~payload.capacity.Capacity`."""
-    name = search_method
-    controller = options.controller
-    if controller is None:
-        controller = default_gains(arm, task.q0, task.qf).controller((0.0, options.search_cap))
-    start = time.perf_counter()
-    try:
-        res = max_payload(
-            arm,
-            controller,
-            task,
-            options.upper,
-            options.resolution,
-            search_method,
-            options.saturate,
-            options.progress,
-            motor=options.motor,
-            max_upper=options.max_upper,
-            engine=options.engine,
-        )
-    except InfeasibleAtZero as exc:
-        return Capacity.infeasible(name, str(exc), time.perf_counter() - start)
-    above = [e for e in res.evaluations if not e.feasible and e.payload == res.bracket[1]]
-    why = above[0].reason if above and res.status == Status.FOUND else res.stop_reason
-    verdict = res.capacity_verdict
-    motion = None
-    if verdict is not None:
-        run = verdict.simulation
-        motion = Motion(run.t, run.q, run.v, run.tau, verdict.payload, run)
-    return Capacity(
-        name, res.status, res.capacity, Binding(None, None, why), motion,
-        res.wall_time, res.n_simulations, res,
-    )  # fmt: skip

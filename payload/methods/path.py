@@ -29,14 +29,14 @@ import numpy as np
 from robot import Arm, MotorLimits
 from robot.checks import whole
 
-from . import settings
-from .capacity import Binding, Capacity, Motion, Options
-from .closed_loop import SearchResult, search
-from .exceptions import InfeasibleAtZero, SearchError, TaskError
+from .. import settings
+from ..capacity import Binding, Capacity, Motion, Options
+from ..exceptions import InfeasibleAtZero, SearchError, TaskError
+from ..limits import first_violation
+from ..status import Status
+from ..task import Task
 from .holding import Holding, holding_capacity
-from .limits import first_violation
-from .status import Status
-from .task import Task
+from .search import SearchResult, search
 from .verdict import Verdict
 
 DEFAULT_GRIDPOINTS = 400
@@ -51,7 +51,7 @@ class PathCapacity:
     ``min_time`` (s) is the fastest the path can be run with the capacity payload (at most
     T); ``binding_joint`` and ``binding_s`` (path parameter, 0 to 1) are where the torque
     bound is tightest along it, at ``binding_time`` (s), or, when the motors' holding of the
-    payload at rest at q0 or qf is what binds (``holding``, :mod:`payload.holding`), that
+    payload at rest at q0 or qf is what binds (``holding``, :mod:`payload.methods.holding`), that
     joint at t = 0 or T; ``binding_reason`` says which. Arrays on a 1 ms grid over
     [0, min_time]: ``t``, ``q``, ``v``, ``a`` and the torque ``tau`` (N m, exact inverse
     dynamics). ``search`` is the bisection behind it.
@@ -171,7 +171,7 @@ def path_capacity(
         dt: the timed trajectory's sampling, s.
 
     The task starts and ends at rest, so the capacity is at most the holding capacity at q0
-    and qf (:func:`payload.holding.holding_capacity`): toppra leaves the path acceleration
+    and qf (:func:`payload.methods.holding.holding_capacity`): toppra leaves the path acceleration
     free at the ends, and a timing that starts by accelerating against gravity does not
     have to hold the payload still.
 

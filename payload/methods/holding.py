@@ -15,8 +15,8 @@ import numpy as np
 
 from robot import Arm, MotorLimits
 
-from .exceptions import InfeasibleAtZero
-from .task import Task
+from ..exceptions import InfeasibleAtZero
+from ..task import Task
 from .trajectory import trajectory_capacity
 
 

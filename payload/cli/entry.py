@@ -17,7 +17,7 @@ EXIT_INTERRUPTED = 130
 def main(argv: Sequence[str] | None = None) -> int:
     """Run :func:`payload.cli.main`; an interrupt prints one line and exits with 130."""
     try:
-        from .cli import main as run
+        from . import main as run
 
         return run(argv)
     except KeyboardInterrupt as stop:

@@ -20,9 +20,9 @@ import numpy as np
 
 from robot import ModelWarning
 
-from .cli import run_command, say_warnings, scenario_name, setup_arguments
-from .cli_args import Parser, _options, name
-from .exceptions import PayloadError, StoreWarning
+from ..exceptions import PayloadError, StoreWarning
+from .args import Parser, _options, name
+from .common import run_command, say_warnings, scenario_name, setup_arguments
 
 EXIT_FAILED_CELLS = 4
 KINDS = {
@@ -34,7 +34,7 @@ KINDS = {
 
 
 def build_map_parser() -> argparse.ArgumentParser:
-    from .registry import METHODS
+    from ..methods.registry import METHODS
 
     p = Parser(
         prog="max-payload map",
@@ -70,7 +70,7 @@ def build_map_parser() -> argparse.ArgumentParser:
 
 
 def _methods(text: str) -> list[str]:
-    from .registry import METHODS
+    from ..methods.registry import METHODS
 
     names = [x.strip() for x in text.split(",")]
     bad = [x for x in names if x not in METHODS]
@@ -85,7 +85,7 @@ def main(argv: Sequence[str]) -> int:
 
 
 def _definition(args: argparse.Namespace):
-    from . import maps
+    from .. import maps
 
     arguments = setup_arguments(args)
     arguments["scenario"] = scenario_name(args)
@@ -146,7 +146,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _run_map(args, definition):
-    from .maps import run_map
+    from ..maps import run_map
 
     return run_map(
         definition, store=args.store, scheduler=args.scheduler, workers=args.workers,
@@ -178,7 +178,7 @@ def _write(out: Path, result, data: dict) -> None:
     import matplotlib
 
     matplotlib.use("Agg")  # a command, not a notebook
-    from .maps import figures
+    from ..maps import figures
     from .output import ResultSet
     from .report import save_figure, save_json
 

@@ -15,7 +15,7 @@ motors must also hold the payload at rest at q0 and at qf (the task starts and e
 rest), which bounds m_p in closed form: a task whose ends cannot be held even without
 payload raises :class:`~payload.exceptions.InfeasibleAtZero`. The
 nonlinear program max m_p is solved by IPOPT (through CasADi, with the sparse constraint
-Jacobian: :mod:`payload.optimal_ipopt`) or by SLSQP, with exact gradients from Pinocchio's
+Jacobian: :mod:`payload.methods.optimal_ipopt`) or by SLSQP, with exact gradients from Pinocchio's
 analytical RNEA derivatives.
 
 The answer counts (status ``FOUND``) only when all of these hold: the solver reports convergence,
@@ -44,14 +44,14 @@ from adaptive.laws import BoundLaw
 from robot import Arm, MotorLimits
 from robot.checks import keywords, number, whole
 
-from .capacity import SOLVERS, Binding, Capacity, Motion, Options
-from .exceptions import InfeasibleAtZero, SearchError
+from ..capacity import SOLVERS, Binding, Capacity, Motion, Options
+from ..exceptions import InfeasibleAtZero, SearchError
+from ..limits import excess as limit_excess
+from ..limits import first_violation
+from ..settings import MAX_PAYLOAD, OPTIMAL_GAP, OPTIMAL_UPPER
+from ..status import Status
+from ..task import Task
 from .holding import Holding, holding_capacity
-from .limits import excess as limit_excess
-from .limits import first_violation
-from .settings import MAX_PAYLOAD, OPTIMAL_GAP, OPTIMAL_UPPER
-from .status import Status
-from .task import Task
 
 DEFAULT_KNOTS = 20
 MAX_KNOTS = 400
@@ -170,7 +170,7 @@ class OptimalCapacity:
     bound on that grid (N m, 0 if none); ``check`` is the open-loop simulation of ``tau``
     with that payload and ``residual`` the largest distance (m) of the payload frame from
     its planned position at the end of a knot interval (:func:`check_open_loop`).
-    ``holding`` is the holding capacity at q0 and qf (:mod:`payload.holding`) that bounds
+    ``holding`` is the holding capacity at q0 and qf (:mod:`payload.methods.holding`) that bounds
     the program's payload.
     """
 
@@ -417,7 +417,7 @@ def optimal_capacity(
     relative change and ``estimated_gap`` a third of it. Refinement that stops at
     ``max_knots`` (or whose finer mesh fails) before converging answers ``AT_LEAST`` the last
     capacity, saying so; ``converge=0`` solves one mesh. An answer at the holding capacity
-    (:mod:`payload.holding`), which bounds every motion, is the optimum: not refined.
+    (:mod:`payload.methods.holding`), which bounds every motion, is the optimum: not refined.
     """
     converge = number("converge", converge, 0.0, 1.0, SearchError)
     max_knots = whole("max_knots", max_knots, 3, MAX_KNOTS, SearchError)
@@ -502,9 +502,9 @@ def solve_mesh(
             at the goal); without it an answer is ``UNVERIFIED``.
         straight: restrict the motion to the straight joint-space path from q0 to qf (only
             its timing is free): the optimal program's answer to the path capacity's
-            question (:mod:`payload.path`).
+            question (:mod:`payload.methods.path`).
         solver: ``"ipopt"`` (the default: IPOPT through CasADi with the sparse constraint
-            Jacobian and a limited-memory Hessian, :mod:`payload.optimal_ipopt`) or
+            Jacobian and a limited-memory Hessian, :mod:`payload.methods.optimal_ipopt`) or
             ``"slsqp"`` (scipy's dense SQP: a little faster on easy tasks, but its cost grows
             as the cube of the knots; see the README for the measurements).
         progress: with IPOPT, a progress line on stderr (default: when it is a terminal).
@@ -660,7 +660,7 @@ def _ipopt(problem, limits, x, bounds, max_iterations, tol, progress):
     """One solve of the program by IPOPT, with the Jacobian's structural nonzeros: a torque
     row at a collocation time touches the control points whose basis is nonzero there (each
     for all joints, or its σ on a straight path) and the payload."""
-    from ._progress import Progress
+    from .._progress import Progress
     from .optimal_ipopt import solve
 
     rows, cols = problem.rows, problem.cols

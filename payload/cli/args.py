@@ -13,9 +13,11 @@ import re
 from collections.abc import Sequence
 from pathlib import Path
 
+from ..version import version
+
 DRIVES = {"current-limited": "current_limited", "line": "line"}
 
-EXIT_CODES = {
+EXIT_MEANINGS = {
     0: "an answer: found, at least the search's bound, or unbounded",
     2: "bad input (an option, a file, a model)",
     3: "infeasible even without payload",
@@ -122,24 +124,14 @@ def mount(text: str) -> str | list[float]:
     return values
 
 
-def version() -> str:
-    from importlib.metadata import PackageNotFoundError
-    from importlib.metadata import version as dist_version
-
-    try:
-        return dist_version("payload-capacity")
-    except PackageNotFoundError:  # run from a source tree without installing
-        return "unknown (not installed)"
-
-
 def build_parser() -> argparse.ArgumentParser:
-    from .registry import METHODS
+    from ..methods.registry import METHODS
 
     epilog = (
         "methods: "
         + "; ".join(f"{k}: {v.description}" for k, v in METHODS.items())
         + ". exit codes: "
-        + "; ".join(f"{k} {v}" for k, v in EXIT_CODES.items())
+        + "; ".join(f"{k} {v}" for k, v in EXIT_MEANINGS.items())
         + "."
     )
     p = Parser(
@@ -190,9 +182,9 @@ def _options(table: str = "cli_options.toml") -> list[tuple[str, dict]]:
     import tomllib
     from importlib import resources
 
-    from . import settings
+    from .. import settings
 
-    text = resources.files("payload").joinpath(table).read_text(encoding="utf-8")
+    text = resources.files("payload.cli").joinpath(table).read_text(encoding="utf-8")
     defaults = {k: f"{v:g}" for k, v in vars(settings).items() if isinstance(v, float)}
     out = []
     for entry in tomllib.loads(text)["option"]:

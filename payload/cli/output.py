@@ -26,7 +26,7 @@ from pathlib import Path
 
 from robot.files import write_bytes_atomic, write_text_atomic
 
-from .exceptions import PayloadError
+from ..exceptions import PayloadError
 
 __all__ = ["MARKER", "ResultSet", "write_bytes_atomic", "write_text_atomic"]
 

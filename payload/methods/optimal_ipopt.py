@@ -4,7 +4,7 @@ the sparse matrix it is.
 A torque constraint at a collocation time depends on the three B-spline control points
 whose basis functions are nonzero there (times the joints) and on the payload: a band of
 3 nv + 1 columns in n_free nv + 1. The constraints and their Jacobian come from Pinocchio
-(:mod:`payload.optimal`'s ``_Problem``) through ``casadi.Callback``; IPOPT's Hessian of the
+(:mod:`payload.methods.optimal`'s ``_Problem``) through ``casadi.Callback``; IPOPT's Hessian of the
 Lagrangian is its limited-memory quasi-Newton approximation (no second derivatives needed).
 """
 
@@ -33,7 +33,7 @@ def _casadi():
     try:
         import casadi
     except ImportError as exc:  # pragma: no cover - casadi is a dependency
-        from .exceptions import SearchError
+        from ..exceptions import SearchError
 
         raise SearchError(
             "the ipopt solver needs CasADi (a dependency: pip install casadi); "

@@ -6,11 +6,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from adaptive import ControlLaw, RunStatus, SimulationResult, native, simulate
+from adaptive import ControlLaw, RunStatus, SimulationResult, simulate
+from adaptive.kernels import payload_positions
 from robot import Arm, MotorLimits
 
-from .limits import first_violation
-from .task import Task
+from ..limits import first_violation
+from ..task import Task
 
 
 @dataclass(frozen=True)
@@ -77,10 +78,8 @@ def feasibility(
     ratio = None if usage is None else float(np.max(usage))
     if not run.completed or not window.any():
         return Verdict(float(payload), False, float("inf"), ratio, run.message or run.status, run)
-    if run.engine == "compiled":  # the same forward kinematics, without a Python loop
-        positions = native.payload_positions(arm, run.q[window])
-    else:
-        positions = arm.payload_positions(run.q[window])
+    # the same forward kinematics, without a Python loop after a compiled run
+    positions = payload_positions(arm, run.q[window], compiled=run.engine == "compiled")
     margin = float(np.max(np.linalg.norm(positions - target, axis=1)))
     reasons = []
     if task.limits:

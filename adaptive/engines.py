@@ -1,0 +1,172 @@
+"""The closed loop's two simulators behind one interface.
+
+An :class:`Engine` integrates a :class:`Loop` (the arm, the bound law, the reference, the
+payload, the motor, the start state, the grid and the integrator's settings) and returns a
+:class:`LoopRun`: the state and the torque demand on the output grid, and how the run ended.
+:class:`PythonEngine` is the reference implementation (:mod:`adaptive.integrators`,
+:mod:`adaptive.plant`); :class:`CompiledEngine` is the same algorithm step for step in C++
+(:mod:`adaptive.native`). :func:`resolve` turns the user's choice (:class:`EngineChoice`) into
+the engine that runs, and says why ``auto`` chose the Python loop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import StrEnum
+from typing import Protocol
+
+import numpy as np
+
+from robot import Arm, MotorLimits
+
+from . import native
+from .exceptions import SimulationError
+from .integrators import BLOWUP_BOUND, Bounds, IntegratorSettings, RunStatus, dopri5, rk4
+from .integrators import blowup_check as _blowup_check
+from .laws import BoundLaw
+from .plant import Plant
+from .trajectory import Reference
+
+
+class EngineChoice(StrEnum):
+    """``simulate(engine=...)``: the compiled loop where it can run the case (``auto``, the
+    default), or one of the two (``compiled`` raises where it cannot)."""
+
+    AUTO = "auto"
+    COMPILED = "compiled"
+    PYTHON = "python"
+
+    @classmethod
+    def of(cls, value: object, error: type[Exception] = SimulationError) -> EngineChoice:
+        """The choice named ``value``; else ``error`` listing the choices."""
+        try:
+            return cls(value)
+        except ValueError:
+            names = ", ".join(c.value for c in cls)
+            raise error(f"engine must be one of {names}, got {value!r}") from None
+
+
+ENGINES = tuple(c.value for c in EngineChoice)
+"""The engines' names as ``simulate(engine=...)`` takes them."""
+
+
+@dataclass(frozen=True, eq=False)
+class Loop:
+    """One closed-loop run to integrate (as :func:`adaptive.simulate` checked it); ``motor``
+    None: the torque is not saturated."""
+
+    arm: Arm
+    law: BoundLaw
+    reference: Reference
+    payload: float
+    motor: MotorLimits | None
+    x0: np.ndarray
+    duration: float
+    dt: float
+    integrator: IntegratorSettings
+
+
+@dataclass(frozen=True, eq=False)
+class LoopRun:
+    """What an engine returns: the state and the torque demand on the output grid."""
+
+    t: np.ndarray
+    x: np.ndarray
+    demand: np.ndarray
+    status: RunStatus
+    message: str
+    nfev: int
+    nsteps: int
+    nrejected: int
+
+
+class Engine(Protocol):
+    """A simulator of the closed loop; ``run`` raises :class:`native.Unsupported` for a case
+    it cannot run."""
+
+    name: str
+
+    def run(self, loop: Loop) -> LoopRun: ...
+
+
+class PythonEngine:
+    """The reference implementation: the closed loop integrated in Python."""
+
+    name = "python"
+
+    def run(self, loop: Loop) -> LoopRun:
+        plant = Plant(loop.arm, loop.payload, loop.motor)
+        law, settings = loop.law, loop.integrator
+        rhs = plant.closed_loop(law)  # type: ignore[arg-type]
+        check = _blowup_check(plant.nv, BLOWUP_BOUND)
+        projection = law.projection()  # type: ignore[attr-defined]
+        bounds = None
+        if projection is not None:
+            bounds = Bounds(2 * plant.nv + projection[0], *projection[1:])
+        if settings.method == "dopri5":
+            out = dopri5(
+                rhs, loop.x0, loop.duration, loop.dt, rtol=settings.rtol, atol=settings.atol,
+                max_step=settings.max_step, check=check, max_steps=settings.max_steps,
+                switch=plant.switch(law) if loop.motor is not None else None,  # type: ignore[arg-type]
+                stops=loop.reference.kinks(), bounds=bounds,
+            )  # fmt: skip
+        else:
+            out = rk4(
+                rhs, loop.x0, loop.duration, loop.dt, substeps=settings.substeps, check=check,
+                bounds=bounds,
+            )  # fmt: skip
+        keep = _finite_rows(out.x)
+        demand = plant.demand(law, out.t[:keep], out.x[:keep])
+        return LoopRun(
+            out.t, out.x, demand, out.status, out.message, out.nfev, out.nsteps, out.nrejected
+        )
+
+
+class CompiledEngine:
+    """The compiled loop (:mod:`adaptive.native`): the same algorithm in C++."""
+
+    name = "compiled"
+
+    def run(self, loop: Loop) -> LoopRun:
+        out = native.run(loop)
+        return LoopRun(
+            out.t, out.x, out.demand, out.status, out.message, out.nfev, out.nsteps,
+            out.nrejected,
+        )  # fmt: skip
+
+
+PYTHON = PythonEngine()
+COMPILED = CompiledEngine()
+
+
+def resolve(arm: Arm, choice: object = EngineChoice.AUTO) -> tuple[Engine, str]:
+    """(the engine that ``choice`` runs on ``arm``, and why it is the Python loop when
+    ``auto`` chose it, else ``""``)."""
+    choice = EngineChoice.of(choice)
+    if choice == EngineChoice.PYTHON:
+        return PYTHON, ""
+    if choice == EngineChoice.COMPILED:
+        return COMPILED, ""
+    if not native.available():
+        return PYTHON, "the compiled loop is not built"
+    try:
+        native.native_arm(arm)
+    except native.Unsupported as exc:
+        return PYTHON, f"the compiled loop cannot build this arm: {exc}"
+    return COMPILED, ""
+
+
+def check_available(choice: object, error: type[Exception]) -> EngineChoice:
+    """``choice`` as an :class:`EngineChoice`; ``compiled`` where it is not built is
+    ``error`` saying why."""
+    choice = EngineChoice.of(choice, error)
+    if choice == EngineChoice.COMPILED and not native.available():
+        raise error(
+            f"engine 'compiled': {native.BUILD_ERROR}; use 'auto' or 'python' (the Python loop)"
+        )
+    return choice
+
+
+def _finite_rows(x: np.ndarray) -> int:
+    finite = np.all(np.isfinite(x), axis=1)
+    return int(np.argmin(finite)) if not finite.all() else x.shape[0]

@@ -1,0 +1,24 @@
+"""The command line: ``max-payload`` (:mod:`payload.cli.single`) and ``max-payload map ...``
+(:mod:`payload.cli.map`), their options (:mod:`payload.cli.args`, ``cli_options.toml``), what
+they share (:mod:`payload.cli.common`) and their output sets (:mod:`payload.cli.report`).
+
+This module imports nothing heavy: :func:`main` dispatches, and the entry point
+(:mod:`payload.cli.entry`) catches an interrupt while the rest loads.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``max-payload [map ...]``; returns its exit code (``max-payload --help``)."""
+    raw = list(sys.argv[1:] if argv is None else argv)
+    if raw[:1] == ["map"]:
+        from .map import main as map_main
+
+        return map_main(raw[1:])
+    from .single import main as single_main
+
+    return single_main(raw)

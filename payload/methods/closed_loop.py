@@ -1,0 +1,104 @@
+"""The closed-loop capacity: the largest payload m_p the adaptive PD loop carries through the
+task (feasible as :mod:`payload.methods.verdict` judges a simulation), by bisection or Korayem's
+sweep over simulations (the generic search is :mod:`payload.methods.search`).
+"""
+
+from __future__ import annotations
+
+import time
+
+from adaptive import ControlLaw, default_gains
+from robot import Arm, MotorLimits
+
+from ..capacity import Binding, Capacity, Motion, Options
+from ..exceptions import InfeasibleAtZero, SearchError
+from ..settings import RESOLUTION, UPPER
+from ..status import Status
+from ..task import Task
+from .search import Evaluation, SearchResult, search
+from .verdict import Verdict, feasibility
+
+__all__ = ["Evaluation", "SearchResult", "closed_loop_method", "max_payload", "search"]
+
+
+def max_payload(
+    arm: Arm,
+    controller: ControlLaw,
+    task: Task,
+    upper: float = UPPER,
+    resolution: float = RESOLUTION,
+    method: str = "bisection",
+    saturate: bool = True,
+    progress: bool = False,
+    *,
+    motor: MotorLimits | None = None,
+    verify: int = 3,
+    max_upper: float | None = None,
+    **simulate_options: object,
+) -> SearchResult:
+    """The maximum payload (kg) of ``task`` for ``arm`` under ``controller``.
+
+    Args:
+        upper: the first upper bound of the bracket, kg; bisection doubles it while the
+            task is feasible there, up to ``max_upper`` (default the larger of ``upper`` and
+            :data:`MAX_UPPER`); the sweep stops at ``upper``.
+        resolution: the width of the final bracket (bisection) or the step (sweep), kg.
+        method: ``"bisection"`` or ``"sweep"`` (Korayem et al.'s incremental algorithm).
+        saturate: clip torques at the motor capacity (the default); without, a payload is
+            feasible only if |τ_i(t)| <= U_i throughout as well (Korayem's form).
+        progress: print a progress line on stderr.
+        motor: the motor capacity; default the arm's constant effort limits. Pass
+            ``MotorLimits.speed_torque(K1, K2)`` for Korayem's speed-torque motors.
+        verify: payloads tried after the search to see whether feasibility is monotonic
+            (see :func:`search`).
+    """
+    Task.require(task).check(arm)
+    if not isinstance(controller, ControlLaw):
+        raise SearchError(f"controller must be a ControlLaw, got {type(controller).__name__}")
+    motor = motor if motor is not None else arm.motor_limits()
+    if not isinstance(motor, MotorLimits) or motor.nv != arm.nv:
+        raise SearchError(f"motor must be a robot.MotorLimits for {arm.nv} joints, got {motor!r}")
+
+    def oracle(m: float) -> Verdict:
+        return feasibility(arm, controller, task, m, saturate, motor=motor, **simulate_options)
+
+    return search(oracle, upper, resolution, method, progress, verify, max_upper=max_upper)
+
+
+def closed_loop_method(
+    arm: Arm, task: Task, options: Options, *, search_method: str = "bisection"
+) -> Capacity:
+    """The registry's closed-loop method (``search_method``: bisection or sweep): the
+    maximum payload of the adaptive PD loop, as a :class:`~payload.capacity.Capacity`."""
+    name = search_method
+    controller = options.controller
+    if controller is None:
+        controller = default_gains(arm, task.q0, task.qf).controller((0.0, options.search_cap))
+    start = time.perf_counter()
+    try:
+        res = max_payload(
+            arm,
+            controller,
+            task,
+            options.upper,
+            options.resolution,
+            search_method,
+            options.saturate,
+            options.progress,
+            motor=options.motor,
+            max_upper=options.max_upper,
+            engine=options.engine,
+        )
+    except InfeasibleAtZero as exc:
+        return Capacity.infeasible(name, str(exc), time.perf_counter() - start)
+    above = [e for e in res.evaluations if not e.feasible and e.payload == res.bracket[1]]
+    why = above[0].reason if above and res.status == Status.FOUND else res.stop_reason
+    verdict = res.capacity_verdict
+    motion = None
+    if verdict is not None:
+        run = verdict.simulation
+        motion = Motion(run.t, run.q, run.v, run.tau, verdict.payload, run)
+    return Capacity(
+        name, res.status, res.capacity, Binding(None, None, why), motion,
+        res.wall_time, res.n_simulations, res,
+    )  # fmt: skip
