@@ -32,6 +32,7 @@ the goal with a 5 kg payload, Γ = 20, ε0 = 2. It ignores velocity limits: on t
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from enum import StrEnum
 
 import numpy as np
 
@@ -40,7 +41,15 @@ from robot import Arm
 from .exceptions import GainError
 from .laws import GAIN_LIMITS, AdaptivePD
 
-GAIN_RULES = ("velocity_limited", "stiff")
+
+class GainRule(StrEnum):
+    """The gain rules of :func:`default_gains`."""
+
+    VELOCITY_LIMITED = "velocity_limited"
+    STIFF = "stiff"
+
+
+GAIN_RULES = tuple(r.value for r in GainRule)
 SATURATION_ERROR = 0.05
 """rad: the error at which a stiffest joint's demand reaches its motor capacity."""
 SPEED_MARGIN = 0.8

@@ -337,6 +337,58 @@ def _earliest(roots: list[float], h: float) -> float:
     return min(later) if later else min(roots)
 
 
+def _start(f: Rhs, x0: np.ndarray, t_end: float, dt: float):
+    """(the output grid, the output array with the first row, the state, the stages with
+    the first)."""
+    grid = _grid(t_end, dt)
+    x = np.array(x0, dtype=float)
+    out = np.empty((grid.shape[0], x.shape[0]))
+    out[0] = x
+    k = np.empty((7, x.shape[0]))
+    k[0] = f(0.0, x)
+    return grid, out, x, k
+
+
+def _stages(f: Rhs, t: float, x: np.ndarray, h: float, k: np.ndarray) -> np.ndarray:
+    """Stages 2 to 7 of a Dormand-Prince step of h from (t, x) into ``k`` (``k[0]`` is the
+    first); the 5th-order solution."""
+    dot = np.dot
+    k[1] = f(t + 0.2 * h, x + (h * _A[1][0]) * k[0])
+    k[2] = f(t + 0.3 * h, x + h * dot(_A[2], k[:2]))
+    k[3] = f(t + 0.8 * h, x + h * dot(_A[3], k[:3]))
+    k[4] = f(t + (8.0 / 9.0) * h, x + h * dot(_A[4], k[:4]))
+    k[5] = f(t + h, x + h * dot(_A[5], k[:5]))
+    x_new = x + h * dot(_B, k[:6])
+    k[6] = f(t + h, x_new)
+    return x_new
+
+
+def _switching(g, t: float, h: float, x, x_new, k, g_now, mode: bytes):
+    """(g at the step's end, its sign pattern, the step to a switching point inside the step
+    where one is, else None)."""
+    g_new = g(t + h, x_new)
+    mode_new = (g_new > 0).tobytes()
+    if mode_new != mode:
+        t_root = _first_root(g, t, h, x, k, g_now, g_new)
+        if _AT_START < t_root - t < h * (1.0 - 1e-6):
+            return g_new, mode_new, t_root - t
+    return g_new, mode_new, None
+
+
+def _dense_output(out, grid, k_out: int, t: float, h: float, x, k) -> int:
+    """Fill the output grid's points in (t, t + h] from the step's dense output; the next
+    point to fill."""
+    n_out = grid.shape[0]
+    j = k_out
+    while j < n_out and grid[j] <= t + h + 1e-12:
+        j += 1
+    if j > k_out:
+        sigma = (grid[k_out:j] - t) / h
+        powers = sigma[None, :] ** _POW[:, None]
+        out[k_out:j] = x + h * ((_P @ powers).T @ k)
+    return j
+
+
 def dopri5(
     f: Rhs,
     x0: np.ndarray,
@@ -355,43 +407,26 @@ def dopri5(
     """Integrate x' = f(t, x) from 0 to t_end; the state at t = 0, dt, 2 dt, ...
 
     Error control on the max norm of ``err / (atol + rtol |x_new|)`` (a state that stays
-    constant, such as an inert θ̂, does not change the steps).
-    ``switch``: a function g(t, x) (or a :class:`LinearSwitch`) whose components change sign
-    where f is not smooth (the torque demand crossing the motor capacity). A step across
-    such a point is cut to end on it, so that no step straddles a kink; the next step starts
-    on the other side.
-    ``max_steps``: the budget of steps (accepted, rejected and cut); a run that exhausts it
-    stops with status ``"out_of_budget"``.
-    ``stops``: increasing times where f is not smooth in t (a sampled reference's samples): a
-    step that would straddle one ends on it instead.
-    ``bounds``: a component the law projects onto an interval (:class:`Bounds`): a step ends
-    where it reaches a bound, and it is put on the bound.
+    constant, such as an inert θ̂, does not change the steps). ``switch``: g(t, x) (or a
+    :class:`LinearSwitch`) whose components change sign where f is not smooth (the demand
+    crossing the motor capacity): a step across such a point is cut to end on it, so that no
+    step straddles a kink. ``max_steps``: the budget of steps (accepted, rejected and cut);
+    a run that exhausts it stops ``"out_of_budget"``. ``stops``: increasing times where f is
+    not smooth in t (a sampled reference's samples): a step ends on one instead of
+    straddling it. ``bounds``: a component the law projects onto an interval
+    (:class:`Bounds`): a step ends where it reaches a bound, and it is put on the bound.
     """
-    grid = _grid(t_end, dt)
-    n_out = grid.shape[0]
-    x = np.array(x0, dtype=float)
-    dim = x.shape[0]
-    out = np.empty((n_out, dim))
-    out[0] = x
-    k_out = 1
-    t = 0.0
-    t_final = float(grid[-1])
-    k = np.empty((7, dim))
-    k[0] = f(t, x)
-    nfev = 1
+    grid, out, x, k = _start(f, x0, t_end, dt)
+    n_out, dim = out.shape
+    t, t_final, k_out = 0.0, float(grid[-1]), 1
     h = min(max_step, dt, t_final)
-    nsteps = nrej = 0
+    nfev, nsteps, nrej, attempts, k_stop, h_resume = 1, 0, 0, 0, 0, 0.0
     status, message = RunStatus.COMPLETED, ""
-    A1, A2, A3, A4, A5 = _A[1][0], _A[2], _A[3], _A[4], _A[5]
-    B, E, P = _B, _E, _P
-    dot = np.dot
+    E = _E
     g = _with_bounds(switch, bounds, dim)
     g_now = g(t, x) if g is not None else None
     mode = (g_now > 0).tobytes() if g_now is not None else b""
-    h_resume = 0.0
-    attempts = 0
     stop_at = [] if stops is None else [float(s) for s in stops if 0.0 < s < t_final]
-    k_stop = 0
     while t < t_final and k_out < n_out:
         attempts += 1
         if attempts > max_steps:
@@ -403,17 +438,10 @@ def dopri5(
             while k_stop < len(stop_at) and stop_at[k_stop] <= t + _AT_START:
                 k_stop += 1
             if k_stop < len(stop_at) and t + h > stop_at[k_stop]:
-                h_resume = max(h_resume, h)
-                h = stop_at[k_stop] - t
-        k[1] = f(t + 0.2 * h, x + (h * A1) * k[0])
-        k[2] = f(t + 0.3 * h, x + h * dot(A2, k[:2]))
-        k[3] = f(t + 0.8 * h, x + h * dot(A3, k[:3]))
-        k[4] = f(t + (8.0 / 9.0) * h, x + h * dot(A4, k[:4]))
-        k[5] = f(t + h, x + h * dot(A5, k[:5]))
-        x_new = x + h * dot(B, k[:6])
-        k[6] = f(t + h, x_new)
+                h_resume, h = max(h_resume, h), stop_at[k_stop] - t
+        x_new = _stages(f, t, x, h, k)
         nfev += 6
-        err = float(np.abs((h * dot(E, k)) / (atol + rtol * np.abs(x_new))).max())
+        err = float(np.abs((h * np.dot(E, k)) / (atol + rtol * np.abs(x_new))).max())
         if not err <= 1.0:  # also catches NaN
             nrej += 1
             factor = 0.2 if not math.isfinite(err) else max(0.2, 0.9 * err**-0.2)
@@ -424,25 +452,13 @@ def dopri5(
                 break
             continue
         if g is not None:
-            g_new = g(t + h, x_new)
-            mode_new = (g_new > 0).tobytes()
-            if mode_new != mode:
-                t_root = _first_root(g, t, h, x, k, g_now, g_new)
-                if _AT_START < t_root - t < h * (1.0 - 1e-6):
-                    # cut the step at the switching point and take it again
-                    h_resume = max(h_resume, h)
-                    h = t_root - t
-                    continue
+            g_new, mode_new, cut = _switching(g, t, h, x, x_new, k, g_now, mode)
+            if cut is not None:  # cut the step at the switching point and take it again
+                h_resume, h = max(h_resume, h), cut
+                continue
             g_now, mode = g_new, mode_new
         t_new = t + h
-        j = k_out
-        while j < n_out and grid[j] <= t_new + 1e-12:
-            j += 1
-        if j > k_out:
-            sigma = (grid[k_out:j] - t) / h
-            powers = sigma[None, :] ** _POW[:, None]
-            out[k_out:j] = x + h * ((P @ powers).T @ k)
-            k_out = j
+        k_out = _dense_output(out, grid, k_out, t, h, x, k)
         t, x = t_new, x_new
         k[0] = k[6]
         nsteps += 1
@@ -452,11 +468,10 @@ def dopri5(
             if g is not None:
                 g_now = g(t, x)
                 mode = (g_now > 0).tobytes()
-        if check is not None:
-            reason = check(t, x)
-            if reason:
-                status, message = RunStatus.DIVERGED, reason
-                break
+        reason = check(t, x) if check is not None else None
+        if reason:
+            status, message = RunStatus.DIVERGED, reason
+            break
         factor = 10.0 if err == 0.0 else min(10.0, 0.9 * err**-0.2)
         h = min(max_step, max(h * factor, h_resume))
         h_resume = 0.0

@@ -12,6 +12,7 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 
@@ -20,8 +21,24 @@ from robot import Arm
 from .exceptions import GainError
 from .trajectory import Reference
 
-UPDATE_LAWS = ("eq40", "eq35")
-ESTIMATES = ("mass", "moments")
+
+class UpdateLaw(StrEnum):
+    """The estimate's update: the paper's eq (40) (default) or eq (35)."""
+
+    EQ40 = "eq40"
+    EQ35 = "eq35"
+
+
+class Estimate(StrEnum):
+    """What the law estimates: the payload's mass (one parameter along the known shape) or
+    its four gravity parameters (m, m c)."""
+
+    MASS = "mass"
+    MOMENTS = "moments"
+
+
+UPDATE_LAWS = tuple(u.value for u in UpdateLaw)
+ESTIMATES = tuple(e.value for e in Estimate)
 """What :class:`AdaptivePD` estimates: the mass of a payload of known shape, or the four
 parameters gravity sees of a rigid payload, θ = (m, m c_x, m c_y, m c_z)."""
 GAIN_LIMITS = {"kp": 1e6, "kv": 1e5, "gamma": 1e6, "eps0": 1e3}

@@ -228,7 +228,7 @@ def main() -> None:
 
     # a UR5 (gravity, adaptive law, the default gains), compiled against the Python loop,
     # at a set point and along a quintic (the gravity terms at q_d(t) at every evaluation)
-    ur5 = setup.build(robot="ur5", q0=UR5[0], qf=UR5[1], duration=UR5[2])
+    ur5 = setup.from_options(robot="ur5", q0=UR5[0], qf=UR5[1], duration=UR5[2])
     task = ur5.task
     print()
     for label, target in (("set point", task.qf),

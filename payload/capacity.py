@@ -1,85 +1,33 @@
 """One shape for every capacity method: what it is called with, and what it answers.
 
-A method is a function ``method(arm, task, options) -> Capacity``, registered by name in
-:mod:`payload.methods.registry`. Its answer, :class:`Capacity`, is the same for all: the capacity in
-kg (None when there is none), its :class:`~payload.status.Status`, what binds (joint, time,
-reason), the motion behind it, the wall time, and the method's own detailed result.
+A method is a function ``method(arm, task, options) -> Capacity`` (its options are its own
+dataclass of :mod:`payload.options`), registered by name in :mod:`payload.methods.registry`.
+Its answer, :class:`Capacity`, is the same for all: the capacity in kg (None when there is
+none), its :class:`~payload.status.Status`, what binds (joint, time, reason), the motion behind
+it, the wall time, and the method's own detailed result.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 
-from adaptive import ControlLaw, SimulationResult
-from robot import MotorLimits
-from robot.checks import number, whole
+from adaptive import SimulationResult
 
-from . import settings
 from .status import Status
 
-SOLVERS = ("ipopt", "slsqp")
-"""The optimal program's NLP solvers (:mod:`payload.methods.optimal`)."""
+
+class Solver(StrEnum):
+    """The optimal program's NLP solvers (:mod:`payload.methods.optimal`)."""
+
+    IPOPT = "ipopt"
+    SLSQP = "slsqp"
 
 
-@dataclass(frozen=True)
-class Options:
-    """Settings of the capacity methods; each method reads the ones it needs.
-
-    ``controller`` (closed loop; default: :func:`adaptive.default_gains`' rule with the
-    estimate projected onto [0, max_upper]); ``motor`` (default the arm's constant effort
-    limits); ``upper``, ``max_upper``, ``resolution`` (kg, the searches); ``saturate``
-    (False: Korayem's |τ| <= U throughout); ``progress`` (a progress line on stderr);
-    ``knots``, ``optimal_gap`` and ``solver`` (the optimal program's first mesh, the
-    estimated gap to the optimum at which its refinement stops, and its NLP solver:
-    ``slsqp`` or ``ipopt``); ``engine`` (the closed loop's simulator: ``auto``,
-    ``compiled`` or ``python``, :func:`adaptive.simulate`).
-    """
-
-    controller: ControlLaw | None = None
-    motor: MotorLimits | None = None
-    upper: float = settings.UPPER
-    max_upper: float | None = None
-    resolution: float = settings.RESOLUTION
-    saturate: bool = True
-    progress: bool = False
-    knots: int = 20
-    optimal_gap: float = settings.OPTIMAL_GAP
-    solver: str = "ipopt"
-    engine: str = "auto"
-
-    def __post_init__(self) -> None:
-        from .exceptions import PayloadError
-
-        for name in ("upper", "resolution") + (("max_upper",) if self.max_upper else ()):
-            value = getattr(self, name)
-            number(name, value, 0.0, settings.MAX_PAYLOAD, PayloadError, "kg", low_open=True)
-        whole("knots", self.knots, 3, 400, PayloadError)
-        number("optimal_gap", self.optimal_gap, 0.0, 0.5, PayloadError)
-        if self.solver not in SOLVERS:
-            raise PayloadError(f"solver must be one of {', '.join(SOLVERS)}, got {self.solver!r}")
-        for name in ("saturate", "progress"):
-            if not isinstance(getattr(self, name), bool):
-                raise PayloadError(f"{name} must be True or False, got {getattr(self, name)!r}")
-
-    @classmethod
-    def of(cls, **options: object) -> Options:
-        """Options from keywords; an unknown one is a :class:`PayloadError` naming the
-        fields."""
-        from .exceptions import PayloadError
-
-        known = [f.name for f in fields(cls)]
-        unknown = [k for k in options if k not in known]
-        if unknown:
-            raise PayloadError(f"no option {unknown[0]!r}; options: {', '.join(known)}")
-        return cls(**options)  # type: ignore[arg-type]
-
-    @property
-    def search_cap(self) -> float:
-        """kg: the largest payload a method may report (the grown bracket's cap)."""
-        return self.max_upper if self.max_upper is not None else max(self.upper, settings.MAX_UPPER)
+SOLVERS = tuple(s.value for s in Solver)
 
 
 @dataclass(frozen=True)

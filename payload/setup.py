@@ -1,32 +1,36 @@
-"""A runnable setup: the arm, the task, the controller and the methods' options, from a
+"""A runnable setup: the arm, the task, the controller and the methods' settings, from a
 bundled scenario with fields overridden, or from any URDF arm.
 
-This is where the rules live that turn what a user gives into a task to run: a scenario's
-values unless overridden, a value per joint or one for every joint, the motor from the
-effort limits and a speed-torque slope, the gain rule (:func:`adaptive.default_gains`) for
-gains not given, the estimate projected onto [0, max_upper] unless asked otherwise. The CLI
-(and a notebook) call :func:`build` and run the result with :func:`payload.methods.registry.run`.
+This is where the rules live that turn what a user gives (the specs of :mod:`payload.specs`)
+into a task to run: a scenario's values unless overridden, a value per joint or one for every
+joint, the motor from the effort limits and a speed-torque slope, the gain rule
+(:func:`adaptive.default_gains`) for gains not given, the estimate projected onto
+[0, max_upper] unless asked otherwise. The CLI (and a notebook) call :func:`build` (or
+:func:`from_options` with flat keywords) and run the result with
+:func:`payload.methods.registry.run`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import inspect
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
 
-from adaptive import ENGINES, AdaptivePD, default_gains, native
+from adaptive import AdaptivePD, default_gains, resolve
+from adaptive.engines import check_available
 from robot import Arm, MotorLimits
-from robot.arm import loads_another_model
 from robot.checks import keywords
+from robot.loaders import loads_another_model
 from robot.payloads import Payload, parse_shape
 
-from .capacity import SOLVERS, Options
+from ._progress import ProgressCallback, callback
 from .exceptions import PayloadError
+from .options import MethodOptions, OptimalOptions, SearchOptions
 from .scenarios import Scenario
+from .specs import ArmSpec, GainSpec, MotorSpec, SearchSpec, TaskSpec, split_options
 from .task import Task
 
 DEFAULT_GRAVITY = 9.81
@@ -35,24 +39,29 @@ DEFAULT_GRAVITY = 9.81
 
 @dataclass(frozen=True, eq=False)
 class Setup:
-    """Everything one capacity computation needs, and how to describe it."""
+    """Everything one capacity computation needs, and how to describe it: the arm, the task,
+    the controller, the motor, the methods' settings (``search``, with the defaults and the
+    scenario's values filled in), the scenario it came from and the progress callback."""
 
     arm: Arm
     task: Task
     controller: AdaptivePD
-    options: Options
+    motor: MotorLimits
+    search: SearchSpec
     scenario: Scenario | None = None
+    progress: ProgressCallback | None = None
 
-    @property
-    def motor(self) -> MotorLimits:
-        assert self.options.motor is not None
-        return self.options.motor
+    def options_for(self, kind: type[MethodOptions]) -> MethodOptions:
+        """The options of a method whose options class is ``kind`` (the registry's)."""
+        values = {f.name: getattr(self.search, f.name) for f in fields(self.search)}
+        values |= {"motor": self.motor, "controller": self.controller, "progress": self.progress}
+        return kind.pick(values)
 
     @property
     def engine(self) -> str:
         """The closed loop's simulator that runs: ``"compiled"`` or ``"python"`` (``auto``
         is the compiled loop where it is built and can build the arm)."""
-        return native.resolve(self.arm, self.options.engine)[0]
+        return resolve(self.arm, self.search.engine)[0].name
 
     @property
     def title(self) -> str:
@@ -76,8 +85,8 @@ class Setup:
         if arm.locked:
             parts.append("locked " + ", ".join(f"{k} = {v:g}" for k, v in arm.locked.items()))
         parts.append(arm.describe_limits() if self.task.limits else "joint limits ignored")
-        engine, why = native.resolve(arm, self.options.engine)
-        if engine == "python":  # said only when it is not the compiled loop
+        engine, why = resolve(arm, self.search.engine)
+        if engine.name == "python":  # said only when it is not the compiled loop
             parts.append(f"Python loop ({why})" if why else "Python loop")
         return f"{self.title} ({'; '.join(parts)})"
 
@@ -116,58 +125,37 @@ class Setup:
                 "estimate_bounds": law.bounds,
             },
             "task": self.task.to_dict(),
-            "saturate": self.options.saturate,
-            "optimal_solver": self.options.solver,
+            "saturate": self.search.saturate,
+            "optimal_solver": self.search.solver,
             "engine": self.engine,
-            "engine_option": self.options.engine,
+            "engine_option": self.search.engine,
         }
 
 
-@keywords(PayloadError)
-def make_arm(
-    scenario: Scenario | None = None,
-    *,
-    urdf: str | Path | None = None,
-    robot: str | None = None,
-    payload_frame: str | None = None,
-    package_dirs: Sequence[str] = (),
-    lock: Mapping[str, float] | None = None,
-    unlock: Sequence[str] = (),
-    mount: object = None,
-    strict: bool = False,
-    repair_inertia: bool = False,
-    payload_shape: str | Payload | None = None,
-    payload_com: Sequence[float] | None = None,
-    gravity: float | None = None,
-    gravity_vector: Sequence[float] | None = None,
-) -> Arm:
-    """The arm of :func:`build` from its arm arguments (the same names and meanings): the
-    scenario's paper arm, a URDF's or an example-robot-data robot's. The maps call it once
-    per worker and pass the arm to :func:`build` for each cell."""
-    if unlock and robot is None:
-        raise PayloadError(
-            "unlock frees the automatic locks of an example-robot-data robot (--robot); "
-            "a URDF's joints are locked only by lock"
-        )
-    options = {"lock": lock, "package_dirs": package_dirs, "mount": mount}
-    options |= {"strict": strict, "repair_inertia": repair_inertia}
-    options["payload"] = payload_description(payload_shape, payload_com)
-    g = gravity_vector if gravity_vector is not None else gravity
+def make_arm(scenario: Scenario | None = None, spec: ArmSpec | None = None) -> Arm:
+    """The arm of :func:`build` from its :class:`~payload.specs.ArmSpec`: the scenario's paper
+    arm, a URDF's or an example-robot-data robot's. The maps call it once per worker and pass
+    the arm to :func:`build` for each cell."""
+    spec = ArmSpec() if spec is None else spec
+    if not isinstance(spec, ArmSpec):
+        raise PayloadError(f"spec must be a payload.specs.ArmSpec, got {type(spec).__name__}")
+    options = {"lock": spec.lock, "package_dirs": spec.package_dirs, "mount": spec.mount}
+    options |= {"strict": spec.strict, "repair_inertia": spec.repair_inertia}
+    options["payload"] = payload_description(spec.payload_shape, spec.payload_com)
+    g = spec.gravity_vector if spec.gravity_vector is not None else spec.gravity
     if scenario is not None:
         return scenario.arm(
-            payload_frame=payload_frame, **options, **({"gravity": g} if g is not None else {})
+            payload_frame=spec.payload_frame, **options, **({"gravity": g} if g is not None else {})
         )
-    if urdf is not None:
-        return Arm.from_urdf(urdf, payload_frame, gravity=_or(g, DEFAULT_GRAVITY), **options)
-    if robot is not None:
+    if spec.urdf is not None:
+        g = _or(g, DEFAULT_GRAVITY)
+        return Arm.from_urdf(spec.urdf, spec.payload_frame, gravity=g, **options)
+    if spec.robot is not None:
         return Arm.from_example_robot_data(
-            robot, payload_frame, gravity=_or(g, DEFAULT_GRAVITY), unlock=unlock, **options
-        )
+            spec.robot, spec.payload_frame, gravity=_or(g, DEFAULT_GRAVITY), unlock=spec.unlock,
+            **options,
+        )  # fmt: skip
     raise PayloadError("give a scenario, a URDF or an example-robot-data robot")
-
-
-ARM_ARGUMENTS = tuple(inspect.signature(make_arm).parameters)[1:]
-"""The arguments of :func:`build` that make the arm (:func:`make_arm`'s, the scenario aside)."""
 
 
 def per_joint(name: str, values: Sequence[float] | None, n: int) -> list[float] | None:
@@ -182,141 +170,149 @@ def per_joint(name: str, values: Sequence[float] | None, n: int) -> list[float] 
     return values
 
 
+def _spec(value: object, kind: type, name: str) -> object:
+    if value is None:
+        return kind()
+    if not isinstance(value, kind):
+        raise PayloadError(f"{name} must be a payload.specs.{kind.__name__}, got {value!r}")
+    return value
+
+
 @keywords(PayloadError)
 def build(
     scenario: Scenario | None = None,
     *,
-    urdf: str | Path | None = None,
-    robot: str | None = None,
-    payload_frame: str | None = None,
-    package_dirs: Sequence[str] = (),
-    lock: Mapping[str, float] | None = None,
-    unlock: Sequence[str] = (),
-    mount: object = None,
-    strict: bool = False,
-    repair_inertia: bool = False,
-    payload_shape: str | Payload | None = None,
-    payload_com: Sequence[float] | None = None,
-    estimate: str = "mass",
-    gravity: float | None = None,
-    gravity_vector: Sequence[float] | None = None,
-    effort_limit: Sequence[float] | None = None,
-    motor_slope: Sequence[float] | None = None,
-    motor_drive: str = "current_limited",
-    q0: Sequence[float] | None = None,
-    qf: Sequence[float] | None = None,
-    duration: float | None = None,
-    tolerance: float | None = None,
-    hold: float | None = None,
-    limits: bool = True,
-    gains: str = "velocity_limited",
-    kp: Sequence[float] | None = None,
-    kv: Sequence[float] | None = None,
-    gamma: float | None = None,
-    eps0: float | None = None,
-    projection: bool = True,
-    upper: float | None = None,
-    max_upper: float | None = None,
-    resolution: float | None = None,
-    saturate: bool = True,
-    progress: bool = False,
-    solver: str = "ipopt",
-    optimal_gap: float | None = None,
-    engine: str = "auto",
-    arm: Arm | None = None,
+    arm: ArmSpec | Arm | None = None,
+    motor: MotorSpec | None = None,
+    task: TaskSpec | None = None,
+    gains: GainSpec | None = None,
+    search: SearchSpec | None = None,
+    progress: ProgressCallback | bool | None = None,
 ) -> Setup:
-    """A :class:`Setup` from a scenario whose fields the arguments override, or (with
-    ``urdf`` or ``robot``) from an arm and a task given in full. Vectors take one value per
-    joint or one for every joint; ``None`` keeps the scenario's value or the default.
-
-    ``arm``: the arm :func:`make_arm` built from the same arm arguments (the maps build it
-    once per worker); by default it is built here."""
-    custom = urdf is not None or robot is not None
-    if custom and scenario is not None:
-        raise PayloadError("a scenario is for the paper's arm; give q0, qf and duration instead")
-    if gravity_vector is not None and (gravity is not None or mount is not None):
-        raise PayloadError("give a gravity vector, or a gravity magnitude with a mount, not both")
-    if scenario is not None:
-        given = {"q0": q0, "qf": qf, "duration": duration, "gravity": gravity}
-        given |= {"tolerance": tolerance, "hold": hold, "upper": upper, "resolution": resolution}
-        scenario = dataclasses.replace(
-            scenario, **{k: v for k, v in given.items() if v is not None}
-        )
-    if arm is None:
-        arm = make_arm(
-            scenario,
-            urdf=urdf,
-            robot=robot,
-            payload_frame=payload_frame,
-            package_dirs=package_dirs,
-            lock=lock,
-            unlock=unlock,
-            mount=mount,
-            strict=strict,
-            repair_inertia=repair_inertia,
-            payload_shape=payload_shape,
-            payload_com=payload_com,
-            gravity=gravity,
-            gravity_vector=gravity_vector,
-        )
-    elif not isinstance(arm, Arm):
-        raise PayloadError(f"arm must be a robot.Arm, got {type(arm).__name__}")
-    n = arm.nv
-    for name, value in (("q0", q0), ("qf", qf)):
-        if value is not None and len(value) not in (1, n):
+    """A :class:`Setup` from a scenario whose fields the specs override, or (with a URDF or a
+    robot in ``arm``) from an arm and a task given in full (:mod:`payload.specs`). ``None``
+    keeps the scenario's value or the default. ``arm`` may be a :class:`robot.Arm` that
+    :func:`make_arm` built (the maps build it once per worker). ``progress``: a function of
+    each :class:`~payload._progress.Step` of the methods' work (True: a line on stderr)."""
+    motor_spec, task_spec = _spec(motor, MotorSpec, "motor"), _spec(task, TaskSpec, "task")
+    gain_spec, search_spec = _spec(gains, GainSpec, "gains"), _spec(search, SearchSpec, "search")
+    if isinstance(arm, Arm):
+        built = arm
+    else:
+        arm_spec = _spec(arm, ArmSpec, "arm")
+        if arm_spec.custom and scenario is not None:
             raise PayloadError(
-                f"{name} has {len(value)} values, {arm.name} has {n} joints "
+                "a scenario is for the paper's arm; give q0, qf and duration instead"
+            )
+        if scenario is not None and arm_spec.gravity is not None:
+            scenario = dataclasses.replace(scenario, gravity=arm_spec.gravity)
+        built = make_arm(scenario, arm_spec)
+    scenario = _override(scenario, task_spec, search_spec, built)
+    built, limits = _motor(built, motor_spec)
+    the_task = _task(built, scenario, task_spec)
+    check_available(search_spec.engine, PayloadError)
+    resolved = _search(scenario, search_spec)
+    cap = SearchOptions(upper=resolved.upper, max_upper=resolved.max_upper).search_cap
+    law = _controller(built, scenario, the_task, gain_spec, (0.0, cap))
+    try:
+        steps = callback(progress)
+    except TypeError as exc:
+        raise PayloadError(str(exc)) from None
+    return Setup(built, the_task, law, limits, resolved, scenario, steps)
+
+
+@keywords(PayloadError)
+def from_options(
+    scenario: Scenario | None = None,
+    *,
+    arm: Arm | None = None,
+    progress: ProgressCallback | bool | None = None,
+    **options: object,
+) -> Setup:
+    """:func:`build` from flat keywords, the specs' fields by name (``robot="ur5",
+    q0=[...], qf=[...], duration=2.0, kp=[...]``; :func:`payload.specs.split_options`);
+    ``arm``: a :class:`robot.Arm` built already, instead of the arm's keywords."""
+    specs = split_options(options)
+    if arm is not None:
+        if not isinstance(arm, Arm):
+            raise PayloadError(f"arm must be a robot.Arm, got {type(arm).__name__}")
+        specs["arm"] = arm
+    return build(scenario, progress=progress, **specs)
+
+
+def _override(scenario, task: TaskSpec, search: SearchSpec, arm: Arm) -> Scenario | None:
+    """The scenario with the values the specs give (per joint for q0, qf)."""
+    if scenario is None:
+        return None
+    n = arm.nv
+    _check_lengths(arm, task)
+    given = {"q0": per_joint("q0", task.q0, n), "qf": per_joint("qf", task.qf, n)}
+    given |= {"duration": task.duration, "tolerance": task.tolerance, "hold": task.hold}
+    given |= {"upper": search.upper, "resolution": search.resolution}
+    return dataclasses.replace(scenario, **{k: v for k, v in given.items() if v is not None})
+
+
+def _check_lengths(arm: Arm, task: TaskSpec) -> None:
+    for name, value in (("q0", task.q0), ("qf", task.qf)):
+        if value is not None and len(value) not in (1, arm.nv):
+            raise PayloadError(
+                f"{name} has {len(value)} values, {arm.name} has {arm.nv} joints "
                 f"({', '.join(arm.joint_names)}); give one per joint, or one for every joint"
             )
-    q0, qf = per_joint("q0", q0, n), per_joint("qf", qf, n)  # one value serves every joint
-    if scenario is not None:
-        given = {"q0": q0, "qf": qf}
-        scenario = dataclasses.replace(scenario, **{k: v for k, v in given.items() if v})
-    effort = per_joint("the effort limit", effort_limit, n)
+
+
+def _motor(arm: Arm, spec: MotorSpec) -> tuple[Arm, MotorLimits]:
+    """The arm with the effort limits given, and its motor."""
+    n = arm.nv
+    effort = per_joint("the effort limit", spec.effort_limit, n)
     if effort is not None:
         arm = arm.with_effort_limit(effort)
-    slope = per_joint("the motor slope", motor_slope, n)
-    motor = MotorLimits.speed_torque(arm.require_effort_limit(), slope or 0.0, drive=motor_drive)
+    slope = per_joint("the motor slope", spec.motor_slope, n)
+    motor = MotorLimits.speed_torque(
+        arm.require_effort_limit(), slope or 0.0, drive=spec.motor_drive
+    )
+    return arm, motor
+
+
+def _task(arm: Arm, scenario: Scenario | None, spec: TaskSpec) -> Task:
     if scenario is not None:
-        task = scenario.task(limits=limits)
+        task = scenario.task(limits=spec.limits)
     else:
-        if q0 is None or qf is None or duration is None:
+        _check_lengths(arm, spec)
+        q0, qf = per_joint("q0", spec.q0, arm.nv), per_joint("qf", spec.qf, arm.nv)
+        if q0 is None or qf is None or spec.duration is None:
             raise PayloadError(
                 "give the task: q0, qf and duration (--q0, --qf, --duration) are needed for "
                 "an arm other than the paper's scenarios"
             )
-        task = Task(q0, qf, duration, _or(tolerance, Task.tolerance), _or(hold, Task.hold), limits)
+        task = Task(
+            q0, qf, spec.duration, _or(spec.tolerance, Task.tolerance), _or(spec.hold, Task.hold),
+            spec.limits,
+        )  # fmt: skip
     task.check(arm)
-    if solver not in SOLVERS:
-        raise PayloadError(f"solver must be {' or '.join(SOLVERS)}, got {solver!r}")
-    if engine not in ENGINES:
-        raise PayloadError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
-    if engine == "compiled" and not native.available():
-        raise PayloadError(
-            f"engine 'compiled': {native.BUILD_ERROR}; use 'auto' or 'python' (the Python loop)"
-        )
-    search = Options(
-        motor=motor,
-        upper=_or(upper, scenario.upper if scenario else Options.upper),
-        max_upper=max_upper,
-        resolution=_or(resolution, scenario.resolution if scenario else Options.resolution),
-        saturate=saturate,
-        progress=progress,
-        solver=solver,
-        optimal_gap=_or(optimal_gap, Options.optimal_gap),
-        engine=engine,
-    )
-    gains_given = {"kp": per_joint("kp", kp, n), "kv": per_joint("kv", kv, n)}
-    gains_given |= {"gamma": gamma, "eps0": eps0}
-    gains_given = {k: v for k, v in gains_given.items() if v is not None}
-    bounds = (0.0, search.search_cap) if projection else None
-    if scenario is not None:  # the scenario's own law, with the gains given
-        scenario = dataclasses.replace(scenario, **gains_given)
-        law = scenario.controller(bounds, estimate=estimate)
-    else:  # the gain rule for what is not given
-        rule = dataclasses.replace(default_gains(arm, task.q0, task.qf, gains), **gains_given)
-        law = rule.controller(bounds, estimate=estimate)
-    return Setup(arm, task, law, dataclasses.replace(search, controller=law), scenario)
+    return task
+
+
+def _search(scenario: Scenario | None, spec: SearchSpec) -> SearchSpec:
+    """The methods' settings with the scenario's and the defaults filled in (and checked)."""
+    upper = _or(spec.upper, scenario.upper if scenario else SearchOptions.upper)
+    resolution = _or(spec.resolution, scenario.resolution if scenario else SearchOptions.resolution)
+    gap = _or(spec.optimal_gap, OptimalOptions.optimal_gap)
+    OptimalOptions(upper=upper, max_upper=spec.max_upper, resolution=resolution, optimal_gap=gap)
+    return dataclasses.replace(spec, upper=upper, resolution=resolution, optimal_gap=gap)
+
+
+def _controller(arm, scenario, task: Task, spec: GainSpec, bounds) -> AdaptivePD:
+    """The scenario's own law with the gains given, or the gain rule for what is not given."""
+    n = arm.nv
+    given = {"kp": per_joint("kp", spec.kp, n), "kv": per_joint("kv", spec.kv, n)}
+    given |= {"gamma": spec.gamma, "eps0": spec.eps0}
+    given = {k: v for k, v in given.items() if v is not None}
+    bounds = bounds if spec.projection else None
+    if scenario is not None:
+        return dataclasses.replace(scenario, **given).controller(bounds, estimate=spec.estimate)
+    rule = dataclasses.replace(default_gains(arm, task.q0, task.qf, spec.gain_rule), **given)
+    return rule.controller(bounds, estimate=spec.estimate)
 
 
 def payload_description(shape: str | Payload | None, com: Sequence[float] | None) -> Payload | None:

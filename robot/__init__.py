@@ -4,7 +4,7 @@ Note: ``robot`` is also the import name of Robot Framework; do not install both 
 environment.
 """
 
-from .arm import Arm, bundled_urdf_path
+from .arm import Arm
 from .exceptions import (
     DimensionError,
     FrameNotFound,
@@ -17,6 +17,7 @@ from .exceptions import (
     URDFNotFound,
     URDFParseError,
 )
+from .loaders import URDFOptions, bundled_urdf_path
 from .motors import MotorLimits
 from .payloads import Payload
 from .urdf_edit import attach_payload_link
@@ -45,6 +46,7 @@ __all__ = [
     "RobotError",
     "RobotNotFound",
     "URDFNotFound",
+    "URDFOptions",
     "URDFParseError",
     "ViewerUnavailable",
     "attach_payload_link",

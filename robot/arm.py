@@ -12,138 +12,43 @@ regressor reduced with the unit point-mass inertia at the payload frame (:mod:`r
 
 from __future__ import annotations
 
-import functools
-import math
 import threading
-import warnings as _warnings
-import xml.etree.ElementTree as ET
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
 from . import checks as _checks
-from .consistency import compare_model
 from .exceptions import (
     DimensionError,
     FrameNotFound,
     ModelError,
-    ModelWarning,
-    RobotNotFound,
-    URDFNotFound,
-    URDFParseError,
 )
 from .frames import tip_frame
 from .loaded import LoadedModel
 from .motors import MotorLimits
 from .mounting import gravity_in_base
-from .parser_output import build_model_from_xml
 from .payloads import Payload
+from .provenance import Provenance
 from .regressor import reduce_regressor
-from .urdf_edit import continuous_as_revolute, distinct_link_names, gripper_joints
-from .validate import check_model, check_urdf
+from .validate import check_model
 
-_BUNDLED = "two_link_payload.urdf"
 MAX_EFFORT = 1e6
 """N m (N): the largest motor capacity accepted."""
 
 
-def bundled_urdf_path() -> Path:
-    """Path of the paper's arm, ``urdf/two_link_payload.urdf`` (in the wheel: ``robot/urdf``)."""
-    here = Path(__file__).resolve().parent
-    for candidate in (here / "urdf" / _BUNDLED, here.parent / "urdf" / _BUNDLED):
-        if candidate.is_file():
-            return candidate
-    raise URDFNotFound(str(here / "urdf" / _BUNDLED))
+def _effort_limit(model: pin.Model, effort_limit: object, nv: int) -> np.ndarray:
+    """The motor capacity per joint: the URDF's, or the one given, checked."""
+    if effort_limit is None:
+        return np.array(model.effortLimit, dtype=float)
+    limit = _checks.broadcast("effort_limit", effort_limit, nv)
+    if np.any(limit <= 0.0) or np.any(limit > MAX_EFFORT):
+        raise ModelError(f"effort_limit must be in (0, {MAX_EFFORT:g}] N m, got {limit.tolist()}")
+    return limit
 
 
-def _read_urdf(path: str | Path) -> str:
-    p = Path(path)
-    if not p.is_file():
-        raise URDFNotFound(str(path))
-    text = p.read_text(encoding="utf-8", errors="replace").lstrip("\ufeff \t\r\n")
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as exc:
-        raise URDFParseError(str(path), f"not well-formed XML ({exc})") from exc
-    if root.tag != "robot":
-        raise URDFParseError(str(path), f"root element is <{root.tag}>, expected <robot>")
-    return text
-
-
-def _reduced(model: pin.Model, lock: Mapping[str, float], source: str) -> pin.Model:
-    """Pinocchio's reduced model with the joints of ``lock`` held at their values."""
-    names = [model.names[j] for j in range(1, model.njoints)]
-    q_ref = pin.neutral(model)
-    ids = []
-    for name, value in lock.items():
-        if name not in names:
-            raise FrameNotFound(name, names, kind="joint")
-        j = model.getJointId(name)
-        joint = model.joints[j]
-        try:
-            x = float(value)
-        except (TypeError, ValueError):
-            raise ModelError(f"lock value of {name!r} must be a number, got {value!r}") from None
-        lo, hi = model.lowerPositionLimit[joint.idx_q], model.upperPositionLimit[joint.idx_q]
-        if joint.nq != 1 or not math.isfinite(x) or not lo <= x <= hi:
-            raise ModelError(
-                f"cannot lock joint {name!r} of {source} at {value!r}: the value must be within "
-                f"its limits [{lo:g}, {hi:g}]"
-            )
-        q_ref[joint.idx_q] = x
-        ids.append(j)
-    try:
-        return pin.buildReducedModel(model, sorted(ids), q_ref)
-    except (RuntimeError, ValueError) as exc:
-        raise ModelError(
-            f"cannot lock {', '.join(lock)} of {source}: Pinocchio says {str(exc).strip()} "
-            "(pass lock={} to keep every joint)"
-        ) from exc
-
-
-@functools.lru_cache(maxsize=64)
-def _example_robot_data_paths(name: str) -> tuple[Path, Path]:
-    """The URDF and the model folder that example-robot-data's loader reports for ``name``
-    (the loader builds the robot once; cached per name)."""
-    from example_robot_data import robots_loader as rl
-
-    if name not in rl.ROBOTS:
-        raise RobotNotFound(name, sorted(rl.ROBOTS))
-    try:
-        loaded = rl.ROBOTS[name]()
-    except Exception as exc:  # the loader's own failures (missing files, SDF-only robots)
-        raise ModelError(f"example-robot-data cannot load {name!r}: {exc}") from exc
-    if not getattr(loaded, "df_path", None) or not str(loaded.df_path).endswith(".urdf"):
-        raise ModelError(f"example-robot-data's {name!r} has no URDF (only SDF)")
-    return Path(loaded.df_path), Path(loaded.model_path)
-
-
-def loads_another_model(name: str, urdf: str | Path) -> bool:
-    """True when example-robot-data's robot ``name`` loads a URDF named for another robot
-    (its ``ur3`` loads ``ur5_robot.urdf``, upstream's choice): the family and size in the
-    name's first word are not in the file's name."""
-    return name.split("_")[0].lower() not in Path(urdf).name.lower()
-
-
-def _add_payload_frame(model: pin.Model, name: str, link: str, offset: Sequence[float]) -> None:
-    """Add frame ``name`` fixed to ``link`` at ``offset`` (m, in the link's frame)."""
-    links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
-    if link not in links:
-        raise FrameNotFound(link, links, kind="link")
-    if model.existFrame(name):
-        raise ModelError(f"the model already has a frame named {name!r}; choose another name")
-    xyz = np.asarray(offset, dtype=float)
-    if xyz.shape != (3,) or not np.all(np.isfinite(xyz)):
-        raise ModelError(f"offset must be 3 finite numbers (m), got {offset!r}")
-    parent = _frame_id(model, link)
-    body = model.frames[parent]
-    placement = body.placement * pin.SE3(np.eye(3), xyz)
-    model.addFrame(pin.Frame(name, body.parentJoint, parent, placement, pin.FrameType.OP_FRAME))
-
-
-def _frame_id(model: pin.Model, name: str) -> int:
+def frame_id(model: pin.Model, name: str) -> int:
     """The frame of that name; a link's (BODY) frame where a joint has the same name."""
     ids = [i for i, f in enumerate(model.frames) if f.name == name]
     bodies = [i for i in ids if model.frames[i].type == pin.FrameType.BODY]
@@ -204,15 +109,9 @@ class Arm:
         *,
         gravity: float | Sequence[float] | np.ndarray = 9.81,
         effort_limit: float | Sequence[float] | np.ndarray | None = None,
-        source: str = "",
-        urdf_xml: str | None = None,
-        package_dirs: Sequence[str] = (),
         mount: object = None,
-        label: str = "",
-        locked: Mapping[str, float] | None = None,
-        unbounded: Sequence[str] = (),
         payload: Payload | None = None,
-        warnings: Sequence[str] = (),
+        provenance: Provenance | None = None,
     ) -> None:
         if not isinstance(model, pin.Model):
             raise ModelError(f"model must be a pinocchio.Model, got {type(model).__name__}")
@@ -220,6 +119,8 @@ class Arm:
             raise ModelError(
                 f"payload_frame must be the name of a frame of the model, got {payload_frame!r}"
             )
+        about = provenance if provenance is not None else Provenance()
+        source = about.source
         if model.nq != model.nv:
             odd = [
                 model.names[j]
@@ -237,21 +138,28 @@ class Arm:
         self._gravity_vector = g_base
         self._gravity = float(np.linalg.norm(g_base))
         self._mount = mount
-        self._label = label or model.name
-        self._locked = dict(locked or {})
-        self._unbounded = frozenset(unbounded)
+        self._label = about.label or model.name
+        self._locked = dict(about.locked)
+        self._unbounded = frozenset(about.unbounded)
         self._local = threading.local()  # Pinocchio's Data and the loaded model, per thread
         self._source = source or model.name
-        self.urdf_xml = urdf_xml
-        self.package_dirs = list(package_dirs)
-        self._warnings = tuple(warnings)
+        self.urdf_xml = about.urdf_xml
+        self.package_dirs = list(about.package_dirs)
+        self._warnings = tuple(about.warnings)
+        self._setup_payload(payload_frame, payload)
+        self._effort_limit = _effort_limit(self._model, effort_limit, self.nv)
+        self._motor: MotorLimits | None = None
+        self._lower, self._upper, self._vmax = _limits(self._model, self._unbounded)
+
+    def _setup_payload(self, payload_frame: str | None, payload: Payload | None) -> None:
+        """The payload frame, its joint, the payload's shape and the maps of its parameters."""
 
         frames = [f.name for f in self._model.frames]
         if payload_frame is None:
             payload_frame = tip_frame(self._model)
         if not self._model.existFrame(payload_frame):
             raise FrameNotFound(payload_frame, frames)
-        self._frame_id = _frame_id(self._model, payload_frame)
+        self._frame_id = frame_id(self._model, payload_frame)
         frame = self._model.frames[self._frame_id]
         self._joint_id = int(frame.parentJoint)
         if self._joint_id == 0:
@@ -276,18 +184,6 @@ class Arm:
             [self._model.inertias[j].toDynamicParameters() for j in range(1, self._model.njoints)]
         )
 
-        if effort_limit is None:
-            limit = np.array(self._model.effortLimit, dtype=float)
-        else:
-            limit = _checks.broadcast("effort_limit", effort_limit, self.nv)
-            if np.any(limit <= 0.0) or np.any(limit > MAX_EFFORT):
-                raise ModelError(
-                    f"effort_limit must be in (0, {MAX_EFFORT:g}] N m, got {limit.tolist()}"
-                )
-        self._effort_limit = limit
-        self._motor: MotorLimits | None = None
-        self._lower, self._upper, self._vmax = _limits(self._model, self._unbounded)
-
     # ------------------------------------------------------------------ constructors
     @classmethod
     def from_urdf(
@@ -296,96 +192,15 @@ class Arm:
         payload_frame: str | None = None,
         gravity: float | Sequence[float] | np.ndarray = 9.81,
         effort_limit: float | Sequence[float] | np.ndarray | None = None,
-        *,
-        attach_to: str | None = None,
-        offset: Sequence[float] = (0.0, 0.0, 0.0),
-        package_dirs: Sequence[str] = (),
-        lock: Mapping[str, float] | None = None,
-        mount: object = None,
-        label: str = "",
-        payload: Payload | None = None,
-        strict: bool = False,
-        repair_inertia: bool = False,
+        **options: object,
     ) -> Arm:
-        """Load an arm from a URDF file.
+        """Load an arm from a URDF file: :func:`robot.loaders.load_urdf`, whose keyword
+        arguments ``options`` are :class:`robot.loaders.URDFOptions`' fields (``attach_to``,
+        ``offset``, ``package_dirs``, ``lock``, ``mount``, ``label``, ``payload``, ``strict``,
+        ``repair_inertia``)."""
+        from .loaders import load_urdf
 
-        Args:
-            path: the URDF file.
-            payload_frame: the frame whose origin carries the payload (any frame of the
-                model: a link, a fixed joint's child such as ``tool0``); default the tip of
-                the chain (:func:`robot.frames.tip_frame`).
-            gravity: magnitude of gravity along -z of the world, m/s^2; or a gravity vector
-                in the base frame (3 numbers, m/s^2).
-            effort_limit: motor capacity per joint (N m or N), a scalar or one value per
-                joint; overrides the URDF's ``effort`` limits (needed when they are 0).
-            attach_to: if given, a frame named ``payload_frame`` is added to the model
-                (``pinocchio.Model.addFrame``), fixed to this link at ``offset`` (m, in the
-                link's frame): a massless payload point needs no URDF edit
-                (:func:`robot.urdf_edit.attach_payload_link` writes one, with yourdfpy).
-            package_dirs: where ``package://`` meshes are looked for (viewer only).
-            lock: joints held fixed at the given positions (rad or m), e.g. a gripper's
-                fingers: ``{"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}``; the
-                arm is Pinocchio's reduced model without them.
-            mount: the base's orientation in the world: ``"floor"`` (default), ``"wall"``
-                (the base's z along the world's +x), ``"ceiling"``, (roll, pitch, yaw) in
-                rad, or a rotation matrix; gravity is rotated into the base frame.
-            label: the name to show for the arm (default the URDF's robot name).
-            payload: the payload's shape (:class:`robot.payloads.Payload`; default a point
-                mass at the payload frame's origin); every payload argument of the dynamics
-                is then the mass of that shape, kg.
-            strict: refuse what is otherwise loaded with a warning (:mod:`robot.validate`):
-                a massless moving link with an inertia tensor, an inertia tensor that breaks
-                the triangle inequality by CAD rounding, ``lower > upper``; every link checked.
-            repair_inertia: balance inertia tensors that break the triangle inequalities
-                (MuJoCo's ``balanceinertia``: the principal moments set to their mean).
-
-        What was repaired or let through is said once as a :class:`robot.ModelWarning`
-        each and kept in :attr:`warnings`. Continuous joints become revolute joints without
-        position limits (one angle each); a link that has a joint's name is renamed ``<name>_link``
-        (:func:`robot.urdf_edit.distinct_link_names`).
-        """
-        if payload_frame is not None and (not isinstance(payload_frame, str) or not payload_frame):
-            raise ModelError(
-                f"payload_frame must be the name of a frame (e.g. 'tool0'), got {payload_frame!r}"
-            )
-        if attach_to is not None and payload_frame is None:
-            payload_frame = "payload"
-        if not isinstance(path, str | Path):
-            raise URDFNotFound(repr(path))
-        if lock is not None and not isinstance(lock, Mapping):
-            raise ModelError(f"lock must map joint names to positions, got {lock!r}")
-        locked = dict(lock or {})
-        text = _read_urdf(path)
-        inspection = check_urdf(
-            text, str(path), locked=set(locked), strict=strict, repair_inertia=repair_inertia
-        )
-        text, continuous = continuous_as_revolute(distinct_link_names(inspection.text))
-        model = build_model_from_xml(text, str(path))
-        compare_model(model, inspection.tree, str(path))
-        for note in inspection.warnings:
-            _warnings.warn(note, ModelWarning, stacklevel=2)
-        if locked:
-            model = _reduced(model, locked, str(path))
-        if attach_to is not None:
-            _add_payload_frame(model, payload_frame, attach_to, offset)
-        if isinstance(package_dirs, str) or not all(isinstance(d, str) for d in package_dirs):
-            raise ModelError(f"package_dirs must be a list of folders, got {package_dirs!r}")
-        dirs = list(package_dirs) or [str(Path(path).resolve().parent)]
-        return cls(
-            model,
-            payload_frame,
-            gravity=gravity,
-            effort_limit=effort_limit,
-            source=str(path),
-            urdf_xml=text,
-            package_dirs=dirs,
-            mount=mount,
-            label=label,
-            locked=locked,
-            unbounded=[n for n in (*continuous, *inspection.unbounded) if n not in locked],
-            payload=payload,
-            warnings=inspection.warnings,
-        )
+        return load_urdf(cls, path, payload_frame, gravity, effort_limit, **options)
 
     @classmethod
     def paper(cls, gravity: float = 0.0) -> Arm:
@@ -393,6 +208,8 @@ class Arm:
 
         The paper's simulations have no gravity, hence the default ``gravity=0``.
         """
+        from .loaders import bundled_urdf_path
+
         return cls.from_urdf(bundled_urdf_path(), "payload", gravity=gravity)
 
     @classmethod
@@ -406,51 +223,23 @@ class Arm:
         unlock: Sequence[str] = (),
         **kwargs: object,
     ) -> Arm:
-        """An arm of example-robot-data by name (e.g. ``"ur5"``; payload at ``tool0``).
+        """An arm of example-robot-data by name (e.g. ``"ur5"``; payload at ``tool0``):
+        :func:`robot.loaders.load_example_robot_data`."""
+        from .loaders import load_example_robot_data
 
-        The model is built with a fixed base from the robot's URDF. A gripper's joints (named
-        ``finger``, ``gripper`` or ``jaw``, and mimic joints) are locked
-        (:func:`robot.urdf_edit.gripper_joints`; the arm's :attr:`locked` says which);
-        ``lock`` adds joints to those (or holds them at other values) and ``unlock`` names
-        automatic ones to leave free. Other keyword arguments go to :meth:`from_urdf`.
-        """
-        if not isinstance(name, str):
-            raise RobotNotFound(repr(name), [])
-        urdf, model_path = _example_robot_data_paths(name)
-        dirs = list(kwargs.pop("package_dirs", None) or ())  # type: ignore[call-overload]
-        automatic = gripper_joints(_read_urdf(urdf))
-        if isinstance(unlock, str) or not all(isinstance(u, str) for u in unlock):
-            raise ModelError(f"unlock must be a list of joint names, got {unlock!r}")
-        for joint in unlock:
-            if joint not in automatic:
-                raise ModelError(
-                    f"cannot unlock {joint!r}: {name}'s automatic locks are "
-                    f"{', '.join(automatic) or 'none'}"
-                )
-        given = kwargs.get("lock")
-        if given is not None and not isinstance(given, Mapping):
-            raise ModelError(f"lock must map joint names to positions, got {given!r}")
-        kept = {k: v for k, v in automatic.items() if k not in set(unlock)}
-        kwargs["lock"] = {**kept, **dict(given or {})}
-        kwargs.setdefault("label", name)
-        arm = cls.from_urdf(
-            urdf,
-            payload_frame,
-            gravity=gravity,
-            effort_limit=effort_limit,
-            package_dirs=dirs or [str(model_path.parent.parent)],
-            **kwargs,  # type: ignore[arg-type]
+        return load_example_robot_data(
+            cls, name, payload_frame, gravity, effort_limit, unlock=unlock, **kwargs
         )
-        if loads_another_model(name, urdf):
-            note = (
-                f"example-robot-data's {name!r} loads {Path(urdf).name}, a model named for "
-                "another robot (upstream's choice): the numbers are that model's"
-            )
-            _warnings.warn(note, ModelWarning, stacklevel=2)
-            arm._warnings = (*arm._warnings, note)
-        return arm
 
     # ------------------------------------------------------------------ properties
+    @property
+    def provenance(self) -> Provenance:
+        """Where the arm came from (:class:`robot.provenance.Provenance`)."""
+        return Provenance(
+            self._source, self.urdf_xml, tuple(self.package_dirs), self._label,
+            dict(self._locked), tuple(sorted(self._unbounded)), self._warnings,
+        )  # fmt: skip
+
     @property
     def _data(self) -> pin.Data:
         """This thread's Pinocchio ``Data`` (one per thread: an arm can be shared by threads,
@@ -620,14 +409,8 @@ class Arm:
             self._payload_frame,
             gravity=self._gravity_vector,
             effort_limit=effort_limit,
-            source=self._source,
-            urdf_xml=self.urdf_xml,
-            package_dirs=self.package_dirs,
-            label=self._label,
-            locked=self._locked,
-            unbounded=sorted(self._unbounded),
             payload=self._payload,
-            warnings=self._warnings,
+            provenance=self.provenance,
         )
         copy._mount = self._mount  # the gravity vector carries it; kept to describe the arm
         return copy

@@ -20,13 +20,22 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 
 from .checks import broadcast, vector
 from .exceptions import ModelError
 
-DRIVES = ("current_limited", "line")
+
+class Drive(StrEnum):
+    """How a speed-torque motor's limit binds (see the module)."""
+
+    CURRENT_LIMITED = "current_limited"
+    LINE = "line"
+
+
+DRIVES = tuple(d.value for d in Drive)
 MAX_STALL = 1e6
 """N m (N): the largest stall torque accepted."""
 MAX_SLOPE = 1e4

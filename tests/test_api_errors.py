@@ -16,7 +16,8 @@ from payload import (
     trajectory_capacity,
 )
 from payload.methods.registry import capacity
-from payload.setup import build
+from payload.setup import build, from_options
+from payload.specs import ArmSpec, SearchSpec
 from robot import Arm, MotorLimits, Payload, RobotError, bundled_urdf_path
 
 ARM = Arm.paper()
@@ -73,7 +74,12 @@ CASES = {
     "optimal_capacity unknown option": lambda: optimal_capacity(ARM, TASK, knot=20),
     "optimal_capacity converge 2": lambda: optimal_capacity(ARM, TASK, converge=2.0),
     "build unknown keyword": lambda: build(get_scenario("fig5"), bogus=1),
-    "build upper 'x'": lambda: build(get_scenario("fig5"), upper="x"),
+    "build upper 'x'": lambda: build(get_scenario("fig5"), search=SearchSpec(upper="x")),
+    "build a dict for a spec": lambda: build(get_scenario("fig5"), search={"upper": 3.0}),
+    "from_options unknown keyword": lambda: from_options(get_scenario("fig5"), bogus=1),
+    "from_options upper 'x'": lambda: from_options(get_scenario("fig5"), upper="x"),
+    "ArmSpec urdf and robot": lambda: ArmSpec(urdf="a.urdf", robot="ur5"),
+    "SearchSpec engine": lambda: SearchSpec(engine="gpu"),
     "Payload.from_urdf_link missing file": lambda: Payload.from_urdf_link("/nonexistent.urdf", "a"),
     "Payload.from_urdf_link bad XML": lambda: Payload.from_urdf_link(__file__, "a"),
 }

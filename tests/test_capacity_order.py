@@ -12,7 +12,7 @@ from payload import Status
 from payload.exceptions import InfeasibleAtZero
 from payload.methods.holding import holding_capacity
 from payload.methods.registry import run
-from payload.setup import build
+from payload.setup import from_options
 
 RESOLUTION = 0.01  # kg: the path's bisection; the optimal program has no bracket
 ARMS = ["ur5", "panda", "xarm7", "talos_arm"]
@@ -58,7 +58,7 @@ def _arm(robot):
 @given(data=st.data())
 def test_trajectory_path_optimal_are_ordered_and_path_holds_at_rest(robot, data):
     task = _task(robot, data.draw)
-    setup = build(robot=robot, arm=_arm(robot), resolution=RESOLUTION, **task)
+    setup = from_options(robot=robot, arm=_arm(robot), resolution=RESOLUTION, **task)
     try:
         holding = holding_capacity(setup.arm, setup.task, setup.motor).capacity
     except InfeasibleAtZero:  # the motors cannot hold the arm itself at an end: no task
@@ -78,7 +78,7 @@ def test_trajectory_path_optimal_are_ordered_and_path_holds_at_rest(robot, data)
 def test_path_is_bound_by_holding_at_rest_on_ur5():
     """The issue's case: the time-optimal timing starts by accelerating against gravity; the
     path capacity was 14.01 kg where the motors hold 11.33 kg at q0."""
-    setup = build(robot="ur5", q0=[0.0] * 6, qf=[0.5, 0.5, 0.5, 0, 0, 0], duration=3.0)
+    setup = from_options(robot="ur5", q0=[0.0] * 6, qf=[0.5, 0.5, 0.5, 0, 0, 0], duration=3.0)
     holding = holding_capacity(setup.arm, setup.task, setup.motor)
     path = run(setup, "path")
     assert holding.end == "q0" and holding.joint == "shoulder_lift_joint"
@@ -93,7 +93,7 @@ def test_path_is_bound_by_holding_at_rest_on_ur5():
 
 
 def test_optimal_names_holding_when_it_binds():
-    setup = build(
+    setup = from_options(
         robot="talos_arm", q0=[0.3, 0, -1.0, 0, 0, 0], qf=[1.0, 0.5, -1.5, 0, 0, 0], duration=2
     )
     optimal = run(setup, "optimal")

@@ -201,7 +201,7 @@ def test_the_engine_option(capsys, monkeypatch):
     from payload.scenarios import get_scenario
 
     with pytest.raises(PayloadError, match="engine 'compiled'"):
-        setup.build(get_scenario("fig5"), engine="compiled")
+        setup.from_options(get_scenario("fig5"), engine="compiled")
 
 
 @pytest.mark.parametrize(

@@ -35,7 +35,7 @@ from payload.maps.motors import scaled
 from payload.maps.store import MapStore
 from payload.methods.registry import run
 from payload.methods.verdict import feasibility
-from payload.setup import build
+from payload.setup import from_options
 from robot import Arm
 from robot.ik import inverse_kinematics
 
@@ -77,7 +77,7 @@ def test_workspace_cells_equal_single_calls():
         np.testing.assert_allclose(
             arm.payload_position(ik.q), [row["x"], row["y"], row["z"]], atol=1e-9
         )
-        single = run(build(FIG5, qf=ik.q.tolist()), row["method"])
+        single = run(from_options(FIG5, qf=ik.q.tolist()), row["method"])
         assert single.capacity == row["capacity"]
         assert single.status.value == row["status"]
     unreachable = result.frame[result.frame["status"] == "unreachable"]
@@ -98,7 +98,7 @@ def test_duration_cells_equal_single_calls_and_run_on_the_embedded_cluster():
     pids = {w.rsplit(":", 1)[1] for w in cluster.frame["worker"]}
     assert str(os.getpid()) not in pids
     for _, row in plain.frame.iterrows():
-        single = run(build(FIG5, duration=row["duration"]), row["method"])
+        single = run(from_options(FIG5, duration=row["duration"]), row["method"])
         assert same_capacity(single, row["capacity"]) and single.status.value == row["status"]
 
 
@@ -106,7 +106,7 @@ def test_pairs_map_cells_equal_single_calls():
     pairs = [(FIG5.q0, FIG5.qf), (FIG5.qf, FIG5.q0), ([0.2, 1.5], [0.9, 1.2])]
     result = pairs_map(pairs, "trajectory", workers=0)
     for (q0, qf), (_, row) in zip(pairs, result.frame.iterrows(), strict=True):
-        single = run(build(FIG5, q0=list(q0), qf=list(qf)), "trajectory")
+        single = run(from_options(FIG5, q0=list(q0), qf=list(qf)), "trajectory")
         assert same_capacity(single, row["capacity"]) and single.status.value == row["status"]
 
 
@@ -316,7 +316,7 @@ def test_the_closed_loop_scale_is_a_closed_bracket():
     """Carried with the motors scaled by the answer, not 0.1 % below it."""
     definition = define_motors("bisection", payloads=[5.0])
     row = run_map(definition, workers=0).frame.iloc[0]
-    setup = build(FIG5)
+    setup = from_options(FIG5)
     s = row["scale"]
     ok = feasibility(setup.arm, setup.controller, setup.task, 5.0, motor=scaled(setup.motor, s))
     below = feasibility(
@@ -499,7 +499,7 @@ def test_cli_pairs_from_a_file_and_its_errors(tmp_path, capsys):
     assert main(["map", "pairs", "--pairs", str(pairs), "--method", "trajectory",
                  "--workers", "0", "--json"]) == 0  # fmt: skip
     data = json.loads(capsys.readouterr().out)
-    assert data["records"][0]["capacity"] == run(build(FIG5), "trajectory").capacity
+    assert data["records"][0]["capacity"] == run(from_options(FIG5), "trajectory").capacity
     assert main(["map", "pairs", "--pairs", str(tmp_path / "missing.json")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "cannot read --pairs" in err

@@ -51,10 +51,10 @@ def test_the_compiled_loop_is_built():
 
 def _setups():
     return {
-        "fig5": setup.build(get_scenario("fig5")),
-        "fig5_gravity": setup.build(get_scenario("fig5"), gravity=9.81),
-        "ur5": setup.build(robot="ur5", q0=UR5[0], qf=UR5[1], duration=UR5[2]),
-        "panda": setup.build(robot="panda", q0=PANDA[0], qf=PANDA[1], duration=PANDA[2]),
+        "fig5": setup.from_options(get_scenario("fig5")),
+        "fig5_gravity": setup.from_options(get_scenario("fig5"), gravity=9.81),
+        "ur5": setup.from_options(robot="ur5", q0=UR5[0], qf=UR5[1], duration=UR5[2]),
+        "panda": setup.from_options(robot="panda", q0=PANDA[0], qf=PANDA[1], duration=PANDA[2]),
     }
 
 

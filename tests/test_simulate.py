@@ -341,7 +341,7 @@ def test_a_projected_estimate_at_its_bound_keeps_tight_tolerances(engine):
 
     if engine == "compiled" and not native.available():
         pytest.skip(native.BUILD_ERROR)
-    s = setup.build(get_scenario("fig5"), gravity=9.81)
+    s = setup.from_options(get_scenario("fig5"), gravity=9.81)
     motor = MotorLimits.constant(s.arm.effort_limit)
     for reference in (s.task.qf, quintic(s.task.q0, s.task.qf, s.task.duration)):
 

@@ -11,11 +11,10 @@ import argparse
 import math
 import re
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..version import version
-
-DRIVES = {"current-limited": "current_limited", "line": "line"}
 
 EXIT_MEANINGS = {
     0: "an answer: found, at least the search's bound, or unbounded",
@@ -151,12 +150,21 @@ def build_parser() -> argparse.ArgumentParser:
     which.add_argument("--all", action="store_true", help="every bundled scenario, one table")
     p.add_argument("--list", action="store_true", help="list the scenarios and exit")
     p.add_argument("--method", choices=list(METHODS), default="bisection", help="default bisection")
-    src = p.add_mutually_exclusive_group()
-    src.add_argument("--urdf", type=Path, help="a URDF file (instead of the paper's arm)")
-    src.add_argument("--robot", type=name, help="an example-robot-data robot, e.g. ur5")
-    for flag, options in _options():
-        p.add_argument(flag, **options)
+    add_options(p, _options())
     return p
+
+
+def add_options(parser: argparse.ArgumentParser, table: list[Option]) -> None:
+    """The options of a table on ``parser``, those of one ``exclusive`` name in a mutually
+    exclusive group."""
+    groups: dict[str, argparse._MutuallyExclusiveGroup] = {}
+    for option in table:
+        where = parser
+        if option.exclusive:
+            if option.exclusive not in groups:
+                groups[option.exclusive] = parser.add_mutually_exclusive_group()
+            where = groups[option.exclusive]
+        where.add_argument(option.flag, **option.argparse)
 
 
 _TYPES = {"floats": floats, "number": number, "name": name, "locks": locks, "mount": mount}
@@ -175,7 +183,25 @@ def count(text: str) -> int:
 _TYPES["count"] = count
 
 
-def _options(table: str = "cli_options.toml") -> list[tuple[str, dict]]:
+@dataclass(frozen=True)
+class Option:
+    """One entry of an options table: its flag, argparse's keywords, the spec field it fills
+    (``group.field`` of :mod:`payload.specs`, or None for the CLI's own), whether the flag
+    turns that field off (``negate``), and its mutually exclusive group."""
+
+    flag: str
+    argparse: dict
+    spec: str | None = None
+    negate: bool = False
+    exclusive: str | None = None
+
+    @property
+    def dest(self) -> str:
+        """argparse's attribute for it."""
+        return self.flag.lstrip("-").replace("-", "_")
+
+
+def _options(table: str = "cli_options.toml") -> list[Option]:
     """The arm, task, motor, gain, search and output options (``cli_options.toml``; the
     maps' own in ``map_options.toml``), with the defaults of :mod:`payload.settings` in
     their help."""
@@ -187,12 +213,16 @@ def _options(table: str = "cli_options.toml") -> list[tuple[str, dict]]:
     text = resources.files("payload.cli").joinpath(table).read_text(encoding="utf-8")
     defaults = {k: f"{v:g}" for k, v in vars(settings).items() if isinstance(v, float)}
     out = []
+    own = ("flag", "spec", "negate", "exclusive")
     for entry in tomllib.loads(text)["option"]:
-        options = {k: v for k, v in entry.items() if k != "flag"}
+        options = {k: v for k, v in entry.items() if k not in own}
         if "type" in options:
             options["type"] = _TYPES[options["type"]]
         options["help"] = options["help"].format(**defaults)
-        out.append((entry["flag"], options))
+        out.append(
+            Option(entry["flag"], options, entry.get("spec"), entry.get("negate", False),
+                   entry.get("exclusive"))
+        )  # fmt: skip
     return out
 
 

@@ -18,8 +18,9 @@ from robot import ModelWarning, RobotError
 
 from ..exceptions import PayloadError
 from ..scenarios import DEFAULT_SCENARIO
+from ..specs import split_options
 from ..status import Status
-from .args import DRIVES, join_negative_values, value_options
+from .args import _options, join_negative_values, value_options
 
 EXIT_BAD_INPUT = 2
 EXIT_BROKEN_PIPE = 141
@@ -36,46 +37,27 @@ EXIT_CODES = {
 
 
 def setup_arguments(args: argparse.Namespace) -> dict:
-    """The arm, task, gain and search options as :func:`payload.setup.build` takes them
-    (``max-payload`` and ``max-payload map`` share them)."""
-    return {
-        "urdf": args.urdf,
-        "robot": args.robot,
-        "payload_frame": args.payload_frame,
-        "package_dirs": args.package_dir or (),
-        "lock": args.lock,
-        "unlock": args.unlock or (),
-        "mount": args.mount,
-        "strict": args.strict,
-        "repair_inertia": args.repair_inertia,
-        "payload_shape": args.payload_shape,
-        "payload_com": args.payload_com,
-        "estimate": args.estimate,
-        "gravity": args.gravity,
-        "gravity_vector": args.gravity_vector,
-        "effort_limit": args.effort_limit,
-        "motor_slope": args.motor_slope,
-        "motor_drive": DRIVES[args.motor_drive],
-        "q0": args.q0,
-        "qf": args.qf,
-        "duration": args.duration,
-        "tolerance": args.tolerance,
-        "hold": args.hold,
-        "limits": not args.ignore_limits,
-        "gains": args.gains.replace("-", "_"),
-        "kp": args.kp,
-        "kv": args.kv,
-        "gamma": args.gamma,
-        "eps0": args.eps0,
-        "projection": not args.no_projection,
-        "upper": args.upper,
-        "max_upper": args.max_upper,
-        "resolution": args.resolution,
-        "saturate": not args.no_saturation,
-        "solver": args.solver,
-        "optimal_gap": args.optimal_gap,
-        "engine": args.engine,
-    }
+    """The spec fields the options give (``cli_options.toml``'s ``spec`` keys), as flat
+    keywords (:func:`payload.setup.from_options`; ``max-payload map`` hands them to the map):
+    a flag that turns a field off is negated, a choice's hyphens become underscores, an
+    option not given is left out."""
+    out = {}
+    for option in _options():
+        if option.spec is None:
+            continue
+        value = getattr(args, option.dest)
+        if option.negate:
+            value = not value
+        elif isinstance(value, str) and "choices" in option.argparse:
+            value = value.replace("-", "_")
+        if value is not None:
+            out[option.spec.partition(".")[2]] = value
+    return out
+
+
+def setup_specs(args: argparse.Namespace) -> dict:
+    """The specs the options give, by group (:func:`payload.setup.build`'s keywords)."""
+    return split_options(setup_arguments(args))
 
 
 def say_warnings(notes: Sequence[str], prog: str) -> None:

@@ -10,6 +10,7 @@ some cells failed (raised, or lost their worker: see their ``error``).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import warnings
@@ -21,7 +22,7 @@ import numpy as np
 from robot import ModelWarning
 
 from ..exceptions import PayloadError, StoreWarning
-from .args import Parser, _options, name
+from .args import Parser, _options, add_options, name
 from .common import run_command, say_warnings, scenario_name, setup_arguments
 
 EXIT_FAILED_CELLS = 4
@@ -49,23 +50,20 @@ def build_map_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--scenario", type=name, help="a bundled scenario of the paper's arm (default fig5)"
     )
-    src = p.add_mutually_exclusive_group()
-    src.add_argument("--urdf", type=Path, help="a URDF file (instead of the paper's arm)")
-    src.add_argument("--robot", type=name, help="an example-robot-data robot, e.g. ur5")
     p.add_argument(
         "--method", type=_methods, action="extend",
         help="methods, comma-separated or repeated (default: bisection; duration: bisection, "
         "trajectory, path, optimal; motors: trajectory, bisection)",
     )  # fmt: skip
-    for flag, options in _options("map_options.toml"):
-        p.add_argument(flag, **options)
-    for flag, options in _options():
-        if flag == "--meshes-anywhere":  # a map records no motion
-            continue
-        if flag == "--out":
-            text = "write the figure (map.png), map.json and cells.csv into DIR, as one set"
-            options = {**options, "help": text}
-        p.add_argument(flag, **options)
+    add_options(p, _options("map_options.toml"))
+    skip = {"--meshes-anywhere"}  # a map records no motion
+    text = "write the figure (map.png), map.json and cells.csv into DIR, as one set"
+    options = [
+        o if o.flag != "--out" else dataclasses.replace(o, argparse={**o.argparse, "help": text})
+        for o in _options()
+        if o.flag not in skip
+    ]
+    add_options(p, options)
     return p
 
 

@@ -14,6 +14,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from .._progress import ProgressLine
 from ..capacity import Capacity
 from ..exceptions import PayloadError
 from ..methods.registry import METHODS, run
@@ -21,7 +22,7 @@ from ..scenarios import Scenario, get_scenario, load_scenarios
 from ..setup import Setup, build
 from ..status import Status
 from .args import build_parser
-from .common import EXIT_CODES, run_command, say_warnings, scenario_name, setup_arguments
+from .common import EXIT_CODES, run_command, say_warnings, scenario_name, setup_specs
 from .output import ResultSet
 from .report import prepare_set, save_json, to_json, write_set
 
@@ -30,9 +31,9 @@ ALL_METHODS = {name: entry.column for name, entry in METHODS.items() if entry.co
 
 
 def _setup(args: argparse.Namespace, scenario: Scenario | None) -> Setup:
-    """The options as :func:`payload.setup.build` takes them."""
-    progress = not args.json and sys.stderr.isatty()
-    setup = build(scenario, **setup_arguments(args), progress=progress)
+    """The setup the options ask for (:func:`payload.setup.build`), its warnings said."""
+    progress = ProgressLine() if not args.json and sys.stderr.isatty() else None
+    setup = build(scenario, **setup_specs(args), progress=progress)
     say_warnings(setup.arm.warnings, "max-payload")
     return setup
 

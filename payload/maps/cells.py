@@ -1,6 +1,6 @@
 """One map cell, computed: the task it stands for, through the same code as a single call.
 
-A cell's setup is :func:`payload.setup.build` of the map's arguments with the cell's change
+A cell's setup is :func:`payload.setup.from_options` of the map's arguments with the cell's change
 (its goal, its pair, its T) and the arm built once per process (:func:`arm_for`); it is run
 by :func:`payload.methods.registry.run`, exactly as ``max-payload`` runs one task. A cell that
 raises records the error and does not stop the others.
@@ -29,7 +29,8 @@ from ..exceptions import TaskError
 from ..limits import check_within
 from ..methods.registry import run
 from ..scenarios import get_scenario
-from ..setup import ARM_ARGUMENTS, Setup, build, make_arm
+from ..setup import Setup, from_options, make_arm
+from ..specs import ARM_FIELDS, ArmSpec
 from .definition import MapDefinition
 from .motors import required_motors
 
@@ -42,7 +43,7 @@ def arm_for(definition: MapDefinition, urdf_text: bytes | None = None) -> Arm:
     between threads). A URDF missing on this machine (a remote worker), or changed since
     the map was defined, is written from ``urdf_text`` (its bytes) into this process's own
     temporary folder first (:func:`_private_copy`)."""
-    args = {k: definition.arguments.get(k) for k in ARM_ARGUMENTS if k in definition.arguments}
+    args = {k: definition.arguments.get(k) for k in ARM_FIELDS if k in definition.arguments}
     scenario = definition.arguments.get("scenario")
     described = json.dumps([scenario, args, definition.source_sha256], sort_keys=True)
     key = (threading.get_ident(), described)
@@ -56,7 +57,7 @@ def arm_for(definition: MapDefinition, urdf_text: bytes | None = None) -> Arm:
         digest = _sha256(urdf_text)
         if not (path.is_file() and _sha256(path.read_bytes()) == digest):
             args["urdf"] = str(_private_copy(urdf_text, digest, path.name))
-    arm = make_arm(get_scenario(scenario) if scenario else None, **args)
+    arm = make_arm(get_scenario(scenario) if scenario else None, ArmSpec(**args))
     with _LOCK:
         _ARMS[key] = arm
     return arm
@@ -67,7 +68,7 @@ def setup_for(definition: MapDefinition, arm: Arm, **change: object) -> Setup:
     args = dict(definition.arguments)
     scenario = args.pop("scenario", None)
     args.update(change)
-    return build(get_scenario(scenario) if scenario else None, **args, arm=arm)
+    return from_options(get_scenario(scenario) if scenario else None, arm=arm, **args)
 
 
 def goal_configuration(

@@ -1,7 +1,7 @@
 """What a map is: its kind, the arm and task it starts from, its methods and its grid.
 
 A :class:`MapDefinition` is plain data (JSON): the keyword arguments of
-:func:`payload.setup.build` that make the base setup (the scenario by name, a URDF path with
+:func:`payload.setup.from_options` that make the base setup (the scenario by name, a URDF path with
 the hash of its text, or an example-robot-data name), the methods, and the grid of the kind:
 
 - ``workspace``: goal positions of the payload frame on a plane (two axes) or in a box
@@ -33,7 +33,7 @@ MAX_CELLS = 1_000_000
 
 @dataclass(frozen=True)
 class MapDefinition:
-    """A map (see the module). ``arguments``: :func:`payload.setup.build`'s keyword
+    """A map (see the module). ``arguments``: :func:`payload.setup.from_options`' keyword
     arguments, JSON values, ``scenario`` by name; ``grid``: the kind's grid; ``arm``: the
     arm's name; ``source_sha256``: the hash of its URDF text; ``version``: the toolkit's."""
 

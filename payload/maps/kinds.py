@@ -1,4 +1,4 @@
-"""The four kinds of map, defined from an arm and a task as :func:`payload.setup.build` takes
+"""The four kinds of map, defined from an arm and a task as :func:`payload.setup.from_options` takes
 them, and run (:func:`payload.maps.execute.run_map`).
 
 With no arm and no task the paper's arm on Fig. 5's scenario is mapped (its start, its T).
@@ -17,7 +17,7 @@ import pinocchio as pin
 from ..exceptions import PayloadError
 from ..methods.registry import METHODS, get_method
 from ..scenarios import DEFAULT_SCENARIO, Scenario, get_scenario
-from ..setup import Setup, build
+from ..setup import Setup, from_options
 from .definition import AXES, MapDefinition, parse_range, parse_shape
 from .execute import run_map
 from .motors import MAX_SCALE, SCALE_TOLERANCE
@@ -30,7 +30,7 @@ RUN_OPTIONS = ("store", "scheduler", "workers", "batch", "progress")
 
 
 def base(arguments: dict) -> tuple[dict, Setup, str | None]:
-    """The map's base setup from :func:`payload.setup.build`'s keyword arguments (checked
+    """The map's base setup from :func:`payload.setup.from_options`' keyword arguments (checked
     here, before any cluster starts), the arguments as JSON values, and the URDF's text."""
     args = {k: v for k, v in arguments.items() if v is not None}
     scenario = args.pop("scenario", None)
@@ -42,7 +42,7 @@ def base(arguments: dict) -> tuple[dict, Setup, str | None]:
         raise PayloadError("payload_shape must be given as text for a map (e.g. 'box:0.1x0.1x0.1')")
     if "progress" in args:
         raise PayloadError("progress is an option of the map's run, not of its cells")
-    setup = build(get_scenario(scenario) if scenario else None, **args)
+    setup = from_options(get_scenario(scenario) if scenario else None, **args)
     text = None
     if "urdf" in args:
         args["urdf"] = str(Path(args["urdf"]).resolve())
@@ -139,7 +139,7 @@ def define_workspace(
             start's branch.
         orientation: ``"kept"`` (the start's orientation of the payload frame, the default
             with 6 joints or more) or ``"free"`` (position only, the default below 6).
-        arguments: the arm and task, as :func:`payload.setup.build` takes them.
+        arguments: the arm and task, as :func:`payload.setup.from_options` takes them.
     """
     args, setup, text = base(arguments)
     shape = parse_shape(grid) if isinstance(grid, str) else [int(n) for n in grid]

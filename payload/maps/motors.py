@@ -23,7 +23,7 @@ from robot import MotorLimits
 
 from ..exceptions import InfeasibleAtZero, PayloadError
 from ..limits import first_violation
-from ..methods.registry import get_method
+from ..methods.registry import METHODS, get_method
 from ..methods.verdict import feasibility
 from ..setup import Setup
 from ..status import Status
@@ -78,67 +78,82 @@ def required_motors(
     if not (math.isfinite(payload) and payload >= 0):
         raise PayloadError(f"payload must be a mass >= 0 kg, got {payload!r}")
     start = time.perf_counter()
-    arm, task, motor = setup.arm, setup.task, setup.motor
-    names = arm.joint_names
     if method == "trajectory":
-        path = task.quintic()
-        t = np.linspace(0.0, task.duration, max(2, round(task.duration / 1e-3) + 1))
-        q, v, a = path.sample(t)
-        broken = first_violation(arm, t, q, v) if task.limits else None
-        if broken:
-            return MotorNeed(
-                method,
-                payload,
-                Status.INFEASIBLE_AT_ZERO,
-                None,
-                None,
-                None,
-                f"the quintic path breaks a joint limit: {broken}",
-                0,
-                time.perf_counter() - start,
-            )
-        tau = arm.torques(q, v, a, payload)
-        usage = motor.usage(tau, v)
-        k, j = np.unravel_index(np.argmax(usage), usage.shape)
-        if not np.isfinite(usage[k, j]):
-            return MotorNeed(
-                method, payload, Status.INFEASIBLE_AT_ZERO, None, None, names[j],
-                f"beyond the motor's no-load speed at t = {t[k]:.3f} s: no scale carries it",
-                0, time.perf_counter() - start,
-            )  # fmt: skip
-        return MotorNeed(
-            method, payload, Status.FOUND, float(usage[k, j]), np.abs(tau).max(axis=0).tolist(),
-            names[j], f"the quintic path's peak usage, at t = {t[k]:.3f} s", 0,
-            time.perf_counter() - start,
-        )  # fmt: skip
-    function = get_method(method)  # a clear error for an unknown name
-    evaluations = 0
+        return _quintic_need(setup, payload, start)
     peaks: dict[float, np.ndarray] = {}
+    carries = _carries(setup, method, payload, peaks)
+    return _smallest_scale(setup, method, payload, carries, peaks, (tolerance, max_scale), start)
 
+
+def _quintic_need(setup: Setup, payload: float, start: float) -> MotorNeed:
+    """The trajectory method's need: the quintic's peak usage, in closed form."""
+    arm, task, motor, method = setup.arm, setup.task, setup.motor, "trajectory"
+    names = arm.joint_names
+    path = task.quintic()
+    t = np.linspace(0.0, task.duration, max(2, round(task.duration / 1e-3) + 1))
+    q, v, a = path.sample(t)
+    broken = first_violation(arm, t, q, v) if task.limits else None
+    if broken:
+        return MotorNeed(
+            method, payload, Status.INFEASIBLE_AT_ZERO, None, None, None,
+            f"the quintic path breaks a joint limit: {broken}", 0, time.perf_counter() - start,
+        )  # fmt: skip
+    tau = arm.torques(q, v, a, payload)
+    usage = motor.usage(tau, v)
+    k, j = np.unravel_index(np.argmax(usage), usage.shape)
+    if not np.isfinite(usage[k, j]):
+        return MotorNeed(
+            method, payload, Status.INFEASIBLE_AT_ZERO, None, None, names[j],
+            f"beyond the motor's no-load speed at t = {t[k]:.3f} s: no scale carries it",
+            0, time.perf_counter() - start,
+        )  # fmt: skip
+    return MotorNeed(
+        method, payload, Status.FOUND, float(usage[k, j]), np.abs(tau).max(axis=0).tolist(),
+        names[j], f"the quintic path's peak usage, at t = {t[k]:.3f} s", 0,
+        time.perf_counter() - start,
+    )  # fmt: skip
+
+
+def _carries(setup: Setup, method: str, payload: float, peaks: dict):
+    """``carries(s)``: whether the motors scaled by s carry ``payload`` by ``method`` (the
+    peak torques of each motion that does, in ``peaks``)."""
+    arm, task, motor = setup.arm, setup.task, setup.motor
+    function = get_method(method)  # a clear error for an unknown name
+    own_options = setup.options_for(METHODS[method].options)
     if method in ("bisection", "sweep"):
         controller = setup.controller
 
         def carries(s: float) -> bool:
             verdict = feasibility(
-                arm, controller, task, payload, setup.options.saturate, motor=scaled(motor, s),
-                engine=setup.options.engine,
+                arm, controller, task, payload, setup.search.saturate, motor=scaled(motor, s),
+                engine=setup.search.engine,
             )  # fmt: skip
             if verdict.feasible:
                 peaks[s] = np.abs(verdict.simulation.tau).max(axis=0)
             return verdict.feasible
-    else:
 
-        def carries(s: float) -> bool:
-            options = dataclasses.replace(setup.options, motor=scaled(motor, s))
-            try:
-                result = function(arm, task, options)
-            except InfeasibleAtZero:
-                return False
-            ok = result.status.is_answer and (result.capacity is None or result.capacity >= payload)
-            if ok and result.status != Status.UNBOUNDED and result.motion is not None:
-                peaks[s] = np.abs(result.motion.tau).max(axis=0)
-            return ok
+        return carries
 
+    def carries_by_method(s: float) -> bool:
+        options = dataclasses.replace(own_options, motor=scaled(motor, s))
+        try:
+            result = function(arm, task, options)
+        except InfeasibleAtZero:
+            return False
+        ok = result.status.is_answer and (result.capacity is None or result.capacity >= payload)
+        if ok and result.status != Status.UNBOUNDED and result.motion is not None:
+            peaks[s] = np.abs(result.motion.tau).max(axis=0)
+        return ok
+
+    return carries_by_method
+
+
+def _smallest_scale(setup, method, payload, carries, peaks, limits, start) -> MotorNeed:
+    """The smallest motor scale that carries the payload: doubled until it does, then
+    bisected to ``tolerance`` (relative); past ``max_scale`` it is only "at least"."""
+    tolerance, max_scale = limits
+    motor, names = setup.motor, setup.arm.joint_names
+    evaluations = 0
     lo, hi = 0.0, 1.0
     while True:
         evaluations += 1

@@ -10,8 +10,10 @@ import time
 from adaptive import ControlLaw, default_gains
 from robot import Arm, MotorLimits
 
-from ..capacity import Binding, Capacity, Motion, Options
+from .._progress import ProgressCallback
+from ..capacity import Binding, Capacity, Motion
 from ..exceptions import InfeasibleAtZero, SearchError
+from ..options import ClosedLoopOptions
 from ..settings import RESOLUTION, UPPER
 from ..status import Status
 from ..task import Task
@@ -29,7 +31,7 @@ def max_payload(
     resolution: float = RESOLUTION,
     method: str = "bisection",
     saturate: bool = True,
-    progress: bool = False,
+    progress: ProgressCallback | bool | None = None,
     *,
     motor: MotorLimits | None = None,
     verify: int = 3,
@@ -46,7 +48,8 @@ def max_payload(
         method: ``"bisection"`` or ``"sweep"`` (Korayem et al.'s incremental algorithm).
         saturate: clip torques at the motor capacity (the default); without, a payload is
             feasible only if |τ_i(t)| <= U_i throughout as well (Korayem's form).
-        progress: print a progress line on stderr.
+        progress: a function of each :class:`~payload._progress.Step` (True: a line on
+            stderr).
         motor: the motor capacity; default the arm's constant effort limits. Pass
             ``MotorLimits.speed_torque(K1, K2)`` for Korayem's speed-torque motors.
         verify: payloads tried after the search to see whether feasibility is monotonic
@@ -66,7 +69,7 @@ def max_payload(
 
 
 def closed_loop_method(
-    arm: Arm, task: Task, options: Options, *, search_method: str = "bisection"
+    arm: Arm, task: Task, options: ClosedLoopOptions, *, search_method: str = "bisection"
 ) -> Capacity:
     """The registry's closed-loop method (``search_method``: bisection or sweep): the
     maximum payload of the adaptive PD loop, as a :class:`~payload.capacity.Capacity`."""

@@ -30,7 +30,6 @@ program's last payload stays in ``payload``).
 from __future__ import annotations
 
 import math
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -44,10 +43,12 @@ from adaptive.laws import BoundLaw
 from robot import Arm, MotorLimits
 from robot.checks import keywords, number, whole
 
-from ..capacity import SOLVERS, Binding, Capacity, Motion, Options
+from .._progress import ProgressCallback, tracker
+from ..capacity import SOLVERS, Binding, Capacity, Motion
 from ..exceptions import InfeasibleAtZero, SearchError
 from ..limits import excess as limit_excess
 from ..limits import first_violation
+from ..options import OptimalOptions
 from ..settings import MAX_PAYLOAD, OPTIMAL_GAP, OPTIMAL_UPPER
 from ..status import Status
 from ..task import Task
@@ -422,7 +423,8 @@ def optimal_capacity(
     converge = number("converge", converge, 0.0, 1.0, SearchError)
     max_knots = whole("max_knots", max_knots, 3, MAX_KNOTS, SearchError)
     start = time.perf_counter()
-    result = solve_mesh(arm, task, knots, **options)  # type: ignore[arg-type]
+    result = solve_mesh(arm, task, knots, **options)
+    mesh = MeshSettings(arm, Task.require(task), **{**options, "more_knots": 0})  # type: ignore[arg-type]
     history = [(result.knots, result.capacity)]
     change, iterations = None, result.iterations
     refinable = (Status.FOUND, Status.UNVERIFIED)
@@ -430,9 +432,7 @@ def optimal_capacity(
     if result.capacity is not None and result.capacity >= holding * (1.0 - _HOLDING_TIE):
         converge = 0.0  # at the holding capacity, the bound of every motion: the optimum
     while converge > 0 and result.status in refinable and 2 * result.knots <= max_knots:
-        finer = solve_mesh(
-            arm, task, 2 * result.knots, **{**options, "more_knots": 0}, _start=result
-        )  # type: ignore[arg-type]
+        finer = _solve_mesh(mesh, 2 * result.knots, result)
         iterations += finer.iterations
         if finer.status not in refinable:
             break  # a finer mesh that fails does not undo the coarser answer
@@ -467,28 +467,65 @@ def optimal_capacity(
     )
 
 
-@keywords(SearchError)
+@dataclass(frozen=True, eq=False)
+class MeshSettings:
+    """The settings of one mesh's solve (:func:`solve_mesh`'s keywords), checked when made."""
+
+    arm: Arm
+    task: Task
+    motor: MotorLimits | None = None
+    upper: float = OPTIMAL_UPPER
+    dt: float = 1e-3
+    max_iterations: int = 500
+    tol: float = 1e-9
+    check: bool = True
+    straight: bool = False
+    solver: str = "ipopt"
+    progress: ProgressCallback | bool | None = None
+    more_knots: int = 2
+
+    def __post_init__(self) -> None:
+        arm, task = self.arm, Task.require(self.task)
+        task.check(arm)
+        motor = self.motor
+        if motor is None:
+            motor = arm.motor_limits()
+        elif not isinstance(motor, MotorLimits) or motor.nv != arm.nv:
+            raise SearchError(
+                f"motor must be a robot.MotorLimits for {arm.nv} joints, got {motor!r}"
+            )
+        if self.solver not in SOLVERS:
+            raise SearchError(f"solver must be one of {', '.join(SOLVERS)}, got {self.solver!r}")
+        checked = {
+            "motor": motor,
+            "more_knots": whole("more_knots", self.more_knots, 0, 8, SearchError),
+            "upper": number("upper", self.upper, 0.0, MAX_PAYLOAD, SearchError, "kg",
+                            low_open=True),
+            "dt": number("dt", self.dt, 0.0, task.duration, SearchError, "s (duration)",
+                         low_open=True),
+            "max_iterations": whole("max_iterations", self.max_iterations, 1, 100_000,
+                                    SearchError),
+            "tol": number("tol", self.tol, 0.0, 1.0, SearchError, low_open=True),
+            "straight": bool(self.straight),
+        }  # fmt: skip
+        for name, value in checked.items():
+            object.__setattr__(self, name, value)
+
+    def grid(self, knots: int) -> np.ndarray:
+        """The times of the returned motion and of the violation check."""
+        n_grid = max(round(self.task.duration / self.dt), 10 * knots) + 1
+        if n_grid > MAX_GRID:
+            raise SearchError(f"duration / dt gives {n_grid} samples, more than {MAX_GRID}")
+        return np.linspace(0.0, self.task.duration, n_grid)
+
+
 def solve_mesh(
-    arm: Arm,
-    task: Task,
-    knots: int = DEFAULT_KNOTS,
-    *,
-    motor: MotorLimits | None = None,
-    upper: float = OPTIMAL_UPPER,
-    dt: float = 1e-3,
-    max_iterations: int = 500,
-    tol: float = 1e-9,
-    check: bool = True,
-    straight: bool = False,
-    solver: str = "ipopt",
-    progress: bool | None = None,
-    more_knots: int = 2,
-    _start: OptimalCapacity | None = None,
+    arm: Arm, task: Task, knots: int = DEFAULT_KNOTS, **settings: object
 ) -> OptimalCapacity:
     """Maximise m_p over motions from (q0, 0) to (qf, 0) in T with τ within the bounds, on
     one mesh (:func:`optimal_capacity` refines it).
 
-    Args:
+    Args (the keywords are :class:`MeshSettings`' fields):
         knots: uniform intervals of the cubic B-spline (default 20); the capacity
             approaches the continuous optimum from below as they grow.
         motor: the motor capacity (default the arm's constant effort limits), e.g.
@@ -507,71 +544,92 @@ def solve_mesh(
             Jacobian and a limited-memory Hessian, :mod:`payload.methods.optimal_ipopt`) or
             ``"slsqp"`` (scipy's dense SQP: a little faster on easy tasks, but its cost grows
             as the cube of the knots; see the README for the measurements).
-        progress: with IPOPT, a progress line on stderr (default: when it is a terminal).
+        progress: with IPOPT, a function of each iteration's :class:`~payload._progress.Step`
+            (True: a line on stderr; default none).
         more_knots: with IPOPT, when the program fails at ``knots`` (found infeasible, or
             not converged) it is solved again with twice the knots, warm-started from the
             last motion, up to this many times (the result's ``knots`` says where it ended).
     """
-    Task.require(task).check(arm)
-    if motor is None:
-        motor = arm.motor_limits()
-    elif not isinstance(motor, MotorLimits) or motor.nv != arm.nv:
-        raise SearchError(f"motor must be a robot.MotorLimits for {arm.nv} joints, got {motor!r}")
-    knots = whole("knots", knots, 3, MAX_KNOTS, SearchError)
-    more_knots = whole("more_knots", more_knots, 0, 8, SearchError)
-    upper = number("upper", upper, 0.0, MAX_PAYLOAD, SearchError, "kg", low_open=True)
-    dt = number("dt", dt, 0.0, task.duration, SearchError, "s (duration)", low_open=True)
-    max_iterations = whole("max_iterations", max_iterations, 1, 100_000, SearchError)
-    tol = number("tol", tol, 0.0, 1.0, SearchError, low_open=True)
-    if solver not in SOLVERS:
-        raise SearchError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
-    n_grid = max(round(task.duration / dt), 10 * knots) + 1
-    if n_grid > MAX_GRID:
-        raise SearchError(f"duration / dt gives {n_grid} samples, more than {MAX_GRID}")
-    start = time.perf_counter()
-    spline = _Spline(task, knots, straight=bool(straight))
-    times = base_times = spline.collocation_times()
-    first = task.quintic() if _start is None else _Resampled(_start)
-    x = np.concatenate((spline.fit(first), [0.0 if _start is None else _start.payload]))
-    n_x = x.shape[0]
+    known = [f for f in MeshSettings.__dataclass_fields__ if f not in ("arm", "task")]
+    unknown = [k for k in settings if k not in known]
+    if unknown:
+        raise SearchError(
+            f"solve_mesh() got an unexpected keyword argument {unknown[0]!r}; "
+            f"its keywords: {', '.join(known)}"
+        )
+    mesh = MeshSettings(arm, Task.require(task), **settings)  # type: ignore[arg-type]
+    return _solve_mesh(mesh, whole("knots", knots, 3, MAX_KNOTS, SearchError))
+
+
+def _solve_mesh(mesh: MeshSettings, knots: int, start: OptimalCapacity | None = None):
+    """:func:`solve_mesh` with checked settings, warm-started from ``start``; when it fails
+    with IPOPT it is solved again with twice the knots (up to ``mesh.more_knots`` times)."""
+    began = time.perf_counter()
+    arm, task = mesh.arm, mesh.task
+    grid = mesh.grid(knots)
+    spline = _Spline(task, knots, straight=mesh.straight)
+    first = task.quintic() if start is None else _Resampled(start)
+    x = np.concatenate((spline.fit(first), [0.0 if start is None else start.payload]))
     # at rest at q0 before the motion and at qf after it: the motors must hold the payload
     # there (v = a = 0), which bounds m directly (raises InfeasibleAtZero if they cannot)
-    holding = holding_capacity(arm, task, motor)
-    bounds = [(None, None)] * (n_x - 1) + [(0.0, min(upper, holding.capacity))]
-    grid = np.linspace(0.0, task.duration, n_grid)
+    holding = holding_capacity(arm, task, mesh.motor)
+    bounds = [(None, None)] * (x.shape[0] - 1) + [(0.0, min(mesh.upper, holding.capacity))]
+    res, x, motion, iterations, reasons = _refine(mesh, spline, x, bounds, grid)
+    result, reasons = _judge(mesh, res, motion, grid, knots, holding, iterations, reasons)
+    residual, run = None, None
+    if mesh.check and not reasons:
+        run, residual = check_open_loop(arm, task, result, mesh.motor, x=x, spline=spline)
+        if not run.completed:
+            reasons.append(f"the open-loop check did not complete: {run.message}")
+        elif not residual <= task.tolerance:
+            reasons.append(
+                f"the open-loop check strays {residual * 1e3:.3g} mm from the planned motion "
+                f"(tolerance {task.tolerance * 1e3:g} mm)"
+            )
+    if reasons and mesh.solver == "ipopt" and mesh.more_knots > 0 and 2 * knots <= MAX_KNOTS:
+        fewer = replace(mesh, more_knots=mesh.more_knots - 1)
+        again = _solve_mesh(fewer, 2 * knots, replace(result, reasons=tuple(reasons)))
+        return replace(again, wall_time=time.perf_counter() - began,
+                       iterations=iterations + again.iterations)  # fmt: skip
+    m = result.payload
+    if reasons:
+        status, capacity = Status.NOT_CONVERGED, None
+    elif not mesh.check:
+        status, capacity = Status.UNVERIFIED, m
+    elif m >= mesh.upper * (1.0 - 1e-9):
+        status, capacity = Status.AT_LEAST, m
+    else:
+        status, capacity = Status.FOUND, m
+    return replace(
+        result, capacity=capacity, status=status, reasons=tuple(reasons),
+        wall_time=time.perf_counter() - began, residual=residual, check=run,
+    )  # fmt: skip
+
+
+def _refine(mesh: MeshSettings, spline: _Spline, x: np.ndarray, bounds: list, grid: np.ndarray):
+    """Solve on the collocation times, then again with the worst instants between them added
+    as collocation points, until the bounds hold on the whole grid (at most
+    :data:`_REFINEMENTS` times): (the last solve, x, the motion, iterations, reasons)."""
+    arm, task = mesh.arm, mesh.task
+    times = base_times = spline.collocation_times()
     iterations = 0
     reasons: list[str] = []
-    motion = _evaluate(arm, spline, motor, x, grid)
+    motion = _evaluate(arm, spline, mesh.motor, x, grid)
+    res = None
     for _ in range(_REFINEMENTS + 1):
-        problem = _Problem(arm, spline, motor, times)
+        problem = _Problem(arm, spline, mesh.motor, times)
         limits = _Limits(arm, spline, times[~np.isin(times, base_times)]) if task.limits else None
-        if solver == "slsqp":
-            with np.errstate(all="ignore"):
-                res = minimize(
-                    lambda x: -x[-1],
-                    x,
-                    jac=lambda x: np.concatenate((np.zeros(n_x - 1), [-1.0])),
-                    method="SLSQP",
-                    bounds=bounds,
-                    constraints=[
-                        {"type": "ineq", "fun": problem.constraints, "jac": problem.jacobian},
-                        *(
-                            [{"type": "ineq", "fun": limits.fun, "jac": limits.jac}]
-                            if limits
-                            else []
-                        ),
-                    ],
-                    options={"maxiter": max_iterations, "ftol": tol},
-                )
+        if mesh.solver == "slsqp":
+            res = _slsqp(problem, limits, x, bounds, mesh.max_iterations, mesh.tol)
         else:
-            res = _ipopt(problem, limits, x, bounds, max_iterations, tol, progress)
+            res = _ipopt(problem, limits, x, bounds, mesh.max_iterations, mesh.tol, mesh.progress)
         iterations += int(res.nit)
         if not np.all(np.isfinite(res.x)):
-            reasons.append(f"{solver.upper()} returned non-finite values ({res.message})")
+            reasons.append(f"{mesh.solver.upper()} returned non-finite values ({res.message})")
             break
         x = res.x
-        motion = _evaluate(arm, spline, motor, x, grid)
-        if solver == "ipopt" and not res.success:
+        motion = _evaluate(arm, spline, mesh.motor, x, grid)
+        if mesh.solver == "ipopt" and not res.success:
             break  # refining a failed solve does not mend it: more knots will be tried
         excess = motion[-1]
         if task.limits:  # a joint limit, in rad or rad/s, refines the same way
@@ -582,6 +640,30 @@ def solve_mesh(
             break
         order = np.argsort(excess)[-4 * spline.knots :]
         times = np.unique(np.concatenate((times, grid[order[excess[order] > 0]])))
+    return res, x, motion, iterations, reasons
+
+
+def _slsqp(problem, limits, x, bounds, max_iterations, tol):
+    """One solve of the program by scipy's SLSQP (dense)."""
+    n_x = x.shape[0]
+    constraints = [{"type": "ineq", "fun": problem.constraints, "jac": problem.jacobian}]
+    if limits:
+        constraints.append({"type": "ineq", "fun": limits.fun, "jac": limits.jac})
+    with np.errstate(all="ignore"):
+        return minimize(
+            lambda x: -x[-1],
+            x,
+            jac=lambda x: np.concatenate((np.zeros(n_x - 1), [-1.0])),
+            method="SLSQP",
+            bounds=bounds,
+            constraints=constraints,
+            options={"maxiter": max_iterations, "ftol": tol},
+        )
+
+
+def _judge(mesh, res, motion, grid, knots, holding, iterations, reasons):
+    """The mesh's result before its open-loop check, and what is wrong with it."""
+    arm, task = mesh.arm, mesh.task
     q, v, a, tau, m, excess = motion
     violation = float(max(0.0, excess.max())) if np.all(np.isfinite(excess)) else math.inf
     if not res.success and res.message == "Infeasible_Problem_Detected":
@@ -590,7 +672,7 @@ def solve_mesh(
             "(a local certificate: more knots may find one)"
         )
     elif not res.success:
-        reasons.append(f"{solver.upper()} did not converge: {res.message}")
+        reasons.append(f"{mesh.solver.upper()} did not converge: {res.message}")
     if violation > VIOLATION_TOL:
         k = int(np.nanargmax(excess)) if np.isfinite(violation) else 0
         reasons.append(
@@ -601,66 +683,17 @@ def solve_mesh(
     if broken:
         reasons.append(f"the motion breaks a joint limit: {broken}")
     result = OptimalCapacity(
-        capacity=None,
-        status=Status.NOT_CONVERGED,
-        payload=m,
-        message=str(res.message),
-        reasons=(),
-        success=bool(res.success),
-        iterations=iterations,
-        max_violation=violation,
-        wall_time=0.0,
-        knots=knots,
-        holding=holding,
-        t=grid,
-        q=q,
-        v=v,
-        a=a,
-        tau=tau,
-    )
-    residual, run = None, None
-    if check and not reasons:
-        run, residual = check_open_loop(arm, task, result, motor, x=x, spline=spline)
-        if not run.completed:
-            reasons.append(f"the open-loop check did not complete: {run.message}")
-        elif not residual <= task.tolerance:
-            reasons.append(
-                f"the open-loop check strays {residual * 1e3:.3g} mm from the planned motion "
-                f"(tolerance {task.tolerance * 1e3:g} mm)"
-            )
-    if reasons and solver == "ipopt" and more_knots > 0 and 2 * knots <= MAX_KNOTS:
-        tried = replace(result, reasons=tuple(reasons))
-        again = solve_mesh(
-            arm, task, 2 * knots, motor=motor, upper=upper, dt=dt,
-            max_iterations=max_iterations, tol=tol, check=check, straight=straight,
-            solver=solver, progress=progress, more_knots=more_knots - 1, _start=tried,
-        )  # fmt: skip
-        return replace(again, wall_time=time.perf_counter() - start, iterations=iterations
-                       + again.iterations)  # fmt: skip
-    if reasons:
-        status, capacity = Status.NOT_CONVERGED, None
-    elif not check:
-        status, capacity = Status.UNVERIFIED, m
-    elif m >= upper * (1.0 - 1e-9):
-        status, capacity = Status.AT_LEAST, m
-    else:
-        status, capacity = Status.FOUND, m
-    return replace(
-        result,
-        capacity=capacity,
-        status=status,
-        reasons=tuple(reasons),
-        wall_time=time.perf_counter() - start,
-        residual=residual,
-        check=run,
-    )
+        capacity=None, status=Status.NOT_CONVERGED, payload=m, message=str(res.message),
+        reasons=(), success=bool(res.success), iterations=iterations, max_violation=violation,
+        wall_time=0.0, knots=knots, holding=holding, t=grid, q=q, v=v, a=a, tau=tau,
+    )  # fmt: skip
+    return result, reasons
 
 
 def _ipopt(problem, limits, x, bounds, max_iterations, tol, progress):
     """One solve of the program by IPOPT, with the Jacobian's structural nonzeros: a torque
     row at a collocation time touches the control points whose basis is nonzero there (each
     for all joints, or its σ on a straight path) and the payload."""
-    from .._progress import Progress
     from .optimal_ipopt import solve
 
     rows, cols = problem.rows, problem.cols
@@ -680,9 +713,7 @@ def _ipopt(problem, limits, x, bounds, max_iterations, tol, progress):
         g, jac = problem.constraints, problem.jacobian_values
     lower = np.array([-np.inf if lo is None else lo for lo, _ in bounds])
     upper = np.array([np.inf if hi is None else hi for _, hi in bounds])
-    bar = None
-    if progress is not False and sys.stderr.isatty():
-        bar = Progress(max_iterations, "optimal")
+    bar = tracker(progress, max_iterations, "optimal")
     report = None
     if bar is not None:
 
@@ -808,7 +839,7 @@ def _joined(runs: list[SimulationResult], breaks: np.ndarray) -> SimulationResul
     )
 
 
-def optimal_method(arm: Arm, task: Task, options: Options) -> Capacity:
+def optimal_method(arm: Arm, task: Task, options: OptimalOptions) -> Capacity:
     """The registry's optimal method: the largest payload any admissible torque history
     moves from rest to rest in T."""
     start = time.perf_counter()

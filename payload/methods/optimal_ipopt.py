@@ -70,6 +70,37 @@ def solve(
     if not (np.array_equal(nz_rows, rows[order]) and np.array_equal(nz_cols, cols[order])):
         raise AssertionError("the Jacobian's structure has repeated entries")  # a bug here
 
+    constraints = _constraints(ca, g, jac, nx, ng, sparsity, order)
+    x = ca.MX.sym("x", nx)
+    options = {
+        "ipopt.hessian_approximation": "limited-memory",
+        "ipopt.max_iter": int(max_iterations),
+        "ipopt.tol": float(tol),
+        "ipopt.constr_viol_tol": 1e-9,
+        "ipopt.print_level": 0,
+        "ipopt.sb": "yes",
+        "print_time": False,
+    }
+    if progress is not None:  # the options hold the only reference CasADi needs kept
+        options["iteration_callback"] = _iteration_callback(ca, nx, ng, progress)
+    solver = ca.nlpsol("optimal", "ipopt", {"x": x, "f": -x[nx - 1], "g": constraints(x)}, options)
+    with np.errstate(all="ignore"):
+        out = solver(
+            x0=x0, lbx=np.where(np.isfinite(lower), lower, -INFINITY),
+            ubx=np.where(np.isfinite(upper), upper, INFINITY), lbg=0.0, ubg=INFINITY,
+        )  # fmt: skip
+    stats = solver.stats()
+    return Solved(
+        np.asarray(out["x"], dtype=float).ravel(),
+        bool(stats["success"]),
+        str(stats["return_status"]),
+        int(stats["iter_count"]),
+    )
+
+
+def _constraints(ca, g, jac, nx: int, ng: int, sparsity, order: np.ndarray):
+    """g(x) as a CasADi function whose Jacobian is ``jac``'s values on ``sparsity``."""
+
     class Jacobian(ca.Callback):
         def __init__(self, name: str, opts: dict) -> None:
             ca.Callback.__init__(self)
@@ -124,32 +155,7 @@ def solve(
             self._jacobian = Jacobian(name, opts)  # CasADi keeps no reference of its own
             return self._jacobian
 
-    constraints = Constraints()
-    x = ca.MX.sym("x", nx)
-    options = {
-        "ipopt.hessian_approximation": "limited-memory",
-        "ipopt.max_iter": int(max_iterations),
-        "ipopt.tol": float(tol),
-        "ipopt.constr_viol_tol": 1e-9,
-        "ipopt.print_level": 0,
-        "ipopt.sb": "yes",
-        "print_time": False,
-    }
-    if progress is not None:  # the options hold the only reference CasADi needs kept
-        options["iteration_callback"] = _iteration_callback(ca, nx, ng, progress)
-    solver = ca.nlpsol("optimal", "ipopt", {"x": x, "f": -x[nx - 1], "g": constraints(x)}, options)
-    with np.errstate(all="ignore"):
-        out = solver(
-            x0=x0, lbx=np.where(np.isfinite(lower), lower, -INFINITY),
-            ubx=np.where(np.isfinite(upper), upper, INFINITY), lbg=0.0, ubg=INFINITY,
-        )  # fmt: skip
-    stats = solver.stats()
-    return Solved(
-        np.asarray(out["x"], dtype=float).ravel(),
-        bool(stats["success"]),
-        str(stats["return_status"]),
-        int(stats["iter_count"]),
-    )
+    return Constraints()
 
 
 def _iteration_callback(ca, nx: int, ng: int, report: Callable[[float, float], None]):

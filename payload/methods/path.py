@@ -30,9 +30,11 @@ from robot import Arm, MotorLimits
 from robot.checks import whole
 
 from .. import settings
-from ..capacity import Binding, Capacity, Motion, Options
+from .._progress import ProgressCallback
+from ..capacity import Binding, Capacity, Motion
 from ..exceptions import InfeasibleAtZero, SearchError, TaskError
 from ..limits import first_violation
+from ..options import PathOptions
 from ..status import Status
 from ..task import Task
 from .holding import Holding, holding_capacity
@@ -156,7 +158,7 @@ def path_capacity(
     upper: float = settings.UPPER,
     resolution: float = settings.RESOLUTION,
     max_upper: float | None = None,
-    progress: bool = False,
+    progress: ProgressCallback | bool | None = None,
     dt: float = 1e-3,
 ) -> PathCapacity:
     """The largest payload (kg) for which the path's time-optimal timing takes at most T.
@@ -179,19 +181,9 @@ def path_capacity(
     (or it breaks a joint's position range, or the motors cannot hold the arm at q0 or qf).
     """
     Task.require(task).check(arm)
-    if motor is None:
-        motor = arm.motor_limits()
-    elif not isinstance(motor, MotorLimits) or motor.nv != arm.nv:
-        raise SearchError(f"motor must be a robot.MotorLimits for {arm.nv} joints, got {motor!r}")
-    if not motor.is_constant:
-        raise SearchError(
-            "the path method takes constant torque bounds only: toppra's torque constraint "
-            "is constant per joint, and K1 - K2 q̇ is linear in the path speed ṡ, not in ṡ²; "
-            "use the trajectory, optimal or closed-loop method for speed-torque motors"
-        )
+    motor = _constant_motor(arm, motor)
     gridpoints = whole("gridpoints", gridpoints, 100, 10_000, SearchError)
-    points = _waypoints(arm, task, waypoints)
-    path = _Path(arm, task, points, motor, gridpoints)
+    path = _Path(arm, task, _waypoints(arm, task, waypoints), motor, gridpoints)
     if task.limits:
         s = np.linspace(0.0, 1.0, 10 * gridpoints + 1)
         broken = first_violation(arm, s, path.geometry(s), np.zeros((s.size, arm.nv)))
@@ -218,6 +210,29 @@ def path_capacity(
             f"{exc.verdict.reason if exc.verdict is not None else exc}",
             exc.verdict,
         ) from exc
+    return _answer(path, found, holding, resolution, dt)
+
+
+def _constant_motor(arm: Arm, motor: MotorLimits | None) -> MotorLimits:
+    """The motor (default the arm's effort limits); a speed-torque one is refused."""
+    if motor is None:
+        return arm.motor_limits()
+    if not isinstance(motor, MotorLimits) or motor.nv != arm.nv:
+        raise SearchError(f"motor must be a robot.MotorLimits for {arm.nv} joints, got {motor!r}")
+    if not motor.is_constant:
+        raise SearchError(
+            "the path method takes constant torque bounds only: toppra's torque constraint "
+            "is constant per joint, and K1 - K2 q̇ is linear in the path speed ṡ, not in ṡ²; "
+            "use the trajectory, optimal or closed-loop method for speed-torque motors"
+        )
+    return motor
+
+
+def _answer(
+    path: _Path, found: SearchResult, holding: Holding, resolution: float, dt: float
+) -> PathCapacity:
+    """The path capacity from the search: the timed motion at it and what binds."""
+    arm, motor = path.arm, path.motor
     m = found.max_payload
     holds = bool(
         found.capacity is not None
@@ -235,18 +250,14 @@ def path_capacity(
     # the path parameter at that instant, from toppra's time at each grid point
     s_of_t = float(np.interp(t[k], trajectory._ts, trajectory._ss))
     if holds:
-        joint, s_at, when, reason = (
-            holding.joint,
-            float(holding.end == "qf"),
-            holding.time,
-            (holding.reason),
-        )
+        joint, s_at, when = holding.joint, float(holding.end == "qf"), holding.time
+        reason = holding.reason
     else:
         joint, s_at, when = arm.joint_names[i], s_of_t, float(t[k])
         reason = f"the motor bound at s = {s_of_t:.3f} of the path"
     return PathCapacity(
-        found.capacity, found.status, duration, joint, s_at, when, gridpoints, reason, holding,
-        t, q, v, a, tau, found,
+        found.capacity, found.status, duration, joint, s_at, when, path.grid.size - 1, reason,
+        holding, t, q, v, a, tau, found,
     )  # fmt: skip
 
 
@@ -266,7 +277,7 @@ def _waypoints(arm: Arm, task: Task, waypoints: object) -> np.ndarray | None:
     return points
 
 
-def path_method(arm: Arm, task: Task, options: Options) -> Capacity:
+def path_method(arm: Arm, task: Task, options: PathOptions) -> Capacity:
     """The registry's path method: the straight line's time-optimal capacity (toppra)."""
     start = time.perf_counter()
     try:

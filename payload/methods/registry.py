@@ -16,22 +16,32 @@ from functools import partial
 
 from robot import Arm
 
-from ..capacity import Capacity, Options
+from ..capacity import Capacity
 from ..exceptions import PayloadError
+from ..options import (
+    ClosedLoopOptions,
+    MethodOptions,
+    OptimalOptions,
+    PathOptions,
+    TrajectoryOptions,
+)
+from ..setup import Setup
 from ..task import Task
 
-MethodFunction = Callable[[Arm, Task, Options], Capacity]
+MethodFunction = Callable[[Arm, Task, MethodOptions], Capacity]
 
 
 @dataclass(frozen=True)
 class Entry:
-    """A registered method: where its function is (``module:name`` in :mod:`payload`, with
-    keyword arguments bound), a line for ``--help``, its column in ``--all`` (None: not a
+    """A registered method: where its function is (``module:name`` in
+    :mod:`payload.methods`, with keyword arguments bound), its options class
+    (:mod:`payload.options`), a line for ``--help``, its column in ``--all`` (None: not a
     column; the sweep takes a thousand simulations). The module is imported when the
     function is asked for, so that listing the methods (``--help``, ``--list``) and running
     one load only what it needs (scipy's optimizers and toppra are not small)."""
 
     target: str
+    options: type[MethodOptions]
     description: str
     column: str | None
     keywords: tuple[tuple[str, object], ...] = ()
@@ -46,28 +56,33 @@ class Entry:
 METHODS: dict[str, Entry] = {
     "bisection": Entry(
         "closed_loop:closed_loop_method",
+        ClosedLoopOptions,
         "the adaptive PD closed loop, bisection over simulations (the paper's)",
         "closed loop",
         (("search_method", "bisection"),),
     ),
     "sweep": Entry(
         "closed_loop:closed_loop_method",
+        ClosedLoopOptions,
         "the closed loop, Korayem et al.'s sweep m += resolution until infeasible",
         None,
         (("search_method", "sweep"),),
     ),
     "trajectory": Entry(
         "trajectory:trajectory_method",
+        TrajectoryOptions,
         "exact capacity along the quintic rest-to-rest path (no simulation)",
         "trajectory",
     ),
     "path": Entry(
         "path:path_method",
+        PathOptions,
         "the straight joint-space path with its time-optimal timing (toppra)",
         "path",
     ),
     "optimal": Entry(
         "optimal:optimal_method",
+        OptimalOptions,
         "largest payload a torque history within the motors moves rest to rest in T, over "
         "spline motions refined to an estimated 0.25 % of the optimum (IPOPT, or SLSQP)",
         "optimal",
@@ -80,20 +95,27 @@ Method = StrEnum("Method", {name.upper(): name for name in METHODS})
 
 def get_method(name: str) -> MethodFunction:
     """The method registered as ``name``, else :class:`PayloadError` listing them."""
+    return _entry(name).function
+
+
+def _entry(name: str) -> Entry:
     try:
-        return METHODS[str(name)].function
+        return METHODS[str(name)]
     except KeyError:
         raise PayloadError(f"no capacity method {name!r}; methods: {', '.join(METHODS)}") from None
 
 
 def capacity(arm: Arm, task: Task, method: str = "bisection", **options: object) -> Capacity:
     """The capacity of ``task`` for ``arm`` by the registered ``method``; keyword arguments
-    are :class:`~payload.capacity.Options`' fields."""
-    function = get_method(method)
+    are the method's options (its class in :mod:`payload.options`: an option it does not
+    take is a :class:`PayloadError` naming those it does)."""
+    entry = _entry(method)
+    function = entry.function
     Task.require(task).check(arm)
-    return function(arm, task, Options.of(**options))
+    return function(arm, task, entry.options.of(**options))
 
 
-def run(setup: object, method: str) -> Capacity:
+def run(setup: Setup, method: str) -> Capacity:
     """The capacity of a :class:`~payload.setup.Setup` by ``method``."""
-    return get_method(method)(setup.arm, setup.task, setup.options)  # type: ignore[attr-defined]
+    entry = _entry(method)
+    return entry.function(setup.arm, setup.task, setup.options_for(entry.options))

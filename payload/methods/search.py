@@ -19,7 +19,7 @@ from dataclasses import asdict, dataclass, field
 from adaptive import RunStatus
 from robot.checks import number, whole
 
-from .._progress import Progress
+from .._progress import ProgressCallback, tracker
 from ..exceptions import InfeasibleAtZero, SearchError
 from ..settings import MAX_PAYLOAD, MAX_UPPER, MIN_RESOLUTION, RESOLUTION, UPPER
 from ..status import Status
@@ -154,7 +154,7 @@ def search(
     upper: float = UPPER,
     resolution: float = RESOLUTION,
     method: str = "bisection",
-    progress: bool | Progress = False,
+    progress: ProgressCallback | bool | None = None,
     verify: int = 3,
     *,
     max_upper: float | None = None,
@@ -176,58 +176,16 @@ def search(
     if not callable(oracle):
         raise SearchError(f"oracle must be a function m -> Verdict, got {type(oracle).__name__}")
     upper, resolution, max_upper = _check_settings(upper, resolution, method, max_upper)
-    start = time.perf_counter()
-    evaluations: list[Evaluation] = []
-    best: list[Verdict | None] = [None]
     verify = whole("verify", verify, 0, 100, SearchError)
     if method == "bisection":
         total = 2 + math.ceil(math.log2(upper / resolution)) + verify
     else:
         total = math.ceil(upper / resolution) + 1
-    bar = (
-        progress
-        if isinstance(progress, Progress)
-        else (Progress(total, f"max payload ({method})") if progress else None)
+    log = _Log(
+        oracle, method, resolution, upper, tracker(progress, total, f"max payload ({method})")
     )
-
-    def judge(m: float, verifying: bool = False) -> Verdict:
-        verdict = oracle(m)
-        evaluations.append(
-            Evaluation(
-                float(m), verdict.feasible, verdict.margin, verdict.torque_ratio, verdict.reason
-            )
-        )
-        if not verdict.conclusive:
-            raise _Undecided(verdict)
-        # the verdict at the answer (kept for its simulation); verifications never are it
-        if verdict.feasible and not verifying and (best[0] is None or m >= best[0].payload):
-            best[0] = verdict
-        if bar is not None:
-            bar.update(f"m = {m:.4g} kg {'feasible' if verdict.feasible else 'infeasible'}")
-        return verdict
-
-    bound = [upper]
-
-    def done(
-        lo: float, hi: float, reason: str, at_least: bool = False, status: Status = Status.FOUND
-    ) -> SearchResult:
-        return SearchResult(
-            max_payload=lo,
-            bracket=(lo, hi),
-            evaluations=tuple(evaluations),
-            method=method,
-            stop_reason=reason,
-            n_simulations=len(evaluations),
-            wall_time=time.perf_counter() - start,
-            resolution=resolution,
-            upper=bound[0],
-            at_least=at_least,
-            capacity_verdict=best[0],
-            status=Status.AT_LEAST if at_least else status,
-        )
-
     try:
-        return _run(judge, done, method, upper, resolution, max_upper, verify, bound)
+        return _run(log.judge, log.done, method, upper, resolution, max_upper, verify, log.bound)
     except _Undecided as stop:
         verdict = stop.verdict
         status = (
@@ -235,17 +193,60 @@ def search(
             if verdict.simulation.status == RunStatus.OUT_OF_BUDGET
             else Status.NOT_CONVERGED
         )
-        seen = [e.payload for e in evaluations if e.feasible]
-        lo = max(seen) if seen else 0.0
-        return done(
-            lo,
-            verdict.payload,
-            f"no verdict at {verdict.payload:g} kg: {verdict.reason}",
-            status=status,
-        )
+        seen = [e.payload for e in log.evaluations if e.feasible]
+        reason = f"no verdict at {verdict.payload:g} kg: {verdict.reason}"
+        return log.done(max(seen) if seen else 0.0, verdict.payload, reason, status=status)
     finally:
-        if bar is not None and not isinstance(progress, Progress):
-            bar.close()
+        if log.bar is not None:
+            log.bar.close()
+
+
+class _Log:
+    """A search's record: every verdict asked of the oracle, the one at the answer, the
+    bracket's top, the progress; :meth:`done` makes the result."""
+
+    def __init__(self, oracle: Oracle, method: str, resolution: float, upper: float, bar) -> None:
+        self.oracle, self.method, self.resolution, self.bar = oracle, method, resolution, bar
+        self.start = time.perf_counter()
+        self.evaluations: list[Evaluation] = []
+        self.best: Verdict | None = None
+        self.bound = [upper]
+
+    def judge(self, m: float, verifying: bool = False) -> Verdict:
+        verdict = self.oracle(m)
+        self.evaluations.append(
+            Evaluation(
+                float(m), verdict.feasible, verdict.margin, verdict.torque_ratio, verdict.reason
+            )
+        )
+        if not verdict.conclusive:
+            raise _Undecided(verdict)
+        # the verdict at the answer (kept for its simulation); verifications never are it
+        best = self.best
+        if verdict.feasible and not verifying and (best is None or m >= best.payload):
+            self.best = verdict
+        if self.bar is not None:
+            self.bar.update(f"m = {m:.4g} kg {'feasible' if verdict.feasible else 'infeasible'}")
+        return verdict
+
+    def done(
+        self, lo: float, hi: float, reason: str, at_least: bool = False,
+        status: Status = Status.FOUND,
+    ) -> SearchResult:  # fmt: skip
+        return SearchResult(
+            max_payload=lo,
+            bracket=(lo, hi),
+            evaluations=tuple(self.evaluations),
+            method=self.method,
+            stop_reason=reason,
+            n_simulations=len(self.evaluations),
+            wall_time=time.perf_counter() - self.start,
+            resolution=self.resolution,
+            upper=self.bound[0],
+            at_least=at_least,
+            capacity_verdict=self.best,
+            status=Status.AT_LEAST if at_least else status,
+        )
 
 
 def _run(judge, done, method, upper, resolution, max_upper, verify, bound) -> SearchResult:

@@ -17,9 +17,10 @@ from adaptive.simulate import MAX_SAMPLES
 from robot import Arm, MotorLimits
 from robot.checks import number
 
-from ..capacity import Binding, Capacity, Motion, Options
+from ..capacity import Binding, Capacity, Motion
 from ..exceptions import InfeasibleAtZero, TaskError
 from ..limits import first_violation
+from ..options import TrajectoryOptions
 from ..status import Status
 from ..task import Task
 
@@ -191,7 +192,7 @@ def quintic_capacity(
     return TrajectoryCapacity(best, result.lower, best_t, best_j, t, q, v, result.kappa, result.phi)
 
 
-def trajectory_method(arm: Arm, task: Task, options: Options) -> Capacity:
+def trajectory_method(arm: Arm, task: Task, options: TrajectoryOptions) -> Capacity:
     """The registry's trajectory method: the exact capacity along the task's quintic."""
     start = time.perf_counter()
     try:

@@ -1,0 +1,192 @@
+"""The settings of a capacity computation, as a few frozen specs.
+
+:func:`payload.setup.build` takes them: :class:`ArmSpec` (which arm: the paper's, a URDF or
+an example-robot-data robot, and how it is loaded), :class:`MotorSpec` (its motors),
+:class:`TaskSpec` (the motion and its criterion), :class:`GainSpec` (the controller's gains
+and estimate) and :class:`SearchSpec` (the methods' bounds, solver and engine). ``None``
+keeps a scenario's value or the default. Every field name is unique across the specs, so a
+flat set of keywords (the maps', a notebook's) splits into them by name
+(:func:`split_options`), and the CLI fills them from ``cli_options.toml``, whose entries name
+their spec and field: adding an option is a field here and an entry there.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+from adaptive import EngineChoice
+from adaptive.gains import GainRule
+from adaptive.laws import Estimate
+from robot.motors import Drive
+from robot.payloads import Payload
+
+from .capacity import Solver
+from .exceptions import PayloadError
+
+
+def _enum(spec: object, name: str, kind: type) -> None:
+    """Replace the field ``name`` by its member of ``kind``, or raise naming the choices."""
+    value = getattr(spec, name)
+    try:
+        member = kind(value)
+    except ValueError:
+        choices = ", ".join(c.value for c in kind)
+        raise PayloadError(f"{name} must be one of {choices}, got {value!r}") from None
+    object.__setattr__(spec, name, member)
+
+
+@dataclass(frozen=True)
+class ArmSpec:
+    """Which arm, and how it is loaded: the paper's (with a scenario), a ``urdf`` file or an
+    example-robot-data ``robot``; the ``payload_frame`` (default the URDF's last link),
+    ``package_dirs`` for its meshes, joints to ``lock`` (name: value) or ``unlock`` (the
+    robot's automatic gripper locks), a ``mount`` (floor, wall, ceiling or roll, pitch, yaw),
+    ``strict`` URDF checks, ``repair_inertia``, the payload's shape and centre of mass
+    (``payload_shape``, ``payload_com``), and gravity (a magnitude, or a ``gravity_vector``)."""
+
+    urdf: str | Path | None = None
+    robot: str | None = None
+    payload_frame: str | None = None
+    package_dirs: Sequence[str] = ()
+    lock: Mapping[str, float] | None = None
+    unlock: Sequence[str] = ()
+    mount: object = None
+    strict: bool = False
+    repair_inertia: bool = False
+    payload_shape: str | Payload | None = None
+    payload_com: Sequence[float] | None = None
+    gravity: float | None = None
+    gravity_vector: Sequence[float] | None = None
+
+    def __post_init__(self) -> None:
+        if self.urdf is not None and self.robot is not None:
+            raise PayloadError("give a URDF or an example-robot-data robot, not both")
+        if self.unlock and self.robot is None:
+            raise PayloadError(
+                "unlock frees the automatic locks of an example-robot-data robot (--robot); "
+                "a URDF's joints are locked only by lock"
+            )
+        if self.gravity_vector is not None and (
+            self.gravity is not None or self.mount is not None
+        ):
+            raise PayloadError(
+                "give a gravity vector, or a gravity magnitude with a mount, not both"
+            )
+
+    @property
+    def custom(self) -> bool:
+        """True for an arm other than the paper's (a URDF or a robot)."""
+        return self.urdf is not None or self.robot is not None
+
+
+@dataclass(frozen=True)
+class MotorSpec:
+    """The motors: ``effort_limit`` (N m or N, default the URDF's), a speed-torque
+    ``motor_slope`` (N m s/rad; 0 is a constant limit) and its ``motor_drive``
+    (:class:`~robot.motors.Drive`). Vectors: one value per joint, or one for every joint."""
+
+    effort_limit: Sequence[float] | None = None
+    motor_slope: Sequence[float] | None = None
+    motor_drive: Drive = Drive.CURRENT_LIMITED
+
+    def __post_init__(self) -> None:
+        _enum(self, "motor_drive", Drive)
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """The motion, rest to rest: ``q0`` to ``qf`` in ``duration`` s; feasible when the payload
+    frame stays within ``tolerance`` (m) of the goal over [T, T + ``hold``] and, with
+    ``limits``, within the joint limits throughout."""
+
+    q0: Sequence[float] | None = None
+    qf: Sequence[float] | None = None
+    duration: float | None = None
+    tolerance: float | None = None
+    hold: float | None = None
+    limits: bool = True
+
+
+@dataclass(frozen=True)
+class GainSpec:
+    """The adaptive PD law: ``gain_rule`` (:class:`~adaptive.gains.GainRule`) for the gains not
+    given; ``kp``, ``kv`` per joint (or one for all), ``gamma``, ``eps0``; the ``estimate``
+    (:class:`~adaptive.laws.Estimate`), projected onto [0, the search's cap] with
+    ``projection``."""
+
+    gain_rule: GainRule = GainRule.VELOCITY_LIMITED
+    kp: Sequence[float] | None = None
+    kv: Sequence[float] | None = None
+    gamma: float | None = None
+    eps0: float | None = None
+    projection: bool = True
+    estimate: Estimate = Estimate.MASS
+
+    def __post_init__(self) -> None:
+        _enum(self, "gain_rule", GainRule)
+        _enum(self, "estimate", Estimate)
+
+
+@dataclass(frozen=True)
+class SearchSpec:
+    """The methods' settings: the search's first ``upper`` bound, its cap ``max_upper`` and
+    ``resolution`` (kg); ``saturate`` the torque (else Korayem's |τ| <= U throughout); the
+    optimal program's ``solver`` (:class:`~payload.capacity.Solver`) and ``optimal_gap``; the
+    closed loop's ``engine`` (:class:`~adaptive.EngineChoice`)."""
+
+    upper: float | None = None
+    max_upper: float | None = None
+    resolution: float | None = None
+    saturate: bool = True
+    solver: Solver = Solver.IPOPT
+    optimal_gap: float | None = None
+    engine: EngineChoice = EngineChoice.AUTO
+
+    def __post_init__(self) -> None:
+        _enum(self, "solver", Solver)
+        _enum(self, "engine", EngineChoice)
+
+
+SPECS: dict[str, type] = {
+    "arm": ArmSpec,
+    "motor": MotorSpec,
+    "task": TaskSpec,
+    "gains": GainSpec,
+    "search": SearchSpec,
+}
+"""The specs by the name :func:`payload.setup.build` takes them under."""
+
+ARM_FIELDS = tuple(f.name for f in fields(ArmSpec))
+"""The fields that make the arm (:func:`payload.setup.make_arm`)."""
+
+FIELDS: dict[str, str] = {f.name: group for group, spec in SPECS.items() for f in fields(spec)}
+"""Each field's spec (the names are unique across the specs)."""
+
+
+def split_options(options: Mapping[str, object]) -> dict[str, object]:
+    """Flat keywords (``robot="ur5", q0=..., kp=...``) as specs by group; an unknown name is a
+    :class:`PayloadError` listing the known ones. ``None`` values are left out."""
+    unknown = [k for k in options if k not in FIELDS]
+    if unknown:
+        raise PayloadError(f"no option {unknown[0]!r}; options: {', '.join(FIELDS)}")
+    grouped: dict[str, dict[str, object]] = {group: {} for group in SPECS}
+    for key, value in options.items():
+        if value is not None:
+            grouped[FIELDS[key]][key] = value
+    return {group: SPECS[group](**values) for group, values in grouped.items()}
+
+
+def flat_options(**specs: object) -> dict[str, object]:
+    """The fields of the specs given (by group), as flat keywords: the inverse of
+    :func:`split_options` (values that are ``None`` left out)."""
+    out: dict[str, object] = {}
+    for spec in specs.values():
+        if spec is None:
+            continue
+        for f in fields(spec):
+            value = getattr(spec, f.name)
+            if value is not None:
+                out[f.name] = value
+    return out
