@@ -57,7 +57,9 @@ target_compile_definitions(payload_dynamics PRIVATE
   BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS BOOST_FUSION_INVOKE_MAX_ARITY=12)
 target_compile_options(payload_dynamics PRIVATE -O3)
 
-nanobind_add_module(_native NB_STATIC cpp/loop.cpp)
+# one C++ file per Python one: integrators, reference, motor and loop (headers), the bindings,
+# and the benchmarks' timers apart
+nanobind_add_module(_native NB_STATIC cpp/bindings.cpp cpp/integrators.cpp cpp/bench.cpp)
 target_link_libraries(_native PRIVATE payload_dynamics)
 target_compile_options(_native PRIVATE -O3)
 install(TARGETS _native LIBRARY DESTINATION adaptive)

@@ -21,7 +21,7 @@ from robot import Arm, MotorLimits
 
 from . import native
 from .exceptions import SimulationError
-from .integrators import BLOWUP_BOUND, Bounds, IntegratorSettings, RunStatus, dopri5, rk4
+from .integrators import BLOWUP_BOUND, Bounds, IntegratorSettings, LoopRun, dopri5, rk4
 from .integrators import blowup_check as _blowup_check
 from .laws import BoundLaw
 from .plant import Plant
@@ -64,20 +64,6 @@ class Loop:
     duration: float
     dt: float
     integrator: IntegratorSettings
-
-
-@dataclass(frozen=True, eq=False)
-class LoopRun:
-    """What an engine returns: the state and the torque demand on the output grid."""
-
-    t: np.ndarray
-    x: np.ndarray
-    demand: np.ndarray
-    status: RunStatus
-    message: str
-    nfev: int
-    nsteps: int
-    nrejected: int
 
 
 class Engine(Protocol):
@@ -128,11 +114,7 @@ class CompiledEngine:
     name = "compiled"
 
     def run(self, loop: Loop) -> LoopRun:
-        out = native.run(loop)
-        return LoopRun(
-            out.t, out.x, out.demand, out.status, out.message, out.nfev, out.nsteps,
-            out.nrejected,
-        )  # fmt: skip
+        return native.run(loop)
 
 
 PYTHON = PythonEngine()

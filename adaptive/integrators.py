@@ -164,6 +164,21 @@ def blowup_check(n: int, bound: float = BLOWUP_BOUND) -> Check:
     return check
 
 
+@dataclass(frozen=True, eq=False)
+class LoopRun:
+    """What an engine returns (:mod:`adaptive.engines`): the state and the torque demand on
+    the output grid, and how the run ended."""
+
+    t: np.ndarray
+    x: np.ndarray
+    demand: np.ndarray
+    status: RunStatus
+    message: str
+    nfev: int
+    nsteps: int
+    nrejected: int
+
+
 def _grid(t_end: float, dt: float) -> np.ndarray:
     n = round(t_end / dt)
     return np.arange(n + 1) * dt

@@ -14,29 +14,19 @@ from . import native
 def first_limit_violation(
     q: np.ndarray,
     v: np.ndarray,
-    lower: np.ndarray,
-    upper: np.ndarray,
-    vmax: np.ndarray,
+    limits: tuple[np.ndarray, np.ndarray, np.ndarray],
     tol: float,
+    compiled: bool = True,
 ) -> tuple[int, int, bool] | None:
     """(sample, joint, is_speed) of the first sample (N, n) with a joint out of
     [lower - tol, upper + tol] or with |v| over vmax + tol (a position before a speed in that
-    sample, the first joint of each), or None."""
-    if native.available():
-        k, i, speed = native.first_limit_violation(q, v, lower, upper, vmax, tol)
+    sample, the first joint of each), or None; ``limits = (lower, upper, vmax)``. In compiled
+    code where it is built (``compiled=False``: in numpy, the same rule)."""
+    lower, upper, vmax = limits
+    kernel = native.limit_kernel() if compiled else None
+    if kernel is not None:
+        k, i, speed = kernel(q, v, lower, upper, vmax, tol)
         return None if k < 0 else (k, i, speed)
-    return first_limit_violation_numpy(q, v, lower, upper, vmax, tol)
-
-
-def first_limit_violation_numpy(
-    q: np.ndarray,
-    v: np.ndarray,
-    lower: np.ndarray,
-    upper: np.ndarray,
-    vmax: np.ndarray,
-    tol: float,
-) -> tuple[int, int, bool] | None:
-    """:func:`first_limit_violation` in numpy."""
     out_q = (q < lower - tol) | (q > upper + tol)
     out_v = np.abs(v) > vmax + tol
     rows = np.flatnonzero(out_q.any(axis=1) | out_v.any(axis=1))

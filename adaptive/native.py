@@ -18,7 +18,6 @@ import importlib.machinery
 import importlib.util
 import pkgutil
 import weakref
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -27,14 +26,14 @@ import numpy as np
 from robot import Arm, MotorLimits
 
 from .exceptions import SimulationError
-from .integrators import BLOWUP_BOUND, RunStatus
+from .integrators import BLOWUP_BOUND, LoopRun, RunStatus
 from .laws import LawForm
 from .trajectory import Quintic, Reference, SetPoint, SetPoints, Trajectory
 
 if TYPE_CHECKING:
     from .engines import Loop
 
-INTERFACE = 4
+INTERFACE = 5
 """The version of the compiled module's interface this file calls (``_native.INTERFACE``)."""
 
 
@@ -81,14 +80,6 @@ def _load() -> tuple[object | None, str]:
 
 _native, BUILD_ERROR = _load()
 
-_STATUS = (
-    RunStatus.COMPLETED,
-    RunStatus.DIVERGED,
-    RunStatus.STEP_UNDERFLOW,
-    RunStatus.OUT_OF_BUDGET,
-)
-_EMPTY_ROWS = np.zeros((0, 0))
-_EMPTY = np.zeros(0)
 _arms: weakref.WeakKeyDictionary[Arm, object] = weakref.WeakKeyDictionary()
 
 
@@ -99,20 +90,6 @@ def available() -> bool:
 
 class Unsupported(SimulationError):
     """The compiled loop cannot run this case (the Python loop can)."""
-
-
-@dataclass(frozen=True, eq=False)
-class NativeRun:
-    """What the compiled loop returns: the state and the demand on the output grid."""
-
-    t: np.ndarray
-    x: np.ndarray
-    demand: np.ndarray
-    status: RunStatus
-    message: str
-    nfev: int
-    nsteps: int
-    nrejected: int
 
 
 def native_arm(arm: Arm) -> object:
@@ -126,20 +103,10 @@ def native_arm(arm: Arm) -> object:
     return twin
 
 
-def first_limit_violation(
-    q: np.ndarray,
-    v: np.ndarray,
-    lower: np.ndarray,
-    upper: np.ndarray,
-    vmax: np.ndarray,
-    tol: float,
-) -> tuple[int, int, bool]:
-    """(sample, joint, is_speed) of the first sample (N, n) with a joint out of [lower - tol,
-    upper + tol] or with |v| over vmax + tol (the position first), sample -1 if none; in
-    compiled code (:func:`payload.limits.first_out` says it in words and in numpy)."""
-    if _native is None:
-        raise Unsupported(f"the compiled loop is not built ({BUILD_ERROR})")
-    return _native.first_limit_violation(q, v, lower, upper, vmax, tol)
+def limit_kernel() -> object | None:
+    """The compiled first-limit-violation kernel, or None where the loop is not built
+    (:func:`adaptive.kernels.first_limit_violation` falls back to numpy)."""
+    return None if _native is None else _native.first_limit_violation
 
 
 def payload_positions(arm: Arm, qs: np.ndarray) -> np.ndarray:
@@ -196,94 +163,82 @@ def _inertia_row(inertia: object) -> np.ndarray:
     return np.concatenate(([inertia.mass], inertia.lever, np.asarray(inertia.inertia).ravel()))
 
 
-def _reference(ref: Reference) -> tuple:
-    """(kind, q0, qf, duration, points, dwell, move, t, q, v) for the compiled loop."""
+def _reference(ref: Reference) -> object:
+    """The reference as the compiled loop's ``Reference`` settings."""
+    out = _native.Reference()
+    kinds = _native.ReferenceKind
     if isinstance(ref, SetPoint):
-        return 0, ref.qd, _EMPTY, 1.0, _EMPTY_ROWS, 0.0, 1.0, _EMPTY, _EMPTY_ROWS, _EMPTY_ROWS
-    if isinstance(ref, Quintic):
-        return (
-            1,
-            ref.q0,
-            ref.qf,
-            ref.duration,
-            _EMPTY_ROWS,
-            0.0,
-            1.0,
-            _EMPTY,
-            _EMPTY_ROWS,
-            _EMPTY_ROWS,
-        )
-    if isinstance(ref, SetPoints):
-        return (
-            2,
-            _EMPTY,
-            _EMPTY,
-            1.0,
+        out.kind, out.q0 = kinds.set_point, ref.qd
+    elif isinstance(ref, Quintic):
+        out.kind, out.q0, out.qf, out.duration = kinds.quintic, ref.q0, ref.qf, ref.duration
+    elif isinstance(ref, SetPoints):
+        out.kind, out.points, out.dwell, out.move = (
+            kinds.set_points,
             ref.points,
             ref.dwell,
             ref.move,
-            _EMPTY,
-            _EMPTY_ROWS,
-            _EMPTY_ROWS,
         )
-    if isinstance(ref, Trajectory) and ref.samples is not None:
-        t, q, v = ref.samples
-        return 3, _EMPTY, _EMPTY, 1.0, _EMPTY_ROWS, 0.0, 1.0, t, q, v
-    raise Unsupported(
-        f"a {type(ref).__name__} reference given as Python callables runs in the Python loop"
-    )
+    elif isinstance(ref, Trajectory) and ref.samples is not None:
+        out.kind = kinds.samples
+        out.ts, out.qs, out.vs = ref.samples
+    else:
+        raise Unsupported(
+            f"a {type(ref).__name__} reference given as Python callables runs in the Python loop"
+        )
+    return out
 
 
-def _motor(motor: MotorLimits | None) -> tuple[int, np.ndarray, np.ndarray]:
+def _motor(motor: MotorLimits | None) -> object:
+    """The motor as the compiled loop's ``Motor`` settings (None: no saturation)."""
+    out = _native.Motor()
+    kinds = _native.MotorKind
     if motor is None:
-        return 0, _EMPTY, _EMPTY
-    if motor.is_constant:
-        return 1, motor.stall, motor.slope
-    return (2 if motor.drive == "line" else 3), motor.stall, motor.slope
+        out.kind = kinds.none
+        return out
+    out.stall, out.slope = motor.stall, motor.slope
+    out.kind = kinds.constant if motor.is_constant else getattr(kinds, str(motor.drive))
+    return out
 
 
-def run(loop: Loop) -> NativeRun:
+def _law(form: LawForm) -> object:
+    """The law as the compiled loop's ``Law`` settings."""
+    out = _native.Law()
+    out.adaptive, out.kp, out.kv, out.guess = form.adaptive, form.kp, form.kv, form.guess
+    out.gamma_eps0, out.gamma_sign = form.gamma_eps0, form.gamma_sign
+    out.lower, out.upper, out.moments = form.lower, form.upper, form.moments
+    if form.phig is not None:  # the gravity terms at a constant reference
+        out.phi, out.g0 = form.phig, form.g0
+    return out
+
+
+def _integrator(settings: object) -> object:
+    """The integrator's settings as the compiled loop's ``Integrator``."""
+    out = _native.Integrator()
+    out.method = getattr(_native.Method, str(settings.method))
+    out.rtol, out.atol, out.max_step = settings.rtol, settings.atol, settings.max_step
+    out.max_steps, out.substeps, out.bound = settings.max_steps, settings.substeps, BLOWUP_BOUND
+    return out
+
+
+def run(loop: Loop) -> LoopRun:
     """One closed-loop run in compiled code (a :class:`~adaptive.engines.Loop` as
     ``simulate`` checked it; its ``motor`` None: no saturation). Raises :class:`Unsupported`
     for a case it cannot run."""
-    law, arm, settings = loop.law, loop.arm, loop.integrator
+    law, arm = loop.law, loop.arm
     form = law.form()
     if not isinstance(form, LawForm):
         raise Unsupported(f"the law {type(law).__name__} runs in the Python loop")
     twin = native_arm(arm)
-    ref = _reference(form.reference)
-    constant = form.phig is not None
-    phig = form.phig if constant else _EMPTY_ROWS
-    g0 = form.g0 if constant else _EMPTY
-    kind, stall, slope = _motor(loop.motor)
     x, demand, status, message, nfev, nsteps, nrej = _native.simulate(
         twin,
         _inertia_row(arm.payload_body_inertia(loop.payload)),
-        form.adaptive,
-        form.kp,
-        form.kv,
-        form.guess,
-        form.gamma_eps0,
-        form.gamma_sign,
-        form.lower,
-        form.upper,
-        form.moments,
-        *ref,
-        phig,
-        g0,
-        kind,
-        stall,
-        slope,
+        _law(form),
+        _reference(form.reference),
+        _motor(loop.motor),
+        _integrator(loop.integrator),
         loop.x0,
         loop.duration,
         loop.dt,
-        0 if settings.method == "dopri5" else 1,
-        settings.rtol,
-        settings.atol,
-        settings.max_step,
-        settings.max_steps,
-        settings.substeps,
-        BLOWUP_BOUND,
     )
     t = np.arange(x.shape[0]) * loop.dt
-    return NativeRun(t, x, demand, _STATUS[status], message, nfev, nsteps, nrej)
+    return LoopRun(t, x, demand, RunStatus(status.name), message, nfev, nsteps, nrej)

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from robot import Arm, MotorLimits
-from robot.checks import number, payload_mass
+from robot.checks import known, number, payload_mass
 
 from . import native
 from .engines import PYTHON, EngineChoice, Loop, resolve
@@ -228,13 +228,7 @@ def _loop(arm, controller, q0, qd, duration, payload, dt, saturate, v0, motor, e
 def _settings(integrator: dict) -> IntegratorSettings:
     """The integrator's settings from :func:`simulate`'s keywords; an unknown one is a
     :class:`SimulationError` naming the known."""
-    known = [f.name for f in fields(IntegratorSettings)]
-    unknown = [k for k in integrator if k not in known]
-    if unknown:
-        raise SimulationError(
-            f"simulate() got an unexpected keyword argument {unknown[0]!r}; the integrator's "
-            f"are {', '.join(known)}"
-        )
+    known("simulate()", integrator, [f.name for f in fields(IntegratorSettings)], SimulationError)
     return IntegratorSettings(**integrator)  # type: ignore[arg-type]
 
 

@@ -139,15 +139,21 @@ def floor(arm, nfev: int, took: float, grid: int = 0) -> str:
     needs at each evaluation and at each of those samples."""
     twin = native.native_arm(arm)
     q, v, tau = np.random.default_rng(0).normal(size=(3, arm.nv))
-    aba = statistics.median(twin.aba_seconds(q, v, tau, 20000) for _ in range(5))
+    aba = statistics.median(
+        native._native.bench.aba_seconds(twin, q, v, tau, 20000) for _ in range(5)
+    )
     line = (
         f"compiled floor: {nfev} evaluations x {aba * 1e6:.2f} us (ABA in C++) = "
         f"{nfev * aba * 1e3:.2f} ms; the run takes {took / (nfev * aba):.2f}x that"
     )
     if not grid:
         return line
-    terms = statistics.median(twin.gravity_seconds(q, 20000, True) for _ in range(5))
-    one = statistics.median(twin.gravity_seconds(q, 20000, False) for _ in range(5))
+    terms = statistics.median(
+        native._native.bench.gravity_seconds(twin, q, 20000, True) for _ in range(5)
+    )
+    one = statistics.median(
+        native._native.bench.gravity_seconds(twin, q, 20000, False) for _ in range(5)
+    )
     calls = nfev * (aba + terms) + grid * one
     return (
         f"{line}\n  with the gravity terms at q_d(t): {nfev} x ({aba * 1e6:.2f} + "

@@ -50,7 +50,7 @@ def first_out(
     """(sample, joint, is_speed) of the first sample with a joint out of its range or over
     its speed (a position before a speed in that sample, the first joint of each), or None
     (:func:`adaptive.kernels.first_limit_violation`, compiled where it is built)."""
-    return first_limit_violation(q, v, lower, upper, vmax, LIMIT_TOL)
+    return first_limit_violation(q, v, (lower, upper, vmax), LIMIT_TOL)
 
 
 def first_violation(arm: Arm, t: np.ndarray, q: np.ndarray, v: np.ndarray) -> str | None:

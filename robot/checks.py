@@ -7,7 +7,7 @@ from __future__ import annotations
 import functools
 import inspect
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import TypeVar
 
 import numpy as np
@@ -102,6 +102,17 @@ def whole(name: str, value: object, low: int, high: int, error: type[Exception])
 
 
 F = TypeVar("F", bound=Callable)
+
+
+def known(what: str, given: object, names: Sequence[str], error: type[Exception]) -> None:
+    """Raise ``error`` for the first of the keywords ``given`` not among ``names``, saying
+    ``what`` takes and listing the names (settings dataclasses taken as keywords)."""
+    unknown = [k for k in given if k not in names]  # type: ignore[attr-defined]
+    if unknown:
+        raise error(
+            f"{what} got an unexpected keyword argument {unknown[0]!r}; its keywords: "
+            f"{', '.join(names)}"
+        )
 
 
 def keywords(error: type[Exception]) -> Callable[[F], F]:

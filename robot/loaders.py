@@ -20,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from .arm import frame_id
+from .checks import known
 from .consistency import compare_model
 from .exceptions import (
     FrameNotFound,
@@ -85,13 +86,7 @@ class URDFOptions:
     @classmethod
     def of(cls, options: Mapping[str, object]) -> URDFOptions:
         """The options from keywords; an unknown one is a :class:`ModelError` naming them."""
-        known = [f.name for f in fields(cls) if f.init]
-        unknown = [k for k in options if k not in known]
-        if unknown:
-            raise ModelError(
-                f"from_urdf() got an unexpected keyword argument {unknown[0]!r}; "
-                f"its keywords: {', '.join(known)}"
-            )
+        known("from_urdf()", options, [f.name for f in fields(cls) if f.init], ModelError)
         return cls(**options)  # type: ignore[arg-type]
 
 

@@ -353,7 +353,7 @@ def test_the_compiled_limit_check_is_the_numpy_one(seed, rows, joints, spread):
     """payload.limits.first_out in compiled code and in numpy: the same sample, joint and
     kind on random motions, with unlimited joints (inf), values on a bound +- the slack,
     and NaN."""
-    from adaptive.kernels import first_limit_violation_numpy
+    from adaptive.kernels import first_limit_violation
     from payload.limits import LIMIT_TOL
 
     rng = np.random.default_rng(seed)
@@ -369,9 +369,9 @@ def test_the_compiled_limit_check_is_the_numpy_one(seed, rows, joints, spread):
         edge = rng.random((rows, joints)) < 0.1
         q[edge] = np.broadcast_to(upper + LIMIT_TOL * rng.choice([-0.5, 2.0]), q.shape)[edge]
         q[rng.random((rows, joints)) < 0.03] = np.nan
-    got = native.first_limit_violation(q, v, lower, upper, vmax, LIMIT_TOL)
-    want = first_limit_violation_numpy(q, v, lower, upper, vmax, LIMIT_TOL)
-    assert (None if got[0] < 0 else tuple(got)) == want
+    got = first_limit_violation(q, v, (lower, upper, vmax), LIMIT_TOL)
+    want = first_limit_violation(q, v, (lower, upper, vmax), LIMIT_TOL, compiled=False)
+    assert got == want
 
 
 _LONG_RUNS = {

@@ -41,7 +41,7 @@ from scipy.optimize import minimize
 from adaptive import ControlLaw, Reference, SimulationResult, simulate
 from adaptive.laws import BoundLaw
 from robot import Arm, MotorLimits
-from robot.checks import keywords, number, whole
+from robot.checks import keywords, known, number, whole
 
 from .._progress import ProgressCallback, tracker
 from ..capacity import SOLVERS, Binding, Capacity, Motion
@@ -550,13 +550,8 @@ def solve_mesh(
             not converged) it is solved again with twice the knots, warm-started from the
             last motion, up to this many times (the result's ``knots`` says where it ended).
     """
-    known = [f for f in MeshSettings.__dataclass_fields__ if f not in ("arm", "task")]
-    unknown = [k for k in settings if k not in known]
-    if unknown:
-        raise SearchError(
-            f"solve_mesh() got an unexpected keyword argument {unknown[0]!r}; "
-            f"its keywords: {', '.join(known)}"
-        )
+    names = [f for f in MeshSettings.__dataclass_fields__ if f not in ("arm", "task")]
+    known("solve_mesh()", settings, names, SearchError)
     mesh = MeshSettings(arm, Task.require(task), **settings)  # type: ignore[arg-type]
     return _solve_mesh(mesh, whole("knots", knots, 3, MAX_KNOTS, SearchError))
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from enum import StrEnum
 from functools import partial
 
@@ -107,12 +107,16 @@ def _entry(name: str) -> Entry:
 
 def capacity(arm: Arm, task: Task, method: str = "bisection", **options: object) -> Capacity:
     """The capacity of ``task`` for ``arm`` by the registered ``method``; keyword arguments
-    are the method's options (its class in :mod:`payload.options`: an option it does not
-    take is a :class:`PayloadError` naming those it does)."""
+    are the method's options (its class in :mod:`payload.options`), checked there. An option
+    that only other methods take is left out, so that one set serves a loop over the methods;
+    one that no method takes is a :class:`PayloadError` naming the method's."""
     entry = _entry(method)
     function = entry.function
     Task.require(task).check(arm)
-    return function(arm, task, entry.options.of(**options))
+    own = {f.name for f in fields(entry.options)}
+    others = {f.name for e in METHODS.values() for f in fields(e.options)} - own
+    kept = {k: v for k, v in options.items() if k not in others}
+    return function(arm, task, entry.options.of(**kept))
 
 
 def run(setup: Setup, method: str) -> Capacity:

@@ -1,0 +1,59 @@
+// adaptive._native.bench: seconds per call of the compiled kernels, timed in C++ (the
+// benchmarks' floors: one ABA, the gravity terms). Not used by the toolkit itself.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+
+#include <nanobind/eigen/dense.h>
+#include <nanobind/nanobind.h>
+
+#include "settings.hpp"
+
+namespace nb = nanobind;
+using namespace payload_native;
+
+namespace {
+
+// Seconds per call of `call` (which returns a number, so that the loop is kept), over
+// `repeats` calls in a tight loop (the benchmarks' floors).
+template <typename F>
+double seconds_per_call(long repeats, F&& call) {
+  double sink = 0.0;
+  const auto start = std::chrono::steady_clock::now();
+  for (long i = 0; i < repeats; ++i) sink += call();
+  const std::chrono::duration<double> took = std::chrono::steady_clock::now() - start;
+  if (sink == 12345.6789) std::printf(" ");  // keep the loop
+  return took.count() / static_cast<double>(std::max(repeats, 1L));
+}
+
+
+}  // namespace
+
+void bind_bench(nb::module_ m) {
+  m.def(
+      "aba_seconds",
+      [](NativeArm& a, const VectorXd& q, const VectorXd& v, const VectorXd& tau, long repeats) {
+        Dynamics d(a.dynamics);
+        VectorXd out(d.nv());
+        return seconds_per_call(repeats, [&] {
+          d.aba(q, v, tau, out);
+          return out[0];
+        });
+      },
+      "Seconds per ABA call in compiled code (the floor of one evaluation).");
+  m.def(
+      "gravity_seconds",
+      [](NativeArm& a, const VectorXd& q, long repeats, bool terms) {
+        Dynamics d(a.dynamics);
+        VectorXd g0(d.nv()), phi(d.nv());
+        return seconds_per_call(repeats, [&] {
+          if (terms)
+            d.gravity_terms(q, g0, phi);
+          else
+            d.gravity_with(q, 1.5, g0);
+          return g0[0];
+        });
+      },
+      "Seconds per evaluation of the gravity terms (terms=True: G0 and Phi_g, as at each "
+      "evaluation along a moving reference; False: G0 + Phi_g m, as at each output sample).");
+}

@@ -1,0 +1,251 @@
+// The Python module adaptive._native (adaptive/native.py is its Python side): the arm's
+// compiled twin, the settings of a run as classes filled by name, one closed-loop run, and
+// two kernels of the verdict (frame positions, the first limit violation). The timers are
+// the submodule `bench` (bench.cpp).
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <nanobind/eigen/dense.h>
+#include <nanobind/nanobind.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/tuple.h>
+#include <nanobind/stl/vector.h>
+
+#include "integrators.hpp"
+#include "loop.hpp"
+#include "settings.hpp"
+
+namespace nb = nanobind;
+using namespace payload_native;
+
+void bind_bench(nb::module_ m);  // bench.cpp
+
+namespace {
+
+NativeArm* make_arm(const std::vector<int>& parents, const std::vector<std::string>& types,
+                    const RowMatrix& axes, const RowMatrix& placements,
+                    const RowMatrix& inertias, const VectorXd& armature,
+                    const Eigen::Vector3d& gravity, int payload_joint, const VectorXd& unit,
+                    const MatrixXd& mass_map, const MatrixXd& moments_map,
+                    const VectorXd& params) {
+  const std::size_t nj = parents.size();
+  if (types.size() != nj || static_cast<std::size_t>(axes.rows()) != nj ||
+      static_cast<std::size_t>(placements.rows()) != nj ||
+      static_cast<std::size_t>(inertias.rows()) != nj || axes.cols() != 3 ||
+      placements.cols() != 12 || inertias.cols() != 13)
+    throw std::invalid_argument(
+        "one row per joint: axes (3), placements (rotation 9, translation 3), inertias "
+        "(mass, lever 3, inertia 9)");
+  if (unit.size() != 13) throw std::invalid_argument("unit payload: mass, lever 3, inertia 9");
+  JointSpec one;
+  one.mass = unit[0];
+  one.lever = unit.segment(1, 3);
+  for (int r = 0; r < 3; ++r)
+    for (int col = 0; col < 3; ++col) one.inertia(r, col) = unit[4 + 3 * r + col];
+  std::vector<JointSpec> joints(nj);
+  for (std::size_t i = 0; i < nj; ++i) {
+    JointSpec& j = joints[i];
+    j.parent = parents[i];
+    j.type = types[i];
+    j.axis = axes.row(i).transpose();
+    for (int r = 0; r < 3; ++r)
+      for (int col = 0; col < 3; ++col) {
+        j.rotation(r, col) = placements(i, 3 * r + col);
+        j.inertia(r, col) = inertias(i, 4 + 3 * r + col);
+      }
+    j.translation = placements.row(i).segment(9, 3).transpose();
+    j.mass = inertias(i, 0);
+    j.lever = inertias.row(i).segment(1, 3).transpose();
+  }
+  const long np = 10 * static_cast<long>(nj);
+  if (mass_map.rows() != np || mass_map.cols() != 1 || moments_map.rows() != np ||
+      moments_map.cols() != 4 || params.size() != np)
+    throw std::invalid_argument("the gravity maps must have 10 rows per joint");
+  return new NativeArm{Dynamics(joints, armature, gravity, payload_joint, one), mass_map,
+                       moments_map, params};
+}
+
+nb::tuple simulate(NativeArm& arm, const VectorXd& payload_inertia, const LawSettings& law,
+                   const ReferenceSettings& reference, const MotorSettings& motor,
+                   const IntegratorSettings& integrator, const VectorXd& x0, double t_end,
+                   double dt) {
+  const int n = arm.dynamics.nv();
+  const int nz = static_cast<int>(x0.size()) - 2 * n;
+  if (nz < 0 || law.kp.rows() != n || law.kp.cols() != n || law.kv.rows() != n ||
+      law.kv.cols() != n || (law.adaptive && nz != (law.moments ? 4 : 1)) ||
+      (!law.adaptive && nz != 0))
+    throw std::invalid_argument("state, gains and law do not fit the arm");
+  if (payload_inertia.size() != 13)
+    throw std::invalid_argument("payload inertia: mass, lever 3, inertia 9");
+  Loop loop(arm, n, nz);
+  {
+    Eigen::Matrix3d I;
+    for (int r = 0; r < 3; ++r)
+      for (int col = 0; col < 3; ++col) I(r, col) = payload_inertia[4 + 3 * r + col];
+    loop.plant.set_payload_inertia(payload_inertia[0], payload_inertia.segment(1, 3), I);
+  }
+  loop.configure(law, reference, motor);
+  Run run;
+  RowMatrix x, demand;
+  {
+    nb::gil_scoped_release release;
+    std::vector<double> stops;  // a sampled reference's inner samples, within the run
+    const double t_last = std::nearbyint(t_end / dt) * dt;
+    const VectorXd& ts = reference.ts;
+    if (reference.kind == ReferenceKind::samples)
+      for (long i = 1; i + 1 < ts.size(); ++i)
+        if (ts[i] > 0.0 && ts[i] < t_last) stops.push_back(ts[i]);
+    run = integrator.method == Method::dopri5
+              ? dopri5(loop, x0, t_end, dt, integrator, loop.uses_switch(), stops)
+              : rk4(loop, x0, t_end, dt, integrator);
+    // the demand on the output grid, from the form that was integrated
+    if (run.status == RunStatus::interrupted) run.rows = 0;
+    x = run.x.topRows(run.rows);
+    demand.resize(run.rows, n);
+    VectorXd xi(x.cols()), ui(n);
+    for (long i = 0; i < run.rows; ++i) {
+      xi = x.row(i).transpose();
+      loop.grid_demand(static_cast<double>(i) * dt, xi, ui);
+      demand.row(i) = ui.transpose();
+    }
+  }
+  if (run.status == RunStatus::interrupted) throw nb::python_error();  // the KeyboardInterrupt
+  return nb::make_tuple(x, demand, run.status, run.message, loop.nfev, run.nsteps, run.nrej);
+}
+
+// The settings as classes whose fields Python sets by name, the enums by their names.
+void bind_settings(nb::module_& m) {
+  nb::enum_<RunStatus>(m, "RunStatus")
+      .value("completed", RunStatus::completed)
+      .value("diverged", RunStatus::diverged)
+      .value("step_underflow", RunStatus::step_underflow)
+      .value("out_of_budget", RunStatus::out_of_budget)
+      .value("interrupted", RunStatus::interrupted);
+  nb::enum_<ReferenceKind>(m, "ReferenceKind")
+      .value("set_point", ReferenceKind::set_point)
+      .value("quintic", ReferenceKind::quintic)
+      .value("set_points", ReferenceKind::set_points)
+      .value("samples", ReferenceKind::samples);
+  nb::enum_<MotorKind>(m, "MotorKind")
+      .value("none", MotorKind::none)
+      .value("constant", MotorKind::constant)
+      .value("line", MotorKind::line)
+      .value("current_limited", MotorKind::current_limited);
+  nb::enum_<Method>(m, "Method").value("dopri5", Method::dopri5).value("rk4", Method::rk4);
+  nb::class_<LawSettings>(m, "Law")
+      .def(nb::init<>())
+      .def_rw("adaptive", &LawSettings::adaptive)
+      .def_rw("kp", &LawSettings::kp)
+      .def_rw("kv", &LawSettings::kv)
+      .def_rw("guess", &LawSettings::guess)
+      .def_rw("gamma_eps0", &LawSettings::gamma_eps0)
+      .def_rw("gamma_sign", &LawSettings::gamma_sign)
+      .def_rw("lower", &LawSettings::lower)
+      .def_rw("upper", &LawSettings::upper)
+      .def_rw("moments", &LawSettings::moments)
+      .def_rw("phi", &LawSettings::phi)
+      .def_rw("g0", &LawSettings::g0);
+  nb::class_<ReferenceSettings>(m, "Reference")
+      .def(nb::init<>())
+      .def_rw("kind", &ReferenceSettings::kind)
+      .def_rw("q0", &ReferenceSettings::q0)
+      .def_rw("qf", &ReferenceSettings::qf)
+      .def_rw("duration", &ReferenceSettings::duration)
+      .def_rw("points", &ReferenceSettings::points)
+      .def_rw("dwell", &ReferenceSettings::dwell)
+      .def_rw("move", &ReferenceSettings::move)
+      .def_rw("ts", &ReferenceSettings::ts)
+      .def_rw("qs", &ReferenceSettings::qs)
+      .def_rw("vs", &ReferenceSettings::vs);
+  nb::class_<MotorSettings>(m, "Motor")
+      .def(nb::init<>())
+      .def_rw("kind", &MotorSettings::kind)
+      .def_rw("stall", &MotorSettings::stall)
+      .def_rw("slope", &MotorSettings::slope);
+  nb::class_<IntegratorSettings>(m, "Integrator")
+      .def(nb::init<>())
+      .def_rw("method", &IntegratorSettings::method)
+      .def_rw("rtol", &IntegratorSettings::rtol)
+      .def_rw("atol", &IntegratorSettings::atol)
+      .def_rw("max_step", &IntegratorSettings::max_step)
+      .def_rw("max_steps", &IntegratorSettings::max_steps)
+      .def_rw("substeps", &IntegratorSettings::substeps)
+      .def_rw("bound", &IntegratorSettings::bound);
+}
+
+}  // namespace
+
+NB_MODULE(_native, m) {
+  m.doc() = "The saturated closed loop, compiled (adaptive.native is its Python side).";
+  m.attr("INTERFACE") = 5;  // adaptive.native.INTERFACE: raise both when the interface changes
+  bind_settings(m);
+  nb::class_<NativeArm>(m, "NativeArm")
+      .def_prop_ro("nv", [](const NativeArm& a) { return a.dynamics.nv(); })
+      .def(
+          "aba",
+          [](NativeArm& a, const VectorXd& q, const VectorXd& v, const VectorXd& tau) {
+            VectorXd out(a.dynamics.nv());
+            a.dynamics.aba(q, v, tau, out);
+            return out;
+          },
+          "Accelerations of the arm as built (its own model, without a payload); not "
+          "thread-safe (one Data per arm): the loop itself uses its own copy.")
+      .def(
+          "gravity_terms",
+          [](NativeArm& a, const VectorXd& q) {
+            VectorXd g0(a.dynamics.nv()), phi(a.dynamics.nv());
+            a.dynamics.gravity_terms(q, g0, phi);
+            return nb::make_tuple(phi, g0);
+          },
+          "(Phi_g(q), G0(q)) as the loop computes them along a moving reference (one gravity "
+          "pass and the payload's backward pass); not thread-safe.")
+      .def(
+          "gravity",
+          [](NativeArm& a, const VectorXd& q, double mass) {
+            VectorXd out(a.dynamics.nv());
+            a.dynamics.gravity_with(q, mass, out);
+            return out;
+          },
+          "G0(q) + Phi_g(q) m in one gravity pass, as the loop computes the demand on its "
+          "output grid; not thread-safe.")
+      .def(
+          "frame_positions",
+          [](const NativeArm& a, const RowMatrix& qs, int joint, const Eigen::Matrix3d& R,
+             const Eigen::Vector3d& p) {
+            RowMatrix out;
+            {
+              nb::gil_scoped_release release;
+              out = a.dynamics.frame_positions(qs, joint, R, p);
+            }
+            return out;
+          },
+          "Positions (N, 3) in the world frame of the frame on `joint` at (R, p), at the "
+          "configurations qs (N, nq): forward kinematics in compiled code; thread-safe.");
+  m.def(
+      "first_limit_violation",
+      [](const RowMatrix& q, const RowMatrix& v, const VectorXd& lower, const VectorXd& upper,
+         const VectorXd& vmax, double tol) {
+        // payload/limits.py: the first sample with a joint out of its range or over its speed
+        // (a position before a speed in that sample, the first joint of each), or row -1
+        const long n = q.cols();
+        if (v.rows() != q.rows() || v.cols() != n || lower.size() != n || upper.size() != n ||
+            vmax.size() != n)
+          throw std::invalid_argument("q, v (N x n) and the limits (n) do not fit");
+        for (long k = 0; k < q.rows(); ++k) {
+          long speed = -1;
+          for (long i = 0; i < n; ++i) {
+            const double x = q(k, i);
+            if (x < lower[i] - tol || x > upper[i] + tol) return nb::make_tuple(k, i, false);
+            if (speed < 0 && std::abs(v(k, i)) > vmax[i] + tol) speed = i;
+          }
+          if (speed >= 0) return nb::make_tuple(k, speed, true);
+        }
+        return nb::make_tuple(-1L, -1L, false);
+      },
+      "(row, joint, is_speed) of the first sample out of the limits, row -1 if none.");
+  m.def("make_arm", &make_arm, nb::rv_policy::take_ownership);
+  m.def("simulate", &simulate,
+        "One closed-loop run: (x, demand, status, message, nfev, nsteps, nrejected).");
+  bind_bench(m.def_submodule("bench", "Timers of the compiled kernels (benchmarks/)."));
+}

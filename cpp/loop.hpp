@@ -1,0 +1,283 @@
+// The closed loop's right-hand side (adaptive/plant.py, the laws of adaptive/laws.py): the
+// law's demand, the motor's clipping, ABA, the estimate's rate; with a constant q_d the law
+// is the affine c + K x and the saturation's switching functions affine too.
+//
+// The state is x = (q, v, z), z the controller's estimate (empty for PD). The law's torque is
+// Kp (q_d - q) + Kv (v_d - v) + Phi(q_d) z + G0(q_d) (Phi z = Phi theta_guess for PD).
+#pragma once
+
+#include <cmath>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "motor.hpp"
+#include "reference.hpp"
+#include "settings.hpp"
+
+namespace payload_native {
+
+struct Loop {
+  NativeArm& arm;
+  Dynamics plant;
+  Reference ref;
+  Motor motor;
+  int n, nz, dim;
+  bool adaptive;
+  MatrixXd Kp, Kv;
+  double guess, ge, gs, lower, upper;
+  bool moments;
+  // gravity terms at the current t (constant: set once)
+  bool constant;
+  VectorXd qd, vd, g0;
+  MatrixXd phi;  // n x k
+  double terms_t = std::nan("");
+  long terms_held = -1;  // the stretch of rest the terms were computed in (-1: none)
+  // affine form (constant reference): u = c + K x
+  VectorXd c;
+  MatrixXd K;
+  // switching functions: affine d + G x (constant reference) or the generic form
+  bool limited = false;
+  VectorXd d;
+  MatrixXd G;
+  std::vector<int> moving;
+  // work
+  VectorXd u, tau, acc, e;
+  long nfev = 0;
+
+  Loop(NativeArm& a, int nv, int nz_) : arm(a), plant(a.dynamics), n(nv), nz(nz_) {
+    dim = 2 * n + nz;
+    u.resize(n);
+    tau.resize(n);
+    acc.resize(n);
+    e.resize(n);
+    qd.resize(n);
+    vd.resize(n);
+  }
+
+  // The law, the reference and the motor of a run; at a constant reference the law's affine
+  // form and the switching functions are built here.
+  void configure(const LawSettings& law, const ReferenceSettings& reference,
+                 const MotorSettings& motor_settings) {
+    adaptive = law.adaptive;
+    Kp = law.kp;
+    Kv = law.kv;
+    guess = law.guess;
+    ge = law.gamma_eps0;
+    gs = law.gamma_sign;
+    lower = law.lower;
+    upper = law.upper;
+    moments = law.moments;
+    ref = Reference(reference);
+    motor = Motor(motor_settings);
+    constant = ref.kind == ReferenceKind::set_point;
+    if (constant) {
+      qd = ref.q0;
+      vd.setZero();
+      phi = law.phi;
+      g0 = law.g0;
+      build_affine();
+    }
+    build_projection();
+    if (uses_switch()) build_switch();
+  }
+
+  bool uses_switch() const { return motor.kind != MotorKind::none || projecting(); }
+
+  void terms(double t) {
+    if (constant || t == terms_t) return;
+    const long held = ref.held(t);
+    if (held >= 0 && held == terms_held) {
+      terms_t = t;
+      return;
+    }
+    ref.at(t, qd, vd);
+    if (moments) {  // four columns: from the regressor (the run's own copy: thread-safe)
+      const RowMatrix& Y = plant.gravity_regressor(qd);
+      phi = Y * arm.moments_map;
+      g0 = Y * arm.params;
+    } else {  // G0 and Phi_g by two gravity passes (as Y pi and Y P, at a fraction of the cost)
+      g0.resize(n);
+      phi.resize(n, 1);
+      plant.gravity_terms(qd, g0, phi.col(0));
+    }
+    terms_t = t;
+    terms_held = held;
+  }
+
+  void build_affine() {
+    // tau = c + K x: PD c = Kp q_d + Phi guess + G0, K = [-Kp, -Kv];
+    // adaptive c = Kp q_d + G0, K = [-Kp, -Kv, Phi]
+    c = Kp * qd + g0;
+    if (!adaptive) c += phi.col(0) * guess;
+    K.resize(n, dim);
+    K.leftCols(n) = -Kp;
+    K.middleCols(n, n) = -Kv;
+    if (adaptive) K.rightCols(nz) = phi;
+  }
+
+  // The projected estimate's bounds (adaptive/integrators.py: Bounds): the finite ones,
+  // with the sign of their switching function x_m - lower, upper - x_m.
+  std::vector<std::pair<double, double>> bound_rows;  // (bound, sign)
+
+  void build_projection() {
+    bound_rows.clear();
+    if (!adaptive) return;
+    if (std::isfinite(lower)) bound_rows.emplace_back(lower, 1.0);
+    if (std::isfinite(upper)) bound_rows.emplace_back(upper, -1.0);
+  }
+
+  bool projecting() const { return !bound_rows.empty(); }
+
+  // Put the estimate on a bound it has crossed, or would reach within AT_START at its rate,
+  // while it moves towards it (Bounds.snap); true if x changed.
+  bool snap(VectorXd& x, double rate) const {
+    double& m = x[2 * n];
+    if (rate <= 0.0 && m != lower && (m < lower || m - lower <= -rate * AT_START)) {
+      m = lower;
+      return true;
+    }
+    if (rate >= 0.0 && m != upper && (m > upper || upper - m <= rate * AT_START)) {
+      m = upper;
+      return true;
+    }
+    return false;
+  }
+
+  void clip_estimate(VectorXd& x) const {
+    if (projecting()) x[2 * n] = std::min(std::max(x[2 * n], lower), upper);
+  }
+
+  long motor_rows() const {
+    if (motor.kind == MotorKind::none) return 0;
+    return limited ? (constant ? 4 * n + static_cast<long>(moving.size()) : 5 * n) : 2 * n;
+  }
+
+  void build_switch() {
+    // g = (upper - u, u - lower) with the bounds +-K1 - K2 v; the current-limited drive has
+    // both lines of each bound and v_i itself (adaptive/plant.py: Plant.switch); then the
+    // projected estimate's bounds (adaptive/integrators.py: _with_bounds)
+    limited = motor.kind == MotorKind::current_limited;
+    moving.clear();
+    if (limited)
+      for (int i = 0; i < n; ++i)
+        if (motor.slope[i] > 0) moving.push_back(i);
+    if (!constant) return;
+    const long m = motor_rows();
+    const long rows = m + static_cast<long>(bound_rows.size());
+    d.resize(rows);
+    G = MatrixXd::Zero(rows, dim);
+    for (std::size_t j = 0; j < bound_rows.size(); ++j) {
+      d[m + static_cast<long>(j)] = -bound_rows[j].second * bound_rows[j].first;
+      G(m + static_cast<long>(j), 2 * n) = bound_rows[j].second;
+    }
+    if (motor.kind == MotorKind::none) return;
+    MatrixXd S = MatrixXd::Zero(n, dim);
+    for (int i = 0; i < n; ++i) S(i, n + i) = motor.slope[i];
+    d.head(n) = motor.stall - c;
+    d.segment(n, n) = c + motor.stall;
+    G.topRows(n) = -K - S;
+    G.middleRows(n, n) = K + S;
+    if (limited) {
+      d.segment(2 * n, n) = motor.stall - c;
+      d.segment(3 * n, n) = c + motor.stall;
+      G.middleRows(2 * n, n) = -K;
+      G.middleRows(3 * n, n) = K;
+      for (std::size_t j = 0; j < moving.size(); ++j) {
+        d[4 * n + j] = 0.0;
+        G(4 * n + j, n + moving[j]) = 1.0;
+      }
+    }
+  }
+
+  // the torque demand u at (t, x)
+  void demand(double t, const VectorXd& x, VectorXd& out) {
+    if (constant) {
+      out.noalias() = K * x;
+      out += c;
+      return;
+    }
+    terms(t);
+    out.noalias() = Kp * (qd - x.head(n));
+    out.noalias() += Kv * (vd - x.segment(n, n));
+    if (adaptive)
+      out.noalias() += phi * x.tail(nz);
+    else
+      out += phi.col(0) * guess;
+    out += g0;
+  }
+
+  // The demand on the output grid: as demand(), but along a moving reference the gravity
+  // compensation G0 + Phi_g m (m the estimate or the guess) comes from one gravity pass of
+  // the arm with that payload, not two (the grid is denser than the evaluations).
+  void grid_demand(double t, const VectorXd& x, VectorXd& out) {
+    if (constant || moments || ref.held(t) >= 0) {
+      demand(t, x, out);
+      return;
+    }
+    ref.at(t, qd, vd);
+    terms_t = std::nan("");  // qd, vd now belong to t; G0, Phi_g do not
+    plant.gravity_with(qd, adaptive ? x[2 * n] : guess, out);
+    out.noalias() += Kp * (qd - x.head(n));
+    out.noalias() += Kv * (vd - x.segment(n, n));
+  }
+
+  // the estimate's rate (eq 40, projected on the mass)
+  void rate(double t, const VectorXd& x, Eigen::Ref<VectorXd> r) {
+    terms(t);
+    e = qd - x.head(n);
+    const double scale = ge / (1.0 + std::sqrt(e.dot(e)));
+    r.noalias() = phi.transpose() * e;
+    r *= scale;
+    r.noalias() += gs * (phi.transpose() * (vd - x.segment(n, n)));
+    const double mass = x[2 * n];
+    if ((r[0] > 0.0 && mass >= upper) || (r[0] < 0.0 && mass <= lower)) r[0] = 0.0;
+  }
+
+  void rhs(double t, const VectorXd& x, Eigen::Ref<VectorXd> dx) {
+    ++nfev;
+    demand(t, x, u);
+    motor.clip(u, x.segment(n, n), tau);
+    plant.aba(x.head(n), x.segment(n, n), tau, acc);
+    dx.head(n) = x.segment(n, n);
+    dx.segment(n, n) = acc;
+    if (nz > 0) rate(t, x, dx.tail(nz));
+  }
+
+  void g(double t, const VectorXd& x, VectorXd& out) {
+    if (constant) {
+      out.noalias() = G * x;
+      out += d;
+      return;
+    }
+    const long m = motor_rows();
+    out.resize(m + static_cast<long>(bound_rows.size()));
+    for (std::size_t j = 0; j < bound_rows.size(); ++j)
+      out[m + static_cast<long>(j)] = bound_rows[j].second * (x[2 * n] - bound_rows[j].first);
+    if (motor.kind == MotorKind::none) return;
+    demand(t, x, u);
+    for (int i = 0; i < n; ++i) {
+      const double v = x[n + i], line = motor.slope[i] * v;
+      out[i] = motor.stall[i] - line - u[i];
+      out[n + i] = u[i] + motor.stall[i] + line;
+      if (limited) {
+        out[2 * n + i] = motor.stall[i] - u[i];
+        out[3 * n + i] = u[i] + motor.stall[i];
+        out[4 * n + i] = v;
+      }
+    }
+  }
+
+  // the blow-up check (adaptive/integrators.py: blowup_check); empty when the state is sane
+  std::string check(double t, const VectorXd& x, double bound) const {
+    if (x.dot(x) <= bound * bound) return "";
+    const double worst = x.cwiseAbs().maxCoeff();
+    const double worst_qv = x.head(2 * n).cwiseAbs().maxCoeff();
+    if (worst < INFINITY && worst_qv <= bound) return "";
+    if (!x.allFinite()) return "state is not finite at t = " + format("%.4g", t) + " s";
+    return "state left the sane bound |q|, |v| <= " + format("%g", bound) + " at t = " +
+           format("%.4g", t) + " s (" + format("%.3g", worst_qv) + ")";
+  }
+};
+
+}  // namespace payload_native

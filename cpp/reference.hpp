@@ -1,0 +1,92 @@
+// The desired motion q_d(t), v_d(t) (adaptive/trajectory.py): a set point, a quintic, set
+// points joined by quintics, or samples (linear between them, as np.interp).
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+
+#include "settings.hpp"
+
+namespace payload_native {
+
+struct Reference : ReferenceSettings {
+  Reference() = default;
+  explicit Reference(const ReferenceSettings& s) : ReferenceSettings(s) {}
+
+  static void quintic(const VectorXd& a, const VectorXd& b, double T, double t, VectorXd& qd,
+                      VectorXd& vd) {
+    const double tau = std::min(std::max(t / T, 0.0), 1.0);
+    const double s = tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * tau * tau);
+    const double ds = 30.0 * tau * tau * (1.0 - tau) * (1.0 - tau) / T;
+    qd = a + s * (b - a);
+    vd = ds * (b - a);
+  }
+
+  // Which stretch of rest t falls in (the same q_d and v_d, to the bit, for every t in it),
+  // or -1 while the reference moves: the gravity terms there are computed once.
+  long held(double t) const {
+    switch (kind) {
+      case ReferenceKind::set_point:
+        return 0;
+      case ReferenceKind::quintic:
+        return t <= 0.0 ? 0 : (t >= duration ? 1 : -1);
+      case ReferenceKind::set_points: {
+        const double period = move + dwell;
+        const long last = static_cast<long>(points.rows()) - 1;
+        long k = -1;
+        if (t > dwell) k = static_cast<long>(std::floor(std::max(0.0, t - dwell) / period));
+        if (k < 0) return 0;
+        if (k >= last) return 1;
+        const double local = t - dwell - static_cast<double>(k) * period;
+        return local >= move ? 2 + k : -1;
+      }
+      default:
+        return t <= ts[0] ? 0 : (t >= ts[ts.size() - 1] ? 1 : -1);
+    }
+  }
+
+  void at(double t, VectorXd& qd, VectorXd& vd) const {
+    switch (kind) {
+      case ReferenceKind::set_point:
+        qd = q0;
+        vd.setZero();
+        return;
+      case ReferenceKind::quintic:
+        quintic(q0, qf, duration, t, qd, vd);
+        return;
+      case ReferenceKind::set_points: {
+        const double period = move + dwell;
+        const long last = static_cast<long>(points.rows()) - 1;
+        long k = -1;
+        if (t > dwell) k = static_cast<long>(std::floor(std::max(0.0, t - dwell) / period));
+        if (k < 0 || k >= last) {
+          qd = points.row(k < 0 ? 0 : last).transpose();
+          vd.setZero();
+          return;
+        }
+        const double local = t - dwell - static_cast<double>(k) * period;
+        quintic(points.row(k).transpose(), points.row(k + 1).transpose(), move, local, qd, vd);
+        return;
+      }
+      default: {  // np.interp: linear, held at the ends
+        const long n = ts.size();
+        if (t <= ts[0]) {
+          qd = qs.row(0).transpose();
+          vd = vs.row(0).transpose();
+        } else if (t >= ts[n - 1]) {
+          qd = qs.row(n - 1).transpose();
+          vd = vs.row(n - 1).transpose();
+        } else {
+          const long j = std::upper_bound(ts.data(), ts.data() + n, t) - ts.data() - 1;
+          const double w = (t - ts[j]) / (ts[j + 1] - ts[j]);
+          for (long i = 0; i < qs.cols(); ++i) {
+            qd[i] = (qs(j + 1, i) - qs(j, i)) * w + qs(j, i);
+            vd[i] = (vs(j + 1, i) - vs(j, i)) * w + vs(j, i);
+          }
+        }
+      }
+    }
+  }
+};
+
+}  // namespace payload_native

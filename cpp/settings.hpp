@@ -1,0 +1,81 @@
+// The settings of one compiled run, as the Python side fills them by name (bindings.cpp binds
+// each struct as a class and each enum by its names): the law (adaptive/laws.py's LawForm),
+// the reference (adaptive/trajectory.py), the motor (robot/motors.py), the integrator
+// (adaptive/integrators.py: IntegratorSettings) and how a run ended (RunStatus).
+#pragma once
+
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <string>
+
+#include <Eigen/Core>
+
+#include "dynamics.hpp"
+
+namespace payload_native {
+
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+// adaptive.integrators.RunStatus, and an interrupt (Ctrl-C) that the Python side raises.
+enum class RunStatus { completed, diverged, step_underflow, out_of_budget, interrupted };
+enum class ReferenceKind { set_point, quintic, set_points, samples };
+// none: no saturation; line: Korayem's; current_limited: never beyond K1 (robot.motors.Drive)
+enum class MotorKind { none, constant, line, current_limited };
+enum class Method { dopri5, rk4 };
+
+// The law: Kp (q_d - q) + Kv (v_d - v) + Phi(q_d) z + G0(q_d), its estimate's update eq (40)
+// with gains gamma_eps0 and gamma_sign, projected onto [lower, upper]; PD uses `guess`.
+// phi and g0: the gravity terms at a constant reference (computed once, in Python).
+struct LawSettings {
+  bool adaptive = false;
+  MatrixXd kp, kv;
+  double guess = 0.0, gamma_eps0 = 0.0, gamma_sign = 0.0;
+  double lower = -std::numeric_limits<double>::infinity();
+  double upper = std::numeric_limits<double>::infinity();
+  bool moments = false;  // four parameters (m, m c) instead of the mass
+  MatrixXd phi;
+  VectorXd g0;
+};
+
+struct ReferenceSettings {
+  ReferenceKind kind = ReferenceKind::set_point;
+  VectorXd q0, qf;         // set point (q0), quintic (q0 to qf over duration)
+  double duration = 1.0;
+  RowMatrix points;        // set points, a quintic `move` between each, `dwell` at each
+  double dwell = 0.0, move = 1.0;
+  VectorXd ts;             // samples: t, q, v (linear between them)
+  RowMatrix qs, vs;
+};
+
+struct MotorSettings {
+  MotorKind kind = MotorKind::none;
+  VectorXd stall, slope;
+};
+
+struct IntegratorSettings {
+  Method method = Method::dopri5;
+  double rtol = 1e-6, atol = 1e-7, max_step = 0.02;
+  long max_steps = 200000, substeps = 1;
+  double bound = 1e3;  // |q|, |v| beyond which the run has diverged
+};
+
+// The compiled twin of a robot.Arm: its dynamics, and the maps from the joint torque
+// regressor to the gravity terms (Phi_g = Y P, G0 = Y pi).
+struct NativeArm {
+  Dynamics dynamics;
+  MatrixXd mass_map;     // 10 (njoints - 1) x 1: the payload's shape, per kg
+  MatrixXd moments_map;  // 10 (njoints - 1) x 4: per (m, m c) in the payload frame
+  VectorXd params;       // 10 (njoints - 1): the arm's own parameters
+};
+
+constexpr double AT_START = 1e-9;  // s: a root this close to a step's start is already made
+
+inline std::string format(const char* fmt, double a) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, fmt, a);
+  return buf;
+}
+
+}  // namespace payload_native

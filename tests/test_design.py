@@ -1,0 +1,195 @@
+"""The redesign's contracts: the specs, the options table that fills them, each method's
+options class, the engine interface, and the README's example."""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from dataclasses import fields
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from adaptive import AdaptivePD, EngineChoice, PythonEngine, resolve, simulate
+from adaptive import native as native_module
+from payload import get_scenario
+from payload.cli.common import setup_arguments
+from payload.exceptions import PayloadError
+from payload.methods.registry import METHODS, capacity, run
+from payload.options import ClosedLoopOptions, MethodOptions, OptimalOptions
+from payload.setup import build, from_options
+from payload.specs import FIELDS, SPECS, ArmSpec, GainSpec, SearchSpec, TaskSpec, split_options
+from robot import Arm
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def test_every_option_of_the_table_names_an_existing_spec_field():
+    text = resources.files("payload.cli").joinpath("cli_options.toml").read_text("utf-8")
+    entries = tomllib.loads(text)["option"]
+    named = [e["spec"] for e in entries if "spec" in e]
+    assert len(named) >= 30
+    for key in named:
+        group, _, name = key.partition(".")
+        assert group in SPECS, key
+        assert name in {f.name for f in fields(SPECS[group])}, key
+    # every spec field is reachable from the command line
+    assert {k.partition(".")[2] for k in named} == set(FIELDS)
+
+
+def test_the_cli_fills_the_specs_generically():
+    from payload.cli.args import build_parser
+
+    argv = [
+        "--robot",
+        "ur5",
+        "--q0=-1,0,0,0,0,0",
+        "--qf",
+        "0.5",
+        "--duration",
+        "2",
+        "--ignore-limits",
+        "--gains",
+        "stiff",
+        "--motor-drive",
+        "line",
+        "--kp",
+        "300",
+    ]
+    args = build_parser().parse_args(argv)
+    flat = setup_arguments(args)
+    assert flat["robot"] == "ur5" and flat["q0"] == [-1, 0, 0, 0, 0, 0] and flat["qf"] == [0.5]
+    assert flat["limits"] is False and flat["gain_rule"] == "stiff"
+    assert flat["motor_drive"] == "line" and flat["kp"] == [300.0]
+    specs = split_options(flat)
+    assert specs["task"] == TaskSpec(q0=[-1, 0, 0, 0, 0, 0], qf=[0.5], duration=2.0, limits=False)
+    assert specs["gains"].gain_rule == "stiff" and specs["gains"].kp == [300.0]
+    assert specs["motor"].motor_drive == "line"
+
+
+def test_build_and_from_options_give_the_same_setup():
+    task = {"q0": [0.0] * 6, "qf": [0.3, -0.3, 0.3, 0, 0, 0], "duration": 2.0}
+    a = build(arm=ArmSpec(robot="ur5"), task=TaskSpec(**task), search=SearchSpec(upper=5.0))
+    b = from_options(robot="ur5", upper=5.0, **task)
+    assert a.to_dict() == b.to_dict()
+    assert run(a, "trajectory").capacity == run(b, "trajectory").capacity
+
+
+def test_a_scenario_with_specs_reproduces_the_paper_figure():
+    setup = build(get_scenario("fig5"), gains=GainSpec(), search=SearchSpec())
+    assert run(setup, "bisection").capacity == pytest.approx(12.11, abs=0.005)
+
+
+@pytest.mark.parametrize(
+    "call, words",
+    [
+        (lambda: SearchSpec(solver="cplex"), "solver must be one of ipopt, slsqp"),
+        (lambda: GainSpec(gain_rule="soft"), "gain_rule must be one of velocity_limited, stiff"),
+        (lambda: split_options({"kpp": 1}), "no option 'kpp'"),
+        (lambda: build(task={"q0": [0]}), "task must be a payload.specs.TaskSpec"),
+        (lambda: ArmSpec(unlock=["x"]), "unlock frees the automatic locks"),
+    ],
+)
+def test_bad_specs_are_the_packages_error(call, words):
+    with pytest.raises(PayloadError, match=re.escape(words)):
+        call()
+
+
+def test_each_method_checks_its_own_options():
+    sc = get_scenario("fig5")
+    arm, task = sc.arm(), sc.task()
+    for name, entry in METHODS.items():
+        assert issubclass(entry.options, MethodOptions), name
+    with pytest.raises(PayloadError, match="no option 'knotz'"):
+        capacity(arm, task, "optimal", knotz=10)
+    # the closed loop's own option is left out for a method that does not take it
+    answer = capacity(arm, task, "trajectory", controller=sc.controller(), upper=60)
+    assert answer.capacity == pytest.approx(24.80, abs=0.005)
+    with pytest.raises(PayloadError, match="knots must be"):
+        OptimalOptions(knots=2)
+    with pytest.raises(PayloadError, match="engine must be one of auto, compiled, python"):
+        ClosedLoopOptions(engine="gpu")
+
+
+def test_progress_is_a_callback():
+    steps = []
+    sc = get_scenario("fig5")
+    answer = capacity(
+        sc.arm(),
+        sc.task(),
+        "bisection",
+        controller=sc.controller(),
+        upper=60,
+        progress=steps.append,
+    )
+    assert answer.capacity == pytest.approx(12.11, abs=0.005)
+    moving = [s for s in steps if not s.finished]
+    assert len(moving) == answer.evaluations and moving[-1].done == answer.evaluations
+    assert steps[-1].finished and all(s.label == "max payload (bisection)" for s in steps)
+
+
+def test_the_engines_behind_one_interface_give_one_motion():
+    arm = Arm.paper(gravity=9.81)
+    law = AdaptivePD([250.0, 90.0], [80.0, 16.0], 20.0, 2.0)
+    q0 = np.array([0.2674, 1.4328])
+    engine, why = resolve(arm, "python")
+    assert isinstance(engine, PythonEngine) and why == ""
+    python = simulate(
+        arm,
+        law,
+        q0,
+        q0 + np.array([1.0, 0.0]),
+        1.5,
+        payload=2.0,
+        engine="python",
+        method="rk4",
+        substeps=2,
+    )
+    assert python.engine == "python"
+    if not native_module.available():
+        pytest.skip(native_module.BUILD_ERROR)
+    assert resolve(arm, EngineChoice.AUTO)[0].name == "compiled"
+    compiled = simulate(
+        arm,
+        law,
+        q0,
+        q0 + np.array([1.0, 0.0]),
+        1.5,
+        payload=2.0,
+        engine="compiled",
+        method="rk4",
+        substeps=2,
+    )
+    assert compiled.engine == "compiled"
+    np.testing.assert_allclose(compiled.q, python.q, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(compiled.theta_hat, python.theta_hat, rtol=0, atol=1e-10)
+
+
+def test_an_unknown_integrator_keyword_is_named():
+    from adaptive import SimulationError
+
+    arm = Arm.paper()
+    law = AdaptivePD([250.0, 90.0], [80.0, 16.0], 20.0, 2.0)
+    with pytest.raises(SimulationError, match="unexpected keyword argument 'rtoll'"):
+        simulate(arm, law, [0.3, 1.4], [0.5, 1.4], 0.1, rtoll=1e-6)
+
+
+def test_the_readme_example_runs(capsys):
+    text = README.read_text(encoding="utf-8")
+    block = re.search(r"## A short example\n\n```python\n(.*?)```", text, re.S).group(1)
+    exec(compile(block, str(README), "exec"), {})
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("max payload 12.1")  # the paper's Fig. 5 task
+    assert float(out[1]) == pytest.approx(24.80, abs=0.005)
+    assert abs(float(out[-1]) - 3.0) < 0.05  # the online estimate of the 3 kg payload
+
+
+def test_the_readme_is_the_users_document():
+    lines = README.read_text(encoding="utf-8").splitlines()
+    assert len(lines) <= 300
+    assert lines[3].startswith("pip install . && max-payload")
+    assert lines[4].startswith('pip install ".[test]" && python -m pytest')
+    for link in re.findall(r"\(docs/([a-z-]+\.md)\)", "\n".join(lines)):
+        assert (README.parent / "docs" / link).is_file(), link
