@@ -68,9 +68,7 @@ class ArmSpec:
                 "unlock frees the automatic locks of an example-robot-data robot (--robot); "
                 "a URDF's joints are locked only by lock"
             )
-        if self.gravity_vector is not None and (
-            self.gravity is not None or self.mount is not None
-        ):
+        if self.gravity_vector is not None and (self.gravity is not None or self.mount is not None):
             raise PayloadError(
                 "give a gravity vector, or a gravity magnitude with a mount, not both"
             )

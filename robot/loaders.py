@@ -280,5 +280,3 @@ def _add_payload_frame(model: pin.Model, name: str, link: str, offset: Sequence[
     body = model.frames[parent]
     placement = body.placement * pin.SE3(np.eye(3), xyz)
     model.addFrame(pin.Frame(name, body.parentJoint, parent, placement, pin.FrameType.OP_FRAME))
-
-
