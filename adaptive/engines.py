@@ -11,21 +11,19 @@ the engine that runs, and says why ``auto`` chose the Python loop.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from enum import StrEnum
 from typing import Protocol
 
 import numpy as np
 
-from robot import Arm, MotorLimits
+from robot import Arm
 
 from . import native
 from .exceptions import SimulationError
-from .integrators import BLOWUP_BOUND, Bounds, IntegratorSettings, LoopRun, dopri5, rk4
+from .integrators import BLOWUP_BOUND, Bounds, LoopRun, dopri5, rk4
 from .integrators import blowup_check as _blowup_check
-from .laws import BoundLaw
+from .loop import Loop
 from .plant import Plant
-from .trajectory import Reference
 
 
 class EngineChoice(StrEnum):
@@ -48,22 +46,6 @@ class EngineChoice(StrEnum):
 
 ENGINES = tuple(c.value for c in EngineChoice)
 """The engines' names as ``simulate(engine=...)`` takes them."""
-
-
-@dataclass(frozen=True, eq=False)
-class Loop:
-    """One closed-loop run to integrate (as :func:`adaptive.simulate` checked it); ``motor``
-    None: the torque is not saturated."""
-
-    arm: Arm
-    law: BoundLaw
-    reference: Reference
-    payload: float
-    motor: MotorLimits | None
-    x0: np.ndarray
-    duration: float
-    dt: float
-    integrator: IntegratorSettings
 
 
 class Engine(Protocol):

@@ -19,7 +19,6 @@ import importlib.util
 import pkgutil
 import weakref
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -28,10 +27,8 @@ from robot import Arm, MotorLimits
 from .exceptions import SimulationError
 from .integrators import BLOWUP_BOUND, LoopRun, RunStatus
 from .laws import LawForm
+from .loop import Loop
 from .trajectory import Quintic, Reference, SetPoint, SetPoints, Trajectory
-
-if TYPE_CHECKING:
-    from .engines import Loop
 
 INTERFACE = 5
 """The version of the compiled module's interface this file calls (``_native.INTERFACE``)."""

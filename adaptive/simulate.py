@@ -19,7 +19,7 @@ from robot import Arm, MotorLimits
 from robot.checks import known, number, payload_mass
 
 from . import native
-from .engines import PYTHON, EngineChoice, Loop, resolve
+from .engines import PYTHON, EngineChoice, resolve
 from .exceptions import SimulationError
 from .integrators import (
     BLOWUP_BOUND,
@@ -32,6 +32,7 @@ from .integrators import (
     RunStatus,
 )
 from .laws import ControlLaw, Estimating
+from .loop import Loop
 from .plant import clipper
 from .trajectory import Reference, as_reference
 

@@ -25,7 +25,7 @@ from .exceptions import (
     FrameNotFound,
     ModelError,
 )
-from .frames import tip_frame
+from .frames import frame_id, tip_frame
 from .loaded import LoadedModel
 from .motors import MotorLimits
 from .mounting import gravity_in_base
@@ -46,13 +46,6 @@ def _effort_limit(model: pin.Model, effort_limit: object, nv: int) -> np.ndarray
     if np.any(limit <= 0.0) or np.any(limit > MAX_EFFORT):
         raise ModelError(f"effort_limit must be in (0, {MAX_EFFORT:g}] N m, got {limit.tolist()}")
     return limit
-
-
-def frame_id(model: pin.Model, name: str) -> int:
-    """The frame of that name; a link's (BODY) frame where a joint has the same name."""
-    ids = [i for i, f in enumerate(model.frames) if f.name == name]
-    bodies = [i for i in ids if model.frames[i].type == pin.FrameType.BODY]
-    return (bodies or ids)[0]
 
 
 def _parameter_map(placement: pin.SE3) -> np.ndarray:

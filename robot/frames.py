@@ -1,4 +1,5 @@
-"""The default payload frame: the tip of the kinematic chain."""
+"""Frames of a model: the default payload frame (the tip of the kinematic chain), and a frame
+by name."""
 
 from __future__ import annotations
 
@@ -31,3 +32,10 @@ def tip_frame(model: pin.Model) -> str:
             if pattern.search(name):
                 return name
     return bodies[-1] if bodies else frames[-1]
+
+
+def frame_id(model: pin.Model, name: str) -> int:
+    """The frame of that name; a link's (BODY) frame where a joint has the same name."""
+    ids = [i for i, f in enumerate(model.frames) if f.name == name]
+    bodies = [i for i in ids if model.frames[i].type == pin.FrameType.BODY]
+    return (bodies or ids)[0]

@@ -19,7 +19,6 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .arm import frame_id
 from .checks import known
 from .consistency import compare_model
 from .exceptions import (
@@ -30,6 +29,7 @@ from .exceptions import (
     URDFNotFound,
     URDFParseError,
 )
+from .frames import frame_id
 from .payloads import Payload
 from .provenance import Provenance
 from .urdf_edit import continuous_as_revolute, distinct_link_names, gripper_joints

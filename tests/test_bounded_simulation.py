@@ -104,6 +104,7 @@ def test_projection_keeps_the_estimate_in_its_bounds():
     assert abs(projected.theta_hat[-1] - 3.0) < 0.05
 
 
+@pytest.mark.slow
 def test_current_limited_drive_never_beats_the_stall_torque(paper_arm):
     """Nested torque bounds give nested capacities where the method is exact or optimal:
     current-limited (inside the constant K1) <= constant, and <= Korayem's line (which

@@ -78,6 +78,7 @@ def test_trajectory_method(capsys):
     assert data["result"]["evaluations"] == 0
 
 
+@pytest.mark.slow
 def test_optimal_method_and_out(tmp_path, capsys):
     assert main(["--method", "optimal", "--json", "--out", str(tmp_path)]) == 0
     data = json.loads(capsys.readouterr().out)
@@ -94,6 +95,7 @@ def test_sweep_agrees_with_bisection(capsys):
     assert abs(bis - sweep) <= 0.5
 
 
+@pytest.mark.slow
 def test_all_table():
     p = run("--all")
     assert p.returncode == 0, p.stderr

@@ -40,6 +40,7 @@ def test_optimal_that_cannot_hold_is_infeasible(capsys):
     assert "joint joint1 at t = 0.000 s needs 86.172 N m without payload" in err
 
 
+@pytest.mark.slow
 def test_optimal_that_failed_is_not_converged(capsys, tmp_path):
     """Velocity limits of 1 rad/s on the paper's arm: IPOPT (the default) solves the program
     on 20, 40 and 80 knots, an answer within the bound, checked open loop; SLSQP solves 20
@@ -236,6 +237,7 @@ def test_a_reader_never_sees_a_mixed_set(tmp_path):
     assert (target / "a").read_text() == "200"
 
 
+@pytest.mark.slow
 def test_concurrent_runs_each_leave_a_whole_set(tmp_path):
     target = tmp_path / "same"
     procs = [
@@ -402,6 +404,7 @@ def test_an_empty_payload_shape_is_an_error():
     assert p.returncode == 2 and "empty" in p.stderr and len(p.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_one_value_serves_every_joint_for_q0_and_qf():
     """As the README says of vectors: --q0 0.5 is 0.5 for every joint (issue 25)."""
     one = run("--robot", "ur5", "--q0", "0.3", "--qf", "0.5", "--duration", "3",
@@ -415,6 +418,7 @@ def test_one_value_serves_every_joint_for_q0_and_qf():
     assert json.loads(paper.stdout)["task"]["q0"] == [0.5, 0.5]
 
 
+@pytest.mark.slow
 def test_a_robot_name_that_loads_another_model_says_so():
     """example-robot-data's ur3 loads ur5_robot.urdf (issue 25): the header names the file,
     one warning line says so; ur5 itself says nothing."""
@@ -430,6 +434,7 @@ def test_a_robot_name_that_loads_another_model_says_so():
     assert ur5.stderr == "" and "model " not in ur5.stdout.splitlines()[0]
 
 
+@pytest.mark.slow
 def test_lock_adds_to_the_gripper_locks_and_unlock_frees_them():
     """--lock holds more joints besides the automatic gripper locks; --unlock frees those
     (issue 25: on Baxter all four fingers had to be listed by hand)."""

@@ -101,6 +101,7 @@ def test_a_folder_that_is_not_a_store_is_refused_in_one_line(tmp_path):
     assert "\n" not in str(info.value)
 
 
+@pytest.mark.slow
 def test_cli_says_what_was_set_aside(tmp_path):
     store = tmp_path / "map"
     args = [

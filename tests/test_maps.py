@@ -88,6 +88,7 @@ def test_workspace_cells_equal_single_calls():
     assert ((r <= 0.65 + 1e-9) & (r >= 0.15 - 1e-9)).all()
 
 
+@pytest.mark.slow
 def test_duration_cells_equal_single_calls_and_run_on_the_embedded_cluster():
     """The default backend (an embedded local cluster of processes) gives the plain loop's
     values exactly, and the cells ran in other processes."""
@@ -270,6 +271,7 @@ def test_an_unreachable_scheduler_is_one_line(capsys, monkeypatch):
 
 
 # ---------------------------------------------------------------------- physics
+@pytest.mark.slow
 def test_capacity_never_falls_as_the_motion_slows():
     """Trajectory: a slower quintic lowers every inertial and Coriolis torque (exactly:
     τ = M(q(s)) q'' / T^2 + ... along the same path); optimal: without gravity the arm holds
@@ -282,6 +284,7 @@ def test_capacity_never_falls_as_the_motion_slows():
         assert np.all(np.diff(rows["capacity"].to_numpy()) > 0)
 
 
+@pytest.mark.slow
 def test_capacity_with_gravity_never_falls_where_the_goal_can_be_held():
     arm_args = {"gravity": 9.81, "effort_limit": [120.0, 40.0]}
     result = duration_map(("trajectory", "optimal"), durations="1:3:0.5", workers=0, **arm_args)
@@ -350,6 +353,7 @@ def test_bad_map_input_is_named(call, message):
         call()
 
 
+@pytest.mark.slow
 def test_cli_map_json_and_figures(tmp_path):
     from payload.cli import main
 

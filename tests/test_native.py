@@ -167,6 +167,7 @@ def test_dopri5_agrees_with_the_python_loop(case, saturate):
     assert gap <= 5.0 * spread, f"{gap:.1e} apart, the Python loop's own spread {spread:.1e}"
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None, derandomize=True)
 @given(
     arm_name=st.sampled_from(["fig5_gravity", "ur5"]),
@@ -402,6 +403,7 @@ print("finished", flush=True)
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["dopri5", "rk4"])
 def test_ctrl_c_stops_a_long_compiled_run(method):
     """The compiled loop runs without the GIL; it looks for Ctrl-C every few thousand steps,

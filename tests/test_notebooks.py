@@ -25,6 +25,7 @@ def test_every_notebook_is_listed():
     assert sorted(p.name for p in NOTEBOOKS.glob("*.ipynb")) == sorted(FIGURES)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(FIGURES))
 def test_notebook_runs_and_shows_its_figures(name):
     nb = nbformat.read(NOTEBOOKS / name, as_version=4)

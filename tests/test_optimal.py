@@ -113,6 +113,7 @@ def test_gradients_against_finite_differences(paper_arm_gravity, rng, slope):
         assert np.abs(J - fd).max() <= 1e-6 * max(1.0, np.abs(fd).max())
 
 
+@pytest.mark.slow
 def test_speed_torque_optimal(paper_arm):
     sc = get_scenario("fig5")
     motor = MotorLimits.speed_torque([25.0, 9.0], [3.0, 1.0])
@@ -169,6 +170,7 @@ def test_fig5_optimal_is_within_half_a_percent_of_its_converged_value(fig5_conve
     assert converged - res.capacity <= 2 * res.estimated_gap * res.capacity
 
 
+@pytest.mark.slow
 def test_slsqp_says_when_it_cannot_refine():
     """SLSQP fails on the 40-knot mesh of Fig. 5: its 20-knot answer is 'at least'."""
     sc = get_scenario("fig5")

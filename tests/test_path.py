@@ -53,6 +53,7 @@ def test_quintic_below_path_below_optimal_on_every_scenario(name):
     assert value["path"] <= value["optimal"] * (1 + GRID_TOL)
 
 
+@pytest.mark.slow
 def test_quintic_below_path_below_optimal_on_a_ur5():
     ur5 = Arm.from_example_robot_data("ur5")
     task = Task(np.zeros(6), [0.4, -0.5, 0.5, 0, 0, 0], 1.5)
@@ -65,6 +66,7 @@ def test_quintic_below_path_below_optimal_on_a_ur5():
     assert same.status == "found" and abs(same.capacity - path) <= 0.01 * path
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["fig5", "fig6"])
 def test_optimal_on_the_straight_path_equals_the_path_capacity(name):
     """The optimal program restricted to the straight path answers the path capacity's

@@ -87,6 +87,7 @@ def test_trajectory_breaks_a_velocity_limit_for_every_payload(ur5):
     assert slow.capacity > 0
 
 
+@pytest.mark.slow
 def test_optimal_program_obeys_the_velocity_limit(tmp_path):
     """Velocity limits of 1 rad/s on the paper's arm: the optimal motion stays under them
     and carries less than without them (its free optimum reaches 1.34 rad/s)."""

@@ -187,6 +187,7 @@ def test_from_a_urdf_link():
     np.testing.assert_allclose(shape.gyration[1, 1], 0.205625 / 15.0)
 
 
+@pytest.mark.slow
 def test_the_cli_takes_a_shape_in_every_method(capsys):
     shape = ["--payload-shape", "box:0.1x0.1x0.2", "--payload-com", "0.05,0,0.1"]
     answers = {}

@@ -23,6 +23,7 @@ def switch_often():
     sys.setswitchinterval(before)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["trajectory", "path", "optimal", "bisection"])
 def test_a_shared_arm_answers_as_sequentially(method):
     arm = Arm.from_example_robot_data("ur5")

@@ -137,6 +137,7 @@ def run_cli(*args):
     )
 
 
+@pytest.mark.slow
 def test_cli_warnings_are_one_line_each_and_in_the_json(tmp_path):
     import json
 

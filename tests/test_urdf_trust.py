@@ -131,6 +131,7 @@ def test_the_built_model_is_compared_with_the_validated_urdf():
         compare_model(limited, tree, "paper")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("robot", ["ur5", "panda", "kinova", "so100", "baxter", "talos_arm"])
 def test_real_arms_pass_the_comparison(robot):
     arm = Arm.from_example_robot_data(robot)

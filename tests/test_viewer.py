@@ -141,6 +141,7 @@ def screenshot(html_path, png_path):
     return matplotlib.image.imread(png_path)[..., :3]
 
 
+@pytest.mark.slow
 @pytest.mark.browser
 @pytest.mark.skipif(
     CHROMIUM is None and not os.environ.get("REQUIRE_BROWSER"),
