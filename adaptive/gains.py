@@ -17,7 +17,19 @@ whose step response respects the joint's limits:
   balances its ∫ q̃̇ = -Δ and the estimate does not drift during the move;
 - Γ = 0.005 ω_min Kp_min / (ε0 ‖Φ_g(q_f)‖²): the estimate's integral action
   (Γ ε0 ‖Φ_g‖² N m/(rad s)) 200 times slower than the PD, so that the transient of a
-  large move does not push the estimate away from the payload.
+  large move does not push the estimate away from the payload;
+- last, the condition of PD with desired gravity compensation: the goal is a stable
+  equilibrium only where Kp + ∂G/∂q ≻ 0 (at q = q_d + δ, M δ̈ ≈ -(Kp + ∂G/∂q) δ - Kv δ̇).
+  ∂G/∂q (Pinocchio's ``computeGeneralizedGravityDerivatives``, symmetric: the Hessian of the
+  potential) is evaluated along the straight path from q0 to qf; where λmin(Kp + ∂G/∂q)
+  falls below :data:`STABILITY_MARGIN` times the smallest Kp, every Kp is raised by the
+  same amount until it does not, and Kv set again for critical damping. On a light arm
+  with soft, velocity-limited gains (Kinova's Kp of 2.5-8.5 N m/rad against ∂G/∂q down to
+  -8) the goal is otherwise unstable at zero payload. The condition holds along the
+  straight path only: a step can still swing the arm far from it (Kinova's issue move ends
+  at another equilibrium, 1 rad away), and Kelly's global condition λmin(Kp) > max ‖∂G/∂q‖
+  (23.5 N m/rad there) makes the step break the velocity limits; such arms want a tracking
+  law (:mod:`adaptive.tracking`) or the paper's law along a quintic.
 
 With it a 1 rad move of each of the three proximal joints in 2 s from mid-range is feasible
 at zero payload on example-robot-data's ur5, ur10, panda and xarm7 with their velocity
@@ -35,6 +47,7 @@ from dataclasses import asdict, dataclass
 from enum import StrEnum
 
 import numpy as np
+import pinocchio as pin
 
 from robot import Arm
 
@@ -60,6 +73,10 @@ CALIBRATION_MARGIN = 0.9
 """The fraction of a velocity limit the simulated step may reach after calibration."""
 ADAPTATION_RATIO = 0.005
 """The estimate's integral action as a fraction of the PD's bandwidth."""
+STABILITY_MARGIN = 0.5
+"""λmin(Kp + ∂G/∂q) along the move is kept at least this times the smallest Kp."""
+STABILITY_SAMPLES = 11
+"""Points of the straight path from q0 to qf where ∂G/∂q is evaluated."""
 
 
 @dataclass(frozen=True)
@@ -92,6 +109,40 @@ def default_gains(arm: Arm, q0: object, qf: object, rule: str = "velocity_limite
         kp = motor / SATURATION_ERROR
         kv = 2.0 * np.sqrt(kp * np.diag(arm.mass_matrix(goal, 5.0)))
         return Gains(_capped("kp", kp), _capped("kv", kv), 20.0, 2.0, rule)
+    return _stable(arm, start, goal, _velocity_limited(arm, start, goal, motor))
+
+
+def stability_margin(arm: Arm, kp: np.ndarray, start: np.ndarray, goal: np.ndarray) -> float:
+    """min over the straight path from ``start`` to ``goal`` of λmin(Kp + ∂G/∂q) (N m/rad):
+    positive where PD with desired gravity compensation holds the goal (see the module)."""
+    model = arm.model
+    data = model.createData()
+    gain = np.diag(kp) if np.ndim(kp) == 1 else np.asarray(kp, dtype=float)
+    worst = np.inf
+    for s in np.linspace(0.0, 1.0, STABILITY_SAMPLES):
+        q = start + s * (goal - start)
+        hessian = np.asarray(pin.computeGeneralizedGravityDerivatives(model, data, q))
+        worst = min(worst, float(np.linalg.eigvalsh(gain + 0.5 * (hessian + hessian.T))[0]))
+    return worst
+
+
+def _stable(arm: Arm, start: np.ndarray, goal: np.ndarray, gains: Gains) -> Gains:
+    """The gains with every Kp raised by δ where λmin(Kp + ∂G/∂q) < c min(Kp), c the
+    STABILITY_MARGIN: adding δ to each Kp adds δ to both sides' λmin and min, so
+    δ = (c min(Kp) - λmin) / (1 - c) meets the margin with the raised gains."""
+    c = STABILITY_MARGIN
+    margin = stability_margin(arm, gains.kp, start, goal)
+    if margin >= c * float(gains.kp.min()):
+        return gains
+    kp = _capped("kp", gains.kp + (c * float(gains.kp.min()) - margin) / (1.0 - c))
+    inertia = np.diag(arm.mass_matrix(goal, 0.0))
+    kv = _capped("kv", 2.0 * np.sqrt(kp * inertia))
+    return Gains(kp, kv, gains.gamma, gains.eps0, gains.rule)
+
+
+def _velocity_limited(arm: Arm, start: np.ndarray, goal: np.ndarray, motor: np.ndarray) -> Gains:
+    """The velocity-limited rule's gains (see the module), before the stability margin."""
+    rule = "velocity_limited"
     inertia = np.diag(arm.mass_matrix(goal, 0.0))
     step = np.abs(goal - start)
     vmax = arm.velocity_limits

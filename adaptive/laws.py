@@ -35,10 +35,11 @@ class Estimate(StrEnum):
 
     MASS = "mass"
     MOMENTS = "moments"
+    RIGID = "rigid"  # all ten inertial parameters: the tracking laws' (adaptive/tracking.py)
 
 
 UPDATE_LAWS = tuple(u.value for u in UpdateLaw)
-ESTIMATES = tuple(e.value for e in Estimate)
+ESTIMATES = ("mass", "moments")
 """What :class:`AdaptivePD` estimates: the mass of a payload of known shape, or the four
 parameters gravity sees of a rigid payload, θ = (m, m c_x, m c_y, m c_z)."""
 GAIN_LIMITS = {"kp": 1e6, "kv": 1e5, "gamma": 1e6, "eps0": 1e3}

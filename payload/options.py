@@ -21,6 +21,7 @@ from . import settings
 from ._progress import ProgressCallback, callback
 from .capacity import Solver
 from .exceptions import PayloadError
+from .task import ReferenceKind
 
 O = TypeVar("O", bound="MethodOptions")  # noqa: E741
 
@@ -94,12 +95,14 @@ class PathOptions(SearchOptions):
 class ClosedLoopOptions(SearchOptions):
     """The closed loop's (bisection, sweep): the ``controller`` (default
     :func:`adaptive.default_gains`' rule with the estimate projected onto [0, the cap]),
-    ``saturate`` (False: Korayem's |τ| <= U throughout) and the ``engine``
-    (:class:`adaptive.EngineChoice`)."""
+    ``saturate`` (False: Korayem's |τ| <= U throughout), the ``engine``
+    (:class:`adaptive.EngineChoice`) and the desired motion's ``reference``
+    (:class:`~payload.task.ReferenceKind`; default the controller's own)."""
 
     controller: ControlLaw | None = None
     saturate: bool = True
     engine: EngineChoice = EngineChoice.AUTO
+    reference: ReferenceKind | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -110,6 +113,8 @@ class ClosedLoopOptions(SearchOptions):
                 f"controller must be an adaptive.ControlLaw, got {type(self.controller).__name__}"
             )
         object.__setattr__(self, "engine", EngineChoice.of(self.engine, PayloadError))
+        if self.reference is not None:
+            object.__setattr__(self, "reference", ReferenceKind.of(self.reference))
 
 
 @dataclass(frozen=True)

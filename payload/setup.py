@@ -19,8 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from adaptive import AdaptivePD, default_gains, resolve
+from adaptive import ControlLaw, default_gains, resolve
+from adaptive.bandwidth import tracking_gains
 from adaptive.engines import check_available
+from adaptive.tracking import DesiredCompensation, SlotineLi
 from robot import Arm, MotorLimits
 from robot.checks import keywords
 from robot.loaders import loads_another_model
@@ -30,8 +32,8 @@ from ._progress import ProgressCallback, callback
 from .exceptions import PayloadError
 from .options import MethodOptions, OptimalOptions, SearchOptions
 from .scenarios import Scenario
-from .specs import ArmSpec, GainSpec, MotorSpec, SearchSpec, TaskSpec, split_options
-from .task import Task
+from .specs import ArmSpec, GainSpec, LawKind, MotorSpec, SearchSpec, TaskSpec, split_options
+from .task import ReferenceKind, Task
 
 DEFAULT_GRAVITY = 9.81
 """m/s^2 for arms other than the paper's (whose scenarios say 0, as its simulations)."""
@@ -45,23 +47,32 @@ class Setup:
 
     arm: Arm
     task: Task
-    controller: AdaptivePD
+    controller: ControlLaw
     motor: MotorLimits
     search: SearchSpec
     scenario: Scenario | None = None
     progress: ProgressCallback | None = None
+    law: LawKind = LawKind.ADAPTIVE_PD
+    reference: ReferenceKind = ReferenceKind.STEP
 
     def options_for(self, kind: type[MethodOptions]) -> MethodOptions:
         """The options of a method whose options class is ``kind`` (the registry's)."""
         values = {f.name: getattr(self.search, f.name) for f in fields(self.search)}
         values |= {"motor": self.motor, "controller": self.controller, "progress": self.progress}
+        values["reference"] = self.reference
         return kind.pick(values)
 
     @property
     def engine(self) -> str:
         """The closed loop's simulator that runs: ``"compiled"`` or ``"python"`` (``auto``
-        is the compiled loop where it is built and can build the arm)."""
-        return resolve(self.arm, self.search.engine)[0].name
+        is the compiled loop where it is built and can build the arm and the law)."""
+        return self._engine()[0]
+
+    def _engine(self) -> tuple[str, str]:
+        if self.law != LawKind.ADAPTIVE_PD and self.search.engine != "compiled":
+            return "python", "the compiled loop does not run the tracking laws"
+        engine, why = resolve(self.arm, self.search.engine)
+        return engine.name, why
 
     @property
     def title(self) -> str:
@@ -85,8 +96,10 @@ class Setup:
         if arm.locked:
             parts.append("locked " + ", ".join(f"{k} = {v:g}" for k, v in arm.locked.items()))
         parts.append(arm.describe_limits() if self.task.limits else "joint limits ignored")
-        engine, why = resolve(arm, self.search.engine)
-        if engine.name == "python":  # said only when it is not the compiled loop
+        if self.law != LawKind.ADAPTIVE_PD or self.reference != ReferenceKind.STEP:
+            parts.append(f"law {self.law.replace('_', '-')} along the {self.reference}")
+        engine, why = self._engine()
+        if engine == "python":  # said only when it is not the compiled loop
             parts.append(f"Python loop ({why})" if why else "Python loop")
         return f"{self.title} ({'; '.join(parts)})"
 
@@ -116,14 +129,7 @@ class Setup:
                     "description": arm.describe_limits(),
                 },
             },
-            "controller": {
-                "kp": law.kp.tolist(),  # as given: a scalar, the diagonal or the matrix
-                "kv": law.kv.tolist(),
-                "gamma": law.gamma,
-                "eps0": law.eps0,
-                "update": law.update,
-                "estimate_bounds": law.bounds,
-            },
+            "controller": _describe(law, self.law, self.reference),
             "task": self.task.to_dict(),
             "saturate": self.search.saturate,
             "optimal_solver": self.search.solver,
@@ -218,7 +224,11 @@ def build(
         steps = callback(progress)
     except TypeError as exc:
         raise PayloadError(str(exc)) from None
-    return Setup(built, the_task, law, limits, resolved, scenario, steps)
+    reference = task_spec.reference
+    if reference is None:  # the law's own: the paper's steps, the tracking laws follow a quintic
+        tracking = gain_spec.law != LawKind.ADAPTIVE_PD
+        reference = ReferenceKind.QUINTIC if tracking else ReferenceKind.STEP
+    return Setup(built, the_task, law, limits, resolved, scenario, steps, gain_spec.law, reference)
 
 
 @keywords(PayloadError)
@@ -302,8 +312,12 @@ def _search(scenario: Scenario | None, spec: SearchSpec) -> SearchSpec:
     return dataclasses.replace(spec, upper=upper, resolution=resolution, optimal_gap=gap)
 
 
-def _controller(arm, scenario, task: Task, spec: GainSpec, bounds) -> AdaptivePD:
-    """The scenario's own law with the gains given, or the gain rule for what is not given."""
+def _controller(arm, scenario, task: Task, spec: GainSpec, bounds) -> ControlLaw:
+    """The law of ``spec``: for the paper's, the scenario's own with the gains given, or the
+    gain rule for what is not given; for a tracking law, the bandwidth rule with the gains
+    given."""
+    if spec.law != LawKind.ADAPTIVE_PD:
+        return _tracking(arm, task, spec, bounds)
     n = arm.nv
     given = {"kp": per_joint("kp", spec.kp, n), "kv": per_joint("kv", spec.kv, n)}
     given |= {"gamma": spec.gamma, "eps0": spec.eps0}
@@ -313,6 +327,38 @@ def _controller(arm, scenario, task: Task, spec: GainSpec, bounds) -> AdaptivePD
         return dataclasses.replace(scenario, **given).controller(bounds, estimate=spec.estimate)
     rule = dataclasses.replace(default_gains(arm, task.q0, task.qf, spec.gain_rule), **given)
     return rule.controller(bounds, estimate=spec.estimate)
+
+
+def _describe(law: ControlLaw, kind: LawKind, reference: ReferenceKind) -> dict:
+    """The controller as ``--json`` states it: the law, its reference and its gains."""
+    out: dict = {"law": kind.value, "reference": reference.value}
+    for name in ("kp", "kv", "k", "lam", "kn", "gamma", "eps0", "update", "bounds", "estimate"):
+        if not hasattr(law, name):
+            continue
+        value = getattr(law, name)
+        key = "estimate_bounds" if name == "bounds" else name
+        out[key] = value.tolist() if isinstance(value, np.ndarray) else value
+    return out
+
+
+def _tracking(arm: Arm, task: Task, spec: GainSpec, bounds) -> ControlLaw:
+    """A tracking law (:mod:`adaptive.tracking`) with the bandwidth rule's gains for the
+    quintic of the task, those given replacing the rule's."""
+    n = arm.nv
+    rule = tracking_gains(arm, task.quintic(), task.duration)
+    bounds = bounds if spec.projection else None
+    gamma = rule.gamma if spec.gamma is None else spec.gamma
+    if spec.law == LawKind.SLOTINE_LI:
+        law = rule.slotine_li(bounds, spec.estimate)
+        k = per_joint("kv", spec.kv, n)
+        return SlotineLi(law.k if k is None else k, law.lam, gamma, bounds=bounds,
+                         estimate=spec.estimate)  # fmt: skip
+    law = rule.dcal(bounds, spec.estimate)
+    kp, kv = per_joint("kp", spec.kp, n), per_joint("kv", spec.kv, n)
+    return DesiredCompensation(
+        law.kp if kp is None else kp, law.kv if kv is None else kv, law.lam, gamma, kn=law.kn,
+        bounds=bounds, estimate=spec.estimate,
+    )  # fmt: skip
 
 
 def payload_description(shape: str | Payload | None, com: Sequence[float] | None) -> Payload | None:

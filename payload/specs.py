@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
+from enum import StrEnum
 from pathlib import Path
 
 from adaptive import EngineChoice
@@ -24,6 +25,16 @@ from robot.payloads import Payload
 
 from .capacity import Solver
 from .exceptions import PayloadError
+from .task import ReferenceKind
+
+
+class LawKind(StrEnum):
+    """The closed loop's law: the paper's adaptive PD with desired gravity compensation
+    (:class:`adaptive.AdaptivePD`), or a tracking law (:mod:`adaptive.tracking`)."""
+
+    ADAPTIVE_PD = "adaptive_pd"
+    DCAL = "dcal"
+    SLOTINE_LI = "slotine_li"
 
 
 def _enum(spec: object, name: str, kind: type) -> None:
@@ -97,7 +108,9 @@ class MotorSpec:
 class TaskSpec:
     """The motion, rest to rest: ``q0`` to ``qf`` in ``duration`` s; feasible when the payload
     frame stays within ``tolerance`` (m) of the goal over [T, T + ``hold``] and, with
-    ``limits``, within the joint limits throughout."""
+    ``limits``, within the joint limits throughout. ``reference``: the desired motion the
+    closed loop follows (:class:`~payload.task.ReferenceKind`; default the law's own: the
+    step for the paper's law, the quintic for the tracking laws)."""
 
     q0: Sequence[float] | None = None
     qf: Sequence[float] | None = None
@@ -105,15 +118,24 @@ class TaskSpec:
     tolerance: float | None = None
     hold: float | None = None
     limits: bool = True
+    reference: ReferenceKind | None = None
+
+    def __post_init__(self) -> None:
+        if self.reference is not None:
+            _enum(self, "reference", ReferenceKind)
 
 
 @dataclass(frozen=True)
 class GainSpec:
-    """The adaptive PD law: ``gain_rule`` (:class:`~adaptive.gains.GainRule`) for the gains not
-    given; ``kp``, ``kv`` per joint (or one for all), ``gamma``, ``eps0``; the ``estimate``
-    (:class:`~adaptive.laws.Estimate`), projected onto [0, the search's cap] with
+    """The closed loop's ``law`` (:class:`LawKind`) and its gains: for the paper's law the
+    ``gain_rule`` (:class:`~adaptive.gains.GainRule`) for the gains not given, for a tracking
+    law :func:`adaptive.bandwidth.tracking_gains` (``kp``, ``kv`` and ``gamma`` override it:
+    DCAL's Kp and Kv, Slotine-Li's K as ``kv``); ``kp``, ``kv`` per joint (or one for all),
+    ``gamma``, ``eps0`` (the paper's law); the ``estimate`` (:class:`~adaptive.laws.Estimate`:
+    ``rigid`` for a tracking law only), projected onto [0, the search's cap] with
     ``projection``."""
 
+    law: LawKind = LawKind.ADAPTIVE_PD
     gain_rule: GainRule = GainRule.VELOCITY_LIMITED
     kp: Sequence[float] | None = None
     kv: Sequence[float] | None = None
@@ -123,8 +145,14 @@ class GainSpec:
     estimate: Estimate = Estimate.MASS
 
     def __post_init__(self) -> None:
+        _enum(self, "law", LawKind)
         _enum(self, "gain_rule", GainRule)
         _enum(self, "estimate", Estimate)
+        if self.estimate == Estimate.RIGID and self.law == LawKind.ADAPTIVE_PD:
+            raise PayloadError(
+                "estimate 'rigid' (all ten inertial parameters) is for the tracking laws "
+                "(dcal, slotine_li): gravity alone sees only (m, m c); use 'moments'"
+            )
 
 
 @dataclass(frozen=True)

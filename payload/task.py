@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 
@@ -40,6 +41,24 @@ def _joints(name: str, value: object, size: int | None = None) -> np.ndarray:
             f"|q| <= {MAX_JOINT_VALUE:g} rad (or m)"
         )
     return arr
+
+
+class ReferenceKind(StrEnum):
+    """The desired motion a closed-loop law follows (:mod:`payload.methods.references`): a step
+    to qf (the paper's), the quintic q0 to qf in T, or the straight path's time-optimal timing
+    stretched to T."""
+
+    STEP = "step"
+    QUINTIC = "quintic"
+    PATH = "path"
+
+    @classmethod
+    def of(cls, value: object) -> ReferenceKind:
+        try:
+            return cls(value)
+        except ValueError:
+            names = ", ".join(k.value for k in cls)
+            raise TaskError(f"reference must be one of {names}, got {value!r}") from None
 
 
 @dataclass(frozen=True, eq=False)

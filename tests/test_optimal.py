@@ -81,6 +81,7 @@ def test_optimal_bounds_the_other_capacities(name, optimal_results):
     assert opt.capacity >= closed.max_payload
 
 
+@pytest.mark.slow  # the module's fixture solves every scenario (about 20 s)
 def test_boundary_conditions_built_in(optimal_results):
     opt = optimal_results["fig5"]
     sc = get_scenario("fig5")
@@ -123,6 +124,7 @@ def test_speed_torque_optimal(paper_arm):
     assert res.residual < sc.tolerance
 
 
+@pytest.mark.slow
 def test_result_fields(optimal_results):
     opt = optimal_results["fig5"]
     d = opt.to_dict()

@@ -42,6 +42,7 @@ def test_single_link_equals_the_bang_bang_optimum(tmp_path):
     assert abs(optimal.capacity - found.capacity) <= 0.01 * exact
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(load_scenarios()))
 def test_quintic_below_path_below_optimal_on_every_scenario(name):
     sc = get_scenario(name)

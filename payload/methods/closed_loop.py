@@ -17,6 +17,7 @@ from ..options import ClosedLoopOptions
 from ..settings import RESOLUTION, UPPER
 from ..status import Status
 from ..task import Task
+from .references import reference_for
 from .search import Evaluation, SearchResult, search
 from .verdict import Verdict, feasibility
 
@@ -54,6 +55,9 @@ def max_payload(
             ``MotorLimits.speed_torque(K1, K2)`` for Korayem's speed-torque motors.
         verify: payloads tried after the search to see whether feasibility is monotonic
             (see :func:`search`).
+        simulate_options: :func:`adaptive.simulate`'s (``engine``, the integrator's), and
+            ``reference``: the desired motion (:func:`feasibility`; default the controller's
+            own: the quintic for a tracking law, the step for the paper's).
     """
     Task.require(task).check(arm)
     if not isinstance(controller, ControlLaw):
@@ -62,8 +66,15 @@ def max_payload(
     if not isinstance(motor, MotorLimits) or motor.nv != arm.nv:
         raise SearchError(f"motor must be a robot.MotorLimits for {arm.nv} joints, got {motor!r}")
 
+    reference = simulate_options.pop("reference", None)
+    if reference is None or isinstance(reference, str):  # built once, for every simulation
+        reference = reference_for(arm, task, reference, controller)
+
     def oracle(m: float) -> Verdict:
-        return feasibility(arm, controller, task, m, saturate, motor=motor, **simulate_options)
+        return feasibility(
+            arm, controller, task, m, saturate, motor=motor, reference=reference,
+            **simulate_options,
+        )  # fmt: skip
 
     return search(oracle, upper, resolution, method, progress, verify, max_upper=max_upper)
 
@@ -91,6 +102,7 @@ def closed_loop_method(
             motor=options.motor,
             max_upper=options.max_upper,
             engine=options.engine,
+            reference=options.reference,
         )
     except InfeasibleAtZero as exc:
         return Capacity.infeasible(name, str(exc), time.perf_counter() - start)

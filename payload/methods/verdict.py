@@ -12,6 +12,7 @@ from robot import Arm, MotorLimits
 
 from ..limits import first_violation
 from ..task import Task
+from .references import reference_for
 
 
 @dataclass(frozen=True)
@@ -56,16 +57,25 @@ def feasibility(
     saturate: bool = True,
     *,
     motor: MotorLimits | None = None,
+    reference: object = None,
     **simulate_options: object,
 ) -> Verdict:
-    """Simulate the task with ``payload`` (kg) and judge it (see :class:`Verdict`)."""
+    """Simulate the task with ``payload`` (kg) and judge it (see :class:`Verdict`).
+
+    ``reference``: the desired motion (a :class:`~payload.task.ReferenceKind` or its name, a
+    :class:`adaptive.Reference` or a constant q_d); default the controller's own: the
+    quintic for a tracking law (:mod:`adaptive.tracking`), the step to qf for the paper's.
+    The verdict is the same for every law and reference: the payload frame within the
+    tolerance of qf's position over [T, T + hold]."""
     Task.require(task).check(arm)
     motor = motor if motor is not None else arm.motor_limits()
+    if reference is None or isinstance(reference, str):
+        reference = reference_for(arm, task, reference, controller)
     run = simulate(
         arm,
         controller,
         task.q0,
-        task.qf,
+        reference,
         task.horizon,
         payload=payload,
         saturate=saturate,

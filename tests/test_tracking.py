@@ -1,0 +1,257 @@
+"""The tracking laws (adaptive/tracking.py) and the gain rules (adaptive/gains.py,
+adaptive/bandwidth.py): closed forms on one link, the regressor against Pinocchio's, the
+estimate's convergence, the Lyapunov functions of the proofs, the rules on real arms."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import one_link_urdf
+
+from adaptive import SimulationError, Trajectory, default_gains, quintic, simulate
+from adaptive.bandwidth import tracking_gains
+from adaptive.gains import STABILITY_MARGIN, stability_margin
+from adaptive.tracking import DesiredCompensation, SlotineLi
+from payload import Task, feasibility, quintic_capacity
+from payload.cli import main
+from payload.setup import from_options
+from robot import Arm, Payload
+
+LENGTH, MASS, INERTIA, G = 0.5, 2.0, 0.05, 9.81
+
+
+@pytest.fixture(scope="module")
+def link(tmp_path_factory):
+    path = one_link_urdf(tmp_path_factory.mktemp("link"), LENGTH, MASS, INERTIA, effort=50.0)
+    return Arm.from_urdf(path, gravity=G)
+
+
+def _by_hand(t, q, v, ref):
+    """The single link's κ and Φ per kg of payload (θ the mass), at (q, v, a)."""
+    joint = INERTIA + MASS * (LENGTH / 2) ** 2
+
+    def kappa(q, a):
+        return joint * a + G * np.cos(q) * MASS * LENGTH / 2
+
+    def phi(q, a):
+        return LENGTH**2 * a + G * LENGTH * np.cos(q)
+
+    return kappa, phi
+
+
+def test_slotine_li_on_one_link_is_the_law_written_out(link, rng):
+    """τ = J q̈_r + κ_g(q) + Φ(q, q̈_r) θ̂ + K s, θ̂̇ = Γ Φ s (no Coriolis on one joint)."""
+    k, lam, gamma = 7.0, 3.0, 0.4
+    ref = quintic([0.2], [1.1], 1.5)
+    bound = SlotineLi(k, lam, gamma).bind(link, ref)
+    kappa, phi = _by_hand(None, None, None, ref)
+    for _ in range(20):
+        t, q, v, theta = (
+            rng.uniform(0, 2),
+            rng.uniform(-2, 2),
+            rng.uniform(-2, 2),
+            rng.uniform(0, 5),
+        )
+        qd, vd, ad = (x[0] for x in ref.at(t))
+        e, de = qd - q, vd - v
+        ar, s = ad + lam * de, de + lam * e
+        want = kappa(q, ar) + phi(q, ar) * theta + k * s
+        got = bound.torque(t, np.array([q]), np.array([v]), np.array([theta]))
+        np.testing.assert_allclose(got, [want], rtol=1e-12, atol=1e-12)
+        rate = bound.rate(t, np.array([q, v, theta]))
+        np.testing.assert_allclose(rate, [gamma * phi(q, ar) * s], rtol=1e-12, atol=1e-12)
+
+
+def test_dcal_on_one_link_is_the_law_written_out(link, rng):
+    """τ = κ(q_d, q̈_d) + Φ(q_d, q̈_d) θ̂ + Kp e + Kv r + k_n e² r, θ̂̇ = Γ Φ_d r."""
+    kp, kv, lam, kn, gamma = 30.0, 6.0, 2.0, 50.0, 0.3
+    ref = quintic([0.2], [1.1], 1.5)
+    bound = DesiredCompensation(kp, kv, lam, gamma, kn=kn).bind(link, ref)
+    kappa, phi = _by_hand(None, None, None, ref)
+    for _ in range(20):
+        t, q, v, theta = (
+            rng.uniform(0, 2),
+            rng.uniform(-2, 2),
+            rng.uniform(-2, 2),
+            rng.uniform(0, 5),
+        )
+        qd, vd, ad = (x[0] for x in ref.at(t))
+        e, de = qd - q, vd - v
+        r = de + lam * e
+        want = kappa(qd, ad) + phi(qd, ad) * theta + kp * e + kv * r + kn * e * e * r
+        got = bound.torque(t, np.array([q]), np.array([v]), np.array([theta]))
+        np.testing.assert_allclose(got, [want], rtol=1e-12, atol=1e-12)
+        rate = bound.rate(t, np.array([q, v, theta]))
+        np.testing.assert_allclose(rate, [gamma * phi(qd, ad) * r], rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+@pytest.mark.parametrize("estimate, columns", [("mass", 1), ("moments", 4), ("rigid", 10)])
+def test_slotine_li_regressor_on_the_motion_is_pinocchios(name, estimate, columns, rng):
+    """Where the arm is on its reference (e = 0), q̇_r = q̇ and q̈_r = q̈_d: the Slotine-Li
+    regressor, built from M, Pinocchio's C and g by differences, must be the RNEA regressor
+    of the payload's parameters (an independent computation)."""
+    arm = Arm.from_example_robot_data(name)
+    n = arm.nv
+    for _ in range(3):
+        q0, qf = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)
+        ref = quintic(q0, qf, 1.0)
+        t = float(rng.uniform(0.1, 0.9))
+        qd, vd, ad = ref.at(t)
+        bound = SlotineLi(5.0, 2.0, 1.0, estimate=estimate).bind(arm, ref)
+        s, kappa, phi = bound._terms(t, qd, vd)
+        np.testing.assert_allclose(s, 0.0, atol=1e-14)
+        np.testing.assert_allclose(kappa, arm.nominal_torque(qd, vd, ad), rtol=1e-10, atol=1e-9)
+        if estimate == "mass":
+            want = arm.payload_regressor(qd, vd, ad).reshape(-1, 1)
+        else:
+            want = arm.payload_parameter_regressor(qd, vd, ad)[:, :columns]
+        assert phi.shape == (n, columns)
+        np.testing.assert_allclose(phi, want, rtol=1e-9, atol=1e-9)
+
+
+def test_the_compiled_loop_says_it_does_not_run_a_tracking_law():
+    arm = Arm.from_example_robot_data("ur5")
+    q0, qf = np.zeros(6), np.array([0.3, -0.3, 0.3, 0, 0, 0])
+    law = tracking_gains(arm, quintic(q0, qf, 1.0), 1.0).slotine_li()
+    with pytest.raises(SimulationError, match="runs in the Python loop"):
+        simulate(arm, law, q0, quintic(q0, qf, 1.0), 0.2, engine="compiled")
+    assert simulate(arm, law, q0, quintic(q0, qf, 1.0), 0.2).engine == "python"
+
+
+def _exciting(arm: Arm, q0: np.ndarray) -> Trajectory:
+    """Sines on every joint at unrelated frequencies: persistent excitation (the wrist's turn
+    the payload's offsets through gravity)."""
+    amp = np.array([0.4, 0.3, 0.4, 1.0, 1.0, 1.0])
+    freq = np.array([0.9, 1.3, 1.7, 1.1, 1.5, 0.7])
+    n = arm.nv
+
+    def pos(t):
+        return q0 + amp * np.sin(freq * t)
+
+    def vel(t):
+        return amp * freq * np.cos(freq * t)
+
+    def acc(t):
+        return -amp * freq**2 * np.sin(freq * t)
+
+    return Trajectory(pos, vel, acc, n)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("law_name", ["slotine_li", "dcal"])
+def test_the_estimate_converges_under_persistent_excitation(law_name):
+    """On a UR5 the estimate of each tracking law converges to the true payload from
+    θ̂(0) = 0: the mass (the mean over the last 10 of 20 s within 1 %), and with the moments
+    estimate Slotine-Li's m c within 0.015 kg m (c within 5 mm; measured 0.013). DCAL's m c
+    is not asserted: measured, its
+    mean is off by up to 0.055 kg m and it wanders by ±0.08 (its regressor is the desired
+    motion's, so the tracking error enters as unmodelled dynamics)."""
+    q0 = np.array([0.0, -1.2, 1.2, 0.0, 0.0, 0.0])
+    com = np.array([0.05, -0.03, 0.1])
+    rule = tracking_gains(Arm.from_example_robot_data("ur5"), quintic(q0, q0 + 0.3, 3.0), 3.0)
+    for estimate in ("mass", "moments"):
+        arm = Arm.from_example_robot_data("ur5", payload=Payload.point(com))
+        law = getattr(rule, law_name)(estimate=estimate)
+        run = simulate(arm, law, q0, _exciting(arm, q0), 20.0, payload=3.0, saturate=False,
+                       dt=0.01)  # fmt: skip
+        assert run.status == "completed"
+        late = np.atleast_2d(run.theta_hat.T).T[run.t >= 10.0].mean(axis=0)
+        assert abs(late[0] - 3.0) < 0.03, (estimate, late)
+        if estimate == "moments" and law_name == "slotine_li":
+            np.testing.assert_allclose(late[1:], 3.0 * com, atol=0.015)
+
+
+@pytest.mark.parametrize("law_name", ["slotine_li", "dcal"])
+def test_lyapunov_function_decreases_along_an_unsaturated_run(law_name):
+    """V of each law's proof (adaptive/tracking.py) never rises along an unsaturated run on
+    a UR5 with 4 kg the estimate starts without (θ̂(0) = 0)."""
+    arm = Arm.from_example_robot_data("ur5")
+    q0, qf = np.array([0.0, -1.2, 1.2, 0, 0, 0]), np.array([0.5, -0.8, 0.8, 0.3, 0, 0])
+    ref = quintic(q0, qf, 2.0)
+    law = getattr(tracking_gains(arm, ref, 2.0), law_name)()
+    run = simulate(arm, law, q0, ref, 2.5, payload=4.0, saturate=False, dt=2e-3, rtol=1e-9,
+                   atol=1e-10)  # fmt: skip
+    bound = law.bind(arm, ref)
+    x = np.column_stack((run.q, run.v, np.atleast_2d(run.theta_hat.T).T))
+    values = np.array(
+        [bound.lyapunov(t, xk, np.array([4.0]), 4.0) for t, xk in zip(run.t, x, strict=True)]
+    )
+    assert values[0] > 0.05  # ½ θ̃² / Γ: the unknown payload, a real V to decrease
+    rises = np.diff(values)
+    assert rises.max() <= 1e-9 * values[0], rises.max()  # measured: 5e-18 and -2e-16
+    assert values[-1] < 1e-6 * values[0]
+
+
+def _erd_task(arm: Arm) -> tuple[np.ndarray, np.ndarray]:
+    lower, upper = arm.position_limits
+    mid = np.where(np.isfinite(lower), 0.5 * (np.nan_to_num(lower) + np.nan_to_num(upper)), 0.0)
+    goal = mid.copy()
+    for j in range(min(3, arm.nv)):
+        goal[j] += 0.3 if mid[j] + 0.3 <= upper[j] else -0.3
+    return mid, goal
+
+
+ARMS = ["ur3", "ur5", "ur10", "panda", "xarm7", "z1", "kinova", "talos_arm", "so100",
+        "tiago", "double_pendulum"]  # fmt: skip
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ARMS)
+def test_the_paper_laws_default_gains_hold_the_goal_on_every_arm(name):
+    """λmin(Kp + ∂G/∂q) > 0 along the move, with the rule's margin, for the default gains."""
+    effort = [30.0, 12.0] if name == "double_pendulum" else None
+    arm = Arm.from_example_robot_data(name, effort_limit=effort)
+    q0, qf = _erd_task(arm)
+    gains = default_gains(arm, q0, qf)
+    margin = stability_margin(arm, gains.kp, q0, qf)
+    assert margin > 0
+    assert margin >= STABILITY_MARGIN * gains.kp.min() * (1 - 1e-6)
+
+
+@pytest.mark.parametrize(
+    "name, q0, qf",
+    [
+        ("kinova", [0, 3.0, 1.5, 0, 3.0, 0], [0.5, 3.5, 2.0, 0, 3.0, 0]),
+        ("so100", None, None),
+    ],
+)
+@pytest.mark.parametrize("law", ["dcal", "slotine_li"])
+def test_the_tracking_laws_carry_light_arms_where_the_step_fails(name, q0, qf, law):
+    """The issue's kinova move (and one of so100's, from mid-range): feasible at zero payload
+    with the tracking laws' default gains, θ̂(0) = 0."""
+    if q0 is None:
+        q0, qf = (x.tolist() for x in _erd_task(Arm.from_example_robot_data(name)))
+    setup = from_options(robot=name, q0=q0, qf=qf, duration=3.0, law=law)
+    verdict = feasibility(setup.arm, setup.controller, setup.task, 0.0, reference="quintic")
+    assert verdict.feasible, verdict.reason
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("law", ["dcal", "slotine_li"])
+def test_three_quarters_of_the_trajectory_capacity_on_a_ur5(law):
+    """The closed-loop capacity of each tracking law along the quintic is at least 75 % of
+    the exact trajectory capacity of that quintic (the README's table has every arm)."""
+    q0 = [0.0, -1.57, 1.57, 0.0, 0.0, 0.0]
+    qf = [0.5, -1.2, 1.2, 0.0, 0.0, 0.0]
+    task = Task(q0, qf, 2.0)
+    exact = quintic_capacity(Arm.from_example_robot_data("ur5"), task).capacity
+    setup = from_options(robot="ur5", q0=q0, qf=qf, duration=2.0, law=law)
+    assert feasibility(setup.arm, setup.controller, setup.task, 0.75 * exact).feasible
+
+
+def test_the_cli_takes_a_law_and_a_reference(capsys):
+    args = ["--robot", "ur5", "--q0=0,-1.57,1.57,0,0,0", "--qf=0.3,-1.3,1.3,0,0,0",
+            "--duration", "2", "--resolution", "1", "--upper", "4", "--max-upper", "4"]  # fmt: skip
+    assert main([*args, "--law", "slotine-li", "--json"]) == 0
+    import json
+
+    data = json.loads(capsys.readouterr().out)
+    assert data["controller"]["law"] == "slotine_li"
+    assert data["controller"]["reference"] == "quintic"
+    assert data["engine"] == "python"
+    assert main([*args, "--law", "dcal", "--reference", "path"]) == 0
+    header = capsys.readouterr().out.splitlines()[0]
+    assert "law dcal along the path" in header and "Python loop" in header
+    assert main([*args, "--estimate", "rigid"]) == 2
+    assert "is for the tracking laws" in capsys.readouterr().err
