@@ -364,6 +364,14 @@ def _start(f: Rhs, x0: np.ndarray, t_end: float, dt: float):
     return grid, out, x, k
 
 
+def _budget(max_steps: int, t: float) -> str:
+    return f"the step budget ({max_steps} steps) ran out at t = {t:.6g} s"
+
+
+def _underflow(t: float) -> str:
+    return f"step size underflow at t = {t:.6g} s"
+
+
 def _stages(f: Rhs, t: float, x: np.ndarray, h: float, k: np.ndarray) -> np.ndarray:
     """Stages 2 to 7 of a Dormand-Prince step of h from (t, x) into ``k`` (``k[0]`` is the
     first); the 5th-order solution."""
@@ -437,16 +445,13 @@ def dopri5(
     h = min(max_step, dt, t_final)
     nfev, nsteps, nrej, attempts, k_stop, h_resume = 1, 0, 0, 0, 0, 0.0
     status, message = RunStatus.COMPLETED, ""
-    E = _E
-    g = _with_bounds(switch, bounds, dim)
+    g, E = _with_bounds(switch, bounds, dim), _E
     g_now = g(t, x) if g is not None else None
     mode = (g_now > 0).tobytes() if g_now is not None else b""
     stop_at = [] if stops is None else [float(s) for s in stops if 0.0 < s < t_final]
     while t < t_final and k_out < n_out:
-        attempts += 1
-        if attempts > max_steps:
-            status = RunStatus.OUT_OF_BUDGET
-            message = f"the step budget ({max_steps} steps) ran out at t = {t:.6g} s"
+        if (attempts := attempts + 1) > max_steps:  # accepted, rejected and cut steps
+            status, message = RunStatus.OUT_OF_BUDGET, _budget(max_steps, t)
             break
         h = min(h, t_final - t)
         if stop_at:
@@ -459,11 +464,9 @@ def dopri5(
         err = float(np.abs((h * np.dot(E, k)) / (atol + rtol * np.abs(x_new))).max())
         if not err <= 1.0:  # also catches NaN
             nrej += 1
-            factor = 0.2 if not math.isfinite(err) else max(0.2, 0.9 * err**-0.2)
-            h *= factor
+            h *= 0.2 if not math.isfinite(err) else max(0.2, 0.9 * err**-0.2)
             if h < 1e-12 * max(1.0, t):
-                status = RunStatus.STEP_UNDERFLOW
-                message = f"step size underflow at t = {t:.6g} s"
+                status, message = RunStatus.STEP_UNDERFLOW, _underflow(t)
                 break
             continue
         if g is not None:
@@ -472,9 +475,8 @@ def dopri5(
                 h_resume, h = max(h_resume, h), cut
                 continue
             g_now, mode = g_new, mode_new
-        t_new = t + h
         k_out = _dense_output(out, grid, k_out, t, h, x, k)
-        t, x = t_new, x_new
+        t, x = t + h, x_new
         k[0] = k[6]
         nsteps += 1
         if bounds is not None and bounds.snap(x, k[0]):
@@ -488,8 +490,7 @@ def dopri5(
             status, message = RunStatus.DIVERGED, reason
             break
         factor = 10.0 if err == 0.0 else min(10.0, 0.9 * err**-0.2)
-        h = min(max_step, max(h * factor, h_resume))
-        h_resume = 0.0
+        h, h_resume = min(max_step, max(h * factor, h_resume)), 0.0
     return Integration(grid[:k_out], out[:k_out], status, message, nfev, nsteps, nrej)
 
 

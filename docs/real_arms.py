@@ -25,6 +25,8 @@ from payload import (
     optimal_capacity,
     quintic_capacity,
 )
+from payload.methods.registry import run
+from payload.setup import from_options
 from robot import Arm
 
 ARMS = ("ur5", "ur10", "panda", "xarm7", "kinova", "z1")
@@ -61,6 +63,7 @@ def row(name: str) -> str:
         )
     except InfeasibleAtZero as exc:
         traj_text, traj_why = "infeasible", str(exc)[:60]
+    tracking = [_tracking(name, task, law) for law in ("dcal", "slotine_li")]
     opt = optimal_capacity(arm, task)
     if opt.capacity is not None:
         usage = np.abs(opt.tau) / arm.effort_limit
@@ -73,16 +76,29 @@ def row(name: str) -> str:
     wall = time.perf_counter() - start
     return (
         f"| {name} ({arm.nv}, {arm.payload_frame}) | ({q0}) → ({qf}) | {closed_text} | "
-        f"{closed_why} | {traj_text} | {traj_why} | {opt_text} | {opt_why} | {wall:.0f} s |"
+        f"{closed_why} | {tracking[0]} | {tracking[1]} | {traj_text} | {traj_why} | {opt_text} | "
+        f"{opt_why} | {wall:.0f} s |"
     )
+
+
+def _tracking(name: str, task: Task, law: str) -> str:
+    """The closed-loop capacity of a tracking law along the quintic, with its share of the
+    trajectory capacity."""
+    setup = from_options(
+        robot=name, q0=task.q0.tolist(), qf=task.qf.tolist(), duration=task.duration, law=law,
+        resolution=0.05,
+    )  # fmt: skip
+    answer = run(setup, "bisection")
+    return answer.cell()
 
 
 def main(names: list[str]) -> None:
     print(
-        "| arm (joints, payload frame) | q0 → qf [rad], 3 s | closed loop [kg] | what stops it "
-        "| trajectory [kg] | binding | optimal [kg] | binding | time |"
+        "| arm (joints, payload frame) | q0 → qf [rad], 3 s | adaptive-pd [kg] | what stops it "
+        "| dcal [kg] | slotine-li [kg] | trajectory [kg] | binding | optimal [kg] | binding "
+        "| time |"
     )
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for name in names or ARMS:
         print(row(name), flush=True)
 

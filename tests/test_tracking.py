@@ -255,3 +255,16 @@ def test_the_cli_takes_a_law_and_a_reference(capsys):
     assert "law dcal along the path" in header and "Python loop" in header
     assert main([*args, "--estimate", "rigid"]) == 2
     assert "is for the tracking laws" in capsys.readouterr().err
+
+
+def test_no_law_carries_more_than_the_motors_hold_at_rest():
+    """The task starts and ends at rest: a tracking law that would let the arm sag at q0 with
+    a payload beyond the holding capacity is infeasible by the verdict, saying why."""
+    from payload.methods.holding import holding_capacity
+
+    q0, qf = [0.0] * 6, [0.5, 0.5, 0.5, 0.0, 0.0, 0.0]
+    setup = from_options(robot="ur5", q0=q0, qf=qf, duration=3.0, law="slotine_li")
+    held = holding_capacity(setup.arm, setup.task, setup.motor)
+    verdict = feasibility(setup.arm, setup.controller, setup.task, held.capacity + 0.1)
+    assert not verdict.feasible
+    assert f"cannot hold {held.capacity + 0.1:.4g} kg at rest at {held.end}" in verdict.reason

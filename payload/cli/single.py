@@ -21,6 +21,7 @@ from ..methods.registry import METHODS, run
 from ..scenarios import Scenario, get_scenario, load_scenarios
 from ..setup import Setup, build
 from ..status import Status
+from ..task import ReferenceKind
 from .args import build_parser
 from .common import EXIT_CODES, run_command, say_warnings, scenario_name, setup_specs
 from .output import ResultSet
@@ -59,16 +60,18 @@ def _main(args: argparse.Namespace) -> int:
     return _main_one(args)
 
 
-def _hint(result: Capacity) -> str:
+def _hint(result: Capacity, setup: Setup) -> str:
     if result.status == Status.INFEASIBLE_AT_ZERO:
         if result.method not in ("bisection", "sweep"):  # no controller in these methods
             return "; try a longer --duration or stronger motors (--effort-limit)"
         if "torque demand" in result.binding.reason:
             return "; lower the gains (--kp --kv)"
-        return (
-            "; try a longer --duration, other gains (--kp --kv --gamma --eps0) "
-            "or a larger --tolerance"
-        )
+        if setup.reference == ReferenceKind.STEP:  # a step, not the time, is the problem
+            return (
+                "; the paper's law steps to qf: try --law slotine-li or --law dcal (they "
+                "track a quintic), or --reference quintic"
+            )
+        return "; try a longer --duration, other gains (--kp --kv --gamma) or a larger --tolerance"
     if result.status == Status.OUT_OF_BUDGET:
         return "; lower the gains (--kp --kv --gamma) or --motor-slope"
     return ""
@@ -91,7 +94,9 @@ def _main_one(args: argparse.Namespace) -> int:
         written = write_set(out, data, result, setup.arm, setup.motor, record, anywhere)
     if not result.status.is_answer:
         word = "infeasible" if result.status == Status.INFEASIBLE_AT_ZERO else result.cell()
-        print(f"max-payload: {word}: {result.binding.reason}{_hint(result)}", file=sys.stderr)
+        print(
+            f"max-payload: {word}: {result.binding.reason}{_hint(result, setup)}", file=sys.stderr
+        )
     elif result.status == Status.AT_LEAST:  # an answer, but not the maximum: say why
         print(f"max-payload: at least {result.capacity:.2f} kg: {result.binding.reason}",
               file=sys.stderr)  # fmt: skip

@@ -66,7 +66,8 @@ def feasibility(
     :class:`adaptive.Reference` or a constant q_d); default the controller's own: the
     quintic for a tracking law (:mod:`adaptive.tracking`), the step to qf for the paper's.
     The verdict is the same for every law and reference: the payload frame within the
-    tolerance of qf's position over [T, T + hold]."""
+    tolerance of qf's position over [T, T + hold], and the motors able to hold the payload at
+    rest at q0 (where the task starts at rest) and at qf (where it ends)."""
     Task.require(task).check(arm)
     motor = motor if motor is not None else arm.motor_limits()
     if reference is None or isinstance(reference, str):
@@ -92,6 +93,9 @@ def feasibility(
     positions = payload_positions(arm, run.q[window], compiled=run.engine == "compiled")
     margin = float(np.max(np.linalg.norm(positions - target, axis=1)))
     reasons = []
+    unheld = _unheld(arm, task, motor, payload)
+    if unheld:
+        reasons.append(unheld)
     if task.limits:
         broken = first_violation(arm, run.t, run.q, run.v)
         if broken:
@@ -111,3 +115,19 @@ def feasibility(
     return Verdict(
         float(payload), feasible, margin, ratio, "; ".join(reasons) if reasons else "ok", run
     )
+
+
+def _unheld(arm: Arm, task: Task, motor: MotorLimits, payload: float) -> str | None:
+    """Why the motors cannot hold ``payload`` at rest at q0 or qf, or None: the task starts
+    and ends at rest, so a loop that lets the arm sag at the start (a tracking law carrying
+    more than the holding capacity) does not do the task."""
+    rest = np.zeros((1, arm.nv))
+    for end, q in (("q0", task.q0), ("qf", task.qf)):
+        usage = motor.usage(arm.gravity_torque(q, payload)[None, :], rest)[0]
+        i = int(np.argmax(usage))
+        if usage[i] > 1.0 + 1e-12:
+            return (
+                f"the motors cannot hold {payload:.4g} kg at rest at {end} (joint "
+                f"{arm.joint_names[i]} needs {usage[i]:.3f} x its capacity)"
+            )
+    return None
