@@ -57,7 +57,7 @@ METHODS: dict[str, Entry] = {
     "bisection": Entry(
         "closed_loop:closed_loop_method",
         ClosedLoopOptions,
-        "the adaptive PD closed loop, bisection over simulations (the paper's)",
+        "the closed loop under --law (default the paper's adaptive PD), bisection over simulations",
         "closed loop",
         (("search_method", "bisection"),),
     ),
