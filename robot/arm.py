@@ -32,6 +32,7 @@ from .mounting import gravity_in_base
 from .payloads import Payload
 from .provenance import Provenance
 from .regressor import reduce_regressor
+from .twin import TwinParameters
 from .validate import check_model
 
 MAX_EFFORT = 1e6
@@ -81,7 +82,7 @@ def _limits(model: pin.Model, unbounded: frozenset[str]):
     return lower, upper, vmax
 
 
-class Arm:
+class Arm(TwinParameters):
     """A fixed-base manipulator with a payload frame, backed by Pinocchio.
 
     Build one with :meth:`from_urdf`, :meth:`paper` or :meth:`from_example_robot_data`.
@@ -586,27 +587,6 @@ class Arm:
             start = 10 * (self._joint_id - 1)
             return y[:, start : start + 4] @ self._moments, y @ self._params
         return reduce_regressor(y, self.nv, self._joint_id, self._unit_params), y @ self._params
-
-    def gravity_maps(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(P, P4, π): with Y the joint torque regressor at (q, 0, 0), Φ_g = Y P (per kg of
-        the payload's shape, P (10 (njoints - 1), 1)), Φ_g4 = Y P4 (per (m, m c) in the
-        payload frame) and G0 = Y π (the arm's own parameters): :meth:`gravity_terms` as
-        matrices (the compiled closed loop evaluates them)."""
-        rows = self._params.shape[0]
-        start = 10 * (self._joint_id - 1)
-        mass = np.zeros((rows, 1))
-        mass[start : start + 10, 0] = self._unit_params
-        moments = np.zeros((rows, 4))
-        moments[start : start + 4] = self._moments
-        return mass, moments, self._params.copy()
-
-    def payload_unit_inertia(self) -> pin.Inertia:
-        """The payload's shape at 1 kg, in the frame of the joint that carries it."""
-        return self._loaded.unit()
-
-    def payload_body_inertia(self, payload: float) -> pin.Inertia:
-        """The payload joint's body with m kg of payload, in that joint's frame."""
-        return self._loaded.inertia(_checks.payload_mass(payload))
 
     # ------------------------------------------------------------------ kinematics
     def payload_position(self, q: object) -> np.ndarray:
