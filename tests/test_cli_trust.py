@@ -150,8 +150,10 @@ def test_ctrl_c_at_any_moment_is_one_line_and_130(delay):
         time.sleep(delay)
         p.send_signal(signal.SIGINT)
         _out, err = p.communicate(timeout=60)
-        if "Traceback" in err and "entry.py" not in err:
-            continue  # interrupted before the entry point's handler was reached
+        # a traceback that does not pass through the entry point's main() was interrupted
+        # before its handler existed (runpy, or the import of payload.cli.entry itself)
+        if "Traceback" in err and ", in main\n" not in err:
+            continue
         break
     assert p.returncode == 130, err
     assert err == "max-payload: interrupted\n"
