@@ -38,19 +38,6 @@ from .laws import GAIN_LIMITS
 from .tracking import DesiredCompensation, SlotineLi
 from .trajectory import Reference
 
-SATURATION_ERROR = 0.05
-"""rad: the error at which a joint's feedback reaches its spare torque."""
-MAX_BANDWIDTH = 30.0
-"""rad/s: the fastest loop the rule gives."""
-MIN_SPARE = 0.2
-"""The spare torque is at least this fraction of the motor's."""
-NONLINEAR_ERROR = 0.1
-"""rad: the error at which DCAL's nonlinear damping equals its linear damping."""
-SAMPLES = 201
-"""Points of the reference where its demand is evaluated."""
-ADAPTATION = 4.0
-"""Γ = ADAPTATION ω_min² / (Φ_gᵀ M⁻¹ Φ_g) (see the module)."""
-
 
 @dataclass(frozen=True)
 class TrackingGains:
@@ -75,6 +62,20 @@ class TrackingGains:
 
     def to_dict(self) -> dict:
         return {"omega": self.omega.tolist(), "gamma": self.gamma}
+
+
+SATURATION_ERROR = 0.05
+"""rad: the error at which a joint's feedback reaches its spare torque."""
+MAX_BANDWIDTH = 30.0
+"""rad/s: the fastest loop the rule gives."""
+MIN_SPARE = 0.2
+"""The spare torque is at least this fraction of the motor's."""
+NONLINEAR_ERROR = 0.1
+"""rad: the error at which DCAL's nonlinear damping equals its linear damping."""
+SAMPLES = 201
+"""Points of the reference where its demand is evaluated."""
+ADAPTATION = 4.0
+"""Γ = ADAPTATION ω_min² / (Φ_gᵀ M⁻¹ Φ_g) (see the module)."""
 
 
 def tracking_gains(arm: Arm, reference: Reference, duration: float) -> TrackingGains:
