@@ -255,6 +255,8 @@ def test_the_cli_takes_a_law_and_a_reference(capsys):
     assert "law dcal along the path" in header and "Python loop" in header
     assert main([*args, "--estimate", "rigid"]) == 2
     assert "is for the tracking laws" in capsys.readouterr().err
+    assert main([*args, "--law", "dcal", "--engine", "compiled"]) == 2
+    assert "does not run the law dcal" in capsys.readouterr().err
 
 
 def test_no_law_carries_more_than_the_motors_hold_at_rest():
