@@ -4,8 +4,9 @@ redesign's check that nothing got slower (medians of whole processes, and their 
     python benchmarks/trees.py --baseline ../old-checkout [--repeats 5]
 
 The baseline is a checkout of another commit whose compiled module sits in its
-``adaptive/`` folder (copy it from that commit's install), so that its packages import from
-its own tree; this checkout's are imported as installed. Each command runs as
+``adaptive/`` folder (copy it from that commit's install). Both trees are imported the same
+way, from their folders ahead of the installed package (an editable install's finder set
+aside; this checkout's compiled module is the installed one). Each command runs as
 ``python -c <runner> -m payload ARGS`` for both trees, alternately, after one warm-up each;
 printed: the median wall time of each and the median of the pairwise ratios (this / baseline).
 """
@@ -27,6 +28,7 @@ COMMANDS = {
     "ur5 bisection, compiled loop": UR5,
     "ur5 path (toppra)": [*UR5, "--method", "path"],
     "workspace map 8x8, in process": ["map", "workspace", "--grid", "8x8", "--workers", "0"],
+    "--list (start-up only)": ["--list"],
 }
 
 RUNNER = """
@@ -55,10 +57,11 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5)
     options = parser.parse_args()
     baseline = str(options.baseline.resolve())
+    here = str(Path(__file__).resolve().parents[1])
     print(f"{'command':50s} {'this [s]':>9s} {'baseline [s]':>12s} {'ratio':>6s}")
     for name, args in COMMANDS.items():
-        timed("", args), timed(baseline, args)  # warm-up: the file cache, the compiled module
-        pairs = [(timed("", args), timed(baseline, args)) for _ in range(options.repeats)]
+        timed(here, args), timed(baseline, args)  # warm-up: the file cache, the compiled module
+        pairs = [(timed(here, args), timed(baseline, args)) for _ in range(options.repeats)]
         this = statistics.median(a for a, _ in pairs)
         base = statistics.median(b for _, b in pairs)
         ratio = statistics.median(a / b for a, b in pairs)
