@@ -45,7 +45,6 @@ With V = ½ rᵀ M(q) r + ½ eᵀ Kp e + ½ θ̃ᵀ Γ⁻¹ θ̃, V̇ = -eᵀ Kp
 from __future__ import annotations
 
 import math
-from enum import StrEnum
 
 import numpy as np
 import pinocchio as pin
@@ -64,15 +63,6 @@ from .laws import (
     _sized,
 )
 from .trajectory import Reference
-
-
-class TrackingEstimate(StrEnum):
-    """What a tracking law estimates (see the module)."""
-
-    MASS = "mass"
-    MOMENTS = "moments"
-    RIGID = "rigid"
-
 
 _PARAMETERS = {"mass": 1, "moments": 4, "rigid": 10}
 KN_LIMIT = 1e8
@@ -335,4 +325,4 @@ def _bases(arm: Arm, estimate: str) -> list[tuple[pin.Model, pin.Data]]:
     return out
 
 
-__all__ = ["DesiredCompensation", "SlotineLi", "TrackingEstimate"]
+__all__ = ["DesiredCompensation", "SlotineLi"]
