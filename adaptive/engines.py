@@ -83,7 +83,7 @@ class PythonEngine:
                 rhs, loop.x0, loop.duration, loop.dt, substeps=settings.substeps, check=check,
                 bounds=bounds,
             )  # fmt: skip
-        keep = _finite_rows(out.x)
+        keep = finite_rows(out.x)
         demand = plant.demand(law, out.t[:keep], out.x[:keep])
         return LoopRun(
             out.t, out.x, demand, out.status, out.message, out.nfev, out.nsteps, out.nrejected
@@ -131,6 +131,7 @@ def check_available(choice: object, error: type[Exception]) -> EngineChoice:
     return choice
 
 
-def _finite_rows(x: np.ndarray) -> int:
+def finite_rows(x: np.ndarray) -> int:
+    """How many leading rows of ``x`` are finite (a run stops at its first non-finite state)."""
     finite = np.all(np.isfinite(x), axis=1)
     return int(np.argmin(finite)) if not finite.all() else x.shape[0]

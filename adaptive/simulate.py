@@ -19,7 +19,7 @@ from robot import Arm, MotorLimits
 from robot.checks import known, number, payload_mass
 
 from . import native
-from .engines import PYTHON, EngineChoice, resolve
+from .engines import PYTHON, EngineChoice, finite_rows, resolve
 from .exceptions import SimulationError
 from .integrators import (
     BLOWUP_BOUND,
@@ -234,8 +234,7 @@ def _settings(integrator: dict) -> IntegratorSettings:
 
 
 def _result(loop: Loop, run, engine: str, saturate: bool, motor, start: float) -> SimulationResult:
-    finite = np.all(np.isfinite(run.x), axis=1)
-    keep = int(np.argmin(finite)) if not finite.all() else run.x.shape[0]
+    keep = finite_rows(run.x)
     x, t = run.x[:keep], run.t[:keep]
     n = loop.arm.nv
     q, v, z = x[:, :n], x[:, n : 2 * n], x[:, 2 * n :]

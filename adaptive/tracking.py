@@ -191,8 +191,6 @@ class _Estimator(Estimating, BoundLaw):
         self.z0 = law.theta0.copy()
         self.lower, self.upper = law.bounds if law.bounds is not None else (-math.inf, math.inf)
         self.many = law.estimate != "mass"
-        self._cache_t = math.nan
-        self._cache: tuple = ()
 
     def projection(self):  # type: ignore[override]
         if math.isinf(self.lower) and math.isinf(self.upper):
@@ -217,6 +215,8 @@ class _BoundDCAL(_Estimator):
         self.lam = _sized("lam", law.lam, n)
         self.kn = law.kn
         self.terms = _Regressors(arm, law.estimate)
+        self._cache_t = math.nan  # the desired motion's regressor, at the last t asked
+        self._cache: tuple = ()
 
     def desired(self, t: float):
         """(q_d, q̇_d, κ_d, Φ_d) at t: the desired motion and its regressor (cached per t)."""
@@ -256,7 +256,6 @@ class _BoundSlotineLi(_Estimator):
         self._setup(law, arm, reference)
         n = arm.nv
         self.k, self.lam = _sized("k", law.k, n), _sized("lam", law.lam, n)
-        self.estimate_kind = law.estimate
         self._bases = _bases(arm, law.estimate)
         self._model = arm.model
         self._data = self._model.createData()

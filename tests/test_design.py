@@ -134,34 +134,19 @@ def test_the_engines_behind_one_interface_give_one_motion():
     arm = Arm.paper(gravity=9.81)
     law = AdaptivePD([250.0, 90.0], [80.0, 16.0], 20.0, 2.0)
     q0 = np.array([0.2674, 1.4328])
+
+    def run(engine: str):
+        return simulate(arm, law, q0, q0 + np.array([1.0, 0.0]), 1.5, payload=2.0,
+                        engine=engine, method="rk4", substeps=2)  # fmt: skip
+
     engine, why = resolve(arm, "python")
     assert isinstance(engine, PythonEngine) and why == ""
-    python = simulate(
-        arm,
-        law,
-        q0,
-        q0 + np.array([1.0, 0.0]),
-        1.5,
-        payload=2.0,
-        engine="python",
-        method="rk4",
-        substeps=2,
-    )
+    python = run("python")
     assert python.engine == "python"
     if not native_module.available():
         pytest.skip(native_module.BUILD_ERROR)
     assert resolve(arm, EngineChoice.AUTO)[0].name == "compiled"
-    compiled = simulate(
-        arm,
-        law,
-        q0,
-        q0 + np.array([1.0, 0.0]),
-        1.5,
-        payload=2.0,
-        engine="compiled",
-        method="rk4",
-        substeps=2,
-    )
+    compiled = run("compiled")
     assert compiled.engine == "compiled"
     np.testing.assert_allclose(compiled.q, python.q, rtol=0, atol=1e-10)
     np.testing.assert_allclose(compiled.theta_hat, python.theta_hat, rtol=0, atol=1e-10)

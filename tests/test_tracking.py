@@ -26,17 +26,30 @@ def link(tmp_path_factory):
     return Arm.from_urdf(path, gravity=G)
 
 
-def _by_hand(t, q, v, ref):
-    """The single link's κ and Φ per kg of payload (θ the mass), at (q, v, a)."""
-    joint = INERTIA + MASS * (LENGTH / 2) ** 2
+def _kappa(q, a):
+    """The single link's torque without payload at (q, a) (one joint: no Coriolis)."""
+    return (INERTIA + MASS * (LENGTH / 2) ** 2) * a + G * np.cos(q) * MASS * LENGTH / 2
 
-    def kappa(q, a):
-        return joint * a + G * np.cos(q) * MASS * LENGTH / 2
 
-    def phi(q, a):
-        return LENGTH**2 * a + G * LENGTH * np.cos(q)
+def _phi(q, a):
+    """The single link's torque per kg of payload at its tip."""
+    return LENGTH**2 * a + G * LENGTH * np.cos(q)
 
-    return kappa, phi
+
+def _states(rng, ref):
+    """Random (t, q, v, θ̂) on one link, with the reference (q_d, q̇_d, q̈_d) at t."""
+    for _ in range(20):
+        t, q, v = rng.uniform(0, 2), rng.uniform(-2, 2), rng.uniform(-2, 2)
+        theta = rng.uniform(0, 5)
+        yield (t, q, v, theta, *(x[0] for x in ref.at(t)))
+
+
+def _check(bound, t, q, v, theta, torque, rate):
+    """The bound law's torque and rate at (t, q, v, θ̂) against the ones written out."""
+    got = bound.torque(t, np.array([q]), np.array([v]), np.array([theta]))
+    np.testing.assert_allclose(got, [torque], rtol=1e-12, atol=1e-12)
+    got = bound.rate(t, np.array([q, v, theta]))
+    np.testing.assert_allclose(got, [rate], rtol=1e-12, atol=1e-12)
 
 
 def test_slotine_li_on_one_link_is_the_law_written_out(link, rng):
@@ -44,22 +57,11 @@ def test_slotine_li_on_one_link_is_the_law_written_out(link, rng):
     k, lam, gamma = 7.0, 3.0, 0.4
     ref = quintic([0.2], [1.1], 1.5)
     bound = SlotineLi(k, lam, gamma).bind(link, ref)
-    kappa, phi = _by_hand(None, None, None, ref)
-    for _ in range(20):
-        t, q, v, theta = (
-            rng.uniform(0, 2),
-            rng.uniform(-2, 2),
-            rng.uniform(-2, 2),
-            rng.uniform(0, 5),
-        )
-        qd, vd, ad = (x[0] for x in ref.at(t))
+    for t, q, v, theta, qd, vd, ad in _states(rng, ref):
         e, de = qd - q, vd - v
         ar, s = ad + lam * de, de + lam * e
-        want = kappa(q, ar) + phi(q, ar) * theta + k * s
-        got = bound.torque(t, np.array([q]), np.array([v]), np.array([theta]))
-        np.testing.assert_allclose(got, [want], rtol=1e-12, atol=1e-12)
-        rate = bound.rate(t, np.array([q, v, theta]))
-        np.testing.assert_allclose(rate, [gamma * phi(q, ar) * s], rtol=1e-12, atol=1e-12)
+        torque = _kappa(q, ar) + _phi(q, ar) * theta + k * s
+        _check(bound, t, q, v, theta, torque, gamma * _phi(q, ar) * s)
 
 
 def test_dcal_on_one_link_is_the_law_written_out(link, rng):
@@ -67,22 +69,11 @@ def test_dcal_on_one_link_is_the_law_written_out(link, rng):
     kp, kv, lam, kn, gamma = 30.0, 6.0, 2.0, 50.0, 0.3
     ref = quintic([0.2], [1.1], 1.5)
     bound = DesiredCompensation(kp, kv, lam, gamma, kn=kn).bind(link, ref)
-    kappa, phi = _by_hand(None, None, None, ref)
-    for _ in range(20):
-        t, q, v, theta = (
-            rng.uniform(0, 2),
-            rng.uniform(-2, 2),
-            rng.uniform(-2, 2),
-            rng.uniform(0, 5),
-        )
-        qd, vd, ad = (x[0] for x in ref.at(t))
+    for t, q, v, theta, qd, vd, ad in _states(rng, ref):
         e, de = qd - q, vd - v
         r = de + lam * e
-        want = kappa(qd, ad) + phi(qd, ad) * theta + kp * e + kv * r + kn * e * e * r
-        got = bound.torque(t, np.array([q]), np.array([v]), np.array([theta]))
-        np.testing.assert_allclose(got, [want], rtol=1e-12, atol=1e-12)
-        rate = bound.rate(t, np.array([q, v, theta]))
-        np.testing.assert_allclose(rate, [gamma * phi(qd, ad) * r], rtol=1e-12, atol=1e-12)
+        torque = _kappa(qd, ad) + _phi(qd, ad) * theta + kp * e + kv * r + kn * e * e * r
+        _check(bound, t, q, v, theta, torque, gamma * _phi(qd, ad) * r)
 
 
 @pytest.mark.parametrize("name", ["ur5", "panda"])
