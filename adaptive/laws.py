@@ -180,9 +180,11 @@ _EMPTY = np.zeros(0)
 
 @dataclass(frozen=True, eq=False)
 class LawForm:
-    """What the compiled closed loop (:mod:`adaptive.native`) needs of a bound law of the
-    family τ = Kp (q_d - q) + Kv (q̇_d - q̇) + Φ_g(q_d) θ + G0(q_d): the gains, θ (the
-    estimate's update, or the fixed guess) and the gravity terms at a constant q_d."""
+    """What the compiled closed loop (:mod:`adaptive.native`) needs of a bound law: for the
+    family τ = Kp (q_d - q) + Kv (q̇_d - q̇) + Φ_g(q_d) θ + G0(q_d) (``kind="gravity"``) the
+    gains, θ (the estimate's update, or the fixed guess) and the gravity terms at a constant
+    q_d; for the tracking laws of :mod:`adaptive.tracking` (``"dcal"``, ``"slotine_li"``)
+    their gains and where Φ comes from (``pmap``)."""
 
     adaptive: bool
     kp: np.ndarray
@@ -197,6 +199,13 @@ class LawForm:
     phig: np.ndarray | None = None
     """Φ_g(q_d) (nv, k) at a constant q_d (None for a moving one)."""
     g0: np.ndarray | None = None
+    kind: str = "gravity"
+    lam: np.ndarray | None = None
+    """Λ (nv, nv), 1/s: the tracking laws'."""
+    kn: float = 0.0
+    gamma: float = 0.0
+    pmap: np.ndarray | None = None
+    """Φ = Y pmap, Y the joint torque regressor (None: the mass, from the payload's force)."""
 
 
 class ControlLaw(ABC):

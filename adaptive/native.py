@@ -6,8 +6,9 @@ called from C++. Its model is built from the :class:`~robot.Arm`'s joints, place
 inertias (nothing of Pinocchio's Python objects crosses into it), once per arm.
 
 It runs the laws of :mod:`adaptive.laws` (:class:`~adaptive.laws.PDGravity`,
-:class:`~adaptive.laws.AdaptivePD`, every option) on set points, quintics, set-point
-sequences and sampled trajectories, every motor model. A law of one's own, or a reference
+:class:`~adaptive.laws.AdaptivePD`, every option) and the tracking laws of
+:mod:`adaptive.tracking` (DCAL and Slotine-Li, every estimate) on set points, quintics,
+set-point sequences and sampled trajectories, every motor model. A law of one's own, or a reference
 given as Python callables, runs in the Python loop (``engine="auto"`` chooses it; asking
 for ``engine="compiled"`` then raises, saying why).
 """
@@ -30,7 +31,7 @@ from .laws import LawForm
 from .loop import Loop
 from .trajectory import Quintic, Reference, SetPoint, SetPoints, Trajectory
 
-INTERFACE = 5
+INTERFACE = 6
 """The version of the compiled module's interface this file calls (``_native.INTERFACE``)."""
 
 
@@ -177,7 +178,7 @@ def _reference(ref: Reference) -> object:
         )
     elif isinstance(ref, Trajectory) and ref.samples is not None:
         out.kind = kinds.samples
-        out.ts, out.qs, out.vs = ref.samples
+        out.ts, out.qs, out.vs, out.accs = ref.samples
     else:
         raise Unsupported(
             f"a {type(ref).__name__} reference given as Python callables runs in the Python loop"
@@ -200,6 +201,11 @@ def _motor(motor: MotorLimits | None) -> object:
 def _law(form: LawForm) -> object:
     """The law as the compiled loop's ``Law`` settings."""
     out = _native.Law()
+    out.kind = getattr(_native.LawKind, form.kind)
+    if form.kind != "gravity":
+        out.lam, out.kn, out.gamma = form.lam, form.kn, form.gamma
+        if form.pmap is not None:
+            out.pmap = form.pmap
     out.adaptive, out.kp, out.kv, out.guess = form.adaptive, form.kp, form.kv, form.guess
     out.gamma_eps0, out.gamma_sign = form.gamma_eps0, form.gamma_sign
     out.lower, out.upper, out.moments = form.lower, form.upper, form.moments

@@ -9,7 +9,7 @@ the arm's inverse dynamics as linear in the payload's parameters θ,
 
 θ the mass of a payload of known shape (``estimate="mass"``, one parameter), its four
 gravity parameters (m, m c) (``"moments"``: its rotational inertia taken as that of a point)
-or, for DCAL, all ten inertial parameters (``"rigid"``). The estimate's mass is projected
+or all ten inertial parameters (``"rigid"``). The estimate's mass is projected
 onto ``bounds`` (kg) as in :class:`~adaptive.laws.AdaptivePD`: the projection removes only
 the part of the update that points out of a convex set holding the true payload, so the
 Lyapunov arguments below keep their sign (Ioannou & Sun, Robust Adaptive Control, 4.4).
@@ -22,7 +22,8 @@ manipulator control). With q̇_r = q̇_d + Λ e, q̈_r = q̈_d + Λ ė and s = q
     τ = M̂(q) q̈_r + Ĉ(q, q̇) q̇_r + ĝ(q) + K s = κ(q, q̇, q̇_r, q̈_r) + Φ(q, q̇, q̇_r, q̈_r) θ̂ + K s
     θ̂̇ = Γ Φ(q, q̇, q̇_r, q̈_r)ᵀ s
 
-C is Pinocchio's Coriolis matrix (``computeCoriolisMatrix``), for which Ṁ - 2C is skew.
+C is the Coriolis matrix of the Christoffel symbols, for which Ṁ - 2C is skew; the
+torque is two RNEA passes (:func:`reference_torques`), its Φ two joint torque regressors.
 Then M ṡ = -(C + K) s - Φ θ̃ (θ̃ = θ̂ - θ), and V = ½ sᵀ M(q) s + ½ θ̃ᵀ Γ⁻¹ θ̃ has
 V̇ = -sᵀ K s ≤ 0 while the torque is not saturated: s → 0, hence e → 0 (a stable filter of
 s), and θ̂ → θ when the motion excites Φ persistently.
@@ -47,7 +48,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pinocchio as pin
 
 from robot import Arm
 
@@ -56,6 +56,7 @@ from .laws import (
     BoundLaw,
     ControlLaw,
     Estimating,
+    LawForm,
     _finite,
     _gain_matrix,
     _positive_scalar,
@@ -200,6 +201,17 @@ class _Estimator(Estimating, BoundLaw):
     def estimate(self, z):  # type: ignore[override]
         return z.copy() if self.many else z[:, 0].copy()
 
+    def _form(self, **fields: object) -> LawForm:
+        """The compiled loop's form: what both laws share, and ``fields``."""
+        return LawForm(
+            adaptive=True,
+            reference=self.reference,
+            gamma=self.gamma,
+            lower=self.lower,
+            upper=self.upper,
+            **fields,  # type: ignore[arg-type]
+        )
+
     def _update(self, phi: np.ndarray, s: np.ndarray, mass: float) -> np.ndarray:
         r = self.gamma * (phi.T @ s)
         if (r[0] > 0.0 and mass >= self.upper) or (r[0] < 0.0 and mass <= self.lower):
@@ -217,6 +229,10 @@ class _BoundDCAL(_Estimator):
         self.terms = _Regressors(arm, law.estimate)
         self._cache_t = math.nan  # the desired motion's regressor, at the last t asked
         self._cache: tuple = ()
+
+    def form(self) -> LawForm:
+        return self._form(kind="dcal", kp=self.kp, kv=self.kv, lam=self.lam, kn=self.kn,
+                          pmap=_parameter_map(self.arm, self.terms.estimate))  # fmt: skip
 
     def desired(self, t: float):
         """(q_d, q̇_d, κ_d, Φ_d) at t: the desired motion and its regressor (cached per t)."""
@@ -256,20 +272,20 @@ class _BoundSlotineLi(_Estimator):
         self._setup(law, arm, reference)
         n = arm.nv
         self.k, self.lam = _sized("k", law.k, n), _sized("lam", law.lam, n)
-        self._bases = _bases(arm, law.estimate)
-        self._model = arm.model
-        self._data = self._model.createData()
+        self.terms = _Regressors(arm, law.estimate)
+
+    def form(self) -> LawForm:
+        # K is Kv in the compiled loop's settings (kp unused)
+        return self._form(kind="slotine_li", kp=self.k, kv=self.k, lam=self.lam,
+                          pmap=_parameter_map(self.arm, self.terms.estimate))  # fmt: skip
 
     def _terms(self, t, q, v):
         """(s, κ_r, Φ_r): the sliding variable and the regressor at (q, q̇, q̇_r, q̈_r)."""
         qd, vd, ad = self.reference.at(t)
         e, de = qd - q, vd - v
         vr, ar = vd + self.lam @ e, ad + self.lam @ de
-        kappa = _slotine_li(self._model, self._data, q, v, vr, ar)
-        torques = [_slotine_li(m, d, q, v, vr, ar) for m, d in self._bases]
-        first = torques[0] - kappa  # the mass (or the point at the origin) ...
-        rest = [f - torques[0] for f in torques[1:]]  # ... then each further parameter
-        return de + self.lam @ e, kappa, np.column_stack([first, *rest])
+        kappa, phi = reference_torques(self.terms, q, v, vr, ar)
+        return de + self.lam @ e, kappa, phi
 
     def torque(self, t, q, v, z):  # type: ignore[override]
         s, kappa, phi = self._terms(t, q, v)
@@ -290,38 +306,32 @@ class _BoundSlotineLi(_Estimator):
         return 0.5 * (s @ self.arm.mass_matrix(q, payload) @ s + err @ err / self.gamma)
 
 
-def _slotine_li(model, data, q, v, vr, ar) -> np.ndarray:
-    """M(q) q̈_r + C(q, q̇) q̇_r + g(q) of ``model`` (Pinocchio's C: Ṁ - 2C is skew)."""
-    mass = pin.crba(model, data, q)
-    mass = np.triu(mass) + np.triu(mass, 1).T
-    coriolis = pin.computeCoriolisMatrix(model, data, q, v)
-    return mass @ ar + coriolis @ vr + pin.computeGeneralizedGravity(model, data, q)
+_POLAR = 1.0 / (2.0 * math.sqrt(2.0))
 
 
-def _bases(arm: Arm, estimate: str) -> list[tuple[pin.Model, pin.Data]]:
-    """Models whose torques give Φ's columns by differences (the dynamics are linear in the
-    payload's inertial parameters π = (m, m c, I about the payload frame's origin)): for the
-    mass, the arm with the 1 kg shape (its torque minus the arm's); for k parameters, the arm
-    with π0 = a 1 kg point at the origin, then with π0 + e_j for each further parameter j
-    (its torque minus π0's). Bodies built from such π need not be physical; Pinocchio's
-    algorithms are linear in them all the same."""
-    joint = arm.payload_joint_id
-    nominal = arm.model.inertias[joint]
-    placement = arm.model.frames[arm.payload_frame_id].placement
-    if estimate == "mass":
-        units = [arm.payload_unit_inertia()]
-    else:
-        k = 4 if estimate == "moments" else 10
-        base = np.zeros(10)
-        base[0] = 1.0
-        params = [base] + [base + np.eye(10)[j] for j in range(1, k)]
-        units = [placement.act(pin.Inertia.FromDynamicParameters(pi)) for pi in params]
-    out = []
-    for unit in units:
-        model = arm.model.copy()
-        model.inertias[joint] = nominal + unit
-        out.append((model, model.createData()))
-    return out
+def reference_torques(
+    terms: _Regressors, q: np.ndarray, v: np.ndarray, vr: np.ndarray, ar: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(κ_r, Φ_r): M(q) q̈_r + C(q, q̇) q̇_r + g(q) without the payload, and per its
+    parameters, C by the Christoffel symbols, for which Ṁ - 2C is skew.
+
+    With h(u) = C(q, u) u the velocity terms of RNEA, a quadratic form whose symmetric
+    bilinear form is C(q, v) w (the Christoffel symbols are symmetric in their last two
+    indices), C(q, v) w = ¼ [h(v + w) - h(v - w)]; so
+
+        M a_r + C(q, v) v_r + g = 2 RNEA(q, u1, a_r) - RNEA(q, u2, a_r),
+        u1 = (v + v_r) / (2√2), u2 = (v - v_r) / 2,
+
+    two RNEA passes (and two regressors for Φ) instead of the mass and Coriolis matrices.
+    """
+    k1, p1 = terms.rnea(q, (v + vr) * _POLAR, ar)
+    k2, p2 = terms.rnea(q, (v - vr) * 0.5, ar)
+    return 2.0 * k1 - k2, 2.0 * p1 - p2
+
+
+def _parameter_map(arm: Arm, estimate: str) -> np.ndarray | None:
+    """The compiled loop's Φ = Y P (None: the mass, from RNEA and the payload's force)."""
+    return None if estimate == "mass" else arm.parameter_map(_PARAMETERS[estimate])
 
 
 __all__ = ["DesiredCompensation", "SlotineLi"]

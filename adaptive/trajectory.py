@@ -116,8 +116,8 @@ class Trajectory(Reference):
     velocity: Callable[[float], np.ndarray]
     acceleration: Callable[[float], np.ndarray]
     size: int
-    samples: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-    """(t, q, q̇) when made :meth:`from_arrays` (the compiled loop interpolates them)."""
+    samples: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+    """(t, q, q̇, q̈) when made :meth:`from_arrays` (the compiled loop interpolates them)."""
 
     @property
     def nv(self) -> int:  # type: ignore[override]
@@ -158,7 +158,7 @@ class Trajectory(Reference):
         def interp(arr: np.ndarray) -> Callable[[float], np.ndarray]:
             return lambda s: np.array([np.interp(s, t, arr[:, i]) for i in range(arr.shape[1])])
 
-        return cls(interp(q), interp(v), interp(a), q.shape[1], (t, q, v))
+        return cls(interp(q), interp(v), interp(a), q.shape[1], (t, q, v, a))
 
 
 @dataclass(frozen=True, eq=False)

@@ -11,9 +11,10 @@ saturated PD loop through its ``fdyn`` (DH model of the same arm with ``payload(
 scipy RK45 at its default and at tight tolerances), with ratios measured in this one run.
 ``fdyn`` interpolates its steps linearly onto the output grid: its error is given on that
 grid and, fairly, at its own steps (against a reference at dt/100 interpolated by cubic
-Hermite, ours likewise).
+Hermite, ours likewise). The tracking laws' rows (``--tracking`` alone) compare the compiled
+DCAL and Slotine-Li on a UR5 with their ABA floor and with their own terms' floor.
 
-    python benchmarks/simulate.py [--repeats 21]
+    python benchmarks/simulate.py [--repeats 21] [--tracking]
 """
 
 from __future__ import annotations
@@ -162,12 +163,65 @@ def floor(arm, nfev: int, took: float, grid: int = 0) -> str:
     )
 
 
+def tracking(repeats: int) -> None:
+    """The tracking laws (DCAL, Slotine-Li; the mass estimated, default gains) on a UR5
+    along the quintic, 2 kg, compiled against the Python loop, and against two floors: the
+    run's evaluations times one ABA, and that plus the law's own inverse dynamics terms
+    (DCAL: one RNEA and the payload's force per distinct time; Slotine-Li: two per
+    evaluation)."""
+    print("tracking laws: UR5, the quintic, 2 kg, default gains (the mass estimated)")
+    print(f"repeats: {repeats} (median); floors timed in C++ at a random state")
+    for law_name in ("dcal", "slotine_li"):
+        s = setup.from_options(robot="ur5", q0=UR5[0], qf=UR5[1], duration=UR5[2], law=law_name)
+        arm, task, law = s.arm, s.task, s.controller
+        ref = quintic(task.q0, task.qf, task.duration)
+        twin = native.native_arm(arm)
+        q, v, tau = np.random.default_rng(0).normal(size=(3, arm.nv))
+        aba = statistics.median(
+            native._native.bench.aba_seconds(twin, q, v, tau, 20000) for _ in range(5)
+        )
+        inverse = statistics.median(
+            native._native.bench.inverse_seconds(twin, q, v, tau, 20000) for _ in range(5)
+        )
+        for method in ("dopri5", "rk4"):
+            out = {}
+            options = {"method": method, "dt": 2e-3} if method == "rk4" else {}
+
+            def run(engine, out=out, options=options):
+                out[engine] = simulate(arm, law, task.q0, ref, task.horizon, 2.0,
+                                       motor=s.motor, engine=engine, **options)  # fmt: skip
+
+            t_c = median_time(lambda: run("compiled"), repeats)
+            t_p = median_time(lambda: run("python"), max(3, repeats // 7))
+            r = out["compiled"]
+            gap = float(np.abs(r.q - out["python"].q).max())
+            # DCAL's terms once per distinct time (the stages share some), Slotine-Li's twice
+            # per evaluation
+            terms = r.nfev * 2 if law_name == "slotine_li" else r.nfev
+            if law_name == "dcal" and method == "rk4":
+                terms = 2 * r.nsteps + 1  # t, t + h/2, t + h: t + h is the next step's t
+            floor_aba, floor_law = r.nfev * aba, r.nfev * aba + terms * inverse
+            print(
+                f"  {law_name:10s} {method:6s}: compiled {t_c * 1e3:6.2f} ms "
+                f"({r.nfev} evaluations, {t_c / r.nfev * 1e6:.2f} us each), Python loop "
+                f"{t_p * 1e3:7.1f} ms ({t_p / t_c:.0f}x); ABA floor {floor_aba * 1e3:.2f} ms "
+                f"({aba * 1e6:.2f} us): {t_c / floor_aba:.2f}x; with the law's terms "
+                f"({terms} x {inverse * 1e6:.2f} us) {floor_law * 1e3:.2f} ms: "
+                f"{t_c / floor_law:.2f}x; the loops differ by {gap:.1e} rad"
+            )
+    print()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=21)
+    parser.add_argument("--tracking", action="store_true", help="only the tracking laws' rows")
     args = parser.parse_args()
     if not native.available():
         raise SystemExit(f"the compiled loop is not built: {native.BUILD_ERROR}")
+    if args.tracking:
+        tracking(args.repeats)
+        return
 
     arm = Arm.paper()
     law = AdaptivePD(KP, KV, gamma=1.0, eps0=1.0)
@@ -248,6 +302,7 @@ def main() -> None:
               f"({run.nfev} evaluations, {t_c / run.nfev * 1e6:.2f} us each; the loops differ "
               f"by {gap:.1e} rad)")  # fmt: skip
     print()
+    tracking(max(5, args.repeats // 2))
 
     # the evidence behind the default tolerances: accuracy against time, several payloads
     print()

@@ -1,5 +1,5 @@
 // adaptive._native.bench: seconds per call of the compiled kernels, timed in C++ (the
-// benchmarks' floors: one ABA, the gravity terms). Not used by the toolkit itself.
+// benchmarks' floors: one ABA, the gravity terms, the inverse dynamics terms). Not used by the toolkit itself.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -56,4 +56,17 @@ void bind_bench(nb::module_ m) {
       },
       "Seconds per evaluation of the gravity terms (terms=True: G0 and Phi_g, as at each "
       "evaluation along a moving reference; False: G0 + Phi_g m, as at each output sample).");
+  m.def(
+      "inverse_seconds",
+      [](NativeArm& a, const VectorXd& q, const VectorXd& v, const VectorXd& acc, long repeats) {
+        Dynamics d(a.dynamics);
+        VectorXd kappa(d.nv()), phi(d.nv());
+        return seconds_per_call(repeats, [&] {
+          d.inverse_terms(q, v, acc, kappa, phi);
+          return kappa[0];
+        });
+      },
+      "Seconds per evaluation of the inverse dynamics terms kappa and Phi (the mass) at "
+      "(q, v, a): one RNEA and the payload's force (DCAL once per time along the reference, "
+      "Slotine-Li twice per evaluation).");
 }

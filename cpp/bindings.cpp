@@ -72,10 +72,18 @@ nb::tuple simulate(NativeArm& arm, const VectorXd& payload_inertia, const LawSet
                    double dt) {
   const int n = arm.dynamics.nv();
   const int nz = static_cast<int>(x0.size()) - 2 * n;
-  if (nz < 0 || law.kp.rows() != n || law.kp.cols() != n || law.kv.rows() != n ||
-      law.kv.cols() != n || (law.adaptive && nz != (law.moments ? 4 : 1)) ||
-      (!law.adaptive && nz != 0))
-    throw std::invalid_argument("state, gains and law do not fit the arm");
+  auto square = [n](const MatrixXd& m) { return m.rows() == n && m.cols() == n; };
+  bool fits = nz >= 0 && square(law.kv);
+  if (law.kind == LawKind::gravity) {
+    fits = fits && square(law.kp) &&
+           (law.adaptive ? nz == (law.moments ? 4 : 1) : nz == 0);
+  } else {
+    fits = fits && square(law.lam) && (law.kind == LawKind::slotine_li || square(law.kp)) &&
+           (law.pmap.size() == 0
+                ? nz == 1
+                : law.pmap.cols() == nz && law.pmap.rows() == arm.params.size());
+  }
+  if (!fits) throw std::invalid_argument("state, gains and law do not fit the arm");
   if (payload_inertia.size() != 13)
     throw std::invalid_argument("payload inertia: mass, lever 3, inertia 9");
   Loop loop(arm, n, nz);
@@ -132,6 +140,10 @@ void bind_settings(nb::module_& m) {
       .value("constant", MotorKind::constant)
       .value("line", MotorKind::line)
       .value("current_limited", MotorKind::current_limited);
+  nb::enum_<LawKind>(m, "LawKind")
+      .value("gravity", LawKind::gravity)
+      .value("dcal", LawKind::dcal)
+      .value("slotine_li", LawKind::slotine_li);
   nb::enum_<Method>(m, "Method").value("dopri5", Method::dopri5).value("rk4", Method::rk4);
   nb::class_<LawSettings>(m, "Law")
       .def(nb::init<>())
@@ -145,7 +157,12 @@ void bind_settings(nb::module_& m) {
       .def_rw("upper", &LawSettings::upper)
       .def_rw("moments", &LawSettings::moments)
       .def_rw("phi", &LawSettings::phi)
-      .def_rw("g0", &LawSettings::g0);
+      .def_rw("g0", &LawSettings::g0)
+      .def_rw("kind", &LawSettings::kind)
+      .def_rw("lam", &LawSettings::lam)
+      .def_rw("kn", &LawSettings::kn)
+      .def_rw("gamma", &LawSettings::gamma)
+      .def_rw("pmap", &LawSettings::pmap);
   nb::class_<ReferenceSettings>(m, "Reference")
       .def(nb::init<>())
       .def_rw("kind", &ReferenceSettings::kind)
@@ -157,7 +174,8 @@ void bind_settings(nb::module_& m) {
       .def_rw("move", &ReferenceSettings::move)
       .def_rw("ts", &ReferenceSettings::ts)
       .def_rw("qs", &ReferenceSettings::qs)
-      .def_rw("vs", &ReferenceSettings::vs);
+      .def_rw("vs", &ReferenceSettings::vs)
+      .def_rw("accs", &ReferenceSettings::accs);
   nb::class_<MotorSettings>(m, "Motor")
       .def(nb::init<>())
       .def_rw("kind", &MotorSettings::kind)
@@ -178,7 +196,7 @@ void bind_settings(nb::module_& m) {
 
 NB_MODULE(_native, m) {
   m.doc() = "The saturated closed loop, compiled (adaptive.native is its Python side).";
-  m.attr("INTERFACE") = 5;  // adaptive.native.INTERFACE: raise both when the interface changes
+  m.attr("INTERFACE") = 6;  // adaptive.native.INTERFACE: raise both when the interface changes
   bind_settings(m);
   nb::class_<NativeArm>(m, "NativeArm")
       .def_prop_ro("nv", [](const NativeArm& a) { return a.dynamics.nv(); })

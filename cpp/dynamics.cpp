@@ -169,6 +169,37 @@ void Dynamics::gravity_with(const Eigen::Ref<const Eigen::VectorXd>& q, double m
   out = pin::computeGeneralizedGravity(*d.with, *d.with_data, q);
 }
 
+void Dynamics::inverse_terms(const Eigen::Ref<const Eigen::VectorXd>& q,
+                             const Eigen::Ref<const Eigen::VectorXd>& v,
+                             const Eigen::Ref<const Eigen::VectorXd>& a,
+                             Eigen::Ref<Eigen::VectorXd> kappa, Eigen::Ref<Eigen::VectorXd> phi) {
+  Impl& d = *impl_;
+  if (!d.bare_data) {
+    d.bare_data = std::make_unique<pin::Data>(*d.bare);
+    d.phi = Eigen::VectorXd::Zero(d.bare->nv);
+  }
+  const pin::Model& model = *d.bare;
+  pin::Data& data = *d.bare_data;
+  kappa = pin::rnea(model, data, q, v, a);
+  // the payload body's force I a_gf + v x* I v at the accelerations and velocities of that
+  // pass, carried to the root (the joints' share of it): its RNEA without the forward pass
+  d.phi.setZero();
+  const pin::Motion& vj = data.v[d.payload_joint];
+  pin::Force f = d.unit * data.a_gf[d.payload_joint] + vj.cross(d.unit * vj);
+  for (pin::JointIndex i = d.payload_joint; i > 0; i = model.parents[i]) {
+    ForceStep::run(model.joints[i], data.joints[i], ForceStep::ArgsType(f, d.phi));
+    if (model.parents[i] > 0) f = data.liMi[i].act(f);
+  }
+  phi = d.phi;
+}
+
+const RowMatrix& Dynamics::regressor(const Eigen::Ref<const Eigen::VectorXd>& q,
+                                     const Eigen::Ref<const Eigen::VectorXd>& v,
+                                     const Eigen::Ref<const Eigen::VectorXd>& a) {
+  impl_->regressor = pin::computeJointTorqueRegressor(impl_->model, impl_->data, q, v, a);
+  return impl_->regressor;
+}
+
 RowMatrix Dynamics::frame_positions(const Eigen::Ref<const RowMatrix>& qs, int joint,
                                    const Eigen::Matrix3d& R, const Eigen::Vector3d& p) const {
   const pin::Model& model = *impl_->bare;

@@ -59,6 +59,17 @@ class Dynamics {
   // G0 + Phi_g m at q in one gravity pass (the arm's own model with m kg of the payload).
   void gravity_with(const Eigen::Ref<const Eigen::VectorXd>& q, double mass,
                     Eigen::Ref<Eigen::VectorXd> out);
+  // The inverse dynamics at (q, v, a) of the arm's own model (kappa, by RNEA) and of the 1 kg
+  // payload alone (phi: the payload's force through RNEA's backward pass), as
+  // gravity_terms does for gravity alone.
+  void inverse_terms(const Eigen::Ref<const Eigen::VectorXd>& q,
+                     const Eigen::Ref<const Eigen::VectorXd>& v,
+                     const Eigen::Ref<const Eigen::VectorXd>& a, Eigen::Ref<Eigen::VectorXd> kappa,
+                     Eigen::Ref<Eigen::VectorXd> phi);
+  // The joint torque regressor Y(q, v, a), nv x 10 (njoints - 1).
+  const RowMatrix& regressor(const Eigen::Ref<const Eigen::VectorXd>& q,
+                             const Eigen::Ref<const Eigen::VectorXd>& v,
+                             const Eigen::Ref<const Eigen::VectorXd>& a);
 
  private:
   struct Impl;

@@ -2,8 +2,15 @@
 // law's demand, the motor's clipping, ABA, the estimate's rate; with a constant q_d the law
 // is the affine c + K x and the saturation's switching functions affine too.
 //
-// The state is x = (q, v, z), z the controller's estimate (empty for PD). The law's torque is
-// Kp (q_d - q) + Kv (v_d - v) + Phi(q_d) z + G0(q_d) (Phi z = Phi theta_guess for PD).
+// The state is x = (q, v, z), z the controller's estimate (empty for PD). The paper's law's
+// torque is Kp (q_d - q) + Kv (v_d - v) + Phi(q_d) z + G0(q_d) (Phi z = Phi theta_guess for
+// PD). The tracking laws (adaptive/tracking.py), with e = q_d - q:
+//   DCAL:       kappa_d + Phi_d z + Kp e + Kv r + k_n |e|^2 r, r = de + Lambda e,
+//               z' = gamma Phi_d^T r, kappa_d and Phi_d at (q_d, v_d, a_d);
+//   Slotine-Li: kappa_r + Phi_r z + K s, s = de + Lambda e, z' = gamma Phi_r^T s, kappa_r and
+//               Phi_r the torques M a_r + C(q, v) v_r + g at the state (C by Christoffel
+//               symbols, from two RNEA passes: 2 RNEA(q, u1, a_r) - RNEA(q, u2, a_r) with
+//               u1 = (v + v_r) / (2 sqrt 2), u2 = (v - v_r) / 2).
 #pragma once
 
 #include <cmath>
@@ -17,12 +24,15 @@
 
 namespace payload_native {
 
+constexpr double POLAR = 0.35355339059327373;  // 1 / (2 sqrt 2), adaptive/tracking.py's
+
 struct Loop {
   NativeArm& arm;
   Dynamics plant;
   Reference ref;
   Motor motor;
   int n, nz, dim;
+  LawKind kind = LawKind::gravity;
   bool adaptive;
   MatrixXd Kp, Kv;
   double guess, ge, gs, lower, upper;
@@ -41,6 +51,10 @@ struct Loop {
   VectorXd d;
   MatrixXd G;
   std::vector<int> moving;
+  // the tracking laws: Lambda, k_n, gamma; a_d, kappa, and s (r for DCAL) at the last state
+  MatrixXd Lam, pmap, phi2;
+  double kn = 0.0, gamma = 0.0;
+  VectorXd ad, kappa, s, phi_mass, de, vr, ar, u1, u2, kappa2;
   // work
   VectorXd u, tau, acc, e;
   long nfev = 0;
@@ -53,12 +67,18 @@ struct Loop {
     e.resize(n);
     qd.resize(n);
     vd.resize(n);
+    ad = VectorXd::Zero(n);
+    kappa.resize(n);
+    kappa2.resize(n);
+    phi_mass.resize(n);
+    s.resize(n);
   }
 
   // The law, the reference and the motor of a run; at a constant reference the law's affine
   // form and the switching functions are built here.
   void configure(const LawSettings& law, const ReferenceSettings& reference,
                  const MotorSettings& motor_settings) {
+    kind = law.kind;
     adaptive = law.adaptive;
     Kp = law.kp;
     Kv = law.kv;
@@ -70,7 +90,8 @@ struct Loop {
     moments = law.moments;
     ref = Reference(reference);
     motor = Motor(motor_settings);
-    constant = ref.kind == ReferenceKind::set_point;
+    if (kind != LawKind::gravity) configure_tracking(law);
+    constant = ref.kind == ReferenceKind::set_point && kind == LawKind::gravity;
     if (constant) {
       qd = ref.q0;
       vd.setZero();
@@ -82,8 +103,20 @@ struct Loop {
     if (uses_switch()) build_switch();
   }
 
+  void configure_tracking(const LawSettings& law) {
+    adaptive = true;
+    Lam = law.lam;
+    kn = law.kn;
+    gamma = law.gamma;
+    pmap = law.pmap;
+    phi.resize(n, nz);
+    phi2.resize(n, nz);
+  }
+
   bool uses_switch() const { return motor.kind != MotorKind::none || projecting(); }
 
+  // The reference's terms at t: q_d, v_d (and a_d for the tracking laws); the paper's law's
+  // gravity terms, DCAL's kappa_d and Phi_d (both once per stretch of rest).
   void terms(double t) {
     if (constant || t == terms_t) return;
     const long held = ref.held(t);
@@ -91,7 +124,48 @@ struct Loop {
       terms_t = t;
       return;
     }
-    ref.at(t, qd, vd);
+    if (kind != LawKind::gravity) {
+      ref.at(t, qd, vd, &ad);
+      if (kind == LawKind::dcal) inverse(qd, vd, ad, kappa, phi);
+    } else {
+      ref.at(t, qd, vd);
+      gravity(qd);
+    }
+    terms_t = t;
+    terms_held = held;
+  }
+
+  // kappa (the arm's own RNEA) and Phi (the payload's parameters) at (q, v, a)
+  void inverse(const Eigen::Ref<const VectorXd>& q, const Eigen::Ref<const VectorXd>& v,
+               const Eigen::Ref<const VectorXd>& a, VectorXd& k, MatrixXd& p) {
+    if (pmap.size() == 0) {  // the mass: RNEA and the payload's own backward pass
+      plant.inverse_terms(q, v, a, k, p.col(0));
+      return;
+    }
+    // moments, rigid: kappa by RNEA, Phi from the regressor's payload columns
+    plant.inverse_terms(q, v, a, k, phi_mass);
+    p.noalias() = plant.regressor(q, v, a) * pmap;
+  }
+
+  // Slotine-Li's terms at (t, x): s, kappa_r and Phi_r, as adaptive/tracking.py forms them.
+  void slotine_li(double t, const VectorXd& x) {
+    terms(t);
+    e = qd - x.head(n);
+    de = vd - x.segment(n, n);
+    s.noalias() = Lam * e;
+    vr = vd + s;
+    ar = ad;
+    ar.noalias() += Lam * de;
+    s += de;
+    u1 = (x.segment(n, n) + vr) * POLAR;
+    u2 = (x.segment(n, n) - vr) * 0.5;
+    inverse(x.head(n), u1, ar, kappa, phi);
+    inverse(x.head(n), u2, ar, kappa2, phi2);
+    kappa = 2.0 * kappa - kappa2;
+    phi = 2.0 * phi - phi2;
+  }
+
+  void gravity(const VectorXd& qd) {
     if (moments) {  // four columns: from the regressor (the run's own copy: thread-safe)
       const RowMatrix& Y = plant.gravity_regressor(qd);
       phi = Y * arm.moments_map;
@@ -101,8 +175,6 @@ struct Loop {
       phi.resize(n, 1);
       plant.gravity_terms(qd, g0, phi.col(0));
     }
-    terms_t = t;
-    terms_held = held;
   }
 
   void build_affine() {
@@ -192,6 +264,25 @@ struct Loop {
 
   // the torque demand u at (t, x)
   void demand(double t, const VectorXd& x, VectorXd& out) {
+    if (kind == LawKind::dcal) {
+      terms(t);
+      e = qd - x.head(n);
+      s.noalias() = Lam * e;
+      s += vd - x.segment(n, n);
+      out = kappa;
+      out.noalias() += phi * x.tail(nz);
+      out.noalias() += Kp * e;
+      out.noalias() += Kv * s;
+      out += (kn * e.dot(e)) * s;
+      return;
+    }
+    if (kind == LawKind::slotine_li) {
+      slotine_li(t, x);
+      out = kappa;
+      out.noalias() += phi * x.tail(nz);
+      out.noalias() += Kv * s;
+      return;
+    }
     if (constant) {
       out.noalias() = K * x;
       out += c;
@@ -211,7 +302,7 @@ struct Loop {
   // compensation G0 + Phi_g m (m the estimate or the guess) comes from one gravity pass of
   // the arm with that payload, not two (the grid is denser than the evaluations).
   void grid_demand(double t, const VectorXd& x, VectorXd& out) {
-    if (constant || moments || ref.held(t) >= 0) {
+    if (constant || moments || kind != LawKind::gravity || ref.held(t) >= 0) {
       demand(t, x, out);
       return;
     }
@@ -222,8 +313,16 @@ struct Loop {
     out.noalias() += Kv * (vd - x.segment(n, n));
   }
 
-  // the estimate's rate (eq 40, projected on the mass)
+  // the estimate's rate (eq 40; the tracking laws' gamma Phi^T s with the s and Phi of the
+  // demand just computed at (t, x)), projected on the mass
   void rate(double t, const VectorXd& x, Eigen::Ref<VectorXd> r) {
+    if (kind != LawKind::gravity) {
+      r.noalias() = phi.transpose() * s;
+      r *= gamma;
+      const double mass = x[2 * n];
+      if ((r[0] > 0.0 && mass >= upper) || (r[0] < 0.0 && mass <= lower)) r[0] = 0.0;
+      return;
+    }
     terms(t);
     e = qd - x.head(n);
     const double scale = ge / (1.0 + std::sqrt(e.dot(e)));

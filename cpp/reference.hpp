@@ -1,5 +1,6 @@
 // The desired motion q_d(t), v_d(t) (adaptive/trajectory.py): a set point, a quintic, set
-// points joined by quintics, or samples (linear between them, as np.interp).
+// points joined by quintics, or samples (linear between them, as np.interp); with a_d(t)
+// where a law asks for it (the tracking laws).
 #pragma once
 
 #include <algorithm>
@@ -14,12 +15,13 @@ struct Reference : ReferenceSettings {
   explicit Reference(const ReferenceSettings& s) : ReferenceSettings(s) {}
 
   static void quintic(const VectorXd& a, const VectorXd& b, double T, double t, VectorXd& qd,
-                      VectorXd& vd) {
+                      VectorXd& vd, VectorXd* ad = nullptr) {
     const double tau = std::min(std::max(t / T, 0.0), 1.0);
     const double s = tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * tau * tau);
     const double ds = 30.0 * tau * tau * (1.0 - tau) * (1.0 - tau) / T;
     qd = a + s * (b - a);
     vd = ds * (b - a);
+    if (ad) *ad = (60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / (T * T)) * (b - a);
   }
 
   // Which stretch of rest t falls in (the same q_d and v_d, to the bit, for every t in it),
@@ -45,14 +47,15 @@ struct Reference : ReferenceSettings {
     }
   }
 
-  void at(double t, VectorXd& qd, VectorXd& vd) const {
+  void at(double t, VectorXd& qd, VectorXd& vd, VectorXd* ad = nullptr) const {
+    if (ad && (kind == ReferenceKind::set_point || held(t) >= 0)) ad->setZero(qd.size());
     switch (kind) {
       case ReferenceKind::set_point:
         qd = q0;
         vd.setZero();
         return;
       case ReferenceKind::quintic:
-        quintic(q0, qf, duration, t, qd, vd);
+        quintic(q0, qf, duration, t, qd, vd, ad);
         return;
       case ReferenceKind::set_points: {
         const double period = move + dwell;
@@ -65,23 +68,25 @@ struct Reference : ReferenceSettings {
           return;
         }
         const double local = t - dwell - static_cast<double>(k) * period;
-        quintic(points.row(k).transpose(), points.row(k + 1).transpose(), move, local, qd, vd);
+        quintic(points.row(k).transpose(), points.row(k + 1).transpose(), move, local, qd, vd,
+                ad);
         return;
       }
       default: {  // np.interp: linear, held at the ends
         const long n = ts.size();
-        if (t <= ts[0]) {
-          qd = qs.row(0).transpose();
-          vd = vs.row(0).transpose();
-        } else if (t >= ts[n - 1]) {
-          qd = qs.row(n - 1).transpose();
-          vd = vs.row(n - 1).transpose();
+        const bool acc = ad && accs.rows() == n;
+        if (t <= ts[0] || t >= ts[n - 1]) {
+          const long j = t <= ts[0] ? 0 : n - 1;
+          qd = qs.row(j).transpose();
+          vd = vs.row(j).transpose();
+          if (acc) *ad = accs.row(j).transpose();
         } else {
           const long j = std::upper_bound(ts.data(), ts.data() + n, t) - ts.data() - 1;
           const double w = (t - ts[j]) / (ts[j + 1] - ts[j]);
           for (long i = 0; i < qs.cols(); ++i) {
             qd[i] = (qs(j + 1, i) - qs(j, i)) * w + qs(j, i);
             vd[i] = (vs(j + 1, i) - vs(j, i)) * w + vs(j, i);
+            if (acc) (*ad)[i] = (accs(j + 1, i) - accs(j, i)) * w + accs(j, i);
           }
         }
       }

@@ -24,11 +24,19 @@ enum class ReferenceKind { set_point, quintic, set_points, samples };
 // none: no saturation; line: Korayem's; current_limited: never beyond K1 (robot.motors.Drive)
 enum class MotorKind { none, constant, line, current_limited };
 enum class Method { dopri5, rk4 };
+// gravity: PD and the paper's adaptive PD (adaptive/laws.py); the tracking laws of
+// adaptive/tracking.py: DCAL and Slotine-Li
+enum class LawKind { gravity, dcal, slotine_li };
 
 // The law: Kp (q_d - q) + Kv (v_d - v) + Phi(q_d) z + G0(q_d), its estimate's update eq (40)
 // with gains gamma_eps0 and gamma_sign, projected onto [lower, upper]; PD uses `guess`.
 // phi and g0: the gravity terms at a constant reference (computed once, in Python).
+//
+// The tracking laws (kind dcal, slotine_li) use kp (DCAL only), kv (DCAL's on r, Slotine-Li's
+// K on s), lam (Lambda), kn (DCAL) and gamma; their estimate's regressor Phi = Y pmap, Y
+// the joint torque regressor (pmap empty: the mass, from RNEA and the payload's force).
 struct LawSettings {
+  LawKind kind = LawKind::gravity;
   bool adaptive = false;
   MatrixXd kp, kv;
   double guess = 0.0, gamma_eps0 = 0.0, gamma_sign = 0.0;
@@ -37,6 +45,9 @@ struct LawSettings {
   bool moments = false;  // four parameters (m, m c) instead of the mass
   MatrixXd phi;
   VectorXd g0;
+  MatrixXd lam;
+  double kn = 0.0, gamma = 0.0;
+  MatrixXd pmap;
 };
 
 struct ReferenceSettings {
@@ -45,8 +56,8 @@ struct ReferenceSettings {
   double duration = 1.0;
   RowMatrix points;        // set points, a quintic `move` between each, `dwell` at each
   double dwell = 0.0, move = 1.0;
-  VectorXd ts;             // samples: t, q, v (linear between them)
-  RowMatrix qs, vs;
+  VectorXd ts;             // samples: t, q, v, a (linear between them)
+  RowMatrix qs, vs, accs;
 };
 
 struct MotorSettings {

@@ -69,8 +69,6 @@ class Setup:
         return self._engine()[0]
 
     def _engine(self) -> tuple[str, str]:
-        if self.law != LawKind.ADAPTIVE_PD:
-            return "python", "the compiled loop does not run the tracking laws"
         engine, why = resolve(self.arm, self.search.engine)
         return engine.name, why
 
@@ -217,11 +215,6 @@ def build(
     built, limits = _motor(built, motor_spec)
     the_task = _task(built, scenario, task_spec)
     check_available(search_spec.engine, PayloadError)
-    if gain_spec.law != LawKind.ADAPTIVE_PD and search_spec.engine == "compiled":
-        raise PayloadError(
-            f"engine 'compiled': the compiled loop does not run the law "
-            f"{gain_spec.law.replace('_', '-')} (yet); use 'auto' or 'python'"
-        )
     resolved = _search(scenario, search_spec)
     cap = SearchOptions(upper=resolved.upper, max_upper=resolved.max_upper).search_cap
     law = _controller(built, scenario, the_task, gain_spec, (0.0, cap))

@@ -12,8 +12,8 @@ from . import checks as _checks
 
 class TwinParameters:
     """The arm's parameters as the compiled loop takes them (mixed into :class:`robot.Arm`,
-    whose ``_params``, ``_unit_params``, ``_moments``, ``_joint_id`` and ``_loaded`` they
-    read)."""
+    whose ``_params``, ``_unit_params``, ``_moments``, ``_to_joint``, ``_joint_id`` and
+    ``_loaded`` they read)."""
 
     def gravity_maps(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(P, P4, π): with Y the joint torque regressor at (q, 0, 0), Φ_g = Y P (per kg of
@@ -27,6 +27,17 @@ class TwinParameters:
         moments = np.zeros((rows, 4))
         moments[start : start + 4] = self._moments
         return mass, moments, self._params.copy()
+
+    def parameter_map(self, k: int) -> np.ndarray:
+        """P (10 (njoints - 1), k): with Y the joint torque regressor, Y P is the torque per
+        each of the payload's first ``k`` inertial parameters in its frame
+        (:meth:`~robot.Arm.payload_parameter_regressor`'s first k columns)."""
+        if not 1 <= k <= 10:
+            raise ValueError(f"k must be in 1..10, not {k}")
+        out = np.zeros((self._params.shape[0], k))
+        start = 10 * (self._joint_id - 1)
+        out[start : start + 10] = self._to_joint[:, :k]
+        return out
 
     def payload_unit_inertia(self) -> pin.Inertia:
         """The payload's shape at 1 kg, in the frame of the joint that carries it."""

@@ -32,6 +32,7 @@ from adaptive import (
     simulate,
 )
 from adaptive.laws import BoundLaw
+from adaptive.tracking import DesiredCompensation, SlotineLi
 from payload import setup
 from payload.scenarios import get_scenario
 from robot import Arm, MotorLimits
@@ -202,6 +203,129 @@ def test_most_dopri5_cases_agree_to_1e_10():
         a = _run(arm_name, "adaptive", "set_point", "constant", 2.0, "python", saturate=False)
         b = _run(arm_name, "adaptive", "set_point", "constant", 2.0, "compiled", saturate=False)
         assert np.abs(a.q - b.q).max() <= 1e-10
+
+
+TRACKING = {
+    name: {law: setup.from_options(robot=name, q0=task[0], qf=task[1], duration=task[2],
+                                   law=law)
+           for law in ("dcal", "slotine_li")}
+    for name, task in (("ur5", UR5), ("panda", PANDA))
+}  # fmt: skip
+TRACKING["fig5_gravity"] = {
+    law: setup.from_options(get_scenario("fig5"), gravity=9.81, law=law)
+    for law in ("dcal", "slotine_li")
+}
+
+
+def _tracking_law(law: ControlLaw, estimate: str, theta0: float) -> ControlLaw:
+    """The setup's tracking law (its default gains) estimating ``estimate`` from θ̂(0)."""
+    if isinstance(law, DesiredCompensation):
+        return DesiredCompensation(law.kp, law.kv, law.lam, law.gamma, law.kn, theta0=theta0,
+                                   bounds=law.bounds, estimate=estimate)  # fmt: skip
+    return SlotineLi(law.k, law.lam, law.gamma, theta0=theta0, bounds=law.bounds,
+                     estimate=estimate)  # fmt: skip
+
+
+def _tracking_run(arm_name, law_name, estimate, ref_name, motor_name, m, engine, *, dq=0.0,
+                  **options):  # fmt: skip
+    s = TRACKING[arm_name][law_name]
+    law = _tracking_law(s.controller, estimate, theta0=0.5)
+    ref = _references(s.task)[ref_name]
+    motor = _motors(s.arm)[motor_name]
+    return simulate(s.arm, law, s.task.q0 + dq, ref, s.task.horizon, payload=m, motor=motor,
+                    engine=engine, **options)  # fmt: skip
+
+
+def _tracking_cases():
+    estimates, refs = ("mass", "moments", "rigid"), ("quintic", "set_point", "set_points",
+                                                     "samples")  # fmt: skip
+    motors = ("constant", "line", "current_limited")
+    for law_name in ("dcal", "slotine_li"):
+        # every estimate x reference x motor on the paper's arm with gravity
+        for i, estimate in enumerate(estimates):
+            for j, ref_name in enumerate(refs):
+                yield "fig5_gravity", law_name, estimate, ref_name, motors[(i + j) % 3], 4.0
+        # each estimate on the real arms, with the quintic, a motor and a payload each
+        for arm_name in ("ur5", "panda"):
+            for i, estimate in enumerate(estimates):
+                yield arm_name, law_name, estimate, "quintic", motors[i], (1.0, 3.0, 6.0)[i]
+
+
+TRACKING_CASES = list(_tracking_cases())
+# Slotine-Li in the Python loop on Panda takes 2-4 s a run
+_TRACKING_PARAMS = [
+    pytest.param(c, id="-".join(map(str, c)),
+                 marks=[pytest.mark.slow] if c[:2] == ("panda", "slotine_li") else [])
+    for c in TRACKING_CASES
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("saturate", [False, True])
+@pytest.mark.parametrize("case", _TRACKING_PARAMS)
+def test_the_tracking_laws_rk4_agree_with_the_python_loop(case, saturate):
+    """DCAL and Slotine-Li, every estimate, reference and motor, fixed steps: 1e-10 rad;
+    a run that diverges (Panda's stiff wrist unsaturated) stops at the same sample in both.
+
+    A run whose estimate winds up (the torque riding the motor's bound, or the ten
+    parameters of a rigid payload drifting along directions the motion does not excite)
+    can be chaotic: the Python loop itself then moves by far more than 1e-10 rad when q0
+    moves by 1e-15 rad, and the two loops are held to a few times that spread, as the
+    default integrator's saturated runs are. The well-conditioned runs are held to 1e-10
+    without that allowance below."""
+    options = dict(method="rk4", dt=2e-3, saturate=saturate)
+    a = _tracking_run(*case, "python", **options)
+    b = _tracking_run(*case, "compiled", **options)
+    assert (a.engine, b.engine) == ("python", "compiled")
+    assert a.status == b.status and a.t.shape == b.t.shape
+    assert (a.nfev, a.nsteps) == (b.nfev, b.nsteps)
+    if a.status == RunStatus.DIVERGED:  # both stop at the same sample (above), as they should
+        return
+    gap = float(np.abs(a.q - b.q).max())
+    if gap <= 1e-10:
+        scale = max(1.0, float(np.abs(a.theta_hat).max()))
+        assert np.abs(a.theta_hat - b.theta_hat).max() <= 1e-10 * scale
+        return
+    spread = max(
+        float(np.abs(a.q - _tracking_run(*case, "python", dq=dq, **options).q).max())
+        for dq in (1e-15, -1e-15)
+    )
+    assert spread > 1e-11, f"well conditioned (spread {spread:.1e}) yet {gap:.1e} apart"
+    assert gap <= 5.0 * spread, f"{gap:.1e} apart, the Python loop's own spread {spread:.1e}"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("law_name", ["dcal", "slotine_li"])
+def test_the_well_conditioned_tracking_runs_agree_to_1e_10(law_name):
+    """Every UR5 case, saturated or not, and the mass on the paper's arm unsaturated:
+    1e-10 rad with no allowance. (Panda's wrist makes its loop stiff: RK4 at 1-2 ms
+    diverges and Dormand-Prince runs at its stability limit, where the Python loop's own
+    steps move its answer by ~1e-8 rad when q0 moves by 1e-15: it is held to that spread.)"""
+    cases = [c for c in TRACKING_CASES if c[1] == law_name and c[0] == "ur5"]
+    for case in cases:
+        for saturate in (False, True):
+            a = _tracking_run(*case, "python", method="rk4", dt=2e-3, saturate=saturate)
+            b = _tracking_run(*case, "compiled", method="rk4", dt=2e-3, saturate=saturate)
+            assert np.abs(a.q - b.q).max() <= 1e-10, (case, saturate)
+    for arm_name in ("fig5_gravity",):
+        case = (arm_name, law_name, "mass", "quintic", "constant", 2.0)
+        a = _tracking_run(*case, "python", method="rk4", dt=2e-3, saturate=False)
+        b = _tracking_run(*case, "compiled", method="rk4", dt=2e-3, saturate=False)
+        assert a.status == b.status == RunStatus.COMPLETED
+        assert np.abs(a.q - b.q).max() <= 1e-10, case
+        assert np.abs(a.theta_hat - b.theta_hat).max() <= 1e-10, case
+
+
+@pytest.mark.parametrize("law_name", ["dcal", "slotine_li"])
+@pytest.mark.parametrize("arm_name", ["fig5_gravity", "ur5"])
+def test_the_tracking_laws_dopri5_agree_unsaturated(arm_name, law_name):
+    """The default integrator, unsaturated (so the same steps): 1e-10 rad, the same steps."""
+    case = (arm_name, law_name, "mass", "quintic", "constant", 2.0)
+    a = _tracking_run(*case, "python", saturate=False)
+    b = _tracking_run(*case, "compiled", saturate=False)
+    assert a.status == b.status == RunStatus.COMPLETED
+    assert (a.nfev, a.nsteps) == (b.nfev, b.nsteps)
+    assert np.abs(a.q - b.q).max() <= 1e-10
+    assert np.abs(a.theta_hat - b.theta_hat).max() <= 1e-10
 
 
 def test_the_stops_are_the_same():

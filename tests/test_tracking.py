@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from conftest import one_link_urdf
 
-from adaptive import SimulationError, Trajectory, default_gains, quintic, simulate
+from adaptive import SimulationError, Trajectory, default_gains, native, quintic, simulate
 from adaptive.bandwidth import tracking_gains
 from adaptive.gains import STABILITY_MARGIN, stability_margin
 from adaptive.tracking import DesiredCompensation, SlotineLi
@@ -80,8 +80,8 @@ def test_dcal_on_one_link_is_the_law_written_out(link, rng):
 @pytest.mark.parametrize("estimate, columns", [("mass", 1), ("moments", 4), ("rigid", 10)])
 def test_slotine_li_regressor_on_the_motion_is_pinocchios(name, estimate, columns, rng):
     """Where the arm is on its reference (e = 0), q̇_r = q̇ and q̈_r = q̈_d: the Slotine-Li
-    regressor, built from M, Pinocchio's C and g by differences, must be the RNEA regressor
-    of the payload's parameters (an independent computation)."""
+    regressor, built from two RNEA passes at other velocities (the Christoffel C), must be
+    the RNEA regressor of the payload's parameters at the motion itself."""
     arm = Arm.from_example_robot_data(name)
     n = arm.nv
     for _ in range(3):
@@ -101,13 +101,52 @@ def test_slotine_li_regressor_on_the_motion_is_pinocchios(name, estimate, column
         np.testing.assert_allclose(phi, want, rtol=1e-9, atol=1e-9)
 
 
-def test_the_compiled_loop_says_it_does_not_run_a_tracking_law():
+def test_auto_runs_the_tracking_laws_in_the_compiled_loop():
+    from adaptive import native
+
     arm = Arm.from_example_robot_data("ur5")
     q0, qf = np.zeros(6), np.array([0.3, -0.3, 0.3, 0, 0, 0])
-    law = tracking_gains(arm, quintic(q0, qf, 1.0), 1.0).slotine_li()
-    with pytest.raises(SimulationError, match="runs in the Python loop"):
-        simulate(arm, law, q0, quintic(q0, qf, 1.0), 0.2, engine="compiled")
-    assert simulate(arm, law, q0, quintic(q0, qf, 1.0), 0.2).engine == "python"
+    gains = tracking_gains(arm, quintic(q0, qf, 1.0), 1.0)
+    for law in (gains.slotine_li(), gains.dcal()):
+        run = simulate(arm, law, q0, quintic(q0, qf, 1.0), 0.2)
+        assert run.engine == ("compiled" if native.available() else "python")
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_slotine_li_coriolis_is_the_christoffel_matrix(name, rng):
+    """C(q, v) w from the two RNEA passes is the Christoffel matrix: C(q, v) v is RNEA's
+    velocity terms (Pinocchio's nonLinearEffects - g), C(q, v) w = C(q, w) v, and
+    wᵀ (Ṁ - 2C) w = 0 (Ṁ by central differences of CRBA along v), the skew property the
+    Lyapunov argument needs."""
+    import pinocchio as pin
+
+    from adaptive.tracking import _Regressors, reference_torques
+
+    arm = Arm.from_example_robot_data(name)
+    model, data, n = arm.model, arm.model.createData(), arm.nv
+    terms = _Regressors(arm, "mass")
+    zero = np.zeros(n)
+
+    def coriolis(q, v, w):  # C(q, v) w: the reference torque at a_r = 0 without gravity
+        return reference_torques(terms, q, v, w, zero)[0] - pin.computeGeneralizedGravity(
+            model, data, q
+        )
+
+    def mass(q):
+        m = pin.crba(model, data, q)
+        return np.triu(m) + np.triu(m, 1).T
+
+    for _ in range(5):
+        q, v, w = rng.uniform(-1.5, 1.5, (3, n))
+        want = pin.nonLinearEffects(model, data, q, v) - pin.computeGeneralizedGravity(
+            model, data, q
+        )
+        np.testing.assert_allclose(coriolis(q, v, v), want, rtol=1e-10, atol=1e-10)
+        np.testing.assert_allclose(coriolis(q, v, w), coriolis(q, w, v), rtol=1e-10, atol=1e-10)
+        h = 1e-5
+        mdot = (mass(q + h * v) - mass(q - h * v)) / (2 * h)
+        skew = w @ mdot @ w - 2.0 * w @ coriolis(q, v, w)
+        assert abs(skew) <= 1e-7 * max(1.0, abs(w @ mdot @ w)), skew
 
 
 def _exciting(arm: Arm, q0: np.ndarray) -> Trajectory:
@@ -240,14 +279,14 @@ def test_the_cli_takes_a_law_and_a_reference(capsys):
     data = json.loads(capsys.readouterr().out)
     assert data["controller"]["law"] == "slotine_li"
     assert data["controller"]["reference"] == "quintic"
-    assert data["engine"] == "python"
+    assert data["engine"] == ("compiled" if native.available() else "python")
     assert main([*args, "--law", "dcal", "--reference", "path"]) == 0
     header = capsys.readouterr().out.splitlines()[0]
-    assert "law dcal along the path" in header and "Python loop" in header
+    assert "law dcal along the path" in header
     assert main([*args, "--estimate", "rigid"]) == 2
     assert "is for the tracking laws" in capsys.readouterr().err
-    assert main([*args, "--law", "dcal", "--engine", "compiled"]) == 2
-    assert "does not run the law dcal" in capsys.readouterr().err
+    python = main([*args, "--law", "dcal", "--engine", "python", "--json"])
+    assert python == 0 and json.loads(capsys.readouterr().out)["engine"] == "python"
 
 
 def test_no_law_carries_more_than_the_motors_hold_at_rest():
