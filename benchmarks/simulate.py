@@ -187,9 +187,10 @@ def tracking(repeats: int) -> None:
             out = {}
             options = {"method": method, "dt": 2e-3} if method == "rk4" else {}
 
-            def run(engine, out=out, options=options):
-                out[engine] = simulate(arm, law, task.q0, ref, task.horizon, 2.0,
-                                       motor=s.motor, engine=engine, **options)  # fmt: skip
+            def run(engine, out=out, options=options, case=(arm, law, task, ref, s.motor)):
+                arm_, law_, task_, ref_, motor = case
+                out[engine] = simulate(arm_, law_, task_.q0, ref_, task_.horizon, 2.0,
+                                       motor=motor, engine=engine, **options)  # fmt: skip
 
             t_c = median_time(lambda: run("compiled"), repeats)
             t_p = median_time(lambda: run("python"), max(3, repeats // 7))

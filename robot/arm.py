@@ -552,6 +552,18 @@ class Arm(TwinParameters):
             ]
         ).reshape(qs.shape)
 
+    def payload_parameter_regressors(self, q: object, v: object, a: object) -> np.ndarray:
+        """Y_P at N samples, (N, nv, 10) (see :meth:`payload_parameter_regressor`), checked
+        once: the payload's identification from a log (:mod:`payload.identify`)."""
+        qs, vs, accs = self._samples(q, v, a)
+        model, data, start = self._model, self._data, 10 * (self._joint_id - 1)
+        regressor, nv, to_joint = pin.computeJointTorqueRegressor, self.nv, self._to_joint
+        out = np.empty((qs.shape[0], nv, 10))
+        for k, x in enumerate(zip(qs, vs, accs, strict=True)):
+            full = np.asarray(regressor(model, data, *x)).reshape(nv, -1)
+            out[k] = full[:, start : start + 10] @ to_joint
+        return out
+
     def nominal_torque(self, q: object, v: object, a: object) -> np.ndarray:
         """kappa(q, v, a) = M0 a + C0 + G0 (eq 18): the torque without payload, N m."""
         return self.inverse_dynamics(q, v, a, 0.0)

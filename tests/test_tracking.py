@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from conftest import one_link_urdf
 
-from adaptive import SimulationError, Trajectory, default_gains, native, quintic, simulate
+from adaptive import Trajectory, default_gains, native, quintic, simulate
 from adaptive.bandwidth import tracking_gains
 from adaptive.gains import STABILITY_MARGIN, stability_margin
 from adaptive.tracking import DesiredCompensation, SlotineLi

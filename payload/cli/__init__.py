@@ -1,5 +1,6 @@
-"""The command line: ``max-payload`` (:mod:`payload.cli.single`) and ``max-payload map ...``
-(:mod:`payload.cli.map`), their options (:mod:`payload.cli.args`, ``cli_options.toml``), what
+"""The command line: ``max-payload`` (:mod:`payload.cli.single`), ``max-payload map ...``
+(:mod:`payload.cli.map`), ``max-payload identify`` and ``excite`` (:mod:`payload.cli.identify`),
+their options (:mod:`payload.cli.args`, ``cli_options.toml``), what
 they share (:mod:`payload.cli.common`) and their output sets (:mod:`payload.cli.report`).
 
 This module imports nothing heavy: :func:`main` dispatches, and the entry point
@@ -13,12 +14,20 @@ from collections.abc import Sequence
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``max-payload [map ...]``; returns its exit code (``max-payload --help``)."""
+    """``max-payload [map|identify|excite ...]``; returns its exit code (``--help``)."""
     raw = list(sys.argv[1:] if argv is None else argv)
     if raw[:1] == ["map"]:
         from .map import main as map_main
 
         return map_main(raw[1:])
+    if raw[:1] == ["identify"]:
+        from .identify import identify_main
+
+        return identify_main(raw[1:])
+    if raw[:1] == ["excite"]:
+        from .identify import excite_main
+
+        return excite_main(raw[1:])
     from .single import main as single_main
 
     return single_main(raw)

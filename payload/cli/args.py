@@ -139,7 +139,9 @@ def build_parser() -> argparse.ArgumentParser:
         "task under PD control with adaptive desired gravity compensation. Without "
         "options: the paper's arm on Fig. 5's scenario. Vectors are comma-separated, or "
         "one value for every joint. Maps over the workspace, the motion time and the motors, on "
-        "Dask: max-payload map workspace|pairs|duration|motors (see max-payload map --help).",
+        "Dask: max-payload map workspace|pairs|duration|motors (see max-payload map --help). "
+        "The payload from a logged motion: max-payload identify, and the motion to log: "
+        "max-payload excite (see their --help).",
         epilog=epilog,
     )
     p.add_argument("--version", action="version", version=f"%(prog)s {version()}")

@@ -36,14 +36,14 @@ EXIT_CODES = {
 }
 
 
-def setup_arguments(args: argparse.Namespace) -> dict:
+def setup_arguments(args: argparse.Namespace, group: str | None = None) -> dict:
     """The spec fields the options give (``cli_options.toml``'s ``spec`` keys), as flat
     keywords (:func:`payload.setup.from_options`; ``max-payload map`` hands them to the map):
     a flag that turns a field off is negated, a choice's hyphens become underscores, an
-    option not given is left out."""
+    option not given is left out. ``group``: only that spec's (``"arm"``)."""
     out = {}
     for option in _options():
-        if option.spec is None:
+        if option.spec is None or (group and not option.spec.startswith(group + ".")):
             continue
         value = getattr(args, option.dest)
         if option.negate:

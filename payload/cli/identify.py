@@ -1,0 +1,175 @@
+"""``max-payload identify``: the payload's mass, centre of gravity and inertia from a log of
+joint positions and torques; ``max-payload excite``: a motion to log for it
+(:mod:`payload.identify`).
+
+The arm options are ``max-payload``'s (``--robot``, ``--urdf``, ``--payload-frame``,
+``--lock``, ...; without them the paper's arm). One line on a bad input or log (exit 2).
+``identify`` exits 0 when every parameter is identified and 3 when the log leaves some
+unidentified (they are named, and not given).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .args import Parser, _options, add_options, count, number
+from .common import run_command, say_warnings
+
+EXIT_PARTIAL = 3
+
+
+def _arm_parser(prog: str, description: str) -> Parser:
+    p = Parser(prog=prog, description=description)
+    add_options(p, [o for o in _options() if o.spec and o.spec.startswith("arm.")])
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    return p
+
+
+def _arm(args: argparse.Namespace, prog: str):
+    from ..scenarios import DEFAULT_SCENARIO, get_scenario
+    from ..setup import make_arm
+    from ..specs import split_options
+    from .common import setup_arguments
+
+    spec = split_options(setup_arguments(args, "arm"))["arm"]
+    custom = args.urdf is not None or args.robot is not None
+    arm = make_arm(None if custom else get_scenario(DEFAULT_SCENARIO), spec)
+    say_warnings(arm.warnings, prog)
+    return arm
+
+
+def build_identify_parser() -> Parser:
+    p = _arm_parser(
+        "max-payload identify",
+        "Identify the payload (mass, centre of gravity, inertia about it, in the payload "
+        "frame) from a log of the arm's motion: a CSV with t, one column per joint (its "
+        "position), tau_<joint> and optionally v_<joint>, a_<joint>. Exit 0 identified, 2 bad "
+        "input, 3 some parameters not identifiable from the log.",
+    )
+    p.add_argument("--log", type=Path, required=True, help="the CSV log")
+    p.add_argument(
+        "--cutoff", type=number,
+        help="Hz: the low-pass filter's cut-off where velocities and accelerations are "
+        "estimated (default: 10 Hz, at most a tenth of the sampling rate)",
+    )  # fmt: skip
+    p.add_argument(
+        "--friction", action="store_true",
+        help="fit a viscous and a Coulomb friction coefficient per joint alongside",
+    )  # fmt: skip
+    return p
+
+
+def build_excite_parser() -> Parser:
+    p = _arm_parser(
+        "max-payload excite",
+        "An exciting motion for identifying the payload (a windowed Fourier series per "
+        "joint, at rest at both ends, within the position, velocity and torque limits), "
+        "written as CSV (t, <joint>, v_<joint>, a_<joint>) to run on the robot and log.",
+    )
+    p.add_argument("--duration", type=number, default=20.0, help="s (default 20)")
+    p.add_argument("--out", type=Path, required=True, help="the CSV to write")
+    p.add_argument("--rate", type=number, default=500.0, help="Hz: its samples (default 500)")
+    p.add_argument(
+        "--payload-guess", type=number, default=0.0,
+        help="kg at the payload frame the torque limits are checked with (default 0)",
+    )  # fmt: skip
+    p.add_argument("--harmonics", type=count, default=4, help="per joint (default 4)")
+    p.add_argument("--seed", type=count, default=0, help="of the random search (default 0)")
+    return p
+
+
+def identify_main(argv: Sequence[str]) -> int:
+    return run_command(build_identify_parser(), list(argv), _identify, "max-payload identify")
+
+
+def excite_main(argv: Sequence[str]) -> int:
+    return run_command(build_excite_parser(), list(argv), _excite, "max-payload excite")
+
+
+def _identify(args: argparse.Namespace) -> int:
+    from ..identify import identify, read_log
+
+    arm = _arm(args, "max-payload identify")
+    found = identify(arm, read_log(args.log, arm), friction=args.friction, cutoff=args.cutoff)
+    code = 0 if found.identified else EXIT_PARTIAL
+    if args.json:
+        print(json.dumps({"arm": arm.name, "payload_frame": arm.payload_frame,
+                          **found.to_dict()}))  # fmt: skip
+        return code
+    print(f"{arm.name}, payload at {arm.payload_frame}: {found.samples} samples"
+          + (f", filtered at {found.cutoff:g} Hz" if found.cutoff else "")
+          + f", condition number {found.condition:.3g}")  # fmt: skip
+    for line in _table(found):
+        print(line)
+    for note in found.notes:
+        print(f"note: {note}")
+    if not found.identified:
+        print("not identifiable from this log: " + ", ".join(found.not_identifiable)
+              + " (a motion that moves more joints excites them: max-payload excite)")  # fmt: skip
+    load = found.load()
+    if load is not None:
+        print(f"KUKA: {load.kuka_line()}")
+        print(f"UR:   {load.ur()}")
+    return code
+
+
+def _table(found) -> list[str]:
+    def value(x, s, digits):
+        if x is None:
+            return "not identified"
+        return f"{x:.{digits}f} ± {s:.{digits}f}"
+
+    rows = [("mass [kg]", value(found.mass, found.std["mass"], 4))]
+    axes = ("x", "y", "z")
+    for i, a in enumerate(axes):
+        c = None if found.com is None else 1000.0 * found.com[i]
+        s = None if found.std["com"] is None else 1000.0 * found.std["com"][i]
+        rows.append((f"com {a} [mm]", value(c, s, 2)))
+    for i, name in enumerate(("ixx", "iyy", "izz", "ixy", "ixz", "iyz")):
+        c = None if found.inertia is None else found.inertia[i]
+        s = None if found.std["inertia"] is None else found.std["inertia"][i]
+        rows.append((f"{name} [kg m^2]", value(c, s, 6)))
+    for joint, rms in found.residual_rms.items():
+        rows.append((f"residual rms {joint}", f"{rms:.4g}"))
+    if found.friction:
+        for joint, (fv, fc) in found.friction.items():
+            rows.append((f"friction {joint}", f"viscous {fv:.4g}, Coulomb {fc:.4g}"))
+    width = max(len(r[0]) for r in rows)
+    return [f"{k:<{width}s}  {v}" for k, v in rows]
+
+
+def _excite(args: argparse.Namespace) -> int:
+    from ..identify import excitation, write_log
+
+    arm = _arm(args, "max-payload excite")
+    if not 0.0 < args.rate <= 1e5:
+        from ..exceptions import PayloadError
+
+        raise PayloadError(f"--rate {args.rate:g}: must be in (0, 1e5] Hz")
+    motion = excitation(arm, args.duration, harmonics=args.harmonics,
+                        payload_guess=args.payload_guess, seed=args.seed)  # fmt: skip
+    t = motion.times(args.rate)
+    q, v, a = motion.sample(t)
+    write_log(args.out, arm, t, q, v=v, a=a)
+    speed = float(np.max(np.abs(v) / arm.velocity_limits))
+    effort = float(np.max(np.abs(arm.torques(q, v, a, args.payload_guess)) / arm.effort_limit))
+    summary = {"out": str(args.out), "samples": int(t.size), "duration": motion.duration,
+               "condition": motion.condition, "peak_speed_usage": speed,
+               "peak_effort_usage": effort}  # fmt: skip
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"wrote {args.out}: {t.size} samples over {motion.duration:g} s; condition "
+              f"number {motion.condition:.3g}; peak speed {100 * speed:.0f} % and effort "
+              f"{100 * effort:.0f} % of the limits (with {args.payload_guess:g} kg)")  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(identify_main(sys.argv[1:]))

@@ -1,0 +1,157 @@
+"""An exciting motion for identifying the payload: a finite Fourier series per joint,
+windowed to start and end at rest, chosen for the condition number of the payload's
+regressor within the arm's position, velocity and torque limits.
+
+    q_j(t) = c_j + w(t) Σ_k [a_jk sin(k ω t) + b_jk cos(k ω t)],  ω = 2π / T,
+    w(t) = sin⁴(π t / T)   (q̇ = q̈ = 0 at both ends)
+
+The coefficients are searched at random (``candidates`` draws, then ``refinements`` random
+perturbations of the best kept when they improve it); each draw is scaled to the largest
+amplitude within the limits (positions inside their range with a margin, speeds and the
+torques with ``payload_guess`` kg at the payload frame within ``usage`` of their limits).
+The condition number is that of the payload's ten regressor columns scaled to unit norm,
+over ``grid`` samples of the motion.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from robot import Arm
+
+from ..exceptions import PayloadError
+
+USAGE = 0.8
+"""The share of the velocity and effort limits an excitation may use."""
+MARGIN = 0.05
+"""rad (or m): kept from each position limit."""
+MAX_AMPLITUDE = 1.0
+"""rad (or m): the largest excursion from the centre."""
+
+
+@dataclass(frozen=True, eq=False)
+class Excitation:
+    """A windowed Fourier motion: ``center`` (nv,), ``coefficients`` (nv, K, 2) (sine,
+    cosine), over ``duration`` s; ``condition`` of the payload regressor along it."""
+
+    center: np.ndarray
+    coefficients: np.ndarray
+    duration: float
+    condition: float
+
+    def sample(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q, q̇, q̈) (N, nv) at the times t (N,)."""
+        t = np.asarray(t, dtype=float).reshape(-1, 1)
+        return _motion(self.center, self.coefficients, self.duration, t)
+
+    def times(self, rate: float) -> np.ndarray:
+        """Sample times at ``rate`` Hz over the duration."""
+        return np.linspace(0.0, self.duration, round(self.duration * rate) + 1)
+
+
+def _motion(center, coefficients, duration, t):
+    k = np.arange(1, coefficients.shape[1] + 1)[None, :]
+    w0 = 2.0 * math.pi / duration
+    phase = w0 * k * t  # (N, K)
+    s, c = np.sin(phase), np.cos(phase)
+    a, b = coefficients[:, :, 0].T, coefficients[:, :, 1].T  # (K, nv)
+    f = s @ a + c @ b
+    df = (w0 * k * c) @ a - (w0 * k * s) @ b
+    ddf = -((w0 * k) ** 2 * s) @ a - ((w0 * k) ** 2 * c) @ b
+    x = math.pi * t / duration
+    sx, cx = np.sin(x), np.cos(x)
+    dx = math.pi / duration
+    w = sx**4
+    dw = 4.0 * sx**3 * cx * dx
+    ddw = (12.0 * sx**2 * cx**2 - 4.0 * sx**4) * dx**2
+    q = center[None, :] + w * f
+    return q, dw * f + w * df, ddw * f + 2.0 * dw * df + w * ddf
+
+
+def excitation(
+    arm: Arm,
+    duration: float = 20.0,
+    *,
+    center: object = None,
+    harmonics: int = 4,
+    payload_guess: float = 0.0,
+    candidates: int = 40,
+    refinements: int = 60,
+    grid: int = 120,
+    seed: int = 0,
+) -> Excitation:
+    """An exciting motion for ``arm`` over ``duration`` s (see the module). ``center``
+    (default: the middle of each joint's range, 0 where it has none) is where it swings."""
+    if not (isinstance(duration, int | float) and math.isfinite(duration) and duration > 0):
+        raise PayloadError(f"duration must be a positive number of seconds, not {duration!r}")
+    if not (isinstance(harmonics, int) and 1 <= harmonics <= 12):
+        raise PayloadError(f"harmonics must be an integer in 1..12, not {harmonics!r}")
+    n = arm.nv
+    lower, upper = arm.position_limits
+    if center is None:
+        mid = 0.5 * (np.nan_to_num(lower, neginf=0.0) + np.nan_to_num(upper, posinf=0.0))
+        center = np.where(np.isfinite(lower) & np.isfinite(upper), mid, 0.0)
+    center = arm.check_q(center, "center")
+    lo, hi = lower + MARGIN, upper - MARGIN
+    if np.any(center < lo) or np.any(center > hi):
+        j = int(np.argmax((center < lo) | (center > hi)))
+        raise PayloadError(
+            f"center: joint {arm.joint_names[j]} at {center[j]:g} is within {MARGIN} of its "
+            f"limits [{lower[j]:g}, {upper[j]:g}]"
+        )
+    t = np.linspace(0.0, duration, grid)[:, None]
+    rng = np.random.default_rng(seed)
+    room = np.minimum(np.minimum(center - lo, hi - center), MAX_AMPLITUDE)
+
+    def scaled(coefficients: np.ndarray) -> np.ndarray:
+        """The draw at the largest amplitude within the limits (bisection on a scale)."""
+
+        def fits(scale: float) -> bool:
+            q, v, a = _motion(center, coefficients * scale, duration, t)
+            if np.any(np.abs(q - center) > room) or np.any(np.abs(v) > USAGE * arm.velocity_limits):
+                return False
+            tau = arm.torques(q, v, a, payload_guess)
+            return bool(np.all(np.abs(tau) <= USAGE * arm.effort_limit))
+
+        low, high = 0.0, 1.0
+        while fits(high) and high < 1e3:
+            low, high = high, 2.0 * high
+        for _ in range(20):
+            mid = 0.5 * (low + high)
+            low, high = (mid, high) if fits(mid) else (low, mid)
+        return coefficients * low
+
+    def condition(coefficients: np.ndarray) -> float:
+        q, v, a = _motion(center, coefficients, duration, t)
+        y = arm.payload_parameter_regressors(q, v, a).reshape(-1, 10)
+        norms = np.linalg.norm(y, axis=0)
+        if np.any(norms == 0.0):
+            return math.inf
+        s = np.linalg.svd(y / norms, compute_uv=False)
+        return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
+
+    def draw() -> np.ndarray:
+        # amplitudes falling with the harmonic, so that speeds stay in bounds
+        decay = 1.0 / np.arange(1, harmonics + 1)[None, :, None]
+        return rng.normal(size=(n, harmonics, 2)) * decay * room[:, None, None]
+
+    best, best_cond = None, math.inf
+    for _ in range(candidates):
+        c = scaled(draw())
+        k = condition(c)
+        if k < best_cond:
+            best, best_cond = c, k
+    if best is None:
+        raise PayloadError(f"no excitation of {arm.name} fits its limits over {duration:g} s")
+    for _ in range(refinements):
+        c = scaled(best + 0.3 * draw())
+        k = condition(c)
+        if k < best_cond:
+            best, best_cond = c, k
+    return Excitation(center, best, float(duration), best_cond)
+
+
+__all__ = ["Excitation", "excitation"]

@@ -1,0 +1,261 @@
+"""The payload's inertial parameters from a log: τ - κ(q, q̇, q̈) = Y_P(q, q̇, q̈) π.
+
+Y_P is the toolkit's own regressor (:meth:`robot.Arm.payload_parameter_regressors`, the ten
+columns of Pinocchio's joint torque regressor for the payload's joint, moved to the payload
+frame), κ the arm's torque without payload. The fit:
+
+1. ordinary least squares, whose residual per joint gives each joint's noise σ_j;
+2. weighted least squares (rows by 1/σ_j), on the columns scaled to unit norm, by SVD: the
+   condition number is that of the scaled, weighted regressor; a direction whose singular
+   value is below ``NULL_TOLERANCE`` of the largest is not excited by the motion, and every
+   parameter with a share of it is reported as not identifiable (and not given);
+3. where every parameter is identified, the nearest physically consistent set in the fit's
+   own metric (min ‖W (A π - b)‖ over π with a positive semi-definite pseudo-inertia, in
+   log-Cholesky coordinates, :mod:`.consistent`), when the least-squares one is not;
+4. standard deviations from the residual, the covariance inflated by the residual's
+   integrated autocorrelation time (the filter makes neighbouring samples' noise alike),
+   and carried to the centre of mass and the inertia about it to first order.
+
+With ``friction``, a viscous and a Coulomb coefficient per joint are fitted alongside
+(τ_f = f_v q̇ + f_c sign(q̇)).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from robot import Arm
+
+from ..load_data import Load, inertia_vector
+from . import consistent
+from .log import MotionLog, prepare
+
+NULL_TOLERANCE = 1e-6
+"""A scaled singular value below this share of the largest is a direction not excited."""
+POOR_CONDITION = 1e3
+"""A condition number above this is reported as a poorly exciting log."""
+PARAMETERS = ("mass", "m*cx", "m*cy", "m*cz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+"""π in Pinocchio's order (the inertia about the payload frame's origin)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Identification:
+    """What a log gives of the payload (see the module).
+
+    ``mass`` kg, ``com`` (3,) m and ``inertia`` [ixx, iyy, izz, ixy, ixz, iyz] kg m² about the
+    centre of mass, in the payload frame; each None where the log does not identify it, and
+    ``std`` the same with their standard deviations. ``not_identifiable`` names the
+    parameters of π the motion does not excite."""
+
+    mass: float | None
+    com: np.ndarray | None
+    inertia: np.ndarray | None
+    std: dict
+    residual_rms: dict[str, float]
+    condition: float
+    not_identifiable: tuple[str, ...]
+    projected: bool
+    """The least-squares parameters were not a real body's: these are the nearest that are."""
+    samples: int
+    cutoff: float | None
+    parameters: np.ndarray
+    """π (10,) as fitted (NaN where not identified)."""
+    friction: dict[str, tuple[float, float]] | None = None
+    """Per joint (viscous N m s/rad, Coulomb N m), with ``friction=True``."""
+    notes: tuple[str, ...] = field(default=())
+
+    @property
+    def identified(self) -> bool:
+        """Every parameter identified."""
+        return not self.not_identifiable
+
+    @property
+    def status(self) -> str:
+        return "identified" if self.identified else "partial"
+
+    def load(self) -> Load | None:
+        """The identified load (None unless every parameter is identified)."""
+        if not self.identified:
+            return None
+        return Load(self.mass, self.com, self.inertia)
+
+    def to_dict(self) -> dict:
+        def listed(x):
+            return None if x is None else np.asarray(x, dtype=float).tolist()
+
+        out = {
+            "status": self.status,
+            "mass": self.mass,
+            "com": listed(self.com),
+            "inertia": listed(self.inertia),
+            "std": {
+                k: (listed(v) if v is not None and np.ndim(v) else v) for k, v in self.std.items()
+            },
+            "residual_rms": self.residual_rms,
+            "condition": self.condition,
+            "not_identifiable": list(self.not_identifiable),
+            "projected": self.projected,
+            "samples": self.samples,
+            "cutoff": self.cutoff,
+            "friction": None
+            if self.friction is None
+            else {k: {"viscous": v[0], "coulomb": v[1]} for k, v in self.friction.items()},
+            "notes": list(self.notes),
+        }
+        load = self.load()
+        if load is not None:
+            out["load_data"] = load.to_dict()["load_data"]
+        return out
+
+
+def identify(
+    arm: Arm, log: MotionLog, *, friction: bool = False, cutoff: float | None = None
+) -> Identification:
+    """The payload of ``arm`` (at its payload frame) from ``log`` (see the module)."""
+    prepared = prepare(log, cutoff)
+    q, v, a, tau = prepared.q, prepared.v, prepared.a, prepared.tau
+    n, samples = arm.nv, q.shape[0]
+    y = arm.payload_parameter_regressors(q, v, a)  # (N, n, 10)
+    b = (tau - arm.torques(q, v, a, 0.0)).reshape(-1)
+    blocks = [y.reshape(samples * n, 10)]
+    if friction:
+        rows = np.zeros((samples, n, 2 * n))
+        for j in range(n):
+            rows[:, j, 2 * j] = v[:, j]
+            rows[:, j, 2 * j + 1] = np.sign(v[:, j])
+        blocks.append(rows.reshape(samples * n, 2 * n))
+    matrix = np.hstack(blocks)
+    p = matrix.shape[1]
+    # 1. the noise per joint from an ordinary fit
+    first = np.linalg.lstsq(matrix, b, rcond=None)[0]
+    sigma = np.sqrt(np.mean((matrix @ first - b).reshape(samples, n) ** 2, axis=0))
+    sigma = np.maximum(sigma, max(float(sigma.max()), 1e-300) * 1e-3)
+    weights = np.tile(1.0 / sigma, samples)
+    aw, bw = matrix * weights[:, None], b * weights
+    # 2. scaled SVD: conditioning, what is excited, the fit
+    scale = np.linalg.norm(aw, axis=0)
+    scale[scale == 0.0] = 1.0
+    u, s, vt = np.linalg.svd(aw / scale, full_matrices=False)
+    excited = s > NULL_TOLERANCE * s[0]
+    condition = float(s[0] / s[-1]) if s[-1] > 0 else math.inf
+    null = vt[~excited]
+    blind = np.linalg.norm(null, axis=0) > 0.1 if null.size else np.zeros(p, dtype=bool)
+    x = (vt[excited].T @ ((u[:, excited].T @ bw) / s[excited])) / scale
+    notes = []
+    if condition > POOR_CONDITION:
+        notes.append(f"the log excites the payload poorly (condition number {condition:.3g})")
+    # 4. the covariance of x, inflated by the residual's correlation
+    residual = (aw @ x - bw).reshape(samples, n)
+    dof = max(samples * n - int(excited.sum()), 1)
+    inflation = _correlation_time(residual)
+    variance = float(np.sum(residual**2)) / dof * inflation
+    vs = vt[excited] / s[excited][:, None]
+    cov = variance * (vs.T @ vs) / np.outer(scale, scale)
+    # 3. the nearest real body, where all ten are identified
+    projected = False
+    pi = x[:10].copy()
+    if not blind[:10].any() and not consistent.is_consistent(pi):
+        x = _nearest_consistent(aw, bw, x)
+        pi, projected = x[:10].copy(), True
+        notes.append("the least-squares parameters are not a real body's: the nearest that "
+                     "is (in the fit's metric) is given")  # fmt: skip
+    pi[blind[:10]] = np.nan
+    rms = np.sqrt(np.mean((matrix @ x - b).reshape(samples, n) ** 2, axis=0))
+    mass, com, inertia, std = _derived(pi, cov[:10, :10], blind[:10])
+    names = tuple(PARAMETERS[i] for i in np.flatnonzero(blind[:10]))
+    frictions = None
+    if friction:
+        frictions = {j: (float(x[10 + 2 * k]), float(x[11 + 2 * k]))
+                     for k, j in enumerate(arm.joint_names)}  # fmt: skip
+    return Identification(
+        mass, com, inertia, std, dict(zip(arm.joint_names, rms.tolist(), strict=True)),
+        condition, names, projected, samples, prepared.cutoff, pi, frictions, tuple(notes),
+    )  # fmt: skip
+
+
+def _correlation_time(residual: np.ndarray) -> float:
+    """1 + 2 Σ ρ_k, the integrated autocorrelation time of the residual (the worst joint),
+    summed while ρ_k stays above 0.05: how many samples count as one independent one."""
+    worst = 1.0
+    for r in residual.T:
+        r = r - r.mean()
+        power = float(r @ r)
+        if power == 0.0:
+            continue
+        total = 1.0
+        for k in range(1, min(r.shape[0] // 4, 5000)):
+            rho = float(r[:-k] @ r[k:]) / power
+            if rho < 0.05:
+                break
+            total += 2.0 * rho
+        worst = max(worst, total)
+    return worst
+
+
+def _nearest_consistent(aw: np.ndarray, bw: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """min ‖aw x' - bw‖ over x' whose first ten are a real body's (log-Cholesky on those,
+    the rest, friction, free): on the fit's normal form R x = Qᵀ b."""
+    from scipy.optimize import least_squares
+
+    r, qtb = _reduced(aw, bw)
+    rest = x[10:]
+
+    def residual(z: np.ndarray) -> np.ndarray:
+        return r @ np.concatenate((consistent.from_theta(z[:10]), z[10:])) - qtb
+
+    start = np.concatenate((consistent.to_theta(x[:10]), rest))
+    # the diagonal's logarithms bounded (a body of at most e^16 kg, e^-40 m), so that a
+    # search from a far-off fit cannot overflow
+    lower, upper = np.full(start.shape, -np.inf), np.full(start.shape, np.inf)
+    lower[list(consistent.DIAGONAL)], upper[list(consistent.DIAGONAL)] = -40.0, 8.0
+    start = np.clip(start, lower + 1e-9, upper - 1e-9)
+    found = least_squares(residual, start, bounds=(lower, upper), method="trf", xtol=1e-15,
+                          ftol=1e-15, gtol=1e-15, max_nfev=2000)  # fmt: skip
+    return np.concatenate((consistent.from_theta(found.x[:10]), found.x[10:]))
+
+
+def _reduced(aw: np.ndarray, bw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    q, r = np.linalg.qr(aw)
+    return r, q.T @ bw
+
+
+def _derived(pi: np.ndarray, cov: np.ndarray, blind: np.ndarray):
+    """(mass, com, inertia about the com [ixx, iyy, izz, ixy, ixz, iyz], std) from π and its
+    covariance, each None where a parameter it needs is not identified."""
+
+    def com_of(p):
+        return p[1:4] / p[0]
+
+    def inertia_of(p):
+        c = com_of(p)
+        origin = consistent.pseudo_inertia(p)
+        sigma = origin[:3, :3] - p[0] * np.outer(c, c)  # second moments about the com
+        return np.array(inertia_vector(np.trace(sigma) * np.eye(3) - sigma))
+
+    def spread(fn, p):  # first-order std of fn(π)
+        jac = np.empty((np.size(fn(p)), 10))
+        for i in range(10):
+            h = 1e-7 * max(1.0, abs(p[i]))
+            d = np.zeros(10)
+            d[i] = h
+            jac[:, i] = (np.atleast_1d(fn(p + d)) - np.atleast_1d(fn(p - d))) / (2 * h)
+        return np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", jac, cov, jac), 0.0))
+
+    std: dict = {"mass": None, "com": None, "inertia": None}
+    mass = com = inertia = None
+    if not blind[0]:
+        mass = float(pi[0])
+        std["mass"] = float(math.sqrt(max(cov[0, 0], 0.0)))
+    if not blind[:4].any() and pi[0] != 0.0:
+        com = com_of(pi)
+        std["com"] = spread(com_of, pi)
+    if not blind.any() and pi[0] != 0.0:
+        inertia = inertia_of(pi)
+        std["inertia"] = spread(inertia_of, pi)
+    return mass, com, inertia, std
+
+
+__all__ = ["Identification", "identify"]

@@ -1,0 +1,233 @@
+"""Identifying the payload from a logged motion (payload.identify) and the load-data forms
+(payload.load_data): simulated logs written here with Pinocchio (the load appended to the
+payload's joint as a body, independently of the toolkit's regressor), exact and noisy."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from payload.cli import main
+from payload.identify import excitation, identify, log_from_arrays, write_log
+from payload.identify.consistent import (
+    from_theta,
+    is_consistent,
+    parameters,
+    pseudo_inertia,
+    to_theta,
+)
+from payload.identify.log import LogError
+from payload.load_data import Load, rotation_zyx
+from robot import Arm
+
+MASS, COM = 1.8, np.array([0.02, -0.03, 0.09])
+INERTIA = np.array([[0.021, 0.002, -0.001], [0.002, 0.032, 0.003], [-0.001, 0.003, 0.016]])
+INERTIA6 = np.array([0.021, 0.032, 0.016, 0.002, -0.001, 0.003])
+RATE = 500.0
+
+
+@pytest.fixture(scope="module")
+def arms():
+    return {name: Arm.from_example_robot_data(name) for name in ("ur5", "panda")}
+
+
+@pytest.fixture(scope="module")
+def motions(arms):
+    return {name: excitation(arm, 20.0, payload_guess=2.0) for name, arm in arms.items()}
+
+
+def _loaded_model(arm: Arm) -> tuple[pin.Model, pin.Data]:
+    """The arm's model with the load appended to the payload frame's joint as a body."""
+    model = arm.model.copy()
+    frame = model.frames[arm.payload_frame_id]
+    model.appendBodyToJoint(frame.parentJoint, pin.Inertia(MASS, COM, INERTIA), frame.placement)
+    return model, model.createData()
+
+
+def _log(arm, motion, *, noise=False, derivatives=False, friction=None, seed=1):
+    t = motion.times(RATE)
+    q, v, a = motion.sample(t)
+    model, data = _loaded_model(arm)
+    tau = np.array([pin.rnea(model, data, *x) for x in zip(q, v, a, strict=True)])
+    if friction is not None:
+        tau += friction[0] * v + friction[1] * np.sign(v)
+    if noise:
+        rng = np.random.default_rng(seed)
+        q = q + rng.normal(scale=1e-5, size=q.shape)
+        tau = tau + rng.normal(size=tau.shape) * 0.002 * arm.effort_limit
+    if derivatives:
+        return log_from_arrays(arm, t, q, tau, v, a)
+    return log_from_arrays(arm, t, q, tau)
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+@pytest.mark.parametrize("derivatives", [False, True])
+def test_an_exact_log_gives_the_load(arms, motions, name, derivatives):
+    """Noise-free: mass to 0.1 %, COG to 0.5 mm, inertia to 5e-4 kg m² (from positions
+    alone, filtered and differentiated, or with the log's velocities and accelerations)."""
+    found = identify(arms[name], _log(arms[name], motions[name], derivatives=derivatives))
+    assert found.identified and not found.projected
+    assert abs(found.mass - MASS) <= 1e-3 * MASS
+    assert np.abs(found.com - COM).max() <= 5e-4
+    assert np.abs(found.inertia - INERTIA6).max() <= 5e-4
+    assert found.condition < 100.0
+    assert max(found.residual_rms.values()) < 1e-6
+
+
+def test_a_noisy_log_gives_the_load_within_its_deviations(arms, motions):
+    """Torque noise 0.2 % of the effort limits, positions to 1e-5 rad (UR5): mass within
+    2 %, COG within 3 mm, a real body, and the errors within three standard deviations."""
+    arm = arms["ur5"]
+    for seed in (1, 2):
+        found = identify(arm, _log(arm, motions["ur5"], noise=True, seed=seed))
+        assert found.identified
+        assert abs(found.mass - MASS) <= 0.02 * MASS
+        assert np.abs(found.com - COM).max() <= 3e-3
+        assert is_consistent(found.parameters)
+        assert abs(found.mass - MASS) <= 3.0 * found.std["mass"]
+        assert np.all(np.abs(found.com - COM) <= 3.0 * found.std["com"])
+        assert np.all(np.abs(found.inertia - INERTIA6) <= 3.0 * found.std["inertia"])
+        noise = 0.002 * arm.effort_limit
+        rms = np.array(list(found.residual_rms.values()))
+        assert np.all(rms <= noise) and np.all(rms >= 0.05 * noise)  # filtered noise
+
+
+def test_one_joint_moving_does_not_identify_the_inertia(arms, motions):
+    arm, motion = arms["ur5"], motions["ur5"]
+    t = motion.times(RATE)
+    q, v, a = motion.sample(t)
+    still = np.tile(motion.center, (t.size, 1))
+    q, v, a = (np.column_stack([x[:, 0], still[:, 1:] * (x is q)]) for x in (q, v, a))
+    model, data = _loaded_model(arm)
+    tau = np.array([pin.rnea(model, data, *x) for x in zip(q, v, a, strict=True)])
+    found = identify(arm, log_from_arrays(arm, t, q, tau, v, a))
+    assert not found.identified and found.status == "partial"
+    assert found.inertia is None and found.load() is None
+    assert {"Ixx", "Izz"} <= set(found.not_identifiable)
+    assert found.condition > 1e6 and found.notes
+
+
+def test_friction_is_fitted_alongside(arms, motions):
+    arm = arms["ur5"]
+    viscous, coulomb = 0.8, 1.5
+    log = _log(arm, motions["ur5"], derivatives=True, friction=(viscous, coulomb))
+    found = identify(arm, log, friction=True)
+    assert abs(found.mass - MASS) <= 1e-3 * MASS
+    for fv, fc in found.friction.values():
+        assert abs(fv - viscous) < 1e-6 and abs(fc - coulomb) < 1e-6
+    assert abs(identify(arm, log).mass - MASS) > 1e-3 * MASS  # unmodelled, it biases
+
+
+def test_the_excitation_starts_and_ends_at_rest_within_the_limits(arms, motions):
+    for name, arm in arms.items():
+        motion = motions[name]
+        t = motion.times(200.0)
+        q, v, a = motion.sample(t)
+        for k in (0, -1):
+            np.testing.assert_allclose(q[k], motion.center, atol=1e-12)
+            np.testing.assert_allclose(v[k], 0.0, atol=1e-12)
+            np.testing.assert_allclose(a[k], 0.0, atol=1e-9)
+        lower, upper = arm.position_limits
+        assert np.all(q >= lower) and np.all(q <= upper)
+        assert np.all(np.abs(v) <= arm.velocity_limits)
+        assert np.all(np.abs(arm.torques(q, v, a, 2.0)) <= arm.effort_limit)
+        # the derivatives are the positions' (central differences)
+        dt = t[1] - t[0]
+        np.testing.assert_allclose(np.gradient(q, dt, axis=0)[1:-1], v[1:-1], atol=2e-3)
+        assert motion.condition < 20.0
+
+
+def test_pseudo_inertia_and_log_cholesky(rng):
+    body = pin.Inertia(MASS, COM, INERTIA)
+    pi = body.toDynamicParameters()
+    np.testing.assert_allclose(parameters(pseudo_inertia(pi)), pi, atol=1e-15)
+    assert is_consistent(pi)
+    np.testing.assert_allclose(from_theta(to_theta(pi)), pi, rtol=1e-9, atol=1e-12)
+    for _ in range(20):
+        assert is_consistent(from_theta(rng.normal(size=10)))
+    bad = pi.copy()
+    bad[4] = -0.5  # Ixx < 0: not a body
+    assert not is_consistent(bad)
+    assert is_consistent(from_theta(to_theta(bad)))
+
+
+def test_kuka_and_ur_load_data_of_a_known_load():
+    """A load whose principal axes are turned by A, B, C = 30, -20, 10 deg, principal
+    moments 0.01, 0.02, 0.03 kg m²: KUKA's angles and moments back, UR's tensor line."""
+    r = rotation_zyx(30.0, -20.0, 10.0)
+    tensor = r @ np.diag([0.01, 0.02, 0.03]) @ r.T
+    load = Load(2.5, [0.01, -0.02, 0.12], tensor)
+    k = load.kuka()
+    assert k["M"] == 2.5
+    np.testing.assert_allclose([k["X"], k["Y"], k["Z"]], [10.0, -20.0, 120.0], atol=1e-9)
+    np.testing.assert_allclose([k["A"], k["B"], k["C"]], [30.0, -20.0, 10.0], atol=1e-7)
+    np.testing.assert_allclose([k["JX"], k["JY"], k["JZ"]], [0.01, 0.02, 0.03], atol=1e-12)
+    ur = load.ur()
+    assert ur.startswith("set_target_payload(2.5000, [0.010000, -0.020000, 0.120000], [")
+    six = [float(x) for x in ur.split("[")[2].rstrip("])").split(",")]
+    want = [tensor[0, 0], tensor[1, 1], tensor[2, 2], tensor[0, 1], tensor[0, 2], tensor[1, 2]]
+    np.testing.assert_allclose(six, want, atol=1e-6)
+    diagonal = Load(1.0, [0, 0, 0], [0.3, 0.2, 0.1, 0, 0, 0]).kuka()
+    assert (diagonal["A"], diagonal["B"], diagonal["C"]) == (0.0, 0.0, 0.0)
+    assert (diagonal["JX"], diagonal["JY"], diagonal["JZ"]) == (0.3, 0.2, 0.1)
+
+
+def test_the_cli_identifies_a_log_and_writes_an_excitation(arms, motions, tmp_path, capsys):
+    arm = arms["ur5"]
+    log = _log(arm, motions["ur5"])
+    path = write_log(tmp_path / "log.csv", arm, log.t, log.q, log.tau)
+    assert main(["identify", "--robot", "ur5", "--log", str(path), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["status"] == "identified" and abs(data["mass"] - MASS) < 1e-3 * MASS
+    assert set(data) >= {"mass", "com", "inertia", "std", "residual_rms", "condition"}
+    assert data["load_data"]["ur"].startswith("set_target_payload(1.8000, [0.020000")
+    assert main(["identify", "--robot", "ur5", "--log", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "mass [kg]" in out and "set_target_payload" in out and "$LOAD" in out
+    target = tmp_path / "excite.csv"
+    assert main(["excite", "--robot", "ur5", "--duration", "5", "--rate", "100",
+                 "--out", str(target), "--json"]) == 0  # fmt: skip
+    summary = json.loads(capsys.readouterr().out)
+    header = target.read_text().splitlines()[0].split(",")
+    assert header[:2] == ["t", "shoulder_pan_joint"] and "a_wrist_3_joint" in header
+    assert summary["samples"] == 501 and summary["peak_effort_usage"] <= 0.8 + 1e-9
+
+
+def _write(path, lines):
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.mark.parametrize(
+    "edit, words",
+    [
+        (lambda h, rows: (h[:-1], [r[:-1] for r in rows]), "no column 'tau_wrist_3_joint'"),
+        (lambda h, rows: ([*h, "gripper"], [[*r, "0"] for r in rows]), "names no moving joint"),
+        (lambda h, rows: (h, [*rows[:5], rows[3], *rows[6:]]), "t must increase"),
+        (lambda h, rows: (h, [*rows[:3], ["nan"] * len(h), *rows[4:]]), "is not finite"),
+        (lambda h, rows: (h, rows[:1]), "1 sample(s)"),
+        (lambda h, rows: (h, [*rows[:2], ["x"] * len(h), *rows[3:]]), "'x' is not a number"),
+    ],
+)
+def test_a_bad_log_is_one_line(arms, tmp_path, capsys, edit, words):
+    arm = arms["ur5"]
+    n = arm.nv
+    header = ["t", *arm.joint_names, *(f"tau_{j}" for j in arm.joint_names)]
+    rows = [[f"{k * 0.01:g}"] + ["0.1"] * (2 * n) for k in range(60)]
+    h, r = edit(header, rows)
+    path = _write(tmp_path / "bad.csv", [",".join(h)] + [",".join(x) for x in r])
+    assert main(["identify", "--robot", "ur5", "--log", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+
+
+def test_a_log_of_arrays_is_checked(arms):
+    arm = arms["ur5"]
+    with pytest.raises(LogError, match=r"q must have shape \(30, 6\)"):
+        log_from_arrays(arm, np.arange(30.0), np.zeros((30, 5)), np.zeros((30, 6)))
+    with pytest.raises(LogError, match="cutoff 400 Hz"):
+        identify(arm, log_from_arrays(arm, np.arange(30) / 100.0, np.zeros((30, 6)),
+                                      np.zeros((30, 6))), cutoff=400.0)  # fmt: skip
