@@ -10,6 +10,12 @@ import importlib
 
 _WHERE = {
     "Evaluation": "methods.search",
+    "Identification": "identification",
+    "Load": "load_data",
+    "MotionLog": "identification",
+    "excitation": "identification",
+    "identify": "identification",
+    "read_log": "identification",
     "InfeasibleAtZero": "exceptions",
     "OptimalCapacity": "methods.optimal",
     "PayloadError": "exceptions",

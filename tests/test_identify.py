@@ -1,4 +1,4 @@
-"""Identifying the payload from a logged motion (payload.identify) and the load-data forms
+"""Identifying the payload from a logged motion (payload.identification) and the load-data forms
 (payload.load_data): simulated logs written here with Pinocchio (the load appended to the
 payload's joint as a body, independently of the toolkit's regressor), exact and noisy."""
 
@@ -11,15 +11,15 @@ import pinocchio as pin
 import pytest
 
 from payload.cli import main
-from payload.identify import excitation, identify, log_from_arrays, write_log
-from payload.identify.consistent import (
+from payload.identification import excitation, identify, log_from_arrays, write_log
+from payload.identification.consistent import (
     from_theta,
     is_consistent,
     parameters,
     pseudo_inertia,
     to_theta,
 )
-from payload.identify.log import LogError
+from payload.identification.log import LogError
 from payload.load_data import Load, rotation_zyx
 from robot import Arm
 

@@ -1,6 +1,6 @@
 """``max-payload identify``: the payload's mass, centre of gravity and inertia from a log of
 joint positions and torques; ``max-payload excite``: a motion to log for it
-(:mod:`payload.identify`).
+(:mod:`payload.identification`).
 
 The arm options are ``max-payload``'s (``--robot``, ``--urdf``, ``--payload-frame``,
 ``--lock``, ...; without them the paper's arm). One line on a bad input or log (exit 2).
@@ -93,7 +93,7 @@ def excite_main(argv: Sequence[str]) -> int:
 
 
 def _identify(args: argparse.Namespace) -> int:
-    from ..identify import identify, read_log
+    from ..identification import identify, read_log
 
     arm = _arm(args, "max-payload identify")
     found = identify(arm, read_log(args.log, arm), friction=args.friction, cutoff=args.cutoff)
@@ -145,7 +145,7 @@ def _table(found) -> list[str]:
 
 
 def _excite(args: argparse.Namespace) -> int:
-    from ..identify import excitation, write_log
+    from ..identification import excitation, write_log
 
     arm = _arm(args, "max-payload excite")
     if not 0.0 < args.rate <= 1e5:
