@@ -84,6 +84,13 @@ class Load:
         inertia = ", ".join(f"{x:.6f}" for x in self.inertia6)
         return f"set_target_payload({self.mass:.4f}, [{cog}], [{inertia}])"
 
+    def payload(self):
+        """The load's shape as a :class:`robot.Payload` (its COM and inertia per kg), for the
+        capacity methods: the largest mass of this shape an arm carries."""
+        from robot import Payload
+
+        return Payload.rigid(self.mass, self.com, self.inertia)
+
     def to_dict(self) -> dict:
         return {
             "mass": self.mass,

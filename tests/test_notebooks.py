@@ -18,6 +18,7 @@ FIGURES = {
     "03_maximum_payload.ipynb": 7,  # three runs at capacity, margin, capacities, optimal, boxes
     "04_another_arm_ur5.ipynb": 3,  # the estimate, the laws against the trajectory, tracking
     "05_maps.ipynb": 4,  # workspace (3 methods), capacity against T, motors, a UR5
+    "06_identify.ipynb": 2,  # the motion and the torques, the capacity of the shape
 }
 
 
