@@ -25,22 +25,18 @@ from payload import (
     optimal_capacity,
     quintic_capacity,
 )
+from payload.default_task import DURATION, goal_from, middle
 from payload.methods.registry import run
 from payload.setup import from_options
 from robot import Arm
 
 ARMS = ("ur5", "ur10", "panda", "xarm7", "kinova", "z1")
-DURATION = 3.0
-STEP = 0.5
 
 
 def task_for(arm: Arm) -> Task:
-    lower, upper = arm.position_limits
-    mid = np.where(np.isfinite(lower), 0.5 * (np.nan_to_num(lower) + np.nan_to_num(upper)), 0.0)
-    goal = mid.copy()
-    for j in range(3):
-        goal[j] += STEP if mid[j] + STEP <= upper[j] else -STEP
-    return Task(mid, goal, DURATION)
+    """The arm's default task (:mod:`payload.default_task`, the rule this table made)."""
+    start = middle(arm)
+    return Task(start, goal_from(arm, start), DURATION)
 
 
 def row(name: str) -> str:

@@ -38,8 +38,29 @@ class Binding:
     time: float | None
     reason: str
 
+    @property
+    def kind(self) -> str:
+        """What binds, in a word or two: ``motor``, ``velocity limit``, ``position limit``,
+        ``holding at rest``, ``tolerance`` (the closed loop misses the goal) or ``other``."""
+        words = self.reason.lower()
+        for key, kind in (("velocity limit", "velocity limit"), ("at rest", "holding at rest"),
+                          ("range", "position limit"), ("position limit", "position limit"),
+                          ("from the goal", "tolerance"), ("tolerance", "tolerance"),
+                          ("motor", "motor"), ("torque", "motor")):  # fmt: skip
+            if key in words:
+                return kind
+        return "other"
+
+    def short(self) -> str:
+        """For a table: ``joint at t s: kind`` (as much of it as is known)."""
+        where = self.joint or ""
+        if self.time is not None:
+            where += f" at {self.time:.2f} s"
+        return f"{where}: {self.kind}" if where else self.kind
+
     def to_dict(self) -> dict:
-        return {"joint": self.joint, "time": self.time, "reason": self.reason}
+        return {"joint": self.joint, "time": self.time, "reason": self.reason,
+                "kind": self.kind}  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,6 +116,15 @@ class Capacity:
         if self.capacity is None or not math.isfinite(self.capacity):
             return self.cell()
         return f"capacity {'>= ' if self.at_least else ''}{self.capacity:.2f} kg"
+
+    def utilisation(self, motor: object, joints: list[str]) -> dict[str, float] | None:
+        """Each joint's peak |τ| / τ_max (the motor's bound at the joint's speed) along the
+        motion at the capacity; None without one."""
+        if self.motion is None or self.motion.tau.size == 0:
+            return None
+        usage = np.asarray(motor.usage(self.motion.tau, self.motion.v))  # type: ignore[attr-defined]
+        peak = np.max(np.abs(usage), axis=0)
+        return {j: float(u) for j, u in zip(joints, peak, strict=True)}
 
     def to_dict(self) -> dict:
         details = self.result.to_dict() if hasattr(self.result, "to_dict") else {}

@@ -139,7 +139,7 @@ def zyx_angles(r: np.ndarray) -> tuple[float, float, float]:
     else:  # gimbal lock: A and C turn about the same axis; C = 0
         a = math.atan2(-float(r[0, 1]), float(r[1, 1]))
         c = 0.0
-    return math.degrees(a), math.degrees(b), math.degrees(c)
+    return math.degrees(a) + 0.0, math.degrees(b) + 0.0, math.degrees(c) + 0.0  # no -0.0
 
 
 def rotation_zyx(a: float, b: float, c: float) -> np.ndarray:

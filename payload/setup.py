@@ -28,8 +28,10 @@ from robot.checks import keywords
 from robot.loaders import loads_another_model
 from robot.payloads import Payload, parse_shape
 
+from . import default_task
 from ._progress import ProgressCallback, callback
 from .exceptions import PayloadError
+from .load_data import Load
 from .options import MethodOptions, OptimalOptions, SearchOptions
 from .scenarios import Scenario
 from .specs import ArmSpec, GainSpec, LawKind, MotorSpec, SearchSpec, TaskSpec, split_options
@@ -54,6 +56,8 @@ class Setup:
     progress: ProgressCallback | None = None
     law: LawKind = LawKind.ADAPTIVE_PD
     reference: ReferenceKind = ReferenceKind.STEP
+    filled: str = ""
+    """What of the task the default task's rule filled in (:mod:`payload.default_task`)."""
 
     def options_for(self, kind: type[MethodOptions]) -> MethodOptions:
         """The options of a method whose options class is ``kind`` (the registry's)."""
@@ -72,6 +76,20 @@ class Setup:
         engine, why = resolve(self.arm, self.search.engine)
         return engine.name, why
 
+    def load_at(self, mass: float) -> Load:
+        """The load the arm carries with ``mass`` kg of its payload: that mass of the
+        payload's shape, with the load file's fixed bodies, in the payload frame
+        (:class:`~payload.load_data.Load`)."""
+        shape = self.arm.payload
+        searched = Load(mass, shape.com, mass * shape.gyration)
+        tool = self.arm.tool
+        if tool is None or tool[1] is None:
+            return searched
+        from .load_file import combine
+
+        body = tool[1]
+        return combine([Load(body.mass, body.lever, body.inertia), searched])
+
     @property
     def title(self) -> str:
         if self.scenario is not None:
@@ -86,7 +104,9 @@ class Setup:
         parts = [f"{arm.name}, payload at {arm.payload_frame}", f"g = {arm.gravity:g} m/s^2"]
         if arm.source and loads_another_model(arm.name, arm.source):
             parts.insert(1, f"model {Path(arm.source).name}")
-        if not (arm.payload.is_point and not np.any(arm.payload.com)):
+        if arm.tool is not None:
+            parts.append(arm.tool[0])
+        elif not (arm.payload.is_point and not np.any(arm.payload.com)):
             parts.append(f"payload {arm.payload.describe()}")
         if arm.mount is not None:
             parts.append(f"mounted {arm.mount}")
@@ -94,6 +114,8 @@ class Setup:
         if arm.locked:
             parts.append("locked " + ", ".join(f"{k} = {v:g}" for k, v in arm.locked.items()))
         parts.append(arm.describe_limits() if self.task.limits else "joint limits ignored")
+        if self.filled:
+            parts.append(self.filled)
         if self.law != LawKind.ADAPTIVE_PD or self.reference != ReferenceKind.STEP:
             parts.append(f"law {self.law.replace('_', '-')} along the {self.reference}")
         engine, why = self._engine()
@@ -129,6 +151,7 @@ class Setup:
             },
             "controller": _describe(law, self.law, self.reference),
             "task": self.task.to_dict(),
+            "task_filled": self.filled or None,
             "saturate": self.search.saturate,
             "optimal_solver": self.search.solver,
             "engine": self.engine,
@@ -146,6 +169,22 @@ def make_arm(scenario: Scenario | None = None, spec: ArmSpec | None = None) -> A
     options = {"lock": spec.lock, "package_dirs": spec.package_dirs, "mount": spec.mount}
     options |= {"strict": spec.strict, "repair_inertia": spec.repair_inertia}
     options["payload"] = payload_description(spec.payload_shape, spec.payload_com)
+    load = None
+    if spec.load_file is not None:
+        from .load_file import read_load_file
+
+        load = read_load_file(spec.load_file)
+        options["payload"] = load.searched
+    arm = _load_arm(scenario, spec, options)
+    if load is not None and load.fixed is not None:
+        fixed = load.fixed
+        arm = arm.with_tool(fixed.mass, fixed.com, fixed.inertia, label=load.describe())
+    elif load is not None:
+        arm.tool = (load.describe(), None)
+    return arm
+
+
+def _load_arm(scenario: Scenario | None, spec: ArmSpec, options: dict) -> Arm:
     g = spec.gravity_vector if spec.gravity_vector is not None else spec.gravity
     if scenario is not None:
         return scenario.arm(
@@ -213,7 +252,7 @@ def build(
         built = make_arm(scenario, arm_spec)
     scenario = _override(scenario, task_spec, search_spec, built)
     built, limits = _motor(built, motor_spec)
-    the_task = _task(built, scenario, task_spec)
+    the_task, filled = _task(built, scenario, task_spec)
     check_available(search_spec.engine, PayloadError)
     resolved = _search(scenario, search_spec)
     cap = SearchOptions(upper=resolved.upper, max_upper=resolved.max_upper).search_cap
@@ -226,7 +265,8 @@ def build(
     if reference is None:  # the law's own: the paper's steps, the tracking laws follow a quintic
         tracking = gain_spec.law != LawKind.ADAPTIVE_PD
         reference = ReferenceKind.QUINTIC if tracking else ReferenceKind.STEP
-    return Setup(built, the_task, law, limits, resolved, scenario, steps, gain_spec.law, reference)
+    return Setup(built, the_task, law, limits, resolved, scenario, steps, gain_spec.law, reference,
+                 filled)  # fmt: skip
 
 
 @keywords(PayloadError)
@@ -282,23 +322,22 @@ def _motor(arm: Arm, spec: MotorSpec) -> tuple[Arm, MotorLimits]:
     return arm, motor
 
 
-def _task(arm: Arm, scenario: Scenario | None, spec: TaskSpec) -> Task:
+def _task(arm: Arm, scenario: Scenario | None, spec: TaskSpec) -> tuple[Task, str]:
+    """The task, and what of it the default task's rule filled in ("" when nothing)."""
     if scenario is not None:
         task = scenario.task(limits=spec.limits)
     else:
         _check_lengths(arm, spec)
         q0, qf = per_joint("q0", spec.q0, arm.nv), per_joint("qf", spec.qf, arm.nv)
-        if q0 is None or qf is None or spec.duration is None:
-            raise PayloadError(
-                "give the task: q0, qf and duration (--q0, --qf, --duration) are needed for "
-                "an arm other than the paper's scenarios"
-            )
+        q0, qf, duration, filled = default_task.fill(arm, q0, qf, spec.duration)
         task = Task(
-            q0, qf, spec.duration, _or(spec.tolerance, Task.tolerance), _or(spec.hold, Task.hold),
+            q0, qf, duration, _or(spec.tolerance, Task.tolerance), _or(spec.hold, Task.hold),
             spec.limits,
         )  # fmt: skip
+        task.check(arm)
+        return task, filled
     task.check(arm)
-    return task
+    return task, ""
 
 
 def _search(scenario: Scenario | None, spec: SearchSpec) -> SearchSpec:

@@ -55,7 +55,8 @@ class ArmSpec:
     ``package_dirs`` for its meshes, joints to ``lock`` (name: value) or ``unlock`` (the
     robot's automatic gripper locks), a ``mount`` (floor, wall, ceiling or roll, pitch, yaw),
     ``strict`` URDF checks, ``repair_inertia``, the payload's shape and centre of mass
-    (``payload_shape``, ``payload_com``), and gravity (a magnitude, or a ``gravity_vector``)."""
+    (``payload_shape``, ``payload_com``) or a multi-body ``load_file`` (:mod:`payload.load_file`),
+    and gravity (a magnitude, or a ``gravity_vector``)."""
 
     urdf: str | Path | None = None
     robot: str | None = None
@@ -70,8 +71,14 @@ class ArmSpec:
     payload_com: Sequence[float] | None = None
     gravity: float | None = None
     gravity_vector: Sequence[float] | None = None
+    load_file: str | Path | None = None
 
     def __post_init__(self) -> None:
+        if self.load_file is not None and (self.payload_shape or self.payload_com):
+            raise PayloadError(
+                "give the payload's shape in the load file or by payload_shape/payload_com "
+                "(--payload-shape, --payload-com), not both"
+            )
         if self.urdf is not None and self.robot is not None:
             raise PayloadError("give a URDF or an example-robot-data robot, not both")
         if self.unlock and self.robot is None:

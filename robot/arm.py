@@ -407,7 +407,56 @@ class Arm(TwinParameters):
             provenance=self.provenance,
         )
         copy._mount = self._mount  # the gravity vector carries it; kept to describe the arm
+        copy.tool = self.tool
         return copy
+
+    def with_payload(self, payload: Payload) -> Arm:
+        """A copy of this arm whose payload has the shape ``payload`` (its fixed tool kept)."""
+        copy = Arm(
+            self._model,
+            self._payload_frame,
+            gravity=self._gravity_vector,
+            effort_limit=self._effort_limit,
+            payload=payload,
+            provenance=self.provenance,
+        )
+        copy._mount = self._mount
+        copy.tool = self.tool
+        return copy
+
+    def with_tool(
+        self,
+        mass: float,
+        com: Sequence[float],
+        inertia: np.ndarray,
+        payload: Payload | None = None,
+        label: str = "tool",
+    ) -> Arm:
+        """A copy of this arm with a fixed body (a gripper, an adapter: ``mass`` kg, ``com``
+        m and ``inertia`` (3, 3) kg m² about it, in the payload frame) added to the payload
+        frame's link, so that it is part of the arm's own dynamics; ``payload`` the shape
+        whose mass the capacity methods search (default this arm's)."""
+        model = self._model.copy()
+        frame = model.frames[self._frame_id]
+        body = pin.Inertia(float(mass), np.asarray(com, dtype=float),
+                           np.asarray(inertia, dtype=float))  # fmt: skip
+        model.inertias[frame.parentJoint] = (
+            model.inertias[frame.parentJoint] + frame.placement.act(body)
+        )
+        copy = Arm(
+            model,
+            self._payload_frame,
+            gravity=self._gravity_vector,
+            effort_limit=self._effort_limit,
+            payload=self._payload if payload is None else payload,
+            provenance=self.provenance,
+        )
+        copy._mount = self._mount
+        copy.tool = (label, body)
+        return copy
+
+    tool: tuple[str, pin.Inertia] | None = None
+    """The fixed body :meth:`with_tool` added (its label and inertia in the payload frame)."""
 
     def __repr__(self) -> str:
         return (

@@ -151,6 +151,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     which.add_argument("--all", action="store_true", help="every bundled scenario, one table")
     p.add_argument("--list", action="store_true", help="list the scenarios and exit")
+    p.add_argument(
+        "--describe", action="store_true",
+        help="describe the arm (--robot, --urdf, or the paper's): its joints and limits, the "
+        "frames a payload can sit on, its mass and reach, what is locked, its default task",
+    )  # fmt: skip
     p.add_argument("--method", choices=list(METHODS), default="bisection", help="default bisection")
     add_options(p, _options())
     return p

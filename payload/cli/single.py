@@ -11,6 +11,7 @@ status (:data:`payload.cli.common.EXIT_CODES`).
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Sequence
 
@@ -55,9 +56,31 @@ def _main(args: argparse.Namespace) -> int:
         for name, sc in scenarios:
             print(f"{name:6s} {sc.title}")
         return 0
+    if args.describe:
+        return _describe(args)
     if args.all:
         return _main_all(args)
     return _main_one(args)
+
+
+def _describe(args: argparse.Namespace) -> int:
+    """``--describe``: the arm, not a capacity."""
+    import json
+
+    from ..describe import describe, describe_text
+    from ..setup import make_arm
+    from ..specs import split_options
+    from .common import setup_arguments
+
+    name = scenario_name(args)
+    arm = make_arm(None if name is None else get_scenario(name),
+                   split_options(setup_arguments(args, "arm"))["arm"])  # fmt: skip
+    say_warnings(arm.warnings, "max-payload")
+    if args.json:
+        print(json.dumps(describe(arm)))
+    else:
+        print("\n".join(describe_text(arm)))
+    return 0
 
 
 def _hint(result: Capacity, setup: Setup) -> str:
@@ -86,6 +109,8 @@ def _main_one(args: argparse.Namespace) -> int:
         print(f"max-payload: note: no motion.html: {no_motion}", file=sys.stderr)
     result = run(setup, args.method)
     data = {"status": result.status.value, **setup.to_dict(), "result": result.to_dict()}
+    data["result"]["utilisation"] = result.utilisation(setup.motor, setup.arm.joint_names)
+    data["result"]["load"] = _load_at(setup, result)
     if out is not None:
         import matplotlib
 
@@ -113,17 +138,26 @@ def _main_one(args: argparse.Namespace) -> int:
     return EXIT_CODES[result.status]
 
 
+def _load_at(setup: Setup, result: Capacity) -> dict | None:
+    """The load at the capacity (the payload's shape at that mass, with the load file's
+    fixed bodies) and its KUKA and UR load data; None without a finite capacity."""
+    if result.capacity is None or not math.isfinite(result.capacity) or result.capacity <= 0:
+        return None
+    return setup.load_at(result.capacity).to_dict()
+
+
 def _print_table(rows: list[tuple[str, Capacity, float | None]]) -> None:
     print(
         f"{'scenario':9s} {'method':10s} {'capacity [kg]':>14s} {'paper [kg]':>11s} "
-        f"{'simulations':>11s} {'time [s]':>9s}"
+        f"{'simulations':>11s} {'time [s]':>9s}  binding"
     )
     for name, result, paper in rows:
         paper_text = "-" if paper is None else f"{paper:.1f}"
         simulations = result.evaluations if result.method in ("bisection", "sweep") else 0
+        binding = result.binding.short() if result.status.is_answer else "-"
         print(
             f"{name:9s} {result.method:10s} {result.cell():>14s} {paper_text:>11s} "
-            f"{simulations:>11d} {result.wall_time:>9.2f}"
+            f"{simulations:>11d} {result.wall_time:>9.2f}  {binding}"
         )
 
 

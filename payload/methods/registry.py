@@ -74,6 +74,13 @@ METHODS: dict[str, Entry] = {
         "exact capacity along the quintic rest-to-rest path (no simulation)",
         "trajectory",
     ),
+    "static": Entry(
+        "static:static_method",
+        TrajectoryOptions,
+        "the largest payload the motors hold at rest at q0 and at qf (closed form; give "
+        "only --q0 for one pose)",
+        "static",
+    ),
     "path": Entry(
         "path:path_method",
         PathOptions,

@@ -1,0 +1,139 @@
+"""``max-payload diagram``: the load diagram, the capacity against the payload's COG offset
+(:mod:`payload.diagram`), static (the worst pose over the joint ranges) and, on a task,
+dynamic. A table, ``--json`` (``{"points": [{"offset", "method", "capacity", "binding",
+"pose"}, ...]}``) and with ``--out DIR`` the figure (diagram.png) and diagram.json."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from .args import Parser, _options, add_options, count, floats, number
+from .common import run_command, say_warnings, scenario_name, setup_specs
+
+
+def build_diagram_parser() -> Parser:
+    from ..methods.registry import METHODS
+
+    p = Parser(
+        prog="max-payload diagram",
+        description="The load diagram: capacity [kg] against the payload's centre-of-gravity "
+        "offset from the payload frame, like the UR payload chart. static: the worst pose over "
+        "the joint ranges (always); with a task (--q0/--qf/--duration) also the task methods "
+        "(default trajectory). The load file's fixed bodies (--load) are included.",
+    )
+    p.add_argument("--scenario", help="a bundled scenario of the paper's arm (default fig5)")
+    p.add_argument(
+        "--offsets", type=floats, default=[0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3],
+        help="m: the COG offsets (default 0,0.05,...,0.3)",
+    )  # fmt: skip
+    p.add_argument(
+        "--direction", default="axial",
+        help="axial (the payload frame's z, default), radial (its x) or x,y,z",
+    )  # fmt: skip
+    p.add_argument(
+        "--method", action="extend", type=lambda t: t.split(","),
+        help="methods (comma-separated): static and any of " + ", ".join(METHODS),
+    )  # fmt: skip
+    p.add_argument("--rated", type=number, help="kg: the rated payload, drawn as a line")
+    p.add_argument("--samples", type=count, default=256,
+                   help="random poses of the static worst-pose search (default 256)")  # fmt: skip
+    p.add_argument("--diagram-out", dest="diagram_out", type=Path,
+                   help="write diagram.png and diagram.json into DIR, as one set")  # fmt: skip
+    skip = {"--out", "--meshes-anywhere"}
+    add_options(p, [o for o in _options() if o.flag not in skip])
+    return p
+
+
+def main(argv: Sequence[str]) -> int:
+    argv = ["--diagram-out" if a == "--out" else a for a in argv]
+    argv = [("--diagram-out=" + a[6:]) if a.startswith("--out=") else a for a in argv]
+    return run_command(build_diagram_parser(), list(argv), _diagram, "max-payload diagram")
+
+
+def _diagram(args: argparse.Namespace) -> int:
+    from .._progress import ProgressLine
+    from ..diagram import direction_of, load_diagram
+    from ..exceptions import PayloadError
+    from ..methods.registry import METHODS, run
+    from ..scenarios import get_scenario
+    from ..setup import build
+
+    task_given = any(getattr(args, k) is not None for k in ("q0", "qf", "duration"))
+    methods = args.method or (["static", "trajectory"] if task_given else ["static"])
+    for m in methods:
+        if m != "static" and m not in METHODS:
+            raise PayloadError(f"no method {m!r}; methods: static, {', '.join(METHODS)}")
+    if args.rated is not None and not args.rated > 0:
+        raise PayloadError(f"--rated {args.rated:g}: must be > 0 kg")
+    name = scenario_name(args)
+    scenario = None if name is None else get_scenario(name)
+    specs = setup_specs(args)
+    setup = build(scenario, **specs)
+    say_warnings(setup.arm.warnings, "max-payload diagram")
+    if args.diagram_out is not None:
+        from .output import ResultSet
+
+        ResultSet(args.diagram_out).check()
+
+    def dynamic(arm, method):
+        one = build(scenario, arm=arm, **{k: v for k, v in specs.items() if k != "arm"})
+        return run(one, method)
+
+    line = ProgressLine() if not args.json and sys.stderr.isatty() else None
+    points = load_diagram(
+        setup.arm, setup.motor, args.offsets, direction_of(args.direction), methods,
+        dynamic if task_given or scenario is not None else None, args.samples,
+        progress=(lambda text: line(text)) if line else None,
+    )  # fmt: skip
+    data = {"status": "found", "arm": setup.arm.name, "payload_frame": setup.arm.payload_frame,
+            "direction": direction_of(args.direction).tolist(), "rated": args.rated,
+            "task": setup.task.to_dict() if task_given else None,
+            "points": [p.to_dict() for p in points]}  # fmt: skip
+    if args.diagram_out is not None:
+        from .output import ResultSet
+        from .report import save_json
+
+        with ResultSet(args.diagram_out) as out:
+            save_json(data, out.path / "diagram.json")  # type: ignore[operator]
+            _figure(data, out.path / "diagram.png")  # type: ignore[operator]
+    if args.json:
+        print(json.dumps(data))
+        return 0
+    print(f"load diagram: {setup.arm.name}, payload at {setup.arm.payload_frame}, COG along "
+          f"{args.direction}" + (f"; task {setup.title}" if task_given else ""))  # fmt: skip
+    print(f"{'offset [mm]':>11s} {'method':10s} {'capacity [kg]':>14s}  binding")
+    for p in points:
+        cap = "-" if p.capacity is None else f"{p.capacity:.2f}"
+        print(f"{1000 * p.offset:11.1f} {p.method:10s} {cap:>14s}  {p.binding}")
+    if args.diagram_out is not None:
+        print(f"wrote {args.diagram_out}")
+    return 0
+
+
+def _figure(data: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")  # a command, not a notebook
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    methods = list(dict.fromkeys(p["method"] for p in data["points"]))
+    for m in methods:
+        pts = [p for p in data["points"] if p["method"] == m and p["capacity"] is not None]
+        label = "static (worst pose)" if m == "static" else m
+        ax.plot([1000 * p["offset"] for p in pts], [p["capacity"] for p in pts], "o-",
+                label=label)  # fmt: skip
+    if data["rated"] is not None:
+        ax.axhline(data["rated"], color="k", ls="--", label=f"rated {data['rated']:g} kg")
+    ax.set_xlabel("COG offset from the payload frame [mm]")
+    ax.set_ylabel("payload [kg]")
+    ax.set_title(f"load diagram: {data['arm']} ({data['payload_frame']})")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

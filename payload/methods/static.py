@@ -1,0 +1,55 @@
+"""The static capacity: the largest payload the motors hold at rest at a pose.
+
+At rest τ = G(q) + Φ_g(q) m, affine in m, so the capacity at q is a closed form (Robotics
+Toolbox's ``paycap``, PAL's static analysis): the smallest, over the joints that the payload
+loads, of the room between the arm's own gravity torque and the motor's bound at rest, per
+newton metre a kilogram adds. The task's two poses are both held (q0 at t = 0, qf at
+t = T; give qf = q0, or only ``--q0``, for one pose): the smaller answer is the capacity,
+the joint and the pose that bind with it, and each joint's utilisation |τ| / τ_max there.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from robot import Arm
+
+from ..capacity import Binding, Capacity, Motion
+from ..exceptions import InfeasibleAtZero
+from ..options import TrajectoryOptions
+from ..status import Status
+from ..task import Task
+from .trajectory import trajectory_capacity
+
+
+def static_method(arm: Arm, task: Task, options: TrajectoryOptions) -> Capacity:
+    """The registry's static method (see the module)."""
+    start = time.perf_counter()
+    rest = np.zeros((2, arm.nv))
+    poses = np.stack((task.q0, task.qf))
+    try:
+        found = trajectory_capacity(
+            arm, [0.0, task.duration], poses, rest, rest, options.motor, limits=task.limits
+        )
+    except InfeasibleAtZero as exc:
+        detail = str(exc).split(": ", 1)[-1]
+        return Capacity.infeasible(
+            "static", f"the motors cannot hold the arm at rest even without payload: {detail}",
+            time.perf_counter() - start,
+        )  # fmt: skip
+    unbounded = found.status == Status.UNBOUNDED
+    pose = "q0" if found.binding_time == 0.0 else "qf"
+    binding = Binding(
+        None if unbounded else found.binding_joint,
+        None if unbounded else found.binding_time,
+        "no payload loads the motors at rest" if unbounded
+        else f"holding the payload at rest at {pose} (the motor at rest)",
+    )  # fmt: skip
+    carried = found.lower if unbounded else found.capacity
+    motion = Motion(found.t, poses, rest, found.kappa + found.phi * carried, carried)
+    return Capacity(
+        "static", found.status, None if unbounded else found.capacity, binding, motion,
+        time.perf_counter() - start, 0, found,
+    )  # fmt: skip
