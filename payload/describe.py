@@ -68,7 +68,8 @@ def describe(arm: Arm) -> dict:
         "locked_why": (
             "a gripper's joints (named finger, gripper or jaw, and mimic joints) are locked "
             "by default for an example-robot-data robot (--unlock frees them); --lock adds"
-            if arm.locked else None
+            if arm.locked
+            else None
         ),
         "default_task": {"q0": q0, "qf": qf, "duration": duration, "rule": default_task.RULE},
         "warnings": list(arm.warnings),

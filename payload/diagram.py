@@ -114,8 +114,8 @@ def worst_pose(
         return static_at(arm, motor, np.clip(x, lo, hi))[0]
 
     for k in dict.fromkeys(int(i) for i in picks):
-        result = minimize(objective, poses[k], method="Nelder-Mead",
-                          options={"maxfev": 400 * arm.nv, "xatol": 1e-6, "fatol": 1e-9})  # fmt: skip
+        options = {"maxfev": 400 * arm.nv, "xatol": 1e-6, "fatol": 1e-9}
+        result = minimize(objective, poses[k], method="Nelder-Mead", options=options)
         if result.fun < best:
             best, best_q = float(result.fun), np.clip(result.x, lo, hi)
     return best, best_q, static_at(arm, motor, best_q)[1]
@@ -149,8 +149,9 @@ def load_diagram(
                 worst.append(pose)
                 finite = math.isfinite(value)
                 binding = f"{arm.joint_names[j]} at rest (worst pose)" if j >= 0 else "none"
-                points.append(DiagramPoint(d, method, value if finite else None, binding,
-                                           pose.tolist(), "found" if finite else "unbounded"))  # fmt: skip
+                status = "found" if finite else "unbounded"
+                capacity = value if finite else None
+                points.append(DiagramPoint(d, method, capacity, binding, pose.tolist(), status))
                 continue
             if dynamic is None:
                 raise PayloadError(f"method {method!r} needs a task (q0, qf, duration)")

@@ -93,8 +93,10 @@ def read_load_file(path: str | Path) -> LoadFile:
             searched.append((str(name), com, gyration))
         else:
             mass = body.get("mass")
-            if isinstance(mass, bool) or not isinstance(mass, int | float) or not (
-                math.isfinite(mass) and mass > 0
+            if (
+                isinstance(mass, bool)
+                or not isinstance(mass, int | float)
+                or not (math.isfinite(mass) and mass > 0)
             ):
                 raise LoadFileError(f'{where}: mass must be a number > 0 kg or "search", '
                                     f"not {mass!r}")  # fmt: skip
@@ -139,9 +141,8 @@ def _body(body: dict, where: str) -> tuple[np.ndarray, np.ndarray]:
                                 "scales with the mass searched)")  # fmt: skip
         mass = body.get("mass")
         six = _vector(body, "inertia", 6, where)
-        tensor = inertia_matrix(six) / float(mass) if isinstance(mass, int | float) and mass else None
-        if tensor is None:
-            tensor = np.zeros((3, 3))
+        ok = isinstance(mass, int | float) and not isinstance(mass, bool) and mass > 0
+        tensor = inertia_matrix(six) / float(mass) if ok else np.zeros((3, 3))
     else:
         shape = body["shape"]
         if shape not in SHAPES:

@@ -440,8 +440,8 @@ class Arm(TwinParameters):
         frame = model.frames[self._frame_id]
         body = pin.Inertia(float(mass), np.asarray(com, dtype=float),
                            np.asarray(inertia, dtype=float))  # fmt: skip
-        model.inertias[frame.parentJoint] = (
-            model.inertias[frame.parentJoint] + frame.placement.act(body)
+        model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + frame.placement.act(
+            body
         )
         copy = Arm(
             model,

@@ -4,6 +4,7 @@ Pinocchio), the load diagram, --describe, the default task, utilisation and bind
 
 from __future__ import annotations
 
+import itertools
 import json
 
 import numpy as np
@@ -172,7 +173,7 @@ def test_the_static_diagram_falls_with_the_offset(name, rng):
     points = load_diagram(arm, motor, [0.0, 0.1, 0.2, 0.3], direction_of("axial"),
                           samples=128)  # fmt: skip
     values = [p.capacity for p in points]
-    assert all(b < a for a, b in zip(values, values[1:], strict=False)), values
+    assert all(b < a for a, b in itertools.pairwise(values)), values
     lower, upper = arm.position_limits
     lo, hi = np.maximum(lower, -np.pi), np.minimum(upper, np.pi)
     for q in lo + (hi - lo) * rng.random((60, arm.nv)):

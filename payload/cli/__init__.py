@@ -1,7 +1,7 @@
 """The command line: ``max-payload`` (:mod:`payload.cli.single`), ``max-payload map ...``
-(:mod:`payload.cli.map`), ``max-payload identify`` and ``excite`` (:mod:`payload.cli.identify`), ``max-payload diagram``
-(:mod:`payload.cli.diagram`),
-their options (:mod:`payload.cli.args`, ``cli_options.toml``), what
+(:mod:`payload.cli.map`), ``max-payload identify`` and ``excite``
+(:mod:`payload.cli.identify`), ``max-payload diagram`` (:mod:`payload.cli.diagram`), their
+options (:mod:`payload.cli.args`, ``cli_options.toml``), what
 they share (:mod:`payload.cli.common`) and their output sets (:mod:`payload.cli.report`).
 
 This module imports nothing heavy: :func:`main` dispatches, and the entry point
