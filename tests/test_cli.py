@@ -31,6 +31,7 @@ def test_default_is_fig5_with_the_paper_number():
         "simulations",
         "time",
         "[s]",
+        "binding",
     ]
     row = lines[2].split()
     assert row[0] == "fig5" and row[1] == "bisection"
@@ -288,3 +289,15 @@ def test_package_names_are_the_promised_objects():
     importlib.import_module("payload.methods.closed_loop")  # importing a submodule changes nothing
     assert callable(payload.search) and callable(payload.feasibility)
     assert callable(payload.trajectory_capacity)
+
+
+def test_an_infeasible_answer_writes_its_figure(tmp_path, capsys):
+    """No answer, yet --out draws the planned motion with what failed marked."""
+    out = tmp_path / "set"
+    args = ["--robot", "ur5", "--q0=0,0,0,0,0,0", "--qf=3,0,0,0,0,0", "--duration", "0.5",
+            "--method", "trajectory", "--out", str(out)]  # fmt: skip
+    assert main(args) == 3
+    assert sorted(p.name for p in out.iterdir()) == ["capacity.png", "max-payload.set",
+                                                     "result.json"]  # fmt: skip
+    assert (out / "capacity.png").stat().st_size > 10_000
+    assert json.loads((out / "result.json").read_text())["status"] == "infeasible_at_zero"

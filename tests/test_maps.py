@@ -396,6 +396,48 @@ def test_figures_of_each_kind():
     plt.close(fig)
 
 
+def test_the_motors_figure_draws_every_payload_and_its_speed_and_power():
+    """Three payloads: a column each, with torque, speed and power rows; each panel has one
+    bar per joint for the reference and per method, and the speed and power are the
+    quintic's own peaks."""
+    import matplotlib.pyplot as plt
+
+    from payload.maps import figures
+
+    mo = motors_map(("trajectory", "bisection"), payloads=[2.0, 5.0, 10.0], workers=0)
+    fig = figures.plot_motors(mo)
+    assert len(fig.axes) == 9
+    titles = [ax.get_title() for ax in fig.axes if ax.get_title()]
+    assert titles == [f"the motors {m:g} kg needs" for m in (2, 5, 10)]
+    for ax in fig.axes[:6]:  # torque and speed: the reference and two methods, 2 joints
+        assert len(ax.patches) == 6
+    assert all(len(ax.patches) == 4 for ax in fig.axes[6:])  # power: no reference
+    plt.close(fig)
+    setup = from_options(FIG5)
+    q, v, a = setup.task.quintic().sample(np.linspace(0, setup.task.duration, 1201))
+    row = mo.frame[(mo.frame["method"] == "trajectory") & (mo.frame["payload"] == 5.0)].iloc[0]
+    tau = setup.arm.torques(q, v, a, 5.0)
+    np.testing.assert_allclose(row["speed"], np.abs(v).max(axis=0), rtol=1e-6)
+    np.testing.assert_allclose(row["power"], np.abs(tau * v).max(axis=0), rtol=1e-3)
+
+
+def test_the_workspace_figure_has_a_scale_per_method_and_a_legend():
+    import matplotlib.pyplot as plt
+
+    from payload.maps import figures
+
+    ws = workspace_map(("trajectory", "bisection"), grid="5x5", workers=0)
+    fig = figures.plot_workspace(ws)
+    assert len(fig.axes) == 4  # two panels, two colour bars
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert labels == ["unreachable or outside the limits", "infeasible without payload",
+                      "no answer"]  # fmt: skip
+    plt.close(fig)
+    fig = figures.plot_workspace(ws, shared_scale=True)
+    assert len(fig.axes) == 3
+    plt.close(fig)
+
+
 def test_a_failing_cell_is_recorded_and_the_others_are_answers(monkeypatch):
     from payload.maps import cells
 

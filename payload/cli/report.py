@@ -64,6 +64,44 @@ def prepare_set(
     return out, None
 
 
+def _planned(data: dict, capacity, arm, motor):
+    """Where an answer has no motion (infeasible even without payload, no answer): the
+    planned motion, the task's quintic at zero payload, with the bounds, and what failed
+    marked (a line at its time, its joint and reason in the title)."""
+    import numpy as np
+
+    from adaptive import quintic
+
+    task = data["task"]
+    q0, qf, duration = np.array(task["q0"]), np.array(task["qf"]), float(task["duration"])
+    t = np.linspace(0.0, duration, max(2, round(duration / 1e-3) + 1))
+    q, v, a = quintic(q0, qf, duration).sample(t)
+    tau = arm.torques(q, v, a, 0.0)
+    binding = capacity.binding
+    import textwrap
+
+    what = textwrap.fill(f"{capacity.cell()}: {binding.reason}", 90)
+    label = f"{data['title']}: the planned motion at 0 kg\n{what}"
+    fig = plot_motion(t, q, v, tau, arm.joint_names, motor.bounds(v), label)
+    if len(fig.axes) >= 2:  # the velocity limits, where one binds
+        for limit in np.unique(arm.velocity_limits[np.isfinite(arm.velocity_limits)]):
+            for sign in (1.0, -1.0):
+                fig.axes[1].axhline(sign * limit, color="0.4", ls=":", lw=0.8)
+    when = binding.time
+    if when is None:  # a limit's message says when: "... at t = 0.079 s"
+        import re
+
+        found = re.search(r"at t = ([0-9.eE+-]+) s", binding.reason)
+        when = float(found.group(1)) if found else None
+    for ax in fig.axes:
+        if when is not None:
+            ax.axvline(when, color="r", ls="--", lw=1.2)
+    if binding.joint is not None and fig.axes:
+        fig.axes[0].annotate(f"{binding.joint}", xy=(0.01, 0.95), xycoords="axes fraction",
+                             color="r", va="top")  # fmt: skip
+    return fig
+
+
 def write_set(
     out: ResultSet,
     data: dict,
@@ -73,8 +111,9 @@ def write_set(
     record: bool = True,
     meshes_anywhere: bool = False,
 ) -> Path:
-    """result.json, a figure of the motion behind the answer (capacity.png) and, with
-    ``record``, the motion as motion.html: one set, in place in one step."""
+    """result.json, a figure of the motion behind the answer (capacity.png; without one, the
+    planned motion at zero payload with what failed marked) and, with ``record``, the motion
+    as motion.html: one set, in place in one step."""
     with out:
         folder = out.path
         assert folder is not None
@@ -89,7 +128,7 @@ def write_set(
                 motion.t, motion.q, motion.v, motion.tau, arm.joint_names, bounds, label
             )
         else:
-            fig = None
+            fig = _planned(data, capacity, arm, motor)
         if fig is not None:
             save_figure(fig, folder / "capacity.png")
         if motion is not None and record:

@@ -24,16 +24,21 @@ def plot_workspace(
     methods: Sequence[str] | None = None,
     contours: Sequence[float] = (),
     vmax: float | None = None,
+    shared_scale: bool = False,
 ):
-    """The capacity (kg) over the plane of a workspace map, one panel per method (colours up
-    to ``vmax``, default the 95th percentile of the cells: the cells next to the start carry
-    far more than the rest).
+    """The capacity (kg) over the plane of a workspace map, one panel per method, each with
+    its own colour scale (``shared_scale``: one for all) up to ``vmax``, default the 95th
+    percentile of the panel's cells (the cells next to the start carry far more than the
+    rest).
 
     Cells the arm cannot reach (or only outside its joint limits) are white, cells infeasible
     even without payload dark grey, cells without an answer (not converged, out of budget,
-    failed) hatched; the reach boundary is the black line around the reachable cells, the
-    start is the white star; ``contours`` (kg) are drawn as labelled lines.
+    failed) hatched, as the legend says; the reach boundary is the black line around the
+    reachable cells, the start is the white star; ``contours`` (kg) are drawn as labelled
+    lines.
     """
+    from matplotlib.patches import Patch
+
     plt = _pyplot()
     definition = result.definition
     methods = list(methods or definition.methods)
@@ -43,8 +48,12 @@ def plot_workspace(
         constrained_layout=True,
     )  # fmt: skip
     planes = [result.plane(m) for m in methods]
-    values = np.concatenate([c[np.isfinite(c)] for _, _, c, _ in planes] + [np.zeros(1)])
-    top = vmax or max(1.0, float(np.percentile(values, 95)))  # a few huge cells near the start
+
+    def top_of(chosen) -> float:  # a few huge cells near the start: the 95th percentile
+        values = np.concatenate([c[np.isfinite(c)] for _, _, c, _ in chosen] + [np.zeros(1)])
+        return vmax or max(1e-3, float(np.percentile(values, 95)))
+
+    shared = top_of(planes)
     axis_names = grid["axes"]
     start = grid["start_position"]
     index = {"x": 0, "y": 1, "z": 2}
@@ -52,7 +61,10 @@ def plot_workspace(
     for ax, method, (u, v, capacity, status) in zip(axes[0], methods, planes, strict=True):
         reachable = ~np.isin(status, ["unreachable", "outside_limits", "missing"])
         shown = np.where(status == "infeasible_at_zero", np.nan, capacity)
+        top = shared if shared_scale else top_of([(u, v, capacity, status)])
         image = ax.pcolormesh(u, v, shown, shading="nearest", cmap="viridis", vmin=0, vmax=top)
+        if not shared_scale:
+            fig.colorbar(image, ax=ax, label="capacity [kg]", shrink=0.9, extend="max")
         grey = np.where(status == "infeasible_at_zero", 1.0, np.nan)
         ax.pcolormesh(u, v, grey, shading="nearest", cmap="Greys", vmin=0, vmax=1.6)
         failed = reachable & np.isnan(capacity) & (status != "infeasible_at_zero")
@@ -79,7 +91,12 @@ def plot_workspace(
         ax.set_xlabel(f"{axis_names[0]} [m]")
         ax.set_ylabel(f"{axis_names[1]} [m]")
         ax.set_title(f"{method}")
-    fig.colorbar(image, ax=list(axes[0]), label="capacity [kg]", shrink=0.9, extend="max")
+    if shared_scale:
+        fig.colorbar(image, ax=list(axes[0]), label="capacity [kg]", shrink=0.9, extend="max")
+    keys = [Patch(facecolor="white", edgecolor="0.5", label="unreachable or outside the limits"),
+            Patch(facecolor="0.35", label="infeasible without payload"),
+            Patch(facecolor="white", edgecolor="0.3", hatch="xx", label="no answer")]  # fmt: skip
+    fig.legend(handles=keys, loc="outside lower center", ncol=3, fontsize=8, frameon=False)
     gap = "\n" if len(methods) == 1 else " "  # one panel is too narrow for one line
     fig.suptitle(
         f"{definition.arm}: capacity from the start (star){gap}to each goal in "
@@ -121,34 +138,47 @@ def plot_duration(result: MapResult, methods: Sequence[str] | None = None):
     return fig
 
 
-def plot_motors(result: MapResult, payload: float | None = None):
-    """The peak torque per joint the payload needs, by method, beside the motor capacity."""
+def plot_motors(result: MapResult, payloads: Sequence[float] | None = None):
+    """What each payload needs, one column per payload (all of the map's by default): the
+    peak torque per joint by method beside the motor capacity, the peak speed beside the
+    velocity limits, and the peak mechanical power |τ q̇|."""
     plt = _pyplot()
     frame = result.frame
-    m = frame["payload"].min() if payload is None else payload
-    rows = frame[frame["payload"] == m]
+    chosen = sorted(set(frame["payload"])) if payloads is None else list(payloads)
     base = _base_setup(result)
     capacity, names = base.motor.stall, base.arm.joint_names
-    fig, ax = plt.subplots(figsize=(max(6.0, 1.3 * len(names) + 3), 4.2), constrained_layout=True)
+    limits = base.arm.velocity_limits
     methods = list(result.definition.methods)
     width = 0.8 / (len(methods) + 1)
     x = np.arange(len(names))
-    ax.bar(x, capacity, width, color="0.75", label="motor capacity")
-    for k, method in enumerate(methods, start=1):
-        row = rows[rows["method"] == method]
-        if row.empty or row.iloc[0]["torque"] is None:
-            continue
-        r = row.iloc[0]
-        ax.bar(
-            x + k * width,
-            np.asarray(r["torque"], float),
-            width,
-            label=f"{method} (scale {r['scale']:.3g})",
-        )
-    ax.set_xticks(x + 0.4 - width / 2, names, rotation=20)
-    ax.set_ylabel("peak torque [N m]")
-    ax.legend(fontsize=8)
-    ax.set_title(f"{result.definition.arm}: the torque {m:g} kg needs")
+    fig, axes = plt.subplots(
+        3, len(chosen), figsize=(max(6.0, 1.1 * len(names) + 2) * len(chosen), 9.0),
+        squeeze=False, constrained_layout=True,
+    )  # fmt: skip
+    rows = (("torque", "peak torque [N m]", capacity, "motor capacity"),
+            ("speed", "peak speed [rad/s]", limits, "velocity limit"),
+            ("power", "peak power |τ q̇| [W]", None, None))  # fmt: skip
+    for col, m in enumerate(chosen):
+        cells = frame[frame["payload"] == m]
+        for row, (key, label, reference, reference_label) in enumerate(rows):
+            ax = axes[row][col]
+            if reference is not None:
+                shown = np.where(np.isfinite(reference), reference, 0.0)
+                ax.bar(x, shown, width, color="0.75", label=reference_label)
+            for k, method in enumerate(methods, start=1):
+                cell = cells[cells["method"] == method]
+                if cell.empty or key not in cell or cell.iloc[0][key] is None:
+                    continue
+                r = cell.iloc[0]
+                bad = r["scale"] is None or np.isnan(r["scale"])
+                scale = "" if bad else f" (scale {r['scale']:.3g})"
+                ax.bar(x + k * width, np.asarray(r[key], float), width, label=f"{method}{scale}")
+            ax.set_xticks(x + 0.4 - width / 2, names, rotation=20, fontsize=8)
+            ax.set_ylabel(label)
+            ax.legend(fontsize=7)
+            if row == 0:
+                ax.set_title(f"the motors {m:g} kg needs")
+    fig.suptitle(f"{result.definition.arm}: what each payload needs, by method")
     return fig
 
 

@@ -38,7 +38,8 @@ MAX_SCALE = 64.0
 class MotorNeed:
     """The motors ``payload`` (kg) needs by ``method``: ``scale`` (None: not found), its
     status (``found``, ``at_least`` = beyond ``max_scale``, ``not_converged``), the peak
-    torque per joint there (N m), and how many evaluations it took."""
+    torque (N m), speed (rad/s) and mechanical power |τ q̇| (W) per joint there, and how many
+    evaluations it took."""
 
     method: str
     payload: float
@@ -49,12 +50,16 @@ class MotorNeed:
     reason: str
     evaluations: int
     wall_time: float
+    speed: list[float] | None = None
+    power: list[float] | None = None
 
     def to_record(self) -> dict:
         return {
             "status": self.status.value,
             "scale": self.scale,
             "torque": self.torque,
+            "speed": self.speed,
+            "power": self.power,
             "binding_joint": self.binding_joint,
             "binding_reason": self.reason,
             "evaluations": self.evaluations,
@@ -107,11 +112,18 @@ def _quintic_need(setup: Setup, payload: float, start: float) -> MotorNeed:
             f"beyond the motor's no-load speed at t = {t[k]:.3f} s: no scale carries it",
             0, time.perf_counter() - start,
         )  # fmt: skip
+    peak = _peaks(tau, v)
     return MotorNeed(
-        method, payload, Status.FOUND, float(usage[k, j]), np.abs(tau).max(axis=0).tolist(),
+        method, payload, Status.FOUND, float(usage[k, j]), peak[0].tolist(),
         names[j], f"the quintic path's peak usage, at t = {t[k]:.3f} s", 0,
-        time.perf_counter() - start,
+        time.perf_counter() - start, peak[1].tolist(), peak[2].tolist(),
     )  # fmt: skip
+
+
+def _peaks(tau: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per joint: the peak |τ| (N m), |q̇| (rad/s) and mechanical power |τ q̇| (W)."""
+    tau, v = np.asarray(tau, dtype=float), np.asarray(v, dtype=float)
+    return np.abs(tau).max(axis=0), np.abs(v).max(axis=0), np.abs(tau * v).max(axis=0)
 
 
 def _carries(setup: Setup, method: str, payload: float, peaks: dict):
@@ -129,7 +141,7 @@ def _carries(setup: Setup, method: str, payload: float, peaks: dict):
                 engine=setup.search.engine,
             )  # fmt: skip
             if verdict.feasible:
-                peaks[s] = np.abs(verdict.simulation.tau).max(axis=0)
+                peaks[s] = _peaks(verdict.simulation.tau, verdict.simulation.v)
             return verdict.feasible
 
         return carries
@@ -142,7 +154,7 @@ def _carries(setup: Setup, method: str, payload: float, peaks: dict):
             return False
         ok = result.status.is_answer and (result.capacity is None or result.capacity >= payload)
         if ok and result.status != Status.UNBOUNDED and result.motion is not None:
-            peaks[s] = np.abs(result.motion.tau).max(axis=0)
+            peaks[s] = _peaks(result.motion.tau, result.motion.v)
         return ok
 
     return carries_by_method
@@ -176,9 +188,10 @@ def _smallest_scale(setup, method, payload, carries, peaks, limits, start) -> Mo
     peak = peaks.get(hi)
     joint = None
     if peak is not None:
-        joint = names[int(np.argmax(peak / scaled(motor, hi).stall))]
+        joint = names[int(np.argmax(peak[0] / scaled(motor, hi).stall))]
+    torque, speed, power = (None, None, None) if peak is None else (x.tolist() for x in peak)
     return MotorNeed(
-        method, payload, Status.FOUND, hi, None if peak is None else peak.tolist(), joint,
+        method, payload, Status.FOUND, hi, torque, joint,
         f"carried with the motors scaled by {hi:.4g}, not by {lo:.4g}", evaluations,
-        time.perf_counter() - start,
+        time.perf_counter() - start, speed, power,
     )  # fmt: skip

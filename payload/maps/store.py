@@ -59,6 +59,8 @@ SCHEMA = pa.schema(
         ("at_least", pa.bool_()),
         ("scale", pa.float64()),
         ("torque", _LIST),
+        ("speed", _LIST),
+        ("power", _LIST),
         ("binding_joint", pa.string()),
         ("binding_time", pa.float64()),
         ("binding_reason", pa.string()),
@@ -71,7 +73,8 @@ SCHEMA = pa.schema(
 """The columns of a map's records. ``status``: a :class:`payload.Status` value, or
 ``unreachable`` / ``outside_limits`` (a workspace goal), ``error`` (the cell raised:
 ``error``), ``lost`` (its worker died twice). ``capacity`` in kg (NaN without one);
-``scale`` and ``torque`` (N m per joint) for motor maps; ``wall_time`` in s."""
+``scale``, ``torque`` (N m), ``speed`` (rad/s) and ``power`` (W) per joint for motor maps;
+``wall_time`` in s."""
 
 
 def to_table(records: list[dict]) -> pa.Table:
