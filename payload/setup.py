@@ -111,6 +111,8 @@ class Setup:
         if arm.mount is not None:
             parts.append(f"mounted {arm.mount}")
         parts.append(self.motor.describe(arm.effort_units))
+        if arm.provenance.tip:
+            parts.append(f"the chain to {arm.provenance.tip} moves ({arm.nv} joints)")
         if arm.locked:
             parts.append("locked " + ", ".join(f"{k} = {v:g}" for k, v in arm.locked.items()))
         parts.append(arm.describe_limits() if self.task.limits else "joint limits ignored")
@@ -168,6 +170,8 @@ def make_arm(scenario: Scenario | None = None, spec: ArmSpec | None = None) -> A
         raise PayloadError(f"spec must be a payload.specs.ArmSpec, got {type(spec).__name__}")
     options = {"lock": spec.lock, "package_dirs": spec.package_dirs, "mount": spec.mount}
     options |= {"strict": spec.strict, "repair_inertia": spec.repair_inertia}
+    if spec.tip is not None:
+        options["tip"] = spec.tip
     options["payload"] = payload_description(spec.payload_shape, spec.payload_com)
     load = None
     if spec.load_file is not None:
@@ -329,7 +333,17 @@ def _task(arm: Arm, scenario: Scenario | None, spec: TaskSpec) -> tuple[Task, st
     else:
         _check_lengths(arm, spec)
         q0, qf = per_joint("q0", spec.q0, arm.nv), per_joint("qf", spec.qf, arm.nv)
+        solved = []
+        if spec.start is not None:
+            seed = per_joint("seed", spec.seed, arm.nv) or default_task.middle(arm).tolist()
+            q0, note = _solve_ik(arm, "start", spec.start, None, seed)
+            solved.append(note)
+        if spec.goal is not None:
+            seed = q0 if q0 is not None else default_task.middle(arm).tolist()
+            qf, note = _solve_ik(arm, "goal", spec.goal, spec.goal_rpy, seed)
+            solved.append(note)
         q0, qf, duration, filled = default_task.fill(arm, q0, qf, spec.duration)
+        filled = "; ".join([*solved, filled] if filled else solved)
         task = Task(
             q0, qf, duration, _or(spec.tolerance, Task.tolerance), _or(spec.hold, Task.hold),
             spec.limits,
@@ -338,6 +352,34 @@ def _task(arm: Arm, scenario: Scenario | None, spec: TaskSpec) -> tuple[Task, st
         return task, filled
     task.check(arm)
     return task, ""
+
+
+def _solve_ik(arm: Arm, name: str, position, rpy, seed) -> tuple[list[float], str]:
+    """The configuration putting the payload frame at ``position`` (and ``rpy``), and a note
+    with the solution and its residual; :class:`PayloadError` where the IK finds none."""
+    from robot.ik import inverse_kinematics
+
+    target = np.asarray(position, dtype=float)
+    if target.shape != (3,) or not np.all(np.isfinite(target)):
+        raise PayloadError(f"{name} must be x,y,z in m, not {position!r}")
+    rotation = None
+    if rpy is not None:
+        angles = np.asarray(rpy, dtype=float)
+        if angles.shape != (3,) or not np.all(np.isfinite(angles)):
+            raise PayloadError(f"{name}_rpy must be roll,pitch,yaw in rad, not {rpy!r}")
+        import pinocchio as pin
+
+        rotation = pin.rpy.rpyToMatrix(*angles)
+    found = inverse_kinematics(arm, target, seed, rotation)
+    where = ",".join(f"{x:g}" for x in target)
+    if not found.success:
+        raise PayloadError(
+            f"{name} ({where}) m: the IK found no configuration (residual {found.error:.3g} m"
+            f" from seed {','.join(f'{x:.3g}' for x in seed)}); try another "
+            + ("--seed" if name == "start" else "start")
+        )
+    q = ",".join(f"{x:.6g}" for x in found.q)
+    return found.q.tolist(), f"{name} ({where}) by IK: {q} (residual {found.error:.1e} m)"
 
 
 def _search(scenario: Scenario | None, spec: SearchSpec) -> SearchSpec:

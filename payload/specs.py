@@ -55,8 +55,9 @@ class ArmSpec:
     ``package_dirs`` for its meshes, joints to ``lock`` (name: value) or ``unlock`` (the
     robot's automatic gripper locks), a ``mount`` (floor, wall, ceiling or roll, pitch, yaw),
     ``strict`` URDF checks, ``repair_inertia``, the payload's shape and centre of mass
-    (``payload_shape``, ``payload_com``) or a multi-body ``load_file`` (:mod:`payload.load_file`),
-    and gravity (a magnitude, or a ``gravity_vector``)."""
+    (``payload_shape``, ``payload_com``) or a multi-body ``load_file``
+    (:mod:`payload.load_file`), the ``tip`` frame whose chain moves (a tree robot: the other
+    joints locked), and gravity (a magnitude, or a ``gravity_vector``)."""
 
     urdf: str | Path | None = None
     robot: str | None = None
@@ -72,6 +73,7 @@ class ArmSpec:
     gravity: float | None = None
     gravity_vector: Sequence[float] | None = None
     load_file: str | Path | None = None
+    tip: str | None = None
 
     def __post_init__(self) -> None:
         if self.load_file is not None and (self.payload_shape or self.payload_com):
@@ -117,7 +119,10 @@ class TaskSpec:
     frame stays within ``tolerance`` (m) of the goal over [T, T + ``hold``] and, with
     ``limits``, within the joint limits throughout. ``reference``: the desired motion the
     closed loop follows (:class:`~payload.task.ReferenceKind`; default the law's own: the
-    step for the paper's law, the quintic for the tracking laws)."""
+    step for the paper's law, the quintic for the tracking laws). ``goal`` (x, y, z, m, world;
+    with ``goal_rpy`` its orientation) in place of qf and ``start`` in place of q0: solved by
+    the toolkit's IK (:func:`robot.ik.inverse_kinematics`) from q0, and from ``seed`` (default
+    the middle of the ranges)."""
 
     q0: Sequence[float] | None = None
     qf: Sequence[float] | None = None
@@ -126,10 +131,22 @@ class TaskSpec:
     hold: float | None = None
     limits: bool = True
     reference: ReferenceKind | None = None
+    goal: Sequence[float] | None = None
+    goal_rpy: Sequence[float] | None = None
+    start: Sequence[float] | None = None
+    seed: Sequence[float] | None = None
 
     def __post_init__(self) -> None:
         if self.reference is not None:
             _enum(self, "reference", ReferenceKind)
+        for cartesian, joints, flag in (("goal", "qf", "--goal"), ("start", "q0", "--start")):
+            if getattr(self, cartesian) is not None and getattr(self, joints) is not None:
+                raise PayloadError(f"give {joints} or {cartesian} ({flag}: a position the IK "
+                                   f"solves for), not both")  # fmt: skip
+        if self.goal_rpy is not None and self.goal is None:
+            raise PayloadError("goal_rpy (--goal-rpy) orients a goal: give goal (--goal) too")
+        if self.seed is not None and self.start is None:
+            raise PayloadError("seed (--seed) starts the IK of start (--start): give start too")
 
 
 @dataclass(frozen=True)

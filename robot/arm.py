@@ -140,6 +140,7 @@ class Arm(TwinParameters):
         self.urdf_xml = about.urdf_xml
         self.package_dirs = list(about.package_dirs)
         self._warnings = tuple(about.warnings)
+        self._tip = about.tip
         self._setup_payload(payload_frame, payload)
         self._effort_limit = _effort_limit(self._model, effort_limit, self.nv)
         self._motor: MotorLimits | None = None
@@ -231,7 +232,7 @@ class Arm(TwinParameters):
         """Where the arm came from (:class:`robot.provenance.Provenance`)."""
         return Provenance(
             self._source, self.urdf_xml, tuple(self.package_dirs), self._label,
-            dict(self._locked), tuple(sorted(self._unbounded)), self._warnings,
+            dict(self._locked), tuple(sorted(self._unbounded)), self._warnings, self._tip,
         )  # fmt: skip
 
     @property

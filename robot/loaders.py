@@ -62,6 +62,9 @@ class URDFOptions:
     inequality by CAD rounding, ``lower > upper``; every link checked.
     ``repair_inertia``: balance inertia tensors that break the triangle inequalities
     (MuJoCo's ``balanceinertia``: the principal moments set to their mean).
+    ``tip``: for a tree (Baxter, Tiago, Talos: several chains), the frame whose chain from
+    the base moves; every other joint is locked at its neutral position (0, or the nearest
+    end of its range) unless ``lock`` holds it elsewhere. The payload frame defaults to it.
     """
 
     attach_to: str | None = None
@@ -73,6 +76,7 @@ class URDFOptions:
     payload: Payload | None = None
     strict: bool = False
     repair_inertia: bool = False
+    tip: str | None = None
     locked: dict = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -112,6 +116,8 @@ def load_urdf(cls, path, payload_frame=None, gravity=9.81, effort_limit=None, **
     opts = URDFOptions.of(options)
     if opts.attach_to is not None and payload_frame is None:
         payload_frame = "payload"
+    if opts.tip is not None and payload_frame is None:
+        payload_frame = opts.tip
     if not isinstance(path, str | Path):
         raise URDFNotFound(repr(path))
     locked = opts.locked
@@ -127,6 +133,10 @@ def load_urdf(cls, path, payload_frame=None, gravity=9.81, effort_limit=None, **
     compare_model(model, inspection.tree, str(path))
     for note in inspection.warnings:
         _warnings.warn(note, ModelWarning, stacklevel=3)
+    if opts.tip is not None:
+        locked = {**_off_the_chain(model, opts.tip, str(path)), **locked}
+        if payload_frame == opts.tip and not model.existFrame(payload_frame):
+            payload_frame = f"{opts.tip}_link"
     if locked:
         model = _reduced(model, locked, str(path))
     if opts.attach_to is not None:
@@ -136,7 +146,7 @@ def load_urdf(cls, path, payload_frame=None, gravity=9.81, effort_limit=None, **
         package_dirs=tuple(opts.package_dirs) or (str(Path(path).resolve().parent),),
         label=opts.label, locked=locked,
         unbounded=tuple(n for n in (*continuous, *inspection.unbounded) if n not in locked),
-        warnings=tuple(inspection.warnings),
+        warnings=tuple(inspection.warnings), tip=opts.tip or "",
     )  # fmt: skip
     return cls(
         model, payload_frame, gravity=gravity, effort_limit=effort_limit, mount=opts.mount,
@@ -209,6 +219,31 @@ def _read_urdf(path: str | Path) -> str:
     if root.tag != "robot":
         raise URDFParseError(str(path), f"root element is <{root.tag}>, expected <robot>")
     return text
+
+
+def _off_the_chain(model: pin.Model, tip: str, source: str) -> dict[str, float]:
+    """The joints off the chain from the base to the frame ``tip``, each at its neutral
+    position (0 clipped into its range)."""
+    if isinstance(tip, str) and not model.existFrame(tip) and model.existFrame(f"{tip}_link"):
+        tip = f"{tip}_link"  # a link named as a joint is renamed (distinct_link_names)
+    if not isinstance(tip, str) or not model.existFrame(tip):
+        names = [f.name for f in model.frames if int(f.parentJoint) > 0]
+        raise ModelError(
+            f"tip {tip!r} is not a frame of {source} (frames on moving links: "
+            f"{', '.join(names[:12])}{', ...' if len(names) > 12 else ''})"
+        )
+    chain, j = set(), int(model.frames[model.getFrameId(tip)].parentJoint)
+    while j > 0:
+        chain.add(j)
+        j = int(model.parents[j])
+    out = {}
+    for j in range(1, model.njoints):
+        if j in chain or model.joints[j].nq == 0:
+            continue
+        k = model.joints[j].idx_q
+        low, high = model.lowerPositionLimit[k], model.upperPositionLimit[k]
+        out[model.names[j]] = float(min(max(0.0, low), high)) if low <= high else 0.0
+    return out
 
 
 def _reduced(model: pin.Model, lock: Mapping[str, float], source: str) -> pin.Model:

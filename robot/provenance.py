@@ -22,3 +22,5 @@ class Provenance:
     locked: Mapping[str, float] = field(default_factory=dict)
     unbounded: tuple[str, ...] = ()
     warnings: tuple[str, ...] = ()
+    tip: str = ""
+    """The frame whose chain moves, where a tree's other joints were locked (``tip=``)."""

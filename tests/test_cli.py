@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from payload.cli import main
@@ -301,3 +302,41 @@ def test_an_infeasible_answer_writes_its_figure(tmp_path, capsys):
                                                      "result.json"]  # fmt: skip
     assert (out / "capacity.png").stat().st_size > 10_000
     assert json.loads((out / "result.json").read_text())["status"] == "infeasible_at_zero"
+
+
+def test_a_tree_robot_moves_the_chain_to_its_tip(capsys):
+    args = ["--robot", "baxter", "--tip", "right_hand", "--method", "static"]
+    assert main([*args, "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert len(data["task"]["q0"]) == 7
+    locked = data["arm"]["locked"]
+    assert "left_s0" in locked and "head_pan" in locked and "right_s0" not in locked
+    assert data["arm"]["payload_frame"] == "right_hand_link"
+    assert main(args) == 0
+    assert "the chain to right_hand moves (7 joints)" in capsys.readouterr().out
+    assert main(["--robot", "baxter", "--tip", "nowhere"]) == 2
+    assert "tip 'nowhere' is not a frame" in capsys.readouterr().err
+
+
+def test_cartesian_goals_are_solved_by_ik(capsys):
+    from robot import Arm
+
+    arm = Arm.from_example_robot_data("ur5")
+    goal, start = [0.4, 0.2, 0.5], [0.3, -0.3, 0.4]
+    base = ["--robot", "ur5", "--method", "trajectory", "--json"]
+    assert main([*base, "--q0=0,-1.57,1.57,0,0,0", "--goal", "0.4,0.2,0.5"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    reached = arm.payload_positions(np.array([data["task"]["qf"]]))[0]
+    assert np.linalg.norm(reached - goal) <= 1e-6
+    assert "goal (0.4,0.2,0.5) by IK" in data["task_filled"] and "residual" in data["task_filled"]
+    assert main([*base, "--start", "0.3,-0.3,0.4", "--seed=0,-1.2,1.2,0,0,0",
+                 "--goal", "0.4,0.2,0.5", "--goal-rpy", "3.14159,0,0"]) == 0  # fmt: skip
+    data = json.loads(capsys.readouterr().out)
+    q0, qf = (np.array([data["task"][k]]) for k in ("q0", "qf"))
+    assert np.linalg.norm(arm.payload_positions(q0)[0] - start) <= 1e-6
+    assert np.linalg.norm(arm.payload_positions(qf)[0] - goal) <= 1e-6
+    assert main(["--robot", "ur5", "--qf=0,0,0,0,0,0", "--goal", "0.4,0.2,0.5"]) == 2
+    assert "give qf or goal" in capsys.readouterr().err
+    assert main(["--robot", "ur5", "--goal", "3,0,0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "the IK found no configuration" in err[0]

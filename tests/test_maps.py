@@ -217,13 +217,15 @@ def test_a_stopped_map_resumes_to_the_uninterrupted_values(tmp_path, how):
 @pytest.mark.slow
 def test_a_map_on_a_dask_scheduler_and_worker_of_their_own(tmp_path):
     """`dask scheduler` and `dask worker` as separate processes on 127.0.0.1; the CLI's
-    --scheduler runs the map there."""
+    --scheduler runs the map there, and says a clean goodbye (no CommClosedError traceback
+    in the scheduler's log)."""
     dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
     file = tmp_path / "scheduler.json"
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    log = (tmp_path / "scheduler.log").open("w")
     scheduler = subprocess.Popen(
         [*dask, "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-         "--scheduler-file", str(file)], **quiet,
+         "--scheduler-file", str(file)], stdout=subprocess.DEVNULL, stderr=log,
     )  # fmt: skip
     worker = None
     try:
@@ -251,6 +253,9 @@ def test_a_map_on_a_dask_scheduler_and_worker_of_their_own(tmp_path):
         assert used == worker_pids
         plain = duration_map("trajectory", durations="1,1.5,2", workers=0).frame
         assert [r["capacity"] for r in data["records"]] == list(plain["capacity"])
+        time.sleep(1.0)  # the scheduler's log of the goodbye
+        said = (tmp_path / "scheduler.log").read_text()
+        assert "Remove client" in said and "CommClosedError" not in said, said[-2000:]
     finally:
         for proc in (worker, scheduler):
             if proc is not None:

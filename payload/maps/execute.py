@@ -200,8 +200,11 @@ def _on_dask(text, todo, finished, scheduler, workers, batch, urdf_text, functio
             finished(records)
             future.release()
     finally:
-        for future in futures:
-            future.cancel()
+        # only what is still running is cancelled, in one message: a cancel per finished
+        # future reaches a user's scheduler after the goodbye (its CommClosedError traceback)
+        pending = [f for f in futures if not f.done()]
+        if pending:
+            client.cancel(pending)
         client.close()
         if cluster is not None:
             cluster.close()
