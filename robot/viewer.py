@@ -243,6 +243,72 @@ def _visual_model(arm: Arm, meshes_anywhere: bool = False) -> pin.GeometryModel:
         raise RobotError(f"cannot load the visual geometry of {arm.source}: {exc}") from exc
 
 
+MAX_FACES = 20000
+"""Triangles a visual mesh keeps in a recording: a mesh with more is decimated (vertex
+clustering) to at most this many, so that a recording of an example-robot-data arm stays
+under 10 MB."""
+
+
+def mesh_arrays(geometry_object: pin.GeometryObject) -> tuple[np.ndarray, np.ndarray] | None:
+    """(vertices (N, 3), faces (M, 3)) of a mesh as Pinocchio loaded it (its BVH, in the
+    mesh file's own units: the geometry's scale is taken off, as the viewer applies it), or
+    None for a primitive shape."""
+    geometry = geometry_object.geometry
+    if not hasattr(geometry, "num_tris") or geometry.num_tris == 0:
+        return None
+    faces = np.empty((geometry.num_tris, 3), dtype=np.int64)
+    for k in range(geometry.num_tris):
+        tri = geometry.tri_indices(k)
+        faces[k] = (tri[0], tri[1], tri[2])
+    scale = np.asarray(geometry_object.meshScale, dtype=float)
+    vertices = np.asarray(geometry.vertices(), dtype=float) / np.where(scale == 0, 1.0, scale)
+    return vertices, faces
+
+
+def decimate(vertices: np.ndarray, faces: np.ndarray, max_faces: int = MAX_FACES):
+    """At most ``max_faces`` triangles by vertex clustering: the vertices merged per cell of
+    a grid (each cluster at its mean), the triangles that collapse dropped; the grid made
+    coarser until few enough remain. A mesh within the bound is returned as it is."""
+    if faces.shape[0] <= max_faces:
+        return vertices, faces
+    low, high = vertices.min(axis=0), vertices.max(axis=0)
+    span = float(np.max(high - low)) or 1.0
+    cells = 2.0 * np.sqrt(max_faces)  # per axis, refined down below
+    while True:
+        h = span / cells
+        keys = np.floor((vertices - low) / h).astype(np.int64)
+        _, cluster, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+        cluster = cluster.reshape(-1)
+        merged = np.zeros((counts.shape[0], 3))
+        np.add.at(merged, cluster, vertices)
+        merged /= counts[:, None]
+        f = cluster[faces]
+        keep = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])
+        f = np.unique(np.sort(f[keep], axis=1), axis=0, return_index=True)[1]
+        kept = cluster[faces][keep][np.sort(f)]
+        if kept.shape[0] <= max_faces or cells < 4:
+            return merged, kept
+        cells *= 0.8
+
+
+def _compact_visualizer():
+    """Pinocchio's meshcat visualizer drawing each mesh as one binary triangle buffer (the
+    mesh Pinocchio loaded, decimated to :data:`MAX_FACES`) instead of embedding its file:
+    a COLLADA file's text is several times its triangles' size."""
+    import meshcat.geometry as mg
+    from pinocchio.visualize import MeshcatVisualizer
+
+    class CompactVisualizer(MeshcatVisualizer):
+        def loadMeshFromFile(self, geometry_object):  # Pinocchio's name
+            arrays = mesh_arrays(geometry_object)
+            if arrays is None:
+                return super().loadMeshFromFile(geometry_object)
+            vertices, faces = decimate(*arrays)
+            return mg.TriangularMeshGeometry(vertices, faces)
+
+    return CompactVisualizer
+
+
 def _frames(t: np.ndarray, fps: float) -> np.ndarray:
     """Indices of the samples shown at ``fps`` frames per second of simulated time."""
     if t.shape[0] == 1:
@@ -274,7 +340,6 @@ def record_html(
     """
     meshcat = _meshcat()
     from meshcat import animation, geometry
-    from pinocchio.visualize import MeshcatVisualizer
 
     t = np.asarray(t, dtype=float).reshape(-1)
     q = np.asarray(q, dtype=float)
@@ -289,7 +354,8 @@ def record_html(
     frames = _frames(t, fps)
 
     vis = meshcat.Visualizer(window=_SceneRecorder())
-    viz = MeshcatVisualizer(arm.model, visual.copy(), visual)
+    # no collision model: it would embed every mesh a second time, never shown
+    viz = _compact_visualizer()(arm.model, pin.GeometryModel(), visual)
     viz.initViewer(viewer=vis)
     viz.loadViewerModel(rootNodeName=arm.name)
     vis["/Background"].set_property("top_color", [0.97, 0.97, 0.97])

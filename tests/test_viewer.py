@@ -168,6 +168,54 @@ def test_browser_draws_the_arm_where_it_moved(run, tmp_path):
     assert moved.sum() > 1000, "the two frames look the same: the arm did not move"
 
 
+@pytest.mark.slow
+@pytest.mark.browser
+@pytest.mark.skipif(
+    CHROMIUM is None and not os.environ.get("REQUIRE_BROWSER"),
+    reason="Debian's chromium is not installed (.ci/run installs it and sets REQUIRE_BROWSER)",
+)
+def test_a_z1_recording_is_small_and_drawn(tmp_path):
+    """Z1's COLLADA meshes (21 MB of text, 244k triangles) were 57 MB of HTML: drawn as one
+    binary buffer each, decimated to MAX_FACES, the recording is under 10 MB, and the arm is
+    still drawn (its pixels, where the camera looks)."""
+    from robot.viewer import MAX_FACES
+
+    arm = Arm.from_example_robot_data("z1")
+    t = np.linspace(0.0, 3.0, 91)
+    q = np.linspace(np.zeros(arm.nq), [0.5, 1.0, -1.0, 0.3, 0.2, 0.0], 91)
+    rec = record_html(arm, t, q, tmp_path / "z1.html", payload=1.0, camera=(0.0, -1.2, 0.3))
+    assert rec.size < 10e6, rec.size
+    objects = [c for c in commands(rec.path.read_text()) if c["type"] == "set_object"]
+    meshes = [c for c in objects if "z1" in c["path"] and "visuals" in c["path"]]
+    assert len(meshes) == 9  # a mesh per visual, each once: no collision copies
+    img = screenshot(rec.path, tmp_path / "z1.png")
+    background = np.median(img.reshape(-1, 3), axis=0)
+    drawn = np.abs(img - background).max(axis=2) > 0.1
+    assert drawn.sum() > 2000, f"only {drawn.sum()} pixels differ from the background"
+    assert MAX_FACES == 20000
+
+
+def test_decimation_keeps_the_shape_and_the_bound():
+    """Vertex clustering: at most the bound, the bounding box within one cell of the
+    original's, and a mesh within the bound untouched."""
+    from robot.viewer import decimate
+
+    theta, phi = np.meshgrid(np.linspace(0, np.pi, 200), np.linspace(0, 2 * np.pi, 400))
+    vertices = np.column_stack([(np.sin(theta) * np.cos(phi)).ravel(),
+                                (np.sin(theta) * np.sin(phi)).ravel(),
+                                np.cos(theta).ravel()])  # fmt: skip
+    index = np.arange(vertices.shape[0]).reshape(theta.shape)
+    a, b, c, d = index[:-1, :-1], index[1:, :-1], index[1:, 1:], index[:-1, 1:]
+    faces = np.vstack([np.column_stack([a.ravel(), b.ravel(), c.ravel()]),
+                       np.column_stack([a.ravel(), c.ravel(), d.ravel()])])  # fmt: skip
+    v, f = decimate(vertices, faces, 5000)
+    assert 1000 < f.shape[0] <= 5000 and f.max() < v.shape[0]
+    np.testing.assert_allclose(v.min(axis=0), vertices.min(axis=0), atol=0.1)
+    np.testing.assert_allclose(np.linalg.norm(v, axis=1), 1.0, atol=0.05)  # still a sphere
+    same_v, same_f = decimate(vertices, faces[:100], 5000)
+    assert same_f.shape == (100, 3) and same_v is vertices
+
+
 # ---------------------------------------------------------------- issue 20: meshes stay home
 def _mesh_arm(tmp_path, filename):
     """The one-link arm with a visual mesh ``filename``; a secret beside the URDF's folder."""
