@@ -1,7 +1,8 @@
 """The README's map figures: the paper's arm over its workspace for Fig. 5's duration (three
-methods, the paper's capacities as contours) and its capacity against T (all methods).
+methods, the paper's capacities as contours), its capacity against T (all methods) and the
+motors three payloads need (torque, speed, power per joint).
 
-    python docs/make_maps.py        # writes docs/map_workspace.png and docs/map_duration.png
+    python docs/make_maps.py    # docs/map_workspace.png, map_duration.png, map_motors.png
 """
 
 from __future__ import annotations
@@ -10,8 +11,8 @@ from pathlib import Path
 
 import matplotlib
 
-from payload.maps import duration_map, workspace_map
-from payload.maps.figures import plot_duration, plot_workspace
+from payload.maps import duration_map, motors_map, workspace_map
+from payload.maps.figures import plot_duration, plot_motors, plot_workspace
 from payload.plots import save_figure
 
 HERE = Path(__file__).resolve().parent
@@ -28,6 +29,9 @@ def main() -> None:
     for method in du.definition.methods:
         print(f"  {method}: falls at {du.decreases(method) or 'nowhere'}")
     save_figure(plot_duration(du), HERE / "map_duration.png", dpi=90)
+    mo = motors_map(("trajectory", "bisection"), payloads=[2.0, 5.0, 10.0])
+    print("motors:", mo.status, mo.counts, f"{mo.wall_time:.1f} s")
+    save_figure(plot_motors(mo), HERE / "map_motors.png", dpi=70)
 
 
 if __name__ == "__main__":

@@ -17,22 +17,11 @@ def payload_frames(arm: Arm) -> list[str]:
 
 
 def reach(arm: Arm) -> float:
-    """m: the longest the chain from the base to the payload frame can be (the sum of the
-    joint-to-joint offsets along it, and the payload frame's own; prismatic joints at the
-    end of their range that lengthens it)."""
-    model = arm.model
-    frame = model.frames[arm.payload_frame_id]
-    total = float(np.linalg.norm(frame.placement.translation))
-    lower, upper = arm.position_limits
-    j = int(frame.parentJoint)
-    while j > 0:
-        total += float(np.linalg.norm(model.jointPlacements[j].translation))
-        if arm.joint_units[model.joints[j].idx_v] == "m":
-            k = model.joints[j].idx_v
-            stroke = max(abs(lower[k]), abs(upper[k]))
-            total += stroke if np.isfinite(stroke) else 0.0
-        j = int(model.parents[j])
-    return total
+    """m: the longest the chain from its first joint to the payload frame can be
+    (:func:`robot.reach.reach_shell`)."""
+    from robot.reach import reach_shell
+
+    return reach_shell(arm)[2]
 
 
 def describe(arm: Arm) -> dict:

@@ -24,6 +24,7 @@ import pinocchio as pin
 
 from robot import Arm, ModelWarning
 from robot.ik import inverse_kinematics
+from robot.reach import outside_reach
 
 from ..exceptions import TaskError
 from ..limits import check_within
@@ -90,6 +91,9 @@ def goal_configuration(
         data = model.createData()
         pin.forwardKinematics(model, data, q0)
         orientation = pin.updateFramePlacement(model, data, arm.payload_frame_id).rotation
+    beyond = outside_reach(arm, np.asarray(target, dtype=float))
+    if beyond:  # no inverse kinematics for a goal outside the chain's shell
+        return None, "unreachable", beyond
     ik = inverse_kinematics(arm, target, seed, orientation)
     if not ik.success:
         what = "position and orientation" if orientation is not None else "position"

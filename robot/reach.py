@@ -1,0 +1,67 @@
+"""Bounds on where an arm's payload frame can be: a shell around its chain's first joint.
+
+The chain from the base to the payload frame is a sequence of segments of fixed length (the
+offsets between consecutive joints' origins, and the payload frame's from its joint) turned
+by revolute joints about their origins; a prismatic joint adds its stroke. Whatever the
+joints, the payload frame is then within the sum of the lengths of the first joint's origin
+(fixed in the base frame), and, where no joint is prismatic, no nearer than the longest
+segment less all the others (the triangle inequality): the paper's arm's annulus,
+|L1 - L2| <= r <= L1 + L2. A point outside that shell is not reachable, with no inverse
+kinematics needed to say so.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+
+def chain_segments(arm) -> tuple[np.ndarray, list[float], float]:
+    """(the first joint's origin in the base frame, the segments' lengths along the chain,
+    the prismatic strokes' sum)."""
+    model = arm.model
+    frame = model.frames[arm.payload_frame_id]
+    lengths = [float(np.linalg.norm(frame.placement.translation))]
+    stroke = 0.0
+    lower, upper = arm.position_limits
+    j = int(frame.parentJoint)
+    first = j
+    while j > 0:
+        if arm.joint_units[model.joints[j].idx_v] == "m":
+            k = model.joints[j].idx_v
+            travel = max(abs(lower[k]), abs(upper[k]))
+            stroke += travel if np.isfinite(travel) else np.inf
+        parent = int(model.parents[j])
+        if parent > 0:
+            lengths.append(float(np.linalg.norm(model.jointPlacements[j].translation)))
+        first = j
+        j = parent
+    data = model.createData()
+    pin.forwardKinematics(model, data, pin.neutral(model))
+    origin = np.asarray(data.oMi[first].translation, dtype=float).copy()
+    return origin, lengths, stroke
+
+
+def reach_shell(arm) -> tuple[np.ndarray, float, float]:
+    """(centre, inner, outer) m: the payload frame is within [inner, outer] of the centre."""
+    origin, lengths, stroke = chain_segments(arm)
+    outer = float(sum(lengths) + stroke)
+    inner = 0.0
+    if stroke == 0.0 and lengths:
+        longest = max(lengths)
+        inner = max(0.0, 2.0 * longest - sum(lengths))
+    return origin, inner, outer
+
+
+def outside_reach(arm, target: np.ndarray, margin: float = 1e-6) -> str:
+    """Why ``target`` (m, base frame) is out of reach, or "" when it may be reachable."""
+    centre, inner, outer = reach_shell(arm)
+    d = float(np.linalg.norm(np.asarray(target, dtype=float) - centre))
+    if d > outer + margin:
+        return f"beyond the arm's reach ({d:.3f} m from its first joint, reach {outer:.3f} m)"
+    if d < inner - margin:
+        return f"inside the arm's inner reach ({d:.3f} m from its first joint, {inner:.3f} m)"
+    return ""
+
+
+__all__ = ["chain_segments", "outside_reach", "reach_shell"]
