@@ -67,18 +67,22 @@ class TrajectoryOptions(MethodOptions):
 @dataclass(frozen=True)
 class SearchOptions(MethodOptions):
     """A payload search's bracket: the first ``upper`` bound, its cap ``max_upper`` (default
-    the larger of ``upper`` and :data:`~payload.settings.MAX_UPPER`) and the ``resolution``,
-    kg."""
+    the larger of ``upper`` and :data:`~payload.settings.MAX_UPPER`), the ``resolution``, and
+    a ``guess`` to start from, kg."""
 
     upper: float = settings.UPPER
     max_upper: float | None = None
     resolution: float = settings.RESOLUTION
+    guess: float | None = None
+    """kg: where a bisection's bracket starts (a map's neighbouring answers), or None."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
         for name in ("upper", "resolution") + (("max_upper",) if self.max_upper else ()):
             value = getattr(self, name)
             number(name, value, 0.0, settings.MAX_PAYLOAD, PayloadError, "kg", low_open=True)
+        if self.guess is not None:
+            number("guess", self.guess, 0.0, settings.MAX_PAYLOAD, PayloadError, "kg")
 
     @property
     def search_cap(self) -> float:

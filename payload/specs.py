@@ -184,7 +184,8 @@ class SearchSpec:
     """The methods' settings: the search's first ``upper`` bound, its cap ``max_upper`` and
     ``resolution`` (kg); ``saturate`` the torque (else Korayem's |τ| <= U throughout); the
     optimal program's ``solver`` (:class:`~payload.capacity.Solver`) and ``optimal_gap``; the
-    closed loop's ``engine`` (:class:`~adaptive.EngineChoice`)."""
+    closed loop's ``engine`` (:class:`~adaptive.EngineChoice`); a bisection's ``guess`` (kg,
+    where its bracket starts: a map's neighbouring answers)."""
 
     upper: float | None = None
     max_upper: float | None = None
@@ -193,6 +194,7 @@ class SearchSpec:
     solver: Solver = Solver.IPOPT
     optimal_gap: float | None = None
     engine: EngineChoice = EngineChoice.AUTO
+    guess: float | None = None
 
     def __post_init__(self) -> None:
         _enum(self, "solver", Solver)

@@ -9,6 +9,7 @@ raises records the error and does not stop the others.
 from __future__ import annotations
 
 import atexit
+import dataclasses
 import hashlib
 import json
 import os
@@ -119,8 +120,11 @@ def base_record(cell: dict) -> dict:
     return record
 
 
-def compute_cell(definition: MapDefinition, cell: dict, arm: Arm) -> dict:
-    """One cell's record (see :mod:`payload.maps.store` for the columns)."""
+def compute_cell(
+    definition: MapDefinition, cell: dict, arm: Arm, guess: float | None = None
+) -> dict:
+    """One cell's record (see :mod:`payload.maps.store` for the columns); ``guess`` (kg)
+    where a bisection's bracket starts (:func:`payload.methods.search.search`)."""
     start = time.perf_counter()
     record = base_record(cell)
     if "target" in cell:
@@ -148,6 +152,10 @@ def compute_cell(definition: MapDefinition, cell: dict, arm: Arm) -> dict:
             )
             record.update(need.to_record())
         else:
+            if guess is not None and cell["method"] == "bisection":
+                setup = dataclasses.replace(
+                    setup, search=dataclasses.replace(setup.search, guess=guess)
+                )
             result = run(setup, cell["method"])
             binding = result.binding
             record.update(
@@ -179,7 +187,46 @@ def compute_batch(definition_json: str, cells: list[dict], urdf_text: bytes | No
         warnings.simplefilter("ignore", RuntimeWarning)
         warnings.simplefilter("ignore", ModelWarning)  # the map's command says them once
         arm = arm_for(definition, urdf_text)
-        return [compute_cell(definition, cell, arm) for cell in cells]
+        guesses = _Neighbours(definition)
+        records = []
+        for cell in cells:
+            record = compute_cell(definition, cell, arm, guesses.guess(cell))
+            guesses.add(cell, record)
+            records.append(record)
+        return records
+
+
+class _Neighbours:
+    """A workspace map's computed neighbours within a batch: a cell's bisection starts from
+    the mean of the answers of the cells just before it along each grid axis."""
+
+    def __init__(self, definition: MapDefinition) -> None:
+        grid = definition.grid
+        self.active = definition.kind == "workspace"
+        self.shape = tuple(grid.get("shape", ())) if self.active else ()
+        self.methods = len(definition.methods)
+        self.found: dict[tuple[int, str], float] = {}
+
+    def _index(self, cell: dict) -> tuple[int, ...]:
+        return tuple(int(i) for i in np.unravel_index(cell["cell"] // self.methods, self.shape))
+
+    def guess(self, cell: dict) -> float | None:
+        if not self.active:
+            return None
+        index, method, guesses = self._index(cell), cell["method"], []
+        for axis in range(len(self.shape)):
+            before = [(*index[:axis], index[axis] - k, *index[axis + 1 :]) for k in (1, 2)]
+            known = [self.found.get((int(np.ravel_multi_index(b, self.shape)), method))
+                     if b[axis] >= 0 else None for b in before]  # fmt: skip
+            if known[0] is None:
+                continue
+            guesses.append(known[0])
+        return float(np.mean(guesses)) if guesses else None
+
+    def add(self, cell: dict, record: dict) -> None:
+        if self.active and record.get("status") == "found" and record.get("capacity"):
+            point = cell["cell"] // self.methods
+            self.found[(point, cell["method"])] = float(record["capacity"])
 
 
 _PRIVATE: list[Path] = []

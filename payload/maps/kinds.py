@@ -7,12 +7,10 @@ With no arm and no task the paper's arm on Fig. 5's scenario is mapped (its star
 from __future__ import annotations
 
 import hashlib
-import itertools
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 from ..exceptions import PayloadError
 from ..methods.registry import METHODS, get_method
@@ -103,16 +101,12 @@ def plane_axes(setup: Setup) -> str:
 
 
 def reach(setup: Setup) -> tuple[np.ndarray, float]:
-    """The base's position (the first joint's origin, m) and an upper bound of the payload
-    frame's distance from it: the sum of the distances between the joint origins."""
-    model = setup.arm.model
-    data = model.createData()
-    q = setup.task.q0
-    pin.forwardKinematics(model, data, q)
-    frame = pin.updateFramePlacement(model, data, setup.arm.payload_frame_id)
-    origins = [data.oMi[j].translation for j in range(1, model.njoints)] + [frame.translation]
-    length = sum(np.linalg.norm(b - a) for a, b in itertools.pairwise(origins))
-    return origins[0].copy(), float(length)
+    """The first joint's origin (m) and the longest the payload frame can be from it
+    (:func:`robot.reach.reach_shell`)."""
+    from robot.reach import reach_shell
+
+    centre, _, outer = reach_shell(setup.arm)
+    return centre, outer
 
 
 def define_workspace(

@@ -37,6 +37,7 @@ def max_payload(
     motor: MotorLimits | None = None,
     verify: int = 3,
     max_upper: float | None = None,
+    guess: float | None = None,
     **simulate_options: object,
 ) -> SearchResult:
     """The maximum payload (kg) of ``task`` for ``arm`` under ``controller``.
@@ -55,6 +56,8 @@ def max_payload(
             ``MotorLimits.speed_torque(K1, K2)`` for Korayem's speed-torque motors.
         verify: payloads tried after the search to see whether feasibility is monotonic
             (see :func:`search`).
+        guess: kg, where the bisection's bracket starts (a map's neighbouring answers;
+            see :func:`search`).
         simulate_options: :func:`adaptive.simulate`'s (``engine``, the integrator's), and
             ``reference``: the desired motion (:func:`feasibility`; default the controller's
             own: the quintic for a tracking law, the step for the paper's).
@@ -76,7 +79,8 @@ def max_payload(
             **simulate_options,
         )  # fmt: skip
 
-    return search(oracle, upper, resolution, method, progress, verify, max_upper=max_upper)
+    return search(oracle, upper, resolution, method, progress, verify, max_upper=max_upper,
+                  guess=guess)  # fmt: skip
 
 
 def closed_loop_method(
@@ -101,6 +105,7 @@ def closed_loop_method(
             options.progress,
             motor=options.motor,
             max_upper=options.max_upper,
+            guess=options.guess,
             engine=options.engine,
             reference=options.reference,
         )

@@ -158,6 +158,7 @@ def search(
     verify: int = 3,
     *,
     max_upper: float | None = None,
+    guess: float | None = None,
 ) -> SearchResult:
     """The largest feasible payload for any ``oracle(m) -> Verdict`` (kg).
 
@@ -172,6 +173,13 @@ def search(
     (:attr:`SearchResult.monotonic`); they do not change the answer.
     A verdict that is not conclusive (:attr:`Verdict.conclusive`) ends the search with
     status ``OUT_OF_BUDGET`` (or ``NOT_CONVERGED``) and no capacity.
+
+    With a ``guess`` (kg; a map passes its neighbouring cells' answers) the bisection starts
+    from the bracket guess ± w, w = max(2 resolution, ``GUESS_WIDTH`` guess), each end moved
+    out (the top doubled, the bottom halved) until it brackets: feasible below, infeasible
+    above, so the answer does not depend on the guess beyond the resolution wherever
+    feasibility is monotonic. m = 0 is then checked last, as the one verification (its
+    answer is the same :class:`InfeasibleAtZero`).
     """
     if not callable(oracle):
         raise SearchError(f"oracle must be a function m -> Verdict, got {type(oracle).__name__}")
@@ -184,7 +192,11 @@ def search(
     log = _Log(
         oracle, method, resolution, upper, tracker(progress, total, f"max payload ({method})")
     )
+    if guess is not None:
+        guess = number("guess", guess, 0.0, MAX_PAYLOAD, SearchError, "kg")
     try:
+        if guess is not None and method == "bisection":
+            return _guided(log.judge, log.done, guess, resolution, max_upper, log.bound)
         return _run(log.judge, log.done, method, upper, resolution, max_upper, verify, log.bound)
     except _Undecided as stop:
         verdict = stop.verdict
@@ -273,6 +285,40 @@ def _run(judge, done, method, upper, resolution, max_upper, verify, bound) -> Se
     for k in range(1, verify + 1):
         judge(lo * k / (verify + 1), verifying=True)
     return done(lo, hi, f"bracket narrower than the resolution {resolution:g} kg")
+
+
+GUESS_WIDTH = 0.02
+"""The guided bisection's first half-width, as a share of the guess."""
+
+
+def _guided(judge, done, guess, resolution, max_upper, bound) -> SearchResult:
+    """Bisection from a guessed bracket (see :func:`search`)."""
+    width = max(2.0 * resolution, GUESS_WIDTH * guess)
+    lo, hi = max(0.0, guess - width), min(max_upper, guess + width)
+    if hi <= lo:
+        hi = min(max_upper, lo + width)
+    while judge(hi).feasible:  # the top end moved up until infeasible: by w, then doubling
+        if hi >= max_upper:
+            return done(hi, hi, f"feasible at the largest upper bound {hi:g} kg (max_upper)", True)
+        lo, hi = hi, min(max_upper, max(hi + width, 2.0 * hi))
+        bound[0] = hi
+    while lo > 0.0 and not judge(lo).feasible:  # the bottom end moved down: halving
+        hi, lo = lo, max(0.0, min(lo - width, 0.5 * lo))
+        if lo < resolution:
+            lo = 0.0
+    for _ in range(MAX_EVALUATIONS):
+        if hi - lo <= resolution:
+            break
+        mid = 0.5 * (lo + hi)
+        if judge(mid).feasible:
+            lo = mid
+        else:
+            hi = mid
+    zero = judge(0.0, verifying=lo > 0.0)
+    if not zero.feasible:
+        raise InfeasibleAtZero(f"the task is infeasible even without payload: {zero.reason}", zero)
+    return done(lo, hi, f"bracket narrower than the resolution {resolution:g} kg (from a guess "
+                f"of {guess:g} kg)")  # fmt: skip
 
 
 def _sweep(judge, done, upper, resolution, verify) -> SearchResult:
