@@ -172,24 +172,26 @@ def _exciting(arm: Arm, q0: np.ndarray) -> Trajectory:
 @pytest.mark.parametrize("law_name", ["slotine_li", "dcal"])
 def test_the_estimate_converges_under_persistent_excitation(law_name):
     """On a UR5 the estimate of each tracking law converges to the true payload from
-    θ̂(0) = 0: the mass (the mean over the last 10 of 20 s within 1 %), and with the moments
-    estimate Slotine-Li's m c within 0.015 kg m (c within 5 mm; measured 0.013). DCAL's m c
-    is not asserted: measured, its
-    mean is off by up to 0.055 kg m and it wanders by ±0.08 (its regressor is the desired
-    motion's, so the tracking error enters as unmodelled dynamics)."""
+    θ̂(0) = 0 along sines on every joint (sampled at 1 ms: the compiled loop), over 60 s,
+    its mean over the last 30 s: the mass within 0.5 %, and with the moments estimate m c
+    within 0.006 kg m (c within 2 mm; measured 0.0013 for DCAL, 0.0026 for Slotine-Li)."""
     q0 = np.array([0.0, -1.2, 1.2, 0.0, 0.0, 0.0])
     com = np.array([0.05, -0.03, 0.1])
     rule = tracking_gains(Arm.from_example_robot_data("ur5"), quintic(q0, q0 + 0.3, 3.0), 3.0)
+    arm = Arm.from_example_robot_data("ur5", payload=Payload.point(com))
+    exciting = _exciting(arm, q0)
+    t = np.arange(0.0, 60.0 + 1e-9, 1e-3)[:, None]
+    reference = Trajectory.from_arrays(
+        t[:, 0], exciting.position(t), exciting.velocity(t), exciting.acceleration(t)
+    )
     for estimate in ("mass", "moments"):
-        arm = Arm.from_example_robot_data("ur5", payload=Payload.point(com))
         law = getattr(rule, law_name)(estimate=estimate)
-        run = simulate(arm, law, q0, _exciting(arm, q0), 20.0, payload=3.0, saturate=False,
-                       dt=0.01)  # fmt: skip
+        run = simulate(arm, law, q0, reference, 60.0, payload=3.0, saturate=False, dt=0.01)
         assert run.status == "completed"
-        late = np.atleast_2d(run.theta_hat.T).T[run.t >= 10.0].mean(axis=0)
-        assert abs(late[0] - 3.0) < 0.03, (estimate, late)
-        if estimate == "moments" and law_name == "slotine_li":
-            np.testing.assert_allclose(late[1:], 3.0 * com, atol=0.015)
+        late = np.atleast_2d(run.theta_hat.T).T[run.t >= 30.0].mean(axis=0)
+        assert abs(late[0] - 3.0) < 0.015, (estimate, late)
+        if estimate == "moments":
+            np.testing.assert_allclose(late[1:], 3.0 * com, atol=0.006)
 
 
 @pytest.mark.parametrize("law_name", ["slotine_li", "dcal"])
