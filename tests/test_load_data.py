@@ -208,6 +208,16 @@ def test_the_diagram_command(tmp_path, capsys):
     assert saved["rated"] == 5.0
     assert main(["diagram", "--robot", "ur5", "--direction", "0,0,0"]) == 2
     assert "direction must be" in capsys.readouterr().err
+    # a set of tasks: each task method's point is the smallest over them
+    pairs = [[[0, -1.57, 1.57, 0, 0, 0], [0.5, -1, 1, 0, 0, 0]],
+             [[0, -1.2, 1.2, 0, 0, 0], [0.4, -1.0, 1.4, 0, 0, 0]]]  # fmt: skip
+    (tmp_path / "pairs.json").write_text(json.dumps(pairs))
+    assert main(["diagram", "--robot", "ur5", "--offsets", "0.1", "--samples", "8", "--json",
+                 "--pairs", str(tmp_path / "pairs.json"), "--duration", "2"]) == 0  # fmt: skip
+    got = [p for p in json.loads(capsys.readouterr().out)["points"] if p["method"] != "static"]
+    arm = Arm.from_example_robot_data("ur5", payload=Payload.point([0, 0, 0.1]))
+    each = [capacity(arm, Task(a, b, 2.0), "trajectory").capacity for a, b in pairs]
+    assert got[0]["capacity"] == pytest.approx(min(each), rel=1e-12)
 
 
 def test_describe_says_what_the_arm_is(capsys):

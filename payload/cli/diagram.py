@@ -6,6 +6,7 @@ dynamic. A table, ``--json`` (``{"points": [{"offset", "method", "capacity", "bi
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from collections.abc import Sequence
@@ -39,6 +40,11 @@ def build_diagram_parser() -> Parser:
         help="methods (comma-separated): static and any of " + ", ".join(METHODS),
     )  # fmt: skip
     p.add_argument("--rated", type=number, help="kg: the rated payload, drawn as a line")
+    p.add_argument(
+        "--pairs", type=Path,
+        help="a set of tasks (JSON [[q0, qf], ...], as max-payload map pairs takes, each in "
+        "--duration): a task method's point is the smallest capacity over them",
+    )  # fmt: skip
     p.add_argument("--samples", type=count, default=256,
                    help="random poses of the static worst-pose search (default 256)")  # fmt: skip
     p.add_argument("--diagram-out", dest="diagram_out", type=Path,
@@ -61,8 +67,13 @@ def _diagram(args: argparse.Namespace) -> int:
     from ..methods.registry import METHODS, run
     from ..scenarios import get_scenario
     from ..setup import build
+    from ..specs import TaskSpec
 
     task_given = any(getattr(args, k) is not None for k in ("q0", "qf", "duration"))
+    tasks = _pairs(args.pairs) if args.pairs is not None else None
+    if tasks is not None and (args.q0 is not None or args.qf is not None):
+        raise PayloadError("give --pairs or --q0/--qf, not both")
+    task_given = task_given or tasks is not None
     methods = args.method or (["static", "trajectory"] if task_given else ["static"])
     for m in methods:
         if m != "static" and m not in METHODS:
@@ -79,9 +90,16 @@ def _diagram(args: argparse.Namespace) -> int:
 
         ResultSet(args.diagram_out).check()
 
+    rest = {k: v for k, v in specs.items() if k != "arm"}
+
     def dynamic(arm, method):
-        one = build(scenario, arm=arm, **{k: v for k, v in specs.items() if k != "arm"})
-        return run(one, method)
+        if tasks is None:
+            return run(build(scenario, arm=arm, **rest), method)
+        answers = []  # the load must be carried on every task: the smallest answer
+        for q0, qf in tasks:
+            task = dataclasses.replace(rest.get("task", TaskSpec()), q0=q0, qf=qf)
+            answers.append(run(build(scenario, arm=arm, **{**rest, "task": task}), method))
+        return min(answers, key=lambda a: -1.0 if a.capacity is None else a.capacity)
 
     line = ProgressLine() if not args.json and sys.stderr.isatty() else None
     points = load_diagram(
@@ -91,7 +109,8 @@ def _diagram(args: argparse.Namespace) -> int:
     )  # fmt: skip
     data = {"status": "found", "arm": setup.arm.name, "payload_frame": setup.arm.payload_frame,
             "direction": direction_of(args.direction).tolist(), "rated": args.rated,
-            "task": setup.task.to_dict() if task_given else None,
+            "task": setup.task.to_dict() if task_given and tasks is None else None,
+            "pairs": None if tasks is None else [[a, b] for a, b in tasks],
             "points": [p.to_dict() for p in points]}  # fmt: skip
     if args.diagram_out is not None:
         from .output import ResultSet
@@ -103,8 +122,13 @@ def _diagram(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(data))
         return 0
+    over = (
+        ""
+        if not task_given
+        else (f"; the worst of {len(tasks)} tasks (--pairs)" if tasks else f"; task {setup.title}")
+    )
     print(f"load diagram: {setup.arm.name}, payload at {setup.arm.payload_frame}, COG along "
-          f"{args.direction}" + (f"; task {setup.title}" if task_given else ""))  # fmt: skip
+          f"{args.direction}{over}")  # fmt: skip
     print(f"{'offset [mm]':>11s} {'method':10s} {'capacity [kg]':>14s}  binding")
     for p in points:
         cap = "-" if p.capacity is None else f"{p.capacity:.2f}"
@@ -112,6 +136,23 @@ def _diagram(args: argparse.Namespace) -> int:
     if args.diagram_out is not None:
         print(f"wrote {args.diagram_out}")
     return 0
+
+
+def _pairs(path: Path) -> list[tuple[list[float], list[float]]]:
+    from ..exceptions import PayloadError
+
+    try:
+        listed = json.loads(path.read_text(encoding="utf-8"))
+        pairs = [([float(x) for x in a], [float(x) for x in b]) for a, b in listed]
+    except OSError as exc:
+        raise PayloadError(f"cannot read --pairs {path}: {exc.strerror}") from None
+    except (ValueError, TypeError) as exc:
+        raise PayloadError(
+            f"--pairs {path}: a JSON list [[q0, qf], ...] is needed ({exc})"
+        ) from None
+    if not pairs:
+        raise PayloadError(f"--pairs {path}: no pairs")
+    return pairs
 
 
 def _figure(data: dict, path: Path) -> None:
