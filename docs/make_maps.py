@@ -2,11 +2,16 @@
 methods, the paper's capacities as contours), its capacity against T (all methods) and the
 motors three payloads need (torque, speed, power per joint).
 
-    python docs/make_maps.py    # docs/map_workspace.png, map_duration.png, map_motors.png
+    python docs/make_maps.py [--optimal]   # map_workspace.png, map_duration.png, map_motors.png
+
+The workspace figure shows the closed loop and the trajectory capacity; ``--optimal`` adds
+the optimal method (its refined meshes make the 961-cell map take well over 15 minutes on
+2 cores).
 """
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -20,7 +25,8 @@ HERE = Path(__file__).resolve().parent
 
 def main() -> None:
     matplotlib.use("Agg")
-    ws = workspace_map(("bisection", "trajectory", "optimal"), grid="31x31")
+    methods = ("bisection", "trajectory") + (("optimal",) if "--optimal" in sys.argv else ())
+    ws = workspace_map(methods, grid="31x31")
     print("workspace:", ws.status, ws.counts, f"{ws.wall_time:.1f} s")
     save_figure(plot_workspace(ws, contours=(2.5, 5.0, 5.5, 5.9), vmax=60),
                 HERE / "map_workspace.png", dpi=90)  # fmt: skip
