@@ -92,10 +92,29 @@ class Setup:
 
     @property
     def title(self) -> str:
-        if self.scenario is not None:
+        if self.scenario is not None and self.paper_task:
             return self.scenario.title
         q0, qf = (",".join(f"{x:g}" for x in q) for q in (self.task.q0, self.task.qf))
-        return f"{self.arm.name}: {q0} to {qf} in {self.task.duration:g} s"
+        text = f"{self.arm.name}: {q0} to {qf} in {self.task.duration:g} s"
+        return text if self.scenario is None else f"{text} ({self.scenario.name}'s arm)"
+
+    @property
+    def paper_task(self) -> bool:
+        """The bundled scenario's own motion (q0, qf, T), so that the paper's number is for
+        it; False when an option moved it (or without a scenario)."""
+        if self.scenario is None:
+            return False
+        from .scenarios import load_scenarios
+
+        bundled = load_scenarios().get(self.scenario.name)
+        if bundled is None:
+            return False
+        own = bundled.task()
+        return bool(
+            np.allclose(own.q0, self.task.q0, rtol=0, atol=1e-12)
+            and np.allclose(own.qf, self.task.qf, rtol=0, atol=1e-12)
+            and own.duration == self.task.duration
+        )
 
     def header(self) -> str:
         """The task's line above a table: arm, payload frame, gravity, motors, what is
@@ -131,7 +150,7 @@ class Setup:
             "scenario": self.scenario.name if self.scenario else None,
             "warnings": list(self.arm.warnings),
             "title": self.title,
-            "paper_capacity": self.scenario.paper_capacity if self.scenario else None,
+            "paper_capacity": self.scenario.paper_capacity if self.paper_task else None,
             "arm": {
                 "name": arm.name,
                 "source": arm.source,
@@ -330,6 +349,20 @@ def _task(arm: Arm, scenario: Scenario | None, spec: TaskSpec) -> tuple[Task, st
     """The task, and what of it the default task's rule filled in ("" when nothing)."""
     if scenario is not None:
         task = scenario.task(limits=spec.limits)
+        if spec.start is None and spec.goal is None:
+            task.check(arm)
+            return task, ""
+        q0, qf, solved = list(task.q0), list(task.qf), []
+        if spec.start is not None:
+            seed = per_joint("seed", spec.seed, arm.nv) or q0
+            q0, note = _solve_ik(arm, "start", spec.start, None, seed)
+            solved.append(note)
+        if spec.goal is not None:
+            qf, note = _solve_ik(arm, "goal", spec.goal, spec.goal_rpy, q0)
+            solved.append(note)
+        task = Task(q0, qf, task.duration, task.tolerance, task.hold, task.limits)
+        task.check(arm)
+        return task, "; ".join(solved)
     else:
         _check_lengths(arm, spec)
         q0, qf = per_joint("q0", spec.q0, arm.nv), per_joint("qf", spec.qf, arm.nv)

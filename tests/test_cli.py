@@ -340,3 +340,17 @@ def test_cartesian_goals_are_solved_by_ik(capsys):
     assert main(["--robot", "ur5", "--goal", "3,0,0"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "the IK found no configuration" in err[0]
+
+
+def test_a_scenario_whose_task_is_moved_has_no_paper_number(capsys):
+    """--qf, or --goal by IK, on a scenario: the title says the task, the paper's column is
+    empty (the paper's number is for its own task); the untouched scenario keeps both."""
+    assert main(["--qf=1,1", "--method", "trajectory"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("two_link_payload: ") and "(fig5's arm)" in lines[0]
+    assert lines[2].split()[3] == "-"
+    assert main(["--goal", "0.3,0,0.3", "--method", "trajectory", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["paper_capacity"] is None and "goal (0.3,0,0.3) by IK" in data["task_filled"]
+    assert main(["--method", "trajectory", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["paper_capacity"] == 5.5

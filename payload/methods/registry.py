@@ -79,7 +79,7 @@ METHODS: dict[str, Entry] = {
         TrajectoryOptions,
         "the largest payload the motors hold at rest at q0 and at qf (closed form; give "
         "only --q0 for one pose)",
-        "static",
+        None,  # not a column of --all: the paper's arm has no gravity, so no static load
     ),
     "path": Entry(
         "path:path_method",
