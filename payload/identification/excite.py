@@ -105,33 +105,7 @@ def excitation(
     t = np.linspace(0.0, duration, grid)[:, None]
     rng = np.random.default_rng(seed)
     room = np.minimum(np.minimum(center - lo, hi - center), MAX_AMPLITUDE)
-
-    def scaled(coefficients: np.ndarray) -> np.ndarray:
-        """The draw at the largest amplitude within the limits (bisection on a scale)."""
-
-        def fits(scale: float) -> bool:
-            q, v, a = _motion(center, coefficients * scale, duration, t)
-            if np.any(np.abs(q - center) > room) or np.any(np.abs(v) > USAGE * arm.velocity_limits):
-                return False
-            tau = arm.torques(q, v, a, payload_guess)
-            return bool(np.all(np.abs(tau) <= USAGE * arm.effort_limit))
-
-        low, high = 0.0, 1.0
-        while fits(high) and high < 1e3:
-            low, high = high, 2.0 * high
-        for _ in range(20):
-            mid = 0.5 * (low + high)
-            low, high = (mid, high) if fits(mid) else (low, mid)
-        return coefficients * low
-
-    def condition(coefficients: np.ndarray) -> float:
-        q, v, a = _motion(center, coefficients, duration, t)
-        y = arm.payload_parameter_regressors(q, v, a).reshape(-1, 10)
-        norms = np.linalg.norm(y, axis=0)
-        if np.any(norms == 0.0):
-            return math.inf
-        s = np.linalg.svd(y / norms, compute_uv=False)
-        return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
+    limits = _Limits(arm, center, room, duration, t, payload_guess)
 
     def draw() -> np.ndarray:
         # amplitudes falling with the harmonic, so that speeds stay in bounds
@@ -140,18 +114,56 @@ def excitation(
 
     best, best_cond = None, math.inf
     for _ in range(candidates):
-        c = scaled(draw())
-        k = condition(c)
+        c = limits.scaled(draw())
+        k = limits.condition(c)
         if k < best_cond:
             best, best_cond = c, k
     if best is None:
         raise PayloadError(f"no excitation of {arm.name} fits its limits over {duration:g} s")
     for _ in range(refinements):
-        c = scaled(best + 0.3 * draw())
-        k = condition(c)
+        c = limits.scaled(best + 0.3 * draw())
+        k = limits.condition(c)
         if k < best_cond:
             best, best_cond = c, k
     return Excitation(center, best, float(duration), best_cond)
+
+
+class _Limits:
+    """A draw scaled into the arm's limits, and its condition number, on a time grid."""
+
+    def __init__(self, arm, center, room, duration, t, payload_guess) -> None:
+        self.arm, self.center, self.room, self.duration, self.t = arm, center, room, duration, t
+        self.payload_guess = payload_guess
+
+    def fits(self, coefficients: np.ndarray) -> bool:
+        arm = self.arm
+        q, v, a = _motion(self.center, coefficients, self.duration, self.t)
+        if np.any(np.abs(q - self.center) > self.room):
+            return False
+        if np.any(np.abs(v) > USAGE * arm.velocity_limits):
+            return False
+        tau = arm.torques(q, v, a, self.payload_guess)
+        return bool(np.all(np.abs(tau) <= USAGE * arm.effort_limit))
+
+    def scaled(self, coefficients: np.ndarray) -> np.ndarray:
+        """The draw at the largest amplitude within the limits (bisection on a scale)."""
+        low, high = 0.0, 1.0
+        while self.fits(coefficients * high) and high < 1e3:
+            low, high = high, 2.0 * high
+        for _ in range(20):
+            mid = 0.5 * (low + high)
+            low, high = (mid, high) if self.fits(coefficients * mid) else (low, mid)
+        return coefficients * low
+
+    def condition(self, coefficients: np.ndarray) -> float:
+        """The condition number of the payload's regressor, its columns scaled to 1."""
+        q, v, a = _motion(self.center, coefficients, self.duration, self.t)
+        y = self.arm.payload_parameter_regressors(q, v, a).reshape(-1, 10)
+        norms = np.linalg.norm(y, axis=0)
+        if np.any(norms == 0.0):
+            return math.inf
+        s = np.linalg.svd(y / norms, compute_uv=False)
+        return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
 
 
 __all__ = ["Excitation", "excitation"]

@@ -37,8 +37,6 @@ def plot_workspace(
     reachable cells, the start is the white star; ``contours`` (kg) are drawn as labelled
     lines.
     """
-    from matplotlib.patches import Patch
-
     plt = _pyplot()
     definition = result.definition
     methods = list(methods or definition.methods)
@@ -93,16 +91,23 @@ def plot_workspace(
         ax.set_title(f"{method}")
     if shared_scale:
         fig.colorbar(image, ax=list(axes[0]), label="capacity [kg]", shrink=0.9, extend="max")
-    keys = [Patch(facecolor="white", edgecolor="0.5", label="unreachable or outside the limits"),
-            Patch(facecolor="0.35", label="infeasible without payload"),
-            Patch(facecolor="white", edgecolor="0.3", hatch="xx", label="no answer")]  # fmt: skip
-    fig.legend(handles=keys, loc="outside lower center", ncol=3, fontsize=8, frameon=False)
+    _cell_legend(fig)
     gap = "\n" if len(methods) == 1 else " "  # one panel is too narrow for one line
     fig.suptitle(
         f"{definition.arm}: capacity from the start (star){gap}to each goal in "
         f"{definition.start[2]:g} s"
     )
     return fig
+
+
+def _cell_legend(fig) -> None:
+    """What the cells without a colour are, below the panels."""
+    from matplotlib.patches import Patch
+
+    keys = [Patch(facecolor="white", edgecolor="0.5", label="unreachable or outside the limits"),
+            Patch(facecolor="0.35", label="infeasible without payload"),
+            Patch(facecolor="white", edgecolor="0.3", hatch="xx", label="no answer")]  # fmt: skip
+    fig.legend(handles=keys, loc="outside lower center", ncol=3, fontsize=8, frameon=False)
 
 
 def plot_duration(result: MapResult, methods: Sequence[str] | None = None):
