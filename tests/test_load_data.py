@@ -261,3 +261,12 @@ def test_every_answer_has_its_utilisation_and_binding(capsys):
     assert main(["--robot", "ur5", "--method", "trajectory"]) == 0
     assert "shoulder_lift_joint at 0.00 s: motor" in capsys.readouterr().out
     assert Binding("j", 1.0, "joint j exceeds its velocity limit").kind == "velocity limit"
+
+
+def test_the_documented_load_file_runs(capsys):
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "docs" / "gripper_and_part.toml"
+    assert main(["--robot", "ur5", "--method", "trajectory", "--load", str(path), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["result"]["load"]["mass"] == pytest.approx(data["result"]["capacity"] + 0.9)
