@@ -1,6 +1,7 @@
 """A bisection from a guessed bracket (a map's neighbouring answers): the same answer as
 from the full bracket, to the resolution, whatever the guess, on any monotonic oracle; and
-a workspace map's cells the same as without guesses, with fewer simulations."""
+a workspace map's cells the same as without guesses, to the resolution, with fewer
+simulations, and the same to the bit however the map is batched."""
 
 from __future__ import annotations
 
@@ -63,3 +64,6 @@ def test_a_map_with_guesses_has_the_same_cells_and_fewer_simulations():
     diff = np.abs(guided["capacity"][both] - plain["capacity"][both])
     assert diff.max() <= 0.01
     assert guided["evaluations"].sum() < 0.95 * plain["evaluations"].sum()
+    # a row is never split: the same answers, to the bit, however the map is batched
+    other = run_map(definition, workers=0, progress=False, batch=5).frame
+    assert other["capacity"].fillna(-1.0).equals(guided["capacity"].fillna(-1.0))

@@ -61,7 +61,9 @@ def same_capacity(single, value: float) -> bool:
 
 # ---------------------------------------------------------------------- cells = single calls
 def test_workspace_cells_equal_single_calls():
-    """Each cell is exactly the capacity of one max-payload run to that goal (IK by hand)."""
+    """Each cell is exactly the capacity of one max-payload run to that goal (IK by hand),
+    a bisection cell's started from the answer of the cell before it in its row (``guess``),
+    as the map does."""
     result = workspace_map(("bisection", "trajectory"), grid="5x5", workers=0)
     assert result.complete and result.status == "complete"
     assert len(result.frame) == 50
@@ -77,7 +79,13 @@ def test_workspace_cells_equal_single_calls():
         np.testing.assert_allclose(
             arm.payload_position(ik.q), [row["x"], row["y"], row["z"]], atol=1e-9
         )
-        single = run(from_options(FIG5, qf=ik.q.tolist()), row["method"])
+        point, n = row["cell"] // 2, grid["shape"][-1]
+        before = result.frame[(result.frame["cell"] // 2 == point - 1)
+                              & (result.frame["method"] == row["method"])]  # fmt: skip
+        guess = None
+        if row["method"] == "bisection" and point % n and before.iloc[0]["status"] == "found":
+            guess = float(before.iloc[0]["capacity"])
+        single = run(from_options(FIG5, qf=ik.q.tolist(), guess=guess), row["method"])
         assert single.capacity == row["capacity"]
         assert single.status.value == row["status"]
     unreachable = result.frame[result.frame["status"] == "unreachable"]
@@ -478,7 +486,8 @@ def test_a_batch_that_kills_its_worker_is_lost_and_the_others_are_answers():
         return compute_batch(text, cells, urdf_text)
 
     records = []
-    _on_dask(definition.to_json(), definition.cells(), records.extend, None, 2, 1, None, killer)
+    _on_dask(definition.to_json(), definition.cells(), records.extend, None, 2, 1, None, killer,
+             definition)  # fmt: skip
     by_cell = {r["cell"]: r for r in records}
     assert sorted(by_cell) == [0, 1, 2, 3]
     assert by_cell[1]["status"] == "lost" and "worker died" in by_cell[1]["error"]

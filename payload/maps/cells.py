@@ -198,30 +198,23 @@ def compute_batch(definition_json: str, cells: list[dict], urdf_text: bytes | No
 
 class _Neighbours:
     """A workspace map's computed neighbours within a batch: a cell's bisection starts from
-    the mean of the answers of the cells just before it along each grid axis."""
+    the answer of the cell before it in its grid row (the last axis). Batches never split a
+    row (:func:`payload.maps.execute._batches`), so a cell's guess, and its answer, are the
+    same however the map is batched, on however many workers, or resumed."""
 
     def __init__(self, definition: MapDefinition) -> None:
-        grid = definition.grid
         self.active = definition.kind == "workspace"
-        self.shape = tuple(grid.get("shape", ())) if self.active else ()
+        self.row = int(definition.grid["shape"][-1]) if self.active else 0
         self.methods = len(definition.methods)
         self.found: dict[tuple[int, str], float] = {}
-
-    def _index(self, cell: dict) -> tuple[int, ...]:
-        return tuple(int(i) for i in np.unravel_index(cell["cell"] // self.methods, self.shape))
 
     def guess(self, cell: dict) -> float | None:
         if not self.active:
             return None
-        index, method, guesses = self._index(cell), cell["method"], []
-        for axis in range(len(self.shape)):
-            before = [(*index[:axis], index[axis] - k, *index[axis + 1 :]) for k in (1, 2)]
-            known = [self.found.get((int(np.ravel_multi_index(b, self.shape)), method))
-                     if b[axis] >= 0 else None for b in before]  # fmt: skip
-            if known[0] is None:
-                continue
-            guesses.append(known[0])
-        return float(np.mean(guesses)) if guesses else None
+        point = cell["cell"] // self.methods
+        if point % self.row == 0:  # the first of its row
+            return None
+        return self.found.get((point - 1, cell["method"]))
 
     def add(self, cell: dict, record: dict) -> None:
         if self.active and record.get("status") == "found" and record.get("capacity"):

@@ -24,6 +24,7 @@ import threading
 import time
 import warnings
 from collections.abc import Iterator
+from itertools import groupby
 from pathlib import Path
 
 from ..exceptions import MapInterrupted, PayloadError, StoreWarning
@@ -61,9 +62,24 @@ def batch_size(cells: int, workers: int) -> int:
     return max(1, min(MAX_BATCH, math.ceil(cells / (BATCHES_PER_WORKER * max(1, workers)))))
 
 
-def _batches(cells: list[dict], size: int) -> Iterator[list[dict]]:
-    for k in range(0, len(cells), size):
-        yield cells[k : k + size]
+def _batches(cells: list[dict], size: int, definition: MapDefinition) -> Iterator[list[dict]]:
+    """Batches of about ``size`` cells; a workspace map's grid rows are never split, so that
+    each cell's bisection starts from the same neighbour (the cell before it in its row,
+    :class:`payload.maps.cells._Neighbours`) however the map is batched or resumed: the
+    answers are the same, to the bit."""
+    if definition.kind != "workspace":
+        for k in range(0, len(cells), size):
+            yield cells[k : k + size]
+        return
+    per_row = int(definition.grid["shape"][-1]) * len(definition.methods)
+    batch: list[dict] = []
+    for _, row in groupby(cells, key=lambda c: c["cell"] // per_row):
+        batch.extend(row)
+        if len(batch) >= size:
+            yield batch
+            batch = []
+    if batch:
+        yield batch
 
 
 def run_map(
@@ -118,10 +134,11 @@ def run_map(
         if todo:
             text = definition.to_json()
             if workers == 0:
-                for cells in _batches(todo, batch or batch_size(len(todo), 1)):
+                for cells in _batches(todo, batch or batch_size(len(todo), 1), definition):
                     finished(compute_batch(text, cells, urdf_text))
             else:
-                _on_dask(text, todo, finished, scheduler, workers, batch, urdf_text, compute_batch)
+                _on_dask(text, todo, finished, scheduler, workers, batch, urdf_text, compute_batch,
+                         definition)  # fmt: skip
         table = opened.table() if opened is not None else None
     except KeyboardInterrupt:
         if opened is None:
@@ -139,7 +156,8 @@ def run_map(
     return MapResult.of(definition, records, table, time.perf_counter() - start, len(done))
 
 
-def _on_dask(text, todo, finished, scheduler, workers, batch, urdf_text, function) -> None:
+def _on_dask(text, todo, finished, scheduler, workers, batch, urdf_text, function,
+             definition) -> None:  # fmt: skip
     """Run ``function(text, cells, urdf_text)`` on batches of ``todo`` on Dask; hand each
     batch's records to ``finished`` as it ends."""
     import dask
@@ -185,7 +203,7 @@ def _on_dask(text, todo, finished, scheduler, workers, batch, urdf_text, functio
         size = batch or batch_size(len(todo), n)
         shipped = client.scatter(urdf_text, broadcast=True) if urdf_text is not None else None
         cells_of = {}
-        for cells in _batches(todo, size):
+        for cells in _batches(todo, size, definition):
             future = client.submit(function, text, cells, shipped, retries=1, pure=False)
             cells_of[future.key] = cells
             futures.append(future)
