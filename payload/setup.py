@@ -58,6 +58,9 @@ class Setup:
     reference: ReferenceKind = ReferenceKind.STEP
     filled: str = ""
     """What of the task the default task's rule filled in (:mod:`payload.default_task`)."""
+    paper_task: bool = False
+    """The task is the scenario's own (q0, qf, T), so that the paper's number is for it;
+    False when an option moved it, or without a scenario."""
 
     def options_for(self, kind: type[MethodOptions]) -> MethodOptions:
         """The options of a method whose options class is ``kind`` (the registry's)."""
@@ -97,24 +100,6 @@ class Setup:
         q0, qf = (",".join(f"{x:g}" for x in q) for q in (self.task.q0, self.task.qf))
         text = f"{self.arm.name}: {q0} to {qf} in {self.task.duration:g} s"
         return text if self.scenario is None else f"{text} ({self.scenario.name}'s arm)"
-
-    @property
-    def paper_task(self) -> bool:
-        """The bundled scenario's own motion (q0, qf, T), so that the paper's number is for
-        it; False when an option moved it (or without a scenario)."""
-        if self.scenario is None:
-            return False
-        from .scenarios import load_scenarios
-
-        bundled = load_scenarios().get(self.scenario.name)
-        if bundled is None:
-            return False
-        own = bundled.task()
-        return bool(
-            np.allclose(own.q0, self.task.q0, rtol=0, atol=1e-12)
-            and np.allclose(own.qf, self.task.qf, rtol=0, atol=1e-12)
-            and own.duration == self.task.duration
-        )
 
     def header(self) -> str:
         """The task's line above a table: arm, payload frame, gravity, motors, what is
@@ -273,9 +258,11 @@ def build(
         if scenario is not None and arm_spec.gravity is not None:
             scenario = dataclasses.replace(scenario, gravity=arm_spec.gravity)
         built = make_arm(scenario, arm_spec)
+    original = scenario
     scenario = _override(scenario, task_spec, search_spec, built)
     built, limits = _motor(built, motor_spec)
     the_task, filled = _task(built, scenario, task_spec)
+    paper = original is not None and _same_motion(original.task(), the_task)
     check_available(search_spec.engine, PayloadError)
     resolved = _search(scenario, search_spec)
     cap = SearchOptions(upper=resolved.upper, max_upper=resolved.max_upper).search_cap
@@ -289,7 +276,7 @@ def build(
         tracking = gain_spec.law != LawKind.ADAPTIVE_PD
         reference = ReferenceKind.QUINTIC if tracking else ReferenceKind.STEP
     return Setup(built, the_task, law, limits, resolved, scenario, steps, gain_spec.law, reference,
-                 filled)  # fmt: skip
+                 filled, paper)  # fmt: skip
 
 
 @keywords(PayloadError)
@@ -309,6 +296,15 @@ def from_options(
             raise PayloadError(f"arm must be a robot.Arm, got {type(arm).__name__}")
         specs["arm"] = arm
     return build(scenario, progress=progress, **specs)
+
+
+def _same_motion(a: Task, b: Task) -> bool:
+    """The same q0, qf and T (to 1e-12 rad)."""
+    return bool(
+        np.allclose(a.q0, b.q0, rtol=0, atol=1e-12)
+        and np.allclose(a.qf, b.qf, rtol=0, atol=1e-12)
+        and a.duration == b.duration
+    )
 
 
 def _override(scenario, task: TaskSpec, search: SearchSpec, arm: Arm) -> Scenario | None:
