@@ -274,14 +274,7 @@ def _run(judge, done, method, upper, resolution, max_upper, verify, bound) -> Se
             return done(hi, hi, f"feasible at the largest upper bound {hi:g} kg (max_upper)", True)
         lo, hi = hi, min(2.0 * hi, max_upper)
         bound[0] = hi
-    for _ in range(MAX_EVALUATIONS):
-        if hi - lo <= resolution:
-            break
-        mid = 0.5 * (lo + hi)
-        if judge(mid).feasible:
-            lo = mid
-        else:
-            hi = mid
+    lo, hi = _bisect(judge, lo, hi, resolution)
     for k in range(1, verify + 1):
         judge(lo * k / (verify + 1), verifying=True)
     return done(lo, hi, f"bracket narrower than the resolution {resolution:g} kg")
@@ -306,6 +299,16 @@ def _guided(judge, done, guess, resolution, max_upper, bound) -> SearchResult:
         hi, lo = lo, max(0.0, min(lo - width, 0.5 * lo))
         if lo < resolution:
             lo = 0.0
+    lo, hi = _bisect(judge, lo, hi, resolution)
+    zero = judge(0.0, verifying=lo > 0.0)
+    if not zero.feasible:
+        raise InfeasibleAtZero(f"the task is infeasible even without payload: {zero.reason}", zero)
+    return done(lo, hi, f"bracket narrower than the resolution {resolution:g} kg (from a guess "
+                f"of {guess:g} kg)")  # fmt: skip
+
+
+def _bisect(judge, lo: float, hi: float, resolution: float) -> tuple[float, float]:
+    """[lo feasible, hi infeasible] halved until narrower than ``resolution``."""
     for _ in range(MAX_EVALUATIONS):
         if hi - lo <= resolution:
             break
@@ -314,11 +317,7 @@ def _guided(judge, done, guess, resolution, max_upper, bound) -> SearchResult:
             lo = mid
         else:
             hi = mid
-    zero = judge(0.0, verifying=lo > 0.0)
-    if not zero.feasible:
-        raise InfeasibleAtZero(f"the task is infeasible even without payload: {zero.reason}", zero)
-    return done(lo, hi, f"bracket narrower than the resolution {resolution:g} kg (from a guess "
-                f"of {guess:g} kg)")  # fmt: skip
+    return lo, hi
 
 
 def _sweep(judge, done, upper, resolution, verify) -> SearchResult:
