@@ -17,7 +17,7 @@ from robot import Arm, MotorLimits
 
 from ..exceptions import InfeasibleAtZero
 from ..task import Task
-from .trajectory import trajectory_capacity
+from .trajectory import TrajectoryCapacity, trajectory_capacity
 
 
 @dataclass(frozen=True)
@@ -35,13 +35,14 @@ class Holding:
         return f"holding the payload at rest at {self.end} (joint {self.joint}'s motor)"
 
 
-def holding_capacity(arm: Arm, task: Task, motor: MotorLimits) -> Holding:
-    """The holding capacity of ``task`` (closed form); :class:`InfeasibleAtZero` if the
-    motors cannot hold even the arm alone at q0 or qf."""
+def at_rest(arm: Arm, task: Task, motor: MotorLimits | None) -> TrajectoryCapacity:
+    """The payload interval of holding still at q0 (t = 0) and at qf (t = T): the
+    trajectory capacity of those two samples at rest (the static method's too);
+    :class:`InfeasibleAtZero` if the motors cannot hold even the arm alone there."""
     rest = np.zeros((2, arm.nv))
     ends = np.stack((task.q0, task.qf))
     try:
-        found = trajectory_capacity(
+        return trajectory_capacity(
             arm, [0.0, task.duration], ends, rest, rest, motor, limits=False
         )
     except InfeasibleAtZero as exc:
@@ -50,5 +51,11 @@ def holding_capacity(arm: Arm, task: Task, motor: MotorLimits) -> Holding:
             f"the motors cannot hold the arm at rest at q0 (t = 0) or qf (t = "
             f"{task.duration:g} s) even without payload: {detail}"
         ) from exc
+
+
+def holding_capacity(arm: Arm, task: Task, motor: MotorLimits) -> Holding:
+    """The holding capacity of ``task`` (closed form); :class:`InfeasibleAtZero` if the
+    motors cannot hold even the arm alone at q0 or qf."""
+    found = at_rest(arm, task, motor)
     end = "q0" if found.binding_time == 0.0 else "qf"
     return Holding(found.capacity, found.binding_joint, end, found.binding_time)

@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
-
 from robot import Arm
 
 from ..capacity import Binding, Capacity, Motion
@@ -21,24 +19,16 @@ from ..exceptions import InfeasibleAtZero
 from ..options import TrajectoryOptions
 from ..status import Status
 from ..task import Task
-from .trajectory import trajectory_capacity
+from .holding import at_rest
 
 
 def static_method(arm: Arm, task: Task, options: TrajectoryOptions) -> Capacity:
     """The registry's static method (see the module)."""
     start = time.perf_counter()
-    rest = np.zeros((2, arm.nv))
-    poses = np.stack((task.q0, task.qf))
     try:
-        found = trajectory_capacity(
-            arm, [0.0, task.duration], poses, rest, rest, options.motor, limits=task.limits
-        )
+        found = at_rest(arm, task, options.motor)  # q0, qf within their ranges: task.check
     except InfeasibleAtZero as exc:
-        detail = str(exc).split(": ", 1)[-1]
-        return Capacity.infeasible(
-            "static", f"the motors cannot hold the arm at rest even without payload: {detail}",
-            time.perf_counter() - start,
-        )  # fmt: skip
+        return Capacity.infeasible("static", str(exc), time.perf_counter() - start)
     unbounded = found.status == Status.UNBOUNDED
     pose = "q0" if found.binding_time == 0.0 else "qf"
     binding = Binding(
@@ -48,7 +38,7 @@ def static_method(arm: Arm, task: Task, options: TrajectoryOptions) -> Capacity:
         else f"holding the payload at rest at {pose} (the motor at rest)",
     )  # fmt: skip
     carried = found.lower if unbounded else found.capacity
-    motion = Motion(found.t, poses, rest, found.kappa + found.phi * carried, carried)
+    motion = Motion(found.t, found.q, found.v, found.kappa + found.phi * carried, carried)
     return Capacity(
         "static", found.status, None if unbounded else found.capacity, binding, motion,
         time.perf_counter() - start, 0, found,
