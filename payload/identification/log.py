@@ -10,6 +10,7 @@ needs its position and torque column; a column that names no moving joint is ref
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from robot import Arm
+from robot.files import write_text_atomic
 
 from ..exceptions import PayloadError
 
@@ -178,7 +180,7 @@ def write_log(
     a: np.ndarray | None = None,
 ) -> Path:
     """Write a log (or, without ``tau``, a motion to run) as CSV with the columns of the
-    module, whole or not at all (a temporary file renamed)."""
+    module, whole or not at all (:func:`robot.files.write_text_atomic`)."""
     path = Path(path)
     names = ["t", *arm.joint_names]
     blocks = [np.asarray(t, dtype=float).reshape(-1, 1), np.asarray(q, dtype=float)]
@@ -187,17 +189,14 @@ def write_log(
             names += [prefix + j for j in arm.joint_names]
             blocks.append(np.asarray(x, dtype=float))
     table = np.hstack(blocks)
-    tmp = path.with_name(f".{path.name}.tmp")
+    text = io.StringIO(newline="")
+    writer = csv.writer(text)
+    writer.writerow(names)
+    writer.writerows([[repr(float(x)) for x in row] for row in table])
     try:
-        with tmp.open("w", newline="") as f:
-            writer = csv.writer(f)
-            writer.writerow(names)
-            writer.writerows([[repr(float(x)) for x in row] for row in table])
-        tmp.replace(path)
+        return write_text_atomic(path, text.getvalue())
     except OSError as exc:
-        tmp.unlink(missing_ok=True)
         raise LogError(f"{path}: cannot be written ({exc})") from None
-    return path
 
 
 @dataclass(frozen=True, eq=False)
