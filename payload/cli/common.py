@@ -55,6 +55,16 @@ def setup_arguments(args: argparse.Namespace, group: str | None = None) -> dict:
     return out
 
 
+def arm_of(args: argparse.Namespace, scenario, prog: str):
+    """The arm the arm options give (``--robot``, ``--urdf``, ...; with neither, the
+    ``scenario``'s), its model's warnings said on stderr."""
+    from ..setup import make_arm
+
+    arm = make_arm(scenario, split_options(setup_arguments(args, "arm"))["arm"])
+    say_warnings(arm.warnings, prog)
+    return arm
+
+
 def setup_specs(args: argparse.Namespace) -> dict:
     """The specs the options give, by group (:func:`payload.setup.build`'s keywords)."""
     return split_options(setup_arguments(args))

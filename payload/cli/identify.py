@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .args import Parser, _options, add_options, count, number
-from .common import run_command, say_warnings
+from .common import arm_of, run_command
 
 EXIT_PARTIAL = 3
 
@@ -33,15 +33,9 @@ def _arm_parser(prog: str, description: str) -> Parser:
 
 def _arm(args: argparse.Namespace, prog: str):
     from ..scenarios import DEFAULT_SCENARIO, get_scenario
-    from ..setup import make_arm
-    from ..specs import split_options
-    from .common import setup_arguments
 
-    spec = split_options(setup_arguments(args, "arm"))["arm"]
     custom = args.urdf is not None or args.robot is not None
-    arm = make_arm(None if custom else get_scenario(DEFAULT_SCENARIO), spec)
-    say_warnings(arm.warnings, prog)
-    return arm
+    return arm_of(args, None if custom else get_scenario(DEFAULT_SCENARIO), prog)
 
 
 def build_identify_parser() -> Parser:

@@ -68,14 +68,10 @@ def _describe(args: argparse.Namespace) -> int:
     import json
 
     from ..describe import describe, describe_text
-    from ..setup import make_arm
-    from ..specs import split_options
-    from .common import setup_arguments
+    from .common import arm_of
 
     name = scenario_name(args)
-    arm = make_arm(None if name is None else get_scenario(name),
-                   split_options(setup_arguments(args, "arm"))["arm"])  # fmt: skip
-    say_warnings(arm.warnings, "max-payload")
+    arm = arm_of(args, None if name is None else get_scenario(name), "max-payload")
     if args.json:
         print(json.dumps(describe(arm)))
     else:

@@ -42,9 +42,7 @@ def at_rest(arm: Arm, task: Task, motor: MotorLimits | None) -> TrajectoryCapaci
     rest = np.zeros((2, arm.nv))
     ends = np.stack((task.q0, task.qf))
     try:
-        return trajectory_capacity(
-            arm, [0.0, task.duration], ends, rest, rest, motor, limits=False
-        )
+        return trajectory_capacity(arm, [0.0, task.duration], ends, rest, rest, motor, limits=False)
     except InfeasibleAtZero as exc:
         detail = str(exc).split(": ", 1)[-1]
         raise InfeasibleAtZero(
