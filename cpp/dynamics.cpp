@@ -30,6 +30,19 @@ struct Dynamics::Impl {
   // the arm's own model with some mass of the payload (gravity_with), made when first needed
   std::unique_ptr<pin::Model> with;
   std::unique_ptr<pin::Data> with_data;
+
+  // the arm's own model's Data (made when first needed)
+  pin::Data& bare_pass() {
+    if (!bare_data) {
+      bare_data = std::make_unique<pin::Data>(*bare);
+      phi = Eigen::VectorXd::Zero(bare->nv);
+    }
+    return *bare_data;
+  }
+
+  // RNEA's backward pass of one force ``f`` on the payload joint's body alone, on the joint
+  // placements of the pass just made: the joints' share of it, into ``phi``
+  void payload_share(pin::Force f);
 };
 
 static pin::JointModel joint_model(const JointSpec& spec) {
@@ -126,24 +139,23 @@ struct ForceStep : pin::fusion::JointUnaryVisitorBase<ForceStep> {
 void Dynamics::gravity_terms(const Eigen::Ref<const Eigen::VectorXd>& q,
                              Eigen::Ref<Eigen::VectorXd> g0, Eigen::Ref<Eigen::VectorXd> phi) {
   Impl& d = *impl_;
-  if (!d.bare_data) {
-    d.bare_data = std::make_unique<pin::Data>(*d.bare);
-    d.phi = Eigen::VectorXd::Zero(d.bare->nv);
-  }
-  const pin::Model& model = *d.bare;
-  pin::Data& data = *d.bare_data;
-  g0 = pin::computeGeneralizedGravity(model, data, q);
-  // Phi_g, the gravity torques of the 1 kg payload alone: RNEA's backward pass of its weight
-  // alone, from the payload joint to the root, on the joint placements and the gravity
+  pin::Data& data = d.bare_pass();
+  g0 = pin::computeGeneralizedGravity(*d.bare, data, q);
+  // Phi_g, the gravity torques of the 1 kg payload alone: its weight at the gravity
   // acceleration that pass has just computed (what a pass over the arm with only the
   // payload's inertia computes, without its forward pass)
-  d.phi.setZero();
-  pin::Force f = d.unit * data.a_gf[d.payload_joint];
-  for (pin::JointIndex i = d.payload_joint; i > 0; i = model.parents[i]) {
-    ForceStep::run(model.joints[i], data.joints[i], ForceStep::ArgsType(f, d.phi));
+  d.payload_share(d.unit * data.a_gf[d.payload_joint]);
+  phi = d.phi;
+}
+
+void Dynamics::Impl::payload_share(pin::Force f) {
+  const pin::Model& model = *bare;
+  pin::Data& data = *bare_data;
+  phi.setZero();
+  for (pin::JointIndex i = payload_joint; i > 0; i = model.parents[i]) {
+    ForceStep::run(model.joints[i], data.joints[i], ForceStep::ArgsType(f, phi));
     if (model.parents[i] > 0) f = data.liMi[i].act(f);
   }
-  phi = d.phi;
 }
 
 void Dynamics::gravity_with(const Eigen::Ref<const Eigen::VectorXd>& q, double mass,
@@ -174,22 +186,12 @@ void Dynamics::inverse_terms(const Eigen::Ref<const Eigen::VectorXd>& q,
                              const Eigen::Ref<const Eigen::VectorXd>& a,
                              Eigen::Ref<Eigen::VectorXd> kappa, Eigen::Ref<Eigen::VectorXd> phi) {
   Impl& d = *impl_;
-  if (!d.bare_data) {
-    d.bare_data = std::make_unique<pin::Data>(*d.bare);
-    d.phi = Eigen::VectorXd::Zero(d.bare->nv);
-  }
-  const pin::Model& model = *d.bare;
-  pin::Data& data = *d.bare_data;
-  kappa = pin::rnea(model, data, q, v, a);
+  pin::Data& data = d.bare_pass();
+  kappa = pin::rnea(*d.bare, data, q, v, a);
   // the payload body's force I a_gf + v x* I v at the accelerations and velocities of that
-  // pass, carried to the root (the joints' share of it): its RNEA without the forward pass
-  d.phi.setZero();
+  // pass, carried to the root: its RNEA without the forward pass
   const pin::Motion& vj = data.v[d.payload_joint];
-  pin::Force f = d.unit * data.a_gf[d.payload_joint] + vj.cross(d.unit * vj);
-  for (pin::JointIndex i = d.payload_joint; i > 0; i = model.parents[i]) {
-    ForceStep::run(model.joints[i], data.joints[i], ForceStep::ArgsType(f, d.phi));
-    if (model.parents[i] > 0) f = data.liMi[i].act(f);
-  }
+  d.payload_share(d.unit * data.a_gf[d.payload_joint] + vj.cross(d.unit * vj));
   phi = d.phi;
 }
 
