@@ -6,14 +6,14 @@ from __future__ import annotations
 import numpy as np
 
 from robot import Arm
+from robot.frames import moving_frames
 
 from . import default_task
 
 
 def payload_frames(arm: Arm) -> list[str]:
     """The frames on a moving link (a payload can sit on any of them), in model order."""
-    model = arm.model
-    return [f.name for f in model.frames if int(f.parentJoint) > 0 and f.name != "universe"]
+    return moving_frames(arm.model)
 
 
 def reach(arm: Arm) -> float:

@@ -1,5 +1,5 @@
-"""Frames of a model: the default payload frame (the tip of the kinematic chain), and a frame
-by name."""
+"""Frames of a model: the default payload frame (the tip of the kinematic chain), a frame
+by name, the frames a payload can sit on."""
 
 from __future__ import annotations
 
@@ -39,3 +39,8 @@ def frame_id(model: pin.Model, name: str) -> int:
     ids = [i for i, f in enumerate(model.frames) if f.name == name]
     bodies = [i for i in ids if model.frames[i].type == pin.FrameType.BODY]
     return (bodies or ids)[0]
+
+
+def moving_frames(model: pin.Model) -> list[str]:
+    """The frames on a moving link (a payload can sit on any of them), in model order."""
+    return [f.name for f in model.frames if int(f.parentJoint) > 0]

@@ -29,7 +29,7 @@ from .exceptions import (
     URDFNotFound,
     URDFParseError,
 )
-from .frames import frame_id
+from .frames import frame_id, moving_frames
 from .payloads import Payload
 from .provenance import Provenance
 from .urdf_edit import continuous_as_revolute, distinct_link_names, gripper_joints
@@ -227,7 +227,7 @@ def _off_the_chain(model: pin.Model, tip: str, source: str) -> dict[str, float]:
     if isinstance(tip, str) and not model.existFrame(tip) and model.existFrame(f"{tip}_link"):
         tip = f"{tip}_link"  # a link named as a joint is renamed (distinct_link_names)
     if not isinstance(tip, str) or not model.existFrame(tip):
-        names = [f.name for f in model.frames if int(f.parentJoint) > 0]
+        names = moving_frames(model)
         raise ModelError(
             f"tip {tip!r} is not a frame of {source} (frames on moving links: "
             f"{', '.join(names[:12])}{', ...' if len(names) > 12 else ''})"
