@@ -47,16 +47,14 @@ def build_diagram_parser() -> Parser:
     )  # fmt: skip
     p.add_argument("--samples", type=count, default=256,
                    help="random poses of the static worst-pose search (default 256)")  # fmt: skip
-    p.add_argument("--diagram-out", dest="diagram_out", type=Path,
+    p.add_argument("--out", dest="diagram_out", type=Path,
                    help="write diagram.png and diagram.json into DIR, as one set")  # fmt: skip
-    skip = {"--out", "--meshes-anywhere"}
+    skip = {"--out", "--meshes-anywhere"}  # its own --out: the diagram's set
     add_options(p, [o for o in _options() if o.flag not in skip])
     return p
 
 
 def main(argv: Sequence[str]) -> int:
-    argv = ["--diagram-out" if a == "--out" else a for a in argv]
-    argv = [("--diagram-out=" + a[6:]) if a.startswith("--out=") else a for a in argv]
     return run_command(build_diagram_parser(), list(argv), _diagram, "max-payload diagram")
 
 
