@@ -12,6 +12,8 @@ kinematics needed to say so.
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 import pinocchio as pin
 
@@ -42,8 +44,20 @@ def chain_segments(arm) -> tuple[np.ndarray, list[float], float]:
     return origin, lengths, stroke
 
 
+_SHELLS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
 def reach_shell(arm) -> tuple[np.ndarray, float, float]:
-    """(centre, inner, outer) m: the payload frame is within [inner, outer] of the centre."""
+    """(centre, inner, outer) m: the payload frame is within [inner, outer] of the centre
+    (computed once per arm: a map asks it of every cell)."""
+    found = _SHELLS.get(arm)
+    if found is None:
+        found = _SHELLS[arm] = _shell(arm)
+    centre, inner, outer = found
+    return centre.copy(), inner, outer
+
+
+def _shell(arm) -> tuple[np.ndarray, float, float]:
     origin, lengths, stroke = chain_segments(arm)
     outer = float(sum(lengths) + stroke)
     inner = 0.0
