@@ -342,45 +342,39 @@ def _motor(arm: Arm, spec: MotorSpec) -> tuple[Arm, MotorLimits]:
 
 
 def _task(arm: Arm, scenario: Scenario | None, spec: TaskSpec) -> tuple[Task, str]:
-    """The task, and what of it the default task's rule filled in ("" when nothing)."""
+    """The task, and what of it the IK (``start``, ``goal``) and the default task's rule
+    filled in ("" when nothing)."""
     if scenario is not None:
-        task = scenario.task(limits=spec.limits)
-        if spec.start is None and spec.goal is None:
-            task.check(arm)
-            return task, ""
-        q0, qf, solved = list(task.q0), list(task.qf), []
-        if spec.start is not None:
-            seed = per_joint("seed", spec.seed, arm.nv) or q0
-            q0, note = _solve_ik(arm, "start", spec.start, None, seed)
-            solved.append(note)
-        if spec.goal is not None:
-            qf, note = _solve_ik(arm, "goal", spec.goal, spec.goal_rpy, q0)
-            solved.append(note)
-        task = Task(q0, qf, task.duration, task.tolerance, task.hold, task.limits)
-        task.check(arm)
-        return task, "; ".join(solved)
+        own = scenario.task(limits=spec.limits)
+        q0, qf, solved = _cartesian(arm, spec, list(own.q0), list(own.qf), list(own.q0))
+        task = Task(q0, qf, own.duration, own.tolerance, own.hold, own.limits)
+        filled = "; ".join(solved)
     else:
         _check_lengths(arm, spec)
         q0, qf = per_joint("q0", spec.q0, arm.nv), per_joint("qf", spec.qf, arm.nv)
-        solved = []
-        if spec.start is not None:
-            seed = per_joint("seed", spec.seed, arm.nv) or default_task.middle(arm).tolist()
-            q0, note = _solve_ik(arm, "start", spec.start, None, seed)
-            solved.append(note)
-        if spec.goal is not None:
-            seed = q0 if q0 is not None else default_task.middle(arm).tolist()
-            qf, note = _solve_ik(arm, "goal", spec.goal, spec.goal_rpy, seed)
-            solved.append(note)
-        q0, qf, duration, filled = default_task.fill(arm, q0, qf, spec.duration)
-        filled = "; ".join([*solved, filled] if filled else solved)
+        q0, qf, solved = _cartesian(arm, spec, q0, qf, default_task.middle(arm).tolist())
+        q0, qf, duration, rule = default_task.fill(arm, q0, qf, spec.duration)
+        filled = "; ".join([*solved, rule] if rule else solved)
         task = Task(
             q0, qf, duration, _or(spec.tolerance, Task.tolerance), _or(spec.hold, Task.hold),
             spec.limits,
         )  # fmt: skip
-        task.check(arm)
-        return task, filled
     task.check(arm)
-    return task, ""
+    return task, filled
+
+
+def _cartesian(arm: Arm, spec: TaskSpec, q0, qf, seed) -> tuple[list | None, list | None, list]:
+    """q0 from ``spec.start`` (the IK from ``spec.seed``, else ``seed``) and qf from
+    ``spec.goal`` (from q0, else ``seed``) where given, and the IK's notes."""
+    solved = []
+    if spec.start is not None:
+        start_seed = per_joint("seed", spec.seed, arm.nv) or seed
+        q0, note = _solve_ik(arm, "start", spec.start, None, start_seed)
+        solved.append(note)
+    if spec.goal is not None:
+        qf, note = _solve_ik(arm, "goal", spec.goal, spec.goal_rpy, q0 if q0 is not None else seed)
+        solved.append(note)
+    return q0, qf, solved
 
 
 def _solve_ik(arm: Arm, name: str, position, rpy, seed) -> tuple[list[float], str]:
