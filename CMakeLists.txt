@@ -54,12 +54,24 @@ target_include_directories(payload_dynamics SYSTEM PUBLIC
   "${CMEEL_PREFIX}/include" "${CMEEL_PREFIX}/include/eigen3")
 target_compile_definitions(payload_dynamics PRIVATE
   BOOST_MPL_LIMIT_LIST_SIZE=30 BOOST_MPL_LIMIT_VECTOR_SIZE=30
-  BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS BOOST_FUSION_INVOKE_MAX_ARITY=12)
+  BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS BOOST_FUSION_INVOKE_MAX_ARITY=12
+  # the loop's joint collection (dynamics.cpp) has no mimic joint: Pinocchio's model asks
+  # boost::get for one, which must then answer "none" instead of failing to compile
+  BOOST_VARIANT_USE_RELAXED_GET_BY_DEFAULT)
 target_compile_options(payload_dynamics PRIVATE -O3)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  # GCC collects its garbage when its heap has grown by ggc-min-expand percent; on a machine
+  # of 1 GB or more it takes 100. 30 (its value for a small machine) keeps this file's peak
+  # near 1.4 GB instead of 1.6 at no measurable cost in time (benchmarks/install.py).
+  target_compile_options(payload_dynamics PRIVATE --param=ggc-min-expand=30)
+endif()
 
 # one C++ file per Python one: integrators, reference, motor and loop (headers), the bindings,
 # and the benchmarks' timers apart
 nanobind_add_module(_native NB_STATIC cpp/bindings.cpp cpp/integrators.cpp cpp/bench.cpp)
 target_link_libraries(_native PRIVATE payload_dynamics)
+# nanobind's own library in one translation unit (what its src/nb_combined.cpp is for):
+# its eleven files each parse Python's and nanobind's headers again, 25 s of CPU against 9
+set_target_properties(nanobind-static PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
 target_compile_options(_native PRIVATE -O3)
 install(TARGETS _native LIBRARY DESTINATION adaptive)

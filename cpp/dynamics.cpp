@@ -14,27 +14,55 @@ namespace payload_native {
 
 namespace pin = pinocchio;
 
+// The joints the loop builds (revolute and prismatic, aligned or not, nq == nv), in a joint
+// collection of their own: Pinocchio's default one has 25 joint types (free flyer,
+// spherical, composite, mimic, ...), and every algorithm is compiled for every one of them
+// (in the default collection this file took 140 s of CPU and 4 GB to compile).
+template <typename S, int O>
+struct LoopJointsTpl {
+  typedef S Scalar;
+  static constexpr int Options = O;
+  typedef boost::variant<pin::JointModelRevoluteTpl<S, O, 0>, pin::JointModelRevoluteTpl<S, O, 1>,
+                         pin::JointModelRevoluteTpl<S, O, 2>,
+                         pin::JointModelRevoluteUnalignedTpl<S, O>,
+                         pin::JointModelPrismaticTpl<S, O, 0>, pin::JointModelPrismaticTpl<S, O, 1>,
+                         pin::JointModelPrismaticTpl<S, O, 2>,
+                         pin::JointModelPrismaticUnalignedTpl<S, O>>
+      JointModelVariant;
+  typedef boost::variant<pin::JointDataRevoluteTpl<S, O, 0>, pin::JointDataRevoluteTpl<S, O, 1>,
+                         pin::JointDataRevoluteTpl<S, O, 2>,
+                         pin::JointDataRevoluteUnalignedTpl<S, O>,
+                         pin::JointDataPrismaticTpl<S, O, 0>, pin::JointDataPrismaticTpl<S, O, 1>,
+                         pin::JointDataPrismaticTpl<S, O, 2>,
+                         pin::JointDataPrismaticUnalignedTpl<S, O>>
+      JointDataVariant;
+};
+
+using Model = pin::ModelTpl<double, 0, LoopJointsTpl>;
+using Data = pin::DataTpl<double, 0, LoopJointsTpl>;
+using JointModel = pin::JointModelTpl<double, 0, LoopJointsTpl>;
+
 struct Dynamics::Impl {
-  pin::Model model;  // the plant: the arm with the payload of the run
-  pin::Data data;
+  Model model;  // the plant: the arm with the payload of the run
+  Data data;
   int payload_joint = 0;
   pin::Inertia nominal;
   Eigen::VectorXd zero;
   RowMatrix regressor;
   // the arm's own model, shared by the copies (read only); its Data made by a copy when it
   // first needs it
-  std::shared_ptr<const pin::Model> bare;
-  std::unique_ptr<pin::Data> bare_data;
+  std::shared_ptr<const Model> bare;
+  std::unique_ptr<Data> bare_data;
   pin::Inertia unit;  // the 1 kg payload in the payload joint's frame
   Eigen::VectorXd phi;
   // the arm's own model with some mass of the payload (gravity_with), made when first needed
-  std::unique_ptr<pin::Model> with;
-  std::unique_ptr<pin::Data> with_data;
+  std::unique_ptr<Model> with;
+  std::unique_ptr<Data> with_data;
 
   // the arm's own model's Data (made when first needed)
-  pin::Data& bare_pass() {
+  Data& bare_pass() {
     if (!bare_data) {
-      bare_data = std::make_unique<pin::Data>(*bare);
+      bare_data = std::make_unique<Data>(*bare);
       phi = Eigen::VectorXd::Zero(bare->nv);
     }
     return *bare_data;
@@ -45,7 +73,7 @@ struct Dynamics::Impl {
   void payload_share(pin::Force f);
 };
 
-static pin::JointModel joint_model(const JointSpec& spec) {
+static JointModel joint_model(const JointSpec& spec) {
   const std::string& t = spec.type;
   if (t == "JointModelRX") return pin::JointModelRX();
   if (t == "JointModelRY") return pin::JointModelRY();
@@ -63,7 +91,7 @@ static pin::JointModel joint_model(const JointSpec& spec) {
 Dynamics::Dynamics(const std::vector<JointSpec>& joints, const Eigen::VectorXd& armature,
                    const Eigen::Vector3d& gravity, int payload_joint, const JointSpec& unit)
     : impl_(new Impl) {
-  pin::Model& model = impl_->model;
+  Model& model = impl_->model;
   for (std::size_t i = 0; i < joints.size(); ++i) {
     const JointSpec& j = joints[i];
     if (j.parent < 0 || j.parent > static_cast<int>(i))
@@ -85,9 +113,9 @@ Dynamics::Dynamics(const std::vector<JointSpec>& joints, const Eigen::VectorXd& 
                                 " is not a joint of the model");
   impl_->payload_joint = payload_joint;
   impl_->nominal = model.inertias[payload_joint];
-  impl_->data = pin::Data(model);
+  impl_->data = Data(model);
   impl_->zero = Eigen::VectorXd::Zero(model.nv);
-  impl_->bare = std::make_shared<const pin::Model>(model);
+  impl_->bare = std::make_shared<const Model>(model);
   impl_->unit = pin::Inertia(unit.mass, unit.lever, pin::Symmetric3(unit.inertia));
 }
 
@@ -95,7 +123,7 @@ Dynamics::~Dynamics() = default;
 
 Dynamics::Dynamics(const Dynamics& other) : impl_(new Impl) {
   impl_->model = other.impl_->model;
-  impl_->data = pin::Data(impl_->model);
+  impl_->data = Data(impl_->model);
   impl_->payload_joint = other.impl_->payload_joint;
   impl_->nominal = other.impl_->nominal;
   impl_->zero = other.impl_->zero;
@@ -119,9 +147,8 @@ void Dynamics::aba(const Eigen::Ref<const Eigen::VectorXd>& q,
 }
 
 const RowMatrix& Dynamics::gravity_regressor(const Eigen::Ref<const Eigen::VectorXd>& q) {
-  impl_->regressor =
-      pin::computeJointTorqueRegressor(impl_->model, impl_->data, q, impl_->zero, impl_->zero);
-  return impl_->regressor;
+  // through regressor(): one instantiation of Pinocchio's regressor for Eigen::Ref arguments
+  return regressor(q, impl_->zero, impl_->zero);
 }
 
 // RNEA's backward step for one force: the joint's share S^T f of it.
@@ -139,7 +166,7 @@ struct ForceStep : pin::fusion::JointUnaryVisitorBase<ForceStep> {
 void Dynamics::gravity_terms(const Eigen::Ref<const Eigen::VectorXd>& q,
                              Eigen::Ref<Eigen::VectorXd> g0, Eigen::Ref<Eigen::VectorXd> phi) {
   Impl& d = *impl_;
-  pin::Data& data = d.bare_pass();
+  Data& data = d.bare_pass();
   g0 = pin::computeGeneralizedGravity(*d.bare, data, q);
   // Phi_g, the gravity torques of the 1 kg payload alone: its weight at the gravity
   // acceleration that pass has just computed (what a pass over the arm with only the
@@ -149,8 +176,8 @@ void Dynamics::gravity_terms(const Eigen::Ref<const Eigen::VectorXd>& q,
 }
 
 void Dynamics::Impl::payload_share(pin::Force f) {
-  const pin::Model& model = *bare;
-  pin::Data& data = *bare_data;
+  const Model& model = *bare;
+  Data& data = *bare_data;
   phi.setZero();
   for (pin::JointIndex i = payload_joint; i > 0; i = model.parents[i]) {
     ForceStep::run(model.joints[i], data.joints[i], ForceStep::ArgsType(f, phi));
@@ -162,8 +189,8 @@ void Dynamics::gravity_with(const Eigen::Ref<const Eigen::VectorXd>& q, double m
                             Eigen::Ref<Eigen::VectorXd> out) {
   Impl& d = *impl_;
   if (!d.with) {
-    d.with = std::make_unique<pin::Model>(*d.bare);
-    d.with_data = std::make_unique<pin::Data>(*d.with);
+    d.with = std::make_unique<Model>(*d.bare);
+    d.with_data = std::make_unique<Data>(*d.with);
   }
   // Gravity sees a body's mass and first moment only (the accelerations are linear): the
   // body of the joint is the mass M = m0 + m of both at their common centre of mass. Where M
@@ -186,7 +213,7 @@ void Dynamics::inverse_terms(const Eigen::Ref<const Eigen::VectorXd>& q,
                              const Eigen::Ref<const Eigen::VectorXd>& a,
                              Eigen::Ref<Eigen::VectorXd> kappa, Eigen::Ref<Eigen::VectorXd> phi) {
   Impl& d = *impl_;
-  pin::Data& data = d.bare_pass();
+  Data& data = d.bare_pass();
   kappa = pin::rnea(*d.bare, data, q, v, a);
   // the payload body's force I a_gf + v x* I v at the accelerations and velocities of that
   // pass, carried to the root: its RNEA without the forward pass
@@ -204,13 +231,13 @@ const RowMatrix& Dynamics::regressor(const Eigen::Ref<const Eigen::VectorXd>& q,
 
 RowMatrix Dynamics::frame_positions(const Eigen::Ref<const RowMatrix>& qs, int joint,
                                    const Eigen::Matrix3d& R, const Eigen::Vector3d& p) const {
-  const pin::Model& model = *impl_->bare;
+  const Model& model = *impl_->bare;
   if (qs.cols() != model.nq)
     throw std::invalid_argument("configurations must have " + std::to_string(model.nq) +
                                 " columns, not " + std::to_string(qs.cols()));
   if (joint < 0 || joint >= model.njoints)
     throw std::invalid_argument("joint " + std::to_string(joint) + " is not a joint of the model");
-  pin::Data data(model);
+  Data data(model);
   const pin::SE3 placement(R, p);
   RowMatrix out(qs.rows(), 3);
   for (Eigen::Index k = 0; k < qs.rows(); ++k) {

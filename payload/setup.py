@@ -33,7 +33,7 @@ from ._progress import ProgressCallback, callback
 from .exceptions import PayloadError
 from .load_data import Load
 from .options import MethodOptions, OptimalOptions, SearchOptions
-from .scenarios import Scenario
+from .scenarios import Scenario, get_scenario
 from .specs import ArmSpec, GainSpec, LawKind, MotorSpec, SearchSpec, TaskSpec, split_options
 from .task import ReferenceKind, Task
 
@@ -231,7 +231,7 @@ def _spec(value: object, kind: type, name: str) -> object:
 
 @keywords(PayloadError)
 def build(
-    scenario: Scenario | None = None,
+    scenario: Scenario | str | None = None,
     *,
     arm: ArmSpec | Arm | None = None,
     motor: MotorSpec | None = None,
@@ -244,7 +244,14 @@ def build(
     robot in ``arm``) from an arm and a task given in full (:mod:`payload.specs`). ``None``
     keeps the scenario's value or the default. ``arm`` may be a :class:`robot.Arm` that
     :func:`make_arm` built (the maps build it once per worker). ``progress``: a function of
-    each :class:`~payload._progress.Step` of the methods' work (True: a line on stderr)."""
+    each :class:`~payload._progress.Step` of the methods' work (True: a line on stderr).
+    A scenario may be given by its name (``"fig5"``)."""
+    if isinstance(scenario, str):
+        scenario = get_scenario(scenario)
+    elif scenario is not None and not isinstance(scenario, Scenario):
+        raise PayloadError(
+            f"scenario must be a payload.scenarios.Scenario or its name, got {scenario!r}"
+        )
     motor_spec, task_spec = _spec(motor, MotorSpec, "motor"), _spec(task, TaskSpec, "task")
     gain_spec, search_spec = _spec(gains, GainSpec, "gains"), _spec(search, SearchSpec, "search")
     if isinstance(arm, Arm):
@@ -281,7 +288,7 @@ def build(
 
 @keywords(PayloadError)
 def from_options(
-    scenario: Scenario | None = None,
+    scenario: Scenario | str | None = None,
     *,
     arm: Arm | None = None,
     progress: ProgressCallback | bool | None = None,
