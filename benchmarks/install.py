@@ -175,8 +175,10 @@ def main() -> None:
                 for name, t in json.loads(run.stdout.splitlines()[-1]).items():
                     speed[k].setdefault(name, []).append(t)
 
-    print(f"\nthe compile, pip wheel --no-build-isolation, {os.cpu_count()} cores, "
-          f"medians of {args.repeats} builds each (base {commits['base']}, new {commits['new']})")
+    print(
+        f"\nthe compile, pip wheel --no-build-isolation, {os.cpu_count()} cores, "
+        f"medians of {args.repeats} builds each (base {commits['base']}, new {commits['new']})"
+    )
     for measure, unit, what in (
         ("cpu", "s", "CPU time (user + system)"),
         ("largest", "GiB", "peak memory of the largest process"),
