@@ -70,8 +70,10 @@ endif()
 # and the benchmarks' timers apart
 nanobind_add_module(_native NB_STATIC cpp/bindings.cpp cpp/integrators.cpp cpp/bench.cpp)
 target_link_libraries(_native PRIVATE payload_dynamics)
-# nanobind's own library in one translation unit (what its src/nb_combined.cpp is for):
-# its eleven files each parse Python's and nanobind's headers again, 25 s of CPU against 9
-set_target_properties(nanobind-static PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
+# Each of these two compiled in one translation unit (a unity build): nanobind's own library
+# (what its src/nb_combined.cpp is for; its eleven files each parse Python's and nanobind's
+# headers again: 25 s of CPU against 9) and the module's three files (21 s against 13). The
+# Pinocchio file compiles beside them on the other core.
+set_target_properties(nanobind-static _native PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
 target_compile_options(_native PRIVATE -O3)
 install(TARGETS _native LIBRARY DESTINATION adaptive)
