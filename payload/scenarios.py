@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import tomllib
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -61,7 +60,8 @@ class Scenario:
 
 
 def _source() -> str:
-    return resources.files("payload").joinpath("scenarios.toml").read_text(encoding="utf-8")
+    # beside this file (the package is installed as files; importlib.resources costs 7 ms)
+    return Path(__file__).with_name("scenarios.toml").read_text(encoding="utf-8")
 
 
 def load_scenarios(path: str | Path | None = None) -> dict[str, Scenario]:

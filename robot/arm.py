@@ -51,17 +51,14 @@ def _effort_limit(model: pin.Model, effort_limit: object, nv: int) -> np.ndarray
 
 def _parameter_map(placement: pin.SE3) -> np.ndarray:
     """T (10 x 10): a body's dynamic parameters in the joint's frame from those in the frame
-    at ``placement``. The map is linear; it is taken from ten independent bodies."""
-    rng = np.random.default_rng(0)  # fixed bodies: the same map, to the bit, every time
-    bodies = [pin.Inertia(*_random_body(rng)) for _ in range(10)]
-    here = np.array([b.toDynamicParameters() for b in bodies]).T
-    there = np.array([placement.act(b).toDynamicParameters() for b in bodies]).T
+    at ``placement``. The map is linear; it is taken from ten independent bodies: 2 kg plus
+    one unit of each parameter in turn (condition number 15)."""
+    here = np.eye(10)
+    here[0] += 2.0
+    there = np.array(
+        [placement.act(pin.Inertia.FromDynamicParameters(p)).toDynamicParameters() for p in here.T]
+    ).T
     return there @ np.linalg.inv(here)
-
-
-def _random_body(rng: np.random.Generator) -> tuple[float, np.ndarray, np.ndarray]:
-    a = rng.normal(size=(3, 3))
-    return float(rng.uniform(0.5, 2.0)), rng.normal(size=3), a @ a.T + np.eye(3)
 
 
 def _unit(joint: pin.JointModel) -> str:

@@ -201,3 +201,17 @@ def test_the_cli_takes_a_shape_in_every_method(capsys):
     assert answers["trajectory"] <= answers["path"] <= answers["optimal"] * 1.002
     assert main(["--payload-shape", "cube:1"]) == 2
     assert "payload shape must be box:AxBxC" in capsys.readouterr().err
+
+
+def test_the_parameter_map_moves_a_body_as_pinocchio_does(rng):
+    """robot.arm._parameter_map(placement) @ π = placement.act(body) in parameters, for
+    random placements and bodies (the map is taken from ten fixed bodies)."""
+    from robot.arm import _parameter_map
+
+    for _ in range(20):
+        placement = pin.SE3(pin.exp3(rng.normal(size=3)), rng.normal(size=3))
+        a = rng.normal(size=(3, 3))
+        body = pin.Inertia(rng.uniform(0.1, 10), rng.normal(size=3), a @ a.T + 0.1 * np.eye(3))
+        want = placement.act(body).toDynamicParameters()
+        got = _parameter_map(placement) @ body.toDynamicParameters()
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-13 * np.abs(want).max())

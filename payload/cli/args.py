@@ -8,6 +8,7 @@ sense (``--kp 500``). An empty item (``0.5,,1.9``) or an empty name is an error.
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import re
 from collections.abc import Sequence
@@ -123,6 +124,18 @@ def mount(text: str) -> str | list[float]:
     return values
 
 
+class _Version(argparse.Action):
+    """``--version``: the installed version, looked up only when asked for (reading the
+    distribution's metadata costs every other command 16 ms)."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str, help: str | None = None):
+        super().__init__(option_strings, dest=argparse.SUPPRESS, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        print(f"{parser.prog} {version()}")  # on stdout, as argparse's own version action
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     from ..methods.registry import METHODS
 
@@ -144,7 +157,7 @@ def build_parser() -> argparse.ArgumentParser:
         "max-payload excite (see their --help).",
         epilog=epilog,
     )
-    p.add_argument("--version", action="version", version=f"%(prog)s {version()}")
+    p.add_argument("--version", action=_Version, help="show the version and exit")
     which = p.add_mutually_exclusive_group()
     which.add_argument(
         "--scenario", type=name, help="a bundled scenario of the paper's arm (default fig5)"
@@ -161,7 +174,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def add_options(parser: argparse.ArgumentParser, table: list[Option]) -> None:
+def add_options(parser: argparse.ArgumentParser, table: Sequence[Option]) -> None:
     """The options of a table on ``parser``, those of one ``exclusive`` name in a mutually
     exclusive group."""
     groups: dict[str, argparse._MutuallyExclusiveGroup] = {}
@@ -208,16 +221,16 @@ class Option:
         return self.flag.lstrip("-").replace("-", "_")
 
 
-def _options(table: str = "cli_options.toml") -> list[Option]:
+@functools.cache
+def _options(table: str = "cli_options.toml") -> tuple[Option, ...]:
     """The arm, task, motor, gain, search and output options (``cli_options.toml``; the
     maps' own in ``map_options.toml``), with the defaults of :mod:`payload.settings` in
-    their help."""
+    their help; read once (a command asks for them twice)."""
     import tomllib
-    from importlib import resources
 
     from .. import settings
 
-    text = resources.files("payload.cli").joinpath(table).read_text(encoding="utf-8")
+    text = Path(__file__).with_name(table).read_text(encoding="utf-8")
     defaults = {k: f"{v:g}" for k, v in vars(settings).items() if isinstance(v, float)}
     out = []
     own = ("flag", "spec", "negate", "exclusive")
@@ -230,7 +243,7 @@ def _options(table: str = "cli_options.toml") -> list[Option]:
             Option(entry["flag"], options, entry.get("spec"), entry.get("negate", False),
                    entry.get("exclusive"))
         )  # fmt: skip
-    return out
+    return tuple(out)
 
 
 def value_options(parser: argparse.ArgumentParser) -> set[str]:

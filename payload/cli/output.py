@@ -16,12 +16,9 @@ leaves nothing behind.
 
 from __future__ import annotations
 
-import ctypes
-import ctypes.util
 import errno
 import os
 import shutil
-import tempfile
 from pathlib import Path
 
 from robot.files import write_bytes_atomic, write_text_atomic
@@ -45,6 +42,9 @@ _AT_FDCWD = -100
 
 def _exchange(a: Path, b: Path) -> bool:
     """Swap two directories atomically (Linux renameat2); False where it is not available."""
+    import ctypes  # here, as tempfile below: a run that writes no set does not load them
+    import ctypes.util
+
     name = ctypes.util.find_library("c")
     if name is None:
         return False
@@ -110,6 +110,8 @@ class ResultSet:
     def __enter__(self) -> ResultSet:
         self.check()
         parent = self.target.resolve().parent
+        import tempfile
+
         self.path = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.new-", dir=parent))
         try:
             os.chmod(self.path, 0o777 & ~_umask())
@@ -139,6 +141,8 @@ class ResultSet:
                         shutil.rmtree(new, ignore_errors=True)  # now holds the old set
                         return
                     # no atomic exchange on this file system: move the old set aside first
+                    import tempfile
+
                     old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=new.parent))
                     try:
                         os.rename(target, old / "set")
