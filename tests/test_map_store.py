@@ -191,9 +191,9 @@ def _descendants(pid: int) -> list[int]:
 
 @pytest.mark.slow
 def test_killing_workers_repeatedly_keeps_every_cell(tmp_path):
-    """kill -9 of the embedded cluster's worker processes, five times: the map ends with
-    every cell recorded (an answer, or 'lost' with exit 4), no traceback, no resource
-    tracker's complaint."""
+    """kill -9 of the embedded pool's worker processes (forked: the map's own command
+    line), five times: the map ends with every cell recorded (an answer, or 'lost' with
+    exit 4), no traceback, no resource tracker's complaint."""
     import time
 
     store = tmp_path / "map"
@@ -205,11 +205,13 @@ def test_killing_workers_repeatedly_keeps_every_cell(tmp_path):
     while not list(store.glob("part-*.parquet")) and time.monotonic() < deadline:
         time.sleep(0.1)
     killed = 0
+    with open(f"/proc/{p.pid}/cmdline", "rb") as cmdline:
+        own = cmdline.read()
     for _ in range(5):
         for pid in _descendants(p.pid):
             try:
                 with open(f"/proc/{pid}/cmdline", "rb") as cmdline:
-                    if b"multiprocessing.spawn" not in cmdline.read():
+                    if cmdline.read() != own:  # a forked worker has its parent's
                         continue
                 os.kill(pid, 9)
                 killed += 1

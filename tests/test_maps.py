@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import multiprocessing
 import os
 import signal
 import subprocess
@@ -25,6 +26,7 @@ from payload.maps import (
     define_motors,
     define_workspace,
     duration_map,
+    local,
     motors_map,
     pairs_map,
     run_map,
@@ -492,6 +494,39 @@ def test_a_batch_that_kills_its_worker_is_lost_and_the_others_are_answers():
     assert sorted(by_cell) == [0, 1, 2, 3]
     assert by_cell[1]["status"] == "lost" and "worker died" in by_cell[1]["error"]
     assert [by_cell[k]["status"] for k in (0, 2, 3)] == ["found"] * 3
+
+
+def _killer(text, cells, urdf_text):
+    """compute_batch, but the batch of cell 1 kills its worker and that of cell 2 raises."""
+    from payload.maps.cells import compute_batch
+
+    if cells[0]["cell"] == 1:
+        os._exit(1)
+    if cells[0]["cell"] == 2:
+        raise RuntimeError("a batch's own fault")
+    return compute_batch(text, cells, urdf_text)
+
+
+@pytest.mark.skipif(not local.available(), reason="the forked pool runs on Linux")
+def test_the_local_pool_loses_only_the_batch_that_kills_its_worker():
+    """On the forked pool: the batch that kills its worker (os._exit) is lost, even beside
+    another batch in flight; one that raises is an error; the rest are the plain loop's
+    answers, and no worker is left behind."""
+    from payload.maps.execute import _failed
+
+    definition = define_duration("trajectory", durations="1,1.5,2,2.5,3")
+    records = []
+    pool = local.LocalPool(2, _killer, definition.to_json(), None, records.extend, _failed)
+    pool.run([[c] for c in definition.cells()])
+    by_cell = {r["cell"]: r for r in records}
+    assert sorted(by_cell) == [0, 1, 2, 3, 4]
+    assert by_cell[1]["status"] == "lost" and "worker died" in by_cell[1]["error"]
+    assert by_cell[2]["status"] == "error" and "a batch's own fault" in by_cell[2]["error"]
+    plain = run_map(definition, workers=0).frame.set_index("cell")
+    for k in (0, 3, 4):
+        assert by_cell[k]["status"] == "found"
+        assert by_cell[k]["capacity"] == plain.loc[k, "capacity"]
+    assert multiprocessing.active_children() == []
 
 
 def test_read_a_store(tmp_path):

@@ -2,8 +2,10 @@
 existing scheduler), or in this process; each finished batch goes to the store at once.
 
 - ``workers=0``: a plain loop in this process (no Dask);
-- ``scheduler=None`` (the default): a local cluster of ``workers`` processes (default one
-  per core, one thread each) started and stopped by the call;
+- ``scheduler=None`` (the default): ``workers`` processes (default one per core) forked
+  from this one (:mod:`payload.maps.local`; where processes cannot be forked so, not on
+  Linux: Dask's local cluster of that many processes, one thread each), started and
+  stopped by the call;
 - ``scheduler="tcp://host:8786"``: the cluster behind that scheduler (``dask scheduler``
   and ``dask worker`` on any machines that have the toolkit installed).
 
@@ -28,8 +30,10 @@ from itertools import groupby
 from pathlib import Path
 
 from ..exceptions import MapInterrupted, PayloadError, StoreWarning
-from .cells import base_record, compute_batch
+from . import local
+from .cells import arm_for, base_record, compute_batch
 from .definition import MapDefinition
+from .local import LocalPool
 from .progress import MapProgress
 from .result import MapResult
 from .store import MapStore
@@ -136,6 +140,12 @@ def run_map(
             if workers == 0:
                 for cells in _batches(todo, batch or batch_size(len(todo), 1), definition):
                     finished(compute_batch(text, cells, urdf_text))
+            elif scheduler is None and local.available():
+                n = workers or os.cpu_count() or 1
+                arm_for(definition, urdf_text)  # built here once: the workers fork with it
+                lock = () if opened is None else (opened.lock_fd,)
+                pool = LocalPool(n, compute_batch, text, urdf_text, finished, _failed, lock)
+                pool.run(_batches(todo, batch or batch_size(len(todo), n), definition))
             else:
                 _on_dask(text, todo, finished, scheduler, workers, batch, urdf_text, compute_batch,
                          definition)  # fmt: skip

@@ -205,6 +205,11 @@ class MapStore:
     def table(self) -> pa.Table:
         return _read_parts(self.parts())
 
+    @property
+    def lock_fd(self) -> int:
+        """The lock file's descriptor (a forked worker closes its copy)."""
+        return self._lock.fileno()
+
     def close(self) -> None:
         if not self._lock.closed:
             fcntl.flock(self._lock, fcntl.LOCK_UN)
