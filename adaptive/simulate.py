@@ -8,6 +8,7 @@ capacity ``arm.effort_limit`` when ``saturate``.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import time
@@ -41,7 +42,7 @@ MAX_SAMPLES = 1_000_000
 """The most output samples (duration / dt + 1) one run may ask for."""
 __all__ = [
     "BLOWUP_BOUND", "DEFAULT_ATOL", "DEFAULT_MAX_STEPS", "DEFAULT_RTOL", "MAX_RK4_STEPS",
-    "MAX_SAMPLES", "METHODS", "SimulationResult", "simulate",
+    "MAX_SAMPLES", "METHODS", "Prepared", "SimulationResult", "prepare", "simulate",
 ]  # fmt: skip
 
 
@@ -177,14 +178,54 @@ def simulate(
     start = time.perf_counter()
     loop, choice = _loop(arm, controller, q0, qd, duration, payload, dt, saturate, v0, motor,
                          engine, integrator)  # fmt: skip
-    chosen, _ = resolve(arm, choice)
-    try:
-        run = chosen.run(loop)
-    except native.Unsupported:
-        if choice == EngineChoice.COMPILED:
-            raise
-        chosen, run = PYTHON, PYTHON.run(loop)
-    return _result(loop, run, chosen.name, saturate, motor_of(loop, arm, saturate, motor), start)
+    return Prepared(loop, choice, saturate, motor_of(loop, arm, saturate, motor)).run(
+        loop.payload, start
+    )
+
+
+class Prepared:
+    """:func:`simulate`'s arguments checked and the law bound once, for runs that differ
+    only in the payload (a capacity search's): ``prepare(...).run(m)`` is
+    ``simulate(..., payload=m)``, without checking and binding again."""
+
+    def __init__(self, loop: Loop, choice: EngineChoice, saturate: bool, motor) -> None:
+        self.loop, self.choice, self.saturate, self.motor = loop, choice, saturate, motor
+
+    def run(self, payload: float, start: float | None = None) -> SimulationResult:
+        """The run with ``payload`` kg."""
+        start = time.perf_counter() if start is None else start
+        loop = self.loop
+        if payload != loop.payload:
+            loop = dataclasses.replace(loop, payload=payload_mass(payload))
+        chosen, _ = resolve(loop.arm, self.choice)
+        try:
+            run = chosen.run(loop)
+        except native.Unsupported:
+            if self.choice == EngineChoice.COMPILED:
+                raise
+            chosen, run = PYTHON, PYTHON.run(loop)
+        return _result(loop, run, chosen.name, self.saturate, self.motor, start)
+
+
+def prepare(
+    arm: Arm,
+    controller: ControlLaw,
+    q0: object,
+    qd: object,
+    duration: float,
+    dt: float = 1e-3,
+    saturate: bool = True,
+    v0: object = None,
+    *,
+    motor: MotorLimits | None = None,
+    engine: str = "auto",
+    **integrator: object,
+) -> Prepared:
+    """:func:`simulate` without the payload, checked and bound once: call ``run(m)`` on the
+    result for each payload ``m`` (the arguments are :func:`simulate`'s)."""
+    loop, choice = _loop(arm, controller, q0, qd, duration, 0.0, dt, saturate, v0, motor,
+                         engine, integrator)  # fmt: skip
+    return Prepared(loop, choice, saturate, motor_of(loop, arm, saturate, motor))
 
 
 def motor_of(loop: Loop, arm: Arm, saturate: bool, motor: MotorLimits | None) -> MotorLimits | None:

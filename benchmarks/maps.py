@@ -65,6 +65,15 @@ def main() -> None:
             ),
         ),
     ]
+    # first the rows without Dask: once a LocalCluster has run, distributed's event-loop
+    # thread stays in this process and takes the GIL from a plain loop (1.4x slower here)
+    plain_rows = {}
+    for label, definition in cases:
+        run_map(definition, workers=0)  # warm up: imports, example-robot-data's files
+        plain, result = timed(lambda d=definition: run_map(d, workers=0), args.repeats)
+        one, _ = timed(lambda d=definition: run_map(d, workers=1, progress=False), args.repeats)
+        two, _ = timed(lambda d=definition: run_map(d, workers=2, progress=False), args.repeats)
+        plain_rows[label] = (plain, one, two, result)
     start_stop, _ = timed(cluster_start_stop, args.repeats)
     print(f"machine: {os.cpu_count()} cores; closed-loop bisection cells; medians of "
           f"{args.repeats} runs; the embedded times include the workers' start and stop "
@@ -72,10 +81,7 @@ def main() -> None:
     print(f"{'map':38s} {'cells':>5s} {'backend':>24s} {'time [s]':>9s} {'cells/s':>8s} "
           f"{'vs plain':>9s} {'vs 1 worker':>12s}")  # fmt: skip
     for label, definition in cases:
-        run_map(definition, workers=0)  # warm up: imports, example-robot-data's files
-        plain, result = timed(lambda d=definition: run_map(d, workers=0), args.repeats)
-        one, _ = timed(lambda d=definition: run_map(d, workers=1, progress=False), args.repeats)
-        two, _ = timed(lambda d=definition: run_map(d, workers=2, progress=False), args.repeats)
+        plain, one, two, result = plain_rows[label]
         forks = local.available
         local.available = lambda: False  # Dask's LocalCluster, as where processes cannot fork
         try:

@@ -17,9 +17,8 @@ from ..options import ClosedLoopOptions
 from ..settings import RESOLUTION, UPPER
 from ..status import Status
 from ..task import Task
-from .references import reference_for
 from .search import Evaluation, SearchResult, search
-from .verdict import Verdict, feasibility
+from .verdict import Judge
 
 __all__ = ["Evaluation", "SearchResult", "closed_loop_method", "max_payload", "search"]
 
@@ -69,16 +68,9 @@ def max_payload(
     if not isinstance(motor, MotorLimits) or motor.nv != arm.nv:
         raise SearchError(f"motor must be a robot.MotorLimits for {arm.nv} joints, got {motor!r}")
 
-    reference = simulate_options.pop("reference", None)
-    if reference is None or isinstance(reference, str):  # built once, for every simulation
-        reference = reference_for(arm, task, reference, controller)
-
-    def oracle(m: float) -> Verdict:
-        return feasibility(
-            arm, controller, task, m, saturate, motor=motor, reference=reference,
-            **simulate_options,
-        )  # fmt: skip
-
+    # the reference made, the simulation's arguments checked and its law bound once, for
+    # every simulation of the search
+    oracle = Judge(arm, controller, task, saturate, motor=motor, **simulate_options)
     return search(oracle, upper, resolution, method, progress, verify, max_upper=max_upper,
                   guess=guess)  # fmt: skip
 

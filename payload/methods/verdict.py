@@ -6,8 +6,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from adaptive import ControlLaw, RunStatus, SimulationResult, simulate
+from adaptive import ControlLaw, RunStatus, SimulationResult
 from adaptive.kernels import payload_positions
+from adaptive.simulate import prepare
 from robot import Arm, MotorLimits
 
 from ..limits import first_violation
@@ -68,66 +69,87 @@ def feasibility(
     The verdict is the same for every law and reference: the payload frame within the
     tolerance of qf's position over [T, T + hold], and the motors able to hold the payload at
     rest at q0 (where the task starts at rest) and at qf (where it ends)."""
-    Task.require(task).check(arm)
-    motor = motor if motor is not None else arm.motor_limits()
-    if reference is None or isinstance(reference, str):
-        reference = reference_for(arm, task, reference, controller)
-    run = simulate(
-        arm,
-        controller,
-        task.q0,
-        reference,
-        task.horizon,
-        payload=payload,
-        saturate=saturate,
-        motor=motor,
-        **simulate_options,  # type: ignore[arg-type]
-    )
-    target = arm.payload_position(task.qf)
-    window = run.t >= task.duration - 1e-12
-    usage = None if saturate else motor.usage(run.tau, run.v)
-    ratio = None if usage is None else float(np.max(usage))
-    if not run.completed or not window.any():
-        return Verdict(float(payload), False, float("inf"), ratio, run.message or run.status, run)
-    # the same forward kinematics, without a Python loop after a compiled run
-    positions = payload_positions(arm, run.q[window], compiled=run.engine == "compiled")
-    margin = float(np.max(np.linalg.norm(positions - target, axis=1)))
-    reasons = []
-    unheld = _unheld(arm, task, motor, payload)
-    if unheld:
-        reasons.append(unheld)
-    if task.limits:
-        broken = first_violation(arm, run.t, run.q, run.v)
-        if broken:
-            reasons.append(broken)
-    if margin > task.tolerance:
-        reasons.append(
-            f"payload frame {margin * 1e3:.2f} mm from the goal after T "
-            f"(tolerance {task.tolerance * 1e3:g} mm)"
-        )
-    if ratio is not None and ratio > 1.0:
-        k, i = np.unravel_index(np.argmax(usage), usage.shape)
-        reasons.append(
-            f"torque demand {ratio:.3f} x the motor capacity "
-            f"({arm.joint_names[i]} at t = {run.t[k]:.3f} s)"
-        )
-    feasible = not reasons
-    return Verdict(
-        float(payload), feasible, margin, ratio, "; ".join(reasons) if reasons else "ok", run
-    )
+    judge = Judge(arm, controller, task, saturate, motor=motor, reference=reference,
+                  **simulate_options)  # fmt: skip
+    return judge(payload)
 
 
-def _unheld(arm: Arm, task: Task, motor: MotorLimits, payload: float) -> str | None:
-    """Why the motors cannot hold ``payload`` at rest at q0 or qf, or None: the task starts
-    and ends at rest, so a loop that lets the arm sag at the start (a tracking law carrying
-    more than the holding capacity) does not do the task."""
-    rest = np.zeros((1, arm.nv))
-    for end, q in (("q0", task.q0), ("qf", task.qf)):
-        usage = motor.usage(arm.gravity_torque(q, payload)[None, :], rest)[0]
-        i = int(np.argmax(usage))
-        if usage[i] > 1.0 + 1e-12:
-            return (
-                f"the motors cannot hold {payload:.4g} kg at rest at {end} (joint "
-                f"{arm.joint_names[i]} needs {usage[i]:.3f} x its capacity)"
+class Judge:
+    """:func:`feasibility` of one task for any payload, with what does not depend on the
+    payload done once (a search calls it 15-20 times): the task checked, the reference
+    made, the simulation's arguments checked and its law bound (:func:`adaptive.prepare`),
+    the goal's position, and the gravity terms at q0 and qf for the holding check."""
+
+    def __init__(
+        self,
+        arm: Arm,
+        controller: ControlLaw,
+        task: Task,
+        saturate: bool = True,
+        *,
+        motor: MotorLimits | None = None,
+        reference: object = None,
+        **simulate_options: object,
+    ) -> None:
+        Task.require(task).check(arm)
+        self.arm, self.task, self.saturate = arm, task, saturate
+        self.motor = motor if motor is not None else arm.motor_limits()
+        if reference is None or isinstance(reference, str):
+            reference = reference_for(arm, task, reference, controller)
+        self.prepared = prepare(arm, controller, task.q0, reference, task.horizon,
+                                saturate=saturate, motor=self.motor,
+                                **simulate_options)  # type: ignore[arg-type]  # fmt: skip
+        self.target = arm.payload_position(task.qf)
+        # G(q, m) = G0(q) + Φ_g(q) m at the two ends (eq 32), for the holding check
+        self.ends = [(end, *arm.gravity_terms(q)) for end, q in (("q0", task.q0), ("qf", task.qf))]
+
+    def __call__(self, payload: float) -> Verdict:
+        arm, task, motor = self.arm, self.task, self.motor
+        run = self.prepared.run(payload)
+        window = run.t >= task.duration - 1e-12
+        usage = None if self.saturate else motor.usage(run.tau, run.v)
+        ratio = None if usage is None else float(np.max(usage))
+        if not run.completed or not window.any():
+            return Verdict(float(payload), False, float("inf"), ratio, run.message or run.status,
+                           run)  # fmt: skip
+        # the same forward kinematics, without a Python loop after a compiled run
+        positions = payload_positions(arm, run.q[window], compiled=run.engine == "compiled")
+        margin = float(np.max(np.linalg.norm(positions - self.target, axis=1)))
+        reasons = []
+        unheld = self._unheld(float(payload))
+        if unheld:
+            reasons.append(unheld)
+        if task.limits:
+            broken = first_violation(arm, run.t, run.q, run.v)
+            if broken:
+                reasons.append(broken)
+        if margin > task.tolerance:
+            reasons.append(
+                f"payload frame {margin * 1e3:.2f} mm from the goal after T "
+                f"(tolerance {task.tolerance * 1e3:g} mm)"
             )
-    return None
+        if ratio is not None and ratio > 1.0:
+            k, i = np.unravel_index(np.argmax(usage), usage.shape)
+            reasons.append(
+                f"torque demand {ratio:.3f} x the motor capacity "
+                f"({arm.joint_names[i]} at t = {run.t[k]:.3f} s)"
+            )
+        feasible = not reasons
+        return Verdict(
+            float(payload), feasible, margin, ratio, "; ".join(reasons) if reasons else "ok", run
+        )
+
+    def _unheld(self, payload: float) -> str | None:
+        """Why the motors cannot hold ``payload`` at rest at q0 or qf, or None: the task
+        starts and ends at rest, so a loop that lets the arm sag at the start (a tracking law
+        carrying more than the holding capacity) does not do the task."""
+        rest = np.zeros((1, self.arm.nv))
+        for end, phi, g0 in self.ends:
+            usage = self.motor.usage((g0 + payload * phi)[None, :], rest)[0]
+            i = int(np.argmax(usage))
+            if usage[i] > 1.0 + 1e-12:
+                return (
+                    f"the motors cannot hold {payload:.4g} kg at rest at {end} (joint "
+                    f"{self.arm.joint_names[i]} needs {usage[i]:.3f} x its capacity)"
+                )
+        return None
