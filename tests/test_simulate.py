@@ -355,3 +355,26 @@ def test_a_projected_estimate_at_its_bound_keeps_tight_tolerances(engine):
         tight = run(1e-12)
         assert np.abs(run(1e-9).q - tight.q).max() <= 5e-8
         assert np.abs(run(1e-10).q - tight.q).max() <= 5e-9
+
+
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+def test_a_prepared_run_is_the_simulation_to_the_bit(engine):
+    """adaptive.prepare(...).run(m), the arguments checked and the law bound once for a
+    search's payloads, is simulate(..., payload=m) exactly, for each payload in turn."""
+    from adaptive import native
+    from adaptive.simulate import prepare
+    from payload.setup import from_options
+
+    if engine == "compiled" and not native.available():
+        pytest.skip("the compiled loop is not built")
+    s = from_options(robot="ur5", q0=[0.0, -1.2, 1.5, -1.9, -1.57, 0.0],
+                     qf=[1.0, -1.0, 1.2, -1.5, -1.2, 0.5], duration=1.0)  # fmt: skip
+    args = (s.arm, s.controller, s.task.q0, s.task.qf, s.task.horizon)
+    prepared = prepare(*args, motor=s.motor, engine=engine)
+    for m in (3.0, 0.0, 7.5, 3.0):
+        got = prepared.run(m)
+        want = simulate(*args, m, motor=s.motor, engine=engine)
+        assert got.payload == want.payload == m
+        for name in ("t", "q", "v", "tau", "tau_demand", "theta_hat"):
+            np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
+        assert (got.status, got.nfev, got.engine) == (want.status, want.nfev, want.engine)
