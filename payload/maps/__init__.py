@@ -1,12 +1,13 @@
 """Maps: what an arm can carry over its workspace, its motion time and its motors, in many
-capacity computations at once, on Dask.
+capacity computations at once, on worker processes or on Dask.
 
 >>> from payload.maps import workspace_map
 >>> result = workspace_map(grid="21x21", store="fig5-workspace")   # the paper's arm, Fig. 5
 >>> result.frame.head()                                             # one row per cell
 
 The kinds (:mod:`payload.maps.kinds`), the cells (:mod:`payload.maps.cells`, the same code as
-one ``max-payload`` run), the run on Dask (:mod:`payload.maps.execute`), the store
+one ``max-payload`` run), the run on workers (:mod:`payload.maps.execute`,
+:mod:`payload.maps.local`), the store
 (:mod:`payload.maps.store`, Parquet) and the figures (:mod:`payload.maps.figures`).
 """
 

@@ -1,5 +1,6 @@
-"""Running a map: its cells in batches, on Dask (an embedded local cluster by default, or an
-existing scheduler), or in this process; each finished batch goes to the store at once.
+"""Running a map: its cells in batches, on worker processes forked from this one (the
+default), on Dask (an existing scheduler), or in this process; each finished batch goes to
+the store at once.
 
 - ``workers=0``: a plain loop in this process (no Dask);
 - ``scheduler=None`` (the default): ``workers`` processes (default one per core) forked
@@ -10,8 +11,8 @@ existing scheduler), or in this process; each finished batch goes to the store a
   and ``dask worker`` on any machines that have the toolkit installed).
 
 Each worker builds the arm once (from the map's definition; a URDF it does not have is sent
-as text). A batch that raises records its cells as ``error``; one whose worker dies twice
-records them as ``lost``; the other batches go on.
+as text). A batch that raises records its cells as ``error``; one whose worker dies, and
+dies again when tried once more, records them as ``lost``; the other batches go on.
 """
 
 from __future__ import annotations
