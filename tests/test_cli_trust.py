@@ -3,6 +3,7 @@ interrupts and concurrent runs leave whole output sets; bad input is one line.""
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -43,8 +44,10 @@ def test_optimal_that_cannot_hold_is_infeasible(capsys):
 @pytest.mark.slow
 def test_optimal_that_failed_is_not_converged(capsys, tmp_path):
     """Velocity limits of 1 rad/s on the paper's arm: IPOPT (the default) solves the program
-    on 20, 40 and 80 knots, an answer within the bound, checked open loop; SLSQP solves 20
-    knots and fails on 40: 'at least' its 20-knot answer, exit 0, the reason said."""
+    on 20, 40 and 80 knots, an answer within the bound, checked open loop; SLSQP's line
+    search gives up on a finer mesh (40 or 80 knots: where depends on rounding, it moved with
+    the compiled module's build): 'at least' the last mesh's answer, exit 0, the reason
+    said."""
     urdf = tmp_path / "arm.urdf"
     urdf.write_text(bundled_urdf_path().read_text().replace('velocity="10"', 'velocity="1.0"'))
     args = ["--urdf", str(urdf), "--payload-frame", "payload", "--gravity", "0"]
@@ -60,7 +63,8 @@ def test_optimal_that_failed_is_not_converged(capsys, tmp_path):
     assert main([*args, "--method", "optimal"]) == 0
     out, err = capsys.readouterr()
     assert out.splitlines()[2].split()[1:3] == ["optimal", ">="]
-    assert one_line(err) and "the mesh refinement stopped at 20 knots" in err
+    stopped = re.search(r"the mesh refinement stopped at (\d+) knots", err)
+    assert one_line(err) and stopped and stopped.group(1) in ("20", "40")
     assert main([*args, "--method", "optimal", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["status"] == "at_least" and data["result"]["capacity"] < 47.5

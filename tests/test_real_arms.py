@@ -100,12 +100,14 @@ def test_optimal_program_obeys_the_velocity_limit(tmp_path):
     task = get_scenario("fig5").task()  # 0.785 rad in 1.2 s needs about 1 rad/s at least
     free = optimal_capacity(arm, Task(task.q0, task.qf, task.duration, limits=False))
     assert free.status == "found" and np.abs(free.v).max() > 1.3
-    # SLSQP solves 20 knots, and its line search fails on 40: 'at least' the 20-knot answer,
-    # saying why; at 30 knots it fails outright (reported, not an answer). The velocity
-    # limit is a linear constraint and holds all the same
+    # SLSQP solves 20 knots, and its line search fails on a finer mesh (40 or 80: where
+    # depends on rounding): 'at least' the last mesh's answer, saying why; at 30 knots it
+    # fails outright (reported, not an answer). The velocity limit is a linear constraint
+    # and holds all the same
     coarse = optimal_capacity(arm, task, solver="slsqp")
     assert np.abs(coarse.v).max() <= 1.0 + 1e-9
-    assert coarse.status == "at_least" and "refinement stopped at 20 knots" in coarse.reasons[-1]
+    assert coarse.status == "at_least" and coarse.knots in (20, 40)
+    assert f"refinement stopped at {coarse.knots} knots" in coarse.reasons[-1]
     failed = optimal_capacity(arm, task, knots=30, solver="slsqp")
     assert failed.status == "not_converged" and failed.capacity is None
     assert "SLSQP did not converge" in failed.reasons[0]

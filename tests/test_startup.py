@@ -14,7 +14,7 @@ HEAVY = ("scipy", "dask", "distributed", "pandas", "pyarrow", "casadi", "toppra"
 """Loaded only where a map, a plot or the optimal, path or trajectory method runs."""
 SPARED = ("importlib.metadata", "importlib.resources", "numpy.random", "tempfile", "email")
 """Left out of start-up: the version is read for ``--version`` alone, the bundled files
-are read by path, the parameter map has no random bodies (robot.arm), a result file's
+are read by path, the parameter map's bodies are written out (robot.arm), a result file's
 temporary file is made when one is written."""
 
 PROBE = """
