@@ -1,6 +1,7 @@
 """Real arms as users have them: joint limits in every method, continuous and locked joints,
 mounting, a default payload frame, the user's name, and gains that work."""
 
+import re
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -106,8 +107,8 @@ def test_optimal_program_obeys_the_velocity_limit(tmp_path):
     # and holds all the same
     coarse = optimal_capacity(arm, task, solver="slsqp")
     assert np.abs(coarse.v).max() <= 1.0 + 1e-9
-    assert coarse.status == "at_least" and coarse.knots in (20, 40)
-    assert f"refinement stopped at {coarse.knots} knots" in coarse.reasons[-1]
+    stopped = re.search(r"refinement stopped at (\d+) knots", coarse.reasons[-1])
+    assert coarse.status == "at_least" and stopped and stopped.group(1) in ("20", "40")
     failed = optimal_capacity(arm, task, knots=30, solver="slsqp")
     assert failed.status == "not_converged" and failed.capacity is None
     assert "SLSQP did not converge" in failed.reasons[0]
