@@ -102,14 +102,14 @@ def test_optimal_program_obeys_the_velocity_limit(tmp_path):
     free = optimal_capacity(arm, Task(task.q0, task.qf, task.duration, limits=False))
     assert free.status == "found" and np.abs(free.v).max() > 1.3
     # SLSQP solves 20 knots, and its line search fails on a finer mesh (40 or 80: where
-    # depends on rounding): 'at least' the last mesh's answer, saying why; at 30 knots it
-    # fails outright (reported, not an answer). The velocity limit is a linear constraint
-    # and holds all the same
+    # depends on rounding): 'at least' the last mesh's answer, saying why; started at 40
+    # knots it fails outright (reported, not an answer; at 30 it did before the compiled
+    # module's new build). The velocity limit is a linear constraint and holds all the same
     coarse = optimal_capacity(arm, task, solver="slsqp")
     assert np.abs(coarse.v).max() <= 1.0 + 1e-9
     stopped = re.search(r"refinement stopped at (\d+) knots", coarse.reasons[-1])
     assert coarse.status == "at_least" and stopped and stopped.group(1) in ("20", "40")
-    failed = optimal_capacity(arm, task, knots=30, solver="slsqp")
+    failed = optimal_capacity(arm, task, knots=40, solver="slsqp")
     assert failed.status == "not_converged" and failed.capacity is None
     assert "SLSQP did not converge" in failed.reasons[0]
     for solver, knots in (("ipopt", 20), ("ipopt", 30)):
