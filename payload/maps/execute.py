@@ -34,7 +34,6 @@ from ..exceptions import MapInterrupted, PayloadError, StoreWarning
 from . import local
 from .cells import arm_for, base_record, compute_batch
 from .definition import MapDefinition
-from .local import LocalPool
 from .progress import MapProgress
 from .result import MapResult
 from .store import MapStore
@@ -145,7 +144,7 @@ def run_map(
                 n = workers or os.cpu_count() or 1
                 arm_for(definition, urdf_text)  # built here once: the workers fork with it
                 lock = () if opened is None else (opened.lock_fd,)
-                pool = LocalPool(n, compute_batch, text, urdf_text, finished, _failed, lock)
+                pool = local.LocalPool(n, compute_batch, text, urdf_text, finished, _failed, lock)
                 pool.run(_batches(todo, batch or batch_size(len(todo), n), definition))
             else:
                 _on_dask(text, todo, finished, scheduler, workers, batch, urdf_text, compute_batch,
