@@ -74,7 +74,8 @@ class SearchOptions(MethodOptions):
     max_upper: float | None = None
     resolution: float = settings.RESOLUTION
     guess: float | None = None
-    """kg: where a bisection's bracket starts (a map's neighbouring answers), or None."""
+    """kg: a near answer, which sets a bisection's first upper bound (a map's neighbouring
+    answers), or None."""
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -185,7 +185,7 @@ class SearchSpec:
     ``resolution`` (kg); ``saturate`` the torque (else Korayem's |τ| <= U throughout); the
     optimal program's ``solver`` (:class:`~payload.capacity.Solver`) and ``optimal_gap``; the
     closed loop's ``engine`` (:class:`~adaptive.EngineChoice`); a bisection's ``guess`` (kg,
-    where its bracket starts: a map's neighbouring answers)."""
+    which sets its first upper bound: a map's neighbouring answers)."""
 
     upper: float | None = None
     max_upper: float | None = None

@@ -59,14 +59,14 @@ def test_optimal_that_failed_is_not_converged(capsys, tmp_path):
     assert details["estimated_gap"] < 2.5e-3 and details["knots"] == details["refinement"][-1][0]
     assert details["max_violation"] <= 1e-6 and details["residual"] <= 5e-3
     assert data["result"]["capacity"] < 57.0  # below the capacity without the limits
-    args += ["--solver", "slsqp"]
+    # one SLSQP run (its 80-knot mesh takes about 100 s): the table, and the saved JSON
+    args += ["--solver", "slsqp", "--out", str(tmp_path / "slsqp")]
     assert main([*args, "--method", "optimal"]) == 0
     out, err = capsys.readouterr()
     assert out.splitlines()[2].split()[1:3] == ["optimal", ">="]
     stopped = re.search(r"the mesh refinement stopped at (\d+) knots", err)
     assert one_line(err) and stopped and stopped.group(1) in ("20", "40")
-    assert main([*args, "--method", "optimal", "--json"]) == 0
-    data = json.loads(capsys.readouterr().out)
+    data = json.loads((tmp_path / "slsqp" / "result.json").read_text())
     assert data["status"] == "at_least" and data["result"]["capacity"] < 47.5
 
 

@@ -112,8 +112,9 @@ def test_search_result_fields(paper_arm):
     sc = get_scenario("fig5")
     res = max_payload(paper_arm, sc.controller(), sc.task(), upper=sc.upper, resolution=0.01)
     assert res.method == "bisection" and not res.at_least
-    n_bisect = 2 + math.ceil(math.log2(sc.upper / 0.01))
-    assert res.n_simulations == len(res.evaluations) == n_bisect + 3  # + 3 verifications
+    halving = 2 + math.ceil(math.log2(sc.upper / 0.01)) + 3  # + 3 verifications
+    # Brent's steps on the loop's excess (smooth in m): a third fewer simulations or more
+    assert res.n_simulations == len(res.evaluations) <= 2 * halving // 3
     assert res.evaluations[0].payload == 0.0 and res.evaluations[0].feasible
     assert res.evaluations[1].payload == sc.upper and not res.evaluations[1].feasible
     assert "resolution" in res.stop_reason and res.wall_time > 0

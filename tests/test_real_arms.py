@@ -101,11 +101,12 @@ def test_optimal_program_obeys_the_velocity_limit(tmp_path):
     task = get_scenario("fig5").task()  # 0.785 rad in 1.2 s needs about 1 rad/s at least
     free = optimal_capacity(arm, Task(task.q0, task.qf, task.duration, limits=False))
     assert free.status == "found" and np.abs(free.v).max() > 1.3
-    # SLSQP solves 20 knots, and its line search fails on a finer mesh (40 or 80: where
-    # depends on rounding): 'at least' the last mesh's answer, saying why; started at 40
-    # knots it fails outright (reported, not an answer; at 30 it did before the compiled
-    # module's new build). The velocity limit is a linear constraint and holds all the same
-    coarse = optimal_capacity(arm, task, solver="slsqp")
+    # SLSQP solves 20 and 40 knots (refined no further here: its line search fails at 80,
+    # after about 100 s, which test_cli_trust's run of it shows): 'at least' the last mesh's
+    # answer, saying why; started at 40 knots it fails outright (reported, not an answer; at
+    # 30 it did before the compiled module's new build). The velocity limit is a linear
+    # constraint and holds all the same
+    coarse = optimal_capacity(arm, task, solver="slsqp", max_knots=40)
     assert np.abs(coarse.v).max() <= 1.0 + 1e-9
     stopped = re.search(r"refinement stopped at (\d+) knots", coarse.reasons[-1])
     assert coarse.status == "at_least" and stopped and stopped.group(1) in ("20", "40")

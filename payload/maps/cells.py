@@ -124,7 +124,7 @@ def compute_cell(
     definition: MapDefinition, cell: dict, arm: Arm, guess: float | None = None
 ) -> dict:
     """One cell's record (see :mod:`payload.maps.store` for the columns); ``guess`` (kg)
-    where a bisection's bracket starts (:func:`payload.methods.search.search`)."""
+    which sets a bisection's first upper bound (:func:`payload.methods.search.search`)."""
     start = time.perf_counter()
     record = base_record(cell)
     if "target" in cell:
@@ -197,10 +197,11 @@ def compute_batch(definition_json: str, cells: list[dict], urdf_text: bytes | No
 
 
 class _Neighbours:
-    """A workspace map's computed neighbours within a batch: a cell's bisection starts from
-    the answer of the cell before it in its grid row (the last axis). Batches never split a
-    row (:func:`payload.maps.execute._batches`), so a cell's guess, and its answer, are the
-    same however the map is batched, on however many workers, or resumed."""
+    """A workspace map's computed neighbours within a batch: a cell's bisection takes its
+    first upper bound from the answer of the cell before it in its grid row (the last
+    axis). Batches never split a row (:func:`payload.maps.execute._batches`), so a cell's
+    guess, and its answer, are the same however the map is batched, on however many
+    workers, or resumed."""
 
     def __init__(self, definition: MapDefinition) -> None:
         self.active = definition.kind == "workspace"

@@ -68,7 +68,7 @@ def batch_size(cells: int, workers: int) -> int:
 
 def _batches(cells: list[dict], size: int, definition: MapDefinition) -> Iterator[list[dict]]:
     """Batches of about ``size`` cells; a workspace map's grid rows are never split, so that
-    each cell's bisection starts from the same neighbour (the cell before it in its row,
+    each cell's bisection takes its guess from the same neighbour (the cell before it in its row,
     :class:`payload.maps.cells._Neighbours`) however the map is batched or resumed: the
     answers are the same, to the bit."""
     if definition.kind != "workspace":

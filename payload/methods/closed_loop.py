@@ -55,8 +55,8 @@ def max_payload(
             ``MotorLimits.speed_torque(K1, K2)`` for Korayem's speed-torque motors.
         verify: payloads tried after the search to see whether feasibility is monotonic
             (see :func:`search`).
-        guess: kg, where the bisection's bracket starts (a map's neighbouring answers;
-            see :func:`search`).
+        guess: kg, which sets the bisection's first upper bound (a map's neighbouring
+            answers; see :func:`search`).
         simulate_options: :func:`adaptive.simulate`'s (``engine``, the integrator's), and
             ``reference``: the desired motion (:func:`feasibility`; default the controller's
             own: the quintic for a tracking law, the step for the paper's).

@@ -39,7 +39,7 @@ from ..status import Status
 from ..task import Task
 from .holding import Holding, holding_capacity
 from .search import SearchResult, search
-from .verdict import Verdict
+from .verdict import Verdict, excess
 
 DEFAULT_GRIDPOINTS = 400
 _UNLIMITED_SPEED = 1e6
@@ -145,7 +145,8 @@ class _Path:
             f"the fastest timing of the path takes {duration:.4g} s "
             f"(more than T = {self.task.duration:g} s)"
         )  # fmt: skip
-        return Verdict(m, feasible, duration - self.task.duration, None, reason, None)
+        return Verdict(m, feasible, duration - self.task.duration, None, reason, None,
+                       excess(duration / self.task.duration))  # fmt: skip
 
 
 def path_capacity(
@@ -197,7 +198,8 @@ def path_capacity(
                 f"the motors cannot hold {m:.4g} kg at rest at {holding.end}: the holding "
                 f"capacity there is {holding.capacity:.4g} kg (joint {holding.joint})"
             )
-            return Verdict(m, False, m - holding.capacity, None, reason, None)
+            held = excess(m / holding.capacity) if holding.capacity > 0.0 else None
+            return Verdict(m, False, m - holding.capacity, None, reason, None, held)
         return path.verdict(m)
 
     try:

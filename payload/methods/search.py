@@ -164,9 +164,15 @@ def search(
 
     ``"bisection"`` first doubles ``upper`` while the task is feasible there, up to
     ``max_upper`` (default the larger of ``upper`` and :data:`MAX_UPPER`; pass
-    ``max_upper=upper`` for a fixed bracket), then halves [feasible, infeasible] until it is
-    narrower than ``resolution``; ``"sweep"`` is Korayem et al.'s algorithm: m += resolution
-    from 0 until infeasible, up to ``upper``.
+    ``max_upper=upper`` for a fixed bracket), then narrows [feasible, infeasible] until it is
+    at most ``resolution`` wide. Its steps are Brent's: they go where the verdicts'
+    :attr:`~Verdict.excess` interpolates to zero, and halve the bracket when that does not
+    shrink it fast enough (:func:`_narrow`), so on a smooth excess (the closed loop's) a
+    capacity takes about half the halvings' simulations; the answer is the same to the
+    resolution, because the bracket's ends are always a feasible and an infeasible verdict.
+    Verdicts without an excess are halved, step for step the plain bisection.
+    ``"sweep"`` is Korayem et al.'s algorithm: m += resolution from 0 until infeasible, up
+    to ``upper``.
     Then ``verify`` more payloads are tried on the side the method did not explore (evenly
     below the bisection's answer; evenly between the sweep's stop and ``upper``), so that a
     feasibility that is not monotonic in the payload is seen and reported
@@ -174,12 +180,10 @@ def search(
     A verdict that is not conclusive (:attr:`Verdict.conclusive`) ends the search with
     status ``OUT_OF_BUDGET`` (or ``NOT_CONVERGED``) and no capacity.
 
-    With a ``guess`` (kg; a map passes its neighbouring cells' answers) the bisection starts
-    from the bracket guess ± w, w = max(2 resolution, ``GUESS_WIDTH`` guess), each end moved
-    out (the top doubled, the bottom halved) until it brackets: feasible below, infeasible
-    above, so the answer does not depend on the guess beyond the resolution wherever
-    feasibility is monotonic. m = 0 is then checked last, as the one verification (its
-    answer is the same :class:`InfeasibleAtZero`).
+    With a ``guess`` (kg; a map passes its neighbouring cells' answers) the bisection's first
+    upper bound is ``GUESS_ABOVE`` guess + 2 resolution (doubled while feasible, as above),
+    and there is no verification (a map records no monotonicity): the answer does not depend
+    on the guess beyond the resolution wherever feasibility is monotonic.
     """
     if not callable(oracle):
         raise SearchError(f"oracle must be a function m -> Verdict, got {type(oracle).__name__}")
@@ -196,7 +200,8 @@ def search(
         guess = number("guess", guess, 0.0, MAX_PAYLOAD, SearchError, "kg")
     try:
         if guess is not None and method == "bisection":
-            return _guided(log.judge, log.done, guess, resolution, max_upper, log.bound)
+            upper = min(max_upper, max(resolution, GUESS_ABOVE * guess + 2.0 * resolution))
+            log.bound[0], verify = upper, 0
         return _run(log.judge, log.done, method, upper, resolution, max_upper, verify, log.bound)
     except _Undecided as stop:
         verdict = stop.verdict
@@ -268,56 +273,94 @@ def _run(judge, done, method, upper, resolution, max_upper, verify, bound) -> Se
         raise InfeasibleAtZero(f"the task is infeasible even without payload: {zero.reason}", zero)
     if method == "sweep":
         return _sweep(judge, done, upper, resolution, verify)
-    lo, hi = 0.0, upper
-    while judge(hi).feasible:  # grow the bracket: double the upper bound up to max_upper
-        if hi >= max_upper:
-            return done(hi, hi, f"feasible at the largest upper bound {hi:g} kg (max_upper)", True)
-        lo, hi = hi, min(2.0 * hi, max_upper)
-        bound[0] = hi
-    lo, hi = _bisect(judge, lo, hi, resolution)
+    low, high = zero, judge(upper)
+    while high.feasible:  # grow the bracket: double the upper bound up to max_upper
+        if high.payload >= max_upper:
+            top = high.payload
+            return done(top, top, f"feasible at the largest upper bound {top:g} kg (max_upper)",
+                        True)  # fmt: skip
+        low, high = high, judge(min(2.0 * high.payload, max_upper))
+        bound[0] = high.payload
+    lo, hi = _narrow(judge, low, high, resolution)
     for k in range(1, verify + 1):
         judge(lo * k / (verify + 1), verifying=True)
     return done(lo, hi, f"bracket narrower than the resolution {resolution:g} kg")
 
 
-GUESS_WIDTH = 0.02
-"""The guided bisection's first half-width, as a share of the guess."""
+GUESS_ABOVE = 1.3
+"""With a guess, the bisection's first upper bound is ``GUESS_ABOVE`` guess + 2 resolution:
+on the paper's workspace map a cell's capacity is within about 30 % above the cell's before
+it in two thirds of its rows' steps, and a bound below the answer only costs its doubling."""
 
 
-def _guided(judge, done, guess, resolution, max_upper, bound) -> SearchResult:
-    """Bisection from a guessed bracket (see :func:`search`)."""
-    width = max(2.0 * resolution, GUESS_WIDTH * guess)
-    lo, hi = max(0.0, guess - width), min(max_upper, guess + width)
-    if hi <= lo:
-        hi = min(max_upper, lo + width)
-    while judge(hi).feasible:  # the top end moved up until infeasible: by w, then doubling
-        if hi >= max_upper:
-            return done(hi, hi, f"feasible at the largest upper bound {hi:g} kg (max_upper)", True)
-        lo, hi = hi, min(max_upper, max(hi + width, 2.0 * hi))
-        bound[0] = hi
-    while lo > 0.0 and not judge(lo).feasible:  # the bottom end moved down: halving
-        hi, lo = lo, max(0.0, min(lo - width, 0.5 * lo))
-        if lo < resolution:
-            lo = 0.0
-    lo, hi = _bisect(judge, lo, hi, resolution)
-    zero = judge(0.0, verifying=lo > 0.0)
-    if not zero.feasible:
-        raise InfeasibleAtZero(f"the task is infeasible even without payload: {zero.reason}", zero)
-    return done(lo, hi, f"bracket narrower than the resolution {resolution:g} kg (from a guess "
-                f"of {guess:g} kg)")  # fmt: skip
-
-
-def _bisect(judge, lo: float, hi: float, resolution: float) -> tuple[float, float]:
-    """[lo feasible, hi infeasible] halved until narrower than ``resolution``."""
+def _narrow(judge, low: Verdict, high: Verdict, resolution: float) -> tuple[float, float]:
+    """The bracket [low feasible, high infeasible] narrowed until it is at most
+    ``resolution`` wide: Brent's method (Brent 1973, ch. 4; the steps of scipy's
+    ``brentq``) on the verdicts' :attr:`~Verdict.excess`, whose steps interpolate where the
+    excess says the turning is (inverse quadratic, or secant), and halve the bracket when
+    interpolation does not shrink it fast enough. Whatever the steps, the bracket's ends
+    are always a feasible and an infeasible verdict, so the answer is a bisection's to the
+    resolution; a verdict without an excess (±1) leaves only the halving."""
+    delta = 0.5 * resolution  # the smallest step, and half the final bracket
+    grid = resolution / 64.0
+    x_pre, f_pre = low.payload, _signed(low)
+    x_cur, f_cur = high.payload, _signed(high)
+    x_blk = f_blk = s_pre = s_cur = 0.0
     for _ in range(MAX_EVALUATIONS):
-        if hi - lo <= resolution:
+        if (f_pre < 0.0) != (f_cur < 0.0):  # the ends across the turning: cur and blk
+            x_blk, f_blk = x_pre, f_pre
+            s_pre = s_cur = x_cur - x_pre
+        if abs(f_blk) < abs(f_cur):  # cur the end nearer the turning by its excess
+            x_pre, x_cur, x_blk = x_cur, x_blk, x_cur
+            f_pre, f_cur, f_blk = f_cur, f_blk, f_cur
+        s_bis = 0.5 * (x_blk - x_cur)
+        if abs(s_bis) <= delta:
             break
-        mid = 0.5 * (lo + hi)
-        if judge(mid).feasible:
-            lo = mid
-        else:
-            hi = mid
-    return lo, hi
+        s_bis_taken = True
+        if abs(s_pre) > delta and abs(f_cur) < abs(f_pre):
+            s_try = _interpolated(x_pre, f_pre, x_cur, f_cur, x_blk, f_blk)
+            if s_try is not None and 2.0 * abs(s_try) < min(abs(s_pre), 3.0 * abs(s_bis) - delta):
+                s_pre, s_cur, s_bis_taken = s_cur, s_try, False
+        if s_bis_taken:
+            s_pre = s_cur = s_bis
+        x_pre, f_pre = x_cur, f_cur
+        x_cur += s_cur if abs(s_cur) > delta else math.copysign(delta, s_bis)
+        # on a grid of resolution / 64 (the steps are at least resolution / 2 from either
+        # end, so this keeps them inside): an answer does not carry the excess's rounding,
+        # in which the compiled and the Python loops differ (1e-10, not to the bit)
+        x_cur = round(x_cur / grid) * grid
+        s_cur = x_cur - x_pre
+        f_cur = _signed(judge(x_cur))
+    else:  # Brent's steps take at most about (log2(width / resolution))^2 < 10,000
+        raise SearchError(f"the bracket did not narrow in {MAX_EVALUATIONS} simulations")
+    ends = sorted(((x_cur, f_cur), (x_blk, f_blk)), key=lambda end: end[1])
+    return ends[0][0], ends[1][0]
+
+
+def _interpolated(x_pre, f_pre, x_cur, f_cur, x_blk, f_blk) -> float | None:
+    """Brent's step from cur to where the excess interpolates to zero: the secant through
+    pre and cur when pre is the far end, else inverse quadratic through all three; None
+    when the points are degenerate (equal excesses)."""
+    try:
+        if x_pre == x_blk:
+            return -f_cur * (x_cur - x_pre) / (f_cur - f_pre)
+        d_pre = (f_pre - f_cur) / (x_pre - x_cur)
+        d_blk = (f_blk - f_cur) / (x_blk - x_cur)
+        return -f_cur * (f_blk * d_blk - f_pre * d_pre) / (d_blk * d_pre * (f_blk - f_pre))
+    except ZeroDivisionError:
+        return None
+
+
+def _signed(verdict: Verdict) -> float:
+    """The verdict's excess with the sign of its feasibility (negative feasible, positive
+    infeasible; ±1 without an excess), which is what the bracket's ends are told apart by."""
+    e = verdict.excess
+    if e is None or not math.isfinite(e):
+        return -1.0 if verdict.feasible else 1.0
+    return min(e, -_TINY) if verdict.feasible else max(e, _TINY)
+
+
+_TINY = 5e-324
 
 
 def _sweep(judge, done, upper, resolution, verify) -> SearchResult:

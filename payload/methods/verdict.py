@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -24,6 +25,12 @@ class Verdict:
     [T, T + hold]; feasible needs margin <= tolerance. Without saturation ``torque_ratio``
     is the worst |τ_i| / U_i over the run (usage of the speed-torque bound in general), and
     feasible needs it <= 1 too.
+
+    ``excess`` says how far the payload is from the verdict's turning: :func:`excess` of the
+    largest of the criteria's ratios to their bounds (margin / tolerance, the torque ratio,
+    the holding usage), <= 0 when those hold; None when the verdict has no such measure (a
+    run that did not finish, a joint limit broken). The search places its steps by it
+    (:func:`payload.methods.search.search`); it decides nothing.
     """
 
     payload: float
@@ -32,6 +39,7 @@ class Verdict:
     torque_ratio: float | None
     reason: str
     simulation: SimulationResult = field(repr=False, compare=False)
+    excess: float | None = field(default=None, compare=False)
 
     @property
     def conclusive(self) -> bool:
@@ -48,6 +56,15 @@ class Verdict:
             "reason": self.reason,
             "conclusive": self.conclusive,
         }
+
+
+def excess(ratio: float) -> float:
+    """A verdict's :attr:`Verdict.excess` from its largest ratio to a bound (1 on the
+    bound): sqrt(ratio) - 1. On the paper's arm the tracking margin grows about as the
+    square of the payload's distance past the capacity (Fig. 5 and its workspace map), so
+    the square root makes the excess nearly straight in the payload around the capacity,
+    where the search interpolates."""
+    return math.sqrt(max(ratio, 0.0)) - 1.0
 
 
 def feasibility(
@@ -116,13 +133,12 @@ class Judge:
         positions = payload_positions(arm, run.q[window], compiled=run.engine == "compiled")
         margin = float(np.max(np.linalg.norm(positions - self.target, axis=1)))
         reasons = []
-        unheld = self._unheld(float(payload))
+        held, unheld = self._held(float(payload))
         if unheld:
             reasons.append(unheld)
-        if task.limits:
-            broken = first_violation(arm, run.t, run.q, run.v)
-            if broken:
-                reasons.append(broken)
+        broken = first_violation(arm, run.t, run.q, run.v) if task.limits else None
+        if broken:
+            reasons.append(broken)
         if margin > task.tolerance:
             reasons.append(
                 f"payload frame {margin * 1e3:.2f} mm from the goal after T "
@@ -135,21 +151,26 @@ class Judge:
                 f"({arm.joint_names[i]} at t = {run.t[k]:.3f} s)"
             )
         feasible = not reasons
+        worst = max(margin / task.tolerance, held, 0.0 if ratio is None else ratio)
         return Verdict(
-            float(payload), feasible, margin, ratio, "; ".join(reasons) if reasons else "ok", run
-        )
+            float(payload), feasible, margin, ratio, "; ".join(reasons) if reasons else "ok",
+            run, None if broken else excess(worst),
+        )  # fmt: skip
 
-    def _unheld(self, payload: float) -> str | None:
-        """Why the motors cannot hold ``payload`` at rest at q0 or qf, or None: the task
-        starts and ends at rest, so a loop that lets the arm sag at the start (a tracking law
-        carrying more than the holding capacity) does not do the task."""
+    def _held(self, payload: float) -> tuple[float, str | None]:
+        """The motors' largest usage holding ``payload`` at rest at q0 and qf, and why they
+        cannot (None when they can): the task starts and ends at rest, so a loop that lets
+        the arm sag at the start (a tracking law carrying more than the holding capacity)
+        does not do the task."""
         rest = np.zeros((1, self.arm.nv))
+        most, why = 0.0, None
         for end, phi, g0 in self.ends:
             usage = self.motor.usage((g0 + payload * phi)[None, :], rest)[0]
             i = int(np.argmax(usage))
-            if usage[i] > 1.0 + 1e-12:
-                return (
+            if usage[i] > 1.0 + 1e-12 and why is None:
+                why = (
                     f"the motors cannot hold {payload:.4g} kg at rest at {end} (joint "
                     f"{self.arm.joint_names[i]} needs {usage[i]:.3f} x its capacity)"
                 )
-        return None
+            most = max(most, float(usage[i]))
+        return most, why
