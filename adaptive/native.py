@@ -16,8 +16,6 @@ for ``engine="compiled"`` then raises, saying why).
 from __future__ import annotations
 
 import importlib.machinery
-import importlib.util
-import pkgutil
 import weakref
 from pathlib import Path
 
@@ -54,6 +52,9 @@ def _load() -> tuple[object | None, str]:
             else "adaptive._native is not installed (the package was built without a C++ "
             "compiler, or with -Ccmake.define.PAYLOAD_NATIVE=OFF)"
         )
+        import pkgutil  # the fallback's only (start-up)
+        from importlib.util import module_from_spec, spec_from_file_location
+
         module = None
         for folder in pkgutil.extend_path([], __package__):
             if Path(folder).resolve() == here:
@@ -61,9 +62,8 @@ def _load() -> tuple[object | None, str]:
             for suffix in importlib.machinery.EXTENSION_SUFFIXES:
                 candidate = Path(folder) / f"_native{suffix}"
                 if candidate.is_file():
-                    spec = importlib.util.spec_from_file_location(f"{__package__}._native",
-                                                                  candidate)  # fmt: skip
-                    module = importlib.util.module_from_spec(spec)
+                    spec = spec_from_file_location(f"{__package__}._native", candidate)
+                    module = module_from_spec(spec)
                     spec.loader.exec_module(module)
                     break
             if module is not None:

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import os
 import sys
-import tempfile
 import threading
 
 import pinocchio as pin
@@ -20,7 +19,7 @@ _LOCK = threading.Lock()
 
 def build_model_from_xml(text: str, source: str) -> pin.Model:
     """``pinocchio.buildModelFromXML(text)``, urdfdom's messages captured."""
-    with _LOCK, tempfile.TemporaryFile(mode="w+b") as sink:
+    with _LOCK, _sink() as sink:
         sys.stderr.flush()
         saved = os.dup(2)
         os.dup2(sink.fileno(), 2)
@@ -41,3 +40,14 @@ def build_model_from_xml(text: str, source: str) -> pin.Model:
         "",
     )
     raise URDFParseError(source, f"{first} ({error})" if first else str(error).splitlines()[0])
+
+
+def _sink():
+    """A file for urdfdom's messages: an anonymous file in memory (Linux's ``memfd``), else
+    a temporary file (``tempfile`` and what it imports load only then: start-up)."""
+    try:
+        return open(os.memfd_create("urdfdom-messages", os.MFD_CLOEXEC), "w+b")
+    except (AttributeError, OSError):
+        import tempfile
+
+        return tempfile.TemporaryFile(mode="w+b")

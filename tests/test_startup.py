@@ -12,10 +12,13 @@ import pytest
 
 HEAVY = ("scipy", "dask", "distributed", "pandas", "pyarrow", "casadi", "toppra", "matplotlib")
 """Loaded only where a map, a plot or the optimal, path or trajectory method runs."""
-SPARED = ("importlib.metadata", "importlib.resources", "numpy.random", "tempfile", "email")
+SPARED = ("importlib.metadata", "importlib.resources", "numpy.random", "tempfile", "email",
+          "shutil", "pkgutil")  # fmt: skip
 """Left out of start-up: the version is read for ``--version`` alone, the bundled files
 are read by path, the parameter map's bodies are written out (robot.arm), a result file's
-temporary file is made when one is written."""
+temporary file is made when one is written, the URDF parser's messages go to a file in
+memory (Linux), the help's width is asked of ``os``, and the compiled module is looked for
+elsewhere only when it is not beside its package."""
 
 PROBE = """
 import contextlib, io, json, sys
@@ -39,6 +42,5 @@ def test_a_command_loads_only_what_it_needs(argv):
     if argv == ["--version"]:  # reads the distribution's metadata, and what that loads
         assert "importlib.metadata" in modules
         return
-    # parser_output's temporary file for the URDF parser's output is the one tempfile a
-    # run makes
-    assert [m for m in SPARED if m in modules and not (m == "tempfile" and not argv)] == []
+    spared = SPARED if sys.platform == "linux" else tuple(m for m in SPARED if m != "tempfile")
+    assert [m for m in spared if m in modules] == []

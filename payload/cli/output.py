@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import errno
 import os
-import shutil
 from pathlib import Path
 
 from robot.files import write_bytes_atomic, write_text_atomic
@@ -117,14 +116,14 @@ class ResultSet:
             os.chmod(self.path, 0o777 & ~_umask())
             (self.path / MARKER).write_text(_NOTE)
         except BaseException:  # a full disk, an interrupt: nothing left behind
-            shutil.rmtree(self.path, ignore_errors=True)
+            _rmtree(self.path)
             raise
         return self
 
     def __exit__(self, kind, value, traceback) -> None:
         assert self.path is not None
         if kind is not None:
-            shutil.rmtree(self.path, ignore_errors=True)
+            _rmtree(self.path)
             return
         self.commit()
 
@@ -138,7 +137,7 @@ class ResultSet:
             for _ in range(5):  # another run may put its set in place between two steps
                 if target.is_dir():
                     if _exchange(new, target):
-                        shutil.rmtree(new, ignore_errors=True)  # now holds the old set
+                        _rmtree(new)  # now holds the old set
                         return
                     # no atomic exchange on this file system: move the old set aside first
                     import tempfile
@@ -149,7 +148,7 @@ class ResultSet:
                     except FileNotFoundError:
                         pass
                     finally:
-                        shutil.rmtree(old, ignore_errors=True)
+                        _rmtree(old)
                 try:
                     os.rename(new, target)
                     return
@@ -158,7 +157,7 @@ class ResultSet:
                         raise
             raise PayloadError(f"could not put the results in place at {target}")
         except BaseException:
-            shutil.rmtree(new, ignore_errors=True)
+            _rmtree(new)
             raise
 
 
@@ -179,3 +178,11 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+def _rmtree(path: Path) -> None:
+    """``shutil.rmtree(path, ignore_errors=True)``, imported when a set is replaced
+    (``shutil`` brings the archive modules: start-up)."""
+    import shutil
+
+    shutil.rmtree(path, ignore_errors=True)
