@@ -10,8 +10,12 @@ Lagrangian is its limited-memory quasi-Newton approximation (no second derivativ
 
 from __future__ import annotations
 
+import ctypes
+import functools
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -39,7 +43,30 @@ def _casadi():
             "the ipopt solver needs CasADi (a dependency: pip install casadi); "
             "or use solver='slsqp'"
         ) from exc
+    _one_blas_thread(Path(casadi.__file__).parent)
     return casadi
+
+
+BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")
+"""The environment variables by which one sets OpenBLAS's threads oneself."""
+
+
+@functools.cache
+def _one_blas_thread(folder: Path) -> None:
+    """CasADi's own OpenBLAS (the BLAS of IPOPT's MUMPS) on one thread, unless the
+    environment sets its threads (:data:`BLAS_THREADS`). Its threads make these small
+    factorisations slower, and they take the other cores from a map's workers: on 2 cores,
+    a UR5 program of 80 knots took 1.71 s of wall time and 3.4 s of CPU with them, 0.86 s
+    of both without (``benchmarks/optimal_knots.py``). numpy's OpenBLAS is another library,
+    left as it is."""
+    if any(name in os.environ for name in BLAS_THREADS):
+        return
+    for library in sorted(folder.glob("libcasadi-tp-openblas.so*")):
+        try:
+            ctypes.CDLL(str(library)).openblas_set_num_threads(1)
+        except (OSError, AttributeError):
+            continue
+        return
 
 
 def solve(
@@ -77,6 +104,10 @@ def solve(
         "ipopt.max_iter": int(max_iterations),
         "ipopt.tol": float(tol),
         "ipopt.constr_viol_tol": 1e-9,
+        # MUMPS's approximate minimum fill ordering: the payload's column of the Jacobian
+        # is dense, which the default (chosen by MUMPS) factorises with more fill at 80
+        # knots and up (UR5, one thread: 80 knots 0.76 -> 0.48 s, 160 knots 1.77 -> 1.19 s)
+        "ipopt.mumps_pivot_order": 2,
         "ipopt.print_level": 0,
         "ipopt.sb": "yes",
         "print_time": False,
