@@ -289,8 +289,10 @@ def _run(judge, done, method, upper, resolution, max_upper, verify, bound) -> Se
 
 GUESS_ABOVE = 1.3
 """With a guess, the bisection's first upper bound is ``GUESS_ABOVE`` guess + 2 resolution:
-on the paper's workspace map a cell's capacity is within about 30 % above the cell's before
-it in two thirds of its rows' steps, and a bound below the answer only costs its doubling."""
+on the paper's 16x16 workspace map a cell's capacity is at most 1.3 times the one of the
+cell before it in its row in 26 of the 43 steps between two answers (the neighbours differ
+by 0.4-2.5 times), and a bound below the answer only costs its doubling (1.1-1.5 measured
+as well as 1.3, within 2 % in total simulations)."""
 
 
 def _narrow(judge, low: Verdict, high: Verdict, resolution: float) -> tuple[float, float]:

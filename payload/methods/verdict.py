@@ -60,10 +60,12 @@ class Verdict:
 
 def excess(ratio: float) -> float:
     """A verdict's :attr:`Verdict.excess` from its largest ratio to a bound (1 on the
-    bound): sqrt(ratio) - 1. On the paper's arm the tracking margin grows about as the
-    square of the payload's distance past the capacity (Fig. 5 and its workspace map), so
-    the square root makes the excess nearly straight in the payload around the capacity,
-    where the search interpolates."""
+    bound): sqrt(ratio) - 1. Past the capacity the tracking margin grows faster than the
+    payload (5.0, 7.3, 12.3, 26.3 mm at 1, 1.1, 1.25 and 1.5 times it on a cell of the paper's
+    workspace map); of the transforms tried there (the ratio less 1, its logarithm, its 0.3,
+    0.5 and 0.7 powers), the square root and the 0.3 power left the search the fewest
+    simulations (390 and 385 over the map's 55 answers, against 401 and 494 for the
+    logarithm and the ratio itself)."""
     return math.sqrt(max(ratio, 0.0)) - 1.0
 
 
