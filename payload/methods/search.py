@@ -189,6 +189,11 @@ def search(
         raise SearchError(f"oracle must be a function m -> Verdict, got {type(oracle).__name__}")
     upper, resolution, max_upper = _check_settings(upper, resolution, method, max_upper)
     verify = whole("verify", verify, 0, 100, SearchError)
+    if guess is not None:
+        guess = number("guess", guess, 0.0, MAX_PAYLOAD, SearchError, "kg")
+        if method == "bisection":
+            upper = min(max_upper, max(resolution, GUESS_ABOVE * guess + 2.0 * resolution))
+            verify = 0
     if method == "bisection":
         total = 2 + math.ceil(math.log2(upper / resolution)) + verify
     else:
@@ -196,12 +201,7 @@ def search(
     log = _Log(
         oracle, method, resolution, upper, tracker(progress, total, f"max payload ({method})")
     )
-    if guess is not None:
-        guess = number("guess", guess, 0.0, MAX_PAYLOAD, SearchError, "kg")
     try:
-        if guess is not None and method == "bisection":
-            upper = min(max_upper, max(resolution, GUESS_ABOVE * guess + 2.0 * resolution))
-            log.bound[0], verify = upper, 0
         return _run(log.judge, log.done, method, upper, resolution, max_upper, verify, log.bound)
     except _Undecided as stop:
         verdict = stop.verdict
