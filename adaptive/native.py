@@ -29,7 +29,7 @@ from .laws import LawForm
 from .loop import Loop
 from .trajectory import Quintic, Reference, SetPoint, SetPoints, Trajectory
 
-INTERFACE = 6
+INTERFACE = 7
 """The version of the compiled module's interface this file calls (``_native.INTERFACE``)."""
 
 
@@ -139,7 +139,7 @@ def _build(arm: Arm) -> object:
         inertias.append(_inertia_row(model.inertias[j]))
     mass_map, moments_map, params = arm.gravity_maps()
     try:
-        return _native.make_arm(
+        twin = _native.make_arm(
             parents,
             types,
             np.array(axes),
@@ -155,6 +155,14 @@ def _build(arm: Arm) -> object:
         )
     except ValueError as exc:
         raise Unsupported(f"{arm.name}: {exc}") from None
+    drives = arm.drives
+    if drives.has_friction:
+        twin.set_friction(
+            np.asarray(drives.viscous, dtype=float),
+            np.asarray(drives.coulomb, dtype=float),
+            float(drives.width),
+        )
+    return twin
 
 
 def _inertia_row(inertia: object) -> np.ndarray:

@@ -4,7 +4,10 @@ A bound law (:class:`~adaptive.laws.BoundLaw`) states its torque demand, the rat
 state and, optionally, its affine form τ = c + K x. The plant turns that into the closed
 loop's right-hand side x' = f(t, x), x = (q, q̇, z): the applied torque is the demand
 clipped to the motors' bounds, the accelerations come from Pinocchio's ABA on the model
-with the true payload (the correction to eq (41): only the controller sees θ̂). Where the
+with the true payload (the correction to eq (41): only the controller sees θ̂). The drives
+enter here and only here: the rotor inertia is the model's armature (ABA includes it), and
+the joints' friction b q̇ + f_c tanh(q̇ / v_s) (:class:`robot.Drives`) is taken from the
+motors' torque before ABA (``net``). Where the
 law is affine the demand is c + K x, one product per evaluation; the same form gives the
 switching functions whose sign changes mark the saturation's kinks, and the demand reported
 on the output grid, so that what is integrated and what is reported come from one place.
@@ -36,6 +39,20 @@ def _no_clip(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return u
 
 
+def _net(clip: Clip, arm: Arm) -> Clip:
+    """net(u, v): the torque that drives the links, the clipped demand less the joints'
+    friction at v (the clip itself for frictionless drives: the same bits as without)."""
+    drives = arm.drives
+    if not drives.has_friction:
+        return clip
+    friction = drives.friction
+
+    def net(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return clip(u, v) - friction(v)
+
+    return net
+
+
 class Plant:
     """The arm with a payload (kg) and, when saturating, its motors."""
 
@@ -46,11 +63,12 @@ class Plant:
         self.data = self.model.createData()
         self.motor = motor
         self.clip = clipper(motor)
+        self.net = _net(self.clip, arm)
 
     def closed_loop(self, law: BoundLaw) -> Rhs:
         """x' = f(t, x) of the closed loop under ``law``."""
         n, n2 = self.nv, 2 * self.nv
-        model, data, clip = self.model, self.data, self.clip
+        model, data, clip = self.model, self.data, self.net
         aba, concat, dot = pin.aba, np.concatenate, np.dot
         rate = law.rate
         affine = law.affine()

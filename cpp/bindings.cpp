@@ -196,10 +196,22 @@ void bind_settings(nb::module_& m) {
 
 NB_MODULE(_native, m) {
   m.doc() = "The saturated closed loop, compiled (adaptive.native is its Python side).";
-  m.attr("INTERFACE") = 6;  // adaptive.native.INTERFACE: raise both when the interface changes
+  m.attr("INTERFACE") = 7;  // adaptive.native.INTERFACE: raise both when the interface changes
   bind_settings(m);
   nb::class_<NativeArm>(m, "NativeArm")
       .def_prop_ro("nv", [](const NativeArm& a) { return a.dynamics.nv(); })
+      .def(
+          "set_friction",
+          [](NativeArm& a, const VectorXd& viscous, const VectorXd& coulomb, double width) {
+            const int n = a.dynamics.nv();
+            if (viscous.size() != n || coulomb.size() != n || !(width > 0.0))
+              throw std::invalid_argument("friction: nv viscous and Coulomb values, width > 0");
+            a.viscous = viscous;
+            a.coulomb = coulomb;
+            a.width = width;
+            a.friction = viscous.any() || coulomb.any();
+          },
+          "The joints' friction b v + f_c tanh(v / width), N m (robot.Drives).")
       .def(
           "aba",
           [](NativeArm& a, const VectorXd& q, const VectorXd& v, const VectorXd& tau) {

@@ -337,6 +337,10 @@ struct Loop {
     ++nfev;
     demand(t, x, u);
     motor.clip(u, x.segment(n, n), tau);
+    if (arm.friction) {
+      const auto v = x.segment(n, n).array();
+      tau.array() -= arm.viscous.array() * v + arm.coulomb.array() * (v / arm.width).tanh();
+    }
     plant.aba(x.head(n), x.segment(n, n), tau, acc);
     dx.head(n) = x.segment(n, n);
     dx.segment(n, n) = acc;

@@ -79,6 +79,11 @@ struct NativeArm {
   MatrixXd mass_map;     // 10 (njoints - 1) x 1: the payload's shape, per kg
   MatrixXd moments_map;  // 10 (njoints - 1) x 4: per (m, m c) in the payload frame
   VectorXd params;       // 10 (njoints - 1): the arm's own parameters
+  // the joints' friction (robot/drives.py): b v + f_c tanh(v / width), taken from the
+  // motors' torque before ABA (the plant's one place for it); off when `friction` is false
+  bool friction = false;
+  VectorXd viscous, coulomb;
+  double width = 1.0;
 };
 
 constexpr double AT_START = 1e-9;  // s: a root this close to a step's start is already made

@@ -41,9 +41,11 @@ class Binding:
     @property
     def kind(self) -> str:
         """What binds, in a word or two: ``motor``, ``velocity limit``, ``position limit``,
-        ``holding at rest``, ``tolerance`` (the closed loop misses the goal) or ``other``."""
+        ``holding at rest``, ``tolerance`` (the closed loop misses the goal), ``thermal``
+        (the RMS torque over the cycle at a continuous torque) or ``other``."""
         words = self.reason.lower()
-        for key, kind in (("velocity limit", "velocity limit"), ("at rest", "holding at rest"),
+        for key, kind in (("continuous torque", "thermal"),
+                          ("velocity limit", "velocity limit"), ("at rest", "holding at rest"),
                           ("range", "position limit"), ("position limit", "position limit"),
                           ("from the goal", "tolerance"), ("tolerance", "tolerance"),
                           ("motor", "motor"), ("torque", "motor")):  # fmt: skip

@@ -61,6 +61,7 @@ def describe(arm: Arm) -> dict:
             else None
         ),
         "default_task": {"q0": q0, "qf": qf, "duration": duration, "rule": default_task.RULE},
+        "drives": arm.drives.to_dict(arm.joint_names),
         "warnings": list(arm.warnings),
     }
 
@@ -91,6 +92,12 @@ def describe_text(arm: Arm) -> list[str]:
     frames = d["payload_frames"]
     shown = ", ".join(frames[-8:]) + (f" (and {len(frames) - 8} more)" if len(frames) > 8 else "")
     lines.append(f"payload frames (--payload-frame): {shown}; default {d['payload_frame']}")
+    drives = arm.drives
+    if drives.is_ideal:
+        lines.append("drives: ideal (no friction, rotor inertia or continuous torque given)")
+    else:
+        lines.append(f"drives (friction b v + f_c tanh(v / {drives.width:g} rad/s)):")
+        lines.extend("  " + line for line in drives.describe(arm.joint_names))
     task = d["default_task"]
     lines.append(
         "default task: " + ",".join(f"{x:.4g}" for x in task["q0"]) + " to "

@@ -115,6 +115,10 @@ class Setup:
         if arm.mount is not None:
             parts.append(f"mounted {arm.mount}")
         parts.append(self.motor.describe(arm.effort_units))
+        if not arm.drives.is_ideal:
+            parts.append(drives_summary(arm))
+        if self.task.dwell:
+            parts.append(f"repeated with a dwell of {self.task.dwell:g} s")
         if arm.provenance.tip:
             parts.append(f"the chain to {arm.provenance.tip} moves ({arm.nv} joints)")
         if arm.locked:
@@ -147,6 +151,7 @@ class Setup:
                 "motor": self.motor.describe(arm.effort_units),
                 "payload": arm.payload.describe(),
                 "locked": arm.locked,
+                "drives": arm.drives.to_dict(arm.joint_names),
                 "model_warnings": list(arm.warnings),
                 "limits": {
                     "enforced": self.task.limits,
@@ -189,7 +194,50 @@ def make_arm(scenario: Scenario | None = None, spec: ArmSpec | None = None) -> A
         arm = arm.with_tool(fixed.mass, fixed.com, fixed.inertia, label=load.describe())
     elif load is not None:
         arm.tool = (load.describe(), None)
-    return arm
+    return with_drives(arm, spec)
+
+
+def drives_summary(arm: Arm) -> str:
+    """The drives in a few words for the header: what is given, and from where."""
+    drives, parts = arm.drives, []
+    for field, label, unit in (("viscous", "viscous", "N m s/rad"), ("coulomb", "Coulomb", "N m"),
+                               ("armature", "armature", "kg m^2"),
+                               ("continuous", "continuous", "N m")):  # fmt: skip
+        values = getattr(drives, field)
+        known = np.isfinite(values) & (values != 0)
+        if np.any(known):
+            shown = [f"{x:g}" if k else "-" for x, k in zip(values, known, strict=True)]
+            where = sorted({drives.source(field, i) for i in np.flatnonzero(known)})
+            parts.append(f"{label} [{', '.join(shown)}] {unit} ({'/'.join(where)})")
+    return "drives: " + ", ".join(parts)
+
+
+def with_drives(arm: Arm, spec: ArmSpec) -> Arm:
+    """The arm with the drives the spec gives over the model file's (:mod:`robot.drives`):
+    a drives file's values first, then the options' (one value per joint, or one for all)."""
+    from robot.drives import FIELDS, apply, read_drives_file
+
+    drives = arm.drives
+    if spec.drives_file is not None:
+        values, width = read_drives_file(spec.drives_file, arm.joint_names)
+        drives = apply(drives, values, "file", width)
+    options = {}
+    for field in FIELDS:
+        given = per_joint(f"the {field.replace('_', ' ')}", getattr(spec, DRIVE_OPTIONS[field]),
+                          arm.nv)  # fmt: skip
+        if given is not None:
+            options[field] = dict(enumerate(given))
+    drives = apply(drives, options, "option", spec.friction_width)
+    return arm if drives is arm.drives else arm.with_drives(drives)
+
+
+DRIVE_OPTIONS = {
+    "viscous": "friction_viscous",
+    "coulomb": "friction_coulomb",
+    "armature": "armature",
+    "continuous": "continuous_torque",
+}
+"""Each drive field's option in :class:`~payload.specs.ArmSpec`."""
 
 
 def _load_arm(scenario: Scenario | None, spec: ArmSpec, options: dict) -> Arm:
@@ -354,7 +402,8 @@ def _task(arm: Arm, scenario: Scenario | None, spec: TaskSpec) -> tuple[Task, st
     if scenario is not None:
         own = scenario.task(limits=spec.limits)
         q0, qf, solved = _cartesian(arm, spec, list(own.q0), list(own.qf), list(own.q0))
-        task = Task(q0, qf, own.duration, own.tolerance, own.hold, own.limits)
+        task = Task(q0, qf, own.duration, own.tolerance, own.hold, own.limits,
+                    _or(spec.dwell, 0.0))  # fmt: skip
         filled = "; ".join(solved)
     else:
         _check_lengths(arm, spec)
@@ -364,7 +413,7 @@ def _task(arm: Arm, scenario: Scenario | None, spec: TaskSpec) -> tuple[Task, st
         filled = "; ".join([*solved, rule] if rule else solved)
         task = Task(
             q0, qf, duration, _or(spec.tolerance, Task.tolerance), _or(spec.hold, Task.hold),
-            spec.limits,
+            spec.limits, _or(spec.dwell, 0.0),
         )  # fmt: skip
     task.check(arm)
     return task, filled

@@ -57,7 +57,11 @@ class ArmSpec:
     ``strict`` URDF checks, ``repair_inertia``, the payload's shape and centre of mass
     (``payload_shape``, ``payload_com``) or a multi-body ``load_file``
     (:mod:`payload.load_file`), the ``tip`` frame whose chain moves (a tree robot: the other
-    joints locked), and gravity (a magnitude, or a ``gravity_vector``)."""
+    joints locked), and gravity (a magnitude, or a ``gravity_vector``). The drives
+    (:mod:`robot.drives`) over the model file's: a ``drives_file``, then
+    ``friction_viscous`` (N m s/rad), ``friction_coulomb`` (N m), ``armature`` (kg m²),
+    ``continuous_torque`` (N m), one value per joint or one for every joint, and the Coulomb
+    friction's ``friction_width`` (rad/s)."""
 
     urdf: str | Path | None = None
     robot: str | None = None
@@ -74,6 +78,12 @@ class ArmSpec:
     gravity_vector: Sequence[float] | None = None
     load_file: str | Path | None = None
     tip: str | None = None
+    drives_file: str | Path | None = None
+    friction_viscous: Sequence[float] | None = None
+    friction_coulomb: Sequence[float] | None = None
+    armature: Sequence[float] | None = None
+    continuous_torque: Sequence[float] | None = None
+    friction_width: float | None = None
 
     def __post_init__(self) -> None:
         if self.load_file is not None and (self.payload_shape or self.payload_com):
@@ -122,7 +132,8 @@ class TaskSpec:
     step for the paper's law, the quintic for the tracking laws). ``goal`` (x, y, z, m, world;
     with ``goal_rpy`` its orientation) in place of qf and ``start`` in place of q0: solved by
     the toolkit's IK (:func:`robot.ik.inverse_kinematics`) from q0, and from ``seed`` (default
-    the middle of the ranges)."""
+    the middle of the ranges). ``dwell`` (s): the rest at qf after the move when it is
+    repeated, for the motors' RMS torque over the cycle (:mod:`payload.thermal`)."""
 
     q0: Sequence[float] | None = None
     qf: Sequence[float] | None = None
@@ -135,6 +146,7 @@ class TaskSpec:
     goal_rpy: Sequence[float] | None = None
     start: Sequence[float] | None = None
     seed: Sequence[float] | None = None
+    dwell: float | None = None
 
     def __post_init__(self) -> None:
         if self.reference is not None:

@@ -22,6 +22,8 @@ MAX_HOLD = 100.0
 """s: the longest hold window accepted."""
 MAX_TOLERANCE = 1.0
 """m: the largest goal tolerance accepted."""
+MAX_DWELL = 3600.0
+"""s: the longest dwell at rest after the move accepted (the thermal check's cycle)."""
 
 
 def _joints(name: str, value: object, size: int | None = None) -> np.ndarray:
@@ -68,6 +70,10 @@ class Task:
     Feasible when the payload frame is within ``tolerance`` (m) of qf's position over the
     whole window [duration, duration + hold] (s).
 
+    ``dwell`` (s) is the rest at qf after the move when the move is repeated as a cycle:
+    the motors' RMS torque over the cycle (duration + dwell) is checked against their
+    continuous torque (:mod:`payload.thermal`); 0 (the default): the move alone.
+
     With ``limits`` (the default) the arm's joint limits are part of the task
     (:mod:`payload.limits`): q0 and qf within the position ranges, and every motion within
     the ranges and the velocity limits.
@@ -82,6 +88,7 @@ class Task:
     tolerance: float = TOLERANCE
     hold: float = HOLD
     limits: bool = True
+    dwell: float = 0.0
 
     def __init__(
         self,
@@ -91,6 +98,7 @@ class Task:
         tolerance: float = TOLERANCE,
         hold: float = HOLD,
         limits: bool = True,
+        dwell: float = 0.0,
     ) -> None:
         q0a = _joints("q0", q0)
         qfa = _joints("qf", qf, q0a.shape[0])
@@ -107,6 +115,7 @@ class Task:
         if not isinstance(limits, bool):
             raise TaskError(f"limits must be True or False, got {limits!r}")
         object.__setattr__(self, "limits", limits)
+        object.__setattr__(self, "dwell", number("dwell", dwell, 0.0, MAX_DWELL, TaskError, "s"))
 
     @property
     def horizon(self) -> float:
@@ -148,4 +157,5 @@ class Task:
             "tolerance": self.tolerance,
             "hold": self.hold,
             "limits": self.limits,
+            **({"dwell": self.dwell} if self.dwell else {}),
         }

@@ -5,6 +5,7 @@ environment.
 """
 
 from .arm import Arm
+from .drives import Drives
 from .exceptions import (
     DimensionError,
     FrameNotFound,
@@ -35,6 +36,7 @@ def __getattr__(name: str):
 __all__ = [
     "Arm",
     "DimensionError",
+    "Drives",
     "FrameNotFound",
     "InvalidPayload",
     "InvalidShape",

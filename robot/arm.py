@@ -20,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from . import checks as _checks
+from .drives import Drives
 from .exceptions import (
     DimensionError,
     FrameNotFound,
@@ -217,6 +218,15 @@ _BODIES = (
 )
 
 
+def _drives(model: pin.Model, drives: object) -> Drives:
+    """The arm's drives: those the model carries (URDF ``<dynamics>``, MJCF) by default."""
+    if drives is None:
+        return Drives.from_model(model)
+    if not isinstance(drives, Drives) or drives.nv != model.nv:
+        raise ModelError(f"drives must be a robot.Drives for {model.nv} joints, got {drives!r}")
+    return drives
+
+
 def _unit(joint: pin.JointModel) -> str:
     return "m" if "Prismatic" in joint.shortname() else "rad"
 
@@ -259,6 +269,7 @@ class Arm(TwinParameters):
         mount: object = None,
         payload: Payload | None = None,
         provenance: Provenance | None = None,
+        drives: Drives | None = None,
     ) -> None:
         if not isinstance(model, pin.Model):
             raise ModelError(f"model must be a pinocchio.Model, got {type(model).__name__}")
@@ -281,6 +292,8 @@ class Arm(TwinParameters):
         g_base = gravity_in_base(gravity, mount)
         check_model(model, source or model.name)
         self._model = model.copy()
+        self._drives = _drives(self._model, drives)
+        self._model.armature = self._drives.armature.copy()  # RNEA, ABA and CRBA include it
         self._model.gravity = pin.Motion(np.concatenate((g_base, np.zeros(3))))
         self._gravity_vector = g_base
         self._gravity = float(np.linalg.norm(g_base))
@@ -550,6 +563,28 @@ class Arm(TwinParameters):
             self._motor = motor
         return self._motor
 
+    @property
+    def drives(self) -> Drives:
+        """The joints' drives (:class:`robot.drives.Drives`): friction, rotor inertia and the
+        continuous torque; by default what the model file carries (zero without data)."""
+        return self._drives
+
+    def with_drives(self, drives: Drives) -> Arm:
+        """A copy of this arm with other drives (its rotor inertia set as the model's
+        armature, so every dynamics call includes it)."""
+        copy = Arm(
+            self._model,
+            self._payload_frame,
+            gravity=self._gravity_vector,
+            effort_limit=self._effort_limit,
+            payload=self._payload,
+            provenance=self.provenance,
+            drives=drives,
+        )
+        copy._mount = self._mount
+        copy.tool = self.tool
+        return copy
+
     def with_effort_limit(self, effort_limit: float | Sequence[float] | np.ndarray) -> Arm:
         """A copy of this arm with another motor capacity (N m)."""
         copy = Arm(
@@ -559,6 +594,7 @@ class Arm(TwinParameters):
             effort_limit=effort_limit,
             payload=self._payload,
             provenance=self.provenance,
+            drives=self._drives,
         )
         copy._mount = self._mount  # the gravity vector carries it; kept to describe the arm
         copy.tool = self.tool
@@ -573,6 +609,7 @@ class Arm(TwinParameters):
             effort_limit=self._effort_limit,
             payload=payload,
             provenance=self.provenance,
+            drives=self._drives,
         )
         copy._mount = self._mount
         copy.tool = self.tool
@@ -604,6 +641,7 @@ class Arm(TwinParameters):
             effort_limit=self._effort_limit,
             payload=self._payload if payload is None else payload,
             provenance=self.provenance,
+            drives=self._drives,
         )
         copy._mount = self._mount
         copy.tool = (label, body)
@@ -725,6 +763,22 @@ class Arm(TwinParameters):
         return np.array([rnea(model, data, *x) for x in zip(qs, vs, accs, strict=True)]).reshape(
             qs.shape
         )
+
+    def motor_torques(self, q: object, v: object, a: object, payload: float = 0.0) -> np.ndarray:
+        """The motors' torque at N samples, (N, nv) N m: RNEA with the payload (the rotor
+        inertia included) plus the joints' friction b q̇ + f_c tanh(q̇ / v_s)
+        (:attr:`drives`). Equal to :meth:`torques` for frictionless drives."""
+        tau = self.torques(q, v, a, payload)
+        if self._drives.has_friction:
+            tau = tau + self._drives.friction(np.asarray(v, dtype=float).reshape(tau.shape))
+        return tau
+
+    def motor_torque(self, q: object, v: object, a: object, payload: float = 0.0) -> np.ndarray:
+        """:meth:`motor_torques` at one state (q, v, a of length nv), N m."""
+        tau = self.inverse_dynamics(q, v, a, payload)
+        if self._drives.has_friction:
+            tau = tau + self._drives.friction(self.check_v(v))
+        return tau
 
     def torque_derivatives(
         self, q: object, v: object, a: object, payload: float = 0.0

@@ -38,3 +38,32 @@ def _umask() -> int:
 def write_text_atomic(path: str | Path, text: str) -> Path:
     """Write ``text`` (UTF-8) to ``path`` atomically."""
     return write_bytes_atomic(path, text.encode("utf-8"))
+
+
+def read_text_bounded(path: str | Path, limit: int, what: str, error: type[Exception]) -> str:
+    """The UTF-8 text of a regular file of at most ``limit`` bytes (a leading BOM dropped),
+    else ``error`` naming ``what``, the path and the cause: a FIFO, a device (``/dev/zero``)
+    or a folder is refused before it is opened for reading, so no read blocks or grows
+    without end."""
+    import stat
+
+    p = Path(path)
+    try:
+        info = os.stat(p)
+    except OSError as exc:
+        raise error(f"{what} {p}: cannot be read ({exc.strerror or exc})") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise error(f"{what} {p}: not a regular file (a folder, FIFO or device)")
+    if info.st_size > limit:
+        raise error(f"{what} {p}: {info.st_size} bytes, more than the {limit} accepted")
+    try:
+        with open(p, "rb") as fh:
+            data = fh.read(limit + 1)
+    except OSError as exc:
+        raise error(f"{what} {p}: cannot be read ({exc.strerror or exc})") from None
+    if len(data) > limit:
+        raise error(f"{what} {p}: more than the {limit} bytes accepted")
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise error(f"{what} {p}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None

@@ -17,7 +17,7 @@ from payload import (
     quintic_capacity,
 )
 from payload.cli import main
-from robot import Arm, bundled_urdf_path
+from robot import Arm, Drives, bundled_urdf_path
 
 
 @pytest.fixture(scope="module")
@@ -261,11 +261,28 @@ def test_prismatic_joints_are_in_newtons(tmp_path):
 
 
 # ------------------------------------------------------------------ gains that work
+def test_friction_stalls_the_paper_law_on_xarm7():
+    """With the friction of xarm7's URDF the paper's law (PD with gravity compensation, no
+    friction compensation) stops short of the goal: the Coulomb friction holds the joint
+    where Kp e < f_c. The toolkit says so, rather than carry the ideal robot's answer."""
+    arm = Arm.from_example_robot_data("xarm7")
+    assert arm.drives.has_friction and arm.drives.source("viscous", 0) == "model"
+    q0 = mid_range(arm)
+    qf = q0.copy()
+    qf[0] += 1.0
+    law = default_gains(arm, q0, qf).controller(bounds=(0.0, 1000.0))
+    verdict = feasibility(arm, law, Task(q0, qf, 2.0), 0.0)
+    assert not verdict.feasible and "from the goal" in verdict.reason
+
+
 @pytest.mark.parametrize("name", ["ur5", "ur10", "panda", "xarm7"])
 def test_default_gains_move_each_proximal_joint(name):
     """From mid-range, 1 rad on each of the three proximal joints in 2 s, at zero payload,
-    with the URDF's velocity limits: feasible with the default rule."""
+    with the URDF's velocity limits: feasible with the default rule. Ideal drives: xarm7's
+    URDF carries joint friction (viscous 2-10 N m s/rad, Coulomb 1 N m) that the paper's law
+    does not compensate (test_friction_stalls_the_paper_law_on_xarm7)."""
     arm = Arm.from_example_robot_data(name)
+    arm = arm.with_drives(Drives.zero(arm.nv))
     upper = arm.position_limits[1]
     for j in range(3):
         q0 = mid_range(arm)

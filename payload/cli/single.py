@@ -107,6 +107,7 @@ def _main_one(args: argparse.Namespace) -> int:
     data = {"status": result.status.value, **setup.to_dict(), "result": result.to_dict()}
     data["result"]["utilisation"] = result.utilisation(setup.motor, setup.arm.joint_names)
     data["result"]["load"] = _load_at(setup, result)
+    data["result"]["thermal"] = _thermal_at(setup, result)
     if out is not None:
         import matplotlib
 
@@ -129,6 +130,9 @@ def _main_one(args: argparse.Namespace) -> int:
     note = getattr(result.result, "non_monotonic_note", "")
     if note:
         print(f"note: {note}")
+    thermal = data["result"]["thermal"]
+    if thermal is not None and setup.arm.drives.has_thermal:
+        print(_thermal_line(thermal))
     if out is not None:
         print(f"wrote {written}")
     return EXIT_CODES[result.status]
@@ -140,6 +144,30 @@ def _load_at(setup: Setup, result: Capacity) -> dict | None:
     if result.capacity is None or not math.isfinite(result.capacity) or result.capacity <= 0:
         return None
     return setup.load_at(result.capacity).to_dict()
+
+
+def _thermal_at(setup: Setup, result: Capacity) -> dict | None:
+    """Each joint's RMS torque over the cycle (the motion at the capacity and the task's
+    dwell) against its continuous torque (:mod:`payload.thermal`); None without a motion."""
+    motion = result.motion
+    if motion is None or motion.t.size < 2:
+        return None
+    from ..thermal import thermal_report
+
+    return thermal_report(setup.arm, motion.t, motion.q, motion.tau, motion.payload,
+                          setup.task.dwell)  # fmt: skip
+
+
+def _thermal_line(thermal: dict) -> str:
+    parts = [
+        f"{name} {j['rms']:.3g}/{j['continuous']:g} N m ({100 * j['ratio']:.0f} %)"
+        for name, j in thermal["joints"].items()
+        if j["continuous"] is not None
+    ]
+    text = f"RMS torque over the {thermal['cycle']:.3g} s cycle: " + ", ".join(parts)
+    if thermal["over"]:
+        text += f"; over the continuous torque: {', '.join(thermal['over'])}"
+    return text
 
 
 def _print_table(rows: list[tuple[str, Capacity, float | None]]) -> None:

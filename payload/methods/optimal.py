@@ -268,7 +268,7 @@ class _Problem:
     def constraints(self, x: np.ndarray) -> np.ndarray:
         q, v, a, m = self.motion(x)
         m = max(m, 0.0)
-        tau = self.arm.torques(q, v, a, m)
+        tau = self.arm.motor_torques(q, v, a, m)
         lo, hi = self.motor.bounds(v)
         return np.concatenate(((hi - tau) / self.scale, (tau - lo) / self.scale), axis=None)
 
@@ -279,6 +279,10 @@ class _Problem:
         n = self.n
         # dτ_k/dP_j = dτ/dq B0[k, j] + dτ/dv B1[k, j] + dτ/da B2[k, j], free j only
         derivatives = np.stack(self.arm.torque_derivatives(q, v, a, m))  # (3, nk, n, n)
+        drives = self.arm.drives
+        if drives.has_friction:  # the joints' friction: d/dv of b v + f_c tanh(v / v_s)
+            idx = np.arange(self.n)
+            derivatives[1][:, idx, idx] += drives.friction_slope(v)
         block = np.einsum("spic,sp->pic", derivatives[:, self._k], self._basis)  # (P, n, n)
         # the bounds move with v for speed-torque motors: d(hi)/dx = -K2 dv/dx, and v_i
         # depends on point j's joint i through B1[k, j]
@@ -727,7 +731,7 @@ def _evaluate(arm: Arm, spline: _Spline, motor: MotorLimits, x: np.ndarray, t: n
     """q, v, a, τ and the excess of τ over the bounds (N m, per sample) of the motion x."""
     P, m = spline.control_points(x[:-1]), float(max(x[-1], 0.0))
     q, v, a = spline.motion(P, t)
-    tau = arm.torques(q, v, a, m)
+    tau = arm.motor_torques(q, v, a, m)
     lo, hi = motor.bounds(v)
     excess = np.maximum(tau - hi, lo - tau).max(axis=1)
     return q, v, a, tau, m, excess
@@ -774,7 +778,7 @@ def check_open_loop(
             def torque(t: np.ndarray, start: float = start, end: float = end) -> np.ndarray:
                 # inside interval k only: its end belongs to the next interval's polynomial
                 s = np.minimum(start + np.asarray(t, dtype=float), end - 1e-12 * (end - start))
-                return arm.torques(*spline.motion(P, s), m)
+                return arm.motor_torques(*spline.motion(P, s), m)
 
             step = h / max(1, round(h / dt))
             piece = _open_loop(arm, torque, planned_q[k], planned_v[k], h, step, m, motor)

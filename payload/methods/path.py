@@ -44,6 +44,37 @@ from .verdict import Verdict, excess
 DEFAULT_GRIDPOINTS = 400
 _UNLIMITED_SPEED = 1e6
 """rad/s: the velocity bound toppra is given for a joint without a velocity limit."""
+FRICTION_ITERATIONS = 12
+"""toppra solves at most, per payload, for the friction along the path to settle."""
+FRICTION_TOLERANCE = 1e-6
+"""N m: two solves' frictions at every grid point within this: settled."""
+_SHIFTED: dict = {}
+
+
+def _shifted(constraint):
+    """toppra's joint torque constraint with a known torque ``shift`` (N + 1, nv) added at
+    each grid point (the joints' friction along the path; None: nothing added)."""
+    if "class" not in _SHIFTED:
+        from toppra.constraint.linear_constraint import canlinear_colloc_to_interpolate
+
+        class ShiftedTorque(constraint.JointTorqueConstraint):
+            """With a shift, the constraint holds at both ends of every interval (toppra's
+            interpolation scheme): the friction changes fastest where the path slows to
+            rest, and a bound met at an interval's start alone is exceeded at its end."""
+
+            shift = None
+
+            def compute_constraint_params(self, path, gridpoints):
+                if self.shift is None:
+                    return super().compute_constraint_params(path, gridpoints)
+                self.set_discretization_type(constraint.DiscretizationType.Collocation)
+                a, b, c, F, g, _, _ = super().compute_constraint_params(path, gridpoints)
+                return canlinear_colloc_to_interpolate(
+                    a, b, c + self.shift, F, g, None, None, gridpoints, identical=True
+                )
+
+        _SHIFTED["class"] = ShiftedTorque
+    return _SHIFTED["class"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,26 +145,50 @@ class _Path:
         self.geometry = ta.SplineInterpolator(s, points, bc_type="natural")
         self.arm, self.motor, self.task = arm, motor, task
         self.grid = np.linspace(0.0, 1.0, gridpoints + 1)
+        self.tangent = np.asarray(self.geometry(self.grid, 1), dtype=float)  # p'(s) at the grid
         self.velocity = None
         if task.limits:
             vmax = np.where(np.isfinite(arm.velocity_limits), arm.velocity_limits, _UNLIMITED_SPEED)
             self.velocity = constraint.JointVelocityConstraint(np.stack((-vmax, vmax), axis=1))
 
     def timed(self, m: float):
-        """toppra's time-optimal trajectory with payload m (kg), or None if none exists."""
+        """toppra's time-optimal trajectory with payload m (kg), or None if none exists.
+
+        With joint friction (:class:`robot.Drives`) the friction at each grid point,
+        f(p'(s) ṡ), is added to toppra's torque constraint as a known term from the
+        previous solve's path speed ṡ(s) (zero at first), until two solves' frictions agree
+        to :data:`FRICTION_TOLERANCE`: the timing then meets the bounds with the friction
+        it produces (a fixed point). One that does not settle in
+        :data:`FRICTION_ITERATIONS` solves is no timing (None): a conservative verdict.
+        """
 
         def inverse_dynamics(q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
             return self.arm.inverse_dynamics(q, v, a, m)
 
+        drives = self.arm.drives
+        shift = None
+        for _ in range(FRICTION_ITERATIONS if drives.has_friction else 1):
+            solver = self._solver(inverse_dynamics, shift)
+            trajectory = solver.compute_trajectory(0.0, 0.0)
+            if trajectory is None or not drives.has_friction:
+                return trajectory
+            speed = np.asarray(solver.problem_data.sd_vec, dtype=float)[:, None]
+            friction = drives.friction(self.tangent * speed)
+            if shift is not None and np.abs(friction - shift).max() <= FRICTION_TOLERANCE:
+                return trajectory
+            shift = friction
+        return None
+
+    def _solver(self, inverse_dynamics, shift: np.ndarray | None):
         stall = self.motor.stall
-        torque = self._constraint.JointTorqueConstraint(
+        torque = _shifted(self._constraint)(
             inverse_dynamics, np.stack((-stall, stall), axis=1), np.zeros(self.arm.nv)
         )
+        torque.shift = shift
         constraints = [torque] if self.velocity is None else [torque, self.velocity]
-        solver = self._algorithm.TOPPRA(
+        return self._algorithm.TOPPRA(
             constraints, self.geometry, gridpoints=self.grid, parametrizer="ParametrizeConstAccel"
         )
-        return solver.compute_trajectory(0.0, 0.0)
 
     def verdict(self, m: float) -> Verdict:
         trajectory = self.timed(m)
@@ -246,7 +301,7 @@ def _answer(
     duration = float(trajectory.duration)
     t = np.linspace(0.0, duration, max(2, round(duration / dt) + 1))
     q, v, a = (np.asarray(trajectory(t, order)).reshape(t.size, arm.nv) for order in (0, 1, 2))
-    tau = arm.torques(q, v, a, m)
+    tau = arm.motor_torques(q, v, a, m)
     usage = np.abs(tau) / motor.stall
     k, i = np.unravel_index(np.argmax(usage), usage.shape)
     # the path parameter at that instant, from toppra's time at each grid point

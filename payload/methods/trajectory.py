@@ -1,5 +1,8 @@
 """The exact capacity along a given trajectory: τ = κ + Φ m_p is affine in the payload.
 
+κ is the motors' torque without payload: the arm's RNEA with its rotor inertia and the
+joints' friction (:class:`robot.Drives`); Φ the payload's regressor, which neither touches.
+
 For a fixed motion (q, q̇, q̈)(t) every sample and joint bounds m_p to an interval,
 ``lower_i(q̇) <= κ_i + Φ_i m_p <= upper_i(q̇)``, and the capacity is the top of the
 intersection of those intervals: closed form, no simulation, no search.
@@ -29,7 +32,8 @@ from ..task import Task
 class TrajectoryCapacity:
     """The payload interval [lower, capacity] (kg) that a trajectory allows.
 
-    ``binding_time`` (s) and ``binding_joint`` are where the upper end is set; ``lower`` is
+    ``binding_time`` (s) and ``binding_joint`` are where the upper end is set (no time when
+    the RMS torque over the cycle binds: the thermal capacity); ``lower`` is
     the smallest feasible payload (0 unless the motion needs a payload to be feasible).
     Arrays over the samples: ``t``, ``kappa`` (N, nv), ``phi`` (N, nv) and the torque at the
     capacity ``tau`` (N, nv). ``status`` is ``FOUND``, or ``UNBOUNDED`` when no payload
@@ -38,7 +42,7 @@ class TrajectoryCapacity:
 
     capacity: float
     lower: float
-    binding_time: float
+    binding_time: float | None
     binding_joint: str
     t: np.ndarray
     q: np.ndarray
@@ -112,7 +116,7 @@ def trajectory_capacity(
     broken = first_violation(arm, t, q, v) if limits else None
     if broken:
         raise InfeasibleAtZero(f"the trajectory breaks a joint limit, for every payload: {broken}")
-    kappa = arm.torques(q, v, a)
+    kappa = arm.motor_torques(q, v, a)  # the drives' friction and rotor inertia with it
     phi = arm.payload_regressors(q, v, a)
     lo, hi = motor.bounds(v)
     m_lo, m_hi = _bounds(kappa, phi, lo, hi)
@@ -167,7 +171,7 @@ def quintic_capacity(
 
     def m_hi_at(s: float, joint: int) -> float:
         qs, vs, as_ = (x[0] for x in path.sample(np.array([s])))
-        kap = arm.nominal_torque(qs, vs, as_)
+        kap = arm.motor_torque(qs, vs, as_)
         ph = arm.payload_regressor(qs, vs, as_)
         lo, hi = motor.bounds(vs)
         return float(_bounds(kap, ph, lo, hi)[1][joint])
@@ -199,15 +203,45 @@ def trajectory_method(arm: Arm, task: Task, options: TrajectoryOptions) -> Capac
         tc = quintic_capacity(arm, task, motor=options.motor)
     except InfeasibleAtZero as exc:
         return Capacity.infeasible("trajectory", str(exc), time.perf_counter() - start)
+    if arm.drives.has_thermal:
+        tc, thermal = _thermal(arm, task, tc)
+        if thermal is not None:
+            return Capacity.infeasible("trajectory", thermal, time.perf_counter() - start)
     found = tc.status == Status.FOUND
     carried = tc.capacity if found else tc.lower
+    reason = "the motor bound along the quintic path" if found else "no payload loads the motors"
+    if found and tc.binding_time is None:
+        reason = (
+            f"the RMS torque of {tc.binding_joint} over the cycle ({task.duration:g} s "
+            f"and a dwell of {task.dwell:g} s, repeated) reaches its continuous torque"
+        )
     binding = Binding(
-        tc.binding_joint if found else None,
-        tc.binding_time if found else None,
-        "the motor bound along the quintic path" if found else "no payload loads the motors",
+        tc.binding_joint if found else None, tc.binding_time if found else None, reason
     )
     motion = Motion(tc.t, tc.q, tc.v, tc.tau, carried)
     return Capacity(
         "trajectory", tc.status, tc.capacity if found else None, binding, motion,
         time.perf_counter() - start, 0, tc,
     )  # fmt: skip
+
+
+def _thermal(arm: Arm, task: Task, tc: TrajectoryCapacity):
+    """The trajectory capacity with the motors' continuous torques (the smaller of the peak
+    and the thermal capacity, :func:`payload.thermal.thermal_capacity`; exact), and the
+    reason when no payload is within them (else None)."""
+    from dataclasses import replace
+
+    from ..thermal import thermal_capacity
+
+    th = thermal_capacity(arm, tc.t, tc.q, tc.kappa, tc.phi, task.dwell)
+    lower = max(tc.lower, th.lower)
+    if th.capacity < lower:
+        return tc, (
+            f"the RMS torque of {th.joint} over the cycle ({task.duration:g} s and a dwell of "
+            f"{task.dwell:g} s, repeated) exceeds its continuous torque "
+            f"{arm.drives.continuous[arm.joint_names.index(th.joint)]:g} N m for any payload"
+        )
+    if th.capacity < tc.capacity:
+        return replace(tc, capacity=th.capacity, lower=lower, binding_time=None,
+                       binding_joint=th.joint), None  # fmt: skip
+    return replace(tc, lower=lower), None

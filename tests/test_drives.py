@@ -1,0 +1,366 @@
+"""Real drives (robot/drives.py): friction, rotor inertia and the continuous torque, in the
+trajectory, path, optimal and closed-loop methods, against closed forms on one link, the
+compiled loop against the Python loop, and MuJoCo as an independent simulator."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import one_link_urdf
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from adaptive import simulate
+from adaptive.laws import BoundLaw, ControlLaw
+from payload.methods.path import path_capacity
+from payload.methods.trajectory import quintic_capacity, trajectory_method
+from payload.options import TrajectoryOptions
+from payload.task import Task
+from payload.thermal import rms_torque, thermal_capacity
+from robot import Arm, Drives, ModelError
+from robot.drives import DEFAULT_WIDTH, read_drives_file
+
+LENGTH, MASS, IZZ, EFFORT = 0.5, 2.0, 0.05, 10.0
+J0 = IZZ + MASS * (LENGTH / 2) ** 2  # the link about its joint, kg m²
+
+
+def _drives(nv, **values):
+    d = Drives.zero(nv)
+    for field, v in values.items():
+        d = d.set(field, dict(enumerate(np.broadcast_to(v, nv).tolist())), "option")
+    return d
+
+
+@pytest.fixture(scope="module")
+def link(tmp_path_factory):
+    path = one_link_urdf(tmp_path_factory.mktemp("drives"), LENGTH, MASS, IZZ, EFFORT)
+    return Arm.from_urdf(path, "payload", gravity=0.0)
+
+
+def _quintic(delta, T, t):
+    s = t / T
+    v = delta / T * (30 * s**2 - 60 * s**3 + 30 * s**4)
+    a = delta / T**2 * (60 * s - 180 * s**2 + 120 * s**3)
+    return v, a
+
+
+def _closed_form(delta, T, J, b, fc=0.0, width=DEFAULT_WIDTH, samples=200_001):
+    """One link without gravity: τ = (J + m ℓ²) q̈ + b q̇ + f_c tanh(q̇ / v_s) <= U, the
+    largest m over a dense grid of the quintic written out (no Pinocchio)."""
+    t = np.linspace(0.0, T, samples)
+    v, a = _quintic(delta, T, t)
+    fric = b * v + fc * np.tanh(v / width)
+    up = a > 1e-12
+    down = a < -1e-12
+    m_up = (EFFORT - J * a[up] - fric[up]) / (LENGTH**2 * a[up])
+    m_down = (-EFFORT - J * a[down] - fric[down]) / (LENGTH**2 * a[down])
+    return float(min(m_up.min(), m_down.min()))
+
+
+def test_viscous_friction_on_one_link_is_the_closed_form(tmp_path):
+    """The issue's case: <dynamics damping="0.8">, no gravity, 1.3 rad in 0.8 s, 10 N m:
+    2.71 kg without friction, 2.31 kg with it."""
+    path = one_link_urdf(tmp_path, LENGTH, MASS, IZZ, EFFORT)
+    damped = tmp_path / "damped.urdf"
+    damped.write_text(
+        path.read_text().replace('velocity="10"/>', 'velocity="10"/>\n<dynamics damping="0.8"/>')
+    )
+    task = Task([0.0], [1.3], 0.8)
+    plain = quintic_capacity(Arm.from_urdf(path, "payload", gravity=0.0), task).capacity
+    arm = Arm.from_urdf(damped, "payload", gravity=0.0)
+    assert arm.drives.viscous[0] == 0.8 and arm.drives.source("viscous", 0) == "model"
+    with_friction = quintic_capacity(arm, task).capacity
+    assert round(plain, 2) == 2.71 and round(with_friction, 2) == 2.31
+    assert with_friction == pytest.approx(_closed_form(1.3, 0.8, J0, 0.8), abs=2e-6)
+    assert plain == pytest.approx(_closed_form(1.3, 0.8, J0, 0.0), abs=2e-6)
+
+
+@pytest.mark.parametrize("b, fc, ja", [(0.0, 0.4, 0.0), (0.3, 0.2, 0.0), (0.0, 0.0, 0.07),
+                                       (0.5, 0.3, 0.02)])  # fmt: skip
+def test_friction_and_armature_on_one_link(link, b, fc, ja):
+    task = Task([0.0], [1.3], 0.8)
+    arm = link.with_drives(_drives(1, viscous=b, coulomb=fc, armature=ja))
+    got = quintic_capacity(arm, task).capacity
+    assert got == pytest.approx(_closed_form(1.3, 0.8, J0 + ja, b, fc), abs=2e-6)
+    if b == fc == 0.0:  # the rotor inertia alone: m falls by exactly J_a / ℓ²
+        plain = quintic_capacity(link, task).capacity
+        assert got == pytest.approx(plain - ja / LENGTH**2, abs=1e-9)
+
+
+def test_ideal_drives_are_todays_numbers_to_the_bit(link):
+    task = Task([0.0], [1.3], 0.8)
+    a = quintic_capacity(link, task)
+    b = quintic_capacity(link.with_drives(Drives.zero(1)), task)
+    assert a.capacity == b.capacity and np.array_equal(a.kappa, b.kappa)
+
+
+@settings(
+    max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    delta=st.floats(0.2, 1.5), T=st.floats(0.8, 2.0), b=st.floats(0.0, 1.0),
+    fc=st.floats(0.0, 1.0), ja=st.floats(0.0, 0.2),
+)  # fmt: skip
+def test_drives_lower_the_capacity_of_one_link_without_gravity(link, delta, T, b, fc, ja):
+    """Without gravity the quintic's peak torque is in its accelerating half, where friction
+    and rotor inertia both add to it: each lowers the capacity, and both lower it more."""
+    task = Task([0.0], [delta], T)
+    plain = quintic_capacity(link, task).capacity
+    one_each = (_drives(1, viscous=b), _drives(1, coulomb=fc), _drives(1, armature=ja))
+    worse = [quintic_capacity(link.with_drives(d), task).capacity for d in one_each]
+    both = quintic_capacity(link.with_drives(_drives(1, viscous=b, coulomb=fc, armature=ja)), task)
+    assert all(w <= plain + 1e-9 for w in worse)
+    assert both.capacity <= min(worse) + 1e-9
+
+
+def test_rms_of_the_quintic_is_the_closed_form(link):
+    """τ = J q̈ on one link without gravity: RMS = J sqrt(∫ q̈² / T); ∫₀¹ (60s - 180s² +
+    120s³)² ds = 120/7, so RMS(q̈) = Δ/T² sqrt(120/7); the thermal capacity is the m with
+    (J + m ℓ²) RMS(q̈) = continuous."""
+    delta, T, cont = 1.3, 0.8, 4.0
+    task = Task([0.0], [delta], T)
+    result = quintic_capacity(link, task, dt=1e-4)
+    rms_a = delta / T**2 * math.sqrt(120.0 / 7.0)
+    tau = result.kappa  # without payload
+    rms = rms_torque(link, result.t, result.q, tau, 0.0)
+    assert rms[0] == pytest.approx(J0 * rms_a, rel=1e-6)
+    arm = link.with_drives(_drives(1, continuous=cont))
+    th = thermal_capacity(arm, result.t, result.q, result.kappa, result.phi)
+    assert th.capacity == pytest.approx((cont / rms_a - J0) / LENGTH**2, rel=1e-6)
+    # with a dwell at rest and no gravity the RMS falls by sqrt(T / (T + dwell))
+    rms_d = rms_torque(link, result.t, result.q, tau, 0.0, dwell=1.2)
+    assert rms_d[0] == pytest.approx(rms[0] * math.sqrt(T / (T + 1.2)), rel=1e-9)
+
+
+def test_the_thermal_capacity_binds_the_trajectory_method(link):
+    task = Task([0.0], [1.3], 0.8, dwell=0.5)
+    peak = trajectory_method(link, task, TrajectoryOptions())
+    hot = link.with_drives(_drives(1, continuous=3.0))
+    got = trajectory_method(hot, task, TrajectoryOptions())
+    assert got.binding.kind == "thermal" and got.capacity < peak.capacity
+    # at the answer the RMS over the cycle is the continuous torque
+    m = got.motion
+    assert rms_torque(hot, m.t, m.q, m.tau, m.payload, 0.5)[0] == pytest.approx(3.0, rel=1e-9)
+    # a continuous torque above the peak binds nothing
+    cool = trajectory_method(link.with_drives(_drives(1, continuous=EFFORT)), task,
+                             TrajectoryOptions())  # fmt: skip
+    assert cool.capacity == peak.capacity
+
+
+def test_path_with_friction_is_between_trajectory_and_frictionless_path(link):
+    task = Task([0.0], [1.3], 0.8)
+    arm = link.with_drives(_drives(1, viscous=0.8, coulomb=0.2))
+    traj = quintic_capacity(arm, task).capacity
+    path = path_capacity(arm, task).capacity
+    free = path_capacity(link, task).capacity
+    assert traj <= path <= free
+    # at the answer, the timing meets the bound with the friction it makes
+    pc = path_capacity(arm, task)
+    assert np.abs(pc.tau).max() <= EFFORT * (1 + 1e-6)
+
+
+class _Constant(ControlLaw):
+    """A constant torque, open loop."""
+
+    def __init__(self, tau):
+        self.tau = np.asarray(tau, dtype=float)
+
+    def bind(self, arm, reference):
+        return _BoundConstant(self.tau)
+
+
+class _BoundConstant(BoundLaw):
+    def __init__(self, tau):
+        self.tau, self.z0 = tau, np.zeros(0)
+
+    def torque(self, t, q, v, z):
+        return self.tau
+
+    def torque_batch(self, t, q, v, z):
+        return np.broadcast_to(self.tau, (np.size(t), self.tau.size)).copy()
+
+    def affine(self):
+        return self.tau, np.zeros((self.tau.size, 2 * self.tau.size))
+
+
+UR5_Q0 = np.array([0.0, -1.57, 1.57, 0.0, 0.0, 0.0])
+
+
+def _tracking_laws(n):
+    from adaptive import AdaptivePD, PDGravity
+    from adaptive.tracking import DesiredCompensation, SlotineLi
+
+    return {
+        "adaptive-pd": AdaptivePD(np.full(n, 400.0), np.full(n, 60.0), 0.5, 1.0),
+        "pd": PDGravity(np.full(n, 300.0), np.full(n, 40.0), payload_guess=1.0),
+        "dcal": DesiredCompensation(np.full(n, 300.0), np.full(n, 40.0), np.full(n, 5.0), 0.5),
+        "slotine-li": SlotineLi(np.full(n, 40.0), np.full(n, 5.0), 0.5),
+    }
+
+
+@pytest.mark.parametrize("law_name", ["adaptive-pd", "pd", "dcal", "slotine-li"])
+def test_the_loop_with_drives_agrees_across_engines(law_name):
+    """Friction and rotor inertia in both engines' plant, in one place: RK4 to rounding,
+    saturated, along a quintic; and the drives change the motion."""
+    from adaptive import quintic
+
+    base = Arm.from_example_robot_data("ur5")
+    arm = base.with_drives(_drives(6, viscous=0.7, coulomb=1.5, armature=0.3))
+    law = _tracking_laws(6)[law_name]
+    qf = UR5_Q0 + np.array([0.5, 0.3, -0.3, 0.2, 0.1, 0.4])
+    ref = quintic(UR5_Q0, qf, 1.0)
+    runs = [simulate(a, law, UR5_Q0, ref, 1.3, payload=1.5, engine=e, method="rk4", dt=1e-3)
+            for a, e in ((arm, "python"), (arm, "compiled"), (base, "compiled"))]  # fmt: skip
+    assert runs[1].engine == "compiled"
+    assert np.abs(runs[0].q - runs[1].q).max() <= 1e-10
+    assert np.abs(runs[0].tau - runs[1].tau).max() <= 1e-7
+    assert np.abs(runs[1].q - runs[2].q).max() > 1e-4  # the drives are felt
+
+
+def _mjcf(arm: Arm, drives: Drives, coulomb: bool) -> str:
+    """The arm as MJCF (bodies at the joint placements, motor actuators), with the drives'
+    armature and damping, and their Coulomb friction as MuJoCo's frictionloss."""
+    import pinocchio as pin
+
+    model = arm.model
+    axes = {"RX": "1 0 0", "RY": "0 1 0", "RZ": "0 0 1"}
+
+    def f(x):
+        return " ".join(f"{v:.17g}" for v in np.ravel(x))
+
+    def body(j, indent):
+        pl = model.jointPlacements[j]
+        quat = pin.Quaternion(pl.rotation)
+        inertia = model.inertias[j]
+        full = np.asarray(inertia.inertia)
+        moments = [full[0, 0], full[1, 1], full[2, 2], full[0, 1], full[0, 2], full[1, 2]]
+        kind = model.joints[j].shortname().removeprefix("JointModel")
+        axis = axes.get(kind) or f(model.joints[j].extract().axis)
+        i = j - 1
+        loss = f' frictionloss="{drives.coulomb[i]:.17g}"' if coulomb else ""
+        lines = [
+            f'{indent}<body name="b{j}" pos="{f(pl.translation)}" quat="{f([quat.w, quat.x, quat.y, quat.z])}">',  # noqa: E501
+            f'{indent} <joint name="j{j}" type="hinge" axis="{axis}" '
+            f'armature="{drives.armature[i]:.17g}" damping="{drives.viscous[i]:.17g}"{loss}/>',
+            f'{indent} <inertial pos="{f(inertia.lever)}" mass="{inertia.mass:.17g}" '
+            f'fullinertia="{f(moments)}"/>',
+        ]
+        lines += [body(c, indent + " ") for c in range(1, model.njoints) if model.parents[c] == j]
+        lines.append(f"{indent}</body>")
+        return "\n".join(lines)
+
+    tree = "\n".join(body(c, "  ") for c in range(1, model.njoints) if model.parents[c] == 0)
+    acts = "\n".join(f'  <motor joint="j{j}" gear="1"/>' for j in range(1, model.njoints))
+    return f"""<mujoco><compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
+<option timestep="1e-4" integrator="RK4" gravity="{f(model.gravity.linear)}">
+<flag contact="disable" {"" if coulomb else 'constraint="disable"'}/></option>
+<worldbody>
+{tree}
+</worldbody><actuator>
+{acts}
+</actuator></mujoco>"""
+
+
+def _mujoco_run(xml, q0, tau, duration):
+    mujoco = pytest.importorskip("mujoco")
+    m = mujoco.MjModel.from_xml_string(xml)
+    d = mujoco.MjData(m)
+    d.qpos[:] = q0
+    d.ctrl[:] = tau
+    steps = round(duration / m.opt.timestep)
+    for _ in range(steps):
+        mujoco.mj_step(m, d)
+    return d.qpos.copy()
+
+
+def test_mujoco_agrees_with_armature_and_damping():
+    """The paper's arm under gravity with rotor inertia and viscous friction, the same
+    constant torques open loop for 2 s: MuJoCo (RK4, 0.1 ms) and the toolkit to 1e-6 rad."""
+    pytest.importorskip("mujoco")
+    arm = Arm.paper(gravity=9.81).with_drives(_drives(2, viscous=[2.0, 0.8], armature=[0.4, 0.1]))
+    q0 = np.array([0.3, 0.5])
+    tau = np.array([20.0, 6.0])
+    ours = simulate(arm, _Constant(tau), q0, q0, 2.0, engine="python", rtol=1e-12, atol=1e-12)
+    theirs = _mujoco_run(_mjcf(arm, arm.drives, coulomb=False), q0, tau, 2.0)
+    assert np.abs(ours.q[-1] - theirs).max() <= 1e-6
+
+
+def test_mujoco_frictionloss_and_the_smooth_law_agree_in_direction_and_size():
+    """MuJoCo's dry friction is a constraint; the toolkit's is f_c tanh(q̇ / v_s). Both slow
+    the same motion, by a similar amount (stated: within 10 % of the effect)."""
+    pytest.importorskip("mujoco")
+    free = Arm.paper(gravity=0.0)
+    arm = free.with_drives(_drives(2, coulomb=[2.0, 0.8]))
+    q0, tau = np.array([0.3, 0.5]), np.array([8.0, 2.0])
+    ours0 = simulate(free, _Constant(tau), q0, q0, 1.0, engine="python").q[-1]
+    ours = simulate(arm, _Constant(tau), q0, q0, 1.0, engine="python").q[-1]
+    theirs0 = _mujoco_run(_mjcf(free, free.drives, coulomb=True), q0, tau, 1.0)
+    theirs = _mujoco_run(_mjcf(free, arm.drives, coulomb=True), q0, tau, 1.0)
+    assert np.abs(ours0 - theirs0).max() <= 1e-5  # frictionless: the same motion
+    ours_effect, their_effect = ours - ours0, theirs - theirs0
+    assert np.all(np.sign(ours_effect) == np.sign(their_effect))
+    assert np.abs(ours_effect - their_effect).max() <= 0.1 * np.abs(their_effect).max()
+
+
+def test_a_drives_file_and_the_options(tmp_path):
+    arm = Arm.from_example_robot_data("ur5")
+    path = tmp_path / "drives.toml"
+    path.write_text(
+        "\ufefffriction_width = 0.05\n[shoulder_pan_joint]\nviscous = 0.5\ncoulomb = 1.2\n"
+        "[wrist_3_joint]\narmature = 0.2\ncontinuous = 10\n"
+    )
+    values, width = read_drives_file(path, arm.joint_names)
+    assert width == 0.05 and values["viscous"] == {0: 0.5} and values["armature"] == {5: 0.2}
+    out = subprocess.run(
+        [sys.executable, "-m", "payload", "--robot", "ur5", "--describe", "--json",
+         "--drives", str(path), "--friction-viscous", "0.1,0.2,0.3,0.4,0.5,0.6"],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    joints = json.loads(out.stdout)["drives"]["joints"]
+    pan = joints["shoulder_pan_joint"]
+    assert pan["viscous"] == 0.1 and pan["viscous_source"] == "option"  # the option over the file
+    assert pan["coulomb"] == 1.2 and pan["coulomb_source"] == "file"
+    assert joints["wrist_3_joint"]["continuous"] == 10.0
+
+
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("[elbow]\nviscous = 1\n", "[elbow] is not a joint"),
+        ("[elbow_joint]\nviscose = 1\n", "unknown key 'viscose'"),
+        ("[elbow_joint]\nviscous = -1\n", "viscous must be in [0"),
+        ("[elbow_joint]\ncontinuous = 0\n", "continuous must be in (0"),
+        ("[elbow_joint]\narmature = 'a'\n", "armature must be a number"),
+        ("[elbow_joint]\nviscous = nan\n", "viscous must be in"),
+        ("elbow_joint = 3\n", "must be a table"),
+        ("[[[", "not TOML"),
+        ("a = " + "[" * 3000 + "]" * 3000, "drives file"),
+        ("friction_width = 0\n", "friction width must be in (0, 10]"),
+    ],
+)
+def test_a_bad_drives_file_is_one_line_naming_the_joint_and_key(tmp_path, text, words):
+    path = tmp_path / "d.toml"
+    path.write_text(text)
+    out = subprocess.run(
+        [sys.executable, "-m", "payload", "--robot", "ur5", "--method", "static", "--drives",
+         str(path)],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert out.returncode == 2, out
+    assert len(out.stderr.strip().splitlines()) == 1 and words in out.stderr, out.stderr
+    assert "Traceback" not in out.stderr
+
+
+def test_a_fifo_or_device_is_no_drives_file(tmp_path):
+    import os
+
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    arm = Arm.from_example_robot_data("ur5")
+    for bad in (fifo, "/dev/zero", tmp_path):
+        with pytest.raises(ModelError, match="not a regular file"):
+            read_drives_file(bad, arm.joint_names)
