@@ -160,7 +160,7 @@ def _build(arm: Arm) -> object:
         twin.set_friction(
             np.asarray(drives.viscous, dtype=float),
             np.asarray(drives.coulomb, dtype=float),
-            float(drives.width),
+            np.asarray(drives.width, dtype=float),
         )
     return twin
 

@@ -202,10 +202,12 @@ NB_MODULE(_native, m) {
       .def_prop_ro("nv", [](const NativeArm& a) { return a.dynamics.nv(); })
       .def(
           "set_friction",
-          [](NativeArm& a, const VectorXd& viscous, const VectorXd& coulomb, double width) {
+          [](NativeArm& a, const VectorXd& viscous, const VectorXd& coulomb,
+             const VectorXd& width) {
             const int n = a.dynamics.nv();
-            if (viscous.size() != n || coulomb.size() != n || !(width > 0.0))
-              throw std::invalid_argument("friction: nv viscous and Coulomb values, width > 0");
+            if (viscous.size() != n || coulomb.size() != n || width.size() != n ||
+                !(width.array() > 0.0).all())
+              throw std::invalid_argument("friction: nv viscous, Coulomb and width > 0 values");
             a.viscous = viscous;
             a.coulomb = coulomb;
             a.width = width;

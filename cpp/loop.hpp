@@ -339,7 +339,7 @@ struct Loop {
     motor.clip(u, x.segment(n, n), tau);
     if (arm.friction) {
       const auto v = x.segment(n, n).array();
-      tau.array() -= arm.viscous.array() * v + arm.coulomb.array() * (v / arm.width).tanh();
+      tau.array() -= arm.viscous.array() * v + arm.coulomb.array() * (v / arm.width.array()).tanh();
     }
     plant.aba(x.head(n), x.segment(n, n), tau, acc);
     dx.head(n) = x.segment(n, n);

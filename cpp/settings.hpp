@@ -82,8 +82,7 @@ struct NativeArm {
   // the joints' friction (robot/drives.py): b v + f_c tanh(v / width), taken from the
   // motors' torque before ABA (the plant's one place for it); off when `friction` is false
   bool friction = false;
-  VectorXd viscous, coulomb;
-  double width = 1.0;
+  VectorXd viscous, coulomb, width;
 };
 
 constexpr double AT_START = 1e-9;  // s: a root this close to a step's start is already made

@@ -31,7 +31,10 @@ from pathlib import Path
 
 import numpy as np
 
-from robot import Payload
+from robot import InvalidShape, Payload
+from robot.files import read_text_bounded
+from robot.payloads import MAX_OFFSET
+from robot.validate import _inertia_problem
 
 from .exceptions import PayloadError
 from .load_data import Load, inertia_matrix
@@ -62,20 +65,31 @@ class LoadFile:
         return f"load {Path(self.source).name}: {fixed}searching {self.searched_name}"
 
 
+MAX_FILE_BYTES = 1_000_000
+"""The largest load file read, bytes."""
+MAX_BODIES = 1000
+"""The most [[body]] tables a load file may have."""
+
+
 def read_load_file(path: str | Path) -> LoadFile:
     path = Path(path)
+    text = read_text_bounded(path, MAX_FILE_BYTES, "load file", LoadFileError)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise LoadFileError(f"load file {path}: cannot be read ({exc})") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
         raise LoadFileError(f"load file {path}: not TOML ({exc})") from None
+    except RecursionError:
+        raise LoadFileError(f"load file {path}: nested too deeply to be a load file") from None
     extra = set(data) - {"body"}
     if extra:
         raise LoadFileError(f"load file {path}: unknown table {sorted(extra)[0]!r} (only [[body]])")
     bodies = data.get("body")
     if not isinstance(bodies, list) or not bodies:
         raise LoadFileError(f"load file {path}: no [[body]] tables")
+    if len(bodies) > MAX_BODIES:
+        raise LoadFileError(
+            f"load file {path}: {len(bodies)} [[body]] tables, more than the {MAX_BODIES} accepted"
+        )
     fixed, searched, names = [], [], []
     for k, body in enumerate(bodies):
         where = f"load file {path}: [[body]] {k + 1}"
@@ -88,7 +102,10 @@ def read_load_file(path: str | Path) -> LoadFile:
             raise LoadFileError(f"{where}: unknown key {sorted(unknown)[0]!r} "
                                 f"(keys: {', '.join(sorted(KEYS))})")  # fmt: skip
         names.append(str(name))
-        com, gyration = _body(body, where)
+        try:
+            com, gyration = _body(body, where)
+        except InvalidShape as exc:
+            raise LoadFileError(f"{where}: {exc}") from None
         if body.get("mass") == "search":
             searched.append((str(name), com, gyration))
         else:
@@ -131,6 +148,11 @@ def _rotation(rpy: np.ndarray) -> np.ndarray:
 def _body(body: dict, where: str) -> tuple[np.ndarray, np.ndarray]:
     """(com, inertia per kg about the com), both in the payload frame."""
     com = _vector(body, "com", 3, where, [0.0, 0.0, 0.0])
+    if float(np.abs(com).max()) > MAX_OFFSET or float(np.linalg.norm(com)) > MAX_OFFSET:
+        raise LoadFileError(
+            f"{where}: com {com.tolist()} m is beyond {MAX_OFFSET:g} m from its frame, the "
+            "farthest accepted"
+        )
     has_shape, has_inertia = "shape" in body, "inertia" in body
     if has_shape == has_inertia:
         raise LoadFileError(f"{where}: give either inertia = [...] or a shape (box, cylinder, "
@@ -141,11 +163,17 @@ def _body(body: dict, where: str) -> tuple[np.ndarray, np.ndarray]:
                                 "scales with the mass searched)")  # fmt: skip
         mass = body.get("mass")
         six = _vector(body, "inertia", 6, where)
+        problem = _inertia_problem(six[0], six[3], six[4], six[1], six[5], six[2])
+        if problem:
+            raise LoadFileError(
+                f"{where}: the inertia tensor [ixx, iyy, izz, ixy, ixz, iyz] = {six.tolist()} "
+                f"kg m^2 {problem}"
+            )
         ok = isinstance(mass, int | float) and not isinstance(mass, bool) and mass > 0
         tensor = inertia_matrix(six) / float(mass) if ok else np.zeros((3, 3))
     else:
         shape = body["shape"]
-        if shape not in SHAPES:
+        if not isinstance(shape, str) or shape not in SHAPES:
             raise LoadFileError(f"{where}: shape must be one of {', '.join(SHAPES)}, not {shape!r}")
         size = _vector(body, "size", SHAPES[shape], where)
         if np.any(size <= 0):

@@ -227,7 +227,8 @@ def with_drives(arm: Arm, spec: ArmSpec) -> Arm:
                           arm.nv)  # fmt: skip
         if given is not None:
             options[field] = dict(enumerate(given))
-    drives = apply(drives, options, "option", spec.friction_width)
+    width = per_joint("the friction width", spec.friction_width, arm.nv)
+    drives = apply(drives, options, "option", width)
     return arm if drives is arm.drives else arm.with_drives(drives)
 
 
@@ -499,10 +500,26 @@ def _describe(law: ControlLaw, kind: LawKind, reference: ReferenceKind) -> dict:
     return out
 
 
+TRACKING_GAINS = {
+    LawKind.SLOTINE_LI: ("kv", "gamma"),
+    LawKind.DCAL: ("kp", "kv", "gamma"),
+}
+"""The gains each tracking law takes from the options (Slotine-Li's K is --kv; Λ is the
+rule's)."""
+
+
 def _tracking(arm: Arm, task: Task, spec: GainSpec, bounds) -> ControlLaw:
     """A tracking law (:mod:`adaptive.tracking`) with the bandwidth rule's gains for the
     quintic of the task, those given replacing the rule's."""
     n = arm.nv
+    takes = TRACKING_GAINS[spec.law]
+    for name in ("kp", "kv", "gamma", "eps0"):
+        if getattr(spec, name) is not None and name not in takes:
+            flags = ", ".join(f"--{t}" for t in takes)
+            raise PayloadError(
+                f"the law {spec.law.replace('_', '-')} takes no {name} (--{name}); its gains "
+                f"are {flags} (docs/laws.md)"
+            )
     rule = tracking_gains(arm, task.quintic(), task.duration)
     bounds = bounds if spec.projection else None
     gamma = rule.gamma if spec.gamma is None else spec.gamma

@@ -83,7 +83,7 @@ class ArmSpec:
     friction_coulomb: Sequence[float] | None = None
     armature: Sequence[float] | None = None
     continuous_torque: Sequence[float] | None = None
-    friction_width: float | None = None
+    friction_width: Sequence[float] | None = None
 
     def __post_init__(self) -> None:
         if self.load_file is not None and (self.payload_shape or self.payload_com):

@@ -40,7 +40,7 @@ DEFAULT_WIDTH = 0.05
 2 v_s = 0.1 rad/s). Narrower is closer to a dry friction's sign but stiffer to integrate:
 f_c / v_s acts as a viscous friction near rest, and with a light wrist (1e-4 kg m²) at
 0.02 rad/s the closed loop's explicit steps fall to microseconds."""
-MAX_VALUE = {"viscous": 1e4, "coulomb": 1e6, "armature": 1e4, "continuous": 1e6}
+MAX_VALUE = {"viscous": 1e6, "coulomb": 1e6, "armature": 1e4, "continuous": 1e6}
 """The largest value accepted for each field (in its unit)."""
 SOURCES = ("none", "model", "file", "option")
 
@@ -50,7 +50,8 @@ class Drives:
     """The drive of every joint (arrays of length nv; see the module).
 
     ``viscous`` b (N m s/rad), ``coulomb`` f_c (N m), ``armature`` J_a (kg m²),
-    ``continuous`` (N m, ``inf`` where not known); ``width`` v_s (rad/s) of tanh(q̇ / v_s);
+    ``continuous`` (N m, ``inf`` where not known); ``width`` v_s (rad/s, per joint) of
+    tanh(q̇ / v_s);
     ``sources`` per field, per joint, where the value came from.
     """
 
@@ -58,14 +59,14 @@ class Drives:
     coulomb: np.ndarray
     armature: np.ndarray
     continuous: np.ndarray
-    width: float = DEFAULT_WIDTH
+    width: np.ndarray
     sources: Mapping[str, tuple[str, ...]] | None = None
 
     @classmethod
     def zero(cls, nv: int) -> Drives:
         """No friction, no rotor inertia, no thermal limit: the ideal drives of the paper."""
         z = np.zeros(nv)
-        return cls(z, z.copy(), z.copy(), np.full(nv, np.inf), DEFAULT_WIDTH,
+        return cls(z, z.copy(), z.copy(), np.full(nv, np.inf), np.full(nv, DEFAULT_WIDTH),
                    {f: ("none",) * nv for f in FIELDS})  # fmt: skip
 
     @classmethod
@@ -133,13 +134,29 @@ class Drives:
         sources[field] = tuple(src)
         return replace(self, **{field: arr}, sources=sources)
 
-    def with_width(self, width: float) -> Drives:
-        """A copy with the Coulomb friction's smoothing width v_s (rad/s, in (0, 10])."""
-        if isinstance(width, bool) or not isinstance(width, int | float):
-            raise ModelError(f"friction width must be a number in (0, 10] rad/s, got {width!r}")
-        if not (math.isfinite(width) and 0.0 < width <= 10.0):
-            raise ModelError(f"friction width must be in (0, 10] rad/s, got {width!r}")
-        return replace(self, width=float(width))
+    def with_width(self, width: object, joints: object = None) -> Drives:
+        """A copy with the Coulomb friction's smoothing width v_s (rad/s, in (0, 10]): one
+        value for every joint, one per joint, or at the joint indices ``joints``."""
+        if isinstance(width, bool | str | bytes) or width is None:
+            raise ModelError(f"friction width must be numbers in (0, 10] rad/s, got {width!r}")
+        try:
+            arr = np.asarray(width, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise ModelError(
+                f"friction width must be numbers in (0, 10] rad/s, got {width!r}"
+            ) from None
+        if not np.all(np.isfinite(arr) & (arr > 0.0) & (arr <= 10.0)):
+            raise ModelError(f"friction width must be in (0, 10] rad/s, got {arr.tolist()}")
+        out = self.width.copy()
+        if joints is not None:
+            out[np.asarray(joints, dtype=int)] = arr
+        elif arr.size in (1, self.nv):
+            out[:] = arr
+        else:
+            raise ModelError(
+                f"friction width has {arr.size} values; give one, or one per joint ({self.nv})"
+            )
+        return replace(self, width=out)
 
     def source(self, field: str, joint: int) -> str:
         return (self.sources or {}).get(field, ("none",) * self.nv)[joint]
@@ -148,7 +165,7 @@ class Drives:
         """One line per joint: each value with its unit and where it came from."""
         lines = []
         for i, name in enumerate(joint_names):
-            parts = []
+            parts = [f"v_s {self.width[i]:g} rad/s"] if self.coulomb[i] else []
             for field in FIELDS:
                 value = float(getattr(self, field)[i])
                 shown = "-" if field == "continuous" and not math.isfinite(value) else f"{value:g}"
@@ -157,9 +174,9 @@ class Drives:
         return lines
 
     def to_dict(self, joint_names: Sequence[str]) -> dict:
-        out: dict = {"width": self.width, "joints": {}}
+        out: dict = {"joints": {}}
         for i, name in enumerate(joint_names):
-            row = {}
+            row: dict = {"width": float(self.width[i])}
             for field in FIELDS:
                 value = float(getattr(self, field)[i])
                 row[field] = value if math.isfinite(value) else None
@@ -184,22 +201,24 @@ def check_value(field: str, value: object, where: str) -> float:
 
 MAX_FILE_BYTES = 1_000_000
 """The largest drives file read, bytes."""
-FILE_KEYS = {"viscous", "coulomb", "armature", "continuous"}
+FILE_KEYS = {"viscous", "coulomb", "armature", "continuous", "width"}
 TOP_KEYS = {"friction_width"}
 
 
 def read_drives_file(path: object, joint_names: Sequence[str]) -> tuple[dict, float | None]:
     """A drives file (``--drives FILE.toml``): one table per joint, every key optional,
 
-        friction_width = 0.02        # rad/s, v_s of tanh(q̇ / v_s) (optional)
+        friction_width = 0.05        # rad/s, v_s of tanh(q̇ / v_s) for every joint (optional)
         [shoulder_pan_joint]
         viscous = 0.5                # N m s/rad
         coulomb = 1.2                # N m
+        width = 0.2                  # rad/s, this joint's v_s
         armature = 0.6               # kg m², reflected rotor inertia
         continuous = 40.0            # N m, the RMS torque the motor can give
 
-    Returns ({field: {joint index: value}}, friction_width or None). A bad file is one
-    :class:`ModelError` line naming the joint and the key."""
+    Returns ({field: {joint index: value}} with ``width`` among the fields,
+    friction_width or None). A bad file is one :class:`ModelError` line naming the joint and
+    the key."""
     import tomllib
     from pathlib import Path
 
@@ -214,7 +233,7 @@ def read_drives_file(path: object, joint_names: Sequence[str]) -> tuple[dict, fl
     except RecursionError:
         raise ModelError(f"drives file {p}: nested too deeply to be a drives file") from None
     index = {name: i for i, name in enumerate(joint_names)}
-    values: dict[str, dict[int, float]] = {f: {} for f in FIELDS}
+    values: dict[str, dict[int, float]] = {f: {} for f in (*FIELDS, "width")}
     width = None
     for key, table in data.items():
         if key in TOP_KEYS:
@@ -233,8 +252,20 @@ def read_drives_file(path: object, joint_names: Sequence[str]) -> tuple[dict, fl
                     f"drives file {p}: [{key}] has unknown key {field!r} "
                     f"(keys: {', '.join(sorted(FILE_KEYS))})"
                 )
-            values[field][index[key]] = check_value(field, value, f"drives file {p}: [{key}]")
-    return values, width
+            where = f"drives file {p}: [{key}]"
+            if field == "width":
+                values[field][index[key]] = _width(value, where)
+            else:
+                values[field][index[key]] = check_value(field, value, where)
+    return values, None if width is None else _width(width, f"drives file {p}")
+
+
+def _width(value: object, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ModelError(f"{where}: width must be a number in (0, 10] rad/s, got {value!r}")
+    if not (math.isfinite(value) and 0.0 < value <= 10.0):
+        raise ModelError(f"{where}: width must be in (0, 10] rad/s, got {value!r}")
+    return float(value)
 
 
 def apply(
@@ -243,10 +274,13 @@ def apply(
     source: str,
     width: object = None,
 ) -> Drives:
-    """``drives`` with ``values`` ({field: {joint index: value}}) from ``source``."""
-    for field, given in values.items():
-        if given:
-            drives = drives.set(field, given, source)
+    """``drives`` with ``values`` ({field: {joint index: value}}, ``width`` among them)
+    from ``source``; ``width`` (one value, or one per joint) over every joint's first."""
     if width is not None:
-        drives = drives.with_width(width)  # type: ignore[arg-type]
+        drives = drives.with_width(width)
+    for field, given in values.items():
+        if given and field == "width":
+            drives = drives.with_width(list(given.values()), list(given))
+        elif given:
+            drives = drives.set(field, given, source)
     return drives

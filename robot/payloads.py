@@ -26,6 +26,10 @@ import pinocchio as pin
 from .exceptions import InvalidShape, ModelError
 from .validate import _inertia_problem
 
+MAX_OFFSET = 100.0
+"""m: the largest distance of a payload's centre of mass from its frame accepted (a hundred
+times a large arm's reach; beyond it the arithmetic of the capacity is no longer finite)."""
+
 
 @dataclass(frozen=True, eq=False)
 class Payload:
@@ -42,6 +46,11 @@ class Payload:
         gyr = np.asarray(self.gyration, dtype=float)
         if com.shape != (3,) or not np.all(np.isfinite(com)):
             raise InvalidShape(f"the centre of mass must be 3 finite numbers (m), got {self.com!r}")
+        if float(np.abs(com).max()) > MAX_OFFSET or float(np.linalg.norm(com)) > MAX_OFFSET:
+            raise InvalidShape(
+                f"the centre of mass {com.tolist()} m is beyond {MAX_OFFSET:g} m from the "
+                "payload frame, the farthest accepted"
+            )
         if gyr.shape != (3, 3) or not np.allclose(gyr, gyr.T, atol=1e-15):
             raise InvalidShape(f"the inertia per kg must be a symmetric 3 x 3 matrix, got {gyr!r}")
         problem = _inertia_problem(gyr[0, 0], gyr[0, 1], gyr[0, 2], gyr[1, 1], gyr[1, 2], gyr[2, 2])

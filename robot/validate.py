@@ -194,8 +194,15 @@ def _balance(link: Link, tensor: np.ndarray, where: str, problem: str, notes: li
             "kg m^2, so balancing cannot repair it: give the link a real inertia"
         )
     _write_inertia(link, mean * np.eye(3))
-    change = ", ".join(f"{e:.6g} -> {mean:.6g} ({100 * (mean - e) / mean:+.3g} %)" for e in eig)
+    change = ", ".join(f"{e:.6g} -> {mean:.6g} ({_percent(e, mean)})" for e in eig)
     notes.append(f"{where}: the inertia tensor {problem}; balanced: {change} kg m^2")
+
+
+def _percent(before: float, after: float) -> str:
+    """The change from ``before`` to ``after`` relative to ``before`` (the original value)."""
+    if before > 0.0:
+        return f"{100 * (after - before) / before:+.3g} %"
+    return "from a moment <= 0"
 
 
 def _write_inertia(link: Link, tensor: np.ndarray) -> None:
@@ -238,6 +245,7 @@ def _check_joint(
         value = getattr(joint, key)
         if value < 0:
             raise ModelError(f"{where} has {key} limit {value!r}; it must be finite and >= 0")
+    _check_dynamics(joint.element.find("dynamics"), where)
     if kind == "continuous" or joint.lower <= joint.upper:
         return False
     if strict or name in locked:
@@ -254,6 +262,27 @@ def _check_joint(
     limit.set("upper", repr(UNLIMITED))
     joint.lower, joint.upper = -UNLIMITED, UNLIMITED
     return True
+
+
+def _check_dynamics(element: object, where: str) -> None:
+    """A joint's ``<dynamics damping friction>``: finite numbers >= 0 (the drives' viscous
+    and Coulomb friction, :mod:`robot.drives`), else :class:`ModelError` naming the joint and
+    the attribute (a published identified model with friction="-0.39" is refused here, not
+    by Pinocchio's message naming no joint)."""
+    if element is None:
+        return
+    for key, unit in (("damping", "N m s/rad"), ("friction", "N m")):
+        raw = element.get(key)  # type: ignore[attr-defined]
+        if raw is None:
+            continue
+        try:
+            value = float(raw.strip())
+        except ValueError:
+            value = math.nan
+        if not (math.isfinite(value) and value >= 0.0):
+            raise ModelError(
+                f'{where} has <dynamics {key}="{raw}">; it must be a finite number >= 0 ({unit})'
+            )
 
 
 def check_model(model: pin.Model, source: str = "the model") -> None:

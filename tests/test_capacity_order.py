@@ -40,10 +40,14 @@ _ARMS = {}
 
 
 def _arm(robot):
-    from robot import Arm
+    """The robot with ideal drives: xarm7's and talos_arm's URDFs carry joint friction (Coulomb
+    1 N m on wrists of 1e-4 kg m², a stiff closed loop and open-loop check: 70 s an optimal
+    solve against 1 s); the orderings with drives are test_drives'."""
+    from robot import Arm, Drives
 
     if robot not in _ARMS:
-        _ARMS[robot] = Arm.from_example_robot_data(robot)
+        arm = Arm.from_example_robot_data(robot)
+        _ARMS[robot] = arm.with_drives(Drives.zero(arm.nv))
     return _ARMS[robot]
 
 

@@ -44,10 +44,11 @@ def test_optimal_that_cannot_hold_is_infeasible(capsys):
 @pytest.mark.slow
 def test_optimal_that_failed_is_not_converged(capsys, tmp_path):
     """Velocity limits of 1 rad/s on the paper's arm: IPOPT (the default) solves the program
-    on 20, 40 and 80 knots, an answer within the bound, checked open loop; SLSQP's line
-    search gives up on a finer mesh (40 or 80 knots: where depends on rounding, it moved with
-    the compiled module's build): 'at least' the last mesh's answer, exit 0, the reason
-    said."""
+    on 20, 40 and 80 knots, an answer within the bound, checked open loop. (SLSQP's 'at
+    least' on the same program, its refinement stopped where its line search gives up, is
+    test_real_arms' test_optimal_program_obeys_the_velocity_limit, through the API: its
+    80-knot mesh alone took 100-300 s here; the command line's '>=' and exit 0 for an 'at
+    least' answer of every method is test_at_the_bound_is_at_least_everywhere.)"""
     urdf = tmp_path / "arm.urdf"
     urdf.write_text(bundled_urdf_path().read_text().replace('velocity="10"', 'velocity="1.0"'))
     args = ["--urdf", str(urdf), "--payload-frame", "payload", "--gravity", "0"]
@@ -59,15 +60,6 @@ def test_optimal_that_failed_is_not_converged(capsys, tmp_path):
     assert details["estimated_gap"] < 2.5e-3 and details["knots"] == details["refinement"][-1][0]
     assert details["max_violation"] <= 1e-6 and details["residual"] <= 5e-3
     assert data["result"]["capacity"] < 57.0  # below the capacity without the limits
-    # one SLSQP run (its 80-knot mesh takes about 100 s): the table, and the saved JSON
-    args += ["--solver", "slsqp", "--out", str(tmp_path / "slsqp")]
-    assert main([*args, "--method", "optimal"]) == 0
-    out, err = capsys.readouterr()
-    assert out.splitlines()[2].split()[1:3] == ["optimal", ">="]
-    stopped = re.search(r"the mesh refinement stopped at (\d+) knots", err)
-    assert one_line(err) and stopped and stopped.group(1) in ("20", "40")
-    data = json.loads((tmp_path / "slsqp" / "result.json").read_text())
-    assert data["status"] == "at_least" and data["result"]["capacity"] < 47.5
 
 
 def test_at_the_bound_is_at_least_everywhere(capsys, tmp_path):
@@ -136,6 +128,23 @@ def test_runaway_inputs_are_refused_up_front(capsys, args, message):
     assert time.perf_counter() - start < 5.0
 
 
+def _toolkit_frame(err: str) -> bool:
+    """True when a traceback passes through one of the toolkit's files."""
+    return re.search(r'File "[^"]*[/\\](payload|adaptive|robot)[/\\][^"]*\.py"', err) is not None
+
+
+def test_the_guard_tells_the_interpreters_start_up_from_the_toolkit():
+    site = (
+        'Traceback (most recent call last):\n  File "<frozen site>", line 626, in main\n'
+        "KeyboardInterrupt\n"
+    )
+    ours = (
+        'Traceback (most recent call last):\n  File "/x/payload/cli/entry.py", line 9, in main\n'
+        "KeyboardInterrupt\n"
+    )
+    assert not _toolkit_frame(site) and _toolkit_frame(ours)
+
+
 @pytest.mark.parametrize("delay", [0.05, 0.2, 0.4, 0.8, 1.5])
 def test_ctrl_c_at_any_moment_is_one_line_and_130(delay):
     """SIGINT while the interpreter loads Pinocchio, and during the search. Under load an
@@ -154,9 +163,11 @@ def test_ctrl_c_at_any_moment_is_one_line_and_130(delay):
         time.sleep(delay)
         p.send_signal(signal.SIGINT)
         _out, err = p.communicate(timeout=60)
-        # a traceback that does not pass through the entry point's main() was interrupted
-        # before its handler existed (runpy, or the import of payload.cli.entry itself)
-        if "Traceback" in err and ", in main\n" not in err:
+        # a traceback with no frame of the toolkit's own files was interrupted in the
+        # interpreter's start-up (<frozen site>, its .pth files, runpy: "in main" there too),
+        # before the entry point's handler existed; a frame of payload/, adaptive/ or robot/
+        # is the toolkit's own, and fails the test below
+        if ("Traceback" in err or "Fatal Python error" in err) and not _toolkit_frame(err):
             continue
         break
     assert p.returncode == 130, err

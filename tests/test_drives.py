@@ -310,10 +310,12 @@ def test_a_drives_file_and_the_options(tmp_path):
     path = tmp_path / "drives.toml"
     path.write_text(
         "\ufefffriction_width = 0.05\n[shoulder_pan_joint]\nviscous = 0.5\ncoulomb = 1.2\n"
+        "width = 0.3\n"
         "[wrist_3_joint]\narmature = 0.2\ncontinuous = 10\n"
     )
     values, width = read_drives_file(path, arm.joint_names)
     assert width == 0.05 and values["viscous"] == {0: 0.5} and values["armature"] == {5: 0.2}
+    assert values["width"] == {0: 0.3}
     out = subprocess.run(
         [sys.executable, "-m", "payload", "--robot", "ur5", "--describe", "--json",
          "--drives", str(path), "--friction-viscous", "0.1,0.2,0.3,0.4,0.5,0.6"],
@@ -323,7 +325,8 @@ def test_a_drives_file_and_the_options(tmp_path):
     joints = json.loads(out.stdout)["drives"]["joints"]
     pan = joints["shoulder_pan_joint"]
     assert pan["viscous"] == 0.1 and pan["viscous_source"] == "option"  # the option over the file
-    assert pan["coulomb"] == 1.2 and pan["coulomb_source"] == "file"
+    assert pan["coulomb"] == 1.2 and pan["coulomb_source"] == "file" and pan["width"] == 0.3
+    assert joints["elbow_joint"]["width"] == 0.05
     assert joints["wrist_3_joint"]["continuous"] == 10.0
 
 
@@ -339,7 +342,8 @@ def test_a_drives_file_and_the_options(tmp_path):
         ("elbow_joint = 3\n", "must be a table"),
         ("[[[", "not TOML"),
         ("a = " + "[" * 3000 + "]" * 3000, "drives file"),
-        ("friction_width = 0\n", "friction width must be in (0, 10]"),
+        ("friction_width = 0\n", "width must be in (0, 10]"),
+        ("[elbow_joint]\nwidth = -1\n", "[elbow_joint]: width must be in (0, 10]"),
     ],
 )
 def test_a_bad_drives_file_is_one_line_naming_the_joint_and_key(tmp_path, text, words):
@@ -364,3 +368,39 @@ def test_a_fifo_or_device_is_no_drives_file(tmp_path):
     for bad in (fifo, "/dev/zero", tmp_path):
         with pytest.raises(ModelError, match="not a regular file"):
             read_drives_file(bad, arm.joint_names)
+
+
+@pytest.mark.slow
+@settings(max_examples=3, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 2**16))
+def test_the_capacities_stay_ordered_with_drives(seed):
+    """trajectory <= path <= optimal, path <= holding, with friction and rotor inertia on UR5
+    and Panda (random moves of the three proximal joints): each relaxes the one before, the
+    drive or not; the static (holding) capacity is the drive's too (friction is zero at
+    rest)."""
+    from payload.methods.holding import holding_capacity
+    from payload.methods.registry import run
+    from payload.setup import from_options
+    from payload.status import Status
+
+    rng = np.random.default_rng(seed)
+    for robot in ("ur5", "panda"):
+        arm = Arm.from_example_robot_data(robot)
+        lower, upper = arm.position_limits
+        q0 = (lower + upper) / 2 + rng.uniform(-0.2, 0.2, arm.nv) * (upper - lower) / 2
+        qf = q0.copy()
+        qf[:3] += rng.choice([-1, 1], 3) * rng.uniform(0.2, 0.6, 3)
+        qf = np.clip(qf, lower + 1e-3, upper - 1e-3)
+        drive = {"friction_viscous": [float(rng.uniform(0.2, 2.0))],
+                 "friction_coulomb": [float(rng.uniform(0.2, 2.0))],
+                 "armature": [float(rng.uniform(0.05, 0.5))]}  # fmt: skip
+        setup = from_options(robot=robot, q0=q0.tolist(), qf=qf.tolist(),
+                             duration=float(rng.uniform(1.0, 2.5)), **drive)  # fmt: skip
+        holding = holding_capacity(setup.arm, setup.task, setup.motor).capacity
+        trajectory, path, optimal = (run(setup, m) for m in ("trajectory", "path", "optimal"))
+        assert path.status == Status.FOUND and trajectory.status == Status.FOUND
+        assert path.capacity <= holding + 1e-9
+        assert trajectory.capacity <= path.capacity + 0.01, (trajectory, path)
+        if optimal.status == Status.FOUND:
+            assert path.capacity <= optimal.capacity + 0.01, (path, optimal)
+            assert optimal.capacity <= holding * (1 + 1e-7)

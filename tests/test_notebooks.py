@@ -28,7 +28,10 @@ def test_every_notebook_is_listed():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(FIGURES))
-def test_notebook_runs_and_shows_its_figures(name):
+def test_notebook_runs_and_shows_its_figures(name, monkeypatch):
+    # the maps notebook's grids coarser (5x5 for 11x11): every figure is still drawn, in a
+    # tenth of the time (its 11x11 optimal workspace alone took 4-8 minutes of a CI run)
+    monkeypatch.setenv("PAYLOAD_NOTEBOOK_QUICK", "1")
     nb = nbformat.read(NOTEBOOKS / name, as_version=4)
     client = NotebookClient(
         nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(NOTEBOOKS)}}

@@ -102,17 +102,17 @@ def test_optimal_program_obeys_the_velocity_limit(tmp_path):
     free = optimal_capacity(arm, Task(task.q0, task.qf, task.duration, limits=False))
     assert free.status == "found" and np.abs(free.v).max() > 1.3
     # SLSQP solves 20 and 40 knots (refined no further here: its line search fails at 80,
-    # after about 100 s, which test_cli_trust's run of it shows): 'at least' the last mesh's
-    # answer, saying why; started at 40 knots it fails outright (reported, not an answer; at
-    # 30 it did before the compiled module's new build). The velocity limit is a linear
-    # constraint and holds all the same
+    # after about 100 s): 'at least' the last mesh's answer, saying why. A solve that stops
+    # short (its iteration limit: where SLSQP's line search gives up on its own moves with
+    # rounding, with the compiled module's build and numpy's BLAS threads) is reported, not
+    # an answer. The velocity limit is a linear constraint and holds all the same
     coarse = optimal_capacity(arm, task, solver="slsqp", max_knots=40)
     assert np.abs(coarse.v).max() <= 1.0 + 1e-9
     stopped = re.search(r"refinement stopped at (\d+) knots", coarse.reasons[-1])
     assert coarse.status == "at_least" and stopped and stopped.group(1) in ("20", "40")
-    failed = optimal_capacity(arm, task, knots=40, solver="slsqp")
+    failed = optimal_capacity(arm, task, knots=40, solver="slsqp", max_iterations=5)
     assert failed.status == "not_converged" and failed.capacity is None
-    assert "SLSQP did not converge" in failed.reasons[0]
+    assert "SLSQP did not converge: Iteration limit reached" in failed.reasons[0]
     for solver, knots in (("ipopt", 20), ("ipopt", 30)):
         limited = optimal_capacity(arm, task, knots=knots, solver=solver)
         assert limited.status == "found" and np.abs(limited.v).max() <= 1.0 + 1e-9

@@ -11,7 +11,7 @@ import argparse
 import functools
 import math
 import re
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -232,6 +232,21 @@ def count(text: str) -> int:
 
 
 _TYPES["count"] = count
+
+
+def within(kind: Callable[[str], float], low: float, high: float, unit: str = "") -> Callable:
+    """An argparse type: ``kind`` (number or count) of the text, in [low, high] (the message
+    names the range), so that no value starts work the run cannot bound."""
+
+    def parse(text: str) -> float:
+        x = kind(text)
+        if not low <= x <= high:
+            raise argparse.ArgumentTypeError(
+                f"expected {low:.10g} to {high:.10g}{' ' + unit if unit else ''}, got {text!r}"
+            )
+        return x
+
+    return parse
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .args import Parser, _options, add_options, count, floats, number
+from .args import Parser, _options, add_options, count, floats, number, within
 from .common import run_command, say_warnings, scenario_name, setup_specs
 
 
@@ -45,8 +45,9 @@ def build_diagram_parser() -> Parser:
         help="a set of tasks (JSON [[q0, qf], ...], as max-payload map pairs takes, each in "
         "--duration): a task method's point is the smallest capacity over them",
     )  # fmt: skip
-    p.add_argument("--samples", type=count, default=256,
-                   help="random poses of the static worst-pose search (default 256)")  # fmt: skip
+    p.add_argument("--samples", type=within(count, 1, MAX_SAMPLES), default=256,
+                   help=f"random poses of the static worst-pose search, 1 to {MAX_SAMPLES} "
+                   "(default 256)")  # fmt: skip
     p.add_argument("--out", dest="diagram_out", type=Path,
                    help="write diagram.png and diagram.json into DIR, as one set")  # fmt: skip
     skip = {"--out", "--meshes-anywhere"}  # its own --out: the diagram's set
@@ -68,6 +69,10 @@ def _diagram(args: argparse.Namespace) -> int:
     from ..specs import TaskSpec
 
     task_given = any(getattr(args, k) is not None for k in ("q0", "qf", "duration"))
+    if len(args.offsets) > MAX_OFFSETS:
+        raise PayloadError(
+            f"--offsets has {len(args.offsets)} values, more than the {MAX_OFFSETS} accepted"
+        )
     tasks = _pairs(args.pairs) if args.pairs is not None else None
     if tasks is not None and (args.q0 is not None or args.qf is not None):
         raise PayloadError("give --pairs or --q0/--qf, not both")
@@ -136,20 +141,35 @@ def _diagram(args: argparse.Namespace) -> int:
     return 0
 
 
+MAX_SAMPLES = 100_000
+"""The most random poses of the static worst-pose search."""
+MAX_OFFSETS = 200
+"""The most COG offsets of one diagram."""
+MAX_PAIRS = 1000
+"""The most tasks of --pairs."""
+
+
 def _pairs(path: Path) -> list[tuple[list[float], list[float]]]:
+    from robot.files import read_text_bounded
+
     from ..exceptions import PayloadError
 
+    text = read_text_bounded(path, 10_000_000, "--pairs", PayloadError)
     try:
-        listed = json.loads(path.read_text(encoding="utf-8"))
+        listed = json.loads(text)
         pairs = [([float(x) for x in a], [float(x) for x in b]) for a, b in listed]
-    except OSError as exc:
-        raise PayloadError(f"cannot read --pairs {path}: {exc.strerror}") from None
+    except RecursionError:
+        raise PayloadError(f"--pairs {path}: nested too deeply for [[q0, qf], ...]") from None
     except (ValueError, TypeError) as exc:
         raise PayloadError(
             f"--pairs {path}: a JSON list [[q0, qf], ...] is needed ({exc})"
         ) from None
     if not pairs:
         raise PayloadError(f"--pairs {path}: no pairs")
+    if len(pairs) > MAX_PAIRS:
+        raise PayloadError(
+            f"--pairs {path}: {len(pairs)} pairs, more than the {MAX_PAIRS} accepted"
+        )
     return pairs
 
 

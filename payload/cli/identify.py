@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .args import Parser, _options, add_options, count, number
+from .args import Parser, _options, add_options, count, number, within
 from .common import arm_of, run_command
 
 EXIT_PARTIAL = 3
@@ -66,15 +66,19 @@ def build_excite_parser() -> Parser:
         "joint, at rest at both ends, within the position, velocity and torque limits), "
         "written as CSV (t, <joint>, v_<joint>, a_<joint>) to run on the robot and log.",
     )
-    p.add_argument("--duration", type=number, default=20.0, help="s (default 20)")
+    p.add_argument("--duration", type=within(number, 0.1, 3600.0, "s"), default=20.0,
+                   help="s, 0.1 to 3600 (default 20)")  # fmt: skip
     p.add_argument("--out", type=Path, required=True, help="the CSV to write")
-    p.add_argument("--rate", type=number, default=500.0, help="Hz: its samples (default 500)")
+    p.add_argument("--rate", type=within(number, 1.0, 10_000.0, "Hz"), default=500.0,
+                   help="Hz: its samples, 1 to 10000 (default 500)")  # fmt: skip
     p.add_argument(
         "--payload-guess", type=number, default=0.0,
         help="kg at the payload frame the torque limits are checked with (default 0)",
     )  # fmt: skip
-    p.add_argument("--harmonics", type=count, default=4, help="per joint (default 4)")
-    p.add_argument("--seed", type=count, default=0, help="of the random search (default 0)")
+    p.add_argument("--harmonics", type=within(count, 1, 50), default=4,
+                   help="per joint, 1 to 50 (default 4)")  # fmt: skip
+    p.add_argument("--seed", type=within(count, 0, 2**32 - 1), default=0,
+                   help="of the random search, 0 to 2^32 - 1 (default 0)")  # fmt: skip
     return p
 
 
@@ -138,14 +142,25 @@ def _table(found) -> list[str]:
     return [f"{k:<{width}s}  {v}" for k, v in rows]
 
 
+MAX_EXCITE_SAMPLES = 1_000_000
+"""The most samples ``excite`` writes (as a log may hold: a 500 Hz excitation of 33 min)."""
+
+
 def _excite(args: argparse.Namespace) -> int:
+    from ..exceptions import PayloadError
     from ..identification import excitation, write_log
 
     arm = _arm(args, "max-payload excite")
-    if not 0.0 < args.rate <= 1e5:
-        from ..exceptions import PayloadError
-
-        raise PayloadError(f"--rate {args.rate:g}: must be in (0, 1e5] Hz")
+    out = Path(args.out)
+    if out.is_dir():
+        raise PayloadError(f"--out {out} is a folder; give the CSV file to write")
+    if not out.parent.is_dir():
+        raise PayloadError(f"--out {out}: no folder {out.parent} (it is not created)")
+    if args.duration * args.rate > MAX_EXCITE_SAMPLES:
+        raise PayloadError(
+            f"--duration {args.duration:g} s at --rate {args.rate:g} Hz is "
+            f"{args.duration * args.rate:.3g} samples, more than the {MAX_EXCITE_SAMPLES} accepted"
+        )
     motion = excitation(arm, args.duration, harmonics=args.harmonics,
                         payload_guess=args.payload_guess, seed=args.seed)  # fmt: skip
     t = motion.times(args.rate)

@@ -29,6 +29,7 @@ import numpy as np
 
 from robot import Arm
 
+from ..blas import one_thread
 from ..load_data import Load, inertia_vector
 from . import consistent
 from .log import MotionLog, prepare
@@ -114,12 +115,18 @@ class Identification:
 def identify(
     arm: Arm, log: MotionLog, *, friction: bool = False, cutoff: float | None = None
 ) -> Identification:
-    """The payload of ``arm`` (at its payload frame) from ``log`` (see the module)."""
+    """The payload of ``arm`` (at its payload frame) from ``log`` (see the module); numpy's
+    BLAS on one thread meanwhile (:func:`payload.blas.one_thread`)."""
+    with one_thread():
+        return _identify(arm, log, friction, cutoff)
+
+
+def _identify(arm: Arm, log: MotionLog, friction: bool, cutoff: float | None) -> Identification:
     prepared = prepare(log, cutoff)
     q, v, a, tau = prepared.q, prepared.v, prepared.a, prepared.tau
     n, samples = arm.nv, q.shape[0]
     y = arm.payload_parameter_regressors(q, v, a)  # (N, n, 10)
-    b = (tau - arm.torques(q, v, a, 0.0)).reshape(-1)
+    b = (tau - arm.motor_torques(q, v, a, 0.0)).reshape(-1)  # the arm's own drives with it
     blocks = [y.reshape(samples * n, 10)]
     if friction:
         rows = np.zeros((samples, n, 2 * n))

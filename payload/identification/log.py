@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from robot import Arm
-from robot.files import write_text_atomic
+from robot.files import read_text_bounded, write_text_atomic
 
 from ..exceptions import PayloadError
 
@@ -92,6 +92,15 @@ def _check(log: MotionLog) -> None:
         if x is not None and not np.all(np.isfinite(x)):
             row = int(np.argwhere(~np.isfinite(x.reshape(x.shape[0], -1)))[0][0])
             raise LogError(f"{where}: {name} is not a finite number at sample {row + 1}")
+    for name, top, unit in (("q", MAX_POSITION, "rad (m)"), ("tau", MAX_TORQUE, "N m (N)"),
+                            ("t", MAX_TIME, "s")):  # fmt: skip
+        x = getattr(log, name)
+        if x is not None and np.abs(x).max() > top:
+            row = int(np.argwhere(np.abs(x.reshape(x.shape[0], -1)) > top)[0][0])
+            raise LogError(
+                f"{where}: {name} is {np.abs(x).max():.3g} at sample {row + 1}, beyond the "
+                f"{top:g} {unit} accepted (units?)"
+            )
     dt = np.diff(log.t)
     if np.any(dt <= 0):
         k = int(np.argmax(dt <= 0))
@@ -101,16 +110,33 @@ def _check(log: MotionLog) -> None:
         )
 
 
+MAX_POSITION = 100.0
+"""rad (m): the largest |q| a log may hold (as a task's; degrees would exceed it soon)."""
+MAX_TORQUE = 1e6
+"""N m (N): the largest |tau| a log may hold (the motors' own bound)."""
+MAX_TIME = 1e6
+"""s: the largest |t| a log may hold."""
+MAX_LOG_BYTES = 200_000_000
+"""The largest log file read, bytes."""
+MAX_LOG_ROWS = 1_000_000
+"""The most samples a log may have (a 500 Hz log of 33 minutes)."""
+
+
 def read_log(path: str | Path, arm: Arm) -> MotionLog:
     """The log at ``path`` (CSV, see the module) for ``arm``; :class:`LogError` names the
     row, the column or the joint that is wrong."""
     path = Path(path)
+    text = read_text_bounded(path, MAX_LOG_BYTES, "log", LogError)
     try:
-        with path.open(newline="") as f:
-            rows = list(csv.reader(f))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise LogError(f"log {path}: cannot be read ({exc})") from None
+        rows = list(csv.reader(io.StringIO(text, newline="")))
+    except csv.Error as exc:
+        raise LogError(f"log {path}: not CSV ({exc})") from None
     rows = [r for r in rows if r and not r[0].lstrip().startswith("#")]
+    if len(rows) - 1 > MAX_LOG_ROWS:
+        raise LogError(
+            f"log {path}: {len(rows) - 1} samples, more than the {MAX_LOG_ROWS} accepted "
+            "(resample the log)"
+        )
     if not rows:
         raise LogError(f"log {path}: empty (a header t, <joint>..., tau_<joint>... is needed)")
     header = [h.strip() for h in rows[0]]

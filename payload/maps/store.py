@@ -27,6 +27,7 @@ import fcntl
 import hashlib
 import io
 import json
+import re
 import uuid
 from pathlib import Path
 
@@ -150,10 +151,19 @@ class MapStore:
             data = part.read_bytes()
             digest = hashlib.sha256(data).hexdigest()
             entry = self._manifest.get(part.name)
-            if entry is not None and entry["sha256"] == digest:
-                kept[part.name] = entry
+            cells = _cells_of(data, self.definition.size)
+            if entry is not None and entry["sha256"] == digest and cells is not None:
+                # the part's own cell column, not the manifest's word for it (a manifest
+                # whose cells were edited would otherwise skip cells that are not there)
+                if sorted(set(entry["cells"])) != cells:
+                    self.notes.append(
+                        f"the manifest of {self.path} lists other cells for {part.name} than "
+                        "it holds: its own cells are kept, the rest computed again"
+                    )
+                kept[part.name] = {"cells": cells, "sha256": digest}
                 continue
-            cells = None if entry is not None else _cells_of(data, self.definition.size)
+            if entry is not None:
+                cells = None
             if cells is None:
                 aside = part.with_name(f".damaged-{part.name}")
                 part.replace(aside)
@@ -222,16 +232,22 @@ class MapStore:
         self.close()
 
 
+PART = re.compile(r"part-[0-9]{7}-[0-9a-f]{8}\.parquet")
+"""The name of a store's part (:meth:`MapStore.write`)."""
+
+
 def read_table(path: str | Path) -> pa.Table:
     """Every record of the store at ``path``, sorted by cell: the parts of its manifest
     (every part, for a store without one), a cell recorded twice read once."""
     file = Path(path) / MANIFEST
     try:
         names = sorted(json.loads(file.read_text(encoding="utf-8"))["parts"])
-        parts = [Path(path) / name for name in names]
     except (OSError, ValueError, TypeError, KeyError):
-        parts = sorted(Path(path).glob("part-*.parquet"))
-    return _read_parts(parts)
+        names = [p.name for p in Path(path).glob("part-*.parquet")]
+    # only the store's own parts: a manifest naming "../x.parquet" or "/etc/passwd" reads
+    # nothing outside the folder
+    parts = [Path(path) / n for n in sorted(names) if isinstance(n, str) and PART.fullmatch(n)]
+    return _read_parts([p for p in parts if p.is_file() and not p.is_symlink()])
 
 
 def _read_parts(parts: list[Path]) -> pa.Table:

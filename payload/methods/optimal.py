@@ -44,6 +44,7 @@ from robot import Arm, MotorLimits
 from robot.checks import keywords, known, number, whole
 
 from .._progress import ProgressCallback, tracker
+from ..blas import on_one_thread
 from ..capacity import SOLVERS, Binding, Capacity, Motion
 from ..exceptions import InfeasibleAtZero, SearchError
 from ..limits import excess as limit_excess
@@ -397,6 +398,7 @@ class _BoundOpenLoop(BoundLaw):
 
 
 @keywords(SearchError)
+@on_one_thread
 def optimal_capacity(
     arm: Arm,
     task: Task,

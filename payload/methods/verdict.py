@@ -124,6 +124,12 @@ class Judge:
 
     def __call__(self, payload: float) -> Verdict:
         arm, task, motor = self.arm, self.task, self.motor
+        held, unheld = self._held(float(payload))
+        if unheld:
+            # decided without a simulation: the motors cannot hold the payload at rest at an
+            # end, which every verdict requires (an overloaded run would be integrated to
+            # its end, or out of its step budget, to say the same)
+            return Verdict(float(payload), False, float("inf"), None, unheld, None, excess(held))
         run = self.prepared.run(payload)
         window = run.t >= task.duration - 1e-12
         usage = None if self.saturate else motor.usage(run.tau, run.v)
@@ -135,9 +141,6 @@ class Judge:
         positions = payload_positions(arm, run.q[window], compiled=run.engine == "compiled")
         margin = float(np.max(np.linalg.norm(positions - self.target, axis=1)))
         reasons = []
-        held, unheld = self._held(float(payload))
-        if unheld:
-            reasons.append(unheld)
         broken = first_violation(arm, run.t, run.q, run.v) if task.limits else None
         if broken:
             reasons.append(broken)

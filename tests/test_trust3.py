@@ -1,0 +1,249 @@
+"""Trust III: the inputs added since the last hardening (load files, logs, excite, diagram,
+the store's manifest, the drives), each refused in one line with exit 2, none answered
+with a wrong number, none running without bound."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from payload.identification.log import LogError, read_log
+from payload.load_file import LoadFileError, read_load_file
+from robot import Arm
+from robot.drives import read_drives_file
+from robot.exceptions import ModelError
+
+
+def _cli(*args, timeout=120):
+    out = subprocess.run(
+        [sys.executable, "-m", "payload", *args], capture_output=True, text=True,
+        timeout=timeout, stdin=subprocess.DEVNULL,
+    )  # fmt: skip
+    return out
+
+
+def _one_line(out, code=2):
+    assert out.returncode == code, (out.returncode, out.stdout[-500:], out.stderr[-500:])
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in out.stderr, out.stderr
+    return lines[0]
+
+
+PART = """[[body]]
+name = "part"
+mass = "search"
+shape = "box"
+size = [0.1, 0.1, 0.1]
+"""
+
+
+@pytest.mark.parametrize(
+    "body, words",
+    [
+        ('name = "g"\nmass = 1.0\ninertia = [1.2e-3, 1.2e-3, 6e-4, 5, 5, 5]\n',
+         "is not positive semi-definite"),
+        ('name = "g"\nmass = 1.0\ninertia = [1, 1, 5, 0, 0, 0]\n', "triangle inequality"),
+        ('name = "g"\nmass = 1.0\ninertia = [-1, 1, 1, 0, 0, 0]\n', "(g)"),
+        ('name = "g"\nmass = 1.0\nshape = ["box"]\nsize = [1, 1, 1]\n', "shape must be one of"),
+        ('name = "g"\nmass = 1.0\ninertia = [1e-3, 1e-3, 1e-3, 0, 0, 0]\ncom = [1e300, 0, 0]\n',
+         "beyond 100 m"),
+    ],
+)  # fmt: skip
+def test_a_bad_load_body_is_one_line_naming_it(tmp_path, body, words):
+    path = tmp_path / "load.toml"
+    path.write_text("[[body]]\n" + body + PART)
+    with pytest.raises(LoadFileError, match="body") as err:
+        read_load_file(path)
+    assert words in str(err.value) and "\n" not in str(err.value)
+    line = _one_line(_cli("--robot", "ur5", "--method", "static", "--load", str(path)))
+    assert words in line
+
+
+def test_deep_toml_and_fifos_and_devices_are_refused(tmp_path):
+    deep = tmp_path / "deep.toml"
+    deep.write_text("a = " + "[" * 5000 + "]" * 5000 + "\n")
+    with pytest.raises(LoadFileError, match=r"nested too deeply|not TOML"):
+        read_load_file(deep)
+    inline = tmp_path / "inline.toml"
+    inline.write_text("a = " + "{b = " * 2000 + "1" + "}" * 2000 + "\n")
+    with pytest.raises(LoadFileError, match=r"nested too deeply|not TOML"):
+        read_load_file(inline)
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    arm = Arm.from_example_robot_data("ur5")
+    for bad in (fifo, "/dev/zero", tmp_path):
+        with pytest.raises(LoadFileError, match="not a regular file"):
+            read_load_file(bad)
+        with pytest.raises(LogError, match="not a regular file"):
+            read_log(bad, arm)
+        with pytest.raises(ModelError, match="not a regular file"):
+            read_drives_file(bad, arm.joint_names)
+
+
+def test_a_bom_is_read_in_toml_and_csv(tmp_path):
+    path = tmp_path / "load.toml"
+    path.write_text("\ufeff" + PART, encoding="utf-8")
+    assert read_load_file(path).searched_name == "part"
+    arm = Arm.from_example_robot_data("ur5")
+    log = tmp_path / "log.csv"
+    names = arm.joint_names
+    header = ",".join(["t", *names, *(f"tau_{n}" for n in names)])
+    rows = [",".join(str(x) for x in [k * 0.01] + [0.1] * 12) for k in range(30)]
+    log.write_text("\ufeff" + header + "\n" + "\n".join(rows) + "\n", encoding="utf-8")
+    assert read_log(log, arm).t.shape == (30,)
+
+
+@pytest.mark.parametrize(
+    "content, words",
+    [
+        ('"' + "x" * 200_000 + "\n", "not CSV"),
+        ("t,a\n" + "1,2\n" * 3, "no column|column"),
+    ],
+)
+def test_a_bad_log_is_one_line(tmp_path, content, words):
+    path = tmp_path / "log.csv"
+    path.write_text(content)
+    line = _one_line(_cli("identify", "--robot", "ur5", "--log", str(path)))
+    assert any(w in line for w in words.split("|")), line
+
+
+def test_huge_positions_in_a_log_are_refused_before_lapack(tmp_path):
+    arm = Arm.from_example_robot_data("ur5")
+    names = arm.joint_names
+    header = ",".join(["t", *names, *(f"tau_{n}" for n in names)])
+    rows = [",".join([str(k * 0.01)] + ["1e200"] * 6 + ["1.0"] * 6) for k in range(40)]
+    path = tmp_path / "log.csv"
+    path.write_text(header + "\n" + "\n".join(rows) + "\n")
+    out = _cli("identify", "--robot", "ur5", "--log", str(path), "--json")
+    line = _one_line(out)
+    assert "q is 1e+200" in line
+    assert json.loads(out.stdout)["status"] == "error"  # stdout stays JSON: no LAPACK line
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["excite", "--robot", "ur5", "--duration", "1e9", "--out", "x.csv"], "--duration"),
+        (["excite", "--robot", "ur5", "--seed", "-1", "--out", "x.csv"], "--seed"),
+        (["excite", "--robot", "ur5", "--duration", "3000", "--rate", "9000", "--out", "x.csv"],
+         "samples, more than"),
+        (["excite", "--robot", "ur5", "--out", "/nonexist/x.csv"], "no folder /nonexist"),
+        (["excite", "--robot", "ur5", "--out", "."], "is a folder"),
+        (["diagram", "--robot", "ur5", "--samples", "0"], "--samples"),
+        (["diagram", "--robot", "ur5", "--samples", "-1"], "--samples"),
+        (["diagram", "--robot", "ur5", "--samples", "1000000000"], "--samples"),
+        (["diagram", "--robot", "ur5", "--offsets", ",".join(["0.1"] * 5000)], "--offsets"),
+        (["--robot", "ur5", "--law", "slotine-li", "--kp", "-5"], "takes no kp"),
+        (["--robot", "ur5", "--law", "slotine-li", "--eps0", "-1"], "takes no eps0"),
+        (["--robot", "ur5", "--law", "dcal", "--eps0", "1"], "takes no eps0"),
+        (["--robot", "ur5", "--payload-com", "1e300,0,0", "--method", "trajectory"],
+         "beyond 100 m"),
+        (["--robot", "ur5", "--payload-com", "1e6,0,0", "--method", "trajectory"],
+         "beyond 100 m"),
+    ],
+)  # fmt: skip
+def test_bad_numbers_are_one_line_before_the_work(tmp_path, args, words):
+    out = subprocess.run(
+        [sys.executable, "-m", "payload", *args], capture_output=True, text=True, timeout=120,
+        cwd=tmp_path, stdin=subprocess.DEVNULL,
+    )  # fmt: skip
+    line = _one_line(out)
+    assert words in line, line
+    assert not os.path.exists("/nonexist")
+
+
+def test_many_pairs_are_refused(tmp_path):
+    pairs = tmp_path / "pairs.json"
+    pairs.write_text(json.dumps([[[0.0] * 6, [0.1] * 6]] * 100_000))
+    line = _one_line(_cli("diagram", "--robot", "ur5", "--pairs", str(pairs), "--duration", "2"))
+    assert "more than the 1000 accepted" in line
+    deep = tmp_path / "deep.json"
+    deep.write_text("[" * 100_000 + "]" * 100_000)
+    assert "nested too deeply" in _one_line(
+        _cli("diagram", "--robot", "ur5", "--pairs", str(deep), "--duration", "2")
+    )
+
+
+def test_a_negative_urdf_friction_is_refused_by_joint(tmp_path):
+    from conftest import one_link_urdf
+
+    path = one_link_urdf(tmp_path)
+    bad = tmp_path / "bad.urdf"
+    bad.write_text(
+        path.read_text().replace('velocity="10"/>', 'velocity="10"/>\n<dynamics friction="-0.39"/>')
+    )
+    with pytest.raises(ModelError, match=r"joint 'j'.*friction=\"-0.39\""):
+        Arm.from_urdf(bad, "payload")
+
+
+def test_repair_inertia_reports_against_the_original(tmp_path):
+    from conftest import one_link_urdf
+
+    path = one_link_urdf(tmp_path, inertia=0.05)
+    text = path.read_text().replace('ixx="0.001"', 'ixx="0.2"')  # 0.001 + 0.05 < 0.2 > ...
+    bad = tmp_path / "tri.urdf"
+    bad.write_text(text)
+    arm = Arm.from_urdf(bad, "payload", repair_inertia=True)
+    note = next(w for w in arm.warnings if "balanced" in w)
+    mean = (0.2 + 0.05 + 0.05) / 3
+    assert f"0.2 -> {mean:.6g} ({100 * (mean - 0.2) / 0.2:+.3g} %)" in note, note
+
+
+def _store_with_parts(tmp_path):
+    store = tmp_path / "store"
+    out = _cli("map", "workspace", "--grid", "4x4", "--workers", "0", "--method", "trajectory",
+               "--store", str(store), "--batch", "4", timeout=300)  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    return store
+
+
+def test_the_store_reads_only_its_own_parts_and_checks_their_cells(tmp_path):
+    from payload.maps.store import read_table
+
+    store = _store_with_parts(tmp_path)
+    manifest = store / "_manifest.json"
+    data = json.loads(manifest.read_text())
+    names = sorted(data["parts"])
+    assert len(names) >= 2
+    rows = read_table(store).num_rows
+    (tmp_path / "outside.parquet").write_bytes((store / names[0]).read_bytes())
+    forged = dict(data["parts"])
+    forged["../outside.parquet"] = forged[names[0]]
+    forged["/etc/passwd"] = forged[names[0]]
+    manifest.write_text(json.dumps({"parts": forged}))
+    assert read_table(store).num_rows == rows  # nothing read from outside the store
+    # one part kept, its cells forged to cover the whole map, the rest deleted
+    keep = names[0]
+    entry = data["parts"][keep]
+    entry = {"cells": list(range(16)), "sha256": entry["sha256"]}
+    for name in names[1:]:
+        (store / name).unlink()
+    manifest.write_text(json.dumps({"parts": {keep: entry}}))
+    out = _cli("map", "workspace", "--grid", "4x4", "--workers", "0", "--method", "trajectory",
+               "--store", str(store), "--batch", "4", timeout=300)  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    assert "-" not in out.stdout.split("cells")[1].split("\n")[0], out.stdout
+    assert read_table(store).num_rows == 16
+    assert sorted(read_table(store).column("cell").to_pylist()) == list(range(16))
+
+
+@settings(
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(st.binary(max_size=400))
+def test_any_bytes_as_a_drives_or_load_file_give_an_answer_or_one_error(tmp_path, data):
+    path = tmp_path / "f.toml"
+    path.write_bytes(data)
+    arm_names = ["a", "b"]
+    try:
+        read_drives_file(path, arm_names)
+    except ModelError as exc:
+        assert "\n" not in str(exc)
+    try:
+        read_load_file(path)
+    except LoadFileError as exc:
+        assert "\n" not in str(exc)
