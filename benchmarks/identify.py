@@ -4,7 +4,10 @@ The log is simulated here (the load appended to the payload's joint with Pinocch
 toolkit's own excitation), with the issue's noise (torques 0.2 % of the effort limits,
 positions 1e-5 rad), and identified from positions and torques alone (filtered and
 differentiated) and with the log's velocities and accelerations. Prints the median wall time
-over repeats and the errors.
+over repeats and the errors, and the ratio of identify (with the log's velocities and
+accelerations) to a plain numpy least squares on the same regressor (the payload's
+regressor from Pinocchio, then ``np.linalg.lstsq`` with numpy's BLAS as it comes),
+interleaved in one run.
 
     python benchmarks/identify.py [--repeats 7]
 """
@@ -49,6 +52,22 @@ def main() -> None:
         "with velocities and accelerations": log_from_arrays(arm, t, q, noisy_tau, v, a),
     }
     print(f"log: {t.size} samples at 500 Hz, 6 joints; repeats {args.repeats} (median)")
+    plain, ours = [], []
+    log = cases["with velocities and accelerations"]
+    for _ in range(args.repeats):
+        start = time.perf_counter()
+        y = arm.payload_parameter_regressors(q, v, a).reshape(-1, 10)
+        b = (noisy_tau - arm.torques(q, v, a)).reshape(-1)
+        np.linalg.lstsq(y, b, rcond=None)
+        plain.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        identify(arm, log)
+        ours.append(time.perf_counter() - start)
+    mine, theirs = statistics.median(ours), statistics.median(plain)
+    print(
+        f"  identify {mine:.3f} s against a plain least squares {theirs:.3f} s: "
+        f"{mine / theirs:.2f}x"
+    )
     for name, log in cases.items():
         times = []
         for _ in range(args.repeats):

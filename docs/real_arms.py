@@ -3,8 +3,10 @@
 For each arm the task starts at the middle of every joint's range (0 where a joint has no
 limit) and moves the three proximal joints by +0.5 rad each (-0.5 where +0.5 leaves the
 range) in 3 s, with gravity, the URDF's motor capacity and its joint limits, the gripper
-locked and the payload at the tip. The closed loop uses the default gain rule
-(``adaptive.default_gains``, velocity-limited) with the estimate projected onto [0, 1000] kg.
+locked and the payload at the tip, ideal drives (the friction some URDFs carry, xarm7's and
+z1's, set aside: docs/drives_table.py has the drives). The closed loop uses the default gain
+rule (``adaptive.default_gains``, velocity-limited) with the estimate projected onto
+[0, 1000] kg.
 
     python docs/real_arms.py [ARM ...]      # prints a Markdown table
 """
@@ -28,7 +30,7 @@ from payload import (
 from payload.default_task import DURATION, goal_from, middle
 from payload.methods.registry import run
 from payload.setup import from_options
-from robot import Arm
+from robot import Arm, Drives
 
 ARMS = ("ur5", "ur10", "panda", "xarm7", "kinova", "z1")
 
@@ -39,8 +41,13 @@ def task_for(arm: Arm) -> Task:
     return Task(start, goal_from(arm, start), DURATION)
 
 
+IDEAL = {"friction_viscous": [0.0], "friction_coulomb": [0.0]}
+"""The options that set a URDF's friction aside."""
+
+
 def row(name: str) -> str:
     arm = Arm.from_example_robot_data(name)
+    arm = arm.with_drives(Drives.zero(arm.nv))
     task = task_for(arm)
     law = default_gains(arm, task.q0, task.qf).controller(bounds=(0.0, 1000.0))
     start = time.perf_counter()
@@ -82,7 +89,7 @@ def _tracking(name: str, task: Task, law: str) -> str:
     trajectory capacity."""
     setup = from_options(
         robot=name, q0=task.q0.tolist(), qf=task.qf.tolist(), duration=task.duration, law=law,
-        resolution=0.05,
+        resolution=0.05, **IDEAL,
     )  # fmt: skip
     answer = run(setup, "bisection")
     return answer.cell()

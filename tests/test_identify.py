@@ -47,13 +47,15 @@ def _loaded_model(arm: Arm) -> tuple[pin.Model, pin.Data]:
     return model, model.createData()
 
 
-def _log(arm, motion, *, noise=False, derivatives=False, friction=None, seed=1):
+def _log(arm, motion, *, noise=False, derivatives=False, friction=None, seed=1, armature=0.0):
     t = motion.times(RATE)
     q, v, a = motion.sample(t)
     model, data = _loaded_model(arm)
     tau = np.array([pin.rnea(model, data, *x) for x in zip(q, v, a, strict=True)])
+    tau += arm.drives.friction(v)  # the robot's own drives (panda's URDF damping 0.003)
     if friction is not None:
         tau += friction[0] * v + friction[1] * np.sign(v)
+    tau += armature * a  # a rotor inertia the model does not have
     if noise:
         rng = np.random.default_rng(seed)
         q = q + rng.normal(scale=1e-5, size=q.shape)
@@ -119,6 +121,25 @@ def test_friction_is_fitted_alongside(arms, motions):
     for fv, fc in found.friction.values():
         assert abs(fv - viscous) < 1e-6 and abs(fc - coulomb) < 1e-6
     assert abs(identify(arm, log).mass - MASS) > 1e-3 * MASS  # unmodelled, it biases
+    assert all(abs(ja) < 1e-6 for ja in found.armature.values())
+
+
+def test_the_rotor_inertia_is_fitted_with_the_friction(arms, motions):
+    """A rotor inertia of 0.3 kg m² on every joint that the URDF lacks: the friction fit's q̈
+    column gives it (to 1e-6 on an exact log), and the payload's mass is still exact; and
+    an arm whose drives carry it (robot.Drives) has nothing left to fit."""
+    from robot import Drives
+
+    arm = arms["ur5"]
+    log = _log(arm, motions["ur5"], derivatives=True, friction=(0.8, 1.5), armature=0.3)
+    found = identify(arm, log, friction=True)
+    assert abs(found.mass - MASS) <= 1e-3 * MASS
+    assert all(abs(ja - 0.3) < 1e-6 for ja in found.armature.values()), found.armature
+    modelled = arm.with_drives(Drives.zero(arm.nv).set("armature", dict.fromkeys(range(6), 0.3),
+                                                       "option"))  # fmt: skip
+    again = identify(modelled, log, friction=True)
+    assert all(abs(ja) < 1e-6 for ja in again.armature.values())
+    assert abs(again.mass - MASS) <= 1e-3 * MASS
 
 
 def test_the_excitation_starts_and_ends_at_rest_within_the_limits(arms, motions):

@@ -29,7 +29,7 @@ def test_every_notebook_is_listed():
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(FIGURES))
 def test_notebook_runs_and_shows_its_figures(name, monkeypatch):
-    # the maps notebook's grids coarser (5x5 for 11x11): every figure is still drawn, in a
+    # the maps notebook's grids coarser (4x4 for 11x11): every figure is still drawn, in a
     # tenth of the time (its 11x11 optimal workspace alone took 4-8 minutes of a CI run)
     monkeypatch.setenv("PAYLOAD_NOTEBOOK_QUICK", "1")
     nb = nbformat.read(NOTEBOOKS / name, as_version=4)

@@ -136,8 +136,12 @@ def _table(found) -> list[str]:
     for joint, rms in found.residual_rms.items():
         rows.append((f"residual rms {joint}", f"{rms:.4g}"))
     if found.friction:
+        armature = found.armature or {}
         for joint, (fv, fc) in found.friction.items():
-            rows.append((f"friction {joint}", f"viscous {fv:.4g}, Coulomb {fc:.4g}"))
+            ja = armature.get(joint)
+            rotor = "not excited" if ja is None else f"{ja:.4g} kg m^2"
+            rows.append((f"friction {joint}",
+                         f"viscous {fv:.4g}, Coulomb {fc:.4g}; rotor inertia {rotor}"))  # fmt: skip
     width = max(len(r[0]) for r in rows)
     return [f"{k:<{width}s}  {v}" for k, v in rows]
 

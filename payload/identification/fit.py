@@ -16,8 +16,9 @@ frame), κ the arm's torque without payload. The fit:
    integrated autocorrelation time (the filter makes neighbouring samples' noise alike),
    and carried to the centre of mass and the inertia about it to first order.
 
-With ``friction``, a viscous and a Coulomb coefficient per joint are fitted alongside
-(τ_f = f_v q̇ + f_c sign(q̇)).
+With ``friction``, a viscous and a Coulomb coefficient and a rotor inertia (the q̈ column,
+beyond the model's armature) per joint are fitted alongside
+(τ_f = f_v q̇ + f_c sign(q̇) + J_a q̈).
 """
 
 from __future__ import annotations
@@ -67,6 +68,9 @@ class Identification:
     friction: dict[str, tuple[float, float]] | None = None
     """Per joint (viscous N m s/rad, Coulomb N m), with ``friction=True``."""
     notes: tuple[str, ...] = field(default=())
+    armature: dict[str, float | None] | None = None
+    """Per joint, kg m²: the rotor inertia beyond the model's (the fit's q̈ column), with
+    ``friction=True``; None for a joint whose motion does not excite it apart."""
 
     @property
     def identified(self) -> bool:
@@ -103,7 +107,10 @@ class Identification:
             "cutoff": self.cutoff,
             "friction": None
             if self.friction is None
-            else {k: {"viscous": v[0], "coulomb": v[1]} for k, v in self.friction.items()},
+            else {
+                k: {"viscous": v[0], "coulomb": v[1], "armature": (self.armature or {}).get(k)}
+                for k, v in self.friction.items()
+            },
             "notes": list(self.notes),
         }
         load = self.load()
@@ -129,11 +136,12 @@ def _identify(arm: Arm, log: MotionLog, friction: bool, cutoff: float | None) ->
     b = (tau - arm.motor_torques(q, v, a, 0.0)).reshape(-1)  # the arm's own drives with it
     blocks = [y.reshape(samples * n, 10)]
     if friction:
-        rows = np.zeros((samples, n, 2 * n))
+        rows = np.zeros((samples, n, 3 * n))
         for j in range(n):
-            rows[:, j, 2 * j] = v[:, j]
-            rows[:, j, 2 * j + 1] = np.sign(v[:, j])
-        blocks.append(rows.reshape(samples * n, 2 * n))
+            rows[:, j, 3 * j] = v[:, j]
+            rows[:, j, 3 * j + 1] = np.sign(v[:, j])
+            rows[:, j, 3 * j + 2] = a[:, j]  # the rotor inertia's J_a q̈ (beyond the model's)
+        blocks.append(rows.reshape(samples * n, 3 * n))
     matrix = np.hstack(blocks)
     p = matrix.shape[1]
     # 1. the noise per joint from an ordinary fit
@@ -173,13 +181,16 @@ def _identify(arm: Arm, log: MotionLog, friction: bool, cutoff: float | None) ->
     rms = np.sqrt(np.mean((matrix @ x - b).reshape(samples, n) ** 2, axis=0))
     mass, com, inertia, std = _derived(pi, cov[:10, :10], blind[:10])
     names = tuple(PARAMETERS[i] for i in np.flatnonzero(blind[:10]))
-    frictions = None
+    frictions = armature = None
     if friction:
-        frictions = {j: (float(x[10 + 2 * k]), float(x[11 + 2 * k]))
+        frictions = {j: (float(x[10 + 3 * k]), float(x[11 + 3 * k]))
                      for k, j in enumerate(arm.joint_names)}  # fmt: skip
+        armature = {j: None if blind[12 + 3 * k] else float(x[12 + 3 * k])
+                    for k, j in enumerate(arm.joint_names)}  # fmt: skip
     return Identification(
         mass, com, inertia, std, dict(zip(arm.joint_names, rms.tolist(), strict=True)),
         condition, names, projected, samples, prepared.cutoff, pi, frictions, tuple(notes),
+        armature,
     )  # fmt: skip
 
 

@@ -297,6 +297,9 @@ def _answer(
         and m >= holding.capacity - resolution
         and path.verdict(holding.capacity).feasible
     )  # the path could carry more in T: holding still at an end is what binds
+    capacity = found.capacity
+    if holds:  # the closed form, not the bisection's lower end (trajectory <= path exactly)
+        capacity = m = holding.capacity
     trajectory = path.timed(m)
     duration = float(trajectory.duration)
     t = np.linspace(0.0, duration, max(2, round(duration / dt) + 1))
@@ -313,7 +316,7 @@ def _answer(
         joint, s_at, when = arm.joint_names[i], s_of_t, float(t[k])
         reason = f"the motor bound at s = {s_of_t:.3f} of the path"
     return PathCapacity(
-        found.capacity, found.status, duration, joint, s_at, when, path.grid.size - 1, reason,
+        capacity, found.status, duration, joint, s_at, when, path.grid.size - 1, reason,
         holding, t, q, v, a, tau, found,
     )  # fmt: skip
 
@@ -346,7 +349,9 @@ def path_method(arm: Arm, task: Task, options: PathOptions) -> Capacity:
     except InfeasibleAtZero as exc:
         return Capacity.infeasible("path", str(exc), time.perf_counter() - start)
     binding = Binding(pc.binding_joint, pc.binding_time, pc.binding_reason)
-    motion = Motion(pc.t, pc.q, pc.v, pc.tau, pc.search.max_payload)
+    motion = Motion(
+        pc.t, pc.q, pc.v, pc.tau, pc.capacity if pc.capacity is not None else pc.search.max_payload
+    )
     wall = time.perf_counter() - start
     return Capacity(
         "path", pc.status, pc.capacity, binding, motion, wall, pc.search.n_simulations, pc
