@@ -81,6 +81,13 @@ def static_at(arm: Arm, motor: MotorLimits, q: np.ndarray) -> tuple[float, int]:
     return (float(room[j]), j) if np.isfinite(room[j]) else (math.inf, -1)
 
 
+def _unheld(arm: Arm, motor: MotorLimits, q: np.ndarray) -> bool:
+    """Whether the motors cannot hold the arm alone (no payload) at rest at ``q``."""
+    g0 = arm.gravity_terms(q)[1]
+    lo, hi = motor.bounds(np.zeros(arm.nv))
+    return bool(np.any(g0 > hi) or np.any(g0 < lo))
+
+
 def worst_pose(
     arm: Arm,
     motor: MotorLimits,
@@ -151,6 +158,11 @@ def load_diagram(
                 binding = f"{arm.joint_names[j]} at rest (worst pose)" if j >= 0 else "none"
                 status = "found" if finite else "unbounded"
                 capacity = value if finite else None
+                if _unheld(shaped, motor, pose):  # the arm alone is beyond a motor there
+                    status, capacity = "infeasible_at_zero", None
+                    binding = (
+                        f"{arm.joint_names[j]} cannot hold the arm itself at rest at the worst pose"
+                    )
                 points.append(DiagramPoint(d, method, capacity, binding, pose.tolist(), status))
                 continue
             if dynamic is None:

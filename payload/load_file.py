@@ -67,6 +67,8 @@ class LoadFile:
 
 MAX_FILE_BYTES = 1_000_000
 """The largest load file read, bytes."""
+MIN_MASS, MAX_MASS = 1e-6, 1e4
+"""kg: the masses a fixed body may have (a milligram to ten tonnes)."""
 MAX_BODIES = 1000
 """The most [[body]] tables a load file may have."""
 
@@ -113,10 +115,10 @@ def read_load_file(path: str | Path) -> LoadFile:
             if (
                 isinstance(mass, bool)
                 or not isinstance(mass, int | float)
-                or not (math.isfinite(mass) and mass > 0)
+                or not (math.isfinite(mass) and MIN_MASS <= mass <= MAX_MASS)
             ):
-                raise LoadFileError(f'{where}: mass must be a number > 0 kg or "search", '
-                                    f"not {mass!r}")  # fmt: skip
+                raise LoadFileError(f'{where}: mass must be a number in [{MIN_MASS:g}, '
+                                    f'{MAX_MASS:g}] kg or "search", not {mass!r}')  # fmt: skip
             fixed.append(Load(float(mass), com, float(mass) * gyration))
     if len(searched) != 1:
         raise LoadFileError(

@@ -247,3 +247,24 @@ def test_any_bytes_as_a_drives_or_load_file_give_an_answer_or_one_error(tmp_path
         read_load_file(path)
     except LoadFileError as exc:
         assert "\n" not in str(exc)
+
+
+@pytest.mark.parametrize("mass", ["1e-320", "1e308", "0"])
+def test_an_absurd_fixed_mass_is_named(tmp_path, mass):
+    path = tmp_path / "load.toml"
+    path.write_text(f'[[body]]\nname = "gripper"\nmass = {mass}\n'
+                    "inertia = [1e-3, 1e-3, 1e-3, 0, 0, 0]\n" + PART)  # fmt: skip
+    line = _one_line(_cli("--robot", "ur5", "--method", "static", "--load", str(path)))
+    assert "(gripper): mass must be a number in [1e-06, 10000] kg" in line, line
+
+
+def test_a_diagram_whose_arm_cannot_hold_itself_says_so():
+    """talos_arm's arm_left_2_joint needs more than its motor without payload: no point of
+    the diagram is 0.00 kg 'found'; exit 3, as --method static says."""
+    out = _cli("diagram", "--robot", "talos_arm", "--rated", "1", "--samples", "32", "--json")
+    assert out.returncode == 3, out.stderr
+    data = json.loads(out.stdout)
+    assert data["status"] == "infeasible_at_zero"
+    assert all(p["status"] == "infeasible_at_zero" and p["capacity"] is None
+               for p in data["points"])  # fmt: skip
+    assert len(out.stderr.strip().splitlines()) == 1

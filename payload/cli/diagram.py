@@ -12,8 +12,9 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from ..status import Status
 from .args import Parser, _options, add_options, count, floats, number, within
-from .common import run_command, say_warnings, scenario_name, setup_specs
+from .common import EXIT_CODES, run_command, say_warnings, scenario_name, setup_specs
 
 
 def build_diagram_parser() -> Parser:
@@ -110,7 +111,9 @@ def _diagram(args: argparse.Namespace) -> int:
         dynamic if task_given or scenario is not None else None, args.samples,
         progress=(lambda text: line(text)) if line else None,
     )  # fmt: skip
-    data = {"status": "found", "arm": setup.arm.name, "payload_frame": setup.arm.payload_frame,
+    answered = all(p.status in ("found", "unbounded", "at_least") for p in points)
+    status = "found" if answered else _worst_status(points)
+    data = {"status": status, "arm": setup.arm.name, "payload_frame": setup.arm.payload_frame,
             "direction": direction_of(args.direction).tolist(), "rated": args.rated,
             "task": setup.task.to_dict() if task_given and tasks is None else None,
             "pairs": None if tasks is None else [[a, b] for a, b in tasks],
@@ -122,9 +125,14 @@ def _diagram(args: argparse.Namespace) -> int:
         with ResultSet(args.diagram_out) as out:
             save_json(data, out.path / "diagram.json")  # type: ignore[operator]
             _figure(data, out.path / "diagram.png")  # type: ignore[operator]
+    code = 0 if answered else EXIT_CODES[Status(status)]
+    if not answered:
+        bad = next(p for p in points if p.status == status)
+        print(f"max-payload diagram: {status.replace('_', ' ')} at offset {1000 * bad.offset:g} "
+              f"mm ({bad.method}): {bad.binding}", file=sys.stderr)  # fmt: skip
     if args.json:
         print(json.dumps(data))
-        return 0
+        return code
     over = (
         ""
         if not task_given
@@ -134,11 +142,16 @@ def _diagram(args: argparse.Namespace) -> int:
           f"{args.direction}{over}")  # fmt: skip
     print(f"{'offset [mm]':>11s} {'method':10s} {'capacity [kg]':>14s}  binding")
     for p in points:
-        cap = "-" if p.capacity is None else f"{p.capacity:.2f}"
+        cap = p.status.replace("_", " ") if p.capacity is None else f"{p.capacity:.2f}"
         print(f"{1000 * p.offset:11.1f} {p.method:10s} {cap:>14s}  {p.binding}")
     if args.diagram_out is not None:
         print(f"wrote {args.diagram_out}")
-    return 0
+    return code
+
+
+def _worst_status(points: list) -> str:
+    """The status of a diagram some of whose points are no answer: the first such."""
+    return next(p.status for p in points if p.status not in ("found", "unbounded", "at_least"))
 
 
 MAX_SAMPLES = 100_000
