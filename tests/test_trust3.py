@@ -268,3 +268,50 @@ def test_a_diagram_whose_arm_cannot_hold_itself_says_so():
     assert all(p["status"] == "infeasible_at_zero" and p["capacity"] is None
                for p in data["points"])  # fmt: skip
     assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_a_killed_runs_staging_folder_is_swept_by_the_next_whole_write(tmp_path):
+    """A killed --out run leaves .NAME.new-* behind (the old set stays whole); the next run
+    that writes the set removes those older than an hour, not a younger one (another run's,
+    perhaps still writing)."""
+    stale = tmp_path / ".out.new-abc123"
+    young = tmp_path / ".out.new-def456"
+    for folder in (stale, young):
+        folder.mkdir()
+        (folder / "result.json").write_text("{}")
+    old = 1e9
+    os.utime(stale, (old, old))
+    out = _cli("--method", "trajectory", "--out", str(tmp_path / "out"))
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "out" / "result.json").is_file()
+    assert not stale.exists() and young.exists()
+
+
+_UR5 = {}
+
+
+@settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(st.one_of(st.binary(max_size=600), st.text(alphabet='t,0123456789.-e\n"#x ', max_size=600)))
+def test_any_bytes_as_a_log_pairs_or_manifest_give_an_answer_or_one_error(tmp_path, data):
+    from payload.cli.diagram import _pairs
+    from payload.exceptions import PayloadError
+    from payload.maps.store import read_table
+
+    raw = data.encode("utf-8") if isinstance(data, str) else data
+    arm = _UR5.setdefault("arm", Arm.from_example_robot_data("ur5"))
+    path = tmp_path / "f.csv"
+    path.write_bytes(raw)
+    for read, error in (
+        (lambda: read_log(path, arm), LogError),
+        (lambda: _pairs(path), PayloadError),
+    ):
+        try:
+            read()
+        except error as exc:
+            assert "\n" not in str(exc)
+    store = tmp_path / "store"
+    store.mkdir(exist_ok=True)
+    (store / "_manifest.json").write_bytes(raw)
+    assert read_table(store).num_rows == 0  # a store with no parts reads none, whatever it says

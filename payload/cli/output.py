@@ -138,6 +138,7 @@ class ResultSet:
                 if target.is_dir():
                     if _exchange(new, target):
                         _rmtree(new)  # now holds the old set
+                        _sweep(target)
                         return
                     # no atomic exchange on this file system: move the old set aside first
                     import tempfile
@@ -151,6 +152,7 @@ class ResultSet:
                         _rmtree(old)
                 try:
                     os.rename(new, target)
+                    _sweep(target)
                     return
                 except OSError as exc:
                     if exc.errno not in (errno.EEXIST, errno.ENOTEMPTY):
@@ -162,6 +164,28 @@ class ResultSet:
 
 
 _NOTE = "written by max-payload; replaced whole by the next run. Its files:\n"
+STALE = 3600.0
+"""s: a staging folder of this set untouched for this long was left by a killed run."""
+
+
+def _sweep(target: Path) -> None:
+    """Remove the staging folders (``.NAME.new-*``, ``.NAME.old-*``) of ``target`` that a
+    killed run left, once a run has put a whole set in place: those untouched for
+    :data:`STALE` s (a younger one may be another run's, still writing)."""
+    import time
+
+    now = time.time()
+    for pattern in (f".{target.name}.new-*", f".{target.name}.old-*"):
+        for folder in target.parent.glob(pattern):
+            try:
+                if (
+                    folder.is_dir()
+                    and not folder.is_symlink()
+                    and now - folder.stat().st_mtime > STALE
+                ):
+                    _rmtree(folder)
+            except OSError:
+                continue
 
 
 def _listed(marker: Path) -> set[str]:
