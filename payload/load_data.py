@@ -112,11 +112,18 @@ def inertia_vector(matrix: np.ndarray) -> list[float]:
     return [m[0, 0], m[1, 1], m[2, 2], m[0, 1], m[0, 2], m[1, 2]]
 
 
+ISOTROPIC = 1e-9
+"""Relative spread of the principal moments below which an inertia is isotropic (every
+axis principal, the identity chosen: R diag(0.02, 0.02, 0.02) Rᵀ gave C = 5.12° by rounding)."""
+
+
 def principal_axes(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(moments (3,), R (3, 3)): I = R diag(moments) Rᵀ with R a rotation whose columns are
     the principal axes, chosen nearest the identity (largest trace) among the 24 that
     diagonalise I (each eigenvector's order and sign)."""
     values, vectors = np.linalg.eigh(np.asarray(inertia, dtype=float))
+    if float(values.max() - values.min()) <= ISOTROPIC * max(float(np.abs(values).max()), 1e-300):
+        return values, np.eye(3)  # every axis is principal: A = B = C = 0, as the docs say
     best, best_trace = None, -math.inf
     for order in itertools.permutations(range(3)):
         for signs in itertools.product((1.0, -1.0), repeat=3):

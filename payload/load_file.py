@@ -156,6 +156,10 @@ def _body(body: dict, where: str) -> tuple[np.ndarray, np.ndarray]:
             "farthest accepted"
         )
     has_shape, has_inertia = "shape" in body, "inertia" in body
+    if not (has_shape or has_inertia) and body.get("mass") == "search":
+        # neither an inertia nor a shape: a point mass at com, as --payload-com makes one
+        tensor = np.zeros((3, 3))
+        return _placed(body, where, com, tensor)
     if has_shape == has_inertia:
         raise LoadFileError(f"{where}: give either inertia = [...] or a shape (box, cylinder, "
                             "sphere), not " + ("both" if has_shape else "neither"))  # fmt: skip
@@ -183,6 +187,11 @@ def _body(body: dict, where: str) -> tuple[np.ndarray, np.ndarray]:
         tensor = _shape_gyration(shape, size)
     rotation = _rotation(_vector(body, "rpy", 3, where, [0.0, 0.0, 0.0]))
     tensor = rotation @ tensor @ rotation.T
+    return _placed(body, where, com, tensor)
+
+
+def _placed(body: dict, where: str, com: np.ndarray, tensor: np.ndarray):
+    """(com, tensor) in the payload frame, moved by the body's ``frame`` where it has one."""
     if "frame" in body:
         frame = body["frame"]
         if not isinstance(frame, dict) or set(frame) - {"xyz", "rpy"}:

@@ -74,7 +74,7 @@ def test_trajectory_path_optimal_are_ordered_and_path_holds_at_rest(robot, data)
         assert trajectory.capacity <= path.capacity + RESOLUTION, (trajectory, path)
     optimal = run(setup, "optimal")
     if optimal.status == Status.FOUND:
-        assert optimal.capacity <= holding * (1 + 1e-7)  # IPOPT relaxes bounds by 1e-8
+        assert optimal.capacity <= holding  # clipped to it: IPOPT relaxes bounds by 1e-8
         if path.status == Status.FOUND:
             assert path.capacity <= optimal.capacity + RESOLUTION, (path, optimal)
 

@@ -403,4 +403,4 @@ def test_the_capacities_stay_ordered_with_drives(seed):
         assert trajectory.capacity <= path.capacity + 0.01, (trajectory, path)
         if optimal.status == Status.FOUND:
             assert path.capacity <= optimal.capacity + 0.01, (path, optimal)
-            assert optimal.capacity <= holding * (1 + 1e-7)
+            assert optimal.capacity <= holding

@@ -315,3 +315,27 @@ def test_any_bytes_as_a_log_pairs_or_manifest_give_an_answer_or_one_error(tmp_pa
     store.mkdir(exist_ok=True)
     (store / "_manifest.json").write_bytes(raw)
     assert read_table(store).num_rows == 0  # a store with no parts reads none, whatever it says
+
+
+def test_an_isotropic_inertia_has_kuka_angles_zero():
+    import numpy as np
+
+    from payload.load_data import Load, rotation_zyx
+
+    r = rotation_zyx(30.0, -20.0, 45.0)
+    load = Load(2.0, np.array([0.0, 0.0, 0.1]), r @ np.diag([0.02, 0.02, 0.02]) @ r.T)
+    kuka = load.kuka()
+    assert (kuka["A"], kuka["B"], kuka["C"]) == (0.0, 0.0, 0.0)
+    assert kuka["JX"] == pytest.approx(0.02, rel=1e-12)
+
+
+def test_a_searched_body_with_neither_inertia_nor_shape_is_a_point(tmp_path):
+    path = tmp_path / "load.toml"
+    path.write_text('[[body]]\nname = "part"\nmass = "search"\ncom = [0.0, 0.0, 0.1]\n')
+    load = read_load_file(path)
+    assert load.searched.is_point and list(load.searched.com) == [0.0, 0.0, 0.1]
+    by_file = _cli("--robot", "ur5", "--method", "static", "--load", str(path), "--json")
+    by_com = _cli("--robot", "ur5", "--method", "static", "--payload-com", "0,0,0.1", "--json")
+    assert by_file.returncode == by_com.returncode == 0, (by_file.stderr, by_com.stderr)
+    a, b = (json.loads(o.stdout)["result"]["capacity"] for o in (by_file, by_com))
+    assert a == pytest.approx(b, rel=1e-12)

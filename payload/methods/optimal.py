@@ -462,8 +462,12 @@ def optimal_capacity(
             f"to {100 * converge:g} % ({last}): the optimum is at least this",
         )
         status = Status.AT_LEAST
+    capacity = result.capacity
+    if capacity is not None and capacity > holding:  # IPOPT's bounds are relaxed by 1e-8:
+        capacity = holding  # the holding capacity bounds every rest-to-rest motion
     return replace(
         result,
+        capacity=capacity,
         status=status,
         reasons=reasons,
         refinement=tuple(history),
