@@ -529,6 +529,7 @@ class MeshSettings:
         return np.linspace(0.0, self.task.duration, n_grid)
 
 
+@on_one_thread
 def solve_mesh(
     arm: Arm, task: Task, knots: int = DEFAULT_KNOTS, **settings: object
 ) -> OptimalCapacity:
