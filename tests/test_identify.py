@@ -252,3 +252,74 @@ def test_a_log_of_arrays_is_checked(arms):
     with pytest.raises(LogError, match="cutoff 400 Hz"):
         identify(arm, log_from_arrays(arm, np.arange(30) / 100.0, np.zeros((30, 6)),
                                       np.zeros((30, 6))), cutoff=400.0)  # fmt: skip
+
+
+def _perturbed(arm: Arm, seed: int) -> pin.Model:
+    """The arm's model with every link's mass and inertia off by up to ±5 % (the robot
+    that its URDF is not)."""
+    rng = np.random.default_rng(seed)
+    model = arm.model.copy()
+    for j in range(1, model.njoints):
+        body = model.inertias[j]
+        scale = 1.0 + rng.uniform(-0.05, 0.05)
+        model.inertias[j] = pin.Inertia(body.mass * scale, body.lever.copy(),
+                                        np.asarray(body.inertia) * scale)  # fmt: skip
+    return model
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_tare_log_cancels_the_models_error(arms, motions, seed):
+    """Link masses and inertias ±5 % off, Gaz-like friction the model lacks, torque noise:
+    against the nominal URDF the loaded log alone misses the mass; with a tare log of the same
+    excitation (shifted by 7.3 ms) the mass is within 1 % and the COG within 3 mm."""
+    arm = arms["ur5"]
+    motion = motions["ur5"]
+    t = motion.times(RATE)
+    q, v, a = motion.sample(t)
+    true = _perturbed(arm, seed)
+    loaded = true.copy()
+    frame = loaded.frames[arm.payload_frame_id]
+    loaded.appendBodyToJoint(frame.parentJoint, pin.Inertia(MASS, COM, INERTIA), frame.placement)
+    rng = np.random.default_rng(seed + 10)
+    friction = 0.5 * v + 0.6 * np.tanh(v / 0.05)
+
+    def torques(model):
+        data = model.createData()
+        tau = np.array([pin.rnea(model, data, *x) for x in zip(q, v, a, strict=True)])
+        return tau + friction + rng.normal(size=tau.shape) * 0.002 * arm.effort_limit
+
+    shift = 0.0073
+    log = log_from_arrays(arm, t, q, torques(loaded), v, a)
+    tare = log_from_arrays(arm, t + shift, q, torques(true), v, a)
+    alone = identify(arm, log)
+    assert abs(alone.mass - MASS) > 0.01 * MASS  # the model's error lands in the payload
+    found = identify(arm, log, tare=tare)
+    assert found.mode == "tare" and alone.mode == "model"
+    assert abs(found.mass - MASS) <= 0.01 * MASS, found.mass
+    assert np.abs(found.com - COM).max() <= 3e-3, found.com
+
+
+def test_a_tare_log_of_another_motion_is_refused(arms, motions):
+    arm = arms["ur5"]
+    log = _log(arm, motions["ur5"], derivatives=True)
+    other = _log(arm, excitation(arm, 20.0, seed=5), derivatives=True)
+    with pytest.raises(LogError, match="does not follow the log's motion"):
+        identify(arm, log, tare=other)
+
+
+def test_the_cli_takes_a_tare_log(arms, motions, tmp_path, capsys):
+    arm = arms["ur5"]
+    motion = motions["ur5"]
+    t = motion.times(RATE)
+    q, v, a = motion.sample(t)
+    model, data = _loaded_model(arm)
+    empty = arm.model.createData()
+    loaded = np.array([pin.rnea(model, data, *x) for x in zip(q, v, a, strict=True)])
+    bare = np.array([pin.rnea(arm.model, empty, *x) for x in zip(q, v, a, strict=True)])
+    # a torque sensor's offset, in both logs: it cancels
+    write_log(tmp_path / "loaded.csv", arm, t, q, loaded + 3.0, v, a)
+    write_log(tmp_path / "empty.csv", arm, t, q, bare + 3.0, v, a)
+    args = ["identify", "--robot", "ur5", "--log", str(tmp_path / "loaded.csv"), "--json"]
+    assert main([*args, "--tare", str(tmp_path / "empty.csv")]) == 0
+    found = json.loads(capsys.readouterr().out)
+    assert found["mode"] == "tare" and abs(found["mass"] - MASS) <= 1e-6 * MASS

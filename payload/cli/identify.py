@@ -54,7 +54,13 @@ def build_identify_parser() -> Parser:
     )  # fmt: skip
     p.add_argument(
         "--friction", action="store_true",
-        help="fit a viscous and a Coulomb friction coefficient per joint alongside",
+        help="fit a viscous and a Coulomb friction coefficient and a rotor inertia per joint "
+        "alongside",
+    )  # fmt: skip
+    p.add_argument(
+        "--tare", type=Path,
+        help="the same excitation logged without the load (a CSV as --log): the payload is "
+        "fitted to the difference, where the model's error and the friction cancel",
     )  # fmt: skip
     return p
 
@@ -94,7 +100,9 @@ def _identify(args: argparse.Namespace) -> int:
     from ..identification import identify, read_log
 
     arm = _arm(args, "max-payload identify")
-    found = identify(arm, read_log(args.log, arm), friction=args.friction, cutoff=args.cutoff)
+    tare = None if args.tare is None else read_log(args.tare, arm)
+    found = identify(arm, read_log(args.log, arm), friction=args.friction, cutoff=args.cutoff,
+                     tare=tare)  # fmt: skip
     code = 0 if found.identified else EXIT_PARTIAL
     if args.json:
         print(json.dumps({"arm": arm.name, "payload_frame": arm.payload_frame,
@@ -102,6 +110,7 @@ def _identify(args: argparse.Namespace) -> int:
         return code
     print(f"{arm.name}, payload at {arm.payload_frame}: {found.samples} samples"
           + (f", filtered at {found.cutoff:g} Hz" if found.cutoff else "")
+          + (", less the tare log" if found.mode == "tare" else "")
           + f", condition number {found.condition:.3g}")  # fmt: skip
     for line in _table(found):
         print(line)

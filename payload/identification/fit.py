@@ -33,7 +33,7 @@ from robot import Arm
 from ..blas import one_thread
 from ..load_data import Load, inertia_vector
 from . import consistent
-from .log import MotionLog, prepare
+from .log import MotionLog, Prepared, prepare
 
 NULL_TOLERANCE = 1e-6
 """A scaled singular value below this share of the largest is a direction not excited."""
@@ -71,6 +71,8 @@ class Identification:
     armature: dict[str, float | None] | None = None
     """Per joint, kg m²: the rotor inertia beyond the model's (the fit's q̈ column), with
     ``friction=True``; None for a joint whose motion does not excite it apart."""
+    mode: str = "model"
+    """``"model"``: the torque less the arm's model; ``"tare"``: less a tare log's."""
 
     @property
     def identified(self) -> bool:
@@ -112,6 +114,7 @@ class Identification:
                 for k, v in self.friction.items()
             },
             "notes": list(self.notes),
+            "mode": self.mode,
         }
         load = self.load()
         if load is not None:
@@ -120,20 +123,43 @@ class Identification:
 
 
 def identify(
-    arm: Arm, log: MotionLog, *, friction: bool = False, cutoff: float | None = None
+    arm: Arm,
+    log: MotionLog,
+    *,
+    friction: bool = False,
+    cutoff: float | None = None,
+    tare: MotionLog | None = None,
 ) -> Identification:
     """The payload of ``arm`` (at its payload frame) from ``log`` (see the module); numpy's
-    BLAS on one thread meanwhile (:func:`payload.blas.one_thread`)."""
+    BLAS on one thread meanwhile (:func:`payload.blas.one_thread`).
+
+    ``tare``: the same excitation logged without the load (:mod:`.tare`): the payload is
+    fitted to the difference of the torques at matched samples, where the arm's model error
+    and its friction cancel (``mode`` ``"tare"``; without, ``"model"``: the torque less the
+    model's)."""
     with one_thread():
-        return _identify(arm, log, friction, cutoff)
+        return _identify(arm, log, friction, cutoff, tare)
 
 
-def _identify(arm: Arm, log: MotionLog, friction: bool, cutoff: float | None) -> Identification:
+def _identify(
+    arm: Arm, log: MotionLog, friction: bool, cutoff: float | None, tare: MotionLog | None
+) -> Identification:
     prepared = prepare(log, cutoff)
+    if tare is not None:
+        from .tare import match
+
+        matched = match(prepared, prepare(tare, cutoff), log.source)
+        keep = np.all(np.isfinite(matched.tau), axis=1)
+        prepared = Prepared(prepared.t[keep], prepared.q[keep], prepared.v[keep],
+                            prepared.a[keep], prepared.tau[keep] - matched.tau[keep],
+                            prepared.cutoff, prepared.dropped)  # fmt: skip
     q, v, a, tau = prepared.q, prepared.v, prepared.a, prepared.tau
     n, samples = arm.nv, q.shape[0]
     y = arm.payload_parameter_regressors(q, v, a)  # (N, n, 10)
-    b = (tau - arm.motor_torques(q, v, a, 0.0)).reshape(-1)  # the arm's own drives with it
+    if tare is None:
+        b = (tau - arm.motor_torques(q, v, a, 0.0)).reshape(-1)  # the arm's own drives with it
+    else:
+        b = tau.reshape(-1)  # loaded less empty: the payload's alone
     blocks = [y.reshape(samples * n, 10)]
     if friction:
         rows = np.zeros((samples, n, 3 * n))
@@ -190,7 +216,7 @@ def _identify(arm: Arm, log: MotionLog, friction: bool, cutoff: float | None) ->
     return Identification(
         mass, com, inertia, std, dict(zip(arm.joint_names, rms.tolist(), strict=True)),
         condition, names, projected, samples, prepared.cutoff, pi, frictions, tuple(notes),
-        armature,
+        armature, "model" if tare is None else "tare",
     )  # fmt: skip
 
 
