@@ -25,14 +25,13 @@ names the table and key of a bad file.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from robot import InvalidShape, Payload
-from robot.files import read_text_bounded
+from robot.files import read_toml_bounded
 from robot.payloads import MAX_OFFSET
 from robot.validate import _inertia_problem
 
@@ -75,13 +74,7 @@ MAX_BODIES = 1000
 
 def read_load_file(path: str | Path) -> LoadFile:
     path = Path(path)
-    text = read_text_bounded(path, MAX_FILE_BYTES, "load file", LoadFileError)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise LoadFileError(f"load file {path}: not TOML ({exc})") from None
-    except RecursionError:
-        raise LoadFileError(f"load file {path}: nested too deeply to be a load file") from None
+    data = read_toml_bounded(path, MAX_FILE_BYTES, "load file", LoadFileError)
     extra = set(data) - {"body"}
     if extra:
         raise LoadFileError(f"load file {path}: unknown table {sorted(extra)[0]!r} (only [[body]])")

@@ -219,19 +219,12 @@ def read_drives_file(path: object, joint_names: Sequence[str]) -> tuple[dict, fl
     Returns ({field: {joint index: value}} with ``width`` among the fields,
     friction_width or None). A bad file is one :class:`ModelError` line naming the joint and
     the key."""
-    import tomllib
     from pathlib import Path
 
-    from .files import read_text_bounded
+    from .files import read_toml_bounded
 
     p = Path(str(path))
-    text = read_text_bounded(p, MAX_FILE_BYTES, "drives file", ModelError)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelError(f"drives file {p}: not TOML ({exc})") from None
-    except RecursionError:
-        raise ModelError(f"drives file {p}: nested too deeply to be a drives file") from None
+    data = read_toml_bounded(p, MAX_FILE_BYTES, "drives file", ModelError)
     index = {name: i for i, name in enumerate(joint_names)}
     values: dict[str, dict[int, float]] = {f: {} for f in (*FIELDS, "width")}
     width = None

@@ -67,3 +67,17 @@ def read_text_bounded(path: str | Path, limit: int, what: str, error: type[Excep
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise error(f"{what} {p}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+
+
+def read_toml_bounded(path: str | Path, limit: int, what: str, error: type[Exception]) -> dict:
+    """A TOML file read as :func:`read_text_bounded` reads it, parsed; ``error`` naming
+    ``what`` and the path for text that is not TOML or is nested too deeply to parse."""
+    import tomllib
+
+    text = read_text_bounded(path, limit, what, error)
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{what} {path}: not TOML ({exc})") from None
+    except RecursionError:
+        raise error(f"{what} {path}: nested too deeply to be a {what}") from None
