@@ -6,8 +6,8 @@ positions 1e-5 rad), and identified from positions and torques alone (filtered a
 differentiated) and with the log's velocities and accelerations. Prints the median wall time
 over repeats and the errors, and the ratio of identify (with the log's velocities and
 accelerations) to a plain numpy least squares on the same regressor (the payload's
-regressor from Pinocchio, then ``np.linalg.lstsq`` with numpy's BLAS as it comes),
-interleaved in one run.
+regressor from Pinocchio, then ``np.linalg.lstsq``), with numpy's BLAS as it comes and on one
+thread, interleaved in one run.
 
     python benchmarks/identify.py [--repeats 7]
 """
@@ -52,22 +52,31 @@ def main() -> None:
         "with velocities and accelerations": log_from_arrays(arm, t, q, noisy_tau, v, a),
     }
     print(f"log: {t.size} samples at 500 Hz, 6 joints; repeats {args.repeats} (median)")
-    plain, ours = [], []
-    log = cases["with velocities and accelerations"]
-    for _ in range(args.repeats):
-        start = time.perf_counter()
+    from payload.blas import one_thread
+
+    def plain_fit() -> None:
         y = arm.payload_parameter_regressors(q, v, a).reshape(-1, 10)
         b = (noisy_tau - arm.torques(q, v, a)).reshape(-1)
         np.linalg.lstsq(y, b, rcond=None)
-        plain.append(time.perf_counter() - start)
-        start = time.perf_counter()
-        identify(arm, log)
-        ours.append(time.perf_counter() - start)
-    mine, theirs = statistics.median(ours), statistics.median(plain)
-    print(
-        f"  identify {mine:.3f} s against a plain least squares {theirs:.3f} s: "
-        f"{mine / theirs:.2f}x"
-    )
+
+    def plain_one_thread() -> None:
+        with one_thread():
+            plain_fit()
+
+    log = cases["with velocities and accelerations"]
+    timed: dict[str, list[float]] = {"identify": [], "plain": [], "plain, one thread": []}
+    runs = {"identify": lambda: identify(arm, log), "plain": plain_fit,
+            "plain, one thread": plain_one_thread}  # fmt: skip
+    for _ in range(args.repeats):
+        for name, fn in runs.items():  # interleaved
+            start = time.perf_counter()
+            fn()
+            timed[name].append(time.perf_counter() - start)
+    mine = statistics.median(timed["identify"])
+    for name in ("plain", "plain, one thread"):
+        theirs = statistics.median(timed[name])
+        print(f"  identify {mine:.3f} s against a {name} least squares {theirs:.3f} s: "
+              f"{mine / theirs:.2f}x")  # fmt: skip
     for name, log in cases.items():
         times = []
         for _ in range(args.repeats):

@@ -171,7 +171,10 @@ def _identify(
     matrix = np.hstack(blocks)
     p = matrix.shape[1]
     # 1. the noise per joint from an ordinary fit
-    first = np.linalg.lstsq(matrix, b, rcond=None)[0]
+    # (on the p x p normal form: the noise needs no more accuracy, and the 60000-row
+    # least squares was a sixth of the fit's time)
+    normal = matrix.T @ matrix
+    first = np.linalg.lstsq(normal, matrix.T @ b, rcond=None)[0]
     sigma = np.sqrt(np.mean((matrix @ first - b).reshape(samples, n) ** 2, axis=0))
     sigma = np.maximum(sigma, max(float(sigma.max()), 1e-300) * 1e-3)
     weights = np.tile(1.0 / sigma, samples)
@@ -179,12 +182,17 @@ def _identify(
     # 2. scaled SVD: conditioning, what is excited, the fit
     scale = np.linalg.norm(aw, axis=0)
     scale[scale == 0.0] = 1.0
-    u, s, vt = np.linalg.svd(aw / scale, full_matrices=False)
+    # the SVD of the scaled matrix from its R factor: [A | b] = Q [[R, Qᵀb], [0, ρ]], so A's
+    # singular values and right vectors are R's, and the fit needs only Qᵀb (the augmented
+    # column): a 60000 x p SVD's work for a QR's, the same numbers to rounding
+    augmented = np.linalg.qr(np.column_stack((aw / scale, bw)), mode="r")
+    ur, s, vt = np.linalg.svd(augmented[:p, :p])
+    qtb = augmented[:p, p]
     excited = s > NULL_TOLERANCE * s[0]
     condition = float(s[0] / s[-1]) if s[-1] > 0 else math.inf
     null = vt[~excited]
     blind = np.linalg.norm(null, axis=0) > 0.1 if null.size else np.zeros(p, dtype=bool)
-    x = (vt[excited].T @ ((u[:, excited].T @ bw) / s[excited])) / scale
+    x = (vt[excited].T @ ((ur[:, excited].T @ qtb) / s[excited])) / scale
     notes = []
     if condition > POOR_CONDITION:
         notes.append(f"the log excites the payload poorly (condition number {condition:.3g})")
@@ -224,18 +232,20 @@ def _correlation_time(residual: np.ndarray) -> float:
     """1 + 2 Σ ρ_k, the integrated autocorrelation time of the residual (the worst joint),
     summed while ρ_k stays above 0.05: how many samples count as one independent one."""
     worst = 1.0
-    for r in residual.T:
-        r = r - r.mean()
-        power = float(r @ r)
+    n = residual.shape[0]
+    lags = min(n // 4, 5000)
+    centred = residual - residual.mean(axis=0)
+    size = 1 << int(np.ceil(np.log2(2 * n)))  # the autocorrelations at once, by FFT
+    spectrum = np.fft.rfft(centred, size, axis=0)
+    acf = np.fft.irfft(spectrum * np.conj(spectrum), size, axis=0)[:lags]
+    for j in range(residual.shape[1]):
+        power = float(centred[:, j] @ centred[:, j])
         if power == 0.0:
             continue
-        total = 1.0
-        for k in range(1, min(r.shape[0] // 4, 5000)):
-            rho = float(r[:-k] @ r[k:]) / power
-            if rho < 0.05:
-                break
-            total += 2.0 * rho
-        worst = max(worst, total)
+        rho = acf[1:, j] / power
+        low = np.flatnonzero(rho < 0.05)
+        end = int(low[0]) if low.size else rho.size
+        worst = max(worst, 1.0 + 2.0 * float(rho[:end].sum()))
     return worst
 
 
