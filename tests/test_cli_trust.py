@@ -148,9 +148,12 @@ def test_the_guard_tells_the_interpreters_start_up_from_the_toolkit():
 @pytest.mark.parametrize("delay", [0.05, 0.2, 0.4, 0.8, 1.5])
 def test_ctrl_c_at_any_moment_is_one_line_and_130(delay):
     """SIGINT while the interpreter loads Pinocchio, and during the search. Under load an
-    early one can land in Python's own start-up (runpy, before the entry point's handler
-    runs): that is not the toolkit's to catch, and the try is repeated, up to five times."""
-    for _ in range(5):
+    early one can land in Python's own start-up (<frozen site>, its .pth files, runpy, before
+    the entry point's handler runs): that is not the toolkit's to catch, so the try is
+    repeated with the signal 50 ms later each time, up to eight times, until it lands in the
+    toolkit's own code (on a loaded 2-core machine the start-up alone can outlast 0.05 s)."""
+    wait = delay
+    for _ in range(8):
         p = subprocess.Popen(
             # the sweep in the Python loop: about 10 s, so that every delay lands before it
             # ends (compiled, it ends in about 1.5 s now that the command starts in 0.4 s)
@@ -160,14 +163,14 @@ def test_ctrl_c_at_any_moment_is_one_line_and_130(delay):
             text=True,
             preexec_fn=interruptible,
         )
-        time.sleep(delay)
+        time.sleep(wait)
         p.send_signal(signal.SIGINT)
         _out, err = p.communicate(timeout=60)
         # a traceback with no frame of the toolkit's own files was interrupted in the
-        # interpreter's start-up (<frozen site>, its .pth files, runpy: "in main" there too),
-        # before the entry point's handler existed; a frame of payload/, adaptive/ or robot/
-        # is the toolkit's own, and fails the test below
+        # interpreter's start-up, before the entry point's handler existed; a frame of
+        # payload/, adaptive/ or robot/ is the toolkit's own, and fails the test below
         if ("Traceback" in err or "Fatal Python error" in err) and not _toolkit_frame(err):
+            wait += 0.05
             continue
         break
     assert p.returncode == 130, err
