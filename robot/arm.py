@@ -572,48 +572,15 @@ class Arm(TwinParameters):
     def with_drives(self, drives: Drives) -> Arm:
         """A copy of this arm with other drives (its rotor inertia set as the model's
         armature, so every dynamics call includes it)."""
-        copy = Arm(
-            self._model,
-            self._payload_frame,
-            gravity=self._gravity_vector,
-            effort_limit=self._effort_limit,
-            payload=self._payload,
-            provenance=self.provenance,
-            drives=drives,
-        )
-        copy._mount = self._mount
-        copy.tool = self.tool
-        return copy
+        return self._copy(drives=drives)
 
     def with_effort_limit(self, effort_limit: float | Sequence[float] | np.ndarray) -> Arm:
         """A copy of this arm with another motor capacity (N m)."""
-        copy = Arm(
-            self._model,
-            self._payload_frame,
-            gravity=self._gravity_vector,
-            effort_limit=effort_limit,
-            payload=self._payload,
-            provenance=self.provenance,
-            drives=self._drives,
-        )
-        copy._mount = self._mount  # the gravity vector carries it; kept to describe the arm
-        copy.tool = self.tool
-        return copy
+        return self._copy(effort_limit=effort_limit)
 
     def with_payload(self, payload: Payload) -> Arm:
         """A copy of this arm whose payload has the shape ``payload`` (its fixed tool kept)."""
-        copy = Arm(
-            self._model,
-            self._payload_frame,
-            gravity=self._gravity_vector,
-            effort_limit=self._effort_limit,
-            payload=payload,
-            provenance=self.provenance,
-            drives=self._drives,
-        )
-        copy._mount = self._mount
-        copy.tool = self.tool
-        return copy
+        return self._copy(payload=payload)
 
     def with_tool(
         self,
@@ -634,17 +601,27 @@ class Arm(TwinParameters):
         model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + frame.placement.act(
             body
         )
+        copy = self._copy(model=model, payload=self._payload if payload is None else payload)
+        copy.tool = (label, body)
+        return copy
+
+    def _copy(self, **change: object) -> Arm:
+        """This arm rebuilt with ``change`` (model, effort_limit, payload, drives), its
+        gravity, provenance, mount and tool kept: the one constructor call of the with_*."""
+        kept = {"model": self._model, "effort_limit": self._effort_limit,
+                "payload": self._payload, "drives": self._drives}  # fmt: skip
+        kept |= change
         copy = Arm(
-            model,
+            kept["model"],  # type: ignore[arg-type]
             self._payload_frame,
             gravity=self._gravity_vector,
-            effort_limit=self._effort_limit,
-            payload=self._payload if payload is None else payload,
+            effort_limit=kept["effort_limit"],  # type: ignore[arg-type]
+            payload=kept["payload"],  # type: ignore[arg-type]
             provenance=self.provenance,
-            drives=self._drives,
+            drives=kept["drives"],  # type: ignore[arg-type]
         )
-        copy._mount = self._mount
-        copy.tool = (label, body)
+        copy._mount = self._mount  # the gravity vector carries it; kept to describe the arm
+        copy.tool = self.tool
         return copy
 
     tool: tuple[str, pin.Inertia] | None = None
