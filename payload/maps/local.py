@@ -109,8 +109,11 @@ class LocalPool:
         try:
             while queue or flight:
                 while queue and len(flight) < self.workers:
-                    cells = queue.popleft()
-                    flight[pool.submit(self.function, self.text, cells, self.urdf_text)] = cells
+                    try:
+                        future = pool.submit(self.function, self.text, queue[0], self.urdf_text)
+                    except BrokenProcessPool:  # a worker died since the last wait: the
+                        return list(flight.values())  # batch not taken stays queued
+                    flight[future] = queue.popleft()
                 done, _ = wait(flight, return_when=FIRST_COMPLETED)
                 for future in done:
                     try:
