@@ -47,6 +47,7 @@ def describe(arm: Arm) -> dict:
     return {
         "name": arm.name,
         "source": arm.source,
+        "xacro_args": arm.provenance.xacro_args,
         "joints": joints,
         "payload_frames": payload_frames(arm),
         "payload_frame": arm.payload_frame,
@@ -73,7 +74,7 @@ def describe_text(arm: Arm) -> list[str]:
     def num(x, unit=""):
         return "-" if x is None else f"{x:g}{unit}"
 
-    lines = [f"{d['name']} ({d['source'] or 'built in'})",
+    lines = [f"{d['name']} ({arm.origin or 'built in'})",
              f"mass {d['mass']:.3g} kg (the links, without payload); reach {d['reach']:.3g} m "
              f"to {d['payload_frame']}"]  # fmt: skip
     width = max(len(j["name"]) for j in d["joints"])

@@ -108,6 +108,8 @@ class Setup:
         parts = [f"{arm.name}, payload at {arm.payload_frame}", f"g = {arm.gravity:g} m/s^2"]
         if arm.source and loads_another_model(arm.name, arm.source):
             parts.insert(1, f"model {Path(arm.source).name}")
+        if arm.provenance.xacro_args is not None:
+            parts.insert(1, arm.origin.split(", ", 1)[1])
         if arm.tool is not None:
             parts.append(arm.tool[0])
         elif not (arm.payload.is_point and not np.any(arm.payload.com)):
@@ -143,6 +145,7 @@ class Setup:
             "arm": {
                 "name": arm.name,
                 "source": arm.source,
+                "xacro_args": arm.provenance.xacro_args,
                 "payload_frame": arm.payload_frame,
                 "gravity": arm.gravity,
                 "gravity_vector": arm.gravity_vector.tolist(),
@@ -178,6 +181,8 @@ def make_arm(scenario: Scenario | None = None, spec: ArmSpec | None = None) -> A
     if not isinstance(spec, ArmSpec):
         raise PayloadError(f"spec must be a payload.specs.ArmSpec, got {type(spec).__name__}")
     options = {"lock": spec.lock, "package_dirs": spec.package_dirs, "mount": spec.mount}
+    if spec.xacro_args:
+        options["xacro_args"] = list(spec.xacro_args)
     options |= {"strict": spec.strict, "repair_inertia": spec.repair_inertia}
     if spec.tip is not None:
         options["tip"] = spec.tip

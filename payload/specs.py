@@ -67,6 +67,7 @@ class ArmSpec:
     robot: str | None = None
     payload_frame: str | None = None
     package_dirs: Sequence[str] = ()
+    xacro_args: Sequence[str] = ()
     lock: Mapping[str, float] | None = None
     unlock: Sequence[str] = ()
     mount: object = None
@@ -93,6 +94,10 @@ class ArmSpec:
             )
         if self.urdf is not None and self.robot is not None:
             raise PayloadError("give a URDF or an example-robot-data robot, not both")
+        if self.xacro_args and self.urdf is None:
+            raise PayloadError(
+                "xacro arguments (--xacro-arg) are for a .xacro description given by --urdf"
+            )
         if self.unlock and self.robot is None:
             raise PayloadError(
                 "unlock frees the automatic locks of an example-robot-data robot (--robot); "

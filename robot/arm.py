@@ -307,6 +307,7 @@ class Arm(TwinParameters):
         self.package_dirs = list(about.package_dirs)
         self._warnings = tuple(about.warnings)
         self._tip = about.tip
+        self._xacro_args = dict(about.xacro_args) if about.xacro_args is not None else None
         self._setup_payload(payload_frame, payload)
         self._effort_limit = _effort_limit(self._model, effort_limit, self.nv)
         self._motor: MotorLimits | None = None
@@ -399,6 +400,7 @@ class Arm(TwinParameters):
         return Provenance(
             self._source, self.urdf_xml, tuple(self.package_dirs), self._label,
             dict(self._locked), tuple(sorted(self._unbounded)), self._warnings, self._tip,
+            self._xacro_args,
         )  # fmt: skip
 
     @property
@@ -445,6 +447,14 @@ class Arm(TwinParameters):
     def source(self) -> str:
         """Where the model came from (the URDF path)."""
         return self._source
+
+    @property
+    def origin(self) -> str:
+        """The source in words: the file, and a xacro file's arguments as expanded."""
+        if self._xacro_args is None:
+            return self._source
+        args = " ".join(f"{k}:={v}" for k, v in self._xacro_args.items())
+        return f"{self._source}, xacro {args or 'without arguments'}"
 
     @property
     def nq(self) -> int:

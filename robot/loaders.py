@@ -34,6 +34,7 @@ from .payloads import Payload
 from .provenance import Provenance
 from .urdf_edit import continuous_as_revolute, distinct_link_names, gripper_joints
 from .validate import check_urdf
+from .xacro_files import expand_xacro, is_xacro, parse_packages
 
 _BUNDLED = "two_link_payload.urdf"
 
@@ -46,7 +47,12 @@ class URDFOptions:
     (``pinocchio.Model.addFrame``), fixed to this link at ``offset`` (m, in the link's
     frame): a massless payload point needs no URDF edit
     (:func:`robot.urdf_edit.attach_payload_link` writes one, with yourdfpy).
-    ``package_dirs``: where ``package://`` meshes are looked for (viewer only).
+    ``package_dirs``: where ``package://`` meshes are looked for (viewer only), and, for a
+    xacro file, where ``$(find PKG)`` looks: folders holding packages, or ``PKG=PATH`` for one
+    package's own folder (:mod:`robot.xacro_files`).
+    ``xacro_args``: a ``.xacro`` file's arguments, ``NAME:=VALUE`` strings or a mapping
+    (``["ur_type:=ur5e"]``); the file is expanded by the PyPI ``xacro`` package and its URDF
+    checked as any URDF's.
     ``lock``: joints held fixed at the given positions (rad or m), e.g. a gripper's fingers:
     ``{"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}``; the arm is Pinocchio's
     reduced model without them.
@@ -77,6 +83,7 @@ class URDFOptions:
     strict: bool = False
     repair_inertia: bool = False
     tip: str | None = None
+    xacro_args: object = None
     locked: dict = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -121,7 +128,17 @@ def load_urdf(cls, path, payload_frame=None, gravity=9.81, effort_limit=None, **
     if not isinstance(path, str | Path):
         raise URDFNotFound(repr(path))
     locked = opts.locked
-    text = _read_urdf(path)
+    expansion = None
+    dirs = list(opts.package_dirs)
+    if is_xacro(path):
+        named, dirs = parse_packages(dirs)
+        expansion = expand_xacro(path, opts.xacro_args, named, dirs)
+        text = _read_urdf(path, expansion.text)
+        dirs += [str(Path(f).parent) for k, f in expansion.packages.items() if Path(f).name == k]
+    elif opts.xacro_args:
+        raise ModelError(f"xacro arguments are for a .xacro file; {path} is not one")
+    else:
+        text = _read_urdf(path)
     inspection = check_urdf(
         text, str(path), locked=set(locked), strict=opts.strict,
         repair_inertia=opts.repair_inertia,
@@ -143,10 +160,11 @@ def load_urdf(cls, path, payload_frame=None, gravity=9.81, effort_limit=None, **
         _add_payload_frame(model, payload_frame, opts.attach_to, opts.offset)
     about = Provenance(
         source=str(path), urdf_xml=text,
-        package_dirs=tuple(opts.package_dirs) or (str(Path(path).resolve().parent),),
+        package_dirs=tuple(dirs) or (str(Path(path).resolve().parent),),
         label=opts.label, locked=locked,
         unbounded=tuple(n for n in (*continuous, *inspection.unbounded) if n not in locked),
         warnings=tuple(inspection.warnings), tip=opts.tip or "",
+        xacro_args=dict(expansion.args) if expansion is not None else None,
     )  # fmt: skip
     return cls(
         model, payload_frame, gravity=gravity, effort_limit=effort_limit, mount=opts.mount,
@@ -207,11 +225,14 @@ def bundled_urdf_path() -> Path:
     raise URDFNotFound(str(here / "urdf" / _BUNDLED))
 
 
-def _read_urdf(path: str | Path) -> str:
+def _read_urdf(path: str | Path, text: str | None = None) -> str:
+    """The URDF text of the file ``path`` (or ``text``, its expansion), with a <robot> root."""
     p = Path(path)
-    if not p.is_file():
+    if text is None and not p.is_file():
         raise URDFNotFound(str(path))
-    text = p.read_text(encoding="utf-8", errors="replace").lstrip("\ufeff \t\r\n")
+    if text is None:
+        text = p.read_text(encoding="utf-8", errors="replace")
+    text = text.lstrip("\ufeff \t\r\n")
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:

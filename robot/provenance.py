@@ -24,3 +24,5 @@ class Provenance:
     warnings: tuple[str, ...] = ()
     tip: str = ""
     """The frame whose chain moves, where a tree's other joints were locked (``tip=``)."""
+    xacro_args: Mapping[str, str] | None = None
+    """A xacro file's arguments as expanded (the given ones and the root's defaults)."""
