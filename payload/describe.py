@@ -67,6 +67,11 @@ def describe(arm: Arm) -> dict:
     }
 
 
+def effort_limit_is_the_models(arm: Arm) -> bool:
+    """True when the arm's motor capacity is its model's own (not given by the caller)."""
+    return bool(np.array_equal(arm.effort_limit, arm.model.effortLimit))
+
+
 def describe_text(arm: Arm) -> list[str]:
     """The same as lines of text."""
     d = describe(arm)
@@ -93,11 +98,15 @@ def describe_text(arm: Arm) -> list[str]:
     frames = d["payload_frames"]
     shown = ", ".join(frames[-8:]) + (f" (and {len(frames) - 8} more)" if len(frames) > 8 else "")
     lines.append(f"payload frames (--payload-frame): {shown}; default {d['payload_frame']}")
+    actuators = arm.provenance.actuators
+    if actuators is not None and effort_limit_is_the_models(arm):
+        lines.append("effort limits from the MJCF actuators:")
+        lines.extend(f"  {joint}: {how}" for joint, how in actuators.items())
     drives = arm.drives
     if drives.is_ideal:
         lines.append("drives: ideal (no friction, rotor inertia or continuous torque given)")
     else:
-        lines.append(f"drives (friction b v + f_c tanh(v / {drives.width:g} rad/s)):")
+        lines.append("drives (friction b v + f_c tanh(v / v_s), v_s per joint):")
         lines.extend("  " + line for line in drives.describe(arm.joint_names))
     task = d["default_task"]
     lines.append(

@@ -106,7 +106,8 @@ class Setup:
         locked, and the limits (or that they are ignored)."""
         arm = self.arm
         parts = [f"{arm.name}, payload at {arm.payload_frame}", f"g = {arm.gravity:g} m/s^2"]
-        if arm.source and loads_another_model(arm.name, arm.source):
+        erd = arm.source.endswith(".urdf") and arm.provenance.xacro_args is None
+        if erd and loads_another_model(arm.name, arm.source):
             parts.insert(1, f"model {Path(arm.source).name}")
         if arm.provenance.xacro_args is not None:
             parts.insert(1, arm.origin.split(", ", 1)[1])
@@ -252,6 +253,11 @@ def _load_arm(scenario: Scenario | None, spec: ArmSpec, options: dict) -> Arm:
         return scenario.arm(
             payload_frame=spec.payload_frame, **options, **({"gravity": g} if g is not None else {})
         )
+    if spec.mjcf is not None:
+        if spec.xacro_args:
+            raise PayloadError("xacro arguments (--xacro-arg) are for a .xacro file, not MJCF")
+        return Arm.from_mjcf(spec.mjcf, spec.payload_frame, gravity=_or(g, DEFAULT_GRAVITY),
+                             **options)  # fmt: skip
     if spec.urdf is not None:
         g = _or(g, DEFAULT_GRAVITY)
         return Arm.from_urdf(spec.urdf, spec.payload_frame, gravity=g, **options)

@@ -50,20 +50,22 @@ def _enum(spec: object, name: str, kind: type) -> None:
 
 @dataclass(frozen=True)
 class ArmSpec:
-    """Which arm, and how it is loaded: the paper's (with a scenario), a ``urdf`` file or an
+    """Which arm, and how it is loaded: the paper's (with a scenario), a ``urdf`` file (or a
+    xacro description, expanded with ``xacro_args``), an ``mjcf`` model or an
     example-robot-data ``robot``; the ``payload_frame`` (default the URDF's last link),
-    ``package_dirs`` for its meshes, joints to ``lock`` (name: value) or ``unlock`` (the
-    robot's automatic gripper locks), a ``mount`` (floor, wall, ceiling or roll, pitch, yaw),
-    ``strict`` URDF checks, ``repair_inertia``, the payload's shape and centre of mass
-    (``payload_shape``, ``payload_com``) or a multi-body ``load_file``
-    (:mod:`payload.load_file`), the ``tip`` frame whose chain moves (a tree robot: the other
-    joints locked), and gravity (a magnitude, or a ``gravity_vector``). The drives
+    ``package_dirs`` for its meshes (and a xacro file's packages), joints to ``lock`` (name:
+    value) or ``unlock`` (the robot's automatic gripper locks), a ``mount`` (floor, wall,
+    ceiling or roll, pitch, yaw), ``strict`` URDF checks, ``repair_inertia``, the payload's
+    shape and centre of mass (``payload_shape``, ``payload_com``) or a multi-body
+    ``load_file`` (:mod:`payload.load_file`), the ``tip`` frame whose chain moves (a tree
+    robot: the other joints locked), and gravity (a magnitude, or a ``gravity_vector``). The drives
     (:mod:`robot.drives`) over the model file's: a ``drives_file``, then
     ``friction_viscous`` (N m s/rad), ``friction_coulomb`` (N m), ``armature`` (kg m²),
     ``continuous_torque`` (N m), one value per joint or one for every joint, and the Coulomb
     friction's ``friction_width`` (rad/s)."""
 
     urdf: str | Path | None = None
+    mjcf: str | Path | None = None
     robot: str | None = None
     payload_frame: str | None = None
     package_dirs: Sequence[str] = ()
@@ -92,9 +94,9 @@ class ArmSpec:
                 "give the payload's shape in the load file or by payload_shape/payload_com "
                 "(--payload-shape, --payload-com), not both"
             )
-        if self.urdf is not None and self.robot is not None:
-            raise PayloadError("give a URDF or an example-robot-data robot, not both")
-        if self.xacro_args and self.urdf is None:
+        if sum(x is not None for x in (self.urdf, self.mjcf, self.robot)) > 1:
+            raise PayloadError("give one of a URDF, an MJCF model and a robot, not several")
+        if self.xacro_args and self.urdf is None and self.mjcf is None:
             raise PayloadError(
                 "xacro arguments (--xacro-arg) are for a .xacro description given by --urdf"
             )
@@ -111,7 +113,7 @@ class ArmSpec:
     @property
     def custom(self) -> bool:
         """True for an arm other than the paper's (a URDF or a robot)."""
-        return self.urdf is not None or self.robot is not None
+        return any(x is not None for x in (self.urdf, self.mjcf, self.robot))
 
 
 @dataclass(frozen=True)

@@ -308,6 +308,7 @@ class Arm(TwinParameters):
         self._warnings = tuple(about.warnings)
         self._tip = about.tip
         self._xacro_args = dict(about.xacro_args) if about.xacro_args is not None else None
+        self._actuators = dict(about.actuators) if about.actuators is not None else None
         self._setup_payload(payload_frame, payload)
         self._effort_limit = _effort_limit(self._model, effort_limit, self.nv)
         self._motor: MotorLimits | None = None
@@ -365,6 +366,23 @@ class Arm(TwinParameters):
         return load_urdf(cls, path, payload_frame, gravity, effort_limit, **options)
 
     @classmethod
+    def from_mjcf(
+        cls,
+        path: str | Path,
+        payload_frame: str | None = None,
+        gravity: float | Sequence[float] | np.ndarray = 9.81,
+        effort_limit: float | Sequence[float] | np.ndarray | None = None,
+        **options: object,
+    ) -> Arm:
+        """Load an arm from an MJCF file (MuJoCo's XML): :func:`robot.loaders.load_mjcf`.
+        The effort limits come from the model's actuators, the drives from its joints'
+        ``damping``, ``frictionloss`` and ``armature``; the payload frame may be a site or a
+        body. :meth:`from_urdf` loads an MJCF file too (told by its ``<mujoco>`` root)."""
+        from .loaders import load_mjcf
+
+        return load_mjcf(cls, path, payload_frame, gravity, effort_limit, **options)
+
+    @classmethod
     def paper(cls, gravity: float = 0.0) -> Arm:
         """The paper's 2-link arm (its Table; Lc = L/2), from the bundled URDF.
 
@@ -400,7 +418,7 @@ class Arm(TwinParameters):
         return Provenance(
             self._source, self.urdf_xml, tuple(self.package_dirs), self._label,
             dict(self._locked), tuple(sorted(self._unbounded)), self._warnings, self._tip,
-            self._xacro_args,
+            self._xacro_args, self._actuators,
         )  # fmt: skip
 
     @property
@@ -558,8 +576,9 @@ class Arm(TwinParameters):
             raise ModelError(
                 f"no motor capacity for joint(s) {', '.join(bad)} "
                 f"(effort limit {self._effort_limit.tolist()} "
-                f"{'/'.join(sorted(set(self.effort_units)))} in {self._source}); "
-                "pass effort_limit=..."
+                f"{'/'.join(sorted(set(self.effort_units)))} in {self._source}"
+                f"{': no actuator drives it' if self._actuators is not None else ''}); "
+                "pass effort_limit=... (--effort-limit)"
             )
         return self.effort_limit
 

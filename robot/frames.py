@@ -16,8 +16,8 @@ TIP_NAMES = [
 
 def tip_frame(model: pin.Model) -> str:
     """The payload frame when none is named: among the frames fixed to the last moving joint
-    (the deepest of a serial chain), the first whose name matches :data:`TIP_NAMES`, else the
-    last one in the URDF's order (the deepest link)."""
+    (the deepest of a serial chain), the first link (or, after the links, MJCF site) whose
+    name matches :data:`TIP_NAMES`, else the last link in the model's order (the deepest)."""
     last = model.njoints - 1
     frames = [
         f.name
@@ -27,8 +27,11 @@ def tip_frame(model: pin.Model) -> str:
     bodies = [
         f.name for f in model.frames if f.parentJoint == last and f.type == pin.FrameType.BODY
     ]
+    sites = [
+        f.name for f in model.frames if f.parentJoint == last and f.type == pin.FrameType.OP_FRAME
+    ]
     for pattern in TIP_NAMES:
-        for name in bodies:
+        for name in bodies + sites:
             if pattern.search(name):
                 return name
     return bodies[-1] if bodies else frames[-1]

@@ -30,6 +30,7 @@ from .exceptions import (
     URDFParseError,
 )
 from .frames import frame_id, moving_frames
+from .mjcf import build_model, is_mjcf_text
 from .payloads import Payload
 from .provenance import Provenance
 from .urdf_edit import continuous_as_revolute, distinct_link_names, gripper_joints
@@ -130,6 +131,8 @@ def load_urdf(cls, path, payload_frame=None, gravity=9.81, effort_limit=None, **
     locked = opts.locked
     expansion = None
     dirs = list(opts.package_dirs)
+    if not is_xacro(path) and _is_mjcf_file(path):
+        return load_mjcf(cls, path, payload_frame, gravity, effort_limit, **options)
     if is_xacro(path):
         named, dirs = parse_packages(dirs)
         expansion = expand_xacro(path, opts.xacro_args, named, dirs)
@@ -165,6 +168,60 @@ def load_urdf(cls, path, payload_frame=None, gravity=9.81, effort_limit=None, **
         unbounded=tuple(n for n in (*continuous, *inspection.unbounded) if n not in locked),
         warnings=tuple(inspection.warnings), tip=opts.tip or "",
         xacro_args=dict(expansion.args) if expansion is not None else None,
+    )  # fmt: skip
+    return cls(
+        model, payload_frame, gravity=gravity, effort_limit=effort_limit, mount=opts.mount,
+        payload=opts.payload, provenance=about,
+    )  # fmt: skip
+
+
+def _is_mjcf_file(path: str | Path) -> bool:
+    """True for a file whose root element is ``<mujoco>`` (its first 4 kB read)."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(4096).decode("utf-8", errors="replace")
+    except OSError:
+        return False
+    return is_mjcf_text(head)
+
+
+def load_mjcf(cls, path, payload_frame=None, gravity=9.81, effort_limit=None, **options):
+    """An arm of class ``cls`` from the MJCF file ``path`` (:mod:`robot.mjcf`): the effort
+    limits from its actuators (``effort_limit`` overrides them), its joints' damping,
+    frictionloss and armature as the drives. The other arguments are :func:`load_urdf`'s
+    (``strict`` and ``repair_inertia`` are for URDF text and do nothing here)."""
+    if payload_frame is not None and (not isinstance(payload_frame, str) or not payload_frame):
+        raise ModelError(
+            f"payload_frame must be the name of a frame (a site or a body), got {payload_frame!r}"
+        )
+    opts = URDFOptions.of(options)
+    if opts.xacro_args:
+        raise ModelError(f"xacro arguments are for a .xacro file; {path} is MJCF")
+    if not isinstance(path, str | Path):
+        raise URDFNotFound(repr(path))
+    if not Path(path).is_file():
+        raise URDFNotFound(str(path))
+    if opts.attach_to is not None and payload_frame is None:
+        payload_frame = "payload"
+    if opts.tip is not None and payload_frame is None:
+        payload_frame = opts.tip
+    model, acts = build_model(path)
+    locked = opts.locked
+    if opts.tip is not None:
+        locked = {**_off_the_chain(model, opts.tip, str(path)), **locked}
+    if locked:
+        model = _reduced(model, locked, str(path))
+    if opts.attach_to is not None:
+        _add_payload_frame(model, payload_frame, opts.attach_to, opts.offset)
+    unbounded = tuple(
+        model.names[j] for j in range(1, model.njoints)
+        if not np.all(np.isfinite(model.upperPositionLimit[model.joints[j].idx_q]))
+        or model.upperPositionLimit[model.joints[j].idx_q] >= 1e10
+    )  # fmt: skip
+    about = Provenance(
+        source=str(path), urdf_xml=None, package_dirs=(str(Path(path).resolve().parent),),
+        label=opts.label or model.name, locked=locked, unbounded=unbounded, tip=opts.tip or "",
+        actuators=dict(acts.how),
     )  # fmt: skip
     return cls(
         model, payload_frame, gravity=gravity, effort_limit=effort_limit, mount=opts.mount,

@@ -26,3 +26,5 @@ class Provenance:
     """The frame whose chain moves, where a tree's other joints were locked (``tip=``)."""
     xacro_args: Mapping[str, str] | None = None
     """A xacro file's arguments as expanded (the given ones and the root's defaults)."""
+    actuators: Mapping[str, str] | None = None
+    """An MJCF model's: how each joint's effort limit came from its actuators."""

@@ -172,3 +172,278 @@ def test_xacro_arguments_are_checked():
                               xacro_args=["a:=1"])  # fmt: skip
     r = _cli("--robot", "ur5", "--xacro-arg", "ur_type:=ur5e", "--method", "static")
     assert r.returncode != 0 and "for a .xacro description" in r.stderr, r.stderr
+
+
+# ------------------------------------------------------------------------------- MJCF
+MJCF = DATA / "mjcf"
+
+
+def _twin_texts(seed: int) -> tuple[str, str]:
+    """One random serial arm written twice, as URDF and as MJCF: bodies rotated and offset,
+    joints about random axes, inertias off their bodies' origins, motors, damping and
+    Coulomb friction, a tool frame (a link; a site)."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, 5))
+    urdf = ['<?xml version="1.0"?>', '<robot name="twin">', '<link name="base"/>']
+    mjcf = ['<mujoco model="twin">', '<compiler angle="radian"/>', "<worldbody>"]
+    acts, parent, closing = [], "base", []
+
+    def num(v):
+        return " ".join(f"{x:.17g}" for x in v)
+
+    for i in range(n):
+        rotation = pin.rpy.rpyToMatrix(*rng.uniform(-1, 1, 3))
+        xyz = rng.uniform(-0.3, 0.3, 3) + np.array([0.0, 0.0, 0.2 if i == 0 else 0.0])
+        axis = np.eye(3)[rng.integers(3)] * rng.choice([-1, 1])
+        com = rng.uniform(-0.1, 0.1, 3)
+        moments = rng.uniform(0.02, 0.04, 3)  # each at most the sum of the others
+        mass, effort = rng.uniform(0.5, 3.0), rng.uniform(30, 90)
+        lower, upper = -rng.uniform(2, 3), rng.uniform(2, 3)
+        damping, friction = rng.uniform(0, 0.5), rng.uniform(0, 0.3)
+        rpy = pin.rpy.matrixToRpy(rotation)
+        quat = pin.Quaternion(rotation).coeffs()  # x, y, z, w
+
+        urdf += [
+            f'<joint name="j{i}" type="revolute"><parent link="{parent}"/>'
+            f'<child link="l{i}"/><origin xyz="{num(xyz)}" rpy="{num(rpy)}"/>'
+            f'<axis xyz="{num(axis)}"/><limit lower="{lower:.17g}" upper="{upper:.17g}" '
+            f'effort="{effort:.17g}" velocity="0"/>'
+            f'<dynamics damping="{damping:.17g}" friction="{friction:.17g}"/></joint>',
+            f'<link name="l{i}"><inertial><origin xyz="{num(com)}"/><mass value="{mass:.17g}"/>'
+            f'<inertia ixx="{moments[0]:.17g}" iyy="{moments[1]:.17g}" izz="{moments[2]:.17g}"'
+            ' ixy="0" ixz="0" iyz="0"/></inertial></link>',
+        ]
+        mjcf += [
+            f'<body name="l{i}" pos="{num(xyz)}" quat="{num([quat[3], *quat[:3]])}">',
+            f'<joint name="j{i}" type="hinge" axis="{num(axis)}" range="{lower:.17g} '
+            f'{upper:.17g}" damping="{damping:.17g}" frictionloss="{friction:.17g}"/>',
+            f'<inertial pos="{num(com)}" mass="{mass:.17g}" diaginertia="{num(moments)}"/>',
+        ]
+        closing.append("</body>")
+        acts.append(f'<motor joint="j{i}" gear="{effort / 2:.17g}" ctrlrange="-2 2"/>')
+        parent = f"l{i}"
+    tool = rng.uniform(-0.1, 0.1, 3) + np.array([0.15, 0.0, 0.0])
+    urdf += [
+        f'<joint name="tool_joint" type="fixed"><parent link="{parent}"/><child link="tool"/>'
+        f'<origin xyz="{" ".join(f"{x:.17g}" for x in tool)}"/></joint>',
+        '<link name="tool"/>', "</robot>",
+    ]  # fmt: skip
+    mjcf += [f'<site name="tool" pos="{" ".join(f"{x:.17g}" for x in tool)}"/>', *closing,
+             "</worldbody>", "<actuator>", *acts, "</actuator>", "</mujoco>"]  # fmt: skip
+    return "\n".join(urdf), "\n".join(mjcf)
+
+
+def _twins(tmp_path, seed):
+    urdf_text, mjcf_text = _twin_texts(seed)
+    (tmp_path / "twin.urdf").write_text(urdf_text)
+    (tmp_path / "twin.xml").write_text(mjcf_text)
+    a = Arm.from_urdf(tmp_path / "twin.urdf", "tool")
+    b = Arm.from_mjcf(tmp_path / "twin.xml", "tool")
+    return a, b
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_mjcf_and_urdf_twins_have_the_same_dynamics(tmp_path, seed):
+    """M, C and G of the two files of one arm agree to 1e-12 at random states; the
+    effort limits (gear x ctrlrange against the URDF's effort), the ranges and the drives
+    are the same numbers; so is the payload's regressor at the tool frame."""
+    a, b = _twins(tmp_path, seed)
+    assert a.nv == b.nv
+    np.testing.assert_allclose(b.effort_limit, a.effort_limit, rtol=1e-15)
+    for k in range(2):
+        np.testing.assert_allclose(b.position_limits[k], a.position_limits[k], rtol=1e-15)
+    np.testing.assert_allclose(b.drives.viscous, a.drives.viscous, rtol=1e-15)
+    np.testing.assert_allclose(b.drives.coulomb, a.drives.coulomb, rtol=1e-15)
+    rng = np.random.default_rng(100 + seed)
+    ma, mb = a.model, b.model
+    da, db = ma.createData(), mb.createData()
+    for _ in range(5):
+        q, v, acc = (rng.uniform(-1.5, 1.5, a.nv) for _ in range(3))
+        pairs = [
+            (pin.crba(mb, db, q), pin.crba(ma, da, q)),
+            (pin.computeCoriolisMatrix(mb, db, q, v), pin.computeCoriolisMatrix(ma, da, q, v)),
+            (pin.computeGeneralizedGravity(mb, db, q), pin.computeGeneralizedGravity(ma, da, q)),
+        ]
+        pairs += [(b.inverse_dynamics(q, v, acc, m), a.inverse_dynamics(q, v, acc, m))
+                  for m in (0.0, 1.7)]  # fmt: skip
+        for mine, theirs in pairs:
+            np.testing.assert_allclose(mine, theirs, rtol=0, atol=1e-12)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 3])
+def test_mjcf_and_urdf_twins_have_the_same_capacities(tmp_path, seed):
+    """Every method gives the twins the same capacity, drives (friction) included: the
+    closed forms to 1e-9, the optimal program to its gap, the search to its resolution."""
+    from payload.methods.registry import run
+    from payload.setup import from_options
+
+    a, b = _twins(tmp_path, seed)
+    common = {"payload_frame": "tool", "resolution": 0.01}
+    for method, tolerance in (("static", 1e-9), ("trajectory", 1e-9), ("path", 1e-6),
+                              ("optimal", 1e-5), ("bisection", 0.01)):  # fmt: skip
+        one = run(from_options(urdf=tmp_path / "twin.urdf", **common), method)
+        two = run(from_options(mjcf=tmp_path / "twin.xml", **common), method)
+        assert one.status == two.status, (method, one, two)
+        assert one.capacity is not None and one.capacity > 0.05, (method, one)
+        assert two.capacity == pytest.approx(one.capacity, abs=tolerance), method
+    assert a.drives.has_friction and b.drives.has_friction
+
+
+def test_mjcf_effort_limits_from_the_actuators_and_drives_from_the_classes():
+    """actuated_arm.xml by hand: a motor's gear 100 x ctrlrange 0.6 = 60 N m; a general
+    actuator's gain 40 x ctrlrange 1 clipped by its forcerange 30; a position actuator's
+    forcerange [-6, 8] gives 6 both ways. The default class and the wrist's childclass give
+    the damping, frictionloss and armature; the payload frame is the site named tcp."""
+    arm = Arm.from_mjcf(MJCF / "actuated_arm.xml")
+    assert arm.joint_names == ["shoulder", "elbow", "wrist"]
+    np.testing.assert_array_equal(arm.effort_limit, [60.0, 30.0, 6.0])
+    np.testing.assert_array_equal(arm.drives.viscous, [0.3, 0.3, 0.05])
+    np.testing.assert_array_equal(arm.drives.coulomb, [0.0, 0.0, 0.2])
+    np.testing.assert_array_equal(arm.drives.armature, [0.02, 0.02, 0.01])
+    np.testing.assert_array_equal(arm.model.armature, [0.02, 0.02, 0.01])
+    assert arm.payload_frame == "tcp"
+    np.testing.assert_array_equal(arm.position_limits[1], [2.0, 2.5, 3.0])
+    # --urdf tells an MJCF file by its root; --describe shows where each number came from
+    r = _cli("--urdf", str(MJCF / "actuated_arm.xml"), "--describe")
+    assert r.returncode == 0, r.stderr
+    assert "shoulder: motor 'm_shoulder': gear 100 x ctrlrange [-0.6, 0.6]" in r.stdout
+    assert "wrist: position 'p_wrist', forcerange [-6, 8]" in r.stdout
+    assert re.search(r"wrist: v_s 0.05 rad/s, viscous 0.05 .*coulomb 0.2 N m \(model\), "
+                     r"armature 0.01 kg m\^2 \(model\)", r.stdout), r.stdout  # fmt: skip
+
+
+def test_mjcf_against_mujoco_itself():
+    """MuJoCo's own mass matrix (armature on its diagonal) and bias forces against the
+    arm's, on the test arm: the same numbers to 1e-12."""
+    mujoco = pytest.importorskip("mujoco")
+    arm = Arm.from_mjcf(MJCF / "actuated_arm.xml", gravity=9.81)
+    model = mujoco.MjModel.from_xml_path(str(MJCF / "actuated_arm.xml"))
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        q, v = rng.uniform(-1.5, 1.5, 3), rng.uniform(-2, 2, 3)
+        data.qpos[:], data.qvel[:] = q, v
+        mujoco.mj_forward(model, data)
+        full = np.zeros((3, 3))
+        if hasattr(data, "qM"):  # MuJoCo 3: the sparse matrix given; 4: the data
+            mujoco.mj_fullM(model, full, data.qM)
+        else:
+            mujoco.mj_fullM(model, data, full)
+        pdata = arm.model.createData()
+        np.testing.assert_allclose(pin.crba(arm.model, pdata, q), full, rtol=0, atol=1e-12)
+        bias = pin.rnea(arm.model, pdata, q, v, np.zeros(3))
+        np.testing.assert_allclose(bias, data.qfrc_bias, rtol=0, atol=1e-12)
+
+
+REFUSED = {
+    "tendon": (None, "tendon 'coupling' couples joints"),
+    "equality": ('<equality><joint joint1="j1" joint2="j2"/></equality>',
+                 "equality constraint <joint>"),
+    "free": ('<body name="floating" pos="1 0 0"><freejoint/><inertial pos="0 0 0" mass="1" '
+             'diaginertia="0.01 0.01 0.01"/></body>', "body 'floating' has a free joint"),
+    "ball": ('<body name="ball" pos="1 0 0"><joint name="bj" type="ball"/><inertial pos="0 0 0" '
+             'mass="1" diaginertia="0.01 0.01 0.01"/></body>', "joint 'bj' of body 'ball' is a "
+             "ball joint"),
+    "two_joints": ('<body name="two" pos="1 0 0"><joint name="a1" axis="1 0 0"/><joint '
+                   'name="a2" axis="0 1 0"/><inertial pos="0 0 0" mass="1" diaginertia="0.01 '
+                   '0.01 0.01"/></body>', "body 'two' has 2 joints ('a1', 'a2')"),
+    "site_actuator": ('<site name="s" pos="0 0 0"/>', "actuator 's_act' drives a site ('s')"),
+    "position_without_forcerange": ('<position name="pj" joint="j2" kp="10"/>',
+                                    "actuator 'pj' on joint 'j2' has no force bound"),
+    "one_way": ('<motor name="up" joint="j2" ctrlrange="0 1"/>', "pushes one way only"),
+    "include": ('<include file="other.xml"/>', "does not follow includes"),
+    "entity": (None, "DOCTYPE"),
+    "inertia": (None, "which no rigid body has"),
+}  # fmt: skip
+
+
+def _refused_file(tmp_path, kind):
+    two = """<mujoco model="r"><worldbody>
+<body name="a"><joint name="j1" axis="0 1 0"/><inertial pos="0.2 0 0" mass="1"
+ diaginertia="INERTIA"/>
+<body name="b" pos="0.4 0 0"><joint name="j2" axis="0 1 0"/><inertial pos="0.2 0 0" mass="1"
+ diaginertia="0.01 0.01 0.01"/>BODY</body></body></worldbody>TOP
+<actuator><motor joint="j1" ctrlrange="-5 5"/>ACT</actuator></mujoco>"""
+    body = top = act = ""
+    inertia = "0.01 0.01 0.01"
+    extra = REFUSED[kind][0]
+    if kind == "tendon":
+        return MJCF / "tendon_arm.xml"
+    if kind in ("equality", "include"):
+        top = extra
+    elif kind in ("free", "ball", "two_joints"):
+        body = extra
+    elif kind == "site_actuator":
+        body, act = extra, '<motor name="s_act" site="s" ctrlrange="-1 1"/>'
+    elif kind in ("position_without_forcerange", "one_way"):
+        act = extra
+    elif kind == "inertia":
+        inertia = "0.01 0.01 0.05"
+    text = two.replace("BODY", body).replace("TOP", top).replace("INERTIA", inertia)
+    both = '<motor joint="j2" ctrlrange="-1 1"/>'
+    text = text.replace("ACT", act if kind != "equality" else both)
+    if "ACT" in two and kind not in ("position_without_forcerange", "one_way", "site_actuator",
+                                     "equality"):  # fmt: skip
+        text = text.replace("</actuator>", '<motor joint="j2" ctrlrange="-5 5"/></actuator>', 1)
+    if kind == "entity":
+        text = '<!DOCTYPE mujoco [<!ENTITY x "y">]>' + text
+    path = tmp_path / f"{kind}.xml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("kind", sorted(REFUSED))
+def test_what_mjcf_has_and_the_toolkit_does_not_model_is_refused_by_name(tmp_path, kind):
+    path = _refused_file(tmp_path, kind)
+    with pytest.raises(ModelError, match=re.escape(REFUSED[kind][1])) as caught:
+        Arm.from_mjcf(path)
+    assert "\n" not in str(caught.value)
+
+
+def test_mjcf_cli_errors_are_one_line(tmp_path):
+    """Each refusal through the CLI: one line, no traceback, non-zero; a joint no actuator
+    drives needs --effort-limit (or a lock); --mjcf of a URDF is refused."""
+    for kind in ("tendon", "ball", "position_without_forcerange"):
+        r = _cli("--mjcf", str(_refused_file(tmp_path, kind)), "--method", "static")
+        assert r.returncode != 0 and r.stderr.count("\n") == 1, r.stderr
+        assert "Traceback" not in r.stderr and REFUSED[kind][1] in r.stderr, r.stderr
+    text = (MJCF / "actuated_arm.xml").read_text()
+    bare = tmp_path / "bare.xml"
+    bare.write_text(text.replace('<motor name="m_shoulder" joint="shoulder" gear="100" '
+                                 'ctrlrange="-0.6 0.6"/>', ""))  # fmt: skip
+    r = _cli("--mjcf", str(bare), "--method", "static")
+    assert r.returncode != 0 and "no motor capacity for joint(s) shoulder" in r.stderr, r.stderr
+    assert "no actuator drives it" in r.stderr
+    r = _cli("--mjcf", str(bare), "--method", "static", "--effort-limit", "60,30,6")
+    assert r.returncode == 0, r.stderr
+    r = _cli("--mjcf", str(bare), "--method", "static", "--lock", "shoulder=0.1")
+    assert r.returncode == 0, r.stderr
+    r = _cli("--mjcf", str(DATA.parent.parent / "urdf" / "two_link_payload.urdf"))
+    assert r.returncode != 0 and "expected <mujoco>" in r.stderr, r.stderr
+
+
+def _robosuite_arms() -> list[Path]:
+    import importlib.util
+
+    spec = importlib.util.find_spec("robosuite")
+    if spec is None or not spec.submodule_search_locations:
+        return []
+    root = Path(next(iter(spec.submodule_search_locations))) / "models" / "assets" / "robots"
+    names = ("panda", "iiwa", "jaco", "kinova3", "sawyer", "ur5e", "xarm7")
+    return [root / n / "robot.xml" for n in names if (root / n / "robot.xml").is_file()]
+
+
+@pytest.mark.skipif(not _robosuite_arms(), reason="robosuite is not installed (157 MB)")
+@pytest.mark.parametrize("path", _robosuite_arms(), ids=lambda p: p.parent.name)
+def test_robosuite_arms_load_with_their_actuators(path):
+    """robosuite's MJCF arms, when the package is installed: every joint driven, the
+    trajectory capacity of the default task positive and bounded by the holding capacity."""
+    from payload.methods.registry import run
+    from payload.setup import from_options
+
+    arm = Arm.from_mjcf(path)
+    assert np.all(np.isfinite(arm.effort_limit)) and np.all(arm.effort_limit > 0)
+    static = run(from_options(mjcf=path), "static")
+    trajectory = run(from_options(mjcf=path), "trajectory")
+    assert 0 < trajectory.capacity <= static.capacity + 1e-9

@@ -140,7 +140,7 @@ def run_command(
 def scenario_name(args: argparse.Namespace) -> str | None:
     """The scenario the options ask for (``--scenario``, else the default) for the paper's
     arm; None for ``--urdf`` or ``--robot``, which a scenario cannot go with."""
-    custom = args.urdf is not None or args.robot is not None
+    custom = any(x is not None for x in (args.urdf, args.mjcf, args.robot))
     if custom and args.scenario:
         raise PayloadError("--scenario is for the paper's arm; give --q0/--qf/--duration instead")
     return None if custom else (args.scenario or DEFAULT_SCENARIO)

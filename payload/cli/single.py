@@ -186,7 +186,7 @@ def _print_table(rows: list[tuple[str, Capacity, float | None]]) -> None:
 
 
 def _main_all(args: argparse.Namespace) -> int:
-    if args.urdf is not None or args.robot is not None:
+    if any(x is not None for x in (args.urdf, args.mjcf, args.robot)):
         raise PayloadError("--all runs the bundled scenarios of the paper's arm")
     if args.out is not None:
         ResultSet(args.out).check()

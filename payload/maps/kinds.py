@@ -34,7 +34,7 @@ def base(arguments: dict) -> tuple[dict, Setup, str | None]:
     scenario = args.pop("scenario", None)
     if isinstance(scenario, Scenario):
         scenario = scenario.name
-    if scenario is None and "urdf" not in args and "robot" not in args:
+    if scenario is None and not {"urdf", "mjcf", "robot"} & set(args):
         scenario = DEFAULT_SCENARIO
     if "payload_shape" in args and not isinstance(args["payload_shape"], str):
         raise PayloadError("payload_shape must be given as text for a map (e.g. 'box:0.1x0.1x0.1')")
@@ -45,6 +45,8 @@ def base(arguments: dict) -> tuple[dict, Setup, str | None]:
     if "urdf" in args:
         args["urdf"] = str(Path(args["urdf"]).resolve())
         text = Path(args["urdf"]).read_bytes()  # its bytes: hashed and sent as they are
+    if "mjcf" in args:  # read where the cells run (the same machine's file)
+        args["mjcf"] = str(Path(args["mjcf"]).resolve())
     json_args = {"scenario": scenario, **{k: _plain(v) for k, v in args.items()}}
     return json_args, setup, text
 
