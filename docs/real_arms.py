@@ -9,12 +9,17 @@ rule (``adaptive.default_gains``, velocity-limited) with the estimate projected 
 [0, 1000] kg.
 
     python docs/real_arms.py [ARM ...]      # prints a Markdown table
+    python docs/real_arms.py PATH/robot.xml  # an MJCF arm (robosuite's: docs/arms.md)
+
+An argument ending in ``.xml`` is an MJCF model (its actuators' effort limits; ideal drives
+here too, its damping and frictionloss set aside as a URDF's friction is).
 """
 
 from __future__ import annotations
 
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -45,8 +50,17 @@ IDEAL = {"friction_viscous": [0.0], "friction_coulomb": [0.0]}
 """The options that set a URDF's friction aside."""
 
 
+def _source(name: str) -> dict:
+    """The setup keywords of an arm: an MJCF file's path, or an example-robot-data name."""
+    return {"mjcf": name} if name.endswith(".xml") else {"robot": name}
+
+
+def _label(name: str) -> str:
+    return f"{Path(name).parent.name} (MJCF)" if name.endswith(".xml") else name
+
+
 def row(name: str) -> str:
-    arm = Arm.from_example_robot_data(name)
+    arm = Arm.from_mjcf(name) if name.endswith(".xml") else Arm.from_example_robot_data(name)
     arm = arm.with_drives(Drives.zero(arm.nv))
     task = task_for(arm)
     law = default_gains(arm, task.q0, task.qf).controller(bounds=(0.0, 1000.0))
@@ -78,7 +92,7 @@ def row(name: str) -> str:
     qf = ", ".join(f"{x:.2f}" for x in task.qf)
     wall = time.perf_counter() - start
     return (
-        f"| {name} ({arm.nv}, {arm.payload_frame}) | ({q0}) → ({qf}) | {closed_text} | "
+        f"| {_label(name)} ({arm.nv}, {arm.payload_frame}) | ({q0}) → ({qf}) | {closed_text} | "
         f"{closed_why} | {tracking[0]} | {tracking[1]} | {traj_text} | {traj_why} | {opt_text} | "
         f"{opt_why} | {wall:.0f} s |"
     )
@@ -88,7 +102,7 @@ def _tracking(name: str, task: Task, law: str) -> str:
     """The closed-loop capacity of a tracking law along the quintic, with its share of the
     trajectory capacity."""
     setup = from_options(
-        robot=name, q0=task.q0.tolist(), qf=task.qf.tolist(), duration=task.duration, law=law,
+        **_source(name), q0=task.q0.tolist(), qf=task.qf.tolist(), duration=task.duration, law=law,
         resolution=0.05, **IDEAL,
     )  # fmt: skip
     answer = run(setup, "bisection")

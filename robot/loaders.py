@@ -176,7 +176,10 @@ def load_urdf(cls, path, payload_frame=None, gravity=9.81, effort_limit=None, **
 
 
 def _is_mjcf_file(path: str | Path) -> bool:
-    """True for a file whose root element is ``<mujoco>`` (its first 4 kB read)."""
+    """True for a regular file whose root element is ``<mujoco>`` (its first 4 kB read; a
+    FIFO or device is never opened here)."""
+    if not Path(path).is_file():
+        return False
     try:
         with open(path, "rb") as fh:
             head = fh.read(4096).decode("utf-8", errors="replace")

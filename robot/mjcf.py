@@ -80,7 +80,8 @@ def read_mjcf(path: str | Path) -> ET.Element:
 class Defaults:
     """MJCF's default classes: the attributes an element of a tag gets from its class."""
 
-    def __init__(self, root: ET.Element) -> None:
+    def __init__(self, root: ET.Element, source: str) -> None:
+        self.source = source
         self.classes: dict[str, dict[str, dict[str, str]]] = {}
         for top in root.findall("default"):
             self._collect(top, "main", {})
@@ -101,7 +102,13 @@ class Defaults:
         enclosing ``childclass``, else ``main``)."""
         tag = "actuator" if element.tag in ACTUATORS else element.tag
         name = element.get("class") or childclass or "main"
-        out = dict(self.classes.get(name, self.classes.get("main", {})).get(tag, {}))
+        if name not in self.classes and name != "main":
+            known = ", ".join(sorted(self.classes)) or "none"
+            raise MJCFError(
+                self.source, f"<{element.tag} name={element.get('name', '')!r}> is of class "
+                f"{name!r}, which no <default> defines (classes: {known})"
+            )  # fmt: skip
+        out = dict(self.classes.get(name, {}).get(tag, {}))
         out.update(element.attrib)
         return out
 
@@ -158,7 +165,7 @@ def check_supported(root: ET.Element, source: str) -> None:
                 source, f"equality constraint <{child.tag}> {child.get('name', '')!r}: "
                 "constraints between bodies or joints are not modelled"
             )  # fmt: skip
-    defaults = Defaults(root)
+    defaults = Defaults(root, source)
     world = root.find("worldbody")
     if world is None:
         raise MJCFError(source, "it has no <worldbody>")
@@ -185,7 +192,7 @@ def check_supported(root: ET.Element, source: str) -> None:
 
 def actuation(root: ET.Element, source: str) -> Actuation:
     """The effort limit of each actuated joint (module docstring)."""
-    defaults = Defaults(root)
+    defaults = Defaults(root, source)
     limits: dict[str, float] = {}
     how: dict[str, str] = {}
     for block in root.findall("actuator"):
@@ -271,7 +278,7 @@ def build_model(path: str | Path):
     acts = actuation(root, source)
     try:
         model = pin.buildModelFromMJCF(str(Path(path).resolve()))
-    except (RuntimeError, ValueError) as exc:
+    except Exception as exc:  # the C++ parser's failures arrive as several Python types
         first = str(exc).strip().splitlines()
         raise MJCFError(source, f"Pinocchio's parser says {first[-1] if first else exc}") from None
     names = [model.names[j] for j in range(1, model.njoints)]

@@ -150,10 +150,12 @@ def _root_defaults(path: Path, args: Mapping[str, str]) -> dict[str, str]:
     """The literal ``<xacro:arg>`` defaults of the root file that its root element's
     attributes use and ``args`` does not give: xacro evaluates those attributes before it
     reads the defaults (``<robot name="$(arg name)">`` fails without ``name:=...``)."""
+    from .files import read_text_bounded
+
+    text = read_text_bounded(path, MAX_OUTPUT, "xacro file", ModelError)
     try:
-        text = path.read_text(encoding="utf-8", errors="replace")
         root = ET.fromstring(text.lstrip("\ufeff \t\r\n"))
-    except (OSError, ET.ParseError):
+    except ET.ParseError:
         return {}  # xacro itself reports the file's problem
     used = set()
     for value in root.attrib.values():

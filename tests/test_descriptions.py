@@ -10,9 +10,11 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from payload import trajectory_capacity
-from robot import Arm, ModelError, URDFParseError
+from robot import Arm, ModelError, RobotError, URDFParseError
 from robot.xacro_files import expand_xacro
 
 DATA = Path(__file__).parent / "data"
@@ -447,3 +449,49 @@ def test_robosuite_arms_load_with_their_actuators(path):
     static = run(from_options(mjcf=path), "static")
     trajectory = run(from_options(mjcf=path), "trajectory")
     assert 0 < trajectory.capacity <= static.capacity + 1e-9
+
+
+# ------------------------------------------------------------ hostile inputs (Trust III)
+_TOKENS = st.sampled_from(["nan", "inf", "-inf", "1e400", "-1", "0", "", "1 2", "x", "1e-320",
+                           "0 0", "-5 -1", "1e308 1e308", "3", "true", "false", "auto", "ball",
+                           "free", "  ", "1,2", "0x10"])  # fmt: skip
+
+
+@settings(max_examples=60, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])  # fmt: skip
+@given(st.lists(st.tuples(st.integers(0, 10_000), _TOKENS), min_size=1, max_size=4))
+def test_any_attribute_values_in_an_mjcf_model_give_an_arm_or_one_error(tmp_path, edits):
+    """The test arm with attribute values replaced by hostile ones (NaN, 1e400, empty,
+    words, the wrong count): an arm whose numbers are finite, or one RobotError line."""
+    text = (MJCF / "actuated_arm.xml").read_text()
+    values = list(re.finditer(r'="([^"]*)"', text))
+    for where, token in edits:
+        m = values[where % len(values)]
+        text = text[: m.start(1)] + token + text[m.end(1) :]
+        values = list(re.finditer(r'="([^"]*)"', text))
+    path = tmp_path / "hostile.xml"
+    path.write_text(text)
+    try:
+        arm = Arm.from_mjcf(path)
+    except RobotError as exc:
+        assert "\n" not in str(exc)
+        return
+    assert np.all(np.isfinite(arm.effort_limit)) and np.all(arm.effort_limit >= 0)
+    for field in ("viscous", "coulomb", "armature"):
+        assert np.all(np.isfinite(getattr(arm.drives, field)))
+
+
+@settings(max_examples=25, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])  # fmt: skip
+_XACRO_ALPHABET = '<>/="$(){} xacro:robotargmacronameinclude'
+
+
+@given(st.one_of(st.binary(max_size=300), st.text(alphabet=_XACRO_ALPHABET, max_size=300)))
+def test_any_bytes_as_a_xacro_file_give_an_arm_or_one_error(tmp_path, data):
+    raw = data.encode("utf-8") if isinstance(data, str) else data
+    path = tmp_path / "f.urdf.xacro"
+    path.write_bytes(raw)
+    try:
+        Arm.from_urdf(path)
+    except RobotError as exc:
+        assert "\n" not in str(exc)
