@@ -481,11 +481,11 @@ def test_any_attribute_values_in_an_mjcf_model_give_an_arm_or_one_error(tmp_path
         assert np.all(np.isfinite(getattr(arm.drives, field)))
 
 
-@settings(max_examples=25, deadline=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])  # fmt: skip
 _XACRO_ALPHABET = '<>/="$(){} xacro:robotargmacronameinclude'
 
 
+@settings(max_examples=25, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])  # fmt: skip
 @given(st.one_of(st.binary(max_size=300), st.text(alphabet=_XACRO_ALPHABET, max_size=300)))
 def test_any_bytes_as_a_xacro_file_give_an_arm_or_one_error(tmp_path, data):
     raw = data.encode("utf-8") if isinstance(data, str) else data
