@@ -7,6 +7,7 @@ from .gains import GAIN_RULES, Gains, default_gains
 from .integrators import IntegratorSettings, RunStatus
 from .laws import UPDATE_LAWS, AdaptivePD, BoundLaw, ControlLaw, Estimating, PDGravity
 from .plant import Plant
+from .sampling import Sampling
 from .simulate import BLOWUP_BOUND, SimulationResult, simulate
 from .trajectory import (
     QUINTIC_PEAK_ACCELERATION,
@@ -43,6 +44,7 @@ __all__ = [
     "Quintic",
     "Reference",
     "RunStatus",
+    "Sampling",
     "SetPoint",
     "SetPoints",
     "SimulationError",

@@ -35,6 +35,7 @@ import numpy as np
 from robot import Arm
 
 from .laws import GAIN_LIMITS
+from .sampling import bandwidth_cap
 from .tracking import DesiredCompensation, SlotineLi
 from .trajectory import Reference
 
@@ -78,8 +79,12 @@ ADAPTATION = 4.0
 """Γ = ADAPTATION ω_min² / (Φ_gᵀ M⁻¹ Φ_g) (see the module)."""
 
 
-def tracking_gains(arm: Arm, reference: Reference, duration: float) -> TrackingGains:
-    """The rule's gains (see the module) for ``reference`` over [0, ``duration``] s."""
+def tracking_gains(
+    arm: Arm, reference: Reference, duration: float, *, period: float | None = None
+) -> TrackingGains:
+    """The rule's gains (see the module) for ``reference`` over [0, ``duration``] s;
+    ``period``: a sampled controller's (s), which bounds each ω by
+    :func:`adaptive.sampling.bandwidth_cap`."""
     motor = arm.require_effort_limit()
     t = np.linspace(0.0, duration, SAMPLES)
     qd, vd, ad = reference.sample(t)
@@ -88,6 +93,8 @@ def tracking_gains(arm: Arm, reference: Reference, duration: float) -> TrackingG
     goal = qd[-1]
     inertia = np.diag(arm.mass_matrix(goal, 0.0))
     omega = np.minimum(np.sqrt(spare / (SATURATION_ERROR * inertia)), MAX_BANDWIDTH)
+    if period is not None:
+        omega = bandwidth_cap(arm, goal, period, omega)
     phi = arm.gravity_regressor(goal)
     weight = float(phi @ np.linalg.solve(arm.mass_matrix(goal, 0.0), phi))
     gamma = float(ADAPTATION * omega.min() ** 2 / weight) if weight > 1e-12 else 1.0

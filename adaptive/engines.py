@@ -63,6 +63,8 @@ class PythonEngine:
     name = "python"
 
     def run(self, loop: Loop) -> LoopRun:
+        if loop.sampling is not None:
+            return _run_sampled(loop)
         plant = Plant(loop.arm, loop.payload, loop.motor)
         law, settings = loop.law, loop.integrator
         rhs = plant.closed_loop(law)  # type: ignore[arg-type]
@@ -88,6 +90,39 @@ class PythonEngine:
         return LoopRun(
             out.t, out.x, demand, out.status, out.message, out.nfev, out.nsteps, out.nrejected
         )
+
+
+def _run_sampled(loop: Loop) -> LoopRun:
+    """The closed loop under a sampled controller (:mod:`adaptive.sampling`)."""
+    from .sampling import Controller, check_grid, sampled_rhs, sampled_switch, samples
+
+    plant = Plant(loop.arm, loop.payload, loop.motor)
+    law, settings, sampling = loop.law, loop.integrator, loop.sampling
+    assert sampling is not None
+    check = _blowup_check(plant.nv, BLOWUP_BOUND)
+    projection = law.projection()  # type: ignore[attr-defined]
+    bounds = None
+    if projection is not None:
+        bounds = Bounds(2 * plant.nv + projection[0], *projection[1:])
+    controller = Controller(loop, bounds)
+    x0 = controller.sample(0.0, np.array(loop.x0, dtype=float))
+    rhs = sampled_rhs(plant, controller)
+    if settings.method == "dopri5":
+        out = dopri5(
+            rhs, x0, loop.duration, loop.dt, rtol=settings.rtol, atol=settings.atol,
+            max_step=settings.max_step, check=check, max_steps=settings.max_steps,
+            switch=sampled_switch(plant, controller), stops=samples(sampling, loop.duration),
+            on_stop=controller.sample,
+        )  # fmt: skip
+    else:
+        every = check_grid(sampling, settings, loop.dt)
+        out = rk4(rhs, x0, loop.duration, loop.dt, substeps=settings.substeps, check=check,
+                  every=every, on_stop=controller.sample)  # fmt: skip
+    keep = finite_rows(out.x)
+    demand = controller.demand(out.t[:keep])
+    return LoopRun(
+        out.t, out.x, demand, out.status, out.message, out.nfev, out.nsteps, out.nrejected
+    )
 
 
 class CompiledEngine:

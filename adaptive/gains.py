@@ -53,6 +53,7 @@ from robot import Arm
 
 from .exceptions import GainError
 from .laws import GAIN_LIMITS, AdaptivePD
+from .sampling import bandwidth_cap
 
 
 class GainRule(StrEnum):
@@ -99,8 +100,13 @@ class Gains:
         return AdaptivePD(self.kp, self.kv, self.gamma, self.eps0, bounds=bounds, estimate=estimate)
 
 
-def default_gains(arm: Arm, q0: object, qf: object, rule: str = "velocity_limited") -> Gains:
-    """The gains of ``rule`` (see the module) for the move from ``q0`` to ``qf`` (rad)."""
+def default_gains(
+    arm: Arm, q0: object, qf: object, rule: str = "velocity_limited", *, period: float | None = None
+) -> Gains:
+    """The gains of ``rule`` (see the module) for the move from ``q0`` to ``qf`` (rad).
+    ``period``: a sampled controller's (s): the velocity-limited rule keeps each joint's
+    fastest pole within
+    :func:`adaptive.sampling.bandwidth_cap`."""
     if rule not in GAIN_RULES:
         raise GainError("rule", rule, f"must be one of {', '.join(GAIN_RULES)}")
     start, goal = arm.check_q(q0, "q0"), arm.check_q(qf, "qf")
@@ -109,7 +115,7 @@ def default_gains(arm: Arm, q0: object, qf: object, rule: str = "velocity_limite
         kp = motor / SATURATION_ERROR
         kv = 2.0 * np.sqrt(kp * np.diag(arm.mass_matrix(goal, 5.0)))
         return Gains(_capped("kp", kp), _capped("kv", kv), 20.0, 2.0, rule)
-    return _stable(arm, start, goal, _velocity_limited(arm, start, goal, motor))
+    return _stable(arm, start, goal, _velocity_limited(arm, start, goal, motor, period))
 
 
 def stability_margin(arm: Arm, kp: np.ndarray, start: np.ndarray, goal: np.ndarray) -> float:
@@ -140,13 +146,17 @@ def _stable(arm: Arm, start: np.ndarray, goal: np.ndarray, gains: Gains) -> Gain
     return Gains(kp, kv, gains.gamma, gains.eps0, gains.rule)
 
 
-def _velocity_limited(arm: Arm, start: np.ndarray, goal: np.ndarray, motor: np.ndarray) -> Gains:
+def _velocity_limited(
+    arm: Arm, start: np.ndarray, goal: np.ndarray, motor: np.ndarray, period: float | None = None
+) -> Gains:
     """The velocity-limited rule's gains (see the module), before the stability margin."""
     rule = "velocity_limited"
     inertia = np.diag(arm.mass_matrix(goal, 0.0))
     step = np.abs(goal - start)
     vmax = arm.velocity_limits
     stiff = np.sqrt(motor / (SATURATION_ERROR * inertia))
+    if period is not None:
+        stiff = bandwidth_cap(arm, goal, period, stiff)
     with np.errstate(divide="ignore", invalid="ignore"):
         speed = np.where(step > 0, SPEED_MARGIN * np.e * vmax / step, np.inf)
     omega = np.minimum(stiff, speed)

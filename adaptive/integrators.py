@@ -25,6 +25,9 @@ from .exceptions import SimulationError
 Rhs = Callable[[float, np.ndarray], np.ndarray]
 Check = Callable[[float, np.ndarray], str | None]
 Switch = Callable[[float, np.ndarray], np.ndarray]
+OnStop = Callable[[float, np.ndarray], np.ndarray]
+"""At a stop (a sampled controller's sample): the state after it (the controller's own state
+updated); f may change there (a new torque held), so the integrator starts afresh."""
 
 
 # Dormand & Prince (1980), the 5th-order solution is propagated (FSAL).
@@ -426,6 +429,7 @@ def dopri5(
     max_steps: int = 1_000_000,
     stops: np.ndarray | None = None,
     bounds: Bounds | None = None,
+    on_stop: OnStop | None = None,
 ) -> Integration:
     """Integrate x' = f(t, x) from 0 to t_end; the state at t = 0, dt, 2 dt, ...
 
@@ -438,6 +442,9 @@ def dopri5(
     not smooth in t (a sampled reference's samples): a step ends on one instead of
     straddling it. ``bounds``: a component the law projects onto an interval
     (:class:`Bounds`): a step ends where it reaches a bound, and it is put on the bound.
+    ``on_stop``: called where a step lands on a stop, x = on_stop(t, x) (a sampled
+    controller's sample: f changes there); the next step starts afresh from f(t, x), never
+    reusing the stage of the step before (no FSAL across a sample).
     """
     grid, out, x, k = _start(f, x0, t_end, dt)
     n_out, dim = out.shape
@@ -454,11 +461,15 @@ def dopri5(
             status, message = RunStatus.OUT_OF_BUDGET, _budget(max_steps, t)
             break
         h = min(h, t_final - t)
+        landing = False
         if stop_at:
             while k_stop < len(stop_at) and stop_at[k_stop] <= t + _AT_START:
                 k_stop += 1
             if k_stop < len(stop_at) and t + h > stop_at[k_stop]:
                 h_resume, h = max(h_resume, h), stop_at[k_stop] - t
+                landing = True
+            elif k_stop < len(stop_at) and t + h == stop_at[k_stop]:
+                landing = True
         x_new = _stages(f, t, x, h, k)
         nfev += 6
         err = float(np.abs((h * np.dot(E, k)) / (atol + rtol * np.abs(x_new))).max())
@@ -476,9 +487,17 @@ def dopri5(
                 continue
             g_now, mode = g_new, mode_new
         k_out = _dense_output(out, grid, k_out, t, h, x, k)
-        t, x = t + h, x_new
+        t, x = (stop_at[k_stop] if landing and on_stop is not None else t + h), x_new
         k[0] = k[6]
         nsteps += 1
+        if landing and on_stop is not None:
+            x = on_stop(t, x)
+            k[0] = f(t, x)
+            nfev += 1
+            k_stop += 1
+            if g is not None:
+                g_now = g(t, x)
+                mode = (g_now > 0).tobytes()
         if bounds is not None and bounds.snap(x, k[0]):
             k[0] = f(t, x)
             nfev += 1
@@ -503,11 +522,15 @@ def rk4(
     substeps: int = 1,
     check: Check | None = None,
     bounds: Bounds | None = None,
+    every: int = 0,
+    on_stop: OnStop | None = None,
 ) -> Integration:
     """Classical RK4 with ``substeps`` equal steps per output interval ``dt``.
 
     Its cost is known in advance (``4 substeps t_end / dt`` evaluations): the caller bounds it.
     ``bounds``: a component the law projects onto an interval, clipped to it after each step.
+    ``every``, ``on_stop``: x = on_stop(t, x) before every ``every``-th step (a sampled
+    controller's sample, at a whole number of steps; t = 0 is the caller's).
     """
     grid = _grid(t_end, dt)
     x = np.array(x0, dtype=float)
@@ -520,6 +543,9 @@ def rk4(
         t0 = grid[k_out - 1]
         for s in range(substeps):
             t = t0 + s * h
+            if on_stop is not None and every and ((k_out - 1) * substeps + s) % every == 0:
+                if (k_out - 1) * substeps + s > 0:
+                    x = on_stop(t, x)
             k1 = f(t, x)
             k2 = f(t + 0.5 * h, x + 0.5 * h * k1)
             k3 = f(t + 0.5 * h, x + 0.5 * h * k2)

@@ -11,6 +11,7 @@ from robot import Arm, MotorLimits
 
 from .integrators import IntegratorSettings
 from .laws import BoundLaw
+from .sampling import Sampling
 from .trajectory import Reference
 
 
@@ -28,3 +29,5 @@ class Loop:
     duration: float
     dt: float
     integrator: IntegratorSettings
+    sampling: Sampling | None = None
+    """A sampled controller (:mod:`adaptive.sampling`); None: the law in continuous time."""

@@ -236,6 +236,8 @@ def run(loop: Loop) -> LoopRun:
     ``simulate`` checked it; its ``motor`` None: no saturation). Raises :class:`Unsupported`
     for a case it cannot run."""
     law, arm = loop.law, loop.arm
+    if loop.sampling is not None:
+        raise Unsupported("a sampled controller runs in the Python loop")
     form = law.form()
     if not isinstance(form, LawForm):
         raise Unsupported(f"the law {type(law).__name__} runs in the Python loop")

@@ -35,6 +35,8 @@ from .integrators import (
 from .laws import ControlLaw, Estimating
 from .loop import Loop
 from .plant import clipper
+from .sampling import Sampling
+from .sampling import check_grid as check_sampled_grid
 from .trajectory import Reference, as_reference
 
 METHODS = tuple(m.value for m in Method)
@@ -141,6 +143,7 @@ def simulate(
     *,
     motor: MotorLimits | None = None,
     engine: str = "auto",
+    sampling: Sampling | None = None,
     **integrator: object,
 ) -> SimulationResult:
     """Simulate the closed loop from rest (or ``v0``) at ``q0`` for ``duration`` s.
@@ -169,6 +172,9 @@ def simulate(
             (``"dopri5"``, adaptive, default, or ``"rk4"`` with ``substeps`` steps per dt),
             ``rtol``, ``atol``, ``max_step`` (s) and ``max_steps`` (the step budget) of
             Dormand-Prince.
+        sampling: a sampled controller (:class:`~adaptive.sampling.Sampling`: the control
+            rate with a zero-order hold, a one-sample delay, the encoder's resolution); None,
+            the default, evaluates the law in continuous time. It runs in the Python loop.
 
     A state that stops being finite or exceeds :data:`BLOWUP_BOUND` ends the run early; the
     result then has ``status == "diverged"`` and a ``message`` saying why and when. A run
@@ -177,7 +183,7 @@ def simulate(
     """
     start = time.perf_counter()
     loop, choice = _loop(arm, controller, q0, qd, duration, payload, dt, saturate, v0, motor,
-                         engine, integrator)  # fmt: skip
+                         engine, integrator, sampling)  # fmt: skip
     return Prepared(loop, choice, saturate, motor_of(loop, arm, saturate, motor)).run(
         loop.payload, start
     )
@@ -219,12 +225,13 @@ def prepare(
     *,
     motor: MotorLimits | None = None,
     engine: str = "auto",
+    sampling: Sampling | None = None,
     **integrator: object,
 ) -> Prepared:
     """:func:`simulate` without the payload, checked and bound once: call ``run(m)`` on the
     result for each payload ``m`` (the arguments are :func:`simulate`'s)."""
     loop, choice = _loop(arm, controller, q0, qd, duration, 0.0, dt, saturate, v0, motor,
-                         engine, integrator)  # fmt: skip
+                         engine, integrator, sampling)  # fmt: skip
     return Prepared(loop, choice, saturate, motor_of(loop, arm, saturate, motor))
 
 
@@ -235,7 +242,8 @@ def motor_of(loop: Loop, arm: Arm, saturate: bool, motor: MotorLimits | None) ->
     return motor if motor is not None else _optional_motor(arm)
 
 
-def _loop(arm, controller, q0, qd, duration, payload, dt, saturate, v0, motor, engine, integrator):
+def _loop(arm, controller, q0, qd, duration, payload, dt, saturate, v0, motor, engine, integrator,
+          sampling=None):  # fmt: skip
     """The checked :class:`Loop` of :func:`simulate`'s arguments, and the engine asked for."""
     if not isinstance(arm, Arm):
         raise SimulationError(f"arm must be a robot.Arm, got {type(arm).__name__}")
@@ -263,7 +271,14 @@ def _loop(arm, controller, q0, qd, duration, payload, dt, saturate, v0, motor, e
     reference = as_reference(qd, arm.nv)
     bound = controller.bind(arm, reference)
     x0 = np.concatenate((q0a, v0a, bound.z0))
-    loop = Loop(arm, bound, reference, m, motor if saturate else None, x0, duration, dt, settings)
+    if sampling is not None and not isinstance(sampling, Sampling):
+        raise SimulationError(
+            f"sampling must be an adaptive.Sampling (rate, delay, counts), got {sampling!r}"
+        )
+    if sampling is not None and settings.method == "rk4":
+        check_sampled_grid(sampling, settings, dt)
+    loop = Loop(arm, bound, reference, m, motor if saturate else None, x0, duration, dt, settings,
+                sampling)  # fmt: skip
     return loop, choice
 
 

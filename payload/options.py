@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import TypeVar
 
-from adaptive import ControlLaw, EngineChoice
+from adaptive import ControlLaw, EngineChoice, Sampling
 from robot import MotorLimits
 from robot.checks import number, whole
 
@@ -101,13 +101,15 @@ class ClosedLoopOptions(SearchOptions):
     """The closed loop's (bisection, sweep): the ``controller`` (default
     :func:`adaptive.default_gains`' rule with the estimate projected onto [0, the cap]),
     ``saturate`` (False: Korayem's |τ| <= U throughout), the ``engine``
-    (:class:`adaptive.EngineChoice`) and the desired motion's ``reference``
-    (:class:`~payload.task.ReferenceKind`; default the controller's own)."""
+    (:class:`adaptive.EngineChoice`), the desired motion's ``reference``
+    (:class:`~payload.task.ReferenceKind`; default the controller's own) and a sampled
+    controller's ``sampling`` (:class:`adaptive.Sampling`; None: continuous time)."""
 
     controller: ControlLaw | None = None
     saturate: bool = True
     engine: EngineChoice = EngineChoice.AUTO
     reference: ReferenceKind | None = None
+    sampling: Sampling | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()

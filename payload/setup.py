@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from adaptive import ControlLaw, default_gains, resolve
+from adaptive import ControlLaw, Sampling, SimulationError, default_gains, resolve
 from adaptive.bandwidth import tracking_gains
 from adaptive.engines import check_available
 from adaptive.tracking import DesiredCompensation, SlotineLi
@@ -58,6 +58,8 @@ class Setup:
     reference: ReferenceKind = ReferenceKind.STEP
     filled: str = ""
     """What of the task the default task's rule filled in (:mod:`payload.default_task`)."""
+    sampling: Sampling | None = None
+    """A sampled controller (:mod:`adaptive.sampling`); None: continuous time."""
     paper_task: bool = False
     """The task is the scenario's own (q0, qf, T), so that the paper's number is for it;
     False when an option moved it, or without a scenario."""
@@ -67,6 +69,7 @@ class Setup:
         values = {f.name: getattr(self.search, f.name) for f in fields(self.search)}
         values |= {"motor": self.motor, "controller": self.controller, "progress": self.progress}
         values["reference"] = self.reference
+        values["sampling"] = self.sampling
         return kind.pick(values)
 
     @property
@@ -77,6 +80,8 @@ class Setup:
 
     def _engine(self) -> tuple[str, str]:
         engine, why = resolve(self.arm, self.search.engine)
+        if self.sampling is not None and engine.name == "compiled":
+            return "python", "the compiled loop does not run a sampled controller"
         return engine.name, why
 
     def load_at(self, mass: float) -> Load:
@@ -131,6 +136,8 @@ class Setup:
             parts.append(self.filled)
         if self.law != LawKind.ADAPTIVE_PD or self.reference != ReferenceKind.STEP:
             parts.append(f"law {self.law.replace('_', '-')} along the {self.reference}")
+        if self.sampling is not None:
+            parts.append(self.sampling.describe())
         engine, why = self._engine()
         if engine == "python":  # said only when it is not the compiled loop
             parts.append(f"Python loop ({why})" if why else "Python loop")
@@ -171,6 +178,7 @@ class Setup:
             "optimal_solver": self.search.solver,
             "engine": self.engine,
             "engine_option": self.search.engine,
+            "sampling": self.sampling.to_dict() if self.sampling is not None else None,
         }
 
 
@@ -331,9 +339,15 @@ def build(
     the_task, filled = _task(built, scenario, task_spec)
     paper = original is not None and _same_motion(original.task(), the_task)
     check_available(search_spec.engine, PayloadError)
+    if gain_spec.control_rate is not None and search_spec.engine == "compiled":
+        raise PayloadError(
+            "engine 'compiled': the compiled loop does not run a sampled controller "
+            "(--control-rate); use 'auto' or 'python'"
+        )
     resolved = _search(scenario, search_spec)
     cap = SearchOptions(upper=resolved.upper, max_upper=resolved.max_upper).search_cap
-    law = _controller(built, scenario, the_task, gain_spec, (0.0, cap))
+    sampling = _sampling(gain_spec)
+    law = _controller(built, scenario, the_task, gain_spec, (0.0, cap), sampling)
     try:
         steps = callback(progress)
     except TypeError as exc:
@@ -343,7 +357,7 @@ def build(
         tracking = gain_spec.law != LawKind.ADAPTIVE_PD
         reference = ReferenceKind.QUINTIC if tracking else ReferenceKind.STEP
     return Setup(built, the_task, law, limits, resolved, scenario, steps, gain_spec.law, reference,
-                 filled, paper)  # fmt: skip
+                 filled, sampling, paper)  # fmt: skip
 
 
 @keywords(PayloadError)
@@ -482,12 +496,23 @@ def _search(scenario: Scenario | None, spec: SearchSpec) -> SearchSpec:
     return dataclasses.replace(spec, upper=upper, resolution=resolution, optimal_gap=gap)
 
 
-def _controller(arm, scenario, task: Task, spec: GainSpec, bounds) -> ControlLaw:
+def _sampling(spec: GainSpec) -> Sampling | None:
+    """The sampled controller the spec asks for (a :class:`PayloadError` for a bad value)."""
+    if spec.control_rate is None:
+        return None
+    try:
+        return Sampling(spec.control_rate, spec.control_delay, spec.encoder_counts)
+    except SimulationError as exc:
+        raise PayloadError(str(exc)) from None
+
+
+def _controller(arm, scenario, task: Task, spec: GainSpec, bounds, sampling=None) -> ControlLaw:
     """The law of ``spec``: for the paper's, the scenario's own with the gains given, or the
-    gain rule for what is not given; for a tracking law, the bandwidth rule with the gains
-    given."""
+    gain rule for what is not given (its bandwidths bounded by the control rate); for a
+    tracking law, the bandwidth rule with the gains given."""
+    period = sampling.period if sampling is not None else None
     if spec.law != LawKind.ADAPTIVE_PD:
-        return _tracking(arm, task, spec, bounds)
+        return _tracking(arm, task, spec, bounds, period)
     n = arm.nv
     given = {"kp": per_joint("kp", spec.kp, n), "kv": per_joint("kv", spec.kv, n)}
     given |= {"gamma": spec.gamma, "eps0": spec.eps0}
@@ -495,7 +520,8 @@ def _controller(arm, scenario, task: Task, spec: GainSpec, bounds) -> ControlLaw
     bounds = bounds if spec.projection else None
     if scenario is not None:
         return dataclasses.replace(scenario, **given).controller(bounds, estimate=spec.estimate)
-    rule = dataclasses.replace(default_gains(arm, task.q0, task.qf, spec.gain_rule), **given)
+    gains = default_gains(arm, task.q0, task.qf, spec.gain_rule, period=period)
+    rule = dataclasses.replace(gains, **given)
     return rule.controller(bounds, estimate=spec.estimate)
 
 
@@ -519,7 +545,7 @@ TRACKING_GAINS = {
 rule's)."""
 
 
-def _tracking(arm: Arm, task: Task, spec: GainSpec, bounds) -> ControlLaw:
+def _tracking(arm: Arm, task: Task, spec: GainSpec, bounds, period=None) -> ControlLaw:
     """A tracking law (:mod:`adaptive.tracking`) with the bandwidth rule's gains for the
     quintic of the task, those given replacing the rule's."""
     n = arm.nv
@@ -531,7 +557,7 @@ def _tracking(arm: Arm, task: Task, spec: GainSpec, bounds) -> ControlLaw:
                 f"the law {spec.law.replace('_', '-')} takes no {name} (--{name}); its gains "
                 f"are {flags} (docs/laws.md)"
             )
-    rule = tracking_gains(arm, task.quintic(), task.duration)
+    rule = tracking_gains(arm, task.quintic(), task.duration, period=period)
     bounds = bounds if spec.projection else None
     gamma = rule.gamma if spec.gamma is None else spec.gamma
     if spec.law == LawKind.SLOTINE_LI:

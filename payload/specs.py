@@ -176,7 +176,9 @@ class GainSpec:
     DCAL's Kp and Kv, Slotine-Li's K as ``kv``); ``kp``, ``kv`` per joint (or one for all),
     ``gamma``, ``eps0`` (the paper's law); the ``estimate`` (:class:`~adaptive.laws.Estimate`:
     ``rigid`` for a tracking law only), projected onto [0, the search's cap] with
-    ``projection``."""
+    ``projection``. ``control_rate`` (Hz): the law sampled with a zero-order hold
+    (:mod:`adaptive.sampling`; None, the default, in continuous time), with a one-sample
+    ``control_delay`` and the encoder's ``encoder_counts`` per revolution."""
 
     law: LawKind = LawKind.ADAPTIVE_PD
     gain_rule: GainRule = GainRule.VELOCITY_LIMITED
@@ -186,8 +188,16 @@ class GainSpec:
     eps0: float | None = None
     projection: bool = True
     estimate: Estimate = Estimate.MASS
+    control_rate: float | None = None
+    control_delay: bool = False
+    encoder_counts: int | None = None
 
     def __post_init__(self) -> None:
+        if self.control_rate is None and (self.control_delay or self.encoder_counts is not None):
+            raise PayloadError(
+                "a control delay or an encoder resolution is of a sampled controller: give "
+                "its rate too (--control-rate HZ)"
+            )
         _enum(self, "law", LawKind)
         _enum(self, "gain_rule", GainRule)
         _enum(self, "estimate", Estimate)

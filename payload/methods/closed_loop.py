@@ -83,7 +83,10 @@ def closed_loop_method(
     name = search_method
     controller = options.controller
     if controller is None:
-        controller = default_gains(arm, task.q0, task.qf).controller((0.0, options.search_cap))
+        period = options.sampling.period if options.sampling is not None else None
+        controller = default_gains(arm, task.q0, task.qf, period=period).controller(
+            (0.0, options.search_cap)
+        )
     start = time.perf_counter()
     try:
         res = max_payload(
@@ -100,6 +103,7 @@ def closed_loop_method(
             guess=options.guess,
             engine=options.engine,
             reference=options.reference,
+            sampling=options.sampling,
         )
     except InfeasibleAtZero as exc:
         return Capacity.infeasible(name, str(exc), time.perf_counter() - start)
