@@ -29,7 +29,7 @@ from .laws import LawForm
 from .loop import Loop
 from .trajectory import Quintic, Reference, SetPoint, SetPoints, Trajectory
 
-INTERFACE = 7
+INTERFACE = 8
 """The version of the compiled module's interface this file calls (``_native.INTERFACE``)."""
 
 
@@ -231,13 +231,25 @@ def _integrator(settings: object) -> object:
     return out
 
 
+def _sampling(loop: Loop) -> object:
+    """A sampled controller (:mod:`adaptive.sampling`) as the compiled loop's ``Sampling``."""
+    out = _native.Sampling()
+    sampling = loop.sampling
+    if sampling is None:
+        return out
+    from .sampling import resolution
+
+    out.on, out.period, out.delay = True, sampling.period, sampling.delay
+    if sampling.counts is not None:
+        out.resolution = resolution(loop.arm, sampling.counts)
+    return out
+
+
 def run(loop: Loop) -> LoopRun:
     """One closed-loop run in compiled code (a :class:`~adaptive.engines.Loop` as
     ``simulate`` checked it; its ``motor`` None: no saturation). Raises :class:`Unsupported`
     for a case it cannot run."""
     law, arm = loop.law, loop.arm
-    if loop.sampling is not None:
-        raise Unsupported("a sampled controller runs in the Python loop")
     form = law.form()
     if not isinstance(form, LawForm):
         raise Unsupported(f"the law {type(law).__name__} runs in the Python loop")
@@ -249,6 +261,7 @@ def run(loop: Loop) -> LoopRun:
         _reference(form.reference),
         _motor(loop.motor),
         _integrator(loop.integrator),
+        _sampling(loop),
         loop.x0,
         loop.duration,
         loop.dt,

@@ -135,11 +135,7 @@ class Controller:
         self.last_read: np.ndarray | None = None
         self.times: list[float] = []
         self.torques: list[np.ndarray] = []
-        revolute = np.array([_revolute(arm, i) for i in range(self.n)])
-        self.resolution = (
-            np.where(revolute, 2.0 * math.pi / sampling.counts, 0.0)
-            if sampling.counts is not None else None
-        )  # fmt: skip
+        self.resolution = resolution(arm, sampling.counts) if sampling.counts is not None else None
 
     def read(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """What the encoders give: q rounded to the resolution, q̇ by backward difference."""
@@ -177,6 +173,13 @@ class Controller:
         times = np.asarray(self.times)
         index = np.searchsorted(times, t + 1e-12, side="right") - 1
         return np.asarray(self.torques)[np.clip(index, 0, len(self.torques) - 1)]
+
+
+def resolution(arm, counts: int) -> np.ndarray:
+    """The encoders' resolution per joint: 2π / counts rad (0, read exactly, for a
+    prismatic joint)."""
+    revolute = np.array([_revolute(arm, i) for i in range(arm.nv)])
+    return np.where(revolute, 2.0 * math.pi / counts, 0.0)
 
 
 def _revolute(arm, i: int) -> bool:

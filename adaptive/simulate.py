@@ -174,7 +174,7 @@ def simulate(
             Dormand-Prince.
         sampling: a sampled controller (:class:`~adaptive.sampling.Sampling`: the control
             rate with a zero-order hold, a one-sample delay, the encoder's resolution); None,
-            the default, evaluates the law in continuous time. It runs in the Python loop.
+            the default, evaluates the law in continuous time. Both engines run it.
 
     A state that stops being finite or exceeds :data:`BLOWUP_BOUND` ends the run early; the
     result then has ``status == "diverged"`` and a ``message`` saying why and when. A run

@@ -1,5 +1,6 @@
-"""Benchmark: the compiled closed loop with a drive (friction and rotor inertia) against the
-same loop without, on a UR5, interleaved in one run.
+"""Benchmark: the compiled closed loop with a drive (friction and rotor inertia), and with the
+drive and a sampled controller (1 kHz and 500 Hz, zero-order hold), against the same loop
+without either, on a UR5, interleaved in one run.
 
 One 1.8 s run along a quintic (UR5, 1.5 s, 3 kg) under DCAL and under the paper's law; the
 drive: viscous 0.5 N m s/rad, Coulomb 1 N m (v_s 0.05 rad/s) and 0.3 kg m² of rotor inertia
@@ -20,7 +21,7 @@ import time
 
 import numpy as np
 
-from adaptive import AdaptivePD, quintic, simulate
+from adaptive import AdaptivePD, Sampling, quintic, simulate
 from adaptive.tracking import DesiredCompensation
 from robot import Arm, Drives
 
@@ -38,7 +39,13 @@ def main() -> None:
     drive = Drives.zero(n)
     for field, value in (("viscous", 0.5), ("coulomb", 1.0), ("armature", 0.3)):
         drive = drive.set(field, dict.fromkeys(range(n), value), "option")
-    arms = {"ideal": base, "drive": base.with_drives(drive)}
+    driven = base.with_drives(drive)
+    configs = {
+        "ideal": (base, None),
+        "drive": (driven, None),
+        "drive 1 kHz": (driven, Sampling(1000.0)),
+        "drive 500 Hz": (driven, Sampling(500.0)),
+    }
     laws = {
         "dcal": DesiredCompensation(np.full(n, 300.0), np.full(n, 40.0), np.full(n, 5.0), 0.5),
         "adaptive-pd": AdaptivePD(np.full(n, 400.0), np.full(n, 60.0), 0.5, 1.0),
@@ -47,21 +54,21 @@ def main() -> None:
     print(f"UR5, {DURATION + 0.3:g} s along a quintic, {PAYLOAD:g} kg; repeats {args.repeats}")
     for method in ("rk4", "dopri5"):
         for name, law in laws.items():
-            times: dict[str, list[float]] = {k: [] for k in arms}
+            times: dict[str, list[float]] = {k: [] for k in configs}
             nfev = {}
             for _ in range(args.repeats):
-                for key, arm in arms.items():  # interleaved
+                for key, (arm, sampling) in configs.items():  # interleaved
                     start = time.perf_counter()
                     run = simulate(arm, law, Q0, ref, DURATION + 0.3, payload=PAYLOAD,
-                                   engine="compiled", method=method)  # fmt: skip
+                                   engine="compiled", method=method, sampling=sampling)  # fmt: skip
                     times[key].append(time.perf_counter() - start)
                     nfev[key] = run.nfev
-            ideal, driven = (statistics.median(times[k]) for k in ("ideal", "drive"))
-            print(
-                f"  {method:6s} {name:12s} ideal {1e3 * ideal:7.2f} ms ({nfev['ideal']} "
-                f"evaluations), with the drive {1e3 * driven:7.2f} ms ({nfev['drive']}): "
-                f"{driven / ideal:.2f}x"
-            )
+            ideal = statistics.median(times["ideal"])
+            cells = [f"ideal {1e3 * ideal:6.2f} ms ({nfev['ideal']} evaluations)"]
+            for key in list(configs)[1:]:
+                value = statistics.median(times[key])
+                cells.append(f"{key} {1e3 * value:6.2f} ms ({nfev[key]}): {value / ideal:.2f}x")
+            print(f"  {method:6s} {name:12s} " + "; ".join(cells))
 
 
 if __name__ == "__main__":

@@ -68,8 +68,8 @@ NativeArm* make_arm(const std::vector<int>& parents, const std::vector<std::stri
 
 nb::tuple simulate(NativeArm& arm, const VectorXd& payload_inertia, const LawSettings& law,
                    const ReferenceSettings& reference, const MotorSettings& motor,
-                   const IntegratorSettings& integrator, const VectorXd& x0, double t_end,
-                   double dt) {
+                   const IntegratorSettings& integrator, const SamplingSettings& sampling,
+                   const VectorXd& x0, double t_end, double dt) {
   const int n = arm.dynamics.nv();
   const int nz = static_cast<int>(x0.size()) - 2 * n;
   auto square = [n](const MatrixXd& m) { return m.rows() == n && m.cols() == n; };
@@ -93,6 +93,7 @@ nb::tuple simulate(NativeArm& arm, const VectorXd& payload_inertia, const LawSet
       for (int col = 0; col < 3; ++col) I(r, col) = payload_inertia[4 + 3 * r + col];
     loop.plant.set_payload_inertia(payload_inertia[0], payload_inertia.segment(1, 3), I);
   }
+  loop.configure_sampling(sampling);
   loop.configure(law, reference, motor);
   Run run;
   RowMatrix x, demand;
@@ -101,12 +102,23 @@ nb::tuple simulate(NativeArm& arm, const VectorXd& payload_inertia, const LawSet
     std::vector<double> stops;  // a sampled reference's inner samples, within the run
     const double t_last = std::nearbyint(t_end / dt) * dt;
     const VectorXd& ts = reference.ts;
-    if (reference.kind == ReferenceKind::samples)
+    VectorXd start = x0;
+    long every = 0;
+    if (loop.sampled) {  // the controller's samples (adaptive/sampling.py: samples)
+      const long count = static_cast<long>(std::ceil(t_end / sampling.period - 1e-9));
+      for (long i = 1; i < count; ++i) {
+        const double ti = static_cast<double>(i) * sampling.period;
+        if (ti < t_end * (1.0 - 1e-12) && ti > 0.0 && ti < t_last) stops.push_back(ti);
+      }
+      loop.sample(0.0, start);
+      every = std::lround(sampling.period / (dt / static_cast<double>(integrator.substeps)));
+    } else if (reference.kind == ReferenceKind::samples) {
       for (long i = 1; i + 1 < ts.size(); ++i)
         if (ts[i] > 0.0 && ts[i] < t_last) stops.push_back(ts[i]);
+    }
     run = integrator.method == Method::dopri5
-              ? dopri5(loop, x0, t_end, dt, integrator, loop.uses_switch(), stops)
-              : rk4(loop, x0, t_end, dt, integrator);
+              ? dopri5(loop, start, t_end, dt, integrator, loop.uses_switch(), stops)
+              : rk4(loop, start, t_end, dt, integrator, every);
     // the demand on the output grid, from the form that was integrated
     if (run.status == RunStatus::interrupted) run.rows = 0;
     x = run.x.topRows(run.rows);
@@ -114,7 +126,10 @@ nb::tuple simulate(NativeArm& arm, const VectorXd& payload_inertia, const LawSet
     VectorXd xi(x.cols()), ui(n);
     for (long i = 0; i < run.rows; ++i) {
       xi = x.row(i).transpose();
-      loop.grid_demand(static_cast<double>(i) * dt, xi, ui);
+      if (loop.sampled)
+        loop.held_at(static_cast<double>(i) * dt, ui);
+      else
+        loop.grid_demand(static_cast<double>(i) * dt, xi, ui);
       demand.row(i) = ui.transpose();
     }
   }
@@ -181,6 +196,12 @@ void bind_settings(nb::module_& m) {
       .def_rw("kind", &MotorSettings::kind)
       .def_rw("stall", &MotorSettings::stall)
       .def_rw("slope", &MotorSettings::slope);
+  nb::class_<SamplingSettings>(m, "Sampling")
+      .def(nb::init<>())
+      .def_rw("on", &SamplingSettings::on)
+      .def_rw("period", &SamplingSettings::period)
+      .def_rw("delay", &SamplingSettings::delay)
+      .def_rw("resolution", &SamplingSettings::resolution);
   nb::class_<IntegratorSettings>(m, "Integrator")
       .def(nb::init<>())
       .def_rw("method", &IntegratorSettings::method)
@@ -196,7 +217,7 @@ void bind_settings(nb::module_& m) {
 
 NB_MODULE(_native, m) {
   m.doc() = "The saturated closed loop, compiled (adaptive.native is its Python side).";
-  m.attr("INTERFACE") = 7;  // adaptive.native.INTERFACE: raise both when the interface changes
+  m.attr("INTERFACE") = 8;  // adaptive.native.INTERFACE: raise both when the interface changes
   bind_settings(m);
   nb::class_<NativeArm>(m, "NativeArm")
       .def_prop_ro("nv", [](const NativeArm& a) { return a.dynamics.nv(); })

@@ -188,11 +188,15 @@ Run dopri5(Loop& loop, const VectorXd& x0, double t_end, double dt,
       break;
     }
     h = std::min(h, t_final - t);
+    bool landing = false;
     if (!stops.empty()) {
       while (k_stop < stops.size() && stops[k_stop] <= t + AT_START) ++k_stop;
       if (k_stop < stops.size() && t + h > stops[k_stop]) {
         h_resume = std::max(h_resume, h);
         h = stops[k_stop] - t;
+        landing = true;
+      } else if (k_stop < stops.size() && t + h == stops[k_stop]) {
+        landing = true;
       }
     }
     stage = x + (h * A21) * kk(0);
@@ -250,11 +254,20 @@ Run dopri5(Loop& loop, const VectorXd& x0, double t_end, double dt,
       run.x.row(i) = row.transpose();
     }
     k_out = j;
-    t = t_new;
+    t = (landing && loop.sampled) ? stops[k_stop] : t_new;
     x = x_new;
     k.row(0) = k.row(6);
     ++run.nsteps;
-    if (loop.projecting() && loop.snap(x, k(0, 2 * loop.n))) {
+    if (landing && loop.sampled) {  // a sample: a new torque held, the estimate's step taken
+      loop.sample(t, x);
+      loop.rhs(t, x, k.row(0).transpose());
+      ++k_stop;
+      if (use_switch) {
+        loop.g(t, x, g_now);
+        mode = signs(g_now);
+      }
+    }
+    if (!loop.sampled && loop.projecting() && loop.snap(x, k(0, 2 * loop.n))) {
       loop.rhs(t, x, k.row(0).transpose());
       if (use_switch) {
         loop.g(t, x, g_now);
@@ -276,7 +289,7 @@ Run dopri5(Loop& loop, const VectorXd& x0, double t_end, double dt,
 }
 
 Run rk4(Loop& loop, const VectorXd& x0, double t_end, double dt,
-        const IntegratorSettings& settings) {
+        const IntegratorSettings& settings, long every) {
   const long substeps = settings.substeps;
   const double bound = settings.bound;
   const long n_out = static_cast<long>(std::nearbyint(t_end / dt)) + 1;
@@ -293,6 +306,8 @@ Run rk4(Loop& loop, const VectorXd& x0, double t_end, double dt,
     const double t0 = static_cast<double>(k_out - 1) * dt;
     for (long i = 0; i < substeps; ++i) {
       const double t = t0 + static_cast<double>(i) * h;
+      const long index = (k_out - 1) * substeps + i;
+      if (loop.sampled && every > 0 && index > 0 && index % every == 0) loop.sample(t, x);
       loop.rhs(t, x, k1);
       s = x + 0.5 * h * k1;
       loop.rhs(t + 0.5 * h, s, k2);

@@ -20,10 +20,13 @@ struct Run {
 };
 
 // Dormand-Prince from x0 over [0, t_end] on the output grid k dt; `use_switch`: cut steps at
-// the switching functions' roots; `stops`: times where the reference is not smooth.
+// the switching functions' roots; `stops`: times where the reference is not smooth (for a
+// sampled loop, its samples: a step lands on each, and loop.sample runs there).
 Run dopri5(Loop& loop, const VectorXd& x0, double t_end, double dt,
            const IntegratorSettings& s, bool use_switch, const std::vector<double>& stops);
-// RK4 with s.substeps steps per output interval.
-Run rk4(Loop& loop, const VectorXd& x0, double t_end, double dt, const IntegratorSettings& s);
+// RK4 with s.substeps steps per output interval; a sampled loop's sample before every
+// `every`-th step (t = 0 is the caller's).
+Run rk4(Loop& loop, const VectorXd& x0, double t_end, double dt, const IntegratorSettings& s,
+        long every = 0);
 
 }  // namespace payload_native

@@ -13,6 +13,7 @@
 //               u1 = (v + v_r) / (2 sqrt 2), u2 = (v - v_r) / 2).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <utility>
@@ -58,6 +59,14 @@ struct Loop {
   // work
   VectorXd u, tau, acc, e;
   long nfev = 0;
+  // a sampled controller (adaptive/sampling.py: Controller): the torque held, the estimate's
+  // pending Euler step, the last reading, the torques held from each sample time on
+  bool sampled = false, delay = false, has_previous = false, has_pending = false;
+  bool has_read = false, encoder = false;
+  double period = 1e-3;
+  VectorXd held, previous, pending, last_read, resolution, xm, speed;
+  std::vector<double> sample_t;
+  std::vector<VectorXd> sample_u;
 
   Loop(NativeArm& a, int nv, int nz_) : arm(a), plant(a.dynamics), n(nv), nz(nz_) {
     dim = 2 * n + nz;
@@ -113,7 +122,68 @@ struct Loop {
     phi2.resize(n, nz);
   }
 
-  bool uses_switch() const { return motor.kind != MotorKind::none || projecting(); }
+  bool uses_switch() const {
+    if (sampled)  // the held torque's clip kinks only where the bounds move with v
+      return motor.kind == MotorKind::line || motor.kind == MotorKind::current_limited;
+    return motor.kind != MotorKind::none || projecting();
+  }
+
+  void configure_sampling(const SamplingSettings& s) {
+    sampled = s.on;
+    if (!sampled) return;
+    period = s.period;
+    delay = s.delay;
+    encoder = s.resolution.size() == n;
+    if (encoder) resolution = s.resolution;
+    held = VectorXd::Zero(n);
+  }
+
+  // The encoders' reading of (q, v) in xm: q rounded, v by backward difference.
+  void read() {
+    if (!encoder) return;
+    for (int i = 0; i < n; ++i) {
+      const double r = resolution[i];
+      if (r > 0.0) xm[i] = std::nearbyint(xm[i] / r) * r;
+    }
+    speed = xm.segment(n, n);
+    if (has_read)
+      for (int i = 0; i < n; ++i)
+        if (resolution[i] > 0.0) speed[i] = (xm[i] - last_read[i]) / period;
+    last_read = xm.head(n);
+    has_read = true;
+    xm.segment(n, n) = speed;
+  }
+
+  // A sample at t (the integrators' on_stop): the estimate's pending step taken and
+  // projected, the state read, the law's torque computed and held (or the previous one).
+  void sample(double t, VectorXd& x) {
+    if (has_pending && nz > 0) {
+      x.tail(nz) += pending;
+      clip_estimate(x);
+    }
+    xm = x;
+    read();
+    demand(t, xm, u);
+    if (nz > 0) {
+      pending.resize(nz);
+      rate(t, xm, pending);
+      pending *= period;
+      has_pending = true;
+    }
+    held = (delay && has_previous) ? previous : u;
+    previous = u;
+    has_previous = true;
+    sample_t.push_back(t);
+    sample_u.push_back(held);
+  }
+
+  // The torque held at t (the one applied just after a sample).
+  void held_at(double t, VectorXd& out) const {
+    const auto it = std::upper_bound(sample_t.begin(), sample_t.end(), t + 1e-12);
+    long i = static_cast<long>(it - sample_t.begin()) - 1;
+    if (i < 0) i = 0;
+    out = sample_u[static_cast<std::size_t>(i)];
+  }
 
   // The reference's terms at t: q_d, v_d (and a_d for the tracking laws); the paper's law's
   // gravity terms, DCAL's kappa_d and Phi_d (both once per stretch of rest).
@@ -219,6 +289,8 @@ struct Loop {
   void clip_estimate(VectorXd& x) const {
     if (projecting()) x[2 * n] = std::min(std::max(x[2 * n], lower), upper);
   }
+
+  long motor_rows_sampled() const { return limited ? 5 * n : 2 * n; }
 
   long motor_rows() const {
     if (motor.kind == MotorKind::none) return 0;
@@ -335,7 +407,10 @@ struct Loop {
 
   void rhs(double t, const VectorXd& x, Eigen::Ref<VectorXd> dx) {
     ++nfev;
-    demand(t, x, u);
+    if (sampled)
+      u = held;
+    else
+      demand(t, x, u);
     motor.clip(u, x.segment(n, n), tau);
     if (arm.friction) {
       const auto v = x.segment(n, n).array();
@@ -344,10 +419,29 @@ struct Loop {
     plant.aba(x.head(n), x.segment(n, n), tau, acc);
     dx.head(n) = x.segment(n, n);
     dx.segment(n, n) = acc;
-    if (nz > 0) rate(t, x, dx.tail(nz));
+    if (nz > 0) {
+      if (sampled)
+        dx.tail(nz).setZero();
+      else
+        rate(t, x, dx.tail(nz));
+    }
   }
 
   void g(double t, const VectorXd& x, VectorXd& out) {
+    if (sampled) {  // the held torque against bounds that move with v
+      out.resize(motor_rows_sampled());
+      for (int i = 0; i < n; ++i) {
+        const double v = x[n + i], line = motor.slope[i] * v;
+        out[i] = motor.stall[i] - line - held[i];
+        out[n + i] = held[i] + motor.stall[i] + line;
+        if (limited) {
+          out[2 * n + i] = motor.stall[i] - held[i];
+          out[3 * n + i] = held[i] + motor.stall[i];
+          out[4 * n + i] = v;
+        }
+      }
+      return;
+    }
     if (constant) {
       out.noalias() = G * x;
       out += d;

@@ -65,6 +65,16 @@ struct MotorSettings {
   VectorXd stall, slope;
 };
 
+// A sampled controller (adaptive/sampling.py): the law at 1 / period Hz with a zero-order
+// hold, the torque one sample late with `delay`, positions rounded to `resolution` per joint
+// (0: read exactly; empty: no encoder) and velocities then by backward difference.
+struct SamplingSettings {
+  bool on = false;
+  double period = 1e-3;
+  bool delay = false;
+  VectorXd resolution;
+};
+
 struct IntegratorSettings {
   Method method = Method::dopri5;
   double rtol = 1e-6, atol = 1e-7, max_step = 0.02;

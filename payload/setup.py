@@ -80,8 +80,6 @@ class Setup:
 
     def _engine(self) -> tuple[str, str]:
         engine, why = resolve(self.arm, self.search.engine)
-        if self.sampling is not None and engine.name == "compiled":
-            return "python", "the compiled loop does not run a sampled controller"
         return engine.name, why
 
     def load_at(self, mass: float) -> Load:
@@ -339,11 +337,6 @@ def build(
     the_task, filled = _task(built, scenario, task_spec)
     paper = original is not None and _same_motion(original.task(), the_task)
     check_available(search_spec.engine, PayloadError)
-    if gain_spec.control_rate is not None and search_spec.engine == "compiled":
-        raise PayloadError(
-            "engine 'compiled': the compiled loop does not run a sampled controller "
-            "(--control-rate); use 'auto' or 'python'"
-        )
     resolved = _search(scenario, search_spec)
     cap = SearchOptions(upper=resolved.upper, max_upper=resolved.max_upper).search_cap
     sampling = _sampling(gain_spec)

@@ -192,11 +192,41 @@ def test_the_cli_says_the_rate_and_refuses_what_needs_one():
         (("--control-rate", "0"), "control rate"),
         (("--control-rate", "1e9"), "control rate"),
         (("--control-rate", "500", "--encoder-counts", "2"), "encoder counts"),
-        (("--control-rate", "500", "--engine", "compiled"), "sampled controller"),
     ):
         r = cli("--robot", "ur5", "--law", "dcal", *args)
         assert r.returncode != 0 and why in r.stderr, (args, r.stderr)
         assert r.stderr.count("\n") == 1, r.stderr
+
+
+@pytest.mark.parametrize("robot, law, rate, delay, counts", [
+    ("ur5", "dcal", 125.0, False, None), ("ur5", "slotine_li", 500.0, True, 2**16),
+    ("panda", "dcal", 1000.0, False, 2**18), ("ur5", "adaptive_pd", 500.0, True, None),
+])  # fmt: skip
+@pytest.mark.parametrize("method", ["rk4", "dopri5"])
+def test_the_compiled_loop_runs_the_sampled_controller_as_the_python_loop(
+    robot, law, rate, delay, counts, method
+):
+    """Both engines, the rule's gains at that rate, 3 kg carried (Panda's friction on):
+    the same motion to 1e-10 rad and the same held torques; with an encoder, within two of
+    its counts (a reading's rounding at a near tie may go either way by 1e-16, and the
+    loop then follows the other count)."""
+    from adaptive import native
+
+    if not native.available():
+        pytest.skip(native.BUILD_ERROR)
+    setup = from_options(robot=robot, law=law, control_rate=rate, control_delay=delay,
+                         encoder_counts=counts)  # fmt: skip
+    reference = setup.task.quintic() if law != "adaptive_pd" else setup.task.qf
+    runs = [simulate(setup.arm, setup.controller, setup.task.q0, reference, setup.task.horizon,
+                     payload=3.0, sampling=setup.sampling, engine=engine, method=method)
+            for engine in ("python", "compiled")]  # fmt: skip
+    assert [r.engine for r in runs] == ["python", "compiled"]
+    assert runs[0].completed and runs[1].completed
+    if counts is None:
+        np.testing.assert_allclose(runs[1].q, runs[0].q, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(runs[1].tau_demand, runs[0].tau_demand, rtol=0, atol=1e-8)
+    else:
+        np.testing.assert_allclose(runs[1].q, runs[0].q, rtol=0, atol=2 * 2 * np.pi / counts)
 
 
 def test_sampling_is_checked():
