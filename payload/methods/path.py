@@ -200,8 +200,51 @@ class _Path:
             f"the fastest timing of the path takes {duration:.4g} s "
             f"(more than T = {self.task.duration:g} s)"
         )  # fmt: skip
+        if feasible and self.arm.drives.has_thermal:
+            hot = self._heat(trajectory, m)
+            if hot is not None:
+                return Verdict(m, False, hot[0] - 1.0, None, hot[1], None, excess(hot[0]))
         return Verdict(m, feasible, duration - self.task.duration, None, reason, None,
                        excess(duration / self.task.duration))  # fmt: skip
+
+    def _heat(self, trajectory, m: float, dt: float = 1e-3) -> tuple[float, str] | None:
+        """(the largest RMS over continuous torque, why) when the path's timing in T,
+        repeated with the task's dwell at rest, overheats a joint; None when it does not.
+        Two timings are tried, the cooler one kept: toppra's time-optimal one stretched
+        uniformly to T (q(t d / T): every velocity term scaled by (d / T)², where it stays
+        within the motors) and the time-optimal one followed by rest at qf until T. (Another
+        timing within T may run cooler still: the verdict is for these.)"""
+        from ..thermal import rms_torque
+
+        arm, task = self.arm, self.task
+        duration = float(trajectory.duration)
+        t = np.linspace(0.0, duration, max(2, round(duration / dt) + 1))
+        q, v, a = (np.asarray(trajectory(t, k)).reshape(t.size, arm.nv) for k in (0, 1, 2))
+        continuous = arm.drives.continuous
+        finite = np.isfinite(continuous)
+        best = None
+        c = duration / task.duration if task.duration > 0 else 1.0
+        for label, times, speed, acc, rest in (
+            ("stretched to T", t / c, v * c, a * c * c, task.dwell),
+            ("time-optimal, then at rest", t, v, a, task.duration - duration + task.dwell),
+        ):
+            tau = arm.motor_torques(q, speed, acc, m)
+            if label == "stretched to T" and np.any(np.abs(tau) > self.motor.stall * (1 + 1e-9)):
+                continue
+            rms = rms_torque(arm, times, q, tau, m, rest)
+            ratio = np.where(finite, rms / np.where(finite, continuous, 1.0), 0.0)
+            if best is None or ratio.max() < best[0].max():
+                best = (ratio, rms, label)
+        assert best is not None
+        ratio, rms, label = best
+        i = int(np.argmax(ratio))
+        if ratio[i] <= 1.0 + 1e-9:
+            return None
+        return float(ratio[i]), (
+            f"joint {arm.joint_names[i]}'s RMS torque over the {task.duration + task.dwell:g} s "
+            f"cycle (the path's timing {label}), {rms[i]:.4g} N m, exceeds its continuous "
+            f"torque {continuous[i]:.4g} N m"
+        )
 
 
 def path_capacity(
@@ -309,9 +352,15 @@ def _answer(
     k, i = np.unravel_index(np.argmax(usage), usage.shape)
     # the path parameter at that instant, from toppra's time at each grid point
     s_of_t = float(np.interp(t[k], trajectory._ts, trajectory._ss))
+    above = [e for e in found.evaluations
+             if not e.feasible and e.payload == found.bracket[1]]  # fmt: skip
+    hot = bool(above) and "continuous torque" in above[0].reason
     if holds:
         joint, s_at, when = holding.joint, float(holding.end == "qf"), holding.time
         reason = holding.reason
+    elif hot:
+        joint = above[0].reason.split("joint ", 1)[1].split("'s RMS", 1)[0]
+        s_at, when, reason = None, None, above[0].reason
     else:
         joint, s_at, when = arm.joint_names[i], s_of_t, float(t[k])
         reason = f"the motor bound at s = {s_of_t:.3f} of the path"

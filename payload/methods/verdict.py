@@ -155,12 +155,36 @@ class Judge:
                 f"torque demand {ratio:.3f} x the motor capacity "
                 f"({arm.joint_names[i]} at t = {run.t[k]:.3f} s)"
             )
+        heat, hot = self._heat(run, float(payload))
+        if hot:
+            reasons.append(hot)
         feasible = not reasons
-        worst = max(margin / task.tolerance, held, 0.0 if ratio is None else ratio)
+        worst = max(margin / task.tolerance, held, 0.0 if ratio is None else ratio, heat)
         return Verdict(
             float(payload), feasible, margin, ratio, "; ".join(reasons) if reasons else "ok",
             run, None if broken else excess(worst),
         )  # fmt: skip
+
+    def _heat(self, run, payload: float) -> tuple[float, str | None]:
+        """The largest RMS over continuous torque of the move (to T) repeated with the task's
+        dwell at rest (:mod:`payload.thermal`), and why it is too hot (None when it is
+        not, or no joint has a continuous torque)."""
+        arm, task = self.arm, self.task
+        continuous = arm.drives.continuous
+        if not np.any(np.isfinite(continuous)):
+            return 0.0, None
+        from ..thermal import rms_torque
+
+        k = int(np.searchsorted(run.t, task.duration + 1e-12))
+        rms = rms_torque(arm, run.t[:k], run.q[:k], run.tau[:k], payload, task.dwell)
+        ratio = np.where(np.isfinite(continuous), rms / continuous, 0.0)
+        i = int(np.argmax(ratio))
+        if ratio[i] <= 1.0 + 1e-9:
+            return float(ratio[i]), None
+        return float(ratio[i]), (
+            f"joint {arm.joint_names[i]}'s RMS torque over the {task.duration + task.dwell:g} s "
+            f"cycle, {rms[i]:.4g} N m, exceeds its continuous torque {continuous[i]:.4g} N m"
+        )
 
     def _held(self, payload: float) -> tuple[float, str | None]:
         """The motors' largest usage holding ``payload`` at rest at q0 and qf, and why they
