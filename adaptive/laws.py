@@ -206,6 +206,8 @@ class LawForm:
     gamma: float = 0.0
     pmap: np.ndarray | None = None
     """Φ = Y pmap, Y the joint torque regressor (None: the mass, from the payload's force)."""
+    friction: bool = False
+    """The arm's nominal friction at q̇_d added to the torque (:mod:`adaptive.compensation`)."""
 
 
 class ControlLaw(ABC):

@@ -29,7 +29,7 @@ from .laws import LawForm
 from .loop import Loop
 from .trajectory import Quintic, Reference, SetPoint, SetPoints, Trajectory
 
-INTERFACE = 8
+INTERFACE = 9
 """The version of the compiled module's interface this file calls (``_native.INTERFACE``)."""
 
 
@@ -219,6 +219,7 @@ def _law(form: LawForm) -> object:
     out.lower, out.upper, out.moments = form.lower, form.upper, form.moments
     if form.phig is not None:  # the gravity terms at a constant reference
         out.phi, out.g0 = form.phig, form.g0
+    out.friction = form.friction
     return out
 
 

@@ -177,7 +177,8 @@ void bind_settings(nb::module_& m) {
       .def_rw("lam", &LawSettings::lam)
       .def_rw("kn", &LawSettings::kn)
       .def_rw("gamma", &LawSettings::gamma)
-      .def_rw("pmap", &LawSettings::pmap);
+      .def_rw("pmap", &LawSettings::pmap)
+      .def_rw("friction", &LawSettings::friction);
   nb::class_<ReferenceSettings>(m, "Reference")
       .def(nb::init<>())
       .def_rw("kind", &ReferenceSettings::kind)
@@ -217,7 +218,7 @@ void bind_settings(nb::module_& m) {
 
 NB_MODULE(_native, m) {
   m.doc() = "The saturated closed loop, compiled (adaptive.native is its Python side).";
-  m.attr("INTERFACE") = 8;  // adaptive.native.INTERFACE: raise both when the interface changes
+  m.attr("INTERFACE") = 9;  // adaptive.native.INTERFACE: raise both when the interface changes
   bind_settings(m);
   nb::class_<NativeArm>(m, "NativeArm")
       .def_prop_ro("nv", [](const NativeArm& a) { return a.dynamics.nv(); })

@@ -55,6 +55,7 @@ struct Loop {
   // the tracking laws: Lambda, k_n, gamma; a_d, kappa, and s (r for DCAL) at the last state
   MatrixXd Lam, pmap, phi2;
   double kn = 0.0, gamma = 0.0;
+  bool compensate = false;  // the nominal friction at v_d added to the demand
   VectorXd ad, kappa, s, phi_mass, de, vr, ar, u1, u2, kappa2;
   // work
   VectorXd u, tau, acc, e;
@@ -88,6 +89,7 @@ struct Loop {
   void configure(const LawSettings& law, const ReferenceSettings& reference,
                  const MotorSettings& motor_settings) {
     kind = law.kind;
+    compensate = law.friction && arm.friction;
     adaptive = law.adaptive;
     Kp = law.kp;
     Kv = law.kv;
@@ -334,8 +336,20 @@ struct Loop {
     }
   }
 
+  // the nominal friction at v_d (adaptive/compensation.py), added to a demand
+  void feedforward(VectorXd& out) const {
+    if (!compensate || constant) return;
+    const auto v = vd.array();
+    out.array() += arm.viscous.array() * v + arm.coulomb.array() * (v / arm.width.array()).tanh();
+  }
+
   // the torque demand u at (t, x)
   void demand(double t, const VectorXd& x, VectorXd& out) {
+    demand_law(t, x, out);
+    feedforward(out);
+  }
+
+  void demand_law(double t, const VectorXd& x, VectorXd& out) {
     if (kind == LawKind::dcal) {
       terms(t);
       e = qd - x.head(n);
@@ -383,6 +397,7 @@ struct Loop {
     plant.gravity_with(qd, adaptive ? x[2 * n] : guess, out);
     out.noalias() += Kp * (qd - x.head(n));
     out.noalias() += Kv * (vd - x.segment(n, n));
+    feedforward(out);
   }
 
   // the estimate's rate (eq 40; the tracking laws' gamma Phi^T s with the s and Phi of the

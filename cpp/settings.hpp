@@ -47,6 +47,7 @@ struct LawSettings {
   VectorXd g0;
   MatrixXd lam;
   double kn = 0.0, gamma = 0.0;
+  bool friction = false;  // the arm's nominal friction at v_d added (adaptive/compensation.py)
   MatrixXd pmap;
 };
 

@@ -21,6 +21,7 @@ import numpy as np
 
 from adaptive import ControlLaw, Sampling, SimulationError, default_gains, resolve
 from adaptive.bandwidth import tracking_gains
+from adaptive.compensation import FrictionCompensated
 from adaptive.engines import check_available
 from adaptive.tracking import DesiredCompensation, SlotineLi
 from robot import Arm, MotorLimits
@@ -134,6 +135,8 @@ class Setup:
             parts.append(self.filled)
         if self.law != LawKind.ADAPTIVE_PD or self.reference != ReferenceKind.STEP:
             parts.append(f"law {self.law.replace('_', '-')} along the {self.reference}")
+        if isinstance(self.controller, FrictionCompensated):
+            parts.append("the law compensates the nominal friction at the desired velocity")
         if self.sampling is not None:
             parts.append(self.sampling.describe())
         engine, why = self._engine()
@@ -341,6 +344,13 @@ def build(
     cap = SearchOptions(upper=resolved.upper, max_upper=resolved.max_upper).search_cap
     sampling = _sampling(gain_spec)
     law = _controller(built, scenario, the_task, gain_spec, (0.0, cap), sampling)
+    if gain_spec.compensate_friction:
+        if not built.drives.has_friction:
+            raise PayloadError(
+                "friction compensation needs the drives' friction: the arm has none (give "
+                "--friction-viscous / --friction-coulomb, a drives file, or a model with it)"
+            )
+        law = FrictionCompensated(law)
     try:
         steps = callback(progress)
     except TypeError as exc:
@@ -520,7 +530,8 @@ def _controller(arm, scenario, task: Task, spec: GainSpec, bounds, sampling=None
 
 def _describe(law: ControlLaw, kind: LawKind, reference: ReferenceKind) -> dict:
     """The controller as ``--json`` states it: the law, its reference and its gains."""
-    out: dict = {"law": kind.value, "reference": reference.value}
+    out: dict = {"law": kind.value, "reference": reference.value,
+                 "friction_compensation": isinstance(law, FrictionCompensated)}  # fmt: skip
     for name in ("kp", "kv", "k", "lam", "kn", "gamma", "eps0", "update", "bounds", "estimate"):
         if not hasattr(law, name):
             continue

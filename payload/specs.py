@@ -178,7 +178,9 @@ class GainSpec:
     ``rigid`` for a tracking law only), projected onto [0, the search's cap] with
     ``projection``. ``control_rate`` (Hz): the law sampled with a zero-order hold
     (:mod:`adaptive.sampling`; None, the default, in continuous time), with a one-sample
-    ``control_delay`` and the encoder's ``encoder_counts`` per revolution."""
+    ``control_delay`` and the encoder's ``encoder_counts`` per revolution;
+    ``compensate_friction``: the law adds the drives' nominal friction at q̇_d
+    (:mod:`adaptive.compensation`)."""
 
     law: LawKind = LawKind.ADAPTIVE_PD
     gain_rule: GainRule = GainRule.VELOCITY_LIMITED
@@ -191,6 +193,7 @@ class GainSpec:
     control_rate: float | None = None
     control_delay: bool = False
     encoder_counts: int | None = None
+    compensate_friction: bool = False
 
     def __post_init__(self) -> None:
         if self.control_rate is None and (self.control_delay or self.encoder_counts is not None):

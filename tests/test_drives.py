@@ -434,3 +434,56 @@ def test_the_capacities_stay_ordered_with_drives(seed):
         if optimal.status == Status.FOUND:
             assert path.capacity <= optimal.capacity + 0.01, (path, optimal)
             assert optimal.capacity <= holding
+
+
+def test_friction_compensation_is_feedforward_at_the_desired_velocity(link):
+    """The compensated law's torque is the law's plus b q̇_d + f_c tanh(q̇_d / v_s), in
+    both engines alike; along a step (q̇_d = 0) it adds nothing."""
+    from adaptive.compensation import FrictionCompensated
+    from adaptive.tracking import DesiredCompensation
+    from payload.task import Task as _Task
+
+    arm = link.with_drives(_drives(1, viscous=0.8, coulomb=0.3))
+    law = DesiredCompensation([40.0], [6.0], [3.0], 0.5, bounds=(0.0, 50.0))
+    task = _Task([0.0], [1.0], 1.0)
+    ref = task.quintic()
+    plain = law.bind(arm, ref)
+    comp = FrictionCompensated(law).bind(arm, ref)
+    rng = np.random.default_rng(3)
+    for t in rng.uniform(0, 1, 5):
+        q, v, z = rng.uniform(-1, 1, 1), rng.uniform(-1, 1, 1), np.array([0.7])
+        vd = ref.at(t)[1]
+        expected = plain.torque(t, q, v, z) + 0.8 * vd + 0.3 * np.tanh(vd / DEFAULT_WIDTH)
+        np.testing.assert_allclose(comp.torque(t, q, v, z), expected, rtol=1e-14)
+    from adaptive import as_reference
+
+    step = FrictionCompensated(law).bind(arm, as_reference(np.array([1.0]), 1))
+    q, v, z = np.array([0.2]), np.array([0.4]), np.array([0.1])
+    plain_step = law.bind(arm, as_reference(np.array([1.0]), 1))
+    assert np.array_equal(step.torque(0.3, q, v, z), plain_step.torque(0.3, q, v, z))
+    runs = [simulate(arm, FrictionCompensated(law), [0.0], ref, 1.3, payload=0.5, engine=e,
+                     method="rk4") for e in ("python", "compiled")]  # fmt: skip
+    np.testing.assert_allclose(runs[1].q, runs[0].q, rtol=0, atol=1e-10)
+    # compensated, the loop follows the quintic closer than without
+    bare = simulate(arm, law, [0.0], ref, 1.3, payload=0.5)
+    err = [np.abs(r.q[:, 0] - ref.sample(r.t)[0][:, 0]).max() for r in (bare, runs[0])]
+    assert err[1] < 0.5 * err[0]
+
+
+@pytest.mark.slow
+def test_friction_compensation_carries_xarm7_where_dcal_stalled():
+    """The README's drives table: xarm7's URDF friction stalls DCAL (infeasible at zero on
+    the 1 s default task); compensating it, DCAL carries about the trajectory capacity."""
+    from payload.methods.registry import run
+    from payload.setup import from_options
+
+    base = {"robot": "xarm7", "law": "dcal", "duration": 1.0, "resolution": 0.05}
+    bare = run(from_options(**base), "bisection")
+    comp = run(from_options(**base, compensate_friction=True), "bisection")
+    traj = run(from_options(**base), "trajectory")
+    assert bare.capacity is None and bare.status == "infeasible_at_zero"
+    assert comp.capacity is not None and comp.capacity > 0.8 * traj.capacity
+    args = ["--robot", "ur5", "--law", "dcal", "--compensate-friction"]
+    out = subprocess.run([sys.executable, "-m", "payload", *args], capture_output=True,
+                         text=True, timeout=60)  # fmt: skip
+    assert out.returncode != 0 and "the arm has none" in out.stderr, out.stderr

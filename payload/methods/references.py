@@ -19,7 +19,9 @@ PATH_DT = 1e-3
 
 def default_kind(controller: ControlLaw | None) -> ReferenceKind:
     """The quintic for a tracking law, the step for the paper's law (and any other)."""
-    if isinstance(controller, SlotineLi | DesiredCompensation):
+    from adaptive.compensation import unwrapped
+
+    if isinstance(unwrapped(controller), SlotineLi | DesiredCompensation):
         return ReferenceKind.QUINTIC
     return ReferenceKind.STEP
 
