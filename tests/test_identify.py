@@ -323,3 +323,83 @@ def test_the_cli_takes_a_tare_log(arms, motions, tmp_path, capsys):
     assert main([*args, "--tare", str(tmp_path / "empty.csv")]) == 0
     found = json.loads(capsys.readouterr().out)
     assert found["mode"] == "tare" and abs(found["mass"] - MASS) <= 1e-6 * MASS
+
+
+def _bad_logs(arms, motions):
+    """The issue's logs that contradict the fit, each with the words its finding has."""
+    ur5 = arms["ur5"]
+    good = _log(ur5, motions["ur5"], noise=True)
+    t, q, tau = good.t, good.q, good.tau
+    few = _log(ur5, motions["ur5"], derivatives=True)
+    pick = np.linspace(0, few.t.size - 1, 25).astype(int)
+    motion = motions["ur5"]
+    tt = motion.times(RATE)
+    qq, vv, aa = motion.sample(tt)
+    true = _perturbed(ur5, 4)
+    loaded = true.copy()
+    frame = loaded.frames[ur5.payload_frame_id]
+    loaded.appendBodyToJoint(frame.parentJoint, pin.Inertia(MASS, COM, INERTIA), frame.placement)
+    data = loaded.createData()
+    rng = np.random.default_rng(4)
+    off = np.array([pin.rnea(loaded, data, *x) for x in zip(qq, vv, aa, strict=True)])
+    off += rng.normal(size=off.shape) * 0.002 * ur5.effort_limit
+    ur10 = Arm.from_example_robot_data("ur10")
+    flat = Arm.from_example_robot_data("ur5", gravity=0.0)
+    short = log_from_arrays(ur5, few.t[pick], few.q[pick], few.tau[pick], few.v[pick],
+                            few.a[pick])  # fmt: skip
+    return {
+        "degrees": (ur5, log_from_arrays(ur5, t, np.degrees(q), tau), "in degrees"),
+        "zero torques": (ur5, log_from_arrays(ur5, t, q, 0 * tau), "constant"),
+        "signs flipped": (ur5, log_from_arrays(ur5, t, q, -tau), "unexplained"),
+        "another arm": (ur10, log_from_arrays(ur10, t, q, tau), "unexplained"),
+        "gravity 0": (flat, log_from_arrays(flat, t, q, tau), "unexplained"),
+        "milliseconds": (ur5, log_from_arrays(ur5, 1000 * t, q, tau), "milliseconds"),
+        "25 samples": (ur5, short, "too few"),
+        "5 % model error": (ur5, log_from_arrays(ur5, tt, qq, off), "unexplained"),
+    }
+
+
+@pytest.mark.parametrize("case", ["degrees", "zero torques", "signs flipped", "another arm",
+                                  "gravity 0", "milliseconds", "25 samples",
+                                  "5 % model error"])  # fmt: skip
+def test_a_log_that_contradicts_the_fit_is_never_identified(arms, motions, case):
+    """Each of the issue's logs: not ``identified``, the finding named (``model_mismatch``,
+    or ``partial`` for too few samples), no load data given."""
+    arm, log, words = _bad_logs(arms, motions)[case]
+    found = identify(arm, log)
+    assert found.status == ("partial" if case == "25 samples" else "model_mismatch"), (
+        case, found.status, found.mismatch, found.limits)  # fmt: skip
+    assert found.load() is None and "load_data" not in found.to_dict()
+    assert any(words in line for line in (*found.mismatch, *found.limits)), (
+        found.mismatch, found.limits)  # fmt: skip
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_a_log_the_model_explains_is_identified(arms, motions, name):
+    """Noise alone (0.2 % of the limits, two seeds) or none: the residual sits at the log's
+    own noise floor, nothing is flagged."""
+    for seed in (1, 2):
+        found = identify(arms[name], _log(arms[name], motions[name], noise=True, seed=seed))
+        assert found.status == "identified", (found.mismatch, found.limits)
+    exact = identify(arms[name], _log(arms[name], motions[name]))
+    assert exact.status == "identified"
+
+
+def test_the_cli_says_model_mismatch_and_exits_3(arms, motions, tmp_path, capsys):
+    from payload.cli import main
+
+    arm, log, _ = _bad_logs(arms, motions)["signs flipped"]
+    path = tmp_path / "flipped.csv"
+    names = arm.joint_names
+    header = ["t", *names, *[f"tau_{n}" for n in names]]
+    rows = [",".join(f"{x:.17g}" for x in (t, *q, *tau))
+            for t, q, tau in zip(log.t, log.q, log.tau, strict=True)]  # fmt: skip
+    _write(path, [",".join(header), *rows])
+    assert main(["identify", "--robot", "ur5", "--log", str(path)]) == 3
+    out = capsys.readouterr().out
+    lines = [line for line in out.splitlines() if line.startswith("model mismatch: ")]
+    assert len(lines) == 1 and "tare" in lines[0]
+    assert "KUKA:" not in out and "UR:" not in out
+    assert main(["identify", "--robot", "ur5", "--log", str(path), "--json"]) == 3
+    data = json.loads(capsys.readouterr().out)
+    assert data["status"] == "model_mismatch" and data["mismatch"]

@@ -44,7 +44,8 @@ def build_identify_parser() -> Parser:
         "Identify the payload (mass, centre of gravity, inertia about it, in the payload "
         "frame) from a log of the arm's motion: a CSV with t, one column per joint (its "
         "position), tau_<joint> and optionally v_<joint>, a_<joint>. Exit 0 identified, 2 bad "
-        "input, 3 some parameters not identifiable from the log.",
+        "input, 3 partial (some parameters not identifiable, too few samples) or model "
+        "mismatch (the log shows torque the model cannot explain: no answer).",
     )
     p.add_argument("--log", type=Path, required=True, help="the CSV log")
     p.add_argument(
@@ -116,7 +117,11 @@ def _identify(args: argparse.Namespace) -> int:
         print(line)
     for note in found.notes:
         print(f"note: {note}")
-    if not found.identified:
+    if found.mismatch:
+        print("model mismatch: " + "; ".join(found.mismatch))
+    for limit in found.limits:
+        print(f"partial: {limit}")
+    if found.not_identifiable:
         print("not identifiable from this log: " + ", ".join(found.not_identifiable)
               + " (a motion that moves more joints excites them: max-payload excite)")  # fmt: skip
     load = found.load()

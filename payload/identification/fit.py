@@ -73,14 +73,23 @@ class Identification:
     ``friction=True``; None for a joint whose motion does not excite it apart."""
     mode: str = "model"
     """``"model"``: the torque less the arm's model; ``"tare"``: less a tare log's."""
+    mismatch: tuple[str, ...] = ()
+    """What the log shows the model cannot explain (:mod:`.misfit`): the numbers are not an
+    answer."""
+    limits: tuple[str, ...] = ()
+    """What leaves the fit unbounded (too few samples)."""
 
     @property
     def identified(self) -> bool:
-        """Every parameter identified."""
-        return not self.not_identifiable
+        """Every parameter identified, by a log the model explains."""
+        return not (self.not_identifiable or self.mismatch or self.limits)
 
     @property
     def status(self) -> str:
+        """``identified``, ``model_mismatch`` (the log contradicts the model: no answer) or
+        ``partial`` (some parameters not identified, or too few samples to bound them)."""
+        if self.mismatch:
+            return "model_mismatch"
         return "identified" if self.identified else "partial"
 
     def load(self) -> Load | None:
@@ -115,6 +124,8 @@ class Identification:
             },
             "notes": list(self.notes),
             "mode": self.mode,
+            "mismatch": list(self.mismatch),
+            "limits": list(self.limits),
         }
         load = self.load()
         if load is not None:
@@ -221,10 +232,13 @@ def _identify(
                      for k, j in enumerate(arm.joint_names)}  # fmt: skip
         armature = {j: None if blind[12 + 3 * k] else float(x[12 + 3 * k])
                     for k, j in enumerate(arm.joint_names)}  # fmt: skip
+    from .misfit import diagnose
+
+    mismatch, limits = diagnose(arm, log, prepared, rms, mass, com, p, tare is not None)
     return Identification(
         mass, com, inertia, std, dict(zip(arm.joint_names, rms.tolist(), strict=True)),
         condition, names, projected, samples, prepared.cutoff, pi, frictions, tuple(notes),
-        armature, "model" if tare is None else "tare",
+        armature, "model" if tare is None else "tare", tuple(mismatch), tuple(limits),
     )  # fmt: skip
 
 
