@@ -9,6 +9,8 @@ import json
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from payload.cli import main
 from payload.identification import excitation, identify, log_from_arrays, write_log
@@ -403,3 +405,125 @@ def test_the_cli_says_model_mismatch_and_exits_3(arms, motions, tmp_path, capsys
     assert main(["identify", "--robot", "ur5", "--log", str(path), "--json"]) == 3
     data = json.loads(capsys.readouterr().out)
     assert data["status"] == "model_mismatch" and data["mismatch"]
+
+
+def _write_bag(path, arm, log, *, extra_joint=False, stamp0=1_700_000_000):
+    """``log`` as a ROS 2 bag of sensor_msgs/JointState on /joint_states, written by rosbags
+    (header stamps in integer nanoseconds from ``stamp0`` s; ``extra_joint``: a gripper's
+    state in every message too, and a message of it alone between)."""
+    from rosbags.rosbag2 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    JointState = store.types["sensor_msgs/msg/JointState"]
+    Header = store.types["std_msgs/msg/Header"]
+    Time = store.types["builtin_interfaces/msg/Time"]
+    names = list(arm.joint_names) + (["gripper"] if extra_joint else [])
+    with Writer(path, version=9) as writer:
+        conn = writer.add_connection("/joint_states", JointState.__msgtype__, typestore=store)
+        for k, t in enumerate(log.t):
+            ns = stamp0 * 1_000_000_000 + round(t * 1e9)
+            extra = [0.01] if extra_joint else []
+            msg = JointState(Header(Time(ns // 1_000_000_000, ns % 1_000_000_000), "base"),
+                             names, np.array([*log.q[k], *extra]), np.array([], dtype=float),
+                             np.array([*log.tau[k], *extra]))  # fmt: skip
+            writer.write(conn, ns, store.serialize_cdr(msg, JointState.__msgtype__))
+            if extra_joint and k == 3:
+                alone = JointState(Header(Time(ns // 1_000_000_000, 1), "base"), ["gripper"],
+                                   np.array([0.0]), np.array([0.0]), np.array([0.0]))  # fmt: skip
+                writer.write(conn, ns + 1, store.serialize_cdr(alone, JointState.__msgtype__))
+    return path
+
+
+@pytest.mark.parametrize("extra_joint", [False, True])
+def test_a_ros2_bag_and_the_same_log_as_csv_give_the_same_answer(arms, motions, tmp_path,
+                                                                 extra_joint):  # fmt: skip
+    """A bag written by rosbags from a simulated log (a gripper's state in the messages too,
+    and one message of it alone) against the same log written as the toolkit's CSV: the
+    same samples read back, and the same fit to 1e-12. (An exact log: a noisy one's fit is
+    projected onto a real body by an iterative solver, whose own tolerance is 1e-9.)"""
+    from payload.identification import read_log
+    from payload.identification.formats import kind_of, read_any
+
+    arm = arms["ur5"]
+    log = _log(arm, motions["ur5"])
+    bag = _write_bag(tmp_path / "bag", arm, log, extra_joint=extra_joint)
+    assert kind_of(bag) == "bag"
+    from_bag = read_any(bag, arm)
+    np.testing.assert_allclose(from_bag.t, log.t - log.t[0], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(from_bag.q, log.q)
+    np.testing.assert_array_equal(from_bag.tau, log.tau)
+    csv_path = write_log(tmp_path / "log.csv", arm, from_bag.t, log.q, log.tau)
+    a, b = identify(arm, from_bag), identify(arm, read_log(csv_path, arm))
+    assert a.status == b.status == "identified"
+    assert abs(a.mass - b.mass) <= 1e-12
+    np.testing.assert_allclose(a.com, b.com, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.inertia, b.inertia, rtol=0, atol=1e-12)
+
+
+def test_an_rtde_recording_is_read_as_ur_writes_it(arms, motions, tmp_path, capsys):
+    """UR's record.py's space-separated columns (timestamp, actual_q_i, actual_qd_i,
+    target_moment_i; or actual_current_i with a torque constant): the fit of the same log."""
+    from payload.identification.formats import read_any
+
+    arm = arms["ur5"]
+    motion = motions["ur5"]
+    t = motion.times(RATE)
+    _, v, _ = motion.sample(t)
+    log = _log(arm, motion)
+    header = (["timestamp"] + [f"actual_q_{i}" for i in range(6)]
+              + [f"actual_qd_{i}" for i in range(6)] + [f"target_moment_{i}" for i in range(6)]
+              + [f"actual_current_{i}" for i in range(6)])  # fmt: skip
+    gains = np.array([0.125, 0.125, 0.125, 0.0922, 0.0922, 0.0922])
+    rows = [" ".join(f"{x:.17g}" for x in (tk, *log.q[k], *v[k], *log.tau[k],
+                                           *(log.tau[k] / gains)))
+            for k, tk in enumerate(log.t)]  # fmt: skip
+    path = _write(tmp_path / "robot_data.csv", [" ".join(header), *rows])
+    reference = identify(arm, log_from_arrays(arm, log.t - log.t[0], log.q, log.tau, v))
+    for options in ({}, {"torque_constant": gains}):
+        found = identify(arm, read_any(path, arm, **options))
+        assert found.status == "identified"
+        assert abs(found.mass - reference.mass) <= 1e-9
+    assert main(["identify", "--robot", "ur5", "--log", str(path), "--describe-log"]) == 0
+    out = capsys.readouterr().out
+    assert "RTDE log: 10001 samples" in out and "rate 500 Hz" in out and "no gaps" in out
+
+
+@pytest.mark.parametrize("make, words", [
+    (lambda p: p.write_bytes(b"\x89MCAP0\r\n" + bytes(200)), "not a readable ROS 2 bag"),
+    (lambda p: p.mkdir(), "not a readable ROS 2 bag"),
+])  # fmt: skip
+def test_a_damaged_bag_is_one_line(arms, tmp_path, capsys, make, words):
+    path = tmp_path / "broken.mcap"
+    make(path)
+    assert main(["identify", "--robot", "ur5", "--log", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert words in err and err.count("\n") == 1, err
+
+
+def test_a_bag_without_the_arms_joints_or_topic_names_them(arms, motions, tmp_path, capsys):
+    arm = arms["ur5"]
+    log = _log(arm, motions["ur5"])
+    bag = _write_bag(tmp_path / "bag", arm, log)
+    assert main(["identify", "--robot", "panda", "--log", str(bag)]) == 2
+    assert "no message on /joint_states has position and effort" in capsys.readouterr().err
+    assert main(["identify", "--robot", "ur5", "--log", str(bag), "--topic", "/js"]) == 2
+    assert "no topic '/js' (topics: /joint_states" in capsys.readouterr().err
+
+
+_RTDE_HEADER = " ".join(["timestamp", *[f"actual_q_{i}" for i in range(6)],
+                         *[f"target_moment_{i}" for i in range(6)]])  # fmt: skip
+
+
+@settings(max_examples=40, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])  # fmt: skip
+@given(st.text(alphabet="0123456789.-e \n,nafx", max_size=800))
+def test_any_text_after_an_rtde_header_gives_a_log_or_one_error(arms, tmp_path, body):
+    from payload.identification.formats import read_any
+
+    path = tmp_path / "rtde.csv"
+    path.write_text(_RTDE_HEADER + "\n" + body)
+    try:
+        read_any(path, arms["ur5"])
+    except LogError as exc:
+        assert "\n" not in str(exc)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .args import Parser, _options, add_options, count, number, within
+from .args import Parser, _options, add_options, count, floats, number, within
 from .common import arm_of, run_command
 
 EXIT_PARTIAL = 3
@@ -47,7 +47,18 @@ def build_identify_parser() -> Parser:
         "input, 3 partial (some parameters not identifiable, too few samples) or model "
         "mismatch (the log shows torque the model cannot explain: no answer).",
     )
-    p.add_argument("--log", type=Path, required=True, help="the CSV log")
+    p.add_argument(
+        "--log", type=Path, required=True,
+        help="the log: the toolkit's CSV, a ROS 2 bag (folder, .mcap or .db3: /joint_states) "
+        "or a UR RTDE recording (told apart by what they are)",
+    )  # fmt: skip
+    p.add_argument("--topic", help="a ROS 2 bag's JointState topic (default /joint_states)")
+    p.add_argument("--torque-constant", type=floats,
+                   help="an RTDE log's torque from actual_current_<i> times these N m/A (one "
+                   "per joint, or one for all; default: target_moment_<i>)")  # fmt: skip
+    p.add_argument("--describe-log", action="store_true",
+                   help="print what the log holds (format, joints, rate, duration, gaps) "
+                   "and stop")  # fmt: skip
     p.add_argument(
         "--cutoff", type=number,
         help="Hz: the low-pass filter's cut-off where velocities and accelerations are "
@@ -98,12 +109,17 @@ def excite_main(argv: Sequence[str]) -> int:
 
 
 def _identify(args: argparse.Namespace) -> int:
-    from ..identification import identify, read_log
+    from ..identification import identify
+    from ..identification.formats import read_any, summary
 
     arm = _arm(args, "max-payload identify")
-    tare = None if args.tare is None else read_log(args.tare, arm)
-    found = identify(arm, read_log(args.log, arm), friction=args.friction, cutoff=args.cutoff,
-                     tare=tare)  # fmt: skip
+    options = {"topic": args.topic, "torque_constant": args.torque_constant}
+    log = read_any(args.log, arm, **options)
+    if args.describe_log:
+        print("\n".join(summary(args.log, arm, log).lines()))
+        return 0
+    tare = None if args.tare is None else read_any(args.tare, arm, **options)
+    found = identify(arm, log, friction=args.friction, cutoff=args.cutoff, tare=tare)
     code = 0 if found.identified else EXIT_PARTIAL
     if args.json:
         print(json.dumps({"arm": arm.name, "payload_frame": arm.payload_frame,
