@@ -35,7 +35,16 @@ from .exceptions import PayloadError
 from .load_data import Load
 from .options import MethodOptions, OptimalOptions, SearchOptions
 from .scenarios import Scenario, get_scenario
-from .specs import ArmSpec, GainSpec, LawKind, MotorSpec, SearchSpec, TaskSpec, split_options
+from .specs import (
+    ArmSpec,
+    GainSpec,
+    LawKind,
+    MotorSpec,
+    SearchSpec,
+    TaskSpec,
+    default_law,
+    split_options,
+)
 from .task import ReferenceKind, Task
 
 DEFAULT_GRAVITY = 9.81
@@ -64,6 +73,8 @@ class Setup:
     paper_task: bool = False
     """The task is the scenario's own (q0, qf, T), so that the paper's number is for it;
     False when an option moved it, or without a scenario."""
+    law_default: bool = False
+    """The law was not given: it is the arm's default (:func:`payload.specs.default_law`)."""
 
     def options_for(self, kind: type[MethodOptions]) -> MethodOptions:
         """The options of a method whose options class is ``kind`` (the registry's)."""
@@ -134,7 +145,10 @@ class Setup:
         if self.filled:
             parts.append(self.filled)
         if self.law != LawKind.ADAPTIVE_PD or self.reference != ReferenceKind.STEP:
-            parts.append(f"law {self.law.replace('_', '-')} along the {self.reference}")
+            chosen = f"law {self.law.replace('_', '-')} along the {self.reference}"
+            if self.law_default:
+                chosen += " (the default for an arm other than the paper's; --law picks another)"
+            parts.append(chosen)
         if isinstance(self.controller, FrictionCompensated):
             parts.append("the law compensates the nominal friction at the desired velocity")
         if self.sampling is not None:
@@ -172,7 +186,7 @@ class Setup:
                     "description": arm.describe_limits(),
                 },
             },
-            "controller": _describe(law, self.law, self.reference),
+            "controller": _describe(law, self.law, self.reference, self.law_default),
             "task": self.task.to_dict(),
             "task_filled": self.filled or None,
             "saturate": self.search.saturate,
@@ -323,6 +337,7 @@ def build(
         )
     motor_spec, task_spec = _spec(motor, MotorSpec, "motor"), _spec(task, TaskSpec, "task")
     gain_spec, search_spec = _spec(gains, GainSpec, "gains"), _spec(search, SearchSpec, "search")
+    law_default = gain_spec.law is None
     if isinstance(arm, Arm):
         built = arm
     else:
@@ -334,6 +349,9 @@ def build(
         if scenario is not None and arm_spec.gravity is not None:
             scenario = dataclasses.replace(scenario, gravity=arm_spec.gravity)
         built = make_arm(scenario, arm_spec)
+    if law_default:  # the law follows the arm: the paper's own on its arm, a tracking law else
+        paper = scenario is not None or _is_paper_arm(built)
+        gain_spec = dataclasses.replace(gain_spec, law=default_law(paper))
     original = scenario
     scenario = _override(scenario, task_spec, search_spec, built)
     built, limits = _motor(built, motor_spec)
@@ -360,7 +378,7 @@ def build(
         tracking = gain_spec.law != LawKind.ADAPTIVE_PD
         reference = ReferenceKind.QUINTIC if tracking else ReferenceKind.STEP
     return Setup(built, the_task, law, limits, resolved, scenario, steps, gain_spec.law, reference,
-                 filled, sampling, paper)  # fmt: skip
+                 filled, sampling, paper, law_default)  # fmt: skip
 
 
 @keywords(PayloadError)
@@ -380,6 +398,16 @@ def from_options(
             raise PayloadError(f"arm must be a robot.Arm, got {type(arm).__name__}")
         specs["arm"] = arm
     return build(scenario, progress=progress, **specs)
+
+
+def _is_paper_arm(arm: Arm) -> bool:
+    """True for the paper's two-link arm (the bundled URDF)."""
+    from robot.loaders import bundled_urdf_path
+
+    try:
+        return Path(arm.source).resolve() == bundled_urdf_path().resolve()
+    except (OSError, ValueError):
+        return False
 
 
 def _same_motion(a: Task, b: Task) -> bool:
@@ -528,10 +556,12 @@ def _controller(arm, scenario, task: Task, spec: GainSpec, bounds, sampling=None
     return rule.controller(bounds, estimate=spec.estimate)
 
 
-def _describe(law: ControlLaw, kind: LawKind, reference: ReferenceKind) -> dict:
+def _describe(law: ControlLaw, kind: LawKind, reference: ReferenceKind,
+              law_default: bool = False) -> dict:  # fmt: skip
     """The controller as ``--json`` states it: the law, its reference and its gains."""
     out: dict = {"law": kind.value, "reference": reference.value,
                  "friction_compensation": isinstance(law, FrictionCompensated)}  # fmt: skip
+    out["law_default"] = law_default
     for name in ("kp", "kv", "k", "lam", "kn", "gamma", "eps0", "update", "bounds", "estimate"):
         if not hasattr(law, name):
             continue

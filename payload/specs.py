@@ -170,7 +170,8 @@ class TaskSpec:
 
 @dataclass(frozen=True)
 class GainSpec:
-    """The closed loop's ``law`` (:class:`LawKind`) and its gains: for the paper's law the
+    """The closed loop's ``law`` (:class:`LawKind`; None, the default, follows the arm:
+    :data:`DEFAULT_LAW` says which) and its gains: for the paper's law the
     ``gain_rule`` (:class:`~adaptive.gains.GainRule`) for the gains not given, for a tracking
     law :func:`adaptive.bandwidth.tracking_gains` (``kp``, ``kv`` and ``gamma`` override it:
     DCAL's Kp and Kv, Slotine-Li's K as ``kv``); ``kp``, ``kv`` per joint (or one for all),
@@ -182,7 +183,7 @@ class GainSpec:
     ``compensate_friction``: the law adds the drives' nominal friction at q̇_d
     (:mod:`adaptive.compensation`)."""
 
-    law: LawKind = LawKind.ADAPTIVE_PD
+    law: LawKind | None = None
     gain_rule: GainRule = GainRule.VELOCITY_LIMITED
     kp: Sequence[float] | None = None
     kv: Sequence[float] | None = None
@@ -201,7 +202,8 @@ class GainSpec:
                 "a control delay or an encoder resolution is of a sampled controller: give "
                 "its rate too (--control-rate HZ)"
             )
-        _enum(self, "law", LawKind)
+        if self.law is not None:
+            _enum(self, "law", LawKind)
         _enum(self, "gain_rule", GainRule)
         _enum(self, "estimate", Estimate)
         if self.estimate == Estimate.RIGID and self.law == LawKind.ADAPTIVE_PD:
@@ -209,6 +211,17 @@ class GainSpec:
                 "estimate 'rigid' (all ten inertial parameters) is for the tracking laws "
                 "(dcal, slotine_li): gravity alone sees only (m, m c); use 'moments'"
             )
+
+
+DEFAULT_LAW = {"paper": LawKind.ADAPTIVE_PD, "other": LawKind.SLOTINE_LI}
+"""The law when none is given: the paper's own (with its step) on the paper's arm and its
+scenarios; Slotine-Li along the quintic on any other arm, the tracking law that carries
+most of the trajectory capacity across the six arms of example-robot-data (README)."""
+
+
+def default_law(paper_arm: bool) -> LawKind:
+    """The law a run uses when none is given (:data:`DEFAULT_LAW`)."""
+    return DEFAULT_LAW["paper" if paper_arm else "other"]
 
 
 @dataclass(frozen=True)

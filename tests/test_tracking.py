@@ -285,8 +285,14 @@ def test_the_cli_takes_a_law_and_a_reference(capsys):
     assert main([*args, "--law", "dcal", "--reference", "path"]) == 0
     header = capsys.readouterr().out.splitlines()[0]
     assert "law dcal along the path" in header
-    assert main([*args, "--estimate", "rigid"]) == 2
+    assert main([*args, "--law", "adaptive-pd", "--estimate", "rigid"]) == 2
     assert "is for the tracking laws" in capsys.readouterr().err
+    # no --law: an arm other than the paper's runs Slotine-Li along the quintic, and says so
+    assert main([*args, "--json"]) == 0
+    controller = json.loads(capsys.readouterr().out)["controller"]
+    assert controller["law"] == "slotine_li" and controller["law_default"] is True
+    assert main([*args]) == 0
+    assert "(the default for an arm other than the paper's" in capsys.readouterr().out
     python = main([*args, "--law", "dcal", "--engine", "python", "--json"])
     assert python == 0 and json.loads(capsys.readouterr().out)["engine"] == "python"
 
