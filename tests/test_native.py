@@ -54,10 +54,12 @@ def _setups():
     return {
         "fig5": setup.from_options(get_scenario("fig5")),
         "fig5_gravity": setup.from_options(get_scenario("fig5"), gravity=9.81),
-        "ur5": setup.from_options(robot="ur5", q0=UR5[0], qf=UR5[1], duration=UR5[2],
-                                  law="adaptive_pd"),
-        "panda": setup.from_options(robot="panda", q0=PANDA[0], qf=PANDA[1], duration=PANDA[2],
-                                    law="adaptive_pd"),
+        "ur5": setup.from_options(
+            robot="ur5", q0=UR5[0], qf=UR5[1], duration=UR5[2], law="adaptive_pd"
+        ),
+        "panda": setup.from_options(
+            robot="panda", q0=PANDA[0], qf=PANDA[1], duration=PANDA[2], law="adaptive_pd"
+        ),
     }
 
 
