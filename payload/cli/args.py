@@ -201,6 +201,14 @@ def build_parser() -> argparse.ArgumentParser:
         "frames a payload can sit on, its mass and reach, what is locked, its default task",
     )  # fmt: skip
     p.add_argument("--method", choices=list(METHODS), default="bisection", help="default bisection")
+    p.add_argument(
+        "--fastest", action="store_true",
+        help="the inverse question: the shortest duration of the move carrying --payload kg, "
+        "by the trajectory method (exact), the path method (toppra) and the closed loop "
+        "(a search on T); --method trajectory or path gives one",
+    )  # fmt: skip
+    p.add_argument("--payload", type=within(number, 0.0, 1e4, "kg"),
+                   help="with --fastest: the payload carried, kg")  # fmt: skip
     add_options(p, _options())
     return p
 

@@ -60,7 +60,79 @@ def _main(args: argparse.Namespace) -> int:
         return _describe(args)
     if args.all:
         return _main_all(args)
+    if args.fastest or args.payload is not None:
+        return _main_fastest(args)
     return _main_one(args)
+
+
+def _main_fastest(args: argparse.Namespace) -> int:
+    """``--fastest --payload M``: the shortest duration by each method (module
+    :mod:`payload.methods.fastest`)."""
+    import dataclasses
+    import time
+
+    from ..methods.fastest import Outcome, fastest_path, fastest_trajectory, search_duration
+    from ..methods.verdict import Judge
+    from ..options import ClosedLoopOptions
+
+    if not args.fastest or args.payload is None:
+        raise PayloadError("--fastest and --payload M (kg) go together: the shortest duration "
+                           "of the move carrying M kg")  # fmt: skip
+    if args.method not in ("bisection", "trajectory", "path"):
+        raise PayloadError(f"--fastest runs the trajectory, path or closed-loop (bisection) "
+                           f"method, not {args.method}")  # fmt: skip
+    name = scenario_name(args)
+    scenario = None if name is None else get_scenario(name)
+    setup = _setup(args, scenario)
+    m, task = float(args.payload), setup.task
+    rows = []
+    if args.method in ("bisection", "trajectory"):
+        rows.append(fastest_trajectory(setup.arm, task.q0, task.qf, m, setup.motor, task.limits))
+    if args.method in ("bisection", "path"):
+        rows.append(fastest_path(setup.arm, task, m, setup.motor))
+    if args.method == "bisection":
+        specs = setup_specs(args)
+        start, calls, below = time.perf_counter(), [0], {}
+
+        def feasible(duration: float) -> bool:
+            calls[0] += 1
+            task_spec = dataclasses.replace(specs["task"], duration=duration)
+            trial = build(scenario, **{**specs, "task": task_spec})
+            opts = trial.options_for(ClosedLoopOptions)
+            judge = Judge(trial.arm, trial.controller, trial.task, opts.saturate,
+                          motor=opts.motor, reference=opts.reference, engine=opts.engine,
+                          sampling=opts.sampling)  # fmt: skip
+            verdict = judge(m)
+            if not verdict.feasible and duration > below.get("t", -1.0):
+                below.update(t=duration, why=verdict.reason)
+            return verdict.feasible
+
+        guess = rows[0].duration if rows[0].duration is not None else task.duration
+        if rows[0].status == Outcome.INFEASIBLE:
+            rows.append(dataclasses.replace(rows[0], method="closed loop", wall_time=0.0))
+        else:
+            law = setup.law.replace("_", "-")
+
+            def why() -> str:
+                return (f"just faster ({below['t']:.4g} s): {below['why']}" if below
+                        else "the closed loop's verdict")  # fmt: skip
+
+            rows.append(search_duration(f"closed loop ({law})", m, feasible, guess, start, why,
+                                        lambda: calls[0], tolerance=1e-3))  # fmt: skip
+    found = all(r.status == Outcome.FOUND for r in rows)
+    if args.json:
+        data = {"status": "found" if found else "infeasible", **setup.to_dict(),
+                "result": {"payload": m, "durations": [r.to_dict() for r in rows]}}  # fmt: skip
+        print(to_json(data))
+        return 0 if found else 3
+    print(setup.header().replace(f" in {task.duration:g} s", "", 1) + f"; carrying {m:g} kg")
+    print(f"{'method':24s} {'shortest [s]':>13s} {'time [s]':>9s}  binding")
+    for r in rows:
+        print(f"{r.method:24s} {r.cell():>13s} {r.wall_time:9.2f}  {r.binding.short()}")
+    for r in rows:
+        if r.status != Outcome.FOUND:
+            print(f"max-payload: {r.method}: {r.status}: {r.binding.reason}", file=sys.stderr)
+    return 0 if found else 3
 
 
 def _describe(args: argparse.Namespace) -> int:

@@ -1,0 +1,214 @@
+"""The inverse question: the shortest duration of a rest-to-rest move for a given payload.
+
+- **trajectory** (the quintic from q0 to qf, scaled to T): with q = q0 + Δ s(t / T),
+  q̇ = Δ s' / T and q̈ = Δ s'' / T², the rigid-body torque is A(s) / T² + g(q) (the velocity
+  terms are quadratic in q̇, the rotor inertia is in M), so each sample's bound
+  |A_i / T² + g_i| <= U_i is a bound on 1 / T² in closed form and the shortest T is the
+  largest over the samples (refined in continuous s around the tightest), exact; the velocity
+  limits add T >= 1.875 |Δ_i| / q̇_max,i. With joint friction or a speed-torque motor the
+  torque is no longer a polynomial in 1 / T: the shortest T is then bisected on the
+  trajectory method's own verdict (feasibility in T is monotone: the torque at T' > T lies
+  between the holding torque and the torque at T).
+- **path** (the straight joint-space path, time-optimal): toppra's duration at that payload.
+- **closed loop**: a search on T of the closed loop's verdict with the payload, the law's
+  gains made for each T (the caller's setup rule), bracketed from the trajectory answer.
+
+Each answer is a duration with its status and binding, as a capacity is.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from robot import Arm, MotorLimits
+
+from ..capacity import Binding
+from ..exceptions import PayloadError
+from ..task import Task
+
+
+class Outcome(StrEnum):
+    """How a shortest-duration search ended: ``found``; ``infeasible``, no duration carries
+    the payload (the motors cannot hold it at rest at an end); ``not_found``, none up to
+    :data:`MAX_DURATION`."""
+
+    FOUND = "found"
+    INFEASIBLE = "infeasible"
+    NOT_FOUND = "not_found"
+
+
+QUINTIC_SPEED = 1.875
+"""The quintic's peak of s'(τ)."""
+SAMPLES = 2001
+MAX_DURATION = 3600.0
+"""s: the longest duration searched."""
+
+
+@dataclass(frozen=True)
+class Fastest:
+    """The shortest duration (s) of the move at ``payload`` kg by ``method``, how it was
+    found (``status``) and what binds; None where there is none."""
+
+    method: str
+    payload: float
+    status: Outcome
+    duration: float | None
+    binding: Binding
+    wall_time: float
+    evaluations: int = 0
+
+    def to_dict(self) -> dict:
+        return {"method": self.method, "payload": self.payload, "status": self.status,
+                "duration": self.duration, "binding": self.binding.to_dict(),
+                "wall_time": self.wall_time, "evaluations": self.evaluations}  # fmt: skip
+
+    def cell(self) -> str:
+        return f"{self.duration:.4f}" if self.duration is not None else str(self.status)
+
+
+def _s(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The quintic s(τ) = 10 τ³ - 15 τ⁴ + 6 τ⁵ and its first two derivatives."""
+    return (10 * tau**3 - 15 * tau**4 + 6 * tau**5, 30 * tau**2 - 60 * tau**3 + 30 * tau**4,
+            60 * tau - 180 * tau**2 + 120 * tau**3)  # fmt: skip
+
+
+def fastest_trajectory(
+    arm: Arm, q0: np.ndarray, qf: np.ndarray, payload: float,
+    motor: MotorLimits | None = None, limits: bool = True,
+) -> Fastest:  # fmt: skip
+    """The shortest T of the quintic from ``q0`` to ``qf`` with ``payload`` kg (module)."""
+    start = time.perf_counter()
+    motor = motor if motor is not None else arm.motor_limits()
+    q0, qf = np.asarray(q0, dtype=float), np.asarray(qf, dtype=float)
+    delta = qf - q0
+    names = arm.joint_names
+    for end, q in (("q0", q0), ("qf", qf)):
+        g = arm.gravity_torque(q, payload)
+        usage = motor.usage(g[None, :], np.zeros((1, arm.nv)))[0]
+        if np.any(usage > 1.0 + 1e-12):
+            i = int(np.argmax(usage))
+            why = (f"the motors cannot hold {payload:g} kg at rest at {end} (joint {names[i]} "
+                   f"needs {usage[i]:.3f} x its capacity): no duration does it")  # fmt: skip
+            return Fastest("trajectory", payload, Outcome.INFEASIBLE, None,
+                           Binding(names[i], None, why), time.perf_counter() - start)  # fmt: skip
+    if arm.drives.has_friction or not motor.is_constant:
+        return _bisected(arm, q0, qf, payload, motor, limits, start)
+    tau = np.linspace(0.0, 1.0, SAMPLES)
+
+    def bound(t: np.ndarray) -> np.ndarray:
+        """(len(t), nv): each sample's 1 / T² bound's inverse, T² >= A / (U - sign(A) g)."""
+        s, ds, dds = _s(t)
+        q = q0 + s[:, None] * delta
+        moving = arm.torques(q, ds[:, None] * delta, dds[:, None] * delta, payload)
+        g = arm.torques(q, np.zeros_like(q), np.zeros_like(q), payload)
+        a = moving - g
+        room = motor.stall - np.sign(a) * g
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(np.abs(a) > 0, np.abs(a) / np.maximum(room, 1e-300), 0.0)
+
+    need = bound(tau)
+    k, i = np.unravel_index(np.argmax(need), need.shape)
+    best = float(need[k, i])
+    h = 1.0 / (SAMPLES - 1)
+    for kk, ii in zip(*np.unravel_index(np.argsort(need, axis=None)[-6:], need.shape), strict=True):
+        lo, hi = max(0.0, tau[kk] - h), min(1.0, tau[kk] + h)
+        found = minimize_scalar(lambda x, j=ii: -bound(np.array([x]))[0, j], bounds=(lo, hi),
+                                method="bounded", options={"xatol": 1e-12})  # fmt: skip
+        if -found.fun > best:
+            best, k, i = float(-found.fun), kk, ii
+    duration = math.sqrt(best)
+    joint, where, reason = names[i], float(tau[k]), "the motor bound along the quintic"
+    if limits:
+        vmax = arm.velocity_limits
+        with np.errstate(divide="ignore", invalid="ignore"):
+            speed = np.where(np.isfinite(vmax), QUINTIC_SPEED * np.abs(delta) / vmax, 0.0)
+        j = int(np.argmax(speed))
+        if speed[j] > duration:
+            duration, joint, where = float(speed[j]), names[j], 0.5
+            reason = f"joint {names[j]}'s velocity limit at the middle of the quintic"
+    binding = Binding(joint, where * duration, reason)
+    return Fastest("trajectory", payload, Outcome.FOUND, duration, binding,
+                   time.perf_counter() - start, SAMPLES)  # fmt: skip
+
+
+def _bisected(arm, q0, qf, payload, motor, limits, start) -> Fastest:
+    """The shortest T on the trajectory method's verdict (friction, speed-torque motors)."""
+    from .trajectory import quintic_capacity
+
+    calls = 0
+
+    def feasible(duration: float) -> bool:
+        nonlocal calls
+        calls += 1
+        try:
+            found = quintic_capacity(arm, Task(q0, qf, duration, limits=limits), motor=motor)
+        except (PayloadError, ValueError):  # InfeasibleAtZero, a limit broken at this T
+            return False
+        return found.capacity >= payload
+
+    return search_duration("trajectory", payload, feasible, 1.0, start,
+                           "the motor bound along the quintic (with the drives)", lambda: calls,
+                           tolerance=1e-9)  # fmt: skip
+
+
+def search_duration(
+    method: str, payload: float, feasible: Callable[[float], bool], guess: float,
+    start: float, reason: str | Callable[[], str], count: Callable[[], int] | None = None,
+    tolerance: float = 1e-6,
+) -> Fastest:  # fmt: skip
+    """The shortest T with ``feasible(T)`` (monotone: feasible from it on), bracketed from
+    ``guess`` by doubling and halving, then bisected to ``tolerance`` (relative); ``reason``
+    (or a function giving it after the search): what binds."""
+    hi = max(guess, 1e-3)
+    while not feasible(hi):
+        hi *= 2.0
+        if hi > MAX_DURATION:
+            return Fastest(method, payload, Outcome.NOT_FOUND, None,
+                           Binding(None, None, f"no duration up to {MAX_DURATION:g} s carries "
+                                   f"{payload:g} kg"), time.perf_counter() - start,
+                           count() if count else 0)  # fmt: skip
+    lo = hi / 2.0
+    while lo > 1e-3 and feasible(lo):
+        hi, lo = lo, lo / 2.0
+    while hi - lo > tolerance * hi:
+        mid = 0.5 * (lo + hi)
+        if feasible(mid):
+            hi = mid
+        else:
+            lo = mid
+    why = reason() if callable(reason) else reason
+    return Fastest(method, payload, Outcome.FOUND, hi, Binding(None, None, why),
+                   time.perf_counter() - start, count() if count else 0)  # fmt: skip
+
+
+def fastest_path(arm: Arm, task: Task, payload: float, motor: MotorLimits | None = None,
+                 gridpoints: int | None = None) -> Fastest:  # fmt: skip
+    """toppra's time-optimal duration of the straight path at ``payload`` kg (on the path
+    method's own grid by default, so that the two answers are one problem's)."""
+    from .holding import holding_capacity
+    from .path import DEFAULT_GRIDPOINTS, _constant_motor, _Path
+
+    gridpoints = DEFAULT_GRIDPOINTS if gridpoints is None else gridpoints
+    start = time.perf_counter()
+    motor = _constant_motor(arm, motor)
+    holding = holding_capacity(arm, task, motor)
+    if payload > holding.capacity:
+        return Fastest("path", payload, Outcome.INFEASIBLE, None,
+                       Binding(holding.joint, None, f"the motors cannot hold {payload:g} kg at "
+                               f"rest at {holding.end}: no duration does it"),
+                       time.perf_counter() - start)  # fmt: skip
+    timed = _Path(arm, task, None, motor, gridpoints).timed(payload)
+    if timed is None:
+        return Fastest("path", payload, Outcome.INFEASIBLE, None,
+                       Binding(None, None, "no timing of the path within the motors"),
+                       time.perf_counter() - start)  # fmt: skip
+    return Fastest("path", payload, Outcome.FOUND, float(timed.duration),
+                   Binding(None, None, "the motor bounds along the path, time-optimal (toppra)"),
+                   time.perf_counter() - start, 1)  # fmt: skip

@@ -1,0 +1,138 @@
+"""The inverse question (payload.methods.fastest): the shortest duration of a move for a
+payload, in closed form on one link, dual to the capacity on real arms, and from the CLI."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import one_link_urdf
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from payload.methods.fastest import Outcome, fastest_path, fastest_trajectory
+from payload.methods.path import path_capacity
+from payload.methods.trajectory import quintic_capacity
+from payload.task import Task
+from robot import Arm, Drives
+
+LENGTH, MASS, IZZ, EFFORT = 0.5, 2.0, 0.05, 10.0
+J0 = IZZ + MASS * (LENGTH / 2) ** 2
+PEAK_S2 = 10.0 / math.sqrt(3.0)
+"""max |s''| of the quintic 10 τ³ - 15 τ⁴ + 6 τ⁵, at τ = (3 ± √3) / 6."""
+
+
+@pytest.fixture(scope="module")
+def link(tmp_path_factory):
+    path = one_link_urdf(tmp_path_factory.mktemp("fastest"), LENGTH, MASS, IZZ, EFFORT)
+    return Arm.from_urdf(path, "payload", gravity=0.0)
+
+
+@pytest.mark.parametrize("m, delta", [(0.0, 1.3), (1.5, 1.3), (4.0, -0.7)])
+def test_the_shortest_quintic_on_one_link_is_the_closed_form(link, m, delta):
+    """Without gravity τ = (J0 + m ℓ²) Δ s''(τ) / T² <= U: T = √((J0 + m ℓ²) |Δ| 10/√3 / U)."""
+    found = fastest_trajectory(link, [0.0], [delta], m, limits=False)
+    expected = math.sqrt((J0 + m * LENGTH**2) * abs(delta) * PEAK_S2 / EFFORT)
+    assert found.status == Outcome.FOUND
+    assert found.duration == pytest.approx(expected, rel=1e-9)
+    # binding where |s''| peaks: τ = (3 - √3) / 6 or its mirror
+    where = found.binding.time / found.duration
+    assert min(abs(where - (3 - math.sqrt(3)) / 6), abs(where - (3 + math.sqrt(3)) / 6)) < 1e-3
+
+
+def test_with_viscous_friction_the_shortest_quintic_is_bisected_to_the_closed_form(link):
+    """τ = J Δ s'' / T² + b Δ s' / T <= U per sample is a quadratic in 1 / T: the largest
+    root over a dense grid, against the bisection on the trajectory method's verdict."""
+    b, m, delta = 0.8, 1.0, 1.3
+    arm = link.with_drives(Drives.zero(1).set("viscous", {0: b}, "option"))
+    found = fastest_trajectory(arm, [0.0], [delta], m, limits=False)
+    tau = np.linspace(0.0, 1.0, 200_001)
+    s1 = 30 * tau**2 - 60 * tau**3 + 30 * tau**4
+    s2 = 60 * tau - 180 * tau**2 + 120 * tau**3
+    j = J0 + m * LENGTH**2
+    # |j Δ s2 u² + b Δ s1 u| <= U with u = 1 / T: the positive root of each side's quadratic
+    roots = []
+    for sign in (1.0, -1.0):
+        a2, a1 = sign * j * delta * s2, sign * b * delta * s1
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.where(a2 > 0, (-a1 + np.sqrt(a1**2 + 4 * a2 * EFFORT)) / (2 * a2), np.inf)
+            r = np.where((a2 <= 0) & (a1 > 0), EFFORT / a1, r)
+        roots.append(r)
+    expected = 1.0 / float(np.min(np.minimum(*roots)))
+    assert found.status == Outcome.FOUND
+    assert found.duration == pytest.approx(expected, rel=1e-5)
+
+
+def test_a_payload_the_motors_cannot_hold_has_no_duration(tmp_path):
+    heavy = Arm.from_urdf(one_link_urdf(tmp_path, LENGTH, MASS, IZZ, EFFORT), "payload",
+                          gravity=9.81)  # fmt: skip
+    m = 2 * (EFFORT / 9.81 - MASS * LENGTH / 2) / LENGTH  # twice what it holds at q = 0
+    for found in (fastest_trajectory(heavy, [0.0], [0.5], m),
+                  fastest_path(heavy, Task([0.0], [0.5], 1.0), m)):  # fmt: skip
+        assert found.status == Outcome.INFEASIBLE and found.duration is None
+        assert "cannot hold" in found.binding.reason
+
+
+_ARMS = {}
+
+
+def _arm(name):
+    if name not in _ARMS:
+        arm = Arm.from_example_robot_data(name)
+        _ARMS[name] = arm.with_drives(Drives.zero(arm.nv))  # the closed form's case
+    return _ARMS[name]
+
+
+@pytest.mark.slow
+@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.sampled_from(["ur5", "panda", "ur10"]), st.integers(0, 10_000),
+       st.floats(0.1, 0.9))  # fmt: skip
+def test_the_fastest_duration_and_the_capacity_are_dual(name, seed, share):
+    """On random moves (ideal drives: the closed form): the trajectory capacity at the
+    shortest duration for m is m, and the
+    shortest duration for the capacity at T is T (to 1e-6 relative); for the path method the
+    capacity at toppra's shortest duration for m is m within the search's resolution."""
+    arm = _arm(name)
+    rng = np.random.default_rng(seed)
+    lower, upper = arm.position_limits
+    lo, hi = np.where(np.isfinite(lower), lower, -np.pi), np.where(np.isfinite(upper), upper, np.pi)
+    q0 = lo + (hi - lo) * rng.uniform(0.3, 0.7, arm.nv)
+    qf = np.clip(q0 + rng.uniform(-0.5, 0.5, arm.nv), lo, hi)
+    holding = quintic_capacity(arm, Task(q0, qf, 50.0, limits=False)).capacity
+    m = share * holding
+    found = fastest_trajectory(arm, q0, qf, m, limits=False)
+    assert found.status == Outcome.FOUND
+    back = quintic_capacity(arm, Task(q0, qf, found.duration, limits=False)).capacity
+    assert back == pytest.approx(m, rel=1e-6, abs=1e-6)
+    again = fastest_trajectory(arm, q0, qf, back, limits=False)
+    assert again.duration == pytest.approx(found.duration, rel=1e-6)
+    path = fastest_path(arm, Task(q0, qf, 1.0, limits=False), m)
+    assert path.status == Outcome.FOUND and path.duration <= found.duration * (1 + 1e-6)
+    capacity = path_capacity(arm, Task(q0, qf, path.duration * (1 + 1e-6), limits=False),
+                             resolution=0.01)  # fmt: skip
+    assert capacity.capacity >= m - 0.01 - 1e-9
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "payload", *args], capture_output=True,
+                          text=True, timeout=120)  # fmt: skip
+
+
+def test_the_cli_answers_with_durations():
+    r = _cli("--robot", "ur5", "--fastest", "--payload", "8", "--json")
+    assert r.returncode == 0, r.stderr
+    rows = json.loads(r.stdout)["result"]["durations"]
+    assert [row["method"] for row in rows] == ["trajectory", "path", "closed loop (slotine-li)"]
+    trajectory = Task(np.zeros(6), [0.5, 0.5, 0.5, 0, 0, 0], rows[0]["duration"])
+    assert quintic_capacity(_arm("ur5"), trajectory).capacity == pytest.approx(8.0, rel=1e-6)
+    assert rows[1]["duration"] < rows[0]["duration"]  # time-optimal beats the quintic
+    r = _cli("--robot", "ur5", "--fastest", "--payload", "12", "--method", "trajectory")
+    assert r.returncode == 3 and "cannot hold 12 kg" in r.stderr
+    for args, words in ((("--payload", "3"), "go together"),
+                        (("--fastest",), "go together"),
+                        (("--fastest", "--payload", "3", "--method", "optimal"), "not optimal"),
+                        (("--fastest", "--payload", "-1"), "payload")):  # fmt: skip
+        r = _cli("--robot", "ur5", *args)
+        assert r.returncode != 0 and words in r.stderr and r.stderr.count("\n") == 1, r.stderr
