@@ -270,3 +270,22 @@ def test_the_documented_load_file_runs(capsys):
     assert main(["--robot", "ur5", "--method", "trajectory", "--load", str(path), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["result"]["load"]["mass"] == pytest.approx(data["result"]["capacity"] + 0.9)
+
+
+def test_the_text_output_prints_the_load_at_the_capacity_as_controllers_take_it():
+    """A custom arm's answer is followed by the KUKA and UR lines of the load at the
+    capacity (the mass the table shows, the payload's COG and inertia)."""
+    import re
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "payload", "--robot", "ur5", "--method",
+                          "trajectory", "--payload-shape", "box:0.1x0.2x0.3"],
+                         capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    mass = float(re.search(r"trajectory\s+([0-9.]+)", out.stdout).group(1))
+    ur = re.search(r"the load at the capacity, UR: +set_target_payload\(([0-9.]+),", out.stdout)
+    kuka = re.search(r"the load at the capacity, KUKA: \$LOAD = \{M ([0-9.]+),", out.stdout)
+    assert ur and kuka, out.stdout
+    assert float(ur.group(1)) == pytest.approx(mass, abs=0.005)
+    assert float(kuka.group(1)) == pytest.approx(mass, abs=0.005)

@@ -205,6 +205,10 @@ def _main_one(args: argparse.Namespace) -> int:
     thermal = data["result"]["thermal"]
     if thermal is not None and setup.arm.drives.has_thermal:
         print(_thermal_line(thermal))
+    if setup.scenario is None and result.status.is_answer and data["result"]["load"]:
+        load = setup.load_at(result.capacity)  # the controller's lines, as identify prints
+        print(f"the load at the capacity, KUKA: {load.kuka_line()}")
+        print(f"the load at the capacity, UR:   {load.ur()}")
     if out is not None:
         print(f"wrote {written}")
     return EXIT_CODES[result.status]
