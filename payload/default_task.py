@@ -32,11 +32,23 @@ def middle(arm: Arm) -> np.ndarray:
     return np.where(finite, 0.5 * (np.nan_to_num(lower) + np.nan_to_num(upper)), 0.0)
 
 
+def chain(arm: Arm) -> list[int]:
+    """The velocity indices of the joints from the base to the payload frame, proximal first
+    (a serial arm's every joint up to the payload's; on a tree, only its branch)."""
+    model = arm.model
+    j, joints = arm.payload_joint_id, []
+    while j > 0:
+        joints.append(j)
+        j = int(model.parents[j])
+    return sorted(int(model.joints[k].idx_v) for k in joints if model.joints[k].nv == 1)
+
+
 def goal_from(arm: Arm, q0: np.ndarray) -> np.ndarray:
-    """The default goal from ``q0``: the proximal joints moved by :data:`STEP`."""
+    """The default goal from ``q0``: the proximal joints of the chain to the payload frame
+    moved by :data:`STEP` (on a tree, not another branch's)."""
     lower, upper = arm.position_limits
     goal = np.array(q0, dtype=float)
-    for j in range(min(MOVING, arm.nv)):
+    for j in chain(arm)[:MOVING]:
         if goal[j] + STEP <= upper[j]:
             goal[j] += STEP
         elif goal[j] - STEP >= lower[j]:

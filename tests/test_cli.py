@@ -354,3 +354,20 @@ def test_a_scenario_whose_task_is_moved_has_no_paper_number(capsys):
     assert data["paper_capacity"] is None and "goal (0.3,0,0.3) by IK" in data["task_filled"]
     assert main(["--method", "trajectory", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["paper_capacity"] == 5.5
+
+
+def test_a_tree_robots_default_task_moves_the_chain_to_the_payload_frame(capsys):
+    """baxter (two arms and a head): the default task moves the right arm's first three
+    joints, where the payload sits, not head_pan and the left arm (model order); a serial
+    arm's default task is unchanged (its first three joints)."""
+    from payload.default_task import goal_from, middle
+    from robot import Arm
+
+    baxter = Arm.from_example_robot_data("baxter")
+    start = middle(baxter)
+    moved = [baxter.joint_names[i] for i in np.flatnonzero(goal_from(baxter, start) != start)]
+    assert baxter.payload_frame.startswith("right_")
+    assert moved == ["right_s0", "right_s1", "right_e0"]
+    ur5 = Arm.from_example_robot_data("ur5")
+    start = middle(ur5)
+    assert np.flatnonzero(goal_from(ur5, start) != start).tolist() == [0, 1, 2]
