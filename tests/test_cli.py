@@ -371,3 +371,22 @@ def test_a_tree_robots_default_task_moves_the_chain_to_the_payload_frame(capsys)
     ur5 = Arm.from_example_robot_data("ur5")
     start = middle(ur5)
     assert np.flatnonzero(goal_from(ur5, start) != start).tolist() == [0, 1, 2]
+
+
+@pytest.mark.slow
+def test_every_method_side_by_side(capsys):
+    """--method all: one row per method on the same arm and task, each one's share of the
+    trajectory capacity, ordered as the methods' freedom orders them."""
+    args = ["--robot", "ur5", "--duration", "1", "--method", "all"]
+    assert main([*args, "--json"]) == 0
+    rows = {r["method"]: r for r in json.loads(capsys.readouterr().out)["results"]}
+    assert list(rows) == ["bisection", "trajectory", "path", "static", "optimal"]
+    cap = {m: r["capacity"] for m, r in rows.items()}
+    assert cap["trajectory"] <= cap["path"] + 1e-9 <= cap["optimal"] + 2e-9
+    assert cap["optimal"] <= cap["static"] + 1e-9
+    assert rows["trajectory"]["share_of_trajectory"] == 1.0
+    assert rows["bisection"]["share_of_trajectory"] == pytest.approx(
+        cap["bisection"] / cap["trajectory"])  # fmt: skip
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "share of the trajectory capacity: bisection" in out and "the spread:" in out

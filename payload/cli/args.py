@@ -200,7 +200,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="describe the arm (--robot, --urdf, or the paper's): its joints and limits, the "
         "frames a payload can sit on, its mass and reach, what is locked, its default task",
     )  # fmt: skip
-    p.add_argument("--method", choices=list(METHODS), default="bisection", help="default bisection")
+    p.add_argument(
+        "--method", choices=[*METHODS, "all"], default="bisection",
+        help="default bisection; all: every method side by side on one arm and task (the "
+        "closed loop, trajectory, path, static and optimal), with each one's share of the "
+        "trajectory capacity",
+    )  # fmt: skip
     p.add_argument(
         "--fastest", action="store_true",
         help="the inverse question: the shortest duration of the move carrying --payload kg, "

@@ -62,7 +62,47 @@ def _main(args: argparse.Namespace) -> int:
         return _main_all(args)
     if args.fastest or args.payload is not None:
         return _main_fastest(args)
+    if args.method == "all":
+        return _main_methods(args)
     return _main_one(args)
+
+
+SIDE_BY_SIDE = ("bisection", "trajectory", "path", "static", "optimal")
+"""``--method all``'s rows, in the order of the freedom each method leaves the motion."""
+
+
+def _main_methods(args: argparse.Namespace) -> int:
+    """``--method all``: every method on one arm and task, one table, each one's share of the
+    trajectory capacity, and a line on what the spread means."""
+    if args.out is not None:
+        raise PayloadError("--method all prints a table; --out writes one method's result set")
+    name = scenario_name(args)
+    setup = _setup(args, None if name is None else get_scenario(name))
+    results = {m: run(setup, m) for m in SIDE_BY_SIDE}
+    trajectory = results["trajectory"].capacity
+
+    def share(result: Capacity) -> float | None:
+        ok = result.status.is_answer and trajectory is not None and trajectory > 0
+        ok = ok and result.capacity is not None and math.isfinite(result.capacity)
+        return float(result.capacity / trajectory) if ok else None
+
+    status = "found" if all(r.status.is_answer for r in results.values()) else "partial"
+    if args.json:
+        rows = [{**r.to_dict(), "share_of_trajectory": share(r)} for r in results.values()]
+        print(to_json({"status": status, **setup.to_dict(), "results": rows}))
+        return 0 if status == "found" else 3
+    print(setup.header())
+    _print_table([(name or "-", r, None) for r in results.values()])
+    shares = [f"{m} {100 * s:.0f} %" for m, r in results.items() if (s := share(r)) is not None]
+    if shares:
+        print("share of the trajectory capacity: " + ", ".join(shares))
+    print(
+        "the spread: closed loop against trajectory is the cost of control (the law, its "
+        "gains, the estimate learning the payload); trajectory against path the timing (the "
+        "quintic's against the time-optimal one); path against optimal the motion's freedom "
+        "(the straight path against any); static bounds them all (holding at rest)"
+    )
+    return 0 if status == "found" else 3
 
 
 def _main_fastest(args: argparse.Namespace) -> int:
