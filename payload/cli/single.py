@@ -62,9 +62,49 @@ def _main(args: argparse.Namespace) -> int:
         return _main_all(args)
     if args.fastest or args.payload is not None:
         return _main_fastest(args)
+    if args.cycle is not None:
+        return _main_cycle(args)
     if args.method == "all":
         return _main_methods(args)
     return _main_one(args)
+
+
+def _main_cycle(args: argparse.Namespace) -> int:
+    """``--cycle FILE``: the cycle's capacity, a row per segment (:mod:`payload.cycle`)."""
+    from ..cycle import read_cycle
+    from ..methods.cycle_capacity import cycle_capacity
+
+    given = [f for f in ("q0", "qf", "duration", "goal", "start") if getattr(args, f, None)]
+    if given:
+        raise PayloadError(f"--cycle gives the motion; --{given[0]} is for a single move")
+    if args.fastest or args.out is not None:
+        raise PayloadError("--cycle answers its capacity; --fastest and --out are for a move")
+    method = "trajectory" if args.method == "bisection" else args.method
+    name = scenario_name(args)
+    setup = _setup(args, None if name is None else get_scenario(name))
+    cycle = read_cycle(args.cycle, setup.arm)
+    found = cycle_capacity(
+        setup.arm, cycle, method, motor=setup.motor, limits=setup.task.limits,
+        resolution=setup.search.resolution,
+    )  # fmt: skip
+    code = EXIT_CODES[found.status]
+    if args.json:
+        print(to_json({"status": found.status.value, "cycle": str(args.cycle),
+                       "period": cycle.period, "result": found.to_dict()}))  # fmt: skip
+        return code
+    print(f"{setup.arm.name}: cycle {args.cycle} ({len(cycle.segments)} segments, "
+          f"{cycle.period:g} s a cycle); method {method}")  # fmt: skip
+    width = max(len(s.name) for s in cycle.segments)
+    print(f"{'segment':{width}s}  {'T [s]':>6s} {'carry':5s} {'capacity [kg]':>14s}  binding")
+    for seg, c in found.rows:
+        value = c.cell() if seg.carry else ("ok empty" if c.status.is_answer else c.cell())
+        print(f"{seg.name:{width}s}  {seg.duration:6.3g} {'yes' if seg.carry else 'no':5s} "
+              f"{value:>14s}  {c.binding.short() if c.status.is_answer else '-'}")  # fmt: skip
+    if found.status.is_answer:
+        print(f"cycle capacity {found.capacity:.2f} kg ({found.binding.reason})")
+    else:
+        print(f"max-payload: {found.status.label}: {found.binding.reason}", file=sys.stderr)
+    return code
 
 
 SIDE_BY_SIDE = ("bisection", "trajectory", "path", "static", "optimal")

@@ -1,0 +1,301 @@
+"""Cycles as integrators write them: waypoints, joint and straight-line segments, dwells, and
+where the payload is carried (``--cycle FILE.toml``; API: :func:`read_cycle`, :class:`Cycle`).
+
+The file::
+
+    [[waypoint]]
+    name = "home"
+    q = [0.0, -1.57, 1.57, -1.57, -1.57, 0.0]   # rad; or xyz = [...] (m) and rpy = [...] (rad)
+    [[segment]]
+    from = "home"          # default: the previous segment's end
+    to = "above_pick"
+    kind = "joint"         # or "linear"
+    duration = 1.2         # s
+    carry = true           # the payload is held on this segment (default false)
+    dwell = 0.3            # s at rest at its end (default 0)
+
+A Cartesian waypoint (``xyz``, with ``rpy`` the payload frame's orientation, else the
+orientation the IK reaches) is solved by the toolkit's IK (:func:`robot.ik.inverse_kinematics`)
+from the previous waypoint. A ``joint`` segment is the quintic from one waypoint to the next
+(today's task); a ``linear`` one keeps the payload frame on the straight line between them,
+its orientation by slerp, the path parameter a quintic in time, the joints from the IK at
+every sample seeded with the sample before (refused, naming the point, where the IK fails
+or the joints jump: the line leaves the workspace or crosses a singularity).
+
+The capacity of a cycle is the smallest over its carrying segments, the binding segment
+named; each segment's capacity is a method's for that segment alone (trajectory exactly,
+path with the segment's geometric path and its time-optimal timing, static as holding at its
+ends). The closed loop along a whole cycle (the estimate carried from segment to segment)
+is not built.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from robot import Arm
+
+from .exceptions import PayloadError
+
+MAX_FILE_BYTES = 1_000_000
+MAX_WAYPOINTS = 1000
+MAX_SEGMENTS = 1000
+MAX_DURATION = 3600.0
+"""s: the longest segment accepted."""
+JUMP = 0.2
+"""rad: the largest joint step between two samples of a linear segment (a larger one is
+the IK switching branches: a singularity, or the line leaving the workspace)."""
+SAMPLE = 1e-3
+"""s: a linear segment's sampling."""
+_NAME = re.compile(r"[A-Za-z0-9_.-]{1,64}\Z")
+
+
+class CycleError(PayloadError):
+    """A cycle file that cannot be used, naming the waypoint, the segment or the key."""
+
+
+@dataclass(frozen=True, eq=False)
+class Segment:
+    """One move of the cycle: from waypoint ``start`` to ``end`` in ``duration`` s,
+    ``kind`` ``joint`` or ``linear``; ``carry``: the payload is held; ``dwell`` s at rest at
+    its end. ``t``, ``q``, ``v``, ``a``: its samples (a linear segment's from the IK)."""
+
+    index: int
+    start: str
+    end: str
+    kind: str
+    duration: float
+    carry: bool
+    dwell: float
+    q0: np.ndarray
+    qf: np.ndarray
+    samples: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = field(
+        default=None, repr=False
+    )
+
+    @property
+    def name(self) -> str:
+        return f"{self.index + 1}: {self.start} -> {self.end} ({self.kind})"
+
+
+@dataclass(frozen=True, eq=False)
+class Cycle:
+    """The waypoints (name: q) and the segments, in order; ``source`` the file."""
+
+    waypoints: dict[str, np.ndarray]
+    segments: tuple[Segment, ...]
+    source: str = ""
+
+    @property
+    def period(self) -> float:
+        """s: one cycle's duration, moves and dwells."""
+        return float(sum(s.duration + s.dwell for s in self.segments))
+
+
+def _where(i: int, what: str) -> str:
+    return f"{what} {i + 1}"
+
+
+def _vector(value: object, n: int, where: str, key: str, path: str) -> np.ndarray:
+    try:
+        out = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        why = f"cycle {path}: {where}'s {key} must be {n} numbers, got {value!r}"
+        raise CycleError(why) from None
+    if out.shape != (n,) or not np.all(np.isfinite(out)) or np.any(np.abs(out) > 100.0):
+        raise CycleError(
+            f"cycle {path}: {where}'s {key} must be {n} finite numbers (|x| <= 100), got {value!r}"
+        )
+    return out
+
+
+def _number(value: object, where: str, key: str, path: str, low: float, high: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not (
+            math.isfinite(value) and low <= value <= high):  # fmt: skip
+        raise CycleError(
+            f"cycle {path}: {where}'s {key} must be a number in [{low:g}, {high:g}], got {value!r}"
+        )
+    return float(value)
+
+
+def read_cycle(path: str | Path, arm: Arm) -> Cycle:
+    """The cycle in the TOML file ``path`` for ``arm`` (module), checked; linear segments
+    sampled through the IK."""
+    from robot.files import read_toml_bounded
+
+    source = str(path)
+    data = read_toml_bounded(path, MAX_FILE_BYTES, "cycle", CycleError)
+    unknown = set(data) - {"waypoint", "segment"}
+    if unknown:
+        raise CycleError(f"cycle {source}: unknown table {sorted(unknown)[0]!r} (the tables: "
+                         "[[waypoint]], [[segment]])")  # fmt: skip
+    waypoints_raw, segments_raw = data.get("waypoint", []), data.get("segment", [])
+    if not isinstance(waypoints_raw, list) or not isinstance(segments_raw, list):
+        raise CycleError(f"cycle {source}: waypoint and segment are arrays of tables "
+                         "([[waypoint]], [[segment]])")  # fmt: skip
+    if len(waypoints_raw) > MAX_WAYPOINTS or len(segments_raw) > MAX_SEGMENTS:
+        raise CycleError(f"cycle {source}: more than {MAX_WAYPOINTS} waypoints or "
+                         f"{MAX_SEGMENTS} segments")  # fmt: skip
+    if not waypoints_raw:
+        raise CycleError(f"cycle {source}: needs at least one [[waypoint]] and one [[segment]]")
+    waypoints = _waypoints(waypoints_raw, arm, source)
+    if not segments_raw:
+        raise CycleError(f"cycle {source}: needs at least one [[segment]]")
+    segments = []
+    previous = None
+    for i, raw in enumerate(segments_raw):
+        where = _where(i, "segment")
+        if not isinstance(raw, dict):
+            raise CycleError(f"cycle {source}: {where} is not a table")
+        extra = set(raw) - {"from", "to", "kind", "duration", "carry", "dwell"}
+        if extra:
+            raise CycleError(f"cycle {source}: {where} has an unknown key {sorted(extra)[0]!r} "
+                             "(keys: from, to, kind, duration, carry, dwell)")  # fmt: skip
+        start = raw.get("from", previous)
+        end = raw.get("to")
+        for key, name in (("from", start), ("to", end)):
+            if name is None:
+                raise CycleError(f"cycle {source}: {where} needs {key!r} (a waypoint's name)")
+            if name not in waypoints:
+                raise CycleError(f"cycle {source}: {where}'s {key} {name!r} is no waypoint "
+                                 f"(waypoints: {', '.join(waypoints)})")  # fmt: skip
+        kind = raw.get("kind", "joint")
+        if kind not in ("joint", "linear"):
+            raise CycleError(f"cycle {source}: {where}'s kind must be 'joint' or 'linear', "
+                             f"got {kind!r}")  # fmt: skip
+        if "duration" not in raw:
+            raise CycleError(f"cycle {source}: {where} needs a duration (s)")
+        duration = _number(raw["duration"], where, "duration", source, 1e-3, MAX_DURATION)
+        carry = raw.get("carry", False)
+        if not isinstance(carry, bool):
+            raise CycleError(f"cycle {source}: {where}'s carry must be true or false, got "
+                             f"{carry!r}")  # fmt: skip
+        dwell = _number(raw.get("dwell", 0.0), where, "dwell", source, 0.0, MAX_DURATION)
+        if start == end:
+            raise CycleError(f"cycle {source}: {where} goes from {start!r} to itself (a rest "
+                             "is a dwell)")  # fmt: skip
+        seg = Segment(i, start, end, kind, duration, carry, dwell, waypoints[start],
+                      waypoints[end])  # fmt: skip
+        if kind == "linear":
+            seg = _linear(arm, seg, source)
+        segments.append(seg)
+        previous = end
+    if not any(s.carry for s in segments):
+        raise CycleError(f"cycle {source}: no segment carries the payload (carry = true)")
+    return Cycle(waypoints, tuple(segments), source)
+
+
+def _waypoints(raw: list, arm: Arm, source: str) -> dict[str, np.ndarray]:
+    from robot.ik import inverse_kinematics
+
+    out: dict[str, np.ndarray] = {}
+    seed = None
+    lower, upper = arm.position_limits
+    for i, w in enumerate(raw):
+        where = _where(i, "waypoint")
+        if not isinstance(w, dict):
+            raise CycleError(f"cycle {source}: {where} is not a table")
+        extra = set(w) - {"name", "q", "xyz", "rpy"}
+        if extra:
+            raise CycleError(f"cycle {source}: {where} has an unknown key {sorted(extra)[0]!r} "
+                             "(keys: name, q, xyz, rpy)")  # fmt: skip
+        name = w.get("name")
+        if not isinstance(name, str) or not _NAME.match(name):
+            raise CycleError(f"cycle {source}: {where}'s name must be letters, digits, _ . - "
+                             f"(1 to 64), got {name!r}")  # fmt: skip
+        if name in out:
+            raise CycleError(f"cycle {source}: two waypoints are named {name!r}")
+        where = f"waypoint {name!r}"
+        if ("q" in w) == ("xyz" in w):
+            raise CycleError(f"cycle {source}: {where} needs q (joints) or xyz (m), not both "
+                             "or neither")  # fmt: skip
+        if "q" in w:
+            if "rpy" in w:
+                raise CycleError(f"cycle {source}: {where}: rpy goes with xyz, not q")
+            q = _vector(w["q"], arm.nv, where, "q", source)
+        else:
+            xyz = _vector(w["xyz"], 3, where, "xyz", source)
+            rotation = None
+            if "rpy" in w:
+                rotation = pin.rpy.rpyToMatrix(*_vector(w["rpy"], 3, where, "rpy", source))
+            start = seed if seed is not None else _middle(arm)
+            found = inverse_kinematics(arm, xyz, start, rotation)
+            if not found.success:
+                raise CycleError(f"cycle {source}: {where} at {xyz.tolist()} m: the IK finds no "
+                                 f"configuration (error {found.error:.3g})")  # fmt: skip
+            q = found.q
+        bad = np.flatnonzero((q < lower - 1e-9) | (q > upper + 1e-9))
+        if bad.size:
+            j = int(bad[0])
+            raise CycleError(
+                f"cycle {source}: {where}: joint {arm.joint_names[j]} at {q[j]:.4g} is "
+                f"outside its range [{lower[j]:g}, {upper[j]:g}]"
+            )
+        out[name] = q
+        seed = q
+    return out
+
+
+def _middle(arm: Arm) -> np.ndarray:
+    from .default_task import middle
+
+    return middle(arm)
+
+
+def _quintic(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return (10 * t**3 - 15 * t**4 + 6 * t**5, 30 * t**2 - 60 * t**3 + 30 * t**4,
+            60 * t - 180 * t**2 + 120 * t**3)  # fmt: skip
+
+
+def _linear(arm: Arm, seg: Segment, source: str) -> Segment:
+    """The straight line of the payload frame from the segment's start to its end, the
+    orientation by slerp, s(t) a quintic, the joints by IK at every sample."""
+    from scipy.interpolate import make_interp_spline
+
+    from robot.ik import inverse_kinematics
+
+    model = arm.model
+    data = model.createData()
+
+    def pose(q: np.ndarray) -> pin.SE3:
+        pin.framesForwardKinematics(model, data, q)
+        return data.oMf[arm.payload_frame_id].copy()
+
+    a, b = pose(seg.q0), pose(seg.qf)
+    n = max(3, round(seg.duration / SAMPLE) + 1)
+    t = np.linspace(0.0, seg.duration, n)
+    s = _quintic(t / seg.duration)[0]
+    qs = np.empty((n, arm.nv))
+    qs[0] = seg.q0
+    turn = pin.log3(a.rotation.T @ b.rotation)
+    for k in range(1, n):
+        target = a.translation + s[k] * (b.translation - a.translation)
+        rotation = a.rotation @ pin.exp3(s[k] * turn)
+        found = inverse_kinematics(arm, target, qs[k - 1], rotation, restarts=0)
+        step = np.abs(found.q - qs[k - 1]).max() if found.success else np.inf
+        if not found.success or step > JUMP:
+            why = (
+                "the IK finds no configuration" if not found.success
+                else f"the joints jump by {step:.3g} rad (a singularity or the workspace's edge)"
+            )  # fmt: skip
+            raise CycleError(
+                f"cycle {source}: segment {seg.name}: the line leaves the reachable, "
+                f"singularity-free workspace at t = {t[k]:.3f} s, {target.round(4).tolist()} "
+                f"m: {why}"
+            )
+        qs[k] = found.q
+    if np.abs(qs[-1] - seg.qf).max() > 1e-6:  # another branch than the end waypoint's
+        raise CycleError(f"cycle {source}: segment {seg.name}: the line ends on another IK "
+                         f"branch than waypoint {seg.end!r}'s joints")  # fmt: skip
+    qs[-1] = seg.qf
+    rest = [(1, np.zeros(arm.nv)), (2, np.zeros(arm.nv))]  # at rest at both ends
+    spline = make_interp_spline(t, qs, k=5, bc_type=(rest, rest))
+    v, acc = spline.derivative(1)(t), spline.derivative(2)(t)
+    return Segment(seg.index, seg.start, seg.end, seg.kind, seg.duration, seg.carry, seg.dwell,
+                   seg.q0, seg.qf, (t, qs, v, acc))  # fmt: skip

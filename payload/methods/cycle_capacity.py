@@ -1,0 +1,129 @@
+"""The capacity of a cycle (:mod:`payload.cycle`): the smallest over its carrying segments,
+each a method's capacity for that segment alone; the binding segment named. A segment that
+carries nothing must still be feasible empty (its motion at zero payload): else the cycle is
+infeasible whatever it carries."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from robot import Arm, MotorLimits
+
+from ..capacity import Binding, Capacity
+from ..cycle import Cycle, Segment
+from ..exceptions import InfeasibleAtZero, PayloadError
+from ..status import Status
+from ..task import Task
+
+CYCLE_METHODS = ("trajectory", "path", "static")
+PATH_POINTS = 60
+"""Points of a linear segment's joint path given to toppra (a spline through them)."""
+
+
+@dataclass(frozen=True, eq=False)
+class CycleCapacity:
+    """The cycle's capacity (kg; None where there is none), its status, the binding
+    segment, and each segment's own answer (``rows``: (segment, Capacity)), carrying or
+    not."""
+
+    method: str
+    status: Status
+    capacity: float | None
+    binding: Binding
+    rows: tuple[tuple[Segment, Capacity], ...]
+    wall_time: float
+
+    def to_dict(self) -> dict:
+        return {
+            "method": self.method, "status": self.status, "capacity": self.capacity,
+            "binding": self.binding.to_dict(), "wall_time": self.wall_time,
+            "segments": [{"segment": s.name, "kind": s.kind, "duration": s.duration,
+                          "carry": s.carry, "dwell": s.dwell, "status": c.status,
+                          "capacity": c.capacity, "binding": c.binding.to_dict()}
+                         for s, c in self.rows],
+        }  # fmt: skip
+
+
+def segment_capacity(arm: Arm, seg: Segment, method: str, motor: MotorLimits,
+                     limits: bool, resolution: float) -> Capacity:  # fmt: skip
+    """``method``'s capacity of one segment alone (rest to rest)."""
+    from .holding import at_rest
+    from .path import path_capacity
+    from .registry import capacity
+    from .trajectory import trajectory_capacity
+
+    task = Task(seg.q0, seg.qf, seg.duration, limits=limits)
+    start = time.perf_counter()
+    if seg.kind == "joint" or method == "static":
+        if method == "static":
+            try:
+                found = at_rest(arm, task, motor)
+            except InfeasibleAtZero as exc:
+                return Capacity.infeasible(method, str(exc), time.perf_counter() - start)
+            return Capacity(method, Status.FOUND, found.capacity,
+                            Binding(found.binding_joint, found.binding_time,
+                                    "holding the payload at rest"), None,
+                            time.perf_counter() - start, 0, found)  # fmt: skip
+        return capacity(arm, task, method, motor=motor, resolution=resolution)
+    t, q, v, a = seg.samples  # type: ignore[misc]
+    try:
+        if method == "trajectory":
+            found = trajectory_capacity(arm, t, q, v, a, motor, limits=limits)
+            joint, when = found.binding_joint, found.binding_time
+            return Capacity(method, Status.FOUND, found.capacity,
+                            Binding(joint, when, "the motor bound along the line"), None,
+                            time.perf_counter() - start, 0, found)  # fmt: skip
+        # the line's points evenly along it (the samples are even in time, the quintic's
+        # s(t) bunches them at the ends: toppra's spline through those would swing)
+        tau = t / t[-1]
+        s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
+        pick = np.unique(np.searchsorted(s, np.linspace(0.0, 1.0, PATH_POINTS)).clip(0, t.size - 1))
+        found = path_capacity(arm, task, waypoints=q[pick], motor=motor, resolution=resolution)
+        return Capacity(method, found.status, found.capacity,
+                        Binding(found.binding_joint, found.binding_time, found.binding_reason),
+                        None, time.perf_counter() - start, 0, found)  # fmt: skip
+    except InfeasibleAtZero as exc:
+        return Capacity.infeasible(method, str(exc), time.perf_counter() - start)
+
+
+def cycle_capacity(arm: Arm, cycle: Cycle, method: str = "trajectory", *,
+                   motor: MotorLimits | None = None, limits: bool = True,
+                   resolution: float = 0.01) -> CycleCapacity:  # fmt: skip
+    """The cycle's capacity by ``method`` (trajectory, path or static; module)."""
+    if method not in CYCLE_METHODS:
+        raise PayloadError(
+            f"a cycle's capacity is by {', '.join(CYCLE_METHODS)} (--method); the closed loop "
+            f"along a whole cycle is not built, got {method!r}"
+        )
+    start = time.perf_counter()
+    motor = motor if motor is not None else arm.motor_limits()
+    rows = []
+    best: tuple[float, Segment, Capacity] | None = None
+    for seg in cycle.segments:
+        if not seg.carry and method == "path":  # empty: checked by the trajectory method
+            found = segment_capacity(arm, seg, "trajectory", motor, limits, resolution)
+        else:
+            found = segment_capacity(arm, seg, method, motor, limits, resolution)
+        rows.append((seg, found))
+        if found.status == Status.INFEASIBLE_AT_ZERO:
+            why = f"segment {seg.name} is infeasible even empty: {found.binding.reason}"
+            return CycleCapacity(method, Status.INFEASIBLE_AT_ZERO, None,
+                                 Binding(None, None, why), tuple(rows),
+                                 time.perf_counter() - start)  # fmt: skip
+        if seg.carry and found.capacity is not None and math.isfinite(found.capacity):
+            if best is None or found.capacity < best[0]:
+                best = (found.capacity, seg, found)
+    wall = time.perf_counter() - start
+    if best is None:
+        return CycleCapacity(method, Status.UNBOUNDED, math.inf,
+                             Binding(None, None, "no carrying segment loads the motors"),
+                             tuple(rows), wall)  # fmt: skip
+    m, seg, found = best
+    status = found.status if not found.status.is_answer else Status.FOUND
+    binding = Binding(found.binding.joint, found.binding.time,
+                      f"segment {seg.name}: {found.binding.reason}")  # fmt: skip
+    return CycleCapacity(method, status, m, binding, tuple(rows), wall)

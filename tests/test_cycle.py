@@ -1,0 +1,208 @@
+"""Cycles (payload.cycle): waypoints, joint and straight-line segments, carry and dwell; the
+capacity of a cycle as the smallest over its carrying segments."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from payload.cycle import CycleError, read_cycle
+from payload.methods.cycle_capacity import cycle_capacity
+from payload.methods.registry import run
+from payload.setup import from_options
+from robot import Arm
+
+HOME = [0.0, -1.2, 1.5, -1.9, -1.57, 0.0]
+ABOVE = [0.6, -1.0, 1.2, -1.8, -1.57, 0.0]
+PICK = [0.6, -0.9, 1.3, -2.0, -1.57, 0.0]
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    return Arm.from_example_robot_data("ur5")
+
+
+def _file(tmp_path, text, name="cycle.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def _q(name, q):
+    return f'[[waypoint]]\nname = "{name}"\nq = {list(q)}\n'
+
+
+PICK_CYCLE = (
+    _q("home", HOME)
+    + _q("above", ABOVE)
+    + _q("pick", PICK)
+    + """
+[[segment]]
+from = "home"
+to = "above"
+duration = 1.2
+[[segment]]
+to = "pick"
+kind = "linear"
+duration = 0.6
+dwell = 0.3
+[[segment]]
+to = "above"
+kind = "linear"
+duration = 0.6
+carry = true
+[[segment]]
+to = "home"
+duration = 1.2
+carry = true
+"""
+)
+
+
+@pytest.mark.parametrize("method", ["trajectory", "path", "static"])
+def test_a_cycle_of_one_joint_segment_is_todays_task(ur5, tmp_path, method):
+    """To the bit, for each method."""
+    text = _q("a", HOME) + _q("b", ABOVE) + (
+        '[[segment]]\nfrom = "a"\nto = "b"\nduration = 1.5\ncarry = true\n')  # fmt: skip
+    cycle = read_cycle(_file(tmp_path, text), ur5)
+    found = cycle_capacity(ur5, cycle, method)
+    today = run(from_options(robot="ur5", q0=HOME, qf=ABOVE, duration=1.5), method)
+    assert found.capacity == today.capacity
+    assert found.status == today.status
+
+
+def test_a_linear_segment_keeps_the_payload_frame_on_the_line(ur5, tmp_path):
+    """At every sample the payload frame is within 0.1 mm of the straight line at the
+    quintic's s(t) and within 0.1 mrad of the slerp (forward kinematics, Pinocchio's own)."""
+    cycle = read_cycle(_file(tmp_path, PICK_CYCLE), ur5)
+    seg = cycle.segments[1]
+    t, q, v, a = seg.samples
+    model, data = ur5.model, ur5.model.createData()
+
+    def pose(x):
+        pin.framesForwardKinematics(model, data, x)
+        return data.oMf[ur5.payload_frame_id].copy()
+
+    p0, p1 = pose(seg.q0), pose(seg.qf)
+    turn = pin.log3(p0.rotation.T @ p1.rotation)
+    tau = t / t[-1]
+    s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
+    worst_p = worst_r = 0.0
+    for k in range(t.size):
+        here = pose(q[k])
+        line = p0.translation + s[k] * (p1.translation - p0.translation)
+        slerp = p0.rotation @ pin.exp3(s[k] * turn)
+        worst_p = max(worst_p, float(np.linalg.norm(here.translation - line)))
+        worst_r = max(worst_r, float(np.linalg.norm(pin.log3(slerp.T @ here.rotation))))
+    assert worst_p <= 1e-4 and worst_r <= 1e-4, (worst_p, worst_r)
+    # at rest at both ends (the spline's end conditions, to its evaluation's rounding)
+    assert np.allclose(v[[0, -1]], 0.0, atol=1e-9) and np.allclose(a[[0, -1]], 0.0, atol=1e-7)
+
+
+def test_the_cycles_capacity_is_the_smallest_carrying_segments(ur5, tmp_path):
+    """The smallest over the carrying segments, the binding segment named; the empty ones
+    do not limit it; trajectory <= path <= static on every carrying segment."""
+    cycle = read_cycle(_file(tmp_path, PICK_CYCLE), ur5)
+    found = {m: cycle_capacity(ur5, cycle, m) for m in ("trajectory", "path", "static")}
+    for method, result in found.items():
+        carried = [c.capacity for s, c in result.rows if s.carry]
+        assert result.capacity == min(carried), method
+        assert "segment 3" in result.binding.reason or "segment 4" in result.binding.reason
+    for k in (2, 3):
+        t, p, s = (found[m].rows[k][1].capacity for m in ("trajectory", "path", "static"))
+        assert t <= p + 1e-9 <= s + 2e-9
+    assert cycle.period == pytest.approx(1.2 + 0.6 + 0.3 + 0.6 + 1.2)
+
+
+def test_a_cartesian_waypoint_is_solved_by_the_ik(ur5, tmp_path):
+    model, data = ur5.model, ur5.model.createData()
+    pin.framesForwardKinematics(model, data, np.array(PICK))
+    target = data.oMf[ur5.payload_frame_id]
+    rpy = pin.rpy.matrixToRpy(target.rotation)
+    text = (_q("above", ABOVE) + '[[waypoint]]\nname = "pick"\n'
+            f"xyz = {target.translation.tolist()}\nrpy = {rpy.tolist()}\n"
+            '[[segment]]\nfrom = "above"\nto = "pick"\nkind = "linear"\nduration = 0.6\n'
+            "carry = true\n")  # fmt: skip
+    cycle = read_cycle(_file(tmp_path, text), ur5)
+    pin.framesForwardKinematics(model, data, cycle.waypoints["pick"])
+    here = data.oMf[ur5.payload_frame_id]
+    assert np.linalg.norm(here.translation - target.translation) < 1e-8
+    assert np.linalg.norm(pin.log3(here.rotation.T @ target.rotation)) < 1e-8
+
+
+BAD = {
+    "unknown waypoint": ('[[segment]]\nfrom = "a"\nto = "nowhere"\nduration = 1\ncarry = true\n',
+                         "'nowhere' is no waypoint"),
+    "no duration": ('[[segment]]\nfrom = "a"\nto = "b"\ncarry = true\n', "needs a duration"),
+    "carry not bool": ('[[segment]]\nfrom = "a"\nto = "b"\nduration = 1\ncarry = "yes"\n',
+                       "carry must be true or false"),
+    "unknown key": ('[[segment]]\nfrom = "a"\nto = "b"\nduration = 1\ncarry = true\nspeed = 2\n',
+                    "unknown key 'speed'"),
+    "nothing carried": ('[[segment]]\nfrom = "a"\nto = "b"\nduration = 1\n', "no segment carries"),
+    "to itself": ('[[segment]]\nfrom = "a"\nto = "a"\nduration = 1\ncarry = true\n',
+                  "to itself"),
+    "bad kind": ('[[segment]]\nfrom = "a"\nto = "b"\nkind = "arc"\nduration = 1\ncarry = true\n',
+                 "kind must be 'joint' or 'linear'"),
+    "negative duration": ('[[segment]]\nfrom = "a"\nto = "b"\nduration = -1\ncarry = true\n',
+                          "duration must be a number"),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_a_bad_cycle_file_is_one_line_naming_what(ur5, tmp_path, case):
+    text, words = BAD[case]
+    path = _file(tmp_path, _q("a", HOME) + _q("b", ABOVE) + text)
+    with pytest.raises(CycleError, match=words) as caught:
+        read_cycle(path, ur5)
+    assert "\n" not in str(caught.value)
+
+
+def test_a_waypoint_needs_q_or_xyz_and_a_line_must_stay_reachable(ur5, tmp_path):
+    with pytest.raises(CycleError, match=r"needs q \(joints\) or xyz"):
+        read_cycle(_file(tmp_path, '[[waypoint]]\nname = "a"\nq = [0,0,0,0,0,0]\n'
+                                   "xyz = [0.3, 0, 0.3]\n"), ur5)  # fmt: skip
+    with pytest.raises(CycleError, match="the IK finds no configuration"):
+        read_cycle(_file(tmp_path, _q("a", HOME) + '[[waypoint]]\nname = "far"\n'
+                         "xyz = [3.0, 0.0, 0.5]\n[[segment]]\nfrom = \"a\"\nto = \"far\"\n"
+                         "duration = 1\ncarry = true\n"), ur5)  # fmt: skip
+
+
+def test_the_cli_runs_a_cycle_and_refuses_a_move_with_it(tmp_path):
+    path = _file(tmp_path, PICK_CYCLE)
+
+    def cli(*args):
+        command = [sys.executable, "-m", "payload", "--robot", "ur5", "--cycle", str(path)]
+        return subprocess.run([*command, *args], capture_output=True, text=True, timeout=120)
+
+    r = cli("--json")
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    assert data["result"]["method"] == "trajectory" and len(data["result"]["segments"]) == 4
+    assert data["period"] == pytest.approx(3.9)
+    r = cli()
+    assert "cycle capacity" in r.stdout and "segment 3" in r.stdout
+    for args, words in ((("--q0=0,0,0,0,0,0",), "--q0 is for a single move"),
+                        (("--method", "optimal"), "not built")):  # fmt: skip
+        r = cli(*args)
+        assert r.returncode != 0 and words in r.stderr and r.stderr.count("\n") == 1, r.stderr
+
+
+_ALPHABET = '[]=."\n abcdefghijklmnopqrstuvwxyz0123456789-,'
+
+
+@settings(max_examples=40, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])  # fmt: skip
+@given(st.one_of(st.binary(max_size=400), st.text(alphabet=_ALPHABET, max_size=400)))
+def test_any_bytes_as_a_cycle_file_give_a_cycle_or_one_error(ur5, tmp_path, data):
+    raw = data.encode() if isinstance(data, str) else data
+    path = tmp_path / "fuzz.toml"
+    path.write_bytes(raw)
+    try:
+        read_cycle(path, ur5)
+    except CycleError as exc:
+        assert "\n" not in str(exc)
