@@ -206,3 +206,28 @@ def test_any_bytes_as_a_cycle_file_give_a_cycle_or_one_error(ur5, tmp_path, data
         read_cycle(path, ur5)
     except CycleError as exc:
         assert "\n" not in str(exc)
+
+
+def test_the_shortest_cycle_is_dual_to_the_cycles_capacity(ur5, tmp_path):
+    """--fastest on a cycle: each segment's shortest duration at the payload (the carrying
+    ones), and the cycle rewritten with those durations carries that payload: exactly on a
+    joint segment, to the sampling on a linear one (its IK samples fall elsewhere along the
+    line at another duration)."""
+    from payload.methods.cycle_capacity import cycle_fastest
+
+    cycle = read_cycle(_file(tmp_path, PICK_CYCLE), ur5)
+    rows, period = cycle_fastest(ur5, cycle, 8.0)
+    assert period == pytest.approx(sum(f.duration + s.dwell for s, f in rows))
+    durations = [f.duration for _, f in rows]
+    text = PICK_CYCLE
+    for old, new in zip(("1.2", "0.6", "0.6", "1.2"), durations, strict=True):
+        text = text.replace(f"duration = {old}\n", f"duration = {new!r}\nX", 1)
+    fast = read_cycle(_file(tmp_path, text.replace("\nX", "\n"), "fast.toml"), ur5)
+    found = cycle_capacity(ur5, fast, "trajectory")
+    carried = {s.index: c.capacity for s, c in found.rows if s.carry}
+    assert carried[3] == pytest.approx(8.0, rel=1e-6)  # joint: exact
+    assert carried[2] == pytest.approx(8.0, rel=2e-3)  # linear: to its samples
+    r = subprocess.run([sys.executable, "-m", "payload", "--robot", "ur5", "--cycle",
+                        str(_file(tmp_path, PICK_CYCLE)), "--fastest", "--payload", "8"],
+                       capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert r.returncode == 0 and f"shortest cycle {period:.4f} s" in r.stdout, r.stderr

@@ -60,10 +60,10 @@ def _main(args: argparse.Namespace) -> int:
         return _describe(args)
     if args.all:
         return _main_all(args)
-    if args.fastest or args.payload is not None:
-        return _main_fastest(args)
     if args.cycle is not None:
         return _main_cycle(args)
+    if args.fastest or args.payload is not None:
+        return _main_fastest(args)
     if args.method == "all":
         return _main_methods(args)
     return _main_one(args)
@@ -77,12 +77,14 @@ def _main_cycle(args: argparse.Namespace) -> int:
     given = [f for f in ("q0", "qf", "duration", "goal", "start") if getattr(args, f, None)]
     if given:
         raise PayloadError(f"--cycle gives the motion; --{given[0]} is for a single move")
-    if args.fastest or args.out is not None:
-        raise PayloadError("--cycle answers its capacity; --fastest and --out are for a move")
+    if args.out is not None:
+        raise PayloadError("--cycle prints a table; --out writes one move's result set")
     method = "trajectory" if args.method == "bisection" else args.method
     name = scenario_name(args)
     setup = _setup(args, None if name is None else get_scenario(name))
     cycle = read_cycle(args.cycle, setup.arm)
+    if args.fastest or args.payload is not None:
+        return _cycle_fastest(args, setup, cycle, method)
     found = cycle_capacity(
         setup.arm, cycle, method, motor=setup.motor, limits=setup.task.limits,
         resolution=setup.search.resolution,
@@ -143,6 +145,40 @@ def _main_methods(args: argparse.Namespace) -> int:
         "(the straight path against any); static bounds them all (holding at rest)"
     )
     return 0 if status == "found" else 3
+
+
+def _cycle_fastest(args: argparse.Namespace, setup: Setup, cycle, method: str) -> int:
+    """``--cycle F --fastest --payload M``: each segment's shortest duration and the cycle
+    time (the trajectory method's, exact)."""
+    from ..methods.cycle_capacity import cycle_fastest
+
+    if not args.fastest or args.payload is None:
+        raise PayloadError("--fastest and --payload M (kg) go together")
+    if method != "trajectory":
+        raise PayloadError(f"a cycle's shortest durations are the trajectory method's (exact); "
+                           f"--method {method} is not built for them")  # fmt: skip
+    rows, period = cycle_fastest(setup.arm, cycle, float(args.payload), motor=setup.motor,
+                                 limits=setup.task.limits)  # fmt: skip
+    code = 0 if period is not None else 3
+    if args.json:
+        print(to_json({"status": "found" if period is not None else "infeasible",
+                       "cycle": str(args.cycle), "payload": args.payload, "period": period,
+                       "segments": [{"segment": s.name, "carry": s.carry, "dwell": s.dwell,
+                                     **f.to_dict()} for s, f in rows]}))  # fmt: skip
+        return code
+    print(f"{setup.arm.name}: cycle {args.cycle}, carrying {args.payload:g} kg where it "
+          "carries; the trajectory method's shortest durations")  # fmt: skip
+    width = max(len(s.name) for s, _ in rows)
+    print(f"{'segment':{width}s}  {'carry':5s} {'shortest [s]':>13s} {'dwell':>6s}  binding")
+    for s, f in rows:
+        print(f"{s.name:{width}s}  {'yes' if s.carry else 'no':5s} {f.cell():>13s} "
+              f"{s.dwell:6.3g}  {f.binding.short()}")  # fmt: skip
+    if period is not None:
+        print(f"shortest cycle {period:.4f} s (the file's: {cycle.period:g} s)")
+    else:
+        bad = next(f for _, f in rows if f.duration is None)
+        print(f"max-payload: infeasible: {bad.binding.reason}", file=sys.stderr)
+    return code
 
 
 def _main_fastest(args: argparse.Namespace) -> int:

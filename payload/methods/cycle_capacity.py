@@ -90,6 +90,29 @@ def segment_capacity(arm: Arm, seg: Segment, method: str, motor: MotorLimits,
         return Capacity.infeasible(method, str(exc), time.perf_counter() - start)
 
 
+def cycle_fastest(arm: Arm, cycle: Cycle, payload: float, *,
+                  motor: MotorLimits | None = None, limits: bool = True):  # fmt: skip
+    """Each segment's shortest duration by the trajectory method (the carrying ones with
+    ``payload`` kg, the others empty; a linear segment's IK path scaled in time, exact at
+    its samples) and the cycle time: their sum and the dwells. ``(rows, period or None)``."""
+    from .fastest import Outcome, fastest_samples, fastest_trajectory
+
+    motor = motor if motor is not None else arm.motor_limits()
+    rows = []
+    for seg in cycle.segments:
+        m = payload if seg.carry else 0.0
+        if seg.kind == "joint":
+            found = fastest_trajectory(arm, seg.q0, seg.qf, m, motor, limits)
+        else:
+            t, q, v, a = seg.samples  # type: ignore[misc]
+            span = t[-1]
+            found = fastest_samples(arm, t / span, q, v * span, a * span**2, m, motor, limits)
+        rows.append((seg, found))
+    ok = all(f.status == Outcome.FOUND for _, f in rows)
+    period = sum(f.duration + s.dwell for s, f in rows) if ok else None
+    return rows, period
+
+
 def cycle_capacity(arm: Arm, cycle: Cycle, method: str = "trajectory", *,
                    motor: MotorLimits | None = None, limits: bool = True,
                    resolution: float = 0.01) -> CycleCapacity:  # fmt: skip

@@ -138,6 +138,62 @@ def fastest_trajectory(
                    time.perf_counter() - start, SAMPLES)  # fmt: skip
 
 
+def fastest_samples(arm: Arm, tau: np.ndarray, q: np.ndarray, dq: np.ndarray,
+                    ddq: np.ndarray, payload: float, motor: MotorLimits | None = None,
+                    limits: bool = True, method: str = "trajectory") -> Fastest:  # fmt: skip
+    """The shortest T of a sampled path timed as given on [0, 1] (``tau`` (N,), ``q``
+    and its τ-derivatives ``dq``, ``ddq`` (N, nv)) and scaled to T: q(t) = Q(t / T). The
+    closed form of :func:`fastest_trajectory` at the samples (ideal drives), else bisected
+    on the trajectory verdict of the scaled samples."""
+    from ..exceptions import InfeasibleAtZero
+    from .trajectory import trajectory_capacity
+
+    start = time.perf_counter()
+    motor = motor if motor is not None else arm.motor_limits()
+    names = arm.joint_names
+    vmax = arm.velocity_limits
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slowest = np.where(np.isfinite(vmax), np.abs(dq).max(axis=0) / vmax, 0.0)
+    if arm.drives.has_friction or not motor.is_constant:
+        calls = [0]
+
+        def feasible(duration: float) -> bool:
+            calls[0] += 1
+            try:
+                found = trajectory_capacity(arm, tau * duration, q, dq / duration,
+                                            ddq / duration**2, motor, limits=limits)  # fmt: skip
+            except (InfeasibleAtZero, PayloadError, ValueError):
+                return False
+            return found.capacity >= payload
+
+        return search_duration(method, payload, feasible, 1.0, start,
+                               "the motor bound along the path (with the drives)",
+                               lambda: calls[0], tolerance=1e-9)  # fmt: skip
+    moving = arm.torques(q, dq, ddq, payload)
+    g = arm.torques(q, np.zeros_like(q), np.zeros_like(q), payload)
+    if np.any(np.abs(g) > motor.stall * (1 + 1e-12)):
+        k, i = np.unravel_index(np.argmax(np.abs(g) / motor.stall), g.shape)
+        return Fastest(method, payload, Outcome.INFEASIBLE, None,
+                       Binding(names[i], None, f"the motors cannot hold {payload:g} kg at "
+                               f"s = {tau[k]:.3f} of the path: no duration does it"),
+                       time.perf_counter() - start)  # fmt: skip
+    a = moving - g
+    with np.errstate(divide="ignore", invalid="ignore"):
+        need = np.where(np.abs(a) > 0, np.abs(a) / np.maximum(motor.stall - np.sign(a) * g,
+                                                              1e-300), 0.0)  # fmt: skip
+    k, i = np.unravel_index(np.argmax(need), need.shape)
+    duration = math.sqrt(float(need[k, i]))
+    joint, where, reason = names[i], float(tau[k]), "the motor bound along the path"
+    j = int(np.argmax(slowest))
+    if limits and slowest[j] > duration:
+        duration, joint = float(slowest[j]), names[j]
+        where = float(tau[int(np.argmax(np.abs(dq[:, j])))])
+        reason = f"joint {names[j]}'s velocity limit"
+    return Fastest(method, payload, Outcome.FOUND, duration,
+                   Binding(joint, where * duration, reason), time.perf_counter() - start,
+                   int(tau.size))  # fmt: skip
+
+
 def _bisected(arm, q0, qf, payload, motor, limits, start) -> Fastest:
     """The shortest T on the trajectory method's verdict (friction, speed-torque motors)."""
     from .trajectory import quintic_capacity
