@@ -527,3 +527,24 @@ def test_any_text_after_an_rtde_header_gives_a_log_or_one_error(arms, tmp_path, 
         read_any(path, arms["ur5"])
     except LogError as exc:
         assert "\n" not in str(exc)
+
+
+def test_poorly_identified_quantities_are_named(arms, motions):
+    """An exact log names none; with torque noise of 5 % of the limits the inertia about the
+    COG is named, each entry with its σ above 30 % of the largest principal moment; the
+    unscaled condition number is given beside the scaled one."""
+    arm = arms["ur5"]
+    exact = identify(arm, _log(arm, motions["ur5"]))
+    assert exact.weak == () and exact.condition_unscaled > exact.condition
+    base = _log(arm, motions["ur5"])
+    rng = np.random.default_rng(3)
+    shaken = base.tau + rng.normal(size=base.tau.shape) * 0.05 * arm.effort_limit
+    noisy = log_from_arrays(arm, base.t, base.q, shaken)
+    found = identify(arm, noisy)
+    names = [w.split(" (")[0] for w in found.weak]
+    assert {"ixx", "iyy"} <= set(names), found.weak
+    scale = np.abs(found.inertia[:3]).max()
+    for name, s in zip(("ixx", "iyy", "izz", "ixy", "ixz", "iyz"), found.std["inertia"],
+                       strict=True):  # fmt: skip
+        assert (name in names) == (s > 0.3 * scale)
+    assert any("identifies these poorly" in n for n in found.notes)

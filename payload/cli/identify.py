@@ -128,7 +128,8 @@ def _identify(args: argparse.Namespace) -> int:
     print(f"{arm.name}, payload at {arm.payload_frame}: {found.samples} samples"
           + (f", filtered at {found.cutoff:g} Hz" if found.cutoff else "")
           + (", less the tare log" if found.mode == "tare" else "")
-          + f", condition number {found.condition:.3g}")  # fmt: skip
+          + f", condition number {found.condition:.3g} (columns scaled to unit norm; "
+          f"{found.condition_unscaled:.3g} unscaled)")  # fmt: skip
     for line in _table(found):
         print(line)
     for note in found.notes:

@@ -40,6 +40,8 @@ NULL_TOLERANCE = 1e-6
 POOR_CONDITION = 1e3
 """A condition number above this is reported as a poorly exciting log."""
 PARAMETERS = ("mass", "m*cx", "m*cy", "m*cz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+WEAK = 0.3
+"""A quantity whose σ exceeds this share of its scale is reported as poorly identified."""
 """π in Pinocchio's order (the inertia about the payload frame's origin)."""
 
 
@@ -78,6 +80,13 @@ class Identification:
     answer."""
     limits: tuple[str, ...] = ()
     """What leaves the fit unbounded (too few samples)."""
+    weak: tuple[str, ...] = ()
+    """Quantities the motion identifies poorly: their σ above :data:`WEAK` of their scale
+    (the mass's, the COG's with a 1 cm floor, the largest principal inertia's)."""
+    condition_unscaled: float = math.nan
+    """The condition number of the weighted regressor's own columns (not scaled to unit
+    norm): how far apart the parameters' units and excitation are; :attr:`condition` is
+    the scaled one's, which judges the motion."""
 
     @property
     def identified(self) -> bool:
@@ -126,6 +135,8 @@ class Identification:
             "mode": self.mode,
             "mismatch": list(self.mismatch),
             "limits": list(self.limits),
+            "weak": list(self.weak),
+            "condition_unscaled": self.condition_unscaled,
         }
         load = self.load()
         if load is not None:
@@ -201,6 +212,8 @@ def _identify(
     qtb = augmented[:p, p]
     excited = s > NULL_TOLERANCE * s[0]
     condition = float(s[0] / s[-1]) if s[-1] > 0 else math.inf
+    own = np.linalg.svd(augmented[:p, :p] * scale[None, :], compute_uv=False)
+    condition_unscaled = float(own[0] / own[-1]) if own[-1] > 0 else math.inf
     null = vt[~excited]
     blind = np.linalg.norm(null, axis=0) > 0.1 if null.size else np.zeros(p, dtype=bool)
     x = (vt[excited].T @ ((ur[:, excited].T @ qtb) / s[excited])) / scale
@@ -235,11 +248,36 @@ def _identify(
     from .misfit import diagnose
 
     mismatch, limits = diagnose(arm, log, prepared, rms, mass, com, p, tare is not None)
+    weak = _weak(mass, com, inertia, std)
+    if weak:
+        notes.append("the motion identifies these poorly (σ above "
+                     f"{100 * WEAK:.0f} % of their scale): {', '.join(weak)}; a longer or "
+                     "richer excitation sharpens them (max-payload excite)")  # fmt: skip
     return Identification(
         mass, com, inertia, std, dict(zip(arm.joint_names, rms.tolist(), strict=True)),
         condition, names, projected, samples, prepared.cutoff, pi, frictions, tuple(notes),
         armature, "model" if tare is None else "tare", tuple(mismatch), tuple(limits),
+        tuple(weak), condition_unscaled,
     )  # fmt: skip
+
+
+def _weak(mass, com, inertia, std) -> list[str]:
+    """The quantities whose σ exceeds :data:`WEAK` of their scale (see the field)."""
+    out = []
+    if mass is not None and std["mass"] is not None and std["mass"] > WEAK * abs(mass):
+        out.append(f"mass ({mass:.4g} ± {std['mass']:.2g} kg)")
+    if com is not None and std["com"] is not None:
+        scale = max(float(np.linalg.norm(com)), 0.01)
+        for axis, c, s in zip("xyz", com, std["com"], strict=True):
+            if s > WEAK * scale:
+                out.append(f"com {axis} ({1e3 * c:.3g} ± {1e3 * s:.2g} mm)")
+    if inertia is not None and std["inertia"] is not None:
+        scale = max(float(np.max(np.abs(inertia[:3]))), 1e-12)
+        for name, value, s in zip(("ixx", "iyy", "izz", "ixy", "ixz", "iyz"), inertia,
+                                  std["inertia"], strict=True):  # fmt: skip
+            if s > WEAK * scale:
+                out.append(f"{name} ({value:.3g} ± {s:.2g} kg m^2)")
+    return out
 
 
 def _correlation_time(residual: np.ndarray) -> float:
