@@ -442,19 +442,25 @@ struct Loop {
     }
   }
 
+  // The motor's switching rows for the torque `torque` at x (the generic form: the bounds
+  // +-K1 - K2 v, and for the current-limited drive both lines and v_i itself).
+  void motor_switch(const VectorXd& torque, const VectorXd& x, VectorXd& out) const {
+    for (int i = 0; i < n; ++i) {
+      const double v = x[n + i], line = motor.slope[i] * v;
+      out[i] = motor.stall[i] - line - torque[i];
+      out[n + i] = torque[i] + motor.stall[i] + line;
+      if (limited) {
+        out[2 * n + i] = motor.stall[i] - torque[i];
+        out[3 * n + i] = torque[i] + motor.stall[i];
+        out[4 * n + i] = v;
+      }
+    }
+  }
+
   void g(double t, const VectorXd& x, VectorXd& out) {
     if (sampled) {  // the held torque against bounds that move with v
       out.resize(motor_rows_sampled());
-      for (int i = 0; i < n; ++i) {
-        const double v = x[n + i], line = motor.slope[i] * v;
-        out[i] = motor.stall[i] - line - held[i];
-        out[n + i] = held[i] + motor.stall[i] + line;
-        if (limited) {
-          out[2 * n + i] = motor.stall[i] - held[i];
-          out[3 * n + i] = held[i] + motor.stall[i];
-          out[4 * n + i] = v;
-        }
-      }
+      motor_switch(held, x, out);
       return;
     }
     if (constant) {
@@ -468,16 +474,7 @@ struct Loop {
       out[m + static_cast<long>(j)] = bound_rows[j].second * (x[2 * n] - bound_rows[j].first);
     if (motor.kind == MotorKind::none) return;
     demand(t, x, u);
-    for (int i = 0; i < n; ++i) {
-      const double v = x[n + i], line = motor.slope[i] * v;
-      out[i] = motor.stall[i] - line - u[i];
-      out[n + i] = u[i] + motor.stall[i] + line;
-      if (limited) {
-        out[2 * n + i] = motor.stall[i] - u[i];
-        out[3 * n + i] = u[i] + motor.stall[i];
-        out[4 * n + i] = v;
-      }
-    }
+    motor_switch(u, x, out);
   }
 
   // the blow-up check (adaptive/integrators.py: blowup_check); empty when the state is sane
