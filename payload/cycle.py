@@ -39,8 +39,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from adaptive import quintic
 from robot import Arm
 
+from .default_task import middle
 from .exceptions import PayloadError
 
 MAX_FILE_BYTES = 1_000_000
@@ -224,7 +226,7 @@ def _waypoints(raw: list, arm: Arm, source: str) -> dict[str, np.ndarray]:
             rotation = None
             if "rpy" in w:
                 rotation = pin.rpy.rpyToMatrix(*_vector(w["rpy"], 3, where, "rpy", source))
-            start = seed if seed is not None else _middle(arm)
+            start = seed if seed is not None else middle(arm)
             found = inverse_kinematics(arm, xyz, start, rotation)
             if not found.success:
                 raise CycleError(f"cycle {source}: {where} at {xyz.tolist()} m: the IK finds no "
@@ -242,15 +244,9 @@ def _waypoints(raw: list, arm: Arm, source: str) -> dict[str, np.ndarray]:
     return out
 
 
-def _middle(arm: Arm) -> np.ndarray:
-    from .default_task import middle
-
-    return middle(arm)
-
-
-def _quintic(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    return (10 * t**3 - 15 * t**4 + 6 * t**5, 30 * t**2 - 60 * t**3 + 30 * t**4,
-            60 * t - 180 * t**2 + 120 * t**3)  # fmt: skip
+def path_share(t: np.ndarray) -> np.ndarray:
+    """s(t / T) of a linear segment over its samples ``t`` (0 to T): the quintic's."""
+    return quintic([0.0], [1.0], float(t[-1])).sample(t)[0][:, 0]
 
 
 def _linear(arm: Arm, seg: Segment, source: str) -> Segment:
@@ -270,7 +266,7 @@ def _linear(arm: Arm, seg: Segment, source: str) -> Segment:
     a, b = pose(seg.q0), pose(seg.qf)
     n = max(3, round(seg.duration / SAMPLE) + 1)
     t = np.linspace(0.0, seg.duration, n)
-    s = _quintic(t / seg.duration)[0]
+    s = path_share(t)
     qs = np.empty((n, arm.nv))
     qs[0] = seg.q0
     turn = pin.log3(a.rotation.T @ b.rotation)

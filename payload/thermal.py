@@ -48,6 +48,16 @@ def rms_torque(arm: Arm, t: np.ndarray, q: np.ndarray, tau: np.ndarray, payload:
     return np.sqrt(energy / span)
 
 
+def hottest(arm: Arm, rms: np.ndarray) -> tuple[float, int]:
+    """(the largest RMS over continuous torque, its joint's index): 0 where no joint has a
+    continuous torque."""
+    continuous = arm.drives.continuous
+    finite = np.isfinite(continuous)
+    ratio = np.where(finite, rms / np.where(finite, continuous, 1.0), 0.0)
+    i = int(np.argmax(ratio))
+    return float(ratio[i]), i
+
+
 @dataclass(frozen=True)
 class ThermalCapacity:
     """The largest payload (kg) whose RMS torque over the cycle is within every joint's

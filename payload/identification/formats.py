@@ -251,7 +251,8 @@ def summary(path: str | Path, arm: Arm, log: MotionLog) -> LogSummary:
     dt = np.diff(log.t)
     median = float(np.median(dt))
     gaps = dt > 1.5 * median
-    return LogSummary(kind_of(path).upper() if kind_of(path) != "bag" else "ROS 2 bag",
+    kind = kind_of(path)
+    return LogSummary(kind.upper() if kind != "bag" else "ROS 2 bag",
                       tuple(arm.joint_names), int(log.t.size), 1.0 / median,
                       float(log.t[-1] - log.t[0]), int(gaps.sum()),
                       float(dt[gaps].max()) if gaps.any() else 0.0, log.v is not None)  # fmt: skip

@@ -108,11 +108,11 @@ def diagnose(arm: Arm, log: MotionLog, prepared: Prepared, residual_rms: np.ndar
     if com is not None:
         from ..describe import reach
 
-        far = float(np.linalg.norm(com))
-        if far > reach(arm):
+        far, longest = float(np.linalg.norm(com)), reach(arm)
+        if far > longest:
             mismatch.append(
                 f"the centre of mass is {far:.3g} m from the payload frame, beyond the arm's "
-                f"reach {reach(arm):.3g} m"
+                f"reach {longest:.3g} m"
             )
     need = SAMPLES_PER_PARAMETER * parameters
     if prepared.t.shape[0] < need:

@@ -14,7 +14,7 @@ import numpy as np
 from robot import Arm, MotorLimits
 
 from ..capacity import Binding, Capacity
-from ..cycle import Cycle, Segment
+from ..cycle import Cycle, Segment, path_share
 from ..exceptions import InfeasibleAtZero, PayloadError
 from ..status import Status
 from ..task import Task
@@ -51,23 +51,13 @@ class CycleCapacity:
 def segment_capacity(arm: Arm, seg: Segment, method: str, motor: MotorLimits,
                      limits: bool, resolution: float) -> Capacity:  # fmt: skip
     """``method``'s capacity of one segment alone (rest to rest)."""
-    from .holding import at_rest
     from .path import path_capacity
     from .registry import capacity
     from .trajectory import trajectory_capacity
 
     task = Task(seg.q0, seg.qf, seg.duration, limits=limits)
     start = time.perf_counter()
-    if seg.kind == "joint" or method == "static":
-        if method == "static":
-            try:
-                found = at_rest(arm, task, motor)
-            except InfeasibleAtZero as exc:
-                return Capacity.infeasible(method, str(exc), time.perf_counter() - start)
-            return Capacity(method, Status.FOUND, found.capacity,
-                            Binding(found.binding_joint, found.binding_time,
-                                    "holding the payload at rest"), None,
-                            time.perf_counter() - start, 0, found)  # fmt: skip
+    if seg.kind == "joint" or method == "static":  # static: holding at the ends alone
         return capacity(arm, task, method, motor=motor, resolution=resolution)
     t, q, v, a = seg.samples  # type: ignore[misc]
     try:
@@ -79,8 +69,7 @@ def segment_capacity(arm: Arm, seg: Segment, method: str, motor: MotorLimits,
                             time.perf_counter() - start, 0, found)  # fmt: skip
         # the line's points evenly along it (the samples are even in time, the quintic's
         # s(t) bunches them at the ends: toppra's spline through those would swing)
-        tau = t / t[-1]
-        s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
+        s = path_share(t)
         pick = np.unique(np.searchsorted(s, np.linspace(0.0, 1.0, PATH_POINTS)).clip(0, t.size - 1))
         found = path_capacity(arm, task, waypoints=q[pick], motor=motor, resolution=resolution)
         return Capacity(method, found.status, found.capacity,

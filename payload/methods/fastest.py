@@ -27,6 +27,7 @@ from enum import StrEnum
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from adaptive import quintic
 from robot import Arm, MotorLimits
 
 from ..capacity import Binding
@@ -73,10 +74,15 @@ class Fastest:
         return f"{self.duration:.4f}" if self.duration is not None else str(self.status)
 
 
-def _s(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The quintic s(τ) = 10 τ³ - 15 τ⁴ + 6 τ⁵ and its first two derivatives."""
-    return (10 * tau**3 - 15 * tau**4 + 6 * tau**5, 30 * tau**2 - 60 * tau**3 + 30 * tau**4,
-            60 * tau - 180 * tau**2 + 120 * tau**3)  # fmt: skip
+def _need(arm: Arm, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, payload: float,
+          motor: MotorLimits) -> np.ndarray:  # fmt: skip
+    """(N, nv): T² each sample of a unit-time path (q and its τ-derivatives) needs, so
+    that |A / T² + g| <= U with A = τ(q, dq, ddq) - g(q): A / (U - sign(A) g)."""
+    g = arm.torques(q, np.zeros_like(q), np.zeros_like(q), payload)
+    a = arm.torques(q, dq, ddq, payload) - g
+    room = motor.stall - np.sign(a) * g
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(np.abs(a) > 0, np.abs(a) / np.maximum(room, 1e-300), 0.0)
 
 
 def fastest_trajectory(
@@ -101,17 +107,10 @@ def fastest_trajectory(
     if arm.drives.has_friction or not motor.is_constant:
         return _bisected(arm, q0, qf, payload, motor, limits, start)
     tau = np.linspace(0.0, 1.0, SAMPLES)
+    unit = quintic(q0, qf, 1.0)  # the path in unit time: q(t) = Q(t / T)
 
     def bound(t: np.ndarray) -> np.ndarray:
-        """(len(t), nv): each sample's 1 / T² bound's inverse, T² >= A / (U - sign(A) g)."""
-        s, ds, dds = _s(t)
-        q = q0 + s[:, None] * delta
-        moving = arm.torques(q, ds[:, None] * delta, dds[:, None] * delta, payload)
-        g = arm.torques(q, np.zeros_like(q), np.zeros_like(q), payload)
-        a = moving - g
-        room = motor.stall - np.sign(a) * g
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(np.abs(a) > 0, np.abs(a) / np.maximum(room, 1e-300), 0.0)
+        return _need(arm, *unit.sample(t), payload, motor)
 
     need = bound(tau)
     k, i = np.unravel_index(np.argmax(need), need.shape)
@@ -169,7 +168,6 @@ def fastest_samples(arm: Arm, tau: np.ndarray, q: np.ndarray, dq: np.ndarray,
         return search_duration(method, payload, feasible, 1.0, start,
                                "the motor bound along the path (with the drives)",
                                lambda: calls[0], tolerance=1e-9)  # fmt: skip
-    moving = arm.torques(q, dq, ddq, payload)
     g = arm.torques(q, np.zeros_like(q), np.zeros_like(q), payload)
     if np.any(np.abs(g) > motor.stall * (1 + 1e-12)):
         k, i = np.unravel_index(np.argmax(np.abs(g) / motor.stall), g.shape)
@@ -177,10 +175,7 @@ def fastest_samples(arm: Arm, tau: np.ndarray, q: np.ndarray, dq: np.ndarray,
                        Binding(names[i], None, f"the motors cannot hold {payload:g} kg at "
                                f"s = {tau[k]:.3f} of the path: no duration does it"),
                        time.perf_counter() - start)  # fmt: skip
-    a = moving - g
-    with np.errstate(divide="ignore", invalid="ignore"):
-        need = np.where(np.abs(a) > 0, np.abs(a) / np.maximum(motor.stall - np.sign(a) * g,
-                                                              1e-300), 0.0)  # fmt: skip
+    need = _need(arm, q, dq, ddq, payload, motor)
     k, i = np.unravel_index(np.argmax(need), need.shape)
     duration = math.sqrt(float(need[k, i]))
     joint, where, reason = names[i], float(tau[k]), "the motor bound along the path"

@@ -214,14 +214,13 @@ class _Path:
         uniformly to T (q(t d / T): every velocity term scaled by (d / T)², where it stays
         within the motors) and the time-optimal one followed by rest at qf until T. (Another
         timing within T may run cooler still: the verdict is for these.)"""
-        from ..thermal import rms_torque
+        from ..thermal import hottest, rms_torque
 
         arm, task = self.arm, self.task
         duration = float(trajectory.duration)
         t = np.linspace(0.0, duration, max(2, round(duration / dt) + 1))
         q, v, a = (np.asarray(trajectory(t, k)).reshape(t.size, arm.nv) for k in (0, 1, 2))
         continuous = arm.drives.continuous
-        finite = np.isfinite(continuous)
         best = None
         c = duration / task.duration if task.duration > 0 else 1.0
         for label, times, speed, acc, rest in (
@@ -232,15 +231,14 @@ class _Path:
             if label == "stretched to T" and np.any(np.abs(tau) > self.motor.stall * (1 + 1e-9)):
                 continue
             rms = rms_torque(arm, times, q, tau, m, rest)
-            ratio = np.where(finite, rms / np.where(finite, continuous, 1.0), 0.0)
-            if best is None or ratio.max() < best[0].max():
-                best = (ratio, rms, label)
+            ratio, i = hottest(arm, rms)
+            if best is None or ratio < best[0]:
+                best = (ratio, i, rms, label)
         assert best is not None
-        ratio, rms, label = best
-        i = int(np.argmax(ratio))
-        if ratio[i] <= 1.0 + 1e-9:
+        ratio, i, rms, label = best
+        if ratio <= 1.0 + 1e-9:
             return None
-        return float(ratio[i]), (
+        return ratio, (
             f"joint {arm.joint_names[i]}'s RMS torque over the {task.duration + task.dwell:g} s "
             f"cycle (the path's timing {label}), {rms[i]:.4g} N m, exceeds its continuous "
             f"torque {continuous[i]:.4g} N m"

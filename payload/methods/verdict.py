@@ -173,15 +173,14 @@ class Judge:
         continuous = arm.drives.continuous
         if not np.any(np.isfinite(continuous)):
             return 0.0, None
-        from ..thermal import rms_torque
+        from ..thermal import hottest, rms_torque
 
         k = int(np.searchsorted(run.t, task.duration + 1e-12))
         rms = rms_torque(arm, run.t[:k], run.q[:k], run.tau[:k], payload, task.dwell)
-        ratio = np.where(np.isfinite(continuous), rms / continuous, 0.0)
-        i = int(np.argmax(ratio))
-        if ratio[i] <= 1.0 + 1e-9:
-            return float(ratio[i]), None
-        return float(ratio[i]), (
+        ratio, i = hottest(arm, rms)
+        if ratio <= 1.0 + 1e-9:
+            return ratio, None
+        return ratio, (
             f"joint {arm.joint_names[i]}'s RMS torque over the {task.duration + task.dwell:g} s "
             f"cycle, {rms[i]:.4g} N m, exceeds its continuous torque {continuous[i]:.4g} N m"
         )
