@@ -1,3 +1,5 @@
+import fcntl
+import pickle
 import signal
 import sys
 from pathlib import Path
@@ -67,3 +69,51 @@ def paper_arm_gravity() -> Arm:
 @pytest.fixture
 def rng():
     return np.random.default_rng(20261212)
+
+
+def pytest_collection_modifyitems(config, items):
+    """The longest tests first (the notebooks, then the ``slow`` tier), each group in its
+    collected order: on pytest-xdist's two workers a minute-long test started last would
+    run alone at the end while the other core idles. Which tests run is unchanged."""
+
+    def rank(item) -> int:
+        if item.nodeid.startswith("tests/test_notebooks.py::test_notebook_runs"):
+            return 0
+        return 1 if item.get_closest_marker("slow") else 2
+
+    items[:] = sorted(items, key=rank)  # stable: the collected order within a group
+
+
+@pytest.fixture(scope="session")
+def scenario_optimum(tmp_path_factory, worker_id):
+    """``optimum(name)``: the scenario's :func:`~payload.optimal_capacity` at its defaults,
+    solved once per test run (each takes 3-20 s) and shared by pytest-xdist's workers
+    through a pickle in the run's own temporary root, under a lock."""
+    from payload import get_scenario, optimal_capacity
+
+    solved: dict = {}
+
+    def solve(name: str):
+        sc = get_scenario(name)
+        return optimal_capacity(sc.arm(), sc.task(), progress=False)
+
+    def optimum(name: str):
+        if name in solved:
+            return solved[name]
+        if worker_id == "master":  # one process: nothing to share
+            solved[name] = solve(name)
+            return solved[name]
+        root = tmp_path_factory.getbasetemp().parent  # this run's, shared by its workers
+        path = root / f"optimum-{name}.pickle"
+        with open(root / f"optimum-{name}.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            if path.exists():
+                solved[name] = pickle.loads(path.read_bytes())
+            else:
+                solved[name] = solve(name)
+                part = path.with_suffix(".part")
+                part.write_bytes(pickle.dumps(solved[name]))
+                part.replace(path)
+        return solved[name]
+
+    return optimum

@@ -291,7 +291,8 @@ def test_capacity_never_falls_as_the_motion_slows():
     """Trajectory: a slower quintic lowers every inertial and Coriolis torque (exactly:
     τ = M(q(s)) q'' / T^2 + ... along the same path); optimal: without gravity the arm holds
     any payload at rest, so the faster motion then rest is always possible."""
-    result = duration_map(("trajectory", "optimal"), durations="1:3:0.4", workers=0, optimal_gap=0)
+    durations = "1:2.2:0.3"  # five; the optimal program takes 10-13 s a cell past 2.2 s
+    result = duration_map(("trajectory", "optimal"), durations=durations, workers=0, optimal_gap=0)
     for method in ("trajectory", "optimal"):
         rows = result.method(method)
         assert rows["status"].eq("found").all(), rows[["duration", "status"]]

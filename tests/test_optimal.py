@@ -45,17 +45,9 @@ def test_single_link_bang_bang(tmp_path, dtheta, T, solver):
 SCENARIOS = sorted(load_scenarios())
 
 
-@pytest.fixture(scope="module")
-def optimal_results():
-    return {
-        name: optimal_capacity(get_scenario(name).arm(), get_scenario(name).task())
-        for name in SCENARIOS
-    }
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("name", SCENARIOS)
-def test_optimal_bounds_the_other_capacities(name, optimal_results):
+def test_optimal_bounds_the_other_capacities(name, scenario_optimum):
     """optimal >= quintic trajectory capacity and >= closed-loop capacity.
 
     The closed loop only has to come within the tolerance (5 mm) of the goal, where the
@@ -64,7 +56,7 @@ def test_optimal_bounds_the_other_capacities(name, optimal_results):
     """
     sc = get_scenario(name)
     arm, task = sc.arm(), sc.task()
-    opt = optimal_results[name]
+    opt = scenario_optimum(name)
     assert opt.success, opt.status
     assert opt.max_violation <= BOUND_TOL
     lo, hi = MotorLimits.constant(arm.effort_limit).bounds(opt.v)
@@ -81,9 +73,9 @@ def test_optimal_bounds_the_other_capacities(name, optimal_results):
     assert opt.capacity >= closed.max_payload
 
 
-@pytest.mark.slow  # the module's fixture solves every scenario (about 20 s)
-def test_boundary_conditions_built_in(optimal_results):
-    opt = optimal_results["fig5"]
+@pytest.mark.slow  # the fixture solves Fig. 5 (3 s) once for the run
+def test_boundary_conditions_built_in(scenario_optimum):
+    opt = scenario_optimum("fig5")
     sc = get_scenario("fig5")
     np.testing.assert_allclose(opt.q[0], sc.q0, atol=1e-12)
     np.testing.assert_allclose(opt.q[-1], sc.qf, atol=1e-12)
@@ -125,8 +117,8 @@ def test_speed_torque_optimal(paper_arm):
 
 
 @pytest.mark.slow
-def test_result_fields(optimal_results):
-    opt = optimal_results["fig5"]
+def test_result_fields(scenario_optimum):
+    opt = scenario_optimum("fig5")
     d = opt.to_dict()
     assert {
         "capacity",
@@ -156,9 +148,11 @@ def fig5_converged():
 
 
 @pytest.mark.slow
-def test_fig5_optimal_is_within_half_a_percent_of_its_converged_value(fig5_converged):
+def test_fig5_optimal_is_within_half_a_percent_of_its_converged_value(
+    fig5_converged, scenario_optimum
+):
     sc = get_scenario("fig5")
-    res = optimal_capacity(sc.arm(), sc.task(), progress=False)
+    res = scenario_optimum("fig5")
     assert res.status.value == "found" and res.estimated_gap < OPTIMAL_GAP
     converged = fig5_converged.capacity
     assert [k for k, _ in fig5_converged.refinement] == [20, 40, 80, 160, 320]

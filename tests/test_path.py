@@ -44,10 +44,11 @@ def test_single_link_equals_the_bang_bang_optimum(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(load_scenarios()))
-def test_quintic_below_path_below_optimal_on_every_scenario(name):
+def test_quintic_below_path_below_optimal_on_every_scenario(name, scenario_optimum):
     sc = get_scenario(name)
     arm, task = sc.arm(), sc.task()
-    answers = {m: capacity(arm, task, m, upper=sc.upper) for m in ("trajectory", "path", "optimal")}
+    answers = {m: capacity(arm, task, m, upper=sc.upper) for m in ("trajectory", "path")}
+    answers["optimal"] = scenario_optimum(name)  # solved once for the run (test_optimal's)
     value = {m: (a.capacity if a.capacity is not None else 0.0) for m, a in answers.items()}
     assert answers["optimal"].status == "found"
     assert value["trajectory"] <= value["path"] * (1 + GRID_TOL) + 0.01
