@@ -73,15 +73,47 @@ def thermal_capacity(arm: Arm, t: np.ndarray, q: np.ndarray, kappa: np.ndarray,
                      phi: np.ndarray, dwell: float = 0.0) -> ThermalCapacity:  # fmt: skip
     """The thermal capacity of a fixed motion with τ = κ + Φ m (κ, Φ of shape (N, nv)):
     per joint the roots of A m² + B m + C = continuous² (see the module); exact."""
+    return cycle_thermal_capacity(arm, [Piece(t, q, kappa, phi, dwell)])
+
+
+@dataclass(frozen=True, eq=False)
+class Piece:
+    """One stretch of a cycle: a fixed motion with τ = κ + Φ m on its samples ``t`` (N,)
+    (κ, Φ (N, nv); Φ = 0 where the payload is not held), then ``dwell`` s at rest at its last
+    position ``q[-1]``, holding the payload when ``carry``."""
+
+    t: np.ndarray
+    q: np.ndarray
+    kappa: np.ndarray
+    phi: np.ndarray
+    dwell: float = 0.0
+    carry: bool = True
+
+
+def _energy(arm: Arm, piece: Piece) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """∫ τ² dt over the piece as A m² + B m + C per joint (nv,), and its span (s)."""
+    w = _weights(piece.t)
+    span = float(piece.t[-1] - piece.t[0]) + piece.dwell
+    A = w @ (piece.phi * piece.phi)
+    B = 2.0 * (w @ (piece.kappa * piece.phi))
+    C = w @ (piece.kappa * piece.kappa)
+    if piece.dwell > 0.0:
+        phi_g, g0 = arm.gravity_terms(piece.q[-1])
+        phi_g = phi_g if piece.carry else np.zeros_like(phi_g)
+        A = A + piece.dwell * phi_g**2
+        B = B + 2.0 * piece.dwell * g0 * phi_g
+        C = C + piece.dwell * g0**2
+    return A, B, C, span
+
+
+def cycle_thermal_capacity(arm: Arm, pieces: list[Piece]) -> ThermalCapacity:
+    """The thermal capacity of a cycle of ``pieces`` repeated: the RMS of each joint's torque
+    over all of them within its continuous torque; exact (the module's quadratic, summed
+    over the pieces)."""
     cont = arm.drives.continuous
-    w = _weights(t)
-    span = float(t[-1] - t[0]) + dwell
-    A = w @ (phi * phi)
-    B = 2.0 * (w @ (kappa * phi))
-    C = w @ (kappa * kappa)
-    if dwell > 0.0:
-        phi_g, g0 = arm.gravity_terms(q[-1])
-        A, B, C = A + dwell * phi_g**2, B + 2.0 * dwell * g0 * phi_g, C + dwell * g0**2
+    parts = [_energy(arm, p) for p in pieces]
+    A, B, C = (sum(x[k] for x in parts) for k in range(3))
+    span = sum(x[3] for x in parts)
     best, lower, joint = math.inf, 0.0, None
     for i in np.flatnonzero(np.isfinite(cont)):
         c = C[i] - cont[i] ** 2 * span
@@ -99,6 +131,31 @@ def thermal_capacity(arm: Arm, t: np.ndarray, q: np.ndarray, kappa: np.ndarray,
         if hi < best:
             best, joint = hi, arm.joint_names[i]
     return ThermalCapacity(best, max(0.0, lower), joint)
+
+
+def cooling_rest(arm: Arm, pieces: list[Piece], payload: float) -> tuple[float, str | None]:
+    """The shortest rest (s) at the end of the cycle (at the last piece's last position,
+    holding what it holds) that brings every joint's RMS within its continuous torque at
+    ``payload`` kg, and the joint that sets it; ``inf`` when resting cannot cool a joint
+    (its holding torque there is at or above its continuous torque). Closed form: with E
+    the cycle's ∫ τ² dt, P its period and G the holding torque, (E + r G²) / (P + r) <= c²
+    gives r >= (E - c² P) / (c² - G²)."""
+    cont = arm.drives.continuous
+    parts = [_energy(arm, p) for p in pieces]
+    energy = sum(x[0] * payload**2 + x[1] * payload + x[2] for x in parts)
+    span = sum(x[3] for x in parts)
+    last = pieces[-1]
+    hold = np.abs(arm.gravity_torque(last.q[-1], payload if last.carry else 0.0))
+    rest, joint = 0.0, None
+    for i in np.flatnonzero(np.isfinite(cont)):
+        excess = energy[i] - cont[i] ** 2 * span
+        if excess <= 0.0:
+            continue
+        room = cont[i] ** 2 - hold[i] ** 2
+        need = math.inf if room <= 0.0 else excess / room
+        if need > rest:
+            rest, joint = need, arm.joint_names[i]
+    return rest, joint
 
 
 def thermal_report(arm: Arm, t: np.ndarray, q: np.ndarray, tau: np.ndarray, payload: float,

@@ -231,3 +231,106 @@ def test_the_shortest_cycle_is_dual_to_the_cycles_capacity(ur5, tmp_path):
                         str(_file(tmp_path, PICK_CYCLE)), "--fastest", "--payload", "8"],
                        capture_output=True, text=True, timeout=120)  # fmt: skip
     assert r.returncode == 0 and f"shortest cycle {period:.4f} s" in r.stdout, r.stderr
+
+
+def _cycle_rms(arm, cycle, payload, rest=0.0):
+    """Each joint's RMS torque over the repeated cycle, written out here: the motors' torque
+    (RNEA with the payload where it is carried, friction) on each segment's own samples
+    (the quintic on 1 ms for a joint segment) by the trapezoidal rule, each dwell at rest
+    (the holding torque), and ``rest`` s more at the last waypoint."""
+    energy, span = np.zeros(arm.nv), 0.0
+    for seg in cycle.segments:
+        m = payload if seg.carry else 0.0
+        if seg.samples is None:
+            t = np.linspace(0.0, seg.duration, round(seg.duration / 1e-3) + 1)
+            x, T, dq = t / seg.duration, seg.duration, seg.qf - seg.q0
+            s, ds, dds = 10 * x**3 - 15 * x**4 + 6 * x**5, 30 * x**2 * (1 - x) ** 2, 60 * x * (
+                1 - x) * (1 - 2 * x)  # fmt: skip
+            q, v, a = seg.q0 + np.outer(s, dq), np.outer(ds / T, dq), np.outer(dds / T**2, dq)
+        else:
+            t, q, v, a = seg.samples
+        tau = arm.motor_torques(q, v, a, m)
+        energy += np.trapezoid(tau**2, t, axis=0)
+        hold = arm.gravity_torque(q[-1], m)
+        energy += seg.dwell * hold**2
+        span += t[-1] - t[0] + seg.dwell
+    last = cycle.segments[-1]
+    energy += rest * arm.gravity_torque(last.qf, payload if last.carry else 0.0) ** 2
+    return np.sqrt(energy / (span + rest))
+
+
+def test_the_heat_of_a_whole_cycle_bounds_its_capacity(tmp_path):
+    """With continuous torques, the cycle's trajectory capacity is where the RMS over the
+    whole repeated cycle (every segment, carrying or not, and every dwell) meets the
+    binding joint's continuous torque: exact against the torques summed here. A segment's
+    heat alone is not the cycle's: the same segments judged each as its own repeated cycle
+    give another number. The path method says it does not judge a cycle's heat."""
+    plain = from_options(robot="ur5")
+    cont = [40.0, 40.0, 30.0, 5.0, 5.0, 5.0]
+    setup = from_options(robot="ur5", continuous_torque=cont)
+    arm = setup.arm
+    cycle = read_cycle(_file(tmp_path, PICK_CYCLE), arm)
+    peak = cycle_capacity(plain.arm, cycle, "trajectory")
+    hot = cycle_capacity(arm, cycle, "trajectory")
+    assert hot.status == "found" and hot.capacity < peak.capacity
+    assert hot.binding.kind == "thermal" and hot.binding.time is None
+    assert "over the cycle (3.9 s, repeated)" in hot.binding.reason
+    rms = _cycle_rms(arm, cycle, hot.capacity)
+    j = arm.joint_names.index(hot.binding.joint)
+    assert abs(rms[j] - cont[j]) <= 1e-9 * cont[j], (rms, cont)
+    assert np.all(rms <= np.asarray(cont) * (1 + 1e-9))
+    assert np.any(_cycle_rms(arm, cycle, hot.capacity + 1e-3) > cont)
+    from payload.methods.cycle_capacity import segment_capacity
+
+    alone = segment_capacity(arm, cycle.segments[3], "trajectory", arm.motor_limits(), True, 0.01)
+    assert alone.binding.kind == "thermal" and alone.capacity < hot.capacity - 0.03
+    with pytest.raises(Exception, match="judged over the whole cycle by the trajectory"):
+        cycle_capacity(arm, cycle, "path")
+    # continuous torques so low the arm cannot even hold itself through the cycle
+    cold = from_options(robot="ur5", continuous_torque=[1.0] * 6).arm
+    none = cycle_capacity(cold, cycle, "trajectory")
+    assert none.status == "infeasible_at_zero" and "for any payload" in none.binding.reason
+
+
+def test_the_shortest_cycle_rests_to_cool_and_says_when_it_cannot(tmp_path):
+    """--fastest on a cycle with continuous torques: the fastest segments (peak torques) and
+    then the rest at the last waypoint that brings the RMS torques within the continuous
+    ones; at it the binding joint's RMS over the cycle (summed here) is its continuous
+    torque. A joint whose holding torque there is above its continuous torque cannot be
+    cooled by resting: the CLI says so and exits 3."""
+    import dataclasses
+
+    from payload.methods.cycle_capacity import cycle_cooling, cycle_fastest, peak_only
+
+    cont = [40.0, 90.0, 60.0, 10.0, 10.0, 10.0]  # UR5 holds 8 kg at home with 80 N m (j2)
+    arm = from_options(robot="ur5", continuous_torque=cont).arm
+    path = _file(tmp_path, PICK_CYCLE)
+    cycle = read_cycle(path, arm)
+    rows, period = cycle_fastest(peak_only(arm), cycle, 8.0)
+    rest, joint = cycle_cooling(arm, rows, 8.0)
+    assert joint == "shoulder_pan_joint" and rest > 0.1
+    segments = []
+    for seg, found in rows:  # the cycle at its shortest durations, the lines' samples scaled
+        if seg.samples is None:
+            segments.append(dataclasses.replace(seg, duration=found.duration))
+        else:
+            t, q, v, a = seg.samples
+            k = t[-1] / found.duration
+            segments.append(dataclasses.replace(seg, duration=found.duration,
+                                                samples=(t / k, q, v * k, a * k * k)))  # fmt: skip
+    fast = dataclasses.replace(cycle, segments=tuple(segments))
+    rms = _cycle_rms(arm, fast, 8.0, rest)
+    assert abs(rms[0] - 40.0) <= 1e-9 * 40.0 and np.all(rms <= np.asarray(cont) * (1 + 1e-9))
+    assert _cycle_rms(arm, fast, 8.0)[0] > 40.0 * 1.05  # without the rest: too hot
+    base = [sys.executable, "-m", "payload", "--robot", "ur5", "--cycle", str(path),
+            "--fastest", "--payload", "8", "--continuous-torque"]  # fmt: skip
+    r = subprocess.run([*base, ",".join(map(str, cont))], capture_output=True, text=True,
+                       timeout=120)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert f"with the heat {period + rest:.4f} s (a rest of {rest:.4f} s at home" in r.stdout
+    hot = [40.0, 75.0, 60.0, 10.0, 10.0, 10.0]
+    r = subprocess.run([*base, ",".join(map(str, hot)), "--json"], capture_output=True,
+                       text=True, timeout=120)  # fmt: skip
+    data = json.loads(r.stdout)
+    assert r.returncode == 3 and data["status"] == "infeasible"
+    assert data["heat"]["joint"] == "shoulder_lift_joint" and data["heat"]["period"] is None

@@ -150,19 +150,29 @@ def _main_methods(args: argparse.Namespace) -> int:
 def _cycle_fastest(args: argparse.Namespace, setup: Setup, cycle, method: str) -> int:
     """``--cycle F --fastest --payload M``: each segment's shortest duration and the cycle
     time (the trajectory method's, exact)."""
-    from ..methods.cycle_capacity import cycle_fastest
+    from ..methods.cycle_capacity import cycle_cooling, cycle_fastest, peak_only
 
     if not args.fastest or args.payload is None:
         raise PayloadError("--fastest and --payload M (kg) go together")
     if method != "trajectory":
         raise PayloadError(f"a cycle's shortest durations are the trajectory method's (exact); "
                            f"--method {method} is not built for them")  # fmt: skip
-    rows, period = cycle_fastest(setup.arm, cycle, float(args.payload), motor=setup.motor,
+    arm = setup.arm
+    each = peak_only(arm) if arm.drives.has_thermal else arm
+    rows, period = cycle_fastest(each, cycle, float(args.payload), motor=setup.motor,
                                  limits=setup.task.limits)  # fmt: skip
-    code = 0 if period is not None else 3
+    heat = None
+    if period is not None and arm.drives.has_thermal:
+        rest, joint = cycle_cooling(arm, rows, float(args.payload))
+        heat = {"rest": rest if math.isfinite(rest) else None, "joint": joint,
+                "period": period + rest if math.isfinite(rest) else None}  # fmt: skip
+    ok = period is not None and (heat is None or heat["period"] is not None)
+    code = 0 if ok else 3
     if args.json:
-        print(to_json({"status": "found" if period is not None else "infeasible",
-                       "cycle": str(args.cycle), "payload": args.payload, "period": period,
+        print(to_json({"status": "found" if ok else "infeasible",
+                       "cycle": str(args.cycle), "payload": args.payload,
+                       "period": period if heat is None else heat["period"],
+                       "peak_period": period, "heat": heat,
                        "segments": [{"segment": s.name, "carry": s.carry, "dwell": s.dwell,
                                      **f.to_dict()} for s, f in rows]}))  # fmt: skip
         return code
@@ -173,7 +183,19 @@ def _cycle_fastest(args: argparse.Namespace, setup: Setup, cycle, method: str) -
     for s, f in rows:
         print(f"{s.name:{width}s}  {'yes' if s.carry else 'no':5s} {f.cell():>13s} "
               f"{s.dwell:6.3g}  {f.binding.short()}")  # fmt: skip
-    if period is not None:
+    if period is not None and heat is not None and heat["period"] is None:
+        print(f"shortest cycle within the peak torques {period:.4f} s; resting at "
+              f"{cycle.segments[-1].end} cannot cool {heat['joint']}: its holding torque there "
+              "reaches its continuous torque", file=sys.stderr)  # fmt: skip
+    elif period is not None and heat is not None:
+        what = (f"a rest of {heat['rest']:.4f} s at {cycle.segments[-1].end} cools "
+                f"{heat['joint']} to its continuous torque" if heat["rest"] > 0
+                else "every joint's RMS torque within its continuous torque")  # fmt: skip
+        print(
+            f"shortest cycle within the peak torques {period:.4f} s; with the heat "
+            f"{heat['period']:.4f} s ({what}; slower segments may cool in less time)"
+        )
+    elif period is not None:
         print(f"shortest cycle {period:.4f} s (the file's: {cycle.period:g} s)")
     else:
         bad = next(f for _, f in rows if f.duration is None)

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -18,6 +18,7 @@ from ..cycle import Cycle, Segment, path_share
 from ..exceptions import InfeasibleAtZero, PayloadError
 from ..status import Status
 from ..task import Task
+from ..thermal import Piece, cooling_rest, cycle_thermal_capacity
 
 CYCLE_METHODS = ("trajectory", "path", "static")
 PATH_POINTS = 60
@@ -79,6 +80,45 @@ def segment_capacity(arm: Arm, seg: Segment, method: str, motor: MotorLimits,
         return Capacity.infeasible(method, str(exc), time.perf_counter() - start)
 
 
+def peak_only(arm: Arm) -> Arm:
+    """The arm with its drives but no continuous torques: the peak limits alone."""
+    return arm.with_drives(replace(arm.drives, continuous=np.full(arm.nv, math.inf)))
+
+
+def pieces(rows: list[tuple[Segment, Capacity]]) -> list[Piece]:
+    """The cycle's segments as :class:`~payload.thermal.Piece` s from their trajectory
+    answers (τ = κ + Φ m on the samples; Φ = 0 on the empty segments)."""
+    out = []
+    for seg, found in rows:
+        tc = found.result
+        phi = tc.phi if seg.carry else np.zeros_like(tc.phi)
+        out.append(Piece(tc.t, tc.q, tc.kappa, phi, seg.dwell, seg.carry))
+    return out
+
+
+def _cycle_heat(arm: Arm, cycle: Cycle, rows: list, best, start: float):
+    """The cycle's RMS torques against the continuous ones (exact, over every segment and
+    dwell): the :class:`CycleCapacity` when the heat binds or forbids the empty cycle,
+    else None (the segments' peak answer ``best`` stands)."""
+    th = cycle_thermal_capacity(arm, pieces(rows))
+    if th.joint is None:  # no payload loads a joint with a continuous torque
+        return None
+    where = f"over the cycle ({cycle.period:g} s, repeated)"
+    limit = arm.drives.continuous[arm.joint_names.index(th.joint)]
+    if th.capacity < th.lower or th.lower > 0.0:
+        why = f"the RMS torque of {th.joint} {where} exceeds its continuous torque {limit:g} N m"
+        why += (" for any payload" if th.capacity < th.lower
+                else f" without payload (within it only from {th.lower:.4g} kg)")  # fmt: skip
+        return CycleCapacity("trajectory", Status.INFEASIBLE_AT_ZERO, None,
+                             Binding(th.joint, None, why), tuple(rows),
+                             time.perf_counter() - start)  # fmt: skip
+    if best is not None and th.capacity >= best[0]:
+        return None
+    why = f"the RMS torque of {th.joint} {where} reaches its continuous torque {limit:g} N m"
+    return CycleCapacity("trajectory", Status.FOUND, th.capacity, Binding(th.joint, None, why),
+                         tuple(rows), time.perf_counter() - start)  # fmt: skip
+
+
 def cycle_fastest(arm: Arm, cycle: Cycle, payload: float, *,
                   motor: MotorLimits | None = None, limits: bool = True):  # fmt: skip
     """Each segment's shortest duration by the trajectory method (the carrying ones with
@@ -102,6 +142,31 @@ def cycle_fastest(arm: Arm, cycle: Cycle, payload: float, *,
     return rows, period
 
 
+def cycle_cooling(arm: Arm, rows: list, payload: float) -> tuple[float, str | None]:
+    """With the drives' continuous torques: the rest (s) at the cycle's last waypoint that
+    the cycle of ``rows`` (:func:`cycle_fastest`'s, each segment at its shortest duration)
+    needs for every joint's RMS torque to be within its continuous torque at ``payload`` kg,
+    and the joint that sets it (:func:`payload.thermal.cooling_rest`: exact; ``inf`` when
+    resting there cannot cool a joint). Such a cycle is within the heat; a shorter one may
+    exist with slower segments and less rest."""
+    from adaptive import quintic
+
+    parts = []
+    for seg, found in rows:
+        T = float(found.duration)
+        if seg.kind == "joint":
+            t = np.linspace(0.0, T, max(2, math.ceil(T / 1e-3) + 1))
+            q, v, a = quintic(seg.q0, seg.qf, T).sample(t)
+        else:
+            t0, q, v0, a0 = seg.samples  # type: ignore[misc]
+            k = t0[-1] / T
+            t, v, a = t0 / k, v0 * k, a0 * k**2
+        kappa = arm.motor_torques(q, v, a, 0.0)
+        phi = arm.motor_torques(q, v, a, 1.0) - kappa if seg.carry else np.zeros_like(kappa)
+        parts.append(Piece(t, q, kappa, phi, seg.dwell, seg.carry))
+    return cooling_rest(arm, parts, payload)
+
+
 def cycle_capacity(arm: Arm, cycle: Cycle, method: str = "trajectory", *,
                    motor: MotorLimits | None = None, limits: bool = True,
                    resolution: float = 0.01) -> CycleCapacity:  # fmt: skip
@@ -111,15 +176,23 @@ def cycle_capacity(arm: Arm, cycle: Cycle, method: str = "trajectory", *,
             f"a cycle's capacity is by {', '.join(CYCLE_METHODS)} (--method); the closed loop "
             f"along a whole cycle is not built, got {method!r}"
         )
+    heat = arm.drives.has_thermal
+    if heat and method != "trajectory":
+        raise PayloadError(
+            f"a cycle's heat (the drives' continuous torques) is judged over the whole cycle "
+            f"by the trajectory method (exact); --method {method} on a cycle with continuous "
+            f"torques is not built"
+        )
     start = time.perf_counter()
     motor = motor if motor is not None else arm.motor_limits()
+    each = peak_only(arm) if heat else arm  # a segment's own heat is not the cycle's
     rows = []
     best: tuple[float, Segment, Capacity] | None = None
     for seg in cycle.segments:
         if not seg.carry and method == "path":  # empty: checked by the trajectory method
-            found = segment_capacity(arm, seg, "trajectory", motor, limits, resolution)
+            found = segment_capacity(each, seg, "trajectory", motor, limits, resolution)
         else:
-            found = segment_capacity(arm, seg, method, motor, limits, resolution)
+            found = segment_capacity(each, seg, method, motor, limits, resolution)
         rows.append((seg, found))
         if found.status == Status.INFEASIBLE_AT_ZERO:
             why = f"segment {seg.name} is infeasible even empty: {found.binding.reason}"
@@ -129,6 +202,10 @@ def cycle_capacity(arm: Arm, cycle: Cycle, method: str = "trajectory", *,
         if seg.carry and found.capacity is not None and math.isfinite(found.capacity):
             if best is None or found.capacity < best[0]:
                 best = (found.capacity, seg, found)
+    if heat:
+        hot = _cycle_heat(arm, cycle, rows, best, start)
+        if hot is not None:
+            return hot
     wall = time.perf_counter() - start
     if best is None:
         return CycleCapacity(method, Status.UNBOUNDED, math.inf,
