@@ -144,7 +144,15 @@ class Setup:
         parts.append(arm.describe_limits() if self.task.limits else "joint limits ignored")
         if self.filled:
             parts.append(self.filled)
-        if self.law != LawKind.ADAPTIVE_PD or self.reference != ReferenceKind.STEP:
+        given = self.task.motion
+        if given is not None:
+            parts.append(f"the motion from {given.source} ({given.t.size} samples)")
+        if given is not None and self.reference != ReferenceKind.PATH:
+            chosen = f"law {self.law.replace('_', '-')} along the given trajectory"
+            if self.law_default:
+                chosen += " (the default for an arm other than the paper's; --law picks another)"
+            parts.append(chosen)
+        elif self.law != LawKind.ADAPTIVE_PD or self.reference != ReferenceKind.STEP:
             chosen = f"law {self.law.replace('_', '-')} along the {self.reference}"
             if self.law_default:
                 chosen += " (the default for an arm other than the paper's; --law picks another)"
@@ -413,7 +421,9 @@ def _is_paper_arm(arm: Arm) -> bool:
 def _same_motion(a: Task, b: Task) -> bool:
     """The same q0, qf and T (to 1e-12 rad)."""
     return bool(
-        np.allclose(a.q0, b.q0, rtol=0, atol=1e-12)
+        a.motion is None
+        and b.motion is None
+        and np.allclose(a.q0, b.q0, rtol=0, atol=1e-12)
         and np.allclose(a.qf, b.qf, rtol=0, atol=1e-12)
         and a.duration == b.duration
     )
@@ -456,7 +466,19 @@ def _motor(arm: Arm, spec: MotorSpec) -> tuple[Arm, MotorLimits]:
 def _task(arm: Arm, scenario: Scenario | None, spec: TaskSpec) -> tuple[Task, str]:
     """The task, and what of it the IK (``start``, ``goal``) and the default task's rule
     filled in ("" when nothing)."""
-    if scenario is not None:
+    if spec.trajectory is not None:
+        from .motion_file import read_trajectory
+
+        motion = read_trajectory(spec.trajectory, arm)
+        own = scenario.task(limits=spec.limits) if scenario is not None else Task(
+            motion.q[0], motion.q[-1], motion.duration, limits=spec.limits)  # fmt: skip
+        task = Task(
+            motion.q[0], motion.q[-1], motion.duration,
+            _or(spec.tolerance, own.tolerance), _or(spec.hold, own.hold), spec.limits,
+            _or(spec.dwell, 0.0), motion,
+        )  # fmt: skip
+        filled = ""
+    elif scenario is not None:
         own = scenario.task(limits=spec.limits)
         q0, qf, solved = _cartesian(arm, spec, list(own.q0), list(own.qf), list(own.q0))
         task = Task(q0, qf, own.duration, own.tolerance, own.hold, own.limits,

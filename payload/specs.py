@@ -140,7 +140,9 @@ class TaskSpec:
     with ``goal_rpy`` its orientation) in place of qf and ``start`` in place of q0: solved by
     the toolkit's IK (:func:`robot.ik.inverse_kinematics`) from q0, and from ``seed`` (default
     the middle of the ranges). ``dwell`` (s): the rest at qf after the move when it is
-    repeated, for the motors' RMS torque over the cycle (:mod:`payload.thermal`)."""
+    repeated, for the motors' RMS torque over the cycle (:mod:`payload.thermal`).
+    ``trajectory``: a CSV file of the motion itself (:mod:`payload.motion_file`), in place of
+    q0, qf and duration."""
 
     q0: Sequence[float] | None = None
     qf: Sequence[float] | None = None
@@ -154,10 +156,17 @@ class TaskSpec:
     start: Sequence[float] | None = None
     seed: Sequence[float] | None = None
     dwell: float | None = None
+    trajectory: str | None = None
 
     def __post_init__(self) -> None:
         if self.reference is not None:
             _enum(self, "reference", ReferenceKind)
+        if self.trajectory is not None:
+            given = [k for k in ("q0", "qf", "duration", "goal", "start")
+                     if getattr(self, k) is not None]  # fmt: skip
+            if given:
+                raise PayloadError(f"a trajectory file gives the motion; {given[0]} is for a "
+                                   f"move from q0 to qf")  # fmt: skip
         for cartesian, joints, flag in (("goal", "qf", "--goal"), ("start", "q0", "--start")):
             if getattr(self, cartesian) is not None and getattr(self, joints) is not None:
                 raise PayloadError(f"give {joints} or {cartesian} ({flag}: a position the IK "

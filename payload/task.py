@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -13,6 +14,9 @@ from robot.checks import number, vector
 
 from .exceptions import TaskError
 from .settings import HOLD, TOLERANCE
+
+if TYPE_CHECKING:
+    from .motion_file import GivenMotion
 
 MAX_JOINT_VALUE = 100.0
 """rad (m for prismatic joints): the largest |q0|, |qf| accepted (about 16 turns)."""
@@ -89,6 +93,9 @@ class Task:
     hold: float = HOLD
     limits: bool = True
     dwell: float = 0.0
+    motion: GivenMotion | None = None
+    """The motion when it is given as samples (:mod:`payload.motion_file`: a user's own
+    trajectory from q0 to qf in ``duration``), in place of the quintic; None: the quintic."""
 
     def __init__(
         self,
@@ -99,6 +106,7 @@ class Task:
         hold: float = HOLD,
         limits: bool = True,
         dwell: float = 0.0,
+        motion: GivenMotion | None = None,
     ) -> None:
         q0a = _joints("q0", q0)
         qfa = _joints("qf", qf, q0a.shape[0])
@@ -116,6 +124,17 @@ class Task:
             raise TaskError(f"limits must be True or False, got {limits!r}")
         object.__setattr__(self, "limits", limits)
         object.__setattr__(self, "dwell", number("dwell", dwell, 0.0, MAX_DWELL, TaskError, "s"))
+        if motion is not None:
+            from .motion_file import GivenMotion
+
+            if not isinstance(motion, GivenMotion):
+                raise TaskError(f"motion must be a GivenMotion, got {type(motion).__name__}")
+            same = motion.q.shape[1] == q0a.shape[0] and (
+                np.abs(motion.q[[0, -1]] - np.stack((q0a, qfa))).max() <= 1e-12
+            )
+            if not same or abs(motion.duration - self.duration) > 1e-12 * max(1.0, self.duration):
+                raise TaskError("a given motion must run from q0 to qf in the task's duration")
+        object.__setattr__(self, "motion", motion)
 
     @property
     def horizon(self) -> float:
@@ -158,4 +177,5 @@ class Task:
             "hold": self.hold,
             "limits": self.limits,
             **({"dwell": self.dwell} if self.dwell else {}),
+            **({"trajectory": self.motion.to_dict()} if self.motion is not None else {}),
         }

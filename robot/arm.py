@@ -656,6 +656,16 @@ class Arm(TwinParameters):
     tool: tuple[str, pin.Inertia] | None = None
     """The fixed body :meth:`with_tool` added (its label and inertia in the payload frame)."""
 
+    def __getstate__(self) -> dict:
+        """Pickled without its per-thread Pinocchio data (made again where it is loaded)."""
+        state = self.__dict__.copy()
+        state.pop("_local", None)
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._local = threading.local()
+
     def __repr__(self) -> str:
         return (
             f"Arm({self.name!r}, nv={self.nv}, payload_frame={self._payload_frame!r}, "

@@ -50,3 +50,23 @@ def test_dynamics_from_many_threads_with_different_payloads():
         got = list(pool.map(lambda m: arm.torques(q, v, a, m), masses))
     for mine, alone in zip(got, expected, strict=True):
         np.testing.assert_array_equal(mine, alone)
+
+
+def test_an_arm_pickles_to_the_same_dynamics():
+    """An Arm crosses a process boundary (pickle) without its per-thread data and computes
+    the same torques, to the bit, drives and payload shape included."""
+    import pickle
+
+    from payload.setup import from_options
+    from robot.payloads import Payload
+
+    ur5 = Arm.from_example_robot_data("ur5")
+    driven = from_options(robot="ur5", friction_viscous=[0.5], friction_coulomb=[1.0],
+                          armature=[0.2]).arm  # fmt: skip
+    arms = [ur5, ur5.with_payload(Payload.box(0.1, 0.2, 0.3)), Arm.paper(), driven]
+    rng = np.random.default_rng(3)
+    for arm in arms:
+        again = pickle.loads(pickle.dumps(arm))
+        q, v, a = (rng.uniform(-1, 1, (5, arm.nv)) for _ in range(3))
+        assert np.array_equal(again.motor_torques(q, v, a, 2.5), arm.motor_torques(q, v, a, 2.5))
+        assert again.joint_names == arm.joint_names and again.name == arm.name

@@ -74,7 +74,8 @@ def _main_cycle(args: argparse.Namespace) -> int:
     from ..cycle import read_cycle
     from ..methods.cycle_capacity import cycle_capacity
 
-    given = [f for f in ("q0", "qf", "duration", "goal", "start") if getattr(args, f, None)]
+    given = [f for f in ("q0", "qf", "duration", "goal", "start", "trajectory")
+             if getattr(args, f, None)]  # fmt: skip
     if given:
         raise PayloadError(f"--cycle gives the motion; --{given[0]} is for a single move")
     if args.out is not None:
@@ -120,7 +121,8 @@ def _main_methods(args: argparse.Namespace) -> int:
         raise PayloadError("--method all prints a table; --out writes one method's result set")
     name = scenario_name(args)
     setup = _setup(args, None if name is None else get_scenario(name))
-    results = {m: run(setup, m) for m in SIDE_BY_SIDE}
+    methods = [m for m in SIDE_BY_SIDE if m != "optimal" or setup.task.motion is None]
+    results = {m: run(setup, m) for m in methods}  # a given motion: not the optimal's own
     trajectory = results["trajectory"].capacity
 
     def share(result: Capacity) -> float | None:
@@ -216,6 +218,9 @@ def _main_fastest(args: argparse.Namespace) -> int:
     if not args.fastest or args.payload is None:
         raise PayloadError("--fastest and --payload M (kg) go together: the shortest duration "
                            "of the move carrying M kg")  # fmt: skip
+    if getattr(args, "trajectory", None) is not None:
+        raise PayloadError("--fastest times a move from q0 to qf anew; a trajectory file "
+                           "fixes its timing")  # fmt: skip
     if args.method not in ("bisection", "trajectory", "path"):
         raise PayloadError(f"--fastest runs the trajectory, path or closed-loop (bisection) "
                            f"method, not {args.method}")  # fmt: skip

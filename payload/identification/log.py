@@ -125,38 +125,58 @@ MAX_LOG_ROWS = 1_000_000
 def read_log(path: str | Path, arm: Arm) -> MotionLog:
     """The log at ``path`` (CSV, see the module) for ``arm``; :class:`LogError` names the
     row, the column or the joint that is wrong."""
+    t, blocks = read_joint_csv(path, arm, "log", ("", "tau_"), ("v_", "a_"), LogError)
+    log = MotionLog(t, blocks[""], blocks["tau_"], blocks["v_"], blocks["a_"], f"log {path}")
+    _check(log)
+    return log
+
+
+def read_joint_csv(
+    path: str | Path,
+    arm: Arm,
+    what: str,
+    required: tuple[str, ...],
+    optional: tuple[str, ...],
+    error: type[PayloadError],
+) -> tuple[np.ndarray, dict[str, np.ndarray | None]]:
+    """A CSV of ``t`` and per-joint columns ``<prefix><joint>`` (``required`` prefixes for
+    every moving joint, ``optional`` ones for all or none), bounded in size (
+    :data:`MAX_LOG_BYTES`, :data:`MAX_LOG_ROWS`): t (N,) and each prefix's (N, nv) block in
+    the arm's joint order (None for an optional one absent). ``error`` names the row, the
+    column or the joint that is wrong (``what`` says whose file it is)."""
     path = Path(path)
-    text = read_text_bounded(path, MAX_LOG_BYTES, "log", LogError)
+    text = read_text_bounded(path, MAX_LOG_BYTES, what, error)
     try:
         rows = list(csv.reader(io.StringIO(text, newline="")))
     except csv.Error as exc:
-        raise LogError(f"log {path}: not CSV ({exc})") from None
+        raise error(f"{what} {path}: not CSV ({exc})") from None
     rows = [r for r in rows if r and not r[0].lstrip().startswith("#")]
     if len(rows) - 1 > MAX_LOG_ROWS:
-        raise LogError(
-            f"log {path}: {len(rows) - 1} samples, more than the {MAX_LOG_ROWS} accepted "
-            "(resample the log)"
+        raise error(
+            f"{what} {path}: {len(rows) - 1} samples, more than the {MAX_LOG_ROWS} accepted "
+            f"(resample the {what})"
         )
+    names = ", ".join(["t", *(f"{p}<joint>" for p in required)])
     if not rows:
-        raise LogError(f"log {path}: empty (a header t, <joint>..., tau_<joint>... is needed)")
+        raise error(f"{what} {path}: empty (a header {names}... is needed)")
     header = [h.strip() for h in rows[0]]
-    columns = _columns(header, arm, path)
+    columns = _columns(header, arm, f"{what} {path}", required, optional, error)
     data = np.empty((len(rows) - 1, len(header)))
     for i, row in enumerate(rows[1:]):
         if len(row) != len(header):
-            raise LogError(
-                f"log {path}: row {i + 2} has {len(row)} values, the header {len(header)}"
+            raise error(
+                f"{what} {path}: row {i + 2} has {len(row)} values, the header {len(header)}"
             )
         for j, text in enumerate(row):
             try:
                 data[i, j] = float(text)
             except ValueError:
-                raise LogError(
-                    f"log {path}: row {i + 2}, column {header[j]!r}: {text!r} is not a number"
+                raise error(
+                    f"{what} {path}: row {i + 2}, column {header[j]!r}: {text!r} is not a number"
                 ) from None
             if not math.isfinite(data[i, j]):
-                raise LogError(
-                    f"log {path}: row {i + 2}, column {header[j]!r}: {text!r} is not finite"
+                raise error(
+                    f"{what} {path}: row {i + 2}, column {header[j]!r}: {text!r} is not finite"
                 )
 
     def block(prefix: str) -> np.ndarray | None:
@@ -165,34 +185,32 @@ def read_log(path: str | Path, arm: Arm) -> MotionLog:
             return None
         missing = [j for j, k in zip(arm.joint_names, index, strict=True) if k is None]
         if missing:
-            raise LogError(f"log {path}: no column {prefix}{missing[0]} (the others have one)")
+            raise error(f"{what} {path}: no column {prefix}{missing[0]} (the others have one)")
         return data[:, index]
 
-    log = MotionLog(data[:, columns["t"]], block(""), block("tau_"), block("v_"), block("a_"),
-                    f"log {path}")  # fmt: skip
-    _check(log)
-    return log
+    return data[:, columns["t"]], {p: block(p) for p in (*required, *optional)}
 
 
-def _columns(header: list[str], arm: Arm, path: Path) -> dict[str, int]:
-    """Column index by name; every joint's position and torque present, no unknown name."""
+def _columns(header: list[str], arm: Arm, where: str, required: tuple[str, ...],
+             optional: tuple[str, ...], error: type[PayloadError]) -> dict[str, int]:  # fmt: skip
+    """Column index by name; every joint's required columns present, no unknown name."""
     joints = arm.joint_names
-    known = {"t"} | set(joints)
-    known |= {f"{p}_{j}" for p in ("tau", "v", "a") for j in joints}
+    known = {"t"} | {f"{p}{j}" for p in (*required, *optional) for j in joints}
     columns: dict[str, int] = {}
     for k, h in enumerate(header):
         if h in columns:
-            raise LogError(f"log {path}: column {h!r} appears twice")
+            raise error(f"{where}: column {h!r} appears twice")
         if h not in known:
-            raise LogError(
-                f"log {path}: column {h!r} names no moving joint of {arm.name} (columns: t, "
-                f"<joint>, tau_<joint>, optional v_<joint>, a_<joint>; joints: "
-                f"{', '.join(joints)})"
+            kinds = ", ".join(["t", *(f"{p}<joint>" for p in required),
+                               *(f"optional {p}<joint>" for p in optional)])  # fmt: skip
+            raise error(
+                f"{where}: column {h!r} names no moving joint of {arm.name} (columns: {kinds}; "
+                f"joints: {', '.join(joints)})"
             )
         columns[h] = k
-    for need in ["t", *joints, *(f"tau_{j}" for j in joints)]:
+    for need in ["t", *(f"{p}{j}" for p in required for j in joints)]:
         if need not in columns:
-            raise LogError(f"log {path}: no column {need!r} (joints: {', '.join(joints)})")
+            raise error(f"{where}: no column {need!r} (joints: {', '.join(joints)})")
     return columns
 
 

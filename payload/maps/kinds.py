@@ -40,6 +40,9 @@ def base(arguments: dict) -> tuple[dict, Setup, str | None]:
         raise PayloadError("payload_shape must be given as text for a map (e.g. 'box:0.1x0.1x0.1')")
     if "progress" in args:
         raise PayloadError("progress is an option of the map's run, not of its cells")
+    if "trajectory" in args:
+        raise PayloadError("a map varies the move from q0 to qf; a trajectory file fixes it "
+                           "(its capacity: max-payload --trajectory FILE)")  # fmt: skip
     setup = from_options(get_scenario(scenario) if scenario else None, **args)
     text = None
     if "urdf" in args:

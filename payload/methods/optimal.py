@@ -848,6 +848,13 @@ def _joined(runs: list[SimulationResult], breaks: np.ndarray) -> SimulationResul
 def optimal_method(arm: Arm, task: Task, options: OptimalOptions) -> Capacity:
     """The registry's optimal method: the largest payload any admissible torque history
     moves from rest to rest in T."""
+    if task.motion is not None:
+        from ..exceptions import TaskError
+
+        raise TaskError(
+            "the optimal method chooses its own motion from q0 to qf; a given trajectory fixes "
+            "it (without the trajectory file it bounds what any motion carries)"
+        )
     start = time.perf_counter()
     try:
         oc = optimal_capacity(

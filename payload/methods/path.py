@@ -245,6 +245,11 @@ class _Path:
         )
 
 
+GIVEN_PATH_POINTS = 100
+"""Points of a given motion's path (:mod:`payload.motion_file`) toppra's spline passes
+through, evenly along it."""
+
+
 def path_capacity(
     arm: Arm,
     task: Task,
@@ -369,8 +374,10 @@ def _answer(
 
 
 def _waypoints(arm: Arm, task: Task, waypoints: object) -> np.ndarray | None:
+    """The path's points: ``waypoints`` checked, else a given motion's path (its samples
+    evenly along it, :data:`GIVEN_PATH_POINTS`), else None (the straight line)."""
     if waypoints is None:
-        return None
+        return None if task.motion is None else task.motion.path_points(GIVEN_PATH_POINTS)
     try:
         points = np.asarray(waypoints, dtype=float)
     except (TypeError, ValueError):

@@ -30,8 +30,12 @@ def reference_for(
     arm: Arm, task: Task, kind: object = None, controller: ControlLaw | None = None
 ) -> Reference | np.ndarray:
     """The desired motion of ``kind`` (:class:`~payload.task.ReferenceKind`; None: the
-    controller's default) on ``task``: qf itself for the step."""
+    controller's default) on ``task``: qf itself for the step. A task with a given motion
+    (:mod:`payload.motion_file`) is followed as given, whatever the law (the path kind: its
+    path, timed anew)."""
     kind = default_kind(controller) if kind is None else ReferenceKind.of(kind)
+    if task.motion is not None and kind != ReferenceKind.PATH:
+        return task.motion.reference()  # a user's own motion: the law follows it
     if kind == ReferenceKind.STEP:
         return task.qf
     if kind == ReferenceKind.QUINTIC:
@@ -44,9 +48,9 @@ def stretched_path(arm: Arm, task: Task) -> Trajectory:
     motors and velocity limits), stretched to last T: q_d(t) = p(t t_min / T), q̇_d and q̈_d
     scaled by t_min / T and its square. Raises :class:`InfeasibleAtZero` when even the
     fastest timing takes longer than T."""
-    from .path import _Path
+    from .path import _Path, _waypoints
 
-    path = _Path(arm, task, None, arm.motor_limits(), 400)
+    path = _Path(arm, task, _waypoints(arm, task, None), arm.motor_limits(), 400)
     timed = path.timed(0.0)
     if timed is None or float(timed.duration) > task.duration:
         took = "no timing" if timed is None else f"{float(timed.duration):.4g} s"

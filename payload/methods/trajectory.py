@@ -199,8 +199,13 @@ def quintic_capacity(
 def trajectory_method(arm: Arm, task: Task, options: TrajectoryOptions) -> Capacity:
     """The registry's trajectory method: the exact capacity along the task's quintic."""
     start = time.perf_counter()
+    given = task.motion
     try:
-        tc = quintic_capacity(arm, task, motor=options.motor)
+        if given is None:
+            tc = quintic_capacity(arm, task, motor=options.motor)
+        else:  # a user's own motion: exact at its samples
+            tc = trajectory_capacity(arm, given.t, given.q, given.v, given.a, options.motor,
+                                     limits=task.limits)  # fmt: skip
     except InfeasibleAtZero as exc:
         return Capacity.infeasible("trajectory", str(exc), time.perf_counter() - start)
     if arm.drives.has_thermal:
@@ -209,7 +214,8 @@ def trajectory_method(arm: Arm, task: Task, options: TrajectoryOptions) -> Capac
             return Capacity.infeasible("trajectory", thermal, time.perf_counter() - start)
     found = tc.status == Status.FOUND
     carried = tc.capacity if found else tc.lower
-    reason = "the motor bound along the quintic path" if found else "no payload loads the motors"
+    along = "the quintic path" if given is None else "the given trajectory"
+    reason = f"the motor bound along {along}" if found else "no payload loads the motors"
     if found and tc.binding_time is None:
         reason = (
             f"the RMS torque of {tc.binding_joint} over the cycle ({task.duration:g} s "
