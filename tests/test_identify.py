@@ -548,3 +548,37 @@ def test_poorly_identified_quantities_are_named(arms, motions):
                        strict=True):  # fmt: skip
         assert (name in names) == (s > 0.3 * scale)
     assert any("identifies these poorly" in n for n in found.notes)
+
+
+def test_excite_writes_the_same_motion_as_a_ur_program(tmp_path):
+    """--urscript: a movej to the excitation's start, then a servoj per controller cycle
+    (500 Hz by default, 125 Hz for a CB3) whose targets are the motion at those instants
+    (to the 1e-9 rad written), then stopj; a six-joint arm only, a UR rate only."""
+    import re
+
+    from payload.cli import main as cli_main
+    from payload.identification import excitation
+
+    csv, script = tmp_path / "e.csv", tmp_path / "e.script"
+    for rate in (500.0, 125.0):
+        code = cli_main(["excite", "--robot", "ur5", "--duration", "2", "--out", str(csv),
+                         "--urscript", str(script), "--ur-rate", f"{rate:g}"])  # fmt: skip
+        assert code == 0
+        text = script.read_text()
+        lines = text.splitlines()
+        assert lines[0] == "def excite():" and lines[-2:] == ["end", "excite()"]
+        number = r"(-?\d+\.\d+)"
+        vector = r"\[" + ", ".join([number] * 6) + r"\]"
+        servos = [re.fullmatch(rf"  servoj\({vector}, t={1 / rate:g}, .*\)", line)
+                  for line in lines if line.startswith("  servoj")]  # fmt: skip
+        assert len(servos) == round(2 * rate) and all(servos)
+        start = re.fullmatch(rf"  movej\({vector}, a=.*\)", lines[3])
+        motion = excitation(Arm.from_example_robot_data("ur5"), 2.0)
+        t = np.linspace(0.0, 2.0, round(2 * rate) + 1)
+        q = motion.sample(t)[0]
+        got = np.array([[float(x) for x in m.groups()] for m in servos])
+        assert np.abs(got - q[1:]).max() <= 1e-9
+        assert np.abs(np.array([float(x) for x in start.groups()]) - q[0]).max() <= 1e-9
+        assert lines[-3] == "  stopj(2.0)"
+    assert cli_main(["excite", "--duration", "2", "--out", str(csv), "--urscript",
+                     str(script)]) == 2  # the paper's arm has two joints  # fmt: skip

@@ -97,6 +97,15 @@ def build_excite_parser() -> Parser:
                    help="per joint, 1 to 50 (default 4)")  # fmt: skip
     p.add_argument("--seed", type=within(count, 0, 2**32 - 1), default=0,
                    help="of the random search, 0 to 2^32 - 1 (default 0)")  # fmt: skip
+    p.add_argument(
+        "--urscript",
+        type=Path,
+        help="also write the motion as a UR program (movej to the start, a servoj "
+        "per controller cycle) to run it twice, without and with the payload",
+    )
+    p.add_argument("--ur-rate", type=number, default=500.0,
+                   help="Hz: the UR controller's cycle for --urscript, 500 (e-Series, the "
+                        "default) or 125 (CB3)")  # fmt: skip
     return p
 
 
@@ -186,11 +195,19 @@ def _excite(args: argparse.Namespace) -> int:
     from ..identification import excitation, write_log
 
     arm = _arm(args, "max-payload excite")
-    out = Path(args.out)
-    if out.is_dir():
-        raise PayloadError(f"--out {out} is a folder; give the CSV file to write")
-    if not out.parent.is_dir():
-        raise PayloadError(f"--out {out}: no folder {out.parent} (it is not created)")
+    for flag, out in (("--out", Path(args.out)), ("--urscript", args.urscript)):
+        if out is None:
+            continue
+        if out.is_dir():
+            raise PayloadError(f"{flag} {out} is a folder; give the file to write")
+        if not out.parent.is_dir():
+            raise PayloadError(f"{flag} {out}: no folder {out.parent} (it is not created)")
+    if args.urscript is not None and arm.nv != 6:
+        raise PayloadError(f"--urscript drives the six joints of a UR arm; {arm.name} has "
+                           f"{arm.nv}")  # fmt: skip
+    if args.urscript is not None and args.ur_rate not in (125.0, 500.0):
+        raise PayloadError(f"--ur-rate must be 125 (CB3) or 500 (e-Series) Hz, got "
+                           f"{args.ur_rate:g}")  # fmt: skip
     if args.duration * args.rate > MAX_EXCITE_SAMPLES:
         raise PayloadError(
             f"--duration {args.duration:g} s at --rate {args.rate:g} Hz is "
@@ -201,17 +218,28 @@ def _excite(args: argparse.Namespace) -> int:
     t = motion.times(args.rate)
     q, v, a = motion.sample(t)
     write_log(args.out, arm, t, q, v=v, a=a)
+    if args.urscript is not None:
+        from robot.files import write_text_atomic
+
+        from ..identification.urscript import ur_script
+
+        write_text_atomic(args.urscript, ur_script(arm, motion.sample, motion.duration,
+                                                   args.ur_rate))  # fmt: skip
     speed = float(np.max(np.abs(v) / arm.velocity_limits))
     effort = float(np.max(np.abs(arm.torques(q, v, a, args.payload_guess)) / arm.effort_limit))
     summary = {"out": str(args.out), "samples": int(t.size), "duration": motion.duration,
                "condition": motion.condition, "peak_speed_usage": speed,
-               "peak_effort_usage": effort}  # fmt: skip
+               "peak_effort_usage": effort,
+               "urscript": None if args.urscript is None else str(args.urscript)}  # fmt: skip
     if args.json:
         print(json.dumps(summary))
     else:
         print(f"wrote {args.out}: {t.size} samples over {motion.duration:g} s; condition "
               f"number {motion.condition:.3g}; peak speed {100 * speed:.0f} % and effort "
               f"{100 * effort:.0f} % of the limits (with {args.payload_guess:g} kg)")  # fmt: skip
+        if args.urscript is not None:
+            print(f"wrote {args.urscript}: the UR program of the same motion, a servoj every "
+                  f"{1000 / args.ur_rate:g} ms")  # fmt: skip
     return 0
 
 
