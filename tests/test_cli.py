@@ -375,18 +375,46 @@ def test_a_tree_robots_default_task_moves_the_chain_to_the_payload_frame(capsys)
 
 @pytest.mark.slow
 def test_every_method_side_by_side(capsys):
-    """--method all: one row per method on the same arm and task, each one's share of the
-    trajectory capacity, ordered as the methods' freedom orders them."""
+    """--method all: one row per method on the same arm and task (the closed loop with the
+    arm's default law and with the paper's), each one's share of the trajectory capacity,
+    ordered as the methods' freedom orders them."""
     args = ["--robot", "ur5", "--duration", "1", "--method", "all"]
     assert main([*args, "--json"]) == 0
-    rows = {r["method"]: r for r in json.loads(capsys.readouterr().out)["results"]}
-    assert list(rows) == ["bisection", "trajectory", "path", "static", "optimal"]
+    table = json.loads(capsys.readouterr().out)["results"]
+    assert [(r["method"], r["law"]) for r in table] == [
+        ("bisection", "slotine-li"), ("bisection", "adaptive-pd"), ("trajectory", None),
+        ("path", None), ("static", None), ("optimal", None)]  # fmt: skip
+    rows = {r["method"] if r["law"] != "adaptive-pd" else "paper": r for r in table}
     cap = {m: r["capacity"] for m, r in rows.items()}
     assert cap["trajectory"] <= cap["path"] + 1e-9 <= cap["optimal"] + 2e-9
     assert cap["optimal"] <= cap["static"] + 1e-9
+    assert cap["paper"] < cap["bisection"]  # the set-point law's step: the number to beat
     assert rows["trajectory"]["share_of_trajectory"] == 1.0
     assert rows["bisection"]["share_of_trajectory"] == pytest.approx(
         cap["bisection"] / cap["trajectory"])  # fmt: skip
     assert main(args) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert [line.split()[0] for line in out[4:8]] == ["trajectory", "path", "static", "optimal"]
+    assert out[2].split()[:3] == ["closed", "loop", "slotine-li"] and "100 %" in out[4]
+    assert out[3].split()[:3] == ["closed", "loop", "adaptive-pd"]
+    assert any(line.startswith("the spread:") for line in out)
+
+
+def test_the_bare_command_on_a_real_arm_is_the_table_but_the_optimal(capsys):
+    """max-payload --robot ur5 (no --method): the table of --method all without the optimal,
+    the closed loop's result as --json's ``result`` and its exit code; --method NAME one row."""
+    args = ["--robot", "ur5", "--duration", "1"]
+    assert main([*args, "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    methods = [(r["method"], r["law"]) for r in data["results"]]
+    assert methods == [("bisection", "slotine-li"), ("bisection", "adaptive-pd"),
+                       ("trajectory", None), ("path", None), ("static", None)]  # fmt: skip
+    assert data["result"]["capacity"] == data["results"][0]["capacity"]
+    assert data["result"]["load"]["mass"] == pytest.approx(data["result"]["capacity"])
+    assert main(args) == 0
     out = capsys.readouterr().out
-    assert "share of the trajectory capacity: bisection" in out and "the spread:" in out
+    assert "--method all adds the optimal" in out and "the load at the closed loop's" in out
+    assert main([*args, "--method", "trajectory", "--json"]) == 0
+    one = json.loads(capsys.readouterr().out)
+    assert "results" not in one and one["result"]["method"] == "trajectory"
+    assert one["result"]["capacity"] == data["results"][2]["capacity"]

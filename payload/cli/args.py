@@ -201,10 +201,11 @@ def build_parser() -> argparse.ArgumentParser:
         "frames a payload can sit on, its mass and reach, what is locked, its default task",
     )  # fmt: skip
     p.add_argument(
-        "--method", choices=[*METHODS, "all"], default="bisection",
-        help="default bisection; all: every method side by side on one arm and task (the "
-        "closed loop, trajectory, path, static and optimal), with each one's share of the "
-        "trajectory capacity",
+        "--method", choices=[*METHODS, "all"], default=None,
+        help="one method (default bisection: the closed loop); all: every method side by side "
+        "on one arm and task (the closed loop with its law and with the paper's, trajectory, "
+        "path, static and optimal), with each one's share of the trajectory capacity; "
+        "without --method an arm other than the paper's gets that table but the optimal",
     )  # fmt: skip
     p.add_argument(
         "--fastest", action="store_true",

@@ -21,6 +21,7 @@ from ..exceptions import PayloadError
 from ..methods.registry import METHODS, run
 from ..scenarios import Scenario, get_scenario, load_scenarios
 from ..setup import Setup, build
+from ..specs import LawKind
 from ..status import Status
 from ..task import ReferenceKind
 from .args import build_parser
@@ -47,6 +48,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _main(args: argparse.Namespace) -> int:
+    explicit = args.method is not None
+    if not explicit:
+        args.method = "bisection"
     if args.list:
         scenarios = sorted(load_scenarios().items())
         if args.json:
@@ -66,6 +70,8 @@ def _main(args: argparse.Namespace) -> int:
         return _main_fastest(args)
     if args.method == "all":
         return _main_methods(args)
+    if not explicit and scenario_name(args) is None and args.out is None:
+        return _main_methods(args, optimal=False)  # a real arm's first answer: every method
     return _main_one(args)
 
 
@@ -111,42 +117,90 @@ def _main_cycle(args: argparse.Namespace) -> int:
 
 
 SIDE_BY_SIDE = ("bisection", "trajectory", "path", "static", "optimal")
-"""``--method all``'s rows, in the order of the freedom each method leaves the motion."""
+"""``--method all``'s rows, in the order of the freedom each method leaves the motion (the
+bare ``max-payload --robot X``: all but the optimal, which takes seconds)."""
 
 
-def _main_methods(args: argparse.Namespace) -> int:
-    """``--method all``: every method on one arm and task, one table, each one's share of the
-    trajectory capacity, and a line on what the spread means."""
-    if args.out is not None:
+def _main_methods(args: argparse.Namespace, optimal: bool = True) -> int:
+    """Every method on one arm and task, one table: the closed loop with the setup's law
+    (and with the paper's law when that is not it), trajectory, path, static and (with
+    ``optimal``) optimal, each one's share of the trajectory capacity, and a line on what
+    the spread means. ``--method all`` (exit 3 unless every row is an answer) and the bare
+    command on an arm other than the paper's (``optimal`` False; its exit code the first
+    row's, whose result ``--json`` also gives as ``result``)."""
+    if args.out is not None and optimal:
         raise PayloadError("--method all prints a table; --out writes one method's result set")
     name = scenario_name(args)
     setup = _setup(args, None if name is None else get_scenario(name))
-    methods = [m for m in SIDE_BY_SIDE if m != "optimal" or setup.task.motion is None]
-    results = {m: run(setup, m) for m in methods}  # a given motion: not the optimal's own
-    trajectory = results["trajectory"].capacity
+    rows = [(setup.law.value.replace("_", "-"), run(setup, "bisection"))]
+    if setup.law != LawKind.ADAPTIVE_PD:  # the paper's law beside the default one
+        rows.append(("adaptive-pd", _paper_law_run(args, name)))
+    methods = [m for m in SIDE_BY_SIDE[1:] if optimal or m != "optimal"]
+    methods = [m for m in methods if m != "optimal" or setup.task.motion is None]
+    rows += [(None, run(setup, m)) for m in methods]  # a given motion: not the optimal's own
+    trajectory = next(r for law, r in rows if r.method == "trajectory").capacity
 
     def share(result: Capacity) -> float | None:
         ok = result.status.is_answer and trajectory is not None and trajectory > 0
         ok = ok and result.capacity is not None and math.isfinite(result.capacity)
         return float(result.capacity / trajectory) if ok else None
 
-    status = "found" if all(r.status.is_answer for r in results.values()) else "partial"
+    first = rows[0][1]
+    every = all(r.status.is_answer for _, r in rows)
+    code = (0 if every else 3) if optimal else EXIT_CODES[first.status]
     if args.json:
-        rows = [{**r.to_dict(), "share_of_trajectory": share(r)} for r in results.values()]
-        print(to_json({"status": status, **setup.to_dict(), "results": rows}))
-        return 0 if status == "found" else 3
+        table = [{**r.to_dict(), "law": law, "share_of_trajectory": share(r)} for law, r in rows]
+        data = {"status": "found" if every else "partial", **setup.to_dict(), "results": table}
+        if not optimal:
+            data = {**data, "status": first.status.value, "result": _result_data(setup, first)}
+        print(to_json(data))
+        return code
     print(setup.header())
-    _print_table([(name or "-", r, None) for r in results.values()])
-    shares = [f"{m} {100 * s:.0f} %" for m, r in results.items() if (s := share(r)) is not None]
-    if shares:
-        print("share of the trajectory capacity: " + ", ".join(shares))
+    print(f"{'method':11s} {'law':12s} {'capacity [kg]':>14s} {'share':>6s} {'time [s]':>9s}  "
+          "binding")  # fmt: skip
+    for law, r in rows:
+        label = "closed loop" if r.method == "bisection" else r.method
+        part = share(r)
+        cell = "-" if part is None else f"{100 * part:.0f} %"
+        binding = r.binding.short() if r.status.is_answer else r.binding.reason
+        print(f"{label:11s} {law or '-':12s} {r.cell():>14s} {cell:>6s} {r.wall_time:>9.2f}  "
+              f"{binding}")  # fmt: skip
     print(
         "the spread: closed loop against trajectory is the cost of control (the law, its "
         "gains, the estimate learning the payload); trajectory against path the timing (the "
         "quintic's against the time-optimal one); path against optimal the motion's freedom "
         "(the straight path against any); static bounds them all (holding at rest)"
+        + ("" if optimal else "; --method all adds the optimal, --method NAME gives one")
     )
-    return 0 if status == "found" else 3
+    if first.status.is_answer and first.capacity and math.isfinite(first.capacity):
+        load = setup.load_at(first.capacity)
+        print(f"the load at the closed loop's capacity, KUKA: {load.kuka_line()}")
+        print(f"the load at the closed loop's capacity, UR:   {load.ur()}")
+    return code
+
+
+def _paper_law_run(args: argparse.Namespace, name: str | None) -> Capacity:
+    """The closed loop with the paper's law (adaptive-pd, its step) on the same arm and task;
+    its error as the row's reason where these options do not suit it."""
+    import time
+
+    other = argparse.Namespace(**{**vars(args), "law": "adaptive-pd"})
+    start = time.perf_counter()
+    try:
+        paper = build(None if name is None else get_scenario(name), **setup_specs(other))
+    except PayloadError as exc:
+        return Capacity.infeasible("bisection", f"not run: {exc}", time.perf_counter() - start)
+    return run(paper, "bisection")
+
+
+def _result_data(setup: Setup, result: Capacity) -> dict:
+    """A result's ``--json`` entry: its own, the motors' utilisation, the load and the RMS
+    torques at the capacity."""
+    data = result.to_dict()
+    data["utilisation"] = result.utilisation(setup.motor, setup.arm.joint_names)
+    data["load"] = _load_at(setup, result)
+    data["thermal"] = _thermal_at(setup, result)
+    return data
 
 
 def _cycle_fastest(args: argparse.Namespace, setup: Setup, cycle, method: str) -> int:
@@ -319,10 +373,8 @@ def _main_one(args: argparse.Namespace) -> int:
     if no_motion:
         print(f"max-payload: note: no motion.html: {no_motion}", file=sys.stderr)
     result = run(setup, args.method)
-    data = {"status": result.status.value, **setup.to_dict(), "result": result.to_dict()}
-    data["result"]["utilisation"] = result.utilisation(setup.motor, setup.arm.joint_names)
-    data["result"]["load"] = _load_at(setup, result)
-    data["result"]["thermal"] = _thermal_at(setup, result)
+    data = {"status": result.status.value, **setup.to_dict(),
+            "result": _result_data(setup, result)}  # fmt: skip
     if out is not None:
         import matplotlib
 
