@@ -21,15 +21,14 @@ own motion and refuses a given one.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from adaptive import Trajectory
 from robot import Arm
 
 from .exceptions import TaskError
+from .task import MAX_JOINT_VALUE, GivenMotion
 
 DT = 1e-3
 """s: the sampling of the spline where the file is coarser."""
@@ -43,41 +42,6 @@ MAX_DURATION = 100.0
 class TrajectoryFileError(TaskError, ValueError):
     """A trajectory that cannot be a task's motion: a bad column or number, time that does
     not increase, ends not at rest, too long."""
-
-
-@dataclass(frozen=True, eq=False)
-class GivenMotion:
-    """The task's motion given as samples: ``t`` (N,) from 0, ``q``, ``v``, ``a`` (N, nv) in
-    the arm's joint order, and where it came from (``source``)."""
-
-    t: np.ndarray
-    q: np.ndarray
-    v: np.ndarray
-    a: np.ndarray
-    source: str
-
-    @property
-    def duration(self) -> float:
-        return float(self.t[-1])
-
-    def reference(self) -> Trajectory:
-        """The motion as a closed-loop law's desired motion (linear between the samples)."""
-        return Trajectory.from_arrays(self.t, self.q, self.v, self.a)
-
-    def path_points(self, count: int) -> np.ndarray:
-        """About ``count`` of the samples' positions evenly along the joint-space path (its
-        length), ends included: the path the path method times anew."""
-        step = np.linalg.norm(np.diff(self.q, axis=0), axis=1)
-        share = np.concatenate(([0.0], np.cumsum(step)))
-        if share[-1] <= 0.0:
-            return self.q[[0, -1]]
-        share /= share[-1]
-        last = len(share) - 1
-        pick = np.searchsorted(share, np.linspace(0.0, 1.0, count)).clip(0, last)
-        return self.q[np.unique(np.concatenate(([0], pick, [last])))]
-
-    def to_dict(self) -> dict:
-        return {"source": self.source, "samples": int(self.t.size), "duration": self.duration}
 
 
 def read_trajectory(path: str | Path, arm: Arm) -> GivenMotion:
@@ -117,8 +81,6 @@ def trajectory_from_arrays(arm: Arm, t: object, q: object, v: object = None, a: 
         raise TrajectoryFileError(
             f"{source}: lasts {t[-1]:g} s, more than the {MAX_DURATION:g} s a task may (units?)"
         )
-    from .task import MAX_JOINT_VALUE
-
     big = np.abs(q) > MAX_JOINT_VALUE
     if big.any():
         k, j = np.argwhere(big)[0]

@@ -4,19 +4,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import StrEnum
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from adaptive.trajectory import Quintic
+from adaptive.trajectory import Quintic, Trajectory
 from robot import Arm
 from robot.checks import number, vector
 
 from .exceptions import TaskError
 from .settings import HOLD, TOLERANCE
-
-if TYPE_CHECKING:
-    from .motion_file import GivenMotion
 
 MAX_JOINT_VALUE = 100.0
 """rad (m for prismatic joints): the largest |q0|, |qf| accepted (about 16 turns)."""
@@ -65,6 +61,42 @@ class ReferenceKind(StrEnum):
         except ValueError:
             names = ", ".join(k.value for k in cls)
             raise TaskError(f"reference must be one of {names}, got {value!r}") from None
+
+
+@dataclass(frozen=True, eq=False)
+class GivenMotion:
+    """The task's motion given as samples: ``t`` (N,) from 0, ``q``, ``v``, ``a`` (N, nv) in
+    the arm's joint order, and where it came from (``source``): a user's own trajectory
+    (:mod:`payload.motion_file` reads and completes it)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    source: str
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1])
+
+    def reference(self) -> Trajectory:
+        """The motion as a closed-loop law's desired motion (linear between the samples)."""
+        return Trajectory.from_arrays(self.t, self.q, self.v, self.a)
+
+    def path_points(self, count: int) -> np.ndarray:
+        """About ``count`` of the samples' positions evenly along the joint-space path (its
+        length), ends included: the path the path method times anew."""
+        step = np.linalg.norm(np.diff(self.q, axis=0), axis=1)
+        share = np.concatenate(([0.0], np.cumsum(step)))
+        if share[-1] <= 0.0:
+            return self.q[[0, -1]]
+        share /= share[-1]
+        last = len(share) - 1
+        pick = np.searchsorted(share, np.linspace(0.0, 1.0, count)).clip(0, last)
+        return self.q[np.unique(np.concatenate(([0], pick, [last])))]
+
+    def to_dict(self) -> dict:
+        return {"source": self.source, "samples": int(self.t.size), "duration": self.duration}
 
 
 @dataclass(frozen=True, eq=False)
@@ -125,8 +157,6 @@ class Task:
         object.__setattr__(self, "limits", limits)
         object.__setattr__(self, "dwell", number("dwell", dwell, 0.0, MAX_DWELL, TaskError, "s"))
         if motion is not None:
-            from .motion_file import GivenMotion
-
             if not isinstance(motion, GivenMotion):
                 raise TaskError(f"motion must be a GivenMotion, got {type(motion).__name__}")
             same = motion.q.shape[1] == q0a.shape[0] and (

@@ -244,7 +244,8 @@ def fastest_path(arm: Arm, task: Task, payload: float, motor: MotorLimits | None
     """toppra's time-optimal duration of the straight path at ``payload`` kg (on the path
     method's own grid by default, so that the two answers are one problem's)."""
     from .holding import holding_capacity
-    from .path import DEFAULT_GRIDPOINTS, _constant_motor, _Path
+    from .path import DEFAULT_GRIDPOINTS, _constant_motor
+    from .timing import PathTiming
 
     gridpoints = DEFAULT_GRIDPOINTS if gridpoints is None else gridpoints
     start = time.perf_counter()
@@ -255,7 +256,7 @@ def fastest_path(arm: Arm, task: Task, payload: float, motor: MotorLimits | None
                        Binding(holding.joint, None, f"the motors cannot hold {payload:g} kg at "
                                f"rest at {holding.end}: no duration does it"),
                        time.perf_counter() - start)  # fmt: skip
-    timed = _Path(arm, task, None, motor, gridpoints).timed(payload)
+    timed = PathTiming(arm, task, None, motor, gridpoints).timed(payload)
     if timed is None:
         return Fastest("path", payload, Outcome.INFEASIBLE, None,
                        Binding(None, None, "no timing of the path within the motors"),

@@ -20,7 +20,6 @@ s̈ and ṡ²).
 
 from __future__ import annotations
 
-import logging
 import time
 from dataclasses import dataclass, field
 
@@ -32,49 +31,17 @@ from robot.checks import whole
 from .. import settings
 from .._progress import ProgressCallback
 from ..capacity import Binding, Capacity, Motion
-from ..exceptions import InfeasibleAtZero, SearchError, TaskError
+from ..exceptions import InfeasibleAtZero, SearchError
 from ..limits import first_violation
 from ..options import PathOptions
 from ..status import Status
 from ..task import Task
 from .holding import Holding, holding_capacity
 from .search import SearchResult, search
+from .timing import PathTiming, path_points
 from .verdict import Verdict, excess
 
 DEFAULT_GRIDPOINTS = 400
-_UNLIMITED_SPEED = 1e6
-"""rad/s: the velocity bound toppra is given for a joint without a velocity limit."""
-FRICTION_ITERATIONS = 12
-"""toppra solves at most, per payload, for the friction along the path to settle."""
-FRICTION_TOLERANCE = 1e-6
-"""N m: two solves' frictions at every grid point within this: settled."""
-_SHIFTED: dict = {}
-
-
-def _shifted(constraint):
-    """toppra's joint torque constraint with a known torque ``shift`` (N + 1, nv) added at
-    each grid point (the joints' friction along the path; None: nothing added)."""
-    if "class" not in _SHIFTED:
-        from toppra.constraint.linear_constraint import canlinear_colloc_to_interpolate
-
-        class ShiftedTorque(constraint.JointTorqueConstraint):
-            """With a shift, the constraint holds at both ends of every interval (toppra's
-            interpolation scheme): the friction changes fastest where the path slows to
-            rest, and a bound met at an interval's start alone is exceeded at its end."""
-
-            shift = None
-
-            def compute_constraint_params(self, path, gridpoints):
-                if self.shift is None:
-                    return super().compute_constraint_params(path, gridpoints)
-                self.set_discretization_type(constraint.DiscretizationType.Collocation)
-                a, b, c, F, g, _, _ = super().compute_constraint_params(path, gridpoints)
-                return canlinear_colloc_to_interpolate(
-                    a, b, c + self.shift, F, g, None, None, gridpoints, identical=True
-                )
-
-        _SHIFTED["class"] = ShiftedTorque
-    return _SHIFTED["class"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -121,74 +88,9 @@ class PathCapacity:
         }
 
 
-class _Path:
-    """The geometric path, its toppra constraints, and the minimal time for a payload."""
-
-    def __init__(
-        self,
-        arm: Arm,
-        task: Task,
-        waypoints: np.ndarray | None,
-        motor: MotorLimits,
-        gridpoints: int,
-    ) -> None:
-        import toppra as ta
-        import toppra.algorithm as algorithm
-        import toppra.constraint as constraint
-
-        # toppra logs a warning for every payload it cannot time (too heavy to hold): that
-        # is the search's business, reported in its result, not the user's screen
-        logging.getLogger("toppra").setLevel(logging.ERROR)
-        self._ta, self._algorithm, self._constraint = ta, algorithm, constraint
-        points = np.stack((task.q0, task.qf)) if waypoints is None else waypoints
-        s = np.linspace(0.0, 1.0, points.shape[0])
-        self.geometry = ta.SplineInterpolator(s, points, bc_type="natural")
-        self.arm, self.motor, self.task = arm, motor, task
-        self.grid = np.linspace(0.0, 1.0, gridpoints + 1)
-        self.tangent = np.asarray(self.geometry(self.grid, 1), dtype=float)  # p'(s) at the grid
-        self.velocity = None
-        if task.limits:
-            vmax = np.where(np.isfinite(arm.velocity_limits), arm.velocity_limits, _UNLIMITED_SPEED)
-            self.velocity = constraint.JointVelocityConstraint(np.stack((-vmax, vmax), axis=1))
-
-    def timed(self, m: float):
-        """toppra's time-optimal trajectory with payload m (kg), or None if none exists.
-
-        With joint friction (:class:`robot.Drives`) the friction at each grid point,
-        f(p'(s) ṡ), is added to toppra's torque constraint as a known term from the
-        previous solve's path speed ṡ(s) (zero at first), until two solves' frictions agree
-        to :data:`FRICTION_TOLERANCE`: the timing then meets the bounds with the friction
-        it produces (a fixed point). One that does not settle in
-        :data:`FRICTION_ITERATIONS` solves is no timing (None): a conservative verdict.
-        """
-
-        def inverse_dynamics(q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
-            return self.arm.inverse_dynamics(q, v, a, m)
-
-        drives = self.arm.drives
-        shift = None
-        for _ in range(FRICTION_ITERATIONS if drives.has_friction else 1):
-            solver = self._solver(inverse_dynamics, shift)
-            trajectory = solver.compute_trajectory(0.0, 0.0)
-            if trajectory is None or not drives.has_friction:
-                return trajectory
-            speed = np.asarray(solver.problem_data.sd_vec, dtype=float)[:, None]
-            friction = drives.friction(self.tangent * speed)
-            if shift is not None and np.abs(friction - shift).max() <= FRICTION_TOLERANCE:
-                return trajectory
-            shift = friction
-        return None
-
-    def _solver(self, inverse_dynamics, shift: np.ndarray | None):
-        stall = self.motor.stall
-        torque = _shifted(self._constraint)(
-            inverse_dynamics, np.stack((-stall, stall), axis=1), np.zeros(self.arm.nv)
-        )
-        torque.shift = shift
-        constraints = [torque] if self.velocity is None else [torque, self.velocity]
-        return self._algorithm.TOPPRA(
-            constraints, self.geometry, gridpoints=self.grid, parametrizer="ParametrizeConstAccel"
-        )
+class _Path(PathTiming):
+    """The path's timing (:class:`~payload.methods.timing.PathTiming`) and its verdict on a
+    payload: the time-optimal duration within T, and the heat over the cycle."""
 
     def verdict(self, m: float) -> Verdict:
         trajectory = self.timed(m)
@@ -245,11 +147,6 @@ class _Path:
         )
 
 
-GIVEN_PATH_POINTS = 100
-"""Points of a given motion's path (:mod:`payload.motion_file`) toppra's spline passes
-through, evenly along it."""
-
-
 def path_capacity(
     arm: Arm,
     task: Task,
@@ -285,7 +182,7 @@ def path_capacity(
     Task.require(task).check(arm)
     motor = _constant_motor(arm, motor)
     gridpoints = whole("gridpoints", gridpoints, 100, 10_000, SearchError)
-    path = _Path(arm, task, _waypoints(arm, task, waypoints), motor, gridpoints)
+    path = _Path(arm, task, path_points(arm, task, waypoints), motor, gridpoints)
     if task.limits:
         s = np.linspace(0.0, 1.0, 10 * gridpoints + 1)
         broken = first_violation(arm, s, path.geometry(s), np.zeros((s.size, arm.nv)))
@@ -371,24 +268,6 @@ def _answer(
         capacity, found.status, duration, joint, s_at, when, path.grid.size - 1, reason,
         holding, t, q, v, a, tau, found,
     )  # fmt: skip
-
-
-def _waypoints(arm: Arm, task: Task, waypoints: object) -> np.ndarray | None:
-    """The path's points: ``waypoints`` checked, else a given motion's path (its samples
-    evenly along it, :data:`GIVEN_PATH_POINTS`), else None (the straight line)."""
-    if waypoints is None:
-        return None if task.motion is None else task.motion.path_points(GIVEN_PATH_POINTS)
-    try:
-        points = np.asarray(waypoints, dtype=float)
-    except (TypeError, ValueError):
-        raise TaskError(f"waypoints must be (K, {arm.nv}) joint positions") from None
-    if points.ndim != 2 or points.shape[1] != arm.nv or points.shape[0] < 2:
-        raise TaskError(f"waypoints must be (K >= 2, {arm.nv}) positions, got {points.shape}")
-    if not np.all(np.isfinite(points)):
-        raise TaskError("waypoints must be finite")
-    if not (np.allclose(points[0], task.q0) and np.allclose(points[-1], task.qf)):
-        raise TaskError("the waypoints must start at the task's q0 and end at its qf")
-    return points
 
 
 def path_method(arm: Arm, task: Task, options: PathOptions) -> Capacity:

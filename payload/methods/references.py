@@ -48,9 +48,9 @@ def stretched_path(arm: Arm, task: Task) -> Trajectory:
     motors and velocity limits), stretched to last T: q_d(t) = p(t t_min / T), q̇_d and q̈_d
     scaled by t_min / T and its square. Raises :class:`InfeasibleAtZero` when even the
     fastest timing takes longer than T."""
-    from .path import _Path, _waypoints
+    from .timing import PathTiming, path_points
 
-    path = _Path(arm, task, _waypoints(arm, task, None), arm.motor_limits(), 400)
+    path = PathTiming(arm, task, path_points(arm, task, None), arm.motor_limits(), 400)
     timed = path.timed(0.0)
     if timed is None or float(timed.duration) > task.duration:
         took = "no timing" if timed is None else f"{float(timed.duration):.4g} s"
