@@ -17,6 +17,35 @@ def run(*args):
     )
 
 
+def stderr_on_tty(*args):
+    """The CLI with its stderr on a terminal (a pty): (the process, what stderr showed)."""
+    import os
+    import pty
+
+    master, slave = pty.openpty()
+    try:
+        p = subprocess.run(
+            [sys.executable, "-m", "payload", *args],
+            stdout=subprocess.PIPE,
+            stderr=slave,
+            timeout=600,
+            text=True,
+        )
+        os.close(slave)
+        chunks = []
+        while True:
+            try:
+                data = os.read(master, 65536)
+            except OSError:
+                break
+            if not data:
+                break
+            chunks.append(data)
+    finally:
+        os.close(master)
+    return p, b"".join(chunks).decode(errors="replace")
+
+
 def test_default_is_fig5_with_the_paper_number():
     p = run()
     assert p.returncode == 0, p.stderr
@@ -99,8 +128,10 @@ def test_sweep_agrees_with_bisection(capsys):
 
 @pytest.mark.slow
 def test_all_table():
-    p = run("--all")
-    assert p.returncode == 0, p.stderr
+    """--all: the four scenarios by every method (and the progress on a terminal's stderr)."""
+    p, err = stderr_on_tty("--all")
+    assert p.returncode == 0, err
+    assert "--all [" in err and "fig7: optimal" in err
     rows = {line.split()[0]: line.split() for line in p.stdout.splitlines()[2:-1]}
     assert set(rows) == {"fig4", "fig5", "fig6", "fig7"}
     assert p.stdout.splitlines()[1].split()[:8] == [
@@ -243,33 +274,6 @@ def test_json_is_strict():
 
 def test_progress_bar_only_on_a_terminal():
     """With stderr on a terminal the search shows its progress there; not with --json."""
-    import os
-    import pty
-
-    def stderr_on_tty(*args):
-        master, slave = pty.openpty()
-        try:
-            p = subprocess.run(
-                [sys.executable, "-m", "payload", *args],
-                stdout=subprocess.PIPE,
-                stderr=slave,
-                timeout=600,
-                text=True,
-            )
-            os.close(slave)
-            chunks = []
-            while True:
-                try:
-                    data = os.read(master, 65536)
-                except OSError:
-                    break
-                if not data:
-                    break
-                chunks.append(data)
-        finally:
-            os.close(master)
-        return p, b"".join(chunks).decode(errors="replace")
-
     p, err = stderr_on_tty("--resolution", "1")
     assert p.returncode == 0 and "max payload (bisection) [" in err and "feasible" in err
     p, err = stderr_on_tty("--resolution", "1", "--json")

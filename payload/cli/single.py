@@ -15,7 +15,7 @@ import math
 import sys
 from collections.abc import Sequence
 
-from .._progress import ProgressLine
+from .._progress import ProgressLine, Tracker
 from ..capacity import Capacity
 from ..exceptions import PayloadError
 from ..methods.registry import METHODS, run
@@ -33,9 +33,10 @@ ALL_METHODS = {name: entry.column for name, entry in METHODS.items() if entry.co
 """The columns of ``--all``: the registered methods that have one."""
 
 
-def _setup(args: argparse.Namespace, scenario: Scenario | None) -> Setup:
-    """The setup the options ask for (:func:`payload.setup.build`), its warnings said."""
-    progress = ProgressLine() if not args.json and sys.stderr.isatty() else None
+def _setup(args: argparse.Namespace, scenario: Scenario | None, progress: bool = True) -> Setup:
+    """The setup the options ask for (:func:`payload.setup.build`), its warnings said; its
+    searches draw their progress on stderr when it is a terminal (and ``progress``)."""
+    progress = ProgressLine() if progress and not args.json and sys.stderr.isatty() else None
     setup = build(scenario, **setup_specs(args), progress=progress)
     say_warnings(setup.arm.warnings, "max-payload")
     return setup
@@ -462,9 +463,19 @@ def _main_all(args: argparse.Namespace) -> int:
     if args.out is not None:
         ResultSet(args.out).check()
     rows = []
-    for _, scenario in sorted(load_scenarios().items()):
-        setup = _setup(args, scenario)
-        rows.append((scenario, setup, {m: run(setup, m) for m in ALL_METHODS}))
+    scenarios = sorted(load_scenarios().items())
+    line = ProgressLine() if not args.json and sys.stderr.isatty() else None
+    bar = Tracker(line, len(scenarios) * len(ALL_METHODS), "--all") if line else None
+    for _, scenario in scenarios:
+        setup = _setup(args, scenario, progress=False)  # one line for the whole table
+        results = {}
+        for m in ALL_METHODS:
+            if bar is not None:
+                bar.update(f"{scenario.name}: {m}")
+            results[m] = run(setup, m)
+        rows.append((scenario, setup, results))
+    if bar is not None:
+        bar.close()
     data = {
         "status": "found",
         "scenarios": [
