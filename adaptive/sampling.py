@@ -45,16 +45,19 @@ few percent."""
 ITERATIONS = 30
 
 
-def bandwidth_cap(arm, q: np.ndarray, period: float, omega: np.ndarray) -> np.ndarray:
-    """The bandwidths ``omega`` (rad/s) of a critically damped PD per joint (K_v = 2 M_ii
-    ω_i) lowered until its fastest pole λ_max(M⁻¹ K_v) at ``q`` keeps :data:`POLE_DT` at a
+def bandwidth_cap(arm, q: np.ndarray, period: float, omega: np.ndarray,
+                  inertia: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+    """The bandwidths ``omega`` (rad/s) of a critically damped PD per joint (K_v = 2 D_i ω_i,
+    D the gains' ``inertia``, default the mass matrix's diagonal at ``q``) lowered until its
+    fastest pole λ_max(M⁻¹ K_v) at ``q`` (M without payload: the fastest) keeps
+    :data:`POLE_DT` at a
     period of ``period`` s: each pass lowers the joints of the fastest mode, each by the
     share of that mode it carries (a joint the fast mode does not move keeps its bandwidth;
     one it moves alone may be left nearly without feedback, the feedforward carrying it);
     where the passes do not meet the bound, every ω scaled alike does. Unchanged where the
     pole is within the bound already."""
     mass = arm.mass_matrix(q, 0.0)
-    diagonal = np.diag(mass)
+    diagonal = np.diag(mass) if inertia is None else np.asarray(inertia, dtype=float)
     omega = np.array(omega, dtype=float)
 
     def fastest(w: np.ndarray) -> tuple[float, np.ndarray]:

@@ -471,9 +471,10 @@ def test_friction_compensation_is_feedforward_at_the_desired_velocity(link):
 
 
 @pytest.mark.slow
-def test_friction_compensation_carries_xarm7_where_dcal_stalled():
-    """The README's drives table: xarm7's URDF friction stalls DCAL (infeasible at zero on
-    the 1 s default task); compensating it, DCAL carries about the trajectory capacity."""
+def test_friction_compensation_carries_xarm7_at_the_trajectory_capacity():
+    """The README's drives table: xarm7's URDF friction on the 1 s default task; DCAL carries
+    less than the trajectory capacity without compensating it (with the arm's own inertia
+    in the gain rule it stalled, infeasible at zero), about all of it compensating it."""
     from payload.methods.registry import run
     from payload.setup import from_options
 
@@ -481,8 +482,8 @@ def test_friction_compensation_carries_xarm7_where_dcal_stalled():
     bare = run(from_options(**base), "bisection")
     comp = run(from_options(**base, compensate_friction=True), "bisection")
     traj = run(from_options(**base), "trajectory")
-    assert bare.capacity is None and bare.status == "infeasible_at_zero"
-    assert comp.capacity is not None and comp.capacity > 0.8 * traj.capacity
+    assert bare.status == "found" and comp.status == "found"
+    assert bare.capacity < comp.capacity and comp.capacity > 0.95 * traj.capacity
     args = ["--robot", "ur5", "--law", "dcal", "--compensate-friction"]
     out = subprocess.run([sys.executable, "-m", "payload", *args], capture_output=True,
                          text=True, timeout=60)  # fmt: skip

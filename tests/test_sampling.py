@@ -150,16 +150,17 @@ def test_the_tracking_rule_keeps_the_fastest_pole_within_its_bound(robot, rate):
     arm, goal = setup.arm, setup.task.qf
     continuous = tracking_gains(arm, ref, duration)
     sampled = tracking_gains(arm, ref, duration, period=1.0 / rate)
-    mass = arm.mass_matrix(goal, 0.0)
-    kv = 2.0 * np.diag(mass) * sampled.omega
+    mass = arm.mass_matrix(goal, 0.0)  # without the payload: the fastest pole
+    kv = 2.0 * sampled.inertia * sampled.omega  # the gains' inertia (the design payload's)
     pole = np.linalg.eigvals(np.linalg.solve(mass, np.diag(kv))).real.max()
     assert pole / rate <= POLE_DT * (1 + 1e-9)
     assert np.all(sampled.omega <= continuous.omega + 1e-12)
-    kv0 = 2.0 * np.diag(mass) * continuous.omega
+    kv0 = 2.0 * continuous.inertia * continuous.omega
     if np.linalg.eigvals(np.linalg.solve(mass, np.diag(kv0))).real.max() / rate <= POLE_DT:
         np.testing.assert_array_equal(sampled.omega, continuous.omega)
-    np.testing.assert_array_equal(bandwidth_cap(arm, goal, 1e-9, continuous.omega),
-                                  continuous.omega)  # fmt: skip
+    np.testing.assert_array_equal(
+        bandwidth_cap(arm, goal, 1e-9, continuous.omega, continuous.inertia), continuous.omega
+    )
 
 
 @pytest.mark.slow

@@ -209,7 +209,8 @@ def test_lyapunov_function_decreases_along_an_unsaturated_run(law_name):
     values = np.array(
         [bound.lyapunov(t, xk, np.array([4.0]), 4.0) for t, xk in zip(run.t, x, strict=True)]
     )
-    assert values[0] > 0.05  # ½ θ̃² / Γ: the unknown payload, a real V to decrease
+    # at rest on the reference V is ½ θ̃² / Γ alone: the unknown payload, a real V to decrease
+    assert values[0] == pytest.approx(0.5 * 4.0**2 / law.gamma, rel=1e-9) and values[0] > 1e-3
     rises = np.diff(values)
     assert rises.max() <= 1e-9 * values[0], rises.max()  # measured: 5e-18 and -2e-16
     assert values[-1] < 1e-6 * values[0]
