@@ -7,6 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import one_link_urdf
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from adaptive import Trajectory, default_gains, native, quintic, simulate
 from adaptive.bandwidth import tracking_gains
@@ -309,3 +311,56 @@ def test_no_law_carries_more_than_the_motors_hold_at_rest():
     verdict = feasibility(setup.arm, setup.controller, setup.task, held.capacity + 0.1)
     assert not verdict.feasible
     assert f"cannot hold {held.capacity + 0.1:.4g} kg at rest at {held.end}" in verdict.reason
+
+
+def test_the_design_payload_is_the_references_trajectory_capacity():
+    """The gain rule's design payload m* is the trajectory capacity at the rule's samples of
+    the reference (payload.trajectory_capacity, the exact method, on the same samples), and
+    the gains' inertia the mass matrix's diagonal at the goal with m* there (UR5's default
+    task: the unloaded-bandwidth bound does not bind)."""
+    from adaptive.bandwidth import MAX_UNLOADED_BANDWIDTH, SAMPLES
+    from payload import trajectory_capacity
+    from payload.setup import from_options
+
+    setup = from_options(robot="ur5")
+    arm, task = setup.arm, setup.task
+    rule = tracking_gains(arm, task.quintic(), task.duration)
+    t = np.linspace(0.0, task.duration, SAMPLES)
+    q, v, a = task.quintic().sample(t)
+    exact = trajectory_capacity(arm, t, q, v, a, limits=False).capacity
+    assert rule.design_payload == pytest.approx(exact, rel=1e-12)
+    loaded = np.diag(arm.mass_matrix(task.qf, exact))
+    own = np.diag(arm.mass_matrix(task.qf, 0.0))
+    assert np.all(rule.omega * np.sqrt(loaded / own) < MAX_UNLOADED_BANDWIDTH)
+    np.testing.assert_allclose(rule.inertia, loaded, rtol=1e-12)
+    # every joint feels the payload at tool0 but wrist 3, whose axis runs through the point
+    assert np.all(rule.inertia[:5] > own[:5]) and rule.inertia[5] == pytest.approx(own[5])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("robot", ["ur5", "ur10", "panda"])
+@settings(max_examples=2, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 2**16))
+def test_the_default_law_carries_three_quarters_of_the_trajectory_capacity(robot, seed):
+    """The issue's property over random rest-to-rest tasks (q0, qf in 10-90 % of the ranges,
+    the duration twice the quintic's shortest within the velocity limits): the default law
+    with its default gains carries at least 75 % of the exact trajectory capacity where that
+    is feasible (measured over 20 tasks per arm in docs/laws.md)."""
+    from payload.methods.registry import run
+    from payload.setup import from_options
+
+    arm = Arm.from_example_robot_data(robot)
+    rng = np.random.default_rng(seed)
+    lower, upper = (np.where(np.isfinite(x), x, s * np.pi) for x, s in
+                    zip(arm.position_limits, (-1, 1), strict=True))  # fmt: skip
+    q0, qf = (lower + (upper - lower) * rng.uniform(0.1, 0.9, arm.nv) for _ in range(2))
+    fastest = (1.875 * np.abs(qf - q0) / arm.velocity_limits).max()
+    task = {"robot": robot, "q0": q0.tolist(), "qf": qf.tolist(),
+            "duration": float(max(1.0, 2.0 * fastest)), "friction_viscous": [0.0],
+            "friction_coulomb": [0.0], "resolution": 0.02}  # fmt: skip
+    traj = run(from_options(**task), "trajectory")
+    if traj.status != "found":
+        return
+    closed = run(from_options(**task), "bisection")
+    assert closed.status == "found", closed.binding
+    assert closed.capacity >= 0.75 * traj.capacity, (closed.capacity, traj.capacity)
