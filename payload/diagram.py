@@ -174,4 +174,46 @@ def load_diagram(
     return points
 
 
-__all__ = ["DiagramPoint", "direction_of", "load_diagram", "moved", "static_at", "worst_pose"]
+@dataclass(frozen=True)
+class PlanePoint:
+    """One cell of the plane diagram: the COG at ``lxy`` m along the payload frame's x (its
+    radial offset) and ``lz`` m along its z (axial), and that point's answer."""
+
+    lxy: float
+    lz: float
+    point: DiagramPoint
+
+    def to_dict(self) -> dict:
+        return {"lxy": self.lxy, "lz": self.lz, **self.point.to_dict()}
+
+
+def plane_diagram(
+    arm: Arm,
+    motor: MotorLimits,
+    offsets: Sequence[float],
+    methods: Sequence[str] = ("static",),
+    dynamic: Callable[[Arm, str], object] | None = None,
+    samples: int = SAMPLES,
+    progress: Callable[[str], None] | None = None,
+) -> list[PlanePoint]:
+    """The load diagram as KUKA draws it: the capacity over the plane of the COG's radial
+    offset L_xy (the payload frame's x) and axial offset L_z (its z), both over ``offsets``
+    (m); each cell is :func:`load_diagram`'s point for the COG at (L_xy, 0, L_z)."""
+    offsets = [float(d) for d in offsets]
+    cells = []
+    for lz in offsets:
+        for lxy in offsets:
+            vector = np.array([lxy, 0.0, lz])
+            norm = float(np.linalg.norm(vector))
+            direction = vector / norm if norm > 0 else np.array(DIRECTIONS["axial"])
+            if progress is not None:
+                progress(f"L_xy {1000 * lxy:g} mm, L_z {1000 * lz:g} mm")
+            found = load_diagram(arm, motor, [norm], direction, methods, dynamic, samples)
+            cells += [PlanePoint(lxy, lz, p) for p in found]
+    return cells
+
+
+__all__ = [
+    "DiagramPoint", "PlanePoint", "direction_of", "load_diagram", "moved", "plane_diagram",
+    "static_at", "worst_pose",
+]  # fmt: skip

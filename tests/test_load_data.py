@@ -289,3 +289,35 @@ def test_the_text_output_prints_the_load_at_the_capacity_as_controllers_take_it(
     assert ur and kuka, out.stdout
     assert float(ur.group(1)) == pytest.approx(mass, abs=0.005)
     assert float(kuka.group(1)) == pytest.approx(mass, abs=0.005)
+
+
+@pytest.mark.slow  # 18 cells, 9 of them a worst-pose search: about 5 s
+def test_the_plane_diagram_is_kukas_lz_against_lxy(tmp_path, capsys):
+    """diagram --plane: every (L_xy, L_z) of the offsets, each the capacity with the COG at
+    (L_xy, 0, L_z) in the payload frame (the trajectory method's against a point payload put
+    there directly), a table per method, contours in diagram.png; bad offsets one line."""
+    offsets = [0.0, 0.1, 0.2]
+    task = ["--q0=0,-1.57,1.57,0,0,0", "--qf=0.5,-1,1,0,0,0", "--duration", "2"]
+    args = ["diagram", "--robot", "ur5", "--plane", "--offsets", "0,0.1,0.2", "--samples", "8",
+            "--method", "trajectory", *task]  # fmt: skip
+    assert main([*args, "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    cells = {(p["lxy"], p["lz"]): p for p in data["points"]}
+    assert sorted(cells) == sorted((x, z) for x in offsets for z in offsets)
+    for (lxy, lz), p in cells.items():
+        arm = Arm.from_example_robot_data("ur5", payload=Payload.point([lxy, 0.0, lz]))
+        want = capacity(arm, Task([0, -1.57, 1.57, 0, 0, 0], [0.5, -1, 1, 0, 0, 0], 2.0),
+                        "trajectory").capacity  # fmt: skip
+        assert p["capacity"] == pytest.approx(want, rel=1e-12), (lxy, lz)
+    assert len({round(p["capacity"], 6) for p in cells.values()}) > 3  # it does vary
+    out = tmp_path / "plane"
+    assert main([*args, "--method", "static", "--rated", "8", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "static: L_z [mm] down, L_xy [mm] across" in text and "trajectory: L_z" in text
+    assert (out / "diagram.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    saved = json.loads((out / "diagram.json").read_text())
+    assert saved["plane"] == {"lxy": offsets, "lz": offsets} and len(saved["points"]) == 18
+    for bad, words in ((["--offsets", "-0.1,0"], "offsets >= 0 m"),
+                       (["--offsets", ",".join(["0.01"] * 21)], "more than the 400")):
+        assert main(["diagram", "--robot", "ur5", "--plane", *bad]) == 2
+        assert words in capsys.readouterr().err

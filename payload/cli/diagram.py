@@ -49,6 +49,11 @@ def build_diagram_parser() -> Parser:
     p.add_argument("--samples", type=within(count, 1, MAX_SAMPLES), default=256,
                    help=f"random poses of the static worst-pose search, 1 to {MAX_SAMPLES} "
                    "(default 256)")  # fmt: skip
+    p.add_argument(
+        "--plane", action="store_true",
+        help="KUKA's form: the capacity over the plane of the COG's radial (L_xy, the payload "
+        "frame's x) and axial (L_z, its z) offsets, both over --offsets, drawn as contours",
+    )  # fmt: skip
     p.add_argument("--out", dest="diagram_out", type=Path,
                    help="write diagram.png and diagram.json into DIR, as one set")  # fmt: skip
     skip = {"--out", "--meshes-anywhere"}  # its own --out: the diagram's set
@@ -106,6 +111,9 @@ def _diagram(args: argparse.Namespace) -> int:
         return min(answers, key=lambda a: -1.0 if a.capacity is None else a.capacity)
 
     line = ProgressLine() if not args.json and sys.stderr.isatty() else None
+    if args.plane:
+        return _plane(args, setup, methods, dynamic if task_given or scenario is not None
+                      else None, line, task_given)  # fmt: skip
     points = load_diagram(
         setup.arm, setup.motor, args.offsets, direction_of(args.direction), methods,
         dynamic if task_given or scenario is not None else None, args.samples,
@@ -147,6 +155,100 @@ def _diagram(args: argparse.Namespace) -> int:
     if args.diagram_out is not None:
         print(f"wrote {args.diagram_out}")
     return code
+
+
+MAX_PLANE_CELLS = 400
+"""The most cells of a plane diagram (--offsets squared)."""
+
+
+def _plane(args: argparse.Namespace, setup, methods: list, dynamic, line, task_given) -> int:
+    """``diagram --plane``: the capacity over (L_xy, L_z), a table per method, its JSON and
+    (with --out) the contour figure."""
+    from ..diagram import plane_diagram
+    from ..exceptions import PayloadError
+
+    if len(args.offsets) ** 2 > MAX_PLANE_CELLS:
+        raise PayloadError(f"--plane with {len(args.offsets)} --offsets is "
+                           f"{len(args.offsets) ** 2} cells, more than the {MAX_PLANE_CELLS} "
+                           "accepted")  # fmt: skip
+    if any(d < 0 for d in args.offsets):
+        raise PayloadError("--plane takes offsets >= 0 m (L_xy and L_z are distances)")
+    cells = plane_diagram(
+        setup.arm, setup.motor, args.offsets, methods, dynamic, args.samples,
+        progress=(lambda text: line(text)) if line else None,
+    )  # fmt: skip
+    points = [c.point for c in cells]
+    answered = all(p.status in ("found", "unbounded", "at_least") for p in points)
+    status = "found" if answered else _worst_status(points)
+    data = {"status": status, "arm": setup.arm.name, "payload_frame": setup.arm.payload_frame,
+            "rated": args.rated, "task": setup.task.to_dict() if task_given else None,
+            "plane": {"lxy": list(args.offsets), "lz": list(args.offsets)},
+            "points": [c.to_dict() for c in cells]}  # fmt: skip
+    if args.diagram_out is not None:
+        from .output import ResultSet
+        from .report import save_json
+
+        with ResultSet(args.diagram_out) as out:
+            save_json(data, out.path / "diagram.json")  # type: ignore[operator]
+            _plane_figure(data, out.path / "diagram.png")  # type: ignore[operator]
+    code = 0 if answered else EXIT_CODES[Status(status)]
+    if not answered:
+        bad = next(c for c in cells if c.point.status == status)
+        print(f"max-payload diagram: {status.replace('_', ' ')} at L_xy {1000 * bad.lxy:g} mm, "
+              f"L_z {1000 * bad.lz:g} mm ({bad.point.method}): {bad.point.binding}",
+              file=sys.stderr)  # fmt: skip
+    if args.json:
+        print(json.dumps(data))
+        return code
+    print(f"load diagram: {setup.arm.name}, payload at {setup.arm.payload_frame}, capacity [kg] "
+          "over the COG's radial (L_xy) and axial (L_z) offsets")  # fmt: skip
+    for method in methods:
+        print(f"{method}: L_z [mm] down, L_xy [mm] across")
+        print(f"{'':>8s}" + "".join(f"{1000 * d:>9.0f}" for d in args.offsets))
+        for lz in args.offsets:
+            row = [c.point for c in cells if c.lz == lz and c.point.method == method]
+            text = ["-" if p.capacity is None else f"{p.capacity:.2f}" for p in row]
+            print(f"{1000 * lz:>8.0f}" + "".join(f"{x:>9s}" for x in text))
+    if args.diagram_out is not None:
+        print(f"wrote {args.diagram_out}")
+    return code
+
+
+def _plane_figure(data: dict, path: Path) -> None:
+    """Contours of the capacity over (L_xy, L_z), one panel per method (KUKA's form), the
+    rated payload's contour dashed."""
+    import matplotlib
+
+    matplotlib.use("Agg")  # a command, not a notebook
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    lxy = 1000 * np.asarray(data["plane"]["lxy"])
+    lz = 1000 * np.asarray(data["plane"]["lz"])
+    methods = list(dict.fromkeys(p["method"] for p in data["points"]))
+    fig, axes = plt.subplots(1, len(methods), figsize=(5 * len(methods), 4), squeeze=False)
+    for ax, m in zip(axes[0], methods, strict=True):
+        grid = np.full((lz.size, lxy.size), np.nan)
+        for p in data["points"]:
+            if p["method"] == m and p["capacity"] is not None:
+                i = int(np.argmin(np.abs(lz - 1000 * p["lz"])))
+                j = int(np.argmin(np.abs(lxy - 1000 * p["lxy"])))
+                grid[i, j] = p["capacity"]
+        if lxy.size > 1 and lz.size > 1 and np.isfinite(grid).sum() >= 4:
+            filled = ax.contourf(lxy, lz, grid, levels=12, cmap="viridis")
+            lines = ax.contour(lxy, lz, grid, levels=6, colors="w", linewidths=0.7)
+            ax.clabel(lines, fmt="%.1f", fontsize=7)
+            fig.colorbar(filled, ax=ax, label="capacity [kg]")
+            rated = data["rated"]
+            if rated is not None and np.nanmin(grid) < rated < np.nanmax(grid):
+                ax.contour(lxy, lz, grid, levels=[rated], colors="k", linestyles="--")
+        ax.set_xlabel("L_xy: radial COG offset [mm]")
+        ax.set_ylabel("L_z: axial COG offset [mm]")
+        ax.set_title(f"{'static (worst pose)' if m == 'static' else m}")
+    fig.suptitle(f"load diagram: {data['arm']} ({data['payload_frame']})")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def _worst_status(points: list) -> str:
