@@ -317,7 +317,9 @@ def test_the_plane_diagram_is_kukas_lz_against_lxy(tmp_path, capsys):
     assert (out / "diagram.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     saved = json.loads((out / "diagram.json").read_text())
     assert saved["plane"] == {"lxy": offsets, "lz": offsets} and len(saved["points"]) == 18
-    for bad, words in ((["--offsets", "-0.1,0"], "offsets >= 0 m"),
-                       (["--offsets", ",".join(["0.01"] * 21)], "more than the 400")):
+    for bad, words in (
+        (["--offsets", "-0.1,0"], "offsets >= 0 m"),
+        (["--offsets", ",".join(["0.01"] * 21)], "more than the 400"),
+    ):
         assert main(["diagram", "--robot", "ur5", "--plane", *bad]) == 2
         assert words in capsys.readouterr().err
