@@ -126,13 +126,7 @@ def _diagram(args: argparse.Namespace) -> int:
             "task": setup.task.to_dict() if task_given and tasks is None else None,
             "pairs": None if tasks is None else [[a, b] for a, b in tasks],
             "points": [p.to_dict() for p in points]}  # fmt: skip
-    if args.diagram_out is not None:
-        from .output import ResultSet
-        from .report import save_json
-
-        with ResultSet(args.diagram_out) as out:
-            save_json(data, out.path / "diagram.json")  # type: ignore[operator]
-            _figure(data, out.path / "diagram.png")  # type: ignore[operator]
+    _save(args.diagram_out, data, _figure)
     code = 0 if answered else EXIT_CODES[Status(status)]
     if not answered:
         bad = next(p for p in points if p.status == status)
@@ -184,13 +178,7 @@ def _plane(args: argparse.Namespace, setup, methods: list, dynamic, line, task_g
             "rated": args.rated, "task": setup.task.to_dict() if task_given else None,
             "plane": {"lxy": list(args.offsets), "lz": list(args.offsets)},
             "points": [c.to_dict() for c in cells]}  # fmt: skip
-    if args.diagram_out is not None:
-        from .output import ResultSet
-        from .report import save_json
-
-        with ResultSet(args.diagram_out) as out:
-            save_json(data, out.path / "diagram.json")  # type: ignore[operator]
-            _plane_figure(data, out.path / "diagram.png")  # type: ignore[operator]
+    _save(args.diagram_out, data, _plane_figure)
     code = 0 if answered else EXIT_CODES[Status(status)]
     if not answered:
         bad = next(c for c in cells if c.point.status == status)
@@ -249,6 +237,19 @@ def _plane_figure(data: dict, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def _save(out: Path | None, data: dict, figure) -> None:
+    """diagram.json and ``figure``'s diagram.png into ``out`` as one set (nothing without
+    --out)."""
+    if out is None:
+        return
+    from .output import ResultSet
+    from .report import save_json
+
+    with ResultSet(out) as result:
+        save_json(data, result.path / "diagram.json")  # type: ignore[operator]
+        figure(data, result.path / "diagram.png")  # type: ignore[operator]
 
 
 def _worst_status(points: list) -> str:
