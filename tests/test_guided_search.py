@@ -17,6 +17,7 @@ from payload import InfeasibleAtZero
 from payload.maps import define_workspace, run_map
 from payload.methods.search import search
 from payload.methods.verdict import Verdict, excess
+from payload.options import ClosedLoopOptions
 
 
 def _oracle(capacity: float, shape=None):
@@ -116,3 +117,31 @@ def test_a_map_takes_half_the_simulations_of_halving_and_the_same_cells(monkeypa
     other = run_map(definition, workers=0, progress=False, batch=5).frame
     assert other["capacity"].fillna(-1.0).equals(now["capacity"].fillna(-1.0))
     assert other["evaluations"].equals(now["evaluations"])
+
+
+def test_a_tracking_laws_search_starts_near_the_trajectory_capacity():
+    """Where the first bound is the default, a law that follows the quintic starts its
+    bisection at 1.3 times the trajectory capacity (plus two resolutions): the same answer
+    to the resolution as from 20 kg, in fewer simulations; the paper's law (a step), a bound
+    given and a guess keep theirs."""
+    import dataclasses
+
+    from payload.methods.closed_loop import first_upper
+    from payload.methods.registry import run
+    from payload.setup import from_options
+
+    setup = from_options(robot="ur10", duration=0.8, resolution=0.02)
+    options = setup.options_for(ClosedLoopOptions)
+    c = run(setup, "trajectory").capacity
+    assert first_upper(setup.arm, setup.task, options, setup.controller) == pytest.approx(
+        1.3 * c + 0.04, rel=1e-12)  # fmt: skip
+    near = run(setup, "bisection")
+    far = run(from_options(robot="ur10", duration=0.8, resolution=0.02, upper=20.0 + 1e-9),
+              "bisection")  # fmt: skip
+    assert abs(near.capacity - far.capacity) <= 0.02 and near.evaluations < far.evaluations
+    for change in ({"upper": 15.0}, {"guess": 5.0}):
+        other = dataclasses.replace(options, **change)
+        assert first_upper(setup.arm, setup.task, other, setup.controller) == other.upper
+    paper = from_options(robot="ur10", duration=0.8, law="adaptive_pd")
+    po = paper.options_for(ClosedLoopOptions)
+    assert first_upper(paper.arm, paper.task, po, paper.controller) == po.upper == 20.0

@@ -75,6 +75,36 @@ def max_payload(
                   guess=guess)  # fmt: skip
 
 
+BRACKET_ABOVE = 1.3
+"""A tracking law's first upper bound: this times the trajectory capacity (plus two
+resolutions), where the default bound is left: the loop carries about what the quintic needs
+(0.97-1.06 of it on the six arms' default tasks), so the bisection starts near the answer,
+not at 20 kg, whose saturated run is the search's costliest and on long moves can exhaust
+the step budget before any verdict."""
+
+
+def first_upper(arm: Arm, task: Task, options: ClosedLoopOptions, controller: ControlLaw) -> float:
+    """The bisection's first upper bound: ``options.upper`` as given, or, where it is the
+    default and the law follows the quintic (or the task's given motion), :data:`BRACKET_ABOVE`
+    times the trajectory capacity of that motion plus two resolutions (doubled as any first
+    bound while feasible; the answer does not depend on it wherever feasibility is monotonic)."""
+    from ..settings import UPPER
+    from ..task import ReferenceKind
+    from .references import default_kind
+
+    kind = options.reference if options.reference is not None else default_kind(controller)
+    if options.upper != UPPER or options.guess is not None or kind != ReferenceKind.QUINTIC:
+        return options.upper
+    from ..options import TrajectoryOptions
+    from .trajectory import trajectory_method  # scipy: loaded only where it is needed
+
+    along = trajectory_method(arm, task, TrajectoryOptions(motor=options.motor))
+    c = along.capacity
+    if along.status != Status.FOUND or c is None or not 0.0 < c < options.search_cap:
+        return options.upper
+    return min(options.search_cap, BRACKET_ABOVE * c + 2.0 * options.resolution)
+
+
 def closed_loop_method(
     arm: Arm, task: Task, options: ClosedLoopOptions, *, search_method: str = "bisection"
 ) -> Capacity:
@@ -93,7 +123,7 @@ def closed_loop_method(
             arm,
             controller,
             task,
-            options.upper,
+            first_upper(arm, task, options, controller),
             options.resolution,
             search_method,
             options.saturate,
