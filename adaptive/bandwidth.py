@@ -17,7 +17,8 @@ left only the tracking error and the payload the estimate has not learnt yet. Fo
   it carries less. With the arm's own M_ii instead, a wrist that the payload's inertia
   multiplies (UR10's: m d² at the flange against a light link) was left so soft that the big
   joints' motion threw it past its velocity limit: DCAL carried 15-69 % of the trajectory
-  capacity on twenty random UR10 moves, 97-119 % with D (``docs/random_tasks.py``);
+  capacity on twenty random UR10 moves, with D a median of 102 % (``docs/random_tasks.py``,
+  docs/laws.md);
 - Slotine-Li: K = 2 D_i ω_i (on s), Λ = ω_i / 2, so that its feedback K s is the critically
   damped PD Kp = D ω², Kv = 2 D ω;
 - DCAL: Kv = 2 D_i ω_i (on r), Λ = ω_i / 4, Kp = D_i ω_i² / 2 (its feedback is then
