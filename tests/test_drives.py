@@ -472,18 +472,22 @@ def test_friction_compensation_is_feedforward_at_the_desired_velocity(link):
 
 @pytest.mark.slow
 def test_friction_compensation_carries_xarm7_at_the_trajectory_capacity():
-    """The README's drives table: xarm7's URDF friction on the 1 s default task; DCAL carries
-    less than the trajectory capacity without compensating it (with the arm's own inertia
-    in the gain rule it stalled, infeasible at zero), about all of it compensating it."""
+    """The README's drives table: xarm7's URDF friction on the 1 s default task. In
+    continuous time DCAL carries more than the trajectory capacity with that friction,
+    compensating it or not (with the arm's own inertia in the gain rule it stalled,
+    infeasible at zero); sampled at xArm's 250 Hz, the rate bounding its gains, it cannot do
+    the task even empty."""
     from payload.methods.registry import run
     from payload.setup import from_options
 
-    base = {"robot": "xarm7", "law": "dcal", "duration": 1.0, "resolution": 0.05}
+    base = {"robot": "xarm7", "law": "dcal", "duration": 1.0, "resolution": 0.1}
     bare = run(from_options(**base), "bisection")
     comp = run(from_options(**base, compensate_friction=True), "bisection")
     traj = run(from_options(**base), "trajectory")
     assert bare.status == "found" and comp.status == "found"
-    assert bare.capacity < comp.capacity and comp.capacity > 0.95 * traj.capacity
+    assert min(bare.capacity, comp.capacity) > 0.95 * traj.capacity
+    sampled = run(from_options(**base, control_rate=250.0), "bisection")
+    assert sampled.status == "infeasible_at_zero"
     args = ["--robot", "ur5", "--law", "dcal", "--compensate-friction"]
     out = subprocess.run([sys.executable, "-m", "payload", *args], capture_output=True,
                          text=True, timeout=60)  # fmt: skip

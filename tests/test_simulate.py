@@ -367,7 +367,7 @@ def test_a_prepared_run_is_the_simulation_to_the_bit(engine):
 
     if engine == "compiled" and not native.available():
         pytest.skip("the compiled loop is not built")
-    s = from_options(robot="ur5", q0=[0.0, -1.2, 1.5, -1.9, -1.57, 0.0],
+    s = from_options(robot="ur5", q0=[0.0, -1.2, 1.5, -1.9, -1.57, 0.0], law="adaptive_pd",
                      qf=[1.0, -1.0, 1.2, -1.5, -1.2, 0.5], duration=1.0)  # fmt: skip
     args = (s.arm, s.controller, s.task.q0, s.task.qf, s.task.horizon)
     prepared = prepare(*args, motor=s.motor, engine=engine)
