@@ -138,3 +138,30 @@ def test_bounds_of_the_current_limited_drive():
 def test_task_check_uses_the_arm(paper_arm):
     with pytest.raises(Exception, match="task has 3 joint positions"):
         quintic_capacity(paper_arm, Task([0, 0, 0], [1, 1, 1], 1.0))
+
+
+def test_a_limit_broken_before_the_budget_ran_out_is_a_verdict():
+    """A run that breaks a joint's velocity limit and then exhausts its step budget is
+    infeasible (the broken limit decides it, whatever would have followed), not "no
+    verdict": the verdict names the limit at the time the run itself shows, and a search
+    goes on past it. Without the limits the same run is no verdict."""
+    from payload.methods.verdict import Judge
+    from payload.setup import from_options
+
+    setup = from_options(robot="ur5", q0=[0.0, -1.2, 1.5, -1.9, -1.57, 0.0],
+                         qf=[2.5, -0.2, 0.2, -0.5, 0.2, 2.5], duration=1.0, law="dcal")  # fmt: skip
+    # its shoulder passes 3.15 rad/s at 0.29 s; 200 steps reach 0.5 s of the 1.3 s run
+    judge = Judge(setup.arm, setup.controller, setup.task, reference="quintic", max_steps=200)
+    verdict = judge(8.0)
+    run = judge.prepared.run(8.0)
+    assert run.status == "out_of_budget" and run.t[-1] < setup.task.duration
+    from payload.limits import first_violation
+
+    broken = first_violation(setup.arm, run.t, run.q, run.v)
+    assert broken is not None and verdict.conclusive and not verdict.feasible
+    assert verdict.reason.startswith(broken) and "the run then stopped" in verdict.reason
+    loose = from_options(robot="ur5", q0=[0.0, -1.2, 1.5, -1.9, -1.57, 0.0],
+                         qf=[2.5, -0.2, 0.2, -0.5, 0.2, 2.5], duration=1.0, law="dcal",
+                         limits=False)  # fmt: skip
+    free = Judge(loose.arm, loose.controller, loose.task, reference="quintic", max_steps=200)
+    assert not free(8.0).conclusive

@@ -135,6 +135,11 @@ class Judge:
         usage = None if self.saturate else motor.usage(run.tau, run.v)
         ratio = None if usage is None else float(np.max(usage))
         if not run.completed or not window.any():
+            broken = first_violation(arm, run.t, run.q, run.v) if task.limits else None
+            if broken and run.t.size:  # decided before the run stopped: whatever followed
+                stopped = run.message or run.status
+                return Verdict(float(payload), False, float("inf"), ratio,
+                               f"{broken} (the run then stopped: {stopped})", None)  # fmt: skip
             return Verdict(float(payload), False, float("inf"), ratio, run.message or run.status,
                            run)  # fmt: skip
         # the same forward kinematics, without a Python loop after a compiled run
