@@ -106,14 +106,19 @@ def _energy(arm: Arm, piece: Piece) -> tuple[np.ndarray, np.ndarray, np.ndarray,
     return A, B, C, span
 
 
+def _cycle_energy(arm: Arm, pieces: list[Piece]):
+    """:func:`_energy` summed over the cycle's pieces: A, B, C (nv,) and the period (s)."""
+    parts = [_energy(arm, p) for p in pieces]
+    A, B, C = (sum(x[k] for x in parts) for k in range(3))
+    return A, B, C, sum(x[3] for x in parts)
+
+
 def cycle_thermal_capacity(arm: Arm, pieces: list[Piece]) -> ThermalCapacity:
     """The thermal capacity of a cycle of ``pieces`` repeated: the RMS of each joint's torque
     over all of them within its continuous torque; exact (the module's quadratic, summed
     over the pieces)."""
     cont = arm.drives.continuous
-    parts = [_energy(arm, p) for p in pieces]
-    A, B, C = (sum(x[k] for x in parts) for k in range(3))
-    span = sum(x[3] for x in parts)
+    A, B, C, span = _cycle_energy(arm, pieces)
     best, lower, joint = math.inf, 0.0, None
     for i in np.flatnonzero(np.isfinite(cont)):
         c = C[i] - cont[i] ** 2 * span
@@ -141,9 +146,8 @@ def cooling_rest(arm: Arm, pieces: list[Piece], payload: float) -> tuple[float, 
     the cycle's ∫ τ² dt, P its period and G the holding torque, (E + r G²) / (P + r) <= c²
     gives r >= (E - c² P) / (c² - G²)."""
     cont = arm.drives.continuous
-    parts = [_energy(arm, p) for p in pieces]
-    energy = sum(x[0] * payload**2 + x[1] * payload + x[2] for x in parts)
-    span = sum(x[3] for x in parts)
+    A, B, C, span = _cycle_energy(arm, pieces)
+    energy = A * payload**2 + B * payload + C
     last = pieces[-1]
     hold = np.abs(arm.gravity_torque(last.q[-1], payload if last.carry else 0.0))
     rest, joint = 0.0, None
