@@ -135,7 +135,7 @@ def _main_methods(args: argparse.Namespace, optimal: bool = True) -> int:
     setup = _setup(args, None if name is None else get_scenario(name))
     rows = [(setup.law.value.replace("_", "-"), run(setup, "bisection"))]
     if setup.law != LawKind.ADAPTIVE_PD:  # the paper's law beside the default one
-        rows.append(("adaptive-pd", _paper_law_run(args, name)))
+        rows.append(("adaptive-pd", _paper_law_run(args, name, setup)))
     methods = [m for m in SIDE_BY_SIDE[1:] if optimal or m != "optimal"]
     methods = [m for m in methods if m != "optimal" or setup.task.motion is None]
     rows += [(None, run(setup, m)) for m in methods]  # a given motion: not the optimal's own
@@ -180,15 +180,17 @@ def _main_methods(args: argparse.Namespace, optimal: bool = True) -> int:
     return code
 
 
-def _paper_law_run(args: argparse.Namespace, name: str | None) -> Capacity:
-    """The closed loop with the paper's law (adaptive-pd, its step) on the same arm and task;
-    its error as the row's reason where these options do not suit it."""
+def _paper_law_run(args: argparse.Namespace, name: str | None, setup: Setup) -> Capacity:
+    """The closed loop with the paper's law (adaptive-pd, its step) on the same arm (the
+    setup's, not loaded again) and task; its error as the row's reason where these options
+    do not suit it."""
     import time
 
     other = argparse.Namespace(**{**vars(args), "law": "adaptive-pd"})
+    specs = {k: v for k, v in setup_specs(other).items() if k != "arm"}
     start = time.perf_counter()
     try:
-        paper = build(None if name is None else get_scenario(name), **setup_specs(other))
+        paper = build(None if name is None else get_scenario(name), arm=setup.arm, **specs)
     except PayloadError as exc:
         return Capacity.infeasible("bisection", f"not run: {exc}", time.perf_counter() - start)
     return run(paper, "bisection")
