@@ -76,4 +76,13 @@ target_link_libraries(_native PRIVATE payload_dynamics)
 # Pinocchio file compiles beside them on the other core.
 set_target_properties(nanobind-static _native PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
 target_compile_options(_native PRIVATE -O3)
+# The interface's version: adaptive/native.py's `INTERFACE = N`, the one place it is written.
+file(STRINGS "${CMAKE_CURRENT_SOURCE_DIR}/adaptive/native.py" native_interface
+     REGEX "^INTERFACE = [0-9]+$")
+string(REGEX REPLACE "^INTERFACE = ([0-9]+)$" "\\1" native_interface "${native_interface}")
+if(NOT native_interface MATCHES "^[0-9]+$")
+  message(FATAL_ERROR "adaptive/native.py has no line 'INTERFACE = N'")
+endif()
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS adaptive/native.py)
+target_compile_definitions(_native PRIVATE PAYLOAD_NATIVE_INTERFACE=${native_interface})
 install(TARGETS _native LIBRARY DESTINATION adaptive)

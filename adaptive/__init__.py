@@ -1,6 +1,6 @@
 """PD control with adaptive desired gravity compensation and its closed-loop simulation."""
 
-from . import native
+from . import native, registry, tracking  # tracking: its laws join the registry
 from .engines import ENGINES, CompiledEngine, Engine, EngineChoice, PythonEngine, resolve
 from .exceptions import AdaptiveError, GainError, SimulationError
 from .gains import GAIN_RULES, Gains, default_gains
@@ -54,7 +54,9 @@ __all__ = [
     "default_gains",
     "native",
     "quintic",
+    "registry",
     "resolve",
     "set_points",
     "simulate",
+    "tracking",
 ]

@@ -22,6 +22,7 @@ from . import native
 from .exceptions import SimulationError
 from .integrators import BLOWUP_BOUND, Bounds, LoopRun, dopri5, rk4
 from .integrators import blowup_check as _blowup_check
+from .laws import ControlLaw
 from .loop import Loop
 from .plant import Plant
 
@@ -138,9 +139,11 @@ PYTHON = PythonEngine()
 COMPILED = CompiledEngine()
 
 
-def resolve(arm: Arm, choice: object = EngineChoice.AUTO) -> tuple[Engine, str]:
-    """(the engine that ``choice`` runs on ``arm``, and why it is the Python loop when
-    ``auto`` chose it, else ``""``)."""
+def resolve(
+    arm: Arm, choice: object = EngineChoice.AUTO, law: ControlLaw | None = None
+) -> tuple[Engine, str]:
+    """(the engine that ``choice`` runs on ``arm`` (with ``law``, when given), and why it is
+    the Python loop when ``auto`` chose it, else ``""``)."""
     choice = EngineChoice.of(choice)
     if choice == EngineChoice.PYTHON:
         return PYTHON, ""
@@ -152,6 +155,8 @@ def resolve(arm: Arm, choice: object = EngineChoice.AUTO) -> tuple[Engine, str]:
         native.native_arm(arm)
     except native.Unsupported as exc:
         return PYTHON, f"the compiled loop cannot build this arm: {exc}"
+    if law is not None and not native.compiles(law, arm):
+        return PYTHON, f"the law {type(law).__name__} has no compiled form"
     return COMPILED, ""
 
 

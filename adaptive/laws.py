@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from enum import StrEnum
 
 import numpy as np
@@ -19,6 +19,7 @@ import numpy as np
 from robot import Arm
 
 from .exceptions import GainError
+from .registry import PAPER_LAW, LawKind, register
 from .trajectory import Reference
 
 
@@ -180,34 +181,17 @@ _EMPTY = np.zeros(0)
 
 @dataclass(frozen=True, eq=False)
 class LawForm:
-    """What the compiled closed loop (:mod:`adaptive.native`) needs of a bound law: for the
-    family τ = Kp (q_d - q) + Kv (q̇_d - q̇) + Φ_g(q_d) θ + G0(q_d) (``kind="gravity"``) the
-    gains, θ (the estimate's update, or the fixed guess) and the gravity terms at a constant
-    q_d; for the tracking laws of :mod:`adaptive.tracking` (``"dcal"``, ``"slotine_li"``)
-    their gains and where Φ comes from (``pmap``)."""
+    """What the compiled closed loop (:mod:`adaptive.native`) needs of a bound law: its
+    ``kind`` (the ``name`` of one of ``cpp/laws.hpp``'s laws; ``_native.LAWS`` lists them),
+    its reference, and the numbers and matrices that law reads, by name (a vector is given as
+    it is; the compiled side takes it as a column). ``friction``: the arm's nominal friction at
+    q̇_d added to the torque (:mod:`adaptive.compensation`)."""
 
-    adaptive: bool
-    kp: np.ndarray
-    kv: np.ndarray
+    kind: str
     reference: Reference
-    guess: float = 0.0
-    gamma_eps0: float = 0.0
-    gamma_sign: float = 0.0
-    lower: float = -math.inf
-    upper: float = math.inf
-    moments: bool = False
-    phig: np.ndarray | None = None
-    """Φ_g(q_d) (nv, k) at a constant q_d (None for a moving one)."""
-    g0: np.ndarray | None = None
-    kind: str = "gravity"
-    lam: np.ndarray | None = None
-    """Λ (nv, nv), 1/s: the tracking laws'."""
-    kn: float = 0.0
-    gamma: float = 0.0
-    pmap: np.ndarray | None = None
-    """Φ = Y pmap, Y the joint torque regressor (None: the mass, from the payload's force)."""
+    numbers: Mapping[str, float] = field(default_factory=dict)
+    matrices: Mapping[str, np.ndarray] = field(default_factory=dict)
     friction: bool = False
-    """The arm's nominal friction at q̇_d added to the torque (:mod:`adaptive.compensation`)."""
 
 
 class ControlLaw(ABC):
@@ -236,6 +220,13 @@ class _Gravity:
             return self.qd, np.zeros_like(self.qd), self.phig, self.g0
         qd, vd, _ = self.reference.at(t)
         return (qd, vd, *self.arm.gravity_terms(qd, moments=self.moments))
+
+    def form(self, matrices: dict, numbers: dict) -> LawForm:
+        """The compiled loop's ``gravity`` law with these gains and numbers (and the gravity
+        terms at a constant reference: ``phi`` (nv, k), ``g0``)."""
+        if self.constant:
+            matrices = {**matrices, "phi": self.phig.reshape(self.g0.shape[0], -1), "g0": self.g0}
+        return LawForm("gravity", self.reference, numbers, matrices)
 
     def batch(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         if self.constant:
@@ -377,16 +368,7 @@ class _BoundPD(BoundLaw):
         return (self._c, self._K) if self.grav.constant else None
 
     def form(self) -> LawForm:
-        g = self.grav
-        return LawForm(
-            adaptive=False,
-            kp=self.kp,
-            kv=self.kv,
-            reference=g.reference,
-            guess=self.guess,
-            phig=g.phig.reshape(-1, 1) if g.constant else None,
-            g0=g.g0 if g.constant else None,
-        )
+        return self.grav.form({"kp": self.kp, "kv": self.kv}, {"guess": self.guess})
 
 
 class _BoundAdaptive(Estimating, BoundLaw):
@@ -427,20 +409,9 @@ class _BoundAdaptive(Estimating, BoundLaw):
         return (self._c, self._K) if self.grav.constant else None
 
     def form(self) -> LawForm:
-        g = self.grav
-        return LawForm(
-            adaptive=True,
-            kp=self.kp,
-            kv=self.kv,
-            reference=g.reference,
-            gamma_eps0=self._ge,
-            gamma_sign=self._gs,
-            lower=self.lower,
-            upper=self.upper,
-            moments=self.moments,
-            phig=g.phig.reshape(g.g0.shape[0], -1) if g.constant else None,
-            g0=g.g0 if g.constant else None,
-        )
+        numbers = {"adaptive": 1.0, "gamma_eps0": self._ge, "gamma_sign": self._gs}
+        numbers |= {"lower": self.lower, "upper": self.upper, "moments": float(self.moments)}
+        return self.grav.form({"kp": self.kp, "kv": self.kv}, numbers)
 
     def projection(self):  # type: ignore[override]
         if math.isinf(self.lower) and math.isinf(self.upper):
@@ -502,3 +473,13 @@ class _BoundAdaptive(Estimating, BoundLaw):
 
 
 _ZERO = np.zeros(1)
+
+
+register(
+    LawKind(
+        PAPER_LAW,
+        "the paper's PD with adaptive desired gravity compensation, stepping to qf (the "
+        "default on the paper's arm)",
+        AdaptivePD, follows="step", gains=("kp", "kv", "gamma", "eps0"), estimates=ESTIMATES,
+    )
+)  # fmt: skip

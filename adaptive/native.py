@@ -29,8 +29,9 @@ from .laws import LawForm
 from .loop import Loop
 from .trajectory import Quintic, Reference, SetPoint, SetPoints, Trajectory
 
-INTERFACE = 9
-"""The version of the compiled module's interface this file calls (``_native.INTERFACE``)."""
+INTERFACE = 10
+"""The version of the compiled module's interface this file calls (``_native.INTERFACE``): the one
+place it is written (CMakeLists.txt reads this line into the compiled module)."""
 
 
 def _load() -> tuple[object | None, str]:
@@ -207,19 +208,14 @@ def _motor(motor: MotorLimits | None) -> object:
 
 
 def _law(form: LawForm) -> object:
-    """The law as the compiled loop's ``Law`` settings."""
+    """The law as the compiled loop's ``Law`` settings (a vector as a column)."""
     out = _native.Law()
-    out.kind = getattr(_native.LawKind, form.kind)
-    if form.kind != "gravity":
-        out.lam, out.kn, out.gamma = form.lam, form.kn, form.gamma
-        if form.pmap is not None:
-            out.pmap = form.pmap
-    out.adaptive, out.kp, out.kv, out.guess = form.adaptive, form.kp, form.kv, form.guess
-    out.gamma_eps0, out.gamma_sign = form.gamma_eps0, form.gamma_sign
-    out.lower, out.upper, out.moments = form.lower, form.upper, form.moments
-    if form.phig is not None:  # the gravity terms at a constant reference
-        out.phi, out.g0 = form.phig, form.g0
-    out.friction = form.friction
+    out.kind, out.friction = form.kind, form.friction
+    out.numbers = {name: float(value) for name, value in form.numbers.items()}
+    out.matrices = {
+        name: np.asarray(value, dtype=float).reshape(np.shape(value)[0], -1)
+        for name, value in form.matrices.items()
+    }
     return out
 
 
@@ -246,15 +242,24 @@ def _sampling(loop: Loop) -> object:
     return out
 
 
+def compiles(law: object, arm: Arm) -> bool:
+    """True when the compiled loop runs ``law`` (bound at rest at the arm's neutral pose): its
+    form names a law of the compiled module (``_native.LAWS``)."""
+    if _native is None:
+        return False
+    form = law.bind(arm, SetPoint(np.zeros(arm.nv))).form()
+    return isinstance(form, LawForm) and form.kind in _native.LAWS
+
+
 def run(loop: Loop) -> LoopRun:
     """One closed-loop run in compiled code (a :class:`~adaptive.engines.Loop` as
     ``simulate`` checked it; its ``motor`` None: no saturation). Raises :class:`Unsupported`
     for a case it cannot run."""
     law, arm = loop.law, loop.arm
-    form = law.form()
-    if not isinstance(form, LawForm):
-        raise Unsupported(f"the law {type(law).__name__} runs in the Python loop")
     twin = native_arm(arm)
+    form = law.form()
+    if not isinstance(form, LawForm) or form.kind not in _native.LAWS:
+        raise Unsupported(f"the law {type(law).__name__} runs in the Python loop")
     x, demand, status, message, nfev, nsteps, nrej = _native.simulate(
         twin,
         _inertia_row(arm.payload_body_inertia(loop.payload)),

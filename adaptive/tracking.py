@@ -63,6 +63,7 @@ from .laws import (
     _same_size,
     _sized,
 )
+from .registry import LawKind, register
 from .trajectory import Reference
 
 _PARAMETERS = {"mass": 1, "moments": 4, "rigid": 10}
@@ -201,16 +202,13 @@ class _Estimator(Estimating, BoundLaw):
     def estimate(self, z):  # type: ignore[override]
         return z.copy() if self.many else z[:, 0].copy()
 
-    def _form(self, **fields: object) -> LawForm:
-        """The compiled loop's form: what both laws share, and ``fields``."""
-        return LawForm(
-            adaptive=True,
-            reference=self.reference,
-            gamma=self.gamma,
-            lower=self.lower,
-            upper=self.upper,
-            **fields,  # type: ignore[arg-type]
-        )
+    def _form(self, kind: str, matrices: dict, numbers: dict | None = None) -> LawForm:
+        """The compiled loop's law ``kind``: what both laws share, and their own terms."""
+        pmap = _parameter_map(self.arm, self.terms.estimate)
+        if pmap is not None:
+            matrices = {**matrices, "pmap": pmap}
+        numbers = {"gamma": self.gamma, "lower": self.lower, "upper": self.upper, **(numbers or {})}
+        return LawForm(kind, self.reference, numbers, matrices)
 
     def _update(self, phi: np.ndarray, s: np.ndarray, mass: float) -> np.ndarray:
         r = self.gamma * (phi.T @ s)
@@ -231,8 +229,8 @@ class _BoundDCAL(_Estimator):
         self._cache: tuple = ()
 
     def form(self) -> LawForm:
-        return self._form(kind="dcal", kp=self.kp, kv=self.kv, lam=self.lam, kn=self.kn,
-                          pmap=_parameter_map(self.arm, self.terms.estimate))  # fmt: skip
+        matrices = {"kp": self.kp, "kv": self.kv, "lam": self.lam}
+        return self._form("dcal", matrices, {"kn": self.kn})
 
     def desired(self, t: float):
         """(q_d, q̇_d, κ_d, Φ_d) at t: the desired motion and its regressor (cached per t)."""
@@ -275,9 +273,7 @@ class _BoundSlotineLi(_Estimator):
         self.terms = _Regressors(arm, law.estimate)
 
     def form(self) -> LawForm:
-        # K is Kv in the compiled loop's settings (kp unused)
-        return self._form(kind="slotine_li", kp=self.k, kv=self.k, lam=self.lam,
-                          pmap=_parameter_map(self.arm, self.terms.estimate))  # fmt: skip
+        return self._form("slotine_li", {"kv": self.k, "lam": self.lam})  # K is "kv"
 
     def _terms(self, t, q, v):
         """(s, κ_r, Φ_r): the sliding variable and the regressor at (q, q̇, q̇_r, q̈_r)."""
@@ -333,5 +329,30 @@ def _parameter_map(arm: Arm, estimate: str) -> np.ndarray | None:
     """The compiled loop's Φ = Y P (None: the mass, from RNEA and the payload's force)."""
     return None if estimate == "mass" else arm.parameter_map(_PARAMETERS[estimate])
 
+
+def _slotine_li_rule(bandwidth, given: dict, bounds, estimate: str) -> SlotineLi:
+    """Slotine-Li with the bandwidth rule's gains, K (``kv``) and Γ (``gamma``) given."""
+    rule = bandwidth.slotine_li(bounds, estimate)
+    return SlotineLi(given.get("kv", rule.k), rule.lam, given.get("gamma", rule.gamma),
+                     bounds=bounds, estimate=estimate)  # fmt: skip
+
+
+def _dcal_rule(bandwidth, given: dict, bounds, estimate: str) -> DesiredCompensation:
+    """DCAL with the bandwidth rule's gains, Kp, Kv and Γ given."""
+    rule = bandwidth.dcal(bounds, estimate)
+    return DesiredCompensation(
+        given.get("kp", rule.kp), given.get("kv", rule.kv), rule.lam,
+        given.get("gamma", rule.gamma), kn=rule.kn, bounds=bounds, estimate=estimate,
+    )  # fmt: skip
+
+
+register(LawKind(
+    "dcal", "the desired compensation adaptation law (Sadegh & Horowitz), along a quintic",
+    DesiredCompensation, gains=("kp", "kv", "gamma"), rule=_dcal_rule,
+))  # fmt: skip
+register(LawKind(
+    "slotine_li", "Slotine and Li's adaptive law, along a quintic (the default on any other "
+    "arm)", SlotineLi, gains=("kv", "gamma"), rule=_slotine_li_rule,
+))  # fmt: skip
 
 __all__ = ["DesiredCompensation", "SlotineLi"]

@@ -40,15 +40,17 @@ def twin_xml(arm: Arm, law: ControlLaw, qd: np.ndarray, payload: float, timestep
     """The MJCF text of the twin (constant set point ``qd``)."""
     bound = law.bind(arm, SetPoint(np.asarray(qd, dtype=float)))
     form = bound.form()
-    if form is None or form.phig is None:
+    if form is None or form.kind != "gravity" or "phi" not in form.matrices:
         raise ValueError("the twin needs a law of adaptive.laws at a constant set point")
-    kp, kv = np.diag(form.kp), np.diag(form.kv)
-    if not (np.allclose(form.kp, np.diag(kp)) and np.allclose(form.kv, np.diag(kv))):
+    gains, phig, g0 = form.matrices, form.matrices["phi"], form.matrices["g0"]
+    kp, kv = np.diag(gains["kp"]), np.diag(gains["kv"])
+    if not (np.allclose(gains["kp"], np.diag(kp)) and np.allclose(gains["kv"], np.diag(kv))):
         raise ValueError("the twin needs diagonal gains")
-    theta = form.guess if not form.adaptive else float(np.ravel(bound.z0)[0])
-    if form.adaptive and np.any(form.phig):
+    adaptive = bool(form.numbers.get("adaptive", 0.0))
+    theta = form.numbers.get("guess", 0.0) if not adaptive else float(np.ravel(bound.z0)[0])
+    if adaptive and np.any(phig):
         raise ValueError("an adaptive law whose estimate moves (g != 0) has no affine twin")
-    b0 = form.phig[:, 0] * theta + form.g0
+    b0 = phig[:, 0] * theta + g0
     model = arm.model
     inertias = [model.inertias[j] for j in range(model.njoints)]
     inertias[arm.payload_joint_id] = arm.payload_body_inertia(payload)

@@ -26,6 +26,8 @@ COMMANDS = {
     "fig5 bisection, the Python loop": ["--engine", "python"],
     "fig5 optimal (IPOPT, refined)": ["--method", "optimal"],
     "ur5 bisection, compiled loop": UR5,
+    "ur5 dcal bisection, compiled loop": [*UR5, "--law", "dcal"],
+    "ur5 slotine-li bisection, compiled loop": [*UR5, "--law", "slotine-li"],
     "ur5 path (toppra)": [*UR5, "--method", "path"],
     "workspace map 8x8, in process": ["map", "workspace", "--grid", "8x8", "--workers", "0"],
     "--list (start-up only)": ["--list"],

@@ -4,17 +4,24 @@
 // the submodule `bench` (bench.cpp).
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <nanobind/eigen/dense.h>
 #include <nanobind/nanobind.h>
+#include <nanobind/stl/map.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
 
 #include "integrators.hpp"
+#include "laws.hpp"
 #include "loop.hpp"
 #include "settings.hpp"
+
+#ifndef PAYLOAD_NATIVE_INTERFACE
+#error "PAYLOAD_NATIVE_INTERFACE: CMakeLists.txt reads it from adaptive/native.py"
+#endif
 
 namespace nb = nanobind;
 using namespace payload_native;
@@ -66,27 +73,17 @@ NativeArm* make_arm(const std::vector<int>& parents, const std::vector<std::stri
                        moments_map, params};
 }
 
-nb::tuple simulate(NativeArm& arm, const VectorXd& payload_inertia, const LawSettings& law,
+// One run of the loop of the law L (the rest of simulate, once the law is known).
+template <class L>
+nb::tuple run_loop(NativeArm& arm, const VectorXd& payload_inertia, const LawSettings& law,
                    const ReferenceSettings& reference, const MotorSettings& motor,
                    const IntegratorSettings& integrator, const SamplingSettings& sampling,
                    const VectorXd& x0, double t_end, double dt) {
   const int n = arm.dynamics.nv();
   const int nz = static_cast<int>(x0.size()) - 2 * n;
-  auto square = [n](const MatrixXd& m) { return m.rows() == n && m.cols() == n; };
-  bool fits = nz >= 0 && square(law.kv);
-  if (law.kind == LawKind::gravity) {
-    fits = fits && square(law.kp) &&
-           (law.adaptive ? nz == (law.moments ? 4 : 1) : nz == 0);
-  } else {
-    fits = fits && square(law.lam) && (law.kind == LawKind::slotine_li || square(law.kp)) &&
-           (law.pmap.size() == 0
-                ? nz == 1
-                : law.pmap.cols() == nz && law.pmap.rows() == arm.params.size());
-  }
-  if (!fits) throw std::invalid_argument("state, gains and law do not fit the arm");
-  if (payload_inertia.size() != 13)
-    throw std::invalid_argument("payload inertia: mass, lever 3, inertia 9");
-  Loop loop(arm, n, nz);
+  if (nz < 0 || !L::fits(law, n, nz, static_cast<long>(arm.params.size())))
+    throw std::invalid_argument("state, gains and law do not fit the arm");
+  Loop<L> loop(arm, n, nz);
   {
     Eigen::Matrix3d I;
     for (int r = 0; r < 3; ++r)
@@ -137,6 +134,22 @@ nb::tuple simulate(NativeArm& arm, const VectorXd& payload_inertia, const LawSet
   return nb::make_tuple(x, demand, run.status, run.message, loop.nfev, run.nsteps, run.nrej);
 }
 
+nb::tuple simulate(NativeArm& arm, const VectorXd& payload_inertia, const LawSettings& law,
+                   const ReferenceSettings& reference, const MotorSettings& motor,
+                   const IntegratorSettings& integrator, const SamplingSettings& sampling,
+                   const VectorXd& x0, double t_end, double dt) {
+  if (payload_inertia.size() != 13)
+    throw std::invalid_argument("payload inertia: mass, lever 3, inertia 9");
+  nb::object out;
+  const bool known = Laws::visit(law.kind, [&](auto* tag) {
+    using L = std::remove_pointer_t<decltype(tag)>;
+    out = run_loop<L>(arm, payload_inertia, law, reference, motor, integrator, sampling, x0,
+                      t_end, dt);
+  });
+  if (!known) throw std::invalid_argument("no compiled law '" + law.kind + "'");
+  return nb::borrow<nb::tuple>(out);
+}
+
 // The settings as classes whose fields Python sets by name, the enums by their names.
 void bind_settings(nb::module_& m) {
   nb::enum_<RunStatus>(m, "RunStatus")
@@ -155,29 +168,12 @@ void bind_settings(nb::module_& m) {
       .value("constant", MotorKind::constant)
       .value("line", MotorKind::line)
       .value("current_limited", MotorKind::current_limited);
-  nb::enum_<LawKind>(m, "LawKind")
-      .value("gravity", LawKind::gravity)
-      .value("dcal", LawKind::dcal)
-      .value("slotine_li", LawKind::slotine_li);
   nb::enum_<Method>(m, "Method").value("dopri5", Method::dopri5).value("rk4", Method::rk4);
   nb::class_<LawSettings>(m, "Law")
       .def(nb::init<>())
-      .def_rw("adaptive", &LawSettings::adaptive)
-      .def_rw("kp", &LawSettings::kp)
-      .def_rw("kv", &LawSettings::kv)
-      .def_rw("guess", &LawSettings::guess)
-      .def_rw("gamma_eps0", &LawSettings::gamma_eps0)
-      .def_rw("gamma_sign", &LawSettings::gamma_sign)
-      .def_rw("lower", &LawSettings::lower)
-      .def_rw("upper", &LawSettings::upper)
-      .def_rw("moments", &LawSettings::moments)
-      .def_rw("phi", &LawSettings::phi)
-      .def_rw("g0", &LawSettings::g0)
       .def_rw("kind", &LawSettings::kind)
-      .def_rw("lam", &LawSettings::lam)
-      .def_rw("kn", &LawSettings::kn)
-      .def_rw("gamma", &LawSettings::gamma)
-      .def_rw("pmap", &LawSettings::pmap)
+      .def_rw("numbers", &LawSettings::numbers)
+      .def_rw("matrices", &LawSettings::matrices)
       .def_rw("friction", &LawSettings::friction);
   nb::class_<ReferenceSettings>(m, "Reference")
       .def(nb::init<>())
@@ -218,7 +214,9 @@ void bind_settings(nb::module_& m) {
 
 NB_MODULE(_native, m) {
   m.doc() = "The saturated closed loop, compiled (adaptive.native is its Python side).";
-  m.attr("INTERFACE") = 9;  // adaptive.native.INTERFACE: raise both when the interface changes
+  // adaptive/native.py's INTERFACE, read from that file by CMakeLists.txt (one number)
+  m.attr("INTERFACE") = PAYLOAD_NATIVE_INTERFACE;
+  m.attr("LAWS") = Laws::names();  // the kinds of law the loop runs (laws.hpp)
   bind_settings(m);
   nb::class_<NativeArm>(m, "NativeArm")
       .def_prop_ro("nv", [](const NativeArm& a) { return a.dynamics.nv(); })

@@ -90,7 +90,7 @@ void dense(const VectorXd& x, double h, const RowMatrix& k, double sigma, Vector
     if (w[s] != 0.0) out += (h * w[s]) * k.row(s).transpose();
 }
 
-double first_root(Loop& loop, double t, double h, const VectorXd& x, const RowMatrix& k,
+double first_root(System& loop, double t, double h, const VectorXd& x, const RowMatrix& k,
                   const VectorXd& g0, const VectorXd& g1) {
   std::vector<double> roots;
   if (loop.constant) {
@@ -152,7 +152,7 @@ Run started(long n_out, const VectorXd& x0) {
 
 }  // namespace
 
-Run dopri5(Loop& loop, const VectorXd& x0, double t_end, double dt,
+Run dopri5(System& loop, const VectorXd& x0, double t_end, double dt,
            const IntegratorSettings& s, bool use_switch, const std::vector<double>& stops) {
   const double rtol = s.rtol, atol = s.atol, max_step = s.max_step, bound = s.bound;
   const long max_steps = s.max_steps;
@@ -288,7 +288,7 @@ Run dopri5(Loop& loop, const VectorXd& x0, double t_end, double dt,
   return run;
 }
 
-Run rk4(Loop& loop, const VectorXd& x0, double t_end, double dt,
+Run rk4(System& loop, const VectorXd& x0, double t_end, double dt,
         const IntegratorSettings& settings, long every) {
   const long substeps = settings.substeps;
   const double bound = settings.bound;

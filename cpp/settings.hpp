@@ -7,6 +7,8 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <map>
+#include <stdexcept>
 #include <string>
 
 #include <Eigen/Core>
@@ -24,31 +26,26 @@ enum class ReferenceKind { set_point, quintic, set_points, samples };
 // none: no saturation; line: Korayem's; current_limited: never beyond K1 (robot.motors.Drive)
 enum class MotorKind { none, constant, line, current_limited };
 enum class Method { dopri5, rk4 };
-// gravity: PD and the paper's adaptive PD (adaptive/laws.py); the tracking laws of
-// adaptive/tracking.py: DCAL and Slotine-Li
-enum class LawKind { gravity, dcal, slotine_li };
-
-// The law: Kp (q_d - q) + Kv (v_d - v) + Phi(q_d) z + G0(q_d), its estimate's update eq (40)
-// with gains gamma_eps0 and gamma_sign, projected onto [lower, upper]; PD uses `guess`.
-// phi and g0: the gravity terms at a constant reference (computed once, in Python).
-//
-// The tracking laws (kind dcal, slotine_li) use kp (DCAL only), kv (DCAL's on r, Slotine-Li's
-// K on s), lam (Lambda), kn (DCAL) and gamma; their estimate's regressor Phi = Y pmap, Y
-// the joint torque regressor (pmap empty: the mass, from RNEA and the payload's force).
+// A law's settings as its Python form (adaptive/laws.py: LawForm) states them: its kind (the
+// `name` of one of laws.hpp's laws), its numbers and its matrices by name (a vector is a
+// column); each law reads what it needs (laws.hpp), and says which name is missing.
 struct LawSettings {
-  LawKind kind = LawKind::gravity;
-  bool adaptive = false;
-  MatrixXd kp, kv;
-  double guess = 0.0, gamma_eps0 = 0.0, gamma_sign = 0.0;
-  double lower = -std::numeric_limits<double>::infinity();
-  double upper = std::numeric_limits<double>::infinity();
-  bool moments = false;  // four parameters (m, m c) instead of the mass
-  MatrixXd phi;
-  VectorXd g0;
-  MatrixXd lam;
-  double kn = 0.0, gamma = 0.0;
+  std::string kind = "gravity";
+  std::map<std::string, double> numbers;
+  std::map<std::string, MatrixXd> matrices;
   bool friction = false;  // the arm's nominal friction at v_d added (adaptive/compensation.py)
-  MatrixXd pmap;
+
+  bool has(const std::string& name) const { return matrices.count(name) > 0; }
+  double number(const std::string& name, double fallback) const {
+    const auto it = numbers.find(name);
+    return it == numbers.end() ? fallback : it->second;
+  }
+  const MatrixXd& matrix(const std::string& name) const {
+    const auto it = matrices.find(name);
+    if (it == matrices.end())
+      throw std::invalid_argument("the law '" + kind + "' needs the matrix '" + name + "'");
+    return it->second;
+  }
 };
 
 struct ReferenceSettings {

@@ -23,7 +23,7 @@ from adaptive import ControlLaw, Sampling, SimulationError, default_gains, resol
 from adaptive.bandwidth import tracking_gains
 from adaptive.compensation import FrictionCompensated
 from adaptive.engines import check_available
-from adaptive.tracking import DesiredCompensation, SlotineLi
+from adaptive.registry import PAPER_LAW, law_kind
 from robot import Arm, MotorLimits
 from robot.checks import keywords
 from robot.loaders import loads_another_model
@@ -38,7 +38,6 @@ from .scenarios import Scenario, get_scenario
 from .specs import (
     ArmSpec,
     GainSpec,
-    LawKind,
     MotorSpec,
     SearchSpec,
     TaskSpec,
@@ -64,7 +63,7 @@ class Setup:
     search: SearchSpec
     scenario: Scenario | None = None
     progress: ProgressCallback | None = None
-    law: LawKind = LawKind.ADAPTIVE_PD
+    law: str = PAPER_LAW
     reference: ReferenceKind = ReferenceKind.STEP
     filled: str = ""
     """What of the task the default task's rule filled in (:mod:`payload.default_task`)."""
@@ -91,7 +90,7 @@ class Setup:
         return self._engine()[0]
 
     def _engine(self) -> tuple[str, str]:
-        engine, why = resolve(self.arm, self.search.engine)
+        engine, why = resolve(self.arm, self.search.engine, self.controller)
         return engine.name, why
 
     def load_at(self, mass: float) -> Load:
@@ -152,7 +151,7 @@ class Setup:
             if self.law_default:
                 chosen += " (the default for an arm other than the paper's; --law picks another)"
             parts.append(chosen)
-        elif self.law != LawKind.ADAPTIVE_PD or self.reference != ReferenceKind.STEP:
+        elif self.law != PAPER_LAW or self.reference != ReferenceKind.STEP:
             chosen = f"law {self.law.replace('_', '-')} along the {self.reference}"
             if self.law_default:
                 chosen += " (the default for an arm other than the paper's; --law picks another)"
@@ -383,7 +382,7 @@ def build(
         raise PayloadError(str(exc)) from None
     reference = task_spec.reference
     if reference is None:  # the law's own: the paper's steps, the tracking laws follow a quintic
-        tracking = gain_spec.law != LawKind.ADAPTIVE_PD
+        tracking = law_kind(gain_spec.law).follows == "quintic"
         reference = ReferenceKind.QUINTIC if tracking else ReferenceKind.STEP
     return Setup(built, the_task, law, limits, resolved, scenario, steps, gain_spec.law, reference,
                  filled, sampling, paper, law_default)  # fmt: skip
@@ -564,7 +563,7 @@ def _controller(arm, scenario, task: Task, spec: GainSpec, bounds, sampling=None
     gain rule for what is not given (its bandwidths bounded by the control rate); for a
     tracking law, the bandwidth rule with the gains given."""
     period = sampling.period if sampling is not None else None
-    if spec.law != LawKind.ADAPTIVE_PD:
+    if law_kind(spec.law).rule is not None:
         return _tracking(arm, task, spec, bounds, period)
     n = arm.nv
     given = {"kp": per_joint("kp", spec.kp, n), "kv": per_joint("kv", spec.kv, n)}
@@ -578,10 +577,10 @@ def _controller(arm, scenario, task: Task, spec: GainSpec, bounds, sampling=None
     return rule.controller(bounds, estimate=spec.estimate)
 
 
-def _describe(law: ControlLaw, kind: LawKind, reference: ReferenceKind,
+def _describe(law: ControlLaw, kind: str, reference: ReferenceKind,
               law_default: bool = False) -> dict:  # fmt: skip
     """The controller as ``--json`` states it: the law, its reference and its gains."""
-    out: dict = {"law": kind.value, "reference": reference.value,
+    out: dict = {"law": kind, "reference": reference.value,
                  "friction_compensation": isinstance(law, FrictionCompensated)}  # fmt: skip
     out["law_default"] = law_default
     for name in ("kp", "kv", "k", "lam", "kn", "gamma", "eps0", "update", "bounds", "estimate"):
@@ -593,40 +592,24 @@ def _describe(law: ControlLaw, kind: LawKind, reference: ReferenceKind,
     return out
 
 
-TRACKING_GAINS = {
-    LawKind.SLOTINE_LI: ("kv", "gamma"),
-    LawKind.DCAL: ("kp", "kv", "gamma"),
-}
-"""The gains each tracking law takes from the options (Slotine-Li's K is --kv; Λ is the
-rule's)."""
-
-
 def _tracking(arm: Arm, task: Task, spec: GainSpec, bounds, period=None) -> ControlLaw:
-    """A tracking law (:mod:`adaptive.tracking`) with the bandwidth rule's gains for the
-    quintic of the task, those given replacing the rule's."""
-    n = arm.nv
-    takes = TRACKING_GAINS[spec.law]
+    """A law with a gain rule (:attr:`adaptive.registry.LawKind.rule`: the tracking laws)
+    from the bandwidth rule for the quintic of the task, the gains given replacing the
+    rule's (those the law takes: its ``gains``)."""
+    kind = law_kind(spec.law)
     for name in ("kp", "kv", "gamma", "eps0"):
-        if getattr(spec, name) is not None and name not in takes:
-            flags = ", ".join(f"--{t}" for t in takes)
+        if getattr(spec, name) is not None and name not in kind.gains:
+            flags = ", ".join(f"--{t}" for t in kind.gains)
             raise PayloadError(
-                f"the law {spec.law.replace('_', '-')} takes no {name} (--{name}); its gains "
-                f"are {flags} (docs/laws.md)"
+                f"the law {kind.flag} takes no {name} (--{name}); its gains are {flags} "
+                "(docs/laws.md)"
             )
     rule = tracking_gains(arm, task.quintic(), task.duration, period=period)
     bounds = bounds if spec.projection else None
-    gamma = rule.gamma if spec.gamma is None else spec.gamma
-    if spec.law == LawKind.SLOTINE_LI:
-        law = rule.slotine_li(bounds, spec.estimate)
-        k = per_joint("kv", spec.kv, n)
-        return SlotineLi(law.k if k is None else k, law.lam, gamma, bounds=bounds,
-                         estimate=spec.estimate)  # fmt: skip
-    law = rule.dcal(bounds, spec.estimate)
-    kp, kv = per_joint("kp", spec.kp, n), per_joint("kv", spec.kv, n)
-    return DesiredCompensation(
-        law.kp if kp is None else kp, law.kv if kv is None else kv, law.lam, gamma, kn=law.kn,
-        bounds=bounds, estimate=spec.estimate,
-    )  # fmt: skip
+    given = {"kp": per_joint("kp", spec.kp, arm.nv), "kv": per_joint("kv", spec.kv, arm.nv)}
+    given |= {"gamma": spec.gamma, "eps0": spec.eps0}
+    given = {k: v for k, v in given.items() if v is not None}
+    return kind.rule(rule, given, bounds, spec.estimate)
 
 
 def payload_description(shape: str | Payload | None, com: Sequence[float] | None) -> Payload | None:

@@ -14,27 +14,19 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
-from enum import StrEnum
 from pathlib import Path
 
 from adaptive import EngineChoice
+from adaptive.exceptions import GainError
 from adaptive.gains import GainRule
 from adaptive.laws import Estimate
+from adaptive.registry import LAWS, PAPER_LAW, law_kind
 from robot.motors import Drive
 from robot.payloads import Payload
 
 from .capacity import Solver
 from .exceptions import PayloadError
 from .task import ReferenceKind
-
-
-class LawKind(StrEnum):
-    """The closed loop's law: the paper's adaptive PD with desired gravity compensation
-    (:class:`adaptive.AdaptivePD`), or a tracking law (:mod:`adaptive.tracking`)."""
-
-    ADAPTIVE_PD = "adaptive_pd"
-    DCAL = "dcal"
-    SLOTINE_LI = "slotine_li"
 
 
 def _enum(spec: object, name: str, kind: type) -> None:
@@ -179,7 +171,8 @@ class TaskSpec:
 
 @dataclass(frozen=True)
 class GainSpec:
-    """The closed loop's ``law`` (:class:`LawKind`; None, the default, follows the arm:
+    """The closed loop's ``law`` (a name of :data:`adaptive.registry.LAWS`, ``slotine_li`` or
+    ``slotine-li``; None, the default, follows the arm:
     :data:`DEFAULT_LAW` says which) and its gains: for the paper's law the
     ``gain_rule`` (:class:`~adaptive.gains.GainRule`) for the gains not given, for a tracking
     law :func:`adaptive.bandwidth.tracking_gains` (``kp``, ``kv`` and ``gamma`` override it:
@@ -192,7 +185,7 @@ class GainSpec:
     ``compensate_friction``: the law adds the drives' nominal friction at q̇_d
     (:mod:`adaptive.compensation`)."""
 
-    law: LawKind | None = None
+    law: str | None = None
     gain_rule: GainRule = GainRule.VELOCITY_LIMITED
     kp: Sequence[float] | None = None
     kv: Sequence[float] | None = None
@@ -211,24 +204,29 @@ class GainSpec:
                 "a control delay or an encoder resolution is of a sampled controller: give "
                 "its rate too (--control-rate HZ)"
             )
-        if self.law is not None:
-            _enum(self, "law", LawKind)
         _enum(self, "gain_rule", GainRule)
         _enum(self, "estimate", Estimate)
-        if self.estimate == Estimate.RIGID and self.law == LawKind.ADAPTIVE_PD:
-            raise PayloadError(
-                "estimate 'rigid' (all ten inertial parameters) is for the tracking laws "
-                "(dcal, slotine_li): gravity alone sees only (m, m c); use 'moments'"
-            )
+        if self.law is not None:
+            try:
+                kind = law_kind(self.law)
+            except GainError as exc:
+                raise PayloadError(str(exc)) from None
+            object.__setattr__(self, "law", kind.name)
+            if self.estimate not in kind.estimates:
+                takes = [k.flag for k in LAWS.values() if self.estimate in k.estimates]
+                raise PayloadError(
+                    f"estimate {self.estimate.value!r} is not one of the law {kind.flag}'s "
+                    f"({', '.join(kind.estimates)}); the laws that take it: {', '.join(takes)}"
+                )
 
 
-DEFAULT_LAW = {"paper": LawKind.ADAPTIVE_PD, "other": LawKind.SLOTINE_LI}
+DEFAULT_LAW = {"paper": PAPER_LAW, "other": "slotine_li"}
 """The law when none is given: the paper's own (with its step) on the paper's arm and its
 scenarios; Slotine-Li along the quintic on any other arm, the tracking law that carries
 most of the trajectory capacity across the six arms of example-robot-data (README)."""
 
 
-def default_law(paper_arm: bool) -> LawKind:
+def default_law(paper_arm: bool) -> str:
     """The law a run uses when none is given (:data:`DEFAULT_LAW`)."""
     return DEFAULT_LAW["paper" if paper_arm else "other"]
 

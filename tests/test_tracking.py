@@ -289,7 +289,7 @@ def test_the_cli_takes_a_law_and_a_reference(capsys):
     header = capsys.readouterr().out.splitlines()[0]
     assert "law dcal along the path" in header
     assert main([*args, "--law", "adaptive-pd", "--estimate", "rigid"]) == 2
-    assert "is for the tracking laws" in capsys.readouterr().err
+    assert "the laws that take it: dcal, slotine-li" in capsys.readouterr().err
     # no --law: an arm other than the paper's runs Slotine-Li along the quintic, and says so
     assert main([*args, "--json"]) == 0
     controller = json.loads(capsys.readouterr().out)["controller"]

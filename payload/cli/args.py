@@ -235,7 +235,20 @@ def add_options(parser: argparse.ArgumentParser, table: Sequence[Option]) -> Non
             if option.exclusive not in groups:
                 groups[option.exclusive] = parser.add_mutually_exclusive_group()
             where = groups[option.exclusive]
-        where.add_argument(option.flag, **option.argparse)
+        where.add_argument(option.flag, **_from_registry(option))
+
+
+def _from_registry(option: Option) -> dict:
+    """argparse's keywords of ``option``, with the choices of the registry it names (its
+    ``registry``: ``laws``, :data:`adaptive.registry.LAWS`) as they are now, each in its help."""
+    if option.registry is None:
+        return option.argparse
+    from adaptive.registry import LAWS
+
+    kinds = {"laws": LAWS}[option.registry]
+    listed = "; ".join(f"{k.flag}: {k.summary}" for k in kinds.values())
+    help_text = f"{option.argparse['help']}: {listed}"
+    return {**option.argparse, "choices": [k.flag for k in kinds.values()], "help": help_text}
 
 
 _TYPES = {"floats": floats, "number": number, "name": name, "locks": locks, "mount": mount}
@@ -273,13 +286,15 @@ def within(kind: Callable[[str], float], low: float, high: float, unit: str = ""
 class Option:
     """One entry of an options table: its flag, argparse's keywords, the spec field it fills
     (``group.field`` of :mod:`payload.specs`, or None for the CLI's own), whether the flag
-    turns that field off (``negate``), and its mutually exclusive group."""
+    turns that field off (``negate``), its mutually exclusive group, and the registry its
+    choices come from."""
 
     flag: str
     argparse: dict
     spec: str | None = None
     negate: bool = False
     exclusive: str | None = None
+    registry: str | None = None
 
     @property
     def dest(self) -> str:
@@ -299,7 +314,7 @@ def _options(table: str = "cli_options.toml") -> tuple[Option, ...]:
     text = Path(__file__).with_name(table).read_text(encoding="utf-8")
     defaults = {k: f"{v:g}" for k, v in vars(settings).items() if isinstance(v, float)}
     out = []
-    own = ("flag", "spec", "negate", "exclusive")
+    own = ("flag", "spec", "negate", "exclusive", "registry")
     for entry in tomllib.loads(text)["option"]:
         options = {k: v for k, v in entry.items() if k not in own}
         if "type" in options:
@@ -307,7 +322,7 @@ def _options(table: str = "cli_options.toml") -> tuple[Option, ...]:
         options["help"] = options["help"].format(**defaults)
         out.append(
             Option(entry["flag"], options, entry.get("spec"), entry.get("negate", False),
-                   entry.get("exclusive"))
+                   entry.get("exclusive"), entry.get("registry"))
         )  # fmt: skip
     return tuple(out)
 

@@ -15,13 +15,14 @@ import math
 import sys
 from collections.abc import Sequence
 
+from adaptive.registry import PAPER_LAW
+
 from .._progress import ProgressLine, Tracker
 from ..capacity import Capacity
 from ..exceptions import PayloadError
 from ..methods.registry import METHODS, run
 from ..scenarios import Scenario, get_scenario, load_scenarios
 from ..setup import Setup, build
-from ..specs import LawKind
 from ..status import Status
 from ..task import ReferenceKind
 from .args import build_parser
@@ -133,8 +134,8 @@ def _main_methods(args: argparse.Namespace, optimal: bool = True) -> int:
         raise PayloadError("--method all prints a table; --out writes one method's result set")
     name = scenario_name(args)
     setup = _setup(args, None if name is None else get_scenario(name))
-    rows = [(setup.law.value.replace("_", "-"), run(setup, "bisection"))]
-    if setup.law != LawKind.ADAPTIVE_PD:  # the paper's law beside the default one
+    rows = [(setup.law.replace("_", "-"), run(setup, "bisection"))]
+    if setup.law != PAPER_LAW:  # the paper's law beside the default one
         rows.append(("adaptive-pd", _paper_law_run(args, name, setup)))
     methods = [m for m in SIDE_BY_SIDE[1:] if optimal or m != "optimal"]
     methods = [m for m in methods if m != "optimal" or setup.task.motion is None]

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from adaptive import ControlLaw, Reference, Trajectory
-from adaptive.tracking import DesiredCompensation, SlotineLi
+from adaptive.registry import kind_of
 from robot import Arm
 
 from ..exceptions import InfeasibleAtZero
@@ -18,10 +18,13 @@ PATH_DT = 1e-3
 
 
 def default_kind(controller: ControlLaw | None) -> ReferenceKind:
-    """The quintic for a tracking law, the step for the paper's law (and any other)."""
+    """What the law follows by default (:attr:`adaptive.registry.LawKind.follows`: the
+    quintic for the tracking laws, the step for the paper's law, and for any law no entry
+    names)."""
     from adaptive.compensation import unwrapped
 
-    if isinstance(unwrapped(controller), SlotineLi | DesiredCompensation):
+    kind = kind_of(unwrapped(controller))
+    if kind is not None and kind.follows == "quintic":
         return ReferenceKind.QUINTIC
     return ReferenceKind.STEP
 

@@ -1,0 +1,106 @@
+"""The registries are real: a law registered here, in the test file only, runs through the
+CLI and the API like the package's own, and its capacity agrees with the same law written
+as a built-in one and run on the other engine."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from adaptive import PDGravity, native
+from adaptive.laws import BoundLaw, ControlLaw
+from adaptive.registry import LAWS, LawKind, kind_of, law_kind, register
+from payload.cli import main
+from payload.exceptions import PayloadError
+from payload.methods.registry import run
+from payload.setup import from_options
+
+
+class _BoundToy(BoundLaw):
+    """τ = Kp (q_d - q) + Kv (q̇_d - q̇) + G0(q_d): the empty arm's gravity along q_d."""
+
+    z0 = np.zeros(0)
+
+    def __init__(self, law, arm, reference):
+        self.kp, self.kv, self.arm, self.reference = law.kp, law.kv, arm, reference
+
+    def torque(self, t, q, v, z):
+        qd, vd, _ = self.reference.at(t)
+        return self.kp * (qd - q) + self.kv * (vd - v) + self.arm.gravity_terms(qd)[1]
+
+
+class ToyPD(ControlLaw):
+    """A law of one's own: no compiled form, so the Python loop runs it."""
+
+    def __init__(self, kp, kv):
+        self.kp, self.kv = np.asarray(kp, dtype=float), np.asarray(kv, dtype=float)
+
+    def bind(self, arm, reference):
+        return _BoundToy(self, arm, reference)
+
+
+def _toy_rule(bandwidth, given, bounds, estimate):
+    """Critically damped PD at three times the bandwidth rule's ω on the gains' inertia D
+    (stiff enough to end a quintic within the tolerance without its feedforward)."""
+    d, w = bandwidth.inertia, 3.0 * bandwidth.omega
+    return ToyPD(given.get("kp", d * w**2), given.get("kv", 2.0 * d * w))
+
+
+@pytest.fixture
+def toy():
+    kind = register(LawKind("toy_pd", "a test's PD along the quintic", ToyPD,
+                            gains=("kp", "kv"), rule=_toy_rule, estimates=("mass",)))  # fmt: skip
+    yield kind
+    del LAWS["toy_pd"]
+
+
+ARGS = ["--scenario", "fig5", "--method", "bisection", "--resolution", "0.05"]
+
+
+def test_a_registered_law_is_a_cli_choice_and_runs_in_the_python_loop(toy, capsys):
+    assert main(["--help"]) == 0
+    help_text = " ".join(capsys.readouterr().out.split())
+    assert "toy-pd: a test's PD along the quintic" in help_text
+    assert main([*ARGS, "--law", "toy-pd", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["controller"]["law"] == "toy_pd"
+    assert data["controller"]["reference"] == "quintic"  # what the entry follows
+    assert data["engine"] == "python"  # no compiled form
+    assert data["result"]["status"] == "found"
+    # the CLI's number is the API's
+    api = run(from_options("fig5", law="toy-pd", resolution=0.05), "bisection")
+    assert data["result"]["capacity"] == api.capacity
+    # the gains it does not take are refused by name, as for the package's laws
+    assert main([*ARGS, "--law", "toy-pd", "--gamma", "2"]) == 2
+    assert "the law toy-pd takes no gamma (--gamma); its gains are --kp, --kv" in (
+        capsys.readouterr().err
+    )
+    assert main([*ARGS, "--law", "toy-pd", "--estimate", "moments"]) == 2
+    assert "the laws that take it: adaptive-pd, dcal, slotine-li" in capsys.readouterr().err
+
+
+def test_a_registered_law_agrees_with_the_same_law_built_in_on_the_other_engine(toy):
+    setup = from_options("fig5", law="toy-pd", resolution=0.05)
+    law = setup.controller
+    assert isinstance(law, ToyPD) and kind_of(law) is toy
+    assert setup.engine == "python"  # no compiled form
+    mine = run(setup, "bisection")
+    # the same law is PD with the empty arm's gravity at q_d: PDGravity with guess 0, compiled
+    twin = dataclasses.replace(setup, controller=PDGravity(np.diag(law.kp), np.diag(law.kv), 0.0))
+    assert twin.engine == ("compiled" if native.available() else "python")
+    theirs = run(twin, "bisection")
+    assert mine.status == theirs.status == "found"
+    assert abs(mine.capacity - theirs.capacity) <= 0.05  # the search's resolution
+
+
+def test_the_registry_names_the_laws_there_are():
+    assert list(LAWS)[:3] == ["adaptive_pd", "dcal", "slotine_li"]
+    assert law_kind("slotine-li") is LAWS["slotine_li"]
+    with pytest.raises(Exception, match="must be one of adaptive-pd, dcal, slotine-li"):
+        law_kind("computed-torque")
+    with pytest.raises(PayloadError, match="law must be one of adaptive-pd, dcal, slotine-li"):
+        from_options("fig5", law="computed-torque")
+    # the compiled loop runs the package's laws, and says which
+    if native.available():
+        assert set(native._native.LAWS) == {"gravity", "dcal", "slotine_li"}
