@@ -30,28 +30,31 @@ class Solver(StrEnum):
 SOLVERS = tuple(s.value for s in Solver)
 
 
+class BindingKind(StrEnum):
+    """What binds, in a word or two, set where the verdict is made: the motors' torque
+    (``motor``), a joint's ``velocity limit`` or ``position limit``, the motors' ``holding at
+    rest`` at an end, the ``tolerance`` (the closed loop misses the goal), ``thermal`` (the
+    RMS torque over the cycle at a continuous torque), or ``other`` (a run that stopped, a
+    search's bound)."""
+
+    MOTOR = "motor"
+    VELOCITY = "velocity limit"
+    POSITION = "position limit"
+    HOLDING = "holding at rest"
+    TOLERANCE = "tolerance"
+    THERMAL = "thermal"
+    OTHER = "other"
+
+
 @dataclass(frozen=True)
 class Binding:
-    """What sets the capacity: a joint and a time (s) where known, and why, in words."""
+    """What sets the capacity: a joint and a time (s) where known, why in words, and its
+    :class:`BindingKind`."""
 
     joint: str | None
     time: float | None
     reason: str
-
-    @property
-    def kind(self) -> str:
-        """What binds, in a word or two: ``motor``, ``velocity limit``, ``position limit``,
-        ``holding at rest``, ``tolerance`` (the closed loop misses the goal), ``thermal``
-        (the RMS torque over the cycle at a continuous torque) or ``other``."""
-        words = self.reason.lower()
-        for key, kind in (("continuous torque", "thermal"),
-                          ("velocity limit", "velocity limit"), ("at rest", "holding at rest"),
-                          ("range", "position limit"), ("position limit", "position limit"),
-                          ("from the goal", "tolerance"), ("tolerance", "tolerance"),
-                          ("motor", "motor"), ("torque", "motor")):  # fmt: skip
-            if key in words:
-                return kind
-        return "other"
+    kind: BindingKind = BindingKind.OTHER
 
     def short(self) -> str:
         """For a table: ``joint at t s: kind`` (as much of it as is known)."""
@@ -62,7 +65,7 @@ class Binding:
 
     def to_dict(self) -> dict:
         return {"joint": self.joint, "time": self.time, "reason": self.reason,
-                "kind": self.kind}  # fmt: skip
+                "kind": self.kind.value}  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,10 +95,12 @@ class Capacity:
     result: object = field(default=None, repr=False)
 
     @classmethod
-    def infeasible(cls, method: str, reason: str, wall_time: float) -> Capacity:
-        """The answer of a task that cannot be done even without payload."""
+    def infeasible(cls, method: str, reason: str | Exception, wall_time: float) -> Capacity:
+        """The answer of a task that cannot be done even without payload: why, in words, or
+        the :class:`~payload.exceptions.InfeasibleAtZero` that says it (and its kind)."""
+        kind = getattr(reason, "kind", None) or BindingKind.OTHER
         return cls(
-            method, Status.INFEASIBLE_AT_ZERO, None, Binding(None, None, reason), None,
+            method, Status.INFEASIBLE_AT_ZERO, None, Binding(None, None, str(reason), kind), None,
             wall_time, 0,
         )  # fmt: skip
 

@@ -16,10 +16,13 @@ class TaskError(PayloadError, ValueError):
 
 
 class InfeasibleAtZero(PayloadError):
-    """The task cannot be done even without payload: there is no capacity to find."""
+    """The task cannot be done even without payload: there is no capacity to find.
+    ``verdict``: the verdict at zero payload, where there is one; ``kind``: what binds (a
+    :class:`~payload.capacity.BindingKind`; default the verdict's, else None: other)."""
 
-    def __init__(self, message: str, verdict: object = None) -> None:
+    def __init__(self, message: str, verdict: object = None, kind: object = None) -> None:
         self.verdict = verdict
+        self.kind = kind if kind is not None else getattr(verdict, "kind", None)
         super().__init__(message)
 
 

@@ -9,11 +9,14 @@ the excess.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from adaptive.kernels import first_limit_violation
 from robot import Arm
 
+from .capacity import BindingKind
 from .exceptions import TaskError
 
 LIMIT_TOL = 1e-6
@@ -53,8 +56,21 @@ def first_out(
     return first_limit_violation(q, v, (lower, upper, vmax), LIMIT_TOL)
 
 
-def first_violation(arm: Arm, t: np.ndarray, q: np.ndarray, v: np.ndarray) -> str | None:
-    """The first limit a sampled motion breaks, in words (joint, time, excess), or None."""
+@dataclass(frozen=True)
+class Violation:
+    """A limit broken: its kind (a position or a velocity limit), the joint, and the words
+    (joint, time, excess; ``str()`` of it)."""
+
+    kind: BindingKind
+    joint: str
+    text: str
+
+    def __str__(self) -> str:
+        return self.text
+
+
+def first_violation(arm: Arm, t: np.ndarray, q: np.ndarray, v: np.ndarray) -> Violation | None:
+    """The first limit a sampled motion breaks (:class:`Violation`), or None."""
     lower, upper = arm.position_limits
     vmax = arm.velocity_limits
     found = first_out(q, v, lower, upper, vmax)
@@ -62,12 +78,13 @@ def first_violation(arm: Arm, t: np.ndarray, q: np.ndarray, v: np.ndarray) -> st
         return None
     k, i, speed = found
     units = arm.joint_units
+    name = arm.joint_names[i]
     if not speed:
-        return (
-            f"joint {arm.joint_names[i]} leaves its range [{lower[i]:g}, {upper[i]:g}] "
+        return Violation(BindingKind.POSITION, name, (
+            f"joint {name} leaves its range [{lower[i]:g}, {upper[i]:g}] "
             f"{units[i]} at t = {t[k]:.3f} s (q = {q[k, i]:.4g} {units[i]})"
-        )
-    return (
-        f"joint {arm.joint_names[i]} exceeds its velocity limit {vmax[i]:g} {units[i]}/s at "
+        ))  # fmt: skip
+    return Violation(BindingKind.VELOCITY, name, (
+        f"joint {name} exceeds its velocity limit {vmax[i]:g} {units[i]}/s at "
         f"t = {t[k]:.3f} s (|v| = {abs(v[k, i]):.4g} {units[i]}/s)"
-    )
+    ))  # fmt: skip

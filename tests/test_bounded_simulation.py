@@ -159,7 +159,8 @@ def test_a_limit_broken_before_the_budget_ran_out_is_a_verdict():
 
     broken = first_violation(setup.arm, run.t, run.q, run.v)
     assert broken is not None and verdict.conclusive and not verdict.feasible
-    assert verdict.reason.startswith(broken) and "the run then stopped" in verdict.reason
+    assert verdict.reason.startswith(broken.text) and verdict.kind == broken.kind
+    assert "the run then stopped" in verdict.reason
     loose = from_options(robot="ur5", q0=[0.0, -1.2, 1.5, -1.9, -1.57, 0.0],
                          qf=[2.5, -0.2, 0.2, -0.5, 0.2, 2.5], duration=1.0, law="dcal",
                          limits=False)  # fmt: skip

@@ -260,7 +260,27 @@ def test_every_answer_has_its_utilisation_and_binding(capsys):
     assert result["binding"]["kind"] == "motor"
     assert main(["--robot", "ur5", "--method", "trajectory"]) == 0
     assert "shoulder_lift_joint at 0.00 s: motor" in capsys.readouterr().out
-    assert Binding("j", 1.0, "joint j exceeds its velocity limit").kind == "velocity limit"
+
+
+def test_the_kind_of_a_broken_limit_is_set_where_it_is_found():
+    """What binds is stated by the check that finds it, not read back from its words."""
+    from payload.capacity import BindingKind
+    from payload.limits import first_violation
+    from payload.setup import from_options
+
+    arm = from_options(robot="ur5").arm
+    t = np.linspace(0.0, 1.0, 11)
+    q, v = np.zeros((11, arm.nv)), np.zeros((11, arm.nv))
+    v[4, 2] = 2.0 * arm.velocity_limits[2]
+    fast = first_violation(arm, t, q, v)
+    assert (fast.kind, fast.joint) == (BindingKind.VELOCITY, arm.joint_names[2])
+    assert str(fast).startswith(f"joint {arm.joint_names[2]} exceeds its velocity limit")
+    q[7, 0] = arm.position_limits[1][0] + 0.1
+    v[:] = 0.0
+    far = first_violation(arm, t, q, v)
+    assert (far.kind, far.joint) == (BindingKind.POSITION, arm.joint_names[0])
+    # a binding whose words say "velocity limit" is what it was made as
+    assert Binding("j", 1.0, "joint j exceeds its velocity limit").kind == BindingKind.OTHER
 
 
 def test_the_documented_load_file_runs(capsys):

@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from adaptive.registry import PAPER_LAW
 
 from .._progress import ProgressLine, Tracker
-from ..capacity import Capacity
+from ..capacity import Binding, Capacity
 from ..exceptions import PayloadError
 from ..methods.registry import METHODS, run
 from ..scenarios import Scenario, get_scenario, load_scenarios
@@ -305,7 +305,7 @@ def _main_fastest(args: argparse.Namespace) -> int:
                           sampling=opts.sampling)  # fmt: skip
             verdict = judge(m)
             if not verdict.feasible and duration > below.get("t", -1.0):
-                below.update(t=duration, why=verdict.reason)
+                below.update(t=duration, why=verdict.reason, kind=verdict.kind)
             return verdict.feasible
 
         guess = rows[0].duration if rows[0].duration is not None else task.duration
@@ -314,9 +314,11 @@ def _main_fastest(args: argparse.Namespace) -> int:
         else:
             law = setup.law.replace("_", "-")
 
-            def why() -> str:
-                return (f"just faster ({below['t']:.4g} s): {below['why']}" if below
-                        else "the closed loop's verdict")  # fmt: skip
+            def why() -> Binding:
+                if not below:
+                    return Binding(None, None, "the closed loop's verdict")
+                return Binding(None, None, f"just faster ({below['t']:.4g} s): {below['why']}",
+                               below["kind"])  # fmt: skip
 
             rows.append(search_duration(f"closed loop ({law})", m, feasible, guess, start, why,
                                         lambda: calls[0], tolerance=1e-3))  # fmt: skip

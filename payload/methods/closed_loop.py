@@ -11,7 +11,7 @@ from adaptive import ControlLaw, default_gains
 from robot import Arm, MotorLimits
 
 from .._progress import ProgressCallback
-from ..capacity import Binding, Capacity, Motion
+from ..capacity import Binding, BindingKind, Capacity, Motion
 from ..exceptions import InfeasibleAtZero, SearchError
 from ..options import ClosedLoopOptions
 from ..settings import RESOLUTION, UPPER
@@ -136,15 +136,17 @@ def closed_loop_method(
             sampling=options.sampling,
         )
     except InfeasibleAtZero as exc:
-        return Capacity.infeasible(name, str(exc), time.perf_counter() - start)
+        return Capacity.infeasible(name, exc, time.perf_counter() - start)
     above = [e for e in res.evaluations if not e.feasible and e.payload == res.bracket[1]]
-    why = above[0].reason if above and res.status == Status.FOUND else res.stop_reason
+    decided = bool(above) and res.status == Status.FOUND
+    why = above[0].reason if decided else res.stop_reason
+    kind = above[0].kind if decided else BindingKind.OTHER
     verdict = res.capacity_verdict
     motion = None
     if verdict is not None:
         run = verdict.simulation
         motion = Motion(run.t, run.q, run.v, run.tau, verdict.payload, run)
     return Capacity(
-        name, res.status, res.capacity, Binding(None, None, why), motion,
+        name, res.status, res.capacity, Binding(None, None, why, kind), motion,
         res.wall_time, res.n_simulations, res,
     )  # fmt: skip

@@ -13,7 +13,7 @@ import numpy as np
 
 from robot import Arm, MotorLimits
 
-from ..capacity import Binding, Capacity
+from ..capacity import Binding, BindingKind, Capacity
 from ..cycle import Cycle, Segment, path_share
 from ..exceptions import InfeasibleAtZero, PayloadError
 from ..status import Status
@@ -66,7 +66,8 @@ def segment_capacity(arm: Arm, seg: Segment, method: str, motor: MotorLimits,
             found = trajectory_capacity(arm, t, q, v, a, motor, limits=limits)
             joint, when = found.binding_joint, found.binding_time
             return Capacity(method, Status.FOUND, found.capacity,
-                            Binding(joint, when, "the motor bound along the line"), None,
+                            Binding(joint, when, "the motor bound along the line",
+                                    BindingKind.MOTOR), None,
                             time.perf_counter() - start, 0, found)  # fmt: skip
         # the line's points evenly along it (the samples are even in time, the quintic's
         # s(t) bunches them at the ends: toppra's spline through those would swing)
@@ -74,10 +75,11 @@ def segment_capacity(arm: Arm, seg: Segment, method: str, motor: MotorLimits,
         pick = np.unique(np.searchsorted(s, np.linspace(0.0, 1.0, PATH_POINTS)).clip(0, t.size - 1))
         found = path_capacity(arm, task, waypoints=q[pick], motor=motor, resolution=resolution)
         return Capacity(method, found.status, found.capacity,
-                        Binding(found.binding_joint, found.binding_time, found.binding_reason),
+                        Binding(found.binding_joint, found.binding_time, found.binding_reason,
+                                found.binding_kind),
                         None, time.perf_counter() - start, 0, found)  # fmt: skip
     except InfeasibleAtZero as exc:
-        return Capacity.infeasible(method, str(exc), time.perf_counter() - start)
+        return Capacity.infeasible(method, exc, time.perf_counter() - start)
 
 
 def peak_only(arm: Arm) -> Arm:
@@ -110,12 +112,13 @@ def _cycle_heat(arm: Arm, cycle: Cycle, rows: list, best, start: float):
         why += (" for any payload" if th.capacity < th.lower
                 else f" without payload (within it only from {th.lower:.4g} kg)")  # fmt: skip
         return CycleCapacity("trajectory", Status.INFEASIBLE_AT_ZERO, None,
-                             Binding(th.joint, None, why), tuple(rows),
+                             Binding(th.joint, None, why, BindingKind.THERMAL), tuple(rows),
                              time.perf_counter() - start)  # fmt: skip
     if best is not None and th.capacity >= best[0]:
         return None
     why = f"the RMS torque of {th.joint} {where} reaches its continuous torque {limit:g} N m"
-    return CycleCapacity("trajectory", Status.FOUND, th.capacity, Binding(th.joint, None, why),
+    return CycleCapacity("trajectory", Status.FOUND, th.capacity,
+                         Binding(th.joint, None, why, BindingKind.THERMAL),
                          tuple(rows), time.perf_counter() - start)  # fmt: skip
 
 
@@ -197,7 +200,7 @@ def cycle_capacity(arm: Arm, cycle: Cycle, method: str = "trajectory", *,
         if found.status == Status.INFEASIBLE_AT_ZERO:
             why = f"segment {seg.name} is infeasible even empty: {found.binding.reason}"
             return CycleCapacity(method, Status.INFEASIBLE_AT_ZERO, None,
-                                 Binding(None, None, why), tuple(rows),
+                                 Binding(None, None, why, found.binding.kind), tuple(rows),
                                  time.perf_counter() - start)  # fmt: skip
         if seg.carry and found.capacity is not None and math.isfinite(found.capacity):
             if best is None or found.capacity < best[0]:
@@ -213,6 +216,6 @@ def cycle_capacity(arm: Arm, cycle: Cycle, method: str = "trajectory", *,
                              tuple(rows), wall)  # fmt: skip
     m, seg, found = best
     status = found.status if not found.status.is_answer else Status.FOUND
-    binding = Binding(found.binding.joint, found.binding.time,
-                      f"segment {seg.name}: {found.binding.reason}")  # fmt: skip
+    b = found.binding
+    binding = Binding(b.joint, b.time, f"segment {seg.name}: {b.reason}", b.kind)
     return CycleCapacity(method, status, m, binding, tuple(rows), wall)

@@ -30,7 +30,7 @@ from scipy.optimize import minimize_scalar
 from adaptive import quintic
 from robot import Arm, MotorLimits
 
-from ..capacity import Binding
+from ..capacity import Binding, BindingKind
 from ..exceptions import PayloadError
 from ..task import Task
 
@@ -103,7 +103,8 @@ def fastest_trajectory(
             why = (f"the motors cannot hold {payload:g} kg at rest at {end} (joint {names[i]} "
                    f"needs {usage[i]:.3f} x its capacity): no duration does it")  # fmt: skip
             return Fastest("trajectory", payload, Outcome.INFEASIBLE, None,
-                           Binding(names[i], None, why), time.perf_counter() - start)  # fmt: skip
+                           Binding(names[i], None, why, BindingKind.HOLDING),
+                           time.perf_counter() - start)  # fmt: skip
     if arm.drives.has_friction or not motor.is_constant:
         return _bisected(arm, q0, qf, payload, motor, limits, start)
     tau = np.linspace(0.0, 1.0, SAMPLES)
@@ -124,6 +125,7 @@ def fastest_trajectory(
             best, k, i = float(-found.fun), kk, ii
     duration = math.sqrt(best)
     joint, where, reason = names[i], float(tau[k]), "the motor bound along the quintic"
+    kind = BindingKind.MOTOR
     if limits:
         vmax = arm.velocity_limits
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -132,7 +134,8 @@ def fastest_trajectory(
         if speed[j] > duration:
             duration, joint, where = float(speed[j]), names[j], 0.5
             reason = f"joint {names[j]}'s velocity limit at the middle of the quintic"
-    binding = Binding(joint, where * duration, reason)
+            kind = BindingKind.VELOCITY
+    binding = Binding(joint, where * duration, reason, kind)
     return Fastest("trajectory", payload, Outcome.FOUND, duration, binding,
                    time.perf_counter() - start, SAMPLES)  # fmt: skip
 
@@ -166,26 +169,29 @@ def fastest_samples(arm: Arm, tau: np.ndarray, q: np.ndarray, dq: np.ndarray,
             return found.capacity >= payload
 
         return search_duration(method, payload, feasible, 1.0, start,
-                               "the motor bound along the path (with the drives)",
+                               Binding(None, None, "the motor bound along the path (with the "
+                                       "drives)", BindingKind.MOTOR),
                                lambda: calls[0], tolerance=1e-9)  # fmt: skip
     g = arm.torques(q, np.zeros_like(q), np.zeros_like(q), payload)
     if np.any(np.abs(g) > motor.stall * (1 + 1e-12)):
         k, i = np.unravel_index(np.argmax(np.abs(g) / motor.stall), g.shape)
         return Fastest(method, payload, Outcome.INFEASIBLE, None,
                        Binding(names[i], None, f"the motors cannot hold {payload:g} kg at "
-                               f"s = {tau[k]:.3f} of the path: no duration does it"),
+                               f"s = {tau[k]:.3f} of the path: no duration does it",
+                               BindingKind.HOLDING),
                        time.perf_counter() - start)  # fmt: skip
     need = _need(arm, q, dq, ddq, payload, motor)
     k, i = np.unravel_index(np.argmax(need), need.shape)
     duration = math.sqrt(float(need[k, i]))
     joint, where, reason = names[i], float(tau[k]), "the motor bound along the path"
+    kind = BindingKind.MOTOR
     j = int(np.argmax(slowest))
     if limits and slowest[j] > duration:
         duration, joint = float(slowest[j]), names[j]
         where = float(tau[int(np.argmax(np.abs(dq[:, j])))])
-        reason = f"joint {names[j]}'s velocity limit"
+        reason, kind = f"joint {names[j]}'s velocity limit", BindingKind.VELOCITY
     return Fastest(method, payload, Outcome.FOUND, duration,
-                   Binding(joint, where * duration, reason), time.perf_counter() - start,
+                   Binding(joint, where * duration, reason, kind), time.perf_counter() - start,
                    int(tau.size))  # fmt: skip
 
 
@@ -205,17 +211,19 @@ def _bisected(arm, q0, qf, payload, motor, limits, start) -> Fastest:
         return found.capacity >= payload
 
     return search_duration("trajectory", payload, feasible, 1.0, start,
-                           "the motor bound along the quintic (with the drives)", lambda: calls,
+                           Binding(None, None, "the motor bound along the quintic (with the "
+                                   "drives)", BindingKind.MOTOR), lambda: calls,
                            tolerance=1e-9)  # fmt: skip
 
 
 def search_duration(
     method: str, payload: float, feasible: Callable[[float], bool], guess: float,
-    start: float, reason: str | Callable[[], str], count: Callable[[], int] | None = None,
+    start: float, binding: Binding | Callable[[], Binding],
+    count: Callable[[], int] | None = None,
     tolerance: float = 1e-6,
 ) -> Fastest:  # fmt: skip
     """The shortest T with ``feasible(T)`` (monotone: feasible from it on), bracketed from
-    ``guess`` by doubling and halving, then bisected to ``tolerance`` (relative); ``reason``
+    ``guess`` by doubling and halving, then bisected to ``tolerance`` (relative); ``binding``
     (or a function giving it after the search): what binds."""
     hi = max(guess, 1e-3)
     while not feasible(hi):
@@ -234,8 +242,8 @@ def search_duration(
             hi = mid
         else:
             lo = mid
-    why = reason() if callable(reason) else reason
-    return Fastest(method, payload, Outcome.FOUND, hi, Binding(None, None, why),
+    found = binding() if callable(binding) else binding
+    return Fastest(method, payload, Outcome.FOUND, hi, found,
                    time.perf_counter() - start, count() if count else 0)  # fmt: skip
 
 
@@ -254,7 +262,7 @@ def fastest_path(arm: Arm, task: Task, payload: float, motor: MotorLimits | None
     if payload > holding.capacity:
         return Fastest("path", payload, Outcome.INFEASIBLE, None,
                        Binding(holding.joint, None, f"the motors cannot hold {payload:g} kg at "
-                               f"rest at {holding.end}: no duration does it"),
+                               f"rest at {holding.end}: no duration does it", BindingKind.HOLDING),
                        time.perf_counter() - start)  # fmt: skip
     timed = PathTiming(arm, task, None, motor, gridpoints).timed(payload)
     if timed is None:
@@ -262,5 +270,6 @@ def fastest_path(arm: Arm, task: Task, payload: float, motor: MotorLimits | None
                        Binding(None, None, "no timing of the path within the motors"),
                        time.perf_counter() - start)  # fmt: skip
     return Fastest("path", payload, Outcome.FOUND, float(timed.duration),
-                   Binding(None, None, "the motor bounds along the path, time-optimal (toppra)"),
+                   Binding(None, None, "the motor bounds along the path, time-optimal (toppra)",
+                           BindingKind.MOTOR),
                    time.perf_counter() - start, 1)  # fmt: skip

@@ -15,6 +15,7 @@ import numpy as np
 
 from robot import Arm, MotorLimits
 
+from ..capacity import BindingKind
 from ..exceptions import InfeasibleAtZero
 from ..task import Task
 from .trajectory import TrajectoryCapacity, trajectory_capacity
@@ -47,7 +48,8 @@ def at_rest(arm: Arm, task: Task, motor: MotorLimits | None) -> TrajectoryCapaci
         detail = str(exc).split(": ", 1)[-1]
         raise InfeasibleAtZero(
             f"the motors cannot hold the arm at rest at q0 (t = 0) or qf (t = "
-            f"{task.duration:g} s) even without payload: {detail}"
+            f"{task.duration:g} s) even without payload: {detail}",
+            kind=BindingKind.HOLDING,
         ) from exc
 
 

@@ -45,7 +45,7 @@ from robot.checks import keywords, known, number, whole
 
 from .._progress import ProgressCallback, tracker
 from ..blas import on_one_thread
-from ..capacity import SOLVERS, Binding, Capacity, Motion
+from ..capacity import SOLVERS, Binding, BindingKind, Capacity, Motion
 from ..exceptions import InfeasibleAtZero, SearchError
 from ..limits import excess as limit_excess
 from ..limits import first_violation
@@ -863,17 +863,17 @@ def optimal_method(arm: Arm, task: Task, options: OptimalOptions) -> Capacity:
             progress=options.progress,
         )  # fmt: skip
     except InfeasibleAtZero as exc:
-        return Capacity.infeasible("optimal", str(exc), time.perf_counter() - start)
+        return Capacity.infeasible("optimal", exc, time.perf_counter() - start)
     motor = options.motor if options.motor is not None else arm.motor_limits()
     holding = oc.holding
     at_holding = holding is not None and oc.capacity is not None
     if at_holding and oc.capacity >= holding.capacity * (1.0 - _HOLDING_TIE):
-        binding = Binding(holding.joint, holding.time, holding.reason)
+        binding = Binding(holding.joint, holding.time, holding.reason, BindingKind.HOLDING)
     elif oc.capacity is not None:
         usage = motor.usage(oc.tau, oc.v)
         k, i = np.unravel_index(np.argmax(usage), usage.shape)
         why = "; ".join(("the motor bound", *oc.reasons))  # an 'at least' says why
-        binding = Binding(arm.joint_names[i], float(oc.t[k]), why)
+        binding = Binding(arm.joint_names[i], float(oc.t[k]), why, BindingKind.MOTOR)
     else:
         binding = Binding(None, None, "; ".join(oc.reasons))
     motion = Motion(oc.t, oc.q, oc.v, oc.tau, oc.payload)

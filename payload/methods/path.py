@@ -30,7 +30,7 @@ from robot.checks import whole
 
 from .. import settings
 from .._progress import ProgressCallback
-from ..capacity import Binding, Capacity, Motion
+from ..capacity import Binding, BindingKind, Capacity, Motion
 from ..exceptions import InfeasibleAtZero, SearchError
 from ..limits import first_violation
 from ..options import PathOptions
@@ -52,8 +52,8 @@ class PathCapacity:
     T); ``binding_joint`` and ``binding_s`` (path parameter, 0 to 1) are where the torque
     bound is tightest along it, at ``binding_time`` (s), or, when the motors' holding of the
     payload at rest at q0 or qf is what binds (``holding``, :mod:`payload.methods.holding`), that
-    joint at t = 0 or T; ``binding_reason`` says which. Arrays on a 1 ms grid over
-    [0, min_time]: ``t``, ``q``, ``v``, ``a`` and the torque ``tau`` (N m, exact inverse
+    joint at t = 0 or T; ``binding_reason`` says which (``binding_kind``). Arrays on a 1 ms
+    grid over [0, min_time]: ``t``, ``q``, ``v``, ``a`` and the torque ``tau`` (N m, exact inverse
     dynamics). ``search`` is the bisection behind it.
     """
 
@@ -72,6 +72,7 @@ class PathCapacity:
     a: np.ndarray
     tau: np.ndarray
     search: SearchResult = field(repr=False)
+    binding_kind: BindingKind = BindingKind.MOTOR
 
     def to_dict(self) -> dict:
         return {
@@ -83,6 +84,7 @@ class PathCapacity:
             "binding_time": self.binding_time,
             "gridpoints": self.gridpoints,
             "binding_reason": self.binding_reason,
+            "binding_kind": self.binding_kind.value,
             "holding_capacity": self.holding.capacity,
             "search": self.search.to_dict(),
         }
@@ -105,12 +107,15 @@ class _Path(PathTiming):
         if feasible and self.arm.drives.has_thermal:
             hot = self._heat(trajectory, m)
             if hot is not None:
-                return Verdict(m, False, hot[0] - 1.0, None, hot[1], None, excess(hot[0]))
+                ratio, joint, why = hot
+                return Verdict(m, False, ratio - 1.0, None, why, None, excess(ratio),
+                               BindingKind.THERMAL, joint)  # fmt: skip
         return Verdict(m, feasible, duration - self.task.duration, None, reason, None,
                        excess(duration / self.task.duration))  # fmt: skip
 
-    def _heat(self, trajectory, m: float, dt: float = 1e-3) -> tuple[float, str] | None:
-        """(the largest RMS over continuous torque, why) when the path's timing in T,
+    def _heat(self, trajectory, m: float, dt: float = 1e-3) -> tuple[float, str, str] | None:
+        """(the largest RMS over continuous torque, the joint, why) when the path's timing in
+        T,
         repeated with the task's dwell at rest, overheats a joint; None when it does not.
         Two timings are tried, the cooler one kept: toppra's time-optimal one stretched
         uniformly to T (q(t d / T): every velocity term scaled by (d / T)², where it stays
@@ -140,11 +145,12 @@ class _Path(PathTiming):
         ratio, i, rms, label = best
         if ratio <= 1.0 + 1e-9:
             return None
-        return ratio, (
-            f"joint {arm.joint_names[i]}'s RMS torque over the {task.duration + task.dwell:g} s "
+        joint = arm.joint_names[i]
+        return ratio, joint, (
+            f"joint {joint}'s RMS torque over the {task.duration + task.dwell:g} s "
             f"cycle (the path's timing {label}), {rms[i]:.4g} N m, exceeds its continuous "
             f"torque {continuous[i]:.4g} N m"
-        )
+        )  # fmt: skip
 
 
 def path_capacity(
@@ -187,7 +193,9 @@ def path_capacity(
         s = np.linspace(0.0, 1.0, 10 * gridpoints + 1)
         broken = first_violation(arm, s, path.geometry(s), np.zeros((s.size, arm.nv)))
         if broken:
-            raise InfeasibleAtZero(f"the path breaks a joint limit, for every payload: {broken}")
+            raise InfeasibleAtZero(
+                f"the path breaks a joint limit, for every payload: {broken}", kind=broken.kind
+            )
     holding = holding_capacity(arm, task, motor)
 
     def verdict(m: float) -> Verdict:
@@ -197,7 +205,8 @@ def path_capacity(
                 f"capacity there is {holding.capacity:.4g} kg (joint {holding.joint})"
             )
             held = excess(m / holding.capacity) if holding.capacity > 0.0 else None
-            return Verdict(m, False, m - holding.capacity, None, reason, None, held)
+            return Verdict(m, False, m - holding.capacity, None, reason, None, held,
+                           BindingKind.HOLDING, holding.joint)  # fmt: skip
         return path.verdict(m)
 
     try:
@@ -254,19 +263,19 @@ def _answer(
     s_of_t = float(np.interp(t[k], trajectory._ts, trajectory._ss))
     above = [e for e in found.evaluations
              if not e.feasible and e.payload == found.bracket[1]]  # fmt: skip
-    hot = bool(above) and "continuous torque" in above[0].reason
+    hot = bool(above) and above[0].kind == BindingKind.THERMAL
     if holds:
         joint, s_at, when = holding.joint, float(holding.end == "qf"), holding.time
-        reason = holding.reason
+        reason, kind = holding.reason, BindingKind.HOLDING
     elif hot:
-        joint = above[0].reason.split("joint ", 1)[1].split("'s RMS", 1)[0]
-        s_at, when, reason = None, None, above[0].reason
+        joint, s_at, when = above[0].joint, None, None
+        reason, kind = above[0].reason, BindingKind.THERMAL
     else:
         joint, s_at, when = arm.joint_names[i], s_of_t, float(t[k])
-        reason = f"the motor bound at s = {s_of_t:.3f} of the path"
+        reason, kind = f"the motor bound at s = {s_of_t:.3f} of the path", BindingKind.MOTOR
     return PathCapacity(
         capacity, found.status, duration, joint, s_at, when, path.grid.size - 1, reason,
-        holding, t, q, v, a, tau, found,
+        holding, t, q, v, a, tau, found, kind,
     )  # fmt: skip
 
 
@@ -280,8 +289,8 @@ def path_method(arm: Arm, task: Task, options: PathOptions) -> Capacity:
             progress=options.progress,
         )  # fmt: skip
     except InfeasibleAtZero as exc:
-        return Capacity.infeasible("path", str(exc), time.perf_counter() - start)
-    binding = Binding(pc.binding_joint, pc.binding_time, pc.binding_reason)
+        return Capacity.infeasible("path", exc, time.perf_counter() - start)
+    binding = Binding(pc.binding_joint, pc.binding_time, pc.binding_reason, pc.binding_kind)
     motion = Motion(
         pc.t, pc.q, pc.v, pc.tau, pc.capacity if pc.capacity is not None else pc.search.max_payload
     )

@@ -20,6 +20,7 @@ from adaptive import RunStatus
 from robot.checks import number, whole
 
 from .._progress import ProgressCallback, tracker
+from ..capacity import BindingKind
 from ..exceptions import InfeasibleAtZero, SearchError
 from ..settings import MAX_PAYLOAD, MAX_UPPER, MIN_RESOLUTION, RESOLUTION, UPPER
 from ..status import Status
@@ -42,9 +43,12 @@ class Evaluation:
     margin: float
     torque_ratio: float | None = None
     reason: str = ""
+    kind: BindingKind = BindingKind.OTHER
+    """What the reason is (the verdict's :attr:`~payload.methods.verdict.Verdict.kind`)."""
+    joint: str | None = None
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        return {**asdict(self), "kind": self.kind.value}
 
 
 @dataclass(frozen=True)
@@ -231,11 +235,10 @@ class _Log:
 
     def judge(self, m: float, verifying: bool = False) -> Verdict:
         verdict = self.oracle(m)
-        self.evaluations.append(
-            Evaluation(
-                float(m), verdict.feasible, verdict.margin, verdict.torque_ratio, verdict.reason
-            )
-        )
+        v = verdict
+        self.evaluations.append(Evaluation(
+            float(m), v.feasible, v.margin, v.torque_ratio, v.reason, v.kind, v.joint
+        ))  # fmt: skip
         if not verdict.conclusive:
             raise _Undecided(verdict)
         # the verdict at the answer (kept for its simulation); verifications never are it

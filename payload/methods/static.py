@@ -14,7 +14,7 @@ import time
 
 from robot import Arm
 
-from ..capacity import Binding, Capacity, Motion
+from ..capacity import Binding, BindingKind, Capacity, Motion
 from ..exceptions import InfeasibleAtZero
 from ..options import TrajectoryOptions
 from ..status import Status
@@ -28,7 +28,7 @@ def static_method(arm: Arm, task: Task, options: TrajectoryOptions) -> Capacity:
     try:
         found = at_rest(arm, task, options.motor)  # q0, qf within their ranges: task.check
     except InfeasibleAtZero as exc:
-        return Capacity.infeasible("static", str(exc), time.perf_counter() - start)
+        return Capacity.infeasible("static", exc, time.perf_counter() - start)
     unbounded = found.status == Status.UNBOUNDED
     pose = "q0" if found.binding_time == 0.0 else "qf"
     binding = Binding(
@@ -36,6 +36,7 @@ def static_method(arm: Arm, task: Task, options: TrajectoryOptions) -> Capacity:
         None if unbounded else found.binding_time,
         "no payload loads the motors at rest" if unbounded
         else f"holding the payload at rest at {pose} (the motor at rest)",
+        BindingKind.OTHER if unbounded else BindingKind.HOLDING,
     )  # fmt: skip
     carried = found.lower if unbounded else found.capacity
     motion = Motion(found.t, found.q, found.v, found.kappa + found.phi * carried, carried)

@@ -20,7 +20,7 @@ from adaptive.simulate import MAX_SAMPLES
 from robot import Arm, MotorLimits
 from robot.checks import number
 
-from ..capacity import Binding, Capacity, Motion
+from ..capacity import Binding, BindingKind, Capacity, Motion
 from ..exceptions import InfeasibleAtZero, TaskError
 from ..limits import first_violation
 from ..options import TrajectoryOptions
@@ -115,7 +115,9 @@ def trajectory_capacity(
         raise TaskError("the trajectory's samples must be finite")
     broken = first_violation(arm, t, q, v) if limits else None
     if broken:
-        raise InfeasibleAtZero(f"the trajectory breaks a joint limit, for every payload: {broken}")
+        raise InfeasibleAtZero(
+            f"the trajectory breaks a joint limit, for every payload: {broken}", kind=broken.kind
+        )
     kappa = arm.motor_torques(q, v, a)  # the drives' friction and rotor inertia with it
     phi = arm.payload_regressors(q, v, a)
     lo, hi = motor.bounds(v)
@@ -128,7 +130,8 @@ def trajectory_capacity(
             "the trajectory is infeasible for any payload >= 0: "
             f"joint {arm.joint_names[worst[1]]} at t = {t[worst[0]]:.3f} s needs "
             f"{kappa[worst]:.3f} {arm.effort_units[worst[1]]} without payload "
-            f"(capacity {motor.describe(arm.effort_units)})"
+            f"(capacity {motor.describe(arm.effort_units)})",
+            kind=BindingKind.MOTOR,
         )
     return TrajectoryCapacity(capacity, lower, float(t[k]), arm.joint_names[i], t, q, v, kappa, phi)
 
@@ -207,22 +210,25 @@ def trajectory_method(arm: Arm, task: Task, options: TrajectoryOptions) -> Capac
             tc = trajectory_capacity(arm, given.t, given.q, given.v, given.a, options.motor,
                                      limits=task.limits)  # fmt: skip
     except InfeasibleAtZero as exc:
-        return Capacity.infeasible("trajectory", str(exc), time.perf_counter() - start)
+        return Capacity.infeasible("trajectory", exc, time.perf_counter() - start)
     if arm.drives.has_thermal:
         tc, thermal = _thermal(arm, task, tc)
         if thermal is not None:
-            return Capacity.infeasible("trajectory", thermal, time.perf_counter() - start)
+            hot = InfeasibleAtZero(thermal, kind=BindingKind.THERMAL)
+            return Capacity.infeasible("trajectory", hot, time.perf_counter() - start)
     found = tc.status == Status.FOUND
     carried = tc.capacity if found else tc.lower
     along = "the quintic path" if given is None else "the given trajectory"
     reason = f"the motor bound along {along}" if found else "no payload loads the motors"
+    kind = BindingKind.MOTOR if found else BindingKind.OTHER
     if found and tc.binding_time is None:
+        kind = BindingKind.THERMAL
         reason = (
             f"the RMS torque of {tc.binding_joint} over the cycle ({task.duration:g} s "
             f"and a dwell of {task.dwell:g} s, repeated) reaches its continuous torque"
         )
     binding = Binding(
-        tc.binding_joint if found else None, tc.binding_time if found else None, reason
+        tc.binding_joint if found else None, tc.binding_time if found else None, reason, kind
     )
     motion = Motion(tc.t, tc.q, tc.v, tc.tau, carried)
     return Capacity(

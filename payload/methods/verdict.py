@@ -12,6 +12,7 @@ from adaptive.kernels import payload_positions
 from adaptive.simulate import prepare
 from robot import Arm, MotorLimits
 
+from ..capacity import BindingKind
 from ..limits import first_violation
 from ..task import Task
 from .references import reference_for
@@ -40,6 +41,11 @@ class Verdict:
     reason: str
     simulation: SimulationResult = field(repr=False, compare=False)
     excess: float | None = field(default=None, compare=False)
+    kind: BindingKind = field(default=BindingKind.OTHER, compare=False)
+    """What the first reason is (:class:`~payload.capacity.BindingKind`; ``other`` when
+    feasible, or when the run stopped undecided)."""
+    joint: str | None = field(default=None, compare=False)
+    """The joint the first reason names, where it names one."""
 
     @property
     def conclusive(self) -> bool:
@@ -54,6 +60,7 @@ class Verdict:
             "margin": self.margin,
             "torque_ratio": self.torque_ratio,
             "reason": self.reason,
+            "kind": self.kind.value,
             "conclusive": self.conclusive,
         }
 
@@ -129,7 +136,8 @@ class Judge:
             # decided without a simulation: the motors cannot hold the payload at rest at an
             # end, which every verdict requires (an overloaded run would be integrated to
             # its end, or out of its step budget, to say the same)
-            return Verdict(float(payload), False, float("inf"), None, unheld, None, excess(held))
+            return Verdict(float(payload), False, float("inf"), None, unheld[0], None,
+                           excess(held), BindingKind.HOLDING, unheld[1])  # fmt: skip
         run = self.prepared.run(payload)
         window = run.t >= task.duration - 1e-12
         usage = None if self.saturate else motor.usage(run.tau, run.v)
@@ -139,41 +147,42 @@ class Judge:
             if broken and run.t.size:  # decided before the run stopped: whatever followed
                 stopped = run.message or run.status
                 return Verdict(float(payload), False, float("inf"), ratio,
-                               f"{broken} (the run then stopped: {stopped})", None)  # fmt: skip
+                               f"{broken} (the run then stopped: {stopped})", None,
+                               kind=broken.kind, joint=broken.joint)  # fmt: skip
             return Verdict(float(payload), False, float("inf"), ratio, run.message or run.status,
                            run)  # fmt: skip
         # the same forward kinematics, without a Python loop after a compiled run
         positions = payload_positions(arm, run.q[window], compiled=run.engine == "compiled")
         margin = float(np.max(np.linalg.norm(positions - self.target, axis=1)))
-        reasons = []
+        reasons: list[tuple[BindingKind, str | None, str]] = []  # (kind, joint, words)
         broken = first_violation(arm, run.t, run.q, run.v) if task.limits else None
         if broken:
-            reasons.append(broken)
+            reasons.append((broken.kind, broken.joint, broken.text))
         if margin > task.tolerance:
-            reasons.append(
-                f"payload frame {margin * 1e3:.2f} mm from the goal after T "
-                f"(tolerance {task.tolerance * 1e3:g} mm)"
-            )
+            reasons.append((BindingKind.TOLERANCE, None,
+                            f"payload frame {margin * 1e3:.2f} mm from the goal after T "
+                            f"(tolerance {task.tolerance * 1e3:g} mm)"))  # fmt: skip
         if ratio is not None and ratio > 1.0:
             k, i = np.unravel_index(np.argmax(usage), usage.shape)
-            reasons.append(
-                f"torque demand {ratio:.3f} x the motor capacity "
-                f"({arm.joint_names[i]} at t = {run.t[k]:.3f} s)"
-            )
+            reasons.append((BindingKind.MOTOR, arm.joint_names[i],
+                            f"torque demand {ratio:.3f} x the motor capacity "
+                            f"({arm.joint_names[i]} at t = {run.t[k]:.3f} s)"))  # fmt: skip
         heat, hot = self._heat(run, float(payload))
         if hot:
-            reasons.append(hot)
+            reasons.append((BindingKind.THERMAL, *hot))
         feasible = not reasons
         worst = max(margin / task.tolerance, held, 0.0 if ratio is None else ratio, heat)
+        kind, joint = (reasons[0][0], reasons[0][1]) if reasons else (BindingKind.OTHER, None)
         return Verdict(
-            float(payload), feasible, margin, ratio, "; ".join(reasons) if reasons else "ok",
-            run, None if broken else excess(worst),
+            float(payload), feasible, margin, ratio,
+            "; ".join(r[2] for r in reasons) if reasons else "ok",
+            run, None if broken else excess(worst), kind, joint,
         )  # fmt: skip
 
-    def _heat(self, run, payload: float) -> tuple[float, str | None]:
+    def _heat(self, run, payload: float) -> tuple[float, tuple[str, str] | None]:
         """The largest RMS over continuous torque of the move (to T) repeated with the task's
-        dwell at rest (:mod:`payload.thermal`), and why it is too hot (None when it is
-        not, or no joint has a continuous torque)."""
+        dwell at rest (:mod:`payload.thermal`), and (the joint, why) it is too hot (None
+        when it is not, or no joint has a continuous torque)."""
         arm, task = self.arm, self.task
         continuous = arm.drives.continuous
         if not np.any(np.isfinite(continuous)):
@@ -185,14 +194,15 @@ class Judge:
         ratio, i = hottest(arm, rms)
         if ratio <= 1.0 + 1e-9:
             return ratio, None
-        return ratio, (
+        return ratio, (arm.joint_names[i], (
             f"joint {arm.joint_names[i]}'s RMS torque over the {task.duration + task.dwell:g} s "
             f"cycle, {rms[i]:.4g} N m, exceeds its continuous torque {continuous[i]:.4g} N m"
-        )
+        ))  # fmt: skip
 
-    def _held(self, payload: float) -> tuple[float, str | None]:
-        """The motors' largest usage holding ``payload`` at rest at q0 and qf, and why they
-        cannot (None when they can): the task starts and ends at rest, so a loop that lets
+    def _held(self, payload: float) -> tuple[float, tuple[str, str] | None]:
+        """The motors' largest usage holding ``payload`` at rest at q0 and qf, and (why, the
+        joint) they cannot (None when they can): the task starts and ends at rest, so a loop
+        that lets
         the arm sag at the start (a tracking law carrying more than the holding capacity)
         does not do the task."""
         rest = np.zeros((1, self.arm.nv))
@@ -203,7 +213,8 @@ class Judge:
             if usage[i] > 1.0 + 1e-12 and why is None:
                 why = (
                     f"the motors cannot hold {payload:.4g} kg at rest at {end} (joint "
-                    f"{self.arm.joint_names[i]} needs {usage[i]:.3f} x its capacity)"
+                    f"{self.arm.joint_names[i]} needs {usage[i]:.3f} x its capacity)",
+                    self.arm.joint_names[i],
                 )
             most = max(most, float(usage[i]))
         return most, why
