@@ -14,12 +14,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 from .exceptions import GainError
-
-if TYPE_CHECKING:
-    from .laws import ControlLaw
 
 PAPER_LAW = "adaptive_pd"
 """The paper's law (:class:`~adaptive.laws.AdaptivePD`, with its step to qf)."""
@@ -41,10 +37,10 @@ class LawKind:
 
     name: str
     summary: str
-    law_type: type[ControlLaw]
+    law_type: type
     follows: str = "quintic"
     gains: tuple[str, ...] = ()
-    rule: Callable[..., ControlLaw] | None = None
+    rule: Callable[..., object] | None = None
     estimates: tuple[str, ...] = ("mass", "moments", "rigid")
 
     @property
@@ -80,7 +76,7 @@ def law_kind(name: object) -> LawKind:
         raise GainError("law", name, f"must be one of {known}") from None
 
 
-def kind_of(law: ControlLaw | None) -> LawKind | None:
+def kind_of(law: object) -> LawKind | None:
     """The registered kind of a law object (its own class first, then a base class), or
     None for a law no entry names."""
     if law is None:

@@ -13,6 +13,9 @@ from adaptive.laws import BoundLaw, ControlLaw
 from adaptive.registry import LAWS, LawKind, kind_of, law_kind, register
 from payload.cli import main
 from payload.exceptions import PayloadError
+from payload.maps import MAP_KINDS, MapKind
+from payload.maps import register as register_map_kind
+from payload.maps.kinds.common import base, definition
 from payload.methods.registry import run
 from payload.setup import from_options
 
@@ -104,3 +107,67 @@ def test_the_registry_names_the_laws_there_are():
     # the compiled loop runs the package's laws, and says which
     if native.available():
         assert set(native._native.LAWS) == {"gravity", "dcal", "slotine_li"}
+
+
+# ---------------------------------------------------------------------- a map kind
+def _define_there_and_back(methods=("trajectory",), legs="both", **arguments):
+    """A map of the base move and its return (``legs``: both, or back alone)."""
+    args, setup, text = base(arguments)
+    grid = {"q0": setup.task.q0.tolist(), "qf": setup.task.qf.tolist(), "legs": legs}
+    return definition("there_and_back", args, methods, grid, setup, text)
+
+
+def _legs(grid):
+    there = {"q0": grid["q0"], "qf": grid["qf"]}
+    back = {"q0": grid["qf"], "qf": grid["q0"]}
+    return [there, back] if grid["legs"] == "both" else [back]
+
+
+@pytest.fixture
+def there_and_back():
+    kind = register_map_kind(MapKind(
+        "there_and_back", "the base move and its return", _define_there_and_back, _legs,
+        lambda grid: 2 if grid["legs"] == "both" else 1, default_methods=("trajectory",),
+        options=(("--legs", {"choices": ["both", "back"], "default": "both",
+                             "help": "both legs, or the return alone"}),),
+    ))  # fmt: skip
+    yield kind
+    del MAP_KINDS["there_and_back"]
+
+
+UR5 = ["--robot", "ur5", "--q0=0,-1.57,1.57,0,0,0", "--qf=0.5,-1.2,1.2,0,0,0", "--duration", "2"]
+
+
+def _capacity(capsys, *args):
+    assert main([*args, "--json"]) == 0
+    return json.loads(capsys.readouterr().out)["result"]["capacity"]
+
+
+def test_a_registered_map_kind_runs_through_the_cli(there_and_back, capsys):
+    assert main(["map", "--help"]) == 0
+    assert "there_and_back: the base move and its return" in " ".join(
+        capsys.readouterr().out.split()
+    )
+    assert main(["map", "there_and_back", *UR5, "--workers", "0", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["status"] == "complete" and data["kind"] == "there_and_back"
+    records = sorted(data["records"], key=lambda r: r["cell"])
+    assert [r["status"] for r in records] == ["found", "found"]
+    # each cell is the single run of its move, to the bit
+    there = _capacity(capsys, *UR5, "--method", "trajectory")
+    back = _capacity(capsys, "--robot", "ur5", "--q0=0.5,-1.2,1.2,0,0,0",
+                     "--qf=0,-1.57,1.57,0,0,0", "--duration", "2",
+                     "--method", "trajectory")  # fmt: skip
+    assert [r["capacity"] for r in records] == [there, back]
+    # the two legs are the move and its return (without friction the quintic's torques are
+    # those of its time reversal: the same capacity, as the closed form says)
+    assert records[0]["q0"] == records[1]["qf"] == [0.0, -1.57, 1.57, 0.0, 0.0, 0.0]
+    assert records[1]["q0"] == records[0]["qf"] == [0.5, -1.2, 1.2, 0.0, 0.0, 0.0]
+    # its own option, and refused on another kind by name
+    assert main(["map", "there_and_back", *UR5, "--workers", "0", "--legs", "back", "--json"]) == 0
+    (only,) = json.loads(capsys.readouterr().out)["records"]
+    assert only["capacity"] == back
+    assert main(["map", "duration", *UR5, "--workers", "0", "--legs", "back"]) == 2
+    assert "--legs is an option of there_and_back maps, not of duration" in (
+        capsys.readouterr().err
+    )

@@ -1,4 +1,5 @@
-"""``max-payload map workspace|pairs|duration|motors``: many capacities at once, on Dask.
+"""``max-payload map KIND`` (workspace, pairs, duration, motors, or a kind registered in
+:mod:`payload.maps.registry`): many capacities at once, on Dask.
 
 The arm, task, gain and search options are ``max-payload``'s; with none, the paper's arm
 from Fig. 5's start with Fig. 5's T. The map's own options are below (``--help``). One line
@@ -11,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 import warnings
 from collections.abc import Sequence
@@ -22,31 +22,27 @@ import numpy as np
 from robot import ModelWarning
 
 from ..exceptions import PayloadError, StoreWarning
-from .args import Parser, _options, add_options, name
+from .args import _TYPES, Parser, _options, add_options, name
 from .common import run_command, say_warnings, scenario_name, setup_arguments
 
 EXIT_FAILED_CELLS = 4
-KINDS = {
-    "workspace": "capacity from the start to each goal of a grid of payload positions",
-    "pairs": "capacity of each start/goal pair of a file (--pairs)",
-    "duration": "capacity against the motion time T (--durations), all methods on one plot",
-    "motors": "torque per joint a payload needs (--payloads), and the motor scale that carries it",
-}
 
 
 def build_map_parser() -> argparse.ArgumentParser:
+    from ..maps.registry import kinds
     from ..methods.registry import METHODS
 
+    known = kinds()
     p = Parser(
         prog="max-payload map",
         description="Maps of the capacity: "
-        + "; ".join(f"{k}: {v}" for k, v in KINDS.items())
+        + "; ".join(f"{k}: {v.summary}" for k, v in known.items())
         + ". Without arm or task options: the paper's arm from Fig. 5's start, Fig. 5's T.",
         epilog="methods: " + ", ".join(METHODS) + ". exit codes: 0 every cell computed (each "
         "has its status); 2 bad input; 4 some cells failed; 130 interrupted (the store keeps "
         "what was done: run again to resume).",
     )
-    p.add_argument("kind", choices=list(KINDS))
+    p.add_argument("kind", choices=list(known))
     p.add_argument(
         "--scenario", type=name, help="a bundled scenario of the paper's arm (default fig5)"
     )
@@ -55,6 +51,12 @@ def build_map_parser() -> argparse.ArgumentParser:
         help="methods, comma-separated or repeated (default: bisection; duration: bisection, "
         "trajectory, path, optimal; motors: trajectory, bisection)",
     )  # fmt: skip
+    for kind in known.values():  # each kind's own options, its name in their help
+        for flag, keywords in kind.options:
+            keywords = dict(keywords)
+            if isinstance(keywords.get("type"), str):
+                keywords["type"] = _TYPES[keywords["type"]]
+            p.add_argument(flag, **{**keywords, "help": f"{kind.name}: {keywords['help']}"})
     add_options(p, _options("map_options.toml"))
     skip = {"--meshes-anywhere"}  # a map records no motion
     text = "write the figure (map.png), map.json and cells.csv into DIR, as one set"
@@ -83,47 +85,22 @@ def main(argv: Sequence[str]) -> int:
 
 
 def _definition(args: argparse.Namespace):
-    from .. import maps
+    """The map's definition from the command line: the arm and task, the kind's own options
+    (another kind's refused by name), its methods."""
+    from ..maps.registry import kinds
 
     arguments = setup_arguments(args)
     arguments["scenario"] = scenario_name(args)
     methods = {} if args.method is None else {"methods": args.method}
-    if args.kind != "workspace":
-        given = [
-            f
-            for f, v in (
-                ("--axes", args.axes),
-                ("--center", args.center),
-                ("--extent", args.extent),
-                ("--elbow", args.elbow),
-            )
-            if v
-        ]
-        if given:
-            raise PayloadError(f"{given[0]} is an option of workspace maps, not of {args.kind}")
-    if args.kind == "workspace":
-        extent = None
-        if args.extent is not None:
-            if len(args.extent) % 2:
-                raise PayloadError(f"--extent takes lo,hi per axis, got {len(args.extent)} values")
-            extent = [args.extent[k : k + 2] for k in range(0, len(args.extent), 2)]
-        return maps.define_workspace(
-            **methods, grid=args.grid, axes=args.axes, center=args.center, extent=extent,
-            elbow=args.elbow, orientation=args.orientation, **arguments,
-        )  # fmt: skip
-    if args.kind == "pairs":
-        if args.pairs is None:
-            raise PayloadError("a pairs map needs --pairs FILE: a JSON list [[q0, qf], ...]")
-        try:
-            pairs = json.loads(args.pairs.read_text(encoding="utf-8"))
-        except OSError as exc:
-            raise PayloadError(f"cannot read --pairs {args.pairs}: {exc.strerror}") from None
-        except ValueError as exc:
-            raise PayloadError(f"--pairs {args.pairs} is not JSON: {exc}") from None
-        return maps.define_pairs(pairs, **methods, **arguments)
-    if args.kind == "duration":
-        return maps.define_duration(**methods, durations=args.durations, **arguments)
-    return maps.define_motors(**methods, payloads=args.payloads, **arguments)
+    kind = kinds()[args.kind]
+    values = vars(args)
+    for other in kinds().values():
+        if other is kind:
+            continue
+        for (flag, keywords), dest in zip(other.options, other.dests, strict=True):
+            if dest not in kind.dests and values.get(dest) not in (None, keywords.get("default")):
+                raise PayloadError(f"{flag} is an option of {other.name} maps, not of {kind.name}")
+    return kind.define(**methods, **kind.cli_keywords(values), **arguments)
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -176,22 +153,15 @@ def _write(out: Path, result, data: dict) -> None:
     import matplotlib
 
     matplotlib.use("Agg")  # a command, not a notebook
-    from ..maps import figures
     from .output import ResultSet
     from .report import save_figure, save_json
 
-    kind = result.definition.kind
+    figure = result.definition.map_kind.figure
     with ResultSet(out) as target:
         folder = target.path
         save_json(data, folder / "map.json")
         result.frame.to_csv(folder / "cells.csv", index=False)
-        fig = None
-        if kind == "workspace" and len(result.definition.grid["axes"]) == 2:
-            fig = figures.plot_workspace(result)
-        elif kind == "duration":
-            fig = figures.plot_duration(result)
-        elif kind == "motors":
-            fig = figures.plot_motors(result)
+        fig = figure(result) if figure is not None else None
         if fig is not None:
             save_figure(fig, folder / "map.png")
 
@@ -206,25 +176,10 @@ def _print_summary(result, data: dict) -> None:
     )
     counts = ", ".join(f"{k.replace('_', ' ')}: {v}" for k, v in sorted(result.counts.items()))
     print(f"cells by status: {counts}")
-    if d.kind == "duration":
-        table = frame.pivot(index="duration", columns="method", values="capacity")
-        status = frame.pivot(index="duration", columns="method", values="status")
-        print(f"{'T [s]':>7s} " + " ".join(f"{m:>12s}" for m in d.methods))
-        for t in table.index:
-            cells = [_cell(table.loc[t, m], status.loc[t, m]) for m in d.methods]
-            print(f"{t:7.3f} " + " ".join(f"{c:>12s}" for c in cells))
-        for m in d.methods:
-            falls = result.decreases(m)
-            if falls:
-                where = ", ".join(f"{a:g} -> {b:g} s ({x:.2f} -> {y:.2f} kg)"
-                                  for a, b, x, y in falls)  # fmt: skip
-                print(f"note: the {m} capacity falls as T grows: {where}")
-    elif d.kind == "motors":
-        print(f"{'payload [kg]':>12s} {'method':>11s} {'scale':>8s}  peak torque per joint")
-        for _, row in frame.iterrows():
-            torque = "-" if row["torque"] is None else ", ".join(f"{x:.2f}" for x in row["torque"])
-            scale = _cell(row["scale"], row["status"])
-            print(f"{row['payload']:12g} {row['method']:>11s} {scale:>8s}  {torque}")
+    report = d.map_kind.report
+    if report is not None:
+        for line in report(result):
+            print(line)
     else:
         for m in d.methods:
             rows = frame[frame["method"] == m]
@@ -238,11 +193,3 @@ def _print_summary(result, data: dict) -> None:
                 print(f"{m}: no cell has an answer")
     if data.get("store"):
         print(f"store: {data['store']} (pandas.read_parquet reads it)")
-
-
-def _cell(value: float, status: str) -> str:
-    if status == "infeasible_at_zero":
-        return "infeasible"
-    if value is None or value != value:
-        return status.replace("_", " ")
-    return f"{'>= ' if status == 'at_least' else ''}{value:.2f}"

@@ -5,9 +5,9 @@ capacity computations at once, on worker processes or on Dask.
 >>> result = workspace_map(grid="21x21", store="fig5-workspace")   # the paper's arm, Fig. 5
 >>> result.frame.head()                                             # one row per cell
 
-The kinds (:mod:`payload.maps.kinds`), the cells (:mod:`payload.maps.cells`, the same code as
-one ``max-payload`` run), the run on workers (:mod:`payload.maps.execute`,
-:mod:`payload.maps.local`), the store
+The kinds (:mod:`payload.maps.registry`; the package's four in :mod:`payload.maps.kinds`),
+the cells (:mod:`payload.maps.cells`, the same code as one ``max-payload`` run), the run on
+workers (:mod:`payload.maps.execute`, :mod:`payload.maps.local`), the store
 (:mod:`payload.maps.store`, Parquet) and the figures (:mod:`payload.maps.figures`).
 """
 
@@ -23,10 +23,13 @@ from .kinds import (
     pairs_map,
     workspace_map,
 )
+from .registry import MAP_KINDS, MapKind, register
 from .result import MapResult
 
 __all__ = [
+    "MAP_KINDS",
     "MapDefinition",
+    "MapKind",
     "MapResult",
     "define_duration",
     "define_motors",
@@ -35,6 +38,7 @@ __all__ = [
     "duration_map",
     "motors_map",
     "pairs_map",
+    "register",
     "run_map",
     "workspace_map",
 ]

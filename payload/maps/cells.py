@@ -21,20 +21,14 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 from robot import Arm, ModelWarning
-from robot.ik import inverse_kinematics
-from robot.reach import outside_reach
 
-from ..exceptions import TaskError
-from ..limits import check_within
 from ..methods.registry import run
 from ..scenarios import get_scenario
 from ..setup import Setup, from_options, make_arm
 from ..specs import ARM_FIELDS, ArmSpec
 from .definition import MapDefinition
-from .motors import required_motors
 
 _ARMS: dict[tuple[int, str], Arm] = {}
 _LOCK = threading.Lock()
@@ -73,44 +67,6 @@ def setup_for(definition: MapDefinition, arm: Arm, **change: object) -> Setup:
     return from_options(get_scenario(scenario) if scenario else None, arm=arm, **args)
 
 
-def goal_configuration(
-    definition: MapDefinition, arm: Arm, target: list[float]
-) -> tuple[np.ndarray | None, str, str]:
-    """The goal configuration of a workspace cell by inverse kinematics: (q, status, why);
-    status ``ok``, ``unreachable`` or ``outside_limits``."""
-    grid = definition.grid
-    q0 = np.asarray(definition.start[0], dtype=float)
-    seed = q0.copy()
-    elbow = grid.get("elbow")
-    if elbow is not None:  # the 2-joint arm's branch: the sign of its second joint
-        seed[1] = abs(seed[1]) if elbow == "up" else -abs(seed[1])
-        if seed[1] == 0.0:
-            seed[1] = 0.5 if elbow == "up" else -0.5
-    orientation = None
-    if grid.get("orientation") == "kept":
-        model = arm.model
-        data = model.createData()
-        pin.forwardKinematics(model, data, q0)
-        orientation = pin.updateFramePlacement(model, data, arm.payload_frame_id).rotation
-    beyond = outside_reach(arm, np.asarray(target, dtype=float))
-    if beyond:  # no inverse kinematics for a goal outside the chain's shell
-        return None, "unreachable", beyond
-    ik = inverse_kinematics(arm, target, seed, orientation)
-    if not ik.success:
-        what = "position and orientation" if orientation is not None else "position"
-        why = f"no configuration reaches this {what} (IK error {ik.error:.2e})"
-        return None, "unreachable", why
-    if elbow is not None and (np.sin(ik.q[1]) > 0) != (elbow == "up"):
-        other = "down" if elbow == "up" else "up"
-        return None, "unreachable", f"reachable only with the elbow {other}"
-    if definition.arguments.get("limits", True):
-        try:
-            check_within(arm, ik.q, "qf")
-        except TaskError as exc:
-            return ik.q, "outside_limits", str(exc)
-    return ik.q, "ok", ""
-
-
 def base_record(cell: dict) -> dict:
     """A cell's record as it starts: its number, method and point (a workspace target as
     its x, y, z columns)."""
@@ -127,30 +83,16 @@ def compute_cell(
     which sets a bisection's first upper bound (:func:`payload.methods.search.search`)."""
     start = time.perf_counter()
     record = base_record(cell)
-    if "target" in cell:
-        record["q0"], record["duration"] = list(definition.start[0]), definition.start[2]
+    kind = definition.map_kind
     try:
-        change: dict = {}
-        if definition.kind == "workspace":
-            q, status, why = goal_configuration(definition, arm, cell["target"])
-            if q is not None:
-                record["qf"] = q.tolist()
-            if status != "ok":
-                record.update(status=status, binding_reason=why)
-                return _finish(record, start)
-            change["qf"] = q.tolist()
-        elif definition.kind == "pairs":
-            change = {"q0": cell["q0"], "qf": cell["qf"]}
-        elif definition.kind == "duration":
-            change["duration"] = cell["duration"]
+        change = kind.vary(definition, arm, cell, record)
+        if change is None:  # decided by the kind (a workspace goal out of reach)
+            return _finish(record, start)
         setup = setup_for(definition, arm, **change)
         record["q0"], record["qf"] = setup.task.q0.tolist(), setup.task.qf.tolist()
         record["duration"] = setup.task.duration
-        if definition.kind == "motors":
-            need = required_motors(
-                setup, cell["method"], cell["payload"], **definition.grid.get("search", {})
-            )
-            record.update(need.to_record())
+        if kind.record is not None:
+            record.update(kind.record(setup, cell, definition))
         else:
             if guess is not None and cell["method"] == "bisection":
                 setup = dataclasses.replace(
@@ -204,8 +146,9 @@ class _Neighbours:
     workers, or resumed."""
 
     def __init__(self, definition: MapDefinition) -> None:
-        self.active = definition.kind == "workspace"
-        self.row = int(definition.grid["shape"][-1]) if self.active else 0
+        row = definition.map_kind.row
+        self.active = row is not None
+        self.row = row(definition.grid) if row is not None else 0
         self.methods = len(definition.methods)
         self.found: dict[tuple[int, str], float] = {}
 

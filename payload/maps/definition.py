@@ -2,7 +2,8 @@
 
 A :class:`MapDefinition` is plain data (JSON): the keyword arguments of
 :func:`payload.setup.from_options` that make the base setup (the scenario by name, a URDF path with
-the hash of its text, or an example-robot-data name), the methods, and the grid of the kind:
+the hash of its text, or an example-robot-data name), the methods, and the grid of its kind
+(:mod:`payload.maps.registry`; the package's in :mod:`payload.maps.kinds`):
 
 - ``workspace``: goal positions of the payload frame on a plane (two axes) or in a box
   (three), the start fixed; each goal's configuration from inverse kinematics;
@@ -25,7 +26,6 @@ import numpy as np
 
 from ..exceptions import PayloadError
 
-KINDS = ("workspace", "pairs", "duration", "motors")
 AXES = {"x": 0, "y": 1, "z": 2}
 MAX_CELLS = 1_000_000
 """The most cells one map may have."""
@@ -48,8 +48,7 @@ class MapDefinition:
     """The base task's q0, qf (rad) and T (s): what the cells change."""
 
     def __post_init__(self) -> None:
-        if self.kind not in KINDS:
-            raise PayloadError(f"map kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
+        self.map_kind  # a kind of the registry, or the error naming them  # noqa: B018
         if not self.methods:
             raise PayloadError("a map needs at least one method")
         if self.size > MAX_CELLS:
@@ -58,36 +57,20 @@ class MapDefinition:
     # ------------------------------------------------------------------ the grid
     @property
     def points(self) -> list[dict]:
-        """The grid's points (without the method): what each cell changes in the base task."""
-        grid = self.grid
-        if self.kind == "workspace":
-            axes = [
-                np.linspace(lo, hi, n)
-                for (lo, hi), n in zip(grid["extent"], grid["shape"], strict=True)
-            ]
-            out = []
-            for values in product(*axes):
-                target = list(grid["center"])
-                for name, value in zip(grid["axes"], values, strict=True):
-                    target[AXES[name]] = float(value)
-                out.append({"target": target})
-            return out
-        if self.kind == "pairs":
-            return [{"q0": list(a), "qf": list(b)} for a, b in grid["pairs"]]
-        if self.kind == "duration":
-            return [{"duration": float(t)} for t in grid["durations"]]
-        return [{"payload": float(m)} for m in grid["payloads"]]
+        """The grid's points (without the method): what each cell changes in the base task
+        (its kind's :attr:`~payload.maps.registry.MapKind.points`)."""
+        return self.map_kind.points(self.grid)
 
     @property
     def size(self) -> int:
-        grid = self.grid
-        if self.kind == "workspace":
-            n = int(np.prod(grid["shape"]))
-        else:
-            n = len(
-                grid[{"pairs": "pairs", "duration": "durations", "motors": "payloads"}[self.kind]]
-            )
-        return n * len(self.methods)
+        return self.map_kind.count(self.grid) * len(self.methods)
+
+    @property
+    def map_kind(self):
+        """Its kind (:class:`payload.maps.registry.MapKind`)."""
+        from .registry import map_kind
+
+        return map_kind(self.kind)
 
     def cells(self) -> list[dict]:
         """Every cell: ``{"cell": k, "method": ..., **point}``, k from 0 in grid order, the

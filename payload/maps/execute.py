@@ -71,11 +71,12 @@ def _batches(cells: list[dict], size: int, definition: MapDefinition) -> Iterato
     each cell's bisection takes its guess from the same neighbour (the cell before it in its row,
     :class:`payload.maps.cells._Neighbours`) however the map is batched or resumed: the
     answers are the same, to the bit."""
-    if definition.kind != "workspace":
+    row = definition.map_kind.row
+    if row is None:
         for k in range(0, len(cells), size):
             yield cells[k : k + size]
         return
-    per_row = int(definition.grid["shape"][-1]) * len(definition.methods)
+    per_row = row(definition.grid) * len(definition.methods)
     batch: list[dict] = []
     for _, row in groupby(cells, key=lambda c: c["cell"] // per_row):
         batch.extend(row)

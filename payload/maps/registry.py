@@ -1,0 +1,109 @@
+"""The kinds of map by name: what ``max-payload map KIND``, :class:`MapDefinition` and a map's
+cells read of a kind.
+
+A kind is a :class:`MapKind` registered with :func:`register` in the module that defines it
+(the package's four, ``workspace``, ``pairs``, ``duration`` and ``motors``, in
+:mod:`payload.maps.kinds`). It states how its definition is made (``define``), the grid's
+points and how many there are, what a point changes in the base task (``vary``: a cell is the
+base setup with that change, run by the cell's method), and, optionally, a record of its own
+instead of a capacity (``record``), its own command-line options, its figure and its summary.
+A kind of one's own is registered the same way (``tests/test_registries.py`` does it in the
+test file only) and runs through ``max-payload map NAME`` and :func:`~payload.maps.run_map`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from ..exceptions import PayloadError
+
+if TYPE_CHECKING:
+    from robot import Arm
+
+
+def change_of(definition: object, arm: Arm, cell: dict, record: dict) -> dict | None:
+    """The default :attr:`MapKind.vary`: the point's own ``q0``, ``qf`` and ``duration``."""
+    return {k: cell[k] for k in ("q0", "qf", "duration") if k in cell}
+
+
+@dataclass(frozen=True)
+class MapKind:
+    """One kind of map.
+
+    ``name`` (as ``max-payload map NAME`` takes it) and a one-line ``summary``;
+    ``define(methods, **options, **arguments) -> MapDefinition`` (its options as the API
+    takes them, the arm and task as :func:`payload.setup.from_options` does), with
+    ``methods`` defaulting to ``default_methods``; ``points(grid) -> [dict]``: what each of
+    the grid's points changes (keys among the store's columns: ``q0``, ``qf``,
+    ``duration``, ``payload``, or ``target`` for x, y, z), in order, and ``count(grid)`` how
+    many, without building them; ``vary(definition, arm, cell, record) -> change``: the
+    change to the base setup (``q0``, ``qf``, ``duration``) for a cell, or None when the cell
+    is decided already (its ``record`` then holds its status); ``record(setup, cell,
+    definition) -> dict``: a cell's columns when it is not a capacity (the motors map),
+    None: the cell's method runs. For the command line: ``options``, its own flags as
+    ``(flag, argparse keywords)`` pairs (their ``type`` may name one of the CLI's number
+    parsers: ``"floats"``, ``"name"``, ``"path"``, ...), and ``from_cli(values) -> dict``
+    the keywords of ``define`` from their values by argparse's names (default: each under
+    its own name); ``figure(result)`` the figure ``--out`` writes (None: none); ``report(result)
+    -> [lines]`` the summary's table (None: each method's range of capacities); ``row(grid)``
+    cells per row of the grid that a batch never splits (None: any split)."""
+
+    name: str
+    summary: str
+    define: Callable[..., Any]
+    points: Callable[[dict], list[dict]]
+    count: Callable[[dict], int]
+    default_methods: tuple[str, ...] = ("bisection",)
+    vary: Callable[..., dict | None] = change_of
+    record: Callable[..., dict] | None = None
+    options: tuple[tuple[str, dict], ...] = ()
+    from_cli: Callable[[dict], dict] | None = None
+    figure: Callable[[Any], Any] | None = None
+    report: Callable[[Any], list[str]] | None = None
+    row: Callable[[dict], int] | None = None
+
+    def __post_init__(self) -> None:
+        if not self.name.isidentifier() or self.name != self.name.lower():
+            raise PayloadError(f"a map kind's name must be a lower-case word, got {self.name!r}")
+
+    @property
+    def dests(self) -> tuple[str, ...]:
+        """argparse's names of its options."""
+        return tuple(flag.lstrip("-").replace("-", "_") for flag, _ in self.options)
+
+    def cli_keywords(self, values: dict) -> dict:
+        """The keywords of :attr:`define` from its options' values (by argparse's names)."""
+        mine = {k: values.get(k) for k in self.dests}
+        if self.from_cli is not None:
+            return self.from_cli(mine)
+        return {k: v for k, v in mine.items() if v is not None}
+
+
+MAP_KINDS: dict[str, MapKind] = {}
+"""The registered kinds by name, in the order registered (the package's first)."""
+
+
+def register(kind: MapKind) -> MapKind:
+    """Add ``kind`` to :data:`MAP_KINDS` (replacing one of the same name)."""
+    MAP_KINDS[kind.name] = kind
+    return kind
+
+
+def kinds() -> dict[str, MapKind]:
+    """:data:`MAP_KINDS` (the package's own are registered when :mod:`payload.maps` is
+    imported, before any of its modules)."""
+    return MAP_KINDS
+
+
+def map_kind(name: str) -> MapKind:
+    """The kind called ``name``; a :class:`~payload.exceptions.PayloadError` naming the
+    kinds there are otherwise."""
+    known = kinds()
+    if name not in known:
+        raise PayloadError(f"map kind must be one of {', '.join(known)}, got {name!r}")
+    return known[name]
+
+
+__all__ = ["MAP_KINDS", "MapKind", "change_of", "kinds", "map_kind", "register"]
