@@ -20,7 +20,7 @@ from robot import Arm
 
 from . import native
 from .exceptions import SimulationError
-from .integrators import BLOWUP_BOUND, Bounds, LoopRun, dopri5, rk4
+from .integrators import BLOWUP_BOUND, Bounds, Events, LoopRun, dopri5, rk4
 from .integrators import blowup_check as _blowup_check
 from .laws import ControlLaw
 from .loop import Loop
@@ -75,11 +75,11 @@ class PythonEngine:
         if projection is not None:
             bounds = Bounds(2 * plant.nv + projection[0], *projection[1:])
         if settings.method == "dopri5":
+            switch = plant.switch(law) if loop.motor is not None else None  # type: ignore[arg-type]
+            events = Events(check, switch, loop.reference.kinks(), bounds)
             out = dopri5(
                 rhs, loop.x0, loop.duration, loop.dt, rtol=settings.rtol, atol=settings.atol,
-                max_step=settings.max_step, check=check, max_steps=settings.max_steps,
-                switch=plant.switch(law) if loop.motor is not None else None,  # type: ignore[arg-type]
-                stops=loop.reference.kinks(), bounds=bounds,
+                max_step=settings.max_step, max_steps=settings.max_steps, events=events,
             )  # fmt: skip
         else:
             out = rk4(
@@ -109,11 +109,11 @@ def _run_sampled(loop: Loop) -> LoopRun:
     x0 = controller.sample(0.0, np.array(loop.x0, dtype=float))
     rhs = sampled_rhs(plant, controller)
     if settings.method == "dopri5":
+        events = Events(check, sampled_switch(plant, controller),
+                        samples(sampling, loop.duration), on_stop=controller.sample)  # fmt: skip
         out = dopri5(
             rhs, x0, loop.duration, loop.dt, rtol=settings.rtol, atol=settings.atol,
-            max_step=settings.max_step, check=check, max_steps=settings.max_steps,
-            switch=sampled_switch(plant, controller), stops=samples(sampling, loop.duration),
-            on_stop=controller.sample,
+            max_step=settings.max_step, max_steps=settings.max_steps, events=events,
         )  # fmt: skip
     else:
         every = check_grid(sampling, settings, loop.dt)

@@ -415,6 +415,30 @@ def _dense_output(out, grid, k_out: int, t: float, h: float, x, k) -> int:
     return j
 
 
+@dataclass(frozen=True)
+class Events:
+    """What ends or changes a Dormand-Prince run's steps (:func:`dopri5`): ``check(t, x)``,
+    why the state is no longer sane (None when it is: the run stops ``"diverged"``);
+    ``switch``: g(t, x) (or a :class:`LinearSwitch`) whose components change sign where f is
+    not smooth (the demand crossing the motor capacity): a step across such a point is cut to
+    end on it, so that no step straddles a kink; ``stops``: increasing times where f is not
+    smooth in t (a sampled reference's samples): a step ends on one instead of straddling it;
+    ``bounds``: a component the law projects onto an interval (:class:`Bounds`): a step ends
+    where it reaches a bound, and it is put on the bound; ``on_stop``: called where a step
+    lands on a stop, x = on_stop(t, x) (a sampled controller's sample: f changes there); the
+    next step starts afresh from f(t, x), never reusing the stage of the step before (no
+    FSAL across a sample)."""
+
+    check: Check | None = None
+    switch: Switch | None = None
+    stops: np.ndarray | None = None
+    bounds: Bounds | None = None
+    on_stop: OnStop | None = None
+
+
+_NO_EVENTS = Events()
+
+
 def dopri5(
     f: Rhs,
     x0: np.ndarray,
@@ -424,52 +448,33 @@ def dopri5(
     rtol: float = 1e-8,
     atol: float = 1e-9,
     max_step: float = 0.02,
-    check: Check | None = None,
-    switch: Switch | None = None,
     max_steps: int = 1_000_000,
-    stops: np.ndarray | None = None,
-    bounds: Bounds | None = None,
-    on_stop: OnStop | None = None,
+    events: Events = _NO_EVENTS,
 ) -> Integration:
     """Integrate x' = f(t, x) from 0 to t_end; the state at t = 0, dt, 2 dt, ...
 
     Error control on the max norm of ``err / (atol + rtol |x_new|)`` (a state that stays
-    constant, such as an inert θ̂, does not change the steps). ``switch``: g(t, x) (or a
-    :class:`LinearSwitch`) whose components change sign where f is not smooth (the demand
-    crossing the motor capacity): a step across such a point is cut to end on it, so that no
-    step straddles a kink. ``max_steps``: the budget of steps (accepted, rejected and cut);
-    a run that exhausts it stops ``"out_of_budget"``. ``stops``: increasing times where f is
-    not smooth in t (a sampled reference's samples): a step ends on one instead of
-    straddling it. ``bounds``: a component the law projects onto an interval
-    (:class:`Bounds`): a step ends where it reaches a bound, and it is put on the bound.
-    ``on_stop``: called where a step lands on a stop, x = on_stop(t, x) (a sampled
-    controller's sample: f changes there); the next step starts afresh from f(t, x), never
-    reusing the stage of the step before (no FSAL across a sample).
+    constant, such as an inert θ̂, does not change the steps). ``max_steps``: the budget of
+    steps (accepted, rejected and cut); a run that exhausts it stops ``"out_of_budget"``.
+    ``events``: what ends or changes the steps (:class:`Events`).
     """
+    check, bounds, on_stop = events.check, events.bounds, events.on_stop
     grid, out, x, k = _start(f, x0, t_end, dt)
     n_out, dim = out.shape
     t, t_final, k_out = 0.0, float(grid[-1]), 1
     h = min(max_step, dt, t_final)
-    nfev, nsteps, nrej, attempts, k_stop, h_resume = 1, 0, 0, 0, 0, 0.0
+    nfev, nsteps, nrej, attempts, h_resume = 1, 0, 0, 0, 0.0
     status, message = RunStatus.COMPLETED, ""
-    g, E = _with_bounds(switch, bounds, dim), _E
+    g, E = _with_bounds(events.switch, bounds, dim), _E
     g_now = g(t, x) if g is not None else None
     mode = (g_now > 0).tobytes() if g_now is not None else b""
-    stop_at = [] if stops is None else [float(s) for s in stops if 0.0 < s < t_final]
+    stops = _Stops(events.stops, t_final)
     while t < t_final and k_out < n_out:
         if (attempts := attempts + 1) > max_steps:  # accepted, rejected and cut steps
             status, message = RunStatus.OUT_OF_BUDGET, _budget(max_steps, t)
             break
         h = min(h, t_final - t)
-        landing = False
-        if stop_at:
-            while k_stop < len(stop_at) and stop_at[k_stop] <= t + _AT_START:
-                k_stop += 1
-            if k_stop < len(stop_at) and t + h > stop_at[k_stop]:
-                h_resume, h = max(h_resume, h), stop_at[k_stop] - t
-                landing = True
-            elif k_stop < len(stop_at) and t + h == stop_at[k_stop]:
-                landing = True
+        h, h_resume, landing = stops.cut(t, h, h_resume)
         x_new = _stages(f, t, x, h, k)
         nfev += 6
         err = float(np.abs((h * np.dot(E, k)) / (atol + rtol * np.abs(x_new))).max())
@@ -487,23 +492,15 @@ def dopri5(
                 continue
             g_now, mode = g_new, mode_new
         k_out = _dense_output(out, grid, k_out, t, h, x, k)
-        t, x = (stop_at[k_stop] if landing and on_stop is not None else t + h), x_new
+        t, x = (stops.next if landing and on_stop is not None else t + h), x_new
         k[0] = k[6]
         nsteps += 1
         if landing and on_stop is not None:
             x = on_stop(t, x)
-            k[0] = f(t, x)
-            nfev += 1
-            k_stop += 1
-            if g is not None:
-                g_now = g(t, x)
-                mode = (g_now > 0).tobytes()
+            stops.passed()
+            nfev, g_now, mode = _restart(f, g, t, x, k, nfev)
         if bounds is not None and bounds.snap(x, k[0]):
-            k[0] = f(t, x)
-            nfev += 1
-            if g is not None:
-                g_now = g(t, x)
-                mode = (g_now > 0).tobytes()
+            nfev, g_now, mode = _restart(f, g, t, x, k, nfev)
         reason = check(t, x) if check is not None else None
         if reason:
             status, message = RunStatus.DIVERGED, reason
@@ -511,6 +508,43 @@ def dopri5(
         factor = 10.0 if err == 0.0 else min(10.0, 0.9 * err**-0.2)
         h, h_resume = min(max_step, max(h * factor, h_resume)), 0.0
     return Integration(grid[:k_out], out[:k_out], status, message, nfev, nsteps, nrej)
+
+
+def _restart(f: Rhs, g, t: float, x: np.ndarray, k: np.ndarray, nfev: int):
+    """f changed at t (a sample, the estimate put on its bound): the next step starts from
+    f(t, x) afresh, and the switching functions from there; (nfev, g, its signs)."""
+    k[0] = f(t, x)
+    if g is None:
+        return nfev + 1, None, b""
+    g_now = g(t, x)
+    return nfev + 1, g_now, (g_now > 0).tobytes()
+
+
+class _Stops:
+    """The times a run's steps must land on (:attr:`Events.stops` within the run)."""
+
+    def __init__(self, stops: np.ndarray | None, t_final: float) -> None:
+        self.at = [] if stops is None else [float(s) for s in stops if 0.0 < s < t_final]
+        self.k = 0
+
+    @property
+    def next(self) -> float:
+        return self.at[self.k]
+
+    def cut(self, t: float, h: float, h_resume: float) -> tuple[float, float, bool]:
+        """(the step, the step to resume with, whether it lands on the next stop): a step
+        that would cross the next stop ends on it."""
+        at = self.at
+        if not at:
+            return h, h_resume, False
+        while self.k < len(at) and at[self.k] <= t + _AT_START:
+            self.k += 1
+        if self.k < len(at) and t + h > at[self.k]:
+            return at[self.k] - t, max(h_resume, h), True
+        return h, h_resume, self.k < len(at) and t + h == at[self.k]
+
+    def passed(self) -> None:
+        self.k += 1
 
 
 def rk4(

@@ -182,8 +182,8 @@ def simulate(
     :data:`MAX_SAMPLES` output samples are made: a longer ``duration / dt`` is refused.
     """
     start = time.perf_counter()
-    loop, choice = _loop(arm, controller, q0, qd, duration, payload, dt, saturate, v0, motor,
-                         engine, integrator, sampling)  # fmt: skip
+    how = {"engine": engine, "integrator": integrator, "sampling": sampling}
+    loop, choice = _loop(arm, controller, q0, qd, duration, payload, dt, saturate, v0, motor, how)
     return Prepared(loop, choice, saturate, motor_of(loop, arm, saturate, motor)).run(
         loop.payload, start
     )
@@ -230,8 +230,8 @@ def prepare(
 ) -> Prepared:
     """:func:`simulate` without the payload, checked and bound once: call ``run(m)`` on the
     result for each payload ``m`` (the arguments are :func:`simulate`'s)."""
-    loop, choice = _loop(arm, controller, q0, qd, duration, 0.0, dt, saturate, v0, motor,
-                         engine, integrator, sampling)  # fmt: skip
+    how = {"engine": engine, "integrator": integrator, "sampling": sampling}
+    loop, choice = _loop(arm, controller, q0, qd, duration, 0.0, dt, saturate, v0, motor, how)
     return Prepared(loop, choice, saturate, motor_of(loop, arm, saturate, motor))
 
 
@@ -242,9 +242,10 @@ def motor_of(loop: Loop, arm: Arm, saturate: bool, motor: MotorLimits | None) ->
     return motor if motor is not None else _optional_motor(arm)
 
 
-def _loop(arm, controller, q0, qd, duration, payload, dt, saturate, v0, motor, engine, integrator,
-          sampling=None):  # fmt: skip
-    """The checked :class:`Loop` of :func:`simulate`'s arguments, and the engine asked for."""
+def _loop(arm, controller, q0, qd, duration, payload, dt, saturate, v0, motor, how: dict):
+    """The checked :class:`Loop` of :func:`simulate`'s arguments (``how``: its ``engine``,
+    ``integrator`` keywords and ``sampling``), and the engine asked for."""
+    engine, integrator, sampling = how["engine"], how["integrator"], how["sampling"]
     if not isinstance(arm, Arm):
         raise SimulationError(f"arm must be a robot.Arm, got {type(arm).__name__}")
     if not isinstance(controller, ControlLaw):

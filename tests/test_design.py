@@ -178,3 +178,113 @@ def test_the_readme_is_the_users_document():
     assert lines[4].startswith('pip install ".[test]" && python -m pytest')
     for link in re.findall(r"\(docs/([a-z-]+\.md)\)", "\n".join(lines)):
         assert (README.parent / "docs" / link).is_file(), link
+
+
+# ---------------------------------------------------------------------- the code's shape
+PACKAGES = ("robot", "adaptive", "payload")
+ROOT = README.parent
+MAX_LINES = 80
+MAX_PARAMETERS = 12
+
+
+def _functions():
+    import ast
+
+    for package in PACKAGES:
+        for path in sorted((ROOT / package).rglob("*.py")):
+            tree = ast.parse(path.read_text(encoding="utf-8"))
+            for node in ast.walk(tree):
+                if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                    yield path.relative_to(ROOT), node
+
+
+def test_no_function_is_longer_than_80_lines_or_takes_more_than_12_parameters():
+    """Named parameters (``self``, ``*args`` and ``**kwargs`` aside): a wider function is a
+    settings object or a problem waiting to be named."""
+    long, wide = [], []
+    for path, node in _functions():
+        lines = node.end_lineno - node.lineno + 1
+        a = node.args
+        named = [*a.posonlyargs, *a.args, *a.kwonlyargs]
+        if named and named[0].arg in ("self", "cls"):
+            named = named[1:]
+        if lines > MAX_LINES:
+            long.append(f"{path}:{node.name} ({lines} lines)")
+        if len(named) > MAX_PARAMETERS:
+            wide.append(f"{path}:{node.name} ({len(named)} parameters)")
+    assert not long, long
+    assert not wide, wide
+
+
+def _imports():
+    """Each module of the packages and the package modules it imports (at its top or in a
+    function: a lazy import still ties the two)."""
+    import ast
+
+    modules = {}
+    for package in PACKAGES:
+        for path in sorted((ROOT / package).rglob("*.py")):
+            parts = list(path.relative_to(ROOT).with_suffix("").parts)
+            is_package = parts[-1] == "__init__"
+            if is_package:
+                parts = parts[:-1]
+            modules[".".join(parts)] = (path, is_package)
+    graph = {}
+    for name, (path, is_package) in modules.items():
+        here = name.split(".") if is_package else name.split(".")[:-1]
+        found = set()
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom):
+                if node.level:
+                    base = here[: len(here) - node.level + 1]
+                    target = ".".join(base + ([node.module] if node.module else []))
+                else:
+                    target = node.module or ""
+                names = [f"{target}.{a.name}" for a in node.names]
+                hits = [n for n in names if n in modules] or ([target] if target in modules else [])
+                found.update(hits)
+            elif isinstance(node, ast.Import):
+                found.update(a.name for a in node.names if a.name in modules)
+        found.discard(name)
+        # a module's import of its own package's __init__ (the package itself) is not a tie
+        graph[name] = {m for m in found if not name.startswith(m + ".")}
+    return graph
+
+
+def test_no_module_imports_one_that_imports_it_back():
+    """No circle among the packages' modules (farm-studio's check, here as a test): the layers
+    robot -> adaptive -> payload import downwards only, and within a layer no two modules
+    lean on each other."""
+    graph = _imports()
+    layer = {"robot": 0, "adaptive": 1, "payload": 2}
+    upward = [(a, b) for a, bs in graph.items() for b in bs
+              if layer[b.split(".")[0]] > layer[a.split(".")[0]]]  # fmt: skip
+    assert not upward, upward
+    # Tarjan's strongly connected components: any of two or more modules is a circle
+    index, low, stack, on, circles = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in graph.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                circles.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    assert not circles, circles

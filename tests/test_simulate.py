@@ -288,14 +288,14 @@ def test_default_accuracy_holds_across_payloads(paper_arm):
 def test_steps_end_on_the_stops_where_the_rhs_kinks():
     """x' = |t - 0.3|: exact x(1) = (0.3² + 0.7²) / 2. Ending a step on the kink makes it
     exact to rounding; straddling it costs accuracy (dopri5 at rtol 1e-6)."""
-    from adaptive.integrators import dopri5
+    from adaptive.integrators import Events, dopri5
 
     def f(t, x):
         return np.array([abs(t - 0.3)])
 
     exact = (0.3**2 + 0.7**2) / 2
     kw = dict(rtol=1e-6, atol=1e-9, max_step=0.5)
-    on = dopri5(f, np.zeros(1), 1.0, 1.0, stops=np.array([0.3]), **kw)
+    on = dopri5(f, np.zeros(1), 1.0, 1.0, events=Events(stops=np.array([0.3])), **kw)
     across = dopri5(f, np.zeros(1), 1.0, 1.0, **kw)
     assert abs(on.x[-1, 0] - exact) <= 1e-14
     assert abs(across.x[-1, 0] - exact) > 1e-12
@@ -311,7 +311,7 @@ def test_a_projected_component_reaching_its_bound():
     z(1) = 0 and y(1) = 1/8 exactly. Dormand-Prince ends its step where z reaches 0 and puts
     z on it: exact to rounding, z never below 0. Without the bound the step straddles the
     jump of the rate: z ends below 0 and y is off by the tolerance. RK4 clips z."""
-    from adaptive.integrators import Bounds, dopri5, rk4
+    from adaptive.integrators import Bounds, Events, dopri5, rk4
 
     def f(t, x):
         return np.array([0.0 if x[0] <= 0.0 else -1.0, x[0]])
@@ -319,7 +319,7 @@ def test_a_projected_component_reaching_its_bound():
     x0, bounds = np.array([0.5, 0.0]), Bounds(0, 0.0, np.inf)
     for rtol in (1e-6, 1e-12):
         kw = dict(rtol=rtol, atol=rtol / 10, max_step=0.5)
-        on = dopri5(f, x0, 1.0, 0.25, bounds=bounds, **kw)
+        on = dopri5(f, x0, 1.0, 0.25, events=Events(bounds=bounds), **kw)
         assert on.x[-1, 0] == 0.0 and on.x[:, 0].min() == 0.0
         assert abs(on.x[-1, 1] - 0.125) <= 1e-15
         across = dopri5(f, x0, 1.0, 0.25, **kw)

@@ -68,27 +68,12 @@ def main(argv: Sequence[str]) -> int:
 def _diagram(args: argparse.Namespace) -> int:
     from .._progress import ProgressLine
     from ..diagram import direction_of, load_diagram
-    from ..exceptions import PayloadError
-    from ..methods.registry import METHODS, run
+    from ..methods.registry import run
     from ..scenarios import get_scenario
     from ..setup import build
     from ..specs import TaskSpec
 
-    task_given = any(getattr(args, k) is not None for k in ("q0", "qf", "duration"))
-    if len(args.offsets) > MAX_OFFSETS:
-        raise PayloadError(
-            f"--offsets has {len(args.offsets)} values, more than the {MAX_OFFSETS} accepted"
-        )
-    tasks = _pairs(args.pairs) if args.pairs is not None else None
-    if tasks is not None and (args.q0 is not None or args.qf is not None):
-        raise PayloadError("give --pairs or --q0/--qf, not both")
-    task_given = task_given or tasks is not None
-    methods = args.method or (["static", "trajectory"] if task_given else ["static"])
-    for m in methods:
-        if m != "static" and m not in METHODS:
-            raise PayloadError(f"no method {m!r}; methods: static, {', '.join(METHODS)}")
-    if args.rated is not None and not args.rated > 0:
-        raise PayloadError(f"--rated {args.rated:g}: must be > 0 kg")
+    tasks, task_given, methods = _checked(args)
     name = scenario_name(args)
     scenario = None if name is None else get_scenario(name)
     specs = setup_specs(args)
@@ -135,6 +120,36 @@ def _diagram(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(data))
         return code
+    _print_table(args, setup, points, tasks, task_given)
+    return code
+
+
+def _checked(args: argparse.Namespace) -> tuple[list | None, bool, list[str]]:
+    """(the tasks of --pairs or None, whether a task is given, the methods), the options
+    checked: a bad one is one line naming it."""
+    from ..exceptions import PayloadError
+    from ..methods.registry import METHODS
+
+    task_given = any(getattr(args, k) is not None for k in ("q0", "qf", "duration"))
+    if len(args.offsets) > MAX_OFFSETS:
+        raise PayloadError(
+            f"--offsets has {len(args.offsets)} values, more than the {MAX_OFFSETS} accepted"
+        )
+    tasks = _pairs(args.pairs) if args.pairs is not None else None
+    if tasks is not None and (args.q0 is not None or args.qf is not None):
+        raise PayloadError("give --pairs or --q0/--qf, not both")
+    task_given = task_given or tasks is not None
+    methods = args.method or (["static", "trajectory"] if task_given else ["static"])
+    for m in methods:
+        if m != "static" and m not in METHODS:
+            raise PayloadError(f"no method {m!r}; methods: static, {', '.join(METHODS)}")
+    if args.rated is not None and not args.rated > 0:
+        raise PayloadError(f"--rated {args.rated:g}: must be > 0 kg")
+    return tasks, task_given, methods
+
+
+def _print_table(args, setup, points, tasks, task_given: bool) -> None:
+    """The diagram as a table: one row per offset and method."""
     over = (
         ""
         if not task_given
@@ -148,7 +163,6 @@ def _diagram(args: argparse.Namespace) -> int:
         print(f"{1000 * p.offset:11.1f} {p.method:10s} {cap:>14s}  {p.binding}")
     if args.diagram_out is not None:
         print(f"wrote {args.diagram_out}")
-    return code
 
 
 MAX_PLANE_CELLS = 400

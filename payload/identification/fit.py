@@ -163,22 +163,30 @@ def identify(
         return _identify(arm, log, friction, cutoff, tare)
 
 
-def _identify(
-    arm: Arm, log: MotionLog, friction: bool, cutoff: float | None, tare: MotionLog | None
-) -> Identification:
+def _prepared(log: MotionLog, cutoff: float | None, tare: MotionLog | None) -> Prepared:
+    """The log filtered and differentiated; with a tare, its torques less the tare's at the
+    matched samples (those the tare covers)."""
     prepared = prepare(log, cutoff)
-    if tare is not None:
-        from .tare import match
+    if tare is None:
+        return prepared
+    from .tare import match
 
-        matched = match(prepared, prepare(tare, cutoff), log.source)
-        keep = np.all(np.isfinite(matched.tau), axis=1)
-        prepared = Prepared(prepared.t[keep], prepared.q[keep], prepared.v[keep],
-                            prepared.a[keep], prepared.tau[keep] - matched.tau[keep],
-                            prepared.cutoff, prepared.dropped)  # fmt: skip
+    matched = match(prepared, prepare(tare, cutoff), log.source)
+    keep = np.all(np.isfinite(matched.tau), axis=1)
+    return Prepared(prepared.t[keep], prepared.q[keep], prepared.v[keep], prepared.a[keep],
+                    prepared.tau[keep] - matched.tau[keep], prepared.cutoff,
+                    prepared.dropped)  # fmt: skip
+
+
+def _system(arm: Arm, prepared: Prepared, friction: bool, tared: bool):
+    """The least-squares system A x = b over every sample and joint: the payload's ten
+    parameters (and, with ``friction``, each joint's viscous, Coulomb and rotor-inertia
+    terms); b the torque less the arm's own model (``tared``: the loaded less the empty
+    log's, the payload's alone)."""
     q, v, a, tau = prepared.q, prepared.v, prepared.a, prepared.tau
     n, samples = arm.nv, q.shape[0]
     y = arm.payload_parameter_regressors(q, v, a)  # (N, n, 10)
-    if tare is None:
+    if not tared:
         b = (tau - arm.motor_torques(q, v, a, 0.0)).reshape(-1)  # the arm's own drives with it
     else:
         b = tau.reshape(-1)  # loaded less empty: the payload's alone
@@ -190,8 +198,15 @@ def _identify(
             rows[:, j, 3 * j + 1] = np.sign(v[:, j])
             rows[:, j, 3 * j + 2] = a[:, j]  # the rotor inertia's J_a q̈ (beyond the model's)
         blocks.append(rows.reshape(samples * n, 3 * n))
-    matrix = np.hstack(blocks)
-    p = matrix.shape[1]
+    return np.hstack(blocks), b
+
+
+def _identify(
+    arm: Arm, log: MotionLog, friction: bool, cutoff: float | None, tare: MotionLog | None
+) -> Identification:
+    prepared = _prepared(log, cutoff, tare)
+    matrix, b = _system(arm, prepared, friction, tare is not None)
+    n, samples, p = arm.nv, prepared.q.shape[0], matrix.shape[1]
     # 1. the noise per joint from an ordinary fit
     # (on the p x p normal form: the noise needs no more accuracy, and the 60000-row
     # least squares was a sixth of the fit's time)
