@@ -10,7 +10,7 @@ The file::
     from = "home"          # default: the previous segment's end
     to = "above_pick"
     kind = "joint"         # or "linear"
-    duration = 1.2         # s
+    duration = 1.2         # s, or "fastest": the shortest carrying --payload M kg
     carry = true           # the payload is held on this segment (default false)
     dwell = 0.3            # s at rest at its end (default 0)
 
@@ -21,6 +21,13 @@ from the previous waypoint. A ``joint`` segment is the quintic from one waypoint
 its orientation by slerp, the path parameter a quintic in time, the joints from the IK at
 every sample seeded with the sample before (refused, naming the point, where the IK fails
 or the joints jump: the line leaves the workspace or crosses a singularity).
+
+A segment's duration ``"fastest"`` is the shortest that carries the payload of
+``--payload M`` (the trajectory method's, exact; empty where the segment does not carry):
+``max-payload --cycle F --payload M`` gives the cycle time with those segments at their
+shortest and the others at the file's durations (each checked to carry M), ``--fastest``
+every segment at its shortest. A cycle with a ``"fastest"`` segment has no capacity of its
+own (its duration depends on the payload): the capacity question refuses it.
 
 The capacity of a cycle is the smallest over its carrying segments, the binding segment
 named; each segment's capacity is a method's for that segment alone (trajectory exactly,
@@ -55,6 +62,8 @@ JUMP = 0.2
 the IK switching branches: a singularity, or the line leaving the workspace)."""
 SAMPLE = 1e-3
 """s: a linear segment's sampling."""
+NOMINAL = 1.0
+"""s: the duration a ``"fastest"`` linear segment's samples are made over (then scaled)."""
 _NAME = re.compile(r"[A-Za-z0-9_.-]{1,64}\Z")
 
 
@@ -80,6 +89,9 @@ class Segment:
     samples: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = field(
         default=None, repr=False
     )
+    fastest: bool = False
+    """The file's duration is ``"fastest"``: ``duration`` is then the nominal one the line's
+    samples are made over (:data:`NOMINAL`), scaled in time to the shortest."""
 
     @property
     def name(self) -> str:
@@ -96,8 +108,16 @@ class Cycle:
 
     @property
     def period(self) -> float:
-        """s: one cycle's duration, moves and dwells."""
+        """s: one cycle's duration, moves and dwells (NaN while a segment's is
+        ``"fastest"``: it depends on the payload)."""
+        if self.fastest:
+            return math.nan
         return float(sum(s.duration + s.dwell for s in self.segments))
+
+    @property
+    def fastest(self) -> tuple[Segment, ...]:
+        """The segments whose duration is ``"fastest"``."""
+        return tuple(s for s in self.segments if s.fastest)
 
 
 def _where(i: int, what: str) -> str:
@@ -172,8 +192,13 @@ def read_cycle(path: str | Path, arm: Arm) -> Cycle:
             raise CycleError(f"cycle {source}: {where}'s kind must be 'joint' or 'linear', "
                              f"got {kind!r}")  # fmt: skip
         if "duration" not in raw:
-            raise CycleError(f"cycle {source}: {where} needs a duration (s)")
-        duration = _number(raw["duration"], where, "duration", source, 1e-3, MAX_DURATION)
+            raise CycleError(f'cycle {source}: {where} needs a duration (s, or "fastest")')
+        fastest = raw["duration"] == "fastest"
+        if isinstance(raw["duration"], str) and not fastest:
+            raise CycleError(f"cycle {source}: {where}'s duration must be a number of s or "
+                             f"\"fastest\", got {raw['duration']!r}")  # fmt: skip
+        duration = NOMINAL if fastest else _number(raw["duration"], where, "duration", source,
+                                                   1e-3, MAX_DURATION)  # fmt: skip
         carry = raw.get("carry", False)
         if not isinstance(carry, bool):
             raise CycleError(f"cycle {source}: {where}'s carry must be true or false, got "
@@ -183,7 +208,7 @@ def read_cycle(path: str | Path, arm: Arm) -> Cycle:
             raise CycleError(f"cycle {source}: {where} goes from {start!r} to itself (a rest "
                              "is a dwell)")  # fmt: skip
         seg = Segment(i, start, end, kind, duration, carry, dwell, waypoints[start],
-                      waypoints[end])  # fmt: skip
+                      waypoints[end], fastest=fastest)  # fmt: skip
         if kind == "linear":
             seg = _linear(arm, seg, source)
         segments.append(seg)
@@ -294,4 +319,4 @@ def _linear(arm: Arm, seg: Segment, source: str) -> Segment:
     spline = make_interp_spline(t, qs, k=5, bc_type=(rest, rest))
     v, acc = spline.derivative(1)(t), spline.derivative(2)(t)
     return Segment(seg.index, seg.start, seg.end, seg.kind, seg.duration, seg.carry, seg.dwell,
-                   seg.q0, seg.qf, (t, qs, v, acc))  # fmt: skip
+                   seg.q0, seg.qf, (t, qs, v, acc), seg.fastest)  # fmt: skip

@@ -233,6 +233,55 @@ def test_the_shortest_cycle_is_dual_to_the_cycles_capacity(ur5, tmp_path):
     assert r.returncode == 0 and f"shortest cycle {period:.4f} s" in r.stdout, r.stderr
 
 
+def test_fastest_segments_take_their_shortest_and_the_others_keep_the_files(ur5, tmp_path):
+    """A segment's duration "fastest": with --payload M the cycle time is that segment's
+    shortest duration carrying M (the trajectory method's, the same as timing the move alone)
+    plus the file's other durations and the dwells; the capacity question refuses such a
+    cycle, and a given duration too short for M is the cycle's infeasibility, said."""
+    from payload.methods.fastest import fastest_trajectory
+
+    text = _q("home", HOME) + _q("above", ABOVE) + _q("pick", PICK) + (
+        '[[segment]]\nfrom = "home"\nto = "above"\nduration = 1.2\n'
+        '[[segment]]\nto = "pick"\nduration = "fastest"\ndwell = 0.3\n'
+        '[[segment]]\nto = "home"\nduration = "fastest"\ncarry = true\ndwell = 0.2\n'
+    )  # fmt: skip
+    path = _file(tmp_path, text)
+    cycle = read_cycle(path, ur5)
+    assert [s.fastest for s in cycle.segments] == [False, True, True]
+    assert np.isnan(cycle.period)
+    motor = ur5.motor_limits()
+    down = fastest_trajectory(ur5, np.array(ABOVE), np.array(PICK), 0.0, motor, True)
+    back = fastest_trajectory(ur5, np.array(PICK), np.array(HOME), 8.0, motor, True)
+    expected = 1.2 + down.duration + 0.3 + back.duration + 0.2
+    base = [sys.executable, "-m", "payload", "--robot", "ur5", "--cycle", str(path)]
+    r = subprocess.run([*base, "--payload", "8", "--json"], capture_output=True, text=True,
+                       timeout=120)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    assert data["period"] == pytest.approx(expected, rel=1e-12)
+    assert [row["duration"] for row in data["segments"]] == pytest.approx(
+        [1.2, down.duration, back.duration], rel=1e-12
+    )
+    # --fastest: every segment at its shortest, the first one too (shorter than the file's)
+    r = subprocess.run([*base, "--payload", "8", "--fastest", "--json"], capture_output=True,
+                       text=True, timeout=120)  # fmt: skip
+    first = fastest_trajectory(ur5, np.array(HOME), np.array(ABOVE), 0.0, motor, True).duration
+    assert json.loads(r.stdout)["period"] == pytest.approx(expected - 1.2 + first, rel=1e-12)
+    assert first < 1.2
+    # the capacity question has no answer for such a cycle: one line, exit 2
+    r = subprocess.run(base, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and 'duration is "fastest"' in r.stderr, r.stderr
+    assert r.stderr.count("\n") == 1
+    # a given duration that cannot carry the payload: infeasible, exit 3, the segment named
+    slow = text.replace("duration = 1.2\n", "duration = 1.2\ncarry = true\n")
+    r = subprocess.run([sys.executable, "-m", "payload", "--robot", "ur5", "--cycle",
+                        str(_file(tmp_path, slow, "slow.toml")), "--payload", "60"],
+                       capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert r.returncode == 3 and "the file's duration 1.2 s does not carry 60 kg" in r.stderr
+    with pytest.raises(CycleError, match='duration must be a number of s or "fastest"'):
+        read_cycle(_file(tmp_path, text.replace('"fastest"', '"quick"', 1), "bad.toml"), ur5)
+
+
 def _cycle_rms(arm, cycle, payload, rest=0.0):
     """Each joint's RMS torque over the repeated cycle, written out here: the motors' torque
     (RNEA with the payload where it is carried, friction) on each segment's own samples

@@ -214,12 +214,14 @@ def build_parser() -> argparse.ArgumentParser:
         "(a search on T); --method trajectory or path gives one",
     )  # fmt: skip
     p.add_argument("--payload", type=within(number, 0.0, 1e4, "kg"),
-                   help="with --fastest: the payload carried, kg")  # fmt: skip
+                   help="with --fastest (or a cycle's \"fastest\" segments): the payload "
+                   "carried, kg")  # fmt: skip
     p.add_argument(
         "--cycle", type=Path,
         help="a cycle file (TOML: [[waypoint]] with q or xyz/rpy, [[segment]] joint or linear "
-        "with duration, carry, dwell; docs/methods.md): its capacity by --method trajectory "
-        "(default here), path or static, the smallest over the carrying segments",
+        "with duration (s, or \"fastest\": timed by --payload), carry, dwell; docs/methods.md): "
+        "its capacity by --method trajectory (default here), path or static, the smallest over "
+        "the carrying segments",
     )  # fmt: skip
     add_options(p, _options())
     return p

@@ -208,19 +208,25 @@ def _result_data(setup: Setup, result: Capacity) -> dict:
 
 
 def _cycle_fastest(args: argparse.Namespace, setup: Setup, cycle, method: str) -> int:
-    """``--cycle F --fastest --payload M``: each segment's shortest duration and the cycle
-    time (the trajectory method's, exact)."""
+    """``--cycle F --payload M``: the cycle time carrying M, its ``"fastest"`` segments at
+    their shortest and the others at the file's durations (``--fastest``: every segment at
+    its shortest; the trajectory method's, exact)."""
     from ..methods.cycle_capacity import cycle_cooling, cycle_fastest, peak_only
 
-    if not args.fastest or args.payload is None:
+    if args.payload is None:
         raise PayloadError("--fastest and --payload M (kg) go together")
+    if not args.fastest and not cycle.fastest:
+        raise PayloadError(
+            '--payload M with --cycle times the segments whose duration is "fastest"; this '
+            "cycle has none: add --fastest for every segment at its shortest"
+        )
     if method != "trajectory":
         raise PayloadError(f"a cycle's shortest durations are the trajectory method's (exact); "
                            f"--method {method} is not built for them")  # fmt: skip
     arm = setup.arm
     each = peak_only(arm) if arm.drives.has_thermal else arm
     rows, period = cycle_fastest(each, cycle, float(args.payload), motor=setup.motor,
-                                 limits=setup.task.limits)  # fmt: skip
+                                 limits=setup.task.limits, every=args.fastest)  # fmt: skip
     heat = None
     if period is not None and arm.drives.has_thermal:
         rest, joint = cycle_cooling(arm, rows, float(args.payload))
@@ -236,8 +242,9 @@ def _cycle_fastest(args: argparse.Namespace, setup: Setup, cycle, method: str) -
                        "segments": [{"segment": s.name, "carry": s.carry, "dwell": s.dwell,
                                      **f.to_dict()} for s, f in rows]}))  # fmt: skip
         return code
+    which = "shortest durations" if args.fastest else 'shortest durations where "fastest"'
     print(f"{setup.arm.name}: cycle {args.cycle}, carrying {args.payload:g} kg where it "
-          "carries; the trajectory method's shortest durations")  # fmt: skip
+          f"carries; the trajectory method's {which}")  # fmt: skip
     width = max(len(s.name) for s, _ in rows)
     print(f"{'segment':{width}s}  {'carry':5s} {'shortest [s]':>13s} {'dwell':>6s}  binding")
     for s, f in rows:
@@ -255,8 +262,10 @@ def _cycle_fastest(args: argparse.Namespace, setup: Setup, cycle, method: str) -
             f"shortest cycle within the peak torques {period:.4f} s; with the heat "
             f"{heat['period']:.4f} s ({what}; slower segments may cool in less time)"
         )
-    elif period is not None:
+    elif period is not None and not cycle.fastest:
         print(f"shortest cycle {period:.4f} s (the file's: {cycle.period:g} s)")
+    elif period is not None:
+        print(f"cycle time {period:.4f} s ({len(cycle.fastest)} segments at their shortest)")
     else:
         bad = next(f for _, f in rows if f.duration is None)
         print(f"max-payload: infeasible: {bad.binding.reason}", file=sys.stderr)

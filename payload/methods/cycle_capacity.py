@@ -123,17 +123,22 @@ def _cycle_heat(arm: Arm, cycle: Cycle, rows: list, best, start: float):
 
 
 def cycle_fastest(arm: Arm, cycle: Cycle, payload: float, *,
-                  motor: MotorLimits | None = None, limits: bool = True):  # fmt: skip
+                  motor: MotorLimits | None = None, limits: bool = True,
+                  every: bool = True):  # fmt: skip
     """Each segment's shortest duration by the trajectory method (the carrying ones with
     ``payload`` kg, the others empty; a linear segment's IK path scaled in time, exact at
-    its samples) and the cycle time: their sum and the dwells. ``(rows, period or None)``."""
+    its samples) and the cycle time: their sum and the dwells. ``(rows, period or None)``.
+    ``every`` False: only the segments whose duration is ``"fastest"``; the others keep the
+    file's, each checked to carry its load then (:func:`_given`)."""
     from .fastest import Outcome, fastest_samples, fastest_trajectory
 
     motor = motor if motor is not None else arm.motor_limits()
     rows = []
     for seg in cycle.segments:
         m = payload if seg.carry else 0.0
-        if seg.kind == "joint":
+        if not every and not seg.fastest:
+            found = _given(arm, seg, m, motor, limits)
+        elif seg.kind == "joint":
             found = fastest_trajectory(arm, seg.q0, seg.qf, m, motor, limits)
         else:
             t, q, v, a = seg.samples  # type: ignore[misc]
@@ -143,6 +148,25 @@ def cycle_fastest(arm: Arm, cycle: Cycle, payload: float, *,
     ok = all(f.status == Outcome.FOUND for _, f in rows)
     period = sum(f.duration + s.dwell for s, f in rows) if ok else None
     return rows, period
+
+
+def _given(arm: Arm, seg: Segment, m: float, motor: MotorLimits, limits: bool):
+    """A segment at the file's duration as a row of :func:`cycle_fastest`: that duration
+    where it carries ``m`` kg (its exact trajectory capacity), else infeasible, saying so."""
+    from .fastest import Fastest, Outcome
+
+    start = time.perf_counter()
+    found = segment_capacity(arm, seg, "trajectory", motor, limits, 0.01)
+    b = found.binding
+    if found.capacity is not None and found.capacity >= m:
+        binding = Binding(b.joint, b.time, f"the file's duration ({b.reason} at "
+                          f"{found.capacity:.4g} kg)", b.kind)  # fmt: skip
+        return Fastest("trajectory", m, Outcome.FOUND, seg.duration, binding,
+                       time.perf_counter() - start)  # fmt: skip
+    why = (f"the file's duration {seg.duration:g} s does not carry {m:g} kg (its capacity "
+           f"{found.cell()} kg: {b.reason})")  # fmt: skip
+    return Fastest("trajectory", m, Outcome.INFEASIBLE, None, Binding(b.joint, b.time, why, b.kind),
+                   time.perf_counter() - start)  # fmt: skip
 
 
 def cycle_cooling(arm: Arm, rows: list, payload: float) -> tuple[float, str | None]:
@@ -174,6 +198,12 @@ def cycle_capacity(arm: Arm, cycle: Cycle, method: str = "trajectory", *,
                    motor: MotorLimits | None = None, limits: bool = True,
                    resolution: float = 0.01) -> CycleCapacity:  # fmt: skip
     """The cycle's capacity by ``method`` (trajectory, path or static; module)."""
+    if cycle.fastest:
+        raise PayloadError(
+            f'segment {cycle.fastest[0].name}\'s duration is "fastest": it depends on the '
+            "payload, so the cycle has no capacity of its own; give --payload M (kg) for the "
+            "cycle time carrying M, or a duration in s"
+        )
     if method not in CYCLE_METHODS:
         raise PayloadError(
             f"a cycle's capacity is by {', '.join(CYCLE_METHODS)} (--method); the closed loop "
