@@ -167,8 +167,8 @@ def tracking(repeats: int) -> None:
     """The tracking laws (DCAL, Slotine-Li; the mass estimated, default gains) on a UR5
     along the quintic, 2 kg, compiled against the Python loop, and against two floors: the
     run's evaluations times one ABA, and that plus the law's own inverse dynamics terms
-    (DCAL: one RNEA and the payload's force per distinct time; Slotine-Li: two per
-    evaluation)."""
+    (DCAL: one RNEA and the payload's force per distinct time; Slotine-Li: its reference
+    torques in one recursion per evaluation)."""
     print("tracking laws: UR5, the quintic, 2 kg, default gains (the mass estimated)")
     print(f"repeats: {repeats} (median); floors timed in C++ at a random state")
     for law_name in ("dcal", "slotine_li"):
@@ -180,9 +180,10 @@ def tracking(repeats: int) -> None:
         aba = statistics.median(
             native._native.bench.aba_seconds(twin, q, v, tau, 20000) for _ in range(5)
         )
-        inverse = statistics.median(
-            native._native.bench.inverse_seconds(twin, q, v, tau, 20000) for _ in range(5)
-        )
+        kernel = native._native.bench.inverse_seconds
+        if law_name == "slotine_li":
+            kernel = native._native.bench.bilinear_seconds
+        inverse = statistics.median(kernel(twin, q, v, tau, 20000) for _ in range(5))
         for method in ("dopri5", "rk4"):
             out = {}
             options = {"method": method, "dt": 2e-3} if method == "rk4" else {}
@@ -196,9 +197,9 @@ def tracking(repeats: int) -> None:
             t_p = median_time(lambda: run("python"), max(3, repeats // 7))
             r = out["compiled"]
             gap = float(np.abs(r.q - out["python"].q).max())
-            # DCAL's terms once per distinct time (the stages share some), Slotine-Li's twice
+            # DCAL's terms once per distinct time (the stages share some), Slotine-Li's once
             # per evaluation
-            terms = r.nfev * 2 if law_name == "slotine_li" else r.nfev
+            terms = r.nfev
             if law_name == "dcal" and method == "rk4":
                 terms = 2 * r.nsteps + 1  # t, t + h/2, t + h: t + h is the next step's t
             floor_aba, floor_law = r.nfev * aba, r.nfev * aba + terms * inverse

@@ -67,6 +67,17 @@ void bind_bench(nb::module_ m) {
         });
       },
       "Seconds per evaluation of the inverse dynamics terms kappa and Phi (the mass) at "
-      "(q, v, a): one RNEA and the payload's force (DCAL once per time along the reference, "
-      "Slotine-Li twice per evaluation).");
+      "(q, v, a): one RNEA and the payload's force (DCAL once per time along the reference).");
+  m.def(
+      "bilinear_seconds",
+      [](NativeArm& a, const VectorXd& q, const VectorXd& v, const VectorXd& acc, long repeats) {
+        Dynamics d(a.dynamics);
+        VectorXd kappa(d.nv()), phi(d.nv());
+        return seconds_per_call(repeats, [&] {
+          d.bilinear_terms(q, v, acc, acc, kappa, phi);
+          return kappa[0];
+        });
+      },
+      "Seconds per evaluation of Slotine-Li's reference terms M a + B(v, w) + g and their "
+      "Phi (the mass) in one recursion (once per evaluation).");
 }

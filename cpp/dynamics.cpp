@@ -54,7 +54,8 @@ struct Dynamics::Impl {
   std::shared_ptr<const Model> bare;
   std::unique_ptr<Data> bare_data;
   pin::Inertia unit;  // the 1 kg payload in the payload joint's frame
-  Eigen::VectorXd phi;
+  Eigen::VectorXd phi, tau;
+  std::vector<pin::Motion> w_of;  // bilinear_terms: each body's velocity from w
   // the arm's own model with some mass of the payload (gravity_with), made when first needed
   std::unique_ptr<Model> with;
   std::unique_ptr<Data> with_data;
@@ -219,6 +220,71 @@ void Dynamics::inverse_terms(const Eigen::Ref<const Eigen::VectorXd>& q,
   // pass, carried to the root: its RNEA without the forward pass
   const pin::Motion& vj = data.v[d.payload_joint];
   d.payload_share(d.unit * data.a_gf[d.payload_joint] + vj.cross(d.unit * vj));
+  phi = d.phi;
+}
+
+using Vec = Eigen::Ref<const Eigen::VectorXd>;
+
+// RNEA's forward step (Pinocchio's RneaForwardStep) with each product of two velocities
+// shared between v and w: the body velocities V (from v) and W (from w), the bias
+// (V x S w + W x S v) / 2 in place of V x S v, the force I A + (V x* I W + W x* I V) / 2 in
+// place of I A + V x* I V. The loop's joints (revolute, prismatic) have no bias c(q, v).
+struct BilinearStep : pin::fusion::JointUnaryVisitorBase<BilinearStep> {
+  typedef boost::fusion::vector<const Model&, Data&, std::vector<pin::Motion>&, const Vec&,
+                                const Vec&, const Vec&, const Vec&>
+      ArgsType;
+
+  template <typename JointModel>
+  static void algo(const pin::JointModelBase<JointModel>& jmodel,
+                   pin::JointDataBase<typename JointModel::JointDataDerived>& jdata,
+                   const Model& model, Data& data, std::vector<pin::Motion>& w_of, const Vec& q,
+                   const Vec& v, const Vec& w, const Vec& a) {
+    const pin::JointIndex i = jmodel.id();
+    const pin::JointIndex parent = model.parents[i];
+    jmodel.calc(jdata.derived(), q.derived(), v.derived());
+    data.liMi[i] = model.jointPlacements[i] * jdata.M();
+    const pin::Motion sw = jdata.S() * jmodel.JointMappedVelocitySelector(w);
+    data.v[i] = jdata.v();
+    w_of[i] = sw;
+    if (parent > 0) {
+      data.v[i] += data.liMi[i].actInv(data.v[parent]);
+      w_of[i] += data.liMi[i].actInv(w_of[parent]);
+    }
+    data.a_gf[i] = 0.5 * ((data.v[i] ^ sw) + (w_of[i] ^ jdata.v()));
+    data.a_gf[i] += jdata.S() * jmodel.JointMappedVelocitySelector(a);
+    data.a_gf[i] += data.liMi[i].actInv(data.a_gf[parent]);
+    const pin::Inertia& inertia = model.inertias[i];
+    data.f[i] = inertia * data.a_gf[i];
+    data.f[i] += 0.5 * (data.v[i].cross(inertia * w_of[i]) + w_of[i].cross(inertia * data.v[i]));
+  }
+};
+
+void Dynamics::bilinear_terms(const Vec& q, const Vec& v, const Vec& w, const Vec& a,
+                              Eigen::Ref<Eigen::VectorXd> kappa,
+                              Eigen::Ref<Eigen::VectorXd> phi) {
+  Impl& d = *impl_;
+  const Model& model = *d.bare;
+  Data& data = d.bare_pass();
+  d.w_of.resize(static_cast<std::size_t>(model.njoints));
+  data.v[0].setZero();
+  d.w_of[0].setZero();
+  data.a_gf[0] = -model.gravity;
+  for (pin::JointIndex i = 1; i < static_cast<pin::JointIndex>(model.njoints); ++i)
+    BilinearStep::run(model.joints[i], data.joints[i],
+                      BilinearStep::ArgsType(model, data, d.w_of, q, v, w, a));
+  // the payload body's force, shared likewise, before the backward pass adds the children's
+  const pin::JointIndex j = static_cast<pin::JointIndex>(d.payload_joint);
+  const pin::Motion &vj = data.v[j], &wj = d.w_of[j];
+  const pin::Force payload =
+      d.unit * data.a_gf[j] + 0.5 * (vj.cross(d.unit * wj) + wj.cross(d.unit * vj));
+  d.tau.resize(model.nv);
+  d.tau.setZero();
+  for (pin::JointIndex i = static_cast<pin::JointIndex>(model.njoints) - 1; i > 0; --i) {
+    ForceStep::run(model.joints[i], data.joints[i], ForceStep::ArgsType(data.f[i], d.tau));
+    if (model.parents[i] > 0) data.f[model.parents[i]] += data.liMi[i].act(data.f[i]);
+  }
+  kappa = d.tau + model.armature.cwiseProduct(a);
+  d.payload_share(payload);
   phi = d.phi;
 }
 

@@ -66,6 +66,16 @@ class Dynamics {
                      const Eigen::Ref<const Eigen::VectorXd>& v,
                      const Eigen::Ref<const Eigen::VectorXd>& a, Eigen::Ref<Eigen::VectorXd> kappa,
                      Eigen::Ref<Eigen::VectorXd> phi);
+  // As inverse_terms, with the velocity terms shared between two velocities: M(q) a +
+  // B(q; v, w) + g(q) of the arm's own model (kappa) and of the 1 kg payload alone (phi), B the
+  // symmetric bilinear form of the Coriolis and centrifugal torques (B(v, v) = C(q, v) v, and
+  // B(v, w) = C(q, v) w for C by Christoffel symbols): Slotine-Li's reference torques in one
+  // recursion, each product of two velocities in RNEA replaced by the mean of its two orders.
+  void bilinear_terms(const Eigen::Ref<const Eigen::VectorXd>& q,
+                      const Eigen::Ref<const Eigen::VectorXd>& v,
+                      const Eigen::Ref<const Eigen::VectorXd>& w,
+                      const Eigen::Ref<const Eigen::VectorXd>& a,
+                      Eigen::Ref<Eigen::VectorXd> kappa, Eigen::Ref<Eigen::VectorXd> phi);
   // The joint torque regressor Y(q, v, a), nv x 10 (njoints - 1).
   const RowMatrix& regressor(const Eigen::Ref<const Eigen::VectorXd>& q,
                              const Eigen::Ref<const Eigen::VectorXd>& v,

@@ -5,8 +5,10 @@
 //               r = de + Lambda e, z' = gamma Phi_d^T r, kappa_d and Phi_d at (q_d, v_d, a_d);
 //   slotine_li  Slotine-Li: kappa_r + Phi_r z + K s, s = de + Lambda e, z' = gamma Phi_r^T s,
 //               kappa_r and Phi_r the torques M a_r + C(q, v) v_r + g at the state (C by
-//               Christoffel symbols, from two RNEA passes: 2 RNEA(q, u1, a_r) - RNEA(q, u2, a_r)
-//               with u1 = (v + v_r) / (2 sqrt 2), u2 = (v - v_r) / 2).
+//               Christoffel symbols): for the mass, in one recursion (Dynamics::bilinear_terms);
+//               for moments and rigid, from two passes as adaptive/tracking.py forms them,
+//               2 RNEA(q, u1, a_r) - RNEA(q, u2, a_r) with u1 = (v + v_r) / (2 sqrt 2),
+//               u2 = (v - v_r) / 2.
 // with e = q_d - q. A law states its demand, its estimate's rate, and (where it has one) its
 // affine form at a constant reference; the loop (loop.hpp) owns the motor, the friction, the
 // projection of the estimate and the sampling, the same for every law.
@@ -283,12 +285,16 @@ struct SlotineLiLaw : TrackingLaw {
     ar = ad;
     ar.noalias() += Lam * de;
     s += de;
-    u1 = (x.segment(n, n) + vr) * POLAR;
-    u2 = (x.segment(n, n) - vr) * 0.5;
-    inverse(x.head(n), u1, ar, kappa, phi);
-    inverse(x.head(n), u2, ar, kappa2, phi2);
-    kappa = 2.0 * kappa - kappa2;
-    phi = 2.0 * phi - phi2;
+    if (pmap.size() == 0) {  // the mass: M a_r + B(v, v_r) + g in one recursion
+      c.plant->bilinear_terms(x.head(n), x.segment(n, n), vr, ar, kappa, phi.col(0));
+    } else {
+      u1 = (x.segment(n, n) + vr) * POLAR;
+      u2 = (x.segment(n, n) - vr) * 0.5;
+      inverse(x.head(n), u1, ar, kappa, phi);
+      inverse(x.head(n), u2, ar, kappa2, phi2);
+      kappa = 2.0 * kappa - kappa2;
+      phi = 2.0 * phi - phi2;
+    }
     out = kappa;
     out.noalias() += phi * x.tail(c.nz);
     out.noalias() += K * s;
