@@ -48,8 +48,8 @@ def build_map_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--method", type=_methods, action="extend",
-        help="methods, comma-separated or repeated (default: bisection; duration: bisection, "
-        "trajectory, path, optimal; motors: trajectory, bisection)",
+        help="methods, comma-separated or repeated (default: "
+        + "; ".join(f"{k}: {', '.join(v.default_methods)}" for k, v in known.items()) + ")",
     )  # fmt: skip
     for kind in known.values():  # each kind's own options, its name in their help
         for flag, keywords in kind.options:
