@@ -233,6 +233,7 @@ def test_the_shortest_cycle_is_dual_to_the_cycles_capacity(ur5, tmp_path):
     assert r.returncode == 0 and f"shortest cycle {period:.4f} s" in r.stdout, r.stderr
 
 
+@pytest.mark.slow
 def test_fastest_segments_take_their_shortest_and_the_others_keep_the_files(ur5, tmp_path):
     """A segment's duration "fastest": with --payload M the cycle time is that segment's
     shortest duration carrying M (the trajectory method's, the same as timing the move alone)
@@ -280,6 +281,35 @@ def test_fastest_segments_take_their_shortest_and_the_others_keep_the_files(ur5,
     assert r.returncode == 3 and "the file's duration 1.2 s does not carry 60 kg" in r.stderr
     with pytest.raises(CycleError, match='duration must be a number of s or "fastest"'):
         read_cycle(_file(tmp_path, text.replace('"fastest"', '"quick"', 1), "bad.toml"), ur5)
+
+
+@pytest.mark.slow
+def test_the_path_methods_cycle_times_are_toppras_and_never_slower(ur5, tmp_path):
+    """--fastest --method path on a cycle: each segment's geometric path timed optimally
+    (toppra; a joint segment's the same answer as timing the move alone, a linear one's
+    through its IK points), never slower than the trajectory method's quintic timing of the
+    same path, the cycle time their sum with the dwells."""
+    from payload.methods.cycle_capacity import cycle_fastest
+    from payload.methods.fastest import fastest_path
+    from payload.task import Task
+
+    cycle = read_cycle(_file(tmp_path, PICK_CYCLE), ur5)
+    quintic, quintic_period = cycle_fastest(ur5, cycle, 8.0)
+    rows, period = cycle_fastest(ur5, cycle, 8.0, method="path")
+    assert period == pytest.approx(sum(f.duration + s.dwell for s, f in rows), rel=1e-12)
+    for (seg, path), (_, traj) in zip(rows, quintic, strict=True):
+        assert path.status == "found" and path.duration <= traj.duration * (1 + 1e-9)
+        if seg.kind == "joint":
+            m = 8.0 if seg.carry else 0.0
+            alone = fastest_path(ur5, Task(seg.q0, seg.qf, seg.duration), m)
+            assert path.duration == alone.duration
+    assert period < quintic_period
+    r = subprocess.run([sys.executable, "-m", "payload", "--robot", "ur5", "--cycle",
+                        str(_file(tmp_path, PICK_CYCLE)), "--fastest", "--payload", "8",
+                        "--method", "path", "--json"],
+                       capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["period"] == pytest.approx(period, rel=1e-9)
 
 
 def _cycle_rms(arm, cycle, payload, rest=0.0):

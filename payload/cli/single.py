@@ -220,13 +220,18 @@ def _cycle_fastest(args: argparse.Namespace, setup: Setup, cycle, method: str) -
             '--payload M with --cycle times the segments whose duration is "fastest"; this '
             "cycle has none: add --fastest for every segment at its shortest"
         )
-    if method != "trajectory":
-        raise PayloadError(f"a cycle's shortest durations are the trajectory method's (exact); "
-                           f"--method {method} is not built for them")  # fmt: skip
+    if method not in ("trajectory", "path"):
+        raise PayloadError(f"a cycle's shortest durations are the trajectory method's (exact) "
+                           f"or the path method's (toppra); --method {method} is not built "
+                           "for them")  # fmt: skip
     arm = setup.arm
+    if method == "path" and arm.drives.has_thermal:
+        raise PayloadError("a cycle's heat is judged by the trajectory method; --method path "
+                           "with continuous torques is not built")  # fmt: skip
     each = peak_only(arm) if arm.drives.has_thermal else arm
     rows, period = cycle_fastest(each, cycle, float(args.payload), motor=setup.motor,
-                                 limits=setup.task.limits, every=args.fastest)  # fmt: skip
+                                 limits=setup.task.limits, every=args.fastest,
+                                 method=method)  # fmt: skip
     heat = None
     if period is not None and arm.drives.has_thermal:
         rest, joint = cycle_cooling(arm, rows, float(args.payload))
@@ -244,7 +249,7 @@ def _cycle_fastest(args: argparse.Namespace, setup: Setup, cycle, method: str) -
         return code
     which = "shortest durations" if args.fastest else 'shortest durations where "fastest"'
     print(f"{setup.arm.name}: cycle {args.cycle}, carrying {args.payload:g} kg where it "
-          f"carries; the trajectory method's {which}")  # fmt: skip
+          f"carries; the {method} method's {which}")  # fmt: skip
     width = max(len(s.name) for s, _ in rows)
     print(f"{'segment':{width}s}  {'carry':5s} {'shortest [s]':>13s} {'dwell':>6s}  binding")
     for s, f in rows:

@@ -71,9 +71,8 @@ def segment_capacity(arm: Arm, seg: Segment, method: str, motor: MotorLimits,
                             time.perf_counter() - start, 0, found)  # fmt: skip
         # the line's points evenly along it (the samples are even in time, the quintic's
         # s(t) bunches them at the ends: toppra's spline through those would swing)
-        s = path_share(t)
-        pick = np.unique(np.searchsorted(s, np.linspace(0.0, 1.0, PATH_POINTS)).clip(0, t.size - 1))
-        found = path_capacity(arm, task, waypoints=q[pick], motor=motor, resolution=resolution)
+        found = path_capacity(arm, task, waypoints=_line_points(seg), motor=motor,
+                              resolution=resolution)  # fmt: skip
         return Capacity(method, found.status, found.capacity,
                         Binding(found.binding_joint, found.binding_time, found.binding_reason,
                                 found.binding_kind),
@@ -124,20 +123,28 @@ def _cycle_heat(arm: Arm, cycle: Cycle, rows: list, best, start: float):
 
 def cycle_fastest(arm: Arm, cycle: Cycle, payload: float, *,
                   motor: MotorLimits | None = None, limits: bool = True,
-                  every: bool = True):  # fmt: skip
+                  every: bool = True, method: str = "trajectory"):  # fmt: skip
     """Each segment's shortest duration by the trajectory method (the carrying ones with
     ``payload`` kg, the others empty; a linear segment's IK path scaled in time, exact at
     its samples) and the cycle time: their sum and the dwells. ``(rows, period or None)``.
     ``every`` False: only the segments whose duration is ``"fastest"``; the others keep the
-    file's, each checked to carry its load then (:func:`_given`)."""
-    from .fastest import Outcome, fastest_samples, fastest_trajectory
+    file's, each checked to carry its load then (:func:`_given`). ``method`` ``"path"``:
+    each segment's geometric path timed optimally instead (toppra; a linear segment's IK
+    points evenly along the line), the quintic's timing set aside."""
+    from .fastest import Outcome, fastest_path, fastest_samples, fastest_trajectory
 
+    if method not in ("trajectory", "path"):
+        raise PayloadError(f"a cycle's shortest durations are by the trajectory or the path "
+                           f"method, got {method!r}")  # fmt: skip
     motor = motor if motor is not None else arm.motor_limits()
     rows = []
     for seg in cycle.segments:
         m = payload if seg.carry else 0.0
         if not every and not seg.fastest:
-            found = _given(arm, seg, m, motor, limits)
+            found = _given(arm, seg, m, motor, limits, method)
+        elif method == "path":
+            task = Task(seg.q0, seg.qf, seg.duration, limits=limits)
+            found = fastest_path(arm, task, m, motor, waypoints=_line_points(seg))
         elif seg.kind == "joint":
             found = fastest_trajectory(arm, seg.q0, seg.qf, m, motor, limits)
         else:
@@ -150,13 +157,26 @@ def cycle_fastest(arm: Arm, cycle: Cycle, payload: float, *,
     return rows, period
 
 
-def _given(arm: Arm, seg: Segment, m: float, motor: MotorLimits, limits: bool):
+def _line_points(seg: Segment) -> np.ndarray | None:
+    """A linear segment's joint path as toppra takes it: its IK samples evenly along the
+    line (the samples are even in time, the quintic's s(t) bunches them at the ends: a
+    spline through those would swing); None for a joint segment (the straight line)."""
+    if seg.kind == "joint":
+        return None
+    t, q, _, _ = seg.samples  # type: ignore[misc]
+    s = path_share(t)
+    pick = np.unique(np.searchsorted(s, np.linspace(0.0, 1.0, PATH_POINTS)).clip(0, t.size - 1))
+    return q[pick]
+
+
+def _given(arm: Arm, seg: Segment, m: float, motor: MotorLimits, limits: bool,
+           method: str = "trajectory"):  # fmt: skip
     """A segment at the file's duration as a row of :func:`cycle_fastest`: that duration
-    where it carries ``m`` kg (its exact trajectory capacity), else infeasible, saying so."""
+    where it carries ``m`` kg (its capacity by ``method``), else infeasible, saying so."""
     from .fastest import Fastest, Outcome
 
     start = time.perf_counter()
-    found = segment_capacity(arm, seg, "trajectory", motor, limits, 0.01)
+    found = segment_capacity(arm, seg, method, motor, limits, 0.01)
     b = found.binding
     if found.capacity is not None and found.capacity >= m:
         binding = Binding(b.joint, b.time, f"the file's duration ({b.reason} at "

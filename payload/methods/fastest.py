@@ -248,12 +248,13 @@ def search_duration(
 
 
 def fastest_path(arm: Arm, task: Task, payload: float, motor: MotorLimits | None = None,
-                 gridpoints: int | None = None) -> Fastest:  # fmt: skip
+                 gridpoints: int | None = None, waypoints: object = None) -> Fastest:  # fmt: skip
     """toppra's time-optimal duration of the straight path at ``payload`` kg (on the path
-    method's own grid by default, so that the two answers are one problem's)."""
+    method's own grid by default, so that the two answers are one problem's), or of the
+    path through ``waypoints`` (K, nv) from q0 to qf (a cycle's linear segment)."""
     from .holding import holding_capacity
     from .path import DEFAULT_GRIDPOINTS, _constant_motor
-    from .timing import PathTiming
+    from .timing import PathTiming, path_points
 
     gridpoints = DEFAULT_GRIDPOINTS if gridpoints is None else gridpoints
     start = time.perf_counter()
@@ -264,7 +265,8 @@ def fastest_path(arm: Arm, task: Task, payload: float, motor: MotorLimits | None
                        Binding(holding.joint, None, f"the motors cannot hold {payload:g} kg at "
                                f"rest at {holding.end}: no duration does it", BindingKind.HOLDING),
                        time.perf_counter() - start)  # fmt: skip
-    timed = PathTiming(arm, task, None, motor, gridpoints).timed(payload)
+    timed = PathTiming(arm, task, path_points(arm, task, waypoints), motor,
+                       gridpoints).timed(payload)  # fmt: skip
     if timed is None:
         return Fastest("path", payload, Outcome.INFEASIBLE, None,
                        Binding(None, None, "no timing of the path within the motors"),
