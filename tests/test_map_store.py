@@ -4,6 +4,7 @@ cells computed again; a URDF is carried as its bytes, copied only into a private
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import shutil
@@ -169,6 +170,36 @@ def test_a_worker_copies_the_urdf_into_a_private_folder(tmp_path):
     )
     assert (os.stat(folder).st_mode & 0o777) == 0o700
     assert not os.path.islink(arm.source) and open(arm.source, "rb").read() == data
+
+
+@pytest.mark.slow
+def test_an_mjcf_map_sends_its_model_and_refuses_a_changed_one(tmp_path):
+    """An MJCF arm's map hashes the model's bytes and sends them as a URDF's: a worker
+    without the file builds the arm from them (the same capacities as with the file), and a
+    model changed since the definition is refused by name."""
+    from pathlib import Path
+
+    from payload.maps import cells
+
+    model = tmp_path / "arm.xml"
+    shutil.copy(Path(__file__).parent / "data" / "mjcf" / "actuated_arm.xml", model)
+    nv = cells.make_arm(None, cells.ArmSpec(mjcf=str(model))).nv
+    task = {"q0": [0.0] * nv, "qf": [0.5] * nv, "duration": 1.0, "durations": "1,2"}
+    definition = define_duration("trajectory", mjcf=str(model), **task)
+    assert definition.source_sha256 == hashlib.sha256(model.read_bytes()).hexdigest()
+    here = run_map(definition, workers=0, progress=False)
+    data = model.read_bytes()
+    moved = tmp_path / "elsewhere.xml"
+    model.rename(moved)
+    cells._ARMS.clear()
+    arm = cells.arm_for(definition, data)
+    assert os.path.basename(os.path.dirname(arm.source)).startswith("payload-map-")
+    away = [cells.compute_cell(definition, cell, arm) for cell in definition.cells()]
+    assert [r["capacity"] for r in away] == list(here.frame["capacity"])
+    moved.rename(model)
+    model.write_bytes(data.replace(b"<mujoco", b"<!-- edited -->\n<mujoco", 1))
+    with pytest.raises(PayloadError, match=r"the MJCF .* changed since the map was defined"):
+        run_map(definition, workers=0, progress=False)
 
 
 def _descendants(pid: int) -> list[int]:

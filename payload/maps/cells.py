@@ -36,9 +36,10 @@ _LOCK = threading.Lock()
 
 def arm_for(definition: MapDefinition, urdf_text: bytes | None = None) -> Arm:
     """The map's arm, built once per process and thread (a Pinocchio ``Data`` is not shared
-    between threads). A URDF missing on this machine (a remote worker), or changed since
-    the map was defined, is written from ``urdf_text`` (its bytes) into this process's own
-    temporary folder first (:func:`_private_copy`)."""
+    between threads). A URDF or MJCF file missing on this machine (a remote worker), or
+    changed since the map was defined, is written from ``urdf_text`` (its bytes) into this
+    process's own temporary folder first (:func:`_private_copy`; an MJCF that includes other
+    files or meshes by relative path needs its folder on the worker too)."""
     args = {k: definition.arguments.get(k) for k in ARM_FIELDS if k in definition.arguments}
     scenario = definition.arguments.get("scenario")
     described = json.dumps([scenario, args, definition.source_sha256], sort_keys=True)
@@ -47,12 +48,13 @@ def arm_for(definition: MapDefinition, urdf_text: bytes | None = None) -> Arm:
         arm = _ARMS.get(key)
     if arm is not None:
         return arm
-    urdf = args.get("urdf")
-    if urdf is not None and urdf_text is not None:
-        path = Path(urdf)
+    key = "urdf" if args.get("urdf") is not None else "mjcf"
+    described_path = args.get(key)
+    if described_path is not None and urdf_text is not None:
+        path = Path(described_path)
         digest = _sha256(urdf_text)
         if not (path.is_file() and _sha256(path.read_bytes()) == digest):
-            args["urdf"] = str(_private_copy(urdf_text, digest, path.name))
+            args[key] = str(_private_copy(urdf_text, digest, path.name))
     arm = make_arm(get_scenario(scenario) if scenario else None, ArmSpec(**args))
     with _LOCK:
         _ARMS[key] = arm

@@ -108,15 +108,7 @@ def run_map(
         raise PayloadError(f"batch must be a number of cells from 1 to 10000, got {batch!r}")
     if progress is None:
         progress = sys.stderr.isatty()
-    urdf = definition.arguments.get("urdf")  # sent as bytes: a worker may not have the file
-    urdf_text = None if urdf is None else Path(urdf).read_bytes()
-    if urdf_text is not None:
-        now = hashlib.sha256(urdf_text).hexdigest()
-        if now != definition.source_sha256:
-            raise PayloadError(
-                f"the URDF {urdf} changed since the map was defined (sha256 "
-                f"{definition.source_sha256[:12]} then, {now[:12]} now): define the map again"
-            )
+    urdf_text = _description(definition)
     start = time.perf_counter()
     opened = MapStore(store, definition) if store is not None else None
     for note in opened.notes if opened is not None else ():
@@ -165,6 +157,23 @@ def run_map(
         if opened is not None:
             opened.close()
     return MapResult.of(definition, records, table, time.perf_counter() - start, len(done))
+
+
+def _description(definition: MapDefinition) -> bytes | None:
+    """The map's URDF or MJCF file as bytes (sent to the workers: a worker may not have the
+    file), checked against the hash the definition holds; None for a bundled arm."""
+    key = "urdf" if "urdf" in definition.arguments else "mjcf"
+    path = definition.arguments.get(key)
+    if path is None:
+        return None
+    text = Path(path).read_bytes()
+    now = hashlib.sha256(text).hexdigest()
+    if now != definition.source_sha256:
+        raise PayloadError(
+            f"the {key.upper()} {path} changed since the map was defined (sha256 "
+            f"{definition.source_sha256[:12]} then, {now[:12]} now): define the map again"
+        )
+    return text
 
 
 def _on_dask(text, todo, finished, scheduler, workers, batch, urdf_text, function,

@@ -41,8 +41,9 @@ def base(arguments: dict) -> tuple[dict, Setup, str | None]:
     if "urdf" in args:
         args["urdf"] = str(Path(args["urdf"]).resolve())
         text = Path(args["urdf"]).read_bytes()  # its bytes: hashed and sent as they are
-    if "mjcf" in args:  # read where the cells run (the same machine's file)
+    if "mjcf" in args:  # its bytes hashed and sent, as a URDF's (a worker may not have it)
         args["mjcf"] = str(Path(args["mjcf"]).resolve())
+        text = Path(args["mjcf"]).read_bytes()
     json_args = {"scenario": scenario, **{k: _plain(v) for k, v in args.items()}}
     return json_args, setup, text
 
