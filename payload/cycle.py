@@ -151,8 +151,26 @@ def read_cycle(path: str | Path, arm: Arm) -> Cycle:
     sampled through the IK."""
     from robot.files import read_toml_bounded
 
-    source = str(path)
-    data = read_toml_bounded(path, MAX_FILE_BYTES, "cycle", CycleError)
+    return cycle_from_data(read_toml_bounded(path, MAX_FILE_BYTES, "cycle", CycleError), arm,
+                           str(path))  # fmt: skip
+
+
+def cycle_from_text(text: str, arm: Arm, source: str) -> Cycle:
+    """The cycle of a file's TOML ``text`` (a map sends the text, not the file), checked as
+    :func:`read_cycle` checks it; ``source`` names it in the errors."""
+    import tomllib
+
+    if len(text.encode()) > MAX_FILE_BYTES:
+        raise CycleError(f"cycle {source}: more than the {MAX_FILE_BYTES} bytes accepted")
+    try:
+        data = tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:
+        raise CycleError(f"cycle {source}: not TOML ({exc})") from None
+    return cycle_from_data(data, arm, source)
+
+
+def cycle_from_data(data: dict, arm: Arm, source: str) -> Cycle:
+    """The cycle of a parsed cycle file (:func:`read_cycle`)."""
     unknown = set(data) - {"waypoint", "segment"}
     if unknown:
         raise CycleError(f"cycle {source}: unknown table {sorted(unknown)[0]!r} (the tables: "

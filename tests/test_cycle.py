@@ -413,3 +413,35 @@ def test_the_shortest_cycle_rests_to_cool_and_says_when_it_cannot(tmp_path):
     data = json.loads(r.stdout)
     assert r.returncode == 3 and data["status"] == "infeasible"
     assert data["heat"]["joint"] == "shoulder_lift_joint" and data["heat"]["period"] is None
+
+
+@pytest.mark.slow
+def test_the_cycle_time_map_is_the_shortest_cycle_per_payload(ur5, tmp_path):
+    """max-payload map cycle-time: each cell the cycle's shortest time carrying its payload
+    by its method (cycle_fastest's, to the bit), the path's never slower than the
+    trajectory's; a payload no duration carries is infeasible with the segment named; the
+    cycle travels in the definition (the file removed before the cells run)."""
+    from payload.maps import run_map
+    from payload.maps.kinds import define_cycle_time
+    from payload.methods.cycle_capacity import cycle_fastest
+
+    path = _file(tmp_path, PICK_CYCLE)
+    definition = define_cycle_time(cycle=str(path), payloads="0,8,40", robot="ur5")
+    path.unlink()  # the cells need no file
+    frame = run_map(definition, workers=0, progress=False).frame.set_index(["payload", "method"])
+    cycle = read_cycle(_file(tmp_path, PICK_CYCLE, "again.toml"), ur5)
+    for m in (0.0, 8.0):
+        for method in ("trajectory", "path"):
+            _, period = cycle_fastest(ur5, cycle, m, method=method)
+            assert frame.loc[(m, method), "status"] == "found"
+            assert frame.loc[(m, method), "duration"] == period
+        assert frame.loc[(m, "path"), "duration"] <= frame.loc[(m, "trajectory"), "duration"]
+    heavy = frame.loc[(40.0, "trajectory")]
+    assert heavy["status"] == "infeasible" and np.isnan(heavy["duration"])
+    assert heavy["binding_reason"].startswith("segment 3: pick -> above (linear)")
+    r = subprocess.run([sys.executable, "-m", "payload", "map", "duration", "--robot", "ur5",
+                        "--cycle", str(tmp_path / "again.toml"), "--workers", "0"],
+                       capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert r.returncode == 2 and "--cycle is an option of cycle-time maps, not of duration" in (
+        r.stderr
+    )

@@ -51,12 +51,7 @@ def build_map_parser() -> argparse.ArgumentParser:
         help="methods, comma-separated or repeated (default: "
         + "; ".join(f"{k}: {', '.join(v.default_methods)}" for k, v in known.items()) + ")",
     )  # fmt: skip
-    for kind in known.values():  # each kind's own options, its name in their help
-        for flag, keywords in kind.options:
-            keywords = dict(keywords)
-            if isinstance(keywords.get("type"), str):
-                keywords["type"] = _TYPES[keywords["type"]]
-            p.add_argument(flag, **{**keywords, "help": f"{kind.name}: {keywords['help']}"})
+    _kind_options(p, known)
     add_options(p, _options("map_options.toml"))
     skip = {"--meshes-anywhere"}  # a map records no motion
     text = "write the figure (map.png), map.json and cells.csv into DIR, as one set"
@@ -67,6 +62,22 @@ def build_map_parser() -> argparse.ArgumentParser:
     ]
     add_options(p, options)
     return p
+
+
+def _kind_options(p: argparse.ArgumentParser, known: dict) -> None:
+    """Each kind's own options, once per flag (kinds may share one: its help names each
+    kind's meaning); no argparse default: a kind takes its own where the flag is not given
+    (:meth:`payload.maps.registry.MapKind.cli_keywords`)."""
+    flags: dict[str, tuple[dict, list[str]]] = {}
+    for kind in known.values():
+        for flag, keywords in kind.options:
+            entry = flags.setdefault(flag, (dict(keywords), []))
+            entry[1].append(f"{kind.name}: {keywords['help']}")
+    for flag, (keywords, helps) in flags.items():
+        keywords.pop("default", None)
+        if isinstance(keywords.get("type"), str):
+            keywords["type"] = _TYPES[keywords["type"]]
+        p.add_argument(flag, **{**keywords, "help": "; ".join(helps)})
 
 
 def _methods(text: str) -> list[str]:
@@ -97,8 +108,8 @@ def _definition(args: argparse.Namespace):
     for other in kinds().values():
         if other is kind:
             continue
-        for (flag, keywords), dest in zip(other.options, other.dests, strict=True):
-            if dest not in kind.dests and values.get(dest) not in (None, keywords.get("default")):
+        for (flag, _), dest in zip(other.options, other.dests, strict=True):
+            if dest not in kind.dests and values.get(dest) is not None:
                 raise PayloadError(f"{flag} is an option of {other.name} maps, not of {kind.name}")
     return kind.define(**methods, **kind.cli_keywords(values), **arguments)
 

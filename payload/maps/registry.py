@@ -13,6 +13,7 @@ test file only) and runs through ``max-payload map NAME`` and :func:`~payload.ma
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -65,8 +66,11 @@ class MapKind:
     row: Callable[[dict], int] | None = None
 
     def __post_init__(self) -> None:
-        if not self.name.isidentifier() or self.name != self.name.lower():
-            raise PayloadError(f"a map kind's name must be a lower-case word, got {self.name!r}")
+        if not re.fullmatch(r"[a-z][a-z0-9_-]{0,40}", self.name):
+            raise PayloadError(
+                f"a map kind's name must be a lower-case word (letters, digits, _ or -), got "
+                f"{self.name!r}"
+            )
 
     @property
     def dests(self) -> tuple[str, ...]:
@@ -74,8 +78,13 @@ class MapKind:
         return tuple(flag.lstrip("-").replace("-", "_") for flag, _ in self.options)
 
     def cli_keywords(self, values: dict) -> dict:
-        """The keywords of :attr:`define` from its options' values (by argparse's names)."""
-        mine = {k: values.get(k) for k in self.dests}
+        """The keywords of :attr:`define` from its options' values (by argparse's names; an
+        option not given takes its ``default`` here: kinds may share a flag, each with its
+        own default)."""
+        defaults = {
+            d: kw.get("default") for d, (_, kw) in zip(self.dests, self.options, strict=True)
+        }
+        mine = {k: values.get(k) if values.get(k) is not None else defaults[k] for k in self.dests}
         if self.from_cli is not None:
             return self.from_cli(mine)
         return {k: v for k, v in mine.items() if v is not None}

@@ -72,7 +72,8 @@ SCHEMA = pa.schema(
     ]
 )
 """The columns of a map's records. ``status``: a :class:`payload.Status` value, or
-``unreachable`` / ``outside_limits`` (a workspace goal), ``error`` (the cell raised:
+``unreachable`` / ``outside_limits`` (a workspace goal), ``infeasible`` (a cycle-time cell:
+no duration carries the payload), ``error`` (the cell raised:
 ``error``), ``lost`` (its worker died twice). ``capacity`` in kg (NaN without one);
 ``scale``, ``torque`` (N m), ``speed`` (rad/s) and ``power`` (W) per joint for motor maps;
 ``wall_time`` in s."""

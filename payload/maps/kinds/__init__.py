@@ -7,20 +7,24 @@ With no arm and no task the paper's arm on Fig. 5's scenario is mapped (its star
 """
 
 # isort: off
-from . import workspace, pairs, duration, motors  # noqa: F401  (registered in this order)
+from . import workspace, pairs, duration, motors, cycle_time  # noqa: F401  (in this order)
 
 # isort: on
 from .common import base
+from .cycle_time import CYCLE_TIME_METHODS, cycle_time_map, define_cycle_time
 from .duration import DURATION_METHODS, define_duration, duration_map
 from .motors import MOTOR_METHODS, define_motors, motors_map
 from .pairs import define_pairs, pairs_map
 from .workspace import WORKSPACE_METHODS, define_workspace, plane_axes, reach, workspace_map
 
 __all__ = [
+    "CYCLE_TIME_METHODS",
     "DURATION_METHODS",
     "MOTOR_METHODS",
     "WORKSPACE_METHODS",
     "base",
+    "cycle_time_map",
+    "define_cycle_time",
     "define_duration",
     "define_motors",
     "define_pairs",

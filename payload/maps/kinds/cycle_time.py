@@ -1,0 +1,127 @@
+"""The cycle-time map: the shortest cycle of a cycle file (``--cycle FILE.toml``,
+:mod:`payload.cycle`) against the payload its carrying segments hold, by the trajectory
+method (each segment's quintic at its shortest, exact) and the path method (each segment's
+geometric path timed optimally, toppra): ``max-payload map cycle-time --cycle F --payloads
+0:20:1``. The file's ``"fastest"`` segments and every other are at their shortest
+(:func:`payload.methods.cycle_capacity.cycle_fastest`). The cycle's text travels in the
+definition (a worker needs no file); a cell's ``duration`` is the cycle time (s), its status
+``found`` or ``infeasible`` (no duration carries that payload: the reason says which
+segment)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ...cycle import MAX_FILE_BYTES, CycleError, cycle_from_text
+from ...exceptions import PayloadError
+from ..definition import MapDefinition, parse_range
+from ..registry import MapKind, register
+from ..result import MapResult
+from .common import base, define_and_run, definition
+from .duration import cell_text
+
+CYCLE_TIME_METHODS = ("trajectory", "path")
+
+
+def define_cycle_time(
+    methods: str | Sequence[str] = CYCLE_TIME_METHODS,
+    *,
+    cycle: str | Path | None = None,
+    payloads: str | Sequence[float] = "0:10:1",
+    **arguments: object,
+) -> MapDefinition:
+    """The shortest cycle of the file ``cycle`` for each payload (kg), by ``methods``
+    (trajectory, path)."""
+    from robot.files import read_text_bounded
+
+    names = (methods,) if isinstance(methods, str) else tuple(methods)
+    bad = [m for m in names if m not in CYCLE_TIME_METHODS]
+    if bad:
+        raise PayloadError(
+            f"a cycle-time map is by {', '.join(CYCLE_TIME_METHODS)}, got {bad[0]!r}"
+        )
+    if cycle is None:
+        raise PayloadError("a cycle-time map needs --cycle FILE.toml (docs/methods.md)")
+    args, setup, text = base(arguments)
+    source = str(Path(cycle).resolve())
+    content = read_text_bounded(source, MAX_FILE_BYTES, "cycle", CycleError)
+    cycle_from_text(content, setup.arm, source)  # checked here, before any worker starts
+    if isinstance(payloads, str):
+        values = parse_range(payloads, "payload", 0.0, 1e6, "kg")
+    else:
+        values = [float(x) for x in np.atleast_1d(payloads)]
+        if any(not (np.isfinite(x) and x >= 0) for x in values):
+            raise PayloadError(f"payloads must be masses >= 0 kg, got {payloads!r}")
+    grid = {"payloads": values, "cycle": content, "cycle_source": source}
+    return definition("cycle-time", args, names, grid, setup, text)
+
+
+def cycle_time_map(
+    methods: str | Sequence[str] = CYCLE_TIME_METHODS, **kwargs: object
+) -> MapResult:
+    """Define (:func:`define_cycle_time`) and run the cycle time against the payload."""
+    return define_and_run(define_cycle_time, methods, **kwargs)
+
+
+def _record(setup, cell: dict, definition: MapDefinition) -> dict:
+    """A cell: the cycle's shortest time carrying the cell's payload by its method."""
+    from ...methods.cycle_capacity import cycle_fastest, peak_only
+
+    grid = definition.grid
+    arm = setup.arm
+    cycle = cycle_from_text(grid["cycle"], arm, grid["cycle_source"])
+    each = peak_only(arm) if arm.drives.has_thermal else arm
+    rows, period = cycle_fastest(each, cycle, cell["payload"], motor=setup.motor,
+                                 limits=setup.task.limits, method=cell["method"])  # fmt: skip
+    evaluations = sum(f.evaluations for _, f in rows)
+    if period is None:
+        seg, bad = next((s, f) for s, f in rows if f.duration is None)
+        return {"status": "infeasible", "duration": None, "binding_reason": f"segment {seg.name}: "
+                f"{bad.binding.reason}", "evaluations": evaluations}  # fmt: skip
+    return {"status": "found", "duration": period, "evaluations": evaluations,
+            "binding_reason": "every segment at its shortest"}  # fmt: skip
+
+
+def _figure(result: MapResult):
+    from ..figures import _pyplot
+
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for m in result.definition.methods:
+        rows = result.method(m).sort_values("payload")
+        ok = rows[rows["status"] == "found"]
+        ax.plot(ok["payload"], ok["duration"], marker="o", label=m)
+    ax.set_xlabel("payload [kg]")
+    ax.set_ylabel("shortest cycle [s]")
+    ax.set_title(
+        f"{result.definition.arm}: cycle {Path(result.definition.grid['cycle_source']).name}"
+    )
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    return fig
+
+
+def _report(result: MapResult) -> list[str]:
+    """The shortest cycle per payload and method."""
+    d, frame = result.definition, result.frame
+    lines = [f"{'payload [kg]':>12s} " + " ".join(f"{m + ' [s]':>14s}" for m in d.methods)]
+    for m_kg in sorted(frame["payload"].unique()):
+        rows = frame[frame["payload"] == m_kg].set_index("method")
+        cells = [cell_text(rows.loc[m, "duration"], rows.loc[m, "status"]) for m in d.methods]
+        lines.append(f"{m_kg:12g} " + " ".join(f"{c:>14s}" for c in cells))
+    return lines
+
+
+register(MapKind(
+    "cycle-time", "the shortest cycle of --cycle FILE against the payload (--payloads)",
+    define_cycle_time, lambda grid: [{"payload": float(m)} for m in grid["payloads"]],
+    lambda grid: len(grid["payloads"]), default_methods=CYCLE_TIME_METHODS, record=_record,
+    options=(("--cycle", {"type": "path", "help": "a cycle file (TOML; docs/methods.md)"}),
+             ("--payloads", {"default": "0:10:1", "help": "payloads, kg, start:stop:step or "
+                             "comma-separated (default 0:10:1)"})),
+    figure=_figure, report=_report,
+))  # fmt: skip
