@@ -445,3 +445,31 @@ def test_the_cycle_time_map_is_the_shortest_cycle_per_payload(ur5, tmp_path):
     assert r.returncode == 2 and "--cycle is an option of cycle-time maps, not of duration" in (
         r.stderr
     )
+
+
+@pytest.mark.slow
+def test_the_path_methods_shortest_cycle_carries_its_payload(ur5, tmp_path):
+    """Duality for the path method: a cycle rewritten with the path method's shortest
+    durations for half its capacity m carries m, to the search's resolution. Its empty
+    segment is judged by the path method too (by the quintic it would be infeasible at a
+    time-optimal duration, and the cycle with it). Joint segments: a linear one is sampled
+    anew at another duration, and its path with it."""
+    from payload.methods.cycle_capacity import cycle_fastest
+
+    text = _q("home", HOME) + _q("pick", PICK) + (
+        '[[segment]]\nfrom = "home"\nto = "pick"\nduration = 1.5\n'
+        '[[segment]]\nto = "home"\nduration = 1.5\ncarry = true\n'
+    )  # fmt: skip
+    cycle = read_cycle(_file(tmp_path, text), ur5)
+    m = 0.5 * cycle_capacity(ur5, cycle, "path").capacity
+    rows, _ = cycle_fastest(ur5, cycle, m, method="path")
+    for _, f in rows:
+        text = text.replace("duration = 1.5\n", f"duration = {f.duration!r}\nX", 1)
+    fast = read_cycle(_file(tmp_path, text.replace("\nX", "\n"), "fast.toml"), ur5)
+    found = cycle_capacity(ur5, fast, "path")
+    assert found.status == "found", found.binding
+    assert found.capacity == pytest.approx(m, abs=0.011)
+    empty = found.rows[0]
+    assert not empty[0].carry and empty[1].method == "path" and empty[1].status == "found"
+    quintic = cycle_capacity(ur5, fast, "trajectory")  # the quintic cannot move that fast
+    assert quintic.status == "infeasible_at_zero"

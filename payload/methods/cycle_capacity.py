@@ -241,11 +241,8 @@ def cycle_capacity(arm: Arm, cycle: Cycle, method: str = "trajectory", *,
     each = peak_only(arm) if heat else arm  # a segment's own heat is not the cycle's
     rows = []
     best: tuple[float, Segment, Capacity] | None = None
-    for seg in cycle.segments:
-        if not seg.carry and method == "path":  # empty: checked by the trajectory method
-            found = segment_capacity(each, seg, "trajectory", motor, limits, resolution)
-        else:
-            found = segment_capacity(each, seg, method, motor, limits, resolution)
+    for seg in cycle.segments:  # an empty one by the same method: it must be feasible empty
+        found = segment_capacity(each, seg, method, motor, limits, resolution)
         rows.append((seg, found))
         if found.status == Status.INFEASIBLE_AT_ZERO:
             why = f"segment {seg.name} is infeasible even empty: {found.binding.reason}"
