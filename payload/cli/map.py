@@ -29,10 +29,9 @@ EXIT_FAILED_CELLS = 4
 
 
 def build_map_parser() -> argparse.ArgumentParser:
-    from ..maps.registry import kinds
+    from ..maps.registry import MAP_KINDS as known
     from ..methods.registry import METHODS
 
-    known = kinds()
     p = Parser(
         prog="max-payload map",
         description="Maps of the capacity: "
@@ -98,14 +97,14 @@ def main(argv: Sequence[str]) -> int:
 def _definition(args: argparse.Namespace):
     """The map's definition from the command line: the arm and task, the kind's own options
     (another kind's refused by name), its methods."""
-    from ..maps.registry import kinds
+    from ..maps.registry import MAP_KINDS
 
     arguments = setup_arguments(args)
     arguments["scenario"] = scenario_name(args)
     methods = {} if args.method is None else {"methods": args.method}
-    kind = kinds()[args.kind]
+    kind = MAP_KINDS[args.kind]
     values = vars(args)
-    for other in kinds().values():
+    for other in MAP_KINDS.values():
         if other is kind:
             continue
         for (flag, _), dest in zip(other.options, other.dests, strict=True):

@@ -91,7 +91,8 @@ class MapKind:
 
 
 MAP_KINDS: dict[str, MapKind] = {}
-"""The registered kinds by name, in the order registered (the package's first)."""
+"""The registered kinds by name, in the order registered (the package's own first: they
+are registered when :mod:`payload.maps` is imported, before any of its modules)."""
 
 
 def register(kind: MapKind) -> MapKind:
@@ -100,19 +101,12 @@ def register(kind: MapKind) -> MapKind:
     return kind
 
 
-def kinds() -> dict[str, MapKind]:
-    """:data:`MAP_KINDS` (the package's own are registered when :mod:`payload.maps` is
-    imported, before any of its modules)."""
-    return MAP_KINDS
-
-
 def map_kind(name: str) -> MapKind:
     """The kind called ``name``; a :class:`~payload.exceptions.PayloadError` naming the
     kinds there are otherwise."""
-    known = kinds()
-    if name not in known:
-        raise PayloadError(f"map kind must be one of {', '.join(known)}, got {name!r}")
-    return known[name]
+    if name not in MAP_KINDS:
+        raise PayloadError(f"map kind must be one of {', '.join(MAP_KINDS)}, got {name!r}")
+    return MAP_KINDS[name]
 
 
-__all__ = ["MAP_KINDS", "MapKind", "change_of", "kinds", "map_kind", "register"]
+__all__ = ["MAP_KINDS", "MapKind", "change_of", "map_kind", "register"]

@@ -13,7 +13,7 @@ from ...exceptions import PayloadError
 from ...methods.registry import METHODS, get_method
 from ...scenarios import DEFAULT_SCENARIO, Scenario, get_scenario
 from ...setup import Setup, from_options
-from ..definition import MapDefinition
+from ..definition import MapDefinition, parse_range
 from ..execute import run_map
 from ..result import MapResult
 
@@ -69,6 +69,17 @@ def _methods(methods: str | Sequence[str]) -> tuple[str, ...]:
     if len(set(names)) != len(names):
         raise PayloadError(f"a method is given twice: {', '.join(names)}")
     return names
+
+
+def payload_values(payloads: str | Sequence[float]) -> list[float]:
+    """A map's payloads (kg): ``start:stop:step`` or comma-separated text, or numbers, each
+    a finite mass >= 0."""
+    if isinstance(payloads, str):
+        return parse_range(payloads, "payload", 0.0, 1e6, "kg")
+    values = [float(x) for x in np.atleast_1d(payloads)]
+    if any(not (np.isfinite(x) and x >= 0) for x in values):
+        raise PayloadError(f"payloads must be masses >= 0 kg, got {payloads!r}")
+    return values
 
 
 def definition(kind, arguments, methods, grid, setup, urdf_text) -> MapDefinition:

@@ -6,14 +6,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import numpy as np
-
 from ...exceptions import PayloadError
-from ..definition import MapDefinition, parse_range
+from ..definition import MapDefinition
 from ..motors import MAX_SCALE, SCALE_TOLERANCE, required_motors
 from ..registry import MapKind, register
 from ..result import MapResult
-from .common import base, define_and_run, definition
+from .common import base, define_and_run, definition, payload_values
 from .duration import cell_text
 
 MOTOR_METHODS = ("trajectory", "bisection")
@@ -30,12 +28,7 @@ def define_motors(
     """For each payload (kg): the torque per joint it needs and the smallest uniform scale of
     the motor capacity that carries it (:mod:`payload.maps.motors`)."""
     args, setup, text = base(arguments)
-    if isinstance(payloads, str):
-        values = parse_range(payloads, "payload", 0.0, 1e6, "kg")
-    else:
-        values = [float(x) for x in np.atleast_1d(payloads)]
-        if any(not (np.isfinite(x) and x >= 0) for x in values):
-            raise PayloadError(f"payloads must be masses >= 0 kg, got {payloads!r}")
+    values = payload_values(payloads)
     if not 1e-9 <= scale_tolerance <= 0.5 or not 1.0 <= max_scale <= 1e4:
         raise PayloadError(
             f"scale_tolerance must be in [1e-9, 0.5] and max_scale in [1, 1e4], got "
