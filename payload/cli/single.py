@@ -211,7 +211,7 @@ def _cycle_fastest(args: argparse.Namespace, setup: Setup, cycle, method: str) -
     """``--cycle F --payload M``: the cycle time carrying M, its ``"fastest"`` segments at
     their shortest and the others at the file's durations (``--fastest``: every segment at
     its shortest; the trajectory method's, exact)."""
-    from ..methods.cycle_capacity import cycle_cooling, cycle_fastest, peak_only
+    from ..methods.cycle_capacity import cycle_cooling, cycle_fastest
 
     if args.payload is None:
         raise PayloadError("--fastest and --payload M (kg) go together")
@@ -228,8 +228,7 @@ def _cycle_fastest(args: argparse.Namespace, setup: Setup, cycle, method: str) -
     if method == "path" and arm.drives.has_thermal:
         raise PayloadError("a cycle's heat is judged by the trajectory method; --method path "
                            "with continuous torques is not built")  # fmt: skip
-    each = peak_only(arm) if arm.drives.has_thermal else arm
-    rows, period = cycle_fastest(each, cycle, float(args.payload), motor=setup.motor,
+    rows, period = cycle_fastest(arm, cycle, float(args.payload), motor=setup.motor,
                                  limits=setup.task.limits, every=args.fastest,
                                  method=method)  # fmt: skip
     heat = None

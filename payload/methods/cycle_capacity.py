@@ -130,13 +130,17 @@ def cycle_fastest(arm: Arm, cycle: Cycle, payload: float, *,
     ``every`` False: only the segments whose duration is ``"fastest"``; the others keep the
     file's, each checked to carry its load then (:func:`_given`). ``method`` ``"path"``:
     each segment's geometric path timed optimally instead (toppra; a linear segment's IK
-    points evenly along the line), the quintic's timing set aside."""
+    points evenly along the line), the quintic's timing set aside. Within the peak torques:
+    a segment's own heat is not the cycle's (:func:`peak_only`; :func:`cycle_cooling` for
+    the cycle's)."""
     from .fastest import Outcome, fastest_path, fastest_samples, fastest_trajectory
 
     if method not in ("trajectory", "path"):
         raise PayloadError(f"a cycle's shortest durations are by the trajectory or the path "
                            f"method, got {method!r}")  # fmt: skip
     motor = motor if motor is not None else arm.motor_limits()
+    if arm.drives.has_thermal:
+        arm = peak_only(arm)
     rows = []
     for seg in cycle.segments:
         m = payload if seg.carry else 0.0

@@ -10,17 +10,16 @@ segment)."""
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
-
 from ...cycle import MAX_FILE_BYTES, CycleError, cycle_from_text
 from ...exceptions import PayloadError
-from ..definition import MapDefinition, parse_range
+from ..definition import MapDefinition
 from ..registry import MapKind, register
 from ..result import MapResult
-from .common import base, define_and_run, definition
+from .common import base, define_and_run, definition, payload_values
 from .duration import cell_text
 
 CYCLE_TIME_METHODS = ("trajectory", "path")
@@ -49,13 +48,7 @@ def define_cycle_time(
     source = str(Path(cycle).resolve())
     content = read_text_bounded(source, MAX_FILE_BYTES, "cycle", CycleError)
     cycle_from_text(content, setup.arm, source)  # checked here, before any worker starts
-    if isinstance(payloads, str):
-        values = parse_range(payloads, "payload", 0.0, 1e6, "kg")
-    else:
-        values = [float(x) for x in np.atleast_1d(payloads)]
-        if any(not (np.isfinite(x) and x >= 0) for x in values):
-            raise PayloadError(f"payloads must be masses >= 0 kg, got {payloads!r}")
-    grid = {"payloads": values, "cycle": content, "cycle_source": source}
+    grid = {"payloads": payload_values(payloads), "cycle": content, "cycle_source": source}
     return definition("cycle-time", args, names, grid, setup, text)
 
 
@@ -66,15 +59,24 @@ def cycle_time_map(
     return define_and_run(define_cycle_time, methods, **kwargs)
 
 
+_CYCLES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+"""Each arm's parsed cycles by their text: a cell parses its map's cycle (the linear
+segments' IK, about a second on a UR5's pick cycle) once per process, not once per cell."""
+
+
+def _cycle(arm, grid: dict):
+    known = _CYCLES.setdefault(arm, {})
+    if grid["cycle"] not in known:
+        known[grid["cycle"]] = cycle_from_text(grid["cycle"], arm, grid["cycle_source"])
+    return known[grid["cycle"]]
+
+
 def _record(setup, cell: dict, definition: MapDefinition) -> dict:
     """A cell: the cycle's shortest time carrying the cell's payload by its method."""
-    from ...methods.cycle_capacity import cycle_fastest, peak_only
+    from ...methods.cycle_capacity import cycle_fastest
 
-    grid = definition.grid
-    arm = setup.arm
-    cycle = cycle_from_text(grid["cycle"], arm, grid["cycle_source"])
-    each = peak_only(arm) if arm.drives.has_thermal else arm
-    rows, period = cycle_fastest(each, cycle, cell["payload"], motor=setup.motor,
+    cycle = _cycle(setup.arm, definition.grid)
+    rows, period = cycle_fastest(setup.arm, cycle, cell["payload"], motor=setup.motor,
                                  limits=setup.task.limits, method=cell["method"])  # fmt: skip
     evaluations = sum(f.evaluations for _, f in rows)
     if period is None:
