@@ -245,9 +245,11 @@ def _sampling(loop: Loop) -> object:
 def compiles(law: object, arm: Arm) -> bool:
     """True when the compiled loop runs ``law`` (bound at rest at the arm's neutral pose): its
     form names a law of the compiled module (``_native.LAWS``)."""
-    if _native is None:
-        return False
-    form = law.bind(arm, SetPoint(np.zeros(arm.nv))).form()
+    return _native is not None and _runs(law.bind(arm, SetPoint(np.zeros(arm.nv))).form())
+
+
+def _runs(form: object) -> bool:
+    """A bound law's form that names a law of the compiled module."""
     return isinstance(form, LawForm) and form.kind in _native.LAWS
 
 
@@ -258,7 +260,7 @@ def run(loop: Loop) -> LoopRun:
     law, arm = loop.law, loop.arm
     twin = native_arm(arm)
     form = law.form()
-    if not isinstance(form, LawForm) or form.kind not in _native.LAWS:
+    if not _runs(form):
         raise Unsupported(f"the law {type(law).__name__} runs in the Python loop")
     x, demand, status, message, nfev, nsteps, nrej = _native.simulate(
         twin,

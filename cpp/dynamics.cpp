@@ -54,7 +54,7 @@ struct Dynamics::Impl {
   std::shared_ptr<const Model> bare;
   std::unique_ptr<Data> bare_data;
   pin::Inertia unit;  // the 1 kg payload in the payload joint's frame
-  Eigen::VectorXd phi, tau;
+  Eigen::VectorXd phi;
   std::vector<pin::Motion> w_of;  // bilinear_terms: each body's velocity from w
   // the arm's own model with some mass of the payload (gravity_with), made when first needed
   std::unique_ptr<Model> with;
@@ -277,13 +277,12 @@ void Dynamics::bilinear_terms(const Vec& q, const Vec& v, const Vec& w, const Ve
   const pin::Motion &vj = data.v[j], &wj = d.w_of[j];
   const pin::Force payload =
       d.unit * data.a_gf[j] + 0.5 * (vj.cross(d.unit * wj) + wj.cross(d.unit * vj));
-  d.tau.resize(model.nv);
-  d.tau.setZero();
-  for (pin::JointIndex i = static_cast<pin::JointIndex>(model.njoints) - 1; i > 0; --i) {
-    ForceStep::run(model.joints[i], data.joints[i], ForceStep::ArgsType(data.f[i], d.tau));
-    if (model.parents[i] > 0) data.f[model.parents[i]] += data.liMi[i].act(data.f[i]);
-  }
-  kappa = d.tau + model.armature.cwiseProduct(a);
+  // Pinocchio's own backward pass of RNEA on those forces
+  using Backward = pin::impl::RneaBackwardStep<double, 0, LoopJointsTpl>;
+  data.tau.setZero();
+  for (pin::JointIndex i = static_cast<pin::JointIndex>(model.njoints) - 1; i > 0; --i)
+    Backward::run(model.joints[i], data.joints[i], Backward::ArgsType(model, data));
+  kappa = data.tau + model.armature.cwiseProduct(a);
   d.payload_share(payload);
   phi = d.phi;
 }
