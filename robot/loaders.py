@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 import warnings as _warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
@@ -360,14 +361,28 @@ def _reduced(model: pin.Model, lock: Mapping[str, float], source: str) -> pin.Mo
 
 @functools.lru_cache(maxsize=64)
 def _example_robot_data_paths(name: str) -> tuple[Path, Path]:
-    """The URDF and the model folder that example-robot-data's loader reports for ``name``
-    (the loader builds the robot once; cached per name)."""
+    """The URDF and the model folder that example-robot-data's loader reports for ``name``.
+
+    A loader that keeps ``RobotLoader``'s own constructor builds its paths from its class
+    attributes exactly as that constructor does, without building the robot (which loads
+    every mesh: 0.5-1.7 s, z1 the slowest); one with a constructor of its own is built once.
+    Cached per name."""
     from example_robot_data import robots_loader as rl
 
     if name not in rl.ROBOTS:
         raise RobotNotFound(name, sorted(rl.ROBOTS))
+    loader = rl.ROBOTS[name]
+    if loader.__init__ is rl.RobotLoader.__init__:
+        if not loader.urdf_filename:
+            raise ModelError(f"example-robot-data's {name!r} has no URDF (only SDF)")
+        relative = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
+        try:
+            model_path = loader.model_path or rl.getModelPath(relative)
+        except OSError as exc:
+            raise ModelError(f"example-robot-data cannot load {name!r}: {exc}") from exc
+        return Path(model_path, relative), Path(model_path)
     try:
-        loaded = rl.ROBOTS[name]()
+        loaded = loader()
     except Exception as exc:  # the loader's own failures (missing files, SDF-only robots)
         raise ModelError(f"example-robot-data cannot load {name!r}: {exc}") from exc
     if not getattr(loaded, "df_path", None) or not str(loaded.df_path).endswith(".urdf"):
