@@ -14,7 +14,6 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from adaptive.simulate import MAX_SAMPLES
 from robot import Arm, MotorLimits
@@ -182,6 +181,8 @@ def quintic_capacity(
     lo, hi = motor.bounds(v)
     m_hi = _bounds(result.kappa, result.phi, lo, hi)[1]
     best, best_t, best_j = result.capacity, result.binding_time, result.binding_joint
+    from scipy.optimize import minimize_scalar  # here: its import takes 0.6-0.8 s
+
     step = t[1] - t[0]
     for j in range(arm.nv):
         col = m_hi[:, j]
