@@ -644,9 +644,24 @@ def _refine(mesh: MeshSettings, spline: _Spline, x: np.ndarray, bounds: list, gr
         # instants as collocation points and solve again from here
         if excess.max() <= _REFINE_TOL:
             break
-        order = np.argsort(excess)[-4 * spline.knots :]
-        times = np.unique(np.concatenate((times, grid[order[excess[order] > 0]])))
+        times = np.unique(np.concatenate((times, grid[_worst(excess, spline.knots)])))
     return res, x, motion, iterations, reasons
+
+
+def _worst(excess: np.ndarray, knots: int) -> np.ndarray:
+    """The grid's samples to add as collocation points: each local peak of the excess over
+    the bound (the 4 * knots highest) with its two neighbours, where they exceed it.
+
+    One peak per excursion, bracketed: the 4 * knots largest samples instead (before) were
+    clusters around the highest peaks, thousands of rows that left the others unrefined
+    (Fig. 6's 20-knot mesh then failed, 6.4e-5 N m over after four refinements)."""
+    e = excess
+    inner = np.flatnonzero((e[1:-1] > 0) & (e[1:-1] >= e[:-2]) & (e[1:-1] >= e[2:])) + 1
+    ends = [k for k, n in ((0, 1), (e.size - 1, e.size - 2)) if e.size > 1 and e[k] > max(e[n], 0)]
+    peaks = np.concatenate((inner, np.asarray(ends, dtype=int)))
+    peaks = peaks[np.argsort(e[peaks])][-4 * knots :]
+    near = np.unique(np.clip(np.concatenate((peaks - 1, peaks, peaks + 1)), 0, e.size - 1))
+    return near[e[near] > 0]
 
 
 def _slsqp(problem, limits, x, bounds, max_iterations, tol):
