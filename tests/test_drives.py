@@ -478,14 +478,24 @@ def test_friction_compensation_carries_xarm7_at_the_trajectory_capacity():
     infeasible at zero); sampled at xArm's 250 Hz, the rate bounding its gains, it cannot do
     the task even empty."""
     from payload.methods.registry import run
+    from payload.methods.verdict import Judge
+    from payload.options import ClosedLoopOptions
     from payload.setup import from_options
 
-    base = {"robot": "xarm7", "law": "dcal", "duration": 1.0, "resolution": 0.1}
-    bare = run(from_options(**base), "bisection")
-    comp = run(from_options(**base, compensate_friction=True), "bisection")
+    def carries(setup, payload: float) -> bool:  # the closed loop's verdict at one payload
+        o = setup.options_for(ClosedLoopOptions)
+        judge = Judge(setup.arm, o.controller, setup.task, o.saturate, motor=o.motor,
+                      reference=o.reference, engine=o.engine, sampling=o.sampling)  # fmt: skip
+        return judge(payload).feasible
+
+    # each run is stiff (2.5 s: viscous friction of 2-10 N m s/rad on light links), so the
+    # capacity's bound is one verdict each, not a bisection (the search assumes the verdict
+    # monotone in the payload: the capacity exceeds m exactly when m is carried)
+    base = {"robot": "xarm7", "law": "dcal", "duration": 1.0}
     traj = run(from_options(**base), "trajectory")
-    assert bare.status == "found" and comp.status == "found"
-    assert min(bare.capacity, comp.capacity) > 0.95 * traj.capacity
+    assert traj.status == "found" and traj.capacity > 2.5
+    assert carries(from_options(**base), 0.95 * traj.capacity)
+    assert carries(from_options(**base, compensate_friction=True), 0.95 * traj.capacity)
     sampled = run(from_options(**base, control_rate=250.0), "bisection")
     assert sampled.status == "infeasible_at_zero"
     args = ["--robot", "ur5", "--law", "dcal", "--compensate-friction"]
