@@ -1,5 +1,7 @@
 """The same API on other URDFs: example-robot-data arms, a one-joint arm, an attached payload."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from conftest import assert_rel, one_link_urdf
@@ -153,3 +155,23 @@ def test_sample_forms_equal_the_one_sample_calls(rng):
 
     with pytest.raises(DimensionError, match=r"shape \(N, 6\)"):
         ur5.torques(q[:, :5], v, a)
+
+
+@pytest.mark.parametrize("name", ["ur5", "double_pendulum", "panda"])
+def test_example_robot_data_paths_are_the_loaders_own(name):
+    """The paths taken from a loader's class attributes (without building the robot) are
+    the ones its constructor makes."""
+    from example_robot_data import robots_loader as rl
+
+    from robot.loaders import _example_robot_data_paths
+
+    built = rl.ROBOTS[name]()
+    assert _example_robot_data_paths(name) == (Path(built.df_path), Path(built.model_path))
+
+
+def test_an_sdf_only_robot_says_so():
+    from robot.exceptions import ModelError
+    from robot.loaders import _example_robot_data_paths
+
+    with pytest.raises(ModelError, match="'cassie' has no URDF"):
+        _example_robot_data_paths("cassie")
