@@ -149,6 +149,7 @@ def test_all_table():
     assert float(rows["fig7"][4]) > 0
     assert rows["fig5"][5] == "5.5" and rows["fig6"][5] == "5.0"
     assert rows["fig4"][5:7] == ["5.4", "5.9"]
+    assert rows["fig4"][1:5] == rows["fig5"][1:5]  # Fig. 4 is Fig. 5's task, solved once
     closed, quintic, path, optimal = (float(x) for x in rows["fig5"][1:5])
     assert closed <= quintic <= path <= optimal
 

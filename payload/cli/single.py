@@ -11,9 +11,12 @@ status (:data:`payload.cli.common.EXIT_CODES`).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 from collections.abc import Sequence
+
+import numpy as np
 
 from adaptive.registry import PAPER_LAW
 
@@ -279,7 +282,6 @@ def _cycle_fastest(args: argparse.Namespace, setup: Setup, cycle, method: str) -
 def _main_fastest(args: argparse.Namespace) -> int:
     """``--fastest --payload M``: the shortest duration by each method (module
     :mod:`payload.methods.fastest`)."""
-    import dataclasses
     import time
 
     from ..methods.fastest import Outcome, fastest_path, fastest_trajectory, search_duration
@@ -475,6 +477,17 @@ def _print_table(rows: list[tuple[str, Capacity, float | None]]) -> None:
         )
 
 
+def _physics(scenario) -> tuple:
+    """What a scenario's answers depend on: every field but its name and the paper's words
+    and numbers."""
+    words = ("name", "title", "paper_capacity", "paper_optimal", "note")
+    return tuple(
+        (f.name, np.asarray(getattr(scenario, f.name)).tobytes())
+        for f in dataclasses.fields(scenario)
+        if f.name not in words
+    )
+
+
 def _main_all(args: argparse.Namespace) -> int:
     if any(x is not None for x in (args.urdf, args.mjcf, args.robot)):
         raise PayloadError("--all runs the bundled scenarios of the paper's arm")
@@ -484,13 +497,17 @@ def _main_all(args: argparse.Namespace) -> int:
     scenarios = sorted(load_scenarios().items())
     line = ProgressLine() if not args.json and sys.stderr.isatty() else None
     bar = Tracker(line, len(scenarios) * len(ALL_METHODS), "--all") if line else None
+    solved: dict[tuple, dict] = {}  # Fig. 4 is Fig. 5's task (the paper's two numbers)
     for _, scenario in scenarios:
         setup = _setup(args, scenario, progress=False)  # one line for the whole table
-        results = {}
+        key = _physics(scenario)
+        results = solved.get(key, {})
         for m in ALL_METHODS:
             if bar is not None:
                 bar.update(f"{scenario.name}: {m}")
-            results[m] = run(setup, m)
+            if m not in results:
+                results[m] = run(setup, m)
+        solved[key] = results
         rows.append((scenario, setup, results))
     if bar is not None:
         bar.close()
