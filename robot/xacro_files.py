@@ -38,7 +38,7 @@ TIMEOUT = 30.0
 MAX_OUTPUT = 32 * 1024 * 1024
 """Bytes of URDF an expansion may write."""
 MAX_MEMORY = 2 * 1024**3
-"""Bytes of address space the expanding child may use."""
+"""Bytes of address space the expanding child may map beyond what it was forked with."""
 SUFFIXES = (".xacro",)
 """A description file is expanded when its name ends so (``ur.urdf.xacro``, ``arm.xacro``)."""
 
@@ -198,6 +198,23 @@ def _message(exc: BaseException) -> str:
     return text.splitlines()[0].strip()
 
 
+def _bound_memory(resource) -> None:
+    """Let the child grow by at most MAX_MEMORY beyond the address space it was forked with
+    (a process that imported much, a Jupyter kernel or a test worker, may already map more
+    than MAX_MEMORY: a bound on the total would fail the first allocation)."""
+    try:
+        with open("/proc/self/statm") as statm:
+            mapped = int(statm.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, IndexError):
+        mapped = 0
+    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+    limit = mapped + MAX_MEMORY
+    if hard != resource.RLIM_INFINITY:
+        limit = min(limit, hard)
+    if soft == resource.RLIM_INFINITY or limit < soft:
+        resource.setrlimit(resource.RLIMIT_AS, (limit, hard))
+
+
 def _expand_forked(path: Path, args: dict[str, str], finder: _Finder, timeout: float) -> str:
     """The expansion in a forked child: bounded in time, memory and output."""
     import resource
@@ -211,7 +228,7 @@ def _expand_forked(path: Path, args: dict[str, str], finder: _Finder, timeout: f
         try:
             os.close(read)
             signal.signal(signal.SIGINT, signal.SIG_IGN)
-            resource.setrlimit(resource.RLIMIT_AS, (MAX_MEMORY, resource.RLIM_INFINITY))
+            _bound_memory(resource)
             sys.stderr = sys.stdout = open(os.devnull, "w")  # xacro prints its warnings
             try:
                 data = b"0" + _expand_here(path, args, finder).encode()

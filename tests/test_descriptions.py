@@ -126,6 +126,32 @@ def test_yaml_degrees_and_radians_tags(tmp_path):
     assert arm.provenance.xacro_args == {"mass": "3.5"}
 
 
+def test_a_process_that_maps_much_still_expands(tmp_path):
+    """The child's memory bound is on what it adds: a process already mapping more than
+    the bound (here 3 GB reserved, untouched; a Jupyter kernel, a test worker) expands as
+    any other (the bound on the total failed its first allocation: "more than 2 GB")."""
+    import mmap
+
+    from robot.xacro_files import MAX_MEMORY
+
+    (tmp_path / "a.urdf.xacro").write_text("""<?xml version="1.0"?>
+<robot xmlns:xacro="http://wiki.ros.org/xacro" name="one">
+  <xacro:property name="m" value="2.0"/>
+  <link name="base"/>
+  <joint name="j" type="revolute"><parent link="base"/><child link="l"/><axis xyz="0 -1 0"/>
+    <limit lower="-1" upper="1" effort="10" velocity="2"/></joint>
+  <link name="l"><inertial><origin xyz="0.25 0 0"/><mass value="${m}"/>
+    <inertia ixx="0.01" iyy="0.05" izz="0.05" ixy="0" ixz="0" iyz="0"/></inertial></link>
+</robot>
+""")
+    reserved = mmap.mmap(-1, MAX_MEMORY + 1024**3)
+    try:
+        arm = Arm.from_urdf(tmp_path / "a.urdf.xacro")
+    finally:
+        reserved.close()
+    assert arm.nv == 1
+
+
 @pytest.mark.parametrize(
     "body, why",
     [
