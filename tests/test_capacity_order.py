@@ -97,10 +97,11 @@ def test_path_is_bound_by_holding_at_rest_on_ur5():
 
 
 def test_optimal_names_holding_when_it_binds():
-    setup = from_options(
-        robot="talos_arm", q0=[0.3, 0, -1.0, 0, 0, 0], qf=[1.0, 0.5, -1.5, 0, 0, 0], duration=2
-    )
+    # UR5's default move backwards: a motion carries all the shoulder can hold at rest at
+    # qf, which binds (talos_arm's move showed the same in 4x the time)
+    setup = from_options(robot="ur5", q0=[0.5, 0.5, 0.5, 0, 0, 0], qf=[0.0] * 6, duration=3)
     optimal = run(setup, "optimal")
     assert optimal.status == Status.FOUND
     assert "holding the payload at rest at qf" in optimal.binding.reason
-    assert optimal.binding.time == 2.0
+    assert optimal.binding.time == 3.0
+    assert optimal.capacity == pytest.approx(run(setup, "static").capacity, rel=1e-6)
