@@ -269,13 +269,15 @@ def _perturbed(arm: Arm, seed: int) -> pin.Model:
     return model
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_a_tare_log_cancels_the_models_error(arms, motions, seed):
+@pytest.mark.slow
+@pytest.mark.parametrize("name, seed", [("ur5", 0), ("ur5", 1), ("ur5", 2), ("panda", 0)])
+def test_a_tare_log_cancels_the_models_error(arms, motions, name, seed):
     """Link masses and inertias ±5 % off, Gaz-like friction the model lacks, torque noise:
     against the nominal URDF the loaded log alone misses the mass; with a tare log of the same
-    excitation (shifted by 7.3 ms) the mass is within 1 % and the COG within 3 mm."""
-    arm = arms["ur5"]
-    motion = motions["ur5"]
+    excitation (shifted by 7.3 ms) the mass is within 1 % and the COG within 3 mm. (The
+    issue's ten seeds at 1 % noise on three arms: docs/tare_study.py.)"""
+    arm = arms[name]
+    motion = motions[name]
     t = motion.times(RATE)
     q, v, a = motion.sample(t)
     true = _perturbed(arm, seed)

@@ -113,7 +113,7 @@ def test_optimal_program_obeys_the_velocity_limit(tmp_path):
     failed = optimal_capacity(arm, task, knots=40, solver="slsqp", max_iterations=5)
     assert failed.status == "not_converged" and failed.capacity is None
     assert "SLSQP did not converge: Iteration limit reached" in failed.reasons[0]
-    limited = optimal_capacity(arm, task, knots=30)  # IPOPT: 30 knots converge in 7 s, 20 in 11
+    limited = optimal_capacity(arm, task, knots=30, converge=0)  # IPOPT, one mesh
     assert limited.status == "found" and np.abs(limited.v).max() <= 1.0 + 1e-9
     assert limited.capacity < free.capacity
 
