@@ -8,14 +8,15 @@ import sys
 import numpy as np
 import pinocchio as pin
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from payload.cycle import CycleError, read_cycle
 from payload.methods.cycle_capacity import cycle_capacity
 from payload.methods.registry import run
 from payload.setup import from_options
-from robot import Arm
+from payload.status import Status
+from robot import Arm, Drives
 
 HOME = [0.0, -1.2, 1.5, -1.9, -1.57, 0.0]
 ABOVE = [0.6, -1.0, 1.2, -1.8, -1.57, 0.0]
@@ -473,3 +474,61 @@ def test_the_path_methods_shortest_cycle_carries_its_payload(ur5, tmp_path):
     assert not empty[0].carry and empty[1].method == "path" and empty[1].status == "found"
     quintic = cycle_capacity(ur5, fast, "trajectory")  # the quintic cannot move that fast
     assert quintic.status == "infeasible_at_zero"
+
+
+def _random_cycle(arm, rng, durations=None):
+    """Three joint waypoints from the middle of the ranges; a -> b carrying, b -> c empty,
+    c -> a carrying (durations 2 s unless given)."""
+    from payload.cycle import cycle_from_data
+
+    lower, upper = arm.position_limits
+    lo = np.where(np.isfinite(lower), lower, -np.pi)
+    hi = np.where(np.isfinite(upper), upper, np.pi)
+    points = [lo + (hi - lo) * rng.uniform(0.35, 0.65, arm.nv) for _ in range(3)]
+    durations = [2.0, 2.0, 2.0] if durations is None else durations
+    data = {
+        "waypoint": [{"name": n, "q": p.tolist()} for n, p in zip("abc", points, strict=True)],
+        "segment": [
+            {"from": "a", "to": "b", "duration": durations[0], "carry": True},
+            {"to": "c", "duration": durations[1], "dwell": 0.2},
+            {"to": "a", "duration": durations[2], "carry": True},
+        ],
+    }
+    return data, cycle_from_data(data, arm, "random")
+
+
+@pytest.mark.slow
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.sampled_from(["ur5", "panda", "ur10"]), st.integers(0, 10_000), st.floats(0.2, 0.9))
+def test_the_fastest_cycle_and_its_capacity_are_dual(name, seed, share):
+    """Random joint cycles on three arms (ideal drives): the trajectory capacity of
+    the fastest cycle for m (m below what the cycle carries in 2 s a segment) is m (1e-6
+    relative), bound by a carrying segment, and the fastest cycle for that capacity is the
+    same cycle. (From the other side it need not hold: a quintic's capacity need not fall as
+    T grows, tests/test_fastest.py, so the fastest cycle for the capacity at T can be
+    shorter than T.)"""
+    from payload.cycle import cycle_from_data
+    from payload.methods.cycle_capacity import cycle_fastest
+    from payload.methods.fastest import Outcome
+
+    arm = Arm.from_example_robot_data(name)
+    arm = arm.with_drives(Drives.zero(arm.nv))  # the closed form's case (Panda's URDF damps)
+    rng = np.random.default_rng(seed)
+    data, cycle = _random_cycle(arm, rng)
+    at_two = cycle_capacity(arm, cycle, "trajectory", limits=False)  # every segment in 2 s
+    assume(at_two.status == Status.FOUND and at_two.capacity > 0.05)
+    m = share * at_two.capacity  # carried in 2 s: each segment has a shortest duration
+    rows, period = cycle_fastest(arm, cycle, m, limits=False)
+    assert period is not None and all(f.status == Outcome.FOUND for _, f in rows)
+    shortest = [f.duration * (1 + 1e-9) for _, f in rows]  # just inside each boundary
+    data["segment"] = [{**s, "duration": d} for s, d in zip(data["segment"], shortest,
+                                                             strict=True)]  # fmt: skip
+    fastest = cycle_from_data(data, arm, "fastest")
+    found = cycle_capacity(arm, fastest, "trajectory", limits=False)
+    assert found.status == Status.FOUND
+    assert found.capacity == pytest.approx(m, rel=1e-6)
+    assert found.binding.reason.startswith(("segment 1", "segment 3"))
+    again, _ = cycle_fastest(arm, fastest, found.capacity, limits=False)
+    for (seg, f), (_, g) in zip(rows, again, strict=True):
+        if seg.carry:
+            assert g.duration == pytest.approx(f.duration, rel=1e-6)

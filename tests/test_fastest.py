@@ -75,6 +75,49 @@ def test_a_payload_the_motors_cannot_hold_has_no_duration(tmp_path):
         assert "cannot hold" in found.binding.reason
 
 
+def _window(m, q0, qf):
+    """One link with gravity along the quintic: |J Δ s''/T² + G(q)| <= U per sample, with
+    x = 1/T²: x <= (U - sign(A) G) / |A| everywhere and, where |G| > U and A opposes G,
+    x >= (|G| - U) / |A|; (shortest, longest) T on a dense grid (inf: none)."""
+    tau = np.linspace(0.0, 1.0, 200_001)
+    s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
+    s2 = 60 * tau - 180 * tau**2 + 120 * tau**3
+    q = q0 + (qf - q0) * s
+    weight = (MASS * LENGTH / 2 + m * LENGTH) * 9.81 * np.cos(q)
+    a = (J0 + m * LENGTH**2) * (qf - q0) * s2
+    room = EFFORT - np.sign(a) * weight
+    with np.errstate(divide="ignore", invalid="ignore"):
+        need = np.where(a != 0, np.where(room > 0, np.abs(a) / room, np.inf),
+                        np.where(np.abs(weight) > EFFORT, np.inf, 0.0))  # fmt: skip
+        most = np.where((np.abs(weight) > EFFORT) & (room > 0) & (a != 0),
+                        np.abs(a) / (np.abs(weight) - EFFORT), np.inf)  # fmt: skip
+    return math.sqrt(need.max()), math.sqrt(most.min())
+
+
+def test_a_move_that_needs_speed_to_carry_has_a_longest_duration_too(tmp_path):
+    """One link rising through the horizontal while it decelerates, 1.2 kg: held at both
+    ends, not at the horizontal at rest (12.26 > 10 N m needed), where the deceleration takes
+    part of the weight; so the quintic carries it from 0.850 s (the motor's bound while it
+    accelerates) to 2.231 s only (the closed form on a dense grid), and the capacity falls
+    as the move slows. Through the horizontal at the quintic's middle (no acceleration)
+    nothing takes the weight: no duration (it was 'found', 1e151 s, before)."""
+    heavy = Arm.from_urdf(one_link_urdf(tmp_path, LENGTH, MASS, IZZ, EFFORT), "payload",
+                          gravity=9.81)  # fmt: skip
+    shortest, longest = _window(1.2, -1.6, 0.4)
+    assert 0.8 < shortest < longest < 2.3
+    found = fastest_trajectory(heavy, [-1.6], [0.4], 1.2, limits=False)
+    assert found.status == Outcome.FOUND
+    assert found.duration == pytest.approx(shortest, rel=1e-6)
+    inside = quintic_capacity(heavy, Task([-1.6], [0.4], 0.5 * (shortest + longest),
+                                          limits=False)).capacity  # fmt: skip
+    slower = quintic_capacity(heavy, Task([-1.6], [0.4], longest * 1.2, limits=False)).capacity
+    assert inside >= 1.2 > slower
+    assert _window(1.5, -1.2, 1.2)[0] == math.inf
+    none = fastest_trajectory(heavy, [-1.2], [1.2], 1.5, limits=False)
+    assert none.status == Outcome.INFEASIBLE and none.duration is None
+    assert "no speed along it takes the weight off" in none.binding.reason
+
+
 _ARMS = {}
 
 

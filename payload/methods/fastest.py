@@ -77,12 +77,45 @@ class Fastest:
 def _need(arm: Arm, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, payload: float,
           motor: MotorLimits) -> np.ndarray:  # fmt: skip
     """(N, nv): T² each sample of a unit-time path (q and its τ-derivatives) needs, so
-    that |A / T² + g| <= U with A = τ(q, dq, ddq) - g(q): A / (U - sign(A) g)."""
+    that |A / T² + g| <= U with A = τ(q, dq, ddq) - g(q): A / (U - sign(A) g); inf where no
+    T does it (gravity alone beyond U and the motion's own torque adding to it, or none)."""
+    return _squares(arm, q, dq, ddq, payload, motor)[0]
+
+
+def _squares(arm: Arm, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, payload: float,
+             motor: MotorLimits) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """(need, most), each (N, nv): the bounds T² >= need and T² <= most of each sample.
+
+    With x = 1 / T², |A x + g| <= U is an interval of x: x <= (U - sign(A) g) / |A|, and,
+    where gravity alone exceeds the motor (|g| > U) and A opposes it, x >= (|g| - U) / |A|:
+    there the motion must be fast enough for its own torque to carry part of the weight."""
     g = arm.torques(q, np.zeros_like(q), np.zeros_like(q), payload)
     a = arm.torques(q, dq, ddq, payload) - g
-    room = motor.stall - np.sign(a) * g
+    stall = np.broadcast_to(motor.stall, g.shape)
+    room = stall - np.sign(a) * g
+    moving = np.abs(a) > 0
+    over = np.abs(g) > stall
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(np.abs(a) > 0, np.abs(a) / np.maximum(room, 1e-300), 0.0)
+        need = np.where(moving & (room > 0), np.abs(a) / room, np.inf)
+        need = np.where(moving, need, np.where(over, np.inf, 0.0))
+        most = np.where(moving & over & (room > 0), np.abs(a) / (np.abs(g) - stall), np.inf)
+    return need, most
+
+
+def _unreachable(names, tau, need, most, payload: float, what: str) -> Binding | None:
+    """Why no duration carries ``payload`` on these samples (None if one does)."""
+    k, i = np.unravel_index(np.argmax(need), need.shape)
+    if not np.isfinite(need[k, i]):
+        return Binding(names[i], None, f"the motors cannot hold {payload:g} kg at s = "
+                       f"{tau[k]:.3f} of {what}, and no speed along it takes the weight off "
+                       "them there: no duration does it", BindingKind.HOLDING)  # fmt: skip
+    c, j = np.unravel_index(np.argmin(most), most.shape)
+    if float(need[k, i]) > float(most[c, j]):
+        return Binding(names[j], None, f"no duration carries {payload:g} kg on {what}: under "
+                       f"{math.sqrt(float(need[k, i])):.4g} s joint {names[i]}'s motor cannot "
+                       f"drive it, over {math.sqrt(float(most[c, j])):.4g} s joint {names[j]}'s "
+                       f"cannot hold it at s = {tau[c]:.3f}", BindingKind.HOLDING)  # fmt: skip
+    return None
 
 
 def fastest_trajectory(
@@ -113,7 +146,11 @@ def fastest_trajectory(
     def bound(t: np.ndarray) -> np.ndarray:
         return _need(arm, *unit.sample(t), payload, motor)
 
-    need = bound(tau)
+    need, most = _squares(arm, *unit.sample(tau), payload, motor)
+    unreachable = _unreachable(names, tau, need, most, payload, "the quintic")
+    if unreachable is not None:
+        return Fastest("trajectory", payload, Outcome.INFEASIBLE, None, unreachable,
+                       time.perf_counter() - start, SAMPLES)  # fmt: skip
     k, i = np.unravel_index(np.argmax(need), need.shape)
     best = float(need[k, i])
     h = 1.0 / (SAMPLES - 1)
@@ -123,6 +160,11 @@ def fastest_trajectory(
                                 method="bounded", options={"xatol": 1e-12})  # fmt: skip
         if -found.fun > best:
             best, k, i = float(-found.fun), kk, ii
+    if not best <= float(most.min()):  # between the samples: beyond what they allow
+        need[k, i] = best
+        unreachable = _unreachable(names, tau, need, most, payload, "the quintic")
+        return Fastest("trajectory", payload, Outcome.INFEASIBLE, None, unreachable,
+                       time.perf_counter() - start, SAMPLES)  # fmt: skip
     duration = math.sqrt(best)
     joint, where, reason = names[i], float(tau[k]), "the motor bound along the quintic"
     kind = BindingKind.MOTOR
@@ -172,15 +214,11 @@ def fastest_samples(arm: Arm, tau: np.ndarray, q: np.ndarray, dq: np.ndarray,
                                Binding(None, None, "the motor bound along the path (with the "
                                        "drives)", BindingKind.MOTOR),
                                lambda: calls[0], tolerance=1e-9)  # fmt: skip
-    g = arm.torques(q, np.zeros_like(q), np.zeros_like(q), payload)
-    if np.any(np.abs(g) > motor.stall * (1 + 1e-12)):
-        k, i = np.unravel_index(np.argmax(np.abs(g) / motor.stall), g.shape)
-        return Fastest(method, payload, Outcome.INFEASIBLE, None,
-                       Binding(names[i], None, f"the motors cannot hold {payload:g} kg at "
-                               f"s = {tau[k]:.3f} of the path: no duration does it",
-                               BindingKind.HOLDING),
-                       time.perf_counter() - start)  # fmt: skip
-    need = _need(arm, q, dq, ddq, payload, motor)
+    need, most = _squares(arm, q, dq, ddq, payload, motor)
+    unreachable = _unreachable(names, tau, need, most, payload, "the path")
+    if unreachable is not None:
+        return Fastest(method, payload, Outcome.INFEASIBLE, None, unreachable,
+                       time.perf_counter() - start, int(tau.size))  # fmt: skip
     k, i = np.unravel_index(np.argmax(need), need.shape)
     duration = math.sqrt(float(need[k, i]))
     joint, where, reason = names[i], float(tau[k]), "the motor bound along the path"
