@@ -676,11 +676,14 @@ class Arm(TwinParameters):
     # ------------------------------------------------------------------ checks
     def check_q(self, q: object, name: str = "q") -> np.ndarray:
         """``q`` as a float array of length nq, else :class:`DimensionError`."""
-        return _checks.vector(name, q, self.nq, f"nq of {self.name}: {', '.join(self.joint_names)}")
+        return _checks.vector(name, q, self.nq, lambda: f"nq of {self.name}: {self._listed()}")
 
     def check_v(self, v: object, name: str = "v") -> np.ndarray:
         """``v`` as a float array of length nv, else :class:`DimensionError`."""
-        return _checks.vector(name, v, self.nv, f"nv of {self.name}: {', '.join(self.joint_names)}")
+        return _checks.vector(name, v, self.nv, lambda: f"nv of {self.name}: {self._listed()}")
+
+    def _listed(self) -> str:
+        return ", ".join(self.joint_names)
 
     def _with_payload(self, payload: object) -> tuple[pin.Model, pin.Data]:
         """(model, data) carrying this call's payload (:class:`robot.loaded.LoadedModel`)."""

@@ -25,21 +25,28 @@ def _floats(name: str, value: object, what: str) -> np.ndarray:
         raise DimensionError(f"{name} must be {what}, got {value!r}") from exc
 
 
-def vector(name: str, value: object, size: int, what: str = "") -> np.ndarray:
+def vector(name: str, value: object, size: int, what: str | Callable[[], str] = "") -> np.ndarray:
     """Return ``value`` as a float array of length ``size`` or raise :class:`DimensionError`.
 
     A scalar is not broadcast: a state of the wrong length is a mistake worth reporting.
+    ``what`` (or a function giving it, called only for the message) says what the length
+    is. Called on every state of a simulation: a float array of the right shape takes the
+    shortest path.
     """
-    arr = _floats(name, value, f"an array of {size} numbers")
-    if arr.ndim == 0 and size == 1:
-        arr = arr.reshape(1)
-    if arr.shape != (size,):
-        extra = f" ({what})" if what else ""
-        shown = value.tolist() if isinstance(value, np.ndarray) else value
-        raise DimensionError(
-            f"{name} has shape {arr.shape}, expected ({size},){extra}; got {shown!r}"
-        )
-    if not np.all(np.isfinite(arr)):
+    if isinstance(value, np.ndarray) and value.dtype == np.float64 and value.shape == (size,):
+        arr = value
+    else:
+        arr = _floats(name, value, f"an array of {size} numbers")
+        if arr.ndim == 0 and size == 1:
+            arr = arr.reshape(1)
+        if arr.shape != (size,):
+            said = what() if callable(what) else what
+            extra = f" ({said})" if said else ""
+            shown = value.tolist() if isinstance(value, np.ndarray) else value
+            raise DimensionError(
+                f"{name} has shape {arr.shape}, expected ({size},){extra}; got {shown!r}"
+            )
+    if not np.isfinite(arr).all():
         raise DimensionError(f"{name} must be finite, got {arr.tolist()}")
     return arr
 

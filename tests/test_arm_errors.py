@@ -78,8 +78,19 @@ def test_unknown_example_robot():
     ],
 )
 def test_wrong_length(paper_arm, call):
-    with pytest.raises(DimensionError, match="expected \\(2,\\)"):
+    with pytest.raises(DimensionError, match=r"expected \(2,\) \(n[qv] of two_link_payload: "
+                       r"joint1, joint2\)"):  # fmt: skip
         call(paper_arm)
+
+
+def test_an_integer_or_listed_state_is_taken_and_a_float_array_as_it_is(paper_arm):
+    """The checks' shortest path (a float64 array of the right length, every simulation
+    step) and the others give the same torque; a non-finite array is refused on both."""
+    q = np.array([0.3, 0.4])
+    expected = paper_arm.inverse_dynamics(q, np.zeros(2), np.zeros(2))
+    assert np.array_equal(paper_arm.inverse_dynamics([0.3, 0.4], [0, 0], [0, 0]), expected)
+    with pytest.raises(DimensionError, match="finite"):
+        paper_arm.inverse_dynamics(np.array([0.3, np.inf]), np.zeros(2), np.zeros(2))
 
 
 def test_non_finite_state(paper_arm):
