@@ -221,14 +221,40 @@ def resolve_mesh(
     return path
 
 
+def _is_mjcf(arm: Arm) -> bool:
+    return arm.urdf_xml is None and arm.provenance.actuators is not None
+
+
+def _mjcf_mesh_files(path: Path) -> list[str]:
+    """The MJCF's mesh files as its compiler finds them: ``meshdir`` (else ``assetdir``)
+    joined to each ``<mesh file>``, relative to the file's folder."""
+    from .mjcf import read_mjcf
+
+    root = read_mjcf(path)
+    compiler = root.find("compiler")
+    folder = ""
+    if compiler is not None:
+        folder = compiler.get("meshdir") or compiler.get("assetdir") or ""
+    return [
+        str(Path(folder) / m.get("file", "")) if folder else m.get("file", "")
+        for asset in root.iter("asset")
+        for m in asset.iter("mesh")
+        if m.get("file")
+    ]
+
+
 def check_recordable(arm: Arm, *, meshes_anywhere: bool = False) -> None:
     """Raise :class:`RobotError` (or :class:`ViewerUnavailable`) unless :func:`record_html`
     can draw this arm: meshcat is installed, every mesh is found within its package (or the
-    URDF's folder; anywhere with ``meshes_anywhere``, :func:`resolve_mesh`)."""
+    URDF's or MJCF's folder; anywhere with ``meshes_anywhere``, :func:`resolve_mesh`)."""
     _meshcat()
+    base = Path(arm.source).parent if arm.source else None
+    if _is_mjcf(arm):
+        for uri in _mjcf_mesh_files(Path(arm.source)):
+            resolve_mesh(uri, (), base, anywhere=meshes_anywhere)
+        return
     if arm.urdf_xml is None:
         raise RobotError("this arm was not built from a URDF: no visual geometry to record")
-    base = Path(arm.source).parent if arm.source else None
     for uri in _mesh_files(arm):
         resolve_mesh(uri, arm.package_dirs, base, anywhere=meshes_anywhere)
 
@@ -236,11 +262,32 @@ def check_recordable(arm: Arm, *, meshes_anywhere: bool = False) -> None:
 def _visual_model(arm: Arm, meshes_anywhere: bool = False) -> pin.GeometryModel:
     check_recordable(arm, meshes_anywhere=meshes_anywhere)
     try:
+        if _is_mjcf(arm):
+            return _mjcf_visual_model(arm)
         return pin.buildGeomFromUrdfString(
             arm.model, arm.urdf_xml, pin.GeometryType.VISUAL, package_dirs=arm.package_dirs
         )
     except (RuntimeError, ValueError) as exc:
         raise RobotError(f"cannot load the visual geometry of {arm.source}: {exc}") from exc
+
+
+def _mjcf_visual_model(arm: Arm) -> pin.GeometryModel:
+    """The MJCF's geoms (Pinocchio's ``buildGeomFromMJCF``) on the model it was read as,
+    reduced as the arm's was (its locked joints at their values)."""
+    path = str(Path(arm.source).resolve())
+    full = pin.buildModelFromMJCF(path)
+    visual = pin.buildGeomFromMJCF(full, path, pin.GeometryType.VISUAL)
+    locked = arm.locked
+    if not locked:
+        return visual
+    q_ref = pin.neutral(full)
+    ids = []
+    for name, value in locked.items():
+        j = full.getJointId(name)
+        q_ref[full.joints[j].idx_q] = float(value)
+        ids.append(j)
+    _, reduced = pin.buildReducedModel(full, visual, sorted(ids), q_ref)
+    return reduced
 
 
 MAX_FACES = 20000

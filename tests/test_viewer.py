@@ -280,3 +280,72 @@ def test_the_cli_refuses_before_computing(tmp_path):
     )  # fmt: skip
     assert run.returncode == 2 and "leaves the URDF's folder" in run.stderr
     assert "--meshes-anywhere" in run.stderr and not (tmp_path / "out").exists()
+
+
+_CUBE = "v 0 0 0\nv 0.1 0 0\nv 0.1 0.1 0\nv 0 0.1 0\nv 0 0 0.1\nv 0.1 0 0.1\nv 0.1 0.1 0.1\n" \
+    "v 0 0.1 0.1\nf 1 2 3\nf 1 3 4\nf 5 6 7\nf 5 7 8\nf 1 2 6\nf 1 6 5\nf 2 3 7\nf 2 7 6\n" \
+    "f 3 4 8\nf 3 8 7\nf 4 1 5\nf 4 5 8\n"  # fmt: skip
+
+
+def _mjcf_arm(tmp_path, meshdir="assets", extra_joint=False):
+    """Two links: a capsule and an OBJ cube (in ``meshdir``), a site at the tip; with
+    ``extra_joint`` a third joint (locked by the test)."""
+    (tmp_path / "assets").mkdir(exist_ok=True)
+    (tmp_path / "assets" / "cube.obj").write_text(_CUBE)
+    third = ('<body name="link3" pos="0.3 0 0"><joint name="j3" type="hinge" axis="0 1 0" '
+             'range="-1 1"/><inertial pos="0.05 0 0" mass="0.3" diaginertia="0.001 0.002 '
+             '0.002"/><geom type="sphere" size="0.04"/></body>') if extra_joint else ""  # fmt: skip
+    motor3 = '<motor joint="j3" ctrlrange="-1 1" gear="5"/>' if extra_joint else ""
+    (tmp_path / "arm.xml").write_text(f"""<mujoco model="meshy">
+  <compiler angle="radian" meshdir="{meshdir}"/>
+  <asset><mesh name="cube" file="cube.obj"/></asset>
+  <worldbody>
+    <body name="link1" pos="0 0 0.1">
+      <joint name="j1" type="hinge" axis="0 1 0" range="-2 2" damping="0.1"/>
+      <inertial pos="0.2 0 0" mass="2" diaginertia="0.01 0.05 0.05"/>
+      <geom type="capsule" fromto="0 0 0 0.4 0 0" size="0.03"/>
+      <body name="link2" pos="0.4 0 0">
+        <joint name="j2" type="hinge" axis="0 1 0" range="-2 2"/>
+        <inertial pos="0.15 0 0" mass="1" diaginertia="0.005 0.02 0.02"/>
+        <geom type="mesh" mesh="cube"/>
+        <site name="tip" pos="0.3 0 0"/>{third}
+      </body>
+    </body>
+  </worldbody>
+  <actuator><motor joint="j1" ctrlrange="-1 1" gear="30"/>
+    <motor joint="j2" ctrlrange="-1 1" gear="12"/>{motor3}</actuator>
+</mujoco>
+""")
+    return tmp_path / "arm.xml"
+
+
+@pytest.mark.parametrize("locked", [False, True])
+def test_an_mjcf_arm_is_recorded_with_its_geoms(tmp_path, locked):
+    """An MJCF model's geoms (a capsule, an OBJ mesh from the compiler's meshdir; with a
+    locked third joint, its sphere on the reduced model) drawn as a URDF's visuals are, and
+    moving with the joints."""
+    path = _mjcf_arm(tmp_path, extra_joint=locked)
+    arm = Arm.from_mjcf(path, "tip", lock={"j3": 0.5} if locked else {})
+    assert arm.nv == 2
+    t = np.linspace(0.0, 1.0, 31)
+    q = np.stack([np.linspace(0.0, 1.0, 31), np.linspace(0.0, -0.5, 31)], axis=1)
+    rec = record_html(arm, t, q, tmp_path / "mjcf.html", payload=1.0)
+    objects = [c for c in commands(rec.path.read_text()) if c["type"] == "set_object"]
+    visuals = sorted(c["path"].rsplit("/", 1)[-1] for c in objects if "visuals" in c["path"])
+    expected = ["link1Geom_0", "link2Geom_0"] + (["link3Geom_0"] if locked else [])
+    assert visuals == expected
+    assert rec.frames == 31
+
+
+def test_an_mjcf_mesh_outside_its_folder_is_refused(tmp_path):
+    from robot.viewer import check_recordable
+
+    inner = tmp_path / "model"
+    inner.mkdir()
+    path = _mjcf_arm(inner, meshdir="../assets_out")
+    (tmp_path / "assets_out").mkdir()
+    (tmp_path / "assets_out" / "cube.obj").write_text(_CUBE)
+    arm = Arm.from_mjcf(path, "tip")
+    with pytest.raises(RobotError, match="leaves the URDF's folder"):
+        check_recordable(arm)
+    check_recordable(arm, meshes_anywhere=True)
