@@ -532,3 +532,35 @@ def test_the_fastest_cycle_and_its_capacity_are_dual(name, seed, share):
     for (seg, f), (_, g) in zip(rows, again, strict=True):
         if seg.carry:
             assert g.duration == pytest.approx(f.duration, rel=1e-6)
+
+
+def test_the_cycles_motion_at_its_capacity_touches_a_bound_and_rests_in_its_dwells(ur5, tmp_path):
+    """The pick cycle at its trajectory capacity, end to end: as long as the cycle, at rest
+    through each dwell, within the motors everywhere and at a bound (to 1e-6 of the stall
+    torque) on the binding segment; --out writes it as result.json and cycle.png, the JSON
+    the same as --json's."""
+    from payload.cli import main
+    from payload.cycle_motion import cycle_motion
+
+    path = _file(tmp_path, PICK_CYCLE)
+    cycle = read_cycle(path, ur5)
+    found = cycle_capacity(ur5, cycle, "trajectory")
+    motion = cycle_motion(found.rows, found.capacity)
+    assert motion.t[-1] == pytest.approx(cycle.period, abs=1e-12)
+    assert np.all(np.diff(motion.t) >= 0)  # a waypoint twice: the torque jumps at a pick
+    _, end, seg = motion.spans[1]  # the linear descent, then 0.3 s at rest at the pick
+    resting = (motion.t > end) & (motion.t < end + seg.dwell)
+    assert resting.any() and np.all(motion.v[resting] == 0.0)
+    use = np.abs(motion.tau) / ur5.effort_limit
+    assert use.max() <= 1.0 + 1e-6
+    index = int(found.binding.reason.split(":")[0].split()[-1]) - 1  # "segment 4: ..."
+    b0, b1, _ = motion.spans[index]
+    inside = (motion.t >= b0) & (motion.t <= b1)
+    assert use[inside].max() == pytest.approx(1.0, abs=1e-6)
+    args = ["--robot", "ur5", "--cycle", str(path)]
+    assert main([*args, "--out", str(tmp_path / "set")]) == 0
+    assert (tmp_path / "set" / "cycle.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    written = json.loads((tmp_path / "set" / "result.json").read_text())
+    assert main([*args, "--json"]) == 0
+    assert written["result"]["capacity"] == found.capacity
+    assert written["period"] == cycle.period

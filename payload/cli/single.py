@@ -89,22 +89,28 @@ def _main_cycle(args: argparse.Namespace) -> int:
              if getattr(args, f, None)]  # fmt: skip
     if given:
         raise PayloadError(f"--cycle gives the motion; --{given[0]} is for a single move")
-    if args.out is not None:
-        raise PayloadError("--cycle prints a table; --out writes one move's result set")
     method = "trajectory" if args.method == "bisection" else args.method
     name = scenario_name(args)
     setup = _setup(args, None if name is None else get_scenario(name))
     cycle = read_cycle(args.cycle, setup.arm)
     if args.fastest or args.payload is not None:
+        if args.out is not None:
+            raise PayloadError("--out writes a cycle's capacity set; not with --fastest/--payload")
         return _cycle_fastest(args, setup, cycle, method)
+    out = ResultSet(args.out) if args.out is not None else None
+    if out is not None:
+        out.check()
     found = cycle_capacity(
         setup.arm, cycle, method, motor=setup.motor, limits=setup.task.limits,
         resolution=setup.search.resolution,
     )  # fmt: skip
     code = EXIT_CODES[found.status]
+    data = {"status": found.status.value, "cycle": str(args.cycle), "period": cycle.period,
+            "result": found.to_dict()}  # fmt: skip
+    if out is not None:
+        _cycle_set(out, data, setup, found)
     if args.json:
-        print(to_json({"status": found.status.value, "cycle": str(args.cycle),
-                       "period": cycle.period, "result": found.to_dict()}))  # fmt: skip
+        print(to_json(data))
         return code
     print(f"{setup.arm.name}: cycle {args.cycle} ({len(cycle.segments)} segments, "
           f"{cycle.period:g} s a cycle); method {method}")  # fmt: skip
@@ -119,6 +125,32 @@ def _main_cycle(args: argparse.Namespace) -> int:
     else:
         print(f"max-payload: {found.status.label}: {found.binding.reason}", file=sys.stderr)
     return code
+
+
+def _cycle_set(out: ResultSet, data: dict, setup: Setup, found) -> None:
+    """``--cycle F --out DIR``: result.json and, by the trajectory method with an answer,
+    cycle.png (the cycle's motion at its capacity, the segments marked); one set, in place
+    in one step."""
+    import matplotlib
+
+    matplotlib.use("Agg")  # a command, not a notebook: no display
+    from ..cycle_motion import cycle_motion, plot_cycle
+    from ..plots import save_figure
+
+    drawn = (
+        found.method == "trajectory" and found.status.is_answer and math.isfinite(found.capacity)
+    )
+    with out:
+        assert out.path is not None
+        save_json(data, out.path / "result.json")
+        if drawn:
+            motion = cycle_motion(found.rows, found.capacity)
+            title = f"{setup.arm.name}: cycle at {found.capacity:.2f} kg ({found.binding.reason})"
+            save_figure(plot_cycle(motion, setup.arm, setup.motor, title[:120]),
+                        out.path / "cycle.png")  # fmt: skip
+    if not drawn:
+        print("max-payload: note: no cycle.png: the cycle's motion is drawn from the trajectory "
+              "method's answer", file=sys.stderr)  # fmt: skip
 
 
 SIDE_BY_SIDE = ("bisection", "trajectory", "path", "static", "optimal")
