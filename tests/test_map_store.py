@@ -170,6 +170,7 @@ def test_a_worker_copies_the_urdf_into_a_private_folder(tmp_path):
     )
     assert (os.stat(folder).st_mode & 0o777) == 0o700
     assert not os.path.islink(arm.source) and open(arm.source, "rb").read() == data
+    assert cells.arm_for(definition, data) is arm  # built once per process and thread
 
 
 @pytest.mark.slow

@@ -28,7 +28,7 @@ from ..methods.registry import run
 from ..scenarios import get_scenario
 from ..setup import Setup, from_options, make_arm
 from ..specs import ARM_FIELDS, ArmSpec
-from .definition import MapDefinition
+from .definition import MapDefinition, described_file
 
 _ARMS: dict[tuple[int, str], Arm] = {}
 _LOCK = threading.Lock()
@@ -38,8 +38,7 @@ def arm_for(definition: MapDefinition, urdf_text: bytes | None = None) -> Arm:
     """The map's arm, built once per process and thread (a Pinocchio ``Data`` is not shared
     between threads). A URDF or MJCF file missing on this machine (a remote worker), or
     changed since the map was defined, is written from ``urdf_text`` (its bytes) into this
-    process's own temporary folder first (:func:`_private_copy`; an MJCF that includes other
-    files or meshes by relative path needs its folder on the worker too)."""
+    process's own temporary folder first (:func:`_private_copy`)."""
     args = {k: definition.arguments.get(k) for k in ARM_FIELDS if k in definition.arguments}
     scenario = definition.arguments.get("scenario")
     described = json.dumps([scenario, args, definition.source_sha256], sort_keys=True)
@@ -48,13 +47,12 @@ def arm_for(definition: MapDefinition, urdf_text: bytes | None = None) -> Arm:
         arm = _ARMS.get(key)
     if arm is not None:
         return arm
-    key = "urdf" if args.get("urdf") is not None else "mjcf"
-    described_path = args.get(key)
-    if described_path is not None and urdf_text is not None:
-        path = Path(described_path)
+    source = described_file(args)
+    if source is not None and urdf_text is not None:
+        name, path = source[0], Path(source[1])
         digest = _sha256(urdf_text)
         if not (path.is_file() and _sha256(path.read_bytes()) == digest):
-            args[key] = str(_private_copy(urdf_text, digest, path.name))
+            args[name] = str(_private_copy(urdf_text, digest, path.name))
     arm = make_arm(get_scenario(scenario) if scenario else None, ArmSpec(**args))
     with _LOCK:
         _ARMS[key] = arm

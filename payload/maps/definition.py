@@ -29,6 +29,18 @@ from ..exceptions import PayloadError
 AXES = {"x": 0, "y": 1, "z": 2}
 MAX_CELLS = 1_000_000
 """The most cells one map may have."""
+DESCRIPTIONS = ("urdf", "mjcf")
+"""The arguments that name a description file: its bytes are hashed into the definition
+and sent to the workers."""
+
+
+def described_file(arguments: dict) -> tuple[str, str] | None:
+    """``(key, path)`` of the description file a map's arguments name, or None (a bundled
+    or example-robot-data arm)."""
+    for key in DESCRIPTIONS:
+        if arguments.get(key) is not None:
+            return key, str(arguments[key])
+    return None
 
 
 @dataclass(frozen=True)

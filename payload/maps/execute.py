@@ -33,7 +33,7 @@ from pathlib import Path
 from ..exceptions import MapInterrupted, PayloadError, StoreWarning
 from . import local
 from .cells import arm_for, base_record, compute_batch
-from .definition import MapDefinition
+from .definition import MapDefinition, described_file
 from .progress import MapProgress
 from .result import MapResult
 from .store import MapStore
@@ -162,10 +162,10 @@ def run_map(
 def _description(definition: MapDefinition) -> bytes | None:
     """The map's URDF or MJCF file as bytes (sent to the workers: a worker may not have the
     file), checked against the hash the definition holds; None for a bundled arm."""
-    key = "urdf" if "urdf" in definition.arguments else "mjcf"
-    path = definition.arguments.get(key)
-    if path is None:
+    described = described_file(definition.arguments)
+    if described is None:
         return None
+    key, path = described
     text = Path(path).read_bytes()
     now = hashlib.sha256(text).hexdigest()
     if now != definition.source_sha256:

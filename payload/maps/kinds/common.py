@@ -13,7 +13,7 @@ from ...exceptions import PayloadError
 from ...methods.registry import METHODS, get_method
 from ...scenarios import DEFAULT_SCENARIO, Scenario, get_scenario
 from ...setup import Setup, from_options
-from ..definition import MapDefinition, parse_range
+from ..definition import MapDefinition, described_file, parse_range
 from ..execute import run_map
 from ..result import MapResult
 
@@ -38,12 +38,11 @@ def base(arguments: dict) -> tuple[dict, Setup, str | None]:
                            "(its capacity: max-payload --trajectory FILE)")  # fmt: skip
     setup = from_options(get_scenario(scenario) if scenario else None, **args)
     text = None
-    if "urdf" in args:
-        args["urdf"] = str(Path(args["urdf"]).resolve())
-        text = Path(args["urdf"]).read_bytes()  # its bytes: hashed and sent as they are
-    if "mjcf" in args:  # its bytes hashed and sent, as a URDF's (a worker may not have it)
-        args["mjcf"] = str(Path(args["mjcf"]).resolve())
-        text = Path(args["mjcf"]).read_bytes()
+    described = described_file(args)
+    if described is not None:  # its bytes hashed and sent as they are (a worker may not have it)
+        key, path = described
+        args[key] = str(Path(path).resolve())
+        text = Path(args[key]).read_bytes()
     json_args = {"scenario": scenario, **{k: _plain(v) for k, v in args.items()}}
     return json_args, setup, text
 
