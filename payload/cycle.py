@@ -158,15 +158,11 @@ def read_cycle(path: str | Path, arm: Arm) -> Cycle:
 def cycle_from_text(text: str, arm: Arm, source: str) -> Cycle:
     """The cycle of a file's TOML ``text`` (a map sends the text, not the file), checked as
     :func:`read_cycle` checks it; ``source`` names it in the errors."""
-    import tomllib
+    from robot.files import parse_toml
 
     if len(text.encode()) > MAX_FILE_BYTES:
         raise CycleError(f"cycle {source}: more than the {MAX_FILE_BYTES} bytes accepted")
-    try:
-        data = tomllib.loads(text)
-    except (tomllib.TOMLDecodeError, RecursionError) as exc:
-        raise CycleError(f"cycle {source}: not TOML ({exc})") from None
-    return cycle_from_data(data, arm, source)
+    return cycle_from_data(parse_toml(text, source, "cycle", CycleError), arm, source)
 
 
 def cycle_from_data(data: dict, arm: Arm, source: str) -> Cycle:

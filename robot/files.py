@@ -72,12 +72,17 @@ def read_text_bounded(path: str | Path, limit: int, what: str, error: type[Excep
 def read_toml_bounded(path: str | Path, limit: int, what: str, error: type[Exception]) -> dict:
     """A TOML file read as :func:`read_text_bounded` reads it, parsed; ``error`` naming
     ``what`` and the path for text that is not TOML or is nested too deeply to parse."""
+    return parse_toml(read_text_bounded(path, limit, what, error), path, what, error)
+
+
+def parse_toml(text: str, source: str | Path, what: str, error: type[Exception]) -> dict:
+    """TOML ``text`` parsed, else ``error`` naming ``what`` and ``source``: not TOML, or
+    nested too deeply to parse."""
     import tomllib
 
-    text = read_text_bounded(path, limit, what, error)
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise error(f"{what} {path}: not TOML ({exc})") from None
+        raise error(f"{what} {source}: not TOML ({exc})") from None
     except RecursionError:
-        raise error(f"{what} {path}: nested too deeply to be a {what}") from None
+        raise error(f"{what} {source}: nested too deeply to be a {what}") from None
