@@ -76,6 +76,16 @@ class SimulationResult:
     motor: MotorLimits | None = field(default=None, repr=False, compare=False)
     engine: str = "python"
     """Which loop ran: ``"compiled"`` or ``"python"``."""
+    z: np.ndarray | None = field(default=None, repr=False, compare=False)
+    """(N, nz) the law's own state (its estimate's and filters'), as the loop integrates
+    it; ``state`` of the last sample starts a run where this one ended
+    (:meth:`Prepared.run`)."""
+
+    @property
+    def state(self) -> np.ndarray:
+        """The closed loop's state at the last sample: (q, q̇, the law's state)."""
+        z = np.zeros(0) if self.z is None else self.z[-1]
+        return np.concatenate((self.q[-1], self.v[-1], z))
 
     @property
     def completed(self) -> bool:
@@ -197,12 +207,17 @@ class Prepared:
     def __init__(self, loop: Loop, choice: EngineChoice, saturate: bool, motor) -> None:
         self.loop, self.choice, self.saturate, self.motor = loop, choice, saturate, motor
 
-    def run(self, payload: float, start: float | None = None) -> SimulationResult:
-        """The run with ``payload`` kg."""
+    def run(self, payload: float, start: float | None = None, *,
+            state: object = None) -> SimulationResult:  # fmt: skip
+        """The run with ``payload`` kg; ``state``: where it starts (q, q̇ and the law's
+        state, as :attr:`SimulationResult.state` gives them: a run continuing another, a
+        cycle's next segment with its estimate carried over), default the prepared start."""
         start = time.perf_counter() if start is None else start
         loop = self.loop
         if payload != loop.payload:
             loop = dataclasses.replace(loop, payload=payload_mass(payload))
+        if state is not None:
+            loop = dataclasses.replace(loop, x0=self._state(state))
         chosen, _ = resolve(loop.arm, self.choice)
         try:
             run = chosen.run(loop)
@@ -211,6 +226,16 @@ class Prepared:
                 raise
             chosen, run = PYTHON, PYTHON.run(loop)
         return _result(loop, run, chosen.name, self.saturate, self.motor, start)
+
+    def _state(self, state: object) -> np.ndarray:
+        x0 = self.loop.x0
+        x = np.asarray(state, dtype=float)
+        if x.shape != x0.shape or not np.all(np.isfinite(x)):
+            raise SimulationError(
+                f"state must be {x0.size} finite numbers (q, q̇ and the law's state), got "
+                f"shape {x.shape}" + ("" if x.shape != x0.shape else " with a non-finite one")
+            )
+        return x
 
 
 def prepare(
@@ -316,4 +341,5 @@ def _result(loop: Loop, run, engine: str, saturate: bool, motor, start: float) -
         reference=loop.reference,
         motor=motor,
         engine=engine,
+        z=z,
     )

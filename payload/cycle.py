@@ -32,8 +32,8 @@ own (its duration depends on the payload): the capacity question refuses it.
 The capacity of a cycle is the smallest over its carrying segments, the binding segment
 named; each segment's capacity is a method's for that segment alone (trajectory exactly,
 path with the segment's geometric path and its time-optimal timing, static as holding at its
-ends). The closed loop along a whole cycle (the estimate carried from segment to segment)
-is not built.
+ends). The closed loop runs the whole cycle in one go, the estimate carried from segment
+to segment (``--method bisection``: :mod:`payload.methods.cycle_loop`).
 """
 
 from __future__ import annotations

@@ -58,6 +58,17 @@ def cycle_motion(rows, payload: float, dwell_dt: float = 1e-2) -> CycleMotion:
                        np.concatenate(taus), float(payload), tuple(spans))  # fmt: skip
 
 
+def loop_motion(run, cycle, payload: float) -> CycleMotion:
+    """The closed loop's run along ``cycle`` at ``payload`` kg (an
+    :class:`adaptive.SimulationResult` end to end, its dwells simulated) as a
+    :class:`CycleMotion`: the segments' spans from their durations."""
+    spans, start = [], 0.0
+    for seg in cycle.segments:
+        spans.append((start, start + seg.duration, seg))
+        start += seg.duration + seg.dwell
+    return CycleMotion(run.t, run.q, run.v, run.tau, float(payload), tuple(spans))
+
+
 def plot_cycle(motion: CycleMotion, arm: Arm, motor: MotorLimits, title: str = ""):
     """The cycle's q, q̇ and τ against t with the motor bounds, each segment's start
     marked and named, the carrying segments shaded."""
@@ -76,4 +87,4 @@ def plot_cycle(motion: CycleMotion, arm: Arm, motor: MotorLimits, title: str = "
     return fig
 
 
-__all__ = ["CycleMotion", "cycle_motion", "plot_cycle"]
+__all__ = ["CycleMotion", "cycle_motion", "loop_motion", "plot_cycle"]

@@ -188,7 +188,7 @@ def test_the_cli_runs_a_cycle_and_refuses_a_move_with_it(tmp_path):
     r = cli()
     assert "cycle capacity" in r.stdout and "segment 3" in r.stdout
     for args, words in ((("--q0=0,0,0,0,0,0",), "--q0 is for a single move"),
-                        (("--method", "optimal"), "not built")):  # fmt: skip
+                        (("--method", "optimal"), "a cycle's capacity is by")):  # fmt: skip
         r = cli(*args)
         assert r.returncode != 0 and words in r.stderr and r.stderr.count("\n") == 1, r.stderr
 

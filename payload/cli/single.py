@@ -70,7 +70,7 @@ def _main(args: argparse.Namespace) -> int:
     if args.all:
         return _main_all(args)
     if args.cycle is not None:
-        return _main_cycle(args)
+        return _main_cycle(args, explicit)
     if args.fastest or args.payload is not None:
         return _main_fastest(args)
     if args.method == "all":
@@ -80,8 +80,10 @@ def _main(args: argparse.Namespace) -> int:
     return _main_one(args)
 
 
-def _main_cycle(args: argparse.Namespace) -> int:
-    """``--cycle FILE``: the cycle's capacity, a row per segment (:mod:`payload.cycle`)."""
+def _main_cycle(args: argparse.Namespace, explicit: bool = False) -> int:
+    """``--cycle FILE``: the cycle's capacity, a row per segment (:mod:`payload.cycle`);
+    by default the trajectory method's, the closed loop's along the whole cycle with
+    ``--method bisection`` (or ``sweep``) given."""
     from ..cycle import read_cycle
     from ..methods.cycle_capacity import cycle_capacity
 
@@ -89,6 +91,8 @@ def _main_cycle(args: argparse.Namespace) -> int:
              if getattr(args, f, None)]  # fmt: skip
     if given:
         raise PayloadError(f"--cycle gives the motion; --{given[0]} is for a single move")
+    if explicit and args.method in ("bisection", "sweep"):
+        return _cycle_loop(args)
     method = "trajectory" if args.method == "bisection" else args.method
     name = scenario_name(args)
     setup = _setup(args, None if name is None else get_scenario(name))
@@ -108,7 +112,7 @@ def _main_cycle(args: argparse.Namespace) -> int:
     data = {"status": found.status.value, "cycle": str(args.cycle), "period": cycle.period,
             "result": found.to_dict()}  # fmt: skip
     if out is not None:
-        _cycle_set(out, data, setup, found)
+        _cycle_set(out, data, setup, found, cycle)
     if args.json:
         print(to_json(data))
         return code
@@ -127,30 +131,96 @@ def _main_cycle(args: argparse.Namespace) -> int:
     return code
 
 
-def _cycle_set(out: ResultSet, data: dict, setup: Setup, found) -> None:
-    """``--cycle F --out DIR``: result.json and, by the trajectory method with an answer,
-    cycle.png (the cycle's motion at its capacity, the segments marked); one set, in place
-    in one step."""
+def _cycle_loop(args: argparse.Namespace) -> int:
+    """``--cycle F --method bisection``: the closed loop along the whole cycle
+    (:mod:`payload.methods.cycle_loop`), its law's gains from the setup's rule for the
+    segment that binds the cycle's trajectory capacity (the gains given replace the rule's);
+    a row per segment at the capacity."""
+    from ..cycle import read_cycle
+    from ..methods.cycle_loop import binding_segment, cycle_loop_capacity
+    from ..options import ClosedLoopOptions
+
+    if args.fastest or args.payload is not None:
+        raise PayloadError("a cycle's shortest time (--fastest / --payload) is by the trajectory "
+                           "or the path method; the closed loop's is not built")  # fmt: skip
+    name = scenario_name(args)
+    scenario = None if name is None else get_scenario(name)
+    first = _setup(args, scenario, progress=False)
+    cycle = read_cycle(args.cycle, first.arm)
+    if cycle.fastest:
+        raise PayloadError(
+            f'segment {cycle.fastest[0].name}\'s duration is "fastest": the closed loop runs '
+            "a cycle of given durations (--payload M gives the cycle time by the trajectory "
+            "or the path method)"
+        )
+    probe = first.options_for(ClosedLoopOptions)
+    seg, _ = binding_segment(first.arm, cycle, probe, first.task.limits)  # type: ignore[arg-type]
+    specs = {k: v for k, v in setup_specs(args).items() if k != "arm"}
+    specs["task"] = dataclasses.replace(specs["task"], q0=list(seg.q0), qf=list(seg.qf),
+                                        duration=seg.duration)  # fmt: skip
+    setup = build(scenario, arm=first.arm, progress=first.progress, **specs)
+    out = ResultSet(args.out) if args.out is not None else None
+    if out is not None:
+        out.check()
+    found = cycle_loop_capacity(
+        setup.arm, cycle, setup.options_for(ClosedLoopOptions),  # type: ignore[arg-type]
+        method=args.method, limits=setup.task.limits, hold=setup.task.hold,
+        tolerance=setup.task.tolerance,
+    )  # fmt: skip
+    code = EXIT_CODES[found.status]
+    data = {"status": found.status.value, "cycle": str(args.cycle), "period": cycle.period,
+            "controller": setup.to_dict()["controller"], "gains_for": seg.name,
+            "result": found.to_dict()}  # fmt: skip
+    if out is not None:
+        _cycle_set(out, data, setup, found, cycle)
+    if args.json:
+        print(to_json(data))
+        return code
+    law = setup.law.replace("_", "-")
+    print(f"{setup.arm.name}: cycle {args.cycle} ({len(cycle.segments)} segments, "
+          f"{cycle.period:g} s a cycle); the closed loop ({args.method}), law {law} along "
+          f"each segment, its gains for segment {seg.name}")  # fmt: skip
+    if found.details:
+        width = max(len(s.name) for s in cycle.segments)
+        print(f"{'segment':{width}s}  {'T [s]':>6s} {'carry':5s} {'estimate [kg]':>14s} "
+              f"{'peak torque':>12s}  (at the capacity)")  # fmt: skip
+        for d in found.details:
+            est = "-" if d["estimate"] is None else f"{d['estimate']:.3f}"
+            use = "-" if d["usage"] is None else f"{100 * d['usage']:.0f} %"
+            print(f"{d['segment']:{width}s}  {d['duration']:6.3g} "
+                  f"{'yes' if d['carry'] else 'no':5s} {est:>14s} {use:>12s}")  # fmt: skip
+    if found.status.is_answer:
+        print(f"cycle capacity {found.capacity:.2f} kg ({found.binding.reason}; "
+              f"{found.search.n_simulations} simulations)")  # fmt: skip
+    else:
+        print(f"max-payload: {found.status.label}: {found.binding.reason}", file=sys.stderr)
+    return code
+
+
+def _cycle_set(out: ResultSet, data: dict, setup: Setup, found, cycle) -> None:
+    """``--cycle F --out DIR``: result.json and, by the trajectory method or the closed
+    loop with an answer, cycle.png (the cycle's motion at its capacity, the segments
+    marked); one set, in place in one step."""
     import matplotlib
 
     matplotlib.use("Agg")  # a command, not a notebook: no display
-    from ..cycle_motion import cycle_motion, plot_cycle
+    from ..cycle_motion import cycle_motion, loop_motion, plot_cycle
     from ..plots import save_figure
 
-    drawn = (
-        found.method == "trajectory" and found.status.is_answer and math.isfinite(found.capacity)
-    )
+    answer = found.status.is_answer and math.isfinite(found.capacity)
+    drawn = answer and (found.method == "trajectory" or found.motion is not None)
     with out:
         assert out.path is not None
         save_json(data, out.path / "result.json")
         if drawn:
-            motion = cycle_motion(found.rows, found.capacity)
+            motion = (cycle_motion(found.rows, found.capacity) if found.motion is None
+                      else loop_motion(found.motion, cycle, found.capacity))  # fmt: skip
             title = f"{setup.arm.name}: cycle at {found.capacity:.2f} kg ({found.binding.reason})"
             save_figure(plot_cycle(motion, setup.arm, setup.motor, title[:120]),
                         out.path / "cycle.png")  # fmt: skip
     if not drawn:
         print("max-payload: note: no cycle.png: the cycle's motion is drawn from the trajectory "
-              "method's answer", file=sys.stderr)  # fmt: skip
+              "method's or the closed loop's answer", file=sys.stderr)  # fmt: skip
 
 
 SIDE_BY_SIDE = ("bisection", "trajectory", "path", "static", "optimal")

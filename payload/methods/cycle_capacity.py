@@ -37,16 +37,26 @@ class CycleCapacity:
     binding: Binding
     rows: tuple[tuple[Segment, Capacity], ...]
     wall_time: float
+    search: object = None
+    """The closed loop's :class:`~payload.methods.search.SearchResult` (its rows are empty:
+    the cycle is one run, not a capacity per segment; ``details`` say how each segment went
+    at the capacity)."""
+    motion: object = None
+    """The closed loop's run at the capacity, end to end (an
+    :class:`adaptive.SimulationResult`), or None."""
+    details: tuple[dict, ...] = ()
 
     def to_dict(self) -> dict:
-        return {
-            "method": self.method, "status": self.status, "capacity": self.capacity,
-            "binding": self.binding.to_dict(), "wall_time": self.wall_time,
-            "segments": [{"segment": s.name, "kind": s.kind, "duration": s.duration,
-                          "carry": s.carry, "dwell": s.dwell, "status": c.status,
-                          "capacity": c.capacity, "binding": c.binding.to_dict()}
-                         for s, c in self.rows],
-        }  # fmt: skip
+        segments = [{"segment": s.name, "kind": s.kind, "duration": s.duration,
+                     "carry": s.carry, "dwell": s.dwell, "status": c.status,
+                     "capacity": c.capacity, "binding": c.binding.to_dict()}
+                    for s, c in self.rows] or [dict(d) for d in self.details]  # fmt: skip
+        out = {"method": self.method, "status": self.status, "capacity": self.capacity,
+               "binding": self.binding.to_dict(), "wall_time": self.wall_time,
+               "segments": segments}  # fmt: skip
+        if self.search is not None:
+            out["n_simulations"] = self.search.n_simulations  # type: ignore[attr-defined]
+        return out
 
 
 def segment_capacity(arm: Arm, seg: Segment, method: str, motor: MotorLimits,
@@ -230,8 +240,8 @@ def cycle_capacity(arm: Arm, cycle: Cycle, method: str = "trajectory", *,
         )
     if method not in CYCLE_METHODS:
         raise PayloadError(
-            f"a cycle's capacity is by {', '.join(CYCLE_METHODS)} (--method); the closed loop "
-            f"along a whole cycle is not built, got {method!r}"
+            f"a cycle's capacity is by {', '.join(CYCLE_METHODS)} (--method), or the closed "
+            f"loop's along the whole cycle (payload.methods.cycle_loop), got {method!r}"
         )
     heat = arm.drives.has_thermal
     if heat and method != "trajectory":
