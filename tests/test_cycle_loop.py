@@ -121,3 +121,31 @@ def test_the_cli_runs_the_closed_loop_along_a_cycle(tmp_path):
 def cycle_trajectory(path):
     arm = Arm.from_example_robot_data("ur5")
     return cycle_capacity(arm, read_cycle(path, arm), "trajectory").capacity
+
+
+def test_the_heat_over_the_simulated_cycle_binds_the_closed_loop(ur5, tmp_path):
+    """The RMS torque of the whole simulated cycle (its dwells included) against the
+    continuous torques: just above it is feasible, just below it is not, naming the joint
+    (the continuous torque changes no dynamics: the same runs)."""
+    from dataclasses import replace
+
+    from payload.capacity import BindingKind
+    from payload.thermal import rms_torque
+
+    text = _q("home", HOME) + _q("pick", PICK) + (
+        '[[segment]]\nfrom = "home"\nto = "pick"\nduration = 1.2\ndwell = 0.5\n'
+        '[[segment]]\nto = "home"\nduration = 1.2\ncarry = true\ndwell = 0.2\n')  # fmt: skip
+    cycle = read_cycle(_file(tmp_path, text), ur5)
+    law = loop_controller(ur5, cycle.segments[1], ClosedLoopOptions())
+    cool = CycleJudge(ur5, law, cycle)(4.0)
+    assert cool.feasible
+    run_at = cool.simulation
+    k = int(np.searchsorted(run_at.t, cycle.period + 1e-12))  # one period: 3.1 s
+    assert run_at.t[k - 1] == pytest.approx(3.1) and run_at.t[-1] > 3.1 + 0.05
+    rms = rms_torque(ur5, run_at.t[:k], run_at.q[:k], run_at.tau[:k], 4.0)
+    for scale, feasible in ((1.001, True), (0.999, False)):
+        drives = replace(ur5.drives, continuous=np.where(np.arange(6) == 1, scale * rms[1], np.inf))
+        verdict = CycleJudge(ur5.with_drives(drives), law, cycle)(4.0)
+        assert verdict.feasible == feasible, verdict.reason
+        if not feasible:
+            assert verdict.kind == BindingKind.THERMAL and verdict.joint == "shoulder_lift_joint"

@@ -205,14 +205,16 @@ class CycleJudge:
         return most, why
 
     def _heat(self, whole: SimulationResult, payload: float):
-        """The largest RMS over continuous torque over the cycle (its runs end to end, the
-        dwells simulated), and (the joint, why) it is too hot, or None."""
+        """The largest RMS over continuous torque over one cycle (its runs end to end, the
+        dwells simulated, the last segment's hold beyond its dwell left out), and (the
+        joint, why) it is too hot, or None."""
         arm = self.arm
         if not np.any(np.isfinite(arm.drives.continuous)):
             return 0.0, None
         from ..thermal import hottest, rms_torque
 
-        rms = rms_torque(arm, whole.t, whole.q, whole.tau, payload)
+        k = int(np.searchsorted(whole.t, self.cycle.period + 1e-12))  # not the last hold
+        rms = rms_torque(arm, whole.t[:k], whole.q[:k], whole.tau[:k], payload)
         ratio, i = hottest(arm, rms)
         if ratio <= 1.0 + 1e-9:
             return ratio, None
