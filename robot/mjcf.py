@@ -14,16 +14,25 @@ joint's limit is the force its actuators can give both ways,
 
 with the default classes (``<default class>``, ``childclass``) applied as MuJoCo applies them.
 What the toolkit does not model is refused by name: tendons, equality constraints, free and
-ball joints, a body with several joints, actuators on tendons or sites, and ``<include>``
-(Pinocchio's parser does not follow it: give the model as one file, e.g. MuJoCo's
-``mj_saveLastXML``).
+ball joints, a body with several joints, actuators on tendons or sites.
+
+``<include file="...">`` (as the Menagerie's and robosuite's models split theirs) is
+followed here, since Pinocchio's parser does not: each is replaced by the children of the
+included file's ``<mujoco>``, nested includes too, the file found as MuJoCo (4.2) finds it
+(relative to the main model's folder, else to the including file's), each file at most once
+(MuJoCo refuses a second include of a file, and so does this), within the main model's
+folder (a file elsewhere is refused, as a mesh outside is), at most :data:`MAX_INCLUDES`
+files and :data:`MAX_FILE_BYTES` in all. Pinocchio then reads the whole model from one
+flattened file, its compiler's mesh and texture folders made absolute.
 """
 
 from __future__ import annotations
 
 import math
+import tempfile
 import xml.etree.ElementTree as ET
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,7 +41,10 @@ import numpy as np
 from .exceptions import ModelError
 
 MAX_FILE_BYTES = 16 * 1024 * 1024
-"""The largest MJCF file read."""
+"""The largest MJCF file read (and the most bytes of a model and the files it includes)."""
+MAX_INCLUDES = 64
+"""The most files one MJCF model may include, nested ones counted."""
+_DIRS = ("meshdir", "texturedir", "assetdir")
 
 ACTUATORS = ("general", "motor", "position", "velocity", "intvelocity", "damper", "cylinder",
              "muscle", "adhesion")  # fmt: skip
@@ -75,6 +87,119 @@ def read_mjcf(path: str | Path) -> ET.Element:
     if root.tag != "mujoco":
         raise MJCFError(str(path), f"root element is <{root.tag}>, expected <mujoco>")
     return root
+
+
+def expand_includes(root: ET.Element, path: str | Path) -> int:
+    """Replace each ``<include file>`` under ``root`` (read from ``path``), in place, by
+    the children of the ``<mujoco>`` of the file it names (the module's rules); the number
+    of files included. An :class:`MJCFError` names the include that cannot be followed."""
+    main = Path(path).resolve()
+    folder = main.parent
+    seen = {main}
+    size = [main.stat().st_size]
+    _expand(root, main, folder, seen, size, str(path))
+    return len(seen) - 1
+
+
+def _expand(node: ET.Element, here: Path, folder: Path, seen: set, size: list,
+            source: str) -> None:  # fmt: skip
+    children = list(node)
+    if not any(child.tag == "include" for child in children):
+        for child in children:
+            _expand(child, here, folder, seen, size, source)
+        return
+    kept: list[ET.Element] = []
+    for child in children:
+        if child.tag != "include":
+            _expand(child, here, folder, seen, size, source)
+            kept.append(child)
+            continue
+        target = _included(child.get("file"), here, folder, seen, source)
+        seen.add(target)
+        size[0] += target.stat().st_size
+        if len(seen) - 1 > MAX_INCLUDES or size[0] > MAX_FILE_BYTES:
+            too_many = f"more than {MAX_INCLUDES} files or {MAX_FILE_BYTES} bytes in all"
+            raise MJCFError(source, f"it includes {too_many} (at {target.name})")
+        sub = read_mjcf(target)
+        _expand(sub, target, folder, seen, size, source)
+        kept.extend(sub)
+    for child in children:
+        node.remove(child)
+    node.extend(kept)
+
+
+def _included(name: str | None, here: Path, folder: Path, seen: set, source: str) -> Path:
+    """The file an ``<include file=name>`` in ``here`` names, checked."""
+    if not name:
+        raise MJCFError(source, f"an <include> in {here.name} has no file")
+    candidates = [(folder / name).resolve(), (here.parent / name).resolve()]
+    target = next((c for c in candidates if c.is_file()), None)
+    if target is None:
+        raise MJCFError(source, f"<include file={name!r}> (in {here.name}): no such file in "
+                                f"{folder} or {here.parent}")  # fmt: skip
+    if not target.is_relative_to(folder):
+        raise MJCFError(source, f"<include file={name!r}> (in {here.name}) is outside the "
+                                f"model's folder {folder}")  # fmt: skip
+    if target in seen:
+        raise MJCFError(source, f"<include file={name!r}> (in {here.name}): {target.name} is "
+                                "already included (MuJoCo includes a file once)")  # fmt: skip
+    return target
+
+
+def read_model(path: str | Path) -> tuple[ET.Element, int]:
+    """The root of the MJCF model ``path`` with its includes followed
+    (:func:`expand_includes`), and how many files it included."""
+    root = read_mjcf(path)
+    return root, expand_includes(root, path)
+
+
+def flattened_text(root: ET.Element, path: str | Path) -> str:
+    """The model of ``root`` (read from ``path``, its includes followed) as one MJCF text
+    that reads the same from anywhere: its compiler's mesh and texture folders absolute."""
+    folder = Path(path).resolve().parent
+    flat = ET.fromstring(ET.tostring(root))
+    compilers = flat.findall("compiler")
+    if not compilers:
+        compilers = [ET.Element("compiler")]
+        flat.insert(0, compilers[0])
+    asset = next((c.get("assetdir") for c in compilers if c.get("assetdir")), "")
+    for attr in ("meshdir", "texturedir"):
+        given = next((c.get(attr) for c in compilers if c.get(attr)), asset)
+        for c in compilers:
+            c.attrib.pop(attr, None)
+        compilers[0].set(attr, str(folder / given) if given else str(folder))
+    for c in compilers:
+        c.attrib.pop("assetdir", None)
+    return ET.tostring(flat, encoding="unicode")
+
+
+@contextmanager
+def parser_file(path: str | Path, model: tuple[ET.Element, int] | None = None) -> Iterator[str]:
+    """A path Pinocchio's MJCF parser reads the model ``path`` from: the file itself, or,
+    where it includes others, one flattened file (:func:`flattened_text`) in a private
+    temporary folder removed after. ``model``: :func:`read_model`'s answer, if read."""
+    root, included = read_model(path) if model is None else model
+    if not included:
+        yield str(Path(path).resolve())
+        return
+    with tempfile.TemporaryDirectory(prefix="payload-mjcf-") as tmp:
+        flat = Path(tmp) / Path(path).name
+        flat.write_text(flattened_text(root, path), encoding="utf-8")
+        yield str(flat)
+
+
+def description_bytes(path: str | Path) -> bytes:
+    """The bytes that describe the model ``path``: the file's own, or for an MJCF model
+    that includes others the flattened model (what a map hashes and sends its workers)."""
+    data = Path(path).read_bytes()
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        return data
+    if not is_mjcf_text(text) or "<include" not in text:
+        return data
+    root, included = read_model(path)
+    return flattened_text(root, path).encode("utf-8") if included else data
 
 
 class Defaults:
@@ -146,13 +271,9 @@ def _bodies(node: ET.Element, childclass: str | None):
 
 def check_supported(root: ET.Element, source: str) -> None:
     """Refuse, by name, what the toolkit does not model (the module docstring's list)."""
-    if root.find(".//include") is not None:
+    if root.find(".//include") is not None:  # read_model follows them
         name = root.find(".//include").get("file")  # type: ignore[union-attr]
-        raise MJCFError(
-            source,
-            f"<include file={name!r}>: Pinocchio's MJCF parser does not follow includes; give "
-            "the model as one file (MuJoCo's mj_saveLastXML writes one)",
-        )
+        raise MJCFError(source, f"<include file={name!r}> not followed (robot.mjcf.read_model)")
     for tendon in root.iter("tendon"):
         for child in tendon:
             raise MJCFError(
@@ -273,11 +394,14 @@ def build_model(path: str | Path):
     import pinocchio as pin
 
     source = str(path)
-    root = read_mjcf(path)
+    root, included = read_model(path)
     check_supported(root, source)
     acts = actuation(root, source)
     try:
-        model = pin.buildModelFromMJCF(str(Path(path).resolve()))
+        with parser_file(path, (root, included)) as file:
+            model = pin.buildModelFromMJCF(file)
+    except MJCFError:
+        raise
     except Exception as exc:  # the C++ parser's failures arrive as several Python types
         first = str(exc).strip().splitlines()
         raise MJCFError(source, f"Pinocchio's parser says {first[-1] if first else exc}") from None

@@ -228,9 +228,9 @@ def _is_mjcf(arm: Arm) -> bool:
 def _mjcf_mesh_files(path: Path) -> list[str]:
     """The MJCF's mesh files as its compiler finds them: ``meshdir`` (else ``assetdir``)
     joined to each ``<mesh file>``, relative to the file's folder."""
-    from .mjcf import read_mjcf
+    from .mjcf import read_model
 
-    root = read_mjcf(path)
+    root, _ = read_model(path)
     compiler = root.find("compiler")
     folder = ""
     if compiler is not None:
@@ -274,9 +274,11 @@ def _visual_model(arm: Arm, meshes_anywhere: bool = False) -> pin.GeometryModel:
 def _mjcf_visual_model(arm: Arm) -> pin.GeometryModel:
     """The MJCF's geoms (Pinocchio's ``buildGeomFromMJCF``) on the model it was read as,
     reduced as the arm's was (its locked joints at their values)."""
-    path = str(Path(arm.source).resolve())
-    full = pin.buildModelFromMJCF(path)
-    visual = pin.buildGeomFromMJCF(full, path, pin.GeometryType.VISUAL)
+    from .mjcf import parser_file
+
+    with parser_file(arm.source) as path:
+        full = pin.buildModelFromMJCF(path)
+        visual = pin.buildGeomFromMJCF(full, path, pin.GeometryType.VISUAL)
     locked = arm.locked
     if not locked:
         return visual

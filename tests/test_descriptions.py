@@ -380,7 +380,7 @@ REFUSED = {
     "position_without_forcerange": ('<position name="pj" joint="j2" kp="10"/>',
                                     "actuator 'pj' on joint 'j2' has no force bound"),
     "one_way": ('<motor name="up" joint="j2" ctrlrange="0 1"/>', "pushes one way only"),
-    "include": ('<include file="other.xml"/>', "does not follow includes"),
+    "include": ('<include file="other.xml"/>', "no such file"),
     "entity": (None, "DOCTYPE"),
     "inertia": (None, "which no rigid body has"),
 }  # fmt: skip

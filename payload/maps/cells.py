@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from robot import Arm, ModelWarning
+from robot.mjcf import description_bytes
 
 from ..methods.registry import run
 from ..scenarios import get_scenario
@@ -51,7 +52,7 @@ def arm_for(definition: MapDefinition, urdf_text: bytes | None = None) -> Arm:
     if source is not None and urdf_text is not None:
         name, path = source[0], Path(source[1])
         digest = _sha256(urdf_text)
-        if not (path.is_file() and _sha256(path.read_bytes()) == digest):
+        if not (path.is_file() and _sha256(description_bytes(path)) == digest):
             args[name] = str(_private_copy(urdf_text, digest, path.name))
     arm = make_arm(get_scenario(scenario) if scenario else None, ArmSpec(**args))
     with _LOCK:

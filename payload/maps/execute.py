@@ -30,6 +30,8 @@ from collections.abc import Iterator
 from itertools import groupby
 from pathlib import Path
 
+from robot.mjcf import description_bytes
+
 from ..exceptions import MapInterrupted, PayloadError, StoreWarning
 from . import local
 from .cells import arm_for, base_record, compute_batch
@@ -166,7 +168,7 @@ def _description(definition: MapDefinition) -> bytes | None:
     if described is None:
         return None
     key, path = described
-    text = Path(path).read_bytes()
+    text = description_bytes(path)
     now = hashlib.sha256(text).hexdigest()
     if now != definition.source_sha256:
         raise PayloadError(

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
+from robot.mjcf import description_bytes
+
 from ...exceptions import PayloadError
 from ...methods.registry import METHODS, get_method
 from ...scenarios import DEFAULT_SCENARIO, Scenario, get_scenario
@@ -42,7 +44,7 @@ def base(arguments: dict) -> tuple[dict, Setup, str | None]:
     if described is not None:  # its bytes hashed and sent as they are (a worker may not have it)
         key, path = described
         args[key] = str(Path(path).resolve())
-        text = Path(args[key]).read_bytes()
+        text = description_bytes(args[key])
     json_args = {"scenario": scenario, **{k: _plain(v) for k, v in args.items()}}
     return json_args, setup, text
 
