@@ -22,6 +22,12 @@ import numpy as np
 from robot import Arm
 
 
+THERMAL_TOL = 1e-4
+"""An RMS torque counts as over its continuous torque beyond 1 + this times it: the same
+motion's integral by another quadrature (the optimal program's Gauss points against the
+output grid's trapezoids) differs by about 2e-6 of it."""
+
+
 def _weights(t: np.ndarray) -> np.ndarray:
     """Trapezoidal weights of the samples t (N,), s."""
     t = np.asarray(t, dtype=float)
@@ -176,6 +182,7 @@ def thermal_report(arm: Arm, t: np.ndarray, q: np.ndarray, tau: np.ndarray, payl
             "continuous": float(cont[i]) if known else None,
             "ratio": float(rms[i] / cont[i]) if known else None,
         }
-    over = [n for n, j in joints.items() if j["ratio"] is not None and j["ratio"] > 1.0 + 1e-9]
+    over = [n for n, j in joints.items()
+            if j["ratio"] is not None and j["ratio"] > 1.0 + THERMAL_TOL]  # fmt: skip
     return {"dwell": dwell, "cycle": float(t[-1] - t[0]) + dwell, "joints": joints,
             "over": over}  # fmt: skip

@@ -150,6 +150,62 @@ def test_the_thermal_capacity_binds_the_trajectory_method(link):
     assert cool.capacity == peak.capacity
 
 
+@pytest.mark.parametrize("solver", ["slsqp", "ipopt"])
+def test_the_optimal_programs_heat_is_the_closed_form_on_one_link(link, solver):
+    """One link without gravity, at most c RMS over the cycle (T and a dwell at rest): the
+    least ∫ q̈² from rest to rest over Δ in T is the cubic's, 12 Δ² / T³ (its q̈ linear), so
+    the heaviest payload within the heat is (c sqrt((T + dwell) T³ / 12) / Δ - J) / ℓ², the
+    motion that cubic (in the program's spline space, its ∫ q̈² exact by its quadrature);
+    its peak 6 Δ / T² (J + m ℓ²) is within the motor here, so the heat alone binds. The
+    quintic (the trajectory method) carries less: its ∫ q̈² is 120/7 Δ² / T³."""
+    from payload.methods.optimal import optimal_method
+    from payload.options import OptimalOptions
+
+    delta, T, dwell, cont = 1.3, 0.8, 0.5, 3.0
+    task = Task([0.0], [delta], T, dwell=dwell)
+    hot = link.with_drives(_drives(1, continuous=cont))
+    inertia = cont * math.sqrt((T + dwell) * T**3 / 12.0) / delta
+    expected = (inertia - J0) / LENGTH**2
+    assert inertia * 6.0 * delta / T**2 < EFFORT  # the peak does not bind
+    got = optimal_method(hot, task, OptimalOptions(solver=solver, optimal_gap=0.0))
+    assert got.status == "found", got.binding.reason
+    assert got.capacity == pytest.approx(expected, rel=1e-6)
+    assert got.binding.kind == "thermal" and got.binding.joint == hot.joint_names[0]
+    m = got.motion
+    # on the 1 ms output grid by trapezoids, which err by about 2e-6 here
+    assert rms_torque(hot, m.t, m.q, m.tau, m.payload, dwell)[0] == pytest.approx(cont, rel=1e-5)
+    quintic = trajectory_method(hot, task, TrajectoryOptions())
+    assert quintic.capacity == pytest.approx(
+        (cont * math.sqrt((T + dwell) * T**3 * 7.0 / 120.0) / delta - J0) / LENGTH**2, rel=1e-6
+    )
+    assert quintic.capacity < got.capacity
+    peak = optimal_method(link, task, OptimalOptions(solver=solver, optimal_gap=0.0))
+    assert got.capacity < peak.capacity
+
+
+def test_the_optimal_program_with_heat_that_fails_answers_at_least_a_motions(link, monkeypatch):
+    """A program that does not converge is no answer; the quintic (and the program's last
+    motion) is one it admits, so a motion's exact capacity within the peak and the heat is a
+    lower bound, said as such; the motion given carries it within both."""
+    from payload.methods import optimal
+    from payload.options import OptimalOptions
+
+    task = Task([0.0], [1.3], 0.8, dwell=0.5)
+    hot = link.with_drives(_drives(1, continuous=3.0))
+    real = optimal.optimal_capacity
+    monkeypatch.setattr(
+        optimal, "optimal_capacity", lambda *a, **k: real(*a, **{**k, "max_iterations": 2})
+    )
+    got = optimal.optimal_method(hot, task, OptimalOptions(solver="slsqp"))
+    assert got.result.status == "not_converged"
+    quintic = trajectory_method(hot, task, TrajectoryOptions())
+    assert got.status == "at_least" and got.capacity >= quintic.capacity
+    assert "did not converge" in got.binding.reason and "at least" in got.binding.reason
+    m = got.motion
+    assert m.payload == got.capacity and np.abs(m.tau).max() <= EFFORT * (1 + 1e-9)
+    assert rms_torque(hot, m.t, m.q, m.tau, m.payload, 0.5)[0] <= 3.0 * (1 + 1e-9)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", ["ur5", "panda"])
 def test_the_closed_loop_and_the_path_bisect_on_the_heat(robot):

@@ -54,6 +54,7 @@ from ..settings import MAX_PAYLOAD, OPTIMAL_GAP, OPTIMAL_UPPER
 from ..status import Status
 from ..task import Task
 from .holding import Holding, holding_capacity
+from .optimal_heat import Heat, hottest_at, overheated
 
 DEFAULT_KNOTS = 20
 MAX_KNOTS = 400
@@ -622,13 +623,15 @@ def _refine(mesh: MeshSettings, spline: _Spline, x: np.ndarray, bounds: list, gr
     reasons: list[str] = []
     motion = _evaluate(arm, spline, mesh.motor, x, grid)
     res = None
+    heat = Heat(arm, spline, task) if arm.drives.has_thermal else None
     for _ in range(_REFINEMENTS + 1):
         problem = _Problem(arm, spline, mesh.motor, times)
         limits = _Limits(arm, spline, times[~np.isin(times, base_times)]) if task.limits else None
         if mesh.solver == "slsqp":
-            res = _slsqp(problem, limits, x, bounds, mesh.max_iterations, mesh.tol)
+            res = _slsqp(problem, limits, x, bounds, mesh.max_iterations, mesh.tol, heat)
         else:
-            res = _ipopt(problem, limits, x, bounds, mesh.max_iterations, mesh.tol, mesh.progress)
+            res = _ipopt(problem, limits, x, bounds, mesh.max_iterations, mesh.tol, mesh.progress,
+                         heat)  # fmt: skip
         iterations += int(res.nit)
         if not np.all(np.isfinite(res.x)):
             reasons.append(f"{mesh.solver.upper()} returned non-finite values ({res.message})")
@@ -664,12 +667,14 @@ def _worst(excess: np.ndarray, knots: int) -> np.ndarray:
     return near[e[near] > 0]
 
 
-def _slsqp(problem, limits, x, bounds, max_iterations, tol):
+def _slsqp(problem, limits, x, bounds, max_iterations, tol, heat=None):
     """One solve of the program by scipy's SLSQP (dense)."""
     n_x = x.shape[0]
     constraints = [{"type": "ineq", "fun": problem.constraints, "jac": problem.jacobian}]
     if limits:
         constraints.append({"type": "ineq", "fun": limits.fun, "jac": limits.jac})
+    if heat:
+        constraints.append({"type": "ineq", "fun": heat.fun, "jac": heat.jac})
     with np.errstate(all="ignore"):
         return minimize(
             lambda x: -x[-1],
@@ -703,6 +708,9 @@ def _judge(mesh, res, motion, grid, knots, holding, iterations, reasons):
     broken = first_violation(arm, grid, q, v) if task.limits else None
     if broken:
         reasons.append(f"the motion breaks a joint limit: {broken}")
+    hot = overheated(arm, grid, q, tau, m, task.dwell)
+    if hot:
+        reasons.append(hot)
     result = OptimalCapacity(
         capacity=None, status=Status.NOT_CONVERGED, payload=m, message=str(res.message),
         reasons=(), success=bool(res.success), iterations=iterations, max_violation=violation,
@@ -711,27 +719,36 @@ def _judge(mesh, res, motion, grid, knots, holding, iterations, reasons):
     return result, reasons
 
 
-def _ipopt(problem, limits, x, bounds, max_iterations, tol, progress):
+def _ipopt(problem, limits, x, bounds, max_iterations, tol, progress, heat=None):
     """One solve of the program by IPOPT, with the Jacobian's structural nonzeros: a torque
     row at a collocation time touches the control points whose basis is nonzero there (each
     for all joints, or its σ on a straight path) and the payload."""
     from .optimal_ipopt import solve
 
-    rows, cols = problem.rows, problem.cols
+    rows, cols = [problem.rows], [problem.cols]
     ng = problem.shape[0]
+    funs, jacs = [problem.constraints], [problem.jacobian_values]
     if limits:
         lr, lc = np.nonzero(limits.G)
         fixed = limits.G[lr, lc]
-        rows, cols = np.concatenate((rows, lr + ng)), np.concatenate((cols, lc))
+        rows, cols = [*rows, lr + ng], [*cols, lc]
         ng += limits.G.shape[0]
+        funs.append(limits.fun)
+        jacs.append(lambda x: fixed)
+    if heat:  # dense rows: every variable moves the heat's integral
+        hr, hc = np.indices((heat.joints.size, problem.shape[1]))
+        rows, cols = [*rows, hr.ravel() + ng], [*cols, hc.ravel()]
+        ng += heat.joints.size
+        funs.append(heat.fun)
+        jacs.append(lambda x: heat.jac(x).ravel())
+    rows, cols = np.concatenate(rows), np.concatenate(cols)
 
-        def g(x: np.ndarray) -> np.ndarray:
-            return np.concatenate((problem.constraints(x), limits.fun(x)))
+    def g(x: np.ndarray) -> np.ndarray:
+        return np.concatenate([f(x) for f in funs])
 
-        def jac(x: np.ndarray) -> np.ndarray:
-            return np.concatenate((problem.jacobian_values(x), fixed))
-    else:
-        g, jac = problem.constraints, problem.jacobian_values
+    def jac(x: np.ndarray) -> np.ndarray:
+        return np.concatenate([j(x) for j in jacs])
+
     lower = np.array([-np.inf if lo is None else lo for lo, _ in bounds])
     upper = np.array([np.inf if hi is None else hi for _, hi in bounds])
     bar = tracker(progress, max_iterations, "optimal")
@@ -743,7 +760,8 @@ def _ipopt(problem, limits, x, bounds, max_iterations, tol, progress):
 
     try:
         return solve(g, jac, (ng, rows, cols), np.clip(x, lower, upper), lower, upper,
-                     max_iterations=max_iterations, tol=tol, progress=report)  # fmt: skip
+                     max_iterations=max_iterations, tol=tol, progress=report,
+                     dense=bool(heat))  # fmt: skip
     finally:
         if bar is not None:
             bar.close()
@@ -860,6 +878,49 @@ def _joined(runs: list[SimulationResult], breaks: np.ndarray) -> SimulationResul
     )
 
 
+_HEAT_ACTIVE = 1e-5
+"""An answer's heat binds when its largest RMS over continuous torque is within this of 1."""
+
+
+def _at_least_a_motion(arm, task, options, oc, start) -> Capacity:
+    """The optimal program with the motors' heat did not converge: any rest-to-rest motion
+    in T is one it admits, so a motion's exact capacity within the peak and the heat (the
+    trajectory method's, at its samples) is a lower bound of the optimum. ``AT_LEAST`` the
+    better of the quintic's and the program's last motion's (where that keeps the joint
+    limits), saying why; the program's failure where neither carries anything."""
+    from ..options import TrajectoryOptions
+    from .trajectory import _thermal, trajectory_capacity, trajectory_method
+
+    failed = "; ".join(oc.reasons) or oc.message
+    best = trajectory_method(arm, task, TrajectoryOptions(motor=options.motor))
+    best = best if best.status == Status.FOUND and best.capacity is not None else None
+    label = "the quintic's"
+    try:
+        last = trajectory_capacity(arm, oc.t, oc.q, oc.v, oc.a, options.motor,
+                                   limits=task.limits)  # fmt: skip
+        last, hot = _thermal(arm, task, last)
+    except InfeasibleAtZero:
+        last, hot = None, "infeasible"
+    if last is not None and hot is None and last.status == Status.FOUND and (
+            best is None or last.capacity > best.capacity):  # fmt: skip
+        kind = BindingKind.THERMAL if last.binding_time is None else BindingKind.MOTOR
+        what = "the heat" if kind == BindingKind.THERMAL else "the motor bound"
+        motion = Motion(last.t, last.q, last.v, last.tau, last.capacity)
+        best = Capacity("optimal", Status.FOUND, last.capacity,
+                        Binding(last.binding_joint, last.binding_time, what, kind), motion, 0.0,
+                        1, last)  # fmt: skip
+        label = "the program's last motion's"
+    wall = time.perf_counter() - start
+    if best is None:
+        return Capacity("optimal", oc.status, None, Binding(None, None, failed), None, wall, 1, oc)
+    b = best.binding
+    why = (f"the optimal program with the motors' heat did not converge ({failed}); at least "
+           f"{label} capacity within the peak and the heat, exact along it "
+           f"({b.reason})")  # fmt: skip
+    binding = Binding(b.joint, b.time, why, b.kind)
+    return Capacity("optimal", Status.AT_LEAST, best.capacity, binding, best.motion, wall, 1, oc)
+
+
 def optimal_method(arm: Arm, task: Task, options: OptimalOptions) -> Capacity:
     """The registry's optimal method: the largest payload any admissible torque history
     moves from rest to rest in T."""
@@ -876,14 +937,26 @@ def optimal_method(arm: Arm, task: Task, options: OptimalOptions) -> Capacity:
             arm, task, options.knots, converge=options.optimal_gap, motor=options.motor,
             upper=max(options.search_cap, OPTIMAL_UPPER), solver=options.solver,
             progress=options.progress,
+            # with the heat a failed mesh is not solved again finer (the 80 knots took minutes
+            # on UR5 and failed as well): the lower bound below answers instead
+            more_knots=0 if arm.drives.has_thermal else MeshSettings.more_knots,
         )  # fmt: skip
     except InfeasibleAtZero as exc:
         return Capacity.infeasible("optimal", exc, time.perf_counter() - start)
+    if oc.capacity is None and arm.drives.has_thermal:
+        return _at_least_a_motion(arm, task, options, oc, start)
     motor = options.motor if options.motor is not None else arm.motor_limits()
     holding = oc.holding
     at_holding = holding is not None and oc.capacity is not None
+    heat = (hottest_at(arm, oc.t, oc.q, oc.tau, oc.payload, task.dwell)
+            if arm.drives.has_thermal and oc.capacity is not None else (0.0, 0))  # fmt: skip
     if at_holding and oc.capacity >= holding.capacity * (1.0 - _HOLDING_TIE):
         binding = Binding(holding.joint, holding.time, holding.reason, BindingKind.HOLDING)
+    elif heat[0] >= 1.0 - _HEAT_ACTIVE:
+        joint = arm.joint_names[heat[1]]
+        why = (f"the RMS torque of {joint} over the cycle ({task.duration:g} s and a dwell of "
+               f"{task.dwell:g} s, repeated) reaches its continuous torque")  # fmt: skip
+        binding = Binding(joint, None, "; ".join((why, *oc.reasons)), BindingKind.THERMAL)
     elif oc.capacity is not None:
         usage = motor.usage(oc.tau, oc.v)
         k, i = np.unravel_index(np.argmax(usage), usage.shape)

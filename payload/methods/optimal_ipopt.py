@@ -80,13 +80,15 @@ def solve(
     max_iterations: int,
     tol: float,
     progress: Callable[[float, float], None] | None = None,
+    dense: bool = False,
 ) -> Solved:
     """max x[-1] subject to g(x) >= 0 and lower <= x <= upper, from x0.
 
     ``structure = (ng, rows, cols)``: the number of constraints and the structural nonzeros
     of their Jacobian (distinct entries); ``jac(x)`` gives its values there, in that order,
     handed to CasADi in its own (column-major) order without a dense matrix. ``progress``
-    is called with the payload and the constraint violation at each iteration.
+    is called with the payload and the constraint violation at each iteration. ``dense``:
+    some rows are dense (the heat's), for which the limited-memory Hessian keeps more pairs.
     """
     ca = _casadi()
     nx = x0.shape[0]
@@ -112,6 +114,13 @@ def solve(
         "ipopt.sb": "yes",
         "print_time": False,
     }
+    if dense:
+        # the heat's dense rows (payload.methods.optimal_heat) carry most of the curvature:
+        # the default six-pair memory and its initial scaling oscillate on them (Fig. 5
+        # with its heat binding: 1500 iterations, not converged), thirty pairs scaled from
+        # the last step converge (777 iterations, measured)
+        options["ipopt.limited_memory_max_history"] = 30
+        options["ipopt.limited_memory_initialization"] = "scalar2"
     if progress is not None:  # the options hold the only reference CasADi needs kept
         options["iteration_callback"] = _iteration_callback(ca, nx, ng, progress)
     solver = ca.nlpsol("optimal", "ipopt", {"x": x, "f": -x[nx - 1], "g": constraints(x)}, options)

@@ -1,0 +1,106 @@
+"""The motors' heat in the optimal program: for each joint with a continuous torque c_i, the
+RMS of its torque over the repeated cycle (the motion in T, then the task's dwell at rest at
+qf holding the payload: :mod:`payload.thermal`) within c_i, as one smooth constraint per
+joint over the whole motion,
+
+    g_i(x) = 1 - (∫ τ_i² dt + dwell G_i(qf, m)²) / (c_i² (T + dwell)) >= 0,
+
+the integral by Gauss-Legendre quadrature (:data:`POINTS` per knot interval) of the torque
+of the spline's motion, with its exact gradient: d∫τ_i²/dx = 2 ∫ τ_i dτ_i/dx dt. Its row is
+dense (every control point moves the integral); the answer is checked after on the output
+grid by the trapezoidal RMS that every method reports."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from robot import Arm
+
+from ..task import Task
+from ..thermal import THERMAL_TOL
+
+POINTS = 4
+"""Gauss-Legendre points per knot interval of the heat's integral."""
+HEAT_TOL = THERMAL_TOL
+"""The RMS over the continuous torque an answer may reach on the output grid: 1 + this
+(:data:`payload.thermal.THERMAL_TOL`: the program's quadrature and the grid's trapezoids
+differ by about 2e-6 of it)."""
+
+
+class Heat:
+    """The heat constraints of one mesh (the module); ``joints``: the indices of the joints
+    with a continuous torque (no rows without)."""
+
+    def __init__(self, arm: Arm, spline, task: Task) -> None:
+        self.arm, self.spline = arm, spline
+        self.joints = np.flatnonzero(np.isfinite(arm.drives.continuous))
+        nodes, weights = np.polynomial.legendre.leggauss(POINTS)
+        a, b = spline.breaks[:-1, None], spline.breaks[1:, None]
+        self.t = (0.5 * (a + b) + 0.5 * (b - a) * nodes).ravel()
+        self.w = (0.5 * (b - a) * weights).ravel()
+        B = spline.matrices(self.t)
+        self.B = B
+        self.free = np.stack([m[:, 2 : 2 + spline.n_free] for m in B])  # (3, nk, nf)
+        self.dwell = task.dwell
+        self.period = task.duration + task.dwell
+        self.phi_g, self.g0 = arm.gravity_terms(task.qf)
+        c = arm.drives.continuous
+        self.budget = np.where(np.isfinite(c), c, 1.0) ** 2 * self.period
+
+    def __bool__(self) -> bool:
+        return self.joints.size > 0
+
+    def _motion(self, x: np.ndarray):
+        P = self.spline.control_points(x[:-1])
+        m = max(float(x[-1]), 0.0)
+        return self.B[0] @ P, self.B[1] @ P, self.B[2] @ P, m
+
+    def energy(self, x: np.ndarray) -> np.ndarray:
+        """Each joint's ∫ τ² dt over the cycle (the dwell's holding included), N² m² s."""
+        q, v, a, m = self._motion(x)
+        tau = self.arm.motor_torques(q, v, a, m)
+        hold = self.g0 + m * self.phi_g
+        return self.w @ tau**2 + self.dwell * hold**2
+
+    def fun(self, x: np.ndarray) -> np.ndarray:
+        return (1.0 - self.energy(x) / self.budget)[self.joints]
+
+    def jac(self, x: np.ndarray) -> np.ndarray:
+        """The rows' gradient over the program's variables, dense (rows, n_vars + 1)."""
+        arm = self.arm
+        q, v, a, m = self._motion(x)
+        tau = arm.motor_torques(q, v, a, m)
+        D = np.stack(arm.torque_derivatives(q, v, a, m))  # (3, nk, n, n)
+        if arm.drives.has_friction:
+            idx = np.arange(arm.nv)
+            D[1][:, idx, idx] += arm.drives.friction_slope(v)
+        W = self.w[:, None] * tau  # (nk, n)
+        grad = 2.0 * np.einsum("skj,ki,skic->ijc", self.free, W, D)  # (n, nf, n)
+        phi = arm.payload_regressors(q, v, a)  # (nk, n)
+        hold = self.g0 + m * self.phi_g
+        dm = 2.0 * (W * phi).sum(axis=0) + 2.0 * self.dwell * hold * self.phi_g
+        full = np.concatenate((grad.reshape(arm.nv, -1), dm[:, None]), axis=1)
+        full = -full / self.budget[:, None]
+        return self.spline.chain(full)[self.joints]
+
+
+def hottest_at(arm: Arm, t: np.ndarray, q: np.ndarray, tau: np.ndarray, payload: float,
+               dwell: float) -> tuple[float, int]:  # fmt: skip
+    """(the largest RMS over continuous torque of the motion's cycle, its joint's index)."""
+    from ..thermal import hottest, rms_torque
+
+    return hottest(arm, rms_torque(arm, t, q, tau, payload, dwell))
+
+
+def overheated(arm: Arm, t, q, tau, payload: float, dwell: float) -> str | None:
+    """Why the motion's cycle is too hot for the motors (beyond :data:`HEAT_TOL`), or None."""
+    if not arm.drives.has_thermal:
+        return None
+    ratio, i = hottest_at(arm, t, q, tau, payload, dwell)
+    if ratio <= 1.0 + HEAT_TOL:
+        return None
+    return (f"the RMS torque of {arm.joint_names[i]} over the cycle is {ratio:.6g} x its "
+            f"continuous torque (tolerance {HEAT_TOL:g})")  # fmt: skip
+
+
+__all__ = ["HEAT_TOL", "POINTS", "Heat", "hottest_at", "overheated"]
