@@ -21,7 +21,6 @@ import numpy as np
 
 from robot import Arm
 
-
 THERMAL_TOL = 1e-4
 """An RMS torque counts as over its continuous torque beyond 1 + this times it: the same
 motion's integral by another quadrature (the optimal program's Gauss points against the

@@ -840,6 +840,19 @@ class Arm(TwinParameters):
             out[k] = full[:, start : start + 10] @ to_joint
         return out
 
+    def parameter_regressors(self, q: object, v: object, a: object) -> np.ndarray:
+        """Y at N samples, (N, nv, 10 nb): Pinocchio's joint torque regressor of the arm's
+        own links (nb bodies, ten parameters each, Pinocchio's order), τ = Y π without the
+        drives' friction and rotor inertia; the arm's base parameters' identification
+        (:mod:`payload.identification.two_motions`)."""
+        qs, vs, accs = self._samples(q, v, a)
+        model, data, nv = self._model, self._data, self.nv
+        width = 10 * (model.njoints - 1)
+        out = np.empty((qs.shape[0], nv, width))
+        for k, x in enumerate(zip(qs, vs, accs, strict=True)):
+            out[k] = np.asarray(pin.computeJointTorqueRegressor(model, data, *x)).reshape(nv, -1)
+        return out
+
     def nominal_torque(self, q: object, v: object, a: object) -> np.ndarray:
         """kappa(q, v, a) = M0 a + C0 + G0 (eq 18): the torque without payload, N m."""
         return self.inverse_dynamics(q, v, a, 0.0)

@@ -303,12 +303,59 @@ def test_a_tare_log_cancels_the_models_error(arms, motions, name, seed):
     assert np.abs(found.com - COM).max() <= 3e-3, found.com
 
 
-def test_a_tare_log_of_another_motion_is_refused(arms, motions):
+def _two_motion_logs(arm, true, seconds, seed, friction=None, noise=0.002):
+    """A loaded log along one excitation and an empty one along another, made with the
+    model ``true`` (the robot its URDF is not), friction and torque noise added."""
+    loaded = true.copy()
+    frame = loaded.frames[arm.payload_frame_id]
+    loaded.appendBodyToJoint(frame.parentJoint, pin.Inertia(MASS, COM, INERTIA), frame.placement)
+    rng = np.random.default_rng(seed + 10)
+    logs = []
+    for model, motion_seed in ((loaded, 0), (true, 5)):
+        motion = excitation(arm, seconds, payload_guess=2.0, seed=motion_seed)
+        t = motion.times(RATE)
+        q, v, a = motion.sample(t)
+        data = model.createData()
+        tau = np.array([pin.rnea(model, data, *x) for x in zip(q, v, a, strict=True)])
+        if friction is not None:
+            tau += friction[0] * v + friction[1] * np.sign(v)
+        tau += rng.normal(size=tau.shape) * noise * arm.effort_limit
+        logs.append(log_from_arrays(arm, t, q, tau, v, a))
+    return logs
+
+
+def test_a_tare_log_of_another_motion_is_fitted_with_the_arms_parameters(arms):
+    """Exact logs of two excitations: the arm's base parameters (QR with pivoting over both
+    logs' regressors) and the payload fitted together give the load, mode two_motions."""
     arm = arms["ur5"]
-    log = _log(arm, motions["ur5"], derivatives=True)
-    other = _log(arm, excitation(arm, 20.0, seed=5), derivatives=True)
-    with pytest.raises(LogError, match="does not follow the log's motion"):
-        identify(arm, log, tare=other)
+    log, tare = _two_motion_logs(arm, arm.model, 4.0, 0, noise=0.0)
+    found = identify(arm, log, tare=tare)
+    assert found.mode == "two_motions" and found.identified, found.notes
+    assert abs(found.mass - MASS) <= 1e-6 * MASS
+    assert np.abs(found.com - COM).max() <= 1e-6
+    assert "36 base parameters" in found.notes[0]  # UR5's 60 link parameters reduce to 36
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name, seed, friction", [("ur5", 0, False), ("ur5", 1, True)])
+def test_a_tare_log_of_another_motion_corrects_the_models_error(arms, name, seed, friction):
+    """Links ±5 % off, torque noise, the empty run along another excitation (8 s each): the
+    arm's corrections fitted from both logs give the mass within 1 % and the COG within
+    3 mm (measured: 0.02-0.12 %, 0.2-0.5 mm on UR5, 0.03 %, 0.1 mm on Panda); friction the
+    model lacks is fitted with --friction; left unfitted it is a model_mismatch that says to
+    fit it."""
+    arm = arms[name]
+    true = _perturbed(arm, seed)
+    push = (0.5, 0.6) if friction else None
+    log, tare = _two_motion_logs(arm, true, 8.0, seed, push)
+    found = identify(arm, log, tare=tare, friction=friction)
+    assert found.mode == "two_motions" and found.identified, found.mismatch
+    assert abs(found.mass - MASS) <= 0.01 * MASS, found.mass
+    assert np.abs(found.com - COM).max() <= 3e-3, found.com
+    if friction:
+        unfitted = identify(arm, log, tare=tare)
+        assert unfitted.status == "model_mismatch"
+        assert "fit it (--friction)" in unfitted.mismatch[0]
 
 
 def test_the_cli_takes_a_tare_log(arms, motions, tmp_path, capsys):

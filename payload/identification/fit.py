@@ -74,7 +74,9 @@ class Identification:
     """Per joint, kg m²: the rotor inertia beyond the model's (the fit's q̈ column), with
     ``friction=True``; None for a joint whose motion does not excite it apart."""
     mode: str = "model"
-    """``"model"``: the torque less the arm's model; ``"tare"``: less a tare log's."""
+    """``"model"``: the torque less the arm's model; ``"tare"``: less a tare log's of the
+    same excitation; ``"two_motions"``: a tare log of another motion, the arm's base
+    parameters fitted from both logs with the payload (:mod:`.two_motions`)."""
     mismatch: tuple[str, ...] = ()
     """What the log shows the model cannot explain (:mod:`.misfit`): the numbers are not an
     answer."""
@@ -158,24 +160,39 @@ def identify(
     ``tare``: the same excitation logged without the load (:mod:`.tare`): the payload is
     fitted to the difference of the torques at matched samples, where the arm's model error
     and its friction cancel (``mode`` ``"tare"``; without, ``"model"``: the torque less the
-    model's)."""
+    model's); a tare of another motion is fitted with the loaded log, the arm's own base
+    parameters corrected by both (``"two_motions"``, :mod:`.two_motions`)."""
     with one_thread():
         return _identify(arm, log, friction, cutoff, tare)
 
 
-def _prepared(log: MotionLog, cutoff: float | None, tare: MotionLog | None) -> Prepared:
-    """The log filtered and differentiated; with a tare, its torques less the tare's at the
-    matched samples (those the tare covers)."""
+def _fit_system(arm: Arm, log: MotionLog, friction: bool, cutoff: float | None,
+                tare: MotionLog | None):  # fmt: skip
+    """(the log prepared, A, b, the mode, a note): without a tare the torque less the
+    model's (``model``); with a tare of the same excitation the loaded less the empty
+    log's at matched samples (``tare``, :mod:`.tare`); with a tare of another motion both
+    logs stacked, the arm's base parameters fitted with the payload (``two_motions``,
+    :mod:`.two_motions`)."""
     prepared = prepare(log, cutoff)
     if tare is None:
-        return prepared
-    from .tare import match
+        return prepared, *_system(arm, prepared, friction, False), "model", None
+    from .tare import OtherMotion, match
 
-    matched = match(prepared, prepare(tare, cutoff), log.source)
+    empty = prepare(tare, cutoff)
+    try:
+        matched = match(prepared, empty, log.source)
+    except OtherMotion:
+        from .two_motions import two_motion_system
+
+        matrix, b, base = two_motion_system(arm, prepared, empty, friction)
+        note = (f"the tare log follows another motion: the arm's {base} base parameters are "
+                "fitted from both logs with the payload (mode two_motions)")  # fmt: skip
+        return prepared, matrix, b, "two_motions", note
     keep = np.all(np.isfinite(matched.tau), axis=1)
-    return Prepared(prepared.t[keep], prepared.q[keep], prepared.v[keep], prepared.a[keep],
-                    prepared.tau[keep] - matched.tau[keep], prepared.cutoff,
-                    prepared.dropped)  # fmt: skip
+    tared = Prepared(prepared.t[keep], prepared.q[keep], prepared.v[keep], prepared.a[keep],
+                     prepared.tau[keep] - matched.tau[keep], prepared.cutoff,
+                     prepared.dropped)  # fmt: skip
+    return tared, *_system(arm, tared, friction, True), "tare", None
 
 
 def _system(arm: Arm, prepared: Prepared, friction: bool, tared: bool):
@@ -183,6 +200,8 @@ def _system(arm: Arm, prepared: Prepared, friction: bool, tared: bool):
     parameters (and, with ``friction``, each joint's viscous, Coulomb and rotor-inertia
     terms); b the torque less the arm's own model (``tared``: the loaded less the empty
     log's, the payload's alone)."""
+    from .two_motions import friction_columns
+
     q, v, a, tau = prepared.q, prepared.v, prepared.a, prepared.tau
     n, samples = arm.nv, q.shape[0]
     y = arm.payload_parameter_regressors(q, v, a)  # (N, n, 10)
@@ -191,22 +210,17 @@ def _system(arm: Arm, prepared: Prepared, friction: bool, tared: bool):
     else:
         b = tau.reshape(-1)  # loaded less empty: the payload's alone
     blocks = [y.reshape(samples * n, 10)]
-    if friction:
-        rows = np.zeros((samples, n, 3 * n))
-        for j in range(n):
-            rows[:, j, 3 * j] = v[:, j]
-            rows[:, j, 3 * j + 1] = np.sign(v[:, j])
-            rows[:, j, 3 * j + 2] = a[:, j]  # the rotor inertia's J_a q̈ (beyond the model's)
-        blocks.append(rows.reshape(samples * n, 3 * n))
+    if friction:  # the rotor inertia's J_a q̈ beyond the model's with them
+        blocks.append(friction_columns(v, a))
     return np.hstack(blocks), b
 
 
 def _identify(
     arm: Arm, log: MotionLog, friction: bool, cutoff: float | None, tare: MotionLog | None
 ) -> Identification:
-    prepared = _prepared(log, cutoff, tare)
-    matrix, b = _system(arm, prepared, friction, tare is not None)
-    n, samples, p = arm.nv, prepared.q.shape[0], matrix.shape[1]
+    prepared, matrix, b, mode, note = _fit_system(arm, log, friction, cutoff, tare)
+    n, p = arm.nv, matrix.shape[1]
+    samples = b.size // n  # both logs' in the two-motion fit
     # 1. the noise per joint from an ordinary fit
     # (on the p x p normal form: the noise needs no more accuracy, and the 60000-row
     # least squares was a sixth of the fit's time)
@@ -232,7 +246,7 @@ def _identify(
     null = vt[~excited]
     blind = np.linalg.norm(null, axis=0) > 0.1 if null.size else np.zeros(p, dtype=bool)
     x = (vt[excited].T @ ((ur[:, excited].T @ qtb) / s[excited])) / scale
-    notes = []
+    notes = [] if note is None else [note]
     if condition > POOR_CONDITION:
         notes.append(f"the log excites the payload poorly (condition number {condition:.3g})")
     # 4. the covariance of x, inflated by the residual's correlation
@@ -262,7 +276,12 @@ def _identify(
                     for k, j in enumerate(arm.joint_names)}  # fmt: skip
     from .misfit import diagnose
 
-    mismatch, limits = diagnose(arm, log, prepared, rms, mass, com, p, tare is not None)
+    remedy = None
+    if mode == "two_motions" and not friction:
+        remedy = ("the arm's links are fitted from the two logs, but not friction, which does "
+                  "not cancel across motions: fit it (--friction), or log the same excitation "
+                  "empty and loaded")  # fmt: skip
+    mismatch, limits = diagnose(arm, log, prepared, rms, mass, com, p, mode == "tare", remedy)
     weak = _weak(mass, com, inertia, std)
     if weak:
         notes.append("the motion identifies these poorly (σ above "
@@ -271,7 +290,7 @@ def _identify(
     return Identification(
         mass, com, inertia, std, dict(zip(arm.joint_names, rms.tolist(), strict=True)),
         condition, names, projected, samples, prepared.cutoff, pi, frictions, tuple(notes),
-        armature, "model" if tare is None else "tare", tuple(mismatch), tuple(limits),
+        armature, mode, tuple(mismatch), tuple(limits),
         tuple(weak), condition_unscaled,
     )  # fmt: skip
 

@@ -55,9 +55,11 @@ def noise_floor(log: MotionLog, prepared: Prepared) -> tuple[np.ndarray, float]:
 
 def diagnose(arm: Arm, log: MotionLog, prepared: Prepared, residual_rms: np.ndarray,
              mass: float | None, com: np.ndarray | None, parameters: int,
-             tare: bool = False) -> tuple[list[str], list[str]]:  # fmt: skip
+             tare: bool = False,
+             remedy: str | None = None) -> tuple[list[str], list[str]]:  # fmt: skip
     """(mismatches, limits): what the log shows the model cannot explain, and what leaves
-    the fit partial, one sentence each with its remedy."""
+    the fit partial, one sentence each with its remedy (``remedy``: the unexplained
+    torque's, in place of the tare log's)."""
     names = arm.joint_names
     mismatch: list[str] = []
     limits: list[str] = []
@@ -100,9 +102,10 @@ def diagnose(arm: Arm, log: MotionLog, prepared: Prepared, residual_rms: np.ndar
             f"the model leaves {residual_rms[j]:.3g} N m of {names[j]}'s torque unexplained, "
             f"{ratio[j]:.3g} x the log's noise floor {floor[j]:.3g} N m: the arm is not its "
             "model (its links, friction, a sensor offset) or the log is another arm's, or "
-            "its signs or units are off; a tare log of the same motion without the load "
-            "(--tare) cancels the model's error"
-        )
+            "its signs or units are off; "
+            + (remedy or "a tare log of the same motion without the load (--tare) cancels "
+               "the model's error")
+        )  # fmt: skip
     if mass is not None and mass <= 0.0:
         mismatch.append(f"the fit's mass is {mass:.4g} kg: no real load")
     if com is not None:

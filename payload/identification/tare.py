@@ -20,6 +20,12 @@ import numpy as np
 
 from .log import LogError, Prepared
 
+
+class OtherMotion(LogError):
+    """The tare log does not follow the loaded log's motion (then both fit together:
+    :mod:`.two_motions`)."""
+
+
 MOTION_TOLERANCE = 0.01
 """rad (m): the largest difference of positions at matched samples for the two logs to be
 the same excitation."""
@@ -66,7 +72,7 @@ def match(loaded: Prepared, tare: Prepared, source: str) -> Matched:
     at = t + shift
     inside = (at >= tare.t[0]) & (at <= tare.t[-1])
     if inside.sum() < 0.9 * t.size:
-        raise LogError(
+        raise OtherMotion(
             f"{source}: the tare log covers {100 * inside.mean():.0f} % of the log's motion "
             f"(shifted by {shift:.4g} s); log the same excitation, empty and loaded"
         )
@@ -74,7 +80,7 @@ def match(loaded: Prepared, tare: Prepared, source: str) -> Matched:
     gap = float(np.abs(tare_q[inside] - q[inside]).max())
     if gap > MOTION_TOLERANCE:
         row = int(np.argmax(np.abs(tare_q - q).max(axis=1) * inside))
-        raise LogError(
+        raise OtherMotion(
             f"{source}: the tare log does not follow the log's motion (positions {gap:.3g} rad "
             f"apart at t = {t[row]:.3f} s, more than {MOTION_TOLERANCE:g}); log the same "
             "excitation (max-payload excite) empty and loaded"
