@@ -19,6 +19,7 @@ FIGURES = {
     "04_another_arm_ur5.ipynb": 3,  # the estimate, the laws against the trajectory, tracking
     "05_maps.ipynb": 4,  # workspace (3 methods), capacity against T, motors, a UR5
     "06_identify.ipynb": 2,  # the motion and the torques, the capacity of the shape
+    "07_palletising.ipynb": 2,  # the heaviest box per place, the cycle time per box
 }
 
 
