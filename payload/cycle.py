@@ -146,27 +146,69 @@ def _number(value: object, where: str, key: str, path: str, low: float, high: fl
     return float(value)
 
 
-def read_cycle(path: str | Path, arm: Arm) -> Cycle:
-    """The cycle in the TOML file ``path`` for ``arm`` (module), checked; linear segments
-    sampled through the IK."""
+def read_cycle(path: str | Path, arm: Arm, collisions: object = True) -> Cycle:
+    """The cycle in the TOML file ``path`` for ``arm`` (module), checked (its self-collision
+    too: :func:`cycle_from_data`'s ``collisions``); linear segments sampled through the IK."""
     from robot.files import read_toml_bounded
 
     return cycle_from_data(read_toml_bounded(path, MAX_FILE_BYTES, "cycle", CycleError), arm,
-                           str(path))  # fmt: skip
+                           str(path), collisions)  # fmt: skip
 
 
-def cycle_from_text(text: str, arm: Arm, source: str) -> Cycle:
+def cycle_from_text(text: str, arm: Arm, source: str, collisions: object = True) -> Cycle:
     """The cycle of a file's TOML ``text`` (a map sends the text, not the file), checked as
     :func:`read_cycle` checks it; ``source`` names it in the errors."""
     from robot.files import parse_toml
 
     if len(text.encode()) > MAX_FILE_BYTES:
         raise CycleError(f"cycle {source}: more than the {MAX_FILE_BYTES} bytes accepted")
-    return cycle_from_data(parse_toml(text, source, "cycle", CycleError), arm, source)
+    return cycle_from_data(parse_toml(text, source, "cycle", CycleError), arm, source,
+                           collisions)  # fmt: skip
 
 
-def cycle_from_data(data: dict, arm: Arm, source: str) -> Cycle:
-    """The cycle of a parsed cycle file (:func:`read_cycle`)."""
+def cycle_from_data(data: dict, arm: Arm, source: str, collisions: object = True) -> Cycle:
+    """The cycle of a parsed cycle file (:func:`read_cycle`), its motion checked for the
+    arm's self-collision (``collisions``: True, the arm's check where it has one; an SRDF's
+    path, its pairs; False, none: :func:`check_collisions`)."""
+    cycle = _parsed(data, arm, source)
+    if collisions is not False:
+        check_collisions(cycle, arm, None if collisions is True else collisions)
+    return cycle
+
+
+def check_collisions(cycle: Cycle, arm: Arm, srdf: object = None) -> str:
+    """Refuse, naming the links and where, a cycle whose motion brings two of the arm's
+    checked collision geometries together (:mod:`robot.collision`; joint segments sampled
+    along their quintic, linear ones at their IK samples, no checked samples more than
+    :data:`robot.collision.STEP` apart); what was checked, in words."""
+    from robot.collision import self_collision, thinned
+
+    check, how = self_collision(arm, srdf)
+    if check is None:
+        return how
+    for seg in cycle.segments:
+        if seg.kind == "joint":
+            travel = float(np.abs(seg.qf - seg.q0).max())
+            t = np.linspace(0.0, seg.duration, max(2, math.ceil(1.875 * travel / 0.005) + 1))
+            q = quintic(seg.q0, seg.qf, seg.duration).sample(t)[0]
+        else:
+            t, q = seg.samples[0], seg.samples[1]  # type: ignore[index]
+        keep = thinned(q)
+        contact = check.first(q[keep])
+        if contact is not None:
+            k = int(keep[contact.index])
+            when = "" if seg.fastest else f" at t = {t[k]:.3f} s of it"
+            raise CycleError(
+                f"cycle {cycle.source}: segment {seg.name} collides with itself{when}: "
+                f"{contact.first} touches {contact.second} (q = "
+                f"{np.array2string(q[k], precision=3, separator=', ')}); --no-collision-check "
+                "skips the check, --collision-pairs FILE.srdf allows pairs"
+            )
+    return f"checked for self-collision: {how}"
+
+
+def _parsed(data: dict, arm: Arm, source: str) -> Cycle:
+    """The cycle of a parsed cycle file, before the collision check."""
     unknown = set(data) - {"waypoint", "segment"}
     if unknown:
         raise CycleError(f"cycle {source}: unknown table {sorted(unknown)[0]!r} (the tables: "

@@ -29,7 +29,6 @@ flattened file, its compiler's mesh and texture folders made absolute.
 from __future__ import annotations
 
 import math
-import tempfile
 import xml.etree.ElementTree as ET
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
@@ -178,6 +177,8 @@ def parser_file(path: str | Path, model: tuple[ET.Element, int] | None = None) -
     """A path Pinocchio's MJCF parser reads the model ``path`` from: the file itself, or,
     where it includes others, one flattened file (:func:`flattened_text`) in a private
     temporary folder removed after. ``model``: :func:`read_model`'s answer, if read."""
+    import tempfile  # not at start-up (tests/test_startup.py)
+
     root, included = read_model(path) if model is None else model
     if not included:
         yield str(Path(path).resolve())

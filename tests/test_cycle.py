@@ -564,3 +564,53 @@ def test_the_cycles_motion_at_its_capacity_touches_a_bound_and_rests_in_its_dwel
     assert main([*args, "--json"]) == 0
     assert written["result"]["capacity"] == found.capacity
     assert written["period"] == cycle.period
+
+
+FOLD = _q("a", HOME) + _q("b", [0.0, -1.2, 3.0, -1.9, -1.57, 0.0]) + (
+    '[[segment]]\nfrom = "a"\nto = "b"\nduration = 1.5\ncarry = true\n')  # fmt: skip
+
+
+def test_a_cycle_that_folds_the_arm_into_itself_is_refused_naming_the_links(ur5, tmp_path):
+    """The elbow folding to 3 rad brings the upper arm onto the wrist: refused, naming the
+    links and the time; at that configuration Pinocchio's own collision check of the pair
+    agrees, at the segment's start it does not touch. The pick cycle does not collide; an
+    SRDF allowing the pair moves the refusal on to another pair or lets the cycle through."""
+    import re
+
+    path = _file(tmp_path, FOLD)
+    with pytest.raises(CycleError, match=r"upper_arm_link touches wrist_1_link") as err:
+        read_cycle(path, ur5)
+    message = str(err.value)
+    assert "\n" not in message and "at t = 1.132 s" in message
+    q = np.array([float(x) for x in re.search(r"q = \[([^\]]*)\]", message).group(1).split(",")])
+    geometry = pin.buildGeomFromUrdfString(ur5.model, ur5.urdf_xml, pin.GeometryType.COLLISION,
+                                           package_dirs=list(ur5.package_dirs))  # fmt: skip
+    names = [g.name for g in geometry.geometryObjects]
+    pair = pin.CollisionPair(names.index("upper_arm_link_0"), names.index("wrist_1_link_0"))
+    geometry.addCollisionPair(pair)
+    data = geometry.createData()
+    for config, touching in ((q, True), (np.array(HOME), False)):
+        pin.computeCollisions(ur5.model, ur5.model.createData(), geometry, data, config, False)
+        assert data.collisionResults[0].isCollision() == touching
+    assert read_cycle(path, ur5, collisions=False).segments[0].name.startswith("1")
+    read_cycle(_file(tmp_path, PICK_CYCLE, "pick.toml"), ur5)  # checked, no contact
+    srdf = tmp_path / "allow.srdf"
+    srdf.write_text('<robot name="ur5"><disable_collisions link1="upper_arm_link" '
+                    'link2="wrist_1_link" reason="test"/></robot>')  # fmt: skip
+    try:
+        read_cycle(path, ur5, collisions=srdf)
+    except CycleError as again:
+        assert "touches" in str(again) and "upper_arm_link touches wrist_1_link" not in str(again)
+
+
+def test_the_cli_says_a_collision_in_one_line_and_can_skip_the_check(tmp_path, capsys):
+    from payload.cli.single import main
+
+    path = _file(tmp_path, FOLD)
+    assert main(["--robot", "ur5", "--cycle", str(path)]) != 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "collides with itself" in err
+    assert main(["--robot", "ur5", "--cycle", str(path), "--no-collision-check"]) == 0
+    assert "cycle capacity" in capsys.readouterr().out
+    assert main(["--robot", "ur5", "--no-collision-check"]) != 0
+    assert "are for a cycle" in capsys.readouterr().err

@@ -221,7 +221,17 @@ def build_parser() -> argparse.ArgumentParser:
         help="a cycle file (TOML: [[waypoint]] with q or xyz/rpy, [[segment]] joint or linear "
         "with duration (s, or \"fastest\": timed by --payload), carry, dwell; docs/methods.md): "
         "its capacity by --method trajectory (default here), path or static, the smallest over "
-        "the carrying segments",
+        "the carrying segments, or the closed loop along the whole cycle (--method bisection); "
+        "its motion is checked for self-collision where the arm has collision geometry",
+    )  # fmt: skip
+    p.add_argument(
+        "--collision-pairs", type=Path, metavar="FILE.srdf",
+        help="with --cycle: the pairs of links an SRDF's <disable_collisions> allows to touch "
+        "(default: an SRDF beside the URDF naming the same robot; adjacent links always)",
+    )  # fmt: skip
+    p.add_argument(
+        "--no-collision-check", action="store_true",
+        help="with --cycle: do not check the motion for self-collision",
     )  # fmt: skip
     add_options(p, _options())
     return p

@@ -71,6 +71,8 @@ def _main(args: argparse.Namespace) -> int:
         return _main_all(args)
     if args.cycle is not None:
         return _main_cycle(args, explicit)
+    if args.collision_pairs is not None or args.no_collision_check:
+        raise PayloadError("--collision-pairs and --no-collision-check are for a cycle (--cycle)")
     if args.fastest or args.payload is not None:
         return _main_fastest(args)
     if args.method == "all":
@@ -96,7 +98,7 @@ def _main_cycle(args: argparse.Namespace, explicit: bool = False) -> int:
     method = "trajectory" if args.method == "bisection" else args.method
     name = scenario_name(args)
     setup = _setup(args, None if name is None else get_scenario(name))
-    cycle = read_cycle(args.cycle, setup.arm)
+    cycle = read_cycle(args.cycle, setup.arm, _collisions(args))
     if args.fastest or args.payload is not None:
         if args.out is not None:
             raise PayloadError("--out writes a cycle's capacity set; not with --fastest/--payload")
@@ -131,6 +133,16 @@ def _main_cycle(args: argparse.Namespace, explicit: bool = False) -> int:
     return code
 
 
+def _collisions(args: argparse.Namespace) -> object:
+    """What a cycle's self-collision check uses (:func:`payload.cycle.cycle_from_data`)."""
+    if args.no_collision_check:
+        if args.collision_pairs is not None:
+            raise PayloadError("--collision-pairs is for the collision check; not with "
+                               "--no-collision-check")  # fmt: skip
+        return False
+    return True if args.collision_pairs is None else args.collision_pairs
+
+
 def _cycle_loop(args: argparse.Namespace) -> int:
     """``--cycle F --method bisection``: the closed loop along the whole cycle
     (:mod:`payload.methods.cycle_loop`), its law's gains from the setup's rule for the
@@ -146,7 +158,7 @@ def _cycle_loop(args: argparse.Namespace) -> int:
     name = scenario_name(args)
     scenario = None if name is None else get_scenario(name)
     first = _setup(args, scenario, progress=False)
-    cycle = read_cycle(args.cycle, first.arm)
+    cycle = read_cycle(args.cycle, first.arm, _collisions(args))
     if cycle.fastest:
         raise PayloadError(
             f'segment {cycle.fastest[0].name}\'s duration is "fastest": the closed loop runs '
