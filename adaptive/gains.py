@@ -194,14 +194,23 @@ def _peak_speed(
     arm: Arm, start: np.ndarray, goal: np.ndarray, inertia: np.ndarray, omega: np.ndarray
 ) -> np.ndarray:
     """Per joint, the largest |q̇| of the PD's move at zero payload (rad/s), simulated over
-    the first 4 / ω_min s (the peak of a critically damped step is at 1 / ω)."""
+    the first 4 / ω_min s (the peak of a critically damped step is at 1 / ω) of the moving
+    joints, the others held (0 for them)."""
     from .laws import PDGravity
     from .simulate import simulate
 
-    law = PDGravity(_capped("kp", inertia * omega**2), _capped("kv", 2.0 * inertia * omega))
+    moving = start != goal
+    kp, kv = _capped("kp", inertia * omega**2), _capped("kv", 2.0 * inertia * omega)
+    if moving.any() and not moving.all():
+        # the joints the move leaves still held where they are (their stiff PD holds them;
+        # a tree robot's fingers and other arm simulated stiff cost tiago 23 s of 24)
+        arm, start, goal = arm.with_joints_held(start, ~moving), start[moving], goal[moving]
+        kp, kv, omega = kp[moving], kv[moving], omega[moving]
     horizon = float(min(5.0, 4.0 / omega.min()))
-    run = simulate(arm, law, start, goal, horizon, dt=min(1e-3, horizon / 10))
-    return np.abs(run.v).max(axis=0)
+    run = simulate(arm, PDGravity(kp, kv), start, goal, horizon, dt=min(1e-3, horizon / 10))
+    peak = np.zeros(moving.shape)
+    peak[moving if not moving.all() and moving.any() else slice(None)] = np.abs(run.v).max(axis=0)
+    return peak
 
 
 def _capped(name: str, gain: np.ndarray) -> np.ndarray:

@@ -598,6 +598,36 @@ class Arm(TwinParameters):
         continuous torque; by default what the model file carries (zero without data)."""
         return self._drives
 
+    def with_joints_held(self, q: object, held: Sequence[bool]) -> Arm:
+        """This arm with the joints where ``held`` is true locked at their value in ``q``
+        (Pinocchio's ``buildReducedModel``): the others' model, drives and limits as they
+        were, the payload frame too where it still moves (else the reduced model's tip, and
+        no payload shape); a calibration that moves some joints (:mod:`adaptive.gains`)."""
+        config = self.check_q(q, "q")
+        mask = np.asarray(held, dtype=bool)
+        if mask.shape != (self.nv,):
+            raise DimensionError(f"held must be {self.nv} booleans, got shape {mask.shape}")
+        if not mask.any():
+            return self
+        if mask.all():
+            raise ModelError("holding every joint leaves no motion")
+        ids = [self._model.getJointId(name) for name, h in zip(self.joint_names, mask,
+                                                                   strict=True) if h]  # fmt: skip
+        reduced = pin.buildReducedModel(self._model, ids, config)
+        keep = ~mask
+        d = self._drives
+        drives = Drives(d.viscous[keep], d.coulomb[keep], d.armature[keep], d.continuous[keep],
+                        d.width[keep], None if d.sources is None else
+                        {f: tuple(np.asarray(v)[keep]) for f, v in d.sources.items()})  # fmt: skip
+        frame = reduced.frames[reduced.getFrameId(self._payload_frame)]
+        moves = frame.parentJoint != 0
+        copy = Arm(reduced, self._payload_frame if moves else None,
+                   gravity=self._gravity_vector, effort_limit=self._effort_limit[keep],
+                   payload=self._payload if moves else None, provenance=self.provenance,
+                   drives=drives)  # fmt: skip
+        copy._mount = self._mount
+        return copy
+
     def with_drives(self, drives: Drives) -> Arm:
         """A copy of this arm with other drives (its rotor inertia set as the model's
         armature, so every dynamics call includes it)."""

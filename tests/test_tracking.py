@@ -364,3 +364,26 @@ def test_the_default_law_carries_three_quarters_of_the_trajectory_capacity(robot
     closed = run(from_options(**task), "bisection")
     assert closed.status == "found", closed.binding
     assert closed.capacity >= 0.75 * traj.capacity, (closed.capacity, traj.capacity)
+
+
+def test_holding_joints_keeps_the_others_dynamics():
+    """Arm.with_joints_held (the gain rule's calibration of a partial move): the moving
+    joints' M is the full arm's submatrix at that configuration, their gravity torque the
+    full arm's (tiago's gain rule, three of its 48 joints moving: 23 s -> 0.02 s)."""
+    arm = Arm.from_example_robot_data("ur5")
+    rng = np.random.default_rng(2)
+    q = rng.uniform(-1.0, 1.0, arm.nv)
+    held = np.array([False, True, False, True, True, False])
+    sub = arm.with_joints_held(q, held)
+    keep = ~held
+    assert sub.nv == 3 and sub.joint_names == list(np.array(arm.joint_names)[keep])
+    np.testing.assert_allclose(sub.mass_matrix(q[keep], 0.0),
+                               arm.mass_matrix(q, 0.0)[np.ix_(keep, keep)], atol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(sub.gravity_torque(q[keep], 0.0),
+                               arm.gravity_torque(q, 0.0)[keep], atol=1e-12)  # fmt: skip
+    np.testing.assert_array_equal(sub.effort_limit, arm.effort_limit[keep])
+    assert sub.payload_frame == "tool0"  # on wrist 3, which moves
+    wrist_held = arm.with_joints_held(q, [False] * 5 + [True])  # tool0 rides on wrist 2 now
+    assert wrist_held.nv == 5 and wrist_held.payload_frame == "tool0"
+    np.testing.assert_allclose(wrist_held.payload_position(q[:5]), arm.payload_position(q),
+                               atol=1e-12)  # fmt: skip
