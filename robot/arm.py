@@ -883,6 +883,21 @@ class Arm(TwinParameters):
             out[k] = np.asarray(pin.computeJointTorqueRegressor(model, data, *x)).reshape(nv, -1)
         return out
 
+    def link_torques(self, q: object, v: object, a: object) -> np.ndarray:
+        """Each link's share of the torque at N samples, (N, nv, nb): Y's block of link k
+        times its ten parameters, so that their sum over k is the rigid-body torque (without
+        the drives); what a link's mass and inertia off by a share ε would add is ε times
+        its column (:mod:`payload.identification.fit`'s model error)."""
+        qs, vs, accs = self._samples(q, v, a)
+        model, data, nv = self._model, self._data, self.nv
+        pis = np.stack([np.asarray(model.inertias[j].toDynamicParameters(), dtype=float)
+                        for j in range(1, model.njoints)])  # fmt: skip
+        out = np.empty((qs.shape[0], nv, pis.shape[0]))
+        for k, x in enumerate(zip(qs, vs, accs, strict=True)):
+            y = np.asarray(pin.computeJointTorqueRegressor(model, data, *x)).reshape(nv, -1, 10)
+            out[k] = np.einsum("nbp,bp->nb", y, pis)
+        return out
+
     def nominal_torque(self, q: object, v: object, a: object) -> np.ndarray:
         """kappa(q, v, a) = M0 a + C0 + G0 (eq 18): the torque without payload, N m."""
         return self.inverse_dynamics(q, v, a, 0.0)

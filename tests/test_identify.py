@@ -303,6 +303,63 @@ def test_a_tare_log_cancels_the_models_error(arms, motions, name, seed):
     assert np.abs(found.com - COM).max() <= 3e-3, found.com
 
 
+def _scaled(arm: Arm, seed: int, share: float) -> pin.Model:
+    """The arm's model with every link's ten parameters scaled by 1 + U(-share, share)."""
+    rng = np.random.default_rng(seed)
+    model = arm.model.copy()
+    for j in range(1, model.njoints):
+        body, scale = model.inertias[j], 1.0 + rng.uniform(-share, share)
+        model.inertias[j] = pin.Inertia(body.mass * scale, body.lever.copy(),
+                                        np.asarray(body.inertia) * scale)  # fmt: skip
+    return model
+
+
+@pytest.mark.slow
+def test_the_sigma_counts_the_models_own_error(arms, motions):
+    """Links 2 % off (the URDF a good one), 0.2 % torque noise, no tare: the residual sits at
+    the noise floor, so the fit says identified, and the mass is off by up to 80 σ of the
+    noise's alone; with the model's error counted (each link 2 % off, one σ: the default)
+    every seed's mass is within 2 σ, and the answer says what σ counts. With a tare log the
+    error cancels and σ is the noise's."""
+    arm, motion = arms["ur5"], motions["ur5"]
+    t = motion.times(RATE)
+    q, v, a = motion.sample(t)
+    worst_bare, worst = 0.0, 0.0
+    for seed in range(3):
+        true = _scaled(arm, seed, 0.02)
+        loaded = true.copy()
+        frame = loaded.frames[arm.payload_frame_id]
+        loaded.appendBodyToJoint(frame.parentJoint, pin.Inertia(MASS, COM, INERTIA),
+                                 frame.placement)  # fmt: skip
+        data = loaded.createData()
+        rng = np.random.default_rng(seed)
+        tau = np.array([pin.rnea(loaded, data, *x) for x in zip(q, v, a, strict=True)])
+        log = log_from_arrays(arm, t, q, tau + rng.normal(size=tau.shape) * 0.002
+                              * arm.effort_limit, v, a)  # fmt: skip
+        bare, found = identify(arm, log, model_error=0.0), identify(arm, log)
+        assert bare.identified and found.identified
+        assert bare.mass == found.mass and found.std["mass"] > 10 * bare.std["mass"]
+        worst_bare = max(worst_bare, abs(bare.mass - MASS) / bare.std["mass"])
+        worst = max(worst, abs(found.mass - MASS) / found.std["mass"])
+        assert any("σ counts the arm's own error" in n for n in found.notes)
+    assert worst_bare > 10.0 and worst <= 2.0, (worst_bare, worst)
+    tared = identify(
+        arm,
+        log,
+        tare=log_from_arrays(
+            arm,
+            t,
+            q,
+            np.array([pin.rnea(true, true.createData(), *x) for x in zip(q, v, a, strict=True)]),
+            v,
+            a,
+        ),
+    )
+    assert not any("σ counts" in n for n in tared.notes)
+    with pytest.raises(LogError, match="model_error"):
+        identify(arm, log, model_error=-0.1)
+
+
 def _two_motion_logs(arm, true, seconds, seed, friction=None, noise=0.002):
     """A loaded log along one excitation and an empty one along another, made with the
     model ``true`` (the robot its URDF is not), friction and torque noise added."""

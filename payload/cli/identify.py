@@ -70,6 +70,11 @@ def build_identify_parser() -> Parser:
         "alongside",
     )  # fmt: skip
     p.add_argument(
+        "--model-error", type=within(number, 0.0, 1.0, ""), default=None, metavar="SHARE",
+        help="without --tare: the share by which each link's mass and inertia may be off the "
+        "URDF's (one σ), counted in the σ (default 0.02; 0: the noise's alone)",
+    )  # fmt: skip
+    p.add_argument(
         "--tare", type=Path,
         help="the same excitation logged without the load (a CSV as --log): the payload is "
         "fitted to the difference, where the model's error and the friction cancel",
@@ -128,7 +133,8 @@ def _identify(args: argparse.Namespace) -> int:
         print("\n".join(summary(args.log, arm, log).lines()))
         return 0
     tare = None if args.tare is None else read_any(args.tare, arm, **options)
-    found = identify(arm, log, friction=args.friction, cutoff=args.cutoff, tare=tare)
+    more = {} if args.model_error is None else {"model_error": args.model_error}
+    found = identify(arm, log, friction=args.friction, cutoff=args.cutoff, tare=tare, **more)
     code = 0 if found.identified else EXIT_PARTIAL
     if args.json:
         print(json.dumps({"arm": arm.name, "payload_frame": arm.payload_frame,

@@ -33,13 +33,17 @@ from robot import Arm
 from ..blas import one_thread
 from ..load_data import Load, inertia_vector
 from . import consistent
-from .log import MotionLog, Prepared, prepare
+from .log import LogError, MotionLog, Prepared, prepare
 
 NULL_TOLERANCE = 1e-6
 """A scaled singular value below this share of the largest is a direction not excited."""
 POOR_CONDITION = 1e3
 """A condition number above this is reported as a poorly exciting log."""
 PARAMETERS = ("mass", "m*cx", "m*cy", "m*cz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+MODEL_ERROR = 0.02
+"""The share by which each link's mass and inertia (its ten parameters together) may be off
+its URDF's, one σ, that widens a fit made against the model (``mode`` ``"model"``):
+:func:`identify`'s ``model_error``."""
 WEAK = 0.3
 """A quantity whose σ exceeds this share of its scale is reported as poorly identified."""
 """π in Pinocchio's order (the inertia about the payload frame's origin)."""
@@ -153,6 +157,7 @@ def identify(
     friction: bool = False,
     cutoff: float | None = None,
     tare: MotionLog | None = None,
+    model_error: float = MODEL_ERROR,
 ) -> Identification:
     """The payload of ``arm`` (at its payload frame) from ``log`` (see the module); numpy's
     BLAS on one thread meanwhile (:func:`payload.blas.one_thread`).
@@ -161,9 +166,18 @@ def identify(
     fitted to the difference of the torques at matched samples, where the arm's model error
     and its friction cancel (``mode`` ``"tare"``; without, ``"model"``: the torque less the
     model's); a tare of another motion is fitted with the loaded log, the arm's own base
-    parameters corrected by both (``"two_motions"``, :mod:`.two_motions`)."""
+    parameters corrected by both (``"two_motions"``, :mod:`.two_motions`).
+
+    ``model_error``: against the model alone, the σ also counts the arm's own error, each
+    link's ten parameters off by this share (one σ, independently per link): the payload's
+    parameters absorb most of it, unseen in the residual (links 2 % off: the mass 1.6 % off,
+    80 σ of the noise's), so its image through the fit is added to the covariance (0: the
+    noise's alone; a tare log cancels the error instead)."""
+    from robot.checks import number
+
+    model_error = number("model_error", model_error, 0.0, 1.0, LogError)
     with one_thread():
-        return _identify(arm, log, friction, cutoff, tare)
+        return _identify(arm, log, friction, cutoff, tare, model_error)
 
 
 def _fit_system(arm: Arm, log: MotionLog, friction: bool, cutoff: float | None,
@@ -215,9 +229,20 @@ def _system(arm: Arm, prepared: Prepared, friction: bool, tared: bool):
     return np.hstack(blocks), b
 
 
+def _model_covariance(arm: Arm, prepared: Prepared, weights, scaled, vt, s, scale, eps):
+    """The covariance of the fit's parameters from the arm's own error (each link's ten
+    parameters off by ``eps``, one σ, independently): the fit's image of each link's torque
+    share, x_k = V S⁻² Vᵀ Aᵀ (ε τ_k) on the excited directions (the fit's own solve)."""
+    links = arm.link_torques(prepared.q, prepared.v, prepared.a)
+    e = links.reshape(-1, links.shape[2]) * (eps * weights[:, None])
+    images = (vt.T @ ((vt @ (scaled.T @ e)) / (s**2)[:, None])) / scale[:, None]
+    return images @ images.T
+
+
 def _identify(
-    arm: Arm, log: MotionLog, friction: bool, cutoff: float | None, tare: MotionLog | None
-) -> Identification:
+    arm: Arm, log: MotionLog, friction: bool, cutoff: float | None, tare: MotionLog | None,
+    model_error: float = 0.0,
+) -> Identification:  # fmt: skip
     prepared, matrix, b, mode, note = _fit_system(arm, log, friction, cutoff, tare)
     n, p = arm.nv, matrix.shape[1]
     samples = b.size // n  # both logs' in the two-motion fit
@@ -256,6 +281,16 @@ def _identify(
     variance = float(np.sum(residual**2)) / dof * inflation
     vs = vt[excited] / s[excited][:, None]
     cov = variance * (vs.T @ vs) / np.outer(scale, scale)
+    if mode == "model" and model_error > 0:
+        noise_mass = math.sqrt(max(float(cov[0, 0]), 0.0))
+        cov = cov + _model_covariance(arm, prepared, weights, aw / scale, vt[excited],
+                                      s[excited], scale, model_error)  # fmt: skip
+        notes.append(
+            f"σ counts the arm's own error, each link's mass and inertia {100 * model_error:g} % "
+            f"off (one σ; --model-error): the mass's {noise_mass:.2g} kg from the noise, "
+            f"{math.sqrt(max(float(cov[0, 0]), 0.0)):.2g} kg with the model's; a tare log "
+            "(--tare) cancels that error"
+        )  # fmt: skip
     # 3. the nearest real body, where all ten are identified
     projected = False
     pi = x[:10].copy()
