@@ -341,6 +341,17 @@ def test_mjcf_effort_limits_from_the_actuators_and_drives_from_the_classes():
                      r"armature 0.01 kg m\^2 \(model\)", r.stdout), r.stdout  # fmt: skip
 
 
+def mujoco_mass_matrix(mujoco, model, data) -> np.ndarray:
+    """MuJoCo's own dense mass matrix at ``data``'s state (forward dynamics run first)."""
+    mujoco.mj_forward(model, data)
+    full = np.zeros((model.nv, model.nv))
+    if hasattr(data, "qM"):  # MuJoCo 3: the sparse matrix given; 4: the data
+        mujoco.mj_fullM(model, full, data.qM)
+    else:
+        mujoco.mj_fullM(model, data, full)
+    return full
+
+
 def test_mjcf_against_mujoco_itself():
     """MuJoCo's own mass matrix (armature on its diagonal) and bias forces against the
     arm's, on the test arm: the same numbers to 1e-12."""
@@ -352,12 +363,7 @@ def test_mjcf_against_mujoco_itself():
     for _ in range(5):
         q, v = rng.uniform(-1.5, 1.5, 3), rng.uniform(-2, 2, 3)
         data.qpos[:], data.qvel[:] = q, v
-        mujoco.mj_forward(model, data)
-        full = np.zeros((3, 3))
-        if hasattr(data, "qM"):  # MuJoCo 3: the sparse matrix given; 4: the data
-            mujoco.mj_fullM(model, full, data.qM)
-        else:
-            mujoco.mj_fullM(model, data, full)
+        full = mujoco_mass_matrix(mujoco, model, data)
         pdata = arm.model.createData()
         np.testing.assert_allclose(pin.crba(arm.model, pdata, q), full, rtol=0, atol=1e-12)
         bias = pin.rnea(arm.model, pdata, q, v, np.zeros(3))

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from test_descriptions import mujoco_mass_matrix
 
 from robot import Arm, ModelError
 from robot.mjcf import MAX_INCLUDES, description_bytes, flattened_text, read_model
@@ -50,12 +51,7 @@ def test_the_split_model_against_mujoco_itself():
     data = mujoco.MjData(model)
     assert [model.joint(i).name for i in range(model.njnt)] == arm.joint_names
     data.qpos[:] = [0.3, -0.7, 1.1]
-    mujoco.mj_forward(model, data)
-    full = np.zeros((3, 3))
-    if hasattr(data, "qM"):  # MuJoCo 3: the sparse matrix given; 4: the data
-        mujoco.mj_fullM(model, full, data.qM)
-    else:
-        mujoco.mj_fullM(model, data, full)
+    full = mujoco_mass_matrix(mujoco, model, data)
     mass = pin.crba(arm.model, arm.model.createData(), np.array([0.3, -0.7, 1.1]))
     np.testing.assert_allclose(mass, full, rtol=0, atol=1e-12)
 

@@ -111,12 +111,7 @@ def _main_cycle(args: argparse.Namespace, explicit: bool = False) -> int:
         resolution=setup.search.resolution,
     )  # fmt: skip
     code = EXIT_CODES[found.status]
-    data = {"status": found.status.value, "cycle": str(args.cycle), "period": cycle.period,
-            "result": found.to_dict()}  # fmt: skip
-    if out is not None:
-        _cycle_set(out, data, setup, found, cycle)
-    if args.json:
-        print(to_json(data))
+    if _cycle_written(args, out, setup, cycle, found, {}):
         return code
     print(f"{setup.arm.name}: cycle {args.cycle} ({len(cycle.segments)} segments, "
           f"{cycle.period:g} s a cycle); method {method}")  # fmt: skip
@@ -180,13 +175,8 @@ def _cycle_loop(args: argparse.Namespace) -> int:
         tolerance=setup.task.tolerance,
     )  # fmt: skip
     code = EXIT_CODES[found.status]
-    data = {"status": found.status.value, "cycle": str(args.cycle), "period": cycle.period,
-            "controller": setup.to_dict()["controller"], "gains_for": seg.name,
-            "result": found.to_dict()}  # fmt: skip
-    if out is not None:
-        _cycle_set(out, data, setup, found, cycle)
-    if args.json:
-        print(to_json(data))
+    more = {"controller": setup.to_dict()["controller"], "gains_for": seg.name}
+    if _cycle_written(args, out, setup, cycle, found, more):
         return code
     law = setup.law.replace("_", "-")
     print(f"{setup.arm.name}: cycle {args.cycle} ({len(cycle.segments)} segments, "
@@ -207,6 +197,18 @@ def _cycle_loop(args: argparse.Namespace) -> int:
     else:
         print(f"max-payload: {found.status.label}: {found.binding.reason}", file=sys.stderr)
     return code
+
+
+def _cycle_written(args, out, setup: Setup, cycle, found, more: dict) -> bool:
+    """A cycle's answer as ``--json`` gives it (``more`` its extra keys), written as a set
+    with ``--out``; True when it was printed as JSON (nothing else to print)."""
+    data = {"status": found.status.value, "cycle": str(args.cycle), "period": cycle.period,
+            **more, "result": found.to_dict()}  # fmt: skip
+    if out is not None:
+        _cycle_set(out, data, setup, found, cycle)
+    if args.json:
+        print(to_json(data))
+    return bool(args.json)
 
 
 def _cycle_set(out: ResultSet, data: dict, setup: Setup, found, cycle) -> None:
