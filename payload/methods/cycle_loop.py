@@ -55,8 +55,8 @@ class _Fail(NamedTuple):
 
 @dataclass(frozen=True, eq=False)
 class _Leg:
-    """One segment as the loop runs it: its prepared simulation, how long it runs, when its
-    window starts (its duration), the goal's position and the payload it carries."""
+    """One segment as the loop runs it: the segment, its prepared simulation, how long it
+    runs (its duration and dwell) and where its end puts the payload frame."""
 
     segment: Segment
     prepared: Prepared
