@@ -13,6 +13,7 @@ whose meshes are not found has no check (:func:`self_collision` says why).
 from __future__ import annotations
 
 import re
+import threading
 import weakref
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,7 +42,13 @@ class SelfCollision:
 
     def __init__(self, model: pin.Model, geometry: pin.GeometryModel, pairs_from: str) -> None:
         self.model, self.geometry, self.pairs_from = model, geometry, pairs_from
-        self._data, self._gdata = model.createData(), geometry.createData()
+        self._local = threading.local()  # Pinocchio's data per thread (an arm is shared)
+
+    def _data(self) -> tuple[pin.Data, pin.GeometryData]:
+        local = self._local
+        if not hasattr(local, "data"):
+            local.data = (self.model.createData(), self.geometry.createData())
+        return local.data
 
     @property
     def pairs(self) -> int:
@@ -49,7 +56,8 @@ class SelfCollision:
 
     def first(self, q: np.ndarray) -> Contact | None:
         """The first sample of ``q`` (N, nq) at which two checked geometries touch, or None."""
-        model, geometry, data, gdata = self.model, self.geometry, self._data, self._gdata
+        model, geometry = self.model, self.geometry
+        data, gdata = self._data()
         for k, config in enumerate(np.atleast_2d(np.asarray(q, dtype=float))):
             if pin.computeCollisions(model, data, geometry, gdata, config, True):
                 for i, pair in enumerate(geometry.collisionPairs):

@@ -169,7 +169,11 @@ def test_ctrl_c_at_any_moment_is_one_line_and_130(delay):
         # a traceback with no frame of the toolkit's own files was interrupted in the
         # interpreter's start-up, before the entry point's handler existed; a frame of
         # payload/, adaptive/ or robot/ is the toolkit's own, and fails the test below
-        if ("Traceback" in err or "Fatal Python error" in err) and not _toolkit_frame(err):
+        early = ("Traceback" in err or "Fatal Python error" in err) and not _toolkit_frame(err)
+        # killed by the signal itself, silent: it came before the interpreter had installed
+        # any handler of its own (its start-up), as under load at 0.05 s (CI, stop 46)
+        early = early or (p.returncode == -signal.SIGINT and not err)
+        if early:
             wait += 0.05
             continue
         break

@@ -239,6 +239,32 @@ def _model_covariance(arm: Arm, prepared: Prepared, weights, scaled, vt, s, scal
     return images @ images.T
 
 
+def _widened(cov: np.ndarray, model: np.ndarray, share: float) -> tuple[np.ndarray, str]:
+    """The noise's covariance plus the model error's, and the note that says so."""
+    noise = math.sqrt(max(float(cov[0, 0]), 0.0))
+    total = cov + model
+    return total, (
+        f"σ counts the arm's own error, each link's mass and inertia {100 * share:g} % off "
+        f"(one σ; --model-error): the mass's {noise:.2g} kg from the noise, "
+        f"{math.sqrt(max(float(total[0, 0]), 0.0)):.2g} kg with the model's; a tare log "
+        "(--tare) cancels that error"
+    )
+
+
+def _diagnosis(arm, log, prepared, rms, mass, com, parameters: int, mode: str,
+               friction: bool):  # fmt: skip
+    """:func:`.misfit.diagnose` for the fit's mode (a two-motion fit without friction names
+    the friction as the likely cause)."""
+    from .misfit import diagnose
+
+    remedy = None
+    if mode == "two_motions" and not friction:
+        remedy = ("the arm's links are fitted from the two logs, but not friction, which does "
+                  "not cancel across motions: fit it (--friction), or log the same excitation "
+                  "empty and loaded")  # fmt: skip
+    return diagnose(arm, log, prepared, rms, mass, com, parameters, mode == "tare", remedy)
+
+
 def _identify(
     arm: Arm, log: MotionLog, friction: bool, cutoff: float | None, tare: MotionLog | None,
     model_error: float = 0.0,
@@ -282,15 +308,10 @@ def _identify(
     vs = vt[excited] / s[excited][:, None]
     cov = variance * (vs.T @ vs) / np.outer(scale, scale)
     if mode == "model" and model_error > 0:
-        noise_mass = math.sqrt(max(float(cov[0, 0]), 0.0))
-        cov = cov + _model_covariance(arm, prepared, weights, aw / scale, vt[excited],
-                                      s[excited], scale, model_error)  # fmt: skip
-        notes.append(
-            f"σ counts the arm's own error, each link's mass and inertia {100 * model_error:g} % "
-            f"off (one σ; --model-error): the mass's {noise_mass:.2g} kg from the noise, "
-            f"{math.sqrt(max(float(cov[0, 0]), 0.0)):.2g} kg with the model's; a tare log "
-            "(--tare) cancels that error"
-        )  # fmt: skip
+        cov, said = _widened(cov, _model_covariance(arm, prepared, weights, aw / scale,
+                                                    vt[excited], s[excited], scale,
+                                                    model_error), model_error)  # fmt: skip
+        notes.append(said)
     # 3. the nearest real body, where all ten are identified
     projected = False
     pi = x[:10].copy()
@@ -309,14 +330,7 @@ def _identify(
                      for k, j in enumerate(arm.joint_names)}  # fmt: skip
         armature = {j: None if blind[12 + 3 * k] else float(x[12 + 3 * k])
                     for k, j in enumerate(arm.joint_names)}  # fmt: skip
-    from .misfit import diagnose
-
-    remedy = None
-    if mode == "two_motions" and not friction:
-        remedy = ("the arm's links are fitted from the two logs, but not friction, which does "
-                  "not cancel across motions: fit it (--friction), or log the same excitation "
-                  "empty and loaded")  # fmt: skip
-    mismatch, limits = diagnose(arm, log, prepared, rms, mass, com, p, mode == "tare", remedy)
+    mismatch, limits = _diagnosis(arm, log, prepared, rms, mass, com, p, mode, friction)
     weak = _weak(mass, com, inertia, std)
     if weak:
         notes.append("the motion identifies these poorly (σ above "
