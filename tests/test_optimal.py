@@ -141,10 +141,11 @@ PANDA_TASK = ([0, -0.5, 0, -2.0, 0, 1.6, 0.8], [1.5, 0.5, 0.8, -1.0, 1.0, 2.5, -
 
 @pytest.fixture(scope="module")
 def fig5_converged():
-    """Fig. 5's optimum: the mesh refined to 320 knots (an independent multiple-shooting
-    transcription gave 57.05 kg, issue 20)."""
+    """Fig. 5's optimum: the mesh refined to 160 knots, 57.046 kg (an independent
+    multiple-shooting transcription gave 57.05 kg, issue 20; 320 knots add 0.005 kg and took
+    two thirds of this fixture's 37 s in CI)."""
     sc = get_scenario("fig5")
-    return optimal_capacity(sc.arm(), sc.task(), converge=1e-6, max_knots=320, progress=False)
+    return optimal_capacity(sc.arm(), sc.task(), converge=1e-6, max_knots=160, progress=False)
 
 
 @pytest.mark.slow
@@ -155,7 +156,7 @@ def test_fig5_optimal_is_within_half_a_percent_of_its_converged_value(
     res = scenario_optimum("fig5")
     assert res.status.value == "found" and res.estimated_gap < OPTIMAL_GAP
     converged = fig5_converged.capacity
-    assert [k for k, _ in fig5_converged.refinement] == [20, 40, 80, 160, 320]
+    assert [k for k, _ in fig5_converged.refinement] == [20, 40, 80, 160]
     assert abs(converged - 57.05) <= 0.01  # the independent transcription's number
     assert converged * (1 - 5e-3) <= res.capacity <= converged * (1 + 1e-9)
     assert res.max_violation <= 1e-6 and res.residual <= sc.tolerance
