@@ -560,6 +560,8 @@ def test_the_cycles_motion_at_its_capacity_touches_a_bound_and_rests_in_its_dwel
     args = ["--robot", "ur5", "--cycle", str(path)]
     assert main([*args, "--out", str(tmp_path / "set")]) == 0
     assert (tmp_path / "set" / "cycle.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    html = (tmp_path / "set" / "motion.html").read_text()  # the cycle recorded (meshcat)
+    assert "meshcat" in html.lower() and len(html) > 100_000
     written = json.loads((tmp_path / "set" / "result.json").read_text())
     assert main([*args, "--json"]) == 0
     assert written["result"]["capacity"] == found.capacity

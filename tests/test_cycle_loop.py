@@ -115,6 +115,7 @@ def test_the_cli_runs_the_closed_loop_along_a_cycle(tmp_path):
     assert res["segments"][-1]["estimate"] > 0.5 * res["capacity"]
     assert 0.5 < res["capacity"] / cycle_trajectory(path) < 1.1
     assert (out / "cycle.png").stat().st_size > 10_000
+    assert "meshcat" in (out / "motion.html").read_text()[:100_000].lower()  # the recording
     assert json.loads((out / "result.json").read_text())["result"] == res
 
 

@@ -103,15 +103,13 @@ def _main_cycle(args: argparse.Namespace, explicit: bool = False) -> int:
         if args.out is not None:
             raise PayloadError("--out writes a cycle's capacity set; not with --fastest/--payload")
         return _cycle_fastest(args, setup, cycle, method)
-    out = ResultSet(args.out) if args.out is not None else None
-    if out is not None:
-        out.check()
+    out, no_motion = _cycle_out(args, setup)
     found = cycle_capacity(
         setup.arm, cycle, method, motor=setup.motor, limits=setup.task.limits,
         resolution=setup.search.resolution,
     )  # fmt: skip
     code = EXIT_CODES[found.status]
-    if _cycle_written(args, out, setup, cycle, found, {}):
+    if _cycle_written(args, (out, no_motion), setup, cycle, found, {}):
         return code
     print(f"{setup.arm.name}: cycle {args.cycle} ({len(cycle.segments)} segments, "
           f"{cycle.period:g} s a cycle); method {method}")  # fmt: skip
@@ -166,9 +164,7 @@ def _cycle_loop(args: argparse.Namespace) -> int:
     specs["task"] = dataclasses.replace(specs["task"], q0=list(seg.q0), qf=list(seg.qf),
                                         duration=seg.duration)  # fmt: skip
     setup = build(scenario, arm=first.arm, progress=first.progress, **specs)
-    out = ResultSet(args.out) if args.out is not None else None
-    if out is not None:
-        out.check()
+    out, no_motion = _cycle_out(args, setup)
     found = cycle_loop_capacity(
         setup.arm, cycle, setup.options_for(ClosedLoopOptions),  # type: ignore[arg-type]
         method=args.method, limits=setup.task.limits, hold=setup.task.hold,
@@ -176,7 +172,7 @@ def _cycle_loop(args: argparse.Namespace) -> int:
     )  # fmt: skip
     code = EXIT_CODES[found.status]
     more = {"controller": setup.to_dict()["controller"], "gains_for": seg.name}
-    if _cycle_written(args, out, setup, cycle, found, more):
+    if _cycle_written(args, (out, no_motion), setup, cycle, found, more):
         return code
     law = setup.law.replace("_", "-")
     print(f"{setup.arm.name}: cycle {args.cycle} ({len(cycle.segments)} segments, "
@@ -199,22 +195,37 @@ def _cycle_loop(args: argparse.Namespace) -> int:
     return code
 
 
-def _cycle_written(args, out, setup: Setup, cycle, found, more: dict) -> bool:
+def _cycle_out(args: argparse.Namespace, setup: Setup):
+    """``--out``'s set, checked before any computation, and why it will have no motion.html
+    (or None): as a move's (:func:`payload.cli.report.prepare_set`)."""
+    if args.out is None:
+        return None, None
+    out, no_motion = prepare_set(args.out, setup.arm, args.meshes_anywhere)
+    if no_motion:
+        print(f"max-payload: note: no motion.html: {no_motion}", file=sys.stderr)
+    return out, no_motion
+
+
+def _cycle_written(args, where, setup: Setup, cycle, found, more: dict) -> bool:
     """A cycle's answer as ``--json`` gives it (``more`` its extra keys), written as a set
-    with ``--out``; True when it was printed as JSON (nothing else to print)."""
+    with ``--out`` (``where``: the set and why it has no recording, :func:`_cycle_out`);
+    True when it was printed as JSON (nothing else to print)."""
+    out, no_motion = where
     data = {"status": found.status.value, "cycle": str(args.cycle), "period": cycle.period,
             **more, "result": found.to_dict()}  # fmt: skip
     if out is not None:
-        _cycle_set(out, data, setup, found, cycle)
+        _cycle_set(out, data, setup, found, cycle, no_motion is None, args.meshes_anywhere)
     if args.json:
         print(to_json(data))
     return bool(args.json)
 
 
-def _cycle_set(out: ResultSet, data: dict, setup: Setup, found, cycle) -> None:
+def _cycle_set(out: ResultSet, data: dict, setup: Setup, found, cycle, record: bool = False,
+               anywhere: bool = False) -> None:  # fmt: skip
     """``--cycle F --out DIR``: result.json and, by the trajectory method or the closed
     loop with an answer, cycle.png (the cycle's motion at its capacity, the segments
-    marked); one set, in place in one step."""
+    marked) and, with ``record``, that motion as motion.html; one set, in place in one
+    step."""
     import matplotlib
 
     matplotlib.use("Agg")  # a command, not a notebook: no display
@@ -232,6 +243,11 @@ def _cycle_set(out: ResultSet, data: dict, setup: Setup, found, cycle) -> None:
             title = f"{setup.arm.name}: cycle at {found.capacity:.2f} kg ({found.binding.reason})"
             save_figure(plot_cycle(motion, setup.arm, setup.motor, title[:120]),
                         out.path / "cycle.png")  # fmt: skip
+            if record:
+                from robot.viewer import record_html
+
+                record_html(setup.arm, motion.t, motion.q, out.path / "motion.html",
+                            payload=found.capacity, meshes_anywhere=anywhere)  # fmt: skip
     if not drawn:
         print("max-payload: note: no cycle.png: the cycle's motion is drawn from the trajectory "
               "method's or the closed loop's answer", file=sys.stderr)  # fmt: skip
