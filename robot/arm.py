@@ -861,14 +861,35 @@ class Arm(TwinParameters):
     def payload_parameter_regressors(self, q: object, v: object, a: object) -> np.ndarray:
         """Y_P at N samples, (N, nv, 10) (see :meth:`payload_parameter_regressor`), checked
         once: the payload's identification from a log (:mod:`payload.identify`)."""
+        return self.regressor_parts(q, v, a, links=False)[0]
+
+    def regressor_parts(self, q: object, v: object, a: object,
+                        links: bool = True) -> tuple[np.ndarray, np.ndarray | None]:  # fmt: skip
+        """From one joint torque regressor per sample, (Y_P (N, nv, 10), each link's share
+        of the torque (N, nv, nb), or None without ``links``): Y's block of link k times its
+        ten parameters, so that their sum over k is the rigid-body torque (without the
+        drives), and a link's mass and inertia off by a share ε add ε times its column
+        (:mod:`payload.identification.fit`'s model error)."""
         qs, vs, accs = self._samples(q, v, a)
-        model, data, start = self._model, self._data, 10 * (self._joint_id - 1)
-        regressor, nv, to_joint = pin.computeJointTorqueRegressor, self.nv, self._to_joint
-        out = np.empty((qs.shape[0], nv, 10))
+        model, data, nv = self._model, self._data, self.nv
+        regressor = pin.computeJointTorqueRegressor
+        payload = np.empty((qs.shape[0], nv, 10))
+        pis = np.stack([np.asarray(model.inertias[j].toDynamicParameters(), dtype=float)
+                        for j in range(1, model.njoints)])  # fmt: skip
+        shares = np.empty((qs.shape[0], nv, pis.shape[0])) if links else None
         for k, x in enumerate(zip(qs, vs, accs, strict=True)):
             full = np.asarray(regressor(model, data, *x)).reshape(nv, -1)
-            out[k] = full[:, start : start + 10] @ to_joint
-        return out
+            payload[k] = self.payload_block(full)
+            if shares is not None:
+                shares[k] = np.einsum("nbp,bp->nb", full.reshape(nv, -1, 10), pis)
+        return payload, shares
+
+    def payload_block(self, full: np.ndarray) -> np.ndarray:
+        """Y_P from the arm's own joint torque regressor (:meth:`parameter_regressors`'
+        rows, (..., nv, 10 nb)): the payload joint's block in the payload frame's ten
+        parameters, (..., nv, 10)."""
+        start = 10 * (self._joint_id - 1)
+        return np.asarray(full)[..., start : start + 10] @ self._to_joint
 
     def parameter_regressors(self, q: object, v: object, a: object) -> np.ndarray:
         """Y at N samples, (N, nv, 10 nb): Pinocchio's joint torque regressor of the arm's
@@ -881,21 +902,6 @@ class Arm(TwinParameters):
         out = np.empty((qs.shape[0], nv, width))
         for k, x in enumerate(zip(qs, vs, accs, strict=True)):
             out[k] = np.asarray(pin.computeJointTorqueRegressor(model, data, *x)).reshape(nv, -1)
-        return out
-
-    def link_torques(self, q: object, v: object, a: object) -> np.ndarray:
-        """Each link's share of the torque at N samples, (N, nv, nb): Y's block of link k
-        times its ten parameters, so that their sum over k is the rigid-body torque (without
-        the drives); what a link's mass and inertia off by a share ε would add is ε times
-        its column (:mod:`payload.identification.fit`'s model error)."""
-        qs, vs, accs = self._samples(q, v, a)
-        model, data, nv = self._model, self._data, self.nv
-        pis = np.stack([np.asarray(model.inertias[j].toDynamicParameters(), dtype=float)
-                        for j in range(1, model.njoints)])  # fmt: skip
-        out = np.empty((qs.shape[0], nv, pis.shape[0]))
-        for k, x in enumerate(zip(qs, vs, accs, strict=True)):
-            y = np.asarray(pin.computeJointTorqueRegressor(model, data, *x)).reshape(nv, -1, 10)
-            out[k] = np.einsum("nbp,bp->nb", y, pis)
         return out
 
     def nominal_torque(self, q: object, v: object, a: object) -> np.ndarray:

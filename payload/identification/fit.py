@@ -181,15 +181,17 @@ def identify(
 
 
 def _fit_system(arm: Arm, log: MotionLog, friction: bool, cutoff: float | None,
-                tare: MotionLog | None):  # fmt: skip
-    """(the log prepared, A, b, the mode, a note): without a tare the torque less the
-    model's (``model``); with a tare of the same excitation the loaded less the empty
-    log's at matched samples (``tare``, :mod:`.tare`); with a tare of another motion both
-    logs stacked, the arm's base parameters fitted with the payload (``two_motions``,
-    :mod:`.two_motions`)."""
+                tare: MotionLog | None, links: bool = False):  # fmt: skip
+    """(the log prepared, A, b, the mode, a note, each link's share of the torque or None):
+    without a tare the torque less the model's (``model``; with ``links``, the links'
+    shares from the same regressor evaluations, for the model's error); with a tare of the
+    same excitation the loaded less the empty log's at matched samples (``tare``,
+    :mod:`.tare`); with a tare of another motion both logs stacked, the arm's base
+    parameters fitted with the payload (``two_motions``, :mod:`.two_motions`)."""
     prepared = prepare(log, cutoff)
     if tare is None:
-        return prepared, *_system(arm, prepared, friction, False), "model", None
+        y, shares = arm.regressor_parts(prepared.q, prepared.v, prepared.a, links=links)
+        return prepared, *_system(arm, prepared, friction, False, y), "model", None, shares
     from .tare import OtherMotion, match
 
     empty = prepare(tare, cutoff)
@@ -201,24 +203,26 @@ def _fit_system(arm: Arm, log: MotionLog, friction: bool, cutoff: float | None,
         matrix, b, base = two_motion_system(arm, prepared, empty, friction)
         note = (f"the tare log follows another motion: the arm's {base} base parameters are "
                 "fitted from both logs with the payload (mode two_motions)")  # fmt: skip
-        return prepared, matrix, b, "two_motions", note
+        return prepared, matrix, b, "two_motions", note, None
     keep = np.all(np.isfinite(matched.tau), axis=1)
     tared = Prepared(prepared.t[keep], prepared.q[keep], prepared.v[keep], prepared.a[keep],
                      prepared.tau[keep] - matched.tau[keep], prepared.cutoff,
                      prepared.dropped)  # fmt: skip
-    return tared, *_system(arm, tared, friction, True), "tare", None
+    return tared, *_system(arm, tared, friction, True), "tare", None, None
 
 
-def _system(arm: Arm, prepared: Prepared, friction: bool, tared: bool):
+def _system(arm: Arm, prepared: Prepared, friction: bool, tared: bool,
+            y: np.ndarray | None = None):  # fmt: skip
     """The least-squares system A x = b over every sample and joint: the payload's ten
     parameters (and, with ``friction``, each joint's viscous, Coulomb and rotor-inertia
     terms); b the torque less the arm's own model (``tared``: the loaded less the empty
-    log's, the payload's alone)."""
+    log's, the payload's alone). ``y``: the payload's regressor at the samples, if made."""
     from .two_motions import friction_columns
 
     q, v, a, tau = prepared.q, prepared.v, prepared.a, prepared.tau
     n, samples = arm.nv, q.shape[0]
-    y = arm.payload_parameter_regressors(q, v, a)  # (N, n, 10)
+    if y is None:
+        y = arm.payload_parameter_regressors(q, v, a)  # (N, n, 10)
     if not tared:
         b = (tau - arm.motor_torques(q, v, a, 0.0)).reshape(-1)  # the arm's own drives with it
     else:
@@ -229,11 +233,11 @@ def _system(arm: Arm, prepared: Prepared, friction: bool, tared: bool):
     return np.hstack(blocks), b
 
 
-def _model_covariance(arm: Arm, prepared: Prepared, weights, scaled, vt, s, scale, eps):
+def _model_covariance(links: np.ndarray, weights, scaled, vt, s, scale, eps):
     """The covariance of the fit's parameters from the arm's own error (each link's ten
     parameters off by ``eps``, one σ, independently): the fit's image of each link's torque
-    share, x_k = V S⁻² Vᵀ Aᵀ (ε τ_k) on the excited directions (the fit's own solve)."""
-    links = arm.link_torques(prepared.q, prepared.v, prepared.a)
+    share (``links``, :meth:`robot.Arm.regressor_parts`'), x_k = V S⁻² Vᵀ Aᵀ (ε τ_k) on the
+    excited directions (the fit's own solve)."""
     e = links.reshape(-1, links.shape[2]) * (eps * weights[:, None])
     images = (vt.T @ ((vt @ (scaled.T @ e)) / (s**2)[:, None])) / scale[:, None]
     return images @ images.T
@@ -269,7 +273,8 @@ def _identify(
     arm: Arm, log: MotionLog, friction: bool, cutoff: float | None, tare: MotionLog | None,
     model_error: float = 0.0,
 ) -> Identification:  # fmt: skip
-    prepared, matrix, b, mode, note = _fit_system(arm, log, friction, cutoff, tare)
+    widen = tare is None and model_error > 0
+    prepared, matrix, b, mode, note, links = _fit_system(arm, log, friction, cutoff, tare, widen)
     n, p = arm.nv, matrix.shape[1]
     samples = b.size // n  # both logs' in the two-motion fit
     # 1. the noise per joint from an ordinary fit
@@ -307,10 +312,10 @@ def _identify(
     variance = float(np.sum(residual**2)) / dof * inflation
     vs = vt[excited] / s[excited][:, None]
     cov = variance * (vs.T @ vs) / np.outer(scale, scale)
-    if mode == "model" and model_error > 0:
-        cov, said = _widened(cov, _model_covariance(arm, prepared, weights, aw / scale,
-                                                    vt[excited], s[excited], scale,
-                                                    model_error), model_error)  # fmt: skip
+    if links is not None:
+        cov, said = _widened(cov, _model_covariance(links, weights, aw / scale, vt[excited],
+                                                    s[excited], scale, model_error),
+                             model_error)  # fmt: skip
         notes.append(said)
     # 3. the nearest real body, where all ten are identified
     projected = False

@@ -75,7 +75,7 @@ def two_motion_system(arm: Arm, loaded: Prepared, empty: Prepared, friction: boo
     base = base_columns(stacked)
     b = np.concatenate([(p.tau - arm.motor_torques(p.q, p.v, p.a, 0.0)).reshape(-1)
                         for p in logs])  # fmt: skip
-    payload = arm.payload_parameter_regressors(loaded.q, loaded.v, loaded.a).reshape(-1, 10)
+    payload = arm.payload_block(ys[1])  # the loaded log's, from its regressor
     blocks = [np.vstack((np.zeros((empty.q.shape[0] * n, 10)), payload))]
     if frictions is not None:
         blocks.append(frictions)
