@@ -181,7 +181,7 @@ def check_collisions(cycle: Cycle, arm: Arm, srdf: object = None) -> str:
     checked collision geometries together (:mod:`robot.collision`; joint segments sampled
     along their quintic, linear ones at their IK samples, no checked samples more than
     :data:`robot.collision.STEP` apart); what was checked, in words."""
-    from robot.collision import self_collision, thinned
+    from robot.collision import STEP, self_collision, thinned
 
     check, how = self_collision(arm, srdf)
     if check is None:
@@ -189,7 +189,8 @@ def check_collisions(cycle: Cycle, arm: Arm, srdf: object = None) -> str:
     for seg in cycle.segments:
         if seg.kind == "joint":
             travel = float(np.abs(seg.qf - seg.q0).max())
-            t = np.linspace(0.0, seg.duration, max(2, math.ceil(1.875 * travel / 0.005) + 1))
+            # the quintic moves a joint at most 1.875 travel / T: samples half a STEP apart
+            t = np.linspace(0.0, seg.duration, max(2, math.ceil(1.875 * travel / (STEP / 2)) + 1))
             q = quintic(seg.q0, seg.qf, seg.duration).sample(t)[0]
         else:
             t, q = seg.samples[0], seg.samples[1]  # type: ignore[index]

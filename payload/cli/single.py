@@ -159,7 +159,7 @@ def _cycle_loop(args: argparse.Namespace) -> int:
             "or the path method)"
         )
     probe = first.options_for(ClosedLoopOptions)
-    seg, _ = binding_segment(first.arm, cycle, probe, first.task.limits)  # type: ignore[arg-type]
+    seg, along = binding_segment(first.arm, cycle, probe, first.task.limits)  # type: ignore[arg-type]
     specs = {k: v for k, v in setup_specs(args).items() if k != "arm"}
     specs["task"] = dataclasses.replace(specs["task"], q0=list(seg.q0), qf=list(seg.qf),
                                         duration=seg.duration)  # fmt: skip
@@ -168,7 +168,7 @@ def _cycle_loop(args: argparse.Namespace) -> int:
     found = cycle_loop_capacity(
         setup.arm, cycle, setup.options_for(ClosedLoopOptions),  # type: ignore[arg-type]
         method=args.method, limits=setup.task.limits, hold=setup.task.hold,
-        tolerance=setup.task.tolerance,
+        tolerance=setup.task.tolerance, along=along,
     )  # fmt: skip
     code = EXIT_CODES[found.status]
     more = {"controller": setup.to_dict()["controller"], "gains_for": seg.name}

@@ -88,6 +88,20 @@ def first_upper(arm: Arm, task: Task, options: ClosedLoopOptions, controller: Co
     default and the law follows the quintic (or the task's given motion), :data:`BRACKET_ABOVE`
     times the trajectory capacity of that motion plus two resolutions (doubled as any first
     bound while feasible; the answer does not depend on it wherever feasibility is monotonic)."""
+
+    def along():
+        from ..options import TrajectoryOptions
+        from .trajectory import trajectory_method  # scipy: loaded only where it is needed
+
+        return trajectory_method(arm, task, TrajectoryOptions(motor=options.motor))
+
+    return bracket_from(options, controller, along)
+
+
+def bracket_from(options: ClosedLoopOptions, controller: ControlLaw, along) -> float:
+    """:func:`first_upper`'s rule for any motion: ``along()`` gives the trajectory
+    capacity of what the law follows (its ``status`` and ``capacity``), asked only where
+    the bound is the default and the law follows the quintic (a move's, a cycle's)."""
     from ..settings import UPPER
     from ..task import ReferenceKind
     from .references import default_kind
@@ -95,10 +109,7 @@ def first_upper(arm: Arm, task: Task, options: ClosedLoopOptions, controller: Co
     kind = options.reference if options.reference is not None else default_kind(controller)
     if options.upper != UPPER or options.guess is not None or kind != ReferenceKind.QUINTIC:
         return options.upper
-    from ..options import TrajectoryOptions
-    from .trajectory import trajectory_method  # scipy: loaded only where it is needed
-
-    along = trajectory_method(arm, task, TrajectoryOptions(motor=options.motor))
+    along = along()
     c = along.capacity
     if along.status != Status.FOUND or c is None or not 0.0 < c < options.search_cap:
         return options.upper

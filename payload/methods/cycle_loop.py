@@ -35,22 +35,23 @@ from ..cycle import Cycle, Segment
 from ..exceptions import InfeasibleAtZero, PayloadError
 from ..limits import first_violation
 from ..options import ClosedLoopOptions
-from ..settings import UPPER
 from ..status import Status
 from ..task import HOLD, TOLERANCE, ReferenceKind
 from .cycle_capacity import CycleCapacity, cycle_capacity
 from .search import search
-from .verdict import Verdict, excess
+from .verdict import Verdict, excess, holding_usage
 
 LOOP_METHODS = ("bisection", "sweep")
 
 
 class _Fail(NamedTuple):
-    """Why a segment fails: what binds, the joint it names (or None), the words."""
+    """Why a segment fails: what binds, the joint it names (or None), the words, and its
+    ratio to its bound (the search's excess; None for a joint limit, which has none)."""
 
     kind: BindingKind
     joint: str | None
     why: str
+    ratio: float | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -109,16 +110,13 @@ class CycleJudge:
             legs.append(_Leg(seg, ready, horizon, arm.payload_position(seg.qf)))
         self.legs = tuple(legs)
         # G(q, m) = G0(q) + Φ_g(q) m where a carrying segment starts and ends, for holding
-        ends = {}
-        for seg in cycle.segments:
-            if seg.carry:
-                for end, q in (("start", seg.q0), ("end", seg.qf)):
-                    ends[f"segment {seg.name}'s {end}"] = (q, *arm.gravity_terms(q))
-        self.ends = ends
+        self.ends = [(f"segment {seg.name}'s {end}", *arm.gravity_terms(q))
+                     for seg in cycle.segments if seg.carry
+                     for end, q in (("start", seg.q0), ("end", seg.qf))]  # fmt: skip
 
     def __call__(self, payload: float) -> Verdict:
         m = float(payload)
-        held, unheld = self._held(m)
+        held, unheld = holding_usage(self.arm, self.motor, self.ends, m)
         if unheld:
             return Verdict(m, False, math.inf, None, unheld[0], None, excess(held),
                            BindingKind.HOLDING, unheld[1])  # fmt: skip
@@ -163,46 +161,21 @@ class CycleJudge:
                 name = arm.joint_names[i]
                 return _Fail(BindingKind.MOTOR, name, where + (
                     f"torque demand {ratio:.3f} x the motor capacity ({name} at t = "
-                    f"{run.t[k]:.3f} s of the segment)"))  # fmt: skip
+                    f"{run.t[k]:.3f} s of the segment)"), ratio)  # fmt: skip
         if margin > self.tolerance:
             return _Fail(BindingKind.TOLERANCE, None, where + (
                 f"payload frame {margin * 1e3:.2f} mm from {seg.end} after T "
-                f"(tolerance {self.tolerance * 1e3:g} mm)"))  # fmt: skip
+                f"(tolerance {self.tolerance * 1e3:g} mm)"), margin / self.tolerance)  # fmt: skip
         return margin, max(margin / self.tolerance, ratio)
 
     def _fails(self, m: float, runs: list, found, worst: float) -> Verdict:
-        whole = joined(runs, self.cycle)
         if isinstance(found, str):  # the run stopped before any verdict: inconclusive
             return Verdict(m, False, math.inf, None, found, runs[-1])
-        kind, joint, why = found
-        if kind in (BindingKind.POSITION, BindingKind.VELOCITY):
+        kind, joint, why, ratio = found
+        if ratio is None:  # a joint limit broken: no excess, no motion kept
             return Verdict(m, False, math.inf, None, why, None, None, kind, joint)
-        run = runs[-1]
-        seg = self.legs[len(runs) - 1].segment
-        if kind == BindingKind.MOTOR:
-            ratio = float(np.max(self.motor.usage(run.tau, run.v)))
-        else:
-            window = run.t >= seg.duration - 1e-12
-            target = self.legs[len(runs) - 1].target
-            positions = payload_positions(self.arm, run.q[window],
-                                          compiled=run.engine == "compiled")  # fmt: skip
-            ratio = float(np.max(np.linalg.norm(positions - target, axis=1))) / self.tolerance
-        return Verdict(m, False, math.inf, None, why, whole, excess(max(worst, ratio)), kind, joint)
-
-    def _held(self, payload: float) -> tuple[float, tuple[str, str] | None]:
-        """The motors' largest usage holding ``payload`` at rest where a carrying segment
-        starts and ends, and (why, the joint) they cannot (None when they can)."""
-        rest = np.zeros((1, self.arm.nv))
-        most, why = 0.0, None
-        for end, (_, phi, g0) in self.ends.items():
-            usage = self.motor.usage((g0 + payload * phi)[None, :], rest)[0]
-            i = int(np.argmax(usage))
-            if usage[i] > 1.0 + 1e-12 and why is None:
-                name = self.arm.joint_names[i]
-                why = (f"the motors cannot hold {payload:.4g} kg at rest at {end} (joint "
-                       f"{name} needs {usage[i]:.3f} x its capacity)", name)  # fmt: skip
-            most = max(most, float(usage[i]))
-        return most, why
+        return Verdict(m, False, math.inf, None, why, joined(runs, self.cycle),
+                       excess(max(worst, ratio)), kind, joint)  # fmt: skip
 
     def _heat(self, whole: SimulationResult, payload: float):
         """The largest RMS over continuous torque over one cycle (its runs end to end, the
@@ -279,12 +252,15 @@ def loop_controller(arm: Arm, seg: Segment, options: ClosedLoopOptions) -> Contr
     return law_kind(default_law(False)).rule(rule, {}, (0.0, options.search_cap), Estimate.MASS)
 
 
-def binding_segment(arm: Arm, cycle: Cycle, options: ClosedLoopOptions,
-                    limits: bool = True) -> tuple[Segment, CycleCapacity]:  # fmt: skip
+def binding_segment(arm: Arm, cycle: Cycle, options: ClosedLoopOptions, limits: bool = True,
+                    along: CycleCapacity | None = None,
+                    ) -> tuple[Segment, CycleCapacity]:  # fmt: skip
     """The carrying segment of the least trajectory capacity (the first carrying one where
-    none has a finite one) and the cycle's trajectory capacity."""
-    along = cycle_capacity(arm, cycle, "trajectory", motor=options.motor, limits=limits,
-                           resolution=options.resolution)  # fmt: skip
+    none has a finite one) and the cycle's trajectory capacity (``along``, where the caller
+    has it already)."""
+    if along is None:
+        along = cycle_capacity(arm, cycle, "trajectory", motor=options.motor, limits=limits,
+                               resolution=options.resolution)  # fmt: skip
     carrying = [(s, c) for s, c in along.rows if s.carry]
     finite = [(c.capacity, i) for i, (s, c) in enumerate(carrying)
               if c.capacity is not None and math.isfinite(c.capacity)]  # fmt: skip
@@ -294,13 +270,14 @@ def binding_segment(arm: Arm, cycle: Cycle, options: ClosedLoopOptions,
 
 def cycle_loop_capacity(arm: Arm, cycle: Cycle, options: ClosedLoopOptions | None = None, *,
                         method: str = "bisection", limits: bool = True, hold: float = HOLD,
-                        tolerance: float = TOLERANCE) -> CycleCapacity:  # fmt: skip
+                        tolerance: float = TOLERANCE,
+                        along: CycleCapacity | None = None) -> CycleCapacity:  # fmt: skip
     """The closed loop's capacity along the whole ``cycle`` (the module), by the search
     ``method`` (bisection or sweep). The first upper bound of a tracking law's bisection is
     :data:`~payload.methods.closed_loop.BRACKET_ABOVE` times the cycle's trajectory capacity
-    (where ``options.upper`` is the default), as on a single move."""
-    from .closed_loop import BRACKET_ABOVE
-    from .references import default_kind
+    (where ``options.upper`` is the default), as on a single move; ``along``: that
+    trajectory capacity, where the caller has it (:func:`binding_segment`'s)."""
+    from .closed_loop import bracket_from
 
     if method not in LOOP_METHODS:
         raise PayloadError(
@@ -310,24 +287,13 @@ def cycle_loop_capacity(arm: Arm, cycle: Cycle, options: ClosedLoopOptions | Non
     motor = options.motor if options.motor is not None else arm.motor_limits()
     options = dataclasses.replace(options, motor=motor)
     start = time.perf_counter()
-    seg, along = binding_segment(arm, cycle, options, limits)
+    seg, along = binding_segment(arm, cycle, options, limits, along)
     controller = loop_controller(arm, seg, options)
     judge = CycleJudge(arm, controller, cycle, options.saturate, motor=motor,
                        reference=options.reference, limits=limits, hold=hold,
                        tolerance=tolerance, engine=options.engine,
                        sampling=options.sampling)  # fmt: skip
-    upper = options.upper
-    kind = options.reference if options.reference is not None else default_kind(controller)
-    c = along.capacity
-    if (
-        upper == UPPER
-        and options.guess is None
-        and kind == ReferenceKind.QUINTIC
-        and along.status == Status.FOUND
-        and c is not None
-        and 0.0 < c < options.search_cap
-    ):
-        upper = min(options.search_cap, BRACKET_ABOVE * c + 2.0 * options.resolution)
+    upper = bracket_from(options, controller, lambda: along)
     try:
         res = search(judge, upper, options.resolution, method, options.progress,
                      max_upper=options.max_upper, guess=options.guess)  # fmt: skip

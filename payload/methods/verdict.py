@@ -205,16 +205,23 @@ class Judge:
         that lets
         the arm sag at the start (a tracking law carrying more than the holding capacity)
         does not do the task."""
-        rest = np.zeros((1, self.arm.nv))
-        most, why = 0.0, None
-        for end, phi, g0 in self.ends:
-            usage = self.motor.usage((g0 + payload * phi)[None, :], rest)[0]
-            i = int(np.argmax(usage))
-            if usage[i] > 1.0 + 1e-12 and why is None:
-                why = (
-                    f"the motors cannot hold {payload:.4g} kg at rest at {end} (joint "
-                    f"{self.arm.joint_names[i]} needs {usage[i]:.3f} x its capacity)",
-                    self.arm.joint_names[i],
-                )
-            most = max(most, float(usage[i]))
-        return most, why
+        return holding_usage(self.arm, self.motor, self.ends, payload)
+
+
+def holding_usage(arm: Arm, motor: MotorLimits, ends, payload: float):
+    """The motors' largest usage holding ``payload`` at rest at each of ``ends`` ((where,
+    Φ_g, G0): G(q, m) = G0 + Φ_g m there), and (why, the joint) they cannot at the first
+    where they cannot (None when they can)."""
+    rest = np.zeros((1, arm.nv))
+    most, why = 0.0, None
+    for end, phi, g0 in ends:
+        usage = motor.usage((g0 + payload * phi)[None, :], rest)[0]
+        i = int(np.argmax(usage))
+        if usage[i] > 1.0 + 1e-12 and why is None:
+            why = (
+                f"the motors cannot hold {payload:.4g} kg at rest at {end} (joint "
+                f"{arm.joint_names[i]} needs {usage[i]:.3f} x its capacity)",
+                arm.joint_names[i],
+            )
+        most = max(most, float(usage[i]))
+    return most, why

@@ -41,7 +41,7 @@ def base(arguments: dict) -> tuple[dict, Setup, str | None]:
     setup = from_options(get_scenario(scenario) if scenario else None, **args)
     text = None
     described = described_file(args)
-    if described is not None:  # its bytes hashed and sent as they are (a worker may not have it)
+    if described is not None:  # its bytes (an MJCF's includes in them) hashed and sent
         key, path = described
         args[key] = str(Path(path).resolve())
         text = description_bytes(args[key])
