@@ -104,7 +104,10 @@ def _srdf_beside(urdf: Path, urdf_xml: str) -> Path | None:
     for folder in (urdf.parent, urdf.parent.parent / "srdf"):
         if folder.is_dir():
             for path in sorted(folder.glob("*.srdf")):
-                head = path.read_text(errors="replace")[:4000]
+                if not path.is_file():  # a FIFO or a device would block or never end
+                    continue
+                with path.open(errors="replace") as file:
+                    head = file.read(4000)  # the robot's name is in its first lines
                 other = re.search(r"<robot\b[^>]*\bname\s*=\s*[\"']([^\"']+)", head)
                 if other is not None and other.group(1) == name.group(1):
                     found.append(path)
