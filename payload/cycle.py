@@ -38,6 +38,7 @@ to segment (``--method bisection``: :mod:`payload.methods.cycle_loop`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from dataclasses import dataclass, field
@@ -324,6 +325,18 @@ def _waypoints(raw: list, arm: Arm, source: str) -> dict[str, np.ndarray]:
         out[name] = q
         seed = q
     return out
+
+
+def retimed(seg: Segment, duration: float) -> Segment:
+    """``seg`` in ``duration`` s (no longer ``"fastest"``): a joint segment's quintic over the
+    new duration, a linear one's IK samples scaled in time (the same path, exact at its
+    samples: t k, q̇ / k, q̈ / k² with k = duration / the segment's)."""
+    if seg.kind == "joint":
+        return dataclasses.replace(seg, duration=float(duration), fastest=False)
+    t, q, v, a = seg.samples  # type: ignore[misc]
+    k = float(duration) / seg.duration
+    return dataclasses.replace(seg, duration=float(duration), fastest=False,
+                               samples=(t * k, q, v / k, a / k**2))  # fmt: skip
 
 
 def path_share(t: np.ndarray) -> np.ndarray:

@@ -30,6 +30,7 @@ from ..status import Status
 from ..task import ReferenceKind
 from .args import build_parser
 from .common import EXIT_CODES, run_command, say_warnings, scenario_name, setup_specs
+from .cycle_times import cycle_times, loop_times
 from .output import ResultSet
 from .report import prepare_set, save_json, to_json, write_set
 
@@ -102,7 +103,7 @@ def _main_cycle(args: argparse.Namespace, explicit: bool = False) -> int:
     if args.fastest or args.payload is not None:
         if args.out is not None:
             raise PayloadError("--out writes a cycle's capacity set; not with --fastest/--payload")
-        return _cycle_fastest(args, setup, cycle, method)
+        return cycle_times(args, setup, cycle, method)
     out, no_motion = _cycle_out(args, setup)
     found = cycle_capacity(
         setup.arm, cycle, method, motor=setup.motor, limits=setup.task.limits,
@@ -145,18 +146,19 @@ def _cycle_loop(args: argparse.Namespace) -> int:
     from ..methods.cycle_loop import binding_segment, cycle_loop_capacity
     from ..options import ClosedLoopOptions
 
-    if args.fastest or args.payload is not None:
-        raise PayloadError("a cycle's shortest time (--fastest / --payload) is by the trajectory "
-                           "or the path method; the closed loop's is not built")  # fmt: skip
     name = scenario_name(args)
     scenario = None if name is None else get_scenario(name)
     first = _setup(args, scenario, progress=False)
     cycle = read_cycle(args.cycle, first.arm, _collisions(args))
+    if args.fastest or args.payload is not None:
+        if args.out is not None:
+            raise PayloadError("--out writes a cycle's capacity set; not with --fastest/--payload")
+        return loop_times(args, first, cycle, scenario)
     if cycle.fastest:
         raise PayloadError(
             f'segment {cycle.fastest[0].name}\'s duration is "fastest": the closed loop runs '
-            "a cycle of given durations (--payload M gives the cycle time by the trajectory "
-            "or the path method)"
+            'a cycle of given durations (--payload M gives the cycle time, its "fastest" '
+            "segments at their shortest)"
         )
     probe = first.options_for(ClosedLoopOptions)
     seg, along = binding_segment(first.arm, cycle, probe, first.task.limits)  # type: ignore[arg-type]
@@ -340,75 +342,6 @@ def _result_data(setup: Setup, result: Capacity) -> dict:
     data["load"] = _load_at(setup, result)
     data["thermal"] = _thermal_at(setup, result)
     return data
-
-
-def _cycle_fastest(args: argparse.Namespace, setup: Setup, cycle, method: str) -> int:
-    """``--cycle F --payload M``: the cycle time carrying M, its ``"fastest"`` segments at
-    their shortest and the others at the file's durations (``--fastest``: every segment at
-    its shortest; the trajectory method's, exact)."""
-    from ..methods.cycle_capacity import cycle_cooling, cycle_fastest
-
-    if args.payload is None:
-        raise PayloadError("--fastest and --payload M (kg) go together")
-    if not args.fastest and not cycle.fastest:
-        raise PayloadError(
-            '--payload M with --cycle times the segments whose duration is "fastest"; this '
-            "cycle has none: add --fastest for every segment at its shortest"
-        )
-    if method not in ("trajectory", "path"):
-        raise PayloadError(f"a cycle's shortest durations are the trajectory method's (exact) "
-                           f"or the path method's (toppra); --method {method} is not built "
-                           "for them")  # fmt: skip
-    arm = setup.arm
-    if method == "path" and arm.drives.has_thermal:
-        raise PayloadError("a cycle's heat is judged by the trajectory method; --method path "
-                           "with continuous torques is not built")  # fmt: skip
-    rows, period = cycle_fastest(arm, cycle, float(args.payload), motor=setup.motor,
-                                 limits=setup.task.limits, every=args.fastest,
-                                 method=method)  # fmt: skip
-    heat = None
-    if period is not None and arm.drives.has_thermal:
-        rest, joint = cycle_cooling(arm, rows, float(args.payload))
-        heat = {"rest": rest if math.isfinite(rest) else None, "joint": joint,
-                "period": period + rest if math.isfinite(rest) else None}  # fmt: skip
-    ok = period is not None and (heat is None or heat["period"] is not None)
-    code = 0 if ok else 3
-    if args.json:
-        print(to_json({"status": "found" if ok else "infeasible",
-                       "cycle": str(args.cycle), "payload": args.payload,
-                       "period": period if heat is None else heat["period"],
-                       "peak_period": period, "heat": heat,
-                       "segments": [{"segment": s.name, "carry": s.carry, "dwell": s.dwell,
-                                     **f.to_dict()} for s, f in rows]}))  # fmt: skip
-        return code
-    which = "shortest durations" if args.fastest else 'shortest durations where "fastest"'
-    print(f"{setup.arm.name}: cycle {args.cycle}, carrying {args.payload:g} kg where it "
-          f"carries; the {method} method's {which}")  # fmt: skip
-    width = max(len(s.name) for s, _ in rows)
-    print(f"{'segment':{width}s}  {'carry':5s} {'shortest [s]':>13s} {'dwell':>6s}  binding")
-    for s, f in rows:
-        print(f"{s.name:{width}s}  {'yes' if s.carry else 'no':5s} {f.cell():>13s} "
-              f"{s.dwell:6.3g}  {f.binding.short()}")  # fmt: skip
-    if period is not None and heat is not None and heat["period"] is None:
-        print(f"shortest cycle within the peak torques {period:.4f} s; resting at "
-              f"{cycle.segments[-1].end} cannot cool {heat['joint']}: its holding torque there "
-              "reaches its continuous torque", file=sys.stderr)  # fmt: skip
-    elif period is not None and heat is not None:
-        what = (f"a rest of {heat['rest']:.4f} s at {cycle.segments[-1].end} cools "
-                f"{heat['joint']} to its continuous torque" if heat["rest"] > 0
-                else "every joint's RMS torque within its continuous torque")  # fmt: skip
-        print(
-            f"shortest cycle within the peak torques {period:.4f} s; with the heat "
-            f"{heat['period']:.4f} s ({what}; slower segments may cool in less time)"
-        )
-    elif period is not None and not cycle.fastest:
-        print(f"shortest cycle {period:.4f} s (the file's: {cycle.period:g} s)")
-    elif period is not None:
-        print(f"cycle time {period:.4f} s ({len(cycle.fastest)} segments at their shortest)")
-    else:
-        bad = next(f for _, f in rows if f.duration is None)
-        print(f"max-payload: infeasible: {bad.binding.reason}", file=sys.stderr)
-    return code
 
 
 def _main_fastest(args: argparse.Namespace) -> int:

@@ -14,7 +14,7 @@ import numpy as np
 from robot import Arm, MotorLimits
 
 from ..capacity import Binding, BindingKind, Capacity
-from ..cycle import Cycle, Segment, path_share
+from ..cycle import Cycle, Segment, path_share, retimed
 from ..exceptions import InfeasibleAtZero, PayloadError
 from ..status import Status
 from ..task import Task
@@ -219,9 +219,7 @@ def cycle_cooling(arm: Arm, rows: list, payload: float) -> tuple[float, str | No
             t = np.linspace(0.0, T, max(2, math.ceil(T / 1e-3) + 1))
             q, v, a = quintic(seg.q0, seg.qf, T).sample(t)
         else:
-            t0, q, v0, a0 = seg.samples  # type: ignore[misc]
-            k = t0[-1] / T
-            t, v, a = t0 / k, v0 * k, a0 * k**2
+            t, q, v, a = retimed(seg, T).samples  # type: ignore[misc]
         kappa = arm.motor_torques(q, v, a, 0.0)
         phi = arm.motor_torques(q, v, a, 1.0) - kappa if seg.carry else np.zeros_like(kappa)
         parts.append(Piece(t, q, kappa, phi, seg.dwell, seg.carry))

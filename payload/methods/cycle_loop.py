@@ -97,22 +97,25 @@ class CycleJudge:
                 "runs a cycle of given durations"
             )
         self.arm, self.cycle, self.saturate, self.limits = arm, cycle, saturate, limits
-        self.tolerance = tolerance
+        self.tolerance, self.hold, self.controller = tolerance, hold, controller
         self.motor = motor if motor is not None else arm.motor_limits()
-        kind = default_kind(controller) if reference is None else ReferenceKind.of(reference)
-        legs = []
+        self.kind = default_kind(controller) if reference is None else ReferenceKind.of(reference)
+        self.simulate_options = simulate_options
         last = len(cycle.segments) - 1
-        for i, seg in enumerate(cycle.segments):
-            horizon = seg.duration + (max(seg.dwell, hold) if i == last else seg.dwell)
-            ready = prepare(arm, controller, seg.q0, segment_reference(seg, kind), horizon,
-                            saturate=saturate, motor=self.motor,
-                            **simulate_options)  # type: ignore[arg-type]  # fmt: skip
-            legs.append(_Leg(seg, ready, horizon, arm.payload_position(seg.qf)))
-        self.legs = tuple(legs)
+        self.legs = tuple(self.leg(seg, i == last) for i, seg in enumerate(cycle.segments))
         # G(q, m) = G0(q) + Φ_g(q) m where a carrying segment starts and ends, for holding
         self.ends = [(f"segment {seg.name}'s {end}", *arm.gravity_terms(q))
                      for seg in cycle.segments if seg.carry
                      for end, q in (("start", seg.q0), ("end", seg.qf))]  # fmt: skip
+
+    def leg(self, seg: Segment, last: bool = False) -> _Leg:
+        """``seg``'s simulation prepared: its duration and dwell (the last segment's dwell at
+        least the hold)."""
+        horizon = seg.duration + (max(seg.dwell, self.hold) if last else seg.dwell)
+        ready = prepare(self.arm, self.controller, seg.q0, segment_reference(seg, self.kind),
+                        horizon, saturate=self.saturate, motor=self.motor,
+                        **self.simulate_options)  # type: ignore[arg-type]  # fmt: skip
+        return _Leg(seg, ready, horizon, self.arm.payload_position(seg.qf))
 
     def __call__(self, payload: float) -> Verdict:
         m = float(payload)
@@ -126,7 +129,7 @@ class CycleJudge:
             seg = leg.segment
             run = leg.prepared.run(m if seg.carry else 0.0, state=state)
             runs.append(run)
-            found = self._judge(leg, run)
+            found = self.judge(leg, run)
             if isinstance(found, str | _Fail):  # undecided, or a reason it fails
                 return self._fails(m, runs, found, worst)
             margin, worst = max(margin, found[0]), max(worst, found[1])
@@ -139,12 +142,12 @@ class CycleJudge:
                            BindingKind.THERMAL, hot[0])  # fmt: skip
         return Verdict(m, True, margin, None, "ok", whole, excess(worst))
 
-    def _judge(self, leg: _Leg, run: SimulationResult):
+    def judge(self, leg: _Leg, run: SimulationResult):
         """``(margin, worst ratio)`` of a segment that passes, else why it fails (a
         :class:`_Fail`; words alone where the run stopped undecided)."""
         seg, arm = leg.segment, self.arm
         where = f"segment {seg.name}: "
-        window = run.t >= seg.duration - 1e-12
+        window = run.t >= min(seg.duration, run.t[-1]) - 1e-12  # the grid may end dt/2 short
         broken = first_violation(arm, run.t, run.q, run.v) if self.limits else None
         if broken:
             return _Fail(broken.kind, broken.joint, where + broken.text)

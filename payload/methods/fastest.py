@@ -258,17 +258,18 @@ def search_duration(
     method: str, payload: float, feasible: Callable[[float], bool], guess: float,
     start: float, binding: Binding | Callable[[], Binding],
     count: Callable[[], int] | None = None,
-    tolerance: float = 1e-6,
+    tolerance: float = 1e-6, longest: float = MAX_DURATION,
 ) -> Fastest:  # fmt: skip
     """The shortest T with ``feasible(T)`` (monotone: feasible from it on), bracketed from
     ``guess`` by doubling and halving, then bisected to ``tolerance`` (relative); ``binding``
-    (or a function giving it after the search): what binds."""
+    (or a function giving it after the search): what binds. None longer than ``longest``
+    (s) is tried: ``not_found`` then."""
     hi = max(guess, 1e-3)
     while not feasible(hi):
         hi *= 2.0
-        if hi > MAX_DURATION:
+        if hi > longest:
             return Fastest(method, payload, Outcome.NOT_FOUND, None,
-                           Binding(None, None, f"no duration up to {MAX_DURATION:g} s carries "
+                           Binding(None, None, f"no duration up to {longest:g} s carries "
                                    f"{payload:g} kg"), time.perf_counter() - start,
                            count() if count else 0)  # fmt: skip
     lo = hi / 2.0

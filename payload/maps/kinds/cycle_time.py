@@ -1,12 +1,13 @@
 """The cycle-time map: the shortest cycle of a cycle file (``--cycle FILE.toml``,
 :mod:`payload.cycle`) against the payload its carrying segments hold, by the trajectory
-method (each segment's quintic at its shortest, exact) and the path method (each segment's
-geometric path timed optimally, toppra): ``max-payload map cycle-time --cycle F --payloads
-0:20:1``. The file's ``"fastest"`` segments and every other are at their shortest
-(:func:`payload.methods.cycle_capacity.cycle_fastest`). The cycle's text travels in the
-definition (a worker needs no file); a cell's ``duration`` is the cycle time (s), its status
-``found`` or ``infeasible`` (no duration carries that payload: the reason says which
-segment)."""
+method (each segment's quintic at its shortest, exact), the path method (each segment's
+geometric path timed optimally, toppra) and the closed loop (``bisection``: each segment's
+shortest in turn, :mod:`payload.methods.cycle_loop_times`): ``max-payload map cycle-time
+--cycle F --payloads 0:20:1``. The file's ``"fastest"`` segments and every other are at
+their shortest (:func:`payload.methods.cycle_capacity.cycle_fastest`). The cycle's text
+travels in the definition (a worker needs no file); a cell's ``duration`` is the cycle time
+(s), its status ``found`` or ``infeasible`` (no duration carries that payload: the reason
+says which segment)."""
 
 from __future__ import annotations
 
@@ -22,7 +23,7 @@ from ..result import MapResult
 from .common import base, define_and_run, definition, payload_values
 from .duration import cell_text
 
-CYCLE_TIME_METHODS = ("trajectory", "path")
+CYCLE_TIME_METHODS = ("trajectory", "path", "bisection")
 
 
 def define_cycle_time(
@@ -33,7 +34,7 @@ def define_cycle_time(
     **arguments: object,
 ) -> MapDefinition:
     """The shortest cycle of the file ``cycle`` for each payload (kg), by ``methods``
-    (trajectory, path)."""
+    (trajectory, path, bisection)."""
     from robot.files import read_text_bounded
 
     names = (methods,) if isinstance(methods, str) else tuple(methods)
@@ -76,8 +77,12 @@ def _record(setup, cell: dict, definition: MapDefinition) -> dict:
     from ...methods.cycle_capacity import cycle_fastest
 
     cycle = _cycle(setup.arm, definition.grid)
-    rows, period = cycle_fastest(setup.arm, cycle, cell["payload"], motor=setup.motor,
-                                 limits=setup.task.limits, method=cell["method"])  # fmt: skip
+    m, limits = cell["payload"], setup.task.limits
+    if cell["method"] == "bisection":
+        rows, period = _closed_loop(setup, cycle, m, definition)
+    else:
+        rows, period = cycle_fastest(setup.arm, cycle, m, motor=setup.motor, limits=limits,
+                                     method=cell["method"])  # fmt: skip
     evaluations = sum(f.evaluations for _, f in rows)
     if period is None:
         seg, bad = next((s, f) for s, f in rows if f.duration is None)
@@ -85,6 +90,25 @@ def _record(setup, cell: dict, definition: MapDefinition) -> dict:
                 f"{bad.binding.reason}", "evaluations": evaluations}  # fmt: skip
     return {"status": "found", "duration": period, "evaluations": evaluations,
             "binding_reason": "every segment at its shortest"}  # fmt: skip
+
+
+def _closed_loop(setup, cycle, m: float, definition: MapDefinition):
+    """The closed loop's rows and cycle time (:mod:`payload.methods.cycle_loop_times`), its
+    law's gains the map's setup rule for the quickest carrying segment (as the CLI's)."""
+    from ...methods.cycle_capacity import cycle_fastest
+    from ...methods.cycle_loop_times import cycle_loop_fastest, gains_segment
+    from ...options import ClosedLoopOptions
+    from ..cells import setup_for
+
+    limits = setup.task.limits
+    guesses, _ = cycle_fastest(setup.arm, cycle, m, motor=setup.motor, limits=limits)
+    seg = gains_segment(setup.arm, cycle, guesses)
+    rule = setup_for(definition, setup.arm, q0=list(seg.q0), qf=list(seg.qf),
+                     duration=seg.duration)  # fmt: skip
+    found = cycle_loop_fastest(rule.arm, cycle, m, rule.options_for(ClosedLoopOptions),
+                               limits=limits, hold=rule.task.hold, tolerance=rule.task.tolerance,
+                               guesses=guesses)  # type: ignore[arg-type]  # fmt: skip
+    return list(found.rows), found.period
 
 
 def _figure(result: MapResult):
