@@ -858,6 +858,22 @@ class Arm(TwinParameters):
             ]
         ).reshape(qs.shape)
 
+    def torque_parts(self, q: object, v: object, a: object) -> tuple[np.ndarray, np.ndarray]:
+        """(τ0, Φ) at N samples, each (N, nv): the rigid-body torque without payload (the
+        rotor inertia included, no friction) and the payload's per kg, so that τ(m) = τ0 + Φ m
+        (RNEA is linear in the payload's mass). Two RNEA passes, without and with 1 kg: about
+        half the time of :meth:`torques` and :meth:`payload_regressors` (the joint torque
+        regressor per sample), equal to it to rounding (1e-14 N m on a UR5)."""
+        qs, vs, accs = self._samples(q, v, a)
+        rnea = pin.rnea
+        (m0, d0), (m1, d1) = self._with_payload(0.0), self._with_payload(1.0)
+        tau0 = np.empty(qs.shape)
+        tau1 = np.empty(qs.shape)
+        for k, x in enumerate(zip(qs, vs, accs, strict=True)):
+            tau0[k] = rnea(m0, d0, *x)
+            tau1[k] = rnea(m1, d1, *x)
+        return tau0, tau1 - tau0
+
     def payload_parameter_regressors(self, q: object, v: object, a: object) -> np.ndarray:
         """Y_P at N samples, (N, nv, 10) (see :meth:`payload_parameter_regressor`), checked
         once: the payload's identification from a log (:mod:`payload.identify`)."""

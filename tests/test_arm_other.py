@@ -134,7 +134,8 @@ def test_a_call_never_depends_on_the_previous_calls_payload(paper_arm, rng):
 
 
 def test_sample_forms_equal_the_one_sample_calls(rng):
-    """Arm.torques and Arm.payload_regressors (checked once) equal the checked calls."""
+    """Arm.torques, Arm.payload_regressors and Arm.torque_parts (checked once) equal the
+    checked calls."""
     ur5 = Arm.from_example_robot_data("ur5")
     q, v, a = rng.uniform(-2, 2, (3, 7, 6))
     np.testing.assert_array_equal(
@@ -145,6 +146,10 @@ def test_sample_forms_equal_the_one_sample_calls(rng):
         ur5.payload_regressors(q, v, a),
         np.array([ur5.payload_regressor(*s) for s in zip(q, v, a, strict=True)]),
     )
+    tau0, phi = ur5.torque_parts(q, v, a)  # two RNEA passes: equal to rounding
+    np.testing.assert_array_equal(tau0, ur5.torques(q, v, a))
+    np.testing.assert_allclose(phi, ur5.payload_regressors(q, v, a), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(tau0 + 1.5 * phi, ur5.torques(q, v, a, 1.5), rtol=0, atol=1e-12)
     derivatives = ur5.torque_derivatives(q, v, a, 1.5)
     for k, sample in enumerate(zip(q, v, a, strict=True)):
         for got, want in zip(

@@ -27,7 +27,9 @@ _SHIFTED: dict = {}
 
 def _shifted(constraint):
     """toppra's joint torque constraint with a known torque ``shift`` (N + 1, nv) added at
-    each grid point (the joints' friction along the path; None: nothing added)."""
+    each grid point (the joints' friction along the path; None: nothing added), and its
+    coefficients ``params`` (a, b, c at the grid, :meth:`PathTiming._coefficients`) given
+    instead of toppra's three inverse-dynamics calls per grid point."""
     if "class" not in _SHIFTED:
         from toppra.constraint.linear_constraint import canlinear_colloc_to_interpolate
 
@@ -37,12 +39,23 @@ def _shifted(constraint):
             rest, and a bound met at an interval's start alone is exceeded at its end."""
 
             shift = None
+            params = None
+
+            def _collocated(self, path, gridpoints):
+                if self.params is None or len(gridpoints) != self.params[0].shape[0]:
+                    self.set_discretization_type(constraint.DiscretizationType.Collocation)
+                    return super().compute_constraint_params(path, gridpoints)
+                dof = self.get_dof()
+                F = np.concatenate((np.eye(dof), -np.eye(dof)))
+                g = np.concatenate((self.tau_lim[:, 1], -self.tau_lim[:, 0]))
+                return (*self.params, F, g, None, None)
 
             def compute_constraint_params(self, path, gridpoints):
-                if self.shift is None:
+                if self.shift is None and self.params is None:
                     return super().compute_constraint_params(path, gridpoints)
-                self.set_discretization_type(constraint.DiscretizationType.Collocation)
-                a, b, c, F, g, _, _ = super().compute_constraint_params(path, gridpoints)
+                a, b, c, F, g, _, _ = self._collocated(path, gridpoints)
+                if self.shift is None:
+                    return a, b, c, F, g, None, None
                 return canlinear_colloc_to_interpolate(
                     a, b, c + self.shift, F, g, None, None, gridpoints, identical=True
                 )
@@ -76,10 +89,25 @@ class PathTiming:
         self.arm, self.motor, self.task = arm, motor, task
         self.grid = np.linspace(0.0, 1.0, gridpoints + 1)
         self.tangent = np.asarray(self.geometry(self.grid, 1), dtype=float)  # p'(s) at the grid
+        self._parts = self._coefficients()
         self.velocity = None
         if task.limits:
             vmax = np.where(np.isfinite(arm.velocity_limits), arm.velocity_limits, _UNLIMITED_SPEED)
             self.velocity = constraint.JointVelocityConstraint(np.stack((-vmax, vmax), axis=1))
+
+    def _coefficients(self) -> tuple[np.ndarray, ...]:
+        """toppra's torque coefficients at the grid, τ = a s̈ + b ṡ² + c, without payload
+        and per kg: (a0, b0, c0, a1, b1, c1), each (N + 1, nv), from the path's p, p', p''
+        (:meth:`robot.Arm.torque_parts`: RNEA is linear in the payload's mass, so each
+        payload's are a0 + m a1, ... with no dynamics of its own)."""
+        p = np.asarray(self.geometry(self.grid), dtype=float)
+        ps = self.tangent
+        pss = np.asarray(self.geometry(self.grid, 2), dtype=float)
+        zero = np.zeros_like(p)
+        c0, c1 = self.arm.torque_parts(p, zero, zero)
+        a0, a1 = self.arm.torque_parts(p, zero, ps)
+        b0, b1 = self.arm.torque_parts(p, ps, pss)
+        return a0 - c0, b0 - c0, c0, a1 - c1, b1 - c1, c1
 
     def timed(self, m: float):
         """toppra's time-optimal trajectory with payload m (kg), or None if none exists.
@@ -98,7 +126,7 @@ class PathTiming:
         drives = self.arm.drives
         shift = None
         for _ in range(FRICTION_ITERATIONS if drives.has_friction else 1):
-            solver = self._solver(inverse_dynamics, shift)
+            solver = self._solver(inverse_dynamics, shift, m)
             trajectory = solver.compute_trajectory(0.0, 0.0)
             if trajectory is None or not drives.has_friction:
                 return trajectory
@@ -109,12 +137,14 @@ class PathTiming:
             shift = friction
         return None
 
-    def _solver(self, inverse_dynamics, shift: np.ndarray | None):
+    def _solver(self, inverse_dynamics, shift: np.ndarray | None, m: float):
         stall = self.motor.stall
         torque = _shifted(self._constraint)(
             inverse_dynamics, np.stack((-stall, stall), axis=1), np.zeros(self.arm.nv)
         )
         torque.shift = shift
+        a0, b0, c0, a1, b1, c1 = self._parts
+        torque.params = (a0 + m * a1, b0 + m * b1, c0 + m * c1)
         constraints = [torque] if self.velocity is None else [torque, self.velocity]
         return self._algorithm.TOPPRA(
             constraints, self.geometry, gridpoints=self.grid, parametrizer="ParametrizeConstAccel"

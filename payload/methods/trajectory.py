@@ -117,8 +117,9 @@ def trajectory_capacity(
         raise InfeasibleAtZero(
             f"the trajectory breaks a joint limit, for every payload: {broken}", kind=broken.kind
         )
-    kappa = arm.motor_torques(q, v, a)  # the drives' friction and rotor inertia with it
-    phi = arm.payload_regressors(q, v, a)
+    kappa, phi = arm.torque_parts(q, v, a)  # the rotor inertia in τ0 and Φ
+    if arm.drives.has_friction:
+        kappa = kappa + arm.drives.friction(v)
     lo, hi = motor.bounds(v)
     m_lo, m_hi = _bounds(kappa, phi, lo, hi)
     k, i = np.unravel_index(np.argmin(m_hi), m_hi.shape)
@@ -142,6 +143,24 @@ def _motor(arm: Arm, motor: MotorLimits | None) -> MotorLimits:
     if not isinstance(motor, MotorLimits) or motor.nv != arm.nv:
         raise TaskError(f"motor must be a robot.MotorLimits for {arm.nv} joints, got {motor!r}")
     return motor
+
+
+def _minima(m_hi: np.ndarray) -> list[tuple[float, float, int, int]]:
+    """The sampled bound's interior local minima, the tightest four of each joint, tightest
+    first: (value, dip, joint, sample). ``dip`` is the larger step to a neighbour: a smooth
+    minimum between the neighbours lies less than a quarter of it below the sample (for a
+    parabola through the three, c h² / 4 against c h (h + 2|x*|)), so a minimum whose value
+    less its dip exceeds the best so far cannot beat it and is not refined."""
+    out = []
+    for j in range(m_hi.shape[1]):
+        col = m_hi[:, j]
+        interior = np.flatnonzero((col[1:-1] <= col[:-2]) & (col[1:-1] <= col[2:])) + 1
+        for k in interior[np.argsort(col[interior])][:4]:
+            if not np.isfinite(col[k]):  # unbounded there and at both neighbours
+                continue
+            dip = max(col[k - 1] - col[k], col[k + 1] - col[k])
+            out.append((float(col[k]), float(dip), j, int(k)))
+    return sorted(out)
 
 
 def quintic_capacity(
@@ -184,19 +203,17 @@ def quintic_capacity(
     from scipy.optimize import minimize_scalar  # here: its import takes 0.6-0.8 s
 
     step = t[1] - t[0]
-    for j in range(arm.nv):
-        col = m_hi[:, j]
-        # local minima of the joint's bound, the tightest few
-        interior = np.flatnonzero((col[1:-1] <= col[:-2]) & (col[1:-1] <= col[2:])) + 1
-        for k in interior[np.argsort(col[interior])][:4]:
-            opt = minimize_scalar(
-                lambda s, j=j: m_hi_at(s, j),
-                bounds=(max(0.0, t[k] - step), min(task.duration, t[k] + step)),
-                method="bounded",
-                options={"xatol": 1e-12},
-            )
-            if opt.fun < best:
-                best, best_t, best_j = float(opt.fun), float(opt.x), arm.joint_names[j]
+    for value, dip, j, k in _minima(m_hi):
+        if value - dip > best:  # its minimum between the neighbours cannot reach the best
+            continue
+        opt = minimize_scalar(
+            lambda s, j=j: m_hi_at(s, j),
+            bounds=(max(0.0, t[k] - step), min(task.duration, t[k] + step)),
+            method="bounded",
+            options={"xatol": 1e-12},
+        )
+        if opt.fun < best:
+            best, best_t, best_j = float(opt.fun), float(opt.x), arm.joint_names[j]
     return TrajectoryCapacity(best, result.lower, best_t, best_j, t, q, v, result.kappa, result.phi)
 
 
