@@ -65,7 +65,7 @@ carry = true
 )
 
 
-@pytest.mark.parametrize("method", ["trajectory", "path", "static"])
+@pytest.mark.parametrize("method", ["trajectory", "path", "static", "optimal"])
 def test_a_cycle_of_one_joint_segment_is_todays_task(ur5, tmp_path, method):
     """To the bit, for each method."""
     text = _q("a", HOME) + _q("b", ABOVE) + (
@@ -118,6 +118,29 @@ def test_the_cycles_capacity_is_the_smallest_carrying_segments(ur5, tmp_path):
         t, p, s = (found[m].rows[k][1].capacity for m in ("trajectory", "path", "static"))
         assert t <= p + 1e-9 <= s + 2e-9
     assert cycle.period == pytest.approx(1.2 + 0.6 + 0.3 + 0.6 + 1.2)
+
+
+@pytest.mark.slow
+def test_the_optimal_program_per_segment(ur5, tmp_path):
+    """--method optimal on a cycle: a joint segment's is the single move's optimal program
+    (a one-segment cycle's is, to the bit: above); a linear segment's path is fixed, so its
+    answer is the path method's (said so); trajectory <= optimal <= static on every carrying
+    segment (to the path search's resolution on a line), the cycle's the smallest carrying
+    one."""
+    cycle = read_cycle(_file(tmp_path, PICK_CYCLE), ur5)
+    best = cycle_capacity(ur5, cycle, "optimal")
+    path = cycle_capacity(ur5, cycle, "path")
+    trajectory = cycle_capacity(ur5, cycle, "trajectory")
+    static = cycle_capacity(ur5, cycle, "static")
+    assert best.status == Status.FOUND
+    assert best.capacity == min(c.capacity for s, c in best.rows if s.carry)
+    assert best.rows[3][1].method == "optimal"  # a joint segment's: the move's (above)
+    line = best.rows[2][1]
+    assert line.capacity == path.rows[2][1].capacity
+    assert line.binding.reason.startswith("the line's path is fixed, its best timing")
+    for k in (2, 3):
+        t, o, st_ = (r.rows[k][1].capacity for r in (trajectory, best, static))
+        assert t <= o + 0.01 and o <= st_ + 1e-9
 
 
 def test_a_cartesian_waypoint_is_solved_by_the_ik(ur5, tmp_path):
@@ -188,7 +211,7 @@ def test_the_cli_runs_a_cycle_and_refuses_a_move_with_it(tmp_path):
     r = cli()
     assert "cycle capacity" in r.stdout and "segment 3" in r.stdout
     for args, words in ((("--q0=0,0,0,0,0,0",), "--q0 is for a single move"),
-                        (("--method", "optimal"), "a cycle's capacity is by")):  # fmt: skip
+                        (("--method", "all"), "a cycle's capacity is by")):  # fmt: skip
         r = cli(*args)
         assert r.returncode != 0 and words in r.stderr and r.stderr.count("\n") == 1, r.stderr
 
@@ -616,3 +639,38 @@ def test_the_cli_says_a_collision_in_one_line_and_can_skip_the_check(tmp_path, c
     assert "cycle capacity" in capsys.readouterr().out
     assert main(["--robot", "ur5", "--no-collision-check"]) != 0
     assert "are for a cycle" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.sampled_from(["ur5", "panda", "ur10"]), st.integers(0, 10_000), st.floats(0.2, 0.9))
+def test_the_path_methods_fastest_cycle_and_its_capacity_are_dual(name, seed, share):
+    """The path method's side of the duality, over random joint cycles on three arms (ideal
+    drives): the cycle rewritten with its shortest durations for m (toppra's, each segment
+    on the path method's grid) has the path capacity m, to the search's resolution, bound by
+    a carrying segment; the fastest cycle for that capacity is the same cycle, to toppra's
+    own discretisation of the search's resolution."""
+    from payload.cycle import cycle_from_data
+    from payload.methods.cycle_capacity import cycle_fastest
+    from payload.methods.fastest import Outcome
+
+    arm = Arm.from_example_robot_data(name)
+    arm = arm.with_drives(Drives.zero(arm.nv))
+    data, cycle = _random_cycle(arm, np.random.default_rng(seed))
+    at_two = cycle_capacity(arm, cycle, "path", limits=False)
+    assume(at_two.status == Status.FOUND and at_two.capacity > 0.05)
+    m = share * at_two.capacity
+    rows, period = cycle_fastest(arm, cycle, m, limits=False, method="path")
+    assert period is not None and all(f.status == Outcome.FOUND for _, f in rows)
+    shortest = [f.duration * (1 + 1e-9) for _, f in rows]
+    data["segment"] = [{**s, "duration": d} for s, d in zip(data["segment"], shortest,
+                                                             strict=True)]  # fmt: skip
+    fastest = cycle_from_data(data, arm, "fastest")
+    found = cycle_capacity(arm, fastest, "path", limits=False)
+    assert found.status == Status.FOUND
+    assert m - 0.01 - 1e-9 <= found.capacity <= m + 0.01 + 1e-9
+    assert found.binding.reason.startswith(("segment 1", "segment 3"))
+    again, _ = cycle_fastest(arm, fastest, found.capacity, limits=False, method="path")
+    for (seg, f), (_, g) in zip(rows, again, strict=True):
+        if seg.carry:  # the capacity within 0.01 kg of m: the time within that payload's
+            assert g.duration == pytest.approx(f.duration, rel=0.02)

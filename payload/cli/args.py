@@ -220,7 +220,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--cycle", type=Path,
         help="a cycle file (TOML: [[waypoint]] with q or xyz/rpy, [[segment]] joint or linear "
         "with duration (s, or \"fastest\": timed by --payload), carry, dwell; docs/methods.md): "
-        "its capacity by --method trajectory (default here), path or static, the smallest over "
+        "its capacity by --method trajectory (default here), path, static or optimal, the "
+        "smallest over "
         "the carrying segments, or the closed loop along the whole cycle (--method bisection); "
         "its motion is checked for self-collision where the arm has collision geometry",
     )  # fmt: skip

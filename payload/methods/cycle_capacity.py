@@ -20,7 +20,7 @@ from ..status import Status
 from ..task import Task
 from ..thermal import Piece, cooling_rest, cycle_thermal_capacity
 
-CYCLE_METHODS = ("trajectory", "path", "static")
+CYCLE_METHODS = ("trajectory", "path", "static", "optimal")
 PATH_POINTS = 60
 """Points of a linear segment's joint path given to toppra (a spline through them)."""
 
@@ -61,7 +61,10 @@ class CycleCapacity:
 
 def segment_capacity(arm: Arm, seg: Segment, method: str, motor: MotorLimits,
                      limits: bool, resolution: float) -> Capacity:  # fmt: skip
-    """``method``'s capacity of one segment alone (rest to rest)."""
+    """``method``'s capacity of one segment alone (rest to rest). The optimal program's on a
+    joint segment is over every motion between its waypoints in its duration; a linear
+    segment's path is fixed, so the best it leaves is the best timing of that path: the path
+    method's, said so in its binding."""
     from .path import path_capacity
     from .registry import capacity
     from .trajectory import trajectory_capacity
@@ -70,6 +73,11 @@ def segment_capacity(arm: Arm, seg: Segment, method: str, motor: MotorLimits,
     start = time.perf_counter()
     if seg.kind == "joint" or method == "static":  # static: holding at the ends alone
         return capacity(arm, task, method, motor=motor, resolution=resolution)
+    if method == "optimal":
+        found = segment_capacity(arm, seg, "path", motor, limits, resolution)
+        b = found.binding
+        why = f"the line's path is fixed, its best timing (the path method): {b.reason}"
+        return replace(found, binding=Binding(b.joint, b.time, why, b.kind))
     t, q, v, a = seg.samples  # type: ignore[misc]
     try:
         if method == "trajectory":
@@ -261,6 +269,12 @@ def cycle_capacity(arm: Arm, cycle: Cycle, method: str = "trajectory", *,
             return CycleCapacity(method, Status.INFEASIBLE_AT_ZERO, None,
                                  Binding(None, None, why, found.binding.kind), tuple(rows),
                                  time.perf_counter() - start)  # fmt: skip
+        if seg.carry and not found.status.is_answer:  # no answer there: none for the cycle
+            b = found.binding
+            return CycleCapacity(method, found.status, None,
+                                 Binding(b.joint, b.time, f"segment {seg.name}: {b.reason}",
+                                         b.kind), tuple(rows),
+                                 time.perf_counter() - start)  # fmt: skip
         if seg.carry and found.capacity is not None and math.isfinite(found.capacity):
             if best is None or found.capacity < best[0]:
                 best = (found.capacity, seg, found)
@@ -274,7 +288,7 @@ def cycle_capacity(arm: Arm, cycle: Cycle, method: str = "trajectory", *,
                              Binding(None, None, "no carrying segment loads the motors"),
                              tuple(rows), wall)  # fmt: skip
     m, seg, found = best
-    status = found.status if not found.status.is_answer else Status.FOUND
+    status = found.status if found.status in (Status.AT_LEAST, Status.UNVERIFIED) else Status.FOUND
     b = found.binding
     binding = Binding(b.joint, b.time, f"segment {seg.name}: {b.reason}", b.kind)
     return CycleCapacity(method, status, m, binding, tuple(rows), wall)
