@@ -339,3 +339,53 @@ def test_a_searched_body_with_neither_inertia_nor_shape_is_a_point(tmp_path):
     assert by_file.returncode == by_com.returncode == 0, (by_file.stderr, by_com.stderr)
     a, b = (json.loads(o.stdout)["result"]["capacity"] for o in (by_file, by_com))
     assert a == pytest.approx(b, rel=1e-12)
+
+
+@settings(
+    max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(st.one_of(st.binary(max_size=400),
+                 st.text(alphabet='<>/"= robtlinkdsaecF\x00&;', max_size=400)))  # fmt: skip
+def test_any_bytes_as_collision_pairs_give_pairs_or_one_error(tmp_path, data):
+    """--collision-pairs FILE.srdf: any bytes read as an SRDF disable pairs or are one
+    line naming the file (Pinocchio's parser behind it)."""
+    from robot.collision import build
+
+    arm = _UR5.setdefault("arm", Arm.from_example_robot_data("ur5"))
+    path = tmp_path / "pairs.srdf"
+    path.write_bytes(data.encode("utf-8") if isinstance(data, str) else data)
+    try:
+        found = build(arm, path)
+    except ModelError as exc:
+        assert "\n" not in str(exc) and "pairs.srdf" in str(exc), str(exc)
+    else:
+        assert 0 < found.pairs <= 21  # UR5: at most every pair of its seven bodies
+
+
+def test_a_log_of_too_many_rows_is_refused_before_parsing(tmp_path):
+    """2e6 rows (more than MAX_LOG_ROWS): refused on the count of its lines, the same
+    words as after parsing; a quoted field (which may span lines) leaves it to the parser."""
+    from payload.identification.log import MAX_LOG_ROWS
+
+    arm = _UR5.setdefault("arm", Arm.from_example_robot_data("ur5"))
+    names = arm.joint_names
+    header = ",".join(["t", *names, *(f"tau_{n}" for n in names)])
+    path = tmp_path / "big.csv"
+    path.write_text(header + "\n" + "0\n" * (MAX_LOG_ROWS + 1) + "# a comment\n\n")
+    with pytest.raises(LogError, match=f"{MAX_LOG_ROWS + 1} samples, more than the"):
+        read_log(path, arm)
+    path.write_text(header + "\n" + "0\n" * MAX_LOG_ROWS + "# a comment\n\n")
+    with pytest.raises(LogError, match="row 2 has 1 values"):  # within the count: parsed
+        read_log(path, arm)
+
+
+def test_the_side_by_side_table_runs_when_the_papers_law_cannot_take_the_options():
+    """The bare command's paper-law row with options only the chosen law takes: that row
+    says it was not run, the others answer (it stopped the whole table)."""
+    out = _cli("--robot", "ur5", "--law", "slotine-li", "--estimate", "rigid", "--resolution",
+               "0.5", "--json")  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    rows = json.loads(out.stdout)["results"]
+    paper = next(r for r in rows if r["law"] == "adaptive-pd")
+    assert paper["binding"]["reason"].startswith("not run: estimate 'rigid' is not one of")
+    assert rows[0]["law"] == "slotine-li" and rows[0]["status"] == "found"

@@ -325,9 +325,9 @@ def _paper_law_run(args: argparse.Namespace, name: str | None, setup: Setup) -> 
     import time
 
     other = argparse.Namespace(**{**vars(args), "law": "adaptive-pd"})
-    specs = {k: v for k, v in setup_specs(other).items() if k != "arm"}
     start = time.perf_counter()
     try:
+        specs = {k: v for k, v in setup_specs(other).items() if k != "arm"}
         paper = build(None if name is None else get_scenario(name), arm=setup.arm, **specs)
     except PayloadError as exc:
         return Capacity.infeasible("bisection", f"not run: {exc}", time.perf_counter() - start)

@@ -146,6 +146,12 @@ def read_joint_csv(
     column or the joint that is wrong (``what`` says whose file it is)."""
     path = Path(path)
     text = read_text_bounded(path, MAX_LOG_BYTES, what, error)
+    if '"' not in text:  # no quoted field spans lines: a line is a row, counted before parsing
+        lines = sum(1 for line in text.splitlines() if line.strip()
+                    and not line.lstrip().startswith("#"))  # fmt: skip
+        if lines - 1 > MAX_LOG_ROWS:
+            raise error(f"{what} {path}: {lines - 1} samples, more than the {MAX_LOG_ROWS} "
+                        f"accepted (resample the {what})")  # fmt: skip
     try:
         rows = list(csv.reader(io.StringIO(text, newline="")))
     except csv.Error as exc:
