@@ -63,6 +63,11 @@ JUMP = 0.2
 the IK switching branches: a singularity, or the line leaving the workspace)."""
 SAMPLE = 1e-3
 """s: a linear segment's sampling."""
+MAX_CYCLE_TIME = 600.0
+"""s: the longest cycle accepted (its segments' durations and dwells; a shift repeats it)."""
+MAX_LINE_SAMPLES = 60_000
+"""The most IK samples a cycle's linear segments may take together (60 s of straight lines
+at :data:`SAMPLE`; the IK takes about 0.5 ms a sample on a UR5: half a minute at most)."""
 NOMINAL = 1.0
 """s: the duration a ``"fastest"`` linear segment's samples are made over (then scaled)."""
 _NAME = re.compile(r"[A-Za-z0-9_.-]{1,64}\Z")
@@ -265,15 +270,32 @@ def _parsed(data: dict, arm: Arm, source: str) -> Cycle:
         if start == end:
             raise CycleError(f"cycle {source}: {where} goes from {start!r} to itself (a rest "
                              "is a dwell)")  # fmt: skip
-        seg = Segment(i, start, end, kind, duration, carry, dwell, waypoints[start],
-                      waypoints[end], fastest=fastest)  # fmt: skip
-        if kind == "linear":
-            seg = _linear(arm, seg, source)
-        segments.append(seg)
+        segments.append(Segment(i, start, end, kind, duration, carry, dwell, waypoints[start],
+                                waypoints[end], fastest=fastest))  # fmt: skip
         previous = end
     if not any(s.carry for s in segments):
         raise CycleError(f"cycle {source}: no segment carries the payload (carry = true)")
-    return Cycle(waypoints, tuple(segments), source)
+    _bounded(segments, source)
+    lines = [_linear(arm, s, source) if s.kind == "linear" else s for s in segments]
+    return Cycle(waypoints, tuple(lines), source)
+
+
+def _bounded(segments: list[Segment], source: str) -> None:
+    """The cycle within :data:`MAX_CYCLE_TIME` and its lines within :data:`MAX_LINE_SAMPLES`,
+    checked before any IK."""
+    period = sum(s.duration + s.dwell for s in segments)
+    if period > MAX_CYCLE_TIME:
+        raise CycleError(f"cycle {source}: {period:g} s of segments and dwells, more than the "
+                         f"{MAX_CYCLE_TIME:g} s a cycle may last")  # fmt: skip
+    samples = sum(_line_samples(s) for s in segments if s.kind == "linear")
+    if samples > MAX_LINE_SAMPLES:
+        raise CycleError(f"cycle {source}: its linear segments need {samples} IK samples (one "
+                         f"per {SAMPLE * 1e3:g} ms), more than the {MAX_LINE_SAMPLES} accepted "
+                         "(shorter lines, or joint segments)")  # fmt: skip
+
+
+def _line_samples(seg: Segment) -> int:
+    return max(3, round(seg.duration / SAMPLE) + 1)
 
 
 def _waypoints(raw: list, arm: Arm, source: str) -> dict[str, np.ndarray]:
@@ -359,7 +381,7 @@ def _linear(arm: Arm, seg: Segment, source: str) -> Segment:
         return data.oMf[arm.payload_frame_id].copy()
 
     a, b = pose(seg.q0), pose(seg.qf)
-    n = max(3, round(seg.duration / SAMPLE) + 1)
+    n = _line_samples(seg)
     t = np.linspace(0.0, seg.duration, n)
     s = path_share(t)
     qs = np.empty((n, arm.nv))

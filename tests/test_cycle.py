@@ -174,6 +174,13 @@ BAD = {
                  "kind must be 'joint' or 'linear'"),
     "negative duration": ('[[segment]]\nfrom = "a"\nto = "b"\nduration = -1\ncarry = true\n',
                           "duration must be a number"),
+    "an hour's cycle": ('[[segment]]\nfrom = "a"\nto = "b"\nduration = 3000\ncarry = true\n'
+                        '[[segment]]\nto = "a"\nduration = 1\ndwell = 600\n',
+                        "3601 s of segments and dwells, more than the 600 s"),
+    "70 s of lines": (''.join(f'[[segment]]\nfrom = "{x}"\nto = "{y}"\nkind = "linear"\n'
+                              'duration = 1\ncarry = true\n'
+                              for x, y in [("a", "b"), ("b", "a")] * 35),
+                      "need 70070 IK samples .one per 1 ms., more than the 60000"),
 }  # fmt: skip
 
 
