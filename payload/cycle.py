@@ -10,6 +10,7 @@ The file::
     from = "home"          # default: the previous segment's end
     to = "above_pick"
     kind = "joint"         # or "linear"
+    via = ["mid"]          # optional, a joint segment: waypoints passed without stopping
     duration = 1.2         # s, or "fastest": the shortest carrying --payload M kg
     carry = true           # the payload is held on this segment (default false)
     dwell = 0.3            # s at rest at its end (default 0)
@@ -20,7 +21,10 @@ from the previous waypoint. A ``joint`` segment is the quintic from one waypoint
 (today's task); a ``linear`` one keeps the payload frame on the straight line between them,
 its orientation by slerp, the path parameter a quintic in time, the joints from the IK at
 every sample seeded with the sample before (refused, naming the point, where the IK fails
-or the joints jump: the line leaves the workspace or crosses a singularity).
+or the joints jump: the line leaves the workspace or crosses a singularity). A joint
+segment with ``via`` passes through those waypoints without stopping: a cubic spline in
+joint space through them (knots by chord length, C²) timed by the quintic's s(t), at rest
+only at its ends, sampled like a line.
 
 A segment's duration ``"fastest"`` is the shortest that carries the payload of
 ``--payload M`` (the trajectory method's, exact; empty where the segment does not carry):
@@ -39,6 +43,7 @@ to segment (``--method bisection``: :mod:`payload.methods.cycle_loop`).
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import re
 from dataclasses import dataclass, field
@@ -66,8 +71,8 @@ SAMPLE = 1e-3
 MAX_CYCLE_TIME = 600.0
 """s: the longest cycle accepted (its segments' durations and dwells; a shift repeats it)."""
 MAX_LINE_SAMPLES = 60_000
-"""The most IK samples a cycle's linear segments may take together (60 s of straight lines
-at :data:`SAMPLE`; the IK takes about 0.5 ms a sample on a UR5: half a minute at most)."""
+"""The most samples a cycle's linear and via segments may take together (60 s of them at
+:data:`SAMPLE`; a line's IK takes about 0.5 ms a sample on a UR5: half a minute at most)."""
 NOMINAL = 1.0
 """s: the duration a ``"fastest"`` linear segment's samples are made over (then scaled)."""
 _NAME = re.compile(r"[A-Za-z0-9_.-]{1,64}\Z")
@@ -98,10 +103,15 @@ class Segment:
     fastest: bool = False
     """The file's duration is ``"fastest"``: ``duration`` is then the nominal one the line's
     samples are made over (:data:`NOMINAL`), scaled in time to the shortest."""
+    via: tuple[str, ...] = ()
+    """The waypoints a ``via`` segment passes through without stopping, in order."""
+    points: tuple[np.ndarray, ...] = field(default=(), repr=False)
+    """Their joint positions."""
 
     @property
     def name(self) -> str:
-        return f"{self.index + 1}: {self.start} -> {self.end} ({self.kind})"
+        what = f"via {', '.join(self.via)}" if self.via else self.kind
+        return f"{self.index + 1}: {self.start} -> {self.end} ({what})"
 
 
 @dataclass(frozen=True, eq=False)
@@ -238,10 +248,10 @@ def _parsed(data: dict, arm: Arm, source: str) -> Cycle:
         where = _where(i, "segment")
         if not isinstance(raw, dict):
             raise CycleError(f"cycle {source}: {where} is not a table")
-        extra = set(raw) - {"from", "to", "kind", "duration", "carry", "dwell"}
+        extra = set(raw) - {"from", "to", "kind", "duration", "carry", "dwell", "via"}
         if extra:
             raise CycleError(f"cycle {source}: {where} has an unknown key {sorted(extra)[0]!r} "
-                             "(keys: from, to, kind, duration, carry, dwell)")  # fmt: skip
+                             "(keys: from, to, kind, via, duration, carry, dwell)")  # fmt: skip
         start = raw.get("from", previous)
         end = raw.get("to")
         for key, name in (("from", start), ("to", end)):
@@ -270,14 +280,72 @@ def _parsed(data: dict, arm: Arm, source: str) -> Cycle:
         if start == end:
             raise CycleError(f"cycle {source}: {where} goes from {start!r} to itself (a rest "
                              "is a dwell)")  # fmt: skip
-        segments.append(Segment(i, start, end, kind, duration, carry, dwell, waypoints[start],
-                                waypoints[end], fastest=fastest))  # fmt: skip
+        via = _via_names(raw, waypoints, kind, (start, end), f"cycle {source}: {where}")
+        segments.append(Segment(i, start, end, "via" if via else kind, duration, carry, dwell,
+                                waypoints[start], waypoints[end], fastest=fastest, via=via,
+                                points=tuple(waypoints[w] for w in via)))  # fmt: skip
         previous = end
     if not any(s.carry for s in segments):
         raise CycleError(f"cycle {source}: no segment carries the payload (carry = true)")
     _bounded(segments, source)
-    lines = [_linear(arm, s, source) if s.kind == "linear" else s for s in segments]
-    return Cycle(waypoints, tuple(lines), source)
+    made = {"linear": lambda s: _linear(arm, s, source), "via": _via}
+    return Cycle(waypoints, tuple(made[s.kind](s) if s.kind in made else s for s in segments),
+                 source)  # fmt: skip
+
+
+MAX_VIA = 100
+"""The most waypoints one segment passes through."""
+
+
+def _via_names(raw: dict, waypoints: dict, kind: str, ends: tuple[str, str],
+               where: str) -> tuple[str, ...]:  # fmt: skip
+    """A segment's ``via`` waypoints, checked: names of waypoints, none twice in a row
+    with its neighbours (a chord of length zero), on a joint segment only."""
+    if "via" not in raw:
+        return ()
+    names = raw["via"]
+    if (
+        not isinstance(names, list)
+        or not names
+        or len(names) > MAX_VIA
+        or not all(isinstance(n, str) for n in names)
+    ):
+        raise CycleError(f"{where}'s via must be a list of 1 to {MAX_VIA} waypoint names, got "
+                         f"{str(names)[:80]}")  # fmt: skip
+    if kind != "joint":
+        raise CycleError(f"{where}: via is for a joint segment (a linear one is a straight "
+                         "line between its two waypoints)")  # fmt: skip
+    for name in names:
+        if name not in waypoints:
+            raise CycleError(f"{where}'s via {name!r} is no waypoint (waypoints: "
+                             f"{', '.join(waypoints)})")  # fmt: skip
+    chain = [ends[0], *names, ends[1]]
+    for a, b in itertools.pairwise(chain):
+        if np.array_equal(waypoints[a], waypoints[b]):
+            raise CycleError(f"{where} goes from {a!r} to {b!r} at the same joints (a via "
+                             "point is passed, not stopped at)")  # fmt: skip
+    return tuple(names)
+
+
+def _via(seg: Segment) -> Segment:
+    """The joint path through the segment's waypoints without stopping: a cubic spline in
+    the path parameter s (knots by the chord lengths in joint space, C²), s(t) the quintic
+    from rest to rest, sampled every :data:`SAMPLE`: q = p(s), q̇ = p'(s) ṡ,
+    q̈ = p''(s) ṡ² + p'(s) s̈."""
+    from scipy.interpolate import CubicSpline
+
+    points = np.array([seg.q0, *seg.points, seg.qf])
+    chords = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    knots = np.concatenate(([0.0], np.cumsum(chords))) / chords.sum()
+    path = CubicSpline(knots, points, bc_type="not-a-knot")
+    t = np.linspace(0.0, seg.duration, _line_samples(seg))
+    s, sd, sdd = (x[:, 0] for x in quintic([0.0], [1.0], seg.duration).sample(t))
+    ps, pss = path(s, 1), path(s, 2)
+    q = path(s)
+    q[0], q[-1] = seg.q0, seg.qf
+    v = ps * sd[:, None]
+    a = pss * (sd**2)[:, None] + ps * sdd[:, None]
+    return dataclasses.replace(seg, samples=(t, q, v, a))
 
 
 def _bounded(segments: list[Segment], source: str) -> None:
@@ -287,11 +355,11 @@ def _bounded(segments: list[Segment], source: str) -> None:
     if period > MAX_CYCLE_TIME:
         raise CycleError(f"cycle {source}: {period:g} s of segments and dwells, more than the "
                          f"{MAX_CYCLE_TIME:g} s a cycle may last")  # fmt: skip
-    samples = sum(_line_samples(s) for s in segments if s.kind == "linear")
+    samples = sum(_line_samples(s) for s in segments if s.kind in ("linear", "via"))
     if samples > MAX_LINE_SAMPLES:
-        raise CycleError(f"cycle {source}: its linear segments need {samples} IK samples (one "
-                         f"per {SAMPLE * 1e3:g} ms), more than the {MAX_LINE_SAMPLES} accepted "
-                         "(shorter lines, or joint segments)")  # fmt: skip
+        raise CycleError(f"cycle {source}: its linear and via segments need {samples} samples "
+                         f"(one per {SAMPLE * 1e3:g} ms), more than the {MAX_LINE_SAMPLES} "
+                         "accepted (shorter ones, or joint segments)")  # fmt: skip
 
 
 def _line_samples(seg: Segment) -> int:

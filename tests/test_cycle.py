@@ -11,6 +11,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
+from adaptive import quintic
 from payload.cycle import CycleError, read_cycle
 from payload.methods.cycle_capacity import cycle_capacity
 from payload.methods.registry import run
@@ -180,7 +181,15 @@ BAD = {
     "70 s of lines": (''.join(f'[[segment]]\nfrom = "{x}"\nto = "{y}"\nkind = "linear"\n'
                               'duration = 1\ncarry = true\n'
                               for x, y in [("a", "b"), ("b", "a")] * 35),
-                      "need 70070 IK samples .one per 1 ms., more than the 60000"),
+                      "need 70070 samples .one per 1 ms., more than the 60000"),
+    "via not a list": ('[[segment]]\nfrom = "a"\nto = "b"\nvia = "a"\nduration = 1\n'
+                       'carry = true\n', "via must be a list of 1 to 100 waypoint names"),
+    "via unknown": ('[[segment]]\nfrom = "a"\nto = "b"\nvia = ["c"]\nduration = 1\n'
+                    'carry = true\n', "via 'c' is no waypoint"),
+    "via on a line": ('[[segment]]\nfrom = "a"\nto = "b"\nkind = "linear"\nvia = ["a"]\n'
+                      'duration = 1\ncarry = true\n', "via is for a joint segment"),
+    "via at an end": ('[[segment]]\nfrom = "a"\nto = "b"\nvia = ["a"]\nduration = 1\n'
+                      'carry = true\n', "goes from 'a' to 'a' at the same joints"),
 }  # fmt: skip
 
 
@@ -681,3 +690,47 @@ def test_the_path_methods_fastest_cycle_and_its_capacity_are_dual(name, seed, sh
     for (seg, f), (_, g) in zip(rows, again, strict=True):
         if seg.carry:  # the capacity within 0.01 kg of m: the time within that payload's
             assert g.duration == pytest.approx(f.duration, rel=0.02)
+
+
+def test_a_via_segment_passes_its_waypoints_without_stopping(ur5, tmp_path):
+    """``via = [...]``: a C² joint path through the waypoints, at rest only at its ends; its
+    samples' velocity and acceleration are the derivatives of its positions; a via point on
+    the straight line makes it the joint segment's quintic, the same trajectory capacity at
+    the same samples; trajectory <= path <= static, and the optimal method says at least the
+    path's (the program through via points is not built)."""
+    from payload.methods.trajectory import trajectory_capacity
+
+    mid = [0.3, -1.4, 1.4, -1.6, -1.57, 0.2]
+    text = _q("a", HOME) + _q("b", ABOVE) + _q("m", mid) + (
+        '[[segment]]\nfrom = "a"\nto = "b"\nvia = ["m"]\nduration = 1.5\ncarry = true\n'
+        '[[segment]]\nto = "a"\nduration = 1.2\n')  # fmt: skip
+    cycle = read_cycle(_file(tmp_path, text), ur5)
+    seg = cycle.segments[0]
+    assert seg.kind == "via" and seg.name == "1: a -> b (via m)"
+    t, q, v, a = seg.samples
+    speed = np.abs(v).max()
+    assert np.linalg.norm(q - np.array(mid), axis=1).min() <= speed * 1e-3  # within a sample
+    assert np.abs(v[len(t) // 2]).max() > 0.1 * speed  # it does not stop on the way
+    assert np.allclose(v[[0, -1]], 0.0) and np.allclose(a[[0, -1]], 0.0)
+    np.testing.assert_allclose(np.gradient(q, t, axis=0)[1:-1], v[1:-1], atol=1e-5 * speed)
+    np.testing.assert_allclose(np.gradient(v, t, axis=0)[1:-1], a[1:-1],
+                               atol=2e-3 * np.abs(a).max())  # fmt: skip
+    found = {m: cycle_capacity(ur5, cycle, m) for m in ("trajectory", "path", "static")}
+    tr, pa, st_ = (found[m].capacity for m in ("trajectory", "path", "static"))
+    assert tr <= pa + 1e-9 <= st_ + 2e-9
+    # a via point on the straight line: the quintic itself
+    line = (np.array(HOME) + np.array(ABOVE)) / 2
+    text = (
+        _q("a", HOME)
+        + _q("b", ABOVE)
+        + _q("m", line.tolist())
+        + ('[[segment]]\nfrom = "a"\nto = "b"\nvia = ["m"]\nduration = 1.5\ncarry = true\n')
+    )
+    straight = read_cycle(_file(tmp_path, text, "straight.toml"), ur5).segments[0]
+    t, q, v, a = straight.samples
+    qq, vv, aa = quintic(HOME, ABOVE, 1.5).sample(t)
+    for got, want in ((q, qq), (v, vv), (a, aa)):
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    assert trajectory_capacity(ur5, t, q, v, a).capacity == pytest.approx(
+        trajectory_capacity(ur5, t, qq, vv, aa).capacity, rel=1e-12
+    )

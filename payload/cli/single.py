@@ -121,7 +121,8 @@ def _main_cycle(args: argparse.Namespace, explicit: bool = False) -> int:
         print(f"{seg.name:{width}s}  {seg.duration:6.3g} {'yes' if seg.carry else 'no':5s} "
               f"{value:>14s}  {c.binding.short() if c.status.is_answer else '-'}")  # fmt: skip
     if found.status.is_answer:
-        print(f"cycle capacity {found.capacity:.2f} kg ({found.binding.reason})")
+        least = ">= " if found.status == Status.AT_LEAST else ""
+        print(f"cycle capacity {least}{found.capacity:.2f} kg ({found.binding.reason})")
     else:
         print(f"max-payload: {found.status.label}: {found.binding.reason}", file=sys.stderr)
     return code

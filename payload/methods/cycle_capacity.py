@@ -76,6 +76,11 @@ def segment_capacity(arm: Arm, seg: Segment, method: str, motor: MotorLimits,
     if method == "optimal":
         found = segment_capacity(arm, seg, "path", motor, limits, resolution)
         b = found.binding
+        if seg.kind == "via":  # any motion through the via points: at least this path's
+            why = (f"the optimal program through via points is not built: at least the best "
+                   f"timing of the spline through them (the path method): {b.reason}")  # fmt: skip
+            status = Status.AT_LEAST if found.status == Status.FOUND else found.status
+            return replace(found, status=status, binding=Binding(b.joint, b.time, why, b.kind))
         why = f"the line's path is fixed, its best timing (the path method): {b.reason}"
         return replace(found, binding=Binding(b.joint, b.time, why, b.kind))
     t, q, v, a = seg.samples  # type: ignore[misc]
@@ -84,7 +89,7 @@ def segment_capacity(arm: Arm, seg: Segment, method: str, motor: MotorLimits,
             found = trajectory_capacity(arm, t, q, v, a, motor, limits=limits)
             joint, when = found.binding_joint, found.binding_time
             return Capacity(method, Status.FOUND, found.capacity,
-                            Binding(joint, when, "the motor bound along the line",
+                            Binding(joint, when, f"the motor bound along the {_shape(seg)}",
                                     BindingKind.MOTOR), None,
                             time.perf_counter() - start, 0, found)  # fmt: skip
         # the line's points evenly along it (the samples are even in time, the quintic's
@@ -97,6 +102,10 @@ def segment_capacity(arm: Arm, seg: Segment, method: str, motor: MotorLimits,
                         None, time.perf_counter() - start, 0, found)  # fmt: skip
     except InfeasibleAtZero as exc:
         return Capacity.infeasible(method, exc, time.perf_counter() - start)
+
+
+def _shape(seg: Segment) -> str:
+    return "spline through the via points" if seg.kind == "via" else "line"
 
 
 def peak_only(arm: Arm) -> Arm:
@@ -180,8 +189,8 @@ def cycle_fastest(arm: Arm, cycle: Cycle, payload: float, *,
 
 
 def _line_points(seg: Segment) -> np.ndarray | None:
-    """A linear segment's joint path as toppra takes it: its IK samples evenly along the
-    line (the samples are even in time, the quintic's s(t) bunches them at the ends: a
+    """A linear or via segment's joint path as toppra takes it: its samples evenly along
+    the path (the samples are even in time, the quintic's s(t) bunches them at the ends: a
     spline through those would swing); None for a joint segment (the straight line)."""
     if seg.kind == "joint":
         return None
