@@ -4,9 +4,9 @@ repeats in one run.
 
     python benchmarks/cycles.py [--repeats 7] [--map-repeats 3] [--workers 2]
 
-The cycle (three joint and three linear segments, 1 ms samples on the lines) is read once
-(its linear segments' IK: timed apart); each capacity is then a call of
-``cycle_capacity`` (ideal drives, the joint limits checked), against one joint move's
+The cycle (``docs/examples/pick_place.toml``: three joint and three linear segments, 1 ms
+samples on the lines) is read once (its linear segments' IK: timed apart); each capacity is
+then a call of ``cycle_capacity`` (ideal drives, the joint limits checked), against one joint move's
 trajectory capacity in the same run (the baseline). The map is ``max-payload map
 cycle-time --payloads 0:20:1`` by trajectory, path and the closed loop (bisection) as a
 user runs it (``cycle_time_map``: the workers' start and stop included).
@@ -15,7 +15,6 @@ user runs it (``cycle_time_map``: the workers' start and stop included).
 from __future__ import annotations
 
 import argparse
-import tempfile
 from pathlib import Path
 
 from timing import timed
@@ -27,51 +26,8 @@ from payload.methods.trajectory import quintic_capacity
 from payload.task import Task
 from robot import Arm
 
-CYCLE = """
-[[waypoint]]
-name = "home"
-q = [0.0, -1.2, 1.5, -1.9, -1.57, 0.0]
-[[waypoint]]
-name = "above_pick"
-q = [0.6, -1.0, 1.2, -1.8, -1.57, 0.0]
-[[waypoint]]
-name = "pick"
-q = [0.6, -0.9, 1.3, -2.0, -1.57, 0.0]
-[[waypoint]]
-name = "above_place"
-q = [-0.6, -1.0, 1.2, -1.8, -1.57, 0.0]
-[[waypoint]]
-name = "place"
-q = [-0.6, -0.9, 1.3, -2.0, -1.57, 0.0]
-
-[[segment]]
-from = "home"
-to = "above_pick"
-duration = 1.2
-[[segment]]
-to = "pick"
-kind = "linear"
-duration = 0.6
-dwell = 0.3
-[[segment]]
-to = "above_pick"
-kind = "linear"
-duration = 0.6
-carry = true
-[[segment]]
-to = "above_place"
-duration = 1.5
-carry = true
-[[segment]]
-to = "place"
-kind = "linear"
-duration = 0.6
-carry = true
-dwell = 0.3
-[[segment]]
-to = "home"
-duration = 1.2
-"""
+CYCLE = Path(__file__).resolve().parent.parent / "docs" / "examples" / "pick_place.toml"
+"""The cycle (docs/examples/pick_place.toml)."""
 
 
 def main() -> None:
@@ -81,30 +37,27 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
     arm = Arm.from_example_robot_data("ur5")
-    with tempfile.TemporaryDirectory() as folder:
-        path = Path(folder) / "pick_place.toml"
-        path.write_text(CYCLE)
-        read, cycle = timed(lambda: read_cycle(path, arm), args.repeats)
-        move = Task([0.0, -1.2, 1.5, -1.9, -1.57, 0.0], [0.6, -1.0, 1.2, -1.8, -1.57, 0.0], 1.2)
-        base, _ = timed(lambda: quintic_capacity(arm, move), args.repeats)
-        print(f"UR5 pick-and-place, {len(cycle.segments)} segments ({cycle.period:g} s), "
-              f"medians of {args.repeats}")  # fmt: skip
-        print(f"  read (the lines' IK)        {read:8.3f} s")
-        print(f"  one joint move, trajectory  {base:8.3f} s   1.00x")
-        for method in ("trajectory", "path"):
-            t, found = timed(lambda m=method: cycle_capacity(arm, cycle, m), args.repeats)
-            print(f"  cycle capacity, {method:11s} {t:8.3f} s {t / base:6.1f}x  "
-                  f"({found.capacity:.2f} kg, {found.status})")  # fmt: skip
-        methods = ("trajectory", "path", "bisection")
-        t, result = timed(lambda: cycle_time_map(methods, robot="ur5", cycle=str(path),
-                                                 payloads="0:20:1", workers=args.workers,
-                                                 progress=False), args.map_repeats)  # fmt: skip
-        frame = result.frame
-        found = int((frame["status"] == "found").sum())
-        print(
-            f"  cycle-time map, 21 payloads x {len(methods)} methods, {args.workers} workers: "
-            f"{t:.1f} s (median of {args.map_repeats}; {found} of {len(frame)} cells found)"
-        )
+    read, cycle = timed(lambda: read_cycle(CYCLE, arm), args.repeats)
+    move = Task([0.0, -1.2, 1.5, -1.9, -1.57, 0.0], [0.6, -1.0, 1.2, -1.8, -1.57, 0.0], 1.2)
+    base, _ = timed(lambda: quintic_capacity(arm, move), args.repeats)
+    print(f"UR5 pick-and-place, {len(cycle.segments)} segments ({cycle.period:g} s), "
+          f"medians of {args.repeats}")  # fmt: skip
+    print(f"  read (the lines' IK)        {read:8.3f} s")
+    print(f"  one joint move, trajectory  {base:8.3f} s   1.00x")
+    for method in ("trajectory", "path"):
+        t, found = timed(lambda m=method: cycle_capacity(arm, cycle, m), args.repeats)
+        print(f"  cycle capacity, {method:11s} {t:8.3f} s {t / base:6.1f}x  "
+              f"({found.capacity:.2f} kg, {found.status})")  # fmt: skip
+    methods = ("trajectory", "path", "bisection")
+    t, result = timed(lambda: cycle_time_map(methods, robot="ur5", cycle=str(CYCLE),
+                                             payloads="0:20:1", workers=args.workers,
+                                             progress=False), args.map_repeats)  # fmt: skip
+    frame = result.frame
+    found = int((frame["status"] == "found").sum())
+    print(
+        f"  cycle-time map, 21 payloads x {len(methods)} methods, {args.workers} workers: "
+        f"{t:.1f} s (median of {args.map_repeats}; {found} of {len(frame)} cells found)"
+    )
 
 
 if __name__ == "__main__":
