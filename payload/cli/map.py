@@ -133,10 +133,16 @@ def _run(args: argparse.Namespace) -> int:
 def _run_map(args, definition):
     from ..maps import run_map
 
-    return run_map(
-        definition, store=args.store, scheduler=args.scheduler, workers=args.workers,
-        batch=args.batch, progress=not args.json and sys.stderr.isatty(),
-    )  # fmt: skip
+    where = {"store": args.store, "scheduler": args.scheduler, "workers": args.workers,
+             "batch": args.batch, "progress": not args.json and sys.stderr.isatty()}  # fmt: skip
+    if args.refine_tolerance is not None and not args.refine:
+        raise PayloadError("--refine-tolerance is for a refined map (--refine)")
+    if args.refine:
+        from ..maps.refine import TOLERANCE, refine_map
+
+        tolerance = TOLERANCE if args.refine_tolerance is None else args.refine_tolerance
+        return refine_map(definition, tolerance=tolerance, **where)
+    return run_map(definition, **where)
 
 
 def _report(args, definition, result) -> int:
@@ -179,9 +185,14 @@ def _write(out: Path, result, data: dict) -> None:
 def _print_summary(result, data: dict) -> None:
     d = result.definition
     frame = result.frame
+    if "refined" in frame:  # a refined map: its computed cells, the others interpolated
+        computed = int((frame["refined"] == "computed").sum())
+        done = (f"{computed - result.resumed} computed and {len(frame) - computed} "
+                f"interpolated (--refine) in {result.wall_time:.1f} s")  # fmt: skip
+    else:
+        done = f"{len(frame) - result.resumed} computed in {result.wall_time:.1f} s"
     print(
-        f"{d.kind} map of {d.arm}: {d.size} cells ({', '.join(d.methods)}), "
-        f"{len(frame) - result.resumed} computed in {result.wall_time:.1f} s"
+        f"{d.kind} map of {d.arm}: {d.size} cells ({', '.join(d.methods)}), {done}"
         + (f", {result.resumed} resumed from the store" if result.resumed else "")
     )
     counts = ", ".join(f"{k.replace('_', ' ')}: {v}" for k, v in sorted(result.counts.items()))

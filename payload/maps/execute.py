@@ -97,9 +97,11 @@ def run_map(
     workers: int | None = None,
     batch: int | None = None,
     progress: bool | None = None,
+    only: set[int] | None = None,
 ) -> MapResult:
     """Compute the cells of ``definition`` not yet in ``store`` (all of them without a
-    store) and return every cell's record (see the module for the options)."""
+    store) and return every cell's record (see the module for the options); ``only``: just
+    the cells of those numbers (a refined map's level, :mod:`payload.maps.refine`)."""
     if workers is not None and (not isinstance(workers, int) or not 0 <= workers <= 1024):
         raise PayloadError(
             f"workers must be a count from 0 (this process) to 1024, got {workers!r}"
@@ -118,9 +120,12 @@ def run_map(
     bar = None
     try:
         done = opened.done() if opened is not None else set()
-        todo = [c for c in definition.cells() if c["cell"] not in done]
+        todo = [c for c in definition.cells() if c["cell"] not in done
+                and (only is None or c["cell"] in only)]  # fmt: skip
         records: list[dict] = []
-        bar = MapProgress(definition.size, len(done), definition.kind) if progress else None
+        size = definition.size if only is None else len(only)
+        already = len(done) if only is None else len(done & only)
+        bar = MapProgress(size, already, definition.kind) if progress else None
 
         def finished(batch_records: list[dict]) -> None:
             if opened is not None:
