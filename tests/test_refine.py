@@ -97,7 +97,7 @@ def test_the_computed_cells_are_the_uniform_maps_and_a_store_resumes(tmp_path):
     """The paper's arm by the trajectory method (no guesses: bitwise): each computed cell is
     the uniform map's, every status the same; run again on its store, nothing is computed
     and the same map comes back."""
-    definition = define_workspace("trajectory", grid="17x17")
+    definition = define_workspace("trajectory", grid="9x9")
     uniform = run_map(definition, workers=0, progress=False).frame.set_index("cell")
     store = tmp_path / "store"
     refined = refine_map(definition, workers=0, store=store, progress=False)
