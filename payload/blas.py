@@ -11,6 +11,7 @@ and 17 ms on one thread. :func:`one_thread` limits numpy's BLAS to one thread fo
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 from collections.abc import Iterator
 
@@ -24,18 +25,27 @@ def one_thread() -> Iterator[None]:
     if any(name in os.environ for name in BLAS_THREADS):
         yield
         return
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # a dependency; without it, numpy's threads as they are
+    controller = _controller()
+    if controller is None:  # a dependency; without it, numpy's threads as they are
         yield
         return
-    with threadpool_limits(limits=1, user_api="blas"):
+    with controller.limit(limits=1, user_api="blas"):
         yield
+
+
+@functools.cache
+def _controller():
+    """threadpoolctl's view of the loaded BLAS libraries, made once (making it scans the
+    process's libraries: 3.6 ms, a twentieth of an identify); None without threadpoolctl."""
+    try:
+        from threadpoolctl import ThreadpoolController
+    except ImportError:
+        return None
+    return ThreadpoolController()
 
 
 def on_one_thread(function):
     """``function`` run inside :func:`one_thread` (a decorator)."""
-    import functools
 
     @functools.wraps(function)
     def wrapper(*args, **kwargs):

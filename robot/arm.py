@@ -245,6 +245,11 @@ def _limits(model: pin.Model, unbounded: frozenset[str]):
     return lower, upper, vmax
 
 
+_CHUNK = 4096
+"""Samples whose joint torque regressors are gathered at once (about 12 MB on a six-joint
+arm) before numpy takes their payload blocks and link shares in one operation each."""
+
+
 class Arm(TwinParameters):
     """A fixed-base manipulator with a payload frame, backed by Pinocchio.
 
@@ -889,15 +894,23 @@ class Arm(TwinParameters):
         qs, vs, accs = self._samples(q, v, a)
         model, data, nv = self._model, self._data, self.nv
         regressor = pin.computeJointTorqueRegressor
-        payload = np.empty((qs.shape[0], nv, 10))
+        n = qs.shape[0]
+        payload = np.empty((n, nv, 10))
         pis = np.stack([np.asarray(model.inertias[j].toDynamicParameters(), dtype=float)
                         for j in range(1, model.njoints)])  # fmt: skip
-        shares = np.empty((qs.shape[0], nv, pis.shape[0])) if links else None
-        for k, x in enumerate(zip(qs, vs, accs, strict=True)):
-            full = np.asarray(regressor(model, data, *x)).reshape(nv, -1)
-            payload[k] = self.payload_block(full)
+        shares = np.empty((n, nv, pis.shape[0])) if links else None
+        full = np.empty((min(n, _CHUNK), nv, 10 * pis.shape[0]))
+        for first in range(0, n, _CHUNK):  # Pinocchio per sample, numpy per chunk
+            last = min(n, first + _CHUNK)
+            for k in range(first, last):
+                full[k - first] = np.asarray(regressor(model, data, qs[k], vs[k], accs[k])
+                                             ).reshape(nv, -1)  # fmt: skip
+            block = full[: last - first]
+            payload[first:last] = self.payload_block(block)
             if shares is not None:
-                shares[k] = np.einsum("nbp,bp->nb", full.reshape(nv, -1, 10), pis)
+                shares[first:last] = np.einsum(
+                    "snbp,bp->snb", block.reshape(last - first, nv, -1, 10), pis
+                )
         return payload, shares
 
     def payload_block(self, full: np.ndarray) -> np.ndarray:

@@ -190,8 +190,11 @@ def _fit_system(arm: Arm, log: MotionLog, friction: bool, cutoff: float | None,
     parameters fitted with the payload (``two_motions``, :mod:`.two_motions`)."""
     prepared = prepare(log, cutoff)
     if tare is None:
-        y, shares = arm.regressor_parts(prepared.q, prepared.v, prepared.a, links=links)
-        return prepared, *_system(arm, prepared, friction, False, y), "model", None, shares
+        y, shares = arm.regressor_parts(prepared.q, prepared.v, prepared.a)
+        # the links' shares sum to RNEA's torque less the rotors' (one pass for both)
+        rigid = shares.sum(axis=2) + arm.model.armature[None, :] * prepared.a
+        system = _system(arm, prepared, friction, False, y, rigid)
+        return prepared, *system, "model", None, shares if links else None
     from .tare import OtherMotion, match
 
     empty = prepare(tare, cutoff)
@@ -212,18 +215,22 @@ def _fit_system(arm: Arm, log: MotionLog, friction: bool, cutoff: float | None,
 
 
 def _system(arm: Arm, prepared: Prepared, friction: bool, tared: bool,
-            y: np.ndarray | None = None):  # fmt: skip
+            y: np.ndarray | None = None, rigid: np.ndarray | None = None):  # fmt: skip
     """The least-squares system A x = b over every sample and joint: the payload's ten
     parameters (and, with ``friction``, each joint's viscous, Coulomb and rotor-inertia
     terms); b the torque less the arm's own model (``tared``: the loaded less the empty
-    log's, the payload's alone). ``y``: the payload's regressor at the samples, if made."""
+    log's, the payload's alone). ``y``: the payload's regressor at the samples, if made;
+    ``rigid``: the arm's RNEA torque at them (rotor inertia included), if known."""
     from .two_motions import friction_columns
 
     q, v, a, tau = prepared.q, prepared.v, prepared.a, prepared.tau
     n, samples = arm.nv, q.shape[0]
     if y is None:
         y = arm.payload_parameter_regressors(q, v, a)  # (N, n, 10)
-    if not tared:
+    if not tared and rigid is not None:  # the motors' torque: RNEA's and the friction
+        model = rigid + arm.drives.friction(v) if arm.drives.has_friction else rigid
+        b = (tau - model).reshape(-1)
+    elif not tared:
         b = (tau - arm.motor_torques(q, v, a, 0.0)).reshape(-1)  # the arm's own drives with it
     else:
         b = tau.reshape(-1)  # loaded less empty: the payload's alone
