@@ -6,6 +6,7 @@
 // compiled once per law (Loop<Law>); the integrators see it as a System (system.hpp).
 #pragma once
 
+#include <limits>
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -36,6 +37,10 @@ struct Loop final : System {
   bool compensate = false;  // the nominal friction at v_d added to the demand
   // work
   VectorXd u, tau, acc;
+  // where u was last computed (rhs or g): Dormand-Prince's last stage is at the accepted
+  // step's end, where the switching functions are evaluated next: its demand is reused
+  double u_t = std::numeric_limits<double>::quiet_NaN();
+  VectorXd u_x;
   // a sampled controller (adaptive/sampling.py: Controller): the torque held, the estimate's
   // pending Euler step, the last reading, the torques held from each sample time on
   bool delay = false, has_previous = false, has_pending = false;
@@ -213,10 +218,13 @@ struct Loop final : System {
 
   void rhs(double t, const VectorXd& x, Eigen::Ref<VectorXd> dx) override {
     ++nfev;
-    if (sampled)
+    if (sampled) {
       u = held;
-    else
+    } else {
       demand(t, x, u);
+      u_t = t;
+      u_x = x;
+    }
     motor.clip(u, x.segment(n, n), tau);
     if (arm.friction) {
       const auto v = x.segment(n, n).array();
@@ -264,7 +272,11 @@ struct Loop final : System {
     for (std::size_t j = 0; j < bound_rows.size(); ++j)
       out[m + static_cast<long>(j)] = bound_rows[j].second * (x[2 * n] - bound_rows[j].first);
     if (motor.kind == MotorKind::none) return;
-    demand(t, x, u);
+    if (!(t == u_t && x.size() == u_x.size() && x == u_x)) {  // not where u was computed
+      demand(t, x, u);
+      u_t = t;
+      u_x = x;
+    }
     motor_switch(u, x, out);
   }
 };
