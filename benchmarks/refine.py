@@ -51,7 +51,8 @@ def main() -> None:
             f"({(t2 - t1) / (t1 - t0):.2f}x), {computed} cells computed "
             f"({computed / definition.size:.2f}x; searched {searched_refined} of "
             f"{int(searched.sum())}); status differs at {int((~same).sum())}, capacity "
-            f"within {error.max():.4f} kg (99 %: {error.quantile(0.99):.4f})",
+            f"within {error.max():.4f} kg (99 %: {error.quantile(0.99):.4f}; "
+            f"{int((error > 0.05).sum())} cells off by more than 0.05 kg)",
             flush=True,
         )
 

@@ -120,3 +120,26 @@ def test_refine_is_for_workspace_maps_and_bounded():
     out = subprocess.run(run, capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and "--refine is for workspace maps" in out.stderr
     assert out.stderr.count("\n") == 1
+
+
+def test_a_levels_cell_takes_its_guess_from_the_nearest_answered_cell_in_its_row():
+    """The uniform map's rule where the cell before is in the batch (its answer, or none
+    where it has none); else the nearest answered cell before it in its row (a refined
+    map's level), never one of another row."""
+    from payload.maps.cells import _Neighbours
+
+    definition = define_workspace(grid="5x8")  # rows of 8 points
+    near = _Neighbours(definition)
+    method = definition.methods[0]
+
+    def cell(point):
+        return {"cell": point, "method": method}
+
+    near.add(cell(8), {"status": "found", "capacity": 3.0})
+    near.add(cell(9), {"status": "infeasible_at_zero", "capacity": None})
+    assert near.guess(cell(10)) is None  # the cell before seen, without an answer
+    assert near.guess(cell(12)) == 3.0  # 11 not in the batch: 8, the nearest answered
+    near.add(cell(12), {"status": "found", "capacity": 4.0})
+    assert near.guess(cell(14)) == 4.0
+    assert near.guess(cell(17)) is None  # the next row: nothing of its own yet
+    assert near.guess(cell(16)) is None  # the first of its row

@@ -142,8 +142,10 @@ def compute_batch(definition_json: str, cells: list[dict], urdf_text: bytes | No
 class _Neighbours:
     """A workspace map's computed neighbours within a batch: a cell's bisection takes its
     first upper bound from the answer of the cell before it in its grid row (the last
-    axis). Batches never split a row (:func:`payload.maps.execute._batches`), so a cell's
-    guess, and its answer, are the same however the map is batched, on however many
+    axis), or, where that cell is not in the batch (a refined map's level,
+    :mod:`payload.maps.refine`), from the nearest cell before it in its row that is and has
+    an answer. Batches never split a row (:func:`payload.maps.execute._batches`), so a
+    cell's guess, and its answer, are the same however the map is batched, on however many
     workers, or resumed."""
 
     def __init__(self, definition: MapDefinition) -> None:
@@ -152,6 +154,8 @@ class _Neighbours:
         self.row = row(definition.grid) if row is not None else 0
         self.methods = len(definition.methods)
         self.found: dict[tuple[int, str], float] = {}
+        self.seen: set[int] = set()
+        self.last: dict[tuple[int, str], float] = {}  # (row, method): its latest answer
 
     def guess(self, cell: dict) -> float | None:
         if not self.active:
@@ -159,12 +163,18 @@ class _Neighbours:
         point = cell["cell"] // self.methods
         if point % self.row == 0:  # the first of its row
             return None
-        return self.found.get((point - 1, cell["method"]))
+        if point - 1 in self.seen:  # the cell before it: its answer or none
+            return self.found.get((point - 1, cell["method"]))
+        return self.last.get((point // self.row, cell["method"]))
 
     def add(self, cell: dict, record: dict) -> None:
-        if self.active and record.get("status") == "found" and record.get("capacity"):
-            point = cell["cell"] // self.methods
+        if not self.active:
+            return
+        point = cell["cell"] // self.methods
+        self.seen.add(point)
+        if record.get("status") == "found" and record.get("capacity"):
             self.found[(point, cell["method"])] = float(record["capacity"])
+            self.last[(point // self.row, cell["method"])] = float(record["capacity"])
 
 
 _PRIVATE: list[Path] = []

@@ -10,9 +10,11 @@ once (its check points are its children's corners).
 The cells computed are the uniform map's cells (the same numbers, definition and store):
 a refined map resumes from its store as any map (each level's decisions are made again from
 the stored answers), and its computed cells are the uniform map's to the search's
-resolution (a cell's search takes its first bracket from a computed neighbour's answer in
-its row where there is one). The result has every cell: the computed ones as a map has
-them, the interpolated ones with their box's status, the interpolated capacity and
+resolution where feasibility is monotone in the payload (a cell's search takes its first
+bracket from the nearest answered cell before it in its row within its batch, the uniform
+map's from the cell just before: where the verdict is not monotone the two brackets can end
+on different feasible payloads, docs/maps.md). The result has every cell: the computed ones
+as a map has them, the interpolated ones with their box's status, the interpolated capacity and
 ``refined = "interpolated"`` (``computed`` for the others) and the level (0 for the coarse
 lattice) of each computed cell.
 """
