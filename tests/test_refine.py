@@ -143,3 +143,32 @@ def test_a_levels_cell_takes_its_guess_from_the_nearest_answered_cell_in_its_row
     assert near.guess(cell(14)) == 4.0
     assert near.guess(cell(17)) is None  # the next row: nothing of its own yet
     assert near.guess(cell(16)) is None  # the first of its row
+
+
+def test_the_figure_marks_a_refined_maps_computed_cells(monkeypatch):
+    """Each computed cell a dot at its goal, none for the interpolated ones; a uniform map's
+    figure has no such marks."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from payload.maps.figures import plot_workspace
+    from payload.maps.result import MapResult
+
+    definition = define_workspace(grid="17x17")
+    _fake_map(monkeypatch, lambda p: 2.0 + 0.5 * p[0] - 0.25 * p[1], lambda p: "found")
+    refined = refine_map(definition, tolerance=1e-9)
+    computed = refined.frame[refined.frame["refined"] == "computed"]
+
+    def dots(result):
+        figure = plot_workspace(result)
+        lines = [ln for ln in figure.axes[0].lines if ln.get_label() == "computed (refined map)"]
+        return lines[0].get_xydata() if lines else None
+
+    xy = dots(refined)
+    index = ["xyz".index(a) for a in definition.grid["axes"]]
+    targets = [definition.points[int(c)]["target"] for c in computed["cell"]]  # one method
+    want = np.array(sorted((t[index[0]], t[index[1]]) for t in targets))
+    np.testing.assert_allclose(np.array(sorted(map(tuple, xy))), want, atol=1e-12)
+    assert len(xy) == len(computed) < 17 * 17
+    uniform = MapResult(definition, refined.frame.drop(columns=["refined", "level"]))
+    assert dots(uniform) is None

@@ -76,6 +76,7 @@ def plot_workspace(
         if contours and np.isfinite(shown).any():
             lines = ax.contour(u, v, finite, levels=sorted(contours), colors="w", linewidths=1.0)
             ax.clabel(lines, fmt="%g kg", fontsize=8)
+        _computed_marks(ax, result, method, u, v)
         ax.plot(
             start[index[axis_names[0]]],
             start[index[axis_names[1]]],
@@ -98,6 +99,21 @@ def plot_workspace(
         f"{definition.start[2]:g} s"
     )
     return fig
+
+
+def _computed_marks(ax, result: MapResult, method: str, u: np.ndarray, v: np.ndarray) -> None:
+    """A refined map's computed cells as small dots (the others are interpolated,
+    :mod:`payload.maps.refine`); nothing on a uniform map."""
+    rows = result.method(method).set_index("cell")
+    if "refined" not in rows:
+        return
+    k = len(result.definition.methods)
+    cells = np.arange(u.size * v.size) * k + result.definition.methods.index(method)
+    computed = (rows["refined"].reindex(cells) == "computed").to_numpy()
+    mask = computed.reshape(u.size, v.size).T
+    uu, vv = np.meshgrid(u, v)
+    ax.plot(uu[mask], vv[mask], ".", ms=1.5, color="w", alpha=0.7,
+            label="computed (refined map)")  # fmt: skip
 
 
 def _cell_legend(fig) -> None:
