@@ -823,16 +823,18 @@ class Arm(TwinParameters):
         inertia included) plus the joints' friction b q̇ + f_c tanh(q̇ / v_s)
         (:attr:`drives`). Equal to :meth:`torques` for frictionless drives."""
         tau = self.torques(q, v, a, payload)
-        if self._drives.has_friction:
-            tau = tau + self._drives.friction(np.asarray(v, dtype=float).reshape(tau.shape))
-        return tau
+        return self.plus_friction(tau, np.asarray(v, dtype=float).reshape(tau.shape))
+
+    def plus_friction(self, tau: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """``tau`` (the rigid-body torque, (..., nv) N m) plus the joints' friction at the
+        velocities ``v`` of the same shape (:attr:`drives`): the motors' torque; ``tau``
+        itself for frictionless drives."""
+        return tau + self._drives.friction(v) if self._drives.has_friction else tau
 
     def motor_torque(self, q: object, v: object, a: object, payload: float = 0.0) -> np.ndarray:
         """:meth:`motor_torques` at one state (q, v, a of length nv), N m."""
         tau = self.inverse_dynamics(q, v, a, payload)
-        if self._drives.has_friction:
-            tau = tau + self._drives.friction(self.check_v(v))
-        return tau
+        return self.plus_friction(tau, self.check_v(v)) if self._drives.has_friction else tau
 
     def torque_derivatives(
         self, q: object, v: object, a: object, payload: float = 0.0

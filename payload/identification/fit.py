@@ -220,20 +220,17 @@ def _system(arm: Arm, prepared: Prepared, friction: bool, tared: bool,
     parameters (and, with ``friction``, each joint's viscous, Coulomb and rotor-inertia
     terms); b the torque less the arm's own model (``tared``: the loaded less the empty
     log's, the payload's alone). ``y``: the payload's regressor at the samples, if made;
-    ``rigid``: the arm's RNEA torque at them (rotor inertia included), if known."""
+    ``rigid``: the arm's RNEA torque at them (rotor inertia included), without a tare."""
     from .two_motions import friction_columns
 
     q, v, a, tau = prepared.q, prepared.v, prepared.a, prepared.tau
     n, samples = arm.nv, q.shape[0]
     if y is None:
         y = arm.payload_parameter_regressors(q, v, a)  # (N, n, 10)
-    if not tared and rigid is not None:  # the motors' torque: RNEA's and the friction
-        model = rigid + arm.drives.friction(v) if arm.drives.has_friction else rigid
-        b = (tau - model).reshape(-1)
-    elif not tared:
-        b = (tau - arm.motor_torques(q, v, a, 0.0)).reshape(-1)  # the arm's own drives with it
-    else:
+    if tared:
         b = tau.reshape(-1)  # loaded less empty: the payload's alone
+    else:  # less the motors' torque: RNEA's and the friction (the arm's own drives)
+        b = (tau - arm.plus_friction(rigid, v)).reshape(-1)  # type: ignore[arg-type]
     blocks = [y.reshape(samples * n, 10)]
     if friction:  # the rotor inertia's J_a q̈ beyond the model's with them
         blocks.append(friction_columns(v, a))

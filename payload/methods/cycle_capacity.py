@@ -237,8 +237,9 @@ def cycle_cooling(arm: Arm, rows: list, payload: float) -> tuple[float, str | No
             q, v, a = quintic(seg.q0, seg.qf, T).sample(t)
         else:
             t, q, v, a = retimed(seg, T).samples  # type: ignore[misc]
-        kappa = arm.motor_torques(q, v, a, 0.0)
-        phi = arm.motor_torques(q, v, a, 1.0) - kappa if seg.carry else np.zeros_like(kappa)
+        kappa, phi = arm.torque_parts(q, v, a)
+        kappa = arm.plus_friction(kappa, v)
+        phi = phi if seg.carry else np.zeros_like(kappa)
         parts.append(Piece(t, q, kappa, phi, seg.dwell, seg.carry))
     return cooling_rest(arm, parts, payload)
 

@@ -118,8 +118,7 @@ def trajectory_capacity(
             f"the trajectory breaks a joint limit, for every payload: {broken}", kind=broken.kind
         )
     kappa, phi = arm.torque_parts(q, v, a)  # the rotor inertia in τ0 and Φ
-    if arm.drives.has_friction:
-        kappa = kappa + arm.drives.friction(v)
+    kappa = arm.plus_friction(kappa, v)
     lo, hi = motor.bounds(v)
     m_lo, m_hi = _bounds(kappa, phi, lo, hi)
     k, i = np.unravel_index(np.argmin(m_hi), m_hi.shape)
