@@ -179,3 +179,31 @@ def test_the_cli_answers_with_durations():
                         (("--fastest", "--payload", "-1"), "payload")):  # fmt: skip
         r = _cli("--robot", "ur5", *args)
         assert r.returncode != 0 and words in r.stderr and r.stderr.count("\n") == 1, r.stderr
+
+
+def test_a_path_whose_light_wrist_fails_toppras_lp_is_still_timed():
+    """A UR10 move (the duality property's seed 2052) on which toppra's seidel LP fails on
+    the rows of wrist 3, whose torque along the path is a millionth of its bound: solved
+    without them and checked against them, the timing exists, beats the quintic's, and the
+    path capacity at it is the payload to the search's resolution."""
+    from payload.methods.path import path_capacity
+    from payload.methods.timing import PathTiming
+
+    arm = _arm("ur10")
+    rng = np.random.default_rng(2052)
+    lower, upper = arm.position_limits
+    lo, hi = np.where(np.isfinite(lower), lower, -np.pi), np.where(np.isfinite(upper), upper, np.pi)
+    q0 = lo + (hi - lo) * rng.uniform(0.3, 0.7, arm.nv)
+    qf = np.clip(q0 + rng.uniform(-0.5, 0.5, arm.nv), lo, hi)
+    m = 0.5 * quintic_capacity(arm, Task(q0, qf, 50.0, limits=False)).capacity
+    task = Task(q0, qf, 1.0, limits=False)
+    timing = PathTiming(arm, task, None, arm.motor_limits(), 100)
+    whole = timing._solver(None, None, m).compute_trajectory(0.0, 0.0)
+    assert whole is None  # toppra alone fails here
+    assert timing._faint(m).tolist() == [False] * 5 + [True]
+    path = fastest_path(arm, task, m)
+    assert path.status == Outcome.FOUND
+    assert path.duration < fastest_trajectory(arm, q0, qf, m, limits=False).duration
+    capacity = path_capacity(arm, Task(q0, qf, path.duration * (1 + 1e-6), limits=False),
+                             resolution=0.01)  # fmt: skip
+    assert m - 0.01 - 1e-9 <= capacity.capacity <= m + 0.01

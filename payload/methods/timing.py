@@ -20,6 +20,11 @@ _UNLIMITED_SPEED = 1e6
 """rad/s: the velocity bound toppra is given for a joint without a velocity limit."""
 FRICTION_ITERATIONS = 12
 """toppra solves at most, per payload, for the friction along the path to settle."""
+FAINT = 1e-4
+"""A joint whose torque coefficients along the path (toppra's a, b) are at most this share
+of its stall torque, and its static torque at most half of it, hardly loads: its rows may be
+left out of a solve toppra's LP fails, the timing then checked against them
+(:meth:`PathTiming._solved`)."""
 FRICTION_TOLERANCE = 1e-6
 """N m: two solves' frictions at every grid point within this: settled."""
 _SHIFTED: dict = {}
@@ -40,6 +45,7 @@ def _shifted(constraint):
 
             shift = None
             params = None
+            keep = None  # the joints whose bounds are rows (None: every joint)
 
             def _collocated(self, path, gridpoints):
                 if self.params is None or len(gridpoints) != self.params[0].shape[0]:
@@ -48,6 +54,9 @@ def _shifted(constraint):
                 dof = self.get_dof()
                 F = np.concatenate((np.eye(dof), -np.eye(dof)))
                 g = np.concatenate((self.tau_lim[:, 1], -self.tau_lim[:, 0]))
+                if self.keep is not None:
+                    rows = np.concatenate((self.keep, self.keep + dof))
+                    F, g = F[rows], g[rows]
                 return (*self.params, F, g, None, None)
 
             def compute_constraint_params(self, path, gridpoints):
@@ -126,8 +135,7 @@ class PathTiming:
         drives = self.arm.drives
         shift = None
         for _ in range(FRICTION_ITERATIONS if drives.has_friction else 1):
-            solver = self._solver(inverse_dynamics, shift, m)
-            trajectory = solver.compute_trajectory(0.0, 0.0)
+            trajectory, solver = self._solved(inverse_dynamics, shift, m)
             if trajectory is None or not drives.has_friction:
                 return trajectory
             speed = np.asarray(solver.problem_data.sd_vec, dtype=float)[:, None]
@@ -137,14 +145,61 @@ class PathTiming:
             shift = friction
         return None
 
-    def _solver(self, inverse_dynamics, shift: np.ndarray | None, m: float):
+    def _solved(self, inverse_dynamics, shift: np.ndarray | None, m: float):
+        """(toppra's trajectory or None, its solver). Where toppra's LP fails on the whole
+        problem (its seidel solver, on rows of a joint whose torque along the path is a
+        millionth of its bound: a light wrist that hardly loads), the problem is solved
+        again without the rows of such joints (:meth:`_faint`), and that timing kept only
+        if it keeps their bounds at every grid point too: then it is the whole problem's
+        time-optimal timing (the optimum of a relaxation that is feasible)."""
+        solver = self._solver(inverse_dynamics, shift, m)
+        trajectory = solver.compute_trajectory(0.0, 0.0)
+        faint = self._faint(m)
+        if trajectory is not None or not faint.any():
+            return trajectory, solver
+        solver = self._solver(inverse_dynamics, shift, m, keep=np.flatnonzero(~faint))
+        trajectory = solver.compute_trajectory(0.0, 0.0)
+        if trajectory is None or not self._within(solver, shift, m, faint):
+            return None, solver
+        return trajectory, solver
+
+    def _coefficients_at(self, m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        a0, b0, c0, a1, b1, c1 = self._parts
+        return a0 + m * a1, b0 + m * b1, c0 + m * c1
+
+    def _faint(self, m: float) -> np.ndarray:
+        """The joints whose torque along the path hardly depends on its timing and stays
+        far from their bound: |a|, |b| at most :data:`FAINT` of the stall torque, |c| half
+        of it, at every grid point."""
+        a, b, c = self._coefficients_at(m)
+        stall = self.motor.stall
+        return ((np.abs(a).max(axis=0) <= FAINT * stall) & (np.abs(b).max(axis=0) <= FAINT * stall)
+                & (np.abs(c).max(axis=0) <= 0.5 * stall))  # fmt: skip
+
+    def _within(self, solver, shift: np.ndarray | None, m: float, joints: np.ndarray) -> bool:
+        """``joints``' torque a s̈ + b ṡ² + c (+ the shift) within their stall torques at
+        every grid point of the solver's timing, with the path acceleration of the interval
+        before and after it."""
+        a, b, c = self._coefficients_at(m)
+        if shift is not None:
+            c = c + shift
+        x = np.asarray(solver.problem_data.sd_vec, dtype=float) ** 2
+        u = np.asarray(solver.problem_data.sdd_vec, dtype=float)
+        stall = self.motor.stall[joints] * (1.0 + 1e-9)
+        for accel in (np.append(u, u[-1]), np.insert(u, 0, u[0])):
+            tau = a[:, joints] * accel[:, None] + b[:, joints] * x[:, None] + c[:, joints]
+            if np.any(np.abs(tau) > stall):
+                return False
+        return True
+
+    def _solver(self, inverse_dynamics, shift: np.ndarray | None, m: float,
+                keep: np.ndarray | None = None):  # fmt: skip
         stall = self.motor.stall
         torque = _shifted(self._constraint)(
             inverse_dynamics, np.stack((-stall, stall), axis=1), np.zeros(self.arm.nv)
         )
-        torque.shift = shift
-        a0, b0, c0, a1, b1, c1 = self._parts
-        torque.params = (a0 + m * a1, b0 + m * b1, c0 + m * c1)
+        torque.shift, torque.keep = shift, keep
+        torque.params = self._coefficients_at(m)
         constraints = [torque] if self.velocity is None else [torque, self.velocity]
         return self._algorithm.TOPPRA(
             constraints, self.geometry, gridpoints=self.grid, parametrizer="ParametrizeConstAccel"
