@@ -240,9 +240,13 @@ def test_a_map_on_a_dask_scheduler_and_worker_of_their_own(tmp_path):
     worker = None
     try:
         end = time.monotonic() + 60
-        while not file.exists() and time.monotonic() < end:
-            time.sleep(0.1)
-        address = json.loads(file.read_text())["address"]
+        address = ""
+        while time.monotonic() < end:  # the scheduler creates its file, then writes it
+            try:
+                address = json.loads(file.read_text())["address"]
+                break
+            except (FileNotFoundError, json.JSONDecodeError, KeyError):
+                time.sleep(0.1)
         assert address.startswith("tcp://127.0.0.1:")
         worker = subprocess.Popen(
             [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
