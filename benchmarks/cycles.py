@@ -19,11 +19,11 @@ from pathlib import Path
 
 from timing import timed
 
-from payload.cycle import read_cycle
+from payload.cycles.cycle import read_cycle
 from payload.maps.kinds import cycle_time_map
 from payload.methods.cycle_capacity import cycle_capacity
 from payload.methods.trajectory import quintic_capacity
-from payload.task import Task
+from payload.problem.task import Task
 from robot import Arm
 
 CYCLE = Path(__file__).resolve().parent.parent / "docs" / "examples" / "pick_place.toml"

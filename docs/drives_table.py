@@ -9,7 +9,7 @@
   and v_s = 2 / φ2 per joint (the offset φ3, 0.004-0.046 rad/s, left out);
 - xarm7: its URDF's own <dynamics> (viscous 2-10 N m s/rad, Coulomb 1 N m).
 
-Each on its default task (payload.default_task) run in 1 s (not 3 s: in 3 s holding the
+Each on its default task (payload.problem.default_task) run in 1 s (not 3 s: in 3 s holding the
 payload at q0 binds every method on ur5 and panda), gravity on, the URDF's motors and limits;
 the closed loop with DCAL along the quintic (the default gain rule), in continuous time and,
 with the drive, sampled at the arm's controller rate with a zero-order hold (UR 500 Hz,
@@ -26,10 +26,10 @@ from __future__ import annotations
 
 import sys
 
-from payload.default_task import goal_from, middle
+from payload.config.setup import from_options
 from payload.methods.registry import run
-from payload.setup import from_options
-from payload.thermal import thermal_report
+from payload.problem.default_task import goal_from, middle
+from payload.problem.thermal import thermal_report
 from robot import Arm
 
 GAZ_PHI1 = [0.54615, 0.87224, 0.64068, 1.2794, 0.83904, 0.30301, 0.56489]

@@ -18,7 +18,7 @@ import numpy as np
 
 from payload import load_scenarios
 from payload.methods.registry import capacity
-from payload.plots import plot_run, save_figure
+from payload.report.time_plots import plot_run, save_figure
 
 HERE = Path(__file__).parent
 

@@ -18,7 +18,7 @@ import matplotlib
 
 from payload.maps import duration_map, motors_map, workspace_map
 from payload.maps.figures import plot_duration, plot_motors, plot_workspace
-from payload.plots import save_figure
+from payload.report.time_plots import save_figure
 
 HERE = Path(__file__).resolve().parent
 

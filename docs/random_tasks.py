@@ -23,9 +23,9 @@ import time
 
 import numpy as np
 
+from payload.config.setup import from_options
 from payload.methods.registry import run
-from payload.setup import from_options
-from payload.status import Status
+from payload.problem.status import Status
 from robot import Arm
 
 ARMS = ("ur5", "ur10", "panda", "xarm7", "z1", "kinova")

@@ -32,16 +32,16 @@ from payload import (
     optimal_capacity,
     quintic_capacity,
 )
-from payload.default_task import DURATION, goal_from, middle
+from payload.config.setup import from_options
 from payload.methods.registry import run
-from payload.setup import from_options
+from payload.problem.default_task import DURATION, goal_from, middle
 from robot import Arm, Drives
 
 ARMS = ("ur5", "ur10", "panda", "xarm7", "kinova", "z1")
 
 
 def task_for(arm: Arm) -> Task:
-    """The arm's default task (:mod:`payload.default_task`, the rule this table made)."""
+    """The arm's default task (:mod:`payload.problem.default_task`, the rule this table made)."""
     start = middle(arm)
     return Task(start, goal_from(arm, start), DURATION)
 

@@ -1,4 +1,4 @@
-"""The study behind the scenario choices in ``payload/scenarios.toml``.
+"""The study behind the scenario choices in ``payload/config/scenarios.toml``.
 
 How fast can the saturated PD loop (g = 0, so the adaptive law is plain PD) settle the
 paper's arm to 5 mm at zero payload? For a move of joint 1 about the base, at a given reach,

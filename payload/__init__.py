@@ -8,10 +8,14 @@ from __future__ import annotations
 
 import importlib
 
+from . import _moved
+
+_moved.install()  # the modules' old names (payload.setup, ...) with a DeprecationWarning
+
 _WHERE = {
     "Evaluation": "methods.search",
     "Identification": "identification",
-    "Load": "load_data",
+    "Load": "loads.rigid",
     "MotionLog": "identification",
     "excitation": "identification",
     "identify": "identification",
@@ -19,20 +23,20 @@ _WHERE = {
     "InfeasibleAtZero": "exceptions",
     "OptimalCapacity": "methods.optimal",
     "PayloadError": "exceptions",
-    "Scenario": "scenarios",
-    "Setup": "setup",
-    "build": "setup",
+    "Scenario": "config.scenarios",
+    "Setup": "config.setup",
+    "build": "config.setup",
     "ScenarioNotFound": "exceptions",
     "SearchError": "exceptions",
     "SearchResult": "methods.search",
-    "Status": "status",
-    "Task": "task",
+    "Status": "problem.status",
+    "Task": "problem.task",
     "TaskError": "exceptions",
     "TrajectoryCapacity": "methods.trajectory",
     "Verdict": "methods.verdict",
     "feasibility": "methods.verdict",
-    "get_scenario": "scenarios",
-    "load_scenarios": "scenarios",
+    "get_scenario": "config.scenarios",
+    "load_scenarios": "config.scenarios",
     "max_payload": "methods.closed_loop",
     "optimal_capacity": "methods.optimal",
     "quintic_capacity": "methods.trajectory",

@@ -18,7 +18,7 @@ class TaskError(PayloadError, ValueError):
 class InfeasibleAtZero(PayloadError):
     """The task cannot be done even without payload: there is no capacity to find.
     ``verdict``: the verdict at zero payload, where there is one; ``kind``: what binds (a
-    :class:`~payload.capacity.BindingKind`; default the verdict's, else None: other)."""
+    :class:`~payload.problem.capacity.BindingKind`; default the verdict's, else None: other)."""
 
     def __init__(self, message: str, verdict: object = None, kind: object = None) -> None:
         self.verdict = verdict

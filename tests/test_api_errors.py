@@ -15,9 +15,9 @@ from payload import (
     search,
     trajectory_capacity,
 )
+from payload.config.setup import build, from_options
+from payload.config.specs import ArmSpec, SearchSpec
 from payload.methods.registry import capacity
-from payload.setup import build, from_options
-from payload.specs import ArmSpec, SearchSpec
 from robot import Arm, MotorLimits, Payload, RobotError, bundled_urdf_path
 
 ARM = Arm.paper()

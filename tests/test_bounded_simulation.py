@@ -145,8 +145,8 @@ def test_a_limit_broken_before_the_budget_ran_out_is_a_verdict():
     infeasible (the broken limit decides it, whatever would have followed), not "no
     verdict": the verdict names the limit at the time the run itself shows, and a search
     goes on past it. Without the limits the same run is no verdict."""
+    from payload.config.setup import from_options
     from payload.methods.verdict import Judge
-    from payload.setup import from_options
 
     setup = from_options(robot="ur5", q0=[0.0, -1.2, 1.5, -1.9, -1.57, 0.0],
                          qf=[2.5, -0.2, 0.2, -0.5, 0.2, 2.5], duration=1.0, law="dcal")  # fmt: skip
@@ -155,7 +155,7 @@ def test_a_limit_broken_before_the_budget_ran_out_is_a_verdict():
     verdict = judge(8.0)
     run = judge.prepared.run(8.0)
     assert run.status == "out_of_budget" and run.t[-1] < setup.task.duration
-    from payload.limits import first_violation
+    from payload.problem.limits import first_violation
 
     broken = first_violation(setup.arm, run.t, run.q, run.v)
     assert broken is not None and verdict.conclusive and not verdict.feasible

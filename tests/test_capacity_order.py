@@ -9,10 +9,10 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from payload import Status
+from payload.config.setup import from_options
 from payload.exceptions import InfeasibleAtZero
 from payload.methods.holding import holding_capacity
 from payload.methods.registry import run
-from payload.setup import from_options
 
 RESOLUTION = 0.01  # kg: the path's bisection; the optimal program has no bracket
 ARMS = ["ur5", "panda", "xarm7", "talos_arm"]

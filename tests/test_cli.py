@@ -234,7 +234,7 @@ def test_the_engine_option(capsys, monkeypatch):
     assert "engine 'compiled': no compiled module (test); use 'auto' or 'python'" in err
     assert len(err.splitlines()) == 1
     from payload import setup
-    from payload.scenarios import get_scenario
+    from payload.config.scenarios import get_scenario
 
     with pytest.raises(PayloadError, match="engine 'compiled'"):
         setup.from_options(get_scenario("fig5"), engine="compiled")
@@ -267,7 +267,7 @@ def test_bad_input_one_line_no_traceback(args, message, code):
 
 
 def test_json_is_strict():
-    from payload.cli.report import to_json
+    from payload.cli.result_files import to_json
 
     text = to_json({"margin": float("inf"), "x": [float("nan"), 1.0]})
     assert json.loads(text) == {"margin": None, "x": [None, 1.0]}
@@ -365,7 +365,7 @@ def test_a_tree_robots_default_task_moves_the_chain_to_the_payload_frame(capsys)
     """baxter (two arms and a head): the default task moves the right arm's first three
     joints, where the payload sits, not head_pan and the left arm (model order); a serial
     arm's default task is unchanged (its first three joints)."""
-    from payload.default_task import goal_from, middle
+    from payload.problem.default_task import goal_from, middle
     from robot import Arm
 
     baxter = Arm.from_example_robot_data("baxter")

@@ -75,8 +75,8 @@ def test_at_the_bound_is_at_least_everywhere(capsys, tmp_path):
 
 
 def test_figure_titles_say_at_least():
-    from payload.capacity import Binding, Capacity
-    from payload.status import Status
+    from payload.problem.capacity import Binding, Capacity
+    from payload.problem.status import Status
 
     why = Binding(None, None, "")
     c = Capacity("bisection", Status.AT_LEAST, 5.0, why, None, 0.1, 2)

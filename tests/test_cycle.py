@@ -1,4 +1,4 @@
-"""Cycles (payload.cycle): waypoints, joint and straight-line segments, carry and dwell; the
+"""Cycles (payload.cycles.cycle): waypoints, joint and straight-line segments, carry and dwell; the
 capacity of a cycle as the smallest over its carrying segments."""
 
 import json
@@ -12,11 +12,11 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from adaptive import quintic
-from payload.cycle import CycleError, read_cycle
+from payload.config.setup import from_options
+from payload.cycles.cycle import CycleError, read_cycle
 from payload.methods.cycle_capacity import cycle_capacity
 from payload.methods.registry import run
-from payload.setup import from_options
-from payload.status import Status
+from payload.problem.status import Status
 from robot import Arm, Drives
 
 HOME = [0.0, -1.2, 1.5, -1.9, -1.57, 0.0]
@@ -331,7 +331,7 @@ def test_the_path_methods_cycle_times_are_toppras_and_never_slower(ur5, tmp_path
     same path, the cycle time their sum with the dwells."""
     from payload.methods.cycle_capacity import cycle_fastest
     from payload.methods.fastest import fastest_path
-    from payload.task import Task
+    from payload.problem.task import Task
 
     cycle = read_cycle(_file(tmp_path, PICK_CYCLE), ur5)
     quintic, quintic_period = cycle_fastest(ur5, cycle, 8.0)
@@ -518,7 +518,7 @@ def test_the_path_methods_shortest_cycle_carries_its_payload(ur5, tmp_path):
 def _random_cycle(arm, rng, durations=None):
     """Three joint waypoints from the middle of the ranges; a -> b carrying, b -> c empty,
     c -> a carrying (durations 2 s unless given)."""
-    from payload.cycle import cycle_from_data
+    from payload.cycles.cycle import cycle_from_data
 
     lower, upper = arm.position_limits
     lo = np.where(np.isfinite(lower), lower, -np.pi)
@@ -546,7 +546,7 @@ def test_the_fastest_cycle_and_its_capacity_are_dual(name, seed, share):
     same cycle. (From the other side it need not hold: a quintic's capacity need not fall as
     T grows, tests/test_fastest.py, so the fastest cycle for the capacity at T can be
     shorter than T.)"""
-    from payload.cycle import cycle_from_data
+    from payload.cycles.cycle import cycle_from_data
     from payload.methods.cycle_capacity import cycle_fastest
     from payload.methods.fastest import Outcome
 
@@ -579,7 +579,7 @@ def test_the_cycles_motion_at_its_capacity_touches_a_bound_and_rests_in_its_dwel
     torque) on the binding segment; --out writes it as result.json and cycle.png, the JSON
     the same as --json's."""
     from payload.cli import main
-    from payload.cycle_motion import cycle_motion
+    from payload.cycles.motion import cycle_motion
 
     path = _file(tmp_path, PICK_CYCLE)
     cycle = read_cycle(path, ur5)
@@ -666,7 +666,7 @@ def test_the_path_methods_fastest_cycle_and_its_capacity_are_dual(name, seed, sh
     on the path method's grid) has the path capacity m, to the search's resolution, bound by
     a carrying segment; the fastest cycle for that capacity is the same cycle, to toppra's
     own discretisation of the search's resolution."""
-    from payload.cycle import cycle_from_data
+    from payload.cycles.cycle import cycle_from_data
     from payload.methods.cycle_capacity import cycle_fastest
     from payload.methods.fastest import Outcome
 

@@ -13,14 +13,14 @@ from test_cycle import ABOVE, HOME, PICK, PICK_CYCLE, _file, _q
 from adaptive import AdaptivePD, native
 from adaptive.simulate import prepare
 from adaptive.trajectory import SetPoint
-from payload.cycle import read_cycle
+from payload.config.options import ClosedLoopOptions
+from payload.config.setup import from_options
+from payload.cycles.cycle import read_cycle
 from payload.methods.cycle_capacity import cycle_capacity
 from payload.methods.cycle_loop import CycleJudge, cycle_loop_capacity, loop_controller
 from payload.methods.registry import run
-from payload.options import ClosedLoopOptions
-from payload.setup import from_options
-from payload.status import Status
-from payload.task import HOLD
+from payload.problem.status import Status
+from payload.problem.task import HOLD
 from robot import Arm
 
 ENGINES = ["python"] + (["compiled"] if native.available() else [])
@@ -130,8 +130,8 @@ def test_the_heat_over_the_simulated_cycle_binds_the_closed_loop(ur5, tmp_path):
     (the continuous torque changes no dynamics: the same runs)."""
     from dataclasses import replace
 
-    from payload.capacity import BindingKind
-    from payload.thermal import rms_torque
+    from payload.problem.capacity import BindingKind
+    from payload.problem.thermal import rms_torque
 
     text = _q("home", HOME) + _q("pick", PICK) + (
         '[[segment]]\nfrom = "home"\nto = "pick"\nduration = 1.2\ndwell = 0.5\n'

@@ -10,14 +10,14 @@ import numpy as np
 import pytest
 from test_cycle import ABOVE, HOME, PICK, PICK_CYCLE, _file, _q
 
-from payload.cycle import Cycle, read_cycle, retimed
+from payload.config.options import ClosedLoopOptions
+from payload.cycles.cycle import Cycle, read_cycle, retimed
 from payload.methods.cycle_capacity import cycle_fastest
 from payload.methods.cycle_loop import CycleJudge, loop_controller
 from payload.methods.cycle_loop_times import cycle_loop_fastest, gains_segment
 from payload.methods.fastest import Outcome, fastest_trajectory, search_duration
 from payload.methods.verdict import Judge
-from payload.options import ClosedLoopOptions
-from payload.task import Task
+from payload.problem.task import Task
 from robot import Arm
 
 
@@ -84,7 +84,7 @@ def test_the_rest_that_cools_the_simulated_cycle(ur5, tmp_path):
     waypoint brings its RMS (the simulated cycle, then the rest holding the payload) to the
     continuous torque exactly; above the RMS no rest, below the holding torque no rest
     can."""
-    from payload.thermal import rms_torque
+    from payload.problem.thermal import rms_torque
 
     text = _q("home", HOME) + _q("pick", PICK) + (
         '[[segment]]\nfrom = "home"\nto = "pick"\nduration = 1.2\ndwell = 0.2\n'

@@ -303,8 +303,8 @@ def test_mjcf_and_urdf_twins_have_the_same_dynamics(tmp_path, seed):
 def test_mjcf_and_urdf_twins_have_the_same_capacities(tmp_path, seed):
     """Every method gives the twins the same capacity, drives (friction) included: the
     closed forms to 1e-9, the optimal program to its gap, the search to its resolution."""
+    from payload.config.setup import from_options
     from payload.methods.registry import run
-    from payload.setup import from_options
 
     a, b = _twins(tmp_path, seed)
     common = {"payload_frame": "tool", "resolution": 0.01}
@@ -473,8 +473,8 @@ def _robosuite_arms() -> list[Path]:
 def test_robosuite_arms_load_with_their_actuators(path):
     """robosuite's MJCF arms, when the package is installed: every joint driven, the
     trajectory capacity of the default task positive and bounded by the holding capacity."""
+    from payload.config.setup import from_options
     from payload.methods.registry import run
-    from payload.setup import from_options
 
     arm = Arm.from_mjcf(path)
     assert np.all(np.isfinite(arm.effort_limit)) and np.all(arm.effort_limit > 0)

@@ -16,11 +16,19 @@ from adaptive import AdaptivePD, EngineChoice, PythonEngine, resolve, simulate
 from adaptive import native as native_module
 from payload import get_scenario
 from payload.cli.common import setup_arguments
+from payload.config.options import ClosedLoopOptions, MethodOptions, OptimalOptions
+from payload.config.setup import build, from_options
+from payload.config.specs import (
+    FIELDS,
+    SPECS,
+    ArmSpec,
+    GainSpec,
+    SearchSpec,
+    TaskSpec,
+    split_options,
+)
 from payload.exceptions import PayloadError
 from payload.methods.registry import METHODS, capacity, run
-from payload.options import ClosedLoopOptions, MethodOptions, OptimalOptions
-from payload.setup import build, from_options
-from payload.specs import FIELDS, SPECS, ArmSpec, GainSpec, SearchSpec, TaskSpec, split_options
 from robot import Arm
 
 README = Path(__file__).resolve().parents[1] / "README.md"
@@ -88,7 +96,7 @@ def test_a_scenario_with_specs_reproduces_the_paper_figure():
         (lambda: SearchSpec(solver="cplex"), "solver must be one of ipopt, slsqp"),
         (lambda: GainSpec(gain_rule="soft"), "gain_rule must be one of velocity_limited, stiff"),
         (lambda: split_options({"kpp": 1}), "no option 'kpp'"),
-        (lambda: build(task={"q0": [0]}), "task must be a payload.specs.TaskSpec"),
+        (lambda: build(task={"q0": [0]}), "task must be a payload.config.specs.TaskSpec"),
         (lambda: ArmSpec(unlock=["x"]), "unlock frees the automatic locks"),
     ],
 )
@@ -288,3 +296,37 @@ def test_no_module_imports_one_that_imports_it_back():
         if v not in index:
             visit(v)
     assert not circles, circles
+
+
+def test_the_payload_root_holds_only_what_every_part_shares():
+    """The root of ``payload`` was 20 loose modules whose names competed; it is sorted into
+    folders (config, problem, loads, cycles, report beside methods, maps, identification and
+    cli), and holds only what every part shares."""
+    root = sorted(p.name for p in (ROOT / "payload").glob("*.py"))
+    assert root == ["__init__.py", "__main__.py", "_moved.py", "blas.py", "exceptions.py",
+                    "progress.py", "version.py"]  # fmt: skip
+    names = [p.stem for p in (ROOT / "payload").rglob("*.py") if p.stem != "__init__"]
+    folders = {p.name for p in (ROOT / "payload").iterdir() if (p / "__init__.py").is_file()}
+    assert not folders & set(names), "a module named as a folder"
+
+
+def test_the_old_module_names_still_import_with_a_warning():
+    """Each module that moved is importable by its old name, as the same module, with a
+    DeprecationWarning naming the new one; the new name imports without one."""
+    import importlib
+    import sys
+    import warnings
+
+    from payload._moved import MOVED
+
+    for old, new in MOVED.items():
+        sys.modules.pop(old, None)
+        with pytest.warns(DeprecationWarning, match=f"{old} is now {new}"):
+            module = importlib.import_module(old)
+        assert module is importlib.import_module(new)
+        assert (ROOT / (new.replace(".", "/") + ".py")).is_file()
+        assert not (ROOT / (old.replace(".", "/") + ".py")).exists()
+    sys.modules.pop("payload.setup", None)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DeprecationWarning)
+        from payload.config.setup import build  # noqa: F401

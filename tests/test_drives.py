@@ -15,11 +15,11 @@ from hypothesis import strategies as st
 
 from adaptive import simulate
 from adaptive.laws import BoundLaw, ControlLaw
+from payload.config.options import TrajectoryOptions
 from payload.methods.path import path_capacity
 from payload.methods.trajectory import quintic_capacity, trajectory_method
-from payload.options import TrajectoryOptions
-from payload.task import Task
-from payload.thermal import rms_torque, thermal_capacity
+from payload.problem.task import Task
+from payload.problem.thermal import rms_torque, thermal_capacity
 from robot import Arm, Drives, ModelError
 from robot.drives import DEFAULT_WIDTH, read_drives_file
 
@@ -158,8 +158,8 @@ def test_the_optimal_programs_heat_is_the_closed_form_on_one_link(link, solver):
     motion that cubic (in the program's spline space, its ∫ q̈² exact by its quadrature);
     its peak 6 Δ / T² (J + m ℓ²) is within the motor here, so the heat alone binds. The
     quintic (the trajectory method) carries less: its ∫ q̈² is 120/7 Δ² / T³."""
+    from payload.config.options import OptimalOptions
     from payload.methods.optimal import optimal_method
-    from payload.options import OptimalOptions
 
     delta, T, dwell, cont = 1.3, 0.8, 0.5, 3.0
     task = Task([0.0], [delta], T, dwell=dwell)
@@ -187,8 +187,8 @@ def test_the_optimal_program_with_heat_that_fails_answers_at_least_a_motions(lin
     """A program that does not converge is no answer; the quintic (and the program's last
     motion) is one it admits, so a motion's exact capacity within the peak and the heat is a
     lower bound, said as such; the motion given carries it within both."""
+    from payload.config.options import OptimalOptions
     from payload.methods import optimal
-    from payload.options import OptimalOptions
 
     task = Task([0.0], [1.3], 0.8, dwell=0.5)
     hot = link.with_drives(_drives(1, continuous=3.0))
@@ -214,9 +214,9 @@ def test_the_closed_loop_and_the_path_bisect_on_the_heat(robot):
     answer the run is within every continuous torque and just above it one is over. The
     closed loop tracks the quintic, so its thermal capacity is the trajectory method's exact
     one to within 1 % (measured 0.4 % on UR5, 0.7 % on Panda)."""
+    from payload.config.setup import from_options
     from payload.methods.registry import run
     from payload.methods.verdict import Judge
-    from payload.setup import from_options
 
     arm = Arm.from_example_robot_data(robot)
     base = {"robot": robot, "law": "dcal", "duration": 1.0, "resolution": 0.01}
@@ -464,10 +464,10 @@ def test_the_capacities_stay_ordered_with_drives(seed):
     and Panda (random moves of the three proximal joints): each relaxes the one before, the
     drive or not; the static (holding) capacity is the drive's too (friction is zero at
     rest)."""
+    from payload.config.setup import from_options
     from payload.methods.holding import holding_capacity
     from payload.methods.registry import run
-    from payload.setup import from_options
-    from payload.status import Status
+    from payload.problem.status import Status
 
     rng = np.random.default_rng(seed)
     for robot in ("ur5", "panda"):
@@ -497,7 +497,7 @@ def test_friction_compensation_is_feedforward_at_the_desired_velocity(link):
     both engines alike; along a step (q̇_d = 0) it adds nothing."""
     from adaptive.compensation import FrictionCompensated
     from adaptive.tracking import DesiredCompensation
-    from payload.task import Task as _Task
+    from payload.problem.task import Task as _Task
 
     arm = link.with_drives(_drives(1, viscous=0.8, coulomb=0.3))
     law = DesiredCompensation([40.0], [6.0], [3.0], 0.5, bounds=(0.0, 50.0))
@@ -533,10 +533,10 @@ def test_friction_compensation_carries_xarm7_at_the_trajectory_capacity():
     compensating it or not (with the arm's own inertia in the gain rule it stalled,
     infeasible at zero); sampled at xArm's 250 Hz, the rate bounding its gains, it cannot do
     the task even empty."""
+    from payload.config.options import ClosedLoopOptions
+    from payload.config.setup import from_options
     from payload.methods.registry import run
     from payload.methods.verdict import Judge
-    from payload.options import ClosedLoopOptions
-    from payload.setup import from_options
 
     def carries(setup, payload: float) -> bool:  # the closed loop's verdict at one payload
         o = setup.options_for(ClosedLoopOptions)

@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from payload.methods.fastest import Outcome, fastest_path, fastest_trajectory
 from payload.methods.path import path_capacity
 from payload.methods.trajectory import quintic_capacity
-from payload.task import Task
+from payload.problem.task import Task
 from robot import Arm, Drives
 
 LENGTH, MASS, IZZ, EFFORT = 0.5, 2.0, 0.05, 10.0

@@ -14,10 +14,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from payload import InfeasibleAtZero
+from payload.config.options import ClosedLoopOptions
 from payload.maps import define_workspace, run_map
 from payload.methods.search import search
 from payload.methods.verdict import Verdict, excess
-from payload.options import ClosedLoopOptions
 
 
 def _oracle(capacity: float, shape=None):
@@ -126,9 +126,9 @@ def test_a_tracking_laws_search_starts_near_the_trajectory_capacity():
     given and a guess keep theirs."""
     import dataclasses
 
+    from payload.config.setup import from_options
     from payload.methods.closed_loop import first_upper
     from payload.methods.registry import run
-    from payload.setup import from_options
 
     setup = from_options(robot="ur10", duration=0.8, resolution=0.02)
     options = setup.options_for(ClosedLoopOptions)

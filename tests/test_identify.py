@@ -1,5 +1,5 @@
 """Identifying the payload from a logged motion (payload.identification) and the load-data forms
-(payload.load_data): simulated logs written here with Pinocchio (the load appended to the
+(payload.loads.rigid): simulated logs written here with Pinocchio (the load appended to the
 payload's joint as a body, independently of the toolkit's regressor), exact and noisy."""
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from payload.identification.consistent import (
     to_theta,
 )
 from payload.identification.log import LogError
-from payload.load_data import Load, rotation_zyx
+from payload.loads.rigid import Load, rotation_zyx
 from robot import Arm
 
 MASS, COM = 1.8, np.array([0.02, -0.03, 0.09])

@@ -12,12 +12,12 @@ import pinocchio as pin
 import pytest
 from conftest import one_link_urdf
 
-from payload.capacity import Binding
 from payload.cli import main
-from payload.diagram import direction_of, load_diagram, static_at, worst_pose
-from payload.load_file import combine, read_load_file
+from payload.loads.bodies import combine, read_load_file
 from payload.methods.registry import capacity
-from payload.task import Task
+from payload.problem.capacity import Binding
+from payload.problem.task import Task
+from payload.report.load_diagram import direction_of, load_diagram, static_at, worst_pose
 from robot import Arm, Payload
 
 LENGTH, MASS, EFFORT, G = 0.5, 2.0, 30.0, 9.81
@@ -237,7 +237,7 @@ def test_describe_says_what_the_arm_is(capsys):
 
 
 def test_the_default_task_is_the_documented_rule(capsys):
-    from payload.default_task import goal_from, middle
+    from payload.problem.default_task import goal_from, middle
 
     assert main(["--robot", "ur5", "--method", "trajectory", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
@@ -264,9 +264,9 @@ def test_every_answer_has_its_utilisation_and_binding(capsys):
 
 def test_the_kind_of_a_broken_limit_is_set_where_it_is_found():
     """What binds is stated by the check that finds it, not read back from its words."""
-    from payload.capacity import BindingKind
-    from payload.limits import first_violation
-    from payload.setup import from_options
+    from payload.config.setup import from_options
+    from payload.problem.capacity import BindingKind
+    from payload.problem.limits import first_violation
 
     arm = from_options(robot="ur5").arm
     t = np.linspace(0.0, 1.0, 11)

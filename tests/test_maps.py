@@ -20,6 +20,7 @@ import pytest
 from conftest import interruptible
 
 from payload import PayloadError, get_scenario
+from payload.config.setup import from_options
 from payload.maps import (
     MapResult,
     define_duration,
@@ -33,11 +34,10 @@ from payload.maps import (
     workspace_map,
 )
 from payload.maps.definition import parse_range, parse_shape
-from payload.maps.motors import scaled
+from payload.maps.motor_scale import scaled
 from payload.maps.store import MapStore
 from payload.methods.registry import run
 from payload.methods.verdict import feasibility
-from payload.setup import from_options
 from robot import Arm
 from robot.ik import inverse_kinematics
 
@@ -543,7 +543,7 @@ def test_read_a_store(tmp_path):
 def test_the_progress_line_says_done_total_rate_and_time_left():
     import io
 
-    from payload.maps.progress import MapProgress
+    from payload.maps.progress_bar import MapProgress
 
     stream = io.StringIO()
     bar = MapProgress(100, 20, "workspace", stream=stream)

@@ -1,4 +1,4 @@
-"""A user's own trajectory (payload.motion_file, --trajectory FILE.csv): a task like any
+"""A user's own trajectory (payload.problem.motion_file, --trajectory FILE.csv): a task like any
 other, exact where a closed form exists, and every bad file one line."""
 
 import json
@@ -11,10 +11,10 @@ from conftest import one_link_urdf
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from payload.config.setup import from_options
 from payload.exceptions import PayloadError, TaskError
 from payload.methods.registry import run
-from payload.motion_file import TrajectoryFileError, read_trajectory, trajectory_from_arrays
-from payload.setup import from_options
+from payload.problem.motion_file import TrajectoryFileError, read_trajectory, trajectory_from_arrays
 from robot import Arm
 
 Q0 = [0.0, -1.2, 1.5, -1.9, -1.57, 0.0]

@@ -34,7 +34,7 @@ from adaptive import (
 from adaptive.laws import BoundLaw
 from adaptive.tracking import DesiredCompensation, SlotineLi
 from payload import setup
-from payload.scenarios import get_scenario
+from payload.config.scenarios import get_scenario
 from robot import Arm, MotorLimits
 
 if os.environ.get("REQUIRE_NATIVE") != "1":
@@ -479,11 +479,11 @@ def test_the_twin_payload_positions_are_the_arms():
     spread=st.sampled_from([0.5, 1.0, 3.0]),
 )
 def test_the_compiled_limit_check_is_the_numpy_one(seed, rows, joints, spread):
-    """payload.limits.first_out in compiled code and in numpy: the same sample, joint and
+    """payload.problem.limits.first_out in compiled code and in numpy: the same sample, joint and
     kind on random motions, with unlimited joints (inf), values on a bound +- the slack,
     and NaN."""
     from adaptive.kernels import first_limit_violation
-    from payload.limits import LIMIT_TOL
+    from payload.problem.limits import LIMIT_TOL
 
     rng = np.random.default_rng(seed)
     lower = rng.uniform(-2.0, 0.0, joints)

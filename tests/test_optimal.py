@@ -7,7 +7,7 @@ from conftest import one_link_urdf
 from payload import Task, get_scenario, load_scenarios, max_payload, quintic_capacity
 from payload.exceptions import InfeasibleAtZero
 from payload.methods.optimal import DEFAULT_KNOTS, _Problem, _Spline, optimal_capacity
-from payload.settings import OPTIMAL_GAP
+from payload.problem.settings import OPTIMAL_GAP
 from robot import Arm, MotorLimits
 
 BOUND_TOL = 1e-6  # N m

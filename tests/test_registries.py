@@ -12,12 +12,12 @@ from adaptive import PDGravity, native
 from adaptive.laws import BoundLaw, ControlLaw
 from adaptive.registry import LAWS, LawKind, kind_of, law_kind, register
 from payload.cli import main
+from payload.config.setup import from_options
 from payload.exceptions import PayloadError
 from payload.maps import MAP_KINDS, MapKind
 from payload.maps import register as register_map_kind
 from payload.maps.kinds.common import base, definition
 from payload.methods.registry import run
-from payload.setup import from_options
 
 
 class _BoundToy(BoundLaw):

@@ -14,9 +14,9 @@ from scipy.integrate import solve_ivp
 from adaptive import AdaptivePD, PDGravity, Sampling, SimulationError, simulate
 from adaptive.bandwidth import tracking_gains
 from adaptive.sampling import POLE_DT, bandwidth_cap
+from payload.config.setup import from_options
 from payload.exceptions import PayloadError
 from payload.methods.registry import run
-from payload.setup import from_options
 from robot import Arm, Drives
 
 G = 9.81

@@ -336,7 +336,7 @@ def test_a_projected_estimate_at_its_bound_keeps_tight_tolerances(engine):
     completes and the runs converge as the tolerance tightens."""
     from adaptive import native
     from payload import setup
-    from payload.scenarios import get_scenario
+    from payload.config.scenarios import get_scenario
     from robot import MotorLimits
 
     if engine == "compiled" and not native.available():
@@ -363,7 +363,7 @@ def test_a_prepared_run_is_the_simulation_to_the_bit(engine):
     search's payloads, is simulate(..., payload=m) exactly, for each payload in turn."""
     from adaptive import native
     from adaptive.simulate import prepare
-    from payload.setup import from_options
+    from payload.config.setup import from_options
 
     if engine == "compiled" and not native.available():
         pytest.skip("the compiled loop is not built")

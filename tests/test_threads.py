@@ -57,7 +57,7 @@ def test_an_arm_pickles_to_the_same_dynamics():
     the same torques, to the bit, drives and payload shape included."""
     import pickle
 
-    from payload.setup import from_options
+    from payload.config.setup import from_options
     from robot.payloads import Payload
 
     ur5 = Arm.from_example_robot_data("ur5")

@@ -16,7 +16,7 @@ from adaptive.gains import STABILITY_MARGIN, stability_margin
 from adaptive.tracking import DesiredCompensation, SlotineLi
 from payload import Task, feasibility, quintic_capacity
 from payload.cli import main
-from payload.setup import from_options
+from payload.config.setup import from_options
 from robot import Arm, Payload
 
 LENGTH, MASS, INERTIA, G = 0.5, 2.0, 0.05, 9.81
@@ -320,7 +320,7 @@ def test_the_design_payload_is_the_references_trajectory_capacity():
     task: the unloaded-bandwidth bound does not bind)."""
     from adaptive.bandwidth import MAX_UNLOADED_BANDWIDTH, SAMPLES
     from payload import trajectory_capacity
-    from payload.setup import from_options
+    from payload.config.setup import from_options
 
     setup = from_options(robot="ur5")
     arm, task = setup.arm, setup.task
@@ -346,8 +346,8 @@ def test_the_default_law_carries_three_quarters_of_the_trajectory_capacity(robot
     the duration twice the quintic's shortest within the velocity limits): the default law
     with its default gains carries at least 75 % of the exact trajectory capacity where that
     is feasible (measured over 20 tasks per arm in docs/laws.md)."""
+    from payload.config.setup import from_options
     from payload.methods.registry import run
-    from payload.setup import from_options
 
     arm = Arm.from_example_robot_data(robot)
     rng = np.random.default_rng(seed)

@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from payload.identification.log import LogError, read_log
-from payload.load_file import LoadFileError, read_load_file
+from payload.loads.bodies import LoadFileError, read_load_file
 from robot import Arm
 from robot.drives import read_drives_file
 from robot.exceptions import ModelError
@@ -320,7 +320,7 @@ def test_any_bytes_as_a_log_pairs_or_manifest_give_an_answer_or_one_error(tmp_pa
 def test_an_isotropic_inertia_has_kuka_angles_zero():
     import numpy as np
 
-    from payload.load_data import Load, rotation_zyx
+    from payload.loads.rigid import Load, rotation_zyx
 
     r = rotation_zyx(30.0, -20.0, 45.0)
     load = Load(2.0, np.array([0.0, 0.0, 0.1]), r @ np.diag([0.02, 0.02, 0.02]) @ r.T)

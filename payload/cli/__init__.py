@@ -2,7 +2,7 @@
 (:mod:`payload.cli.map`), ``max-payload identify`` and ``excite``
 (:mod:`payload.cli.identify`), ``max-payload diagram`` (:mod:`payload.cli.diagram`), their
 options (:mod:`payload.cli.args`, ``cli_options.toml``), what
-they share (:mod:`payload.cli.common`) and their output sets (:mod:`payload.cli.report`).
+they share (:mod:`payload.cli.common`) and their output sets (:mod:`payload.cli.result_files`).
 
 This module imports nothing heavy: :func:`main` dispatches, and the entry point
 (:mod:`payload.cli.entry`) catches an interrupt while the rest loads.

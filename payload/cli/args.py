@@ -266,7 +266,7 @@ def _from_registry(option: Option) -> dict:
 
 _TYPES = {"floats": floats, "number": number, "name": name, "locks": locks, "mount": mount}
 _TYPES["names"] = names
-_TYPES["shape"] = name  # parsed with the centre of mass by payload.setup
+_TYPES["shape"] = name  # parsed with the centre of mass by payload.config.setup
 _TYPES["path"] = Path
 
 
@@ -298,7 +298,7 @@ def within(kind: Callable[[str], float], low: float, high: float, unit: str = ""
 @dataclass(frozen=True)
 class Option:
     """One entry of an options table: its flag, argparse's keywords, the spec field it fills
-    (``group.field`` of :mod:`payload.specs`, or None for the CLI's own), whether the flag
+    (``group.field`` of :mod:`payload.config.specs`, or None for the CLI's own), whether the flag
     turns that field off (``negate``), its mutually exclusive group, and the registry its
     choices come from."""
 
@@ -318,11 +318,11 @@ class Option:
 @functools.cache
 def _options(table: str = "cli_options.toml") -> tuple[Option, ...]:
     """The arm, task, motor, gain, search and output options (``cli_options.toml``; the
-    maps' own in ``map_options.toml``), with the defaults of :mod:`payload.settings` in
+    maps' own in ``map_options.toml``), with the defaults of :mod:`payload.problem.settings` in
     their help; read once (a command asks for them twice)."""
     import tomllib
 
-    from .. import settings
+    from ..problem import settings
 
     text = Path(__file__).with_name(table).read_text(encoding="utf-8")
     defaults = {k: f"{v:g}" for k, v in vars(settings).items() if isinstance(v, float)}

@@ -16,10 +16,10 @@ import numpy as np
 
 from robot import ModelWarning, RobotError
 
+from ..config.scenarios import DEFAULT_SCENARIO
+from ..config.specs import split_options
 from ..exceptions import PayloadError
-from ..scenarios import DEFAULT_SCENARIO
-from ..specs import split_options
-from ..status import Status
+from ..problem.status import Status
 from .args import _options, join_negative_values, value_options
 
 EXIT_BAD_INPUT = 2
@@ -38,7 +38,7 @@ EXIT_CODES = {
 
 def setup_arguments(args: argparse.Namespace, group: str | None = None) -> dict:
     """The spec fields the options give (``cli_options.toml``'s ``spec`` keys), as flat
-    keywords (:func:`payload.setup.from_options`; ``max-payload map`` hands them to the map):
+    keywords (:func:`payload.config.setup.from_options`; ``max-payload map`` hands them to the map):
     a flag that turns a field off is negated, a choice's hyphens become underscores, an
     option not given is left out. ``group``: only that spec's (``"arm"``)."""
     out = {}
@@ -58,7 +58,7 @@ def setup_arguments(args: argparse.Namespace, group: str | None = None) -> dict:
 def arm_of(args: argparse.Namespace, scenario, prog: str):
     """The arm the arm options give (``--robot``, ``--urdf``, ...; with neither, the
     ``scenario``'s), its model's warnings said on stderr."""
-    from ..setup import make_arm
+    from ..config.setup import make_arm
 
     arm = make_arm(scenario, split_options(setup_arguments(args, "arm"))["arm"])
     say_warnings(arm.warnings, prog)
@@ -66,7 +66,7 @@ def arm_of(args: argparse.Namespace, scenario, prog: str):
 
 
 def setup_specs(args: argparse.Namespace) -> dict:
-    """The specs the options give, by group (:func:`payload.setup.build`'s keywords)."""
+    """The specs the options give, by group (:func:`payload.config.setup.build`'s keywords)."""
     return split_options(setup_arguments(args))
 
 

@@ -9,11 +9,11 @@ import dataclasses
 import math
 import sys
 
+from ..config.scenarios import Scenario
+from ..config.setup import Setup, build
 from ..exceptions import PayloadError
-from ..scenarios import Scenario
-from ..setup import Setup, build
 from .common import setup_specs
-from .report import to_json
+from .result_files import to_json
 
 
 def _checked(args: argparse.Namespace, cycle) -> float:
@@ -54,9 +54,9 @@ def loop_times(args: argparse.Namespace, first: Setup, cycle, scenario: Scenario
     """``--cycle F --method bisection --payload M``: each segment's shortest duration in the
     closed loop, in turn (:func:`payload.methods.cycle_loop_times.cycle_loop_fastest`), the
     law's gains from the setup's rule for the quickest carrying segment."""
+    from ..config.options import ClosedLoopOptions
     from ..methods.cycle_capacity import cycle_fastest
     from ..methods.cycle_loop_times import cycle_loop_fastest, gains_segment
-    from ..options import ClosedLoopOptions
 
     m = _checked(args, cycle)
     if args.method != "bisection":

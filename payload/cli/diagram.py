@@ -1,5 +1,5 @@
 """``max-payload diagram``: the load diagram, the capacity against the payload's COG offset
-(:mod:`payload.diagram`), static (the worst pose over the joint ranges) and, on a task,
+(:mod:`payload.report.load_diagram`), static (the worst pose over the joint ranges) and, on a task,
 dynamic. A table, ``--json`` (``{"points": [{"offset", "method", "capacity", "binding",
 "pose"}, ...]}``) and with ``--out DIR`` the figure (diagram.png) and diagram.json."""
 
@@ -12,7 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from ..status import Status
+from ..problem.status import Status
 from .args import Parser, _options, add_options, count, floats, number, within
 from .common import EXIT_CODES, run_command, say_warnings, scenario_name, setup_specs
 
@@ -66,12 +66,12 @@ def main(argv: Sequence[str]) -> int:
 
 
 def _diagram(args: argparse.Namespace) -> int:
-    from .._progress import ProgressLine
-    from ..diagram import direction_of, load_diagram
+    from ..config.scenarios import get_scenario
+    from ..config.setup import build
+    from ..config.specs import TaskSpec
     from ..methods.registry import run
-    from ..scenarios import get_scenario
-    from ..setup import build
-    from ..specs import TaskSpec
+    from ..progress import ProgressLine
+    from ..report.load_diagram import direction_of, load_diagram
 
     tasks, task_given, methods = _checked(args)
     name = scenario_name(args)
@@ -172,8 +172,8 @@ MAX_PLANE_CELLS = 400
 def _plane(args: argparse.Namespace, setup, methods: list, dynamic, line, task_given) -> int:
     """``diagram --plane``: the capacity over (L_xy, L_z), a table per method, its JSON and
     (with --out) the contour figure."""
-    from ..diagram import plane_diagram
     from ..exceptions import PayloadError
+    from ..report.load_diagram import plane_diagram
 
     if len(args.offsets) ** 2 > MAX_PLANE_CELLS:
         raise PayloadError(f"--plane with {len(args.offsets)} --offsets is "
@@ -259,7 +259,7 @@ def _save(out: Path | None, data: dict, figure) -> None:
     if out is None:
         return
     from .output import ResultSet
-    from .report import save_json
+    from .result_files import save_json
 
     with ResultSet(out) as result:
         save_json(data, result.path / "diagram.json")  # type: ignore[operator]

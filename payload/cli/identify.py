@@ -32,7 +32,7 @@ def _arm_parser(prog: str, description: str) -> Parser:
 
 
 def _arm(args: argparse.Namespace, prog: str):
-    from ..scenarios import DEFAULT_SCENARIO, get_scenario
+    from ..config.scenarios import DEFAULT_SCENARIO, get_scenario
 
     custom = any(x is not None for x in (args.urdf, args.mjcf, args.robot))
     return arm_of(args, None if custom else get_scenario(DEFAULT_SCENARIO), prog)

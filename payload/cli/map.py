@@ -156,7 +156,7 @@ def _report(args, definition, result) -> int:
             file=sys.stderr,
         )
     if args.json:
-        from .report import to_json
+        from .result_files import to_json
 
         records = result.frame.replace({np.nan: None}).to_dict(orient="records")
         print(to_json({**data, "records": records}))
@@ -170,7 +170,7 @@ def _write(out: Path, result, data: dict) -> None:
 
     matplotlib.use("Agg")  # a command, not a notebook
     from .output import ResultSet
-    from .report import save_figure, save_json
+    from .result_files import save_figure, save_json
 
     figure = result.definition.map_kind.figure
     with ResultSet(out) as target:

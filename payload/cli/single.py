@@ -20,26 +20,26 @@ import numpy as np
 
 from adaptive.registry import PAPER_LAW
 
-from .._progress import ProgressLine, Tracker
-from ..capacity import Binding, Capacity
+from ..config.scenarios import Scenario, get_scenario, load_scenarios
+from ..config.setup import Setup, build
 from ..exceptions import PayloadError
 from ..methods.registry import METHODS, run
-from ..scenarios import Scenario, get_scenario, load_scenarios
-from ..setup import Setup, build
-from ..status import Status
-from ..task import ReferenceKind
+from ..problem.capacity import Binding, Capacity
+from ..problem.status import Status
+from ..problem.task import ReferenceKind
+from ..progress import ProgressLine, Tracker
 from .args import build_parser
 from .common import EXIT_CODES, run_command, say_warnings, scenario_name, setup_specs
 from .cycle_times import cycle_times, loop_times
 from .output import ResultSet
-from .report import prepare_set, save_json, to_json, write_set
+from .result_files import prepare_set, save_json, to_json, write_set
 
 ALL_METHODS = {name: entry.column for name, entry in METHODS.items() if entry.column}
 """The columns of ``--all``: the registered methods that have one."""
 
 
 def _setup(args: argparse.Namespace, scenario: Scenario | None, progress: bool = True) -> Setup:
-    """The setup the options ask for (:func:`payload.setup.build`), its warnings said; its
+    """The setup the options ask for (:func:`payload.config.setup.build`), its warnings said; its
     searches draw their progress on stderr when it is a terminal (and ``progress``)."""
     progress = ProgressLine() if progress and not args.json and sys.stderr.isatty() else None
     setup = build(scenario, **setup_specs(args), progress=progress)
@@ -84,10 +84,10 @@ def _main(args: argparse.Namespace) -> int:
 
 
 def _main_cycle(args: argparse.Namespace, explicit: bool = False) -> int:
-    """``--cycle FILE``: the cycle's capacity, a row per segment (:mod:`payload.cycle`);
+    """``--cycle FILE``: the cycle's capacity, a row per segment (:mod:`payload.cycles.cycle`);
     by default the trajectory method's, the closed loop's along the whole cycle with
     ``--method bisection`` (or ``sweep``) given."""
-    from ..cycle import read_cycle
+    from ..cycles.cycle import read_cycle
     from ..methods.cycle_capacity import cycle_capacity
 
     given = [f for f in ("q0", "qf", "duration", "goal", "start", "trajectory")
@@ -129,7 +129,7 @@ def _main_cycle(args: argparse.Namespace, explicit: bool = False) -> int:
 
 
 def _collisions(args: argparse.Namespace) -> object:
-    """What a cycle's self-collision check uses (:func:`payload.cycle.cycle_from_data`)."""
+    """What a cycle's self-collision check uses (:func:`payload.cycles.cycle.cycle_from_data`)."""
     if args.no_collision_check:
         if args.collision_pairs is not None:
             raise PayloadError("--collision-pairs is for the collision check; not with "
@@ -143,9 +143,9 @@ def _cycle_loop(args: argparse.Namespace) -> int:
     (:mod:`payload.methods.cycle_loop`), its law's gains from the setup's rule for the
     segment that binds the cycle's trajectory capacity (the gains given replace the rule's);
     a row per segment at the capacity."""
-    from ..cycle import read_cycle
+    from ..config.options import ClosedLoopOptions
+    from ..cycles.cycle import read_cycle
     from ..methods.cycle_loop import binding_segment, cycle_loop_capacity
-    from ..options import ClosedLoopOptions
 
     name = scenario_name(args)
     scenario = None if name is None else get_scenario(name)
@@ -200,7 +200,7 @@ def _cycle_loop(args: argparse.Namespace) -> int:
 
 def _cycle_out(args: argparse.Namespace, setup: Setup):
     """``--out``'s set, checked before any computation, and why it will have no motion.html
-    (or None): as a move's (:func:`payload.cli.report.prepare_set`)."""
+    (or None): as a move's (:func:`payload.cli.result_files.prepare_set`)."""
     if args.out is None:
         return None, None
     out, no_motion = prepare_set(args.out, setup.arm, args.meshes_anywhere)
@@ -232,8 +232,8 @@ def _cycle_set(out: ResultSet, data: dict, setup: Setup, found, cycle, record: b
     import matplotlib
 
     matplotlib.use("Agg")  # a command, not a notebook: no display
-    from ..cycle_motion import cycle_motion, loop_motion, plot_cycle
-    from ..plots import save_figure
+    from ..cycles.motion import cycle_motion, loop_motion, plot_cycle
+    from ..report.time_plots import save_figure
 
     answer = found.status.is_answer and math.isfinite(found.capacity)
     drawn = answer and (found.method == "trajectory" or found.motion is not None)
@@ -350,9 +350,9 @@ def _main_fastest(args: argparse.Namespace) -> int:
     :mod:`payload.methods.fastest`)."""
     import time
 
+    from ..config.options import ClosedLoopOptions
     from ..methods.fastest import Outcome, fastest_path, fastest_trajectory, search_duration
     from ..methods.verdict import Judge
-    from ..options import ClosedLoopOptions
 
     if not args.fastest or args.payload is None:
         raise PayloadError("--fastest and --payload M (kg) go together: the shortest duration "
@@ -423,7 +423,7 @@ def _describe(args: argparse.Namespace) -> int:
     """``--describe``: the arm, not a capacity."""
     import json
 
-    from ..describe import describe, describe_text
+    from ..report.describe import describe, describe_text
     from .common import arm_of
 
     name = scenario_name(args)
@@ -506,11 +506,11 @@ def _load_at(setup: Setup, result: Capacity) -> dict | None:
 
 def _thermal_at(setup: Setup, result: Capacity) -> dict | None:
     """Each joint's RMS torque over the cycle (the motion at the capacity and the task's
-    dwell) against its continuous torque (:mod:`payload.thermal`); None without a motion."""
+    dwell) against its continuous torque (:mod:`payload.problem.thermal`); None without a motion."""
     motion = result.motion
     if motion is None or motion.t.size < 2:
         return None
-    from ..thermal import thermal_report
+    from ..problem.thermal import thermal_report
 
     return thermal_report(setup.arm, motion.t, motion.q, motion.tau, motion.payload,
                           setup.task.dwell)  # fmt: skip

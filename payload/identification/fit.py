@@ -31,7 +31,7 @@ import numpy as np
 from robot import Arm
 
 from ..blas import one_thread
-from ..load_data import Load, inertia_vector
+from ..loads.rigid import Load, inertia_vector
 from . import consistent
 from .log import LogError, MotionLog, Prepared, prepare
 

@@ -109,9 +109,9 @@ def diagnose(arm: Arm, log: MotionLog, prepared: Prepared, residual_rms: np.ndar
     if mass is not None and mass <= 0.0:
         mismatch.append(f"the fit's mass is {mass:.4g} kg: no real load")
     if com is not None:
-        from ..describe import reach
+        from robot.reach import reach_shell
 
-        far, longest = float(np.linalg.norm(com)), reach(arm)
+        far, longest = float(np.linalg.norm(com)), reach_shell(arm)[2]
         if far > longest:
             mismatch.append(
                 f"the centre of mass is {far:.3g} m from the payload frame, beyond the arm's "

@@ -1,7 +1,7 @@
 """One map cell, computed: the task it stands for, through the same code as a single call.
 
-A cell's setup is :func:`payload.setup.from_options` of the map's arguments with the cell's change
-(its goal, its pair, its T) and the arm built once per process (:func:`arm_for`); it is run
+A cell's setup is :func:`payload.config.setup.from_options` of the map's arguments with the cell's
+change (its goal, its pair, its T) and the arm built once per process (:func:`arm_for`); it is run
 by :func:`payload.methods.registry.run`, exactly as ``max-payload`` runs one task. A cell that
 raises records the error and does not stop the others.
 """
@@ -25,10 +25,10 @@ import numpy as np
 from robot import Arm, ModelWarning
 from robot.mjcf import description_bytes
 
+from ..config.scenarios import get_scenario
+from ..config.setup import Setup, from_options, make_arm
+from ..config.specs import ARM_FIELDS, ArmSpec
 from ..methods.registry import run
-from ..scenarios import get_scenario
-from ..setup import Setup, from_options, make_arm
-from ..specs import ARM_FIELDS, ArmSpec
 from .definition import MapDefinition, described_file
 
 _ARMS: dict[tuple[int, str], Arm] = {}

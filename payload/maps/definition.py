@@ -1,7 +1,8 @@
 """What a map is: its kind, the arm and task it starts from, its methods and its grid.
 
 A :class:`MapDefinition` is plain data (JSON): the keyword arguments of
-:func:`payload.setup.from_options` that make the base setup (the scenario by name, a URDF path with
+:func:`payload.config.setup.from_options` that make the base setup (the scenario by name, a URDF
+path with
 the hash of its text, or an example-robot-data name), the methods, and the grid of its kind
 (:mod:`payload.maps.registry`; the package's in :mod:`payload.maps.kinds`):
 
@@ -45,7 +46,7 @@ def described_file(arguments: dict) -> tuple[str, str] | None:
 
 @dataclass(frozen=True)
 class MapDefinition:
-    """A map (see the module). ``arguments``: :func:`payload.setup.from_options`' keyword
+    """A map (see the module). ``arguments``: :func:`payload.config.setup.from_options`' keyword
     arguments, JSON values, ``scenario`` by name; ``grid``: the kind's grid; ``arm``: the
     arm's name; ``source_sha256``: the hash of its URDF text; ``version``: the toolkit's."""
 

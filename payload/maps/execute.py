@@ -36,7 +36,7 @@ from ..exceptions import MapInterrupted, PayloadError, StoreWarning
 from . import local
 from .cells import arm_for, base_record, compute_batch
 from .definition import MapDefinition, described_file
-from .progress import MapProgress
+from .progress_bar import MapProgress
 from .result import MapResult
 from .store import MapStore
 

@@ -35,7 +35,7 @@ class MapKind:
 
     ``name`` (as ``max-payload map NAME`` takes it) and a one-line ``summary``;
     ``define(methods, **options, **arguments) -> MapDefinition`` (its options as the API
-    takes them, the arm and task as :func:`payload.setup.from_options` does), with
+    takes them, the arm and task as :func:`payload.config.setup.from_options` does), with
     ``methods`` defaulting to ``default_methods``; ``points(grid) -> [dict]``: what each of
     the grid's points changes (keys among the store's columns: ``q0``, ``qf``,
     ``duration``, ``payload``, or ``target`` for x, y, z), in order, and ``count(grid)`` how

@@ -10,13 +10,13 @@ import time
 from adaptive import ControlLaw, default_gains
 from robot import Arm, MotorLimits
 
-from .._progress import ProgressCallback
-from ..capacity import Binding, BindingKind, Capacity, Motion
+from ..config.options import ClosedLoopOptions
 from ..exceptions import InfeasibleAtZero, SearchError
-from ..options import ClosedLoopOptions
-from ..settings import RESOLUTION, UPPER
-from ..status import Status
-from ..task import Task
+from ..problem.capacity import Binding, BindingKind, Capacity, Motion
+from ..problem.settings import RESOLUTION, UPPER
+from ..problem.status import Status
+from ..problem.task import Task
+from ..progress import ProgressCallback
 from .search import Evaluation, SearchResult, search
 from .verdict import Judge
 
@@ -49,7 +49,7 @@ def max_payload(
         method: ``"bisection"`` or ``"sweep"`` (Korayem et al.'s incremental algorithm).
         saturate: clip torques at the motor capacity (the default); without, a payload is
             feasible only if |τ_i(t)| <= U_i throughout as well (Korayem's form).
-        progress: a function of each :class:`~payload._progress.Step` (True: a line on
+        progress: a function of each :class:`~payload.progress.Step` (True: a line on
             stderr).
         motor: the motor capacity; default the arm's constant effort limits. Pass
             ``MotorLimits.speed_torque(K1, K2)`` for Korayem's speed-torque motors.
@@ -90,7 +90,7 @@ def first_upper(arm: Arm, task: Task, options: ClosedLoopOptions, controller: Co
     bound while feasible; the answer does not depend on it wherever feasibility is monotonic)."""
 
     def along():
-        from ..options import TrajectoryOptions
+        from ..config.options import TrajectoryOptions
         from .trajectory import trajectory_method  # scipy: loaded only where it is needed
 
         return trajectory_method(arm, task, TrajectoryOptions(motor=options.motor))
@@ -102,8 +102,8 @@ def bracket_from(options: ClosedLoopOptions, controller: ControlLaw, along) -> f
     """:func:`first_upper`'s rule for any motion: ``along()`` gives the trajectory
     capacity of what the law follows (its ``status`` and ``capacity``), asked only where
     the bound is the default and the law follows the quintic (a move's, a cycle's)."""
-    from ..settings import UPPER
-    from ..task import ReferenceKind
+    from ..problem.settings import UPPER
+    from ..problem.task import ReferenceKind
     from .references import default_kind
 
     kind = options.reference if options.reference is not None else default_kind(controller)
@@ -120,7 +120,7 @@ def closed_loop_method(
     arm: Arm, task: Task, options: ClosedLoopOptions, *, search_method: str = "bisection"
 ) -> Capacity:
     """The registry's closed-loop method (``search_method``: bisection or sweep): the
-    maximum payload of the adaptive PD loop, as a :class:`~payload.capacity.Capacity`."""
+    maximum payload of the adaptive PD loop, as a :class:`~payload.problem.capacity.Capacity`."""
     name = search_method
     controller = options.controller
     if controller is None:

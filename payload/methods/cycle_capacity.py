@@ -1,4 +1,4 @@
-"""The capacity of a cycle (:mod:`payload.cycle`): the smallest over its carrying segments,
+"""The capacity of a cycle (:mod:`payload.cycles.cycle`): the smallest over its carrying segments,
 each a method's capacity for that segment alone; the binding segment named. A segment that
 carries nothing must still be feasible empty (its motion at zero payload): else the cycle is
 infeasible whatever it carries."""
@@ -13,12 +13,12 @@ import numpy as np
 
 from robot import Arm, MotorLimits
 
-from ..capacity import Binding, BindingKind, Capacity
-from ..cycle import Cycle, Segment, path_share, retimed
+from ..cycles.cycle import Cycle, Segment, path_share, retimed
 from ..exceptions import InfeasibleAtZero, PayloadError
-from ..status import Status
-from ..task import Task
-from ..thermal import Piece, cooling_rest, cycle_thermal_capacity
+from ..problem.capacity import Binding, BindingKind, Capacity
+from ..problem.status import Status
+from ..problem.task import Task
+from ..problem.thermal import Piece, cooling_rest, cycle_thermal_capacity
 
 CYCLE_METHODS = ("trajectory", "path", "static", "optimal")
 PATH_POINTS = 60
@@ -114,7 +114,7 @@ def peak_only(arm: Arm) -> Arm:
 
 
 def pieces(rows: list[tuple[Segment, Capacity]]) -> list[Piece]:
-    """The cycle's segments as :class:`~payload.thermal.Piece` s from their trajectory
+    """The cycle's segments as :class:`~payload.problem.thermal.Piece` s from their trajectory
     answers (τ = κ + Φ m on the samples; Φ = 0 on the empty segments)."""
     out = []
     for seg, found in rows:
@@ -224,7 +224,7 @@ def cycle_cooling(arm: Arm, rows: list, payload: float) -> tuple[float, str | No
     """With the drives' continuous torques: the rest (s) at the cycle's last waypoint that
     the cycle of ``rows`` (:func:`cycle_fastest`'s, each segment at its shortest duration)
     needs for every joint's RMS torque to be within its continuous torque at ``payload`` kg,
-    and the joint that sets it (:func:`payload.thermal.cooling_rest`: exact; ``inf`` when
+    and the joint that sets it (:func:`payload.problem.thermal.cooling_rest`: exact; ``inf`` when
     resting there cannot cool a joint). Such a cycle is within the heat; a shorter one may
     exist with slower segments and less rest."""
     from adaptive import quintic

@@ -30,13 +30,13 @@ from adaptive.kernels import payload_positions
 from adaptive.simulate import Prepared, SimulationResult, prepare
 from robot import Arm, MotorLimits
 
-from ..capacity import Binding, BindingKind
-from ..cycle import Cycle, Segment
+from ..config.options import ClosedLoopOptions
+from ..cycles.cycle import Cycle, Segment
 from ..exceptions import InfeasibleAtZero, PayloadError
-from ..limits import first_violation
-from ..options import ClosedLoopOptions
-from ..status import Status
-from ..task import HOLD, TOLERANCE, ReferenceKind
+from ..problem.capacity import Binding, BindingKind
+from ..problem.limits import first_violation
+from ..problem.status import Status
+from ..problem.task import HOLD, TOLERANCE, ReferenceKind
 from .cycle_capacity import CycleCapacity, cycle_capacity
 from .search import search
 from .verdict import Verdict, excess, holding_usage
@@ -187,7 +187,7 @@ class CycleJudge:
         arm = self.arm
         if not np.any(np.isfinite(arm.drives.continuous)):
             return 0.0, None
-        from ..thermal import hottest, rms_torque
+        from ..problem.thermal import hottest, rms_torque
 
         k = int(np.searchsorted(whole.t, self.cycle.period + 1e-12))  # not the last hold
         rms = rms_torque(arm, whole.t[:k], whole.q[:k], whole.tau[:k], payload)
@@ -239,7 +239,7 @@ def joined(runs: list[SimulationResult], cycle: Cycle) -> SimulationResult:
 
 def loop_controller(arm: Arm, seg: Segment, options: ClosedLoopOptions) -> ControlLaw:
     """``options.controller``, else the default law of an arm other than the paper's (a
-    tracking law, :func:`payload.specs.default_law`) with its gain rule for ``seg``'s
+    tracking law, :func:`payload.config.specs.default_law`) with its gain rule for ``seg``'s
     quintic (the segment that binds the cycle's trajectory capacity)."""
     if options.controller is not None:
         return options.controller
@@ -247,7 +247,7 @@ def loop_controller(arm: Arm, seg: Segment, options: ClosedLoopOptions) -> Contr
     from adaptive.laws import Estimate
     from adaptive.registry import law_kind
 
-    from ..specs import default_law
+    from ..config.specs import default_law
 
     period = options.sampling.period if options.sampling is not None else None
     rule = tracking_gains(arm, quintic(seg.q0, seg.qf, seg.duration), seg.duration,

@@ -12,7 +12,7 @@ quickest carrying segment at its trajectory shortest (the most demanding one).
 
 With the drives' continuous torques the segments are timed within the peak torques; the
 simulated cycle's RMS then gives the rest at its last waypoint that cools it
-(:func:`payload.thermal.cooling_rest`), as the trajectory method's shortest cycle does."""
+(:func:`payload.problem.thermal.cooling_rest`), as the trajectory method's shortest cycle does."""
 
 from __future__ import annotations
 
@@ -27,10 +27,10 @@ from adaptive.registry import kind_of
 from adaptive.simulate import SimulationResult
 from robot import Arm
 
-from ..capacity import Binding, BindingKind
-from ..cycle import Cycle, Segment, retimed
-from ..options import ClosedLoopOptions
-from ..task import HOLD, TOLERANCE
+from ..config.options import ClosedLoopOptions
+from ..cycles.cycle import Cycle, Segment, retimed
+from ..problem.capacity import Binding, BindingKind
+from ..problem.task import HOLD, TOLERANCE
 from .cycle_capacity import cycle_fastest, peak_only
 from .cycle_loop import CycleJudge, _Fail, joined, loop_controller
 from .fastest import Fastest, Outcome, search_duration
@@ -204,7 +204,7 @@ def _cooling(arm: Arm, cycle: Cycle, runs: list, m: float) -> tuple[float, str |
     torques): each run over its segment and dwell (the last one's hold left out)."""
     if not arm.drives.has_thermal:
         return 0.0, None
-    from ..thermal import Piece, cooling_rest
+    from ..problem.thermal import Piece, cooling_rest
 
     parts = []
     for seg, run in zip(cycle.segments, runs, strict=True):

@@ -30,9 +30,9 @@ from scipy.optimize import minimize_scalar
 from adaptive import quintic
 from robot import Arm, MotorLimits
 
-from ..capacity import Binding, BindingKind
 from ..exceptions import PayloadError
-from ..task import Task
+from ..problem.capacity import Binding, BindingKind
+from ..problem.task import Task
 
 
 class Outcome(StrEnum):

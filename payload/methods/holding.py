@@ -15,9 +15,9 @@ import numpy as np
 
 from robot import Arm, MotorLimits
 
-from ..capacity import BindingKind
 from ..exceptions import InfeasibleAtZero
-from ..task import Task
+from ..problem.capacity import BindingKind
+from ..problem.task import Task
 from .trajectory import TrajectoryCapacity, trajectory_capacity
 
 

@@ -8,7 +8,7 @@ its first two and last two control points fixed at q0 and qf: q(0) = q0, q(T) = 
 q̇(0) = q̇(T) = 0 are built in, and q̈ is piecewise linear and continuous. Each mesh's answer
 is a payload the motors do carry; it rises to the optimum as the square of the interval, and
 :func:`optimal_capacity` doubles the mesh until the estimated gap is below a tolerance
-(:data:`payload.settings.OPTIMAL_GAP`). At collocation points (each interval's two
+(:data:`payload.problem.settings.OPTIMAL_GAP`). At collocation points (each interval's two
 ends, from inside, and its middle) τ = κ(q, q̇, q̈) + Φ(q, q̇, q̈) m_p must lie within the
 motor bounds, and (with the task's ``limits``) q and q̇ within the joint limits; the
 motors must also hold the payload at rest at q0 and at qf (the task starts and ends at
@@ -43,16 +43,16 @@ from adaptive.laws import BoundLaw
 from robot import Arm, MotorLimits
 from robot.checks import keywords, known, number, whole
 
-from .._progress import ProgressCallback, tracker
 from ..blas import on_one_thread
-from ..capacity import SOLVERS, Binding, BindingKind, Capacity, Motion
+from ..config.options import OptimalOptions
 from ..exceptions import InfeasibleAtZero, SearchError
-from ..limits import excess as limit_excess
-from ..limits import first_violation
-from ..options import OptimalOptions
-from ..settings import MAX_PAYLOAD, OPTIMAL_GAP, OPTIMAL_UPPER
-from ..status import Status
-from ..task import Task
+from ..problem.capacity import SOLVERS, Binding, BindingKind, Capacity, Motion
+from ..problem.limits import excess as limit_excess
+from ..problem.limits import first_violation
+from ..problem.settings import MAX_PAYLOAD, OPTIMAL_GAP, OPTIMAL_UPPER
+from ..problem.status import Status
+from ..problem.task import Task
+from ..progress import ProgressCallback, tracker
 from .holding import Holding, holding_capacity
 from .optimal_heat import Heat, hottest_at, overheated
 
@@ -415,7 +415,7 @@ def optimal_capacity(
     The program (:func:`solve_mesh`, whose keyword arguments ``options`` are) is solved on
     ``knots`` uniform intervals, then again on twice as many, warm-started from the last
     motion, until the estimated gap to the optimum is below ``converge`` (relative; default
-    0.25 %, :data:`payload.settings.OPTIMAL_GAP`) or the next mesh would have more than
+    0.25 %, :data:`payload.problem.settings.OPTIMAL_GAP`) or the next mesh would have more than
     ``max_knots`` intervals. Each mesh's answer
     is a payload the motors do carry (its motion checked open loop); it rises towards the
     continuous optimum as the mesh refines, as the square of the interval (measured: Fig. 5
@@ -556,7 +556,7 @@ def solve_mesh(
             Jacobian and a limited-memory Hessian, :mod:`payload.methods.optimal_ipopt`) or
             ``"slsqp"`` (scipy's dense SQP: a little faster on easy tasks, but its cost grows
             as the cube of the knots; see the README for the measurements).
-        progress: with IPOPT, a function of each iteration's :class:`~payload._progress.Step`
+        progress: with IPOPT, a function of each iteration's :class:`~payload.progress.Step`
             (True: a line on stderr; default none).
         more_knots: with IPOPT, when the program fails at ``knots`` (found infeasible, or
             not converged) it is solved again with twice the knots, warm-started from the
@@ -888,7 +888,7 @@ def _at_least_a_motion(arm, task, options, oc, start) -> Capacity:
     trajectory method's, at its samples) is a lower bound of the optimum. ``AT_LEAST`` the
     better of the quintic's and the program's last motion's (where that keeps the joint
     limits), saying why; the program's failure where neither carries anything."""
-    from ..options import TrajectoryOptions
+    from ..config.options import TrajectoryOptions
     from .trajectory import _thermal, trajectory_capacity, trajectory_method
 
     failed = "; ".join(oc.reasons) or oc.message

@@ -1,6 +1,6 @@
 """The motors' heat in the optimal program: for each joint with a continuous torque c_i, the
 RMS of its torque over the repeated cycle (the motion in T, then the task's dwell at rest at
-qf holding the payload: :mod:`payload.thermal`) within c_i, as one smooth constraint per
+qf holding the payload: :mod:`payload.problem.thermal`) within c_i, as one smooth constraint per
 joint over the whole motion,
 
     g_i(x) = 1 - (∫ τ_i² dt + dwell G_i(qf, m)²) / (c_i² (T + dwell)) >= 0,
@@ -16,14 +16,14 @@ import numpy as np
 
 from robot import Arm
 
-from ..task import Task
-from ..thermal import THERMAL_TOL
+from ..problem.task import Task
+from ..problem.thermal import THERMAL_TOL
 
 POINTS = 4
 """Gauss-Legendre points per knot interval of the heat's integral."""
 HEAT_TOL = THERMAL_TOL
 """The RMS over the continuous torque an answer may reach on the output grid: 1 + this
-(:data:`payload.thermal.THERMAL_TOL`: the program's quadrature and the grid's trapezoids
+(:data:`payload.problem.thermal.THERMAL_TOL`: the program's quadrature and the grid's trapezoids
 differ by about 2e-6 of it)."""
 
 
@@ -87,7 +87,7 @@ class Heat:
 def hottest_at(arm: Arm, t: np.ndarray, q: np.ndarray, tau: np.ndarray, payload: float,
                dwell: float) -> tuple[float, int]:  # fmt: skip
     """(the largest RMS over continuous torque of the motion's cycle, its joint's index)."""
-    from ..thermal import hottest, rms_torque
+    from ..problem.thermal import hottest, rms_torque
 
     return hottest(arm, rms_torque(arm, t, q, tau, payload, dwell))
 

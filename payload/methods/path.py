@@ -28,14 +28,14 @@ import numpy as np
 from robot import Arm, MotorLimits
 from robot.checks import whole
 
-from .. import settings
-from .._progress import ProgressCallback
-from ..capacity import Binding, BindingKind, Capacity, Motion
+from ..config.options import PathOptions
 from ..exceptions import InfeasibleAtZero, SearchError
-from ..limits import first_violation
-from ..options import PathOptions
-from ..status import Status
-from ..task import Task
+from ..problem import settings
+from ..problem.capacity import Binding, BindingKind, Capacity, Motion
+from ..problem.limits import first_violation
+from ..problem.status import Status
+from ..problem.task import Task
+from ..progress import ProgressCallback
 from .holding import Holding, holding_capacity
 from .search import SearchResult, search
 from .timing import PathTiming, path_points
@@ -121,7 +121,7 @@ class _Path(PathTiming):
         uniformly to T (q(t d / T): every velocity term scaled by (d / T)², where it stays
         within the motors) and the time-optimal one followed by rest at qf until T. (Another
         timing within T may run cooler still: the verdict is for these.)"""
-        from ..thermal import hottest, rms_torque
+        from ..problem.thermal import hottest, rms_torque
 
         arm, task = self.arm, self.task
         duration = float(trajectory.duration)

@@ -11,7 +11,7 @@ from adaptive.registry import kind_of
 from robot import Arm
 
 from ..exceptions import InfeasibleAtZero
-from ..task import ReferenceKind, Task
+from ..problem.task import ReferenceKind, Task
 
 PATH_DT = 1e-3
 """s: the sampling of the stretched path's timing (linear between samples)."""
@@ -32,9 +32,9 @@ def default_kind(controller: ControlLaw | None) -> ReferenceKind:
 def reference_for(
     arm: Arm, task: Task, kind: object = None, controller: ControlLaw | None = None
 ) -> Reference | np.ndarray:
-    """The desired motion of ``kind`` (:class:`~payload.task.ReferenceKind`; None: the
+    """The desired motion of ``kind`` (:class:`~payload.problem.task.ReferenceKind`; None: the
     controller's default) on ``task``: qf itself for the step. A task with a given motion
-    (:mod:`payload.motion_file`) is followed as given, whatever the law (the path kind: its
+    (:mod:`payload.problem.motion_file`) is followed as given, whatever the law (the path kind: its
     path, timed anew)."""
     kind = default_kind(controller) if kind is None else ReferenceKind.of(kind)
     if task.motion is not None and kind != ReferenceKind.PATH:

@@ -1,6 +1,6 @@
 """The capacity methods by name: the CLI, the maps and the notebooks look them up here.
 
-Each entry is a function ``(arm, task, options) -> Capacity`` (:mod:`payload.capacity`) with
+Each entry is a function ``(arm, task, options) -> Capacity`` (:mod:`payload.problem.capacity`) with
 its description and its column in ``max-payload --all``. Adding a method is a module with such
 a function and one entry below: the CLI (``--method``, ``--help``, ``--all``), notebook 3 and
 ``docs/make_figures.py`` read them from here.
@@ -16,17 +16,17 @@ from functools import partial
 
 from robot import Arm
 
-from ..capacity import Capacity
-from ..exceptions import PayloadError
-from ..options import (
+from ..config.options import (
     ClosedLoopOptions,
     MethodOptions,
     OptimalOptions,
     PathOptions,
     TrajectoryOptions,
 )
-from ..setup import Setup
-from ..task import Task
+from ..config.setup import Setup
+from ..exceptions import PayloadError
+from ..problem.capacity import Capacity
+from ..problem.task import Task
 
 MethodFunction = Callable[[Arm, Task, MethodOptions], Capacity]
 
@@ -35,7 +35,7 @@ MethodFunction = Callable[[Arm, Task, MethodOptions], Capacity]
 class Entry:
     """A registered method: where its function is (``module:name`` in
     :mod:`payload.methods`, with keyword arguments bound), its options class
-    (:mod:`payload.options`), a line for ``--help``, its column in ``--all`` (None: not a
+    (:mod:`payload.config.options`), a line for ``--help``, its column in ``--all`` (None: not a
     column; the sweep takes a thousand simulations). The module is imported when the
     function is asked for, so that listing the methods (``--help``, ``--list``) and running
     one load only what it needs (scipy's optimizers and toppra are not small)."""
@@ -114,7 +114,7 @@ def _entry(name: str) -> Entry:
 
 def capacity(arm: Arm, task: Task, method: str = "bisection", **options: object) -> Capacity:
     """The capacity of ``task`` for ``arm`` by the registered ``method``; keyword arguments
-    are the method's options (its class in :mod:`payload.options`), checked there. An option
+    are the method's options (its class in :mod:`payload.config.options`), checked there. An option
     that only other methods take is left out, so that one set serves a loop over the methods;
     one that no method takes is a :class:`PayloadError` naming the method's."""
     entry = _entry(method)
@@ -127,6 +127,6 @@ def capacity(arm: Arm, task: Task, method: str = "bisection", **options: object)
 
 
 def run(setup: Setup, method: str) -> Capacity:
-    """The capacity of a :class:`~payload.setup.Setup` by ``method``."""
+    """The capacity of a :class:`~payload.config.setup.Setup` by ``method``."""
     entry = _entry(method)
     return entry.function(setup.arm, setup.task, setup.options_for(entry.options))

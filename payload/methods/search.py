@@ -19,11 +19,11 @@ from dataclasses import asdict, dataclass, field
 from adaptive import RunStatus
 from robot.checks import number, whole
 
-from .._progress import ProgressCallback, tracker
-from ..capacity import BindingKind
 from ..exceptions import InfeasibleAtZero, SearchError
-from ..settings import MAX_PAYLOAD, MAX_UPPER, MIN_RESOLUTION, RESOLUTION, UPPER
-from ..status import Status
+from ..problem.capacity import BindingKind
+from ..problem.settings import MAX_PAYLOAD, MAX_UPPER, MIN_RESOLUTION, RESOLUTION, UPPER
+from ..problem.status import Status
+from ..progress import ProgressCallback, tracker
 from .verdict import Verdict
 
 METHODS = ("bisection", "sweep")
@@ -57,8 +57,8 @@ class SearchResult:
 
     ``bracket = (lo, hi)``: lo feasible (the reported capacity), hi infeasible (or ``upper``
     when even that was feasible, ``at_least`` then True). ``status`` says what the number
-    is (:class:`~payload.status.Status`): ``FOUND``; ``AT_LEAST`` (feasible at the last upper
-    bound); ``OUT_OF_BUDGET`` or ``NOT_CONVERGED`` when a simulation could not decide, and
+    is (:class:`~payload.problem.status.Status`): ``FOUND``; ``AT_LEAST`` (feasible at the last
+    upper bound); ``OUT_OF_BUDGET`` or ``NOT_CONVERGED`` when a simulation could not decide, and
     then :attr:`capacity` is None (``max_payload`` is the largest payload seen feasible).
     """
 

@@ -14,11 +14,11 @@ import time
 
 from robot import Arm
 
-from ..capacity import Binding, BindingKind, Capacity, Motion
+from ..config.options import TrajectoryOptions
 from ..exceptions import InfeasibleAtZero
-from ..options import TrajectoryOptions
-from ..status import Status
-from ..task import Task
+from ..problem.capacity import Binding, BindingKind, Capacity, Motion
+from ..problem.status import Status
+from ..problem.task import Task
 from .holding import at_rest
 
 

@@ -14,7 +14,7 @@ import numpy as np
 from robot import Arm, MotorLimits
 
 from ..exceptions import TaskError
-from ..task import Task
+from ..problem.task import Task
 
 _UNLIMITED_SPEED = 1e6
 """rad/s: the velocity bound toppra is given for a joint without a velocity limit."""
@@ -207,7 +207,7 @@ class PathTiming:
 
 
 GIVEN_PATH_POINTS = 100
-"""Points of a given motion's path (:mod:`payload.motion_file`) toppra's spline passes
+"""Points of a given motion's path (:mod:`payload.problem.motion_file`) toppra's spline passes
 through, evenly along it."""
 
 

@@ -19,12 +19,12 @@ from adaptive.simulate import MAX_SAMPLES
 from robot import Arm, MotorLimits
 from robot.checks import number
 
-from ..capacity import Binding, BindingKind, Capacity, Motion
+from ..config.options import TrajectoryOptions
 from ..exceptions import InfeasibleAtZero, TaskError
-from ..limits import first_violation
-from ..options import TrajectoryOptions
-from ..status import Status
-from ..task import Task
+from ..problem.capacity import Binding, BindingKind, Capacity, Motion
+from ..problem.limits import first_violation
+from ..problem.status import Status
+from ..problem.task import Task
 
 
 @dataclass(frozen=True, eq=False)
@@ -256,11 +256,11 @@ def trajectory_method(arm: Arm, task: Task, options: TrajectoryOptions) -> Capac
 
 def _thermal(arm: Arm, task: Task, tc: TrajectoryCapacity):
     """The trajectory capacity with the motors' continuous torques (the smaller of the peak
-    and the thermal capacity, :func:`payload.thermal.thermal_capacity`; exact), and the
+    and the thermal capacity, :func:`payload.problem.thermal.thermal_capacity`; exact), and the
     reason when no payload is within them (else None)."""
     from dataclasses import replace
 
-    from ..thermal import thermal_capacity
+    from ..problem.thermal import thermal_capacity
 
     th = thermal_capacity(arm, tc.t, tc.q, tc.kappa, tc.phi, task.dwell)
     lower = max(tc.lower, th.lower)

@@ -12,9 +12,9 @@ from adaptive.kernels import payload_positions
 from adaptive.simulate import prepare
 from robot import Arm, MotorLimits
 
-from ..capacity import BindingKind
-from ..limits import first_violation
-from ..task import Task
+from ..problem.capacity import BindingKind
+from ..problem.limits import first_violation
+from ..problem.task import Task
 from .references import reference_for
 
 
@@ -42,7 +42,7 @@ class Verdict:
     simulation: SimulationResult = field(repr=False, compare=False)
     excess: float | None = field(default=None, compare=False)
     kind: BindingKind = field(default=BindingKind.OTHER, compare=False)
-    """What the first reason is (:class:`~payload.capacity.BindingKind`; ``other`` when
+    """What the first reason is (:class:`~payload.problem.capacity.BindingKind`; ``other`` when
     feasible, or when the run stopped undecided)."""
     joint: str | None = field(default=None, compare=False)
     """The joint the first reason names, where it names one."""
@@ -89,7 +89,7 @@ def feasibility(
 ) -> Verdict:
     """Simulate the task with ``payload`` (kg) and judge it (see :class:`Verdict`).
 
-    ``reference``: the desired motion (a :class:`~payload.task.ReferenceKind` or its name, a
+    ``reference``: the desired motion (a :class:`~payload.problem.task.ReferenceKind` or its name, a
     :class:`adaptive.Reference` or a constant q_d); default the controller's own: the
     quintic for a tracking law (:mod:`adaptive.tracking`), the step to qf for the paper's.
     The verdict is the same for every law and reference: the payload frame within the
@@ -181,13 +181,13 @@ class Judge:
 
     def _heat(self, run, payload: float) -> tuple[float, tuple[str, str] | None]:
         """The largest RMS over continuous torque of the move (to T) repeated with the task's
-        dwell at rest (:mod:`payload.thermal`), and (the joint, why) it is too hot (None
+        dwell at rest (:mod:`payload.problem.thermal`), and (the joint, why) it is too hot (None
         when it is not, or no joint has a continuous torque)."""
         arm, task = self.arm, self.task
         continuous = arm.drives.continuous
         if not np.any(np.isfinite(continuous)):
             return 0.0, None
-        from ..thermal import hottest, rms_torque
+        from ..problem.thermal import hottest, rms_torque
 
         k = int(np.searchsorted(run.t, task.duration + 1e-12))
         rms = rms_torque(arm, run.t[:k], run.q[:k], run.tau[:k], payload, task.dwell)

@@ -1,5 +1,5 @@
 """What the kinds of map share: the base setup from the arm and task as
-:func:`payload.setup.from_options` takes them, the definition, and define-and-run."""
+:func:`payload.config.setup.from_options` takes them, the definition, and define-and-run."""
 
 from __future__ import annotations
 
@@ -11,10 +11,10 @@ import numpy as np
 
 from robot.mjcf import description_bytes
 
+from ...config.scenarios import DEFAULT_SCENARIO, Scenario, get_scenario
+from ...config.setup import Setup, from_options
 from ...exceptions import PayloadError
 from ...methods.registry import METHODS, get_method
-from ...scenarios import DEFAULT_SCENARIO, Scenario, get_scenario
-from ...setup import Setup, from_options
 from ..definition import MapDefinition, described_file, parse_range
 from ..execute import run_map
 from ..result import MapResult
@@ -23,8 +23,8 @@ RUN_OPTIONS = ("store", "scheduler", "workers", "batch", "progress")
 
 
 def base(arguments: dict) -> tuple[dict, Setup, str | None]:
-    """The map's base setup from :func:`payload.setup.from_options`' keyword arguments (checked
-    here, before any cluster starts), the arguments as JSON values, and the URDF's text."""
+    """The map's base setup from :func:`payload.config.setup.from_options`' keyword arguments
+    (checked here, before any cluster starts), the arguments as JSON values, and the URDF's text."""
     args = {k: v for k, v in arguments.items() if v is not None}
     scenario = args.pop("scenario", None)
     if isinstance(scenario, Scenario):

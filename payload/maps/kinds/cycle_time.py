@@ -1,5 +1,5 @@
 """The cycle-time map: the shortest cycle of a cycle file (``--cycle FILE.toml``,
-:mod:`payload.cycle`) against the payload its carrying segments hold, by the trajectory
+:mod:`payload.cycles.cycle`) against the payload its carrying segments hold, by the trajectory
 method (each segment's quintic at its shortest, exact), the path method (each segment's
 geometric path timed optimally, toppra) and the closed loop (``bisection``: each segment's
 shortest in turn, :mod:`payload.methods.cycle_loop_times`): ``max-payload map cycle-time
@@ -15,7 +15,7 @@ import weakref
 from collections.abc import Sequence
 from pathlib import Path
 
-from ...cycle import MAX_FILE_BYTES, CycleError, cycle_from_text
+from ...cycles.cycle import MAX_FILE_BYTES, CycleError, cycle_from_text
 from ...exceptions import PayloadError
 from ..definition import MapDefinition
 from ..registry import MapKind, register
@@ -95,9 +95,9 @@ def _record(setup, cell: dict, definition: MapDefinition) -> dict:
 def _closed_loop(setup, cycle, m: float, definition: MapDefinition):
     """The closed loop's rows and cycle time (:mod:`payload.methods.cycle_loop_times`), its
     law's gains the map's setup rule for the quickest carrying segment (as the CLI's)."""
+    from ...config.options import ClosedLoopOptions
     from ...methods.cycle_capacity import cycle_fastest
     from ...methods.cycle_loop_times import cycle_loop_fastest, gains_segment
-    from ...options import ClosedLoopOptions
     from ..cells import setup_for
 
     limits = setup.task.limits

@@ -25,7 +25,7 @@ def define_duration(
     """The capacity against the motion time T (s) on the task's path; default T from half
     the task's to 2.5 times it, 21 values."""
     args, setup, text = base(arguments)
-    from ...task import DURATION_RANGE
+    from ...problem.task import DURATION_RANGE
 
     if durations is None:
         t = setup.task.duration

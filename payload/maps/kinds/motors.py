@@ -1,6 +1,6 @@
 """The motors map: for each payload (kg), the torque per joint it needs along the task and
 the smallest uniform scale of the motor capacity that carries it
-(:mod:`payload.maps.motors`)."""
+(:mod:`payload.maps.motor_scale`)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from collections.abc import Sequence
 
 from ...exceptions import PayloadError
 from ..definition import MapDefinition
-from ..motors import MAX_SCALE, SCALE_TOLERANCE, required_motors
+from ..motor_scale import MAX_SCALE, SCALE_TOLERANCE, required_motors
 from ..registry import MapKind, register
 from ..result import MapResult
 from .common import base, define_and_run, definition, payload_values
@@ -26,7 +26,7 @@ def define_motors(
     **arguments: object,
 ) -> MapDefinition:
     """For each payload (kg): the torque per joint it needs and the smallest uniform scale of
-    the motor capacity that carries it (:mod:`payload.maps.motors`)."""
+    the motor capacity that carries it (:mod:`payload.maps.motor_scale`)."""
     args, setup, text = base(arguments)
     values = payload_values(payloads)
     if not 1e-9 <= scale_tolerance <= 0.5 or not 1.0 <= max_scale <= 1e4:

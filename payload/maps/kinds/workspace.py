@@ -14,9 +14,9 @@ from robot import Arm
 from robot.ik import inverse_kinematics
 from robot.reach import outside_reach
 
+from ...config.setup import Setup
 from ...exceptions import PayloadError, TaskError
-from ...limits import check_within
-from ...setup import Setup
+from ...problem.limits import check_within
 from ..definition import AXES, MapDefinition, parse_shape
 from ..registry import MapKind, register
 from ..result import MapResult
@@ -67,7 +67,7 @@ def define_workspace(
             start's branch.
         orientation: ``"kept"`` (the start's orientation of the payload frame, the default
             with 6 joints or more) or ``"free"`` (position only, the default below 6).
-        arguments: the arm and task, as :func:`payload.setup.from_options` takes them.
+        arguments: the arm and task, as :func:`payload.config.setup.from_options` takes them.
     """
     args, setup, text = base(arguments)
     shape = parse_shape(grid) if isinstance(grid, str) else [int(n) for n in grid]

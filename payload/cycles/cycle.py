@@ -55,8 +55,8 @@ import pinocchio as pin
 from adaptive import quintic
 from robot import Arm
 
-from .default_task import middle
-from .exceptions import PayloadError
+from ..exceptions import PayloadError
+from ..problem.default_task import middle
 
 MAX_FILE_BYTES = 1_000_000
 MAX_WAYPOINTS = 1000

@@ -16,8 +16,8 @@ import numpy as np
 from adaptive.kernels import first_limit_violation
 from robot import Arm
 
+from ..exceptions import TaskError
 from .capacity import BindingKind
-from .exceptions import TaskError
 
 LIMIT_TOL = 1e-6
 """rad (m), rad/s (m/s): the slack on a limit (a goal on its bound, and the integrator's

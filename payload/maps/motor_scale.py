@@ -21,12 +21,12 @@ import numpy as np
 
 from robot import MotorLimits
 
+from ..config.setup import Setup
 from ..exceptions import InfeasibleAtZero, PayloadError
-from ..limits import first_violation
 from ..methods.registry import METHODS, get_method
 from ..methods.verdict import feasibility
-from ..setup import Setup
-from ..status import Status
+from ..problem.limits import first_violation
+from ..problem.status import Status
 
 SCALE_TOLERANCE = 1e-3
 """The relative width of the final bracket on the scale."""

@@ -1,6 +1,6 @@
 """The bundled scenarios (the paper's Figs. 4-7) and their loader.
 
-The data and the reasons for each choice are in ``payload/scenarios.toml``.
+The data and the reasons for each choice are in ``payload/config/scenarios.toml``.
 """
 
 from __future__ import annotations
@@ -14,9 +14,9 @@ import numpy as np
 from adaptive import AdaptivePD
 from robot import Arm, bundled_urdf_path
 
-from . import settings
-from .exceptions import PayloadError, ScenarioNotFound
-from .task import Task
+from ..exceptions import PayloadError, ScenarioNotFound
+from ..problem import settings
+from ..problem.task import Task
 
 DEFAULT_SCENARIO = "fig5"
 

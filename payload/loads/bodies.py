@@ -35,8 +35,8 @@ from robot.files import read_toml_bounded
 from robot.payloads import MAX_OFFSET
 from robot.validate import _inertia_problem
 
-from .exceptions import PayloadError
-from .load_data import Load, inertia_matrix
+from ..exceptions import PayloadError
+from .rigid import Load, inertia_matrix
 
 SHAPES = {"box": 3, "cylinder": 2, "sphere": 1}
 KEYS = {"name", "mass", "com", "inertia", "shape", "size", "rpy", "frame"}

@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 from typing import TextIO
 
-from .._progress import Progress
+from ..progress import Progress
 
 
 class MapProgress(Progress):

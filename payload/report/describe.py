@@ -8,7 +8,7 @@ import numpy as np
 from robot import Arm
 from robot.frames import moving_frames
 
-from . import default_task
+from ..problem import default_task
 
 
 def payload_frames(arm: Arm) -> list[str]:

@@ -11,7 +11,7 @@ from adaptive.trajectory import Quintic, Trajectory
 from robot import Arm
 from robot.checks import number, vector
 
-from .exceptions import TaskError
+from ..exceptions import TaskError
 from .settings import HOLD, TOLERANCE
 
 MAX_JOINT_VALUE = 100.0
@@ -67,7 +67,7 @@ class ReferenceKind(StrEnum):
 class GivenMotion:
     """The task's motion given as samples: ``t`` (N,) from 0, ``q``, ``v``, ``a`` (N, nv) in
     the arm's joint order, and where it came from (``source``): a user's own trajectory
-    (:mod:`payload.motion_file` reads and completes it)."""
+    (:mod:`payload.problem.motion_file` reads and completes it)."""
 
     t: np.ndarray
     q: np.ndarray
@@ -108,10 +108,10 @@ class Task:
 
     ``dwell`` (s) is the rest at qf after the move when the move is repeated as a cycle:
     the motors' RMS torque over the cycle (duration + dwell) is checked against their
-    continuous torque (:mod:`payload.thermal`); 0 (the default): the move alone.
+    continuous torque (:mod:`payload.problem.thermal`); 0 (the default): the move alone.
 
     With ``limits`` (the default) the arm's joint limits are part of the task
-    (:mod:`payload.limits`): q0 and qf within the position ranges, and every motion within
+    (:mod:`payload.problem.limits`): q0 and qf within the position ranges, and every motion within
     the ranges and the velocity limits.
 
     Bounds, checked on construction: |q| <= :data:`MAX_JOINT_VALUE`, ``duration`` in
@@ -126,7 +126,7 @@ class Task:
     limits: bool = True
     dwell: float = 0.0
     motion: GivenMotion | None = None
-    """The motion when it is given as samples (:mod:`payload.motion_file`: a user's own
+    """The motion when it is given as samples (:mod:`payload.problem.motion_file`: a user's own
     trajectory from q0 to qf in ``duration``), in place of the quintic; None: the quintic."""
 
     def __init__(

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .exceptions import PayloadError
+from ..exceptions import PayloadError
 
 
 @dataclass(frozen=True)

@@ -17,11 +17,11 @@ from adaptive import ControlLaw, EngineChoice, Sampling
 from robot import MotorLimits
 from robot.checks import number, whole
 
-from . import settings
-from ._progress import ProgressCallback, callback
-from .capacity import Solver
-from .exceptions import PayloadError
-from .task import ReferenceKind
+from ..exceptions import PayloadError
+from ..problem import settings
+from ..problem.capacity import Solver
+from ..problem.task import ReferenceKind
+from ..progress import ProgressCallback, callback
 
 O = TypeVar("O", bound="MethodOptions")  # noqa: E741
 
@@ -29,7 +29,7 @@ O = TypeVar("O", bound="MethodOptions")  # noqa: E741
 @dataclass(frozen=True)
 class MethodOptions:
     """Every method's: the ``motor`` capacity (default the arm's constant effort limits) and
-    ``progress`` (a function of a :class:`~payload._progress.Step`, True for a line on stderr,
+    ``progress`` (a function of a :class:`~payload.progress.Step`, True for a line on stderr,
     None for nothing)."""
 
     motor: MotorLimits | None = None
@@ -67,8 +67,8 @@ class TrajectoryOptions(MethodOptions):
 @dataclass(frozen=True)
 class SearchOptions(MethodOptions):
     """A payload search's bracket: the first ``upper`` bound, its cap ``max_upper`` (default
-    the larger of ``upper`` and :data:`~payload.settings.MAX_UPPER`), the ``resolution``, and
-    a ``guess`` to start from, kg."""
+    the larger of ``upper`` and :data:`~payload.problem.settings.MAX_UPPER`), the ``resolution``,
+    and a ``guess`` to start from, kg."""
 
     upper: float = settings.UPPER
     max_upper: float | None = None
@@ -102,7 +102,7 @@ class ClosedLoopOptions(SearchOptions):
     :func:`adaptive.default_gains`' rule with the estimate projected onto [0, the cap]),
     ``saturate`` (False: Korayem's |τ| <= U throughout), the ``engine``
     (:class:`adaptive.EngineChoice`), the desired motion's ``reference``
-    (:class:`~payload.task.ReferenceKind`; default the controller's own) and a sampled
+    (:class:`~payload.problem.task.ReferenceKind`; default the controller's own) and a sampled
     controller's ``sampling`` (:class:`adaptive.Sampling`; None: continuous time)."""
 
     controller: ControlLaw | None = None
@@ -128,7 +128,7 @@ class ClosedLoopOptions(SearchOptions):
 class OptimalOptions(SearchOptions):
     """The optimal program's (:mod:`payload.methods.optimal`): its first mesh of ``knots``,
     the estimated gap to the optimum at which its refinement stops (``optimal_gap``; 0 solves
-    one mesh) and its NLP ``solver`` (:class:`~payload.capacity.Solver`)."""
+    one mesh) and its NLP ``solver`` (:class:`~payload.problem.capacity.Solver`)."""
 
     knots: int = 20
     optimal_gap: float = settings.OPTIMAL_GAP

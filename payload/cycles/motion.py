@@ -72,7 +72,7 @@ def loop_motion(run, cycle, payload: float) -> CycleMotion:
 def plot_cycle(motion: CycleMotion, arm: Arm, motor: MotorLimits, title: str = ""):
     """The cycle's q, q̇ and τ against t with the motor bounds, each segment's start
     marked and named, the carrying segments shaded."""
-    from .plots import plot_motion
+    from ..report.time_plots import plot_motion
 
     bounds = motor.bounds(motion.v)
     fig = plot_motion(motion.t, motion.q, motion.v, motion.tau, arm.joint_names, bounds, title)

@@ -27,7 +27,7 @@ import numpy as np
 
 from robot import Arm
 
-from .exceptions import TaskError
+from ..exceptions import TaskError
 from .task import MAX_JOINT_VALUE, GivenMotion
 
 DT = 1e-3
@@ -47,7 +47,7 @@ class TrajectoryFileError(TaskError, ValueError):
 def read_trajectory(path: str | Path, arm: Arm) -> GivenMotion:
     """The trajectory at ``path`` (CSV, see the module) for ``arm``; one-line
     :class:`TrajectoryFileError` naming the row, column or joint that is wrong."""
-    from .identification.log import read_joint_csv
+    from ..identification.log import read_joint_csv
 
     t, blocks = read_joint_csv(path, arm, "trajectory", ("",), ("v_", "a_"),
                                TrajectoryFileError)  # fmt: skip

@@ -21,7 +21,7 @@ import numpy as np
 
 from robot import Arm, MotorLimits, Payload
 
-from .exceptions import PayloadError
+from ..exceptions import PayloadError
 
 DIRECTIONS = {"axial": (0.0, 0.0, 1.0), "radial": (1.0, 0.0, 0.0)}
 SAMPLES = 256
@@ -139,7 +139,7 @@ def load_diagram(
     progress: Callable[[str], None] | None = None,
 ) -> list[DiagramPoint]:
     """The diagram's points, offset by offset. ``dynamic(arm, method)`` gives a task
-    method's :class:`~payload.capacity.Capacity` for an arm (the CLI builds it from the
+    method's :class:`~payload.problem.capacity.Capacity` for an arm (the CLI builds it from the
     setup); ``static`` needs none."""
     offsets = [float(d) for d in offsets]
     if not offsets or any(not math.isfinite(d) or abs(d) > 10.0 for d in offsets):

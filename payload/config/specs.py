@@ -1,6 +1,6 @@
 """The settings of a capacity computation, as a few frozen specs.
 
-:func:`payload.setup.build` takes them: :class:`ArmSpec` (which arm: the paper's, a URDF or
+:func:`payload.config.setup.build` takes them: :class:`ArmSpec` (which arm: the paper's, a URDF or
 an example-robot-data robot, and how it is loaded), :class:`MotorSpec` (its motors),
 :class:`TaskSpec` (the motion and its criterion), :class:`GainSpec` (the controller's gains
 and estimate) and :class:`SearchSpec` (the methods' bounds, solver and engine). ``None``
@@ -24,9 +24,9 @@ from adaptive.registry import LAWS, PAPER_LAW, law_kind
 from robot.motors import Drive
 from robot.payloads import Payload
 
-from .capacity import Solver
-from .exceptions import PayloadError
-from .task import ReferenceKind
+from ..exceptions import PayloadError
+from ..problem.capacity import Solver
+from ..problem.task import ReferenceKind
 
 
 def _enum(spec: object, name: str, kind: type) -> None:
@@ -49,7 +49,7 @@ class ArmSpec:
     value) or ``unlock`` (the robot's automatic gripper locks), a ``mount`` (floor, wall,
     ceiling or roll, pitch, yaw), ``strict`` URDF checks, ``repair_inertia``, the payload's
     shape and centre of mass (``payload_shape``, ``payload_com``) or a multi-body
-    ``load_file`` (:mod:`payload.load_file`), the ``tip`` frame whose chain moves (a tree
+    ``load_file`` (:mod:`payload.loads.bodies`), the ``tip`` frame whose chain moves (a tree
     robot: the other joints locked), and gravity (a magnitude, or a ``gravity_vector``). The drives
     (:mod:`robot.drives`) over the model file's: a ``drives_file``, then
     ``friction_viscous`` (N m s/rad), ``friction_coulomb`` (N m), ``armature`` (kg m²),
@@ -127,14 +127,14 @@ class TaskSpec:
     """The motion, rest to rest: ``q0`` to ``qf`` in ``duration`` s; feasible when the payload
     frame stays within ``tolerance`` (m) of the goal over [T, T + ``hold``] and, with
     ``limits``, within the joint limits throughout. ``reference``: the desired motion the
-    closed loop follows (:class:`~payload.task.ReferenceKind`; default the law's own: the
+    closed loop follows (:class:`~payload.problem.task.ReferenceKind`; default the law's own: the
     step for the paper's law, the quintic for the tracking laws). ``goal`` (x, y, z, m, world;
     with ``goal_rpy`` its orientation) in place of qf and ``start`` in place of q0: solved by
     the toolkit's IK (:func:`robot.ik.inverse_kinematics`) from q0, and from ``seed`` (default
     the middle of the ranges). ``dwell`` (s): the rest at qf after the move when it is
-    repeated, for the motors' RMS torque over the cycle (:mod:`payload.thermal`).
-    ``trajectory``: a CSV file of the motion itself (:mod:`payload.motion_file`), in place of
-    q0, qf and duration."""
+    repeated, for the motors' RMS torque over the cycle (:mod:`payload.problem.thermal`).
+    ``trajectory``: a CSV file of the motion itself (:mod:`payload.problem.motion_file`), in place
+    of q0, qf and duration."""
 
     q0: Sequence[float] | None = None
     qf: Sequence[float] | None = None
@@ -235,8 +235,8 @@ def default_law(paper_arm: bool) -> str:
 class SearchSpec:
     """The methods' settings: the search's first ``upper`` bound, its cap ``max_upper`` and
     ``resolution`` (kg); ``saturate`` the torque (else Korayem's |τ| <= U throughout); the
-    optimal program's ``solver`` (:class:`~payload.capacity.Solver`) and ``optimal_gap``; the
-    closed loop's ``engine`` (:class:`~adaptive.EngineChoice`); a bisection's ``guess`` (kg,
+    optimal program's ``solver`` (:class:`~payload.problem.capacity.Solver`) and ``optimal_gap``;
+    the closed loop's ``engine`` (:class:`~adaptive.EngineChoice`); a bisection's ``guess`` (kg,
     which sets its first upper bound: a map's neighbouring answers)."""
 
     upper: float | None = None
@@ -260,10 +260,10 @@ SPECS: dict[str, type] = {
     "gains": GainSpec,
     "search": SearchSpec,
 }
-"""The specs by the name :func:`payload.setup.build` takes them under."""
+"""The specs by the name :func:`payload.config.setup.build` takes them under."""
 
 ARM_FIELDS = tuple(f.name for f in fields(ArmSpec))
-"""The fields that make the arm (:func:`payload.setup.make_arm`)."""
+"""The fields that make the arm (:func:`payload.config.setup.make_arm`)."""
 
 FIELDS: dict[str, str] = {f.name: group for group, spec in SPECS.items() for f in fields(spec)}
 """Each field's spec (the names are unique across the specs)."""

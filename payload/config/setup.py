@@ -1,7 +1,7 @@
 """A runnable setup: the arm, the task, the controller and the methods' settings, from a
 bundled scenario with fields overridden, or from any URDF arm.
 
-This is where the rules live that turn what a user gives (the specs of :mod:`payload.specs`)
+This is where the rules live that turn what a user gives (the specs of :mod:`payload.config.specs`)
 into a task to run: a scenario's values unless overridden, a value per joint or one for every
 joint, the motor from the effort limits and a speed-torque slope, the gain rule
 (:func:`adaptive.default_gains`) for gains not given, the estimate projected onto
@@ -29,10 +29,11 @@ from robot.checks import keywords
 from robot.loaders import loads_another_model
 from robot.payloads import Payload, parse_shape
 
-from . import default_task
-from ._progress import ProgressCallback, callback
-from .exceptions import PayloadError
-from .load_data import Load
+from ..exceptions import PayloadError
+from ..loads.rigid import Load
+from ..problem import default_task
+from ..problem.task import ReferenceKind, Task
+from ..progress import ProgressCallback, callback
 from .options import MethodOptions, OptimalOptions, SearchOptions
 from .scenarios import Scenario, get_scenario
 from .specs import (
@@ -44,7 +45,6 @@ from .specs import (
     default_law,
     split_options,
 )
-from .task import ReferenceKind, Task
 
 DEFAULT_GRAVITY = 9.81
 """m/s^2 for arms other than the paper's (whose scenarios say 0, as its simulations)."""
@@ -66,14 +66,14 @@ class Setup:
     law: str = PAPER_LAW
     reference: ReferenceKind = ReferenceKind.STEP
     filled: str = ""
-    """What of the task the default task's rule filled in (:mod:`payload.default_task`)."""
+    """What of the task the default task's rule filled in (:mod:`payload.problem.default_task`)."""
     sampling: Sampling | None = None
     """A sampled controller (:mod:`adaptive.sampling`); None: continuous time."""
     paper_task: bool = False
     """The task is the scenario's own (q0, qf, T), so that the paper's number is for it;
     False when an option moved it, or without a scenario."""
     law_default: bool = False
-    """The law was not given: it is the arm's default (:func:`payload.specs.default_law`)."""
+    """The law was not given: it is the arm's default (:func:`payload.config.specs.default_law`)."""
 
     def options_for(self, kind: type[MethodOptions]) -> MethodOptions:
         """The options of a method whose options class is ``kind`` (the registry's)."""
@@ -96,13 +96,13 @@ class Setup:
     def load_at(self, mass: float) -> Load:
         """The load the arm carries with ``mass`` kg of its payload: that mass of the
         payload's shape, with the load file's fixed bodies, in the payload frame
-        (:class:`~payload.load_data.Load`)."""
+        (:class:`~payload.loads.rigid.Load`)."""
         shape = self.arm.payload
         searched = Load(mass, shape.com, mass * shape.gyration)
         tool = self.arm.tool
         if tool is None or tool[1] is None:
             return searched
-        from .load_file import combine
+        from ..loads.bodies import combine
 
         body = tool[1]
         return combine([Load(body.mass, body.lever, body.inertia), searched])
@@ -205,12 +205,14 @@ class Setup:
 
 
 def make_arm(scenario: Scenario | None = None, spec: ArmSpec | None = None) -> Arm:
-    """The arm of :func:`build` from its :class:`~payload.specs.ArmSpec`: the scenario's paper
-    arm, a URDF's or an example-robot-data robot's. The maps call it once per worker and pass
+    """The arm of :func:`build` from its :class:`~payload.config.specs.ArmSpec`: the scenario's
+    paper arm, a URDF's or an example-robot-data robot's. The maps call it once per worker and pass
     the arm to :func:`build` for each cell."""
     spec = ArmSpec() if spec is None else spec
     if not isinstance(spec, ArmSpec):
-        raise PayloadError(f"spec must be a payload.specs.ArmSpec, got {type(spec).__name__}")
+        raise PayloadError(
+            f"spec must be a payload.config.specs.ArmSpec, got {type(spec).__name__}"
+        )
     options = {"lock": spec.lock, "package_dirs": spec.package_dirs, "mount": spec.mount}
     if spec.xacro_args:
         options["xacro_args"] = list(spec.xacro_args)
@@ -220,7 +222,7 @@ def make_arm(scenario: Scenario | None = None, spec: ArmSpec | None = None) -> A
     options["payload"] = payload_description(spec.payload_shape, spec.payload_com)
     load = None
     if spec.load_file is not None:
-        from .load_file import read_load_file
+        from ..loads.bodies import read_load_file
 
         load = read_load_file(spec.load_file)
         options["payload"] = load.searched
@@ -274,7 +276,7 @@ DRIVE_OPTIONS = {
     "armature": "armature",
     "continuous": "continuous_torque",
 }
-"""Each drive field's option in :class:`~payload.specs.ArmSpec`."""
+"""Each drive field's option in :class:`~payload.config.specs.ArmSpec`."""
 
 
 def _load_arm(scenario: Scenario | None, spec: ArmSpec, options: dict) -> Arm:
@@ -315,7 +317,7 @@ def _spec(value: object, kind: type, name: str) -> object:
     if value is None:
         return kind()
     if not isinstance(value, kind):
-        raise PayloadError(f"{name} must be a payload.specs.{kind.__name__}, got {value!r}")
+        raise PayloadError(f"{name} must be a payload.config.specs.{kind.__name__}, got {value!r}")
     return value
 
 
@@ -331,16 +333,16 @@ def build(
     progress: ProgressCallback | bool | None = None,
 ) -> Setup:
     """A :class:`Setup` from a scenario whose fields the specs override, or (with a URDF or a
-    robot in ``arm``) from an arm and a task given in full (:mod:`payload.specs`). ``None``
+    robot in ``arm``) from an arm and a task given in full (:mod:`payload.config.specs`). ``None``
     keeps the scenario's value or the default. ``arm`` may be a :class:`robot.Arm` that
     :func:`make_arm` built (the maps build it once per worker). ``progress``: a function of
-    each :class:`~payload._progress.Step` of the methods' work (True: a line on stderr).
+    each :class:`~payload.progress.Step` of the methods' work (True: a line on stderr).
     A scenario may be given by its name (``"fig5"``)."""
     if isinstance(scenario, str):
         scenario = get_scenario(scenario)
     elif scenario is not None and not isinstance(scenario, Scenario):
         raise PayloadError(
-            f"scenario must be a payload.scenarios.Scenario or its name, got {scenario!r}"
+            f"scenario must be a payload.config.scenarios.Scenario or its name, got {scenario!r}"
         )
     motor_spec, task_spec = _spec(motor, MotorSpec, "motor"), _spec(task, TaskSpec, "task")
     gain_spec, search_spec = _spec(gains, GainSpec, "gains"), _spec(search, SearchSpec, "search")
@@ -397,7 +399,7 @@ def from_options(
     **options: object,
 ) -> Setup:
     """:func:`build` from flat keywords, the specs' fields by name (``robot="ur5",
-    q0=[...], qf=[...], duration=2.0, kp=[...]``; :func:`payload.specs.split_options`);
+    q0=[...], qf=[...], duration=2.0, kp=[...]``; :func:`payload.config.specs.split_options`);
     ``arm``: a :class:`robot.Arm` built already, instead of the arm's keywords."""
     specs = split_options(options)
     if arm is not None:
@@ -466,7 +468,7 @@ def _task(arm: Arm, scenario: Scenario | None, spec: TaskSpec) -> tuple[Task, st
     """The task, and what of it the IK (``start``, ``goal``) and the default task's rule
     filled in ("" when nothing)."""
     if spec.trajectory is not None:
-        from .motion_file import read_trajectory
+        from ..problem.motion_file import read_trajectory
 
         motion = read_trajectory(spec.trajectory, arm)
         own = scenario.task(limits=spec.limits) if scenario is not None else Task(

@@ -11,7 +11,7 @@ import numpy as np
 
 from robot.files import write_text_atomic
 
-from ..plots import plot_motion, plot_run, save_figure
+from ..report.time_plots import plot_motion, plot_run, save_figure
 from .output import ResultSet
 
 
