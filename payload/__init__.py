@@ -13,6 +13,8 @@ from . import _moved
 _moved.install()  # the modules' old names (payload.setup, ...) with a DeprecationWarning
 
 _WHERE = {
+    "CapacityProblem": "problem.capacity_problem",
+    "CycleProblem": "cycles.cycle_problem",
     "Evaluation": "methods.search",
     "Identification": "identification",
     "Load": "loads.rigid",
@@ -41,6 +43,7 @@ _WHERE = {
     "optimal_capacity": "methods.optimal",
     "quintic_capacity": "methods.trajectory",
     "search": "methods.search",
+    "solve": "methods.registry",
     "trajectory_capacity": "methods.trajectory",
 }
 

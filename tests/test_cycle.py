@@ -734,3 +734,19 @@ def test_a_via_segment_passes_its_waypoints_without_stopping(ur5, tmp_path):
     assert trajectory_capacity(ur5, t, q, v, a).capacity == pytest.approx(
         trajectory_capacity(ur5, t, qq, vv, aa).capacity, rel=1e-12
     )
+
+
+@pytest.mark.parametrize("method", ["trajectory", "bisection"])
+def test_a_cycle_time_question_refuses_an_out_set(tmp_path, capsys, method):
+    """``--out`` writes a cycle capacity's set: with ``--fastest``/``--payload`` (the cycle
+    time, by the trajectory method or the closed loop) it is refused in one line, exit 2,
+    before anything runs."""
+    from payload.cli.single import main
+
+    path = _file(tmp_path, PICK_CYCLE)
+    args = ["--robot", "ur5", "--cycle", str(path), "--method", method, "--fastest",
+            "--payload", "1", "--out", str(tmp_path / "set")]  # fmt: skip
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--out writes a cycle's capacity set" in err
+    assert not (tmp_path / "set").exists()

@@ -16,12 +16,16 @@ from adaptive.trajectory import SetPoint
 from payload.config.options import ClosedLoopOptions
 from payload.config.setup import from_options
 from payload.cycles.cycle import read_cycle
+from payload.cycles.cycle_problem import CycleProblem
 from payload.methods.cycle_capacity import cycle_capacity
 from payload.methods.cycle_loop import CycleJudge, cycle_loop_capacity, loop_controller
 from payload.methods.registry import run
 from payload.problem.status import Status
 from payload.problem.task import HOLD
 from robot import Arm
+
+CAP = ClosedLoopOptions().search_cap
+"""kg: the default search's cap, onto which a default law projects its estimate."""
 
 ENGINES = ["python"] + (["compiled"] if native.available() else [])
 
@@ -57,13 +61,14 @@ def test_a_one_segment_cycle_in_the_closed_loop_is_the_single_move(ur5, tmp_path
     cycle = read_cycle(_file(tmp_path, text), ur5)
     setup = from_options(robot="ur5", q0=HOME, qf=ABOVE, duration=1.5)
     today = run(setup, "bisection")
-    found = cycle_loop_capacity(ur5, cycle, setup.options_for(ClosedLoopOptions),
-                                hold=setup.task.hold, tolerance=setup.task.tolerance)  # fmt: skip
+    found = cycle_loop_capacity(
+        CycleProblem.along(setup.problem, cycle), setup.options_for(ClosedLoopOptions)
+    )
     assert today.status == Status.FOUND and found.status == Status.FOUND
     assert found.capacity == today.capacity
     assert found.search.n_simulations == today.evaluations
     # the gains the cycle's default takes are the setup's rule for its one segment
-    mine = loop_controller(ur5, cycle.segments[0], ClosedLoopOptions())
+    mine = loop_controller(CycleProblem(ur5, cycle), cycle.segments[0], CAP)
     assert type(mine) is type(setup.controller)
     for name in ("k", "lam", "gamma", "bounds"):
         np.testing.assert_array_equal(getattr(mine, name), getattr(setup.controller, name))
@@ -79,7 +84,7 @@ def test_the_payload_is_in_the_plant_only_where_a_segment_carries_it(ur5, tmp_pa
         '[[segment]]\nto = "above"\nduration = 1.2\ndwell = 0.5\n')  # fmt: skip
     cycle = read_cycle(_file(tmp_path, text), ur5)
     m = 5.0
-    verdict = CycleJudge(ur5, loop_controller(ur5, cycle.segments[1], ClosedLoopOptions()),
+    verdict = CycleJudge(ur5, loop_controller(CycleProblem(ur5, cycle), cycle.segments[1], CAP),
                          cycle)(m)  # fmt: skip
     assert verdict.feasible, verdict.reason
     run_at = verdict.simulation
@@ -137,7 +142,7 @@ def test_the_heat_over_the_simulated_cycle_binds_the_closed_loop(ur5, tmp_path):
         '[[segment]]\nfrom = "home"\nto = "pick"\nduration = 1.2\ndwell = 0.5\n'
         '[[segment]]\nto = "home"\nduration = 1.2\ncarry = true\ndwell = 0.2\n')  # fmt: skip
     cycle = read_cycle(_file(tmp_path, text), ur5)
-    law = loop_controller(ur5, cycle.segments[1], ClosedLoopOptions())
+    law = loop_controller(CycleProblem(ur5, cycle), cycle.segments[1], CAP)
     cool = CycleJudge(ur5, law, cycle)(4.0)
     assert cool.feasible
     run_at = cool.simulation

@@ -12,6 +12,7 @@ from test_cycle import ABOVE, HOME, PICK, PICK_CYCLE, _file, _q
 
 from payload.config.options import ClosedLoopOptions
 from payload.cycles.cycle import Cycle, read_cycle, retimed
+from payload.cycles.cycle_problem import CycleProblem
 from payload.methods.cycle_capacity import cycle_fastest
 from payload.methods.cycle_loop import CycleJudge, loop_controller
 from payload.methods.cycle_loop_times import cycle_loop_fastest, gains_segment
@@ -19,6 +20,9 @@ from payload.methods.fastest import Outcome, fastest_trajectory, search_duration
 from payload.methods.verdict import Judge
 from payload.problem.task import Task
 from robot import Arm
+
+CAP = ClosedLoopOptions().search_cap
+"""kg: the default search's cap, onto which a default law projects its estimate."""
 
 
 @pytest.fixture(scope="module")
@@ -33,11 +37,11 @@ def test_a_one_segment_cycle_is_the_moves_closed_loop_search(ur5, tmp_path):
         '[[segment]]\nfrom = "a"\nto = "b"\nduration = 1.5\ncarry = true\n')  # fmt: skip
     cycle = read_cycle(_file(tmp_path, text), ur5)
     m = 4.0
-    found = cycle_loop_fastest(ur5, cycle, m)
+    found = cycle_loop_fastest(CycleProblem(ur5, cycle), m)
     ((seg, row),) = found.rows
     assert row.status == Outcome.FOUND and found.period == row.duration == seg.duration
     guess = fastest_trajectory(ur5, np.array(HOME), np.array(ABOVE), m)
-    law = loop_controller(ur5, retimed(seg, guess.duration), ClosedLoopOptions())
+    law = loop_controller(CycleProblem(ur5, cycle), retimed(seg, guess.duration), CAP)
 
     def feasible(T):
         return Judge(ur5, law, Task(HOME, ABOVE, T))(m).feasible
@@ -55,13 +59,13 @@ def test_the_shortest_cycle_runs_as_found_and_each_segment_is_at_its_edge(ur5, t
     cycle = read_cycle(_file(tmp_path, PICK_CYCLE), ur5)
     m = 5.0
     guesses, _ = cycle_fastest(ur5, cycle, m)
-    found = cycle_loop_fastest(ur5, cycle, m, guesses=guesses)
+    found = cycle_loop_fastest(CycleProblem(ur5, cycle), m, guesses=guesses)
     assert all(f.status == Outcome.FOUND for _, f in found.rows)
     segments = tuple(s for s, _ in found.rows)
     assert found.period == pytest.approx(sum(s.duration + s.dwell for s in segments), rel=1e-12)
     quick = gains_segment(ur5, cycle, guesses)
     assert quick.carry and quick.duration == min(f.duration for s, f in guesses if s.carry)
-    law = loop_controller(ur5, quick, ClosedLoopOptions())
+    law = loop_controller(CycleProblem(ur5, cycle), quick, CAP)
     fast = Cycle(cycle.waypoints, segments, cycle.source)
     judge = CycleJudge(ur5, law, fast)
     verdict = judge(m)
@@ -91,7 +95,7 @@ def test_the_rest_that_cools_the_simulated_cycle(ur5, tmp_path):
         '[[segment]]\nto = "home"\nduration = 1.2\ncarry = true\n')  # fmt: skip
     cycle = read_cycle(_file(tmp_path, text), ur5)
     m = 3.0
-    free = cycle_loop_fastest(ur5, cycle, m)
+    free = cycle_loop_fastest(CycleProblem(ur5, cycle), m)
     whole, period = free.motion, free.period
     k = int(np.searchsorted(whole.t, period + 1e-12))
     rms = rms_torque(ur5, whole.t[:k], whole.q[:k], whole.tau[:k], m)[1]
@@ -99,7 +103,7 @@ def test_the_rest_that_cools_the_simulated_cycle(ur5, tmp_path):
     assert hold < rms
     for limit in (1.01 * rms, 0.5 * (hold + rms), 0.99 * hold):
         drives = replace(ur5.drives, continuous=np.where(np.arange(6) == 1, limit, np.inf))
-        hot = cycle_loop_fastest(ur5.with_drives(drives), cycle, m)
+        hot = cycle_loop_fastest(CycleProblem(ur5.with_drives(drives), cycle), m)
         assert hot.period == period  # timed within the peak torques: the same segments
         if limit > rms:
             assert hot.rest == 0.0

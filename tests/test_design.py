@@ -121,6 +121,44 @@ def test_each_method_checks_its_own_options():
         ClosedLoopOptions(engine="gpu")
 
 
+def test_every_method_solves_one_problem():
+    """A method is ``(problem, options)``: the problem says what is asked (the arm, the task,
+    the motors, the closed loop's law), the options how it is answered. ``solve`` of a
+    setup's problem is ``run`` of the setup; ``capacity(arm, task, ...)`` takes the
+    problem's fields from its keywords; a bad field is named; no options class holds one."""
+    from payload import CapacityProblem, solve
+    from payload.problem.capacity_problem import FIELDS as PROBLEM_FIELDS
+    from robot import MotorLimits
+
+    sc = get_scenario("fig5")
+    setup = from_options(sc, upper=60.0)
+    for method in ("trajectory", "static", "bisection"):
+        by_run = run(setup, method)
+        by_solve = solve(setup.problem, method, upper=60.0)
+        assert by_solve.capacity == by_run.capacity and by_solve.status == by_run.status
+    arm, task = sc.arm(), sc.task()
+    weak = MotorLimits.constant(0.9 * arm.effort_limit)
+    direct = capacity(arm, task, "trajectory", motor=weak)
+    assert direct.capacity == solve(CapacityProblem(arm, task, weak), "trajectory").capacity
+    assert direct.capacity < capacity(arm, task, "trajectory").capacity  # the motor was used
+    for name, entry in METHODS.items():
+        assert not {f.name for f in fields(entry.options)} & set(PROBLEM_FIELDS), name
+    bad = [
+        (dict(motor="strong"), "motor must be a robot.MotorLimits for 2 joints"),
+        (dict(motor=MotorLimits.constant([1.0, 2.0, 3.0])), "for 2 joints"),
+        (dict(controller=3), "controller must be an adaptive.ControlLaw, got int"),
+        (dict(reference="spline"), "reference"),
+        (dict(sampling=500), "sampling must be an adaptive.Sampling, got int"),
+    ]
+    for change, words in bad:
+        with pytest.raises(PayloadError, match=re.escape(words)):
+            CapacityProblem(arm, task, **change)
+    with pytest.raises(PayloadError, match="task has 1 joint positions"):
+        CapacityProblem(arm, type(task)([0.0], [1.0], 1.0))
+    with pytest.raises(PayloadError, match=r"problem must be a payload\.CapacityProblem"):
+        solve(setup, "trajectory")
+
+
 def test_progress_is_a_callback():
     steps = []
     sc = get_scenario("fig5")

@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 
 from adaptive import simulate
 from adaptive.laws import BoundLaw, ControlLaw
+from payload import CapacityProblem
 from payload.config.options import TrajectoryOptions
 from payload.methods.path import path_capacity
 from payload.methods.trajectory import quintic_capacity, trajectory_method
@@ -137,16 +138,16 @@ def test_rms_of_the_quintic_is_the_closed_form(link):
 
 def test_the_thermal_capacity_binds_the_trajectory_method(link):
     task = Task([0.0], [1.3], 0.8, dwell=0.5)
-    peak = trajectory_method(link, task, TrajectoryOptions())
+    peak = trajectory_method(CapacityProblem(link, task), TrajectoryOptions())
     hot = link.with_drives(_drives(1, continuous=3.0))
-    got = trajectory_method(hot, task, TrajectoryOptions())
+    got = trajectory_method(CapacityProblem(hot, task), TrajectoryOptions())
     assert got.binding.kind == "thermal" and got.capacity < peak.capacity
     # at the answer the RMS over the cycle is the continuous torque
     m = got.motion
     assert rms_torque(hot, m.t, m.q, m.tau, m.payload, 0.5)[0] == pytest.approx(3.0, rel=1e-9)
     # a continuous torque above the peak binds nothing
-    cool = trajectory_method(link.with_drives(_drives(1, continuous=EFFORT)), task,
-                             TrajectoryOptions())  # fmt: skip
+    cool_arm = link.with_drives(_drives(1, continuous=EFFORT))
+    cool = trajectory_method(CapacityProblem(cool_arm, task), TrajectoryOptions())
     assert cool.capacity == peak.capacity
 
 
@@ -167,19 +168,21 @@ def test_the_optimal_programs_heat_is_the_closed_form_on_one_link(link, solver):
     inertia = cont * math.sqrt((T + dwell) * T**3 / 12.0) / delta
     expected = (inertia - J0) / LENGTH**2
     assert inertia * 6.0 * delta / T**2 < EFFORT  # the peak does not bind
-    got = optimal_method(hot, task, OptimalOptions(solver=solver, optimal_gap=0.0))
+    got = optimal_method(CapacityProblem(hot, task), OptimalOptions(solver=solver, optimal_gap=0.0))
     assert got.status == "found", got.binding.reason
     assert got.capacity == pytest.approx(expected, rel=1e-6)
     assert got.binding.kind == "thermal" and got.binding.joint == hot.joint_names[0]
     m = got.motion
     # on the 1 ms output grid by trapezoids, which err by about 2e-6 here
     assert rms_torque(hot, m.t, m.q, m.tau, m.payload, dwell)[0] == pytest.approx(cont, rel=1e-5)
-    quintic = trajectory_method(hot, task, TrajectoryOptions())
+    quintic = trajectory_method(CapacityProblem(hot, task), TrajectoryOptions())
     assert quintic.capacity == pytest.approx(
         (cont * math.sqrt((T + dwell) * T**3 * 7.0 / 120.0) / delta - J0) / LENGTH**2, rel=1e-6
     )
     assert quintic.capacity < got.capacity
-    peak = optimal_method(link, task, OptimalOptions(solver=solver, optimal_gap=0.0))
+    peak = optimal_method(
+        CapacityProblem(link, task), OptimalOptions(solver=solver, optimal_gap=0.0)
+    )
     assert got.capacity < peak.capacity
 
 
@@ -196,9 +199,9 @@ def test_the_optimal_program_with_heat_that_fails_answers_at_least_a_motions(lin
     monkeypatch.setattr(
         optimal, "optimal_capacity", lambda *a, **k: real(*a, **{**k, "max_iterations": 2})
     )
-    got = optimal.optimal_method(hot, task, OptimalOptions(solver="slsqp"))
+    got = optimal.optimal_method(CapacityProblem(hot, task), OptimalOptions(solver="slsqp"))
     assert got.result.status == "not_converged"
-    quintic = trajectory_method(hot, task, TrajectoryOptions())
+    quintic = trajectory_method(CapacityProblem(hot, task), TrajectoryOptions())
     assert got.status == "at_least" and got.capacity >= quintic.capacity
     assert "did not converge" in got.binding.reason and "at least" in got.binding.reason
     m = got.motion
@@ -539,9 +542,9 @@ def test_friction_compensation_carries_xarm7_at_the_trajectory_capacity():
     from payload.methods.verdict import Judge
 
     def carries(setup, payload: float) -> bool:  # the closed loop's verdict at one payload
-        o = setup.options_for(ClosedLoopOptions)
-        judge = Judge(setup.arm, o.controller, setup.task, o.saturate, motor=o.motor,
-                      reference=o.reference, engine=o.engine, sampling=o.sampling)  # fmt: skip
+        o, p = setup.options_for(ClosedLoopOptions), setup.problem
+        judge = Judge(p.arm, p.controller, p.task, o.saturate, motor=p.motor,
+                      reference=p.reference, engine=o.engine, sampling=p.sampling)  # fmt: skip
         return judge(payload).feasible
 
     # each run is stiff (2.5 s: viscous friction of 2-10 N m s/rad on light links), so the

@@ -133,7 +133,7 @@ def test_a_tracking_laws_search_starts_near_the_trajectory_capacity():
     setup = from_options(robot="ur10", duration=0.8, resolution=0.02)
     options = setup.options_for(ClosedLoopOptions)
     c = run(setup, "trajectory").capacity
-    assert first_upper(setup.arm, setup.task, options, setup.controller) == pytest.approx(
+    assert first_upper(setup.problem, options, setup.controller) == pytest.approx(
         1.3 * c + 0.04, rel=1e-12)  # fmt: skip
     near = run(setup, "bisection")
     far = run(from_options(robot="ur10", duration=0.8, resolution=0.02, upper=20.0 + 1e-9),
@@ -141,7 +141,7 @@ def test_a_tracking_laws_search_starts_near_the_trajectory_capacity():
     assert abs(near.capacity - far.capacity) <= 0.02 and near.evaluations < far.evaluations
     for change in ({"upper": 15.0}, {"guess": 5.0}):
         other = dataclasses.replace(options, **change)
-        assert first_upper(setup.arm, setup.task, other, setup.controller) == other.upper
+        assert first_upper(setup.problem, other, setup.controller) == other.upper
     paper = from_options(robot="ur10", duration=0.8, law="adaptive_pd")
     po = paper.options_for(ClosedLoopOptions)
-    assert first_upper(paper.arm, paper.task, po, paper.controller) == po.upper == 20.0
+    assert first_upper(paper.problem, po, paper.controller) == po.upper == 20.0

@@ -17,6 +17,10 @@ from .result_files import to_json
 
 
 def _checked(args: argparse.Namespace, cycle) -> float:
+    """The payload of a cycle-time question (``--fastest``/``--payload M``), its options
+    checked: M given, something to time, no ``--out`` (which writes a capacity's set)."""
+    if args.out is not None:
+        raise PayloadError("--out writes a cycle's capacity set; not with --fastest/--payload")
     if args.payload is None:
         raise PayloadError("--fastest and --payload M (kg) go together")
     if not args.fastest and not cycle.fastest:
@@ -55,26 +59,24 @@ def loop_times(args: argparse.Namespace, first: Setup, cycle, scenario: Scenario
     closed loop, in turn (:func:`payload.methods.cycle_loop_times.cycle_loop_fastest`), the
     law's gains from the setup's rule for the quickest carrying segment."""
     from ..config.options import ClosedLoopOptions
-    from ..methods.cycle_capacity import cycle_fastest
-    from ..methods.cycle_loop_times import cycle_loop_fastest, gains_segment
+    from ..methods.cycle_loop_times import loop_times_by_rule
 
     m = _checked(args, cycle)
     if args.method != "bisection":
         raise PayloadError(f"the closed loop's shortest cycle is a bisection on each segment's "
                            f"duration; --method {args.method} is for capacities")  # fmt: skip
-    limits = first.task.limits
-    guesses, _ = cycle_fastest(first.arm, cycle, m, motor=first.motor, limits=limits,
-                               every=args.fastest)  # fmt: skip
-    seg = gains_segment(first.arm, cycle, guesses)
     specs = {k: v for k, v in setup_specs(args).items() if k != "arm"}
-    specs["task"] = dataclasses.replace(specs["task"], q0=list(seg.q0), qf=list(seg.qf),
-                                        duration=seg.duration)  # fmt: skip
-    setup = build(scenario, arm=first.arm, **specs)
-    found = cycle_loop_fastest(
-        setup.arm, cycle, m, setup.options_for(ClosedLoopOptions),  # type: ignore[arg-type]
-        every=args.fastest, limits=limits, hold=setup.task.hold,
-        tolerance=setup.task.tolerance, guesses=guesses,
-    )  # fmt: skip
+    made = []
+
+    def rule(seg):
+        task = dataclasses.replace(specs["task"], q0=list(seg.q0), qf=list(seg.qf),
+                                   duration=seg.duration)  # fmt: skip
+        made.append(build(scenario, arm=first.arm, **{**specs, "task": task}))
+        return made[0].problem, made[0].options_for(ClosedLoopOptions)
+
+    found, seg = loop_times_by_rule(first.arm, cycle, m, rule, motor=first.motor,
+                                    limits=first.task.limits, every=args.fastest)  # fmt: skip
+    setup = made[0]
     heat = None
     if found.period is not None and setup.arm.drives.has_thermal:
         heat = _heat(found.rest, found.rest_joint, found.period)

@@ -101,8 +101,6 @@ def _main_cycle(args: argparse.Namespace, explicit: bool = False) -> int:
     setup = _setup(args, None if name is None else get_scenario(name))
     cycle = read_cycle(args.cycle, setup.arm, _collisions(args))
     if args.fastest or args.payload is not None:
-        if args.out is not None:
-            raise PayloadError("--out writes a cycle's capacity set; not with --fastest/--payload")
         return cycle_times(args, setup, cycle, method)
     out, no_motion = _cycle_out(args, setup)
     found = cycle_capacity(
@@ -145,6 +143,7 @@ def _cycle_loop(args: argparse.Namespace) -> int:
     a row per segment at the capacity."""
     from ..config.options import ClosedLoopOptions
     from ..cycles.cycle import read_cycle
+    from ..cycles.cycle_problem import CycleProblem
     from ..methods.cycle_loop import binding_segment, cycle_loop_capacity
 
     name = scenario_name(args)
@@ -152,8 +151,6 @@ def _cycle_loop(args: argparse.Namespace) -> int:
     first = _setup(args, scenario, progress=False)
     cycle = read_cycle(args.cycle, first.arm, _collisions(args))
     if args.fastest or args.payload is not None:
-        if args.out is not None:
-            raise PayloadError("--out writes a cycle's capacity set; not with --fastest/--payload")
         return loop_times(args, first, cycle, scenario)
     if cycle.fastest:
         raise PayloadError(
@@ -161,17 +158,17 @@ def _cycle_loop(args: argparse.Namespace) -> int:
             'a cycle of given durations (--payload M gives the cycle time, its "fastest" '
             "segments at their shortest)"
         )
-    probe = first.options_for(ClosedLoopOptions)
-    seg, along = binding_segment(first.arm, cycle, probe, first.task.limits)  # type: ignore[arg-type]
+    resolution = first.options_for(ClosedLoopOptions).resolution  # type: ignore[attr-defined]
+    seg, along = binding_segment(CycleProblem.along(first.problem, cycle), resolution)
     specs = {k: v for k, v in setup_specs(args).items() if k != "arm"}
     specs["task"] = dataclasses.replace(specs["task"], q0=list(seg.q0), qf=list(seg.qf),
                                         duration=seg.duration)  # fmt: skip
     setup = build(scenario, arm=first.arm, progress=first.progress, **specs)
     out, no_motion = _cycle_out(args, setup)
     found = cycle_loop_capacity(
-        setup.arm, cycle, setup.options_for(ClosedLoopOptions),  # type: ignore[arg-type]
-        method=args.method, limits=setup.task.limits, hold=setup.task.hold,
-        tolerance=setup.task.tolerance, along=along,
+        CycleProblem.along(setup.problem, cycle),
+        setup.options_for(ClosedLoopOptions),  # type: ignore[arg-type]
+        method=args.method, along=along,
     )  # fmt: skip
     code = EXIT_CODES[found.status]
     more = {"controller": setup.to_dict()["controller"], "gains_for": seg.name}
@@ -382,8 +379,8 @@ def _main_fastest(args: argparse.Namespace) -> int:
             trial = build(scenario, **{**specs, "task": task_spec})
             opts = trial.options_for(ClosedLoopOptions)
             judge = Judge(trial.arm, trial.controller, trial.task, opts.saturate,
-                          motor=opts.motor, reference=opts.reference, engine=opts.engine,
-                          sampling=opts.sampling)  # fmt: skip
+                          motor=trial.motor, reference=trial.reference, engine=opts.engine,
+                          sampling=trial.sampling)  # fmt: skip
             verdict = judge(m)
             if not verdict.feasible and duration > below.get("t", -1.0):
                 below.update(t=duration, why=verdict.reason, kind=verdict.kind)

@@ -2,10 +2,12 @@
 registry names a method's class, and a call is checked against it (an option another method
 takes, or none takes, is a :class:`~payload.exceptions.PayloadError` naming the method's).
 
-:class:`MethodOptions` holds what every method takes (the motor, progress), and the classes
-below add theirs: the searches' bracket (:class:`SearchOptions`), the closed loop's controller,
-saturation and engine (:class:`ClosedLoopOptions`), the optimal program's mesh, gap and
-solver (:class:`OptimalOptions`).
+:class:`MethodOptions` holds what every method takes (progress), and the classes below add
+theirs: the searches' bracket (:class:`SearchOptions`), the closed loop's saturation and
+engine (:class:`ClosedLoopOptions`), the optimal program's mesh, gap and solver
+(:class:`OptimalOptions`). They say how a method answers; what it answers, the arm, the task,
+the motors and the closed loop's law, is the problem
+(:class:`~payload.CapacityProblem`).
 """
 
 from __future__ import annotations
@@ -13,14 +15,12 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import TypeVar
 
-from adaptive import ControlLaw, EngineChoice, Sampling
-from robot import MotorLimits
+from adaptive import EngineChoice
 from robot.checks import number, whole
 
 from ..exceptions import PayloadError
 from ..problem import settings
 from ..problem.capacity import Solver
-from ..problem.task import ReferenceKind
 from ..progress import ProgressCallback, callback
 
 O = TypeVar("O", bound="MethodOptions")  # noqa: E741
@@ -28,16 +28,13 @@ O = TypeVar("O", bound="MethodOptions")  # noqa: E741
 
 @dataclass(frozen=True)
 class MethodOptions:
-    """Every method's: the ``motor`` capacity (default the arm's constant effort limits) and
-    ``progress`` (a function of a :class:`~payload.progress.Step`, True for a line on stderr,
-    None for nothing)."""
+    """Every method's: ``progress`` (a function of a :class:`~payload.progress.Step`, True
+    for a line on stderr, None for nothing). What is asked (the arm, the task, the motors, the
+    controller) is the :class:`~payload.CapacityProblem`, not an option."""
 
-    motor: MotorLimits | None = None
     progress: ProgressCallback | bool | None = None
 
     def __post_init__(self) -> None:
-        if self.motor is not None and not isinstance(self.motor, MotorLimits):
-            raise PayloadError(f"motor must be a robot.MotorLimits, got {self.motor!r}")
         try:
             object.__setattr__(self, "progress", callback(self.progress))
         except TypeError as exc:
@@ -98,30 +95,18 @@ class PathOptions(SearchOptions):
 
 @dataclass(frozen=True)
 class ClosedLoopOptions(SearchOptions):
-    """The closed loop's (bisection, sweep): the ``controller`` (default
-    :func:`adaptive.default_gains`' rule with the estimate projected onto [0, the cap]),
-    ``saturate`` (False: Korayem's |τ| <= U throughout), the ``engine``
-    (:class:`adaptive.EngineChoice`), the desired motion's ``reference``
-    (:class:`~payload.problem.task.ReferenceKind`; default the controller's own) and a sampled
-    controller's ``sampling`` (:class:`adaptive.Sampling`; None: continuous time)."""
+    """The closed loop's (bisection, sweep): ``saturate`` (False: Korayem's |τ| <= U
+    throughout) and the ``engine`` (:class:`adaptive.EngineChoice`). Its controller,
+    reference and sampling are the problem's (:class:`~payload.CapacityProblem`)."""
 
-    controller: ControlLaw | None = None
     saturate: bool = True
     engine: EngineChoice = EngineChoice.AUTO
-    reference: ReferenceKind | None = None
-    sampling: Sampling | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()
         if not isinstance(self.saturate, bool):
             raise PayloadError(f"saturate must be True or False, got {self.saturate!r}")
-        if self.controller is not None and not isinstance(self.controller, ControlLaw):
-            raise PayloadError(
-                f"controller must be an adaptive.ControlLaw, got {type(self.controller).__name__}"
-            )
         object.__setattr__(self, "engine", EngineChoice.of(self.engine, PayloadError))
-        if self.reference is not None:
-            object.__setattr__(self, "reference", ReferenceKind.of(self.reference))
 
 
 @dataclass(frozen=True)

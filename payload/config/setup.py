@@ -32,6 +32,7 @@ from robot.payloads import Payload, parse_shape
 from ..exceptions import PayloadError
 from ..loads.rigid import Load
 from ..problem import default_task
+from ..problem.capacity_problem import CapacityProblem
 from ..problem.task import ReferenceKind, Task
 from ..progress import ProgressCallback, callback
 from .options import MethodOptions, OptimalOptions, SearchOptions
@@ -75,12 +76,18 @@ class Setup:
     law_default: bool = False
     """The law was not given: it is the arm's default (:func:`payload.config.specs.default_law`)."""
 
+    @property
+    def problem(self) -> CapacityProblem:
+        """What every method solves: the arm, the task, the motor, the controller, the
+        reference and the sampling (:class:`~payload.CapacityProblem`)."""
+        return CapacityProblem(
+            self.arm, self.task, self.motor, self.controller, self.reference, self.sampling
+        )
+
     def options_for(self, kind: type[MethodOptions]) -> MethodOptions:
         """The options of a method whose options class is ``kind`` (the registry's)."""
         values = {f.name: getattr(self.search, f.name) for f in fields(self.search)}
-        values |= {"motor": self.motor, "controller": self.controller, "progress": self.progress}
-        values["reference"] = self.reference
-        values["sampling"] = self.sampling
+        values["progress"] = self.progress
         return kind.pick(values)
 
     @property

@@ -138,7 +138,7 @@ def _carries(setup: Setup, method: str, payload: float, peaks: dict):
         def carries(s: float) -> bool:
             verdict = feasibility(
                 arm, controller, task, payload, setup.search.saturate, motor=scaled(motor, s),
-                engine=setup.search.engine,
+                engine=setup.search.engine, reference=setup.reference, sampling=setup.sampling,
             )  # fmt: skip
             if verdict.feasible:
                 peaks[s] = _peaks(verdict.simulation.tau, verdict.simulation.v)
@@ -147,9 +147,9 @@ def _carries(setup: Setup, method: str, payload: float, peaks: dict):
         return carries
 
     def carries_by_method(s: float) -> bool:
-        options = dataclasses.replace(own_options, motor=scaled(motor, s))
+        problem = dataclasses.replace(setup.problem, motor=scaled(motor, s))
         try:
-            result = function(arm, task, options)
+            result = function(problem, own_options)
         except InfeasibleAtZero:
             return False
         ok = result.status.is_answer and (result.capacity is None or result.capacity >= payload)

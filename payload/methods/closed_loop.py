@@ -7,15 +7,16 @@ from __future__ import annotations
 
 import time
 
-from adaptive import ControlLaw, default_gains
+from adaptive import ControlLaw
 from robot import Arm, MotorLimits
 
 from ..config.options import ClosedLoopOptions
 from ..exceptions import InfeasibleAtZero, SearchError
 from ..problem.capacity import Binding, BindingKind, Capacity, Motion
+from ..problem.capacity_problem import CapacityProblem
 from ..problem.settings import RESOLUTION, UPPER
 from ..problem.status import Status
-from ..problem.task import Task
+from ..problem.task import ReferenceKind, Task
 from ..progress import ProgressCallback
 from .search import Evaluation, SearchResult, search
 from .verdict import Judge
@@ -83,7 +84,9 @@ not at 20 kg, whose saturated run is the search's costliest and on long moves ca
 the step budget before any verdict."""
 
 
-def first_upper(arm: Arm, task: Task, options: ClosedLoopOptions, controller: ControlLaw) -> float:
+def first_upper(
+    problem: CapacityProblem, options: ClosedLoopOptions, controller: ControlLaw
+) -> float:
     """The bisection's first upper bound: ``options.upper`` as given, or, where it is the
     default and the law follows the quintic (or the task's given motion), :data:`BRACKET_ABOVE`
     times the trajectory capacity of that motion plus two resolutions (doubled as any first
@@ -93,20 +96,20 @@ def first_upper(arm: Arm, task: Task, options: ClosedLoopOptions, controller: Co
         from ..config.options import TrajectoryOptions
         from .trajectory import trajectory_method  # scipy: loaded only where it is needed
 
-        return trajectory_method(arm, task, TrajectoryOptions(motor=options.motor))
+        return trajectory_method(problem, TrajectoryOptions())
 
-    return bracket_from(options, controller, along)
+    return bracket_from(options, controller, along, problem.reference)
 
 
-def bracket_from(options: ClosedLoopOptions, controller: ControlLaw, along) -> float:
+def bracket_from(
+    options: ClosedLoopOptions, controller: ControlLaw, along, reference: ReferenceKind | None
+) -> float:
     """:func:`first_upper`'s rule for any motion: ``along()`` gives the trajectory
     capacity of what the law follows (its ``status`` and ``capacity``), asked only where
     the bound is the default and the law follows the quintic (a move's, a cycle's)."""
-    from ..problem.settings import UPPER
-    from ..problem.task import ReferenceKind
     from .references import default_kind
 
-    kind = options.reference if options.reference is not None else default_kind(controller)
+    kind = reference if reference is not None else default_kind(controller)
     if options.upper != UPPER or options.guess is not None or kind != ReferenceKind.QUINTIC:
         return options.upper
     along = along()
@@ -117,34 +120,29 @@ def bracket_from(options: ClosedLoopOptions, controller: ControlLaw, along) -> f
 
 
 def closed_loop_method(
-    arm: Arm, task: Task, options: ClosedLoopOptions, *, search_method: str = "bisection"
+    problem: CapacityProblem, options: ClosedLoopOptions, *, search_method: str = "bisection"
 ) -> Capacity:
     """The registry's closed-loop method (``search_method``: bisection or sweep): the
     maximum payload of the adaptive PD loop, as a :class:`~payload.problem.capacity.Capacity`."""
     name = search_method
-    controller = options.controller
-    if controller is None:
-        period = options.sampling.period if options.sampling is not None else None
-        controller = default_gains(arm, task.q0, task.qf, period=period).controller(
-            (0.0, options.search_cap)
-        )
+    controller = problem.law(options.search_cap)
     start = time.perf_counter()
     try:
         res = max_payload(
-            arm,
+            problem.arm,
             controller,
-            task,
-            first_upper(arm, task, options, controller),
+            problem.task,
+            first_upper(problem, options, controller),
             options.resolution,
             search_method,
             options.saturate,
             options.progress,
-            motor=options.motor,
+            motor=problem.motor,
             max_upper=options.max_upper,
             guess=options.guess,
             engine=options.engine,
-            reference=options.reference,
-            sampling=options.sampling,
+            reference=problem.reference,
+            sampling=problem.sampling,
         )
     except InfeasibleAtZero as exc:
         return Capacity.infeasible(name, exc, time.perf_counter() - start)

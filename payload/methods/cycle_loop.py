@@ -32,9 +32,11 @@ from robot import Arm, MotorLimits
 
 from ..config.options import ClosedLoopOptions
 from ..cycles.cycle import Cycle, Segment
+from ..cycles.cycle_problem import CycleProblem
 from ..exceptions import InfeasibleAtZero, PayloadError
 from ..problem.capacity import Binding, BindingKind
 from ..problem.limits import first_violation
+from ..problem.settings import RESOLUTION
 from ..problem.status import Status
 from ..problem.task import HOLD, TOLERANCE, ReferenceKind
 from .cycle_capacity import CycleCapacity, cycle_capacity
@@ -237,33 +239,33 @@ def joined(runs: list[SimulationResult], cycle: Cycle) -> SimulationResult:
     )  # fmt: skip
 
 
-def loop_controller(arm: Arm, seg: Segment, options: ClosedLoopOptions) -> ControlLaw:
-    """``options.controller``, else the default law of an arm other than the paper's (a
+def loop_controller(problem: CycleProblem, seg: Segment, cap: float) -> ControlLaw:
+    """The problem's controller, else the default law of an arm other than the paper's (a
     tracking law, :func:`payload.config.specs.default_law`) with its gain rule for ``seg``'s
-    quintic (the segment that binds the cycle's trajectory capacity)."""
-    if options.controller is not None:
-        return options.controller
+    quintic (the segment that binds the cycle's trajectory capacity), its estimate projected
+    onto [0, ``cap``] kg."""
+    if problem.controller is not None:
+        return problem.controller
     from adaptive.bandwidth import tracking_gains
     from adaptive.laws import Estimate
     from adaptive.registry import law_kind
 
     from ..config.specs import default_law
 
-    period = options.sampling.period if options.sampling is not None else None
-    rule = tracking_gains(arm, quintic(seg.q0, seg.qf, seg.duration), seg.duration,
-                          period=period)  # fmt: skip
-    return law_kind(default_law(False)).rule(rule, {}, (0.0, options.search_cap), Estimate.MASS)
+    rule = tracking_gains(problem.arm, quintic(seg.q0, seg.qf, seg.duration), seg.duration,
+                          period=problem.period)  # fmt: skip
+    return law_kind(default_law(False)).rule(rule, {}, (0.0, cap), Estimate.MASS)
 
 
-def binding_segment(arm: Arm, cycle: Cycle, options: ClosedLoopOptions, limits: bool = True,
+def binding_segment(problem: CycleProblem, resolution: float = RESOLUTION,
                     along: CycleCapacity | None = None,
                     ) -> tuple[Segment, CycleCapacity]:  # fmt: skip
     """The carrying segment of the least trajectory capacity (the first carrying one where
     none has a finite one) and the cycle's trajectory capacity (``along``, where the caller
-    has it already)."""
+    has it already; else found to ``resolution`` kg)."""
     if along is None:
-        along = cycle_capacity(arm, cycle, "trajectory", motor=options.motor, limits=limits,
-                               resolution=options.resolution)  # fmt: skip
+        along = cycle_capacity(problem.arm, problem.cycle, "trajectory", motor=problem.motor,
+                               limits=problem.limits, resolution=resolution)  # fmt: skip
     carrying = [(s, c) for s, c in along.rows if s.carry]
     finite = [(c.capacity, i) for i, (s, c) in enumerate(carrying)
               if c.capacity is not None and math.isfinite(c.capacity)]  # fmt: skip
@@ -271,12 +273,11 @@ def binding_segment(arm: Arm, cycle: Cycle, options: ClosedLoopOptions, limits: 
     return seg, along
 
 
-def cycle_loop_capacity(arm: Arm, cycle: Cycle, options: ClosedLoopOptions | None = None, *,
-                        method: str = "bisection", limits: bool = True, hold: float = HOLD,
-                        tolerance: float = TOLERANCE,
+def cycle_loop_capacity(problem: CycleProblem, options: ClosedLoopOptions | None = None, *,
+                        method: str = "bisection",
                         along: CycleCapacity | None = None) -> CycleCapacity:  # fmt: skip
-    """The closed loop's capacity along the whole ``cycle`` (the module), by the search
-    ``method`` (bisection or sweep). The first upper bound of a tracking law's bisection is
+    """The closed loop's capacity along the whole cycle of ``problem`` (the module), by the
+    search ``method`` (bisection or sweep). The first upper bound of a tracking law's bisection is
     :data:`~payload.methods.closed_loop.BRACKET_ABOVE` times the cycle's trajectory capacity
     (where ``options.upper`` is the default), as on a single move; ``along``: that
     trajectory capacity, where the caller has it (:func:`binding_segment`'s)."""
@@ -286,17 +287,16 @@ def cycle_loop_capacity(arm: Arm, cycle: Cycle, options: ClosedLoopOptions | Non
         raise PayloadError(
             f"the closed loop's search is {' or '.join(LOOP_METHODS)}, got {method!r}"
         )
-    options = options if options is not None else ClosedLoopOptions(motor=arm.motor_limits())
-    motor = options.motor if options.motor is not None else arm.motor_limits()
-    options = dataclasses.replace(options, motor=motor)
+    options = options if options is not None else ClosedLoopOptions()
+    arm, cycle = problem.arm, problem.cycle
     start = time.perf_counter()
-    seg, along = binding_segment(arm, cycle, options, limits, along)
-    controller = loop_controller(arm, seg, options)
-    judge = CycleJudge(arm, controller, cycle, options.saturate, motor=motor,
-                       reference=options.reference, limits=limits, hold=hold,
-                       tolerance=tolerance, engine=options.engine,
-                       sampling=options.sampling)  # fmt: skip
-    upper = bracket_from(options, controller, lambda: along)
+    seg, along = binding_segment(problem, options.resolution, along)
+    controller = loop_controller(problem, seg, options.search_cap)
+    judge = CycleJudge(arm, controller, cycle, options.saturate, motor=problem.motors,
+                       reference=problem.reference, limits=problem.limits, hold=problem.hold,
+                       tolerance=problem.tolerance, engine=options.engine,
+                       sampling=problem.sampling)  # fmt: skip
+    upper = bracket_from(options, controller, lambda: along, problem.reference)
     try:
         res = search(judge, upper, options.resolution, method, options.progress,
                      max_upper=options.max_upper, guess=options.guess)  # fmt: skip

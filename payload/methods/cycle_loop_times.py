@@ -7,7 +7,7 @@ cycle). A segment's shortest duration is the search on T of the move's ``--faste
 shortest by doubling and halving, bisected to 1e-3 relative) on the segment's verdict:
 the payload frame within the tolerance of its end over its dwell, no joint limit broken,
 within the motors. The segments not timed keep the file's durations and must pass as they
-are. One law for the whole cycle: ``options.controller``, else the setup's rule for the
+are. One law for the whole cycle: the problem's controller, else the setup's rule for the
 quickest carrying segment at its trajectory shortest (the most demanding one).
 
 With the drives' continuous torques the segments are timed within the peak torques; the
@@ -19,18 +19,19 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from adaptive.registry import kind_of
 from adaptive.simulate import SimulationResult
-from robot import Arm
+from robot import Arm, MotorLimits
 
 from ..config.options import ClosedLoopOptions
 from ..cycles.cycle import Cycle, Segment, retimed
+from ..cycles.cycle_problem import CycleProblem
 from ..problem.capacity import Binding, BindingKind
-from ..problem.task import HOLD, TOLERANCE
 from .cycle_capacity import cycle_fastest, peak_only
 from .cycle_loop import CycleJudge, _Fail, joined, loop_controller
 from .fastest import Fastest, Outcome, search_duration
@@ -71,29 +72,29 @@ def gains_segment(arm: Arm, cycle: Cycle, guesses: list) -> Segment:
     return retimed(cycle.segments[i], duration)
 
 
-def cycle_loop_fastest(arm: Arm, cycle: Cycle, payload: float,
+def cycle_loop_fastest(problem: CycleProblem, payload: float,
                        options: ClosedLoopOptions | None = None, *, every: bool = True,
-                       limits: bool = True, hold: float = HOLD, tolerance: float = TOLERANCE,
                        guesses: list | None = None) -> LoopTimes:  # fmt: skip
-    """Each segment's shortest duration in the closed loop carrying ``payload`` kg where it
-    carries (``every`` False: only the ``"fastest"`` ones; the others at the file's), and
-    the cycle time (the module). ``guesses``: the trajectory method's rows
-    (:func:`cycle_fastest`), where the caller has them."""
-    options = options if options is not None else ClosedLoopOptions(motor=arm.motor_limits())
-    motor = options.motor if options.motor is not None else arm.motor_limits()
+    """Each segment's shortest duration in the closed loop along ``problem``'s cycle
+    carrying ``payload`` kg where it carries (``every`` False: only the ``"fastest"`` ones;
+    the others at the file's), and the cycle time (the module). ``guesses``: the trajectory
+    method's rows (:func:`cycle_fastest`), where the caller has them."""
+    options = options if options is not None else ClosedLoopOptions()
+    arm, cycle, motor = problem.arm, problem.cycle, problem.motors
     m = float(payload)
     if guesses is None:
-        guesses, _ = cycle_fastest(arm, cycle, m, motor=motor, limits=limits, every=every)
+        guesses, _ = cycle_fastest(arm, cycle, m, motor=motor, limits=problem.limits,
+                                   every=every)  # fmt: skip
     timed = [every or s.fastest for s in cycle.segments]
     first = Cycle(cycle.waypoints, tuple(
         retimed(s, f.duration) if t and f.duration is not None else retimed(s, s.duration)
         for s, f, t in zip(cycle.segments, [f for _, f in guesses], timed, strict=True)
     ), cycle.source)  # fmt: skip
-    controller = loop_controller(arm, gains_segment(arm, first, guesses), options)
+    controller = loop_controller(problem, gains_segment(arm, first, guesses), options.search_cap)
     judge = CycleJudge(peak_only(arm) if arm.drives.has_thermal else arm, controller, first,
-                       options.saturate, motor=motor, reference=options.reference,
-                       limits=limits, hold=hold, tolerance=tolerance, engine=options.engine,
-                       sampling=options.sampling)  # fmt: skip
+                       options.saturate, motor=motor, reference=problem.reference,
+                       limits=problem.limits, hold=problem.hold, tolerance=problem.tolerance,
+                       engine=options.engine, sampling=problem.sampling)  # fmt: skip
     kind = kind_of(controller)
     law = kind.flag if kind is not None else type(controller).__name__
     rows: list[tuple[Segment, Fastest]] = []
@@ -121,6 +122,23 @@ def cycle_loop_fastest(arm: Arm, cycle: Cycle, payload: float,
     whole = joined(runs, final)
     rest, joint = _cooling(arm, final, runs, m)
     return LoopTimes(tuple(rows), final.period, whole, rest, joint)
+
+
+def loop_times_by_rule(arm: Arm, cycle: Cycle, payload: float, rule: Callable, *,
+                       motor: MotorLimits | None = None, limits: bool = True,
+                       every: bool = True) -> tuple[LoopTimes, Segment]:  # fmt: skip
+    """:func:`cycle_loop_fastest` with the law a setup's rule makes for the quickest carrying
+    segment (:func:`gains_segment` of the trajectory method's shortest durations):
+    ``rule(segment) -> (problem, options)``, the :class:`~payload.CapacityProblem`
+    of that segment's task (its law, reference, sampling and criterion are the cycle's) and
+    the closed loop's options; the times and that segment (the CLI's and the cycle-time
+    map's)."""
+    guesses, _ = cycle_fastest(arm, cycle, payload, motor=motor, limits=limits, every=every)
+    seg = gains_segment(arm, cycle, guesses)
+    problem, options = rule(seg)
+    found = cycle_loop_fastest(CycleProblem.along(problem, cycle), payload, options,
+                               every=every, guesses=guesses)  # fmt: skip
+    return found, seg
 
 
 def _unheld(judge: CycleJudge, seg: Segment, m: float) -> Binding | None:

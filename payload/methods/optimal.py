@@ -47,6 +47,7 @@ from ..blas import on_one_thread
 from ..config.options import OptimalOptions
 from ..exceptions import InfeasibleAtZero, SearchError
 from ..problem.capacity import SOLVERS, Binding, BindingKind, Capacity, Motion
+from ..problem.capacity_problem import CapacityProblem
 from ..problem.limits import excess as limit_excess
 from ..problem.limits import first_violation
 from ..problem.settings import MAX_PAYLOAD, OPTIMAL_GAP, OPTIMAL_UPPER
@@ -882,7 +883,7 @@ _HEAT_ACTIVE = 1e-5
 """An answer's heat binds when its largest RMS over continuous torque is within this of 1."""
 
 
-def _at_least_a_motion(arm, task, options, oc, start) -> Capacity:
+def _at_least_a_motion(problem: CapacityProblem, oc, start) -> Capacity:
     """The optimal program with the motors' heat did not converge: any rest-to-rest motion
     in T is one it admits, so a motion's exact capacity within the peak and the heat (the
     trajectory method's, at its samples) is a lower bound of the optimum. ``AT_LEAST`` the
@@ -891,12 +892,13 @@ def _at_least_a_motion(arm, task, options, oc, start) -> Capacity:
     from ..config.options import TrajectoryOptions
     from .trajectory import _thermal, trajectory_capacity, trajectory_method
 
+    arm, task = problem.arm, problem.task
     failed = "; ".join(oc.reasons) or oc.message
-    best = trajectory_method(arm, task, TrajectoryOptions(motor=options.motor))
+    best = trajectory_method(problem, TrajectoryOptions())
     best = best if best.status == Status.FOUND and best.capacity is not None else None
     label = "the quintic's"
     try:
-        last = trajectory_capacity(arm, oc.t, oc.q, oc.v, oc.a, options.motor,
+        last = trajectory_capacity(arm, oc.t, oc.q, oc.v, oc.a, problem.motor,
                                    limits=task.limits)  # fmt: skip
         last, hot = _thermal(arm, task, last)
     except InfeasibleAtZero:
@@ -921,9 +923,10 @@ def _at_least_a_motion(arm, task, options, oc, start) -> Capacity:
     return Capacity("optimal", Status.AT_LEAST, best.capacity, binding, best.motion, wall, 1, oc)
 
 
-def optimal_method(arm: Arm, task: Task, options: OptimalOptions) -> Capacity:
+def optimal_method(problem: CapacityProblem, options: OptimalOptions) -> Capacity:
     """The registry's optimal method: the largest payload any admissible torque history
     moves from rest to rest in T."""
+    arm, task = problem.arm, problem.task
     if task.motion is not None:
         from ..exceptions import TaskError
 
@@ -934,7 +937,7 @@ def optimal_method(arm: Arm, task: Task, options: OptimalOptions) -> Capacity:
     start = time.perf_counter()
     try:
         oc = optimal_capacity(
-            arm, task, options.knots, converge=options.optimal_gap, motor=options.motor,
+            arm, task, options.knots, converge=options.optimal_gap, motor=problem.motor,
             upper=max(options.search_cap, OPTIMAL_UPPER), solver=options.solver,
             progress=options.progress,
             # with the heat a failed mesh is not solved again finer (the 80 knots took minutes
@@ -944,8 +947,8 @@ def optimal_method(arm: Arm, task: Task, options: OptimalOptions) -> Capacity:
     except InfeasibleAtZero as exc:
         return Capacity.infeasible("optimal", exc, time.perf_counter() - start)
     if oc.capacity is None and arm.drives.has_thermal:
-        return _at_least_a_motion(arm, task, options, oc, start)
-    motor = options.motor if options.motor is not None else arm.motor_limits()
+        return _at_least_a_motion(problem, oc, start)
+    motor = problem.motors
     holding = oc.holding
     at_holding = holding is not None and oc.capacity is not None
     heat = (hottest_at(arm, oc.t, oc.q, oc.tau, oc.payload, task.dwell)

@@ -32,6 +32,7 @@ from ..config.options import PathOptions
 from ..exceptions import InfeasibleAtZero, SearchError
 from ..problem import settings
 from ..problem.capacity import Binding, BindingKind, Capacity, Motion
+from ..problem.capacity_problem import CapacityProblem
 from ..problem.limits import first_violation
 from ..problem.status import Status
 from ..problem.task import Task
@@ -279,12 +280,12 @@ def _answer(
     )  # fmt: skip
 
 
-def path_method(arm: Arm, task: Task, options: PathOptions) -> Capacity:
+def path_method(problem: CapacityProblem, options: PathOptions) -> Capacity:
     """The registry's path method: the straight line's time-optimal capacity (toppra)."""
     start = time.perf_counter()
     try:
         pc = path_capacity(
-            arm, task, motor=options.motor, upper=options.upper,
+            problem.arm, problem.task, motor=problem.motor, upper=options.upper,
             resolution=options.resolution, max_upper=options.max_upper,
             progress=options.progress,
         )  # fmt: skip

@@ -1,7 +1,9 @@
 """The capacity methods by name: the CLI, the maps and the notebooks look them up here.
 
-Each entry is a function ``(arm, task, options) -> Capacity`` (:mod:`payload.problem.capacity`) with
-its description and its column in ``max-payload --all``. Adding a method is a module with such
+Each entry is a function ``(problem, options) -> Capacity``: the
+:class:`~payload.CapacityProblem` (what is asked) and the method's own options
+(how it answers), its answer a :class:`~payload.problem.capacity.Capacity`; with its
+description and its column in ``max-payload --all``. Adding a method is a module with such
 a function and one entry below: the CLI (``--method``, ``--help``, ``--all``), notebook 3 and
 ``docs/make_figures.py`` read them from here.
 """
@@ -26,9 +28,10 @@ from ..config.options import (
 from ..config.setup import Setup
 from ..exceptions import PayloadError
 from ..problem.capacity import Capacity
+from ..problem.capacity_problem import CapacityProblem, problem_of
 from ..problem.task import Task
 
-MethodFunction = Callable[[Arm, Task, MethodOptions], Capacity]
+MethodFunction = Callable[[CapacityProblem, MethodOptions], Capacity]
 
 
 @dataclass(frozen=True)
@@ -112,21 +115,33 @@ def _entry(name: str) -> Entry:
         raise PayloadError(f"no capacity method {name!r}; methods: {', '.join(METHODS)}") from None
 
 
-def capacity(arm: Arm, task: Task, method: str = "bisection", **options: object) -> Capacity:
-    """The capacity of ``task`` for ``arm`` by the registered ``method``; keyword arguments
-    are the method's options (its class in :mod:`payload.config.options`), checked there. An option
+def solve(problem: CapacityProblem, method: str = "bisection", **options: object) -> Capacity:
+    """The capacity of ``problem`` by the registered ``method``; keyword arguments are the
+    method's options (its class in :mod:`payload.config.options`), checked there. An option
     that only other methods take is left out, so that one set serves a loop over the methods;
     one that no method takes is a :class:`PayloadError` naming the method's."""
     entry = _entry(method)
-    function = entry.function
-    Task.require(task).check(arm)
+    if not isinstance(problem, CapacityProblem):
+        raise PayloadError(
+            f"problem must be a payload.CapacityProblem, got {type(problem).__name__}"
+        )
     own = {f.name for f in fields(entry.options)}
     others = {f.name for e in METHODS.values() for f in fields(e.options)} - own
     kept = {k: v for k, v in options.items() if k not in others}
-    return function(arm, task, entry.options.of(**kept))
+    return entry.function(problem, entry.options.of(**kept))
+
+
+def capacity(arm: Arm, task: Task, method: str = "bisection", **options: object) -> Capacity:
+    """The capacity of ``task`` for ``arm`` by ``method``: :func:`solve` of their problem,
+    whose other fields (``motor``, ``controller``, ``reference``, ``sampling``:
+    :class:`~payload.CapacityProblem`) are taken from the keywords, the rest
+    being the method's options."""
+    _entry(method)
+    problem, rest = problem_of(arm, Task.require(task), options)
+    return solve(problem, method, **rest)
 
 
 def run(setup: Setup, method: str) -> Capacity:
     """The capacity of a :class:`~payload.config.setup.Setup` by ``method``."""
     entry = _entry(method)
-    return entry.function(setup.arm, setup.task, setup.options_for(entry.options))
+    return entry.function(setup.problem, setup.options_for(entry.options))

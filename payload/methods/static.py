@@ -12,21 +12,19 @@ from __future__ import annotations
 
 import time
 
-from robot import Arm
-
 from ..config.options import TrajectoryOptions
 from ..exceptions import InfeasibleAtZero
 from ..problem.capacity import Binding, BindingKind, Capacity, Motion
+from ..problem.capacity_problem import CapacityProblem
 from ..problem.status import Status
-from ..problem.task import Task
 from .holding import at_rest
 
 
-def static_method(arm: Arm, task: Task, options: TrajectoryOptions) -> Capacity:
+def static_method(problem: CapacityProblem, options: TrajectoryOptions) -> Capacity:
     """The registry's static method (see the module)."""
     start = time.perf_counter()
     try:
-        found = at_rest(arm, task, options.motor)  # q0, qf within their ranges: task.check
+        found = at_rest(problem.arm, problem.task, problem.motor)  # q0, qf checked: in range
     except InfeasibleAtZero as exc:
         return Capacity.infeasible("static", exc, time.perf_counter() - start)
     unbounded = found.status == Status.UNBOUNDED

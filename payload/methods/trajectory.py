@@ -22,6 +22,7 @@ from robot.checks import number
 from ..config.options import TrajectoryOptions
 from ..exceptions import InfeasibleAtZero, TaskError
 from ..problem.capacity import Binding, BindingKind, Capacity, Motion
+from ..problem.capacity_problem import CapacityProblem
 from ..problem.limits import first_violation
 from ..problem.status import Status
 from ..problem.task import Task
@@ -216,15 +217,16 @@ def quintic_capacity(
     return TrajectoryCapacity(best, result.lower, best_t, best_j, t, q, v, result.kappa, result.phi)
 
 
-def trajectory_method(arm: Arm, task: Task, options: TrajectoryOptions) -> Capacity:
+def trajectory_method(problem: CapacityProblem, options: TrajectoryOptions) -> Capacity:
     """The registry's trajectory method: the exact capacity along the task's quintic."""
     start = time.perf_counter()
+    arm, task, motor = problem.arm, problem.task, problem.motor
     given = task.motion
     try:
         if given is None:
-            tc = quintic_capacity(arm, task, motor=options.motor)
+            tc = quintic_capacity(arm, task, motor=motor)
         else:  # a user's own motion: exact at its samples
-            tc = trajectory_capacity(arm, given.t, given.q, given.v, given.a, options.motor,
+            tc = trajectory_capacity(arm, given.t, given.q, given.v, given.a, motor,
                                      limits=task.limits)  # fmt: skip
     except InfeasibleAtZero as exc:
         return Capacity.infeasible("trajectory", exc, time.perf_counter() - start)

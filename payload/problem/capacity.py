@@ -1,7 +1,8 @@
 """One shape for every capacity method: what it is called with, and what it answers.
 
-A method is a function ``method(arm, task, options) -> Capacity`` (its options are its own
-dataclass of :mod:`payload.config.options`), registered by name in :mod:`payload.methods.registry`.
+A method is a function ``method(problem, options) -> Capacity`` (the
+:class:`~payload.CapacityProblem`, and its options, its own dataclass of
+:mod:`payload.config.options`), registered by name in :mod:`payload.methods.registry`.
 Its answer, :class:`Capacity`, is the same for all: the capacity in kg (None when there is
 none), its :class:`~payload.problem.status.Status`, what binds (joint, time, reason), the motion
 behind it, the wall time, and the method's own detailed result.

@@ -96,18 +96,16 @@ def _closed_loop(setup, cycle, m: float, definition: MapDefinition):
     """The closed loop's rows and cycle time (:mod:`payload.methods.cycle_loop_times`), its
     law's gains the map's setup rule for the quickest carrying segment (as the CLI's)."""
     from ...config.options import ClosedLoopOptions
-    from ...methods.cycle_capacity import cycle_fastest
-    from ...methods.cycle_loop_times import cycle_loop_fastest, gains_segment
+    from ...methods.cycle_loop_times import loop_times_by_rule
     from ..cells import setup_for
 
-    limits = setup.task.limits
-    guesses, _ = cycle_fastest(setup.arm, cycle, m, motor=setup.motor, limits=limits)
-    seg = gains_segment(setup.arm, cycle, guesses)
-    rule = setup_for(definition, setup.arm, q0=list(seg.q0), qf=list(seg.qf),
-                     duration=seg.duration)  # fmt: skip
-    found = cycle_loop_fastest(rule.arm, cycle, m, rule.options_for(ClosedLoopOptions),
-                               limits=limits, hold=rule.task.hold, tolerance=rule.task.tolerance,
-                               guesses=guesses)  # type: ignore[arg-type]  # fmt: skip
+    def rule(seg):
+        made = setup_for(definition, setup.arm, q0=list(seg.q0), qf=list(seg.qf),
+                         duration=seg.duration)  # fmt: skip
+        return made.problem, made.options_for(ClosedLoopOptions)
+
+    found, _ = loop_times_by_rule(setup.arm, cycle, m, rule, motor=setup.motor,
+                                  limits=setup.task.limits)  # fmt: skip
     return list(found.rows), found.period
 
 
