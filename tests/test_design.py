@@ -159,6 +159,31 @@ def test_every_method_solves_one_problem():
         solve(setup, "trajectory")
 
 
+def test_the_search_spec_is_the_methods_options_field_for_field():
+    """One source of fields: the spec a user fills (``SearchSpec``) has exactly the methods'
+    options (every options class's fields but ``progress``), each of the options' type, and
+    a setup hands each method its own (a bad value refused once, by the options)."""
+    import typing
+
+    from payload.config import options as options_module
+
+    theirs = {}
+    for entry in METHODS.values():
+        theirs |= typing.get_type_hints(entry.options, vars(options_module))
+    theirs.pop("progress")
+    mine = typing.get_type_hints(SearchSpec, vars(options_module))
+    assert set(mine) == set(theirs)
+    for name, kind in theirs.items():
+        assert mine[name] in (kind, kind | None), name
+    setup = from_options(get_scenario("fig5"), knots=30, optimal_gap=0.01, upper=40.0)
+    got = setup.options_for(OptimalOptions)
+    assert (got.knots, got.optimal_gap, got.upper) == (30, 0.01, 40.0)
+    with pytest.raises(PayloadError, match="knots must be"):
+        from_options(get_scenario("fig5"), knots=2)
+    with pytest.raises(PayloadError, match="saturate must be True or False"):
+        from_options(get_scenario("fig5"), saturate="yes")
+
+
 def test_progress_is_a_callback():
     steps = []
     sc = get_scenario("fig5")

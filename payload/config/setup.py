@@ -35,7 +35,7 @@ from ..problem import default_task
 from ..problem.capacity_problem import CapacityProblem
 from ..problem.task import ReferenceKind, Task
 from ..progress import ProgressCallback, callback
-from .options import MethodOptions, OptimalOptions, SearchOptions
+from .options import ClosedLoopOptions, MethodOptions, OptimalOptions, SearchOptions
 from .scenarios import Scenario, get_scenario
 from .specs import (
     ArmSpec,
@@ -553,8 +553,13 @@ def _search(scenario: Scenario | None, spec: SearchSpec) -> SearchSpec:
     upper = _or(spec.upper, scenario.upper if scenario else SearchOptions.upper)
     resolution = _or(spec.resolution, scenario.resolution if scenario else SearchOptions.resolution)
     gap = _or(spec.optimal_gap, OptimalOptions.optimal_gap)
-    OptimalOptions(upper=upper, max_upper=spec.max_upper, resolution=resolution, optimal_gap=gap)
-    return dataclasses.replace(spec, upper=upper, resolution=resolution, optimal_gap=gap)
+    knots = _or(spec.knots, OptimalOptions.knots)
+    filled = dataclasses.replace(spec, upper=upper, resolution=resolution, optimal_gap=gap,
+                                 knots=knots)  # fmt: skip
+    values = {f.name: getattr(filled, f.name) for f in fields(filled)}
+    for kind in (ClosedLoopOptions, OptimalOptions):  # every option checked, once, here
+        kind.pick(values)
+    return filled
 
 
 def _sampling(spec: GainSpec) -> Sampling | None:

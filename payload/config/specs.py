@@ -237,7 +237,10 @@ class SearchSpec:
     ``resolution`` (kg); ``saturate`` the torque (else Korayem's |τ| <= U throughout); the
     optimal program's ``solver`` (:class:`~payload.problem.capacity.Solver`) and ``optimal_gap``;
     the closed loop's ``engine`` (:class:`~adaptive.EngineChoice`); a bisection's ``guess`` (kg,
-    which sets its first upper bound: a map's neighbouring answers)."""
+    which sets its first upper bound: a map's neighbouring answers); the optimal program's
+    first mesh of ``knots``. These are the methods' options (:mod:`payload.config.options`),
+    field for field (a test holds the two to each other); :func:`~payload.config.setup.build`
+    checks them there, once."""
 
     upper: float | None = None
     max_upper: float | None = None
@@ -247,6 +250,7 @@ class SearchSpec:
     optimal_gap: float | None = None
     engine: EngineChoice = EngineChoice.AUTO
     guess: float | None = None
+    knots: int | None = None
 
     def __post_init__(self) -> None:
         _enum(self, "solver", Solver)
