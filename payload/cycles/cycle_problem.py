@@ -11,13 +11,13 @@ from adaptive import ControlLaw, Sampling
 from robot import Arm, MotorLimits
 
 from ..exceptions import PayloadError
-from ..problem.capacity_problem import CapacityProblem, check_loop
+from ..problem.capacity_problem import CapacityProblem, LoopFields, check_loop
 from ..problem.task import HOLD, TOLERANCE, ReferenceKind
 from .cycle import Cycle
 
 
 @dataclass(frozen=True, eq=False)
-class CycleProblem:
+class CycleProblem(LoopFields):
     """The ``arm`` along the ``cycle`` within the ``motor`` capacity (None: the arm's
     constant effort limits), under the ``controller`` (None: the arm's default law with its
     gain rule for the segment that binds, :func:`~payload.methods.cycle_loop.loop_controller`)
@@ -52,13 +52,3 @@ class CycleProblem:
         task = problem.task
         return cls(problem.arm, cycle, problem.motor, problem.controller, problem.reference,
                    problem.sampling, task.limits, task.hold, task.tolerance)  # fmt: skip
-
-    @property
-    def motors(self) -> MotorLimits:
-        """The motor capacity that binds: :attr:`motor`, else the arm's effort limits."""
-        return self.motor if self.motor is not None else self.arm.motor_limits()
-
-    @property
-    def period(self) -> float | None:
-        """s: the sampled controller's period, None in continuous time."""
-        return self.sampling.period if self.sampling is not None else None

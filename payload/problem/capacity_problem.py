@@ -26,8 +26,27 @@ FIELDS = ("motor", "controller", "reference", "sampling")
 :func:`~payload.methods.registry.capacity` takes for the problem, not for the method)."""
 
 
+class LoopFields:
+    """What a problem's motor and sampling give (:class:`CapacityProblem`'s and
+    :class:`~payload.CycleProblem`'s)."""
+
+    arm: Arm
+    motor: MotorLimits | None
+    sampling: Sampling | None
+
+    @property
+    def motors(self) -> MotorLimits:
+        """The motor capacity that binds: ``motor``, else the arm's effort limits."""
+        return self.motor if self.motor is not None else self.arm.motor_limits()
+
+    @property
+    def period(self) -> float | None:
+        """s: the sampled controller's period, None in continuous time."""
+        return self.sampling.period if self.sampling is not None else None
+
+
 @dataclass(frozen=True, eq=False)
-class CapacityProblem:
+class CapacityProblem(LoopFields):
     """The ``arm`` carrying its payload along the ``task``, within the ``motor`` capacity
     (None: the arm's constant effort limits), under the closed loop's ``controller`` (None:
     the paper's adaptive PD with :func:`adaptive.default_gains`' rule at the task, the
@@ -47,16 +66,6 @@ class CapacityProblem:
     def __post_init__(self) -> None:
         Task.require(self.task).check(self.arm)
         check_loop(self)
-
-    @property
-    def motors(self) -> MotorLimits:
-        """The motor capacity that binds: :attr:`motor`, else the arm's effort limits."""
-        return self.motor if self.motor is not None else self.arm.motor_limits()
-
-    @property
-    def period(self) -> float | None:
-        """s: the sampled controller's period, None in continuous time."""
-        return self.sampling.period if self.sampling is not None else None
 
     def law(self, cap: float) -> ControlLaw:
         """The closed loop's law: :attr:`controller`, else the default gains' rule at the
