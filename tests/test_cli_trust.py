@@ -145,6 +145,49 @@ def test_the_guard_tells_the_interpreters_start_up_from_the_toolkit():
     assert not _toolkit_frame(site) and _toolkit_frame(ours)
 
 
+SWALLOWER = """
+import sys, time
+print("ready", flush=True)
+try:  # as a C extension's initialisation can: the interrupt cleared, silently
+    time.sleep(5)
+except BaseException:
+    pass
+time.sleep(5)
+"""
+ENTRY = """
+import signal, sys
+sys.path.insert(0, sys.argv[1])
+from payload.cli import entry
+signal.signal(signal.SIGINT, entry._interrupt)
+try:
+    import swallower
+    print("not interrupted")
+except KeyboardInterrupt:
+    print("interrupted")
+"""
+
+
+def test_an_interrupt_an_import_swallows_is_raised_again(tmp_path):
+    """The entry point's handler, when an interrupt lands in an import that clears it (the
+    one flaky CI failure: exit 0 after a Ctrl-C at 0.4 s, the sweep run to its end): it is
+    raised again 0.1 s later and ends the import; without that the import's next 5 s run."""
+    (tmp_path / "swallower.py").write_text(SWALLOWER)
+    p = subprocess.Popen([sys.executable, "-c", ENTRY, str(tmp_path)], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, preexec_fn=interruptible)  # fmt: skip
+    assert p.stdout.readline().strip() == "ready"
+    start = time.monotonic()
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=30)
+    assert out.strip() == "interrupted", err
+    assert time.monotonic() - start < 4.0  # not the import's remaining 5 s
+    # and a run that ends after its handler ran (the interrupt swallowed anywhere) is
+    # answered as an interrupt, not with the run's own exit code
+    late = ("from payload.cli import entry\nentry._INTERRUPTS.append(2)\n"
+            "raise SystemExit(entry.main(['--version']))")  # fmt: skip
+    r = subprocess.run([sys.executable, "-c", late], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 130 and r.stderr == "max-payload: interrupted\n"
+
+
 @pytest.mark.parametrize("delay", [0.05, 0.2, 0.4, 0.8, 1.5])
 def test_ctrl_c_at_any_moment_is_one_line_and_130(delay):
     """SIGINT while the interpreter loads Pinocchio, and during the search. Under load an

@@ -15,21 +15,60 @@ EXIT_INTERRUPTED = 130
 _INTERRUPTS: list[int] = []
 
 
+AGAIN_AFTER = 0.1
+"""s: an interrupt that landed in an import is raised again after this, should the import
+have swallowed it."""
+
+
 def _interrupt(signum: int, frame: object) -> None:
     """Python's own SIGINT handler, remembering that it ran: an interrupt that lands while a
-    C extension imports (NumPy's ``PyCapsule_Import``) can come out as an ImportError."""
+    C extension imports (NumPy's ``PyCapsule_Import``) can come out as an ImportError, and
+    one that an extension's initialisation clears (a C-level ``PyErr_Clear`` after a failed
+    optional import) would vanish: one that lands in an import is raised again shortly
+    (:func:`_raise_again`), where nothing is being cleaned up yet."""
     _INTERRUPTS.append(signum)
+    if len(_INTERRUPTS) == 1 and _in_import(frame):
+        _raise_again()
     raise KeyboardInterrupt
 
 
+def _in_import(frame: object) -> bool:
+    """Whether ``frame`` runs within an import (an ``importlib`` bootstrap frame below it)."""
+    while frame is not None:
+        if frame.f_code.co_filename.startswith("<frozen importlib"):  # type: ignore[attr-defined]
+            return True
+        frame = frame.f_back  # type: ignore[attr-defined]
+    return False
+
+
+def _raise_again() -> None:
+    """SIGINT to the main thread once more after :data:`AGAIN_AFTER` s (a real signal, so
+    that it wakes a sleep or a system call as the first did), unless the first one has been
+    answered by then (the answer ignores SIGINT)."""
+    import threading
+
+    main = threading.main_thread().ident
+
+    def again() -> None:
+        if signal.getsignal(signal.SIGINT) is _interrupt and main is not None:
+            signal.pthread_kill(main, signal.SIGINT)
+
+    timer = threading.Timer(AGAIN_AFTER, again)
+    timer.daemon = True
+    timer.start()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run :func:`payload.cli.main`; an interrupt prints one line and exits with 130."""
+    """Run :func:`payload.cli.main`; an interrupt prints one line and exits with 130 (also
+    where the interrupt's exception was swallowed on its way: the run's own exit code is not
+    the answer to a Ctrl-C)."""
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, _interrupt)
     try:
         from . import main as run
 
-        return run(argv)
+        code = run(argv)
+        return _interrupted("") if _INTERRUPTS else code
     except ImportError:
         if not _INTERRUPTS:
             raise
