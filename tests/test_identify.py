@@ -360,6 +360,49 @@ def test_the_sigma_counts_the_models_own_error(arms, motions):
         identify(arm, log, model_error=-0.1)
 
 
+@pytest.mark.slow
+def test_the_sigma_counts_the_model_error_the_residual_shows(arms, motions):
+    """Links ±10 % off (a poor URDF: 5.8 % RMS), 1 % torque noise, which hides the error's
+    own part of the residual well enough that the fit says identified: the residual's excess
+    over the noise floor shows the share (between a third and twice the links' RMS share),
+    σ counts it, and every seed's mass is within 2 σ, where the 2 % prior's σ leaves one
+    beyond 3 σ (a seed whose error the fit absorbs shows none: its mass is close anyway).
+    On the arm's own model the residual shows nothing above the floor: the prior stands."""
+    arm, motion = arms["ur5"], motions["ur5"]
+    t = motion.times(RATE)
+    q, v, a = motion.sample(t)
+    worst, worst_prior, shown = 0.0, 0.0, 0
+    for seed in range(3):
+        for share in (0.1, 0.0):
+            true = _scaled(arm, seed, share)
+            frame = true.frames[arm.payload_frame_id]
+            true.appendBodyToJoint(frame.parentJoint, pin.Inertia(MASS, COM, INERTIA),
+                                   frame.placement)  # fmt: skip
+            data = true.createData()
+            tau = np.array([pin.rnea(true, data, *x) for x in zip(q, v, a, strict=True)])
+            noise = np.random.default_rng(seed).normal(size=tau.shape) * 0.01 * arm.effort_limit
+            log = log_from_arrays(arm, t, q, tau + noise, v, a)
+            found, bare = identify(arm, log), identify(arm, log, model_error=0.0)
+            counted, seen = found.model_share
+            assert found.identified and bare.model_share is None
+            if share == 0.0:  # the arm's own model: the prior stands
+                assert seen == 0.0 and counted == 0.02
+                assert any("a stated prior" in n for n in found.notes)
+                continue
+            if seen > 0.02:
+                shown += 1
+                assert 0.1 / np.sqrt(3) / 3 < seen < 2 * 0.1 / np.sqrt(3) and counted == seen
+                assert any(f"shows {100 * seen:.2g} %, more than" in n for n in found.notes)
+            err = abs(found.mass - MASS)
+            worst = max(worst, err / found.std["mass"])
+            # σ at the prior: the noise's part and the model's scaled by (prior / counted)²
+            noise_var = bare.std["mass"] ** 2
+            model_var = (0.02 / counted) ** 2 * (found.std["mass"] ** 2 - noise_var)
+            prior = np.sqrt(noise_var + model_var)
+            worst_prior = max(worst_prior, err / prior)
+    assert shown >= 2 and worst <= 2.0 and worst_prior > 3.0, (shown, worst, worst_prior)
+
+
 def _two_motion_logs(arm, true, seconds, seed, friction=None, noise=0.002):
     """A loaded log along one excitation and an empty one along another, made with the
     model ``true`` (the robot its URDF is not), friction and torque noise added."""

@@ -93,6 +93,11 @@ class Identification:
     """The condition number of the weighted regressor's own columns (not scaled to unit
     norm): how far apart the parameters' units and excitation are; :attr:`condition` is
     the scaled one's, which judges the motion."""
+    model_share: tuple[float, float] | None = None
+    """(the share σ counts, the share the residual shows): each link's mass and inertia off
+    by the first, one σ, the larger of ``model_error`` and the second (the residual's
+    excess over the noise floor); None where σ counts the noise alone (a tare log, or
+    ``model_error=0``)."""
 
     @property
     def identified(self) -> bool:
@@ -143,6 +148,9 @@ class Identification:
             "limits": list(self.limits),
             "weak": list(self.weak),
             "condition_unscaled": self.condition_unscaled,
+            "model_share": None
+            if self.model_share is None
+            else {"counted": self.model_share[0], "seen": self.model_share[1]},
         }
         load = self.load()
         if load is not None:
@@ -172,7 +180,9 @@ def identify(
     link's ten parameters off by this share (one σ, independently per link): the payload's
     parameters absorb most of it, unseen in the residual (links 2 % off: the mass 1.6 % off,
     80 σ of the noise's), so its image through the fit is added to the covariance (0: the
-    noise's alone; a tare log cancels the error instead)."""
+    noise's alone; a tare log cancels the error instead). Where the residual's excess over
+    the noise floor shows a larger share (the part of the error the fit cannot absorb), σ
+    counts that one (``model_share``)."""
     from robot.checks import number
 
     model_error = number("model_error", model_error, 0.0, 1.0, LogError)
@@ -247,13 +257,57 @@ def _model_covariance(links: np.ndarray, weights, scaled, vt, s, scale, eps):
     return images @ images.T
 
 
-def _widened(cov: np.ndarray, model: np.ndarray, share: float) -> tuple[np.ndarray, str]:
-    """The noise's covariance plus the model error's, and the note that says so."""
+def _with_model(log, prepared, links, fitted, residual, cov, prior: float):
+    """σ with the model's own error (:func:`_model_covariance`), at the larger of the
+    ``prior`` share and the one the residual shows (:func:`_seen_share`): (the covariance,
+    the note, (that share, the seen one))."""
+    from .misfit import noise_floor
+
+    weights, scaled, vt, s, scale = fitted
+    floor, independent = noise_floor(log, prepared)
+    seen = _seen_share(links, weights, scaled, vt, s, residual, floor, independent)
+    share = max(prior, seen)
+    model = _model_covariance(links, weights, scaled, vt, s, scale, share)
+    total, said = _widened(cov, model, share, prior, seen)
+    return total, said, (share, seen)
+
+
+def _seen_share(links: np.ndarray, weights, scaled, vt, s, residual, floor,
+                independent: float) -> float:  # fmt: skip
+    """The share by which the links are off that the residual shows: the part of each
+    link's torque share outside the fit's columns, ‖(I - P) W τ_k‖², is what a share ε of
+    error leaves in the residual (ε² Σ_k of it, the links independent); the residual's
+    energy above the noise floor's (:func:`.misfit.noise_floor`, weighted as the fit), less
+    one standard deviation of that difference's own estimate (the residual's and the floor's
+    variances on ``independent`` samples each, over the joints), is that, so
+    ε = √(excess / Σ_k ‖(I - P) W τ_k‖²) (0 where the residual is at the floor). One, not
+    two: the share widens σ, so erring high is the safe side."""
+    samples, n = residual.shape
+    e = links.reshape(-1, links.shape[2]) * weights[:, None]
+    inside = (vt @ (scaled.T @ e)) / s[:, None]  # P's image, in the fit's orthonormal basis
+    outside = float(np.sum(e**2) - np.sum(inside**2))
+    w = weights.reshape(samples, n)[0]
+    expected = samples * float(np.sum((floor * w) ** 2))
+    spread = math.sqrt(4.0 / independent / n)
+    excess = float(np.sum(residual**2)) - expected * (1.0 + spread)
+    if outside <= 0.0 or excess <= 0.0:
+        return 0.0
+    return math.sqrt(excess / outside)
+
+
+def _widened(cov: np.ndarray, model: np.ndarray, share: float, prior: float,
+             seen: float) -> tuple[np.ndarray, str]:  # fmt: skip
+    """The noise's covariance plus the model error's (``share``: the larger of the
+    ``prior`` and the ``seen`` share), and the note that says so."""
     noise = math.sqrt(max(float(cov[0, 0]), 0.0))
     total = cov + model
+    why = (f"the residual's excess over the noise floor shows {100 * seen:.2g} %, more than "
+           f"the {100 * prior:g} % of --model-error" if seen > prior else
+           f"--model-error, a stated prior: the residual's excess over the noise floor shows "
+           f"{100 * seen:.2g} %, and the log cannot see the error the fit absorbs")  # fmt: skip
     return total, (
-        f"σ counts the arm's own error, each link's mass and inertia {100 * share:g} % off "
-        f"(one σ; --model-error): the mass's {noise:.2g} kg from the noise, "
+        f"σ counts the arm's own error, each link's mass and inertia {100 * share:.2g} % off "
+        f"(one σ; {why}): the mass's {noise:.2g} kg from the noise, "
         f"{math.sqrt(max(float(total[0, 0]), 0.0)):.2g} kg with the model's; a tare log "
         "(--tare) cancels that error"
     )
@@ -316,10 +370,10 @@ def _identify(
     variance = float(np.sum(residual**2)) / dof * inflation
     vs = vt[excited] / s[excited][:, None]
     cov = variance * (vs.T @ vs) / np.outer(scale, scale)
+    shares = None
     if links is not None:
-        cov, said = _widened(cov, _model_covariance(links, weights, aw / scale, vt[excited],
-                                                    s[excited], scale, model_error),
-                             model_error)  # fmt: skip
+        fitted = (weights, aw / scale, vt[excited], s[excited], scale)
+        cov, said, shares = _with_model(log, prepared, links, fitted, residual, cov, model_error)
         notes.append(said)
     # 3. the nearest real body, where all ten are identified
     projected = False
@@ -349,7 +403,7 @@ def _identify(
         mass, com, inertia, std, dict(zip(arm.joint_names, rms.tolist(), strict=True)),
         condition, names, projected, samples, prepared.cutoff, pi, frictions, tuple(notes),
         armature, mode, tuple(mismatch), tuple(limits),
-        tuple(weak), condition_unscaled,
+        tuple(weak), condition_unscaled, shares,
     )  # fmt: skip
 
 

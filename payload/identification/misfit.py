@@ -3,8 +3,8 @@ units) cannot explain.
 
 The noise floor is measured from the log itself: its torques' high band, above the fit's
 filter (τ less its low-passed self), is the sensors' noise alone (a motion's torque is slow);
-the white noise's share inside the filter's band, σ √(2 f_c / f_s), is the residual a perfect
-model leaves. A residual well above it per joint is torque the model does not explain: the
+the white noise's share inside the filter's band (its variance through the zero-phase
+filter's gain |H|², integrated: about 2 f_c / f_s), is the residual a perfect model leaves. A residual well above it per joint is torque the model does not explain: the
 arm is not its URDF (link masses, friction, a sensor's offset), the log belongs to another
 arm, its signs or units are wrong. That and the other checks below give ``model_mismatch``
 (never ``identified`` with a wrong number), or ``partial`` for a log too short to bound the
@@ -39,14 +39,20 @@ SLOW_RATE = 1.0
 def noise_floor(log: MotionLog, prepared: Prepared) -> tuple[np.ndarray, float]:
     """(the residual per joint a perfect model would leave, N m; the independent samples
     behind that estimate)."""
-    from scipy.signal import butter, sosfiltfilt
+    from scipy.integrate import trapezoid
+    from scipy.signal import butter, sosfiltfilt, sosfreqz
 
     rate = log.rate
     cutoff = prepared.cutoff if prepared.cutoff is not None else min(10.0, rate / 10.0)
     sos = butter(4, cutoff, fs=rate, output="sos")
     high = log.tau - sosfiltfilt(sos, log.tau, axis=0)
-    share = min(2.0 * cutoff / rate, 0.5)
-    white = high.std(axis=0) / math.sqrt(1.0 - share)
+    # white noise's variance through the zero-phase filter (gain |H|²) and its complement,
+    # as shares of the whole: exact for the filter, not a brick wall's 2 f_c / f_s
+    f, h = sosfreqz(sos, worN=1 << 14, fs=rate)
+    gain = np.abs(h) ** 2
+    share = float(trapezoid(gain**2, f)) / (rate / 2.0)
+    rest = float(trapezoid((1.0 - gain) ** 2, f)) / (rate / 2.0)
+    white = high.std(axis=0) / math.sqrt(rest)
     # the fit's torque was filtered at the cut-off (only its band's noise is left), or not
     inside = white * math.sqrt(share) if prepared.cutoff is not None else white
     independent = prepared.t.shape[0] * (share if prepared.cutoff is not None else 1.0)
