@@ -209,6 +209,39 @@ def test_the_optimal_program_with_heat_that_fails_answers_at_least_a_motions(lin
     assert rms_torque(hot, m.t, m.q, m.tau, m.payload, 0.5)[0] <= 3.0 * (1 + 1e-9)
 
 
+def test_a_failed_heat_program_is_bracketed_by_motions_and_the_peak_optimum(link, monkeypatch):
+    """The heat program stopped early (two iterations), the peak program not: the answer is
+    at least the best blend of a program's motion with the quintic, exact along it (a
+    rest-to-rest motion within the peak and the heat, carrying at least the quintic's), and
+    at most about the optimum within the peak alone, said with its number; the closed-form
+    heat optimum (the cubic's) lies between the two."""
+    from payload.config.options import OptimalOptions
+    from payload.methods import optimal
+
+    delta, T, dwell, cont = 1.3, 0.8, 0.5, 3.0
+    task = Task([0.0], [delta], T, dwell=dwell)
+    hot = link.with_drives(_drives(1, continuous=cont))
+    real = optimal.optimal_capacity
+
+    def early(arm, *args, **kw):  # only the program with the heat's rows stops early
+        return real(arm, *args, **({**kw, "max_iterations": 2} if arm.drives.has_thermal else kw))
+
+    monkeypatch.setattr(optimal, "optimal_capacity", early)
+    options = OptimalOptions(solver="slsqp", optimal_gap=0.0)
+    got = optimal.optimal_method(CapacityProblem(hot, task), options)
+    peak = optimal.optimal_method(CapacityProblem(link, task), options)
+    quintic = trajectory_method(CapacityProblem(hot, task), TrajectoryOptions())
+    exact = (cont * math.sqrt((T + dwell) * T**3 / 12.0) / delta - J0) / LENGTH**2
+    assert got.status == "at_least" and quintic.capacity <= got.capacity <= exact * (1 + 1e-6)
+    assert f"at most about {peak.capacity:.4g} kg" in got.binding.reason
+    assert exact < peak.capacity
+    m = got.motion
+    assert m.q[0, 0] == pytest.approx(0.0, abs=1e-9) and m.q[-1, 0] == pytest.approx(delta)
+    assert abs(m.v[0, 0]) < 1e-9 and abs(m.v[-1, 0]) < 1e-9
+    assert np.abs(m.tau).max() <= EFFORT * (1 + 1e-9)
+    assert rms_torque(hot, m.t, m.q, m.tau, m.payload, dwell)[0] <= cont * (1 + 1e-9)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", ["ur5", "panda"])
 def test_the_closed_loop_and_the_path_bisect_on_the_heat(robot):

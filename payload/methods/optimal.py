@@ -883,44 +883,110 @@ _HEAT_ACTIVE = 1e-5
 """An answer's heat binds when its largest RMS over continuous torque is within this of 1."""
 
 
-def _at_least_a_motion(problem: CapacityProblem, oc, start) -> Capacity:
+def _at_least_a_motion(problem: CapacityProblem, options: OptimalOptions, oc, start) -> Capacity:
     """The optimal program with the motors' heat did not converge: any rest-to-rest motion
     in T is one it admits, so a motion's exact capacity within the peak and the heat (the
-    trajectory method's, at its samples) is a lower bound of the optimum. ``AT_LEAST`` the
-    better of the quintic's and the program's last motion's (where that keeps the joint
-    limits), saying why; the program's failure where neither carries anything."""
+    trajectory method's, at its samples) is a lower bound of the optimum, and the optimum
+    within the peak alone (the program without the heat's rows, which converges where this
+    one does not) bounds it above, to that program's estimated gap. ``AT_LEAST`` the best
+    of the quintic's and two motions' blends with it (:func:`_blended`: the heat program's
+    last motion, nearly within both, and the peak program's optimum), saying why and the
+    bound above; the program's failure where none carries anything."""
     from ..config.options import TrajectoryOptions
-    from .trajectory import _thermal, trajectory_capacity, trajectory_method
+    from .cycle_capacity import peak_only
+    from .trajectory import trajectory_method
 
-    arm, task = problem.arm, problem.task
     failed = "; ".join(oc.reasons) or oc.message
     best = trajectory_method(problem, TrajectoryOptions())
     best = best if best.status == Status.FOUND and best.capacity is not None else None
     label = "the quintic's"
-    try:
-        last = trajectory_capacity(arm, oc.t, oc.q, oc.v, oc.a, problem.motor,
-                                   limits=task.limits)  # fmt: skip
-        last, hot = _thermal(arm, task, last)
-    except InfeasibleAtZero:
-        last, hot = None, "infeasible"
-    if last is not None and hot is None and last.status == Status.FOUND and (
-            best is None or last.capacity > best.capacity):  # fmt: skip
-        kind = BindingKind.THERMAL if last.binding_time is None else BindingKind.MOTOR
-        what = "the heat" if kind == BindingKind.THERMAL else "the motor bound"
-        motion = Motion(last.t, last.q, last.v, last.tau, last.capacity)
-        best = Capacity("optimal", Status.FOUND, last.capacity,
-                        Binding(last.binding_joint, last.binding_time, what, kind), motion, 0.0,
-                        1, last)  # fmt: skip
-        label = "the program's last motion's"
+    peak = optimal_capacity(
+        peak_only(problem.arm), problem.task, options.knots, converge=options.optimal_gap,
+        motor=problem.motor, upper=max(options.search_cap, OPTIMAL_UPPER),
+        solver=options.solver,
+    )  # fmt: skip
+    for motion, what in ((oc, "the heat program's last motion"),
+                         (peak, "the peak program's optimum")):  # fmt: skip
+        found, share = _blended(problem, motion)
+        if found is not None and (best is None or found.capacity > best.capacity):
+            best = found
+            label = (f"{what}'s" if share == 1.0 else
+                     f"{share:.3g} of {what} and {1 - share:.3g} of the quintic's")  # fmt: skip
     wall = time.perf_counter() - start
     if best is None:
         return Capacity("optimal", oc.status, None, Binding(None, None, failed), None, wall, 1, oc)
     b = best.binding
+    above = (f"; at most about {peak.capacity:.4g} kg, the program's optimum within the peak "
+             f"alone (to its estimated gap {100 * options.optimal_gap:g} %)"
+             if peak.status == Status.FOUND and peak.capacity is not None else "")  # fmt: skip
     why = (f"the optimal program with the motors' heat did not converge ({failed}); at least "
            f"{label} capacity within the peak and the heat, exact along it "
-           f"({b.reason})")  # fmt: skip
+           f"({b.reason}){above}")  # fmt: skip
     binding = Binding(b.joint, b.time, why, b.kind)
     return Capacity("optimal", Status.AT_LEAST, best.capacity, binding, best.motion, wall, 1, oc)
+
+
+BLEND_STEPS = 20
+"""The shares of a program's motion tried in its blend with the quintic (:func:`_blended`),
+before a golden-section refinement around the best."""
+
+
+def _blended(problem: CapacityProblem, oc) -> tuple[Capacity | None, float]:
+    """The best exact capacity within the peak and the heat along a blend of a program's
+    motion with the quintic, (1 - s) quintic + s motion for s in [0, 1] (a rest-to-rest
+    motion from q0 to qf in T too: both are, and the blend is linear in q, q̇, q̈): on a grid
+    of :data:`BLEND_STEPS`, refined around the best; (that capacity or None, its s)."""
+    from scipy.optimize import minimize_scalar
+
+    from adaptive import quintic
+
+    task = problem.task
+    if oc.t is None or oc.q is None:
+        return None, 0.0
+    base = quintic(task.q0, task.qf, task.duration).sample(oc.t)
+    own = (oc.q, oc.v, oc.a)
+
+    def at(s: float) -> Capacity | None:
+        q, v, a = ((1.0 - s) * b + s * o for b, o in zip(base, own, strict=True))
+        return _within_both(problem, oc.t, q, v, a)
+
+    def value(s: float) -> float:
+        found = at(s)
+        return -found.capacity if found is not None else 0.0
+
+    shares = np.linspace(0.0, 1.0, BLEND_STEPS + 1)
+    values = [value(s) for s in shares]
+    k = int(np.argmin(values))
+    s = float(shares[k])
+    if values[k] < 0.0:
+        low, high = shares[max(k - 1, 0)], shares[min(k + 1, BLEND_STEPS)]
+        near = minimize_scalar(value, bounds=(low, high), method="bounded",
+                               options={"xatol": 1e-4})  # fmt: skip
+        if near.fun < values[k]:
+            s = float(near.x)
+    return at(s), s
+
+
+def _within_both(problem: CapacityProblem, t, q, v, a) -> Capacity | None:
+    """The exact capacity along a motion within the peak and the heat (None where it
+    carries nothing, or breaks a limit)."""
+    from .trajectory import _thermal, trajectory_capacity
+
+    arm, task = problem.arm, problem.task
+    try:
+        found = trajectory_capacity(arm, t, q, v, a, problem.motor,
+                                    limits=task.limits)  # fmt: skip
+        found, hot = _thermal(arm, task, found)
+    except InfeasibleAtZero:
+        return None
+    if hot is not None or found.status != Status.FOUND or found.capacity is None:
+        return None
+    kind = BindingKind.THERMAL if found.binding_time is None else BindingKind.MOTOR
+    what = "the heat" if kind == BindingKind.THERMAL else "the motor bound"
+    motion = Motion(found.t, found.q, found.v, found.tau, found.capacity)
+    return Capacity("optimal", Status.FOUND, found.capacity,
+                    Binding(found.binding_joint, found.binding_time, what, kind), motion, 0.0,
+                    1, found)  # fmt: skip
 
 
 def optimal_method(problem: CapacityProblem, options: OptimalOptions) -> Capacity:
@@ -947,7 +1013,7 @@ def optimal_method(problem: CapacityProblem, options: OptimalOptions) -> Capacit
     except InfeasibleAtZero as exc:
         return Capacity.infeasible("optimal", exc, time.perf_counter() - start)
     if oc.capacity is None and arm.drives.has_thermal:
-        return _at_least_a_motion(problem, oc, start)
+        return _at_least_a_motion(problem, options, oc, start)
     motor = problem.motors
     holding = oc.holding
     at_holding = holding is not None and oc.capacity is not None
