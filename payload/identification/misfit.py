@@ -4,8 +4,9 @@ units) cannot explain.
 The noise floor is measured from the log itself: its torques' high band, above the fit's
 filter (τ less its low-passed self), is the sensors' noise alone (a motion's torque is slow);
 the white noise's share inside the filter's band (its variance through the zero-phase
-filter's gain |H|², integrated: about 2 f_c / f_s), is the residual a perfect model leaves. A residual well above it per joint is torque the model does not explain: the
-arm is not its URDF (link masses, friction, a sensor's offset), the log belongs to another
+filter's gain |H|², integrated: about 2 f_c / f_s), is the residual a perfect model leaves.
+A residual well above it per joint is torque the model does not explain: the arm is not its
+URDF (link masses, friction, a sensor's offset), the log belongs to another
 arm, its signs or units are wrong. That and the other checks below give ``model_mismatch``
 (never ``identified`` with a wrong number), or ``partial`` for a log too short to bound the
 fit; each says what was seen and what would fix it.

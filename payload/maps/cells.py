@@ -18,6 +18,7 @@ import socket
 import tempfile
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -68,6 +69,21 @@ def setup_for(definition: MapDefinition, arm: Arm, **change: object) -> Setup:
     return from_options(get_scenario(scenario) if scenario else None, arm=arm, **args)
 
 
+@dataclass(frozen=True, eq=False)
+class MapBase:
+    """What a cell varies: the map's ``definition`` and its ``arm`` (built once per worker);
+    :meth:`moved` is the base problem along another task."""
+
+    definition: MapDefinition
+    arm: Arm
+
+    def moved(self, **change: object) -> Setup:
+        """The map's base setup with ``change`` (``q0``, ``qf``, ``duration``): its
+        :class:`~payload.CapacityProblem` is ``.problem``, its law made by the specs' rule
+        at that task (:func:`payload.maps.cells.setup_for`)."""
+        return setup_for(self.definition, self.arm, **change)
+
+
 def base_record(cell: dict) -> dict:
     """A cell's record as it starts: its number, method and point (a workspace target as
     its x, y, z columns)."""
@@ -86,10 +102,9 @@ def compute_cell(
     record = base_record(cell)
     kind = definition.map_kind
     try:
-        change = kind.vary(definition, arm, cell, record)
-        if change is None:  # decided by the kind (a workspace goal out of reach)
+        setup = kind.vary(MapBase(definition, arm), cell, record)
+        if setup is None:  # decided by the kind (a workspace goal out of reach)
             return _finish(record, start)
-        setup = setup_for(definition, arm, **change)
         record["q0"], record["qf"] = setup.task.q0.tolist(), setup.task.qf.tolist()
         record["duration"] = setup.task.duration
         if kind.record is not None:

@@ -4,11 +4,12 @@ cells read of a kind.
 A kind is a :class:`MapKind` registered with :func:`register` in the module that defines it
 (the package's four, ``workspace``, ``pairs``, ``duration`` and ``motors``, in
 :mod:`payload.maps.kinds`). It states how its definition is made (``define``), the grid's
-points and how many there are, what a point changes in the base task (``vary``: a cell is the
-base setup with that change, run by the cell's method), and, optionally, a record of its own
-instead of a capacity (``record``), its own command-line options, its figure and its summary.
-A kind of one's own is registered the same way (``tests/test_registries.py`` does it in the
-test file only) and runs through ``max-payload map NAME`` and :func:`~payload.maps.run_map`.
+points and how many there are, what a point makes of the base problem (``vary``: a cell is
+the base problem along the cell's task, run by the cell's method), and, optionally, a record
+of its own instead of a capacity (``record``), its own command-line options, its figure and
+its summary. A kind of one's own is registered the same way (``tests/test_registries.py``
+does it in the test file only) and runs through ``max-payload map NAME`` and
+:func:`~payload.maps.run_map`.
 """
 
 from __future__ import annotations
@@ -21,12 +22,13 @@ from typing import TYPE_CHECKING, Any
 from ..exceptions import PayloadError
 
 if TYPE_CHECKING:
-    from robot import Arm
+    pass
 
 
-def change_of(definition: object, arm: Arm, cell: dict, record: dict) -> dict | None:
-    """The default :attr:`MapKind.vary`: the point's own ``q0``, ``qf`` and ``duration``."""
-    return {k: cell[k] for k in ("q0", "qf", "duration") if k in cell}
+def change_of(base: Any, cell: dict, record: dict) -> Any:
+    """The default :attr:`MapKind.vary`: the base problem along the point's own ``q0``,
+    ``qf`` and ``duration``."""
+    return base.moved(**{k: cell[k] for k in ("q0", "qf", "duration") if k in cell})
 
 
 @dataclass(frozen=True)
@@ -39,9 +41,11 @@ class MapKind:
     ``methods`` defaulting to ``default_methods``; ``points(grid) -> [dict]``: what each of
     the grid's points changes (keys among the store's columns: ``q0``, ``qf``,
     ``duration``, ``payload``, or ``target`` for x, y, z), in order, and ``count(grid)`` how
-    many, without building them; ``vary(definition, arm, cell, record) -> change``: the
-    change to the base setup (``q0``, ``qf``, ``duration``) for a cell, or None when the cell
-    is decided already (its ``record`` then holds its status); ``record(setup, cell,
+    many, without building them; ``vary(base, cell, record) -> setup``: the cell's problem,
+    the map's base (:class:`~payload.maps.cells.MapBase`) moved to the cell's task
+    (``base.moved(q0=..., qf=..., duration=...)``, whose ``.problem`` every method solves),
+    or None when the cell is
+    decided already (its ``record`` then holds its status); ``record(setup, cell,
     definition) -> dict``: a cell's columns when it is not a capacity (the motors map),
     None: the cell's method runs. For the command line: ``options``, its own flags as
     ``(flag, argparse keywords)`` pairs (their ``type`` may name one of the CLI's number
@@ -57,7 +61,7 @@ class MapKind:
     points: Callable[[dict], list[dict]]
     count: Callable[[dict], int]
     default_methods: tuple[str, ...] = ("bisection",)
-    vary: Callable[..., dict | None] = change_of
+    vary: Callable[..., Any] = change_of
     record: Callable[..., dict] | None = None
     options: tuple[tuple[str, dict], ...] = ()
     from_cli: Callable[[dict], dict] | None = None

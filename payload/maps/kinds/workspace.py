@@ -17,6 +17,7 @@ from robot.reach import outside_reach
 from ...config.setup import Setup
 from ...exceptions import PayloadError, TaskError
 from ...problem.limits import check_within
+from ..cells import MapBase
 from ..definition import AXES, MapDefinition, parse_shape
 from ..registry import MapKind, register
 from ..result import MapResult
@@ -166,17 +167,18 @@ def goal_configuration(
     return ik.q, "ok", ""
 
 
-def _vary(definition: MapDefinition, arm: Arm, cell: dict, record: dict) -> dict | None:
-    """The goal's configuration by inverse kinematics; a goal it cannot reach (or only
-    outside the joints' ranges) is decided here."""
+def _vary(base: MapBase, cell: dict, record: dict) -> Setup | None:
+    """The base problem to the goal's configuration by inverse kinematics; a goal it cannot
+    reach (or only outside the joints' ranges) is decided here."""
+    definition = base.definition
     record["q0"], record["duration"] = list(definition.start[0]), definition.start[2]
-    q, status, why = goal_configuration(definition, arm, cell["target"])
+    q, status, why = goal_configuration(definition, base.arm, cell["target"])
     if q is not None:
         record["qf"] = q.tolist()
     if status != "ok":
         record.update(status=status, binding_reason=why)
         return None
-    return {"qf": q.tolist()}
+    return base.moved(qf=q.tolist())
 
 
 def _from_cli(values: dict) -> dict:
