@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import time
 
-from adaptive import ControlLaw
+from adaptive import ControlLaw, EngineChoice
 from robot import Arm, MotorLimits
 
 from ..config.options import ClosedLoopOptions
@@ -21,7 +21,14 @@ from ..progress import ProgressCallback
 from .search import Evaluation, SearchResult, search
 from .verdict import Judge
 
-__all__ = ["Evaluation", "SearchResult", "closed_loop_method", "max_payload", "search"]
+__all__ = [
+    "Evaluation",
+    "SearchResult",
+    "closed_loop_method",
+    "closed_loop_search",
+    "max_payload",
+    "search",
+]
 
 
 def max_payload(
@@ -65,15 +72,40 @@ def max_payload(
     Task.require(task).check(arm)
     if not isinstance(controller, ControlLaw):
         raise SearchError(f"controller must be a ControlLaw, got {type(controller).__name__}")
-    motor = motor if motor is not None else arm.motor_limits()
-    if not isinstance(motor, MotorLimits) or motor.nv != arm.nv:
+    if motor is not None and (not isinstance(motor, MotorLimits) or motor.nv != arm.nv):
         raise SearchError(f"motor must be a robot.MotorLimits for {arm.nv} joints, got {motor!r}")
+    sampling = simulate_options.pop("sampling", None)
+    engine = simulate_options.pop("engine", EngineChoice.AUTO)
+    problem = CapacityProblem(arm, task, motor, controller, sampling=sampling)
+    options = ClosedLoopOptions(progress=progress, upper=upper, max_upper=max_upper,
+                                resolution=resolution, guess=guess, saturate=saturate,
+                                engine=engine)  # fmt: skip
+    return closed_loop_search(problem, options, method, verify=verify, **simulate_options)
 
+
+def closed_loop_search(
+    problem: CapacityProblem,
+    options: ClosedLoopOptions,
+    method: str = "bisection",
+    *,
+    controller: ControlLaw | None = None,
+    upper: float | None = None,
+    verify: int = 3,
+    **integrator: object,
+) -> SearchResult:
+    """The closed loop's search for ``problem`` (what :func:`max_payload` and the registry's
+    method run): the ``controller`` (default the problem's law, :meth:`CapacityProblem.law`),
+    from ``upper`` (default the options'), ``integrator`` the simulation's own keywords
+    (and a ``reference`` that is not a kind: an :class:`adaptive.Reference` or a q_d)."""
+    law = controller if controller is not None else problem.law(options.search_cap)
+    integrator.setdefault("reference", problem.reference)
     # the reference made, the simulation's arguments checked and its law bound once, for
     # every simulation of the search
-    oracle = Judge(arm, controller, task, saturate, motor=motor, **simulate_options)
-    return search(oracle, upper, resolution, method, progress, verify, max_upper=max_upper,
-                  guess=guess)  # fmt: skip
+    oracle = Judge(problem.arm, law, problem.task, options.saturate, motor=problem.motors,
+                   engine=options.engine, sampling=problem.sampling, **integrator)  # fmt: skip
+    start = options.upper if upper is None else upper
+    return search(oracle, start, options.resolution, method, options.progress, verify,
+                  max_upper=options.max_upper, guess=options.guess)  # fmt: skip
 
 
 BRACKET_ABOVE = 1.3
@@ -128,22 +160,8 @@ def closed_loop_method(
     controller = problem.law(options.search_cap)
     start = time.perf_counter()
     try:
-        res = max_payload(
-            problem.arm,
-            controller,
-            problem.task,
-            first_upper(problem, options, controller),
-            options.resolution,
-            search_method,
-            options.saturate,
-            options.progress,
-            motor=problem.motor,
-            max_upper=options.max_upper,
-            guess=options.guess,
-            engine=options.engine,
-            reference=problem.reference,
-            sampling=problem.sampling,
-        )
+        res = closed_loop_search(problem, options, search_method, controller=controller,
+                                 upper=first_upper(problem, options, controller))  # fmt: skip
     except InfeasibleAtZero as exc:
         return Capacity.infeasible(name, exc, time.perf_counter() - start)
     above = [e for e in res.evaluations if not e.feasible and e.payload == res.bracket[1]]
