@@ -50,11 +50,11 @@ class CapacityProblem(LoopFields):
     """The ``arm`` carrying its payload along the ``task``, within the ``motor`` capacity
     (None: the arm's constant effort limits), under the closed loop's ``controller`` (None:
     the paper's adaptive PD with :func:`adaptive.default_gains`' rule at the task, the
-    estimate projected onto [0, the search's cap]; the CLI and :func:`~payload.config.setup.build`
-    give an arm other than the paper's a tracking law instead) following the ``reference``
-    (None: the law's own),
-    evaluated continuously or at a ``sampling`` rate (None: continuous time). Checked when
-    made: the task fits the arm, each field is of its kind."""
+    estimate projected onto [0, the search's cap]; the CLI and
+    :func:`~payload.config.setup.build` give an arm other than the paper's a tracking law
+    instead) following the ``reference`` (None: the law's own), evaluated continuously or at
+    a ``sampling`` rate (None: continuous time). Checked when made: the task fits the arm,
+    each field is of its kind."""
 
     arm: Arm
     task: Task
