@@ -17,12 +17,9 @@ from __future__ import annotations
 import re
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from ..exceptions import PayloadError
-
-if TYPE_CHECKING:
-    pass
 
 
 def change_of(base: Any, cell: dict, record: dict) -> Any:
@@ -44,10 +41,10 @@ class MapKind:
     many, without building them; ``vary(base, cell, record) -> setup``: the cell's problem,
     the map's base (:class:`~payload.maps.cells.MapBase`) moved to the cell's task
     (``base.moved(q0=..., qf=..., duration=...)``, whose ``.problem`` every method solves),
-    or None when the cell is
-    decided already (its ``record`` then holds its status); ``record(setup, cell,
-    definition) -> dict``: a cell's columns when it is not a capacity (the motors map),
-    None: the cell's method runs. For the command line: ``options``, its own flags as
+    or None when the cell is decided already (its ``record`` then holds its status);
+    ``record(setup, cell, definition) -> dict``: a cell's columns when it is not a capacity
+    (the motors map), None: the cell's method runs. For the command line: ``options``, its
+    own flags as
     ``(flag, argparse keywords)`` pairs (their ``type`` may name one of the CLI's number
     parsers: ``"floats"``, ``"name"``, ``"path"``, ...), and ``from_cli(values) -> dict``
     the keywords of ``define`` from their values by argparse's names (default: each under
