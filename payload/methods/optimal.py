@@ -946,9 +946,13 @@ def _blended(problem: CapacityProblem, oc) -> tuple[Capacity | None, float]:
     base = quintic(task.q0, task.qf, task.duration).sample(oc.t)
     own = (oc.q, oc.v, oc.a)
 
+    seen: dict[float, Capacity | None] = {}
+
     def at(s: float) -> Capacity | None:
-        q, v, a = ((1.0 - s) * b + s * o for b, o in zip(base, own, strict=True))
-        return _within_both(problem, oc.t, q, v, a)
+        if s not in seen:  # the best share's answer is one already found
+            q, v, a = ((1.0 - s) * b + s * o for b, o in zip(base, own, strict=True))
+            seen[s] = _within_both(problem, oc.t, q, v, a)
+        return seen[s]
 
     def value(s: float) -> float:
         found = at(s)
