@@ -58,7 +58,6 @@ def loop_times(args: argparse.Namespace, first: Setup, cycle, scenario: Scenario
     """``--cycle F --method bisection --payload M``: each segment's shortest duration in the
     closed loop, in turn (:func:`payload.methods.cycle_loop_times.cycle_loop_fastest`), the
     law's gains from the setup's rule for the quickest carrying segment."""
-    from ..config.options import ClosedLoopOptions
     from ..methods.cycle_loop_times import loop_times_by_rule
 
     m = _checked(args, cycle)
@@ -66,17 +65,15 @@ def loop_times(args: argparse.Namespace, first: Setup, cycle, scenario: Scenario
         raise PayloadError(f"the closed loop's shortest cycle is a bisection on each segment's "
                            f"duration; --method {args.method} is for capacities")  # fmt: skip
     specs = {k: v for k, v in setup_specs(args).items() if k != "arm"}
-    made = []
 
     def rule(seg):
         task = dataclasses.replace(specs["task"], q0=list(seg.q0), qf=list(seg.qf),
                                    duration=seg.duration)  # fmt: skip
-        made.append(build(scenario, arm=first.arm, **{**specs, "task": task}))
-        return made[0].problem, made[0].options_for(ClosedLoopOptions)
+        return build(scenario, arm=first.arm, **{**specs, "task": task})
 
-    found, seg = loop_times_by_rule(first.arm, cycle, m, rule, motor=first.motor,
-                                    limits=first.task.limits, every=args.fastest)  # fmt: skip
-    setup = made[0]
+    found, seg, setup = loop_times_by_rule(first.arm, cycle, m, rule, motor=first.motor,
+                                           limits=first.task.limits,
+                                           every=args.fastest)  # fmt: skip
     heat = None
     if found.period is not None and setup.arm.drives.has_thermal:
         heat = _heat(found.rest, found.rest_joint, found.period)

@@ -87,6 +87,18 @@ class CycleJudge:
     naming the segment), with each segment's simulation prepared once for every payload
     of a search."""
 
+    @classmethod
+    def of(cls, problem: CycleProblem, controller: ControlLaw, options: ClosedLoopOptions, *,
+           arm: Arm | None = None, cycle: Cycle | None = None) -> CycleJudge:  # fmt: skip
+        """The judge of ``problem``'s cycle (or ``cycle``: the problem's retimed) under
+        ``controller``, with the closed loop's ``options`` (saturation, engine), on the
+        problem's arm (or ``arm``: the arm within its peak torques alone)."""
+        return cls(arm if arm is not None else problem.arm, controller,
+                   cycle if cycle is not None else problem.cycle, options.saturate,
+                   motor=problem.motors, reference=problem.reference, limits=problem.limits,
+                   hold=problem.hold, tolerance=problem.tolerance, engine=options.engine,
+                   sampling=problem.sampling)  # fmt: skip
+
     def __init__(self, arm: Arm, controller: ControlLaw, cycle: Cycle, saturate: bool = True, *,
                  motor: MotorLimits | None = None, reference: object = None,
                  limits: bool = True, hold: float = HOLD, tolerance: float = TOLERANCE,
@@ -288,14 +300,11 @@ def cycle_loop_capacity(problem: CycleProblem, options: ClosedLoopOptions | None
             f"the closed loop's search is {' or '.join(LOOP_METHODS)}, got {method!r}"
         )
     options = options if options is not None else ClosedLoopOptions()
-    arm, cycle = problem.arm, problem.cycle
+    cycle = problem.cycle
     start = time.perf_counter()
     seg, along = binding_segment(problem, options.resolution, along)
     controller = loop_controller(problem, seg, options.search_cap)
-    judge = CycleJudge(arm, controller, cycle, options.saturate, motor=problem.motors,
-                       reference=problem.reference, limits=problem.limits, hold=problem.hold,
-                       tolerance=problem.tolerance, engine=options.engine,
-                       sampling=problem.sampling)  # fmt: skip
+    judge = CycleJudge.of(problem, controller, options)
     upper = bracket_from(options, controller, lambda: along, problem.reference)
     try:
         res = search(judge, upper, options.resolution, method, options.progress,

@@ -21,6 +21,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -91,10 +92,8 @@ def cycle_loop_fastest(problem: CycleProblem, payload: float,
         for s, f, t in zip(cycle.segments, [f for _, f in guesses], timed, strict=True)
     ), cycle.source)  # fmt: skip
     controller = loop_controller(problem, gains_segment(arm, first, guesses), options.search_cap)
-    judge = CycleJudge(peak_only(arm) if arm.drives.has_thermal else arm, controller, first,
-                       options.saturate, motor=motor, reference=problem.reference,
-                       limits=problem.limits, hold=problem.hold, tolerance=problem.tolerance,
-                       engine=options.engine, sampling=problem.sampling)  # fmt: skip
+    judge = CycleJudge.of(problem, controller, options, cycle=first,
+                          arm=peak_only(arm) if arm.drives.has_thermal else arm)  # fmt: skip
     kind = kind_of(controller)
     law = kind.flag if kind is not None else type(controller).__name__
     rows: list[tuple[Segment, Fastest]] = []
@@ -126,19 +125,20 @@ def cycle_loop_fastest(problem: CycleProblem, payload: float,
 
 def loop_times_by_rule(arm: Arm, cycle: Cycle, payload: float, rule: Callable, *,
                        motor: MotorLimits | None = None, limits: bool = True,
-                       every: bool = True) -> tuple[LoopTimes, Segment]:  # fmt: skip
+                       every: bool = True) -> tuple[LoopTimes, Segment, Any]:  # fmt: skip
     """:func:`cycle_loop_fastest` with the law a setup's rule makes for the quickest carrying
     segment (:func:`gains_segment` of the trajectory method's shortest durations):
-    ``rule(segment) -> (problem, options)``, the :class:`~payload.CapacityProblem`
-    of that segment's task (its law, reference, sampling and criterion are the cycle's) and
-    the closed loop's options; the times and that segment (the CLI's and the cycle-time
+    ``rule(segment) -> setup``, the :class:`~payload.config.setup.Setup` of that segment's
+    task (its problem's law, reference, sampling and criterion are the cycle's, its options
+    the closed loop's); the times, that segment and its setup (the CLI's and the cycle-time
     map's)."""
     guesses, _ = cycle_fastest(arm, cycle, payload, motor=motor, limits=limits, every=every)
     seg = gains_segment(arm, cycle, guesses)
-    problem, options = rule(seg)
-    found = cycle_loop_fastest(CycleProblem.along(problem, cycle), payload, options,
-                               every=every, guesses=guesses)  # fmt: skip
-    return found, seg
+    setup = rule(seg)
+    found = cycle_loop_fastest(CycleProblem.along(setup.problem, cycle), payload,
+                               setup.options_for(ClosedLoopOptions), every=every,
+                               guesses=guesses)  # fmt: skip
+    return found, seg, setup
 
 
 def _unheld(judge: CycleJudge, seg: Segment, m: float) -> Binding | None:

@@ -95,17 +95,15 @@ def _record(setup, cell: dict, definition: MapDefinition) -> dict:
 def _closed_loop(setup, cycle, m: float, definition: MapDefinition):
     """The closed loop's rows and cycle time (:mod:`payload.methods.cycle_loop_times`), its
     law's gains the map's setup rule for the quickest carrying segment (as the CLI's)."""
-    from ...config.options import ClosedLoopOptions
     from ...methods.cycle_loop_times import loop_times_by_rule
     from ..cells import setup_for
 
     def rule(seg):
-        made = setup_for(definition, setup.arm, q0=list(seg.q0), qf=list(seg.qf),
+        return setup_for(definition, setup.arm, q0=list(seg.q0), qf=list(seg.qf),
                          duration=seg.duration)  # fmt: skip
-        return made.problem, made.options_for(ClosedLoopOptions)
 
-    found, _ = loop_times_by_rule(setup.arm, cycle, m, rule, motor=setup.motor,
-                                  limits=setup.task.limits)  # fmt: skip
+    found, _, _ = loop_times_by_rule(setup.arm, cycle, m, rule, motor=setup.motor,
+                                     limits=setup.task.limits)  # fmt: skip
     return list(found.rows), found.period
 
 
