@@ -34,6 +34,7 @@ from ..blas import one_thread
 from ..loads.rigid import Load, inertia_vector
 from . import consistent
 from .log import LogError, MotionLog, Prepared, prepare
+from .misfit import noise_floor
 
 NULL_TOLERANCE = 1e-6
 """A scaled singular value below this share of the largest is a direction not excited."""
@@ -257,15 +258,13 @@ def _model_covariance(links: np.ndarray, weights, scaled, vt, s, scale, eps):
     return images @ images.T
 
 
-def _with_model(log, prepared, links, fitted, residual, cov, prior: float):
+def _with_model(links, fitted, residual, cov, prior: float, floor):
     """σ with the model's own error (:func:`_model_covariance`), at the larger of the
-    ``prior`` share and the one the residual shows (:func:`_seen_share`): (the covariance,
-    the note, (that share, the seen one))."""
-    from .misfit import noise_floor
-
+    ``prior`` share and the one the residual shows above the noise ``floor``
+    (:func:`.misfit.noise_floor`'s; :func:`_seen_share`): (the covariance, the note, (that
+    share, the seen one))."""
     weights, scaled, vt, s, scale = fitted
-    floor, independent = noise_floor(log, prepared)
-    seen = _seen_share(links, weights, scaled, vt, s, residual, floor, independent)
+    seen = _seen_share(links, weights, scaled, vt, s, residual, *floor)
     share = max(prior, seen)
     model = _model_covariance(links, weights, scaled, vt, s, scale, share)
     total, said = _widened(cov, model, share, prior, seen)
@@ -314,9 +313,10 @@ def _widened(cov: np.ndarray, model: np.ndarray, share: float, prior: float,
 
 
 def _diagnosis(arm, log, prepared, rms, mass, com, parameters: int, mode: str,
-               friction: bool):  # fmt: skip
+               friction: bool, floor=None):  # fmt: skip
     """:func:`.misfit.diagnose` for the fit's mode (a two-motion fit without friction names
-    the friction as the likely cause)."""
+    the friction as the likely cause); ``floor``: the noise floor, where the fit measured it
+    already."""
     from .misfit import diagnose
 
     remedy = None
@@ -324,7 +324,8 @@ def _diagnosis(arm, log, prepared, rms, mass, com, parameters: int, mode: str,
         remedy = ("the arm's links are fitted from the two logs, but not friction, which does "
                   "not cancel across motions: fit it (--friction), or log the same excitation "
                   "empty and loaded")  # fmt: skip
-    return diagnose(arm, log, prepared, rms, mass, com, parameters, mode == "tare", remedy)
+    return diagnose(arm, log, prepared, rms, mass, com, parameters, mode == "tare", remedy,
+                    floor)  # fmt: skip
 
 
 def _identify(
@@ -370,10 +371,11 @@ def _identify(
     variance = float(np.sum(residual**2)) / dof * inflation
     vs = vt[excited] / s[excited][:, None]
     cov = variance * (vs.T @ vs) / np.outer(scale, scale)
-    shares = None
-    if links is not None:
+    shares = floor = None
+    if links is not None:  # the noise floor measured once, for σ and the misfit test
+        floor = noise_floor(log, prepared)
         fitted = (weights, aw / scale, vt[excited], s[excited], scale)
-        cov, said, shares = _with_model(log, prepared, links, fitted, residual, cov, model_error)
+        cov, said, shares = _with_model(links, fitted, residual, cov, model_error, floor)
         notes.append(said)
     # 3. the nearest real body, where all ten are identified
     projected = False
@@ -393,7 +395,7 @@ def _identify(
                      for k, j in enumerate(arm.joint_names)}  # fmt: skip
         armature = {j: None if blind[12 + 3 * k] else float(x[12 + 3 * k])
                     for k, j in enumerate(arm.joint_names)}  # fmt: skip
-    mismatch, limits = _diagnosis(arm, log, prepared, rms, mass, com, p, mode, friction)
+    mismatch, limits = _diagnosis(arm, log, prepared, rms, mass, com, p, mode, friction, floor)
     weak = _weak(mass, com, inertia, std)
     if weak:
         notes.append("the motion identifies these poorly (σ above "

@@ -62,8 +62,9 @@ def noise_floor(log: MotionLog, prepared: Prepared) -> tuple[np.ndarray, float]:
 
 def diagnose(arm: Arm, log: MotionLog, prepared: Prepared, residual_rms: np.ndarray,
              mass: float | None, com: np.ndarray | None, parameters: int,
-             tare: bool = False,
-             remedy: str | None = None) -> tuple[list[str], list[str]]:  # fmt: skip
+             tare: bool = False, remedy: str | None = None,
+             floor: tuple[np.ndarray, float] | None = None,
+             ) -> tuple[list[str], list[str]]:  # fmt: skip
     """(mismatches, limits): what the log shows the model cannot explain, and what leaves
     the fit partial, one sentence each with its remedy (``remedy``: the unexplained
     torque's, in place of the tare log's)."""
@@ -95,7 +96,7 @@ def diagnose(arm: Arm, log: MotionLog, prepared: Prepared, residual_rms: np.ndar
             f"the torque of {', '.join(still)} is constant ({value:g} N m) throughout: no "
             "torque logged? (the tau_<joint> columns)"
         )
-    floor, independent = noise_floor(log, prepared)
+    floor, independent = noise_floor(log, prepared) if floor is None else floor
     if tare:  # the difference of two logs: both logs' noise
         floor = floor * math.sqrt(2.0)
     spread = 5.0 * math.sqrt(2.0 / independent)
