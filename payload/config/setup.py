@@ -557,7 +557,7 @@ def _search(scenario: Scenario | None, spec: SearchSpec) -> SearchSpec:
     filled = dataclasses.replace(spec, upper=upper, resolution=resolution, optimal_gap=gap,
                                  knots=knots)  # fmt: skip
     values = {f.name: getattr(filled, f.name) for f in fields(filled)}
-    for kind in (ClosedLoopOptions, OptimalOptions):  # every option checked, once, here
+    for kind in (ClosedLoopOptions, OptimalOptions):  # each value checked by its options class
         kind.pick(values)
     return filled
 

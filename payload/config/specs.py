@@ -240,7 +240,7 @@ class SearchSpec:
     which sets its first upper bound: a map's neighbouring answers); the optimal program's
     first mesh of ``knots``. These are the methods' options (:mod:`payload.config.options`),
     field for field (a test holds the two to each other); :func:`~payload.config.setup.build`
-    checks them there, once."""
+    checks them by those classes' rules (written in one place, not here)."""
 
     upper: float | None = None
     max_upper: float | None = None
