@@ -55,7 +55,7 @@ from ..problem.status import Status
 from ..problem.task import Task
 from ..progress import ProgressCallback, tracker
 from .holding import Holding, holding_capacity
-from .optimal_heat import Heat, hottest_at, overheated
+from .optimal_heat import MAX_POINTS, Heat, hottest_at, overheated
 
 DEFAULT_KNOTS = 20
 MAX_KNOTS = 400
@@ -72,7 +72,12 @@ _RICHARDSON = 3.0
 """2^2 - 1: a second-order method's gap after a doubling, in units of the doubling's change."""
 REFINE_KNOTS = 320
 """The finest mesh the refinement solves (intervals)."""
+HEAT_KNOTS = 80
+"""The finest mesh of a program with the motors' heat (its solves cost seconds each)."""
 _REFINEMENTS = 4
+_REFINEMENTS_HEAT = 10
+"""With the heat the torque rides its bound over whole arcs, and each refinement moves them a
+little: UR5's program met the bounds on the grid after seven (measured)."""
 _REFINE_TOL = 1e-7
 """N m: the largest excess of |τ| over the bound on the output grid before refining."""
 _HOLDING_TIE = 1e-6
@@ -260,6 +265,12 @@ class _Problem:
         self.cols = np.concatenate((one_cols, one_cols))
         self.shape = (2 * nk * n, n_vars + 1)
 
+    @property
+    def keys(self) -> list[tuple]:
+        """Each row's (side, joint, time): a warm start's multipliers follow them."""
+        return [(side, i, float(t)) for side in ("upper", "lower") for t in self.tc
+                for i in range(self.n)]  # fmt: skip
+
     def unpack(self, x: np.ndarray):
         P = self.spline.control_points(x[:-1])
         return P, x[-1]
@@ -304,6 +315,16 @@ class _Problem:
         s = np.tile(self.scale, q.shape[0])
         return np.concatenate((upper.ravel(), -payload / s, lower.ravel(), payload / s))
 
+    def hessian(self, x: np.ndarray, lam: np.ndarray, lift) -> np.ndarray:
+        """Σ λ ∇²g over the program's variables, dense (:mod:`payload.methods.optimal_hessian`;
+        ``lift`` at :attr:`tc`): the bounds are linear in q̇, so only τ is curved."""
+        from .optimal_hessian import point_hessians
+
+        q, v, a, m = self.motion(x)
+        upper, lower = lam.reshape(2, q.shape[0], self.n)
+        mu = (lower - upper) / self.scale
+        return lift.lift(point_hessians(self.arm, q, v, a, max(m, 0.0), mu))
+
     def jacobian(self, x: np.ndarray) -> np.ndarray:
         """The dense Jacobian (for SLSQP)."""
         J = np.zeros(self.shape)
@@ -326,17 +347,18 @@ class _Limits:
         # degenerate linearisation.
         knots = spline.breaks
         middles = 0.5 * (knots[:-1] + knots[1:])
-        B0, B1, _ = spline.matrices(np.unique(np.concatenate((knots, middles, times))))
+        at = np.unique(np.concatenate((knots, middles, times)))
+        B0, B1, _ = spline.matrices(at)
         lower, upper = arm.position_limits
         vmax = arm.velocity_limits
         n, nf = arm.nv, spline.n_free
-        rows, offsets = [], []
-        for B, values, sign in (
+        rows, offsets, keys = [], [], []
+        for kind, (B, values, sign) in enumerate((
             (B0, upper, 1.0),
             (B0, lower, -1.0),
             (B1, vmax, 1.0),
             (B1, -vmax, -1.0),
-        ):
+        )):  # fmt: skip
             # the part of q (or q̇) set by the fixed control points q0, q0, ..., qf, qf
             ends = B[:, :2].sum(axis=1)[:, None], B[:, -2:].sum(axis=1)[:, None]
             fixed = ends[0] * spline.q0 + ends[1] * spline.qf
@@ -345,6 +367,7 @@ class _Limits:
                 row[:, i : nf * n : n] = -sign * B[:, 2 : 2 + nf]
                 rows.append(row)
                 offsets.append(sign * (values[i] - fixed[:, i]))
+                keys.extend(("limit", kind, int(i), float(t)) for t in at)
         # constraint: offset + row @ x >= 0, i.e. sign (limit - q) >= 0; rows that no
         # control point moves (q0 and qf themselves, at rest) are checked up front
         G = np.vstack(rows) if rows else np.zeros((0, nf * n + 1))
@@ -354,6 +377,8 @@ class _Limits:
             G = spline.chain(G)
         moving = np.abs(G).max(axis=1, initial=0.0) > 0
         self.G, self.d = G[moving], d[moving]
+        self.keys = [k for k, keep in zip(keys, moving, strict=True) if keep]
+        """Each row's (kind, joint, time): a warm start's multipliers follow them."""
 
     def __bool__(self) -> bool:
         return self.G.shape[0] > 0
@@ -625,14 +650,20 @@ def _refine(mesh: MeshSettings, spline: _Spline, x: np.ndarray, bounds: list, gr
     motion = _evaluate(arm, spline, mesh.motor, x, grid)
     res = None
     heat = Heat(arm, spline, task) if arm.drives.has_thermal else None
-    for _ in range(_REFINEMENTS + 1):
+    duals = None
+    for _ in range((_REFINEMENTS_HEAT if heat else _REFINEMENTS) + 1):
         problem = _Problem(arm, spline, mesh.motor, times)
         limits = _Limits(arm, spline, times[~np.isin(times, base_times)]) if task.limits else None
         if mesh.solver == "slsqp":
             res = _slsqp(problem, limits, x, bounds, mesh.max_iterations, mesh.tol, heat)
         else:
+            keys = _row_keys(problem, limits, heat)
+            warm = None if duals is None else (duals[0], np.array([duals[1].get(k, 0.0)
+                                                                   for k in keys]))  # fmt: skip
             res = _ipopt(problem, limits, x, bounds, mesh.max_iterations, mesh.tol, mesh.progress,
-                         heat)  # fmt: skip
+                         heat, warm)  # fmt: skip
+            if heat and res.lam_g is not None:  # the next refinement starts from here
+                duals = (res.lam_x, dict(zip(keys, res.lam_g, strict=True)))
         iterations += int(res.nit)
         if not np.all(np.isfinite(res.x)):
             reasons.append(f"{mesh.solver.upper()} returned non-finite values ({res.message})")
@@ -645,10 +676,17 @@ def _refine(mesh: MeshSettings, spline: _Spline, x: np.ndarray, bounds: list, gr
         if task.limits:  # a joint limit, in rad or rad/s, refines the same way
             excess = np.maximum(excess, limit_excess(arm, motion[0], motion[1]))
         # between collocation points the bound can be exceeded a little: add the worst
-        # instants as collocation points and solve again from here
-        if excess.max() <= _REFINE_TOL:
+        # instants as collocation points and solve again from here; a heat the grid sees
+        # above the program's quadrature: more points in the quadrature
+        q, tau, m = motion[0], motion[3], motion[4]
+        hotter = heat is not None and heat.points < MAX_POINTS
+        hotter = hotter and overheated(arm, grid, q, tau, m, task.dwell) is not None
+        if excess.max() <= _REFINE_TOL and not hotter:
             break
-        times = np.unique(np.concatenate((times, grid[_worst(excess, spline.knots)])))
+        if excess.max() > _REFINE_TOL:
+            times = np.unique(np.concatenate((times, grid[_worst(excess, spline.knots)])))
+        if hotter:
+            heat = Heat(arm, spline, task, 2 * heat.points)
     return res, x, motion, iterations, reasons
 
 
@@ -720,7 +758,13 @@ def _judge(mesh, res, motion, grid, knots, holding, iterations, reasons):
     return result, reasons
 
 
-def _ipopt(problem, limits, x, bounds, max_iterations, tol, progress, heat=None):
+def _row_keys(problem: _Problem, limits: _Limits | None, heat: Heat | None) -> list[tuple]:
+    """Each row's key in :func:`_ipopt`'s order (torque, limits, heat)."""
+    keys = problem.keys + (limits.keys if limits else [])
+    return keys + ([("heat", int(i)) for i in heat.joints] if heat else [])
+
+
+def _ipopt(problem, limits, x, bounds, max_iterations, tol, progress, heat=None, warm=None):
     """One solve of the program by IPOPT, with the Jacobian's structural nonzeros: a torque
     row at a collocation time touches the control points whose basis is nonzero there (each
     for all joints, or its σ on a straight path) and the payload."""
@@ -743,6 +787,7 @@ def _ipopt(problem, limits, x, bounds, max_iterations, tol, progress, heat=None)
         funs.append(heat.fun)
         jacs.append(lambda x: heat.jac(x).ravel())
     rows, cols = np.concatenate(rows), np.concatenate(cols)
+    hessian = _hessian(problem, heat, ng) if heat else None
 
     def g(x: np.ndarray) -> np.ndarray:
         return np.concatenate([f(x) for f in funs])
@@ -762,10 +807,27 @@ def _ipopt(problem, limits, x, bounds, max_iterations, tol, progress, heat=None)
     try:
         return solve(g, jac, (ng, rows, cols), np.clip(x, lower, upper), lower, upper,
                      max_iterations=max_iterations, tol=tol, progress=report,
-                     dense=bool(heat))  # fmt: skip
+                     hessian=hessian, multipliers=warm)  # fmt: skip
     finally:
         if bar is not None:
             bar.close()
+
+
+def _hessian(problem: _Problem, heat: Heat, ng: int):
+    """IPOPT's Lagrangian Hessian for a program with the heat's rows (the limited-memory one
+    does not converge there on six joints): (values at the band's entries, rows, cols)."""
+    from .optimal_hessian import Lift, band
+
+    rows, cols = band(problem.spline)
+    torque, heated = Lift(problem.spline, problem.tc), Lift(problem.spline, heat.t)
+    n_torque, n_heat = problem.shape[0], heat.joints.size
+
+    def values(x: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        H = problem.hessian(x, lam[:n_torque], torque)
+        H += heat.hessian(x, lam[ng - n_heat : ng], heated)
+        return H[rows, cols]
+
+    return values, rows, cols
 
 
 def _evaluate(arm: Arm, spline: _Spline, motor: MotorLimits, x: np.ndarray, t: np.ndarray):
@@ -1011,8 +1073,10 @@ def optimal_method(problem: CapacityProblem, options: OptimalOptions) -> Capacit
             upper=max(options.search_cap, OPTIMAL_UPPER), solver=options.solver,
             progress=options.progress,
             # with the heat a failed mesh is not solved again finer (the 80 knots took minutes
-            # on UR5 and failed as well): the lower bound below answers instead
+            # on UR5 and failed as well): the lower bound below answers instead; and the mesh
+            # is refined to HEAT_KNOTS at most (UR5 and Panda settled there in 3-4 minutes)
             more_knots=0 if arm.drives.has_thermal else MeshSettings.more_knots,
+            max_knots=HEAT_KNOTS if arm.drives.has_thermal else REFINE_KNOTS,
         )  # fmt: skip
     except InfeasibleAtZero as exc:
         return Capacity.infeasible("optimal", exc, time.perf_counter() - start)

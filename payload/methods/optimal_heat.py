@@ -20,7 +20,11 @@ from ..problem.task import Task
 from ..problem.thermal import THERMAL_TOL
 
 POINTS = 4
-"""Gauss-Legendre points per knot interval of the heat's integral."""
+"""Gauss-Legendre points per knot interval of the heat's integral, at first."""
+MAX_POINTS = 32
+"""At most this many: where the grid's RMS exceeds the program's (a torque whose friction
+turns sharply where q̇ crosses zero is not a polynomial on its interval: Panda's 40-knot mesh
+1.1e-4 over the tolerance with four), the program is solved again with twice the points."""
 HEAT_TOL = THERMAL_TOL
 """The RMS over the continuous torque an answer may reach on the output grid: 1 + this
 (:data:`payload.problem.thermal.THERMAL_TOL`: the program's quadrature and the grid's trapezoids
@@ -31,10 +35,10 @@ class Heat:
     """The heat constraints of one mesh (the module); ``joints``: the indices of the joints
     with a continuous torque (no rows without)."""
 
-    def __init__(self, arm: Arm, spline, task: Task) -> None:
-        self.arm, self.spline = arm, spline
+    def __init__(self, arm: Arm, spline, task: Task, points: int = POINTS) -> None:
+        self.arm, self.spline, self.points = arm, spline, points
         self.joints = np.flatnonzero(np.isfinite(arm.drives.continuous))
-        nodes, weights = np.polynomial.legendre.leggauss(POINTS)
+        nodes, weights = np.polynomial.legendre.leggauss(points)
         a, b = spline.breaks[:-1, None], spline.breaks[1:, None]
         self.t = (0.5 * (a + b) + 0.5 * (b - a) * nodes).ravel()
         self.w = (0.5 * (b - a) * weights).ravel()
@@ -83,6 +87,24 @@ class Heat:
         full = -full / self.budget[:, None]
         return self.spline.chain(full)[self.joints]
 
+    def hessian(self, x: np.ndarray, lam: np.ndarray, lift) -> np.ndarray:
+        """Σ λ_i ∇²g_i over the program's variables, dense (``lift`` at :attr:`t`):
+        ∇²∫τ² = 2 Σ w (∇τ ∇τᵀ + τ ∇²τ), and the dwell's 2 dwell φ_g² on m."""
+        from .optimal_hessian import gradients, point_hessians
+
+        arm = self.arm
+        q, v, a, m = self._motion(x)
+        coef = np.zeros(arm.nv)
+        coef[self.joints] = -lam / self.budget[self.joints]  # the rows' weight on E_i
+        tau = arm.motor_torques(q, v, a, m)
+        weight = 2.0 * self.w[:, None] * coef  # (N, n)
+        H = point_hessians(arm, q, v, a, m, weight * tau)
+        G = gradients(arm, q, v, a, m)
+        H += np.einsum("ki,kia,kib->kab", weight, G, G)
+        out = lift.lift(H)
+        out[-1, -1] += 2.0 * self.dwell * float(coef @ self.phi_g**2)
+        return out
+
 
 def hottest_at(arm: Arm, t: np.ndarray, q: np.ndarray, tau: np.ndarray, payload: float,
                dwell: float) -> tuple[float, int]:  # fmt: skip
@@ -103,4 +125,4 @@ def overheated(arm: Arm, t, q, tau, payload: float, dwell: float) -> str | None:
             f"continuous torque (tolerance {HEAT_TOL:g})")  # fmt: skip
 
 
-__all__ = ["HEAT_TOL", "POINTS", "Heat", "hottest_at", "overheated"]
+__all__ = ["HEAT_TOL", "MAX_POINTS", "POINTS", "Heat", "hottest_at", "overheated"]

@@ -5,7 +5,8 @@ A torque constraint at a collocation time depends on the three B-spline control 
 whose basis functions are nonzero there (times the joints) and on the payload: a band of
 3 nv + 1 columns in n_free nv + 1. The constraints and their Jacobian come from Pinocchio
 (:mod:`payload.methods.optimal`'s ``_Problem``) through ``casadi.Callback``; IPOPT's Hessian of the
-Lagrangian is its limited-memory quasi-Newton approximation (no second derivatives needed).
+Lagrangian is its limited-memory quasi-Newton approximation (no second derivatives needed),
+or with the heat's rows the Lagrangian's own (:mod:`payload.methods.optimal_hessian`).
 """
 
 from __future__ import annotations
@@ -31,6 +32,10 @@ class Solved:
     success: bool
     message: str
     nit: int
+    lam_x: np.ndarray | None = None
+    """The bounds' multipliers at x (IPOPT's, CasADi's sign)."""
+    lam_g: np.ndarray | None = None
+    """The constraints' multipliers at x."""
 
 
 def _casadi():
@@ -46,6 +51,9 @@ def _casadi():
     _one_blas_thread(Path(casadi.__file__).parent)
     return casadi
 
+
+WARM_MU = 1e-6
+"""IPOPT's first barrier parameter on a warm start (its default 0.1 on a cold one)."""
 
 BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")
 """The environment variables by which one sets OpenBLAS's threads oneself."""
@@ -80,15 +88,23 @@ def solve(
     max_iterations: int,
     tol: float,
     progress: Callable[[float, float], None] | None = None,
-    dense: bool = False,
+    hessian: tuple[Callable[[np.ndarray, np.ndarray], np.ndarray], np.ndarray, np.ndarray]
+    | None = None,
+    multipliers: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> Solved:
     """max x[-1] subject to g(x) >= 0 and lower <= x <= upper, from x0.
 
     ``structure = (ng, rows, cols)``: the number of constraints and the structural nonzeros
     of their Jacobian (distinct entries); ``jac(x)`` gives its values there, in that order,
     handed to CasADi in its own (column-major) order without a dense matrix. ``progress``
-    is called with the payload and the constraint violation at each iteration. ``dense``:
-    some rows are dense (the heat's), for which the limited-memory Hessian keeps more pairs.
+    is called with the payload and the constraint violation at each iteration. Without
+    ``hessian`` IPOPT's Hessian of the Lagrangian is its limited-memory approximation;
+    ``hessian = (h, rows, cols)``: the Lagrangian's Hessian instead, ``h(x, lam_g)`` its
+    values at the upper triangle's entries (rows <= cols) for the multipliers ``lam_g`` of
+    the constraints (the objective is linear). ``multipliers = (lam_x, lam_g)``: a warm
+    start from a nearby solve's multipliers (IPOPT then starts its barrier at
+    :data:`WARM_MU`, not at 0.1: UR5's heat program's refinements took 34-59 iterations each
+    so, 59-111 cold).
     """
     ca = _casadi()
     nx = x0.shape[0]
@@ -114,20 +130,23 @@ def solve(
         "ipopt.sb": "yes",
         "print_time": False,
     }
-    if dense:
-        # the heat's dense rows (payload.methods.optimal_heat) carry most of the curvature:
-        # the default six-pair memory and its initial scaling oscillate on them (Fig. 5
-        # with its heat binding: 1500 iterations, not converged), thirty pairs scaled from
-        # the last step converge (777 iterations, measured)
-        options["ipopt.limited_memory_max_history"] = 30
-        options["ipopt.limited_memory_initialization"] = "scalar2"
+    if hessian is not None:
+        options.pop("ipopt.hessian_approximation")
+        options["hess_lag"] = _hessian(ca, nx, ng, *hessian)
+    warm = {}
+    if multipliers is not None:
+        options.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": WARM_MU,
+                        "ipopt.warm_start_bound_push": 1e-9,
+                        "ipopt.warm_start_slack_bound_push": 1e-9,
+                        "ipopt.warm_start_mult_bound_push": 1e-9})  # fmt: skip
+        warm = {"lam_x0": multipliers[0], "lam_g0": multipliers[1]}
     if progress is not None:  # the options hold the only reference CasADi needs kept
         options["iteration_callback"] = _iteration_callback(ca, nx, ng, progress)
     solver = ca.nlpsol("optimal", "ipopt", {"x": x, "f": -x[nx - 1], "g": constraints(x)}, options)
     with np.errstate(all="ignore"):
         out = solver(
             x0=x0, lbx=np.where(np.isfinite(lower), lower, -INFINITY),
-            ubx=np.where(np.isfinite(upper), upper, INFINITY), lbg=0.0, ubg=INFINITY,
+            ubx=np.where(np.isfinite(upper), upper, INFINITY), lbg=0.0, ubg=INFINITY, **warm,
         )  # fmt: skip
     stats = solver.stats()
     return Solved(
@@ -135,6 +154,8 @@ def solve(
         bool(stats["success"]),
         str(stats["return_status"]),
         int(stats["iter_count"]),
+        np.asarray(out["lam_x"], dtype=float).ravel(),
+        np.asarray(out["lam_g"], dtype=float).ravel(),
     )
 
 
@@ -160,7 +181,7 @@ def _constraints(ca, g, jac, nx: int, ng: int, sparsity, order: np.ndarray):
 
         def eval(self, arg):
             values = jac(np.asarray(arg[0], dtype=float).ravel())
-            return [ca.DM(sparsity, values[order])]
+            return [ca.DM(sparsity, values[order].tolist())]  # a list: 2x faster than numpy's
 
     class Constraints(ca.Callback):
         def __init__(self) -> None:
@@ -196,6 +217,38 @@ def _constraints(ca, g, jac, nx: int, ng: int, sparsity, order: np.ndarray):
             return self._jacobian
 
     return Constraints()
+
+
+def _hessian(ca, nx: int, ng: int, h, rows: np.ndarray, cols: np.ndarray):
+    """The Lagrangian's Hessian as the CasADi function IPOPT's interface asks for: (x, p,
+    lam_f, lam_g) -> its upper triangle."""
+    order = np.lexsort((rows, cols))
+    sparsity = ca.Sparsity.triplet(nx, nx, rows[order].tolist(), cols[order].tolist())
+
+    class Hessian(ca.Callback):
+        def __init__(self) -> None:
+            ca.Callback.__init__(self)
+            self.construct("lagrangian_hessian", {})
+
+        def get_n_in(self) -> int:
+            return 4
+
+        def get_n_out(self) -> int:
+            return 1
+
+        def get_sparsity_in(self, i: int):
+            return (ca.Sparsity.dense(nx, 1), ca.Sparsity(0, 1), ca.Sparsity.dense(1, 1),
+                    ca.Sparsity.dense(ng, 1))[i]  # fmt: skip
+
+        def get_sparsity_out(self, i: int):
+            return sparsity
+
+        def eval(self, arg):
+            x = np.asarray(arg[0], dtype=float).ravel()
+            lam = np.asarray(arg[3], dtype=float).ravel()
+            return [ca.DM(sparsity, h(x, lam)[order].tolist())]
+
+    return Hessian()
 
 
 def _iteration_callback(ca, nx: int, ng: int, report: Callable[[float, float], None]):
