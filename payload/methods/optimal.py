@@ -77,7 +77,8 @@ HEAT_KNOTS = 80
 _REFINEMENTS = 4
 _REFINEMENTS_HEAT = 10
 """With the heat the torque rides its bound over whole arcs, and each refinement moves them a
-little: UR5's program met the bounds on the grid after seven (measured)."""
+little: UR5's 20-knot program met the bounds on the grid after four refinements warm-started,
+seven cold (measured)."""
 _REFINE_TOL = 1e-7
 """N m: the largest excess of |τ| over the bound on the output grid before refining."""
 _HOLDING_TIE = 1e-6
@@ -642,7 +643,9 @@ def _solve_mesh(mesh: MeshSettings, knots: int, start: OptimalCapacity | None = 
 def _refine(mesh: MeshSettings, spline: _Spline, x: np.ndarray, bounds: list, grid: np.ndarray):
     """Solve on the collocation times, then again with the worst instants between them added
     as collocation points, until the bounds hold on the whole grid (at most
-    :data:`_REFINEMENTS` times): (the last solve, x, the motion, iterations, reasons)."""
+    :data:`_REFINEMENTS` times, :data:`_REFINEMENTS_HEAT` with the heat, whose quadrature
+    doubles its points where the grid's RMS exceeds it, and whose IPOPT solves start from the
+    last one's multipliers): (the last solve, x, the motion, iterations, reasons)."""
     arm, task = mesh.arm, mesh.task
     times = base_times = spline.collocation_times()
     iterations = 0
@@ -1072,9 +1075,9 @@ def optimal_method(problem: CapacityProblem, options: OptimalOptions) -> Capacit
             arm, task, options.knots, converge=options.optimal_gap, motor=problem.motor,
             upper=max(options.search_cap, OPTIMAL_UPPER), solver=options.solver,
             progress=options.progress,
-            # with the heat a failed mesh is not solved again finer (the 80 knots took minutes
-            # on UR5 and failed as well): the lower bound below answers instead; and the mesh
-            # is refined to HEAT_KNOTS at most (UR5 and Panda settled there in 3-4 minutes)
+            # with the heat a failed mesh is not solved again finer (its solves take seconds
+            # each): the bracket below answers instead; and the mesh is refined to HEAT_KNOTS
+            # at most (the drives table's three tasks settled there in 3-5 minutes)
             more_knots=0 if arm.drives.has_thermal else MeshSettings.more_knots,
             max_knots=HEAT_KNOTS if arm.drives.has_thermal else REFINE_KNOTS,
         )  # fmt: skip

@@ -104,7 +104,7 @@ def solve(
     the constraints (the objective is linear). ``multipliers = (lam_x, lam_g)``: a warm
     start from a nearby solve's multipliers (IPOPT then starts its barrier at
     :data:`WARM_MU`, not at 0.1: UR5's heat program's refinements took 34-59 iterations each
-    so, 59-111 cold).
+    so, 71-111 cold).
     """
     ca = _casadi()
     nx = x0.shape[0]
