@@ -55,7 +55,7 @@ from ..problem.status import Status
 from ..problem.task import Task
 from ..progress import ProgressCallback, tracker
 from .holding import Holding, holding_capacity
-from .optimal_heat import MAX_POINTS, Heat, hottest_at, overheated
+from .optimal_heat import Heat, hottest_at, overheated
 
 DEFAULT_KNOTS = 20
 MAX_KNOTS = 400
@@ -682,14 +682,13 @@ def _refine(mesh: MeshSettings, spline: _Spline, x: np.ndarray, bounds: list, gr
         # instants as collocation points and solve again from here; a heat the grid sees
         # above the program's quadrature: more points in the quadrature
         q, tau, m = motion[0], motion[3], motion[4]
-        hotter = heat is not None and heat.points < MAX_POINTS
-        hotter = hotter and overheated(arm, grid, q, tau, m, task.dwell) is not None
-        if excess.max() <= _REFINE_TOL and not hotter:
+        hot = heat is not None and overheated(arm, grid, q, tau, m, task.dwell) is not None
+        finer = heat.finer() if hot else None
+        if excess.max() <= _REFINE_TOL and finer is None:
             break
         if excess.max() > _REFINE_TOL:
             times = np.unique(np.concatenate((times, grid[_worst(excess, spline.knots)])))
-        if hotter:
-            heat = Heat(arm, spline, task, 2 * heat.points)
+        heat = finer or heat
     return res, x, motion, iterations, reasons
 
 

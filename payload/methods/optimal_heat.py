@@ -24,7 +24,8 @@ POINTS = 4
 MAX_POINTS = 32
 """At most this many: where the grid's RMS exceeds the program's (a torque whose friction
 turns sharply where q̇ crosses zero is not a polynomial on its interval: Panda's 40-knot mesh
-1.1e-4 over the tolerance with four), the program is solved again with twice the points."""
+1.1e-4 over the tolerance with four), the program is solved again with twice the points
+(:meth:`Heat.finer`)."""
 HEAT_TOL = THERMAL_TOL
 """The RMS over the continuous torque an answer may reach on the output grid: 1 + this
 (:data:`payload.problem.thermal.THERMAL_TOL`: the program's quadrature and the grid's trapezoids
@@ -35,13 +36,17 @@ class Heat:
     """The heat constraints of one mesh (the module); ``joints``: the indices of the joints
     with a continuous torque (no rows without)."""
 
-    def __init__(self, arm: Arm, spline, task: Task, points: int = POINTS) -> None:
-        self.arm, self.spline, self.points = arm, spline, points
+    def __init__(self, arm: Arm, spline, task: Task, points: object = POINTS) -> None:
+        self.arm, self.spline, self.task = arm, spline, task
         self.joints = np.flatnonzero(np.isfinite(arm.drives.continuous))
-        nodes, weights = np.polynomial.legendre.leggauss(points)
-        a, b = spline.breaks[:-1, None], spline.breaks[1:, None]
-        self.t = (0.5 * (a + b) + 0.5 * (b - a) * nodes).ravel()
-        self.w = (0.5 * (b - a) * weights).ravel()
+        self.points = np.broadcast_to(np.asarray(points, dtype=int), (spline.knots,)).copy()
+        """The Gauss-Legendre points of each knot interval."""
+        ts, ws = [], []
+        for a, b, k in zip(spline.breaks[:-1], spline.breaks[1:], self.points, strict=True):
+            nodes, weights = np.polynomial.legendre.leggauss(int(k))
+            ts.append(0.5 * (a + b) + 0.5 * (b - a) * nodes)
+            ws.append(0.5 * (b - a) * weights)
+        self.t, self.w = np.concatenate(ts), np.concatenate(ws)
         B = spline.matrices(self.t)
         self.B = B
         self.free = np.stack([m[:, 2 : 2 + spline.n_free] for m in B])  # (3, nk, nf)
@@ -53,6 +58,14 @@ class Heat:
 
     def __bool__(self) -> bool:
         return self.joints.size > 0
+
+    def finer(self) -> Heat | None:
+        """The quadrature with twice the points in every interval (up to :data:`MAX_POINTS`),
+        or None. (Doubling them only where a joint's Coulomb friction turns saved nothing on
+        UR5: its optimal motion keeps the wrists' q̇ near zero and turning in most intervals.)"""
+        if np.all(self.points >= MAX_POINTS):
+            return None
+        return Heat(self.arm, self.spline, self.task, np.minimum(2 * self.points, MAX_POINTS))
 
     def _motion(self, x: np.ndarray):
         P = self.spline.control_points(x[:-1])
@@ -73,14 +86,15 @@ class Heat:
         """The rows' gradient over the program's variables, dense (rows, n_vars + 1)."""
         arm = self.arm
         q, v, a, m = self._motion(x)
-        tau = arm.motor_torques(q, v, a, m)
+        tau0, phi = arm.torque_parts(q, v, a)  # (nk, n) each
+        tau = arm.plus_friction(tau0 + m * phi, v)
         D = np.stack(arm.torque_derivatives(q, v, a, m))  # (3, nk, n, n)
         if arm.drives.has_friction:
             idx = np.arange(arm.nv)
             D[1][:, idx, idx] += arm.drives.friction_slope(v)
         W = self.w[:, None] * tau  # (nk, n)
-        grad = 2.0 * np.einsum("skj,ki,skic->ijc", self.free, W, D)  # (n, nf, n)
-        phi = arm.payload_regressors(q, v, a)  # (nk, n)
+        # pairwise (optimize): 10x faster than einsum's one loop over all five indices
+        grad = 2.0 * np.einsum("skj,ki,skic->ijc", self.free, W, D, optimize=True)  # (n, nf, n)
         hold = self.g0 + m * self.phi_g
         dm = 2.0 * (W * phi).sum(axis=0) + 2.0 * self.dwell * hold * self.phi_g
         full = np.concatenate((grad.reshape(arm.nv, -1), dm[:, None]), axis=1)
@@ -100,7 +114,7 @@ class Heat:
         weight = 2.0 * self.w[:, None] * coef  # (N, n)
         H = point_hessians(arm, q, v, a, m, weight * tau)
         G = gradients(arm, q, v, a, m)
-        H += np.einsum("ki,kia,kib->kab", weight, G, G)
+        H += np.einsum("ki,kia,kib->kab", weight, G, G, optimize=True)
         out = lift.lift(H)
         out[-1, -1] += 2.0 * self.dwell * float(coef @ self.phi_g**2)
         return out

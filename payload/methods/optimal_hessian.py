@@ -82,7 +82,7 @@ def gradients(arm: Arm, q: np.ndarray, v: np.ndarray, a: np.ndarray, m: float) -
     if arm.drives.has_friction:
         idx = np.arange(arm.nv)
         dv[:, idx, idx] += arm.drives.friction_slope(v)
-    phi = arm.payload_regressors(q, v, a)
+    phi = arm.torque_parts(q, v, a)[1]  # two RNEA passes: half the regressor's time
     return np.concatenate((dq, dv, M, phi[:, :, None]), axis=2)
 
 
@@ -109,7 +109,7 @@ class Lift:
         N, width = self.local.shape
         size = spline.n_free * n + 1
         Hz = H[:, : 3 * n, : 3 * n].reshape(N, 3, n, 3, n)
-        local = np.einsum("skj,kscte,tkl->kjcle", self.B, Hz, self.B)  # (N, w, n, w, n)
+        local = np.einsum("skj,kscte,tkl->kjcle", self.B, Hz, self.B, optimize=True)
         index = (self.local[:, :, None] * n + np.arange(n)).reshape(N, -1)  # (N, w n)
         rows = np.broadcast_to(index[:, :, None], (N, width * n, width * n))
         cols = np.swapaxes(rows, 1, 2)
