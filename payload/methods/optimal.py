@@ -1076,7 +1076,7 @@ def optimal_method(problem: CapacityProblem, options: OptimalOptions) -> Capacit
             progress=options.progress,
             # with the heat a failed mesh is not solved again finer (its solves take seconds
             # each): the bracket below answers instead; and the mesh is refined to HEAT_KNOTS
-            # at most (the drives table's three tasks settled there in 3-5 minutes)
+            # at most (the drives table's three tasks settled there in 3-6 minutes)
             more_knots=0 if arm.drives.has_thermal else MeshSettings.more_knots,
             max_knots=HEAT_KNOTS if arm.drives.has_thermal else REFINE_KNOTS,
         )  # fmt: skip
