@@ -118,6 +118,12 @@ class Drives:
         v = np.asarray(v, dtype=float)
         return self.viscous + self.coulomb / self.width / np.cosh(v / self.width) ** 2
 
+    def friction_curvature(self, v: np.ndarray) -> np.ndarray:
+        """d² friction / d q̇² at ``v`` (N m s²/rad²), elementwise: the Coulomb tanh's, the
+        viscous part being linear."""
+        u = np.tanh(np.asarray(v, dtype=float) / self.width)
+        return -2.0 * self.coulomb / self.width**2 * u * (1.0 - u**2)
+
     def set(self, field: str, values: Mapping[int, float], source: str) -> Drives:
         """A copy with ``field`` set at the joints (index -> value) of ``values``, each
         checked (finite, >= 0 and below :data:`MAX_VALUE`; continuous > 0)."""

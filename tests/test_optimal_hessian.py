@@ -147,3 +147,15 @@ def test_ipopt_with_the_hessian_and_slsqp_agree_on_fig5s_heat():
     assert got["ipopt"].capacity == pytest.approx(got["slsqp"].capacity, rel=1e-6)
     assert [k for k, _ in got["ipopt"].result.refinement] == [20, 40]
     assert got["ipopt"].capacity > 12.0  # the quintic's 0.089 kg
+
+
+def test_the_frictions_curvature_is_its_slopes_derivative(arms):
+    """Drives.friction_curvature against central differences of friction_slope (the Coulomb
+    tanh's; the viscous part adds none), across the turn at q̇ = 0."""
+    drives = arms["panda"].drives
+    v = np.linspace(-1.0, 1.0, 41)[:, None] * np.ones(drives.nv)
+    h = 1e-6
+    fd = (drives.friction_slope(v + h) - drives.friction_slope(v - h)) / (2 * h)
+    got = drives.friction_curvature(v)
+    assert np.abs(got - fd).max() <= 1e-6 * np.abs(fd).max()
+    assert np.all(got[20] == 0.0)  # odd in q̇

@@ -688,7 +688,8 @@ def _refine(mesh: MeshSettings, spline: _Spline, x: np.ndarray, bounds: list, gr
             break
         if excess.max() > _REFINE_TOL:
             times = np.unique(np.concatenate((times, grid[_worst(excess, spline.knots)])))
-        heat = finer or heat
+        if finer is not None:
+            heat = finer
     return res, x, motion, iterations, reasons
 
 

@@ -84,14 +84,13 @@ class Heat:
 
     def jac(self, x: np.ndarray) -> np.ndarray:
         """The rows' gradient over the program's variables, dense (rows, n_vars + 1)."""
-        arm = self.arm
+        from .optimal_hessian import torque_gradients
+
+        arm, n = self.arm, self.arm.nv
         q, v, a, m = self._motion(x)
-        tau0, phi = arm.torque_parts(q, v, a)  # (nk, n) each
-        tau = arm.plus_friction(tau0 + m * phi, v)
-        D = np.stack(arm.torque_derivatives(q, v, a, m))  # (3, nk, n, n)
-        if arm.drives.has_friction:
-            idx = np.arange(arm.nv)
-            D[1][:, idx, idx] += arm.drives.friction_slope(v)
+        tau, G, _ = torque_gradients(arm, q, v, a, m)
+        D = np.stack([G[:, :, k * n : (k + 1) * n] for k in range(3)])  # (3, nk, n, n)
+        phi = G[:, :, -1]  # (nk, n)
         W = self.w[:, None] * tau  # (nk, n)
         # pairwise (optimize): 10x faster than einsum's one loop over all five indices
         grad = 2.0 * np.einsum("skj,ki,skic->ijc", self.free, W, D, optimize=True)  # (n, nf, n)
@@ -104,16 +103,15 @@ class Heat:
     def hessian(self, x: np.ndarray, lam: np.ndarray, lift) -> np.ndarray:
         """Σ λ_i ∇²g_i over the program's variables, dense (``lift`` at :attr:`t`):
         ∇²∫τ² = 2 Σ w (∇τ ∇τᵀ + τ ∇²τ), and the dwell's 2 dwell φ_g² on m."""
-        from .optimal_hessian import gradients, point_hessians
+        from .optimal_hessian import point_hessians, torque_gradients
 
         arm = self.arm
         q, v, a, m = self._motion(x)
         coef = np.zeros(arm.nv)
         coef[self.joints] = -lam / self.budget[self.joints]  # the rows' weight on E_i
-        tau = arm.motor_torques(q, v, a, m)
+        tau, G, here = torque_gradients(arm, q, v, a, m)
         weight = 2.0 * self.w[:, None] * coef  # (N, n)
-        H = point_hessians(arm, q, v, a, m, weight * tau)
-        G = gradients(arm, q, v, a, m)
+        H = point_hessians(arm, q, v, a, m, weight * tau, here)
         H += np.einsum("ki,kia,kib->kab", weight, G, G, optimize=True)
         out = lift.lift(H)
         out[-1, -1] += 2.0 * self.dwell * float(coef @ self.phi_g**2)

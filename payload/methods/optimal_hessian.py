@@ -33,20 +33,23 @@ SUPPORT = 4
 
 
 def point_hessians(arm: Arm, q: np.ndarray, v: np.ndarray, a: np.ndarray, m: float,
-                   mu: np.ndarray) -> np.ndarray:  # fmt: skip
+                   mu: np.ndarray, here: tuple | None = None) -> np.ndarray:  # fmt: skip
     """Σ_i μ_ki ∇²τ_ki over (q, q̇, q̈, m) at each of N points: (N, 3n + 1, 3n + 1), τ the motors'
-    torque (:meth:`robot.Arm.motor_torques`) at payload m. Points whose weights are all below
-    :data:`NEGLIGIBLE` of the largest are left out (zero): an inactive bound's multiplier is
-    the barrier's size, and its curvature that much of the active ones'."""
+    torque (:meth:`robot.Arm.motor_torques`) at payload m; ``here``: Pinocchio's derivatives
+    at the points, where the caller has them (:func:`torque_gradients`' third). Points whose
+    weights are all below :data:`NEGLIGIBLE` of the largest are left out (zero): an inactive
+    bound's multiplier is the barrier's size, and its curvature that much of the active ones'."""
     n, N = arm.nv, q.shape[0]
     H = np.zeros((N, 3 * n + 1, 3 * n + 1))
     size = np.abs(mu).max(axis=1)
     keep = np.flatnonzero(size > NEGLIGIBLE * size.max(initial=0.0))
     if keep.size < N:
-        H[keep] = point_hessians(arm, q[keep], v[keep], a[keep], m, mu[keep]) if keep.size else 0
+        if keep.size:
+            some = None if here is None else tuple(d[keep] for d in here)
+            H[keep] = point_hessians(arm, q[keep], v[keep], a[keep], m, mu[keep], some)
         return H
     Q, V, A = slice(0, n), slice(n, 2 * n), slice(2 * n, 3 * n)
-    here = dq, dv, M = arm.torque_derivatives(q, v, a, m)
+    here = dq, dv, M = arm.torque_derivatives(q, v, a, m) if here is None else here
     for j in range(n):
         e = np.zeros(n)
         e[j] = STEP
@@ -65,10 +68,8 @@ def point_hessians(arm: Arm, q: np.ndarray, v: np.ndarray, a: np.ndarray, m: flo
     H[:, V, V] = 0.5 * (vv + np.swapaxes(vv, 1, 2))
     drives = arm.drives
     if drives.has_friction:
-        u = np.tanh(v / drives.width)
-        curvature = -2.0 * drives.coulomb / drives.width**2 * u * (1.0 - u**2)
         idx = np.arange(n) + n
-        H[:, idx, idx] += mu * curvature
+        H[:, idx, idx] += mu * drives.friction_curvature(v)
     ones = arm.torque_derivatives(q, v, a, m + 1.0)
     for block, p, s in zip((Q, V, A), ones, (dq, dv, M), strict=True):
         H[:, block, 3 * n] = np.einsum("ki,kic->kc", mu, p - s)
@@ -76,14 +77,18 @@ def point_hessians(arm: Arm, q: np.ndarray, v: np.ndarray, a: np.ndarray, m: flo
     return H
 
 
-def gradients(arm: Arm, q: np.ndarray, v: np.ndarray, a: np.ndarray, m: float) -> np.ndarray:
-    """∇τ_ki over (q, q̇, q̈, m) at each of N points: (N, n, 3n + 1)."""
-    dq, dv, M = arm.torque_derivatives(q, v, a, m)
+def torque_gradients(arm: Arm, q: np.ndarray, v: np.ndarray, a: np.ndarray, m: float):
+    """(τ, ∇τ, Pinocchio's derivatives) at N points: the motors' torque (N, n), its gradient
+    over (q, q̇, q̈, m) (N, n, 3n + 1; the friction's slope and the payload's Φ in it) and
+    (∂τ/∂q, ∂τ/∂q̇, M) of the rigid body (for :func:`point_hessians`)."""
+    here = arm.torque_derivatives(q, v, a, m)
+    tau0, phi = arm.torque_parts(q, v, a)  # two RNEA passes: half the regressor's time
+    dv = here[1].copy()
     if arm.drives.has_friction:
         idx = np.arange(arm.nv)
         dv[:, idx, idx] += arm.drives.friction_slope(v)
-    phi = arm.torque_parts(q, v, a)[1]  # two RNEA passes: half the regressor's time
-    return np.concatenate((dq, dv, M, phi[:, :, None]), axis=2)
+    G = np.concatenate((here[0], dv, here[2], phi[:, :, None]), axis=2)
+    return arm.plus_friction(tau0 + m * phi, v), G, here
 
 
 class Lift:
@@ -143,4 +148,4 @@ def band(spline) -> tuple[np.ndarray, np.ndarray]:
     return rows, cols
 
 
-__all__ = ["STEP", "Lift", "band", "gradients", "point_hessians"]
+__all__ = ["STEP", "Lift", "band", "point_hessians", "torque_gradients"]
