@@ -29,9 +29,18 @@ from .laws import LawForm
 from .loop import Loop
 from .trajectory import Quintic, Reference, SetPoint, SetPoints, Trajectory
 
-INTERFACE = 10
+INTERFACE = 11
 """The version of the compiled module's interface this file calls (``_native.INTERFACE``): the one
 place it is written (CMakeLists.txt reads this line into the compiled module)."""
+
+
+TERMS_TABLE = True
+"""Whether the compiled laws read their terms along a quintic reference (DCAL's inverse
+dynamics terms, the paper's laws' gravity terms at q_d) from the series tabulated once per
+run (``cpp/terms_table.hpp``: within 1e-13 of each term's scale, to rounding where measured),
+rather than a direct pass at each distinct time as the Python loop does. Off, the two loops
+compute the same terms to the bit: the tests that hold a chaotic run of the compiled loop to
+the Python loop's own spread switch it off (the series' rounding is another perturbation)."""
 
 
 def _load() -> tuple[object | None, str]:
@@ -211,7 +220,8 @@ def _law(form: LawForm) -> object:
     """The law as the compiled loop's ``Law`` settings (a vector as a column)."""
     out = _native.Law()
     out.kind, out.friction = form.kind, form.friction
-    out.numbers = {name: float(value) for name, value in form.numbers.items()}
+    numbers = {name: float(value) for name, value in form.numbers.items()}
+    out.numbers = numbers | {"tabulate": 1.0 if TERMS_TABLE else 0.0}  # a copy when read
     out.matrices = {
         name: np.asarray(value, dtype=float).reshape(np.shape(value)[0], -1)
         for name, value in form.matrices.items()
@@ -251,6 +261,17 @@ def compiles(law: object, arm: Arm) -> bool:
 def _runs(form: object) -> bool:
     """A bound law's form that names a law of the compiled module."""
     return isinstance(form, LawForm) and form.kind in _native.LAWS
+
+
+def demands(arm: Arm, law: object, reference: Reference, ts: np.ndarray,
+            xs: np.ndarray) -> tuple[np.ndarray, int]:  # fmt: skip
+    """The compiled law's demand at each ``(ts[i], xs[i])`` along ``reference`` (no motor,
+    no payload; ``xs`` rows (q, v, estimate)) and the direct passes its tables took, with
+    the terms as :data:`TERMS_TABLE` says (tests/test_terms_table.py compares the two)."""
+    form = law.bind(arm, reference).form()
+    ts, xs = np.asarray(ts, dtype=float), np.asarray(xs, dtype=float)
+    out, passes = _native.demands(native_arm(arm), _law(form), _reference(form.reference), ts, xs)
+    return np.asarray(out), int(passes)
 
 
 def run(loop: Loop) -> LoopRun:

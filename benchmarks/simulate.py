@@ -167,8 +167,8 @@ def tracking(repeats: int) -> None:
     """The tracking laws (DCAL, Slotine-Li; the mass estimated, default gains) on a UR5
     along the quintic, 2 kg, compiled against the Python loop, and against two floors: the
     run's evaluations times one ABA, and that plus the law's own inverse dynamics terms
-    (DCAL: one RNEA and the payload's force per distinct time; Slotine-Li: its reference
-    torques in one recursion per evaluation)."""
+    (DCAL: the direct passes of its terms' series, tabulated once per run, cpp/
+    terms_table.hpp; Slotine-Li: its reference torques in one recursion per evaluation)."""
     print("tracking laws: UR5, the quintic, 2 kg, default gains (the mass estimated)")
     print(f"repeats: {repeats} (median); floors timed in C++ at a random state")
     for law_name in ("dcal", "slotine_li"):
@@ -197,11 +197,13 @@ def tracking(repeats: int) -> None:
             t_p = median_time(lambda: run("python"), max(3, repeats // 7))
             r = out["compiled"]
             gap = float(np.abs(r.q - out["python"].q).max())
-            # DCAL's terms once per distinct time (the stages share some), Slotine-Li's once
+            # DCAL's terms along the quintic from the series tabulated once per run (their
+            # direct passes; reading the series is left out of the floor), Slotine-Li's once
             # per evaluation
             terms = r.nfev
-            if law_name == "dcal" and method == "rk4":
-                terms = 2 * r.nsteps + 1  # t, t + h/2, t + h: t + h is the next step's t
+            if law_name == "dcal":
+                x = np.zeros((1, 2 * arm.nv + 1))
+                terms = native.demands(arm, law, ref, [0.5 * task.duration], x)[1]
             floor_aba, floor_law = r.nfev * aba, r.nfev * aba + terms * inverse
             print(
                 f"  {law_name:10s} {method:6s}: compiled {t_c * 1e3:6.2f} ms "

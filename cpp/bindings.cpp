@@ -150,6 +150,34 @@ nb::tuple simulate(NativeArm& arm, const VectorXd& payload_inertia, const LawSet
   return nb::borrow<nb::tuple>(out);
 }
 
+// The law's demand at each (ts[i], xs.row(i)) along the reference (no motor, no payload):
+// its terms from the table or the direct pass as the law's `tabulate` number says, and the
+// direct passes its tables took (tests/test_terms_table.py).
+nb::tuple demands(NativeArm& arm, const LawSettings& law, const ReferenceSettings& reference,
+                  const VectorXd& ts, const RowMatrix& xs) {
+  const int n = arm.dynamics.nv();
+  const int nz = static_cast<int>(xs.cols()) - 2 * n;
+  if (xs.rows() != ts.size()) throw std::invalid_argument("ts and xs: one state per time");
+  RowMatrix out(xs.rows(), n);
+  long passes = 0;
+  const bool known = Laws::visit(law.kind, [&](auto* tag) {
+    using L = std::remove_pointer_t<decltype(tag)>;
+    if (nz < 0 || !L::fits(law, n, nz, static_cast<long>(arm.params.size())))
+      throw std::invalid_argument("state, gains and law do not fit the arm");
+    Loop<L> loop(arm, n, nz);
+    loop.configure(law, reference, MotorSettings{});
+    VectorXd x(xs.cols()), u(n);
+    for (long i = 0; i < ts.size(); ++i) {
+      x = xs.row(i).transpose();
+      loop.demand(ts[i], x, u);
+      out.row(i) = u.transpose();
+    }
+    passes = loop.law.table.passes;
+  });
+  if (!known) throw std::invalid_argument("no compiled law '" + law.kind + "'");
+  return nb::make_tuple(out, passes);
+}
+
 // The settings as classes whose fields Python sets by name, the enums by their names.
 void bind_settings(nb::module_& m) {
   nb::enum_<RunStatus>(m, "RunStatus")
@@ -297,6 +325,8 @@ NB_MODULE(_native, m) {
       },
       "(row, joint, is_speed) of the first sample out of the limits, row -1 if none.");
   m.def("make_arm", &make_arm, nb::rv_policy::take_ownership);
+  m.def("demands", &demands,
+        "The law's demand at each (t, x) along the reference, and its tables' direct passes.");
   m.def("simulate", &simulate,
         "One closed-loop run: (x, demand, status, message, nfev, nsteps, nrejected).");
   bind_bench(m.def_submodule("bench", "Timers of the compiled kernels (benchmarks/)."));

@@ -31,6 +31,7 @@
 #include "dynamics.hpp"
 #include "reference.hpp"
 #include "settings.hpp"
+#include "terms_table.hpp"
 
 namespace payload_native {
 
@@ -59,6 +60,8 @@ struct GravityLaw {
   VectorXd qd, vd, g0, e;
   double terms_t = std::nan("");
   long terms_held = -1;  // the stretch of rest the terms were computed in (-1: none)
+  TermsTable table;      // G0 and Phi along the reference's quintics
+  VectorXd packed;
 
   static bool fits(const LawSettings& s, int n, int nz, long) {
     const bool adapt = s.number("adaptive", 0.0) != 0.0;
@@ -82,7 +85,24 @@ struct GravityLaw {
       qd = c.ref->q0;
       phi = s.matrix("phi");
       g0 = s.matrix("g0").col(0);
+    } else if (s.number("tabulate", 1.0) != 0.0) {
+      tabulate();
     }
+  }
+
+  // G0 and Phi at q_d tabulated along the reference (terms_table.hpp), packed as (G0, Phi by
+  // columns)
+  void tabulate() {
+    const int n = c.n;
+    const long k = moments ? 4 : 1;
+    packed.resize(n * (1 + k));
+    VectorXd tv(n);
+    table.build(c.ref->spans(), packed.size(), [&](double t, VectorXd& out) {
+      c.ref->at(t, qd, tv);
+      gravity();
+      out.head(n) = g0;
+      out.tail(n * k) = phi.reshaped();
+    });
   }
 
   // tau = c + K x: PD c = Kp q_d + Phi guess + G0, K = [-Kp, -Kv];
@@ -102,7 +122,13 @@ struct GravityLaw {
     const long held = c.ref->held(t);
     if (held < 0 || held != terms_held) {
       c.ref->at(t, qd, vd);
-      gravity();
+      if (held < 0 && table.eval(c.ref->stretch(t), t, packed)) {
+        g0 = packed.head(c.n);
+        phi.resize(c.n, packed.size() / c.n - 1);
+        phi.reshaped() = packed.tail(packed.size() - c.n);
+      } else {
+        gravity();
+      }
     }
     terms_t = t;
     terms_held = held;
@@ -172,6 +198,8 @@ struct TrackingLaw {
   VectorXd qd, vd, ad, kappa, kappa2, phi_mass, s, e;
   double terms_t = std::nan("");
   long terms_held = -1;
+  TermsTable table;  // kappa_d and Phi_d along the reference's quintics (DCAL)
+  VectorXd packed;
 
   static bool fits_tracking(const LawSettings& s, int n, int nz, long nparams) {
     if (!square(s, "lam", n) || !square(s, "kv", n)) return false;
@@ -220,6 +248,31 @@ struct TrackingLaw {
     p.noalias() = c.plant->regressor(q, v, a) * pmap;
   }
 
+  // kappa_d and Phi_d at (q_d, v_d, a_d) of t: from the table along a quintic, else a pass
+  void reference_terms(double t) {
+    if (!table.eval(c.ref->stretch(t), t, packed)) {
+      inverse(qd, vd, ad, kappa, phi);
+      return;
+    }
+    kappa = packed.head(c.n);
+    phi.reshaped() = packed.tail(c.n * c.nz);
+  }
+
+  // kappa_d and Phi_d tabulated along the reference (terms_table.hpp), packed as (kappa, Phi
+  // by columns)
+  void tabulate() {
+    const int n = c.n;
+    packed.resize(n * (1 + c.nz));
+    VectorXd tq(n), tv(n), ta(n), tk(n);
+    MatrixXd tp(n, c.nz);
+    table.build(c.ref->spans(), packed.size(), [&](double t, VectorXd& out) {
+      c.ref->at(t, tq, tv, &ta);
+      inverse(tq, tv, ta, tk, tp);
+      out.head(n) = tk;
+      out.tail(n * c.nz) = tp.reshaped();
+    });
+  }
+
   // gamma Phi^T s, with the s and Phi of the demand just computed at (t, x)
   void rate(double, const VectorXd&, Eigen::Ref<VectorXd> r) const {
     r.noalias() = phi.transpose() * s;
@@ -241,11 +294,12 @@ struct DcalLaw : TrackingLaw {
     Kp = settings.matrix("kp");
     Kv = settings.matrix("kv");
     kn = settings.number("kn", 0.0);
+    if (settings.number("tabulate", 1.0) != 0.0) tabulate();
   }
 
   void demand(double t, const VectorXd& x, VectorXd& out) {
     const int n = c.n;
-    if (desired(t)) inverse(qd, vd, ad, kappa, phi);  // kappa_d, Phi_d
+    if (desired(t)) reference_terms(t);  // kappa_d, Phi_d
     e = qd - x.head(n);
     s.noalias() = Lam * e;  // r
     s += vd - x.segment(n, n);

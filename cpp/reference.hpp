@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
+#include <vector>
 
 #include "settings.hpp"
 
@@ -45,6 +47,28 @@ struct Reference : ReferenceSettings {
       default:
         return t <= ts[0] ? 0 : (t >= ts[ts.size() - 1] ? 1 : -1);
     }
+  }
+
+  // The stretches where the reference moves by a quintic, (start, end), in order: the spans
+  // a law's terms are tabulated over (terms_table.hpp); none for a set point or samples.
+  std::vector<std::pair<double, double>> spans() const {
+    std::vector<std::pair<double, double>> out;
+    if (kind == ReferenceKind::quintic) out.emplace_back(0.0, duration);
+    if (kind == ReferenceKind::set_points) {
+      const double period = move + dwell;
+      for (long k = 0; k + 1 < static_cast<long>(points.rows()); ++k) {
+        const double start = dwell + static_cast<double>(k) * period;
+        out.emplace_back(start, start + move);
+      }
+    }
+    return out;
+  }
+
+  // Which of spans() t falls in, or -1 (at rest, or not a quintic).
+  long stretch(double t) const {
+    if (kind == ReferenceKind::quintic) return t > 0.0 && t < duration ? 0 : -1;
+    if (kind != ReferenceKind::set_points || held(t) >= 0) return -1;
+    return static_cast<long>(std::floor(std::max(0.0, t - dwell) / (move + dwell)));
   }
 
   void at(double t, VectorXd& qd, VectorXd& vd, VectorXd* ad = nullptr) const {

@@ -12,8 +12,10 @@ such perturbations.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import threading
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -163,6 +165,9 @@ def test_dopri5_agrees_with_the_python_loop(case, saturate):
         return
     if gap <= 1e-10:
         return
+    # chaotic: the loops' integration compared with the terms by the same direct pass
+    with _direct_terms():
+        gap = float(np.abs(a.q - _run(*case, "compiled", saturate=saturate).q).max())
     # the Python loop's own spread when q0 moves by 1e-15 rad
     spread = max(
         float(np.abs(a.q - _run(*case, "python", dq=dq, saturate=saturate).q).max())
@@ -230,6 +235,17 @@ def _tracking_law(law: ControlLaw, estimate: str, theta0: float) -> ControlLaw:
                      estimate=estimate)  # fmt: skip
 
 
+@contextlib.contextmanager
+def _direct_terms() -> Iterator[None]:
+    """The compiled laws' terms along a quintic by a direct pass at each time, as the Python
+    loop computes them (adaptive.native.TERMS_TABLE off): a chaotic run is compared with the
+    Python loop's own spread under a 1e-15 rad change of q0, and the tables' rounding (their
+    own test: tests/test_terms_table.py) would be a perturbation of another kind."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(native, "TERMS_TABLE", False)
+        yield
+
+
 def _tracking_run(arm_name, law_name, estimate, ref_name, motor_name, m, engine, *, dq=0.0,
                   **options):  # fmt: skip
     s = TRACKING[arm_name][law_name]
@@ -289,6 +305,8 @@ def test_the_tracking_laws_rk4_agree_with_the_python_loop(case, saturate):
         scale = max(1.0, float(np.abs(a.theta_hat).max()))
         assert np.abs(a.theta_hat - b.theta_hat).max() <= 1e-10 * scale
         return
+    with _direct_terms():  # chaotic: the same terms, by the same pass (_direct_terms)
+        gap = float(np.abs(a.q - _tracking_run(*case, "compiled", **options).q).max())
     spread = max(
         float(np.abs(a.q - _tracking_run(*case, "python", dq=dq, **options).q).max())
         for dq in (1e-15, -1e-15)
