@@ -78,4 +78,50 @@ def outside_reach(arm, target: np.ndarray, margin: float = 1e-6) -> str:
     return ""
 
 
-__all__ = ["chain_segments", "outside_reach", "reach_shell"]
+_WRISTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _wrist(arm) -> tuple[pin.SE3, np.ndarray, float, float] | None:
+    """(the payload frame's placement on its joint, and the shell of that joint's origin:
+    centre, inner, outer), or None where that joint is not revolute (its origin then moves
+    with it). Computed once per arm."""
+    if arm in _WRISTS:
+        return _WRISTS[arm]
+    model = arm.model
+    frame = model.frames[arm.payload_frame_id]
+    joint = model.joints[int(frame.parentJoint)]
+    found = None
+    if joint.nv == 1 and arm.joint_units[joint.idx_v] == "rad":
+        origin, lengths, stroke = chain_segments(arm)
+        rest = lengths[1:]  # the segments up to the joint's origin (the frame's is the first)
+        outer = float(sum(rest) + stroke)
+        inner = max(0.0, 2.0 * max(rest) - sum(rest)) if rest and stroke == 0.0 else 0.0
+        found = (pin.SE3(frame.placement), origin, inner, outer)
+    _WRISTS[arm] = found
+    return found
+
+
+def outside_pose_reach(arm, target: np.ndarray, rotation: np.ndarray,
+                       margin: float = 1e-6) -> str:  # fmt: skip
+    """Why the pose (``rotation``, ``target``) of the payload frame is out of reach, or ""
+    when it may be reachable. The pose fixes the frame of the payload frame's joint, and
+    where that joint is revolute its origin (which the joint's own turn does not move): that
+    point must lie in the shell of the chain up to it (:func:`outside_reach`'s argument, one
+    segment shorter)."""
+    wrist = _wrist(arm)
+    if wrist is None:
+        return ""
+    placement, centre, inner, outer = wrist
+    pose = pin.SE3(np.asarray(rotation, dtype=float), np.asarray(target, dtype=float))
+    point = (pose * placement.inverse()).translation
+    d = float(np.linalg.norm(point - centre))
+    if d > outer + margin:
+        return (f"beyond the arm's reach with this orientation (its last joint {d:.3f} m from "
+                f"its first, reach {outer:.3f} m)")  # fmt: skip
+    if d < inner - margin:
+        return (f"inside the arm's inner reach with this orientation (its last joint {d:.3f} "
+                f"m from its first, {inner:.3f} m)")  # fmt: skip
+    return ""
+
+
+__all__ = ["chain_segments", "outside_pose_reach", "outside_reach", "reach_shell"]

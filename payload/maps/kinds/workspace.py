@@ -12,7 +12,7 @@ import pinocchio as pin
 
 from robot import Arm
 from robot.ik import inverse_kinematics
-from robot.reach import outside_reach
+from robot.reach import outside_pose_reach, outside_reach
 
 from ...config.setup import Setup
 from ...exceptions import PayloadError, TaskError
@@ -149,6 +149,8 @@ def goal_configuration(
         pin.forwardKinematics(model, data, q0)
         orientation = pin.updateFramePlacement(model, data, arm.payload_frame_id).rotation
     beyond = outside_reach(arm, np.asarray(target, dtype=float))
+    if not beyond and orientation is not None:
+        beyond = outside_pose_reach(arm, np.asarray(target, dtype=float), orientation)
     if beyond:  # no inverse kinematics for a goal outside the chain's shell
         return None, "unreachable", beyond
     ik = inverse_kinematics(arm, target, seed, orientation)
