@@ -194,8 +194,11 @@ def tracking(repeats: int) -> None:
                                        motor=motor, engine=engine, **options)  # fmt: skip
 
             t_c = median_time(lambda: run("compiled"), repeats)
-            t_p = median_time(lambda: run("python"), max(3, repeats // 7))
             r = out["compiled"]
+            native.TERMS_TABLE = False  # the terms by a direct pass at each distinct time
+            t_d = median_time(lambda: run("compiled"), repeats)
+            native.TERMS_TABLE = True
+            t_p = median_time(lambda: run("python"), max(3, repeats // 7))
             gap = float(np.abs(r.q - out["python"].q).max())
             # DCAL's terms along the quintic from the series tabulated once per run (their
             # direct passes; reading the series is left out of the floor), Slotine-Li's once
@@ -213,6 +216,10 @@ def tracking(repeats: int) -> None:
                 f"({terms} x {inverse * 1e6:.2f} us) {floor_law * 1e3:.2f} ms: "
                 f"{t_c / floor_law:.2f}x; the loops differ by {gap:.1e} rad"
             )
+            if law_name == "dcal":
+                print(f"  {'':10s} {method:6s}: its terms by a direct pass at each distinct "
+                      f"time (TERMS_TABLE off) {t_d * 1e3:.2f} ms, {t_d / floor_aba:.2f}x the "
+                      f"ABA floor; the series {t_c / t_d:.2f}x that")  # fmt: skip
     print()
 
 
