@@ -119,3 +119,20 @@ def test_the_tables_cost_a_few_passes_where_the_run_takes_thousands():
     run = simulate(arm, law, ref.at(0.0)[0], ref, 1.8, payload=2.0, motor=setup.motor,
                    engine="compiled")  # fmt: skip
     assert 0 < passes <= 0.05 * run.nfev
+
+
+def test_a_stretch_the_series_cannot_follow_keeps_the_direct_pass():
+    """A quintic of 480 turns a joint in 1 s: no 32 pieces of degree 19 follow its terms,
+    so the table gives up on that stretch (its passes spent) and the demand is the direct
+    pass's to the bit."""
+    setup = ARMS["ur5"]
+    arm, law = setup.arm, _law(setup, "dcal-mass")
+    q0 = np.zeros(arm.nv)
+    ref = quintic(q0, q0 + 3000.0, 1.0)
+    rng = np.random.default_rng(4)
+    ts = np.sort(rng.uniform(0.0, 1.0, 40))
+    xs = rng.normal(0, 1, (40, 2 * arm.nv + 1))
+    got, passes = _demands(arm, law, ref, ts, xs, True)
+    want, _ = _demands(arm, law, ref, ts, xs, False)
+    assert passes >= 20 * (2**6 - 1)  # every level tried, 1 to 32 pieces
+    np.testing.assert_array_equal(got, want)
