@@ -22,6 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from robot import Arm, MotorLimits
+from robot import ik as _ik
+from robot.ik import Attempt, IKResult
 
 from .exceptions import SimulationError
 from .integrators import BLOWUP_BOUND, LoopRun, RunStatus
@@ -133,6 +135,30 @@ def payload_positions(arm: Arm, qs: np.ndarray) -> np.ndarray:
     return twin.frame_positions(
         qs, int(frame.parentJoint), placement.rotation, placement.translation
     )
+
+
+def ik_attempt(arm: Arm) -> Attempt | None:
+    """:mod:`robot.ik`'s iteration from one seed in compiled code (an ``attempt`` for
+    :func:`robot.ik.inverse_kinematics`; the same iteration, to rounding), or None where the
+    compiled loop is not built or cannot build the arm."""
+    if not available():
+        return None
+    try:
+        twin = native_arm(arm)
+    except Unsupported:
+        return None
+    frame = arm.model.frames[arm.payload_frame_id]
+    joint, placement = int(frame.parentJoint), frame.placement
+    rotation_, translation = placement.rotation.copy(), placement.translation.copy()
+
+    def attempt(seed, target, rotation, tolerance, max_iterations) -> IKResult:
+        q, error, iterations = twin.ik_attempt(
+            np.asarray(seed, dtype=float), target, rotation, joint, rotation_, translation,
+            tolerance, max_iterations, _ik.DAMPING, _ik.STALL, _ik.MAX_STEP,
+        )  # fmt: skip
+        return IKResult(np.asarray(q), error <= tolerance, float(error), int(iterations))
+
+    return attempt
 
 
 def _build(arm: Arm) -> object:

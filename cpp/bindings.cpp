@@ -4,12 +4,14 @@
 // the submodule `bench` (bench.cpp).
 #include <stdexcept>
 #include <string>
+#include <optional>
 #include <type_traits>
 #include <vector>
 
 #include <nanobind/eigen/dense.h>
 #include <nanobind/nanobind.h>
 #include <nanobind/stl/map.h>
+#include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
@@ -289,6 +291,24 @@ NB_MODULE(_native, m) {
           },
           "G0(q) + Phi_g(q) m in one gravity pass, as the loop computes the demand on its "
           "output grid; not thread-safe.")
+      .def(
+          "ik_attempt",
+          [](const NativeArm& a, const VectorXd& seed, const Eigen::Vector3d& target,
+             std::optional<Eigen::Matrix3d> rotation, int joint, const Eigen::Matrix3d& R,
+             const Eigen::Vector3d& p, double tolerance, int max_iterations, double damping,
+             int stall, double max_step) {
+            const IKSettings s{tolerance, max_iterations, damping, stall, max_step};
+            IKAttempt out;
+            {
+              nb::gil_scoped_release release;
+              out = a.dynamics.ik_attempt(seed, target, rotation ? &*rotation : nullptr, joint,
+                                          R, p, s);
+            }
+            return nb::make_tuple(out.q, out.error, out.iterations);
+          },
+          "(q, error, iterations): one attempt of robot/ik.py's inverse kinematics from seed "
+          "for the frame on `joint` at (R, p) (rotation None: the position only); "
+          "thread-safe.")
       .def(
           "frame_positions",
           [](const NativeArm& a, const RowMatrix& qs, int joint, const Eigen::Matrix3d& R,

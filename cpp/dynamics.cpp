@@ -5,10 +5,12 @@
 #include <stdexcept>
 
 #include "pinocchio/algorithm/aba.hpp"
+#include "pinocchio/algorithm/jacobian.hpp"
 #include "pinocchio/algorithm/kinematics.hpp"
 #include "pinocchio/algorithm/regressor.hpp"
 #include "pinocchio/algorithm/rnea.hpp"
 #include "pinocchio/multibody.hpp"
+#include "pinocchio/spatial.hpp"
 
 namespace payload_native {
 
@@ -310,6 +312,60 @@ RowMatrix Dynamics::frame_positions(const Eigen::Ref<const RowMatrix>& qs, int j
     out.row(k) = data.oMi[joint].act(placement).translation().transpose();
   }
   return out;
+}
+
+IKAttempt Dynamics::ik_attempt(const Eigen::Ref<const Eigen::VectorXd>& seed,
+                               const Eigen::Vector3d& target, const Eigen::Matrix3d* rotation,
+                               int joint, const Eigen::Matrix3d& R, const Eigen::Vector3d& p,
+                               const IKSettings& s) const {
+  const Model& model = *impl_->bare;
+  if (seed.size() != model.nq)
+    throw std::invalid_argument("seed must have " + std::to_string(model.nq) + " values");
+  if (joint <= 0 || joint >= model.njoints)
+    throw std::invalid_argument("joint " + std::to_string(joint) + " is not a joint of the model");
+  Data data(model);
+  const pin::SE3 frame(R, p);
+  const pin::SE3 desired(rotation ? *rotation : Eigen::Matrix3d::Identity(), target);
+  const int size = rotation ? 6 : 3;
+  const int nv = model.nv;
+  Eigen::Matrix<double, 6, Eigen::Dynamic> joint_jac(6, nv), frame_jac(6, nv);
+  const Eigen::Matrix<double, 6, 6> to_frame = frame.toActionMatrixInverse();
+  Eigen::MatrixXd jac(size, nv), normal(size, size);
+  Eigen::VectorXd q = seed, err(size), step(nv);
+  Eigen::Matrix<double, 6, 6> jlog;
+  double error = INFINITY, best = INFINITY;
+  int since = 0, k = 0;
+  for (k = 0; k <= s.max_iterations; ++k) {
+    pin::forwardKinematics(model, data, q);
+    const pin::SE3 placement = data.oMi[static_cast<pin::JointIndex>(joint)] * frame;
+    joint_jac.setZero();
+    pin::computeJointJacobian(model, data, q, static_cast<pin::JointIndex>(joint), joint_jac);
+    frame_jac.noalias() = to_frame * joint_jac;  // LOCAL, the frame's
+    if (!rotation) {
+      err = placement.translation() - target;
+      jac.noalias() = placement.rotation() * frame_jac.topRows(3);  // LOCAL_WORLD_ALIGNED
+    } else {
+      const pin::SE3 gap = placement.actInv(desired);
+      err = -pin::log6(gap).toVector();  // the frame's error, local
+      pin::Jlog6(gap.inverse(), jlog);
+      jac.noalias() = jlog * frame_jac;
+    }
+    error = err.norm();
+    if (error <= s.tolerance || k == s.max_iterations) break;
+    if (error < best * (1 - 1e-6)) {
+      best = error;
+      since = 0;
+    } else if (++since >= s.stall) {  // a local minimum: no progress for `stall` iterations
+      break;
+    }
+    normal.noalias() = jac * jac.transpose();
+    normal.diagonal().array() += s.damping;
+    step.noalias() = -jac.transpose() * normal.partialPivLu().solve(err);
+    const double biggest = step.cwiseAbs().maxCoeff();
+    if (biggest > s.max_step) step *= s.max_step / biggest;
+    q += step;  // pin.integrate: the model's joints are revolute or prismatic, nq == nv
+  }
+  return IKAttempt{q, error, k};
 }
 
 }  // namespace payload_native

@@ -25,6 +25,24 @@ struct JointSpec {
   Eigen::Matrix3d inertia;  // about the centre of mass
 };
 
+// One attempt of robot/ik.py's inverse kinematics (its _solve): the configuration reached,
+// the pose error left there (m, and rad with an orientation) and the iterations taken.
+struct IKAttempt {
+  Eigen::VectorXd q;
+  double error;
+  int iterations;
+};
+
+// robot/ik.py's settings of one attempt: the error to stop at, the iterations, the damping
+// of the least squares, the iterations without progress that end it, the largest step.
+struct IKSettings {
+  double tolerance = 1e-10;
+  int max_iterations = 300;
+  double damping = 1e-8;
+  int stall = 20;
+  double max_step = 0.5;
+};
+
 class Dynamics {
  public:
   // Throws std::invalid_argument naming a joint type it cannot build.
@@ -56,6 +74,13 @@ class Dynamics {
   // frame, at the configurations qs (N x nq); its own Data (thread-safe).
   RowMatrix frame_positions(const Eigen::Ref<const RowMatrix>& qs, int joint,
                             const Eigen::Matrix3d& R, const Eigen::Vector3d& p) const;
+  // One attempt of robot/ik.py's inverse kinematics from `seed`: damped least squares on the
+  // Jacobian of the frame on `joint` at (R, p), towards `target` (its position only where
+  // `rotation` is null, else the pose, by log6 and Jlog6); its own Data (thread-safe).
+  IKAttempt ik_attempt(const Eigen::Ref<const Eigen::VectorXd>& seed,
+                       const Eigen::Vector3d& target, const Eigen::Matrix3d* rotation, int joint,
+                       const Eigen::Matrix3d& R, const Eigen::Vector3d& p,
+                       const IKSettings& settings) const;
   // G0 + Phi_g m at q in one gravity pass (the arm's own model with m kg of the payload).
   void gravity_with(const Eigen::Ref<const Eigen::VectorXd>& q, double mass,
                     Eigen::Ref<Eigen::VectorXd> out);

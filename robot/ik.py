@@ -9,7 +9,9 @@ same target and seed give the same configuration, bit for bit.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 import pinocchio as pin
@@ -42,6 +44,11 @@ class IKResult:
     iterations: int
 
 
+Attempt = Callable[[np.ndarray, np.ndarray, "np.ndarray | None", float, int], "IKResult"]
+"""One iteration from a seed: ``(seed, target, rotation or None, tolerance, max_iterations)``
+to an :class:`IKResult` (its ``q`` where the iteration ended)."""
+
+
 def inverse_kinematics(
     arm: Arm,
     position: object,
@@ -51,6 +58,7 @@ def inverse_kinematics(
     tolerance: float = TOLERANCE,
     max_iterations: int = MAX_ITERATIONS,
     restarts: int = RESTARTS,
+    attempt: Attempt | None = None,
 ) -> IKResult:
     """The configuration putting the payload frame at ``position`` (m, world), from ``seed``.
 
@@ -59,20 +67,28 @@ def inverse_kinematics(
     of the error, e.g. a folded arm pointing away from the target), it restarts from
     ``restarts`` other seeds drawn within the joint ranges (±π about ``seed`` for a joint
     without one) from a fixed random stream: the answer is still deterministic. Joint limits
-    are not imposed: check the answer against :attr:`Arm.position_limits`.
+    are not imposed: check the answer against :attr:`Arm.position_limits`. ``attempt`` is the
+    iteration from one seed (:data:`Attempt`), this module's by default; the compiled one
+    (:func:`adaptive.native.ik_attempt`) is the same iteration to rounding.
     """
-    first = _solve(arm, position, seed, orientation, tolerance, max_iterations)
+    target = vector("position", position, 3)
+    rotation = None
+    if orientation is not None:
+        rotation = np.asarray(orientation, dtype=float)
+        if rotation.shape != (3, 3) or not np.allclose(rotation @ rotation.T, np.eye(3), atol=1e-9):
+            raise ModelError(f"orientation must be a rotation matrix, got {orientation!r}")
+    solve = attempt or partial(_solve, arm)
+    centre = arm.check_q(seed, "seed")
+    first = solve(centre.copy(), target, rotation, tolerance, max_iterations)
     if first.success or restarts <= 0:
         return IKResult(_near(arm, first.q, seed), first.success, first.error, first.iterations)
     lower, upper = arm.position_limits
-    centre = arm.check_q(seed, "seed")
     lower = np.where(np.isfinite(lower), lower, centre - np.pi)
     upper = np.where(np.isfinite(upper), upper, centre + np.pi)
     rng = np.random.default_rng(0)
     best = first
     for _ in range(restarts):
-        other = _solve(arm, position, rng.uniform(lower, upper), orientation, tolerance,
-                       max_iterations)  # fmt: skip
+        other = solve(rng.uniform(lower, upper), target, rotation, tolerance, max_iterations)
         if other.success:
             return IKResult(_near(arm, other.q, centre), True, other.error, other.iterations)
         if other.error < best.error:
@@ -80,17 +96,13 @@ def inverse_kinematics(
     return best
 
 
-def _solve(arm, position, seed, orientation, tolerance, max_iterations) -> IKResult:
-    target = vector("position", position, 3)
-    q = arm.check_q(seed, "seed").copy()
+def _solve(arm, seed, target, rotation, tolerance, max_iterations) -> IKResult:
+    """One damped least squares iteration from ``seed`` (an :data:`Attempt`)."""
+    q = np.array(seed, dtype=float)
     model = arm.model
     data = model.createData()
     fid = arm.payload_frame_id
-    rotation = None
-    if orientation is not None:
-        rotation = np.asarray(orientation, dtype=float)
-        if rotation.shape != (3, 3) or not np.allclose(rotation @ rotation.T, np.eye(3), atol=1e-9):
-            raise ModelError(f"orientation must be a rotation matrix, got {orientation!r}")
+    if rotation is not None:
         desired = pin.SE3(rotation, target)
     size = 3 if rotation is None else 6
     eye = np.eye(size)

@@ -523,6 +523,7 @@ def _cartesian(arm: Arm, spec: TaskSpec, q0, qf, seed) -> tuple[list | None, lis
 def _solve_ik(arm: Arm, name: str, position, rpy, seed) -> tuple[list[float], str]:
     """The configuration putting the payload frame at ``position`` (and ``rpy``), and a note
     with the solution and its residual; :class:`PayloadError` where the IK finds none."""
+    from adaptive import native
     from robot.ik import inverse_kinematics
 
     target = np.asarray(position, dtype=float)
@@ -536,7 +537,7 @@ def _solve_ik(arm: Arm, name: str, position, rpy, seed) -> tuple[list[float], st
         import pinocchio as pin
 
         rotation = pin.rpy.rpyToMatrix(*angles)
-    found = inverse_kinematics(arm, target, seed, rotation)
+    found = inverse_kinematics(arm, target, seed, rotation, attempt=native.ik_attempt(arm))
     where = ",".join(f"{x:g}" for x in target)
     if not found.success:
         raise PayloadError(

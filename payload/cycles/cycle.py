@@ -52,7 +52,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from adaptive import quintic
+from adaptive import native, quintic
 from robot import Arm
 
 from ..exceptions import PayloadError
@@ -369,6 +369,7 @@ def _line_samples(seg: Segment) -> int:
 def _waypoints(raw: list, arm: Arm, source: str) -> dict[str, np.ndarray]:
     from robot.ik import inverse_kinematics
 
+    attempt = native.ik_attempt(arm)
     out: dict[str, np.ndarray] = {}
     seed = None
     lower, upper = arm.position_limits
@@ -400,7 +401,7 @@ def _waypoints(raw: list, arm: Arm, source: str) -> dict[str, np.ndarray]:
             if "rpy" in w:
                 rotation = pin.rpy.rpyToMatrix(*_vector(w["rpy"], 3, where, "rpy", source))
             start = seed if seed is not None else middle(arm)
-            found = inverse_kinematics(arm, xyz, start, rotation)
+            found = inverse_kinematics(arm, xyz, start, rotation, attempt=attempt)
             if not found.success:
                 raise CycleError(f"cycle {source}: {where} at {xyz.tolist()} m: the IK finds no "
                                  f"configuration (error {found.error:.3g})")  # fmt: skip
@@ -441,6 +442,7 @@ def _linear(arm: Arm, seg: Segment, source: str) -> Segment:
 
     from robot.ik import inverse_kinematics
 
+    attempt = native.ik_attempt(arm)
     model = arm.model
     data = model.createData()
 
@@ -458,7 +460,7 @@ def _linear(arm: Arm, seg: Segment, source: str) -> Segment:
     for k in range(1, n):
         target = a.translation + s[k] * (b.translation - a.translation)
         rotation = a.rotation @ pin.exp3(s[k] * turn)
-        found = inverse_kinematics(arm, target, qs[k - 1], rotation, restarts=0)
+        found = inverse_kinematics(arm, target, qs[k - 1], rotation, restarts=0, attempt=attempt)
         step = np.abs(found.q - qs[k - 1]).max() if found.success else np.inf
         if not found.success or step > JUMP:
             why = (

@@ -10,6 +10,7 @@ from itertools import product
 import numpy as np
 import pinocchio as pin
 
+from adaptive import native
 from robot import Arm
 from robot.ik import inverse_kinematics
 from robot.reach import outside_pose_reach, outside_reach
@@ -153,7 +154,7 @@ def goal_configuration(
         beyond = outside_pose_reach(arm, np.asarray(target, dtype=float), orientation)
     if beyond:  # no inverse kinematics for a goal outside the chain's shell
         return None, "unreachable", beyond
-    ik = inverse_kinematics(arm, target, seed, orientation)
+    ik = inverse_kinematics(arm, target, seed, orientation, attempt=native.ik_attempt(arm))
     if not ik.success:
         what = "position and orientation" if orientation is not None else "position"
         why = f"no configuration reaches this {what} (IK error {ik.error:.2e})"
