@@ -19,6 +19,7 @@ import pinocchio as pin
 import pytest
 from conftest import interruptible
 
+from adaptive import native
 from payload import PayloadError, get_scenario
 from payload.config.setup import from_options
 from payload.maps import (
@@ -75,7 +76,8 @@ def test_workspace_cells_equal_single_calls():
     answered = result.frame[result.frame["capacity"].notna()]
     assert len(answered) >= 6
     for _, row in answered.iterrows():
-        ik = inverse_kinematics(arm, [row["x"], row["y"], row["z"]], FIG5.q0)
+        ik = inverse_kinematics(arm, [row["x"], row["y"], row["z"]], FIG5.q0,
+                                attempt=native.ik_attempt(arm))  # the map's  # fmt: skip
         assert ik.success
         np.testing.assert_array_equal(ik.q, row["qf"])
         np.testing.assert_allclose(
