@@ -137,6 +137,24 @@ def payload_positions(arm: Arm, qs: np.ndarray) -> np.ndarray:
     )
 
 
+def torque_parts(arm: Arm, q: np.ndarray, v: np.ndarray, a: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """:meth:`robot.Arm.torque_parts` in compiled code: (τ0, Φ) at N samples, each (N, nv),
+    τ0 by RNEA (the rotor inertia included) and Φ the 1 kg payload's share of it (its force
+    carried back through the same pass, not the difference of two passes: equal to rounding);
+    falls back to the arm's own where the compiled loop cannot build the arm."""
+    shaped = [np.asarray(x, dtype=float) for x in (q, v, a)]
+    if any(x.ndim != 2 or x.shape != shaped[0].shape or x.shape[1:] != (arm.nv,)
+           or not np.isfinite(x).all() for x in shaped) or not available():  # fmt: skip
+        return arm.torque_parts(q, v, a)  # its error names the shape
+    try:
+        twin = native_arm(arm)
+    except Unsupported:
+        return arm.torque_parts(q, v, a)
+    tau0, phi = twin.torque_parts(*shaped)
+    return np.asarray(tau0), np.asarray(phi)
+
+
 def ik_attempt(arm: Arm) -> Attempt | None:
     """:mod:`robot.ik`'s iteration from one seed in compiled code (an ``attempt`` for
     :func:`robot.ik.inverse_kinematics`; the same iteration, to rounding), or None where the

@@ -292,6 +292,29 @@ NB_MODULE(_native, m) {
           "G0(q) + Phi_g(q) m in one gravity pass, as the loop computes the demand on its "
           "output grid; not thread-safe.")
       .def(
+          "torque_parts",
+          [](NativeArm& a, const RowMatrix& qs, const RowMatrix& vs, const RowMatrix& as) {
+            const int n = a.dynamics.nv();
+            if (qs.cols() != n || vs.cols() != n || as.cols() != n || vs.rows() != qs.rows() ||
+                as.rows() != qs.rows())
+              throw std::invalid_argument("q, v, a: N x nv samples each");
+            RowMatrix tau0(qs.rows(), n), phi(qs.rows(), n);
+            {
+              nb::gil_scoped_release release;
+              const std::lock_guard<std::mutex> guard(a.busy);  // the arm's own Data
+              VectorXd k(n), p(n);
+              for (Eigen::Index i = 0; i < qs.rows(); ++i) {
+                a.dynamics.inverse_terms(qs.row(i).transpose(), vs.row(i).transpose(),
+                                as.row(i).transpose(), k, p);
+                tau0.row(i) = k.transpose();
+                phi.row(i) = p.transpose();
+              }
+            }
+            return nb::make_tuple(tau0, phi);
+          },
+          "(tau0, Phi) at N samples (robot.Arm.torque_parts): RNEA of the arm's own model "
+          "(the rotor inertia included) and the 1 kg payload's share; thread-safe.")
+      .def(
           "ik_attempt",
           [](const NativeArm& a, const VectorXd& seed, const Eigen::Vector3d& target,
              std::optional<Eigen::Matrix3d> rotation, int joint, const Eigen::Matrix3d& R,

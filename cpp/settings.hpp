@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <limits>
 #include <map>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 
@@ -91,6 +92,8 @@ struct NativeArm {
   // motors' torque before ABA (the plant's one place for it); off when `friction` is false
   bool friction = false;
   VectorXd viscous, coulomb, width;
+  // held by the calls from Python that use `dynamics` itself, not a copy of it (its Data)
+  std::mutex busy;
 };
 
 constexpr double AT_START = 1e-9;  // s: a root this close to a step's start is already made

@@ -37,7 +37,7 @@ from adaptive.laws import BoundLaw
 from adaptive.tracking import DesiredCompensation, SlotineLi
 from payload import setup
 from payload.config.scenarios import get_scenario
-from robot import Arm, MotorLimits
+from robot import Arm, DimensionError, MotorLimits
 
 if os.environ.get("REQUIRE_NATIVE") != "1":
     pytestmark = pytest.mark.skipif(
@@ -590,3 +590,20 @@ def test_without_the_compiled_loop_the_python_loop_runs(monkeypatch):
     assert simulate(*args).engine == "python"
     with pytest.raises(SimulationError, match=r"not built \(adaptive._native is not installed"):
         simulate(*args, engine="compiled")
+
+
+@settings(max_examples=20, deadline=None, derandomize=True)
+@given(name=st.sampled_from(["ur5", "panda", "kinova", "paper"]), seed=st.integers(0, 2**31 - 1))
+def test_the_torque_parts_are_the_arms(name, seed):
+    """native.torque_parts (RNEA and the 1 kg payload's share in compiled code) against
+    Arm.torque_parts (two RNEA passes in Python): τ0 to rounding, Φ (there the difference of
+    two passes) to 1e-13 of its scale; the trajectory method, the cycles and the path's
+    timing take it."""
+    arm = Arm.paper() if name == "paper" else Arm.from_example_robot_data(name)
+    q, v, a = np.random.default_rng(seed).normal(size=(3, 200, arm.nv))
+    tau0, phi = arm.torque_parts(q, v, a)
+    got0, got_phi = native.torque_parts(arm, q, v, a)
+    np.testing.assert_allclose(got0, tau0, rtol=0, atol=1e-13 * np.abs(tau0).max())
+    np.testing.assert_allclose(got_phi, phi, rtol=0, atol=1e-13 * np.abs(phi).max())
+    with pytest.raises(DimensionError):
+        native.torque_parts(arm, q[:, :1], v, a)

@@ -11,6 +11,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from adaptive import native
 from robot import Arm, MotorLimits
 
 from ..cycles.cycle import Cycle, Segment, path_share, retimed
@@ -237,7 +238,7 @@ def cycle_cooling(arm: Arm, rows: list, payload: float) -> tuple[float, str | No
             q, v, a = quintic(seg.q0, seg.qf, T).sample(t)
         else:
             t, q, v, a = retimed(seg, T).samples  # type: ignore[misc]
-        kappa, phi = arm.torque_parts(q, v, a)
+        kappa, phi = native.torque_parts(arm, q, v, a)
         kappa = arm.plus_friction(kappa, v)
         phi = phi if seg.carry else np.zeros_like(kappa)
         parts.append(Piece(t, q, kappa, phi, seg.dwell, seg.carry))

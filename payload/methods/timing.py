@@ -11,6 +11,7 @@ import logging
 
 import numpy as np
 
+from adaptive import native
 from robot import Arm, MotorLimits
 
 from ..exceptions import TaskError
@@ -113,9 +114,9 @@ class PathTiming:
         ps = self.tangent
         pss = np.asarray(self.geometry(self.grid, 2), dtype=float)
         zero = np.zeros_like(p)
-        c0, c1 = self.arm.torque_parts(p, zero, zero)
-        a0, a1 = self.arm.torque_parts(p, zero, ps)
-        b0, b1 = self.arm.torque_parts(p, ps, pss)
+        c0, c1 = native.torque_parts(self.arm, p, zero, zero)
+        a0, a1 = native.torque_parts(self.arm, p, zero, ps)
+        b0, b1 = native.torque_parts(self.arm, p, ps, pss)
         return a0 - c0, b0 - c0, c0, a1 - c1, b1 - c1, c1
 
     def timed(self, m: float):

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from adaptive import native
 from adaptive.simulate import MAX_SAMPLES
 from robot import Arm, MotorLimits
 from robot.checks import number
@@ -70,6 +71,10 @@ class TrajectoryCapacity:
         }
 
 
+UNBOUNDED = 1e300
+"""kg: the refinement's stand-in for a joint's unbounded payload at an instant."""
+
+
 def _bounds(kappa, phi, lo, hi):
     """Per sample and joint, the payload interval [m_lo, m_hi] allowed by one constraint."""
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -118,7 +123,7 @@ def trajectory_capacity(
         raise InfeasibleAtZero(
             f"the trajectory breaks a joint limit, for every payload: {broken}", kind=broken.kind
         )
-    kappa, phi = arm.torque_parts(q, v, a)  # the rotor inertia in τ0 and Φ
+    kappa, phi = native.torque_parts(arm, q, v, a)  # the rotor inertia in τ0 and Φ
     kappa = arm.plus_friction(kappa, v)
     lo, hi = motor.bounds(v)
     m_lo, m_hi = _bounds(kappa, phi, lo, hi)
@@ -191,11 +196,13 @@ def quintic_capacity(
         return result
 
     def m_hi_at(s: float, joint: int) -> float:
-        qs, vs, as_ = (x[0] for x in path.sample(np.array([s])))
-        kap = arm.motor_torque(qs, vs, as_)
-        ph = arm.payload_regressor(qs, vs, as_)
-        lo, hi = motor.bounds(vs)
-        return float(_bounds(kap, ph, lo, hi)[1][joint])
+        qs, vs, as_ = path.sample(np.array([s]))  # one sample, (1, nv) each
+        kap, ph = native.torque_parts(arm, qs, vs, as_)
+        lo, hi = motor.bounds(vs[0])
+        value = float(_bounds(arm.plus_friction(kap, vs)[0], ph[0], lo, hi)[1][joint])
+        # unbounded where Φ is exactly 0 (a joint the payload does not load, beside samples
+        # where its rounding is not 0): finite for the minimiser's arithmetic
+        return min(value, UNBOUNDED)
 
     lo, hi = motor.bounds(v)
     m_hi = _bounds(result.kappa, result.phi, lo, hi)[1]
