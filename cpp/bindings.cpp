@@ -2,9 +2,9 @@
 // compiled twin, the settings of a run as classes filled by name, one closed-loop run, and
 // two kernels of the verdict (frame positions, the first limit violation). The timers are
 // the submodule `bench` (bench.cpp).
+#include <optional>
 #include <stdexcept>
 #include <string>
-#include <optional>
 #include <type_traits>
 #include <vector>
 
@@ -305,7 +305,7 @@ NB_MODULE(_native, m) {
               VectorXd k(n), p(n);
               for (Eigen::Index i = 0; i < qs.rows(); ++i) {
                 a.dynamics.inverse_terms(qs.row(i).transpose(), vs.row(i).transpose(),
-                                as.row(i).transpose(), k, p);
+                                         as.row(i).transpose(), k, p);
                 tau0.row(i) = k.transpose();
                 phi.row(i) = p.transpose();
               }

@@ -92,7 +92,8 @@ struct NativeArm {
   // motors' torque before ABA (the plant's one place for it); off when `friction` is false
   bool friction = false;
   VectorXd viscous, coulomb, width;
-  // held by the calls from Python that use `dynamics` itself, not a copy of it (its Data)
+  // held by torque_parts, the call the toolkit makes from Python on `dynamics` itself (its
+  // Data; the loop runs on a copy): the bindings' other such calls are not thread-safe
   std::mutex busy;
 };
 
