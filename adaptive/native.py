@@ -130,11 +130,15 @@ def payload_positions(arm: Arm, qs: np.ndarray) -> np.ndarray:
         twin = native_arm(arm)
     except Unsupported:
         return arm.payload_positions(qs)
+    return twin.frame_positions(qs, *_payload_frame(arm))
+
+
+def _payload_frame(arm: Arm) -> tuple[int, np.ndarray, np.ndarray]:
+    """(its joint, its rotation and translation on that joint): the payload frame as the
+    compiled kernels take it."""
     frame = arm.model.frames[arm.payload_frame_id]
     placement = frame.placement
-    return twin.frame_positions(
-        qs, int(frame.parentJoint), placement.rotation, placement.translation
-    )
+    return int(frame.parentJoint), placement.rotation.copy(), placement.translation.copy()
 
 
 def torque_parts(arm: Arm, q: np.ndarray, v: np.ndarray, a: np.ndarray
@@ -165,13 +169,11 @@ def ik_attempt(arm: Arm) -> Attempt | None:
         twin = native_arm(arm)
     except Unsupported:
         return None
-    frame = arm.model.frames[arm.payload_frame_id]
-    joint, placement = int(frame.parentJoint), frame.placement
-    rotation_, translation = placement.rotation.copy(), placement.translation.copy()
+    frame = _payload_frame(arm)
 
     def attempt(seed, target, rotation, tolerance, max_iterations) -> IKResult:
         q, error, iterations = twin.ik_attempt(
-            np.asarray(seed, dtype=float), target, rotation, joint, rotation_, translation,
+            np.asarray(seed, dtype=float), target, rotation, *frame,
             tolerance, max_iterations, _ik.DAMPING, _ik.STALL, _ik.MAX_STEP,
         )  # fmt: skip
         return IKResult(np.asarray(q), error <= tolerance, float(error), int(iterations))

@@ -61,7 +61,6 @@ struct GravityLaw {
   double terms_t = std::nan("");
   long terms_held = -1;  // the stretch of rest the terms were computed in (-1: none)
   TermsTable table;      // G0 and Phi along the reference's quintics
-  VectorXd packed;
 
   static bool fits(const LawSettings& s, int n, int nz, long) {
     const bool adapt = s.number("adaptive", 0.0) != 0.0;
@@ -90,18 +89,14 @@ struct GravityLaw {
     }
   }
 
-  // G0 and Phi at q_d tabulated along the reference (terms_table.hpp), packed as (G0, Phi by
-  // columns)
+  // G0 and Phi at q_d tabulated along the reference (terms_table.hpp)
   void tabulate() {
-    const int n = c.n;
-    const long k = moments ? 4 : 1;
-    packed.resize(n * (1 + k));
-    VectorXd tv(n);
-    table.build(c.ref->spans(), packed.size(), [&](double t, VectorXd& out) {
+    VectorXd tv(c.n);
+    table.build(c.ref->spans(), c.n, moments ? 4 : 1, [&](double t, VectorXd& v, MatrixXd& M) {
       c.ref->at(t, qd, tv);
       gravity();
-      out.head(n) = g0;
-      out.tail(n * k) = phi.reshaped();
+      v = g0;
+      M = phi;
     });
   }
 
@@ -122,13 +117,7 @@ struct GravityLaw {
     const long held = c.ref->held(t);
     if (held < 0 || held != terms_held) {
       c.ref->at(t, qd, vd);
-      if (held < 0 && table.eval(c.ref->stretch(t), t, packed)) {
-        g0 = packed.head(c.n);
-        phi.resize(c.n, packed.size() / c.n - 1);
-        phi.reshaped() = packed.tail(packed.size() - c.n);
-      } else {
-        gravity();
-      }
+      if (held >= 0 || !table.eval(c.ref->stretch(t), t, g0, phi)) gravity();
     }
     terms_t = t;
     terms_held = held;
@@ -199,7 +188,6 @@ struct TrackingLaw {
   double terms_t = std::nan("");
   long terms_held = -1;
   TermsTable table;  // kappa_d and Phi_d along the reference's quintics (DCAL)
-  VectorXd packed;
 
   static bool fits_tracking(const LawSettings& s, int n, int nz, long nparams) {
     if (!square(s, "lam", n) || !square(s, "kv", n)) return false;
@@ -250,26 +238,15 @@ struct TrackingLaw {
 
   // kappa_d and Phi_d at (q_d, v_d, a_d) of t: from the table along a quintic, else a pass
   void reference_terms(double t) {
-    if (!table.eval(c.ref->stretch(t), t, packed)) {
-      inverse(qd, vd, ad, kappa, phi);
-      return;
-    }
-    kappa = packed.head(c.n);
-    phi.reshaped() = packed.tail(c.n * c.nz);
+    if (!table.eval(c.ref->stretch(t), t, kappa, phi)) inverse(qd, vd, ad, kappa, phi);
   }
 
-  // kappa_d and Phi_d tabulated along the reference (terms_table.hpp), packed as (kappa, Phi
-  // by columns)
+  // kappa_d and Phi_d tabulated along the reference (terms_table.hpp)
   void tabulate() {
-    const int n = c.n;
-    packed.resize(n * (1 + c.nz));
-    VectorXd tq(n), tv(n), ta(n), tk(n);
-    MatrixXd tp(n, c.nz);
-    table.build(c.ref->spans(), packed.size(), [&](double t, VectorXd& out) {
+    VectorXd tq(c.n), tv(c.n), ta(c.n);
+    table.build(c.ref->spans(), c.n, c.nz, [&](double t, VectorXd& v, MatrixXd& M) {
       c.ref->at(t, tq, tv, &ta);
-      inverse(tq, tv, ta, tk, tp);
-      out.head(n) = tk;
-      out.tail(n * c.nz) = tp.reshaped();
+      inverse(tq, tv, ta, v, M);
     });
   }
 

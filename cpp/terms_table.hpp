@@ -11,8 +11,12 @@
 // largest term's: a term that is zero but for rounding is held to that);
 // a stretch that needs more is left to the direct pass, as is a reference that is not a
 // quintic (samples are linear between them: their terms are not smooth). The series then
-// agree with the direct pass to rounding: measured on UR5's 1.5 s quintic, 4 pieces (92
-// passes) and within 3e-15 of the scale, where the integrator's stages take about 5000.
+// agree with the direct pass to rounding: measured on UR5's 1.5 s quintic, 4 pieces (152
+// passes with the coarser levels and the checks) and within 3e-15 of the scale, where the
+// integrator's stages ask for the terms at about 4800 distinct times.
+//
+// The terms are a vector of n and a matrix of n x k (a law's kappa and Phi, or G0 and Phi),
+// tabulated together as one column per entry (the matrix by columns).
 #pragma once
 
 #include <algorithm>
@@ -40,26 +44,40 @@ struct TermsTable {
   std::vector<Stretch> stretches;  // in the reference's order (Reference::stretch)
   long passes = 0;                 // the direct passes the tables took
   mutable Eigen::Matrix<double, NODES, 1> basis;
+  long rows = 0, cols = 0;   // the terms' sizes: v of rows, M of rows x cols
+  mutable VectorXd packed;  // the terms at one t, as tabulated
 
-  // Tabulate f(t, out) (out: the m terms) over each span (t0, t1).
+  // Tabulate f(t, v, M) (the terms at t: v of n, M of n x k) over each span (t0, t1).
   template <class F>
-  void build(const std::vector<std::pair<double, double>>& spans, long m, F&& f) {
+  void build(const std::vector<std::pair<double, double>>& spans, int n, long k, F&& f) {
     stretches.clear();
     passes = 0;
-    for (const auto& [t0, t1] : spans) stretches.push_back(tabulate(t0, t1, m, f));
+    rows = n;
+    cols = k;
+    packed.resize(n * (1 + k));
+    VectorXd v(n);
+    MatrixXd M(n, k);
+    auto terms = [&](double t, VectorXd& out) {
+      f(t, v, M);
+      out.head(n) = v;
+      out.tail(n * k) = M.reshaped();
+    };
+    for (const auto& [t0, t1] : spans) stretches.push_back(tabulate(t0, t1, packed.size(), terms));
   }
 
-  // The terms at t in stretch `index` (Reference::stretch); false where not tabulated.
-  bool eval(long index, double t, Eigen::Ref<VectorXd> out) const {
+  // The terms at t in stretch `index` (Reference::stretch) into v and M; false where not
+  // tabulated.
+  bool eval(long index, double t, VectorXd& v, MatrixXd& M) const {
     if (index < 0 || index >= static_cast<long>(stretches.size())) return false;
     const Stretch& s = stretches[static_cast<std::size_t>(index)];
     if (s.pieces == 0) return false;
     const double h = (s.t1 - s.t0) / static_cast<double>(s.pieces);
     const long p = std::min(std::max(static_cast<long>((t - s.t0) / h), 0L), s.pieces - 1);
     const double a = s.t0 + static_cast<double>(p) * h;
-    const double x = 2.0 * (t - a) / h - 1.0;
-    chebyshev(x);
-    out.noalias() = s.coef.middleRows(p * NODES, NODES).transpose() * basis;
+    eval_piece(s, p, 2.0 * (t - a) / h - 1.0, packed);
+    v = packed.head(rows);
+    M.resize(rows, cols);
+    M.reshaped() = packed.tail(rows * cols);
     return true;
   }
 
