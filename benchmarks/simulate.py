@@ -168,7 +168,10 @@ def tracking(repeats: int) -> None:
     along the quintic, 2 kg, compiled against the Python loop, and against two floors: the
     run's evaluations times one ABA, and that plus the law's own inverse dynamics terms
     (DCAL: the direct passes of its terms' series, tabulated once per run, cpp/
-    terms_table.hpp; Slotine-Li: its reference torques in one recursion per evaluation)."""
+    terms_table.hpp; Slotine-Li: its reference torques in one recursion per evaluation, timed
+    alone; in the loop it shares ABA's first pass at the state, timed too). The floor is
+    Pinocchio's ABA (pin::aba); the loop's own (its passes, the last one for the
+    accelerations alone) is faster and timed beside it."""
     print("tracking laws: UR5, the quintic, 2 kg, default gains (the mass estimated)")
     print(f"repeats: {repeats} (median); floors timed in C++ at a random state")
     for law_name in ("dcal", "slotine_li"):
@@ -184,6 +187,12 @@ def tracking(repeats: int) -> None:
         if law_name == "slotine_li":
             kernel = native._native.bench.bilinear_seconds
         inverse = statistics.median(kernel(twin, q, v, tau, 20000) for _ in range(5))
+        loop_aba = statistics.median(
+            native._native.bench.loop_aba_seconds(twin, q, v, tau, 20000) for _ in range(5)
+        )
+        fused = statistics.median(
+            native._native.bench.slotine_li_seconds(twin, q, v, tau, 20000) for _ in range(5)
+        )
         for method in ("dopri5", "rk4"):
             out = {}
             options = {"method": method, "dt": 2e-3} if method == "rk4" else {}
@@ -208,14 +217,23 @@ def tracking(repeats: int) -> None:
                 x = np.zeros((1, 2 * arm.nv + 1))
                 terms = native.demands(arm, law, ref, [0.5 * task.duration], x)[1]
             floor_aba, floor_law = r.nfev * aba, r.nfev * aba + terms * inverse
+            own = f"with the law's terms ({terms} x {inverse * 1e6:.2f} us)"
+            if law_name == "slotine_li":  # its terms and ABA sharing a pass, and the samples'
+                floor_law = r.nfev * fused + len(r.t) * inverse
+                own = "its own floor (below)"
             print(
                 f"  {law_name:10s} {method:6s}: compiled {t_c * 1e3:6.2f} ms "
                 f"({r.nfev} evaluations, {t_c / r.nfev * 1e6:.2f} us each), Python loop "
                 f"{t_p * 1e3:7.1f} ms ({t_p / t_c:.0f}x); ABA floor {floor_aba * 1e3:.2f} ms "
-                f"({aba * 1e6:.2f} us): {t_c / floor_aba:.2f}x; with the law's terms "
-                f"({terms} x {inverse * 1e6:.2f} us) {floor_law * 1e3:.2f} ms: "
+                f"({aba * 1e6:.2f} us): {t_c / floor_aba:.2f}x; {own} {floor_law * 1e3:.2f} ms: "
                 f"{t_c / floor_law:.2f}x; the loops differ by {gap:.1e} rad"
             )
+            if law_name == "slotine_li":
+                print(f"  {'':10s} {method:6s}: its own floor: its terms and the ABA "
+                      f"after them sharing ABA's first pass ({fused * 1e6:.2f} us) an "
+                      f"evaluation, the terms alone ({inverse * 1e6:.2f} us) at each of the "
+                      f"{len(r.t)} output samples; the loop's ABA alone {loop_aba * 1e6:.2f} us "
+                      f"(Pinocchio's pin::aba, the floor: {aba * 1e6:.2f} us)")  # fmt: skip
             if law_name == "dcal":
                 print(f"  {'':10s} {method:6s}: its terms by a direct pass at each distinct "
                       f"time (TERMS_TABLE off) {t_d * 1e3:.2f} ms, {t_d / floor_aba:.2f}x the "

@@ -36,11 +36,38 @@ void bind_bench(nb::module_ m) {
         Dynamics d(a.dynamics);
         VectorXd out(d.nv());
         return seconds_per_call(repeats, [&] {
+          d.aba_reference(q, v, tau, out);
+          return out[0];
+        });
+      },
+      "Seconds per call of Pinocchio's ABA (pin::aba) in compiled code (the floor of one "
+      "evaluation).");
+  m.def(
+      "loop_aba_seconds",
+      [](NativeArm& a, const VectorXd& q, const VectorXd& v, const VectorXd& tau, long repeats) {
+        Dynamics d(a.dynamics);
+        VectorXd out(d.nv());
+        return seconds_per_call(repeats, [&] {
           d.aba(q, v, tau, out);
           return out[0];
         });
       },
-      "Seconds per ABA call in compiled code (the floor of one evaluation).");
+      "Seconds per call of the loop's own ABA (Pinocchio's passes, the last one for the "
+      "accelerations alone).");
+  m.def(
+      "slotine_li_seconds",
+      [](NativeArm& a, const VectorXd& q, const VectorXd& v, const VectorXd& tau, long repeats) {
+        Dynamics d(a.dynamics);
+        VectorXd kappa(d.nv()), phi(d.nv()), out(d.nv());
+        return seconds_per_call(repeats, [&] {
+          d.bilinear_terms(q, v, tau, tau, kappa, phi);
+          d.aba(q, v, kappa, out);
+          return out[0];
+        });
+      },
+      "Seconds per evaluation of Slotine-Li's reference terms and the ABA after them at the "
+      "same (q, v), sharing ABA's first pass (the loop's evaluation without the law's "
+      "arithmetic).");
   m.def(
       "gravity_seconds",
       [](NativeArm& a, const VectorXd& q, long repeats, bool terms) {
@@ -74,6 +101,7 @@ void bind_bench(nb::module_ m) {
         Dynamics d(a.dynamics);
         VectorXd kappa(d.nv()), phi(d.nv());
         return seconds_per_call(repeats, [&] {
+          d.forget();  // each call its own kinematics, as without an ABA after it
           d.bilinear_terms(q, v, acc, acc, kappa, phi);
           return kappa[0];
         });

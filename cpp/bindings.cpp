@@ -274,6 +274,21 @@ NB_MODULE(_native, m) {
           "Accelerations of the arm as built (its own model, without a payload); not "
           "thread-safe (one Data per arm): the loop itself uses its own copy.")
       .def(
+          "slotine_li_terms",
+          [](NativeArm& a, const VectorXd& q, const VectorXd& v, const VectorXd& w,
+             const VectorXd& acc) {
+            const int n = a.dynamics.nv();
+            if (q.size() != n || v.size() != n || w.size() != n || acc.size() != n)
+              throw std::invalid_argument("slotine_li_terms: q, v, w and a of nv values each");
+            VectorXd kappa(n), phi(n);
+            a.dynamics.bilinear_terms(q, v, w, acc, kappa, phi);
+            return nb::make_tuple(kappa, phi);
+          },
+          "(kappa, Phi): M(q) a + C(q, v) w + g(q) of the arm's own model and of the 1 kg "
+          "payload alone (C by the Christoffel symbols), in one recursion on the first pass of "
+          "ABA at (q, v), which an `aba` at the same (q, v) then shares (Slotine-Li's terms at "
+          "each evaluation); not thread-safe.")
+      .def(
           "gravity_terms",
           [](NativeArm& a, const VectorXd& q) {
             VectorXd g0(a.dynamics.nv()), phi(a.dynamics.nv());

@@ -43,6 +43,7 @@ struct LoopJointsTpl {
 using Model = pin::ModelTpl<double, 0, LoopJointsTpl>;
 using Data = pin::DataTpl<double, 0, LoopJointsTpl>;
 using JointModel = pin::JointModelTpl<double, 0, LoopJointsTpl>;
+using Vec = Eigen::Ref<const Eigen::VectorXd>;
 
 struct Dynamics::Impl {
   Model model;  // the plant: the arm with the payload of the run
@@ -71,9 +72,24 @@ struct Dynamics::Impl {
     return *bare_data;
   }
 
+  // The plant's ABA first pass (Pinocchio's AbaLocalConventionForwardStep1: each joint's
+  // placement, the bodies' velocities, their momenta I v, the bias forces) and the (q, v) it
+  // was made at. Slotine-Li's recursion at the state (bilinear_terms) takes its kinematics
+  // from it, and the ABA at the same (q, v) just after (the loop's next step) does not make
+  // it again: `fresh` until that ABA's backward pass changes its inertias and forces.
+  Eigen::VectorXd at_q, at_v;
+  bool kinematics = false, fresh = false;
+  std::unique_ptr<Data> reference_data;  // aba_reference's
+
+  bool prepared(const Vec& q, const Vec& v) const {
+    return kinematics && at_q == q && at_v == v;
+  }
+  void prepare(const Vec& q, const Vec& v);
+  void forget() { kinematics = fresh = false; }
+
   // RNEA's backward pass of one force ``f`` on the payload joint's body alone, on the joint
-  // placements of the pass just made: the joints' share of it, into ``phi``
-  void payload_share(pin::Force f);
+  // placements of the pass `kin` just made: the joints' share of it, into ``phi``
+  void payload_share(pin::Force f, Data& kin);
 };
 
 static JointModel joint_model(const JointSpec& spec) {
@@ -141,13 +157,65 @@ void Dynamics::set_payload_inertia(double mass, const Eigen::Vector3d& lever,
                                    const Eigen::Matrix3d& inertia) {
   impl_->model.inertias[impl_->payload_joint] =
       pin::Inertia(mass, lever, pin::Symmetric3(inertia));
+  impl_->forget();  // the first pass has the payload's body's old inertia
 }
 
-void Dynamics::aba(const Eigen::Ref<const Eigen::VectorXd>& q,
-                   const Eigen::Ref<const Eigen::VectorXd>& v,
-                   const Eigen::Ref<const Eigen::VectorXd>& tau, Eigen::Ref<Eigen::VectorXd> a) {
-  a = pin::aba(impl_->model, impl_->data, q, v, tau);
+void Dynamics::Impl::prepare(const Vec& q, const Vec& v) {
+  using Pass1 = pin::impl::AbaLocalConventionForwardStep1<double, 0, LoopJointsTpl, Vec, Vec>;
+  data.v[0].setZero();
+  data.a_gf[0] = -model.gravity;
+  data.f[0].setZero();
+  for (pin::JointIndex i = 1; i < static_cast<pin::JointIndex>(model.njoints); ++i)
+    Pass1::run(model.joints[i], data.joints[i], Pass1::ArgsType(model, data, q, v));
+  at_q = q;
+  at_v = v;
+  kinematics = fresh = true;
 }
+
+// ABA's last pass (Pinocchio's AbaLocalConventionForwardStep2) for the accelerations alone:
+// without the bodies' accelerations and forces it computes after them, which nothing reads.
+struct AbaAcceleration : pin::fusion::JointUnaryVisitorBase<AbaAcceleration> {
+  typedef boost::fusion::vector<const Model&, Data&> ArgsType;
+
+  template <typename JointModel>
+  static void algo(const pin::JointModelBase<JointModel>& jmodel,
+                   pin::JointDataBase<typename JointModel::JointDataDerived>& jdata,
+                   const Model& model, Data& data) {
+    const pin::JointIndex i = jmodel.id();
+    data.a_gf[i] += data.liMi[i].actInv(data.a_gf[model.parents[i]]);
+    jmodel.jointVelocitySelector(data.ddq).noalias() =
+        jdata.Dinv() * jmodel.jointVelocitySelector(data.u) -
+        jdata.UDinv().transpose() * data.a_gf[i].toVector();
+    data.a_gf[i] += jdata.S() * jmodel.jointVelocitySelector(data.ddq);
+  }
+};
+
+// Pinocchio's ABA (abaLocalConvention, what pin::aba runs) in its three passes, the first
+// one shared with Slotine-Li's recursion at the same (q, v) (Impl::prepare): the same
+// accelerations to the bit.
+void Dynamics::aba(const Vec& q, const Vec& v, const Vec& tau, Eigen::Ref<Eigen::VectorXd> a) {
+  Impl& d = *impl_;
+  const Model& model = d.model;
+  Data& data = d.data;
+  if (!(d.fresh && d.prepared(q, v))) d.prepare(q, v);
+  d.fresh = false;
+  data.u = tau;
+  using Pass2 = pin::impl::AbaLocalConventionBackwardStep<double, 0, LoopJointsTpl>;
+  for (pin::JointIndex i = static_cast<pin::JointIndex>(model.njoints) - 1; i > 0; --i)
+    Pass2::run(model.joints[i], data.joints[i], Pass2::ArgsType(model, data));
+  for (pin::JointIndex i = 1; i < static_cast<pin::JointIndex>(model.njoints); ++i)
+    AbaAcceleration::run(model.joints[i], data.joints[i], AbaAcceleration::ArgsType(model, data));
+  a = data.ddq;
+}
+
+void Dynamics::aba_reference(const Vec& q, const Vec& v, const Vec& tau,
+                             Eigen::Ref<Eigen::VectorXd> a) {
+  Impl& d = *impl_;
+  if (!d.reference_data) d.reference_data = std::make_unique<Data>(d.model);
+  a = pin::aba(d.model, *d.reference_data, q, v, tau);
+}
+
+void Dynamics::forget() { impl_->forget(); }
 
 const RowMatrix& Dynamics::gravity_regressor(const Eigen::Ref<const Eigen::VectorXd>& q) {
   // through regressor(): one instantiation of Pinocchio's regressor for Eigen::Ref arguments
@@ -174,17 +242,16 @@ void Dynamics::gravity_terms(const Eigen::Ref<const Eigen::VectorXd>& q,
   // Phi_g, the gravity torques of the 1 kg payload alone: its weight at the gravity
   // acceleration that pass has just computed (what a pass over the arm with only the
   // payload's inertia computes, without its forward pass)
-  d.payload_share(d.unit * data.a_gf[d.payload_joint]);
+  d.payload_share(d.unit * data.a_gf[d.payload_joint], data);
   phi = d.phi;
 }
 
-void Dynamics::Impl::payload_share(pin::Force f) {
+void Dynamics::Impl::payload_share(pin::Force f, Data& kin) {
   const Model& model = *bare;
-  Data& data = *bare_data;
   phi.setZero();
   for (pin::JointIndex i = payload_joint; i > 0; i = model.parents[i]) {
-    ForceStep::run(model.joints[i], data.joints[i], ForceStep::ArgsType(f, phi));
-    if (model.parents[i] > 0) f = data.liMi[i].act(f);
+    ForceStep::run(model.joints[i], kin.joints[i], ForceStep::ArgsType(f, phi));
+    if (model.parents[i] > 0) f = kin.liMi[i].act(f);
   }
 }
 
@@ -221,43 +288,56 @@ void Dynamics::inverse_terms(const Eigen::Ref<const Eigen::VectorXd>& q,
   // the payload body's force I a_gf + v x* I v at the accelerations and velocities of that
   // pass, carried to the root: its RNEA without the forward pass
   const pin::Motion& vj = data.v[d.payload_joint];
-  d.payload_share(d.unit * data.a_gf[d.payload_joint] + vj.cross(d.unit * vj));
+  d.payload_share(d.unit * data.a_gf[d.payload_joint] + vj.cross(d.unit * vj), data);
   phi = d.phi;
 }
-
-using Vec = Eigen::Ref<const Eigen::VectorXd>;
 
 // RNEA's forward step (Pinocchio's RneaForwardStep) with each product of two velocities
 // shared between v and w: the body velocities V (from v) and W (from w), the bias
 // (V x S w + W x S v) / 2 in place of V x S v, the force I A + (V x* I W + W x* I V) / 2 in
 // place of I A + V x* I V. The loop's joints (revolute, prismatic) have no bias c(q, v).
+// The joints' placements, V and I V come from the plant's ABA first pass at (q, v) (`kin`:
+// the same numbers as this step's own would be; I V the plant's except on the payload's
+// body, whose inertia there has the payload's); A, the forces and the torques go to `data`.
 struct BilinearStep : pin::fusion::JointUnaryVisitorBase<BilinearStep> {
-  typedef boost::fusion::vector<const Model&, Data&, std::vector<pin::Motion>&, const Vec&,
-                                const Vec&, const Vec&, const Vec&>
+  typedef boost::fusion::vector<const Model&, const Data&, Data&, std::vector<pin::Motion>&,
+                                pin::JointIndex, const Vec&, const Vec&>
       ArgsType;
 
   template <typename JointModel>
   static void algo(const pin::JointModelBase<JointModel>& jmodel,
                    pin::JointDataBase<typename JointModel::JointDataDerived>& jdata,
-                   const Model& model, Data& data, std::vector<pin::Motion>& w_of, const Vec& q,
-                   const Vec& v, const Vec& w, const Vec& a) {
+                   const Model& model, const Data& kin, Data& data,
+                   std::vector<pin::Motion>& w_of, pin::JointIndex payload, const Vec& w,
+                   const Vec& a) {
     const pin::JointIndex i = jmodel.id();
     const pin::JointIndex parent = model.parents[i];
-    jmodel.calc(jdata.derived(), q.derived(), v.derived());
-    data.liMi[i] = model.jointPlacements[i] * jdata.M();
     const pin::Motion sw = jdata.S() * jmodel.JointMappedVelocitySelector(w);
-    data.v[i] = jdata.v();
+    const pin::Motion& vi = kin.v[i];
     w_of[i] = sw;
-    if (parent > 0) {
-      data.v[i] += data.liMi[i].actInv(data.v[parent]);
-      w_of[i] += data.liMi[i].actInv(w_of[parent]);
-    }
-    data.a_gf[i] = 0.5 * ((data.v[i] ^ sw) + (w_of[i] ^ jdata.v()));
+    if (parent > 0) w_of[i] += kin.liMi[i].actInv(w_of[parent]);
+    data.a_gf[i] = 0.5 * ((vi ^ sw) + (w_of[i] ^ jdata.v()));
     data.a_gf[i] += jdata.S() * jmodel.JointMappedVelocitySelector(a);
-    data.a_gf[i] += data.liMi[i].actInv(data.a_gf[parent]);
+    data.a_gf[i] += kin.liMi[i].actInv(data.a_gf[parent]);
     const pin::Inertia& inertia = model.inertias[i];
     data.f[i] = inertia * data.a_gf[i];
-    data.f[i] += 0.5 * (data.v[i].cross(inertia * w_of[i]) + w_of[i].cross(inertia * data.v[i]));
+    const pin::Force momentum = i == payload ? inertia * vi : kin.h[i];
+    data.f[i] += 0.5 * (vi.cross(inertia * w_of[i]) + w_of[i].cross(momentum));
+  }
+};
+
+// RNEA's backward step (Pinocchio's RneaBackwardStep) on the placements and joints of `kin`.
+struct BilinearBack : pin::fusion::JointUnaryVisitorBase<BilinearBack> {
+  typedef boost::fusion::vector<const Model&, const Data&, Data&> ArgsType;
+
+  template <typename JointModel>
+  static void algo(const pin::JointModelBase<JointModel>& jmodel,
+                   pin::JointDataBase<typename JointModel::JointDataDerived>& jdata,
+                   const Model& model, const Data& kin, Data& data) {
+    const pin::JointIndex i = jmodel.id();
+    const pin::JointIndex parent = model.parents[i];
+    jmodel.JointMappedVelocitySelector(data.tau) += jdata.S().transpose() * data.f[i];
+    if (parent > 0) data.f[parent] += kin.liMi[i].act(data.f[i]);
   }
 };
 
@@ -265,33 +345,33 @@ void Dynamics::bilinear_terms(const Vec& q, const Vec& v, const Vec& w, const Ve
                               Eigen::Ref<Eigen::VectorXd> kappa,
                               Eigen::Ref<Eigen::VectorXd> phi) {
   Impl& d = *impl_;
+  if (!d.prepared(q, v)) d.prepare(q, v);
   const Model& model = *d.bare;
+  Data& kin = d.data;
   Data& data = d.bare_pass();
+  const pin::JointIndex j = static_cast<pin::JointIndex>(d.payload_joint);
   d.w_of.resize(static_cast<std::size_t>(model.njoints));
-  data.v[0].setZero();
   d.w_of[0].setZero();
   data.a_gf[0] = -model.gravity;
   for (pin::JointIndex i = 1; i < static_cast<pin::JointIndex>(model.njoints); ++i)
-    BilinearStep::run(model.joints[i], data.joints[i],
-                      BilinearStep::ArgsType(model, data, d.w_of, q, v, w, a));
+    BilinearStep::run(model.joints[i], kin.joints[i],
+                      BilinearStep::ArgsType(model, kin, data, d.w_of, j, w, a));
   // the payload body's force, shared likewise, before the backward pass adds the children's
-  const pin::JointIndex j = static_cast<pin::JointIndex>(d.payload_joint);
-  const pin::Motion &vj = data.v[j], &wj = d.w_of[j];
+  const pin::Motion &vj = kin.v[j], &wj = d.w_of[j];
   const pin::Force payload =
       d.unit * data.a_gf[j] + 0.5 * (vj.cross(d.unit * wj) + wj.cross(d.unit * vj));
-  // Pinocchio's own backward pass of RNEA on those forces
-  using Backward = pin::impl::RneaBackwardStep<double, 0, LoopJointsTpl>;
   data.tau.setZero();
   for (pin::JointIndex i = static_cast<pin::JointIndex>(model.njoints) - 1; i > 0; --i)
-    Backward::run(model.joints[i], data.joints[i], Backward::ArgsType(model, data));
+    BilinearBack::run(model.joints[i], kin.joints[i], BilinearBack::ArgsType(model, kin, data));
   kappa = data.tau + model.armature.cwiseProduct(a);
-  d.payload_share(payload);
+  d.payload_share(payload, kin);
   phi = d.phi;
 }
 
 const RowMatrix& Dynamics::regressor(const Eigen::Ref<const Eigen::VectorXd>& q,
                                      const Eigen::Ref<const Eigen::VectorXd>& v,
                                      const Eigen::Ref<const Eigen::VectorXd>& a) {
+  impl_->forget();  // the regressor's passes overwrite the plant's Data
   impl_->regressor = pin::computeJointTorqueRegressor(impl_->model, impl_->data, q, v, a);
   return impl_->regressor;
 }

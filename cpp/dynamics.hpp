@@ -59,7 +59,9 @@ class Dynamics {
   // Set the payload joint's inertia (the arm's own body plus the payload).
   void set_payload_inertia(double mass, const Eigen::Vector3d& lever,
                            const Eigen::Matrix3d& inertia);
-  // Forward dynamics (ABA): the accelerations into `a`.
+  // Forward dynamics (ABA): the accelerations into `a`. Its first pass (the joints'
+  // placements, the bodies' velocities and momenta at (q, v)) is kept: bilinear_terms at the
+  // same (q, v) uses it, and, made by bilinear_terms first, this ABA does not make it again.
   void aba(const Eigen::Ref<const Eigen::VectorXd>& q,
            const Eigen::Ref<const Eigen::VectorXd>& v,
            const Eigen::Ref<const Eigen::VectorXd>& tau, Eigen::Ref<Eigen::VectorXd> a);
@@ -95,12 +97,19 @@ class Dynamics {
   // B(q; v, w) + g(q) of the arm's own model (kappa) and of the 1 kg payload alone (phi), B the
   // symmetric bilinear form of the Coriolis and centrifugal torques (B(v, v) = C(q, v) v, and
   // B(v, w) = C(q, v) w for C by Christoffel symbols): Slotine-Li's reference torques in one
-  // recursion, each product of two velocities in RNEA replaced by the mean of its two orders.
+  // recursion, each product of two velocities in RNEA replaced by the mean of its two orders,
+  // on the kinematics of the plant's ABA first pass at (q, v) (made here if not kept).
   void bilinear_terms(const Eigen::Ref<const Eigen::VectorXd>& q,
                       const Eigen::Ref<const Eigen::VectorXd>& v,
                       const Eigen::Ref<const Eigen::VectorXd>& w,
                       const Eigen::Ref<const Eigen::VectorXd>& a,
                       Eigen::Ref<Eigen::VectorXd> kappa, Eigen::Ref<Eigen::VectorXd> phi);
+  // Pinocchio's pin::aba itself, on a Data of its own (the benchmarks' floor).
+  void aba_reference(const Eigen::Ref<const Eigen::VectorXd>& q,
+                     const Eigen::Ref<const Eigen::VectorXd>& v,
+                     const Eigen::Ref<const Eigen::VectorXd>& tau, Eigen::Ref<Eigen::VectorXd> a);
+  // Drop the kept first pass (the benchmarks' timers: each call then makes its own).
+  void forget();
   // The joint torque regressor Y(q, v, a), nv x 10 (njoints - 1).
   const RowMatrix& regressor(const Eigen::Ref<const Eigen::VectorXd>& q,
                              const Eigen::Ref<const Eigen::VectorXd>& v,

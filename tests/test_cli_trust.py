@@ -188,6 +188,23 @@ def test_an_interrupt_an_import_swallows_is_raised_again(tmp_path):
     assert r.returncode == 130 and r.stderr == "max-payload: interrupted\n"
 
 
+@pytest.mark.parametrize("interrupted", [True, False])
+def test_what_an_interrupt_turns_into_is_the_interrupt(interrupted):
+    """An exception that is not a KeyboardInterrupt after the handler ran (importlib's
+    KeyError when a Ctrl-C lands in a module lock's acquire, CPython 3.11; seen in a test
+    run at 0.05 s) is answered as the interrupt; without an interrupt it is not hidden."""
+    code = ("import payload.cli\nfrom payload.cli import entry\n"
+            "def broken(argv):\n    raise KeyError(140360216873856)\n"
+            "payload.cli.main = broken\n"
+            f"{'entry._INTERRUPTS.append(2)' if interrupted else ''}\n"
+            "raise SystemExit(entry.main([]))")  # fmt: skip
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    if interrupted:
+        assert r.returncode == 130 and r.stderr == "max-payload: interrupted\n"
+    else:
+        assert r.returncode == 1 and "KeyError: 140360216873856" in r.stderr
+
+
 @pytest.mark.parametrize("delay", [0.05, 0.2, 0.4, 0.8, 1.5])
 def test_ctrl_c_at_any_moment_is_one_line_and_130(delay):
     """SIGINT while the interpreter loads Pinocchio, and during the search. Under load an

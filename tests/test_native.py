@@ -443,6 +443,44 @@ def test_the_twin_model_is_the_arm():
             np.testing.assert_allclose(twin.aba(q, v, tau), want, rtol=1e-12, atol=1e-9)
 
 
+@settings(max_examples=15, deadline=None, derandomize=True)
+@given(name=st.sampled_from(["ur5", "panda", "paper"]), seed=st.integers(0, 2**31 - 1))
+def test_slotine_li_terms_share_the_abas_first_pass(name, seed):
+    """Slotine-Li's reference terms in one recursion, on the first pass of ABA kept at (q, v)
+    (cpp/dynamics.cpp), against the two RNEA passes of adaptive.tracking.reference_torques;
+    the ABA after them at the same (q, v) takes that pass, and is Pinocchio's and the same
+    to the bit as one made afresh (after a call at another state, with other torques)."""
+    import pinocchio as pin
+
+    from adaptive.tracking import _Regressors, reference_torques
+
+    arm = Arm.paper() if name == "paper" else Arm.from_example_robot_data(name)
+    twin = native.native_arm(arm)
+    terms = _Regressors(arm, "mass")
+    data = arm.model.createData()
+    rng = np.random.default_rng(seed)
+    for _ in range(3):
+        q, v, w, a, tau, elsewhere = rng.normal(size=(6, arm.nv))
+        kappa, phi = twin.slotine_li_terms(q, v, w, a)
+        want_kappa, want_phi = reference_torques(terms, q, v, w, a)
+        np.testing.assert_allclose(kappa, want_kappa, rtol=0,
+                                   atol=1e-12 * np.abs(want_kappa).max())  # fmt: skip
+        np.testing.assert_allclose(phi, want_phi[:, 0], rtol=0,
+                                   atol=1e-12 * np.abs(want_phi).max())  # fmt: skip
+        shared = twin.aba(q, v, tau)
+        np.testing.assert_allclose(shared, pin.aba(arm.model, data, q, v, tau), rtol=1e-12,
+                                   atol=1e-9)  # fmt: skip
+        again = twin.aba(q, v, 2.0 * tau)  # the first pass made again (the last one spent)
+        np.testing.assert_allclose(again, pin.aba(arm.model, data, q, v, 2.0 * tau),
+                                   rtol=1e-12, atol=1e-9)  # fmt: skip
+        twin.aba(elsewhere, v, tau)
+        np.testing.assert_array_equal(twin.aba(q, v, tau), shared)
+        # the terms at the state of the last ABA take its kinematics: the same bits
+        np.testing.assert_array_equal(twin.slotine_li_terms(q, v, w, a)[0], kappa)
+    with pytest.raises(ValueError, match="nv values"):
+        twin.slotine_li_terms(q[:1], v, w, a)
+
+
 def test_the_twin_gravity_terms_are_the_arms():
     """G0 and Phi_g along a moving reference (one gravity pass, the payload's backward pass)
     and G0 + Phi_g m on the output grid (one pass) are the regressor's, for any mass of the

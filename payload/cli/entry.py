@@ -69,12 +69,15 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         code = run(argv)
         return _interrupted("") if _INTERRUPTS else code
-    except ImportError:
+    except KeyboardInterrupt as stop:
+        return _interrupted(str(stop))
+    except Exception:
+        # what an interrupt turned into on its way out of an import: an ImportError (a C
+        # extension's), or importlib's own KeyError when it landed in a module lock's acquire
+        # (CPython 3.11 then fails on the lock's bookkeeping, seen once in 1290 test runs)
         if not _INTERRUPTS:
             raise
         return _interrupted("")
-    except KeyboardInterrupt as stop:
-        return _interrupted(str(stop))
 
 
 def _interrupted(said: str) -> int:  # type: ignore[return]
