@@ -159,6 +159,18 @@ def torque_parts(arm: Arm, q: np.ndarray, v: np.ndarray, a: np.ndarray
     return np.asarray(tau0), np.asarray(phi)
 
 
+def torque_parts_kernel(arm: Arm):
+    """The compiled (τ0, Φ) of :func:`torque_parts` for ``arm`` as a bare call on finite
+    (N, nv) arrays (a caller's inner loop, its arguments checked once), or None where the
+    compiled loop is not built or cannot build the arm."""
+    if not available():
+        return None
+    try:
+        return native_arm(arm).torque_parts
+    except Unsupported:
+        return None
+
+
 def ik_attempt(arm: Arm) -> Attempt | None:
     """:mod:`robot.ik`'s iteration from one seed in compiled code (an ``attempt`` for
     :func:`robot.ik.inverse_kinematics`; the same iteration, to rounding), or None where the

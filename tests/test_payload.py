@@ -5,6 +5,8 @@ import math
 import numpy as np
 import pytest
 from conftest import one_link_urdf
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from adaptive import QUINTIC_PEAK_ACCELERATION, AdaptivePD, PDGravity
 from payload import (
@@ -69,6 +71,25 @@ def test_trajectory_capacity_is_exact_at_samples(paper_arm, rng):
         rtol=1e-12,
         atol=1e-12,
     )
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(st.integers(0, 2**31 - 1))
+def test_the_refinements_bound_is_the_samples_bound(seed):
+    """The refinement's one-joint m_hi (payload.methods.trajectory._upper, scalars) is
+    _bounds' at the samples to the bit: Φ of either sign, exactly 0 with τ0 inside and outside
+    the bounds, and not finite."""
+    from payload.methods.trajectory import _bounds, _upper
+
+    rng = np.random.default_rng(seed)
+    kappa, lo, hi = rng.normal(size=(3, 64)) * 10.0
+    lo, hi = np.minimum(lo, hi) - 1.0, np.maximum(lo, hi) + 1.0
+    phi = rng.normal(size=64)
+    phi[rng.random(64) < 0.3] = 0.0
+    phi[rng.random(64) < 0.05] = np.nan
+    want = _bounds(kappa, phi, lo, hi)[1]
+    got = np.array([_upper(*x) for x in zip(kappa, phi, lo, hi, strict=True)])
+    np.testing.assert_array_equal(got, want)
 
 
 def test_trajectory_infeasible_without_payload(paper_arm):

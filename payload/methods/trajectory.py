@@ -10,6 +10,7 @@ intersection of those intervals: closed form, no simulation, no search.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -73,6 +74,16 @@ class TrajectoryCapacity:
 
 UNBOUNDED = 1e300
 """kg: the refinement's stand-in for a joint's unbounded payload at an instant."""
+
+
+def _upper(kappa: float, phi: float, lo: float, hi: float) -> float:
+    """:func:`_bounds`' m_hi for one joint at one instant, in scalars (the refinement's
+    objective: the same arithmetic, so the same number to the bit)."""
+    if phi > 0.0:
+        return (hi - kappa) / phi
+    if phi < 0.0:
+        return (lo - kappa) / phi
+    return -math.inf if phi == 0.0 and (kappa < lo or kappa > hi) else math.inf
 
 
 def _bounds(kappa, phi, lo, hi):
@@ -195,11 +206,17 @@ def quintic_capacity(
     if not refine or not np.isfinite(result.capacity):
         return result
 
+    parts = native.torque_parts_kernel(arm)  # the compiled call itself, checks done once
+    friction = arm.drives.has_friction
+
     def m_hi_at(s: float, joint: int) -> float:
         qs, vs, as_ = path.sample(np.array([s]))  # one sample, (1, nv) each
-        kap, ph = native.torque_parts(arm, qs, vs, as_)
+        kap, ph = parts(qs, vs, as_) if parts is not None else arm.torque_parts(qs, vs, as_)
+        if friction:
+            kap = arm.plus_friction(np.asarray(kap), vs)
         lo, hi = motor.bounds(vs[0])
-        value = float(_bounds(arm.plus_friction(kap, vs)[0], ph[0], lo, hi)[1][joint])
+        value = _upper(float(kap[0][joint]), float(ph[0][joint]), float(lo[joint]),
+                       float(hi[joint]))  # fmt: skip
         # unbounded where Φ is exactly 0 (a joint the payload does not load, beside samples
         # where its rounding is not 0): finite for the minimiser's arithmetic
         return min(value, UNBOUNDED)
