@@ -26,6 +26,19 @@ double seconds_per_call(long repeats, F&& call) {
   return took.count() / static_cast<double>(std::max(repeats, 1L));
 }
 
+// Seconds per ABA call: the loop's own (`loop`) or Pinocchio's pin::aba.
+double aba_seconds(NativeArm& a, const VectorXd& q, const VectorXd& v, const VectorXd& tau,
+                   long repeats, bool loop) {
+  Dynamics d(a.dynamics);
+  VectorXd out(d.nv());
+  return seconds_per_call(repeats, [&] {
+    if (loop)
+      d.aba(q, v, tau, out);
+    else
+      d.aba_reference(q, v, tau, out);
+    return out[0];
+  });
+}
 
 }  // namespace
 
@@ -33,24 +46,14 @@ void bind_bench(nb::module_ m) {
   m.def(
       "aba_seconds",
       [](NativeArm& a, const VectorXd& q, const VectorXd& v, const VectorXd& tau, long repeats) {
-        Dynamics d(a.dynamics);
-        VectorXd out(d.nv());
-        return seconds_per_call(repeats, [&] {
-          d.aba_reference(q, v, tau, out);
-          return out[0];
-        });
+        return aba_seconds(a, q, v, tau, repeats, false);
       },
       "Seconds per call of Pinocchio's ABA (pin::aba) in compiled code (the floor of one "
       "evaluation).");
   m.def(
       "loop_aba_seconds",
       [](NativeArm& a, const VectorXd& q, const VectorXd& v, const VectorXd& tau, long repeats) {
-        Dynamics d(a.dynamics);
-        VectorXd out(d.nv());
-        return seconds_per_call(repeats, [&] {
-          d.aba(q, v, tau, out);
-          return out[0];
-        });
+        return aba_seconds(a, q, v, tau, repeats, true);
       },
       "Seconds per call of the loop's own ABA (Pinocchio's passes, the last one for the "
       "accelerations alone).");
