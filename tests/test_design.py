@@ -393,3 +393,23 @@ def test_the_old_module_names_still_import_with_a_warning():
     with warnings.catch_warnings():
         warnings.simplefilter("error", DeprecationWarning)
         from payload.config.setup import build  # noqa: F401
+
+
+def test_each_scenario_is_made_afresh(tmp_path):
+    """The bundled file is parsed once per process, the scenarios made from it each time: one
+    caller's change to a scenario's arrays is not the next caller's; a file of one's own is
+    read each time it is asked for."""
+    from payload import load_scenarios
+
+    first = get_scenario("fig5")
+    kept = first.q0.copy()
+    first.q0[0] += 1.0
+    np.testing.assert_array_equal(get_scenario("fig5").q0, kept)
+    own = tmp_path / "mine.toml"
+    from payload.config import scenarios
+
+    text = Path(scenarios.__file__).with_name("scenarios.toml").read_text(encoding="utf-8")
+    own.write_text(text)
+    assert sorted(load_scenarios(own)) == sorted(load_scenarios())
+    own.write_text(text.replace("[scenario.fig5]", "[scenario.fig5b]"))
+    assert "fig5b" in load_scenarios(own) and "fig5" not in load_scenarios(own)

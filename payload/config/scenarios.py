@@ -5,6 +5,7 @@ The data and the reasons for each choice are in ``payload/config/scenarios.toml`
 
 from __future__ import annotations
 
+import functools
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -64,11 +65,17 @@ def _source() -> str:
     return Path(__file__).with_name("scenarios.toml").read_text(encoding="utf-8")
 
 
+@functools.cache
+def _bundled() -> dict:
+    """The bundled file's table, parsed once per process (a map's every cell asks for its
+    scenario: 1-2 ms of parsing each); the scenarios are made from it afresh each time."""
+    return tomllib.loads(_source())
+
+
 def load_scenarios(path: str | Path | None = None) -> dict[str, Scenario]:
     """All scenarios of ``path`` (default: the bundled ``scenarios.toml``), by name."""
-    text = Path(path).read_text(encoding="utf-8") if path else _source()
     try:
-        data = tomllib.loads(text)
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8")) if path else _bundled()
     except tomllib.TOMLDecodeError as exc:
         raise PayloadError(f"cannot parse scenarios {path or 'scenarios.toml'}: {exc}") from exc
     defaults = data.get("defaults", {})
