@@ -31,7 +31,7 @@ from .laws import LawForm
 from .loop import Loop
 from .trajectory import Quintic, Reference, SetPoint, SetPoints, Trajectory
 
-INTERFACE = 12
+INTERFACE = 13
 """The version of the compiled module's interface this file calls (``_native.INTERFACE``): the one
 place it is written (CMakeLists.txt reads this line into the compiled module)."""
 

@@ -289,6 +289,22 @@ NB_MODULE(_native, m) {
           "ABA at (q, v), which an `aba` at the same (q, v) then shares (Slotine-Li's terms at "
           "each evaluation); not thread-safe.")
       .def(
+          "slotine_li_parameter_terms",
+          [](NativeArm& a, const VectorXd& q, const VectorXd& v, const VectorXd& w,
+             const VectorXd& acc) {
+            const int n = a.dynamics.nv();
+            if (q.size() != n || v.size() != n || w.size() != n || acc.size() != n)
+              throw std::invalid_argument(
+                  "slotine_li_parameter_terms: q, v, w and a of nv values each");
+            VectorXd kappa(n);
+            Eigen::MatrixXd y;
+            a.dynamics.bilinear_parameter_terms(q, v, w, acc, kappa, y);
+            return nb::make_tuple(kappa, y);
+          },
+          "(kappa, Y): as slotine_li_terms, with Y (nv x 10) the joint torque regressor's "
+          "columns of the payload joint's body at the same shared velocity products (Slotine-Li "
+          "estimating the payload's moments or its rigid body); not thread-safe.")
+      .def(
           "gravity_terms",
           [](NativeArm& a, const VectorXd& q) {
             VectorXd g0(a.dynamics.nv()), phi(a.dynamics.nv());

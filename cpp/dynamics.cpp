@@ -86,6 +86,8 @@ struct Dynamics::Impl {
   }
   void prepare(const Vec& q, const Vec& v);
   void forget() { kinematics = fresh = false; }
+  void bilinear_pass(const Vec& q, const Vec& v, const Vec& w, const Vec& a,
+                     Eigen::Ref<Eigen::VectorXd> kappa);
 
   // RNEA's backward pass of one force ``f`` on the payload joint's body alone, on the joint
   // placements of the pass `kin` just made: the joints' share of it, into ``phi``
@@ -341,32 +343,78 @@ struct BilinearBack : pin::fusion::JointUnaryVisitorBase<BilinearBack> {
   }
 };
 
+// The recursion of bilinear_terms up to the arm's own torques: kappa, and in the arm's Data
+// each body's acceleration A (a_gf) and W (w_of), on the kept first pass at (q, v).
+void Dynamics::Impl::bilinear_pass(const Vec& q, const Vec& v, const Vec& w, const Vec& a,
+                                   Eigen::Ref<Eigen::VectorXd> kappa) {
+  if (!prepared(q, v)) prepare(q, v);
+  const Model& model = *bare;
+  Data& kin = this->data;
+  Data& out = bare_pass();
+  const pin::JointIndex j = static_cast<pin::JointIndex>(payload_joint);
+  w_of.resize(static_cast<std::size_t>(model.njoints));
+  w_of[0].setZero();
+  out.a_gf[0] = -model.gravity;
+  for (pin::JointIndex i = 1; i < static_cast<pin::JointIndex>(model.njoints); ++i)
+    BilinearStep::run(model.joints[i], kin.joints[i],
+                      BilinearStep::ArgsType(model, kin, out, w_of, j, w, a));
+  out.tau.setZero();
+  for (pin::JointIndex i = static_cast<pin::JointIndex>(model.njoints) - 1; i > 0; --i)
+    BilinearBack::run(model.joints[i], kin.joints[i], BilinearBack::ArgsType(model, kin, out));
+  kappa = out.tau + model.armature.cwiseProduct(a);
+}
+
 void Dynamics::bilinear_terms(const Vec& q, const Vec& v, const Vec& w, const Vec& a,
                               Eigen::Ref<Eigen::VectorXd> kappa,
                               Eigen::Ref<Eigen::VectorXd> phi) {
   Impl& d = *impl_;
-  if (!d.prepared(q, v)) d.prepare(q, v);
-  const Model& model = *d.bare;
-  Data& kin = d.data;
-  Data& data = d.bare_pass();
+  d.bilinear_pass(q, v, w, a, kappa);
+  // the payload body's force, its velocity products shared likewise, carried to the root
   const pin::JointIndex j = static_cast<pin::JointIndex>(d.payload_joint);
-  d.w_of.resize(static_cast<std::size_t>(model.njoints));
-  d.w_of[0].setZero();
-  data.a_gf[0] = -model.gravity;
-  for (pin::JointIndex i = 1; i < static_cast<pin::JointIndex>(model.njoints); ++i)
-    BilinearStep::run(model.joints[i], kin.joints[i],
-                      BilinearStep::ArgsType(model, kin, data, d.w_of, j, w, a));
-  // the payload body's force, shared likewise, before the backward pass adds the children's
-  const pin::Motion &vj = kin.v[j], &wj = d.w_of[j];
-  const pin::Force payload =
-      d.unit * data.a_gf[j] + 0.5 * (vj.cross(d.unit * wj) + wj.cross(d.unit * vj));
-  data.tau.setZero();
-  for (pin::JointIndex i = static_cast<pin::JointIndex>(model.njoints) - 1; i > 0; --i)
-    BilinearBack::run(model.joints[i], kin.joints[i], BilinearBack::ArgsType(model, kin, data));
-  kappa = data.tau + model.armature.cwiseProduct(a);
-  d.payload_share(payload, kin);
+  const pin::Motion &vj = d.data.v[j], &wj = d.w_of[j];
+  const pin::Force payload = d.unit * d.bare_data->a_gf[j] +
+                             0.5 * (vj.cross(d.unit * wj) + wj.cross(d.unit * vj));
+  d.payload_share(payload, d.data);
   phi = d.phi;
 }
+
+// RNEA's backward step for a body's regressor F (6 x 10): the joint's rows S^T F of the
+// joint torque regressor (Pinocchio's JointTorqueRegressorBackwardStep).
+struct ParameterStep : pin::fusion::JointUnaryVisitorBase<ParameterStep> {
+  typedef boost::fusion::vector<const Eigen::Matrix<double, 6, 10>&, Eigen::MatrixXd&> ArgsType;
+
+  template <typename JointModel>
+  static void algo(const pin::JointModelBase<JointModel>& jmodel,
+                   pin::JointDataBase<typename JointModel::JointDataDerived>& jdata,
+                   const Eigen::Matrix<double, 6, 10>& F, Eigen::MatrixXd& out) {
+    out.middleRows(jmodel.idx_v(), jmodel.nv()) = jdata.S().transpose() * F;
+  }
+};
+
+void Dynamics::bilinear_parameter_terms(const Vec& q, const Vec& v, const Vec& w, const Vec& a,
+                                        Eigen::Ref<Eigen::VectorXd> kappa,
+                                        Eigen::MatrixXd& y) {
+  Impl& d = *impl_;
+  d.bilinear_pass(q, v, w, a, kappa);
+  // the payload joint's body regressor with its velocity products shared: Y(V, A) is
+  // quadratic in V, so 2 Y(V1, A) - Y(V2, A), V1 = (V + W) / (2 sqrt 2), V2 = (V - W) / 2,
+  // is I A + (V x* I W + W x* I V) / 2 per parameter (adaptive/tracking.py's polarization,
+  // at the one body)
+  const pin::JointIndex j = static_cast<pin::JointIndex>(d.payload_joint);
+  const pin::Motion &vj = d.data.v[j], &wj = d.w_of[j];
+  const pin::Motion v1 = (vj + wj) * 0.35355339059327373, v2 = (vj - wj) * 0.5;
+  const pin::Motion& acc = d.bare_data->a_gf[j];
+  Eigen::Matrix<double, 6, 10> F = 2.0 * pin::bodyRegressor(v1, acc);
+  F -= pin::bodyRegressor(v2, acc);
+  const Model& model = *d.bare;
+  y.setZero(model.nv, 10);
+  for (pin::JointIndex i = j; i > 0; i = model.parents[i]) {
+    ParameterStep::run(model.joints[i], d.data.joints[i], ParameterStep::ArgsType(F, y));
+    if (model.parents[i] > 0) pin::forceSet::se3Action(d.data.liMi[i], F, F);
+  }
+}
+
+int Dynamics::payload_joint() const { return impl_->payload_joint; }
 
 const RowMatrix& Dynamics::regressor(const Eigen::Ref<const Eigen::VectorXd>& q,
                                      const Eigen::Ref<const Eigen::VectorXd>& v,

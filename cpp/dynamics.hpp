@@ -104,6 +104,17 @@ class Dynamics {
                       const Eigen::Ref<const Eigen::VectorXd>& w,
                       const Eigen::Ref<const Eigen::VectorXd>& a,
                       Eigen::Ref<Eigen::VectorXd> kappa, Eigen::Ref<Eigen::VectorXd> phi);
+  // As bilinear_terms, with the payload joint's body's ten inertial parameters in place of
+  // the 1 kg payload: kappa, and y (nv x 10) the joint torque regressor's columns of that
+  // body at the same shared velocity products (Slotine-Li estimating the payload's moments
+  // or its rigid body), in the same recursion.
+  void bilinear_parameter_terms(const Eigen::Ref<const Eigen::VectorXd>& q,
+                                const Eigen::Ref<const Eigen::VectorXd>& v,
+                                const Eigen::Ref<const Eigen::VectorXd>& w,
+                                const Eigen::Ref<const Eigen::VectorXd>& a,
+                                Eigen::Ref<Eigen::VectorXd> kappa, Eigen::MatrixXd& y);
+  // The joint that carries the payload (its index in the model, 1-based).
+  int payload_joint() const;
   // Pinocchio's pin::aba itself, on a Data of its own (the benchmarks' floor).
   void aba_reference(const Eigen::Ref<const Eigen::VectorXd>& q,
                      const Eigen::Ref<const Eigen::VectorXd>& v,

@@ -294,8 +294,11 @@ constexpr double POLAR = 0.35355339059327373;  // 1 / (2 sqrt 2), adaptive/track
 
 struct SlotineLiLaw : TrackingLaw {
   static constexpr const char* name = "slotine_li";
-  MatrixXd K;
+  MatrixXd K, y10, pmap_block;
   VectorXd de, vr, ar, u1, u2;
+  // the parameters' map acts on the payload joint's ten columns alone (as robot/twin.py's
+  // parameter_map makes it): their regressor in the same recursion as kappa
+  bool one_body = false;
 
   static bool fits(const LawSettings& s, int n, int nz, long nparams) {
     return fits_tracking(s, n, nz, nparams);
@@ -304,6 +307,15 @@ struct SlotineLiLaw : TrackingLaw {
   void configure(const LawSettings& settings, const LawContext& context) {
     configure_tracking(settings, context);
     K = settings.matrix("kv");
+    one_body = false;
+    if (pmap.size() == 0) return;
+    const long start = 10L * (c.plant->payload_joint() - 1);
+    if (start < 0 || start + 10 > pmap.rows()) return;
+    const double outside = pmap.topRows(start).cwiseAbs().sum() +
+                           pmap.bottomRows(pmap.rows() - start - 10).cwiseAbs().sum();
+    if (outside != 0.0) return;
+    pmap_block = pmap.middleRows(start, 10);
+    one_body = true;
   }
 
   void demand(double t, const VectorXd& x, VectorXd& out) {
@@ -318,6 +330,9 @@ struct SlotineLiLaw : TrackingLaw {
     s += de;
     if (pmap.size() == 0) {  // the mass: M a_r + B(v, v_r) + g in one recursion
       c.plant->bilinear_terms(x.head(n), x.segment(n, n), vr, ar, kappa, phi.col(0));
+    } else if (one_body) {  // the moments, the rigid body: their regressor in it too
+      c.plant->bilinear_parameter_terms(x.head(n), x.segment(n, n), vr, ar, kappa, y10);
+      phi.noalias() = y10 * pmap_block;
     } else {
       u1 = (x.segment(n, n) + vr) * POLAR;
       u2 = (x.segment(n, n) - vr) * 0.5;

@@ -481,6 +481,37 @@ def test_slotine_li_terms_share_the_abas_first_pass(name, seed):
         twin.slotine_li_terms(q[:1], v, w, a)
 
 
+@settings(max_examples=15, deadline=None, derandomize=True)
+@given(name=st.sampled_from(["ur5", "panda", "paper"]),
+       estimate=st.sampled_from(["moments", "rigid"]), seed=st.integers(0, 2**31 - 1))  # fmt: skip
+def test_slotine_li_parameter_terms_are_the_two_passes(name, estimate, seed):
+    """Slotine-Li estimating the payload's moments or rigid body: the payload joint's body
+    regressor in the same recursion as its torques (cpp/dynamics.cpp), mapped to the
+    payload's parameters, against adaptive.tracking.reference_torques' two RNEA passes and
+    two regressors, to 1e-12 of their scale (the parameters' map acts on that body's ten
+    columns alone, which the law checks before it takes this form; the runs of either loop
+    agree: test_the_tracking_laws_rk4_agree_with_the_python_loop)."""
+    from adaptive.tracking import _PARAMETERS, _Regressors, reference_torques
+
+    arm = Arm.paper() if name == "paper" else Arm.from_example_robot_data(name)
+    twin = native.native_arm(arm)
+    terms = _Regressors(arm, estimate)
+    k = _PARAMETERS[estimate]
+    block = arm.parameter_map(k)
+    rng = np.random.default_rng(seed)
+    for _ in range(3):
+        q, v, w, a = rng.normal(size=(4, arm.nv))
+        kappa, y = twin.slotine_li_parameter_terms(q, v, w, a)
+        want_kappa, want_phi = reference_torques(terms, q, v, w, a)
+        start = 10 * (arm.model.frames[arm.payload_frame_id].parentJoint - 1)
+        phi = np.asarray(y) @ block[start : start + 10]
+        np.testing.assert_allclose(kappa, want_kappa, rtol=0,
+                                   atol=1e-12 * np.abs(want_kappa).max())  # fmt: skip
+        np.testing.assert_allclose(phi, want_phi, rtol=0,
+                                   atol=1e-12 * np.abs(want_phi).max())  # fmt: skip
+        assert not np.any(block[:start]) and not np.any(block[start + 10 :])
+
+
 def test_the_twin_gravity_terms_are_the_arms():
     """G0 and Phi_g along a moving reference (one gravity pass, the payload's backward pass)
     and G0 + Phi_g m on the output grid (one pass) are the regressor's, for any mass of the
