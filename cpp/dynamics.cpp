@@ -402,7 +402,7 @@ void Dynamics::bilinear_parameter_terms(const Vec& q, const Vec& v, const Vec& w
   // at the one body)
   const pin::JointIndex j = static_cast<pin::JointIndex>(d.payload_joint);
   const pin::Motion &vj = d.data.v[j], &wj = d.w_of[j];
-  const pin::Motion v1 = (vj + wj) * 0.35355339059327373, v2 = (vj - wj) * 0.5;
+  const pin::Motion v1 = (vj + wj) * POLAR, v2 = (vj - wj) * 0.5;
   const pin::Motion& acc = d.bare_data->a_gf[j];
   Eigen::Matrix<double, 6, 10> F = 2.0 * pin::bodyRegressor(v1, acc);
   F -= pin::bodyRegressor(v2, acc);

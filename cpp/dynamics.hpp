@@ -13,6 +13,9 @@ namespace payload_native {
 
 using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
+// 1 / (2 sqrt 2): the polarization's velocity (v + w) / (2 sqrt 2) (adaptive/tracking.py's)
+constexpr double POLAR = 0.35355339059327373;
+
 // One joint of the kinematic tree, as Pinocchio's Python model states it.
 struct JointSpec {
   int parent;              // index of the parent joint (0: the universe)

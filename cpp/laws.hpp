@@ -290,8 +290,6 @@ struct DcalLaw : TrackingLaw {
   void grid_demand(double t, const VectorXd& x, VectorXd& out) { demand(t, x, out); }
 };
 
-constexpr double POLAR = 0.35355339059327373;  // 1 / (2 sqrt 2), adaptive/tracking.py's
-
 struct SlotineLiLaw : TrackingLaw {
   static constexpr const char* name = "slotine_li";
   MatrixXd K, y10, pmap_block;
