@@ -5,10 +5,11 @@
 //               r = de + Lambda e, z' = gamma Phi_d^T r, kappa_d and Phi_d at (q_d, v_d, a_d);
 //   slotine_li  Slotine-Li: kappa_r + Phi_r z + K s, s = de + Lambda e, z' = gamma Phi_r^T s,
 //               kappa_r and Phi_r the torques M a_r + C(q, v) v_r + g at the state (C by
-//               Christoffel symbols): for the mass, in one recursion (Dynamics::bilinear_terms);
-//               for moments and rigid, from two passes as adaptive/tracking.py forms them,
-//               2 RNEA(q, u1, a_r) - RNEA(q, u2, a_r) with u1 = (v + v_r) / (2 sqrt 2),
-//               u2 = (v - v_r) / 2.
+//               Christoffel symbols), in one recursion (Dynamics::bilinear_terms; for the
+//               moments and the rigid body with the payload joint's body regressor,
+//               bilinear_parameter_terms), equal to adaptive/tracking.py's two passes
+//               2 RNEA(q, u1, a_r) - RNEA(q, u2, a_r), u1 = (v + v_r) / (2 sqrt 2),
+//               u2 = (v - v_r) / 2, to rounding.
 // with e = q_d - q. A law states its demand, its estimate's rate, and (where it has one) its
 // affine form at a constant reference; the loop (loop.hpp) owns the motor, the friction, the
 // projection of the estimate and the sampling, the same for every law.
@@ -26,6 +27,7 @@
 #pragma once
 
 #include <cmath>
+#include <stdexcept>
 #include <string>
 
 #include "dynamics.hpp"
@@ -182,9 +184,9 @@ struct GravityLaw {
 struct TrackingLaw {
   static constexpr bool affine_form = false, constant = false;
   LawContext c;
-  MatrixXd Lam, pmap, phi, phi2;
+  MatrixXd Lam, pmap, phi;
   double gamma = 0.0;
-  VectorXd qd, vd, ad, kappa, kappa2, phi_mass, s, e;
+  VectorXd qd, vd, ad, kappa, phi_mass, s, e;
   double terms_t = std::nan("");
   long terms_held = -1;
   TermsTable table;  // kappa_d and Phi_d along the reference's quintics (DCAL)
@@ -203,12 +205,10 @@ struct TrackingLaw {
     if (settings.has("pmap")) pmap = settings.matrix("pmap");
     const int n = c.n;
     phi.resize(n, c.nz);
-    phi2.resize(n, c.nz);
     qd.resize(n);
     vd.resize(n);
     ad = VectorXd::Zero(n);
     kappa.resize(n);
-    kappa2.resize(n);
     phi_mass.resize(n);
     s.resize(n);
   }
@@ -292,11 +292,8 @@ struct DcalLaw : TrackingLaw {
 
 struct SlotineLiLaw : TrackingLaw {
   static constexpr const char* name = "slotine_li";
-  MatrixXd K, y10, pmap_block;
-  VectorXd de, vr, ar, u1, u2;
-  // the parameters' map acts on the payload joint's ten columns alone (as robot/twin.py's
-  // parameter_map makes it): their regressor in the same recursion as kappa
-  bool one_body = false;
+  MatrixXd K, y10, pmap_block;  // pmap's rows of the payload joint's ten parameters
+  VectorXd de, vr, ar;
 
   static bool fits(const LawSettings& s, int n, int nz, long nparams) {
     return fits_tracking(s, n, nz, nparams);
@@ -305,15 +302,15 @@ struct SlotineLiLaw : TrackingLaw {
   void configure(const LawSettings& settings, const LawContext& context) {
     configure_tracking(settings, context);
     K = settings.matrix("kv");
-    one_body = false;
     if (pmap.size() == 0) return;
+    // the payload's parameters act on its joint's body alone (robot/twin.py: parameter_map)
     const long start = 10L * (c.plant->payload_joint() - 1);
-    if (start < 0 || start + 10 > pmap.rows()) return;
     const double outside = pmap.topRows(start).cwiseAbs().sum() +
                            pmap.bottomRows(pmap.rows() - start - 10).cwiseAbs().sum();
-    if (outside != 0.0) return;
+    if (outside != 0.0)
+      throw std::invalid_argument("slotine_li: the parameters' map reaches beyond the payload "
+                                  "joint's body");
     pmap_block = pmap.middleRows(start, 10);
-    one_body = true;
   }
 
   void demand(double t, const VectorXd& x, VectorXd& out) {
@@ -328,16 +325,9 @@ struct SlotineLiLaw : TrackingLaw {
     s += de;
     if (pmap.size() == 0) {  // the mass: M a_r + B(v, v_r) + g in one recursion
       c.plant->bilinear_terms(x.head(n), x.segment(n, n), vr, ar, kappa, phi.col(0));
-    } else if (one_body) {  // the moments, the rigid body: their regressor in it too
+    } else {  // the moments, the rigid body: their regressor in it too
       c.plant->bilinear_parameter_terms(x.head(n), x.segment(n, n), vr, ar, kappa, y10);
       phi.noalias() = y10 * pmap_block;
-    } else {
-      u1 = (x.segment(n, n) + vr) * POLAR;
-      u2 = (x.segment(n, n) - vr) * 0.5;
-      inverse(x.head(n), u1, ar, kappa, phi);
-      inverse(x.head(n), u2, ar, kappa2, phi2);
-      kappa = 2.0 * kappa - kappa2;
-      phi = 2.0 * phi - phi2;
     }
     out = kappa;
     out.noalias() += phi * x.tail(c.nz);
