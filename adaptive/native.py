@@ -148,14 +148,13 @@ def torque_parts(arm: Arm, q: np.ndarray, v: np.ndarray, a: np.ndarray
     carried back through the same pass, not the difference of two passes: equal to rounding);
     falls back to the arm's own where the compiled loop cannot build the arm."""
     shaped = [np.asarray(x, dtype=float) for x in (q, v, a)]
-    if any(x.ndim != 2 or x.shape != shaped[0].shape or x.shape[1:] != (arm.nv,)
-           or not np.isfinite(x).all() for x in shaped) or not available():  # fmt: skip
+    kernel = None if any(
+        x.ndim != 2 or x.shape != shaped[0].shape or x.shape[1:] != (arm.nv,)
+        or not np.isfinite(x).all() for x in shaped
+    ) else torque_parts_kernel(arm)  # fmt: skip
+    if kernel is None:
         return arm.torque_parts(q, v, a)  # its error names the shape
-    try:
-        twin = native_arm(arm)
-    except Unsupported:
-        return arm.torque_parts(q, v, a)
-    tau0, phi = twin.torque_parts(*shaped)
+    tau0, phi = kernel(*shaped)
     return np.asarray(tau0), np.asarray(phi)
 
 

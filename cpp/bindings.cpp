@@ -240,6 +240,13 @@ void bind_settings(nb::module_& m) {
       .def_rw("bound", &IntegratorSettings::bound);
 }
 
+// Slotine-Li's terms' arguments: q, v, w and a of nv values each (`name` says whose).
+void check_terms(const char* name, int n, const VectorXd& q, const VectorXd& v,
+                 const VectorXd& w, const VectorXd& acc) {
+  if (q.size() != n || v.size() != n || w.size() != n || acc.size() != n)
+    throw std::invalid_argument(std::string(name) + ": q, v, w and a of nv values each");
+}
+
 }  // namespace
 
 NB_MODULE(_native, m) {
@@ -278,8 +285,7 @@ NB_MODULE(_native, m) {
           [](NativeArm& a, const VectorXd& q, const VectorXd& v, const VectorXd& w,
              const VectorXd& acc) {
             const int n = a.dynamics.nv();
-            if (q.size() != n || v.size() != n || w.size() != n || acc.size() != n)
-              throw std::invalid_argument("slotine_li_terms: q, v, w and a of nv values each");
+            check_terms("slotine_li_terms", n, q, v, w, acc);
             VectorXd kappa(n), phi(n);
             a.dynamics.bilinear_terms(q, v, w, acc, kappa, phi);
             return nb::make_tuple(kappa, phi);
@@ -293,9 +299,7 @@ NB_MODULE(_native, m) {
           [](NativeArm& a, const VectorXd& q, const VectorXd& v, const VectorXd& w,
              const VectorXd& acc) {
             const int n = a.dynamics.nv();
-            if (q.size() != n || v.size() != n || w.size() != n || acc.size() != n)
-              throw std::invalid_argument(
-                  "slotine_li_parameter_terms: q, v, w and a of nv values each");
+            check_terms("slotine_li_parameter_terms", n, q, v, w, acc);
             VectorXd kappa(n);
             Eigen::MatrixXd y;
             a.dynamics.bilinear_parameter_terms(q, v, w, acc, kappa, y);
