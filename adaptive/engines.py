@@ -173,5 +173,7 @@ def check_available(choice: object, error: type[Exception]) -> EngineChoice:
 
 def finite_rows(x: np.ndarray) -> int:
     """How many leading rows of ``x`` are finite (a run stops at its first non-finite state)."""
+    if np.isfinite(np.sum(x)):  # no NaN or infinity in x (a sum that overflows looks closer)
+        return x.shape[0]
     finite = np.all(np.isfinite(x), axis=1)
     return int(np.argmin(finite)) if not finite.all() else x.shape[0]

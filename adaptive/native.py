@@ -335,22 +335,35 @@ def run(loop: Loop) -> LoopRun:
     """One closed-loop run in compiled code (a :class:`~adaptive.engines.Loop` as
     ``simulate`` checked it; its ``motor`` None: no saturation). Raises :class:`Unsupported`
     for a case it cannot run."""
-    law, arm = loop.law, loop.arm
-    twin = native_arm(arm)
-    form = law.form()
-    if not _runs(form):
-        raise Unsupported(f"the law {type(law).__name__} runs in the Python loop")
-    x, demand, status, message, nfev, nsteps, nrej = _native.simulate(
-        twin,
-        _inertia_row(arm.payload_body_inertia(loop.payload)),
-        _law(form),
-        _reference(form.reference),
-        _motor(loop.motor),
-        _integrator(loop.integrator),
-        _sampling(loop),
-        loop.x0,
-        loop.duration,
-        loop.dt,
-    )
-    t = np.arange(x.shape[0]) * loop.dt
-    return LoopRun(t, x, demand, RunStatus(status.name), message, nfev, nsteps, nrej)
+    return Plan(loop).run(loop.payload, loop.x0)
+
+
+class Plan:
+    """The compiled loop's settings of a :class:`~adaptive.engines.Loop`, made once for the
+    runs that differ from it only in the payload or the start (a search's:
+    :class:`adaptive.simulate.Prepared`): :meth:`run` is :func:`run` of such a loop. Raises
+    :class:`Unsupported` for a case the compiled loop cannot run."""
+
+    def __init__(self, loop: Loop) -> None:
+        law, arm = loop.law, loop.arm
+        self.twin = native_arm(arm)
+        form = law.form()
+        if not _runs(form):
+            raise Unsupported(f"the law {type(law).__name__} runs in the Python loop")
+        self.settings = (_law(form), _reference(form.reference), _motor(loop.motor),
+                         _integrator(loop.integrator), _sampling(loop))  # fmt: skip
+        self.loop = loop
+
+    def run(self, payload: float, x0: np.ndarray) -> LoopRun:
+        """The run of this plan's loop with ``payload`` (kg) from the state ``x0``."""
+        loop = self.loop
+        x, demand, status, message, nfev, nsteps, nrej = _native.simulate(
+            self.twin,
+            _inertia_row(loop.arm.payload_body_inertia(payload)),
+            *self.settings,
+            x0,
+            loop.duration,
+            loop.dt,
+        )
+        t = np.arange(x.shape[0]) * loop.dt
+        return LoopRun(t, x, demand, RunStatus(status.name), message, nfev, nsteps, nrej)

@@ -206,6 +206,7 @@ class Prepared:
 
     def __init__(self, loop: Loop, choice: EngineChoice, saturate: bool, motor) -> None:
         self.loop, self.choice, self.saturate, self.motor = loop, choice, saturate, motor
+        self._engine: tuple[str, native.Plan | None] | None = None
 
     def run(self, payload: float, start: float | None = None, *,
             state: object = None) -> SimulationResult:  # fmt: skip
@@ -218,14 +219,26 @@ class Prepared:
             loop = dataclasses.replace(loop, payload=payload_mass(payload))
         if state is not None:
             loop = dataclasses.replace(loop, x0=self._state(state))
-        chosen, _ = resolve(loop.arm, self.choice)
-        try:
-            run = chosen.run(loop)
-        except native.Unsupported:
-            if self.choice == EngineChoice.COMPILED:
-                raise
-            chosen, run = PYTHON, PYTHON.run(loop)
-        return _result(loop, run, chosen.name, self.saturate, self.motor, start)
+        name, plan = self._chosen()
+        run = PYTHON.run(loop) if plan is None else plan.run(loop.payload, loop.x0)
+        return _result(loop, run, name, self.saturate, self.motor, start)
+
+    def _chosen(self) -> tuple[str, native.Plan | None]:
+        """(the engine that runs, the compiled loop's plan: None for the Python loop),
+        chosen at the first run: the runs differ only in the payload and the start, which
+        neither choice depends on."""
+        if self._engine is None:
+            chosen, _ = resolve(self.loop.arm, self.choice)
+            plan = None
+            if chosen is not PYTHON:
+                try:
+                    plan = native.Plan(self.loop)
+                except native.Unsupported:
+                    if self.choice == EngineChoice.COMPILED:
+                        raise
+                    chosen = PYTHON
+            self._engine = (chosen.name, plan)
+        return self._engine
 
     def _state(self, state: object) -> np.ndarray:
         x0 = self.loop.x0

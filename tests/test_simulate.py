@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 from conftest import one_link_urdf
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from adaptive import (
@@ -378,3 +380,27 @@ def test_a_prepared_run_is_the_simulation_to_the_bit(engine):
         for name in ("t", "q", "v", "tau", "tau_demand", "theta_hat"):
             np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
         assert (got.status, got.nfev, got.engine) == (want.status, want.nfev, want.engine)
+
+
+@given(
+    rows=st.integers(0, 12),
+    cols=st.integers(1, 4),
+    bad=st.sampled_from([np.nan, np.inf, -np.inf, 1e308]),
+    where=st.integers(0, 47),
+    seed=st.integers(0, 2**16),
+)
+@settings(max_examples=200, deadline=None)
+def test_finite_rows_counts_the_rows_before_the_first_non_finite(rows, cols, bad, where, seed):
+    """engines.finite_rows (its whole-array sum first) is the number of leading rows with
+    every entry finite: NaN and both infinities anywhere, and huge finite entries whose sum
+    overflows (all rows then finite)."""
+    from adaptive.engines import finite_rows
+
+    x = np.random.default_rng(seed).normal(size=(rows, cols))
+    if rows:
+        x.flat[where % x.size] = bad
+        if bad == 1e308:
+            x.flat[(where + 1) % x.size] = 1e308  # the sum overflows, every entry finite
+    ok = np.isfinite(x).all(axis=1)
+    expected = rows if ok.all() else int(np.flatnonzero(~ok)[0])
+    assert finite_rows(x) == expected

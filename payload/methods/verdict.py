@@ -212,10 +212,10 @@ def holding_usage(arm: Arm, motor: MotorLimits, ends, payload: float):
     """The motors' largest usage holding ``payload`` at rest at each of ``ends`` ((where,
     Φ_g, G0): G(q, m) = G0 + Φ_g m there), and (why, the joint) they cannot at the first
     where they cannot (None when they can)."""
-    rest = np.zeros((1, arm.nv))
+    taus = np.array([g0 + payload * phi for _, phi, g0 in ends])
+    usages = motor.usage(taus, np.zeros_like(taus))  # the ends in one call
     most, why = 0.0, None
-    for end, phi, g0 in ends:
-        usage = motor.usage((g0 + payload * phi)[None, :], rest)[0]
+    for (end, _, _), usage in zip(ends, usages, strict=True):
         i = int(np.argmax(usage))
         if usage[i] > 1.0 + 1e-12 and why is None:
             why = (
