@@ -608,3 +608,25 @@ def test_cli_pairs_from_a_file_and_its_errors(tmp_path, capsys):
     pairs.write_text("[[1, 2]]")
     assert main(["map", "pairs", "--pairs", str(pairs)]) == 2
     assert "pairs must be" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("extent", "named"),
+    [
+        ([[1.0, 0.0], [0.0, 1.0]], "along x must be (low, high) in m, two finite numbers with "
+                                   "low <= high, got [1.0, 0.0]"),
+        ([[0.0, 1.0], [0.0, float("nan")]], "along z must be"),
+        ([[0.0, 1.0, 2.0], [0.0, 1.0]], "along x must be"),
+        ([[0.0, 1.0]], "one (low, high) in m per axis of 'xz', got [[0.0, 1.0]]"),
+        ("far", "per axis of 'xz', got 'far'"),
+        ([[0.0, "a"], [0.0, 1.0]], "per axis of 'xz'"),
+    ],
+)  # fmt: skip
+def test_a_bad_extent_is_named_with_its_axis(extent, named):
+    """A workspace map's extent: one (low, high) per axis of the grid, finite, low <= high;
+    otherwise the package's error names the axis and the values (not an unpacking error)."""
+    with pytest.raises(PayloadError) as caught:
+        define_workspace(grid="3x3", axes="xz", extent=extent)
+    assert named in str(caught.value)
+    good = define_workspace(grid="3x3", axes="xz", extent=[[0.0, 0.0], [-1, 1]])
+    assert good.grid["extent"] == [[0.0, 0.0], [-1.0, 1.0]]

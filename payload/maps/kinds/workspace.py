@@ -89,9 +89,7 @@ def define_workspace(
     if extent is None:
         origin, radius = reach(setup)
         extent = [[origin[AXES[a]] - 1.05 * radius, origin[AXES[a]] + 1.05 * radius] for a in axes]
-    extent = [[float(lo), float(hi)] for lo, hi in extent]
-    if len(extent) != len(axes) or any(not (np.isfinite(lo) and lo <= hi) for lo, hi in extent):
-        raise PayloadError(f"extent must be one (low, high) in m per axis, got {extent!r}")
+    extent = _extent(extent, axes)
     if elbow not in (None, "up", "down"):
         raise PayloadError(f"elbow must be 'up' or 'down', got {elbow!r}")
     if elbow is not None and setup.arm.nv != 2:
@@ -110,6 +108,26 @@ def define_workspace(
         "orientation": orientation,
     }
     return definition("workspace", args, methods, spec, setup, text)
+
+
+def _extent(extent: object, axes: str) -> list[list[float]]:
+    """``extent`` as [[low, high] per axis] in m, checked: a :class:`PayloadError` naming
+    the axis whose range is not two finite numbers, low <= high."""
+    try:
+        rows = [[float(x) for x in row] for row in extent]  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        rows = None
+    if rows is None or len(rows) != len(axes):
+        raise PayloadError(
+            f"extent must be one (low, high) in m per axis of {axes!r}, got {extent!r}"
+        )
+    for axis, row in zip(axes, rows, strict=True):
+        if len(row) != 2 or not np.all(np.isfinite(row)) or row[0] > row[1]:
+            raise PayloadError(
+                f"extent along {axis} must be (low, high) in m, two finite numbers with low <= "
+                f"high, got {row!r}"
+            )
+    return rows
 
 
 def workspace_map(methods: str | Sequence[str] = WORKSPACE_METHODS, **kwargs: object) -> MapResult:
