@@ -11,15 +11,29 @@ from collections.abc import Sequence
 
 
 class RobotError(Exception):
-    """Base class of the errors raised by the :mod:`robot` package."""
+    """Base class of the errors raised by the :mod:`robot` package (and of
+    :mod:`adaptive`'s and :mod:`payload`'s)."""
+
+    def __reduce__(self):
+        # pickled as its message and attributes, not by calling the class again: the
+        # subclasses' own arguments differ (a map's worker sends its error to the client)
+        return _restored, (type(self), self.args, self.__dict__)
+
+
+def _restored(cls: type, args: tuple, state: dict) -> RobotError:
+    """A pickled :class:`RobotError` made again: its class, its args, its attributes."""
+    error = cls.__new__(cls)
+    error.args = args
+    error.__dict__.update(state)
+    return error
 
 
 class URDFNotFound(RobotError):
-    """The URDF file does not exist."""
+    """The description's file does not exist (``kind``: URDF, xacro or MJCF)."""
 
-    def __init__(self, path: str) -> None:
-        self.path = path
-        super().__init__(f"URDF file not found: {path}")
+    def __init__(self, path: str, kind: str = "URDF") -> None:
+        self.path, self.kind = path, kind
+        super().__init__(f"{kind} file not found: {path}")
 
 
 class ModelError(RobotError, ValueError):

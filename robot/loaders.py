@@ -202,9 +202,9 @@ def load_mjcf(cls, path, payload_frame=None, gravity=9.81, effort_limit=None, **
     if opts.xacro_args:
         raise ModelError(f"xacro arguments are for a .xacro file; {path} is MJCF")
     if not isinstance(path, str | Path):
-        raise URDFNotFound(repr(path))
+        raise URDFNotFound(repr(path), "MJCF")
     if not Path(path).is_file():
-        raise URDFNotFound(str(path))
+        raise URDFNotFound(str(path), "MJCF")
     if opts.attach_to is not None and payload_frame is None:
         payload_frame = "payload"
     if opts.tip is not None and payload_frame is None:

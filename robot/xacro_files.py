@@ -295,7 +295,7 @@ def expand_xacro(
     if not p.is_file():
         from .exceptions import URDFNotFound
 
-        raise URDFNotFound(str(path))
+        raise URDFNotFound(str(path), "xacro")
     given = parse_args(args)
     if not isinstance(timeout, int | float) or not 0 < timeout <= 3600:
         raise URDFParseError(str(path), f"timeout must be in (0, 3600] s, got {timeout!r}")

@@ -20,8 +20,12 @@ from robot import (
 
 def test_missing_file(tmp_path):
     path = tmp_path / "nope.urdf"
-    with pytest.raises(URDFNotFound, match=r"nope\.urdf"):
+    with pytest.raises(URDFNotFound, match=r"^URDF file not found: .*nope\.urdf"):
         Arm.from_urdf(path)
+    with pytest.raises(URDFNotFound, match=r"^MJCF file not found: .*nope\.xml"):
+        Arm.from_mjcf(tmp_path / "nope.xml")
+    with pytest.raises(URDFNotFound, match=r"^xacro file not found: .*nope\.urdf\.xacro"):
+        Arm.from_urdf(tmp_path / "nope.urdf.xacro")
 
 
 def test_not_xml(tmp_path):
@@ -131,3 +135,36 @@ def test_bad_gravity():
 def test_errors_share_a_base():
     for cls in (URDFNotFound, URDFParseError, FrameNotFound, DimensionError, InvalidPayload):
         assert issubclass(cls, RobotError)
+
+
+def _raise(error: Exception) -> None:
+    raise error
+
+
+def test_errors_cross_a_process_boundary_whole():
+    """Every error class of the three packages with arguments of its own survives pickling
+    as itself, its message and attributes unchanged (a map's worker process, or a Dask
+    worker, sends its error to the client; re-calling such a class with its message alone
+    raised a TypeError there, or doubled the message)."""
+    import pickle
+    from concurrent.futures import ProcessPoolExecutor
+
+    from adaptive.exceptions import GainError
+    from payload.exceptions import InfeasibleAtZero, ScenarioNotFound
+    from robot.mjcf import MJCFError
+
+    errors = [
+        URDFNotFound("/a/arm.xml", "MJCF"), URDFParseError("/a/arm.urdf", "no <robot>"),
+        FrameNotFound("tool", ["base", "flange"], "link"), RobotNotFound("ur6", ["ur5"]),
+        InvalidPayload(-1.0), MJCFError("/a/arm.xml", "no body"),
+        ScenarioNotFound("fig9", ["fig4", "fig5"]), GainError("kp", [-1.0], "must be > 0"),
+        InfeasibleAtZero("infeasible at 0 kg", None, None), ModelError("plain"),
+    ]  # fmt: skip
+    for error in errors:
+        back = pickle.loads(pickle.dumps(error))
+        assert type(back) is type(error)
+        assert (str(back), back.args, back.__dict__) == (str(error), error.args, error.__dict__)
+    with ProcessPoolExecutor(1) as pool:
+        future = pool.submit(_raise, FrameNotFound("tool", ["base", "flange"]))
+        with pytest.raises(FrameNotFound, match=r"^no frame 'tool' in the model; frames: base, f"):
+            future.result(timeout=60)
