@@ -254,6 +254,22 @@ def test_a_log_of_arrays_is_checked(arms):
     with pytest.raises(LogError, match="cutoff 400 Hz"):
         identify(arm, log_from_arrays(arm, np.arange(30) / 100.0, np.zeros((30, 6)),
                                       np.zeros((30, 6))), cutoff=400.0)  # fmt: skip
+    panda_log = log_from_arrays(arms["panda"], np.arange(30) / 100.0, np.zeros((30, 7)),
+                                np.zeros((30, 7)))  # fmt: skip
+    with pytest.raises(LogError, match=r"^the log has 7 joints; ur5 has 6 \(shoulder_pan_j"):
+        identify(arm, panda_log)
+    with pytest.raises(LogError, match=r"^the tare has 7 joints; ur5 has 6"):
+        identify(arm, log_from_arrays(arm, np.arange(30) / 100.0, np.zeros((30, 6)),
+                                      np.zeros((30, 6))), tare=panda_log)  # fmt: skip
+    for log, tare, words in ((None, None, "log must be a MotionLog (payload.read_log, or "
+                              "payload.identification.log_from_arrays), got NoneType"),
+                             (panda_log, "tare.csv", "tare must be a MotionLog"),
+                             ({"t": [0.0]}, None, "log must be a MotionLog")):  # fmt: skip
+        with pytest.raises(LogError) as caught:
+            identify(arms["panda"], log, tare=tare)
+        assert words in str(caught.value)
+    with pytest.raises(LogError, match=r"^arm must be a robot\.Arm, got str"):
+        identify("panda", panda_log)
 
 
 def _perturbed(arm: Arm, seed: int) -> pin.Model:

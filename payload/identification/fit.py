@@ -187,8 +187,31 @@ def identify(
     from robot.checks import number
 
     model_error = number("model_error", model_error, 0.0, 1.0, LogError)
+    _check_logs(arm, log, tare)
     with one_thread():
         return _identify(arm, log, friction, cutoff, tare, model_error)
+
+
+def _check_logs(arm: object, log: object, tare: object) -> None:
+    """A :class:`LogError` unless ``arm`` is an Arm and ``log`` (and ``tare`` where given) a
+    :class:`MotionLog` of its joints."""
+    if not isinstance(arm, Arm):
+        raise LogError(f"arm must be a robot.Arm, got {type(arm).__name__}")
+    for name, value in (("log", log), ("tare", tare)):
+        if value is None and name == "tare":
+            continue
+        if not isinstance(value, MotionLog):
+            raise LogError(
+                f"{name} must be a MotionLog (payload.read_log, or "
+                f"payload.identification.log_from_arrays), got {type(value).__name__}"
+            )
+        joints = value.q.shape[1] if value.q.ndim == 2 else None
+        if joints != arm.nv:
+            where = "" if value.source == "log" else f" ({value.source})"
+            raise LogError(
+                f"the {name}{where} has {joints} joints; {arm.name} has {arm.nv} "
+                f"({', '.join(arm.joint_names)})"
+            )
 
 
 def _fit_system(arm: Arm, log: MotionLog, friction: bool, cutoff: float | None,
