@@ -6,9 +6,11 @@ import pytest
 
 from adaptive import AdaptivePD, PDGravity, quintic, simulate
 from payload import (
+    Load,
     Task,
     feasibility,
     get_scenario,
+    identify,
     max_payload,
     optimal_capacity,
     quintic_capacity,
@@ -17,6 +19,7 @@ from payload import (
 )
 from payload.config.setup import build, from_options
 from payload.config.specs import ArmSpec, SearchSpec
+from payload.maps import define_workspace
 from payload.methods.registry import capacity
 from robot import Arm, MotorLimits, Payload, RobotError, bundled_urdf_path
 
@@ -55,6 +58,14 @@ CASES = {
     "max_payload upper 'x'": lambda: max_payload(ARM, LAW, TASK, upper="x"),
     "max_payload verify -1": lambda: max_payload(ARM, LAW, TASK, verify=-1),
     "feasibility(task=None)": lambda: feasibility(ARM, LAW, None, 1.0),
+    "feasibility payload NaN": lambda: feasibility(ARM, LAW, TASK, float("nan")),
+    "feasibility payload 'x'": lambda: feasibility(ARM, LAW, TASK, "x"),
+    "trajectory_capacity time backwards": lambda: trajectory_capacity(
+        ARM, [0, 1, 0.5], np.zeros((3, 2)), np.zeros((3, 2)), np.zeros((3, 2))
+    ),
+    "identify(None)": lambda: identify(ARM, None),
+    "Load inertia not a body's": lambda: Load(1.0, [0, 0, 0], [0.1, 0.1, 0.3, 0, 0, 0]),
+    "define_workspace extent low > high": lambda: define_workspace(extent=[[1, 0], [0, 1]]),
     "search(oracle=None)": lambda: search(None),
     "quintic_capacity(arm, None)": lambda: quintic_capacity(ARM, None),
     "quintic_capacity dt 0": lambda: quintic_capacity(ARM, TASK, dt=0),

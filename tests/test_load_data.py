@@ -11,6 +11,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from conftest import one_link_urdf
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from payload.cli import main
 from payload.loads.bodies import combine, read_load_file
@@ -343,3 +345,29 @@ def test_the_plane_diagram_is_kukas_lz_against_lxy(tmp_path, capsys):
     ):
         assert main(["diagram", "--robot", "ur5", "--plane", *bad]) == 2
         assert words in capsys.readouterr().err
+
+
+@given(
+    moments=st.lists(st.floats(0.0, 2.0), min_size=2, max_size=2),
+    share=st.floats(0.0, 1.0),
+    angles=st.lists(st.floats(-np.pi, np.pi), min_size=3, max_size=3),
+    mass=st.floats(0.0, 50.0),
+)
+@settings(max_examples=100, deadline=None)
+def test_a_load_takes_a_bodys_inertia_and_refuses_any_other(moments, share, angles, mass):
+    """payload.Load: an inertia about the centre of gravity of principal moments a, b and
+    c in [|a - b|, a + b], in any orientation, is a body's and is taken as given; c beyond
+    a + b (by 1 % of the largest), or a negative moment, is refused, naming the moments."""
+    from payload import Load, PayloadError
+
+    a, b = moments
+    r = pin.rpy.rpyToMatrix(*angles)
+    c = abs(a - b) + share * (a + b - abs(a - b))
+    inertia = r @ np.diag([a, b, c]) @ r.T
+    load = Load(mass, [0.0, 0.1, 0.2], inertia)
+    np.testing.assert_allclose(load.inertia, inertia, rtol=0, atol=1e-15)
+    top = max(a, b, 1e-3)
+    for bad in ([a, b, a + b + 0.01 * top], [-0.01 * top, b, c]):
+        with pytest.raises(PayloadError) as caught:
+            Load(mass, [0.0, 0.1, 0.2], r @ np.diag(bad) @ r.T)
+        assert str(caught.value).startswith("load inertia must be a body's: principal moments")

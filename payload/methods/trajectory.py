@@ -129,6 +129,13 @@ def trajectory_capacity(
         raise TaskError(f"t must hold 1 to {MAX_SAMPLES} sample times, got shape {t.shape}")
     if not all(np.all(np.isfinite(x)) for x in (t, q, v, a)):
         raise TaskError("the trajectory's samples must be finite")
+    back = np.flatnonzero(np.diff(t) < 0)
+    if back.size:
+        k = int(back[0]) + 1
+        raise TaskError(
+            f"the trajectory's times must not decrease: t[{k}] = {t[k]:g} s after "
+            f"t[{k - 1}] = {t[k - 1]:g} s"
+        )
     broken = first_violation(arm, t, q, v) if limits else None
     if broken:
         raise InfeasibleAtZero(

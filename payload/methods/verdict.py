@@ -11,6 +11,7 @@ from adaptive import ControlLaw, RunStatus, SimulationResult
 from adaptive.kernels import payload_positions
 from adaptive.simulate import prepare
 from robot import Arm, MotorLimits
+from robot.checks import payload_mass
 
 from ..problem.capacity import BindingKind
 from ..problem.limits import first_violation
@@ -131,7 +132,8 @@ class Judge:
 
     def __call__(self, payload: float) -> Verdict:
         arm, task, motor = self.arm, self.task, self.motor
-        held, unheld = self._held(float(payload))
+        payload = payload_mass(payload)  # an InvalidPayload for a mass < 0, NaN or not a number
+        held, unheld = self._held(payload)
         if unheld:
             # decided without a simulation: the motors cannot hold the payload at rest at an
             # end, which every verdict requires (an overloaded run would be integrated to
