@@ -34,7 +34,7 @@ from .payloads import Payload
 from .provenance import Provenance
 from .regressor import reduce_regressor
 from .twin import TwinParameters
-from .validate import check_model
+from .validate import check_model, inertia_problem
 
 MAX_EFFORT = 1e6
 """N m (N): the largest motor capacity accepted."""
@@ -248,6 +248,27 @@ def _limits(model: pin.Model, unbounded: frozenset[str]):
 _CHUNK = 4096
 """Samples whose joint torque regressors are gathered at once (about 12 MB on a six-joint
 arm) before numpy takes their payload blocks and link shares in one operation each."""
+
+
+def _tool_body(mass: object, com: object, inertia: object) -> pin.Inertia:
+    """:meth:`Arm.with_tool`'s body, checked: a :class:`ModelError` naming what is not a
+    body's (a mass < 0, a centre of mass that is not 3 finite numbers, an inertia that is
+    not a finite 3x3 tensor with positive principal moments meeting the triangle
+    inequality)."""
+    m = _checks.number("tool mass", mass, 0.0, 1e6, ModelError, "kg")
+    try:
+        c, i = np.asarray(com, dtype=float), np.asarray(inertia, dtype=float)
+    except (TypeError, ValueError):
+        c = i = np.zeros(0)
+    if c.shape != (3,) or not np.isfinite(c).all():
+        raise ModelError(f"the tool's centre of mass must be 3 finite numbers in m, got {com!r}")
+    if i.shape != (3, 3):
+        raise ModelError(f"the tool's inertia must be a 3x3 tensor in kg m^2, got {inertia!r}")
+    i = 0.5 * (i + i.T)
+    problem = inertia_problem(i)
+    if problem:
+        raise ModelError(f"the tool's inertia (about its centre of mass) {problem}")
+    return pin.Inertia(m, c, i)
 
 
 class Arm(TwinParameters):
@@ -658,10 +679,9 @@ class Arm(TwinParameters):
         m and ``inertia`` (3, 3) kg m² about it, in the payload frame) added to the payload
         frame's link, so that it is part of the arm's own dynamics; ``payload`` the shape
         whose mass the capacity methods search (default this arm's)."""
+        body = _tool_body(mass, com, inertia)
         model = self._model.copy()
         frame = model.frames[self._frame_id]
-        body = pin.Inertia(float(mass), np.asarray(com, dtype=float),
-                           np.asarray(inertia, dtype=float))  # fmt: skip
         model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + frame.placement.act(
             body
         )
@@ -829,6 +849,11 @@ class Arm(TwinParameters):
         """``tau`` (the rigid-body torque, (..., nv) N m) plus the joints' friction at the
         velocities ``v`` of the same shape (:attr:`drives`): the motors' torque; ``tau``
         itself for frictionless drives."""
+        if np.shape(tau) != np.shape(v) or np.shape(tau)[-1:] != (self.nv,):
+            raise DimensionError(
+                f"tau and v must have the same shape (..., {self.nv}), got {np.shape(tau)} and "
+                f"{np.shape(v)}"
+            )
         return tau + self._drives.friction(v) if self._drives.has_friction else tau
 
     def motor_torque(self, q: object, v: object, a: object, payload: float = 0.0) -> np.ndarray:
@@ -917,10 +942,17 @@ class Arm(TwinParameters):
 
     def payload_block(self, full: np.ndarray) -> np.ndarray:
         """Y_P from the arm's own joint torque regressor (:meth:`parameter_regressors`'
-        rows, (..., nv, 10 nb)): the payload joint's block in the payload frame's ten
-        parameters, (..., nv, 10)."""
+        rows, (..., 10 nb)): the payload joint's block in the payload frame's ten
+        parameters, (..., 10)."""
+        full = np.asarray(full, dtype=float)
+        width = 10 * (self._model.njoints - 1)
+        if full.ndim < 1 or full.shape[-1] != width:
+            raise DimensionError(
+                f"the regressor's rows must have {width} columns (parameter_regressors' rows: "
+                f"ten per body), got shape {full.shape}"
+            )
         start = 10 * (self._joint_id - 1)
-        return np.asarray(full)[..., start : start + 10] @ self._to_joint
+        return full[..., start : start + 10] @ self._to_joint
 
     def parameter_regressors(self, q: object, v: object, a: object) -> np.ndarray:
         """Y at N samples, (N, nv, 10 nb): Pinocchio's joint torque regressor of the arm's
@@ -983,6 +1015,8 @@ class Arm(TwinParameters):
         qs = np.asarray(qs, dtype=float)
         if qs.ndim != 2 or qs.shape[1] != self.nq:
             raise DimensionError(f"qs must have shape (N, {self.nq}), got {qs.shape}")
+        if not np.isfinite(qs).all():
+            raise DimensionError("qs must be finite")
         out = np.empty((qs.shape[0], 3))
         model, data, fid = self._model, self._data, self._frame_id
         for k, q in enumerate(qs):

@@ -8,6 +8,7 @@ import numpy as np
 import pinocchio as pin
 
 from . import checks as _checks
+from .exceptions import DimensionError
 
 
 class TwinParameters:
@@ -32,8 +33,7 @@ class TwinParameters:
         """P (10 (njoints - 1), k): with Y the joint torque regressor, Y P is the torque per
         each of the payload's first ``k`` inertial parameters in its frame
         (:meth:`~robot.Arm.payload_parameter_regressor`'s first k columns)."""
-        if not 1 <= k <= 10:
-            raise ValueError(f"k must be in 1..10, not {k}")
+        k = _checks.whole("k", k, 1, 10, DimensionError)
         out = np.zeros((self._params.shape[0], k))
         start = 10 * (self._joint_id - 1)
         out[start : start + 10] = self._to_joint[:, :k]

@@ -99,6 +99,14 @@ def _inertia_violation(tensor: np.ndarray) -> tuple[str | None, float]:
     return None, 0.0
 
 
+def inertia_problem(tensor: np.ndarray) -> str | None:
+    """What is unphysical about a symmetric inertia tensor (3, 3) about the centre of mass,
+    in words ("is not positive semi-definite (eigenvalues ...)", "breaks the triangle
+    inequality ..."), or None for a body's (to rounding: 1e-9 of its largest entry, and
+    1e-7 kg m^2)."""
+    return _inertia_violation(np.asarray(tensor, dtype=float))[0]
+
+
 def _inertia_problem(ixx, ixy, ixz, iyy, iyz, izz) -> str | None:
     """What is unphysical about an inertia tensor about the centre of mass, or None."""
     tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]], dtype=float)

@@ -357,7 +357,8 @@ def test_the_plane_diagram_is_kukas_lz_against_lxy(tmp_path, capsys):
 def test_a_load_takes_a_bodys_inertia_and_refuses_any_other(moments, share, angles, mass):
     """payload.Load: an inertia about the centre of gravity of principal moments a, b and
     c in [|a - b|, a + b], in any orientation, is a body's and is taken as given; c beyond
-    a + b (by 1 % of the largest), or a negative moment, is refused, naming the moments."""
+    a + b (by 1 % of the largest), or a negative moment, is refused, naming the moments
+    (robot.validate.inertia_problem, as a URDF's links are checked)."""
     from payload import Load, PayloadError
 
     a, b = moments
@@ -370,4 +371,5 @@ def test_a_load_takes_a_bodys_inertia_and_refuses_any_other(moments, share, angl
     for bad in ([a, b, a + b + 0.01 * top], [-0.01 * top, b, c]):
         with pytest.raises(PayloadError) as caught:
             Load(mass, [0.0, 0.1, 0.2], r @ np.diag(bad) @ r.T)
-        assert str(caught.value).startswith("load inertia must be a body's: principal moments")
+        assert str(caught.value).startswith("load inertia must be a body's: it ")
+        assert "principal moments" in str(caught.value) or "eigenvalues" in str(caught.value)

@@ -24,21 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from robot.validate import inertia_problem
+
 from ..exceptions import PayloadError
-
-
-def _check_physical(inertia: np.ndarray, scale: float) -> None:
-    """A :class:`PayloadError` unless ``inertia`` (symmetric, about the centre of gravity)
-    is a body's: its principal moments >= 0 and each at most the sum of the other two, to
-    1e-9 of the largest, of ``scale`` (kg m^2: the rounding of an inertia moved from another
-    point) and of 1e-12 kg m^2 (a point mass)."""
-    moments = np.linalg.eigvalsh(inertia)
-    slack = 1e-9 * max(float(np.abs(moments).max()), scale, 1e-12)
-    if moments[0] < -slack or moments[2] > moments[0] + moments[1] + slack:
-        raise PayloadError(
-            "load inertia must be a body's: principal moments >= 0, each at most the sum of "
-            f"the other two; got principal moments {np.round(moments, 9).tolist()} kg m^2"
-        )
 
 
 @dataclass(frozen=True)
@@ -66,7 +54,9 @@ class Load:
                 f"finite, in kg m^2, not {self.inertia!r}"
             )
         inertia = 0.5 * (inertia + inertia.T)
-        _check_physical(inertia, mass * float(com @ com))
+        problem = inertia_problem(inertia)
+        if problem:
+            raise PayloadError(f"load inertia must be a body's: it {problem}")
         object.__setattr__(self, "mass", mass)
         object.__setattr__(self, "com", com)
         object.__setattr__(self, "inertia", inertia)
