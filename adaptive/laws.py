@@ -43,19 +43,22 @@ UPDATE_LAWS = tuple(u.value for u in UpdateLaw)
 ESTIMATES = ("mass", "moments")
 """What :class:`AdaptivePD` estimates: the mass of a payload of known shape, or the four
 parameters gravity sees of a rigid payload, θ = (m, m c_x, m c_y, m c_z)."""
-GAIN_LIMITS = {"kp": 1e6, "kv": 1e5, "gamma": 1e6, "eps0": 1e3}
-"""The largest gains accepted: Kp N m/rad, Kv N m s/rad, Γ kg²/(N m s), ε0 1/s.
+GAIN_LIMITS = {"kp": 1e6, "kv": 1e5, "gamma": 1e6, "eps0": 1e3, "k": 1e5, "lam": 1e6}
+"""The largest gains accepted: Kp N m/rad, Kv N m s/rad, Γ kg²/(N m s), ε0 1/s; the tracking
+laws' K N m s/rad (as Kv) and Λ 1/s.
 
 Beyond them the closed loop is so stiff that no explicit integrator finishes in reasonable
 time (and no real drive has such gains)."""
 
 
-def _same_size(kp: np.ndarray, kv: np.ndarray) -> None:
-    """kp and kv for the same number of joints (a scalar serves every joint)."""
+def _same_size(kp: np.ndarray, kv: np.ndarray, names: tuple[str, str] = ("kp", "kv")) -> None:
+    """kp and kv (the gains called ``names``) for the same number of joints (a scalar serves
+    every joint)."""
     if kp.ndim and kv.ndim and kp.shape[0] != kv.shape[0]:
         raise GainError(
-            "kv", kv.tolist(), f"must be for as many joints as kp ({kp.shape[0]}), or a scalar"
-        )
+            names[1], kv.tolist(),
+            f"must be for as many joints as {names[0]} ({kp.shape[0]}), or a scalar",
+        )  # fmt: skip
 
 
 def _gain_matrix(name: str, value: object) -> np.ndarray:

@@ -116,9 +116,9 @@ class SlotineLi(_Tracking):
         bounds: tuple[float, float] | None = None,
         estimate: str = "mass",
     ) -> None:
-        self.k = _gain_matrix("kv", k)
-        self.lam = _gain_matrix("kp", lam)
-        _same_size(self.k, self.lam)
+        self.k = _gain_matrix("k", k)
+        self.lam = _gain_matrix("lam", lam)
+        _same_size(self.k, self.lam, ("k", "lam"))
         super().__init__(gamma, theta0, bounds, estimate)
 
     def __repr__(self) -> str:
@@ -149,8 +149,9 @@ class DesiredCompensation(_Tracking):
     ) -> None:
         self.kp = _gain_matrix("kp", kp)
         self.kv = _gain_matrix("kv", kv)
-        self.lam = _gain_matrix("kp", lam)
+        self.lam = _gain_matrix("lam", lam)
         _same_size(self.kp, self.kv)
+        _same_size(self.kp, self.lam, ("kp", "lam"))
         self.kn = _finite("kn", kn)
         if not 0.0 <= self.kn <= KN_LIMIT:
             raise GainError("kn", kn, f"must be in [0, {KN_LIMIT:g}]")
@@ -333,7 +334,8 @@ def _parameter_map(arm: Arm, estimate: str) -> np.ndarray | None:
 def _slotine_li_rule(bandwidth, given: dict, bounds, estimate: str) -> SlotineLi:
     """Slotine-Li with the bandwidth rule's gains, K (``kv``) and Γ (``gamma``) given."""
     rule = bandwidth.slotine_li(bounds, estimate)
-    return SlotineLi(given.get("kv", rule.k), rule.lam, given.get("gamma", rule.gamma),
+    k = _gain_matrix("kv", given["kv"]) if "kv" in given else rule.k  # K is the CLI's --kv
+    return SlotineLi(k, rule.lam, given.get("gamma", rule.gamma),
                      bounds=bounds, estimate=estimate)  # fmt: skip
 
 

@@ -19,7 +19,7 @@ from payload import (
 )
 from payload.config.setup import build, from_options
 from payload.config.specs import ArmSpec, SearchSpec
-from payload.maps import define_workspace
+from payload.maps import define_workspace, run_map
 from payload.methods.registry import capacity
 from robot import Arm, MotorLimits, Payload, RobotError, bundled_urdf_path
 
@@ -66,6 +66,10 @@ CASES = {
     "identify(None)": lambda: identify(ARM, None),
     "Load inertia not a body's": lambda: Load(1.0, [0, 0, 0], [0.1, 0.1, 0.3, 0, 0, 0]),
     "define_workspace extent low > high": lambda: define_workspace(extent=[[1, 0], [0, 1]]),
+    "run_map of a string": lambda: run_map("fig5"),
+    "run_map only a cell beyond the map": lambda: run_map(
+        define_workspace(grid="3x3"), only={9}, workers=0
+    ),
     "parameter_map k 11": lambda: ARM.parameter_map(11),
     "parameter_map k 'a'": lambda: ARM.parameter_map("a"),
     "payload_block of a vector": lambda: ARM.payload_block(np.zeros(3)),

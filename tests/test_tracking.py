@@ -387,3 +387,28 @@ def test_holding_joints_keeps_the_others_dynamics():
     assert wrist_held.nv == 5 and wrist_held.payload_frame == "tool0"
     np.testing.assert_allclose(wrist_held.payload_position(q[:5]), arm.payload_position(q),
                                atol=1e-12)  # fmt: skip
+
+
+def test_a_tracking_laws_gains_are_named_as_its_arguments():
+    """SlotineLi(k, lam, ...) and DesiredCompensation(kp, kv, lam, ...): a bad gain is named
+    by its own argument (the CLI's --kv, Slotine-Li's K, by its flag), a lam of another
+    length than the other gains is refused when the law is made."""
+    from adaptive import GainError
+    from adaptive.tracking import DesiredCompensation, SlotineLi
+
+    cases = [
+        (lambda: SlotineLi([-1.0] * 6, [1.0] * 6, 1.0), "gain k must be > 0 on the diagonal"),
+        (lambda: SlotineLi([1.0] * 6, "a", 1.0), "gain lam must be numbers"),
+        (lambda: SlotineLi([1.0] * 6, [2e6] * 6, 1.0), "gain lam must be at most 1e+06"),
+        (lambda: SlotineLi([1.0] * 6, [1.0] * 5, 1.0),
+         "gain lam must be for as many joints as k (6)"),
+        (lambda: DesiredCompensation([1.0] * 6, [1.0] * 6, [1.0] * 5, 1.0),
+         "gain lam must be for as many joints as kp (6)"),
+        (lambda: DesiredCompensation([1.0] * 6, [1.0] * 6, [-1.0] * 6, 1.0),
+         "gain lam must be > 0"),
+    ]  # fmt: skip
+    for make, words in cases:
+        with pytest.raises(GainError) as caught:
+            make()
+        assert str(caught.value).startswith(words), str(caught.value)
+    assert SlotineLi(2.0, [3.0] * 6, 1.0).lam.tolist() == [3.0] * 6

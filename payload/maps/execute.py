@@ -30,6 +30,8 @@ from collections.abc import Iterator
 from itertools import groupby
 from pathlib import Path
 
+import numpy as np
+
 from robot.mjcf import description_bytes
 
 from ..exceptions import MapInterrupted, PayloadError, StoreWarning
@@ -102,6 +104,13 @@ def run_map(
     """Compute the cells of ``definition`` not yet in ``store`` (all of them without a
     store) and return every cell's record (see the module for the options); ``only``: just
     the cells of those numbers (a refined map's level, :mod:`payload.maps.refine`)."""
+    if not isinstance(definition, MapDefinition):
+        raise PayloadError(
+            "definition must be a payload.maps.MapDefinition (define_workspace, "
+            f"define_duration, define_pairs, define_motors), got {type(definition).__name__}"
+        )
+    if only is not None:
+        only = _cell_numbers(only, definition.size)
     if workers is not None and (not isinstance(workers, int) or not 0 <= workers <= 1024):
         raise PayloadError(
             f"workers must be a count from 0 (this process) to 1024, got {workers!r}"
@@ -164,6 +173,21 @@ def run_map(
         if opened is not None:
             opened.close()
     return MapResult.of(definition, records, table, time.perf_counter() - start, len(done))
+
+
+def _cell_numbers(only: object, size: int) -> set[int]:
+    """``only`` as a set of the map's cell numbers (0 to size - 1), else a PayloadError
+    naming the first that is not one."""
+    try:
+        numbers = list(only)  # type: ignore[call-overload]
+    except TypeError:
+        raise PayloadError(f"only must be a set of cell numbers, got {only!r}") from None
+    for n in numbers:
+        if isinstance(n, bool) or not isinstance(n, int | np.integer) or not 0 <= n < size:
+            raise PayloadError(
+                f"only must hold cell numbers of the map, 0 to {size - 1}, got {n!r}"
+            )
+    return {int(n) for n in numbers}
 
 
 def _description(definition: MapDefinition) -> bytes | None:
