@@ -26,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from .arm import Arm
+from .checks import payload_mass
 from .exceptions import DimensionError, RobotError
 from .files import write_text_atomic
 
@@ -398,6 +399,13 @@ def record_html(
         )
     if not (math.isfinite(fps) and fps > 0):
         raise RobotError(f"fps must be > 0, got {fps!r}")
+    if not t.size or not np.isfinite(t).all() or np.any(np.diff(t) < 0):
+        raise DimensionError(
+            f"t must be one or more finite times that do not decrease, got {t.size}"
+            + (f" from {t[0]:g} to {t[-1]:g} s" if t.size else "")
+        )
+    if payload is not None:
+        payload = payload_mass(payload)
     visual = _visual_model(arm, meshes_anywhere)
     positions = arm.payload_positions(q)
     frames = _frames(t, fps)

@@ -21,7 +21,9 @@ from payload.config.setup import build, from_options
 from payload.config.specs import ArmSpec, SearchSpec
 from payload.maps import define_workspace, run_map
 from payload.methods.registry import capacity
-from robot import Arm, MotorLimits, Payload, RobotError, bundled_urdf_path
+from payload.report.load_diagram import worst_pose
+from payload.report.time_plots import plot_motion
+from robot import Arm, MotorLimits, Payload, RobotError, bundled_urdf_path, record_html
 
 ARM = Arm.paper()
 LAW = PDGravity([500.0, 180.0], [100.0, 23.0])
@@ -69,6 +71,16 @@ CASES = {
     "run_map of a string": lambda: run_map("fig5"),
     "run_map only a cell beyond the map": lambda: run_map(
         define_workspace(grid="3x3"), only={9}, workers=0
+    ),
+    "worst_pose samples -1": lambda: worst_pose(ARM, ARM.motor_limits(), samples=-1),
+    "record_html time backwards": lambda: record_html(
+        ARM, [1.0, 0.0], np.zeros((2, 2)), "/nonexistent/never.html"
+    ),
+    "record_html payload -1": lambda: record_html(
+        ARM, [0.0, 1.0], np.zeros((2, 2)), "/nonexistent/never.html", payload=-1.0
+    ),
+    "plot_motion v of other samples": lambda: plot_motion(
+        [0.0, 1.0], np.zeros((2, 2)), np.zeros((3, 2)), np.zeros((2, 2)), ["joint1", "joint2"]
     ),
     "parameter_map k 11": lambda: ARM.parameter_map(11),
     "parameter_map k 'a'": lambda: ARM.parameter_map("a"),

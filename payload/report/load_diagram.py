@@ -101,6 +101,10 @@ def worst_pose(
     that binds somewhere (the worst pose of one joint's motor is often not near another's)."""
     from scipy.optimize import minimize
 
+    from robot.checks import whole
+
+    samples = whole("samples", samples, 1, 1_000_000, PayloadError)
+    seed = whole("seed", seed, 0, 2**32 - 1, PayloadError)
     lower, upper = arm.position_limits
     lo = np.where(np.isfinite(lower), lower, -math.pi)
     hi = np.where(np.isfinite(upper), upper, math.pi)
@@ -121,6 +125,8 @@ def worst_pose(
         return static_at(arm, motor, np.clip(x, lo, hi))[0]
 
     for k in dict.fromkeys(int(i) for i in picks):
+        if not math.isfinite(values[k]):  # no joint bears the load there (no gravity on it)
+            continue
         options = {"maxfev": 400 * arm.nv, "xatol": 1e-6, "fatol": 1e-9}
         result = minimize(objective, poses[k], method="Nelder-Mead", options=options)
         if result.fun < best:

@@ -10,6 +10,8 @@ import numpy as np
 from adaptive import SimulationResult
 from robot.files import write_bytes_atomic
 
+from ..exceptions import PayloadError
+
 
 def _pyplot():
     """pyplot, with whatever backend the session has: a notebook keeps its inline figures
@@ -62,6 +64,21 @@ def plot_motion(
     title: str = "",
 ):
     """A 3-panel figure (q, q̇, τ against t) of a planned motion (optimal or quintic)."""
+    t = np.asarray(t, dtype=float)
+    q, v, tau = (np.asarray(x, dtype=float) for x in (q, v, tau))
+    want = (t.shape[0] if t.ndim == 1 else -1, len(joint_names))
+    series = {"q": q, "v": v, "tau": tau}
+    if bounds is not None:
+        series |= {
+            "the lower bound": np.asarray(bounds[0]),
+            "the upper bound": np.asarray(bounds[1]),
+        }
+    for name, x in series.items():
+        if t.ndim != 1 or x.shape != want:
+            raise PayloadError(
+                f"{name} must have shape (len(t), joints) = {want} for t of shape {t.shape}, "
+                f"got {x.shape}"
+            )
     plt = _pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(7.5, 7.0), sharex=True, constrained_layout=True)
     for i, name in enumerate(joint_names):
