@@ -1,6 +1,8 @@
 """Every bad input to the public API raises the package's own exception (a RobotError),
 with the bad value in its message: never a TypeError, a numpy error or a Boost error."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -19,6 +21,8 @@ from payload import (
 )
 from payload.config.setup import build, from_options
 from payload.config.specs import ArmSpec, SearchSpec
+from payload.cycles.cycle import read_cycle
+from payload.identification import excitation
 from payload.maps import define_workspace, run_map
 from payload.methods.registry import capacity
 from payload.report.load_diagram import worst_pose
@@ -26,6 +30,7 @@ from payload.report.time_plots import plot_motion
 from robot import Arm, MotorLimits, Payload, RobotError, bundled_urdf_path, record_html
 
 ARM = Arm.paper()
+EXAMPLES = Path(__file__).resolve().parents[1] / "docs" / "examples"
 LAW = PDGravity([500.0, 180.0], [100.0, 23.0])
 TASK = get_scenario("fig5").task()
 Q = [0.3, 0.7]
@@ -72,6 +77,10 @@ CASES = {
     "run_map only a cell beyond the map": lambda: run_map(
         define_workspace(grid="3x3"), only={9}, workers=0
     ),
+    "excitation seed -1": lambda: excitation(ARM, 5.0, seed=-1),
+    "excitation over a day": lambda: excitation(ARM, 86400.0),
+    "excitation candidates 'a'": lambda: excitation(ARM, 5.0, candidates="a"),
+    "read_cycle without an arm": lambda: read_cycle(EXAMPLES / "pick_place.toml", None),
     "worst_pose samples -1": lambda: worst_pose(ARM, ARM.motor_limits(), samples=-1),
     "record_html time backwards": lambda: record_html(
         ARM, [1.0, 0.0], np.zeros((2, 2)), "/nonexistent/never.html"

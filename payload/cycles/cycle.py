@@ -167,6 +167,8 @@ def read_cycle(path: str | Path, arm: Arm, collisions: object = True) -> Cycle:
     too: :func:`cycle_from_data`'s ``collisions``); linear segments sampled through the IK."""
     from robot.files import read_toml_bounded
 
+    if not isinstance(arm, Arm):
+        raise CycleError(f"arm must be a robot.Arm, got {type(arm).__name__}")
     return cycle_from_data(read_toml_bounded(path, MAX_FILE_BYTES, "cycle", CycleError), arm,
                            str(path), collisions)  # fmt: skip
 
@@ -186,6 +188,8 @@ def cycle_from_data(data: dict, arm: Arm, source: str, collisions: object = True
     """The cycle of a parsed cycle file (:func:`read_cycle`), its motion checked for the
     arm's self-collision (``collisions``: True, the arm's check where it has one; an SRDF's
     path, its pairs; False, none: :func:`check_collisions`)."""
+    if not isinstance(arm, Arm):
+        raise CycleError(f"arm must be a robot.Arm, got {type(arm).__name__}")
     cycle = _parsed(data, arm, source)
     if collisions is not False:
         check_collisions(cycle, arm, None if collisions is True else collisions)

@@ -71,6 +71,10 @@ def _motion(center, coefficients, duration, t):
     return q, dw * f + w * df, ddw * f + 2.0 * dw * df + w * ddf
 
 
+MAX_DURATION = 3600.0
+"""s: the longest excitation made (an hour of logging at 500 Hz is 1.8 million samples)."""
+
+
 def excitation(
     arm: Arm,
     duration: float = 20.0,
@@ -85,10 +89,20 @@ def excitation(
 ) -> Excitation:
     """An exciting motion for ``arm`` over ``duration`` s (see the module). ``center``
     (default: the middle of each joint's range, 0 where it has none) is where it swings."""
+    from robot.checks import whole
+
+    if not isinstance(arm, Arm):
+        raise PayloadError(f"arm must be a robot.Arm, got {type(arm).__name__}")
     if not (isinstance(duration, int | float) and math.isfinite(duration) and duration > 0):
         raise PayloadError(f"duration must be a positive number of seconds, not {duration!r}")
+    if duration > MAX_DURATION:
+        raise PayloadError(f"duration must be at most {MAX_DURATION:g} s, not {duration!r}")
     if not (isinstance(harmonics, int) and 1 <= harmonics <= 12):
         raise PayloadError(f"harmonics must be an integer in 1..12, not {harmonics!r}")
+    whole("candidates", candidates, 1, 10_000, PayloadError)
+    whole("refinements", refinements, 0, 10_000, PayloadError)
+    whole("grid", grid, 8, 100_000, PayloadError)
+    whole("seed", seed, 0, 2**32 - 1, PayloadError)
     n = arm.nv
     lower, upper = arm.position_limits
     if center is None:
