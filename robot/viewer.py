@@ -367,6 +367,26 @@ def _frames(t: np.ndarray, fps: float) -> np.ndarray:
     return np.unique(np.clip(np.searchsorted(t, times), 0, t.shape[0] - 1))
 
 
+def _recording(arm: Arm, t: object, q: object, fps: float, payload: float | None):
+    """:func:`record_html`'s ``t``, ``q`` and ``payload`` checked (and ``fps``)."""
+    t = np.asarray(t, dtype=float).reshape(-1)
+    q = np.asarray(q, dtype=float)
+    if q.ndim != 2 or q.shape != (t.shape[0], arm.nq):
+        raise DimensionError(
+            f"q must have shape ({t.shape[0]}, {arm.nq}) to match t, got {q.shape}"
+        )
+    if not (math.isfinite(fps) and fps > 0):
+        raise RobotError(f"fps must be > 0, got {fps!r}")
+    if not t.size or not np.isfinite(t).all() or np.any(np.diff(t) < 0):
+        raise DimensionError(
+            f"t must be one or more finite times that do not decrease, got {t.size}"
+            + (f" from {t[0]:g} to {t[-1]:g} s" if t.size else "")
+        )
+    if payload is not None:
+        payload = payload_mass(payload)
+    return t, q, payload
+
+
 def record_html(
     arm: Arm,
     t: Sequence[float] | np.ndarray,
@@ -391,21 +411,7 @@ def record_html(
     meshcat = _meshcat()
     from meshcat import animation, geometry
 
-    t = np.asarray(t, dtype=float).reshape(-1)
-    q = np.asarray(q, dtype=float)
-    if q.ndim != 2 or q.shape != (t.shape[0], arm.nq):
-        raise DimensionError(
-            f"q must have shape ({t.shape[0]}, {arm.nq}) to match t, got {q.shape}"
-        )
-    if not (math.isfinite(fps) and fps > 0):
-        raise RobotError(f"fps must be > 0, got {fps!r}")
-    if not t.size or not np.isfinite(t).all() or np.any(np.diff(t) < 0):
-        raise DimensionError(
-            f"t must be one or more finite times that do not decrease, got {t.size}"
-            + (f" from {t[0]:g} to {t[-1]:g} s" if t.size else "")
-        )
-    if payload is not None:
-        payload = payload_mass(payload)
+    t, q, payload = _recording(arm, t, q, fps, payload)
     visual = _visual_model(arm, meshes_anywhere)
     positions = arm.payload_positions(q)
     frames = _frames(t, fps)

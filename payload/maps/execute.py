@@ -104,21 +104,7 @@ def run_map(
     """Compute the cells of ``definition`` not yet in ``store`` (all of them without a
     store) and return every cell's record (see the module for the options); ``only``: just
     the cells of those numbers (a refined map's level, :mod:`payload.maps.refine`)."""
-    if not isinstance(definition, MapDefinition):
-        raise PayloadError(
-            "definition must be a payload.maps.MapDefinition (define_workspace, "
-            f"define_duration, define_pairs, define_motors), got {type(definition).__name__}"
-        )
-    if only is not None:
-        only = _cell_numbers(only, definition.size)
-    if workers is not None and (not isinstance(workers, int) or not 0 <= workers <= 1024):
-        raise PayloadError(
-            f"workers must be a count from 0 (this process) to 1024, got {workers!r}"
-        )
-    if workers == 0 and scheduler is not None:
-        raise PayloadError("workers=0 runs in this process; give no scheduler with it")
-    if batch is not None and (not isinstance(batch, int) or not 1 <= batch <= 10_000):
-        raise PayloadError(f"batch must be a number of cells from 1 to 10000, got {batch!r}")
+    only = _checked(definition, workers, scheduler, batch, only)
     if progress is None:
         progress = sys.stderr.isatty()
     urdf_text = _description(definition)
@@ -173,6 +159,25 @@ def run_map(
         if opened is not None:
             opened.close()
     return MapResult.of(definition, records, table, time.perf_counter() - start, len(done))
+
+
+def _checked(definition, workers, scheduler, batch, only) -> set[int] | None:
+    """:func:`run_map`'s arguments checked (a PayloadError naming the bad one); ``only`` as
+    a set of the map's cell numbers."""
+    if not isinstance(definition, MapDefinition):
+        raise PayloadError(
+            "definition must be a payload.maps.MapDefinition (define_workspace, "
+            f"define_duration, define_pairs, define_motors), got {type(definition).__name__}"
+        )
+    if workers is not None and (not isinstance(workers, int) or not 0 <= workers <= 1024):
+        raise PayloadError(
+            f"workers must be a count from 0 (this process) to 1024, got {workers!r}"
+        )
+    if workers == 0 and scheduler is not None:
+        raise PayloadError("workers=0 runs in this process; give no scheduler with it")
+    if batch is not None and (not isinstance(batch, int) or not 1 <= batch <= 10_000):
+        raise PayloadError(f"batch must be a number of cells from 1 to 10000, got {batch!r}")
+    return None if only is None else _cell_numbers(only, definition.size)
 
 
 def _cell_numbers(only: object, size: int) -> set[int]:

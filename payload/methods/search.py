@@ -235,6 +235,11 @@ class _Log:
 
     def judge(self, m: float, verifying: bool = False) -> Verdict:
         verdict = self.oracle(m)
+        if not isinstance(verdict, Verdict):
+            raise SearchError(
+                f"the oracle must return a payload.Verdict (payload.feasibility's), got "
+                f"{type(verdict).__name__} at {m:g} kg"
+            )
         v = verdict
         self.evaluations.append(Evaluation(
             float(m), v.feasible, v.margin, v.torque_ratio, v.reason, v.kind, v.joint

@@ -13,6 +13,8 @@ import numpy as np
 
 from robot import Arm
 
+from ..exceptions import TaskError
+
 DURATION = 3.0
 """s: the default task's motion time."""
 STEP = 0.5
@@ -78,6 +80,10 @@ def fill(
         duration = DURATION
         if not filled or not filled[0].startswith("default task"):
             filled.append(f"T = {DURATION:g} s")
+    if isinstance(duration, str | bytes | bool) or not isinstance(
+        duration, int | float | np.number
+    ):
+        raise TaskError(f"duration must be a number of seconds, got {duration!r}")
     return list(q0), list(qf), float(duration), "; ".join(filled)
 
 
