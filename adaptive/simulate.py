@@ -81,6 +81,14 @@ class SimulationResult:
     it; ``state`` of the last sample starts a run where this one ended
     (:meth:`Prepared.run`)."""
 
+    def __repr__(self) -> str:  # the arrays' sizes, not their numbers (a notebook's cell)
+        span = f"{self.t[-1]:g} s" if self.t.size else "no time"
+        return (
+            f"SimulationResult({self.t.size} samples over {span}, payload={self.payload:g} kg, "
+            f"status={getattr(self.status, 'value', self.status)!r}, engine={self.engine!r}, "
+            f"nfev={self.nfev})"
+        )
+
     @property
     def state(self) -> np.ndarray:
         """The closed loop's state at the last sample: (q, q̇, the law's state)."""

@@ -308,3 +308,35 @@ def test_sweep_upper_not_a_whole_number_of_steps():
     assert res.max_payload == pytest.approx(1.0) and not res.at_least
     res = search(_fake(lambda m: True), upper=1.05, resolution=0.1, method="sweep")
     assert res.max_payload == 1.05 and res.at_least
+
+
+def test_results_print_as_their_answers_in_a_line():
+    """A notebook's cell that ends in a result shows its answer in one short line (the
+    arrays' sizes, not their numbers): a simulation, a capacity, a search, a trajectory,
+    optimal and map result, an excitation."""
+    import adaptive
+    from payload import max_payload, optimal_capacity, quintic_capacity
+    from payload.config.setup import build
+    from payload.identification import excitation
+    from payload.maps import workspace_map
+    from payload.methods.registry import run
+
+    s = build("fig5")
+    capacity = run(s, "bisection")
+    shown = {
+        "SimulationResult(1501 samples over 1.5 s, payload=3 kg, status='completed'":
+            adaptive.simulate(s.arm, s.controller, s.task.q0, s.task.qf, 1.5, payload=3.0),
+        f"Capacity(method='bisection', status='found', capacity={capacity.capacity!r}, "
+        "binding='tolerance', reason='payload frame 5.00 mm": capacity,
+        "SearchResult(max_payload=": max_payload(s.arm, s.controller, s.task),
+        "TrajectoryCapacity(capacity=24.7996": quintic_capacity(s.arm, s.task),
+        "OptimalCapacity(capacity=": optimal_capacity(s.arm, s.task, knots=10, max_knots=10),
+        "MapResult(workspace 3x3, methods=['trajectory'], 9 of 9 cells: ": workspace_map(
+            ("trajectory",), grid="3x3", workers=0
+        ),
+        "Excitation(2 joints, 4 harmonics over 2 s, condition=": excitation(s.arm, 2.0),
+    }  # fmt: skip
+    for start, result in shown.items():
+        text = repr(result)
+        assert text.startswith(start), text
+        assert "\n" not in text and len(text) < 400 and "array(" not in text, text

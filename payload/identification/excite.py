@@ -42,6 +42,13 @@ class Excitation:
     duration: float
     condition: float
 
+    def __repr__(self) -> str:  # its size and quality, not the coefficients
+        n, k = self.coefficients.shape[:2]
+        return (
+            f"Excitation({n} joints, {k} harmonics over {self.duration:g} s, "
+            f"condition={self.condition:.4g})"
+        )
+
     def sample(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q, q̇, q̈) (N, nv) at the times t (N,)."""
         t = np.asarray(t, dtype=float).reshape(-1, 1)

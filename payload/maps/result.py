@@ -26,6 +26,15 @@ class MapResult:
     wall_time: float = 0.0
     resumed: int = 0
 
+    def __repr__(self) -> str:  # what was mapped and how it came out, not the definition
+        d = self.definition
+        shape = "x".join(str(n) for n in d.grid["shape"]) if "shape" in d.grid else d.size
+        counts = ", ".join(f"{n} {status}" for status, n in sorted(self.counts.items()))
+        return (
+            f"MapResult({d.kind} {shape}, methods={list(d.methods)}, {len(self.frame)} of "
+            f"{d.size} cells: {counts or 'none'}; {self.status}, {self.wall_time:.3g} s)"
+        )
+
     @classmethod
     def of(
         cls,

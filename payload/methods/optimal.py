@@ -205,6 +205,13 @@ class OptimalCapacity:
     refinement: tuple[tuple[int, float | None], ...] = ()
     last_change: float | None = None
 
+    def __repr__(self) -> str:  # the answer and the solver's word, not the motion's arrays
+        return (
+            f"OptimalCapacity(capacity={self.capacity!r}, status={self.status.value!r}, "
+            f"knots={self.knots}, message={self.message!r}, iterations={self.iterations}, "
+            f"max_violation={self.max_violation:.3g}, wall_time={self.wall_time:.3g})"
+        )
+
     @property
     def estimated_gap(self) -> float | None:
         """The relative gap to the optimum, estimated from the last refinement (or None)."""

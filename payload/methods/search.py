@@ -75,6 +75,13 @@ class SearchResult:
     capacity_verdict: Verdict | None = field(default=None, repr=False, compare=False)
     status: Status = Status.FOUND
 
+    def __repr__(self) -> str:  # the answer and its bracket, not every evaluation
+        return (
+            f"SearchResult(max_payload={self.max_payload!r}, bracket={self.bracket!r}, "
+            f"status={self.status.value!r}, method={self.method!r}, "
+            f"n_simulations={self.n_simulations}, stop_reason={self.stop_reason!r})"
+        )
+
     @property
     def capacity(self) -> float | None:
         """The capacity in kg (a lower bound when ``AT_LEAST``), or None without an answer."""

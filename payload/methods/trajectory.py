@@ -52,6 +52,13 @@ class TrajectoryCapacity:
     kappa: np.ndarray
     phi: np.ndarray
 
+    def __repr__(self) -> str:  # the answer, not the samples
+        return (
+            f"TrajectoryCapacity(capacity={self.capacity!r}, lower={self.lower!r}, "
+            f"binding_time={self.binding_time!r}, binding_joint={self.binding_joint!r}, "
+            f"{self.t.size} samples)"
+        )
+
     @property
     def status(self) -> Status:
         return Status.FOUND if np.isfinite(self.capacity) else Status.UNBOUNDED

@@ -95,6 +95,19 @@ class Capacity:
     evaluations: int
     result: object = field(default=None, repr=False)
 
+    def __repr__(self) -> str:  # the answer and its binding, not the motion's arrays
+        return (
+            f"Capacity(method={self.method!r}, status={self.status.value!r}, "
+            f"capacity={self.capacity!r}, binding={self.binding.kind.value!r}, "
+            + "".join(
+                f"{name}={value!r}, "
+                for name, value in (("joint", self.binding.joint), ("time", self.binding.time))
+                if value is not None
+            )
+            + f"reason={self.binding.reason!r}, evaluations={self.evaluations}, "
+            f"wall_time={self.wall_time:.3g})"
+        )
+
     @classmethod
     def infeasible(cls, method: str, reason: str | Exception, wall_time: float) -> Capacity:
         """The answer of a task that cannot be done even without payload: why, in words, or
