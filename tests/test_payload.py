@@ -1,6 +1,7 @@
 """The maximum payload: bisection against the sweep, the exact trajectory capacity, brackets."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -317,9 +318,11 @@ def test_results_print_as_their_answers_in_a_line():
     import adaptive
     from payload import max_payload, optimal_capacity, quintic_capacity
     from payload.config.setup import build
-    from payload.identification import excitation
+    from payload.cycles.cycle import read_cycle
+    from payload.identification import excitation, identify, log_from_arrays
     from payload.maps import workspace_map
     from payload.methods.registry import run
+    from payload.problem.motion_file import trajectory_from_arrays
 
     s = build("fig5")
     capacity = run(s, "bisection")
@@ -335,6 +338,18 @@ def test_results_print_as_their_answers_in_a_line():
             ("trajectory",), grid="3x3", workers=0
         ),
         "Excitation(2 joints, 4 harmonics over 2 s, condition=": excitation(s.arm, 2.0),
+    }  # fmt: skip
+    ur5 = Arm.from_example_robot_data("ur5")
+    t = np.linspace(0.0, 2.0, 1001)
+    q, v, a = excitation(ur5, 2.0, payload_guess=1.0).sample(t)
+    log = log_from_arrays(ur5, t, q, ur5.torques(q, v, a, 1.0), v, a)
+    shown |= {
+        "MotionLog(1001 samples of 6 joints over 2 s: t, q, tau, v, a; source='log')": log,
+        "Identification(status='identified', mass=1.0000000": identify(ur5, log),
+        "GivenMotion(2001 samples of 6 joints over 2 s, source='trajectory')":
+            trajectory_from_arrays(ur5, t, q),
+        "Cycle(5 waypoints, 6 segments (3 carrying), period 6.3 s, source=": read_cycle(
+            Path(__file__).resolve().parents[1] / "docs" / "examples" / "pick_place.toml", ur5),
     }  # fmt: skip
     for start, result in shown.items():
         text = repr(result)

@@ -122,6 +122,14 @@ class Cycle:
     segments: tuple[Segment, ...]
     source: str = ""
 
+    def __repr__(self) -> str:  # its shape, not every waypoint's joints
+        period = "fastest" if self.fastest else f"{self.period:g} s"
+        return (
+            f"Cycle({len(self.waypoints)} waypoints, {len(self.segments)} segments "
+            f"({sum(s.carry for s in self.segments)} carrying), period {period}, "
+            f"source={self.source!r})"
+        )
+
     @property
     def period(self) -> float:
         """s: one cycle's duration, moves and dwells (NaN while a segment's is

@@ -100,6 +100,16 @@ class Identification:
     excess over the noise floor); None where σ counts the noise alone (a tare log, or
     ``model_error=0``)."""
 
+    def __repr__(self) -> str:  # the answer and its quality, not the fit's arrays
+        com = None if self.com is None else [float(f"{x:.6g}") for x in self.com]
+        return (
+            f"Identification(status={self.status!r}, mass={self.mass!r}, com={com}, "
+            f"mode={self.mode!r}, samples={self.samples}, condition={self.condition:.4g}"
+            + (f", not_identifiable={list(self.not_identifiable)}" if self.not_identifiable else "")
+            + (f", mismatch={list(self.mismatch)}" if self.mismatch else "")
+            + ")"
+        )
+
     @property
     def identified(self) -> bool:
         """Every parameter identified, by a log the model explains."""

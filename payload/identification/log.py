@@ -46,6 +46,14 @@ class MotionLog:
     a: np.ndarray | None = None
     source: str = "log"
 
+    def __repr__(self) -> str:  # its size and what it holds, not its samples
+        span = f"{self.t[-1] - self.t[0]:g} s" if self.t.size else "no time"
+        given = "".join(f", {name}" for name in ("v", "a") if getattr(self, name) is not None)
+        return (
+            f"MotionLog({self.t.size} samples of {self.q.shape[1]} joints over {span}: t, "
+            f"q, tau{given}; source={self.source!r})"
+        )
+
     @property
     def rate(self) -> float:
         """Hz: the median sampling rate."""

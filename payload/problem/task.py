@@ -79,6 +79,12 @@ class GivenMotion:
     def duration(self) -> float:
         return float(self.t[-1])
 
+    def __repr__(self) -> str:  # its size and where it came from, not its samples
+        return (
+            f"GivenMotion({self.t.size} samples of {self.q.shape[1]} joints over "
+            f"{self.duration:g} s, source={self.source!r})"
+        )
+
     def reference(self) -> Trajectory:
         """The motion as a closed-loop law's desired motion (linear between the samples)."""
         return Trajectory.from_arrays(self.t, self.q, self.v, self.a)
