@@ -253,7 +253,7 @@ arm) before numpy takes their payload blocks and link shares in one operation ea
 def _tool_body(mass: object, com: object, inertia: object) -> pin.Inertia:
     """:meth:`Arm.with_tool`'s body, checked: a :class:`ModelError` naming what is not a
     body's (a mass < 0, a centre of mass that is not 3 finite numbers, an inertia that is
-    not a finite 3x3 tensor with positive principal moments meeting the triangle
+    not a finite 3x3 tensor with principal moments >= 0 meeting the triangle
     inequality)."""
     m = _checks.number("tool mass", mass, 0.0, 1e6, ModelError, "kg")
     try:
