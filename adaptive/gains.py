@@ -50,8 +50,9 @@ import numpy as np
 import pinocchio as pin
 
 from robot import Arm
+from robot.checks import number
 
-from .exceptions import GainError
+from .exceptions import GainError, SimulationError
 from .laws import GAIN_LIMITS, AdaptivePD
 from .sampling import bandwidth_cap
 
@@ -109,6 +110,8 @@ def default_gains(
     :func:`adaptive.sampling.bandwidth_cap`."""
     if rule not in GAIN_RULES:
         raise GainError("rule", rule, f"must be one of {', '.join(GAIN_RULES)}")
+    if period is not None:  # a sampled controller's, as adaptive.Sampling makes it
+        number("period", period, 0.0, 1e5, SimulationError, "s", low_open=True)
     start, goal = arm.check_q(q0, "q0"), arm.check_q(qf, "qf")
     motor = arm.require_effort_limit()
     if rule == "stiff":

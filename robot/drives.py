@@ -30,7 +30,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .exceptions import ModelError
+from .exceptions import DimensionError, ModelError
 
 FIELDS = ("viscous", "coulomb", "armature", "continuous")
 """The per-joint values of a drive, in the order :meth:`Drives.describe` prints them."""
@@ -61,6 +61,30 @@ class Drives:
     continuous: np.ndarray
     width: np.ndarray
     sources: Mapping[str, tuple[str, ...]] | None = None
+
+    def __post_init__(self) -> None:
+        """Each field a float array of one value per joint, each value as :func:`check_value`
+        and :meth:`with_width` take it (the continuous torque may be ``inf``: not known)."""
+        arrays = {}
+        for field in ("viscous", "coulomb", "armature", "continuous", "width"):
+            try:
+                arrays[field] = np.asarray(getattr(self, field), dtype=float).reshape(-1)
+            except (TypeError, ValueError):
+                raise ModelError(
+                    f"drives: {field} must be numbers, one per joint, got {getattr(self, field)!r}"
+                ) from None
+        nv = arrays["viscous"].shape[0]
+        for field, arr in arrays.items():
+            if arr.shape[0] != nv:
+                raise ModelError(
+                    f"drives: {field} has {arr.shape[0]} values, viscous {nv}: one per joint"
+                )
+            for i, x in enumerate(arr):
+                if field == "width":
+                    _width(float(x), f"drives: joint {i}")
+                elif not (field == "continuous" and x == math.inf):
+                    check_value(field, float(x), f"drives: joint {i}")
+            object.__setattr__(self, field, arr)
 
     @classmethod
     def zero(cls, nv: int) -> Drives:
@@ -111,6 +135,8 @@ class Drives:
     def friction(self, v: np.ndarray) -> np.ndarray:
         """b q̇ + f_c tanh(q̇ / v_s) at velocities ``v`` (any leading shape, nv last), N m."""
         v = np.asarray(v, dtype=float)
+        if v.shape[-1:] != self.viscous.shape:
+            raise DimensionError(f"v must have shape (..., {self.nv}), got {v.shape}")
         return self.viscous * v + self.coulomb * np.tanh(v / self.width)
 
     def friction_slope(self, v: np.ndarray) -> np.ndarray:

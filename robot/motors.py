@@ -25,7 +25,7 @@ from enum import StrEnum
 import numpy as np
 
 from .checks import broadcast, vector
-from .exceptions import ModelError
+from .exceptions import DimensionError, ModelError
 
 
 class Drive(StrEnum):
@@ -103,7 +103,7 @@ class MotorLimits:
 
     def bounds(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) torque bounds at joint velocity ``v`` (any leading shape), N m."""
-        v = np.asarray(v, dtype=float)
+        v = self._velocities(v)
         if self.drive == "line":
             shift = self.slope * v
             return -self.stall - shift, self.stall - shift
@@ -114,15 +114,31 @@ class MotorLimits:
 
     def bound_slopes(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(d lower / d q̇, d upper / d q̇) at ``v`` (N m s/rad), elementwise."""
-        v = np.asarray(v, dtype=float)
+        v = self._velocities(v)
         k2 = np.broadcast_to(self.slope, v.shape)
         if self.drive == "line":
             return -k2, -k2
         return np.where(v < 0, -k2, 0.0), np.where(v > 0, -k2, 0.0)
 
+    def _velocities(self, v: object) -> np.ndarray:
+        """``v`` as floats whose last axis is the joints', else a DimensionError."""
+        v = np.asarray(v, dtype=float)
+        if v.shape[-1:] != self.stall.shape:
+            raise DimensionError(f"v must have shape (..., {self.nv}), got {v.shape}")
+        return v
+
+    def _pair(self, tau: object, v: object) -> tuple[np.ndarray, np.ndarray]:
+        """``tau`` and ``v`` as floats of one shape (..., nv), else a DimensionError."""
+        tau, v = np.asarray(tau, dtype=float), self._velocities(v)
+        if tau.shape != v.shape:
+            raise DimensionError(
+                f"tau and v must have the same shape, got {tau.shape} and {v.shape}"
+            )
+        return tau, v
+
     def clip(self, tau: np.ndarray, v: np.ndarray) -> np.ndarray:
         """τ clipped to the bounds at velocity ``v`` (N m; any leading shape)."""
-        return self.clipper()(np.asarray(tau, dtype=float), np.asarray(v, dtype=float))
+        return self.clipper()(*self._pair(tau, v))
 
     def clipper(self) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
         """clip(u, v) as a function with its constants bound: the form of :meth:`clip`
@@ -156,7 +172,7 @@ class MotorLimits:
         τ/upper for τ >= 0 and τ/lower for τ < 0; beyond the no-load speed (a bound of the
         wrong sign) the usage is infinite.
         """
-        tau = np.asarray(tau, dtype=float)
+        tau, v = self._pair(tau, v)
         lo, hi = self.bounds(v)
         bound = np.where(tau >= 0, hi, lo)
         with np.errstate(divide="ignore", invalid="ignore"):

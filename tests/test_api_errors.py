@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from adaptive import AdaptivePD, PDGravity, quintic, simulate
+from adaptive import AdaptivePD, PDGravity, default_gains, quintic, simulate
 from payload import (
     Load,
     Task,
@@ -27,7 +27,15 @@ from payload.maps import define_workspace, run_map
 from payload.methods.registry import capacity
 from payload.report.load_diagram import worst_pose
 from payload.report.time_plots import plot_motion
-from robot import Arm, MotorLimits, Payload, RobotError, bundled_urdf_path, record_html
+from robot import (
+    Arm,
+    Drives,
+    MotorLimits,
+    Payload,
+    RobotError,
+    bundled_urdf_path,
+    record_html,
+)
 
 ARM = Arm.paper()
 EXAMPLES = Path(__file__).resolve().parents[1] / "docs" / "examples"
@@ -91,6 +99,15 @@ CASES = {
     "plot_motion v of other samples": lambda: plot_motion(
         [0.0, 1.0], np.zeros((2, 2)), np.zeros((3, 2)), np.zeros((2, 2)), ["joint1", "joint2"]
     ),
+    "Drives viscous NaN": lambda: Drives([np.nan, 0.0], [0, 0], [0, 0], [np.inf] * 2, [0.01] * 2),
+    "Drives of two lengths": lambda: Drives([0.0], [0, 0], [0, 0], [np.inf] * 2, [0.01] * 2),
+    "Drives.friction of 3 velocities": lambda: ARM.drives.friction(np.zeros(3)),
+    "MotorLimits.usage shapes differ": lambda: ARM.motor_limits().usage(
+        np.zeros((3, 2)), np.zeros((2, 2))
+    ),
+    "MotorLimits.bounds of 5 velocities": lambda: ARM.motor_limits().bounds(np.zeros(5)),
+    "MotorLimits.clip of 3 joints": lambda: ARM.motor_limits().clip(np.zeros(3), np.zeros(3)),
+    "default_gains period -1": lambda: default_gains(ARM, Q, Q, period=-1.0),
     "parameter_map k 11": lambda: ARM.parameter_map(11),
     "parameter_map k 'a'": lambda: ARM.parameter_map("a"),
     "payload_block of a vector": lambda: ARM.payload_block(np.zeros(3)),
