@@ -382,6 +382,30 @@ def test_out_refuses_links_the_current_folder_and_mount_points(tmp_path, capsys,
     assert out == "" and said in err and len(err.strip().splitlines()) == 1
 
 
+def test_out_where_no_folder_can_be_made_is_refused_before_computing(tmp_path, capsys, monkeypatch):
+    """--out inside a file system that takes no folders though its permissions say it is
+    writable (/proc, for root; a read-only mount): one line naming --out and why, exit 2,
+    before any computing (the set's scratch folder is tried first), nothing left behind."""
+    import tempfile
+
+    from payload.cli import single
+
+    def refused(*args, **kwargs):
+        raise OSError(30, "Read-only file system")
+
+    ran = []
+    monkeypatch.setattr(single, "run", lambda *a, **k: ran.append(a))
+    monkeypatch.setattr(tempfile, "mkdtemp", refused)
+    target = tmp_path / "set"
+    assert main(["--out", str(target)]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and len(err.strip().splitlines()) == 1, err
+    assert f"cannot write beside --out {target}: Read-only file system in {tmp_path}" in err
+    assert ran == [] and list(tmp_path.iterdir()) == []
+    monkeypatch.undo()  # the same command computes where folders can be made
+    assert main(["--out", str(target)]) == 0 and (target / "result.json").is_file()
+
+
 def test_out_refuses_a_set_with_a_file_of_the_users(tmp_path, capsys):
     target = tmp_path / "out"
     with ResultSet(target) as out:

@@ -105,13 +105,25 @@ class ResultSet:
                 raise PayloadError(f"cannot create the folder of --out {t}: {exc}") from exc
         if not os.access(parent, os.W_OK):
             raise PayloadError(f"cannot write beside --out {t}: {parent} is not writable")
+        os.rmdir(self._scratch(parent))  # what the folder's file system allows, tried first
+
+    def _scratch(self, parent: Path) -> Path:
+        """A new hidden folder beside the target (where the set is written before it is
+        moved in place), or a PayloadError saying why there can be none (a file system that
+        takes no folders, such as /proc, though the permissions say it is writable)."""
+        import tempfile
+
+        try:
+            return Path(tempfile.mkdtemp(prefix=f".{self.target.name}.new-", dir=parent))
+        except OSError as exc:
+            raise PayloadError(
+                f"cannot write beside --out {self.target}: {exc.strerror or exc} in {parent}"
+            ) from None
 
     def __enter__(self) -> ResultSet:
         self.check()
         parent = self.target.resolve().parent
-        import tempfile
-
-        self.path = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.new-", dir=parent))
+        self.path = self._scratch(parent)
         try:
             os.chmod(self.path, 0o777 & ~_umask())
             (self.path / MARKER).write_text(_NOTE)
