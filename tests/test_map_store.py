@@ -258,3 +258,25 @@ def test_killing_workers_repeatedly_keeps_every_cell(tmp_path):
     assert sorted(frame["cell"]) == list(range(441))
     lost = frame[frame["status"] == "lost"]
     assert (p.returncode == 4) == (len(lost) > 0)
+
+
+def test_a_store_that_cannot_be_made_is_one_line(tmp_path, capsys, monkeypatch):
+    """A store where no folder can be made (a read-only file system; /proc for root): the
+    package's error naming the store and why, one line and exit 2 from the CLI."""
+    from pathlib import Path
+
+    from payload import PayloadError
+    from payload.cli import main
+    from payload.maps import define_workspace
+    from payload.maps.store import MapStore
+
+    def refused(self, *args, **kwargs):
+        raise OSError(30, "Read-only file system")
+
+    monkeypatch.setattr(Path, "mkdir", refused)
+    target = tmp_path / "store"
+    with pytest.raises(PayloadError, match=r"^cannot make the map's store .*store: Read-only"):
+        MapStore(target, define_workspace(grid="3x3"))
+    code = main(["map", "workspace", "--grid", "3x3", "--workers", "0", "--store", str(target)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "cannot make the map's store" in err[0], err

@@ -93,8 +93,13 @@ class MapStore:
         self.definition = definition
         if self.path.exists() and not self.path.is_dir():
             raise PayloadError(f"store {self.path} is a file; give a folder for the map's store")
-        self.path.mkdir(parents=True, exist_ok=True)
-        self._lock = open(self.path / LOCK, "a")  # held until close()
+        try:
+            self.path.mkdir(parents=True, exist_ok=True)
+            self._lock = open(self.path / LOCK, "a")  # held until close()
+        except OSError as exc:
+            raise PayloadError(
+                f"cannot make the map's store {self.path}: {exc.strerror or exc}"
+            ) from None
         try:
             fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
