@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .checks import payload_mass
 from .exceptions import InvalidShape, ModelError
 from .validate import _inertia_problem
 
@@ -163,6 +164,7 @@ class Payload:
     # ------------------------------------------------------------------ parameters
     def inertia(self, mass: float) -> pin.Inertia:
         """The body of ``mass`` kg in the payload frame: m, c and m I₁."""
+        mass = payload_mass(mass)
         return pin.Inertia(mass, self.com, mass * self.gyration)
 
     def describe(self) -> str:

@@ -13,6 +13,7 @@ from payload import (
     feasibility,
     get_scenario,
     identify,
+    load_scenarios,
     max_payload,
     optimal_capacity,
     quintic_capacity,
@@ -108,6 +109,12 @@ CASES = {
     "MotorLimits.bounds of 5 velocities": lambda: ARM.motor_limits().bounds(np.zeros(5)),
     "MotorLimits.clip of 3 joints": lambda: ARM.motor_limits().clip(np.zeros(3), np.zeros(3)),
     "default_gains period -1": lambda: default_gains(ARM, Q, Q, period=-1.0),
+    "load_scenarios of a missing file": lambda: load_scenarios("/nonexistent/scenarios.toml"),
+    "load_scenarios of a folder": lambda: load_scenarios(EXAMPLES),
+    "load_scenarios of a file without scenarios": lambda: load_scenarios(
+        EXAMPLES / "pick_place.toml"
+    ),
+    "Payload.inertia of -1 kg": lambda: ARM.payload.inertia(-1.0),
     "parameter_map k 11": lambda: ARM.parameter_map(11),
     "parameter_map k 'a'": lambda: ARM.parameter_map("a"),
     "payload_block of a vector": lambda: ARM.payload_block(np.zeros(3)),

@@ -78,6 +78,16 @@ def load_scenarios(path: str | Path | None = None) -> dict[str, Scenario]:
         data = tomllib.loads(Path(path).read_text(encoding="utf-8")) if path else _bundled()
     except tomllib.TOMLDecodeError as exc:
         raise PayloadError(f"cannot parse scenarios {path or 'scenarios.toml'}: {exc}") from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        why = getattr(exc, "strerror", None) or exc
+        raise PayloadError(f"cannot read scenarios {path}: {why}") from None
+    unknown = sorted(set(data) - {"defaults", "scenario"})
+    if unknown or not isinstance(data.get("scenario"), dict) or not data["scenario"]:
+        raise PayloadError(
+            f"scenarios {path or 'scenarios.toml'}: give [scenario.NAME] tables (and "
+            f"[defaults]); " + (f"got {', '.join(map(repr, unknown))}" if unknown else
+                                "there are none")
+        )  # fmt: skip
     defaults = data.get("defaults", {})
     out = {}
     for name, entry in data.get("scenario", {}).items():
@@ -104,6 +114,8 @@ def load_scenarios(path: str | Path | None = None) -> dict[str, Scenario]:
             )
         except KeyError as exc:
             raise PayloadError(f"scenario {name!r} lacks {exc.args[0]!r}") from exc
+        except (TypeError, ValueError) as exc:  # a value that is not a number or numbers
+            raise PayloadError(f"scenario {name!r}: a value is not a number: {exc}") from None
     return out
 
 
