@@ -66,7 +66,7 @@ class Drives:
         """Each field a float array of one value per joint, each value as :func:`check_value`
         and :meth:`with_width` take it (the continuous torque may be ``inf``: not known)."""
         arrays = {}
-        for field in ("viscous", "coulomb", "armature", "continuous", "width"):
+        for field in (*FIELDS, "width"):
             try:
                 arrays[field] = np.asarray(getattr(self, field), dtype=float).reshape(-1)
             except (TypeError, ValueError):

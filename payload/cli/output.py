@@ -74,8 +74,9 @@ class ResultSet:
         self.target = Path(target)
         self.path: Path | None = None
 
-    def check(self) -> None:
-        """Raise :class:`PayloadError` unless the target can take a result set."""
+    def check(self, probe: bool = True) -> None:
+        """Raise :class:`PayloadError` unless the target can take a result set (``probe``:
+        try making the scratch folder there too, as :meth:`__enter__` does in any case)."""
         t = self.target
         if t.name in ("", ".", "..") or Path(os.path.abspath(t)) == Path.cwd():
             raise PayloadError(
@@ -105,7 +106,8 @@ class ResultSet:
                 raise PayloadError(f"cannot create the folder of --out {t}: {exc}") from exc
         if not os.access(parent, os.W_OK):
             raise PayloadError(f"cannot write beside --out {t}: {parent} is not writable")
-        os.rmdir(self._scratch(parent))  # what the folder's file system allows, tried first
+        if probe:  # what the folder's file system allows, tried before any work
+            os.rmdir(self._scratch(parent))
 
     def _scratch(self, parent: Path) -> Path:
         """A new hidden folder beside the target (where the set is written before it is
@@ -121,7 +123,7 @@ class ResultSet:
             ) from None
 
     def __enter__(self) -> ResultSet:
-        self.check()
+        self.check(probe=False)  # the scratch folder made next is the probe
         parent = self.target.resolve().parent
         self.path = self._scratch(parent)
         try:

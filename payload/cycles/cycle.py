@@ -175,8 +175,6 @@ def read_cycle(path: str | Path, arm: Arm, collisions: object = True) -> Cycle:
     too: :func:`cycle_from_data`'s ``collisions``); linear segments sampled through the IK."""
     from robot.files import read_toml_bounded
 
-    if not isinstance(arm, Arm):
-        raise CycleError(f"arm must be a robot.Arm, got {type(arm).__name__}")
     return cycle_from_data(read_toml_bounded(path, MAX_FILE_BYTES, "cycle", CycleError), arm,
                            str(path), collisions)  # fmt: skip
 

@@ -13,8 +13,6 @@ import numpy as np
 
 from robot import Arm
 
-from ..exceptions import TaskError
-
 DURATION = 3.0
 """s: the default task's motion time."""
 STEP = 0.5
@@ -63,7 +61,7 @@ def goal_from(arm: Arm, q0: np.ndarray) -> np.ndarray:
 
 def fill(
     arm: Arm, q0: list[float] | None, qf: list[float] | None, duration: float | None
-) -> tuple[list[float], list[float], float, str]:
+) -> tuple[list[float], list[float], object, str]:
     """(q0, qf, duration, what was filled in: "" when nothing was)."""
     filled = []
     if q0 is None and qf is None:
@@ -80,11 +78,7 @@ def fill(
         duration = DURATION
         if not filled or not filled[0].startswith("default task"):
             filled.append(f"T = {DURATION:g} s")
-    if isinstance(duration, str | bytes | bool) or not isinstance(
-        duration, int | float | np.number
-    ):
-        raise TaskError(f"duration must be a number of seconds, got {duration!r}")
-    return list(q0), list(qf), float(duration), "; ".join(filled)
+    return list(q0), list(qf), duration, "; ".join(filled)  # the Task checks the duration
 
 
 __all__ = ["DURATION", "RULE", "fill", "goal_from", "middle"]
